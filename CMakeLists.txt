@@ -1,0 +1,39 @@
+# sqgrasp: grasping unknown objects in clutter by superquadric representation.
+cmake_minimum_required(VERSION 3.22)
+project(sqgrasp VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+# Release keeps assertions: a robot should stop on a broken invariant, not run on.
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -g1")
+set(CMAKE_C_FLAGS_RELEASE "-O2 -g1")
+
+option(SQGRASP_WERROR "Treat warnings as errors (CI)" OFF)
+option(SQGRASP_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(SQGRASP_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(PNG REQUIRED)
+find_package(Threads REQUIRED)
+
+# Shared data (real clouds) lives outside the project, next to it.
+set(SQGRASP_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the real point clouds")
+
+add_subdirectory(src)
+add_subdirectory(hal)
+add_subdirectory(tools)
+if(SQGRASP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

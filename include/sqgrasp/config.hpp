@@ -1,0 +1,37 @@
+// The typed configuration: plain structs with in-class defaults, one per section.
+//
+// config/sqgrasp.yaml documents every key; io/config_file.hpp loads and validates it.
+// Stage options live in their stage's header; this struct gathers them so the program
+// holds one Config, read once at start. Adding a section: add its struct here (or
+// include its stage header), its reader in src/io/config.cpp, and its keys with
+// comments in config/sqgrasp.yaml.
+#pragma once
+
+#include "sqgrasp/cloud.hpp"
+#include "sqgrasp/geometry.hpp"
+
+namespace sqgrasp {
+
+struct CameraConfig {
+  Intrinsics intrinsics{Intrinsics::KinectV1Depth()};
+  // X_WC: the camera's pose in a world frame with z up. When absent, "up" is the
+  // support-plane normal and outputs are in the camera frame.
+  bool has_extrinsics{false};
+  RigidTransform X_WC{RigidTransform::Identity()};
+};
+
+// Storage sized once at start from these; nothing on the per-frame path grows.
+struct Capacities {
+  int frame_width{640};
+  int frame_height{480};
+  int max_objects{32};
+  int max_points_per_object{40000};
+  int max_grasp_candidates{128};
+};
+
+struct Config {
+  CameraConfig camera;
+  Capacities capacities;
+};
+
+}  // namespace sqgrasp

@@ -1,0 +1,23 @@
+# The core: one static library per area, so that each area's tests link only what they
+# need. All of them depend on Eigen only and know nothing of files, YAML, the command
+# line, CAN or systemd. One source line per stage.
+
+# Base types: status, clouds, transforms.
+add_library(sqgrasp_core STATIC
+  status.cpp
+  cloud.cpp
+)
+target_include_directories(sqgrasp_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(sqgrasp_core PUBLIC Eigen3::Eigen)
+
+# (areas added by their issues below: sqgrasp_scene, sqgrasp_perception, sqgrasp_fit,
+#  sqgrasp_grasp)
+
+# The edges: file formats, JSON output, the YAML configuration.
+add_library(sqgrasp_io STATIC
+  io/json.cpp
+  io/config_reader.cpp
+  io/config.cpp
+)
+target_include_directories(sqgrasp_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core PRIVATE yaml-cpp PNG::PNG)

@@ -1,0 +1,22 @@
+# The GoogleTest suite. One executable per test file; benchmarks are not here.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(sqgrasp_alloc_counter STATIC alloc_counter.cpp)
+target_include_directories(sqgrasp_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+# sqgrasp_test(<name> <libraries...>): tests/<name>.cpp -> executable <name>.
+function(sqgrasp_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE ${ARGN} sqgrasp_alloc_counter GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}"
+    SQGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SQGRASP_BINARY="$<TARGET_FILE:sqgrasp>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+# One line per test file, added with the stage it tests.
+sqgrasp_test(config_test sqgrasp_io sqgrasp_core)
+sqgrasp_test(json_test sqgrasp_io sqgrasp_core)
+sqgrasp_test(cloud_test sqgrasp_core)

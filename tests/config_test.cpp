@@ -1,0 +1,112 @@
+// Configuration loading: defaults, the shipped file, and every kind of bad value.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "sqgrasp/io/config_file.hpp"
+
+namespace sqgrasp::io {
+namespace {
+
+std::string ErrorOf(const std::string& yaml) {
+  try {
+    LoadConfigText(yaml, "test.yaml");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ConfigTest, ShippedFileEqualsBuiltInDefaults) {
+  const Config file = LoadConfigFile(SQGRASP_SOURCE_DIR "/config/sqgrasp.yaml");
+  const Config def;
+  EXPECT_EQ(file.camera.intrinsics.fx, def.camera.intrinsics.fx);
+  EXPECT_EQ(file.camera.intrinsics.cy, def.camera.intrinsics.cy);
+  EXPECT_EQ(file.camera.intrinsics.width, def.camera.intrinsics.width);
+  EXPECT_FALSE(file.camera.has_extrinsics);
+  EXPECT_EQ(file.capacities.max_objects, def.capacities.max_objects);
+  EXPECT_EQ(file.capacities.max_points_per_object, def.capacities.max_points_per_object);
+}
+
+TEST(ConfigTest, EmptyTextGivesDefaults) {
+  const Config c = LoadConfigText("", "empty.yaml");
+  EXPECT_EQ(c.camera.intrinsics.fx, Intrinsics{}.fx);
+}
+
+TEST(ConfigTest, ReadsValuesAndExtrinsics) {
+  const Config c = LoadConfigText(R"(
+camera:
+  fx: 525
+  extrinsics:
+    translation: [0.1, 0.2, 0.9]
+    rotation: [[1, 0, 0], [0, -1, 0], [0, 0, -1]]
+capacities:
+  max_objects: 8
+)", "t.yaml");
+  EXPECT_EQ(c.camera.intrinsics.fx, 525.0);
+  EXPECT_TRUE(c.camera.has_extrinsics);
+  EXPECT_NEAR(c.camera.X_WC.translation().z(), 0.9, 1e-12);
+  EXPECT_NEAR(c.camera.X_WC.linear()(1, 1), -1.0, 1e-12);
+  EXPECT_EQ(c.capacities.max_objects, 8);
+}
+
+TEST(ConfigTest, MissingFileNamesIt) {
+  try {
+    LoadConfigFile("/nonexistent/x.yaml");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/x.yaml"), std::string::npos);
+  }
+}
+
+TEST(ConfigTest, UnknownKeyNamesKeyAndLine) {
+  const std::string e = ErrorOf("camera:\n  fx: 500\n  fz: 3\n");
+  EXPECT_EQ(e, "test.yaml:3: camera.fz: unknown key");
+}
+
+TEST(ConfigTest, UnknownTopLevelSection) {
+  EXPECT_EQ(ErrorOf("cameras:\n  fx: 1\n"), "test.yaml:1: cameras: unknown key");
+}
+
+TEST(ConfigTest, WrongType) {
+  const std::string e = ErrorOf("camera:\n  fx: fast\n");
+  EXPECT_NE(e.find("camera.fx"), std::string::npos) << e;
+  EXPECT_NE(e.find("expected a number"), std::string::npos) << e;
+  EXPECT_NE(ErrorOf("capacities:\n  max_objects: 2.5\n").find("whole number"), std::string::npos);
+  EXPECT_NE(ErrorOf("camera: 3\n").find("expected a mapping"), std::string::npos);
+}
+
+TEST(ConfigTest, NanAndInfinityRejected) {
+  EXPECT_NE(ErrorOf("camera:\n  fx: .nan\n").find("finite"), std::string::npos);
+  EXPECT_NE(ErrorOf("camera:\n  cx: .inf\n").find("finite"), std::string::npos);
+}
+
+TEST(ConfigTest, OutOfRange) {
+  const std::string e = ErrorOf("capacities:\n  max_objects: 0\n");
+  EXPECT_EQ(e, "test.yaml:2: capacities.max_objects: must be in [1, 1024], got 0");
+}
+
+TEST(ConfigTest, BadExtrinsics) {
+  EXPECT_NE(ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0]\n    rotation: [[1,0,0],[0,1,0],[0,0,1]]\n")
+                .find("camera.extrinsics.translation: expected a list of 3"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0, 1]\n    rotation: [[1,0,0],[0,1,0],[0,0,2]]\n")
+                .find("not a rotation"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0, 1]\n").find("rotation: missing"),
+            std::string::npos);
+}
+
+TEST(ConfigTest, FrameCapacitySmallerThanCamera) {
+  EXPECT_NE(ErrorOf("capacities:\n  frame_width: 320\n").find("smaller than the camera"),
+            std::string::npos);
+}
+
+TEST(ConfigTest, SyntaxErrorHasLine) {
+  const std::string e = ErrorOf("camera:\n  fx: [1, 2\n");
+  EXPECT_NE(e.find("test.yaml:"), std::string::npos);
+  EXPECT_NE(e.find("YAML syntax error"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sqgrasp::io

@@ -1,0 +1,9 @@
+# Programs people run: the `sqgrasp` command, benchmarks, simulators.
+add_executable(sqgrasp
+  sqgrasp/main.cpp
+  sqgrasp/cli.cpp
+)
+target_link_libraries(sqgrasp PRIVATE sqgrasp_io sqgrasp_core)
+
+# Benchmarks: built with the project, never run by ctest. Run them by hand
+# (see the README for the commands and the figures they printed).

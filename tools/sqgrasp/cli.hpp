@@ -1,0 +1,77 @@
+// Shared command-line plumbing of the `sqgrasp` subcommands.
+//
+// Every subcommand is `int Run<Name>(Args&)`, listed in main.cpp. It throws
+// UsageError for bad flags or values, and InputError for unreadable or malformed
+// input; main() turns either into one line on stderr and exit code 2. Exit code 4 is
+// reserved for hardware faults, 1 for unexpected internal errors.
+#pragma once
+
+#include <initializer_list>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "sqgrasp/config.hpp"
+
+namespace sqgrasp::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitInternal = 1;
+inline constexpr int kExitUsage = 2;
+inline constexpr int kExitFault = 4;
+
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Flags of one subcommand: "--name value", "--name=value" and boolean "--name".
+// Declare each flag before Parse(); anything undeclared is a UsageError.
+class Args {
+ public:
+  Args(std::string command, std::vector<std::string> argv)
+      : command_(std::move(command)), argv_(std::move(argv)) {}
+
+  const std::string& command() const { return command_; }
+
+  // Parses argv against the declared flags. Returns false when --help was given
+  // (the caller prints its usage and exits 0).
+  bool Parse(std::initializer_list<const char*> value_flags,
+             std::initializer_list<const char*> bool_flags, int max_positional = 0);
+
+  bool Has(const std::string& flag) const;
+  std::optional<std::string> Get(const std::string& flag) const;
+  std::string Require(const std::string& flag) const;
+  const std::vector<std::string>& positional() const { return positional_; }
+
+  // Typed values; a malformed or out-of-range value is a UsageError naming the flag.
+  double GetDouble(const std::string& flag, double fallback, double lo, double hi) const;
+  long GetInt(const std::string& flag, long fallback, long lo, long hi) const;
+  // "on" | "off" (also true/false, 1/0).
+  bool GetOnOff(const std::string& flag, bool fallback) const;
+  // Comma-separated numbers, exactly `count` of them.
+  std::vector<double> GetList(const std::string& flag, int count) const;
+
+ private:
+  std::string command_;
+  std::vector<std::string> argv_;
+  std::vector<std::pair<std::string, std::string>> values_;
+  std::vector<std::string> positional_;
+};
+
+// Loads --config FILE when given, else the built-in defaults (equal to
+// config/sqgrasp.yaml). Configuration errors become a UsageError line.
+Config LoadConfigOrDefault(const Args& args);
+
+// Reads a whole file; throws InputError naming it when it cannot be read.
+std::string ReadFile(const std::string& path);
+// Writes a whole file (creating nothing but the file); throws InputError on failure.
+void WriteFile(const std::string& path, const std::string& bytes);
+
+}  // namespace sqgrasp::cli

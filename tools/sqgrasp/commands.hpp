@@ -1,0 +1,17 @@
+// The subcommands of `sqgrasp`, one source file each (cmd_<name>.cpp).
+#pragma once
+
+#include "cli.hpp"
+
+namespace sqgrasp::cli {
+
+struct Command {
+  const char* name;
+  const char* summary;
+  int (*run)(Args& args);
+};
+
+// Add a subcommand: declare it here, implement it in cmd_<name>.cpp, list it in
+// main.cpp's kCommands and in tools/CMakeLists.txt.
+
+}  // namespace sqgrasp::cli
