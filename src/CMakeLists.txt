@@ -6,6 +6,7 @@
 add_library(sqgrasp_core STATIC
   status.cpp
   cloud.cpp
+  superquadric.cpp
 )
 target_include_directories(sqgrasp_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(sqgrasp_core PUBLIC Eigen3::Eigen)
