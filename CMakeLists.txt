@@ -25,6 +25,7 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(PNG REQUIRED)
+find_package(liblzf REQUIRED)  # Debian liblzf-dev: PCD binary_compressed
 find_package(Threads REQUIRED)
 
 # Shared data (real clouds) lives outside the project, next to it.

@@ -19,6 +19,9 @@ add_library(sqgrasp_io STATIC
   io/json.cpp
   io/config_reader.cpp
   io/config.cpp
+  io/file_bytes.cpp
+  io/pcd.cpp
+  io/ply.cpp
 )
 target_include_directories(sqgrasp_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core PRIVATE yaml-cpp PNG::PNG)
+target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core PRIVATE yaml-cpp PNG::PNG liblzf::liblzf)

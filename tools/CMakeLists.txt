@@ -2,6 +2,7 @@
 add_executable(sqgrasp
   sqgrasp/main.cpp
   sqgrasp/cli.cpp
+  sqgrasp/cmd_info.cpp
 )
 target_link_libraries(sqgrasp PRIVATE sqgrasp_io sqgrasp_core)
 

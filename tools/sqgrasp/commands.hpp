@@ -14,4 +14,6 @@ struct Command {
 // Add a subcommand: declare it here, implement it in cmd_<name>.cpp, list it in
 // main.cpp's kCommands and in tools/CMakeLists.txt.
 
+int RunInfo(Args& args);  // cmd_info.cpp: describe a PCD file
+
 }  // namespace sqgrasp::cli

@@ -19,6 +19,7 @@ constexpr Command kCommands[] = {
        std::puts("sqgrasp 0.1.0");
        return kExitOk;
      }},
+    {"info", "describe a PCD file (size, encoding, fields, finite points, bounding box)", RunInfo},
 };
 
 void PrintUsage(std::FILE* out) {

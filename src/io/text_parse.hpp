@@ -1,0 +1,71 @@
+// Small text helpers shared by the format readers: tokens, whole-token numbers that do not
+// depend on the locale, and quoting of untrusted input so an error message stays one line.
+#pragma once
+
+#include <charconv>
+#include <cstdlib>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+namespace sqgrasp::io::internal {
+
+// Untrusted text for a message: printable ASCII only (so the message stays one line),
+// shortened.
+inline std::string Quote(std::string_view s) {
+  constexpr std::size_t kMax = 24;
+  std::string out = "'";
+  for (std::size_t i = 0; i < s.size() && i < kMax; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (s.size() > kMax) out += "...";
+  out += "'";
+  return out;
+}
+
+inline bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+
+// Splits a line on blanks into `out` (cleared first; reuses its storage).
+inline void Tokenize(std::string_view line, std::vector<std::string_view>& out) {
+  out.clear();
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && IsSpace(line[i])) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && !IsSpace(line[i])) ++i;
+    if (i > start) out.push_back(line.substr(start, i - start));
+  }
+}
+
+// Whole-token integer parse; nullopt when not an integer of type T.
+template <typename T>
+std::optional<T> ParseInteger(std::string_view s) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  T v{};
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || end != s.data() + s.size() || s.empty()) return std::nullopt;
+  return v;
+}
+
+// Whole-token floating-point parse (accepts nan, inf); nullopt when not a number.
+template <typename T>
+std::optional<T> ParseReal(std::string_view s) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  if (s.empty()) return std::nullopt;
+  T v{};
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (end != s.data() + s.size()) return std::nullopt;
+  if (ec == std::errc()) return v;
+  if (ec == std::errc::result_out_of_range) {
+    // Subnormal or beyond T's range (the syntax was valid): strtod gives the nearest
+    // value, 0 or inf, as a C reader would.
+    const std::string copy(s);
+    return static_cast<T>(std::strtod(copy.c_str(), nullptr));
+  }
+  return std::nullopt;
+}
+
+}  // namespace sqgrasp::io::internal
