@@ -14,6 +14,16 @@ target_link_libraries(sqgrasp_core PUBLIC Eigen3::Eigen)
 # (areas added by their issues below: sqgrasp_scene, sqgrasp_perception, sqgrasp_fit,
 #  sqgrasp_grasp)
 
+# The synthetic Kinect: true shapes, cluttered table scenes, the ray-cast sensor model,
+# and the Burrus disparity formula shared with the capture paths.
+add_library(sqgrasp_scene STATIC
+  kinect.cpp
+  shapes.cpp
+  scene.cpp
+)
+target_include_directories(sqgrasp_scene PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(sqgrasp_scene PUBLIC sqgrasp_core)
+
 # The edges: file formats, JSON output, the YAML configuration.
 add_library(sqgrasp_io STATIC
   io/json.cpp
