@@ -10,6 +10,9 @@
 // finite for any finite input (the paper's bounds e in [0.1, 1.9] are assumed).
 #pragma once
 
+#include <array>
+#include <vector>
+
 #include <Eigen/Core>
 
 #include "sqgrasp/geometry.hpp"
@@ -54,5 +57,36 @@ double RadialDistance(const SuperquadricShape& s, const Eigen::Vector3d& p_S);
 
 // Enclosed volume (Jaklic et al.): 2 a1 a2 a3 e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2).
 double Volume(const SuperquadricShape& s);
+
+// Uniform arc-length sampling after Pilu & Fisher (1995), the paper's equations in
+// "Superquadric Representation". These allocate: they are for drawing, error measurement
+// and tests, not for the per-frame path.
+//
+// Angles t in [0, pi/2], ascending, from 0 to pi/2 inclusive, that step the quarter
+// superellipse (a cos^e t, b sin^e t) by about `arc` (same unit as a, b) each: the first-
+// order update dt = arc / e sqrt(cos^2 sin^2 / (a^2 cos^2e sin^4 + b^2 sin^2e cos^4)) away
+// from the ends and its closed form near t = 0 (and, with a and b swapped, near pi/2).
+std::vector<double> SuperellipseAngles(double a, double b, double e, double arc);
+
+// Points of the whole surface about `spacing` apart (metres), in S: rings of constant eta
+// from the profile curve (exponent e1), each ring sampled along its own cross-section
+// (exponent e2) with the arc scaled to the ring's size, so the density is roughly uniform
+// per area (the plain spherical product crowds the poles).
+std::vector<Eigen::Vector3d> SampleSurface(const SuperquadricShape& s, double spacing);
+
+// A closed triangle mesh of the surface for viewers: a grid over the Pilu-Fisher angles
+// (eta from the profile, exponent e1; omega from the cross-section, exponent e2), so the
+// x-y cross-section is shaped by e2 and the vertical profile by e1. Triangles index
+// `vertices`, counter-clockwise seen from outside.
+struct SurfaceMesh {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<std::array<int, 3>> triangles;
+};
+SurfaceMesh MeshSurface(const SuperquadricShape& s, double spacing);
+
+// The accuracy figure of the paper's Table II: points sampled on `truth`'s surface (about
+// `spacing` apart), their radial distance to `fitted`'s surface over their distance from
+// fitted's centre, averaged. Both superquadrics in one frame; 0.01 = 1 %. Allocates.
+double MeanRadialErrorRatio(const Superquadric& truth, const Superquadric& fitted, double spacing);
 
 }  // namespace sqgrasp

@@ -1,0 +1,158 @@
+// The superquadric fitter of the paper's section "Superquadric fitting": a Levenberg-
+// Marquardt written here (after Ceres' tiny_solver) that fits a superellipsoid to one
+// completed (visible + mirrored) object cloud, without touching the heap while it runs.
+//
+// Residual (reference.md section 1): the default is the radial Euclidean distance of each
+// point to the surface along the ray from the centre, r = |p| (1 - F(p)^(-e1/2)) (Jaklic et
+// al. 2000). It is in metres, so the robust loss scale and the reported residual mean what
+// they say, it does not prefer small shapes (the volume factor of the classic form does),
+// and it is the quantity the accuracy benchmark measures. The classic form
+// sqrt(a1 a2 a3) (F^e1 - 1) (Solina & Bajcsy) and the authors' released variant
+// |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4) are selectable for comparison.
+//
+// Parameters: the shape (a1, a2, a3, e1, e2) and, by mode, the pose X_OS of the
+// superquadric frame S in the initial object frame O (O from the pose stage: z = up).
+// Pose steps are taken on the manifold: the translation step is in S, the rotation step
+// is a rotation vector about S's axes, applied as X_OS <- X_OS * (Exp(w), dt) and re-
+// anchored after every accepted step. Mode kShapeYaw rotates about S's z only, which stays
+// O's z (the support normal). Bounds: a_i in [min_axis, max_axis], e1, e2 in [0.1, 1.9], by
+// projecting every step onto the box (the gain ratio uses the projected step).
+//
+// Memory: everything is sized in the constructor from (options, max_points). Fit() copies
+// a deterministic, evenly strided subsample of at most `point_budget` points into that
+// storage and accumulates J^T J (11x11) and J^T r (11) point by point: no N-row Jacobian.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "sqgrasp/cloud.hpp"
+#include "sqgrasp/geometry.hpp"
+#include "sqgrasp/status.hpp"
+#include "sqgrasp/superquadric.hpp"
+
+namespace sqgrasp {
+
+enum class FitMode {
+  kShape = 5,      // (a) the paper's: a1..a3, e1, e2; pose fixed by the pose stage
+  kShapeYaw = 9,   // (b) + position (3) + yaw about the up axis
+  kFull = 11,      // (c) + roll and pitch: objects that do not stand upright
+};
+
+enum class FitResidual {
+  kRadial,   // |p| (1 - F^(-e1/2)): radial Euclidean distance, metres (default)
+  kSolina,   // sqrt(a1 a2 a3) (F^e1 - 1)
+  kAuthors,  // |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4): the authors' released code
+};
+
+enum class FitLoss {
+  kNone,    // least squares
+  kHuber,   // quadratic below loss_scale, linear above
+  kCauchy,  // (s^2/2) log(1 + (r/s)^2)
+};
+
+enum class FitInit {
+  kExtents,     // a_i = half the extent of the cloud along each axis of O
+  kCovariance,  // the paper's: a_i = sqrt(3 lambda_i), covariance eigenvalues matched to O's axes
+};
+
+struct FitOptions {
+  FitMode mode{FitMode::kShapeYaw};
+  FitResidual residual{FitResidual::kRadial};
+  FitLoss loss{FitLoss::kNone};
+  double loss_scale{0.004};  // metres for kRadial; in residual units otherwise
+  FitInit init{FitInit::kExtents};
+
+  int point_budget{400};    // points used per fit, after mirroring (evenly strided subsample)
+  int max_iterations{40};   // per start
+  // Starts: every (e1, e2) pair of the list below times the first `axis_permutations`
+  // cyclic axis assignments (1: S = O; 2: + S's z along O's x; 3: + along O's y).
+  int exponent_starts{1};   // how many pairs of kStartExponents to use, 1..kMaxExponentStarts
+  int axis_permutations{1};
+  // EMS-style switching (Liu et al. 2022): from the best fit, also try the equivalent
+  // candidates (axes cycled with their exponents; for two similar axes a 45 degree turn
+  // with e2 -> 2 - e2) and keep the lowest cost.
+  bool switching{false};
+  int switch_iterations{15};  // iteration cap of each switched candidate
+
+  double step_tolerance{1e-6};  // stop when |dx| <= tol (|x| + tol)
+  double cost_tolerance{1e-9};  // stop when the relative cost decrease is below this
+  double gradient_tolerance{1e-12};
+  double initial_damping{1e-3};  // lambda, relative to diag(J^T J)
+
+  double min_axis{0.002};  // metres
+  double max_axis{2.0};    // metres
+  // A fit whose pose moved the centre by more than this times the largest initial axis
+  // is treated as a run-away start and scored as failed.
+  double max_centre_shift{1.0};
+
+  static constexpr int kMaxExponentStarts = 4;
+  // (e1, e2) of the starts, in order: ellipsoid, box, cylinder, box-like cylinder ends.
+  static constexpr std::array<std::array<double, 2>, kMaxExponentStarts> kStartExponents{
+      {{1.0, 1.0}, {0.3, 0.3}, {0.3, 1.0}, {1.0, 0.3}}};
+
+  // Empty when valid, else the reason.
+  Status Validate() const;
+};
+
+struct FitResult {
+  Superquadric sq;  // in the frame of the input points: p_F = sq.X_FS * p_S
+  double cost{0.0};          // 0.5 sum rho(r_i) over the points used, at the best start
+  double rms_residual{0.0};  // sqrt(mean r_i^2) over the points used (residual units)
+  int iterations{0};         // LM iterations over all starts
+  int starts{0};             // starts (and switched candidates) run
+  int points_used{0};
+  Status status;             // OK, or why no fit was produced
+};
+
+// Internal: the residual of one point and its derivatives with respect to all 11
+// parameters (a1, a2, a3, e1, e2, translation step in S (3), rotation step about S (3)),
+// at p_S (the point in the superquadric's frame). Exposed for the Jacobian test.
+using FitJacobianRow = Eigen::Matrix<double, 11, 1>;
+double FitPointResidual(FitResidual kind, const SuperquadricShape& shape,
+                        const Eigen::Vector3d& p_S, FitJacobianRow* jacobian);
+
+class SuperquadricFitter {
+ public:
+  // Sizes all storage for clouds of at most `max_points` points (after mirroring).
+  SuperquadricFitter(const FitOptions& options, int max_points);
+
+  // Fits the points p_F (n of them, NaN points are skipped). X_FO_initial is the object's
+  // pose from the pose stage (z = up): the fit starts with S = O. The result's
+  // superquadric is in frame F. Never allocates; never leaves a NaN in `result`.
+  Status Fit(const Point3f* points_F, int n, const RigidTransform& X_FO_initial,
+             FitResult* result);
+
+  const FitOptions& options() const { return options_; }
+  int max_points() const { return max_points_; }
+
+ private:
+  struct State {
+    SuperquadricShape shape;
+    Eigen::Matrix3d R_OS{Eigen::Matrix3d::Identity()};
+    Eigen::Vector3d t_OS{Eigen::Vector3d::Zero()};
+  };
+  struct Normal {
+    Eigen::Matrix<double, 11, 11> H;
+    FitJacobianRow g;
+    double cost{0.0};
+    double sum_sq{0.0};
+  };
+
+  // Cost (and normal equations when `normal` wants them) at `s`. False if non-finite.
+  bool Evaluate(const State& s, Normal* normal, bool with_jacobian) const;
+  // Runs LM from `s` (in place) for at most `max_iterations`; returns iterations used.
+  int Solve(State* s, int max_iterations, Normal* final_eval);
+
+  FitOptions options_;
+  int max_points_{0};
+  int active_[11]{};  // indices of the parameters the mode estimates
+  int num_active_{0};
+  std::vector<Eigen::Vector3d> p_O_;  // the subsample in O, capacity point_budget
+  int n_used_{0};
+  double centre_limit_{0.0};
+};
+
+}  // namespace sqgrasp
