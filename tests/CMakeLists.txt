@@ -21,4 +21,7 @@ sqgrasp_test(config_test sqgrasp_io sqgrasp_core)
 sqgrasp_test(json_test sqgrasp_io sqgrasp_core)
 sqgrasp_test(cloud_test sqgrasp_core)
 sqgrasp_test(pcd_test sqgrasp_io sqgrasp_core liblzf::liblzf)
+sqgrasp_test(ply_test sqgrasp_io sqgrasp_core)
+sqgrasp_test(info_cli_test sqgrasp_io sqgrasp_core)
+add_dependencies(info_cli_test sqgrasp)  # runs the command it tests
 sqgrasp_test(superquadric_test sqgrasp_core)

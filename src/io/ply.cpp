@@ -184,6 +184,7 @@ class PlyReader {
 
   void ReadHeader() {
     std::vector<std::string_view> t;
+    if (bytes_.substr(0, 3) != "ply") Fail("not a PLY file (first line is not 'ply')");
     Tokenize(NextLine(), t);
     if (t.size() != 1 || t[0] != "ply") Fail("not a PLY file (first line is not 'ply')");
     enum class Element { kNone, kVertex, kFace } element = Element::kNone;
