@@ -14,6 +14,13 @@ target_link_libraries(sqgrasp_core PUBLIC Eigen3::Eigen)
 # (areas added by their issues below: sqgrasp_scene, sqgrasp_perception, sqgrasp_fit,
 #  sqgrasp_grasp)
 
+# Superquadric fitting: the Levenberg-Marquardt fitter.
+add_library(sqgrasp_fit STATIC
+  fit.cpp
+)
+target_include_directories(sqgrasp_fit PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(sqgrasp_fit PUBLIC sqgrasp_core)
+
 # The synthetic Kinect: true shapes, cluttered table scenes, the ray-cast sensor model,
 # and the Burrus disparity formula shared with the capture paths.
 add_library(sqgrasp_scene STATIC

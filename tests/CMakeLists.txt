@@ -25,3 +25,4 @@ sqgrasp_test(ply_test sqgrasp_io sqgrasp_core)
 sqgrasp_test(info_cli_test sqgrasp_io sqgrasp_core)
 add_dependencies(info_cli_test sqgrasp)  # runs the command it tests
 sqgrasp_test(superquadric_test sqgrasp_core)
+sqgrasp_test(fit_test sqgrasp_fit sqgrasp_core)
