@@ -39,6 +39,7 @@ add_library(sqgrasp_io STATIC
   io/file_bytes.cpp
   io/pcd.cpp
   io/ply.cpp
+  io/png.cpp
 )
 target_include_directories(sqgrasp_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core PRIVATE yaml-cpp PNG::PNG liblzf::liblzf)

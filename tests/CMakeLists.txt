@@ -26,3 +26,6 @@ sqgrasp_test(info_cli_test sqgrasp_io sqgrasp_core)
 add_dependencies(info_cli_test sqgrasp)  # runs the command it tests
 sqgrasp_test(superquadric_test sqgrasp_core)
 sqgrasp_test(fit_test sqgrasp_fit sqgrasp_core)
+sqgrasp_test(shapes_test sqgrasp_scene sqgrasp_core)
+sqgrasp_test(kinect_test sqgrasp_scene sqgrasp_core)
+sqgrasp_test(png_test sqgrasp_io sqgrasp_core)
