@@ -11,6 +11,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -429,6 +430,25 @@ TEST(PcdTest, AcceptsDoublesRgbaNoCountAndComments) {
   EXPECT_TRUE(d.cloud.organized());
   EXPECT_EQ(d.cloud[3], Point3f(0.75f, -0.5f, 1.0f));
   EXPECT_EQ(d.cloud.rgb(2), (Rgb{0xff, 0x00, 0x10}));
+}
+
+TEST(PcdTest, AsciiTakesSubnormalsAndFloatTextOfPackedRgb) {
+  // Writers that print a float-packed rgb as a float (Open3D, printf "%.9g") produce a
+  // subnormal for every colour below 0x800000; its bits must survive the parse.
+  const std::uint32_t bits = 0x00123456u;
+  char rgb_text[32];
+  std::snprintf(rgb_text, sizeof(rgb_text), "%.9g", std::bit_cast<float>(bits));
+  const std::string f = Header("x y z rgb", "4 4 4 4", "F F F F", "", 2, 1, "ascii") +
+                        "1e-40 -1e-45 1e-50 " + rgb_text + "\n1e39 -1e39 -nan 0\n";
+  const PcdData d = ReadPcdBuffer(f, "subnormal.pcd");
+  EXPECT_EQ(d.cloud[0].x(), 1e-40f);
+  EXPECT_EQ(d.cloud[0].y(), -std::numeric_limits<float>::denorm_min());
+  EXPECT_EQ(d.cloud[0].z(), 0.0f);
+  EXPECT_EQ(d.cloud.rgb(0), (Rgb{0x12, 0x34, 0x56})) << rgb_text;
+  EXPECT_EQ(d.cloud[1].x(), std::numeric_limits<float>::infinity());
+  EXPECT_EQ(d.cloud[1].y(), -std::numeric_limits<float>::infinity());
+  EXPECT_TRUE(std::isnan(d.cloud[1].z()));
+  EXPECT_EQ(d.cloud.CountFinite(), 1u);
 }
 
 // --- malformed input: one line naming the file and the problem -------------------------

@@ -8,3 +8,6 @@ target_link_libraries(sqgrasp PRIVATE sqgrasp_io sqgrasp_core)
 
 # Benchmarks: built with the project, never run by ctest. Run them by hand
 # (see the README for the commands and the figures they printed).
+add_executable(bench_pcd bench_pcd.cpp)  # PCD read/write times per encoding
+target_link_libraries(bench_pcd PRIVATE sqgrasp_io sqgrasp_core)
+target_compile_definitions(bench_pcd PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")
