@@ -538,6 +538,8 @@ TEST(PcdTest, MalformedDataAreOneLineErrors) {
   ExpectFormatError(h3 + "1 2 3\n4 abc 6\n7 8 9\n",
                     "point 1 (line 12): 'abc' is not a number (field 'y')");
   ExpectFormatError(h3 + "1 2 3\n4 1e5x 6\n7 8 9\n", "'1e5x' is not a number");
+  ExpectFormatError(h3 + "1 2 3\n4 5 6 7 8 9 10\n7 8 9\n",
+                    "point 1 (line 12): expected 3 values, got more");
   ExpectFormatError(h3 + "1 2 3\n4 5 6\n7 8 9\n10 11 12\n",
                     "ascii data has more than POINTS = 3 lines");
   ExpectFormatError(Header("x y z rgb", "4 4 4 4", "F F F U", "", 1, 1, "ascii") + "1 2 3 -5\n",

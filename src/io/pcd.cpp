@@ -85,7 +85,7 @@ class HeaderParser {
       pos = nl == std::string_view::npos ? bytes_.size() : nl + 1;
       ++line_no;
       line_ = line_no;
-      Tokenize(line, tokens);
+      Tokenize(line, tokens, kMaxFields + 1);
       if (tokens.empty() || tokens.front().front() == '#') continue;
       const std::string_view key = tokens.front();
       const std::span<const std::string_view> values(tokens.data() + 1, tokens.size() - 1);
@@ -355,15 +355,16 @@ class AsciiDecoder {
         }
         const std::size_t nl = data_.find('\n', pos);
         const std::size_t end = nl == std::string_view::npos ? data_.size() : nl;
-        Tokenize(data_.substr(pos, end - pos), tokens);
+        Tokenize(data_.substr(pos, end - pos), tokens, L.values_per_point);
         pos = nl == std::string_view::npos ? data_.size() : nl + 1;
         ++line_no;
         if (!tokens.empty()) break;
       }
       line_ = line_no;
       if (tokens.size() != L.values_per_point) {
-        FailAt(i, "expected " + std::to_string(L.values_per_point) + " values, got " +
-                      std::to_string(tokens.size()));
+        FailAt(i,
+               "expected " + std::to_string(L.values_per_point) + " values, got " +
+                   (tokens.size() > L.values_per_point ? "more" : std::to_string(tokens.size())));
       }
       std::size_t t = 0;
       for (std::size_t f = 0; f < L.fields.size(); ++f) {

@@ -28,11 +28,14 @@ inline std::string Quote(std::string_view s) {
 
 inline bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
 
-// Splits a line on blanks into `out` (cleared first; reuses its storage).
-inline void Tokenize(std::string_view line, std::vector<std::string_view>& out) {
+// Splits a line on blanks into `out` (cleared first; reuses its storage). Stops after
+// max_tokens + 1 tokens, so a caller expecting at most max_tokens sees the excess while a
+// huge garbage line cannot make the list grow with it.
+inline void Tokenize(std::string_view line, std::vector<std::string_view>& out,
+                     std::size_t max_tokens = 1024) {
   out.clear();
   std::size_t i = 0;
-  while (i < line.size()) {
+  while (i < line.size() && out.size() <= max_tokens) {
     while (i < line.size() && IsSpace(line[i])) ++i;
     const std::size_t start = i;
     while (i < line.size() && !IsSpace(line[i])) ++i;
