@@ -5,6 +5,8 @@
 // Layout written: `element vertex N` with float x y z and, when colours are given, uchar
 // red green blue; then, when there are triangles, `element face M` with
 // `property list uchar int vertex_indices`. Encodings: ascii and binary_little_endian.
+// Coordinates are written as they are: drop NaN "no reading" points first, since viewers
+// do not expect them (an OrganizedCloud keeps them to hold its grid).
 #pragma once
 
 #include <Eigen/Core>
