@@ -14,6 +14,15 @@ target_link_libraries(sqgrasp_core PUBLIC Eigen3::Eigen)
 # (areas added by their issues below: sqgrasp_scene, sqgrasp_perception, sqgrasp_fit,
 #  sqgrasp_grasp)
 
+# Grasp synthesis: Table I contacts, the gripper model, collision checks and ranking.
+add_library(sqgrasp_grasp STATIC
+  contacts.cpp
+  gripper.cpp
+  grasp.cpp
+)
+target_include_directories(sqgrasp_grasp PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(sqgrasp_grasp PUBLIC sqgrasp_core)
+
 # Superquadric fitting: the Levenberg-Marquardt fitter.
 add_library(sqgrasp_fit STATIC
   fit.cpp
@@ -42,4 +51,5 @@ add_library(sqgrasp_io STATIC
   io/png.cpp
 )
 target_include_directories(sqgrasp_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core PRIVATE yaml-cpp PNG::PNG liblzf::liblzf)
+# The config readers call the stages' Validate() (grasp: gripper and grasp sections).
+target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core sqgrasp_grasp PRIVATE yaml-cpp PNG::PNG liblzf::liblzf)

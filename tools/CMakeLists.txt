@@ -6,6 +6,12 @@ add_executable(sqgrasp
 )
 target_link_libraries(sqgrasp PRIVATE sqgrasp_io sqgrasp_core)
 
+# The ground-truth grasp evaluator (true shapes of the synthetic scenes), used by
+# bench_grasp and its test.
+add_library(sqgrasp_grasp_eval STATIC grasp_eval/grasp_eval.cpp)
+target_include_directories(sqgrasp_grasp_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/grasp_eval)
+target_link_libraries(sqgrasp_grasp_eval PUBLIC sqgrasp_grasp sqgrasp_scene sqgrasp_core)
+
 # Benchmarks: built with the project, never run by ctest. Run them by hand
 # (see the README for the commands and the figures they printed).
 add_executable(bench_pcd bench_pcd.cpp)  # PCD read/write times per encoding

@@ -9,6 +9,7 @@
 
 #include "sqgrasp/cloud.hpp"
 #include "sqgrasp/geometry.hpp"
+#include "sqgrasp/grasp.hpp"  // sections gripper, grasp
 
 namespace sqgrasp {
 
@@ -32,6 +33,9 @@ struct Capacities {
 struct Config {
   CameraConfig camera;
   Capacities capacities;
+  // Grasp synthesis.
+  GripperOptions gripper;
+  GraspOptions grasp;
 };
 
 }  // namespace sqgrasp

@@ -45,11 +45,69 @@ void ReadCapacities(ConfigSection s, Capacities& c) {
   s.Finish();
 }
 
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+// An angle kept in radians but written in degrees in the file (keys ending in _deg).
+void ReadDegrees(ConfigSection& s, const char* key, double& radians, double lo_deg, double hi_deg) {
+  double deg = radians / kDegToRad;
+  s.Read(key, deg, lo_deg, hi_deg);
+  radians = deg * kDegToRad;
+}
+
+void ReadGripper(ConfigSection s, GripperOptions& o) {
+  s.Read("max_opening", o.max_opening, 0.005, 0.5);
+  s.Read("finger_depth", o.finger_depth, 0.005, 0.3);
+  s.Read("finger_width", o.finger_width, 0.001, 0.2);
+  s.Read("finger_thickness", o.finger_thickness, 0.001, 0.1);
+  s.Read("palm_length", o.palm_length, 0.01, 1.0);
+  s.Read("palm_width", o.palm_width, 0.005, 1.0);
+  s.Read("palm_height", o.palm_height, 0.005, 1.0);
+  s.Read("clearance", o.clearance, 0.0, 0.1);
+  s.Read("pregrasp_distance", o.pregrasp_distance, 0.0, 1.0);
+  ReadDegrees(s, "max_approach_angle_deg", o.max_approach_angle_rad, 0.0, 90.0);
+  if (Status st = o.Validate(); !st.ok()) s.Fail("palm_length", st.reason());
+  s.Finish();
+}
+
+void ReadGrasp(ConfigSection s, GraspOptions& o) {
+  std::string rule = o.reach_rule == GraspOptions::ReachRule::kPaper ? "paper" : "surface";
+  s.ReadChoice("reach_rule", rule, {"surface", "paper"});
+  o.reach_rule = rule == "paper" ? GraspOptions::ReachRule::kPaper : GraspOptions::ReachRule::kSurface;
+  ReadDegrees(s, "tilt_step_deg", o.tilt_step_rad, 1.0, 90.0);
+  ReadDegrees(s, "max_tilt_deg", o.max_tilt_rad, 0.0, 90.0);
+  ReadDegrees(s, "circle_step_deg", o.contacts.circle_step_rad, 5.0, 90.0);
+  s.Read("exponent_tolerance", o.contacts.exponent_tolerance, 0.0, 0.5);
+  s.Read("axis_equal_tolerance", o.contacts.axis_equal_tolerance, 0.0, 0.5);
+  s.Read("longer_axis", o.contacts.longer_axis);
+  s.Read("fingertip_margin", o.fingertip_margin, 0.0, 0.1);
+  s.Read("palm_clearance", o.palm_clearance, 0.0, 0.1);
+  s.Read("table_clearance", o.table_clearance, 0.0, 0.1);
+  s.Read("collision_margin", o.collision_margin, 0.0, 0.1);
+  s.Read("target_margin", o.target_margin, 0.0, 0.05);
+  s.Read("sample_spacing", o.sample_spacing, 0.0005, 0.05);
+  s.Read("max_samples_per_object", o.max_samples_per_object, 64, 1 << 20);
+  ReadDegrees(s, "max_contact_normal_deg", o.max_contact_normal_rad, 0.0, 90.0);
+  s.Read("clearance_reference", o.clearance_reference, 0.001, 0.5);
+  {
+    ConfigSection w = s.Child("weights");
+    w.Read("centre", o.weight_centre, 0.0, 100.0);
+    w.Read("curvature", o.weight_curvature, 0.0, 100.0);
+    w.Read("clearance", o.weight_clearance, 0.0, 100.0);
+    w.Read("vertical", o.weight_vertical, 0.0, 100.0);
+    w.Finish();
+  }
+  s.Read("max_grasps", o.max_grasps, 1, kMaxGraspsPerObject);
+  if (Status st = o.Validate(); !st.ok()) s.Fail("weights", st.reason());
+  s.Finish();
+}
+
 Config ReadRoot(const YAML::Node& root, const std::string& name) {
   Config config;
   ConfigSection s(root, name, "");
   ReadCamera(s.Child("camera"), config.camera);
   ReadCapacities(s.Child("capacities"), config.capacities);
+  ReadGripper(s.Child("gripper"), config.gripper);
+  ReadGrasp(s.Child("grasp"), config.grasp);
   s.Finish();
 
   const Intrinsics& k = config.camera.intrinsics;
