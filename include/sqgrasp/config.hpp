@@ -10,6 +10,8 @@
 #include "sqgrasp/cloud.hpp"
 #include "sqgrasp/geometry.hpp"
 #include "sqgrasp/grasp.hpp"  // sections gripper, grasp
+// The hardware section (hal): plain data only, no CAN.
+#include "sqgrasp/hal/hal_config.hpp"
 
 namespace sqgrasp {
 
@@ -36,6 +38,8 @@ struct Config {
   // Grasp synthesis.
   GripperOptions gripper;
   GraspOptions grasp;
+  // The arm and gripper hardware (CAN transport, CANopen nodes, limits).
+  hal::HalConfig hal;
 };
 
 }  // namespace sqgrasp
