@@ -28,6 +28,66 @@ capacities:
   max_points_per_object: 40000  # points per object after mirroring (visible + mirrored)
   max_grasp_candidates: 128     # grasp candidates per object before ranking
 
+# ---- perception (plane, normals, segment, workspace, outliers, pose, mirror) ----
+
+plane:
+  # Support-plane RANSAC on a deterministic subsample, refined by least squares.
+  distance_threshold: 0.01    # inlier band half-width, metres
+  max_hypotheses: 300         # RANSAC hypotheses per candidate plane (adaptive, at most this)
+  sample_size: 4000           # points in the deterministic subsample
+  max_planes: 4               # candidate planes extracted one after another
+  min_inliers: 2000           # inliers over the whole cloud for a support plane
+  max_tilt_deg: 40.0          # largest angle between the plane normal and "up"
+  # "Up" in the camera frame when camera.extrinsics is absent (then world z is used):
+  # the table normal seen from 60 degrees of elevation; any elevation 20-100 passes.
+  prior_normal: [0.0, -0.5, -0.8660254037844386]
+  above_band: 0.3             # points up to this far above a candidate count as objects on it, m
+  seed: 1                     # RANSAC PRNG seed (same seed, same input: same plane)
+
+normals:
+  smoothing_radius: 3         # box half-size of the integral-image smoothing, pixels
+  tangent_offset: 3           # pixels between the points whose difference is a tangent
+  max_depth_step: 0.02        # a per-pixel depth step above this * z is a depth edge
+
+segment:
+  # Region growing over the organized grid with LCCP-style convexity.
+  max_depth_step: 0.015       # neighbours join only if |dz| <= this * z
+  max_normal_angle_deg: 45.0  # non-convex neighbours whose normals differ more are cut
+  concavity_tolerance_deg: 15.0  # concave connections bending more than this are cut
+  convexity_offset_px: 4      # normals compared this many pixels beyond each side of an edge
+  min_region_pixels: 200      # smaller regions merge into a neighbour or are dropped
+  max_region_pixels: 150000   # larger regions are dropped (walls, clutter)
+  merge_part_fraction: 0.1    # a region this small relative to a neighbour may join it as a part
+  merge_min_border_px: 4      # ... when they share at least this much border, pixels
+  merge_passes: 3             # rounds of merging (parts of parts)
+  merge_gap_px: 3             # pixels this far apart along a row/column count as a border...
+  merge_gap: 0.015            # ... when their points are this close, metres
+  fragment_base_height: 0.04  # a floating part beside an object, lowest point above this: dropped
+
+workspace:
+  # Where objects may be; points elsewhere are never segmented.
+  min_height: 0.012           # above the support plane, metres (below: the plane's noise)
+  max_height: 0.5             # above the support plane, metres
+  min_range: 0.2              # distance from the camera, metres
+  max_range: 2.0              # metres
+  require_footprint: true     # only points over the support's inlier hull...
+  footprint_margin: 0.03      # ... grown by this margin, metres
+
+outliers:
+  enabled: true
+  voxel_size: 0.01            # neighbourhood cell, metres
+  min_neighbors: 6            # points in the 27 cells around a point below this: a stray
+  keep_fraction: 0.2          # detached clumps smaller than this share of the largest go
+  max_voxels: 16384           # voxel hash capacity per object
+
+pose:
+  centre: footprint           # footprint (min-area rectangle centre at half height) | paper (mean)
+  hull_bins: 128              # slabs of the hull's extreme-point prefilter
+  min_points: 10              # fewer visible points: no pose
+
+mirror:
+  method: point               # point (m = 2c - p, the paper) | half_turn (about the vertical) | none
+
 gripper:
   # A two-finger parallel-jaw gripper; defaults: a Robotiq 2F-85 class gripper. Gripper
   # frame: z = approach, x = closing (finger 0 to finger 1); the palm sits behind the
@@ -69,55 +129,3 @@ grasp:
     clearance: 1.0              # clearance to neighbours
     vertical: 1.0               # approach near -up
   max_grasps: 5                 # grasps reported per object, best first (at most 8)
-
-hal:
-  # The arm and gripper hardware: CANopen CiA 402 drives on a CAN transport. Defaults
-  # describe a UR5e-class 6-axis arm with a Robotiq 2F-85-class gripper. config/sim.yaml
-  # runs the same against the drive simulator.
-  transport: udp             # socketcan (a real bus) | udp (loopback, to the simulator) | inproc
-  interface: can0            # SocketCAN interface (transport: socketcan); also the log's name
-  udp_port: 0                # local UDP port of the loopback bus; 0 = ephemeral
-  udp_peer_port: 0           # the other end's UDP port; 0 = learn it from the first frame
-  master_node_id: 127        # node id of sqgrasp's own heartbeat (0x700 + id)
-  sync_period_us: 4000       # SYNC period: one CSP target per joint per period, microseconds
-  heartbeat_producer_ms: 100 # sqgrasp's heartbeat period, and each node's (0x1017)
-  heartbeat_consumer_ms: 400 # silence that counts as a lost node, both ways (0x1016)
-  sdo_timeout_ms: 200        # per SDO request/response exchange
-  boot_timeout_ms: 3000      # boot-up after NMT reset communication, operational after start
-  state_timeout_ms: 1500     # CiA 402 transitions: enable, disable, quick stop, fault reset
-  following_tolerance: 0.05  # radians between reference and actual before a drive faults (0x6065)
-  frame_log: ""              # candump log file of every frame ("(time) iface ID#DATA"); "" = off
-  start_simulator: false     # sqgrasp starts sqgrasp-drive-sim itself (transport udp or inproc)
-  simulator_path: ""         # the simulator program; "" = next to the sqgrasp binary
-  pdo:
-    command_rpdo: 1          # RPDO (1-4): controlword, target position (gripper: + max torque)
-    feedback_tpdo: 1         # TPDO (1-4): statusword, position actual
-    velocity_torque_tpdo: 2  # TPDO (1-4): velocity actual, torque actual; 0 = not mapped
-    transmission_type: 1     # 1-240: PDOs act and transmit on every n-th SYNC
-  joints:
-    count: 6
-    node_ids: [1, 2, 3, 4, 5, 6]
-    # Encoder counts per radian at the joint: 2^20 per revolution.
-    counts_per_rad: [166886.05, 166886.05, 166886.05, 166886.05, 166886.05, 166886.05]
-    # Software position limits, radians (also written to each drive's 0x607D).
-    position_min: [-6.283185, -6.283185, -3.141593, -6.283185, -6.283185, -6.283185]
-    position_max: [6.283185, 6.283185, 3.141593, 6.283185, 6.283185, 6.283185]
-    max_velocity: [3.14, 3.14, 3.14, 3.14, 3.14, 3.14]           # radians per second
-    max_acceleration: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]       # radians per second squared
-  gripper:
-    node_id: 7               # 0 = no gripper
-    counts_per_m: 1000000    # position counts per metre of opening
-    max_opening: 0.085       # metres, fully open
-    rated_force: 235.0       # newtons at 1000 per mille of max torque (0x6072)
-    min_force: 20.0          # newtons, the smallest grip force accepted
-    max_force: 235.0         # newtons, the largest grip force accepted
-    speed: 0.15              # metres per second (profile velocity)
-    acceleration: 1.0        # metres per second squared
-  selftest:
-    # `sqgrasp hal selftest`: each joint moves out by joint_step and back in CSP.
-    joint_step: 0.05         # radians
-    move_time: 0.6           # seconds for each half of the move
-    gripper_open: 0.085      # metres
-    gripper_close: 0.010     # metres
-    gripper_force: 40.0      # newtons
-    position_tolerance: 0.002  # radians allowed between target and actual at the end

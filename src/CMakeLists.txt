@@ -8,13 +8,25 @@ add_library(sqgrasp_core STATIC
   cloud.cpp
   superquadric.cpp
 )
-target_include_directories(sqgrasp_core PUBLIC ${PROJECT_SOURCE_DIR}/include
-  # config.hpp holds the HAL's HalConfig: header-only plain data, standard library only.
-  ${PROJECT_SOURCE_DIR}/hal/include)
+target_include_directories(sqgrasp_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(sqgrasp_core PUBLIC Eigen3::Eigen)
 
 # (areas added by their issues below: sqgrasp_scene, sqgrasp_perception, sqgrasp_fit,
 #  sqgrasp_grasp)
+
+# Perception front end: support plane, normals, segmentation, outliers, pose, mirroring,
+# and the per-frame pipeline that runs them.
+add_library(sqgrasp_perception STATIC
+  plane.cpp
+  normals.cpp
+  segment.cpp
+  outliers.cpp
+  pose.cpp
+  mirror.cpp
+  pipeline.cpp
+)
+target_include_directories(sqgrasp_perception PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(sqgrasp_perception PUBLIC sqgrasp_core)
 
 # Grasp synthesis: Table I contacts, the gripper model, collision checks and ranking.
 add_library(sqgrasp_grasp STATIC

@@ -3,8 +3,9 @@ add_executable(sqgrasp
   sqgrasp/main.cpp
   sqgrasp/cli.cpp
   sqgrasp/cmd_info.cpp
+  sqgrasp/cmd_detect.cpp
 )
-target_link_libraries(sqgrasp PRIVATE sqgrasp_io sqgrasp_core)
+target_link_libraries(sqgrasp PRIVATE sqgrasp_perception sqgrasp_io sqgrasp_core)
 
 # The ground-truth grasp evaluator (true shapes of the synthetic scenes), used by
 # bench_grasp and its test.

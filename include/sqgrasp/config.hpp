@@ -10,8 +10,14 @@
 #include "sqgrasp/cloud.hpp"
 #include "sqgrasp/geometry.hpp"
 #include "sqgrasp/grasp.hpp"  // sections gripper, grasp
-// The hardware section (hal): plain data only, no CAN.
-#include "sqgrasp/hal/hal_config.hpp"
+// Perception stages' options (sections plane, normals, segment, workspace, outliers,
+// pose, mirror).
+#include "sqgrasp/mirror.hpp"
+#include "sqgrasp/normals.hpp"
+#include "sqgrasp/outliers.hpp"
+#include "sqgrasp/plane.hpp"
+#include "sqgrasp/pose.hpp"
+#include "sqgrasp/segment.hpp"
 
 namespace sqgrasp {
 
@@ -35,11 +41,17 @@ struct Capacities {
 struct Config {
   CameraConfig camera;
   Capacities capacities;
+  // Perception.
+  PlaneOptions plane;
+  NormalsOptions normals;
+  SegmentOptions segment;
+  WorkspaceOptions workspace;
+  OutlierOptions outliers;
+  PoseOptions pose;
+  MirrorOptions mirror;
   // Grasp synthesis.
   GripperOptions gripper;
   GraspOptions grasp;
-  // The arm and gripper hardware (CAN transport, CANopen nodes, limits).
-  hal::HalConfig hal;
 };
 
 }  // namespace sqgrasp

@@ -1,8 +1,6 @@
 // The configuration schema: one reader per section, mirroring config/sqgrasp.yaml.
-#include <cmath>
 #include <fstream>
 #include <sstream>
-#include <vector>
 
 #include <yaml-cpp/yaml.h>
 
@@ -103,119 +101,82 @@ void ReadGrasp(ConfigSection s, GraspOptions& o) {
   s.Finish();
 }
 
-// The hardware section: transport, CANopen nodes and timing, joint and gripper limits.
-void ReadHalIds(ConfigSection& s, const char* key, std::array<int, hal::kMaxJoints>& ids,
-                int count) {
-  double v[hal::kMaxJoints];
-  for (int i = 0; i < count; ++i) v[i] = ids[i];
-  s.ReadVector(key, v, count, 1.0, 127.0);
-  for (int i = 0; i < count; ++i) {
-    if (v[i] != static_cast<int>(v[i])) s.Fail(key, "node ids must be whole numbers");
-    ids[i] = static_cast<int>(v[i]);
-  }
+// ---- perception sections (plane, normals, segment, workspace, outliers, pose, mirror) ----
+
+void ReadPlane(ConfigSection s, PlaneOptions& o) {
+  s.Read("distance_threshold", o.distance_threshold, 0.001, 0.2);
+  s.Read("max_hypotheses", o.max_hypotheses, 1, 100000);
+  s.Read("sample_size", o.sample_size, 10, 1 << 20);
+  s.Read("max_planes", o.max_planes, 1, 32);
+  s.Read("min_inliers", o.min_inliers, 3, 1 << 24);
+  s.Read("max_tilt_deg", o.max_tilt_deg, 0.1, 90.0);
+  double prior[3] = {o.prior_normal_C.x(), o.prior_normal_C.y(), o.prior_normal_C.z()};
+  s.ReadVector("prior_normal", prior, 3, -1.0, 1.0);
+  o.prior_normal_C = Eigen::Vector3d(prior[0], prior[1], prior[2]);
+  if (o.prior_normal_C.norm() < 1e-3) s.Fail("prior_normal", "must not be the zero vector");
+  s.Read("above_band", o.above_band, 0.0, 5.0);
+  int seed = static_cast<int>(o.seed);
+  s.Read("seed", seed, 0, 2147483647);
+  o.seed = static_cast<std::uint64_t>(seed);
+  s.Finish();
 }
 
-void ReadHal(ConfigSection s, hal::HalConfig& c) {
-  s.ReadChoice("transport", c.transport, {"socketcan", "udp", "inproc"});
-  s.Read("interface", c.interface);
-  if (c.interface.empty() || c.interface.size() > 15) {
-    s.Fail("interface", "must be a network interface name of 1 to 15 characters");
+void ReadNormals(ConfigSection s, NormalsOptions& o) {
+  s.Read("smoothing_radius", o.smoothing_radius, 0, 32);
+  s.Read("tangent_offset", o.tangent_offset, 1, 32);
+  s.Read("max_depth_step", o.max_depth_step, 0.001, 0.5);
+  s.Finish();
+}
+
+void ReadSegment(ConfigSection s, SegmentOptions& o) {
+  s.Read("max_depth_step", o.max_depth_step, 0.001, 0.5);
+  s.Read("max_normal_angle_deg", o.max_normal_angle_deg, 1.0, 180.0);
+  s.Read("concavity_tolerance_deg", o.concavity_tolerance_deg, 0.0, 180.0);
+  s.Read("convexity_offset_px", o.convexity_offset_px, 1, 32);
+  s.Read("min_region_pixels", o.min_region_pixels, 1, 1 << 24);
+  s.Read("max_region_pixels", o.max_region_pixels, 1, 1 << 24);
+  if (o.max_region_pixels < o.min_region_pixels) {
+    s.Fail("max_region_pixels", "must be >= min_region_pixels");
   }
-  s.Read("udp_port", c.udp_port, 0, 65535);
-  s.Read("udp_peer_port", c.udp_peer_port, 0, 65535);
-  s.Read("master_node_id", c.master_node_id, 1, 127);
-  s.Read("sync_period_us", c.sync_period_us, 500, 100000);
-  s.Read("heartbeat_producer_ms", c.heartbeat_producer_ms, 10, 10000);
-  s.Read("heartbeat_consumer_ms", c.heartbeat_consumer_ms, 20, 30000);
-  if (c.heartbeat_consumer_ms <= c.heartbeat_producer_ms) {
-    s.Fail("heartbeat_consumer_ms", "must be longer than heartbeat_producer_ms (" +
-                                        std::to_string(c.heartbeat_producer_ms) + ")");
-  }
-  s.Read("sdo_timeout_ms", c.sdo_timeout_ms, 5, 10000);
-  s.Read("boot_timeout_ms", c.boot_timeout_ms, 100, 60000);
-  s.Read("state_timeout_ms", c.state_timeout_ms, 50, 60000);
-  s.Read("following_tolerance", c.following_tolerance, 1e-4, 1.0);
-  s.Read("frame_log", c.frame_log);
-  s.Read("start_simulator", c.start_simulator);
-  s.Read("simulator_path", c.simulator_path);
-  {
-    ConfigSection p = s.Child("pdo");
-    p.Read("command_rpdo", c.pdo.command_rpdo, 1, 4);
-    p.Read("feedback_tpdo", c.pdo.feedback_tpdo, 1, 4);
-    p.Read("velocity_torque_tpdo", c.pdo.velocity_torque_tpdo, 0, 4);
-    p.Read("transmission_type", c.pdo.transmission_type, 1, 240);
-    if (c.pdo.velocity_torque_tpdo == c.pdo.feedback_tpdo) {
-      p.Fail("velocity_torque_tpdo", "must differ from feedback_tpdo");
-    }
-    p.Finish();
-  }
-  {
-    ConfigSection j = s.Child("joints");
-    hal::HalJointLimits& l = c.joints;
-    j.Read("count", l.count, 1, hal::kMaxJoints);
-    ReadHalIds(j, "node_ids", l.node_ids, l.count);
-    j.ReadVector("counts_per_rad", l.counts_per_rad.data(), l.count, 1.0, 1e8);
-    j.ReadVector("position_min", l.position_min.data(), l.count, -100.0, 100.0);
-    j.ReadVector("position_max", l.position_max.data(), l.count, -100.0, 100.0);
-    j.ReadVector("max_velocity", l.max_velocity.data(), l.count, 1e-3, 100.0);
-    j.ReadVector("max_acceleration", l.max_acceleration.data(), l.count, 1e-3, 1000.0);
-    for (int i = 0; i < l.count; ++i) {
-      if (l.position_min[i] >= l.position_max[i]) {
-        j.Fail("position_max", "joint " + std::to_string(i + 1) + ": must exceed position_min");
-      }
-      if (std::abs(l.position_min[i] * l.counts_per_rad[i]) > 2e9 ||
-          std::abs(l.position_max[i] * l.counts_per_rad[i]) > 2e9) {
-        j.Fail("counts_per_rad", "joint " + std::to_string(i + 1) +
-                                     ": limits in counts do not fit a 32-bit position");
-      }
-    }
-    j.Finish();
-  }
-  {
-    ConfigSection g = s.Child("gripper");
-    hal::HalGripperLimits& l = c.gripper;
-    g.Read("node_id", l.node_id, 0, 127);
-    g.Read("counts_per_m", l.counts_per_m, 1.0, 1e9);
-    g.Read("max_opening", l.max_opening, 0.001, 0.5);
-    g.Read("rated_force", l.rated_force, 1.0, 10000.0);
-    g.Read("min_force", l.min_force, 0.0, 10000.0);
-    g.Read("max_force", l.max_force, 0.1, 10000.0);
-    g.Read("speed", l.speed, 1e-4, 2.0);
-    g.Read("acceleration", l.acceleration, 1e-3, 100.0);
-    if (l.min_force > l.max_force) g.Fail("max_force", "must be at least min_force");
-    if (l.max_force > l.rated_force) g.Fail("max_force", "must not exceed rated_force");
-    g.Finish();
-  }
-  {
-    ConfigSection t = s.Child("selftest");
-    hal::HalSelftest& l = c.selftest;
-    t.Read("joint_step", l.joint_step, 0.0, 0.5);
-    t.Read("move_time", l.move_time, 0.05, 30.0);
-    t.Read("gripper_open", l.gripper_open, 0.0, 0.5);
-    t.Read("gripper_close", l.gripper_close, 0.0, 0.5);
-    t.Read("gripper_force", l.gripper_force, 0.0, 10000.0);
-    t.Read("position_tolerance", l.position_tolerance, 1e-6, 0.5);
-    if (l.gripper_open > c.gripper.max_opening || l.gripper_close > c.gripper.max_opening) {
-      t.Fail("gripper_open", "openings must be within gripper.max_opening");
-    }
-    if (l.gripper_force < c.gripper.min_force || l.gripper_force > c.gripper.max_force) {
-      t.Fail("gripper_force", "must be within [gripper.min_force, gripper.max_force]");
-    }
-    t.Finish();
-  }
-  // Every node id once, none equal to sqgrasp's own.
-  std::vector<int> ids(c.joints.node_ids.begin(), c.joints.node_ids.begin() + c.joints.count);
-  if (c.gripper.node_id != 0) ids.push_back(c.gripper.node_id);
-  for (std::size_t a = 0; a < ids.size(); ++a) {
-    if (ids[a] == c.master_node_id) {
-      s.Fail("master_node_id", "equals the node id of a joint or the gripper");
-    }
-    for (std::size_t b = a + 1; b < ids.size(); ++b) {
-      if (ids[a] == ids[b]) {
-        s.Child("joints").Fail("node_ids", "node id " + std::to_string(ids[a]) + " is used twice");
-      }
-    }
-  }
+  s.Finish();
+}
+
+void ReadWorkspace(ConfigSection s, WorkspaceOptions& o) {
+  s.Read("min_height", o.min_height, 0.0, 5.0);
+  s.Read("max_height", o.max_height, 0.001, 10.0);
+  s.Read("min_range", o.min_range, 0.0, 100.0);
+  s.Read("max_range", o.max_range, 0.01, 100.0);
+  s.Read("require_footprint", o.require_footprint);
+  s.Read("footprint_margin", o.footprint_margin, 0.0, 1.0);
+  if (o.max_height <= o.min_height) s.Fail("max_height", "must be > min_height");
+  if (o.max_range <= o.min_range) s.Fail("max_range", "must be > min_range");
+  s.Finish();
+}
+
+void ReadOutliers(ConfigSection s, OutlierOptions& o) {
+  s.Read("enabled", o.enabled);
+  s.Read("voxel_size", o.voxel_size, 0.001, 0.2);
+  s.Read("min_neighbors", o.min_neighbors, 1, 100000);
+  s.Read("keep_fraction", o.keep_fraction, 0.0, 1.0);
+  s.Read("max_voxels", o.max_voxels, 64, 1 << 22);
+  s.Finish();
+}
+
+void ReadPose(ConfigSection s, PoseOptions& o) {
+  std::string centre = ToString(o.centre);
+  s.ReadChoice("centre", centre, {"paper", "footprint"});
+  o.centre = centre == "paper" ? CentreMethod::kPaper : CentreMethod::kFootprint;
+  s.Read("hull_bins", o.hull_bins, 4, 4096);
+  s.Read("min_points", o.min_points, 3, 1 << 20);
+  s.Finish();
+}
+
+void ReadMirror(ConfigSection s, MirrorOptions& o) {
+  std::string method = ToString(o.method);
+  s.ReadChoice("method", method, {"point", "half_turn", "none"});
+  o.method = method == "point"       ? MirrorMethod::kPointReflection
+             : method == "half_turn" ? MirrorMethod::kHalfTurn
+                                     : MirrorMethod::kNone;
   s.Finish();
 }
 
@@ -224,9 +185,15 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ConfigSection s(root, name, "");
   ReadCamera(s.Child("camera"), config.camera);
   ReadCapacities(s.Child("capacities"), config.capacities);
+  ReadPlane(s.Child("plane"), config.plane);
+  ReadNormals(s.Child("normals"), config.normals);
+  ReadSegment(s.Child("segment"), config.segment);
+  ReadWorkspace(s.Child("workspace"), config.workspace);
+  ReadOutliers(s.Child("outliers"), config.outliers);
+  ReadPose(s.Child("pose"), config.pose);
+  ReadMirror(s.Child("mirror"), config.mirror);
   ReadGripper(s.Child("gripper"), config.gripper);
   ReadGrasp(s.Child("grasp"), config.grasp);
-  ReadHal(s.Child("hal"), config.hal);
   s.Finish();
 
   const Intrinsics& k = config.camera.intrinsics;

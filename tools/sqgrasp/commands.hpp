@@ -15,5 +15,6 @@ struct Command {
 // main.cpp's kCommands and in tools/CMakeLists.txt.
 
 int RunInfo(Args& args);  // cmd_info.cpp: describe a PCD file
+int RunDetect(Args& args);  // cmd_detect.cpp: plane, objects, poses of one frame
 
 }  // namespace sqgrasp::cli

@@ -20,6 +20,7 @@ constexpr Command kCommands[] = {
        return kExitOk;
      }},
     {"info", "describe a PCD file (size, encoding, fields, finite points, bounding box)", RunInfo},
+    {"detect", "find the support plane and the objects on it, with poses (JSON)", RunDetect},
 };
 
 void PrintUsage(std::FILE* out) {

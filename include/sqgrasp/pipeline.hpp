@@ -1,0 +1,114 @@
+// The per-frame perception loop: support plane -> candidates + normals -> segmentation ->
+// per object: outliers -> pose -> mirroring (the paper's Algorithm 1, "CompleteCloud"),
+// then the later stages' additions (superquadric fit, grasps).
+//
+// A Pipeline is built once from a Config: it owns one workspace per stage, sized from
+// config.capacities, and ProcessFrame() never allocates. Results land in a FrameResult
+// made once by MakeResult() and reused every frame. Each stage's status is recorded in the
+// result, not thrown; ProcessFrame returns kOk when objects were found, kNotFound (with the
+// reason, e.g. "no support plane: ...") for a valid frame without objects, and another code
+// only for a broken contract (frame larger than the capacities).
+//
+// Frames: every stage works in the camera frame C. The output frame F is the world W when
+// extrinsics X_WC are configured, else C; X_FO and plane_F are given in it.
+//
+// Unorganized input (height 1): plane, pose and mirroring run; there is no grid to grow
+// regions over, so all points over the support plane inside the workspace are taken as
+// one object (the case of a pre-segmented object cloud), which FrameResult::segment's
+// status says.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "sqgrasp/cloud.hpp"
+#include "sqgrasp/config.hpp"
+#include "sqgrasp/mirror.hpp"
+#include "sqgrasp/normals.hpp"
+#include "sqgrasp/outliers.hpp"
+#include "sqgrasp/plane.hpp"
+#include "sqgrasp/pose.hpp"
+#include "sqgrasp/segment.hpp"
+#include "sqgrasp/status.hpp"
+
+namespace sqgrasp {
+
+// Wall-clock time per stage of the last frame, ms (std::chrono::steady_clock). Per-object
+// stages are summed over the objects. Data for benchmarks and logs, never asserted on.
+struct StageTiming {
+  double plane_ms{0.0};
+  double normals_ms{0.0};  // candidate mask + normals
+  double segment_ms{0.0};
+  double outliers_ms{0.0};
+  double pose_ms{0.0};
+  double mirror_ms{0.0};
+  // Later stages add their fields here (fit_ms, grasp_ms).
+  double total_ms{0.0};
+};
+
+struct DetectedObject {
+  int id{0};
+  // Segmentation: the object's pixel indices (views into the pipeline, valid until the
+  // next frame) and inclusive bounds u0, v0, u1, v1 (organized input only).
+  const std::int32_t* pixels{nullptr};
+  int pixel_count{0};
+  bool has_bbox{false};
+  std::array<int, 4> bbox_px{};
+  OutlierResult outliers;
+  PoseResult pose;  // X_CO, extent, both centres
+  RigidTransform X_FO{RigidTransform::Identity()};  // pose in the output frame
+  MirrorResult mirror;
+  // The completed cloud, camera frame: points[0, visible) seen, [visible, total) mirrored.
+  ObjectCloud cloud;
+  Status status;  // the first per-object stage that failed, with its reason
+  // ---- later stages: the superquadric fit adds its result here; the grasp stage its
+  // candidates. ----
+};
+
+struct FrameResult {
+  FrameResult() = default;
+  // Allocates every buffer once: max_objects objects of max_points_per_object points.
+  explicit FrameResult(const Capacities& capacities);
+
+  Status status;  // overall: kOk, or why there are no objects
+  int width{0};
+  int height{0};
+  bool organized{false};
+  bool output_in_world{false};  // F = W (extrinsics configured) or F = C
+  RigidTransform X_FC{RigidTransform::Identity()};
+  PlaneResult plane;  // camera frame
+  Plane plane_F;      // the support plane in the output frame (valid when plane.found)
+  SegmentResult segment;
+  std::vector<DetectedObject> objects;  // capacity max_objects; [0, object_count) valid
+  int object_count{0};
+  StageTiming timing;
+};
+
+class Pipeline {
+ public:
+  // Validates every stage's options (throws std::invalid_argument with the reason: this is
+  // start-up, not the per-frame path) and sizes all workspaces.
+  explicit Pipeline(const Config& config);
+
+  // A result sized for this pipeline; make it once and reuse it.
+  FrameResult MakeResult() const { return FrameResult(config_.capacities); }
+
+  // Runs every stage on `cloud` (camera frame). No allocation.
+  Status ProcessFrame(const OrganizedCloud& cloud, FrameResult* result);
+
+  const Config& config() const { return config_; }
+
+ private:
+  Config config_;
+  PlaneWorkspace plane_ws_;
+  CandidateMask candidates_;
+  NormalsWorkspace normals_ws_;
+  SegmentWorkspace segment_ws_;
+  OutlierWorkspace outlier_ws_;
+  PoseWorkspace pose_ws_;
+  std::vector<std::int32_t> unorganized_indices_;  // the one-object fallback's pixel list
+  // Later stages add their workspaces here (fit, grasp).
+};
+
+}  // namespace sqgrasp

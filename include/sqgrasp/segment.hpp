@@ -1,0 +1,170 @@
+// Object segmentation by region growing over the organized grid (the paper uses VCCS
+// supervoxels + LCCP convexity, section "Segmentation"; this is the grid equivalent).
+//
+// Two steps, both allocation-free after construction:
+//  1. MarkCandidates: the pixels that may belong to objects -- finite, within the
+//     workspace's range from the camera, between min_height and max_height above the
+//     support plane, and over the support's footprint (inside its inlier hull, plus a
+//     margin), so walls and clutter beside the table are not objects.
+//  2. RunSegment: flood fill over 4-neighbours of candidates. Two neighbours p, q join
+//     unless (a) their depths differ by more than max_depth_step * z, or (b) the surface
+//     between them is concave, as
+//     LCCP decides it: with n_a, n_b and x_a, x_b taken convexity_offset_px beyond p and q
+//     along the edge (so the smoothed normals of both faces are compared, not the blur at
+//     the crease), the connection is convex when (n_a - n_b).(x_a - x_b) > 0 and then
+//     always passes (an object's own edges, even the fold of a mug's rim); otherwise it is
+//     cut when angle(n_a, n_b) > concavity_tolerance (touching objects meet in such a
+//     valley) or when the normals of p and q themselves differ by more than
+//     max_normal_angle (noise at silhouettes). Regions smaller than min_region_pixels are merged into the
+//     large region they share the longest depth-continuous border with (LCCP's small
+//     segment merge), or dropped; larger than
+//     max_region_pixels are dropped; at most max_objects are kept (the largest).
+//     Regions of at most merge_part_fraction of a neighbour's size that share at least
+//     merge_min_border_px of depth-continuous border with it join it too (parts: the
+//     inside of a mug seen through its opening, a handle cut off by concave junctions).
+//
+// Output: a label image (object index, -1 = none) and, per object, its pixel indices in
+// raster order and inclusive pixel bounds, ordered by decreasing size.
+//
+// Unorganized input (height 1): there is no grid to grow over; RunSegment answers with
+// kInvalidArgument and the reason "segmentation needs an organized cloud". The pipeline
+// then reports it and still runs plane, pose and mirroring when it is given one object.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "sqgrasp/cloud.hpp"
+#include "sqgrasp/normals.hpp"
+#include "sqgrasp/plane.hpp"
+#include "sqgrasp/status.hpp"
+
+namespace sqgrasp {
+
+// Where objects may be: config section "workspace".
+struct WorkspaceOptions {
+  double min_height{0.012};  // above the support plane, m (below: the plane's own noise)
+  double max_height{0.5};    // above the support plane, m
+  double min_range{0.2};     // distance from the camera centre, m
+  double max_range{2.0};     // m
+  bool require_footprint{true};  // only points over the support's inlier hull
+  double footprint_margin{0.03};  // m added around that hull
+
+  Status Validate() const;
+};
+
+struct SegmentOptions {
+  double max_depth_step{0.015};          // |z_p - z_q| <= this * z between neighbours
+  double max_normal_angle_deg{45.0};     // between neighbours' normals
+  double concavity_tolerance_deg{15.0};  // concave connections steeper than this cut
+  int convexity_offset_px{4};            // how far beyond the edge normals are compared
+  int min_region_pixels{200};            // smaller regions merge into a neighbour or drop
+  double merge_part_fraction{0.1};       // a region this small relative to a neighbour...
+  int merge_min_border_px{4};            // ...sharing this much border joins it as a part
+  int merge_passes{3};                   // rounds of merging (chains of parts)
+  int merge_gap_px{3};     // pixels a row/column apart count as a shared border when...
+  double merge_gap{0.015};  // ...their points are this close, m
+  // A part (see merge_part_fraction) near a larger object that it does not fit inside is
+  // dropped as a fragment when its lowest point is higher than this above the plane, m.
+  double fragment_base_height{0.04};
+  int max_region_pixels{150000};         // larger regions are dropped (walls, clutter)
+
+  Status Validate() const;
+};
+
+// The candidate mask of step 1, sized once.
+class CandidateMask {
+ public:
+  CandidateMask() = default;
+  explicit CandidateMask(int max_pixels) : mask_(static_cast<std::size_t>(max_pixels), 0) {}
+  const std::uint8_t* data() const { return mask_.data(); }
+  int count() const { return count_; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+
+ private:
+  friend Status MarkCandidates(const WorkspaceOptions&, const OrganizedCloud&, const PlaneResult&,
+                               CandidateMask*);
+  std::vector<std::uint8_t> mask_;
+  int count_{0};
+  int width_{0};
+  int height_{0};
+};
+
+// Fills `mask` for `cloud` over the found support plane `plane`.
+Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& cloud,
+                      const PlaneResult& plane, CandidateMask* mask);
+
+struct ObjectSpan {
+  int offset{0};  // into SegmentResult::pixel_indices
+  int count{0};
+  std::array<int, 4> bbox_px{};  // u0, v0, u1, v1, inclusive
+};
+
+struct SegmentInput {
+  const OrganizedCloud* cloud{nullptr};
+  const CandidateMask* candidates{nullptr};
+  const NormalsResult* normals{nullptr};
+  const Plane* plane{nullptr};  // the support plane; enables the contained-part merge
+};
+
+struct SegmentResult {
+  Status status;
+  // Views into the workspace, valid until its next Run.
+  const std::int32_t* labels{nullptr};         // width*height, object index or -1
+  const std::int32_t* pixel_indices{nullptr};  // every object's pixels, object after object
+  const ObjectSpan* objects{nullptr};
+  int object_count{0};
+  int candidate_pixels{0};
+  int regions{0};            // regions grown before merging and filtering
+  int merged_small{0};       // small regions merged into a neighbour
+  int dropped_small{0};      // small regions with no neighbour to join
+  int dropped_large{0};      // regions over max_region_pixels
+  int dropped_over_cap{0};   // regions beyond max_objects
+  int dropped_fragments{0};  // small floating pieces beside an object
+  bool merge_overflow{false};  // more touching pairs than the adjacency table holds
+};
+
+class SegmentWorkspace {
+ public:
+  SegmentWorkspace() = default;
+  SegmentWorkspace(int max_width, int max_height, int max_objects);
+
+ private:
+  friend Status RunSegment(const SegmentOptions&, const SegmentInput&, SegmentWorkspace&,
+                           SegmentResult*);
+  int max_pixels_{0};
+  int max_objects_{0};
+  std::vector<std::int32_t> labels_;   // during growing: region id; at the end: object index
+  std::vector<std::int32_t> queue_;
+  std::vector<std::int32_t> region_size_;
+  std::vector<std::int32_t> region_offset_;
+  void MergeContainedParts(const SegmentOptions& options, const SegmentInput& input, int regions,
+                           SegmentResult* result);
+  static constexpr int kMaxParts = 128;       // regions the contained-part merge considers
+  static constexpr int kPartHullBins = 64;
+  static constexpr int kPartSamples = 4096;
+  std::array<int, kMaxParts> part_root_{};
+  std::array<int, kMaxParts> part_count_{};
+  std::array<int, kMaxParts> part_offset_{};
+  std::array<std::array<int, 4>, kMaxParts> part_box_{};
+  std::vector<std::int32_t> region_pixels_;  // pixels grouped by part
+  std::vector<Eigen::Vector2d> part_projected_;
+  std::vector<Eigen::Vector2d> part_extremes_;
+  std::vector<Eigen::Vector2d> part_hull_;
+  std::vector<std::int32_t> original_size_;  // region sizes right after the flood fill
+  std::vector<std::int32_t> best_target_;    // per merge pass: where a region goes
+  std::vector<std::int32_t> best_border_;
+  std::vector<std::uint64_t> pair_keys_;     // region adjacency hash (pairs of regions)
+  std::vector<std::int32_t> pair_counts_;    // border length of each pair, pixels
+  std::vector<std::int32_t> remap_;          // region -> final region (merges)
+  std::vector<std::int32_t> order_;          // kept regions by decreasing size
+  std::vector<std::int32_t> pixel_indices_;
+  std::vector<ObjectSpan> objects_;
+};
+
+Status RunSegment(const SegmentOptions& options, const SegmentInput& input,
+                  SegmentWorkspace& workspace, SegmentResult* result);
+
+}  // namespace sqgrasp

@@ -1,0 +1,182 @@
+// The per-frame perception loop over preallocated workspaces.
+#include "sqgrasp/pipeline.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+#include <string>
+
+namespace sqgrasp {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+void Check(const Status& s) {
+  if (!s.ok()) throw std::invalid_argument(s.reason());
+}
+
+}  // namespace
+
+FrameResult::FrameResult(const Capacities& capacities) {
+  objects.resize(static_cast<std::size_t>(capacities.max_objects));
+  for (DetectedObject& o : objects) o.cloud = ObjectCloud(capacities.max_points_per_object);
+}
+
+Pipeline::Pipeline(const Config& config)
+    : config_(config),
+      plane_ws_(config.plane),
+      candidates_(config.capacities.frame_width * config.capacities.frame_height),
+      normals_ws_(config.normals, config.capacities.frame_width, config.capacities.frame_height),
+      segment_ws_(config.capacities.frame_width, config.capacities.frame_height,
+                  config.capacities.max_objects),
+      outlier_ws_(config.outliers, config.capacities.max_points_per_object),
+      pose_ws_(config.pose, config.capacities.max_points_per_object),
+      unorganized_indices_(static_cast<std::size_t>(config.capacities.frame_width) *
+                           config.capacities.frame_height) {
+  Check(config.plane.Validate());
+  Check(config.normals.Validate());
+  Check(config.segment.Validate());
+  Check(config.workspace.Validate());
+  Check(config.outliers.Validate());
+  Check(config.pose.Validate());
+  if (config.capacities.max_objects < 1 || config.capacities.max_points_per_object < 16) {
+    throw std::invalid_argument("capacities: need max_objects >= 1, max_points_per_object >= 16");
+  }
+}
+
+Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) {
+  const Clock::time_point frame_start = Clock::now();
+  const Capacities& cap = config_.capacities;
+  result->timing = StageTiming{};
+  result->object_count = 0;
+  result->width = cloud.width();
+  result->height = cloud.height();
+  result->organized = cloud.organized();
+  result->output_in_world = config_.camera.has_extrinsics;
+  result->X_FC = config_.camera.has_extrinsics ? config_.camera.X_WC : RigidTransform::Identity();
+  result->segment = SegmentResult{};
+  auto finish = [&](Status s) {
+    result->status = s;
+    result->timing.total_ms = MsSince(frame_start);
+    return s;
+  };
+  if (static_cast<int>(result->objects.size()) < cap.max_objects) {
+    return finish(Status::Error(StatusCode::kInvalidArgument,
+                                "frame result not made by this pipeline's MakeResult()"));
+  }
+  const std::size_t pixels = cloud.size();
+  const bool fits = cloud.organized()
+                        ? cloud.width() <= cap.frame_width && cloud.height() <= cap.frame_height
+                        : pixels <= static_cast<std::size_t>(cap.frame_width) * cap.frame_height;
+  if (!fits) {
+    return finish(Status::Error(StatusCode::kCapacityExceeded,
+                                "frame %dx%d exceeds the configured %dx%d", cloud.width(),
+                                cloud.height(), cap.frame_width, cap.frame_height));
+  }
+
+  // 1. Support plane.
+  Clock::time_point t = Clock::now();
+  const PlaneInput plane_in{&cloud, config_.camera.has_extrinsics ? &config_.camera.X_WC : nullptr};
+  const Status plane_status = RunPlane(config_.plane, plane_in, plane_ws_, &result->plane);
+  result->timing.plane_ms = MsSince(t);
+  if (!plane_status.ok()) return finish(plane_status);
+  const Plane& plane = result->plane.plane;
+  result->plane_F.n = result->X_FC.linear() * plane.n;
+  result->plane_F.d = plane.d - result->plane_F.n.dot(result->X_FC.translation());
+
+  // 2. Candidates over the plane, and normals over them.
+  t = Clock::now();
+  Status s = MarkCandidates(config_.workspace, cloud, result->plane, &candidates_);
+  if (!s.ok()) return finish(s);
+  NormalsResult normals;
+  if (cloud.organized()) {
+    s = RunNormals(config_.normals, NormalsInput{&cloud, candidates_.data()}, normals_ws_, &normals);
+    if (!s.ok()) return finish(s);
+  }
+  result->timing.normals_ms = MsSince(t);
+
+  // 3. Segmentation (organized), or all candidates as one object (unorganized).
+  t = Clock::now();
+  int object_count = 0;
+  if (cloud.organized()) {
+    s = RunSegment(config_.segment, SegmentInput{&cloud, &candidates_, &normals, &plane}, segment_ws_,
+                   &result->segment);
+    if (!s.ok()) return finish(s);
+    object_count = result->segment.object_count;
+    for (int k = 0; k < object_count; ++k) {
+      const ObjectSpan& span = result->segment.objects[k];
+      DetectedObject& o = result->objects[k];
+      o.pixels = result->segment.pixel_indices + span.offset;
+      o.pixel_count = span.count;
+      o.has_bbox = true;
+      o.bbox_px = span.bbox_px;
+    }
+  } else {
+    int n = 0;
+    const std::uint8_t* mask = candidates_.data();
+    for (std::size_t i = 0; i < pixels; ++i) {
+      if (mask[i]) unorganized_indices_[n++] = static_cast<std::int32_t>(i);
+    }
+    result->segment.status = Status::Error(
+        StatusCode::kInvalidArgument,
+        "unorganized input: no grid to segment, the %d points over the plane are one object", n);
+    result->segment.candidate_pixels = n;
+    if (n >= config_.segment.min_region_pixels) {
+      object_count = 1;
+      DetectedObject& o = result->objects[0];
+      o.pixels = unorganized_indices_.data();
+      o.pixel_count = n;
+      o.has_bbox = false;
+      o.bbox_px = {};
+    }
+  }
+  result->timing.segment_ms = MsSince(t);
+
+  // 4. Per object: outliers -> pose -> mirror.
+  for (int k = 0; k < object_count; ++k) {
+    DetectedObject& o = result->objects[k];
+    o.id = k;
+    o.status = Status::Ok();
+    o.pose = PoseResult{};
+    o.mirror = MirrorResult{};
+    t = Clock::now();
+    const OutlierInput out_in{&cloud, o.pixels, o.pixel_count, 0};
+    const Status os = RunOutliers(config_.outliers, out_in, outlier_ws_, &o.cloud, &o.outliers);
+    // An outlier budget overflow keeps the points unfiltered: worth reporting, not fatal.
+    if (!os.ok()) o.status = os;
+    result->timing.outliers_ms += MsSince(t);
+
+    t = Clock::now();
+    const PoseInput pose_in{o.cloud.points.data(), o.cloud.visible, plane};
+    const Status ps = RunPose(config_.pose, pose_in, pose_ws_, &o.pose);
+    result->timing.pose_ms += MsSince(t);
+    if (!ps.ok()) {
+      o.status = ps;
+      continue;
+    }
+    o.X_FO = result->X_FC * o.pose.X_CO;
+
+    t = Clock::now();
+    const Status ms = RunMirror(config_.mirror, MirrorInput{o.pose.X_CO}, &o.cloud, &o.mirror);
+    result->timing.mirror_ms += MsSince(t);
+    if (!ms.ok()) o.status = ms;
+    // ---- later stages: superquadric fit, then grasps, per object, here. ----
+  }
+  result->object_count = object_count;
+
+  if (object_count == 0) {
+    const SegmentResult& sg = result->segment;
+    return finish(Status::Error(StatusCode::kNotFound,
+                                "no objects: %d candidate pixels over the plane, %d regions "
+                                "(%d too small, %d too large; min %d pixels)",
+                                sg.candidate_pixels, sg.regions, sg.dropped_small,
+                                sg.dropped_large, config_.segment.min_region_pixels));
+  }
+  return finish(Status::Ok());
+}
+
+}  // namespace sqgrasp

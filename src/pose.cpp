@@ -1,0 +1,216 @@
+// Object pose: plane projection, convex hull, rotating calipers (paper, "Pose estimation").
+#include "sqgrasp/pose.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace sqgrasp {
+namespace {
+
+double Cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
+}
+
+}  // namespace
+
+Status PoseOptions::Validate() const {
+  if (hull_bins < 4 || hull_bins > 4096) {
+    return Status::Error(StatusCode::kInvalidArgument, "pose.hull_bins must be in [4, 4096], got %d",
+                         hull_bins);
+  }
+  if (min_points < 3) {
+    return Status::Error(StatusCode::kInvalidArgument, "pose.min_points must be >= 3, got %d",
+                         min_points);
+  }
+  return Status::Ok();
+}
+
+int ConvexHull2d(Eigen::Vector2d* points, int n, Eigen::Vector2d* hull) {
+  std::sort(points, points + n, [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  n = static_cast<int>(std::unique(points, points + n) - points);
+  if (n < 3) {
+    for (int i = 0; i < n; ++i) hull[i] = points[i];
+    return n;
+  }
+  int k = 0;
+  for (int i = 0; i < n; ++i) {  // lower hull
+    while (k >= 2 && Cross(hull[k - 2], hull[k - 1], points[i]) <= 0.0) --k;
+    hull[k++] = points[i];
+  }
+  for (int i = n - 2, lower = k + 1; i >= 0; --i) {  // upper hull
+    while (k >= lower && Cross(hull[k - 2], hull[k - 1], points[i]) <= 0.0) --k;
+    hull[k++] = points[i];
+  }
+  return k - 1;  // the last point repeats the first
+}
+
+int ColumnExtremes2d(const Eigen::Vector2d* in, int n, int bins, Eigen::Vector2d* out) {
+  if (n <= 0) return 0;
+  double u_min = in[0].x();
+  double u_max = in[0].x();
+  int i_min = 0;
+  int i_max = 0;
+  for (int i = 1; i < n; ++i) {
+    if (in[i].x() < u_min) {
+      u_min = in[i].x();
+      i_min = i;
+    }
+    if (in[i].x() > u_max) {
+      u_max = in[i].x();
+      i_max = i;
+    }
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int b = 0; b < 2 * bins; ++b) out[b] = Eigen::Vector2d(nan, nan);
+  const double scale = u_max > u_min ? bins / (u_max - u_min) : 0.0;
+  for (int i = 0; i < n; ++i) {
+    const int b = std::min(bins - 1, static_cast<int>((in[i].x() - u_min) * scale));
+    Eigen::Vector2d& lo = out[2 * b];
+    Eigen::Vector2d& hi = out[2 * b + 1];
+    // NaN compares false, so the first point of a bin always enters.
+    if (!(in[i].y() >= lo.y())) lo = in[i];
+    if (!(in[i].y() <= hi.y())) hi = in[i];
+  }
+  int count = 0;
+  for (int b = 0; b < 2 * bins; ++b) {
+    if (!std::isnan(out[b].x())) out[count++] = out[b];
+  }
+  out[count++] = in[i_min];
+  out[count++] = in[i_max];
+  return count;
+}
+
+Rectangle2d MinAreaRectangle(const Eigen::Vector2d* p, int h) {
+  Rectangle2d best;
+  if (h <= 0) return best;
+  if (h == 1) {
+    best.centre = p[0];
+    return best;
+  }
+  if (h == 2) {
+    const Eigen::Vector2d d = p[1] - p[0];
+    best.centre = 0.5 * (p[0] + p[1]);
+    best.length = d.norm();
+    if (best.length > 0.0) best.axis = d / best.length;
+    return best;
+  }
+  double best_area = std::numeric_limits<double>::infinity();
+  int j = 0;  // farthest along the edge direction
+  int k = 0;  // farthest against it
+  int m = 0;  // farthest from the edge (inward normal)
+  constexpr double kEps = 1e-15;
+  for (int i = 0; i < h; ++i) {
+    const Eigen::Vector2d a = p[i];
+    Eigen::Vector2d e = p[(i + 1) % h] - a;
+    const double len = e.norm();
+    if (len <= 0.0) continue;
+    e /= len;
+    const Eigen::Vector2d nrm(-e.y(), e.x());  // inward for a counter-clockwise polygon
+    if (i == 0) {
+      for (int q = 1; q < h; ++q) {
+        if ((p[q] - a).dot(e) > (p[j] - a).dot(e)) j = q;
+        if ((p[q] - a).dot(e) < (p[k] - a).dot(e)) k = q;
+        if ((p[q] - a).dot(nrm) > (p[m] - a).dot(nrm)) m = q;
+      }
+    } else {
+      // Each caliper only ever moves forward as the edge direction turns, so the whole
+      // sweep is O(h). The step count bound guards against rounding on near-flat hulls.
+      for (int s = 0; s < h && (p[(j + 1) % h] - p[j]).dot(e) > kEps; ++s) j = (j + 1) % h;
+      for (int s = 0; s < h && (p[(k + 1) % h] - p[k]).dot(e) < -kEps; ++s) k = (k + 1) % h;
+      for (int s = 0; s < h && (p[(m + 1) % h] - p[m]).dot(nrm) > kEps; ++s) m = (m + 1) % h;
+    }
+    const double e_max = (p[j] - a).dot(e);
+    const double e_min = (p[k] - a).dot(e);
+    const double n_max = (p[m] - a).dot(nrm);
+    const double along = e_max - e_min;
+    const double area = along * n_max;
+    if (area < best_area * (1.0 - 1e-12)) {
+      best_area = area;
+      best.centre = a + e * (0.5 * (e_max + e_min)) + nrm * (0.5 * n_max);
+      if (along >= n_max) {
+        best.axis = e;
+        best.length = along;
+        best.width = n_max;
+      } else {
+        best.axis = nrm;
+        best.length = n_max;
+        best.width = along;
+      }
+    }
+  }
+  return best;
+}
+
+PoseWorkspace::PoseWorkspace(const PoseOptions& options, int max_points)
+    : projected_(static_cast<std::size_t>(std::max(max_points, 1))),
+      extremes_(static_cast<std::size_t>(2 * options.hull_bins + 2)),
+      hull_(static_cast<std::size_t>(2 * options.hull_bins + 3)),
+      max_points_(max_points) {}
+
+Status RunPose(const PoseOptions& options, const PoseInput& input, PoseWorkspace& ws,
+               PoseResult* result) {
+  *result = PoseResult{};
+  if (input.count > ws.max_points_) {
+    result->status = Status::Error(StatusCode::kCapacityExceeded,
+                                   "pose: %d points exceed the workspace's %d", input.count,
+                                   ws.max_points_);
+    return result->status;
+  }
+  if (static_cast<int>(ws.extremes_.size()) < 2 * options.hull_bins + 2) {
+    result->status = Status::Error(StatusCode::kInvalidArgument,
+                                   "pose: workspace built for fewer hull bins than %d",
+                                   options.hull_bins);
+    return result->status;
+  }
+  if (input.count < options.min_points) {
+    result->status = Status::Error(StatusCode::kDegenerate, "pose: %d points, need %d",
+                                   input.count, options.min_points);
+    return result->status;
+  }
+  const Eigen::Vector3d n = input.plane.n.normalized();
+  const double d = input.plane.d;
+  const Eigen::Vector3d x_hint_C(1.0, 0.0, 0.0);
+  const Eigen::Matrix3d R_plane = FrameFromZX(n, x_hint_C);
+  const Eigen::Vector3d e1 = R_plane.col(0);
+  const Eigen::Vector3d e2 = R_plane.col(1);
+
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double h_max = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < input.count; ++i) {
+    const Eigen::Vector3d p = input.points_C[i].cast<double>();
+    sum += p;
+    h_max = std::max(h_max, n.dot(p) + d);
+    ws.projected_[i] = Eigen::Vector2d(e1.dot(p), e2.dot(p));
+  }
+  const int ne = ColumnExtremes2d(ws.projected_.data(), input.count, options.hull_bins,
+                                  ws.extremes_.data());
+  const int h = ConvexHull2d(ws.extremes_.data(), ne, ws.hull_.data());
+  const Rectangle2d rect = MinAreaRectangle(ws.hull_.data(), h);
+
+  Eigen::Vector3d x_O = rect.axis.x() * e1 + rect.axis.y() * e2;
+  if (x_O.dot(x_hint_C) < 0.0) x_O = -x_O;
+  Eigen::Matrix3d R_CO;
+  R_CO.col(0) = x_O.normalized();
+  R_CO.col(1) = n.cross(R_CO.col(0));
+  R_CO.col(2) = n;
+
+  const double height = std::max(h_max, 0.0);
+  result->height = height;
+  result->hull_vertices = h;
+  result->extent = Eigen::Vector3d(rect.length, rect.width, height);
+  result->centre_paper_C = sum / input.count;
+  // A point with plane coordinates (cx, cy) on the plane is cx e1 + cy e2 - d n.
+  result->centre_footprint_C =
+      rect.centre.x() * e1 + rect.centre.y() * e2 + (0.5 * height - d) * n;
+  result->X_CO = RigidTransform::Identity();
+  result->X_CO.linear() = R_CO;
+  result->X_CO.translation() = options.centre == CentreMethod::kPaper ? result->centre_paper_C
+                                                                      : result->centre_footprint_C;
+  result->status = Status::Ok();
+  return result->status;
+}
+
+}  // namespace sqgrasp

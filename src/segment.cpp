@@ -1,0 +1,574 @@
+// Candidate mask over the support plane, and convexity-aware region growing on the grid.
+#include "sqgrasp/segment.hpp"
+
+#include "sqgrasp/pose.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace sqgrasp {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr std::int32_t kNotCandidate = -2;
+constexpr std::int32_t kUnlabelled = -1;
+
+// Rows of the footprint polygon rasterised along its second coordinate, so "is this point
+// over the support" costs O(1) per pixel instead of O(vertices).
+constexpr int kFootprintRows = 256;
+// Region adjacency table: distinct pairs of touching regions per merge pass.
+constexpr int kPairSlots = 1 << 14;
+
+struct FootprintRows {
+  double y0{0.0};
+  double dy{1.0};
+  std::array<float, kFootprintRows> lo{};
+  std::array<float, kFootprintRows> hi{};
+
+  void Build(const PlaneResult& plane, double margin) {
+    const int h = plane.footprint_size;
+    double ymin = std::numeric_limits<double>::infinity(), ymax = -ymin;
+    for (int i = 0; i < h; ++i) {
+      ymin = std::min(ymin, plane.footprint[i].y());
+      ymax = std::max(ymax, plane.footprint[i].y());
+    }
+    y0 = ymin - margin;
+    dy = std::max((ymax - ymin + 2.0 * margin) / kFootprintRows, 1e-9);
+    for (int r = 0; r < kFootprintRows; ++r) {
+      // The row's centre, clamped into the polygon's span so the margin rows above and
+      // below take the nearest interval.
+      const double y = std::clamp(y0 + (r + 0.5) * dy, ymin, ymax);
+      double xl = std::numeric_limits<double>::infinity(), xr = -xl;
+      for (int i = 0; i < h; ++i) {
+        const Eigen::Vector2d& a = plane.footprint[i];
+        const Eigen::Vector2d& b = plane.footprint[(i + 1) % h];
+        if ((a.y() - y) * (b.y() - y) > 0.0) continue;
+        double x;
+        if (a.y() == b.y()) {
+          xl = std::min({xl, a.x(), b.x()});
+          xr = std::max({xr, a.x(), b.x()});
+          continue;
+        }
+        x = a.x() + (y - a.y()) * (b.x() - a.x()) / (b.y() - a.y());
+        xl = std::min(xl, x);
+        xr = std::max(xr, x);
+      }
+      lo[r] = static_cast<float>(xl - margin);
+      hi[r] = static_cast<float>(xr + margin);
+    }
+  }
+  bool Inside(double x, double y) const {
+    const double r = std::floor((y - y0) / dy);
+    if (r < 0.0 || r >= kFootprintRows) return false;
+    const int ri = static_cast<int>(r);
+    return x >= lo[ri] && x <= hi[ri];
+  }
+};
+
+}  // namespace
+
+Status WorkspaceOptions::Validate() const {
+  if (!(min_height >= 0.0 && max_height > min_height)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "workspace: need 0 <= min_height < max_height, got %g, %g", min_height,
+                         max_height);
+  }
+  if (!(min_range >= 0.0 && max_range > min_range)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "workspace: need 0 <= min_range < max_range, got %g, %g", min_range,
+                         max_range);
+  }
+  if (!(footprint_margin >= 0.0)) {
+    return Status::Error(StatusCode::kInvalidArgument, "workspace.footprint_margin must be >= 0");
+  }
+  return Status::Ok();
+}
+
+Status SegmentOptions::Validate() const {
+  if (!(max_depth_step > 0.0 && max_depth_step < 1.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "segment.max_depth_step must be in (0, 1), got %g", max_depth_step);
+  }
+  if (!(max_normal_angle_deg > 0.0 && max_normal_angle_deg <= 180.0) ||
+      !(concavity_tolerance_deg >= 0.0 && concavity_tolerance_deg <= 180.0)) {
+    return Status::Error(StatusCode::kInvalidArgument, "segment: angles must be in [0, 180] deg");
+  }
+  if (convexity_offset_px < 1 || min_region_pixels < 1 || max_region_pixels < min_region_pixels) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "segment: need convexity_offset_px >= 1 and 1 <= min_region_pixels "
+                         "<= max_region_pixels");
+  }
+  return Status::Ok();
+}
+
+Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& cloud,
+                      const PlaneResult& plane, CandidateMask* mask) {
+  const int W = cloud.width();
+  const int H = cloud.height();
+  const std::size_t n = cloud.size();
+  mask->width_ = W;
+  mask->height_ = H;
+  mask->count_ = 0;
+  if (n > mask->mask_.size()) {
+    return Status::Error(StatusCode::kCapacityExceeded,
+                         "candidates: %dx%d frame exceeds the mask's %zu pixels", W, H,
+                         mask->mask_.size());
+  }
+  if (!plane.found) {
+    std::fill(mask->mask_.begin(), mask->mask_.begin() + n, 0);
+    return Status::Error(StatusCode::kNotFound, "candidates: no support plane");
+  }
+  const bool footprint = options.require_footprint && plane.footprint_size >= 3;
+  FootprintRows rows;
+  if (footprint) rows.Build(plane, options.footprint_margin);
+  const Eigen::Vector3f nf = plane.plane.n.cast<float>();
+  const float d = static_cast<float>(plane.plane.d);
+  const Eigen::Vector3f e1 = plane.e1.cast<float>();
+  const Eigen::Vector3f e2 = plane.e2.cast<float>();
+  const float h_lo = static_cast<float>(options.min_height);
+  const float h_hi = static_cast<float>(options.max_height);
+  const float r_lo2 = static_cast<float>(options.min_range * options.min_range);
+  const float r_hi2 = static_cast<float>(options.max_range * options.max_range);
+  int count = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Point3f& p = cloud[i];
+    std::uint8_t keep = 0;
+    if (IsFinite(p)) {
+      const float h = nf.dot(p) + d;
+      const float r2 = p.squaredNorm();
+      if (h > h_lo && h <= h_hi && r2 >= r_lo2 && r2 <= r_hi2) {
+        keep = footprint ? rows.Inside(e1.dot(p), e2.dot(p)) : 1;
+      }
+    }
+    mask->mask_[i] = keep;
+    count += keep;
+  }
+  mask->count_ = count;
+  return Status::Ok();
+}
+
+SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_objects)
+    : max_pixels_(max_width * max_height), max_objects_(max_objects) {
+  const std::size_t n = static_cast<std::size_t>(max_pixels_);
+  labels_.assign(n, kNotCandidate);
+  queue_.assign(n, 0);
+  region_size_.assign(n + 1, 0);
+  region_offset_.assign(n + 1, 0);
+  original_size_.assign(n + 1, 0);
+  region_pixels_.assign(n, 0);
+  part_projected_.assign(kPartSamples, Eigen::Vector2d::Zero());
+  part_extremes_.assign(2 * kPartHullBins + 2, Eigen::Vector2d::Zero());
+  part_hull_.assign(2 * kPartHullBins + 3, Eigen::Vector2d::Zero());
+  best_target_.assign(n + 1, 0);
+  best_border_.assign(n + 1, 0);
+  pair_keys_.assign(kPairSlots, 0);
+  pair_counts_.assign(kPairSlots, 0);
+  remap_.assign(n + 1, 0);
+  order_.assign(n + 1, 0);
+  pixel_indices_.assign(n, 0);
+  objects_.assign(static_cast<std::size_t>(max_objects), ObjectSpan{});
+}
+
+void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options,
+                                           const SegmentInput& input, int regions,
+                                           SegmentResult* result) {
+  SegmentWorkspace& ws = *this;
+  const OrganizedCloud& cloud = *input.cloud;
+  const int W = cloud.width();
+  const int N = W * cloud.height();
+  const std::int32_t* labels = ws.labels_.data();
+  const int min_px = options.min_region_pixels;
+  // Roots that are objects (>= min_px), at most kMaxParts of them, with pixel bounds.
+  int roots = 0;
+  for (int r = 0; r < regions && roots < SegmentWorkspace::kMaxParts; ++r) {
+    if (ws.remap_[r] == r && ws.region_size_[r] >= min_px) ws.part_root_[roots++] = r;
+  }
+  if (roots < 2) return;
+  for (int k = 0; k < roots; ++k) {
+    ws.part_box_[k] = {W, cloud.height(), -1, -1};
+    ws.part_count_[k] = 0;
+    ws.best_target_[ws.part_root_[k]] = k;  // root -> part slot
+  }
+  // Group the roots' pixels (counting sort by slot).
+  for (int i = 0; i < N; ++i) {
+    if (labels[i] < 0) continue;
+    const int r = ws.remap_[labels[i]];
+    if (ws.region_size_[r] < min_px || ws.best_target_[r] < 0 || ws.best_target_[r] >= roots ||
+        ws.part_root_[ws.best_target_[r]] != r) {
+      continue;
+    }
+    ++ws.part_count_[ws.best_target_[r]];
+  }
+  int offset = 0;
+  for (int k = 0; k < roots; ++k) {
+    ws.part_offset_[k] = offset;
+    offset += ws.part_count_[k];
+    ws.part_count_[k] = 0;
+  }
+  for (int i = 0; i < N; ++i) {
+    if (labels[i] < 0) continue;
+    const int r = ws.remap_[labels[i]];
+    if (ws.region_size_[r] < min_px || ws.best_target_[r] < 0 || ws.best_target_[r] >= roots ||
+        ws.part_root_[ws.best_target_[r]] != r) {
+      continue;
+    }
+    const int k = ws.best_target_[r];
+    ws.region_pixels_[ws.part_offset_[k] + ws.part_count_[k]++] = i;
+    std::array<int, 4>& box = ws.part_box_[k];
+    const int u = i % W, v = i / W;
+    box = {std::min(box[0], u), std::min(box[1], v), std::max(box[2], u), std::max(box[3], v)};
+  }
+  const Plane& plane = *input.plane;
+  const Eigen::Matrix3d R = FrameFromZX(plane.n, Eigen::Vector3d::UnitX());
+  const Eigen::Vector3f e1 = R.col(0).cast<float>(), e2 = R.col(1).cast<float>();
+  const Eigen::Vector3f nf = plane.n.cast<float>();
+  const float d = static_cast<float>(plane.d);
+  const double margin = options.merge_gap;
+  constexpr int kBins = SegmentWorkspace::kPartHullBins;
+  constexpr int kSamples = 256;
+  // Smallest first, so a part of a part still finds the object.
+  for (int k = roots - 1; k >= 0; --k) {
+    const int s = ws.part_root_[k];
+    for (int t = 0; t < roots; ++t) {
+      const int l = ws.part_root_[t];
+      if (t == k || ws.remap_[l] != l || ws.remap_[s] != s) continue;
+      if (ws.region_size_[s] > options.merge_part_fraction * ws.region_size_[l]) continue;
+      const std::array<int, 4>& bs = ws.part_box_[k];
+      const std::array<int, 4>& bl = ws.part_box_[t];
+      constexpr int kNear = 10;  // pixels: only regions near each other in the image
+      if (bs[2] < bl[0] - kNear || bs[0] > bl[2] + kNear || bs[3] < bl[1] - kNear ||
+          bs[1] > bl[3] + kNear) {
+        continue;
+      }
+      // The larger region's footprint hull and top, from an evenly spaced subset.
+      const int nl = ws.part_count_[t];
+      const int ml = std::min(nl, SegmentWorkspace::kPartSamples);
+      float top = -1e9f;
+      for (int j = 0; j < ml; ++j) {
+        const Point3f& p = cloud[ws.region_pixels_[ws.part_offset_[t] + static_cast<long>(j) * nl / ml]];
+        ws.part_projected_[j] = Eigen::Vector2d(e1.dot(p), e2.dot(p));
+        top = std::max(top, nf.dot(p) + d);
+      }
+      const int ne = ColumnExtremes2d(ws.part_projected_.data(), ml, kBins, ws.part_extremes_.data());
+      const int h = ConvexHull2d(ws.part_extremes_.data(), ne, ws.part_hull_.data());
+      if (h < 3) continue;
+      const int ns = ws.part_count_[k];
+      const int ms = std::min(ns, kSamples);
+      int inside = 0;
+      float base = 1e9f;
+      for (int j = 0; j < ms; ++j) {
+        const Point3f& p = cloud[ws.region_pixels_[ws.part_offset_[k] + static_cast<long>(j) * ns / ms]];
+        base = std::min(base, nf.dot(p) + d);
+        if (nf.dot(p) + d > top + margin) continue;
+        const Eigen::Vector2d q(e1.dot(p), e2.dot(p));
+        bool in = true;
+        for (int e = 0; e < h && in; ++e) {
+          const Eigen::Vector2d& a = ws.part_hull_[e];
+          const Eigen::Vector2d& b = ws.part_hull_[(e + 1) % h];
+          const Eigen::Vector2d ab = b - a;
+          // Signed distance to the edge's line, positive inside (counter-clockwise hull).
+          in = (ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / ab.norm() >= -margin;
+        }
+        inside += in;
+      }
+      if (inside >= 0.8 * ms) {
+        ws.remap_[s] = l;
+        ws.region_size_[l] += ws.region_size_[s];
+        ++result->merged_small;
+        break;
+      }
+      if (base > options.fragment_base_height) {
+        // A small piece hanging in the air beside an object, resting on nothing: a
+        // fragment (stereo speckle over a rim, a part cut off by a depth gap), not an object.
+        ws.region_size_[s] = 0;
+        ++result->dropped_fragments;
+        break;
+      }
+    }
+  }
+  for (int r = 0; r < regions; ++r) {
+    int root = r;
+    while (ws.remap_[root] != root) root = ws.remap_[root];
+    ws.remap_[r] = root;
+  }
+}
+
+Status RunSegment(const SegmentOptions& options, const SegmentInput& input, SegmentWorkspace& ws,
+                  SegmentResult* result) {
+  *result = SegmentResult{};
+  auto fail = [result](Status s) {
+    result->status = s;
+    return s;
+  };
+  if (input.cloud == nullptr || input.candidates == nullptr || input.normals == nullptr) {
+    return fail(Status::Error(StatusCode::kInvalidArgument,
+                              "segment: cloud, candidates and normals are required"));
+  }
+  const OrganizedCloud& cloud = *input.cloud;
+  const int W = cloud.width();
+  const int H = cloud.height();
+  if (!cloud.organized()) {
+    return fail(Status::Error(StatusCode::kInvalidArgument,
+                              "segmentation needs an organized cloud (got %dx%d)", W, H));
+  }
+  if (W * H > ws.max_pixels_) {
+    return fail(Status::Error(StatusCode::kCapacityExceeded,
+                              "segment: frame %dx%d exceeds the workspace's %d pixels", W, H,
+                              ws.max_pixels_));
+  }
+  if (input.candidates->width() != W || input.candidates->height() != H ||
+      input.normals->normals == nullptr || input.normals->width != W ||
+      input.normals->height != H) {
+    return fail(Status::Error(StatusCode::kInvalidArgument,
+                              "segment: candidates and normals are not of this %dx%d frame", W,
+                              H));
+  }
+  const std::uint8_t* mask = input.candidates->data();
+  const Point3f* normals = input.normals->normals;
+  const int N = W * H;
+  std::int32_t* labels = ws.labels_.data();
+  for (int i = 0; i < N; ++i) labels[i] = mask[i] ? kUnlabelled : kNotCandidate;
+  result->candidate_pixels = input.candidates->count();
+
+  const float step = static_cast<float>(options.max_depth_step);
+  const float cos_normal = static_cast<float>(std::cos(options.max_normal_angle_deg * kPi / 180));
+  const float cos_concave =
+      static_cast<float>(std::cos(options.concavity_tolerance_deg * kPi / 180));
+  const int S = options.convexity_offset_px;
+
+  auto has_normal = [&](int i) { return !std::isnan(normals[i].x()); };
+  // A pixel `o` steps beyond p along the edge; usable when it is a candidate on p's surface.
+  auto beyond = [&](int u, int v, int du, int dv, int i_ref) {
+    const float z = cloud[i_ref].z();
+    for (int s = S; s >= 1; s /= 2) {
+      const int uu = u + s * du, vv = v + s * dv;
+      if (uu < 0 || uu >= W || vv < 0 || vv >= H) continue;
+      const int o = vv * W + uu;
+      if (labels[o] == kNotCandidate || !has_normal(o)) continue;
+      if (std::abs(cloud[o].z() - z) > step * z * s) continue;
+      return o;
+    }
+    return i_ref;
+  };
+  auto connected = [&](int up, int vp, int du, int dv) {
+    const int p = vp * W + up;
+    const int q = p + dv * W + du;
+    const float zp = cloud[p].z(), zq = cloud[q].z();
+    if (std::abs(zp - zq) > step * std::min(zp, zq)) return false;
+    if (!has_normal(p) || !has_normal(q)) return true;  // depth alone decides
+    const int a = beyond(up, vp, -du, -dv, p);
+    const int b = beyond(up + du, vp + dv, du, dv, q);
+    const Eigen::Vector3f& na = normals[a];
+    const Eigen::Vector3f& nb = normals[b];
+    // Convex connections always pass (LCCP), even folds as sharp as a mug's rim.
+    if ((na - nb).dot(cloud[a] - cloud[b]) > 0.0f) return true;
+    // Concave (or flat): cut when the faces clearly bend, or when neighbours disagree.
+    if (na.dot(nb) < cos_concave) return false;
+    return normals[p].dot(normals[q]) >= cos_normal;
+  };
+
+  // 1. Flood fill.
+  int regions = 0;
+  for (int seed = 0; seed < N; ++seed) {
+    if (labels[seed] != kUnlabelled) continue;
+    const int id = regions++;
+    int head = 0, tail = 0;
+    ws.queue_[tail++] = seed;
+    labels[seed] = id;
+    while (head < tail) {
+      const int p = ws.queue_[head++];
+      const int u = p % W, v = p / W;
+      constexpr int kDu[4] = {1, -1, 0, 0};
+      constexpr int kDv[4] = {0, 0, 1, -1};
+      for (int k = 0; k < 4; ++k) {
+        const int uu = u + kDu[k], vv = v + kDv[k];
+        if (uu < 0 || uu >= W || vv < 0 || vv >= H) continue;
+        const int q = vv * W + uu;
+        if (labels[q] != kUnlabelled) continue;
+        if (!connected(u, v, kDu[k], kDv[k])) continue;
+        labels[q] = id;
+        ws.queue_[tail++] = q;
+      }
+    }
+    ws.region_size_[id] = tail;
+    ws.original_size_[id] = tail;
+  }
+  result->regions = regions;
+
+  // 2. Merge parts into neighbours (LCCP's small-segment merge, extended to parts): a region
+  // joins the larger neighbour it shares the longest border (see below) with when it is
+  // under min_region_pixels, or when it is at most merge_part_fraction of that neighbour's
+  // size and the border is at least merge_min_border_px long (a mug's handle, the inside of
+  // a mug seen through its opening). Borders are counted over the whole image in each
+  // pass; a few passes let chains of parts reach their object.
+  for (int r = 0; r < regions; ++r) ws.remap_[r] = r;
+  auto find = [&](int r) {
+    while (ws.remap_[r] != r) {
+      ws.remap_[r] = ws.remap_[ws.remap_[r]];
+      r = ws.remap_[r];
+    }
+    return r;
+  };
+  const int min_px = options.min_region_pixels;
+  const int gap_px = options.merge_gap_px;
+  const float gap2 = static_cast<float>(options.merge_gap * options.merge_gap);
+  const int slots = static_cast<int>(ws.pair_keys_.size());
+  for (int pass = 0; pass < options.merge_passes; ++pass) {
+    for (int k = 0; k < slots; ++k) ws.pair_keys_[k] = ~std::uint64_t{0};
+    bool overflow = false;
+    auto add_border = [&](int a, int b) {
+      if (a > b) std::swap(a, b);
+      const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
+      std::uint64_t h = key * 0x9E3779B97F4A7C15ull;
+      int slot = static_cast<int>(h >> 40) & (slots - 1);
+      for (int probe = 0; probe < slots; ++probe) {
+        if (ws.pair_keys_[slot] == key) {
+          ++ws.pair_counts_[slot];
+          return;
+        }
+        if (ws.pair_keys_[slot] == ~std::uint64_t{0}) {
+          ws.pair_keys_[slot] = key;
+          ws.pair_counts_[slot] = 1;
+          return;
+        }
+        slot = (slot + 1) & (slots - 1);
+      }
+      overflow = true;
+    };
+    // Pairs of labelled pixels up to merge_gap_px apart along a row or a column whose
+    // points are within merge_gap in 3-D: touching, or parted by a sliver of missing or
+    // noisy depth (stereo holes along a handle).
+    for (int v = 0; v < H; ++v) {
+      for (int u = 0; u < W; ++u) {
+        const int p = v * W + u;
+        if (labels[p] < 0) continue;
+        const int rp = find(labels[p]);
+        for (int g = 1; g <= gap_px; ++g) {
+          if (u + g < W && labels[p + g] >= 0) {
+            const int rq = find(labels[p + g]);
+            if (rq != rp && (cloud[p] - cloud[p + g]).squaredNorm() <= gap2) add_border(rp, rq);
+          }
+          if (v + g < H && labels[p + g * W] >= 0) {
+            const int rq = find(labels[p + g * W]);
+            if (rq != rp && (cloud[p] - cloud[p + g * W]).squaredNorm() <= gap2) {
+              add_border(rp, rq);
+            }
+          }
+        }
+      }
+    }
+    result->merge_overflow = result->merge_overflow || overflow;
+    for (int r = 0; r < regions; ++r) {
+      ws.best_target_[r] = -1;
+      ws.best_border_[r] = 0;
+    }
+    // Region a is "smaller" than b in a strict total order: size, then id.
+    auto smaller = [&](int a, int b) {
+      return ws.region_size_[a] < ws.region_size_[b] ||
+             (ws.region_size_[a] == ws.region_size_[b] && a < b);
+    };
+    for (int k = 0; k < slots; ++k) {
+      if (ws.pair_keys_[k] == ~std::uint64_t{0}) continue;
+      const int a = static_cast<int>(ws.pair_keys_[k] >> 32);
+      const int b = static_cast<int>(ws.pair_keys_[k] & 0xFFFFFFFFu);
+      const int border = ws.pair_counts_[k];
+      const int small = smaller(a, b) ? a : b;
+      const int large = small == a ? b : a;
+      const bool tiny = ws.region_size_[small] < min_px;
+      const bool part = ws.region_size_[small] <= options.merge_part_fraction * ws.region_size_[large] &&
+                        border >= options.merge_min_border_px;
+      if (!tiny && !part) continue;
+      if (border > ws.best_border_[small] ||
+          (border == ws.best_border_[small] && large < ws.best_target_[small])) {
+        ws.best_border_[small] = border;
+        ws.best_target_[small] = large;
+      }
+    }
+    bool merged = false;
+    for (int r = 0; r < regions; ++r) {
+      if (ws.best_target_[r] < 0) continue;
+      ws.remap_[r] = ws.best_target_[r];  // r is a root; targets are strictly larger: no cycles
+      ++result->merged_small;
+      merged = true;
+    }
+    if (!merged) break;
+    // Recompute root sizes from the original region sizes.
+    for (int r = 0; r < regions; ++r) ws.best_border_[r] = 0;
+    for (int r = 0; r < regions; ++r) ws.best_border_[find(r)] += ws.original_size_[r];
+    for (int r = 0; r < regions; ++r) ws.region_size_[r] = ws.remap_[r] == r ? ws.best_border_[r] : 0;
+  }
+  for (int r = 0; r < regions; ++r) ws.remap_[r] = find(r);
+
+  // 3. Parts inside an object's outline: a region of at most merge_part_fraction of a
+  // larger one whose points, projected on the support plane, fall inside the larger one's
+  // footprint hull (plus merge_gap) and below its top joins it, though no border links
+  // them (the side of a mug seen through its handle, specks at a rim).
+  if (input.plane != nullptr) ws.MergeContainedParts(options, input, regions, result);
+
+  for (int r = 0; r < regions; ++r) {
+    if (ws.remap_[r] == r && ws.region_size_[r] < min_px) ++result->dropped_small;
+  }
+
+  // 4. Keep large-enough, not-too-large regions, the biggest first, up to the cap.
+  int kept = 0;
+  for (int r = 0; r < regions; ++r) {
+    if (ws.remap_[r] != r || ws.region_size_[r] < min_px) continue;
+    if (ws.region_size_[r] > options.max_region_pixels) {
+      ++result->dropped_large;
+      continue;
+    }
+    ws.order_[kept++] = r;
+  }
+  std::sort(ws.order_.begin(), ws.order_.begin() + kept, [&](int a, int b) {
+    return ws.region_size_[a] > ws.region_size_[b] ||
+           (ws.region_size_[a] == ws.region_size_[b] && a < b);
+  });
+  if (kept > ws.max_objects_) {
+    result->dropped_over_cap = kept - ws.max_objects_;
+    kept = ws.max_objects_;
+  }
+  // Region -> object index (reuse region_offset_ as the table: offsets are no longer needed).
+  for (int r = 0; r < regions; ++r) ws.region_offset_[r] = -1;
+  for (int k = 0; k < kept; ++k) ws.region_offset_[ws.order_[k]] = k;
+
+  // 5. Final label image, per-object pixel lists (raster order) and pixel bounds.
+  for (int k = 0; k < kept; ++k) {
+    ws.objects_[k] = ObjectSpan{};
+    ws.objects_[k].bbox_px = {W, H, -1, -1};
+  }
+  for (int i = 0; i < N; ++i) {
+    if (labels[i] < 0) {
+      labels[i] = -1;
+      continue;
+    }
+    const int obj = ws.region_offset_[ws.remap_[labels[i]]];
+    labels[i] = obj;
+    if (obj >= 0) ++ws.objects_[obj].count;
+  }
+  int offset = 0;
+  for (int k = 0; k < kept; ++k) {
+    ws.objects_[k].offset = offset;
+    offset += ws.objects_[k].count;
+    ws.objects_[k].count = 0;
+  }
+  for (int i = 0; i < N; ++i) {
+    const int obj = labels[i];
+    if (obj < 0) continue;
+    ObjectSpan& o = ws.objects_[obj];
+    ws.pixel_indices_[o.offset + o.count++] = i;
+    const int u = i % W, v = i / W;
+    o.bbox_px[0] = std::min(o.bbox_px[0], u);
+    o.bbox_px[1] = std::min(o.bbox_px[1], v);
+    o.bbox_px[2] = std::max(o.bbox_px[2], u);
+    o.bbox_px[3] = std::max(o.bbox_px[3], v);
+  }
+  result->labels = ws.labels_.data();
+  result->pixel_indices = ws.pixel_indices_.data();
+  result->objects = ws.objects_.data();
+  result->object_count = kept;
+  result->status = Status::Ok();
+  return result->status;
+}
+
+}  // namespace sqgrasp

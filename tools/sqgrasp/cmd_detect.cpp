@@ -1,0 +1,139 @@
+// `sqgrasp detect --input FILE.pcd`: runs the perception pipeline (support plane,
+// segmentation, outliers, pose, mirroring) on one recorded frame and prints one JSON object
+// with the plane, the objects and per-stage timing. Fields are documented in
+// docs/output.md ("sqgrasp detect").
+#include <cstdio>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "commands.hpp"
+#include "sqgrasp/io/json.hpp"
+#include "sqgrasp/io/pcd.hpp"
+#include "sqgrasp/pipeline.hpp"
+
+namespace sqgrasp::cli {
+namespace {
+
+constexpr const char* kUsage =
+    "usage: sqgrasp detect --input FILE.pcd [--config FILE.yaml] [--json]\n"
+    "\n"
+    "Finds the support plane and the objects standing on it in one point cloud (camera\n"
+    "frame, metres; organized clouds are segmented, an unorganized one is taken as one\n"
+    "object) and prints one JSON object: the plane, per object its pixel count, pixel\n"
+    "bounds, pose (centre and axes: x along the longer footprint side, z = plane normal),\n"
+    "extent and point counts, and the time of each stage. With camera extrinsics in the\n"
+    "configuration everything is in the world frame, else in the camera frame. A frame\n"
+    "without a plane or objects is a valid answer (\"reason\" says why). JSON is the only\n"
+    "output format; --json is accepted for symmetry with other commands.\n";
+
+void WritePose(io::JsonWriter& w, const RigidTransform& X) {
+  w.Key("pose").BeginObject();
+  w.Field("position", Eigen::Vector3d(X.translation()));
+  w.Field("rotation", Eigen::Matrix3d(X.linear()));
+  w.EndObject();
+}
+
+}  // namespace
+
+int RunDetect(Args& args) {
+  if (!args.Parse({"--input", "--config"}, {"--json"})) {
+    std::fputs(kUsage, stdout);
+    return kExitOk;
+  }
+  const std::string input = args.Require("--input");
+  const Config config = LoadConfigOrDefault(args);
+  io::PcdData pcd;
+  try {
+    pcd = io::ReadPcdFile(input);
+  } catch (const io::FormatError& e) {
+    throw InputError(e.what());
+  }
+  const OrganizedCloud& cloud = pcd.cloud;
+  const Capacities& cap = config.capacities;
+  if (cloud.organized() ? (cloud.width() > cap.frame_width || cloud.height() > cap.frame_height)
+                        : cloud.size() > static_cast<std::size_t>(cap.frame_width) * cap.frame_height) {
+    throw InputError(input + ": " + std::to_string(cloud.width()) + "x" +
+                     std::to_string(cloud.height()) + " points exceed capacities.frame_width x "
+                     "frame_height (" + std::to_string(cap.frame_width) + "x" +
+                     std::to_string(cap.frame_height) + ")");
+  }
+  std::unique_ptr<Pipeline> pipeline;
+  try {
+    pipeline = std::make_unique<Pipeline>(config);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("configuration: ") + e.what());
+  }
+  FrameResult frame = pipeline->MakeResult();
+  const Status status = pipeline->ProcessFrame(cloud, &frame);
+  if (status.code() == StatusCode::kInvalidArgument ||
+      status.code() == StatusCode::kCapacityExceeded) {
+    throw InputError(input + ": " + status.reason());
+  }
+
+  io::JsonWriter w;
+  w.BeginObject()
+      .Field("schema", io::kSchema)
+      .Field("input", input)
+      .Field("frame", frame.output_in_world ? "world" : "camera")
+      .Field("width", cloud.width())
+      .Field("height", cloud.height());
+  if (frame.plane.found) {
+    w.Key("table").BeginObject();
+    w.Field("normal", frame.plane_F.n).Field("d", frame.plane_F.d);
+    w.Field("inliers", frame.plane.inliers);
+    w.EndObject();
+  } else {
+    w.NullField("table");
+  }
+  w.Key("objects").BeginArray();
+  for (int k = 0; k < frame.object_count; ++k) {
+    const DetectedObject& o = frame.objects[k];
+    w.BeginObject();
+    w.Field("id", o.id);
+    w.Field("points", o.cloud.visible);
+    w.Field("pixels", o.pixel_count);
+    if (o.has_bbox) {
+      w.Key("bbox_px").BeginArray();
+      for (int b : o.bbox_px) w.Value(b);
+      w.EndArray();
+    }
+    if (o.status.ok() || o.status.code() == StatusCode::kCapacityExceeded) {
+      WritePose(w, o.X_FO);
+      w.Field("extent", o.pose.extent);
+      w.Field("centre", ToString(config.pose.centre));
+    } else {
+      w.NullField("pose").NullField("extent").NullField("centre");
+    }
+    w.Field("outliers_removed", o.outliers.removed_sparse + o.outliers.removed_detached);
+    w.Field("mirrored", o.mirror.mirrored);
+    w.Field("mirror", ToString(config.mirror.method));
+    if (o.status.ok()) {
+      w.NullField("reason");
+    } else {
+      w.Field("reason", o.status.reason());
+    }
+    w.EndObject();
+  }
+  w.EndArray();
+  if (status.ok()) {
+    w.NullField("reason");
+  } else {
+    w.Field("reason", status.reason());
+  }
+  const StageTiming& t = frame.timing;
+  w.Key("timing_ms").BeginObject();
+  w.Field("plane", t.plane_ms)
+      .Field("normals", t.normals_ms)
+      .Field("segment", t.segment_ms)
+      .Field("outliers", t.outliers_ms)
+      .Field("pose", t.pose_ms)
+      .Field("mirror", t.mirror_ms)
+      .Field("total", t.total_ms);
+  w.EndObject();
+  w.EndObject();
+  std::puts(w.str().c_str());
+  return kExitOk;
+}
+
+}  // namespace sqgrasp::cli
