@@ -129,3 +129,55 @@ grasp:
     clearance: 1.0              # clearance to neighbours
     vertical: 1.0               # approach near -up
   max_grasps: 5                 # grasps reported per object, best first (at most 8)
+
+hal:
+  # The arm and gripper hardware: CANopen CiA 402 drives on a CAN transport. Defaults
+  # describe a UR5e-class 6-axis arm with a Robotiq 2F-85-class gripper. config/sim.yaml
+  # runs the same against the drive simulator.
+  transport: udp             # socketcan (a real bus) | udp (loopback, to the simulator) | inproc
+  interface: can0            # SocketCAN interface (transport: socketcan); also the log's name
+  udp_port: 0                # local UDP port of the loopback bus; 0 = ephemeral
+  udp_peer_port: 0           # the other end's UDP port; 0 = learn it from the first frame
+  master_node_id: 127        # node id of sqgrasp's own heartbeat (0x700 + id)
+  sync_period_us: 4000       # SYNC period: one CSP target per joint per period, microseconds
+  heartbeat_producer_ms: 100 # sqgrasp's heartbeat period, and each node's (0x1017)
+  heartbeat_consumer_ms: 400 # silence that counts as a lost node, both ways (0x1016)
+  sdo_timeout_ms: 200        # per SDO request/response exchange
+  boot_timeout_ms: 3000      # boot-up after NMT reset communication, operational after start
+  state_timeout_ms: 1500     # CiA 402 transitions: enable, disable, quick stop, fault reset
+  following_tolerance: 0.05  # radians between reference and actual before a drive faults (0x6065)
+  frame_log: ""              # candump log file of every frame ("(time) iface ID#DATA"); "" = off
+  start_simulator: false     # sqgrasp starts sqgrasp-drive-sim itself (transport udp or inproc)
+  simulator_path: ""         # the simulator program; "" = next to the sqgrasp binary
+  pdo:
+    command_rpdo: 1          # RPDO (1-4): controlword, target position (gripper: + max torque)
+    feedback_tpdo: 1         # TPDO (1-4): statusword, position actual
+    velocity_torque_tpdo: 2  # TPDO (1-4): velocity actual, torque actual; 0 = not mapped
+    transmission_type: 1     # 1-240: PDOs act and transmit on every n-th SYNC
+  joints:
+    count: 6
+    node_ids: [1, 2, 3, 4, 5, 6]
+    # Encoder counts per radian at the joint: 2^20 per revolution.
+    counts_per_rad: [166886.05, 166886.05, 166886.05, 166886.05, 166886.05, 166886.05]
+    # Software position limits, radians (also written to each drive's 0x607D).
+    position_min: [-6.283185, -6.283185, -3.141593, -6.283185, -6.283185, -6.283185]
+    position_max: [6.283185, 6.283185, 3.141593, 6.283185, 6.283185, 6.283185]
+    max_velocity: [3.14, 3.14, 3.14, 3.14, 3.14, 3.14]           # radians per second
+    max_acceleration: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]       # radians per second squared
+  gripper:
+    node_id: 7               # 0 = no gripper
+    counts_per_m: 1000000    # position counts per metre of opening
+    max_opening: 0.085       # metres, fully open
+    rated_force: 235.0       # newtons at 1000 per mille of max torque (0x6072)
+    min_force: 20.0          # newtons, the smallest grip force accepted
+    max_force: 235.0         # newtons, the largest grip force accepted
+    speed: 0.15              # metres per second (profile velocity)
+    acceleration: 1.0        # metres per second squared
+  selftest:
+    # `sqgrasp hal selftest`: each joint moves out by joint_step and back in CSP.
+    joint_step: 0.05         # radians
+    move_time: 0.6           # seconds for each half of the move
+    gripper_open: 0.085      # metres
+    gripper_close: 0.010     # metres
+    gripper_force: 40.0      # newtons
+    position_tolerance: 0.002  # radians allowed between target and actual at the end

@@ -1,2 +1,36 @@
 # sqgrasp_hal: the hardware abstraction layer (arm and gripper over CANopen).
 # Depends on nothing in the core but plain types.
+
+# The interfaces (include/sqgrasp/hal) with the CANopen master, the frame log and the
+# trajectory helper; each backend is a sibling library that depends on the interface only.
+add_library(sqgrasp_hal STATIC
+  frame_log.cpp
+  trajectory.cpp
+  canopen/canopen.cpp
+  canopen/cia402.cpp
+  canopen/canopen_hal.cpp
+)
+target_include_directories(sqgrasp_hal PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR}/include
+  ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(sqgrasp_hal PUBLIC sqgrasp_core)
+
+# The only library that includes <linux/can.h>.
+add_library(sqgrasp_hal_socketcan STATIC socketcan/socketcan.cpp)
+target_link_libraries(sqgrasp_hal_socketcan PUBLIC sqgrasp_hal)
+
+# CAN frames over loopback UDP between processes.
+add_library(sqgrasp_hal_udp STATIC udp/udp_can.cpp)
+target_link_libraries(sqgrasp_hal_udp PUBLIC sqgrasp_hal)
+
+# In-process bus with fault injection, for tests.
+add_library(sqgrasp_hal_inproc STATIC inproc/inproc_bus.cpp)
+target_link_libraries(sqgrasp_hal_inproc PUBLIC sqgrasp_hal)
+
+# Mock arm + gripper for tests of the layers above.
+add_library(sqgrasp_hal_mock STATIC mock/mock_hal.cpp)
+target_link_libraries(sqgrasp_hal_mock PUBLIC sqgrasp_hal)
+
+# The CiA 402 drive simulator (tools/drive_sim runs it over UDP; tests run it in-process).
+add_library(sqgrasp_hal_sim STATIC sim/drive_sim.cpp)
+target_link_libraries(sqgrasp_hal_sim PUBLIC sqgrasp_hal)

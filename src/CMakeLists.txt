@@ -8,7 +8,9 @@ add_library(sqgrasp_core STATIC
   cloud.cpp
   superquadric.cpp
 )
-target_include_directories(sqgrasp_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_include_directories(sqgrasp_core PUBLIC ${PROJECT_SOURCE_DIR}/include
+  # config.hpp holds the HAL's HalConfig: header-only plain data, standard library only.
+  ${PROJECT_SOURCE_DIR}/hal/include)
 target_link_libraries(sqgrasp_core PUBLIC Eigen3::Eigen)
 
 # (areas added by their issues below: sqgrasp_scene, sqgrasp_perception, sqgrasp_fit,

@@ -18,6 +18,8 @@
 #include "sqgrasp/plane.hpp"
 #include "sqgrasp/pose.hpp"
 #include "sqgrasp/segment.hpp"
+// The hardware section (hal): plain data only, no CAN.
+#include "sqgrasp/hal/hal_config.hpp"
 
 namespace sqgrasp {
 
@@ -52,6 +54,8 @@ struct Config {
   // Grasp synthesis.
   GripperOptions gripper;
   GraspOptions grasp;
+  // The arm and gripper hardware (CAN transport, CANopen nodes, limits).
+  hal::HalConfig hal;
 };
 
 }  // namespace sqgrasp

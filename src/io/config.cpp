@@ -1,6 +1,8 @@
 // The configuration schema: one reader per section, mirroring config/sqgrasp.yaml.
+#include <cmath>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include <yaml-cpp/yaml.h>
 
@@ -101,6 +103,122 @@ void ReadGrasp(ConfigSection s, GraspOptions& o) {
   s.Finish();
 }
 
+// The hardware section: transport, CANopen nodes and timing, joint and gripper limits.
+void ReadHalIds(ConfigSection& s, const char* key, std::array<int, hal::kMaxJoints>& ids,
+                int count) {
+  double v[hal::kMaxJoints];
+  for (int i = 0; i < count; ++i) v[i] = ids[i];
+  s.ReadVector(key, v, count, 1.0, 127.0);
+  for (int i = 0; i < count; ++i) {
+    if (v[i] != static_cast<int>(v[i])) s.Fail(key, "node ids must be whole numbers");
+    ids[i] = static_cast<int>(v[i]);
+  }
+}
+
+void ReadHal(ConfigSection s, hal::HalConfig& c) {
+  s.ReadChoice("transport", c.transport, {"socketcan", "udp", "inproc"});
+  s.Read("interface", c.interface);
+  if (c.interface.empty() || c.interface.size() > 15) {
+    s.Fail("interface", "must be a network interface name of 1 to 15 characters");
+  }
+  s.Read("udp_port", c.udp_port, 0, 65535);
+  s.Read("udp_peer_port", c.udp_peer_port, 0, 65535);
+  s.Read("master_node_id", c.master_node_id, 1, 127);
+  s.Read("sync_period_us", c.sync_period_us, 500, 100000);
+  s.Read("heartbeat_producer_ms", c.heartbeat_producer_ms, 10, 10000);
+  s.Read("heartbeat_consumer_ms", c.heartbeat_consumer_ms, 20, 30000);
+  if (c.heartbeat_consumer_ms <= c.heartbeat_producer_ms) {
+    s.Fail("heartbeat_consumer_ms", "must be longer than heartbeat_producer_ms (" +
+                                        std::to_string(c.heartbeat_producer_ms) + ")");
+  }
+  s.Read("sdo_timeout_ms", c.sdo_timeout_ms, 5, 10000);
+  s.Read("boot_timeout_ms", c.boot_timeout_ms, 100, 60000);
+  s.Read("state_timeout_ms", c.state_timeout_ms, 50, 60000);
+  s.Read("following_tolerance", c.following_tolerance, 1e-4, 1.0);
+  s.Read("frame_log", c.frame_log);
+  s.Read("start_simulator", c.start_simulator);
+  s.Read("simulator_path", c.simulator_path);
+  {
+    ConfigSection p = s.Child("pdo");
+    p.Read("command_rpdo", c.pdo.command_rpdo, 1, 4);
+    p.Read("feedback_tpdo", c.pdo.feedback_tpdo, 1, 4);
+    p.Read("velocity_torque_tpdo", c.pdo.velocity_torque_tpdo, 0, 4);
+    p.Read("transmission_type", c.pdo.transmission_type, 1, 240);
+    if (c.pdo.velocity_torque_tpdo == c.pdo.feedback_tpdo) {
+      p.Fail("velocity_torque_tpdo", "must differ from feedback_tpdo");
+    }
+    p.Finish();
+  }
+  {
+    ConfigSection j = s.Child("joints");
+    hal::HalJointLimits& l = c.joints;
+    j.Read("count", l.count, 1, hal::kMaxJoints);
+    ReadHalIds(j, "node_ids", l.node_ids, l.count);
+    j.ReadVector("counts_per_rad", l.counts_per_rad.data(), l.count, 1.0, 1e8);
+    j.ReadVector("position_min", l.position_min.data(), l.count, -100.0, 100.0);
+    j.ReadVector("position_max", l.position_max.data(), l.count, -100.0, 100.0);
+    j.ReadVector("max_velocity", l.max_velocity.data(), l.count, 1e-3, 100.0);
+    j.ReadVector("max_acceleration", l.max_acceleration.data(), l.count, 1e-3, 1000.0);
+    for (int i = 0; i < l.count; ++i) {
+      if (l.position_min[i] >= l.position_max[i]) {
+        j.Fail("position_max", "joint " + std::to_string(i + 1) + ": must exceed position_min");
+      }
+      if (std::abs(l.position_min[i] * l.counts_per_rad[i]) > 2e9 ||
+          std::abs(l.position_max[i] * l.counts_per_rad[i]) > 2e9) {
+        j.Fail("counts_per_rad", "joint " + std::to_string(i + 1) +
+                                     ": limits in counts do not fit a 32-bit position");
+      }
+    }
+    j.Finish();
+  }
+  {
+    ConfigSection g = s.Child("gripper");
+    hal::HalGripperLimits& l = c.gripper;
+    g.Read("node_id", l.node_id, 0, 127);
+    g.Read("counts_per_m", l.counts_per_m, 1.0, 1e9);
+    g.Read("max_opening", l.max_opening, 0.001, 0.5);
+    g.Read("rated_force", l.rated_force, 1.0, 10000.0);
+    g.Read("min_force", l.min_force, 0.0, 10000.0);
+    g.Read("max_force", l.max_force, 0.1, 10000.0);
+    g.Read("speed", l.speed, 1e-4, 2.0);
+    g.Read("acceleration", l.acceleration, 1e-3, 100.0);
+    if (l.min_force > l.max_force) g.Fail("max_force", "must be at least min_force");
+    if (l.max_force > l.rated_force) g.Fail("max_force", "must not exceed rated_force");
+    g.Finish();
+  }
+  {
+    ConfigSection t = s.Child("selftest");
+    hal::HalSelftest& l = c.selftest;
+    t.Read("joint_step", l.joint_step, 0.0, 0.5);
+    t.Read("move_time", l.move_time, 0.05, 30.0);
+    t.Read("gripper_open", l.gripper_open, 0.0, 0.5);
+    t.Read("gripper_close", l.gripper_close, 0.0, 0.5);
+    t.Read("gripper_force", l.gripper_force, 0.0, 10000.0);
+    t.Read("position_tolerance", l.position_tolerance, 1e-6, 0.5);
+    if (l.gripper_open > c.gripper.max_opening || l.gripper_close > c.gripper.max_opening) {
+      t.Fail("gripper_open", "openings must be within gripper.max_opening");
+    }
+    if (l.gripper_force < c.gripper.min_force || l.gripper_force > c.gripper.max_force) {
+      t.Fail("gripper_force", "must be within [gripper.min_force, gripper.max_force]");
+    }
+    t.Finish();
+  }
+  // Every node id once, none equal to sqgrasp's own.
+  std::vector<int> ids(c.joints.node_ids.begin(), c.joints.node_ids.begin() + c.joints.count);
+  if (c.gripper.node_id != 0) ids.push_back(c.gripper.node_id);
+  for (std::size_t a = 0; a < ids.size(); ++a) {
+    if (ids[a] == c.master_node_id) {
+      s.Fail("master_node_id", "equals the node id of a joint or the gripper");
+    }
+    for (std::size_t b = a + 1; b < ids.size(); ++b) {
+      if (ids[a] == ids[b]) {
+        s.Child("joints").Fail("node_ids", "node id " + std::to_string(ids[a]) + " is used twice");
+      }
+    }
+  }
+  s.Finish();
+}
+
 // ---- perception sections (plane, normals, segment, workspace, outliers, pose, mirror) ----
 
 void ReadPlane(ConfigSection s, PlaneOptions& o) {
@@ -194,6 +312,7 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ReadMirror(s.Child("mirror"), config.mirror);
   ReadGripper(s.Child("gripper"), config.gripper);
   ReadGrasp(s.Child("grasp"), config.grasp);
+  ReadHal(s.Child("hal"), config.hal);
   s.Finish();
 
   const Intrinsics& k = config.camera.intrinsics;

@@ -1,0 +1,225 @@
+// CAN transports and the frame log: the ring buffer, the in-process bus and its fault
+// injection, candump's log format, CAN over loopback UDP, and SocketCAN's report on a
+// kernel without CAN support (with a vcan test where a kernel has vcan).
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+
+#include "alloc_counter.hpp"
+#include "inproc/inproc_bus.hpp"
+#include "socketcan/socketcan.hpp"
+#include "sqgrasp/hal/frame_log.hpp"
+#include "udp/udp_can.hpp"
+
+namespace sqgrasp::hal {
+namespace {
+
+CanFrame Frame(std::uint32_t id, std::initializer_list<std::uint8_t> bytes) {
+  CanFrame f;
+  f.id = id;
+  for (std::uint8_t b : bytes) f.data[f.dlc++] = b;
+  return f;
+}
+
+TEST(HalCanTest, RingIsFixedAndRefusesWhenFull) {
+  Ring<int> r(3);
+  EXPECT_TRUE(r.Push(1));
+  EXPECT_TRUE(r.Push(2));
+  EXPECT_TRUE(r.Push(3));
+  EXPECT_FALSE(r.Push(4));
+  int v = 0;
+  ASSERT_TRUE(r.Pop(&v));
+  EXPECT_EQ(v, 1);
+  EXPECT_TRUE(r.Push(4));
+  sqgrasp::testing::AllocationScope scope;
+  for (int i = 0; i < 1000; ++i) {
+    r.Pop(&v);
+    r.Push(i);
+  }
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_EQ(r.size(), 3u);
+}
+
+TEST(HalCanTest, InprocBusDeliversToOthersOnly) {
+  InprocBus bus(4, 8);
+  auto* a = bus.Attach();
+  auto* b = bus.Attach();
+  auto* c = bus.Attach();
+  ASSERT_EQ(a->Send(Frame(0x123, {1, 2})), CanResult::kOk);
+  CanFrame f;
+  EXPECT_EQ(a->Receive(&f), CanResult::kEmpty);  // no echo of one's own frames
+  ASSERT_EQ(b->Receive(&f), CanResult::kOk);
+  EXPECT_EQ(f.id, 0x123u);
+  EXPECT_EQ(f.dlc, 2);
+  EXPECT_EQ(f.data[1], 2);
+  ASSERT_EQ(c->Receive(&f), CanResult::kOk);
+  EXPECT_EQ(b->Receive(&f), CanResult::kEmpty);
+}
+
+TEST(HalCanTest, InprocBusInjectsFaults) {
+  InprocBus bus(2, 4);
+  auto* a = bus.Attach();
+  auto* b = bus.Attach();
+  CanFrame f;
+  bus.DropFrames(0x700, 0x780, 2);  // the next two heartbeats are lost
+  a->Send(Frame(0x701, {5}));
+  a->Send(Frame(0x185, {1}));
+  a->Send(Frame(0x702, {5}));
+  a->Send(Frame(0x703, {5}));
+  ASSERT_EQ(b->Receive(&f), CanResult::kOk);
+  EXPECT_EQ(f.id, 0x185u);
+  ASSERT_EQ(b->Receive(&f), CanResult::kOk);
+  EXPECT_EQ(f.id, 0x703u);
+  EXPECT_EQ(bus.frames_dropped(), 2u);
+  InprocBus::FailSends(a, 1);
+  EXPECT_EQ(a->Send(Frame(0x1, {})), CanResult::kError);
+  EXPECT_NE(std::string(a->last_error()).find("injected"), std::string::npos);
+  EXPECT_EQ(a->Send(Frame(0x1, {})), CanResult::kOk);
+  InprocBus::Detach(b, true);
+  b->Receive(&f);
+  a->Send(Frame(0x2, {}));
+  EXPECT_EQ(b->Receive(&f), CanResult::kEmpty);
+  InprocBus::Detach(b, false);
+  for (int i = 0; i < 6; ++i) a->Send(Frame(0x3, {}));
+  EXPECT_EQ(b->overruns(), 2u);  // queue of 4
+}
+
+TEST(HalCanTest, CandumpLineFormat) {
+  char line[96];
+  FormatCandumpLine(Frame(0x601, {0x40, 0x00, 0x10, 0x00, 0, 0, 0, 0}), 1702380000123456, "can0",
+                    line, sizeof(line));
+  EXPECT_STREQ(line, "(1702380000.123456) can0 601#4000100000000000");
+  FormatCandumpLine(Frame(0x080, {}), 5000001, "udp", line, sizeof(line));
+  EXPECT_STREQ(line, "(5.000001) udp 080#");
+  CanFrame ext = Frame(0x18FF0102, {0xAB});
+  ext.flags = CanFrame::kExtended;
+  FormatCandumpLine(ext, 0, "vcan0", line, sizeof(line));
+  EXPECT_STREQ(line, "(0.000000) vcan0 18FF0102#AB");
+  CanFrame rtr = Frame(0x701, {});
+  rtr.flags = CanFrame::kRemote;
+  FormatCandumpLine(rtr, 0, "can0", line, sizeof(line));
+  EXPECT_STREQ(line, "(0.000000) can0 701#R");
+  CanFrame err;
+  err.flags = CanFrame::kError;
+  err.id = kCanErrorBusOff;
+  err.dlc = 8;
+  FormatCandumpLine(err, 0, "can0", line, sizeof(line));
+  EXPECT_STREQ(line, "(0.000000) can0 20000002#0000000000000000");
+}
+
+TEST(HalCanTest, CandumpLineRoundTrips) {
+  CanFrame f;
+  std::int64_t t = 0;
+  ASSERT_TRUE(ParseCandumpLine("(1436509052.249713) can0 044#2A366C2BBA", &f, &t));
+  EXPECT_EQ(t, 1436509052249713);
+  EXPECT_EQ(f.id, 0x44u);
+  EXPECT_EQ(f.dlc, 5);
+  EXPECT_EQ(f.data[4], 0xBA);
+  ASSERT_TRUE(ParseCandumpLine("(0.000001) can0 18FF0102#AB", &f, &t));
+  EXPECT_EQ(f.flags, CanFrame::kExtended);
+  EXPECT_FALSE(ParseCandumpLine("can0 123#00", &f, &t));
+  EXPECT_FALSE(ParseCandumpLine("(1.0) can0 12#00", &f, &t));
+}
+
+std::int64_t FixedClock() { return 42000007; }
+
+TEST(HalCanTest, FrameLogWritesEveryFrameBothWays) {
+  InprocBus bus(2, 16);
+  auto* a = bus.Attach();
+  auto* b = bus.Attach();
+  const std::string path = ::testing::TempDir() + "/hal_frame_log_" + std::to_string(getpid()) + ".log";
+  {
+    FrameLogTransport log(a, path, &FixedClock);
+    ASSERT_TRUE(log.ok()) << log.last_error();
+    ASSERT_EQ(log.Send(Frame(0x000, {0x01, 0x00})), CanResult::kOk);
+    b->Send(Frame(0x705, {0x05}));
+    CanFrame f;
+    ASSERT_EQ(log.Receive(&f), CanResult::kOk);
+    EXPECT_EQ(log.Receive(&f), CanResult::kEmpty);
+    EXPECT_EQ(log.lines(), 2u);
+  }
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  EXPECT_EQ(s.str(), "(42.000007) inproc 000#0100\n(42.000007) inproc 705#05\n");
+  std::remove(path.c_str());
+  FrameLogTransport bad(a, "/nonexistent-dir/x.log");
+  EXPECT_FALSE(bad.ok());
+  EXPECT_NE(std::string(bad.last_error()).find("/nonexistent-dir/x.log"), std::string::npos);
+}
+
+TEST(HalCanTest, UdpCarriesFramesBetweenEphemeralPorts) {
+  UdpCanTransport master;
+  ASSERT_TRUE(master.Open(0, 0).ok());
+  ASSERT_GT(master.local_port(), 0);
+  UdpCanTransport node;
+  ASSERT_TRUE(node.Open(0, master.local_port()).ok());
+  // The master learns the node's address from its first frame.
+  ASSERT_EQ(node.Send(Frame(0x701, {0x00})), CanResult::kOk);
+  CanFrame f;
+  CanResult r = CanResult::kEmpty;
+  for (int i = 0; i < 1000 && r == CanResult::kEmpty; ++i) {
+    r = master.Receive(&f);
+    if (r == CanResult::kEmpty) usleep(100);
+  }
+  ASSERT_EQ(r, CanResult::kOk);
+  EXPECT_EQ(f.id, 0x701u);
+  EXPECT_EQ(master.peer_count(), 1);
+  CanFrame ext = Frame(0x1ABCDEF, {1, 2, 3, 4, 5, 6, 7, 8});
+  ext.flags = CanFrame::kExtended;
+  ASSERT_EQ(master.Send(ext), CanResult::kOk);
+  r = CanResult::kEmpty;
+  for (int i = 0; i < 1000 && r == CanResult::kEmpty; ++i) {
+    r = node.Receive(&f);
+    if (r == CanResult::kEmpty) usleep(100);
+  }
+  ASSERT_EQ(r, CanResult::kOk);
+  EXPECT_EQ(f.id, 0x1ABCDEFu);
+  EXPECT_EQ(f.flags, CanFrame::kExtended);
+  EXPECT_EQ(f.dlc, 8);
+  EXPECT_EQ(f.data[7], 8);
+}
+
+TEST(HalCanTest, SocketCanReportsAKernelWithoutCan) {
+  SocketCanTransport can;
+  const Status s = can.Open("can0");
+  if (s.ok()) GTEST_SKIP() << "this kernel has CAN support and a can0; nothing to report";
+  const std::string why = s.reason();
+  if (why.find("no such CAN interface") != std::string::npos) {
+    GTEST_SKIP() << "this kernel has CAN support (no can0): " << why;
+  }
+  EXPECT_EQ(why,
+            "socketcan can0: the kernel has no CAN support (socket(PF_CAN) failed: EAFNOSUPPORT); "
+            "load the can and can_raw modules or use transport: udp");
+  EXPECT_EQ(can.Send(Frame(0x1, {})), CanResult::kError);
+  CanFrame f;
+  EXPECT_EQ(can.Receive(&f), CanResult::kEmpty);
+}
+
+TEST(HalCanTest, SocketCanOnVcan) {
+  SocketCanTransport a;
+  const Status s = a.Open("vcan0");
+  if (!s.ok()) {
+    GTEST_SKIP() << "no vcan0 here (" << s.reason()
+                 << "); on a kernel with vcan: ip link add dev vcan0 type vcan && ip link set "
+                    "vcan0 up";
+  }
+  SocketCanTransport b;
+  ASSERT_TRUE(b.Open("vcan0").ok());
+  ASSERT_EQ(a.Send(Frame(0x181, {0x37, 0x02})), CanResult::kOk);
+  CanFrame f;
+  CanResult r = CanResult::kEmpty;
+  for (int i = 0; i < 1000 && r == CanResult::kEmpty; ++i) {
+    r = b.Receive(&f);
+    if (r == CanResult::kEmpty) usleep(100);
+  }
+  ASSERT_EQ(r, CanResult::kOk);
+  EXPECT_EQ(f.id, 0x181u);
+  EXPECT_EQ(f.data[0], 0x37);
+}
+
+}  // namespace
+}  // namespace sqgrasp::hal
