@@ -16,5 +16,6 @@ struct Command {
 
 int RunInfo(Args& args);  // cmd_info.cpp: describe a PCD file
 int RunDetect(Args& args);  // cmd_detect.cpp: plane, objects, poses of one frame
+int RunScene(Args& args);  // cmd_scene.cpp: synthetic Kinect frame with ground truth
 
 }  // namespace sqgrasp::cli
