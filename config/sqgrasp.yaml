@@ -88,6 +88,32 @@ pose:
 mirror:
   method: point               # point (m = 2c - p, the paper) | half_turn (about the vertical) | none
 
+fit:
+  # The superquadric fit (hand-written Levenberg-Marquardt, include/sqgrasp/fit.hpp).
+  mode: shape_yaw             # shape (5: pose fixed, the paper) | shape_yaw (9: + position, yaw) | full (11)
+  residual: radial            # radial (|p|(1 - F^(-e1/2)), metres) | solina | authors (their code's form)
+  loss: none                  # none | huber | cauchy (robust loss against outliers)
+  loss_scale: 0.004           # where the robust loss turns, metres for the radial residual
+  init: extents               # a_i from: extents (half the cloud's extent) | covariance (the paper's)
+  point_budget: 400           # points per fit after mirroring (deterministic even subsample)
+  max_iterations: 40          # LM iterations per start
+  exponent_starts: 1          # (e1, e2) starts: 1 (1,1), 2 + (0.3,0.3), 3 + (0.3,1), 4 + (1,0.3)
+  axis_permutations: 1        # 1: S = O; 2, 3: also start with S's z along O's x, y
+  switching: false            # EMS-style equivalent candidates from the best fit
+  switch_iterations: 15       # iteration cap of each switched candidate
+  step_tolerance: 1.0e-5      # stop when the step is this small relative to the parameters
+  cost_tolerance: 1.0e-5      # stop when the cost decreases by less than this fraction
+  gradient_tolerance: 1.0e-12 # stop when the largest gradient entry is this small
+  initial_damping: 0.001      # LM lambda at the start, relative to diag(J^T J)
+  min_axis: 0.002             # semi-axis bounds, metres
+  max_axis: 2.0
+  max_centre_shift: 1.0       # a start whose centre moves more than this x its largest axis is discarded
+  support_weight: 1.0         # the object rests on the support plane: weight in point counts (0 = off)
+  refine_visible: true        # refine on the seen points alone (modes shape_yaw, full)
+  refine_max_shift: 0.35      # ... kept if the centre moves <= this x the smaller horizontal axis
+  refine_max_axis_change: 0.5 # ... and no axis changes by more than this fraction
+  refine_iterations: 15       # iteration cap of the refinement
+
 gripper:
   # A two-finger parallel-jaw gripper; defaults: a Robotiq 2F-85 class gripper. Gripper
   # frame: z = approach, x = closing (finger 0 to finger 1); the palm sits behind the

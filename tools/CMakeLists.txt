@@ -16,6 +16,8 @@ target_link_libraries(sqgrasp_grasp_eval PUBLIC sqgrasp_grasp sqgrasp_scene sqgr
 
 # Benchmarks: built with the project, never run by ctest. Run them by hand
 # (see the README for the commands and the figures they printed).
+add_executable(bench_fit bench_fit/bench_fit.cpp)
+target_link_libraries(bench_fit PRIVATE sqgrasp_fit sqgrasp_perception sqgrasp_scene sqgrasp_core)
 add_executable(bench_pcd bench_pcd.cpp)  # PCD read/write times per encoding
 target_link_libraries(bench_pcd PRIVATE sqgrasp_io sqgrasp_core)
 target_compile_definitions(bench_pcd PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")

@@ -8,6 +8,7 @@
 #pragma once
 
 #include "sqgrasp/cloud.hpp"
+#include "sqgrasp/fit.hpp"
 #include "sqgrasp/geometry.hpp"
 #include "sqgrasp/grasp.hpp"  // sections gripper, grasp
 // Perception stages' options (sections plane, normals, segment, workspace, outliers,
@@ -51,6 +52,8 @@ struct Config {
   OutlierOptions outliers;
   PoseOptions pose;
   MirrorOptions mirror;
+  // Superquadric fitting.
+  FitOptions fit;
   // Grasp synthesis.
   GripperOptions gripper;
   GraspOptions grasp;

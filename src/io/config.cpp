@@ -298,6 +298,216 @@ void ReadMirror(ConfigSection s, MirrorOptions& o) {
   s.Finish();
 }
 
+void ReadFit(ConfigSection s, FitOptions& o) {
+  std::string mode = ToString(o.mode), residual = ToString(o.residual), loss = ToString(o.loss),
+              init = ToString(o.init);
+  s.ReadChoice("mode", mode, {"shape", "shape_yaw", "full"});
+  o.mode = mode == "shape" ? FitMode::kShape : mode == "shape_yaw" ? FitMode::kShapeYaw : FitMode::kFull;
+  s.ReadChoice("residual", residual, {"radial", "solina", "authors"});
+  o.residual = residual == "radial"   ? FitResidual::kRadial
+               : residual == "solina" ? FitResidual::kSolina
+                                      : FitResidual::kAuthors;
+  s.ReadChoice("loss", loss, {"none", "huber", "cauchy"});
+  o.loss = loss == "none" ? FitLoss::kNone : loss == "huber" ? FitLoss::kHuber : FitLoss::kCauchy;
+  s.Read("loss_scale", o.loss_scale, 1e-6, 1.0);
+  s.ReadChoice("init", init, {"extents", "covariance"});
+  o.init = init == "extents" ? FitInit::kExtents : FitInit::kCovariance;
+  s.Read("point_budget", o.point_budget, 11, 1 << 20);
+  s.Read("max_iterations", o.max_iterations, 1, 10000);
+  s.Read("exponent_starts", o.exponent_starts, 1, FitOptions::kMaxExponentStarts);
+  s.Read("axis_permutations", o.axis_permutations, 1, 3);
+  s.Read("switching", o.switching);
+  s.Read("switch_iterations", o.switch_iterations, 1, 10000);
+  s.Read("step_tolerance", o.step_tolerance, 0.0, 1.0);
+  s.Read("cost_tolerance", o.cost_tolerance, 0.0, 1.0);
+  s.Read("gradient_tolerance", o.gradient_tolerance, 0.0, 1.0);
+  s.Read("initial_damping", o.initial_damping, 1e-12, 1e6);
+  s.Read("min_axis", o.min_axis, 1e-5, 1.0);
+  s.Read("max_axis", o.max_axis, 1e-3, 100.0);
+  s.Read("max_centre_shift", o.max_centre_shift, 1e-3, 100.0);
+  s.Read("support_weight", o.support_weight, 0.0, 1e3);
+  s.Read("refine_visible", o.refine_visible);
+  s.Read("refine_max_shift", o.refine_max_shift, 0.0, 10.0);
+  s.Read("refine_max_axis_change", o.refine_max_axis_change, 0.0, 10.0);
+  s.Read("refine_iterations", o.refine_iterations, 1, 10000);
+  if (!(o.min_axis < o.max_axis)) s.Fail("max_axis", "must be larger than min_axis");
+  s.Finish();
+}
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+// An angle kept in radians but written in degrees in the file (keys ending in _deg).
+void ReadDegrees(ConfigSection& s, const char* key, double& radians, double lo_deg, double hi_deg) {
+  double deg = radians / kDegToRad;
+  s.Read(key, deg, lo_deg, hi_deg);
+  radians = deg * kDegToRad;
+}
+
+void ReadGripper(ConfigSection s, GripperOptions& o) {
+  s.Read("max_opening", o.max_opening, 0.005, 0.5);
+  s.Read("finger_depth", o.finger_depth, 0.005, 0.3);
+  s.Read("finger_width", o.finger_width, 0.001, 0.2);
+  s.Read("finger_thickness", o.finger_thickness, 0.001, 0.1);
+  s.Read("palm_length", o.palm_length, 0.01, 1.0);
+  s.Read("palm_width", o.palm_width, 0.005, 1.0);
+  s.Read("palm_height", o.palm_height, 0.005, 1.0);
+  s.Read("clearance", o.clearance, 0.0, 0.1);
+  s.Read("pregrasp_distance", o.pregrasp_distance, 0.0, 1.0);
+  ReadDegrees(s, "max_approach_angle_deg", o.max_approach_angle_rad, 0.0, 90.0);
+  if (Status st = o.Validate(); !st.ok()) s.Fail("palm_length", st.reason());
+  s.Finish();
+}
+
+void ReadGrasp(ConfigSection s, GraspOptions& o) {
+  std::string rule = o.reach_rule == GraspOptions::ReachRule::kPaper ? "paper" : "surface";
+  s.ReadChoice("reach_rule", rule, {"surface", "paper"});
+  o.reach_rule = rule == "paper" ? GraspOptions::ReachRule::kPaper : GraspOptions::ReachRule::kSurface;
+  ReadDegrees(s, "tilt_step_deg", o.tilt_step_rad, 1.0, 90.0);
+  ReadDegrees(s, "max_tilt_deg", o.max_tilt_rad, 0.0, 90.0);
+  ReadDegrees(s, "circle_step_deg", o.contacts.circle_step_rad, 5.0, 90.0);
+  s.Read("exponent_tolerance", o.contacts.exponent_tolerance, 0.0, 0.5);
+  s.Read("axis_equal_tolerance", o.contacts.axis_equal_tolerance, 0.0, 0.5);
+  s.Read("longer_axis", o.contacts.longer_axis);
+  s.Read("fingertip_margin", o.fingertip_margin, 0.0, 0.1);
+  s.Read("palm_clearance", o.palm_clearance, 0.0, 0.1);
+  s.Read("table_clearance", o.table_clearance, 0.0, 0.1);
+  s.Read("collision_margin", o.collision_margin, 0.0, 0.1);
+  s.Read("target_margin", o.target_margin, 0.0, 0.05);
+  s.Read("sample_spacing", o.sample_spacing, 0.0005, 0.05);
+  s.Read("max_samples_per_object", o.max_samples_per_object, 64, 1 << 20);
+  ReadDegrees(s, "max_contact_normal_deg", o.max_contact_normal_rad, 0.0, 90.0);
+  s.Read("clearance_reference", o.clearance_reference, 0.001, 0.5);
+  {
+    ConfigSection w = s.Child("weights");
+    w.Read("centre", o.weight_centre, 0.0, 100.0);
+    w.Read("curvature", o.weight_curvature, 0.0, 100.0);
+    w.Read("clearance", o.weight_clearance, 0.0, 100.0);
+    w.Read("vertical", o.weight_vertical, 0.0, 100.0);
+    w.Finish();
+  }
+  s.Read("max_grasps", o.max_grasps, 1, kMaxGraspsPerObject);
+  s.Read("max_cloud_points", o.max_cloud_points, 0, 1 << 20);
+  s.Read("min_points_between", o.min_points_between, 0, 100000);
+  if (Status st = o.Validate(); !st.ok()) s.Fail("weights", st.reason());
+  s.Finish();
+}
+
+// The hardware section: transport, CANopen nodes and timing, joint and gripper limits.
+void ReadHalIds(ConfigSection& s, const char* key, std::array<int, hal::kMaxJoints>& ids,
+                int count) {
+  double v[hal::kMaxJoints];
+  for (int i = 0; i < count; ++i) v[i] = ids[i];
+  s.ReadVector(key, v, count, 1.0, 127.0);
+  for (int i = 0; i < count; ++i) {
+    if (v[i] != static_cast<int>(v[i])) s.Fail(key, "node ids must be whole numbers");
+    ids[i] = static_cast<int>(v[i]);
+  }
+}
+
+void ReadHal(ConfigSection s, hal::HalConfig& c) {
+  s.ReadChoice("transport", c.transport, {"socketcan", "udp", "inproc"});
+  s.Read("interface", c.interface);
+  if (c.interface.empty() || c.interface.size() > 15) {
+    s.Fail("interface", "must be a network interface name of 1 to 15 characters");
+  }
+  s.Read("udp_port", c.udp_port, 0, 65535);
+  s.Read("udp_peer_port", c.udp_peer_port, 0, 65535);
+  s.Read("master_node_id", c.master_node_id, 1, 127);
+  s.Read("sync_period_us", c.sync_period_us, 500, 100000);
+  s.Read("heartbeat_producer_ms", c.heartbeat_producer_ms, 10, 10000);
+  s.Read("heartbeat_consumer_ms", c.heartbeat_consumer_ms, 20, 30000);
+  if (c.heartbeat_consumer_ms <= c.heartbeat_producer_ms) {
+    s.Fail("heartbeat_consumer_ms", "must be longer than heartbeat_producer_ms (" +
+                                        std::to_string(c.heartbeat_producer_ms) + ")");
+  }
+  s.Read("sdo_timeout_ms", c.sdo_timeout_ms, 5, 10000);
+  s.Read("boot_timeout_ms", c.boot_timeout_ms, 100, 60000);
+  s.Read("state_timeout_ms", c.state_timeout_ms, 50, 60000);
+  s.Read("following_tolerance", c.following_tolerance, 1e-4, 1.0);
+  s.Read("frame_log", c.frame_log);
+  s.Read("start_simulator", c.start_simulator);
+  s.Read("simulator_path", c.simulator_path);
+  {
+    ConfigSection p = s.Child("pdo");
+    p.Read("command_rpdo", c.pdo.command_rpdo, 1, 4);
+    p.Read("feedback_tpdo", c.pdo.feedback_tpdo, 1, 4);
+    p.Read("velocity_torque_tpdo", c.pdo.velocity_torque_tpdo, 0, 4);
+    p.Read("transmission_type", c.pdo.transmission_type, 1, 240);
+    if (c.pdo.velocity_torque_tpdo == c.pdo.feedback_tpdo) {
+      p.Fail("velocity_torque_tpdo", "must differ from feedback_tpdo");
+    }
+    p.Finish();
+  }
+  {
+    ConfigSection j = s.Child("joints");
+    hal::HalJointLimits& l = c.joints;
+    j.Read("count", l.count, 1, hal::kMaxJoints);
+    ReadHalIds(j, "node_ids", l.node_ids, l.count);
+    j.ReadVector("counts_per_rad", l.counts_per_rad.data(), l.count, 1.0, 1e8);
+    j.ReadVector("position_min", l.position_min.data(), l.count, -100.0, 100.0);
+    j.ReadVector("position_max", l.position_max.data(), l.count, -100.0, 100.0);
+    j.ReadVector("max_velocity", l.max_velocity.data(), l.count, 1e-3, 100.0);
+    j.ReadVector("max_acceleration", l.max_acceleration.data(), l.count, 1e-3, 1000.0);
+    for (int i = 0; i < l.count; ++i) {
+      if (l.position_min[i] >= l.position_max[i]) {
+        j.Fail("position_max", "joint " + std::to_string(i + 1) + ": must exceed position_min");
+      }
+      if (std::abs(l.position_min[i] * l.counts_per_rad[i]) > 2e9 ||
+          std::abs(l.position_max[i] * l.counts_per_rad[i]) > 2e9) {
+        j.Fail("counts_per_rad", "joint " + std::to_string(i + 1) +
+                                     ": limits in counts do not fit a 32-bit position");
+      }
+    }
+    j.Finish();
+  }
+  {
+    ConfigSection g = s.Child("gripper");
+    hal::HalGripperLimits& l = c.gripper;
+    g.Read("node_id", l.node_id, 0, 127);
+    g.Read("counts_per_m", l.counts_per_m, 1.0, 1e9);
+    g.Read("max_opening", l.max_opening, 0.001, 0.5);
+    g.Read("rated_force", l.rated_force, 1.0, 10000.0);
+    g.Read("min_force", l.min_force, 0.0, 10000.0);
+    g.Read("max_force", l.max_force, 0.1, 10000.0);
+    g.Read("speed", l.speed, 1e-4, 2.0);
+    g.Read("acceleration", l.acceleration, 1e-3, 100.0);
+    if (l.min_force > l.max_force) g.Fail("max_force", "must be at least min_force");
+    if (l.max_force > l.rated_force) g.Fail("max_force", "must not exceed rated_force");
+    g.Finish();
+  }
+  {
+    ConfigSection t = s.Child("selftest");
+    hal::HalSelftest& l = c.selftest;
+    t.Read("joint_step", l.joint_step, 0.0, 0.5);
+    t.Read("move_time", l.move_time, 0.05, 30.0);
+    t.Read("gripper_open", l.gripper_open, 0.0, 0.5);
+    t.Read("gripper_close", l.gripper_close, 0.0, 0.5);
+    t.Read("gripper_force", l.gripper_force, 0.0, 10000.0);
+    t.Read("position_tolerance", l.position_tolerance, 1e-6, 0.5);
+    if (l.gripper_open > c.gripper.max_opening || l.gripper_close > c.gripper.max_opening) {
+      t.Fail("gripper_open", "openings must be within gripper.max_opening");
+    }
+    if (l.gripper_force < c.gripper.min_force || l.gripper_force > c.gripper.max_force) {
+      t.Fail("gripper_force", "must be within [gripper.min_force, gripper.max_force]");
+    }
+    t.Finish();
+  }
+  // Every node id once, none equal to sqgrasp's own.
+  std::vector<int> ids(c.joints.node_ids.begin(), c.joints.node_ids.begin() + c.joints.count);
+  if (c.gripper.node_id != 0) ids.push_back(c.gripper.node_id);
+  for (std::size_t a = 0; a < ids.size(); ++a) {
+    if (ids[a] == c.master_node_id) {
+      s.Fail("master_node_id", "equals the node id of a joint or the gripper");
+    }
+    for (std::size_t b = a + 1; b < ids.size(); ++b) {
+      if (ids[a] == ids[b]) {
+        s.Child("joints").Fail("node_ids", "node id " + std::to_string(ids[a]) + " is used twice");
+      }
+    }
+  }
+  s.Finish();
+}
+
 Config ReadRoot(const YAML::Node& root, const std::string& name) {
   Config config;
   ConfigSection s(root, name, "");
@@ -310,6 +520,7 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ReadOutliers(s.Child("outliers"), config.outliers);
   ReadPose(s.Child("pose"), config.pose);
   ReadMirror(s.Child("mirror"), config.mirror);
+  ReadFit(s.Child("fit"), config.fit);
   ReadGripper(s.Child("gripper"), config.gripper);
   ReadGrasp(s.Child("grasp"), config.grasp);
   ReadHal(s.Child("hal"), config.hal);
