@@ -74,6 +74,10 @@ Status FitOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "fit.exponent_starts must be 1..%d", kMaxExponentStarts);
   if (axis_permutations < 1 || axis_permutations > 3)
     return Status::Error(StatusCode::kInvalidArgument, "fit.axis_permutations must be 1..3");
+  if (refine_iterations < 1) return Status::Error(StatusCode::kInvalidArgument, "fit.refine_iterations must be >= 1");
+  if (!(refine_max_shift >= 0.0) || !(refine_max_axis_change >= 0.0))
+    return Status::Error(StatusCode::kInvalidArgument, "fit: refine limits must be >= 0");
+  if (!(support_weight >= 0.0)) return Status::Error(StatusCode::kInvalidArgument, "fit.support_weight must be >= 0");
   if (switch_iterations < 1) return Status::Error(StatusCode::kInvalidArgument, "fit.switch_iterations must be >= 1");
   if (!(loss_scale > 0.0)) return Status::Error(StatusCode::kInvalidArgument, "fit.loss_scale must be > 0");
   if (!(min_axis > 0.0) || !(max_axis > min_axis))
@@ -144,14 +148,19 @@ double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eige
   // d(ln F)/dp: (2/e1) (W/F) (X/S) / x, evaluated as one exponent so that the limits on
   // the axes (0, not 0 * inf) come out right.
   const double lWF = r21 * lS - lF;
-  auto axis_term = [&](double l, double coord, double a) {
+  // Away from the axes (u >= 1e-6) the plain ratios are safe and save an exp each.
+  auto axis_term = [&](double l, double coord, double a, double ratio) {
     if (coord == 0.0) return 0.0;
-    const double mag = q2 / a * ClampedExp(lWF + (p2 - 1.0) * l - lS);
+    const double u = std::abs(coord) / a;
+    const double mag = u >= 1e-6 ? q2 * wF * ratio / std::abs(coord)
+                                 : q2 / a * ClampedExp(lWF + (p2 - 1.0) * l - lS);
     return coord > 0.0 ? mag : -mag;
   };
-  Eigen::Vector3d grad_lnF(axis_term(lx, p.x(), a1), axis_term(ly, p.y(), a2), 0.0);
+  Eigen::Vector3d grad_lnF(axis_term(lx, p.x(), a1, xS), axis_term(ly, p.y(), a2, yS), 0.0);
   if (p.z() != 0.0) {
-    const double mag = q2 / a3 * ClampedExp((q2 - 1.0) * lz - lF);  // (2/e1) (Z/F) / z
+    const double u = std::abs(p.z()) / a3;
+    const double mag = u >= 1e-6 ? q2 * zF / std::abs(p.z())
+                                 : q2 / a3 * ClampedExp((q2 - 1.0) * lz - lF);  // (2/e1) (Z/F) / z
     grad_lnF.z() = p.z() > 0.0 ? mag : -mag;
   }
 
@@ -191,7 +200,7 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
   }
   const Eigen::Matrix3d R_SO = s.R_OS.transpose();
   FitJacobianRow j;
-  for (int i = 0; i < n_used_; ++i) {
+  for (int i = 0; i < n_eval_; ++i) {
     const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
     if (p_S.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
     const double r = FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
@@ -200,6 +209,24 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
     out->cost += c;
     out->sum_sq += r * r;
     if (with_jacobian) {
+      out->H.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
+      out->g.noalias() += (w * r) * j;
+    }
+  }
+  if (has_support_) {
+    // Contact with the support: the vertical S axis k (the one closest to the plane
+    // normal) reaches a_k below the centre. Rotation leaves it unchanged to first order
+    // for an upright superquadric, so only a_k and the translation enter its Jacobian.
+    const Eigen::Vector3d n_S = R_SO * support_n_O_;
+    Eigen::Index k = 0;
+    n_S.cwiseAbs().maxCoeff(&k);
+    const double r = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
+    const double w = options_.support_weight * n_eval_;
+    out->cost += 0.5 * w * r * r;
+    if (with_jacobian) {
+      j.setZero();
+      j(kA1 + k) = -1.0;
+      j.segment<3>(kT) = n_S;
       out->H.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
       out->g.noalias() += (w * r) * j;
     }
@@ -300,7 +327,7 @@ int SuperquadricFitter::Solve(State* s, int max_iterations, Normal* N) {
 }
 
 Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransform& X_FO,
-                               FitResult* result) {
+                               FitResult* result, const Plane* support_F, int visible) {
   if (result == nullptr) return Status::Error(StatusCode::kInvalidArgument, "fit: result is null");
   *result = FitResult{};
   auto fail = [&](Status st) {
@@ -315,6 +342,15 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
   if (!X_FO.matrix().allFinite() || !IsRotation(X_FO.linear(), 1e-4))
     return fail(Status::Error(StatusCode::kInvalidArgument, "fit: initial pose is not a rigid transform"));
 
+  has_support_ = false;
+  if (support_F != nullptr && options_.support_weight > 0.0) {
+    if (!support_F->n.allFinite() || !std::isfinite(support_F->d) || std::abs(support_F->n.norm() - 1.0) > 1e-3)
+      return fail(Status::Error(StatusCode::kInvalidArgument, "fit: support plane is not a unit-normal plane"));
+    has_support_ = true;
+    support_n_O_ = X_FO.linear().transpose() * support_F->n;
+    support_d_O_ = support_F->n.dot(X_FO.translation()) + support_F->d;
+  }
+
   int finite = 0;
   for (int i = 0; i < n; ++i) finite += IsFinite(points_F[i]) ? 1 : 0;
   const int need = num_active_ + 1;
@@ -326,6 +362,7 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
   const int budget = static_cast<int>(p_O_.size());
   n_used_ = std::min(finite, budget);
   const RigidTransform X_OF = X_FO.inverse();
+  n_visible_used_ = 0;
   {
     int j = 0, k = 0;
     long next = 0;
@@ -333,6 +370,7 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       if (!IsFinite(points_F[i])) continue;
       if (j == next) {
         p_O_[static_cast<std::size_t>(k)] = X_OF * points_F[i].cast<double>();
+        if (i < visible) ++n_visible_used_;
         ++k;
         next = static_cast<long>(k) * finite / n_used_;
       }
@@ -340,6 +378,7 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     }
   }
 
+  n_eval_ = n_used_;
   // Shape statistics in O: mean, covariance, extents.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -441,6 +480,29 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       s.shape.a.x() = s.shape.a.y() = std::clamp(scale, options_.min_axis, options_.max_axis);
       s.shape.e2 = std::clamp(2.0 - b.e2, kMinExponent, kMaxExponent);
       consider(s, options_.switch_iterations);
+    }
+  }
+
+  if (options_.refine_visible && options_.mode != FitMode::kShape && std::isfinite(best_cost) &&
+      n_visible_used_ >= need && n_visible_used_ < n_used_) {
+    State s = best;
+    Normal refined;
+    n_eval_ = n_visible_used_;
+    result->iterations += Solve(&s, options_.refine_iterations, &refined);
+    n_eval_ = n_used_;
+    const Eigen::Vector3d shift = s.t_OS - best.t_OS;
+    const double horizontal = std::hypot(shift.x(), shift.y());
+    // The smaller horizontal extent of the completed-cloud fit: its axes projected on O's x-y.
+    double min_h = std::numeric_limits<double>::infinity();
+    for (int c = 0; c < 3; ++c)
+      if (std::abs(best.R_OS(2, c)) < 0.7) min_h = std::min(min_h, best.shape.a(c));
+    const double change = (s.shape.a - best.shape.a).cwiseQuotient(best.shape.a).cwiseAbs().maxCoeff();
+    if (std::isfinite(refined.cost) && s.shape.a.allFinite() && s.R_OS.allFinite() &&
+        horizontal <= options_.refine_max_shift * min_h && change <= options_.refine_max_axis_change) {
+      best = s;
+      best_eval = refined;
+      result->refined = true;
+      n_used_ = n_visible_used_;  // the residual reported is over the points of this fit
     }
   }
 

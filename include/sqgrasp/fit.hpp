@@ -58,6 +58,44 @@ enum class FitInit {
   kCovariance,  // the paper's: a_i = sqrt(3 lambda_i), covariance eigenvalues matched to O's axes
 };
 
+// Names as written in the configuration and the JSON output ("shape_yaw", "radial", ...).
+// Inline, so that the configuration reader needs no link to the fitter.
+inline const char* ToString(FitMode mode) {
+  switch (mode) {
+    case FitMode::kShape: return "shape";
+    case FitMode::kShapeYaw: return "shape_yaw";
+    case FitMode::kFull: return "full";
+  }
+  return "?";
+}
+
+inline const char* ToString(FitResidual residual) {
+  switch (residual) {
+    case FitResidual::kRadial: return "radial";
+    case FitResidual::kSolina: return "solina";
+    case FitResidual::kAuthors: return "authors";
+  }
+  return "?";
+}
+
+inline const char* ToString(FitLoss loss) {
+  switch (loss) {
+    case FitLoss::kNone: return "none";
+    case FitLoss::kHuber: return "huber";
+    case FitLoss::kCauchy: return "cauchy";
+  }
+  return "?";
+}
+
+inline const char* ToString(FitInit init) {
+  switch (init) {
+    case FitInit::kExtents: return "extents";
+    case FitInit::kCovariance: return "covariance";
+  }
+  return "?";
+}
+
+
 struct FitOptions {
   FitMode mode{FitMode::kShapeYaw};
   FitResidual residual{FitResidual::kRadial};
@@ -77,8 +115,8 @@ struct FitOptions {
   bool switching{false};
   int switch_iterations{15};  // iteration cap of each switched candidate
 
-  double step_tolerance{1e-6};  // stop when |dx| <= tol (|x| + tol)
-  double cost_tolerance{1e-9};  // stop when the relative cost decrease is below this
+  double step_tolerance{1e-5};  // stop when |dx| <= tol (|x| + tol)
+  double cost_tolerance{1e-5};  // stop when the relative cost decrease is below this
   double gradient_tolerance{1e-12};
   double initial_damping{1e-3};  // lambda, relative to diag(J^T J)
 
@@ -87,6 +125,23 @@ struct FitOptions {
   // A fit whose pose moved the centre by more than this times the largest initial axis
   // is treated as a run-away start and scored as failed.
   double max_centre_shift{1.0};
+  // With a support plane given to Fit(), objects rest on it: one extra residual, the
+  // distance from the superquadric's lowest point to the plane, weighted as this many
+  // times the point count (0 = off). It fixes the height that mirroring alone leaves to
+  // the noisiest point (the highest).
+  double support_weight{1.0};
+  // Visible refinement (modes b and c, when Fit() is told how many points were seen):
+  // mirroring about a biased centre puts the hidden half in the wrong place, and a fit on
+  // the completed cloud keeps that centre (the cloud is symmetric about it). So the best
+  // fit is refined on the visible points alone, and kept only if it stays plausible:
+  // horizontal centre shift <= refine_max_shift * its smaller horizontal axis, and every
+  // axis within refine_max_axis_change (relative) of the completed-cloud fit. A fit that
+  // grows behind the visible surface (a known failure of partial-view fitting) fails that
+  // test and the completed-cloud fit stands.
+  bool refine_visible{true};
+  double refine_max_shift{0.35};
+  double refine_max_axis_change{0.5};
+  int refine_iterations{15};
 
   static constexpr int kMaxExponentStarts = 4;
   // (e1, e2) of the starts, in order: ellipsoid, box, cylinder, box-like cylinder ends.
@@ -103,6 +158,7 @@ struct FitResult {
   double rms_residual{0.0};  // sqrt(mean r_i^2) over the points used (residual units)
   int iterations{0};         // LM iterations over all starts
   int starts{0};             // starts (and switched candidates) run
+  bool refined{false};       // the visible refinement was run and kept
   int points_used{0};
   Status status;             // OK, or why no fit was produced
 };
@@ -120,10 +176,13 @@ class SuperquadricFitter {
   SuperquadricFitter(const FitOptions& options, int max_points);
 
   // Fits the points p_F (n of them, NaN points are skipped). X_FO_initial is the object's
-  // pose from the pose stage (z = up): the fit starts with S = O. The result's
+  // pose from the pose stage (z = up): the fit starts with S = O. `support_F`, when given,
+  // is the plane the object stands on (n.p + d = 0, n = up, in F). The result's
   // superquadric is in frame F. Never allocates; never leaves a NaN in `result`.
+  // `visible`, when >= 0, says that points_F[0, visible) were seen and the rest were made
+  // by mirroring (the ObjectCloud layout); it enables the visible refinement.
   Status Fit(const Point3f* points_F, int n, const RigidTransform& X_FO_initial,
-             FitResult* result);
+             FitResult* result, const Plane* support_F = nullptr, int visible = -1);
 
   const FitOptions& options() const { return options_; }
   int max_points() const { return max_points_; }
@@ -152,7 +211,12 @@ class SuperquadricFitter {
   int num_active_{0};
   std::vector<Eigen::Vector3d> p_O_;  // the subsample in O, capacity point_budget
   int n_used_{0};
+  int n_visible_used_{0};  // the first n_visible_used_ of p_O_ were seen (not mirrored)
+  int n_eval_{0};          // points Evaluate() looks at: n_used_, or the visible ones
   double centre_limit_{0.0};
+  bool has_support_{false};
+  Eigen::Vector3d support_n_O_{Eigen::Vector3d::UnitZ()};  // the support plane in O
+  double support_d_O_{0.0};
 };
 
 }  // namespace sqgrasp

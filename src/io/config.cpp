@@ -334,9 +334,6 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Finish();
 }
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-
-// An angle kept in radians but written in degrees in the file (keys ending in _deg).
 Config ReadRoot(const YAML::Node& root, const std::string& name) {
   Config config;
   ConfigSection s(root, name, "");
