@@ -35,6 +35,7 @@ Pipeline::Pipeline(const Config& config)
                   config.capacities.max_objects),
       outlier_ws_(config.outliers, config.capacities.max_points_per_object),
       pose_ws_(config.pose, config.capacities.max_points_per_object),
+      fitter_(config.fit, config.capacities.max_points_per_object),
       unorganized_indices_(static_cast<std::size_t>(config.capacities.frame_width) *
                            config.capacities.frame_height) {
   Check(config.plane.Validate());
@@ -43,6 +44,7 @@ Pipeline::Pipeline(const Config& config)
   Check(config.workspace.Validate());
   Check(config.outliers.Validate());
   Check(config.pose.Validate());
+  Check(config.fit.Validate());
   if (config.capacities.max_objects < 1 || config.capacities.max_points_per_object < 16) {
     throw std::invalid_argument("capacities: need max_objects >= 1, max_points_per_object >= 16");
   }
@@ -143,6 +145,8 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     o.status = Status::Ok();
     o.pose = PoseResult{};
     o.mirror = MirrorResult{};
+    o.fit = FitResult{};
+    o.fit.status = Status::Error(StatusCode::kNotFound, "not fitted: no pose");
     t = Clock::now();
     const OutlierInput out_in{&cloud, o.pixels, o.pixel_count, 0};
     const Status os = RunOutliers(config_.outliers, out_in, outlier_ws_, &o.cloud, &o.outliers);
@@ -164,7 +168,19 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     const Status ms = RunMirror(config_.mirror, MirrorInput{o.pose.X_CO}, &o.cloud, &o.mirror);
     result->timing.mirror_ms += MsSince(t);
     if (!ms.ok()) o.status = ms;
-    // ---- later stages: superquadric fit, then grasps, per object, here. ----
+
+    // The superquadric on the completed cloud, resting on the support plane.
+    t = Clock::now();
+    const Status fs = fitter_.Fit(o.cloud.points.data(), o.cloud.total, o.pose.X_CO, &o.fit, &plane,
+                                  o.cloud.visible);
+    result->timing.fit_ms += MsSince(t);
+    if (fs.ok()) {
+      o.sq_F.shape = o.fit.sq.shape;
+      o.sq_F.X_FS = result->X_FC * o.fit.sq.X_FS;
+    } else if (o.status.ok()) {
+      o.status = fs;
+    }
+    // ---- later stages: grasps, per object, here. ----
   }
   result->object_count = object_count;
 

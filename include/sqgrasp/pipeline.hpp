@@ -24,6 +24,7 @@
 
 #include "sqgrasp/cloud.hpp"
 #include "sqgrasp/config.hpp"
+#include "sqgrasp/fit.hpp"
 #include "sqgrasp/mirror.hpp"
 #include "sqgrasp/normals.hpp"
 #include "sqgrasp/outliers.hpp"
@@ -43,6 +44,7 @@ struct StageTiming {
   double outliers_ms{0.0};
   double pose_ms{0.0};
   double mirror_ms{0.0};
+  double fit_ms{0.0};  // superquadric fit
   // Later stages add their fields here (fit_ms, grasp_ms).
   double total_ms{0.0};
 };
@@ -62,8 +64,11 @@ struct DetectedObject {
   // The completed cloud, camera frame: points[0, visible) seen, [visible, total) mirrored.
   ObjectCloud cloud;
   Status status;  // the first per-object stage that failed, with its reason
-  // ---- later stages: the superquadric fit adds its result here; the grasp stage its
-  // candidates. ----
+  // The superquadric fitted to the completed cloud (fit.hpp): fit.sq is in the camera
+  // frame, sq_F in the output frame. Valid when fit.status is OK.
+  FitResult fit;
+  Superquadric sq_F;
+  // ---- later stages: the grasp stage adds its candidates here. ----
 };
 
 struct FrameResult {
@@ -107,6 +112,7 @@ class Pipeline {
   SegmentWorkspace segment_ws_;
   OutlierWorkspace outlier_ws_;
   PoseWorkspace pose_ws_;
+  SuperquadricFitter fitter_;
   std::vector<std::int32_t> unorganized_indices_;  // the one-object fallback's pixel list
   // Later stages add their workspaces here (fit, grasp).
 };
