@@ -125,7 +125,7 @@ SceneRandom PixelRandom(std::uint64_t seed, std::size_t index) {
 Rgb Shade(const Rgb& base, double cos_incidence) {
   const double k = 0.3 + 0.7 * std::clamp(cos_incidence, 0.0, 1.0);
   auto ch = [k](std::uint8_t c) {
-    return static_cast<std::uint8_t>(std::clamp(std::lround(c * k), 0L, 255L));
+    return static_cast<std::uint8_t>(std::min(255.0, c * k + 0.5));  // k in [0.3, 1]
   };
   return {ch(base.r), ch(base.g), ch(base.b)};
 }
@@ -158,6 +158,14 @@ double SceneRandom::Gaussian() {
   const double u1 = 1.0 - Uniform();  // (0, 1]: log stays finite
   const double u2 = Uniform();
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+}
+
+void SceneRandom::GaussianPair(double* g0, double* g1) {
+  const double u1 = 1.0 - Uniform();
+  const double u2 = Uniform();
+  const double r = std::sqrt(-2.0 * std::log(u1));
+  *g0 = r * std::cos(2.0 * kPi * u2);
+  *g1 = r * std::sin(2.0 * kPi * u2);
 }
 
 // ---- kinds ----
@@ -516,16 +524,14 @@ Status SceneRenderer::Render(const Scene& scene, const SensorOptions& options,
   for (int v = 0; v < in.height; ++v) {
     for (int u = 0; u < in.width; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * in.width + u;
-      // Draw every per-pixel number in a fixed order, used or not.
+      // Each pixel has its own random stream, so a pixel's draws do not depend on the
+      // others; what it draws depends only on the options.
       SceneRandom rng = PixelRandom(noise_seed, i);
-      const double jitter_u = rng.Gaussian();
-      const double jitter_v = rng.Gaussian();
-      const double disparity_noise = rng.Gaussian();
-      const double dropout_draw = rng.Uniform();
-
       double su = u;
       double sv = v;
       if (options.lateral_noise) {
+        double jitter_u = 0.0, jitter_v = 0.0;
+        rng.GaussianPair(&jitter_u, &jitter_v);
         su += options.lateral_sigma_px * jitter_u;
         sv += options.lateral_sigma_px * jitter_v;
       }
@@ -548,7 +554,7 @@ Status SceneRenderer::Render(const Scene& scene, const SensorOptions& options,
       if (options.grazing_dropout) {
         if (cos_incidence <= cos_full) continue;
         if (cos_incidence < cos_start &&
-            dropout_draw < (cos_start - cos_incidence) / (cos_start - cos_full))
+            rng.Uniform() < (cos_start - cos_incidence) / (cos_start - cos_full))
           continue;
       }
       if (options.projector_shadow) {
@@ -563,7 +569,8 @@ Status SceneRenderer::Render(const Scene& scene, const SensorOptions& options,
       double z_out = z;
       std::uint16_t raw = kinect::kNoReading;
       if (options.disparity) {
-        double raw_c = kinect::RawFromDepthContinuous(z) + raw_sigma * disparity_noise;
+        double raw_c = kinect::RawFromDepthContinuous(z);
+        if (raw_sigma > 0.0) raw_c += raw_sigma * rng.Gaussian();
         if (options.quantize) raw_c = std::nearbyint(raw_c);
         if (!(raw_c >= 0.0 && raw_c <= kinect::kMaxValidRaw)) continue;
         z_out = kinect::DepthFromRawContinuous(raw_c);

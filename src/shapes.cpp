@@ -10,6 +10,10 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
+// sqrt(x^2 + y^2) without std::hypot's overflow care, which costs several times more and
+// is not needed at scene scales.
+inline double Length2(double x, double y) { return std::sqrt(x * x + y * y); }
+
 // ---- signed-distance primitives (exact) ----
 
 // A capped cylinder about an axis: radial distance rho from the axis, axial coordinate
@@ -17,7 +21,7 @@ constexpr double kPi = std::numbers::pi;
 double SdCappedCylinder(double rho, double axial, double r, double h) {
   const double dx = rho - r;
   const double dy = std::abs(axial) - h;
-  return std::min(std::max(dx, dy), 0.0) + std::hypot(std::max(dx, 0.0), std::max(dy, 0.0));
+  return std::min(std::max(dx, dy), 0.0) + Length2(std::max(dx, 0.0), std::max(dy, 0.0));
 }
 
 double Cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
@@ -85,13 +89,13 @@ bool IntersectSuperquadric(const SuperquadricShape& s, const Eigen::Vector3d& o,
 // ---- the other kinds: signed distances in O ----
 
 double SdCone(const ConeShape& c, const Eigen::Vector3d& p) {
-  const double rho = std::hypot(p.x(), p.y());
+  const double rho = Length2(p.x(), p.y());
   const double h = c.height / 2.0;
   return SdTriangle({rho, p.z()}, {-c.radius, -h}, {c.radius, -h}, {0.0, h});
 }
 
 double SdMug(const MugShape& m, const Eigen::Vector3d& p) {
-  const double rho = std::hypot(p.x(), p.y());
+  const double rho = Length2(p.x(), p.y());
   const double h = m.height / 2.0;
   const double body = SdCappedCylinder(rho, p.z(), m.radius, h);
   // The hole runs from the floor of the cup to above the rim, so the top is open.
@@ -102,8 +106,8 @@ double SdMug(const MugShape& m, const Eigen::Vector3d& p) {
   const double cup = std::max(body, -hole);
   // Half torus in the x-z plane centred on the outer wall at x = radius; cut at
   // x = radius - wall/2 so it joins inside the wall and never reaches the hole.
-  const double ring = std::hypot(p.x() - m.radius, p.z()) - m.handle_radius;
-  const double torus = std::hypot(ring, p.y()) - m.handle_tube;
+  const double ring = Length2(p.x() - m.radius, p.z()) - m.handle_radius;
+  const double torus = Length2(ring, p.y()) - m.handle_tube;
   const double handle = std::max(torus, (m.radius - 0.5 * m.wall) - p.x());
   return std::min(cup, handle);
 }
@@ -127,7 +131,7 @@ double SdBanana(const BananaShape& b, const Eigen::Vector3d& p) {
   const double angle = std::atan2(q.x(), q.y());
   double dist = 0.0;
   if (std::abs(angle) <= f.half_angle) {
-    dist = std::hypot(q.norm() - b.bend_radius, p.z());
+    dist = Length2(q.norm() - b.bend_radius, p.z());
   } else {
     const double sx = b.bend_radius * std::sin(f.half_angle);
     const double cy = b.bend_radius * std::cos(f.half_angle);
@@ -150,7 +154,7 @@ ScrewdriverLayout ScrewdriverGeometry(const ScrewdriverShape& s) {
 
 double SdScrewdriver(const ScrewdriverShape& s, const Eigen::Vector3d& p) {
   const ScrewdriverLayout l = ScrewdriverGeometry(s);
-  const double rho = std::hypot(p.y(), p.z());
+  const double rho = Length2(p.y(), p.z());
   const double handle =
       SdCappedCylinder(rho, p.x() - l.handle_center_x, s.handle_radius, s.handle_length / 2.0);
   const double shaft =
@@ -407,7 +411,7 @@ double BoundingRadius(const Shape& shape) {
       return s.a.norm();
     }
     case ShapeKind::kCone:
-      return std::max(std::hypot(shape.cone.radius, shape.cone.height / 2.0),
+      return std::max(Length2(shape.cone.radius, shape.cone.height / 2.0),
                       shape.cone.height / 2.0);
     default: {
       const Aabb box = BoundingBox(shape);

@@ -21,3 +21,5 @@ target_link_libraries(bench_fit PRIVATE sqgrasp_fit sqgrasp_perception sqgrasp_s
 add_executable(bench_pcd bench_pcd.cpp)  # PCD read/write times per encoding
 target_link_libraries(bench_pcd PRIVATE sqgrasp_io sqgrasp_core)
 target_compile_definitions(bench_pcd PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")
+add_executable(bench_scene bench_scene.cpp)  # synthetic Kinect: render time per frame, noise spread
+target_link_libraries(bench_scene PRIVATE sqgrasp_scene sqgrasp_core)

@@ -42,6 +42,8 @@ class SceneRandom {
   int UniformInt(int n);
   // Standard normal (Box-Muller on two uniforms; no cached second value).
   double Gaussian();
+  // Two independent standard normals from one Box-Muller draw.
+  void GaussianPair(double* g0, double* g1);
 
  private:
   std::uint64_t state_;
