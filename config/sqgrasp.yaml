@@ -67,6 +67,7 @@ segment:
 workspace:
   # Where objects may be; points elsewhere are never segmented.
   min_height: 0.012           # above the support plane, metres (below: the plane's noise)
+  base_height: 0.004          # from here to min_height points only join objects grown from above
   max_height: 0.5             # above the support plane, metres
   min_range: 0.2              # distance from the camera, metres
   max_range: 2.0              # metres

@@ -127,6 +127,7 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
   const Eigen::Vector3f e1 = plane.e1.cast<float>();
   const Eigen::Vector3f e2 = plane.e2.cast<float>();
   const float h_lo = static_cast<float>(options.min_height);
+  const float h_base = static_cast<float>(std::min(options.base_height, options.min_height));
   const float h_hi = static_cast<float>(options.max_height);
   const float r_lo2 = static_cast<float>(options.min_range * options.min_range);
   const float r_hi2 = static_cast<float>(options.max_range * options.max_range);
@@ -137,12 +138,13 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
     if (IsFinite(p)) {
       const float h = nf.dot(p) + d;
       const float r2 = p.squaredNorm();
-      if (h > h_lo && h <= h_hi && r2 >= r_lo2 && r2 <= r_hi2) {
-        keep = footprint ? rows.Inside(e1.dot(p), e2.dot(p)) : 1;
+      if (h > h_base && h <= h_hi && r2 >= r_lo2 && r2 <= r_hi2 &&
+          (!footprint || rows.Inside(e1.dot(p), e2.dot(p)))) {
+        keep = h > h_lo ? kSeedCandidate : kBaseCandidate;
       }
     }
     mask->mask_[i] = keep;
-    count += keep;
+    count += keep != 0;
   }
   mask->count_ = count;
   return Status::Ok();
@@ -233,7 +235,8 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options,
     for (int t = 0; t < roots; ++t) {
       const int l = ws.part_root_[t];
       if (t == k || ws.remap_[l] != l || ws.remap_[s] != s) continue;
-      if (ws.region_size_[s] > options.merge_part_fraction * ws.region_size_[l]) continue;
+      if (ws.region_size_[s] >= ws.region_size_[l]) continue;
+      const bool part = ws.region_size_[s] <= options.merge_part_fraction * ws.region_size_[l];
       const std::array<int, 4>& bs = ws.part_box_[k];
       const std::array<int, 4>& bl = ws.part_box_[t];
       constexpr int kNear = 10;  // pixels: only regions near each other in the image
@@ -241,44 +244,53 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options,
           bs[1] > bl[3] + kNear) {
         continue;
       }
-      // The larger region's footprint hull and top, from an evenly spaced subset.
-      const int nl = ws.part_count_[t];
-      const int ml = std::min(nl, SegmentWorkspace::kPartSamples);
-      float top = -1e9f;
-      for (int j = 0; j < ml; ++j) {
-        const Point3f& p = cloud[ws.region_pixels_[ws.part_offset_[t] + static_cast<long>(j) * nl / ml]];
-        ws.part_projected_[j] = Eigen::Vector2d(e1.dot(p), e2.dot(p));
-        top = std::max(top, nf.dot(p) + d);
-      }
-      const int ne = ColumnExtremes2d(ws.part_projected_.data(), ml, kBins, ws.part_extremes_.data());
-      const int h = ConvexHull2d(ws.part_extremes_.data(), ne, ws.part_hull_.data());
-      if (h < 3) continue;
-      const int ns = ws.part_count_[k];
-      const int ms = std::min(ns, kSamples);
-      int inside = 0;
-      float base = 1e9f;
-      for (int j = 0; j < ms; ++j) {
-        const Point3f& p = cloud[ws.region_pixels_[ws.part_offset_[k] + static_cast<long>(j) * ns / ms]];
-        base = std::min(base, nf.dot(p) + d);
-        if (nf.dot(p) + d > top + margin) continue;
-        const Eigen::Vector2d q(e1.dot(p), e2.dot(p));
-        bool in = true;
-        for (int e = 0; e < h && in; ++e) {
-          const Eigen::Vector2d& a = ws.part_hull_[e];
-          const Eigen::Vector2d& b = ws.part_hull_[(e + 1) % h];
-          const Eigen::Vector2d ab = b - a;
-          // Signed distance to the edge's line, positive inside (counter-clockwise hull).
-          in = (ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / ab.norm() >= -margin;
+      // Share of region `a`'s points (an evenly spaced subset) that lie inside region `b`'s
+      // footprint hull (plus the margin) and not above b's top.
+      auto inside_share = [&](int ka, int kb, float* base_a) {
+        const int nb = ws.part_count_[kb];
+        const int mb = std::min(nb, SegmentWorkspace::kPartSamples);
+        float top = -1e9f;
+        for (int j = 0; j < mb; ++j) {
+          const Point3f& p =
+              cloud[ws.region_pixels_[ws.part_offset_[kb] + static_cast<long>(j) * nb / mb]];
+          ws.part_projected_[j] = Eigen::Vector2d(e1.dot(p), e2.dot(p));
+          top = std::max(top, nf.dot(p) + d);
         }
-        inside += in;
-      }
-      if (inside >= 0.8 * ms) {
+        const int ne =
+            ColumnExtremes2d(ws.part_projected_.data(), mb, kBins, ws.part_extremes_.data());
+        const int h = ConvexHull2d(ws.part_extremes_.data(), ne, ws.part_hull_.data());
+        const int na = ws.part_count_[ka];
+        const int ma = std::min(na, kSamples);
+        int inside = 0;
+        *base_a = 1e9f;
+        for (int j = 0; j < ma; ++j) {
+          const Point3f& p =
+              cloud[ws.region_pixels_[ws.part_offset_[ka] + static_cast<long>(j) * na / ma]];
+          *base_a = std::min(*base_a, nf.dot(p) + d);
+          if (h < 3 || nf.dot(p) + d > top + margin) continue;
+          const Eigen::Vector2d q(e1.dot(p), e2.dot(p));
+          bool in = true;
+          for (int e = 0; e < h && in; ++e) {
+            const Eigen::Vector2d& a = ws.part_hull_[e];
+            const Eigen::Vector2d& b = ws.part_hull_[(e + 1) % h];
+            const Eigen::Vector2d ab = b - a;
+            // Signed distance to the edge's line, positive inside (counter-clockwise hull).
+            in = (ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / ab.norm() >= -margin;
+          }
+          inside += in;
+        }
+        return ma > 0 ? static_cast<double>(inside) / ma : 0.0;
+      };
+      float base = 0.0f, base_l = 0.0f;
+      // Either way round: the inside of a mug lies within the hull of its outer wall and
+      // rim, or the outer wall within the hull of the inside (back wall and floor).
+      if (inside_share(k, t, &base) >= 0.8 || inside_share(t, k, &base_l) >= 0.8) {
         ws.remap_[s] = l;
         ws.region_size_[l] += ws.region_size_[s];
         ++result->merged_small;
         break;
       }
-      if (base > options.fragment_base_height) {
+      if (part && base > options.fragment_base_height) {
         // A small piece hanging in the air beside an object, resting on nothing: a
         // fragment (stereo speckle over a rim, a part cut off by a depth gap), not an object.
         ws.region_size_[s] = 0;
@@ -371,7 +383,8 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
   // 1. Flood fill.
   int regions = 0;
   for (int seed = 0; seed < N; ++seed) {
-    if (labels[seed] != kUnlabelled) continue;
+    // Base-band pixels (just above the plane) join a region but never start one.
+    if (labels[seed] != kUnlabelled || mask[seed] != kSeedCandidate) continue;
     const int id = regions++;
     int head = 0, tail = 0;
     ws.queue_[tail++] = seed;
@@ -500,10 +513,11 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
   }
   for (int r = 0; r < regions; ++r) ws.remap_[r] = find(r);
 
-  // 3. Parts inside an object's outline: a region of at most merge_part_fraction of a
-  // larger one whose points, projected on the support plane, fall inside the larger one's
-  // footprint hull (plus merge_gap) and below its top joins it, though no border links
-  // them (the side of a mug seen through its handle, specks at a rim).
+  // 3. Parts inside an object's outline: a region smaller than another whose points,
+  // projected on the support plane, fall inside the larger one's footprint hull (plus
+  // merge_gap) and below its top joins it, though no border links them (the inside of a
+  // mug, cut into strips by its concave wall; the side of a mug seen through its handle).
+  // Solids do not interpenetrate, so only a part of the object can be there.
   if (input.plane != nullptr) ws.MergeContainedParts(options, input, regions, result);
 
   for (int r = 0; r < regions; ++r) {

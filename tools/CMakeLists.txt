@@ -16,6 +16,10 @@ target_link_libraries(sqgrasp_grasp_eval PUBLIC sqgrasp_grasp sqgrasp_scene sqgr
 
 # Benchmarks: built with the project, never run by ctest. Run them by hand
 # (see the README for the commands and the figures they printed).
+# Perception benchmark: plane, segmentation IoU, pose errors and stage timing on synthetic
+# Kinect scenes (README "Perception").
+add_executable(bench_perception bench_perception/bench_perception.cpp)
+target_link_libraries(bench_perception PRIVATE sqgrasp_perception sqgrasp_scene sqgrasp_core)
 add_executable(bench_fit bench_fit/bench_fit.cpp)
 target_link_libraries(bench_fit PRIVATE sqgrasp_fit sqgrasp_perception sqgrasp_scene sqgrasp_core)
 add_executable(bench_pcd bench_pcd.cpp)  # PCD read/write times per encoding

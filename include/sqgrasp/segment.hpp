@@ -4,7 +4,8 @@
 // Two steps, both allocation-free after construction:
 //  1. MarkCandidates: the pixels that may belong to objects -- finite, within the
 //     workspace's range from the camera, between min_height and max_height above the
-//     support plane, and over the support's footprint (inside its inlier hull, plus a
+//     support plane (base_height..min_height: may join, never seed), and over the
+//     support's footprint (inside its inlier hull, plus a
 //     margin), so walls and clutter beside the table are not objects.
 //  2. RunSegment: flood fill over 4-neighbours of candidates. Two neighbours p, q join
 //     unless (a) their depths differ by more than max_depth_step * z, or (b) the surface
@@ -45,6 +46,10 @@ namespace sqgrasp {
 // Where objects may be: config section "workspace".
 struct WorkspaceOptions {
   double min_height{0.012};  // above the support plane, m (below: the plane's own noise)
+  // Pixels between base_height and min_height above the plane may join an object grown
+  // from above (its lowest centimetre) but never start one: the table's noise reaches
+  // min_height, the objects' bases go down to the table.
+  double base_height{0.004};
   double max_height{0.5};    // above the support plane, m
   double min_range{0.2};     // distance from the camera centre, m
   double max_range{2.0};     // m
@@ -72,6 +77,10 @@ struct SegmentOptions {
 
   Status Validate() const;
 };
+
+// Mask values: object pixels may start a region (seed) or only join one (base band).
+inline constexpr std::uint8_t kBaseCandidate = 1;
+inline constexpr std::uint8_t kSeedCandidate = 2;
 
 // The candidate mask of step 1, sized once.
 class CandidateMask {

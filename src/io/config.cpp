@@ -261,6 +261,7 @@ void ReadSegment(ConfigSection s, SegmentOptions& o) {
 
 void ReadWorkspace(ConfigSection s, WorkspaceOptions& o) {
   s.Read("min_height", o.min_height, 0.0, 5.0);
+  s.Read("base_height", o.base_height, 0.0, 5.0);
   s.Read("max_height", o.max_height, 0.001, 10.0);
   s.Read("min_range", o.min_range, 0.0, 100.0);
   s.Read("max_range", o.max_range, 0.01, 100.0);
