@@ -11,12 +11,13 @@
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline.hpp"
+#include "superquadric_output.hpp"
 
 namespace sqgrasp::cli {
 namespace {
 
 constexpr const char* kUsage =
-    "usage: sqgrasp detect --input FILE.pcd [--config FILE.yaml] [--json]\n"
+    "usage: sqgrasp detect --input FILE.pcd [--config FILE.yaml] [--json] [--ply FILE]\n"
     "\n"
     "Finds the support plane and the objects standing on it in one point cloud (camera\n"
     "frame, metres; organized clouds are segmented, an unorganized one is taken as one\n"
@@ -25,7 +26,11 @@ constexpr const char* kUsage =
     "extent and point counts, and the time of each stage. With camera extrinsics in the\n"
     "configuration everything is in the world frame, else in the camera frame. A frame\n"
     "without a plane or objects is a valid answer (\"reason\" says why). JSON is the only\n"
-    "output format; --json is accepted for symmetry with other commands.\n";
+    "output format; --json is accepted for symmetry with other commands. Each object also gets\n"
+    "its fitted superquadric (semi-axes, exponents, its own pose, cost, iterations).\n"
+    "\n"
+    "  --ply FILE  write the scene points (their colour, else grey), the mirrored points\n"
+    "              (magenta) and each fitted superquadric as a mesh, in the output frame\n";
 
 void WritePose(io::JsonWriter& w, const RigidTransform& X) {
   w.Key("pose").BeginObject();
@@ -37,7 +42,7 @@ void WritePose(io::JsonWriter& w, const RigidTransform& X) {
 }  // namespace
 
 int RunDetect(Args& args) {
-  if (!args.Parse({"--input", "--config"}, {"--json"})) {
+  if (!args.Parse({"--input", "--config", "--ply"}, {"--json"})) {
     std::fputs(kUsage, stdout);
     return kExitOk;
   }
@@ -108,6 +113,7 @@ int RunDetect(Args& args) {
     w.Field("outliers_removed", o.outliers.removed_sparse + o.outliers.removed_detached);
     w.Field("mirrored", o.mirror.mirrored);
     w.Field("mirror", ToString(config.mirror.method));
+    WriteSuperquadricJson(w, o.fit, o.sq_F);
     if (o.status.ok()) {
       w.NullField("reason");
     } else {
@@ -129,9 +135,31 @@ int RunDetect(Args& args) {
       .Field("outliers", t.outliers_ms)
       .Field("pose", t.pose_ms)
       .Field("mirror", t.mirror_ms)
+      .Field("fit", t.fit_ms)
       .Field("total", t.total_ms);
   w.EndObject();
   w.EndObject();
+  if (const auto path = args.Get("--ply")) {
+    io::PlyData ply;
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      if (!IsFinite(cloud[i])) continue;
+      ply.vertices.push_back((frame.X_FC * cloud[i].cast<double>()).cast<float>());
+      ply.colors.push_back(cloud.has_rgb() ? cloud.rgb(i) : kSceneColor);
+    }
+    for (int k = 0; k < frame.object_count; ++k) {
+      const DetectedObject& o = frame.objects[k];
+      for (int i = o.cloud.visible; i < o.cloud.total; ++i) {
+        ply.vertices.push_back((frame.X_FC * o.cloud.points[i].cast<double>()).cast<float>());
+        ply.colors.push_back(kMirroredColor);
+      }
+      if (o.fit.status.ok()) AppendSuperquadricMesh(o.sq_F, MeshColor(k), 0.003, &ply);
+    }
+    try {
+      io::WritePlyFile(*path, ply, io::PlyEncoding::kBinary);
+    } catch (const io::FormatError& e) {
+      throw InputError(e.what());
+    }
+  }
   std::puts(w.str().c_str());
   return kExitOk;
 }

@@ -1,0 +1,84 @@
+// How `sqgrasp detect` and `sqgrasp fit` print a fitted superquadric (JSON, documented in
+// docs/output.md, "Superquadric") and draw it in a PLY file (a closed mesh whose x-y
+// cross-section follows e2 and vertical profile e1, as superquadric.hpp defines them).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "sqgrasp/fit.hpp"
+#include "sqgrasp/io/json.hpp"
+#include "sqgrasp/io/ply.hpp"
+#include "sqgrasp/status.hpp"
+
+namespace sqgrasp::cli {
+
+// Lower-case status names for JSON ("ok", "degenerate", ...).
+inline std::string StatusName(const Status& s) {
+  if (s.ok()) return "ok";
+  switch (s.code()) {
+    case StatusCode::kInvalidArgument: return "invalid_argument";
+    case StatusCode::kCapacityExceeded: return "capacity_exceeded";
+    case StatusCode::kNotFound: return "not_found";
+    case StatusCode::kDegenerate: return "degenerate";
+    case StatusCode::kNotConverged: return "not_converged";
+    case StatusCode::kTimeout: return "timeout";
+    case StatusCode::kFault: return "fault";
+    case StatusCode::kOk: break;
+  }
+  return "error";
+}
+
+// "superquadric": {...}; sq_F is fit.sq expressed in the output frame.
+inline void WriteSuperquadricJson(io::JsonWriter& w, const FitResult& fit, const Superquadric& sq_F) {
+  w.Key("superquadric").BeginObject();
+  if (fit.status.ok()) {
+    w.Field("a", sq_F.shape.a);
+    w.Key("e").BeginArray().Value(sq_F.shape.e1).Value(sq_F.shape.e2).EndArray();
+    w.Key("pose").BeginObject();
+    w.Field("position", Eigen::Vector3d(sq_F.X_FS.translation()));
+    w.Field("rotation", Eigen::Matrix3d(sq_F.X_FS.linear()));
+    w.EndObject();
+    w.Field("cost", fit.cost);
+    w.Field("rms_residual", fit.rms_residual);
+  } else {
+    w.NullField("a").NullField("e").NullField("pose").NullField("cost").NullField("rms_residual");
+  }
+  w.Field("iterations", fit.iterations);
+  w.Field("starts", fit.starts);
+  w.Field("points", fit.points_used);
+  w.Field("refined", fit.refined);
+  w.Field("status", StatusName(fit.status));
+  if (fit.status.ok()) {
+    w.NullField("reason");
+  } else {
+    w.Field("reason", fit.status.reason());
+  }
+  w.EndObject();
+}
+
+// Appends the superquadric's surface mesh (vertices about `spacing` apart) in `color`.
+inline void AppendSuperquadricMesh(const Superquadric& sq, Rgb color, double spacing, io::PlyData* ply) {
+  const SurfaceMesh mesh = MeshSurface(sq.shape, spacing);
+  const auto base = static_cast<std::uint32_t>(ply->vertices.size());
+  for (const Eigen::Vector3d& v : mesh.vertices) {
+    ply->vertices.push_back((sq.X_FS * v).cast<float>());
+    ply->colors.push_back(color);
+  }
+  for (const auto& t : mesh.triangles) {
+    ply->triangles.push_back({base + static_cast<std::uint32_t>(t[0]), base + static_cast<std::uint32_t>(t[1]),
+                              base + static_cast<std::uint32_t>(t[2])});
+  }
+}
+
+// Distinct mesh colours per object index.
+inline Rgb MeshColor(int k) {
+  static constexpr Rgb kColors[] = {{230, 159, 0}, {86, 180, 233}, {0, 158, 115}, {240, 228, 66},
+                                    {0, 114, 178}, {213, 94, 0},   {204, 121, 167}};
+  return kColors[static_cast<std::size_t>(k) % (sizeof(kColors) / sizeof(kColors[0]))];
+}
+
+inline constexpr Rgb kMirroredColor{255, 0, 255};  // magenta: points made by mirroring
+inline constexpr Rgb kSceneColor{160, 160, 160};   // scene points without their own colour
+
+}  // namespace sqgrasp::cli
