@@ -4,6 +4,7 @@ add_executable(sqgrasp
   sqgrasp/cli.cpp
   sqgrasp/cmd_info.cpp
   sqgrasp/cmd_detect.cpp
+  sqgrasp/cmd_fit.cpp
   sqgrasp/cmd_scene.cpp
 )
 target_link_libraries(sqgrasp PRIVATE sqgrasp_perception sqgrasp_io sqgrasp_core)

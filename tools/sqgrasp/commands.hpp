@@ -16,6 +16,7 @@ struct Command {
 
 int RunInfo(Args& args);  // cmd_info.cpp: describe a PCD file
 int RunDetect(Args& args);  // cmd_detect.cpp: plane, objects, poses of one frame
+int RunFit(Args& args);  // cmd_fit.cpp: superquadric of a segmented cloud (or of each colour)
 int RunScene(Args& args);  // cmd_scene.cpp: synthetic Kinect frame with ground truth
 
 }  // namespace sqgrasp::cli

@@ -21,6 +21,7 @@ constexpr Command kCommands[] = {
      }},
     {"info", "describe a PCD file (size, encoding, fields, finite points, bounding box)", RunInfo},
     {"detect", "find the support plane and the objects on it, with poses (JSON)", RunDetect},
+    {"fit", "fit a superquadric to a segmented cloud, or to each colour segment (JSON)", RunFit},
     {"scene", "render a synthetic Kinect frame of a cluttered table with ground truth", RunScene},
 };
 
