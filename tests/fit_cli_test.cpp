@@ -1,0 +1,104 @@
+// `sqgrasp fit`, run as a user runs it: the authors' segmented Kinect objects give one
+// fitted superquadric per colour segment, finite and inside the bounds, and a PLY file;
+// bad flags and missing files give one stderr line and exit code 2.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "sqgrasp/io/ply.hpp"
+
+namespace sqgrasp {
+namespace {
+
+const std::string kData = SQGRASP_DATA_DIR;
+
+struct CommandResult {
+  int exit_code{-1};
+  std::string out;
+  std::string err;
+};
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+CommandResult RunSqgrasp(const std::string& args) {
+  const std::string err_path = "/tmp/sqgrasp_fit_cli_test_stderr.txt";
+  const std::string cmd = std::string("'") + SQGRASP_BINARY + "' " + args + " 2>'" + err_path + "'";
+  CommandResult r;
+  std::FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = std::fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = Slurp(err_path);
+  return r;
+}
+
+int Count(const std::string& s, const std::string& what) {
+  int n = 0;
+  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
+  return n;
+}
+
+TEST(FitCliTest, FitsEachSegmentOfTheAuthorsCloud) {
+  const std::string ply = "/tmp/sqgrasp_fit_cli_test.ply";
+  const CommandResult r = RunSqgrasp("fit --input '" + kData +
+                                     "/segmented_objects.pcd' --split-by-rgb --up -0.027,-0.629,-0.777 "
+                                     "--ply " + ply);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  EXPECT_NE(r.out.find("\"schema\": \"sqgrasp/1\""), std::string::npos);
+  EXPECT_EQ(Count(r.out, "\"superquadric\": "), 7);  // the README's seven segments
+  EXPECT_EQ(Count(r.out, "\"status\": \"ok\""), 7);
+  EXPECT_NE(r.out.find("\"fitted\": 7"), std::string::npos);
+  EXPECT_NE(r.out.find("\"color\": \"#d664c7\", \"points\": 8644"), std::string::npos);
+  EXPECT_EQ(r.out.find("\"a\": null"), std::string::npos);  // no object without a shape
+  // The PLY holds the points, their mirrors and seven meshes.
+  const io::PlyData data = io::ReadPlyBuffer(Slurp(ply), ply);
+  EXPECT_GT(data.vertices.size(), 2u * 18884u);
+  EXPECT_GT(data.triangles.size(), 7u * 100u);
+  // The same input gives the same bytes.
+  EXPECT_EQ(RunSqgrasp("fit --input '" + kData +
+                       "/segmented_objects.pcd' --split-by-rgb --up -0.027,-0.629,-0.777 --ply " + ply)
+                .out,
+            r.out);
+}
+
+TEST(FitCliTest, WholeCloudIsOneObject) {
+  const CommandResult r = RunSqgrasp("fit --input '" + kData + "/segmented_objects.pcd'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(Count(r.out, "\"superquadric\": "), 1);
+  EXPECT_NE(r.out.find("\"color\": null"), std::string::npos);
+}
+
+TEST(FitCliTest, BadInputIsOneLineAndExitTwo) {
+  for (const std::string& args :
+       {std::string("fit"), std::string("fit --input /nonexistent.pcd"),
+        "fit --input '" + kData + "/segmented_objects.pcd' --up 0,0,0",
+        "fit --input '" + kData + "/segmented_objects.pcd' --up 1,2",
+        "fit --input '" + kData + "/segmented_objects.pcd' --bogus"}) {
+    const CommandResult r = RunSqgrasp(args);
+    EXPECT_EQ(r.exit_code, 2) << args;
+    EXPECT_EQ(Count(r.err, "\n"), 1) << args << ": " << r.err;
+    EXPECT_TRUE(r.out.empty()) << args;
+  }
+}
+
+TEST(FitCliTest, HelpExitsZero) {
+  const CommandResult r = RunSqgrasp("fit --help");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("--split-by-rgb"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sqgrasp
