@@ -206,6 +206,10 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
     const double r = FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
     double c = 0.0, w = 1.0;
     LossOf(options_.loss, options_.loss_scale, r, &c, &w);
+    if (i >= n_visible_used_ && mirrored_weight_ != 1.0) {
+      c *= mirrored_weight_;
+      w *= mirrored_weight_;
+    }
     out->cost += c;
     out->sum_sq += r * r;
     if (with_jacobian) {
@@ -487,9 +491,12 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       n_visible_used_ >= need && n_visible_used_ < n_used_) {
     State s = best;
     Normal refined;
-    n_eval_ = n_visible_used_;
+    const bool visible_only = options_.refine_mirrored_weight <= 0.0;
+    n_eval_ = visible_only ? n_visible_used_ : n_used_;
+    mirrored_weight_ = visible_only ? 1.0 : options_.refine_mirrored_weight;
     result->iterations += Solve(&s, options_.refine_iterations, &refined);
     n_eval_ = n_used_;
+    mirrored_weight_ = 1.0;
     const Eigen::Vector3d shift = s.t_OS - best.t_OS;
     const double horizontal = std::hypot(shift.x(), shift.y());
     // The smaller horizontal extent of the completed-cloud fit: its axes projected on O's x-y.
@@ -502,7 +509,7 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       best = s;
       best_eval = refined;
       result->refined = true;
-      n_used_ = n_visible_used_;  // the residual reported is over the points of this fit
+      if (visible_only) n_used_ = n_visible_used_;  // the residual reported is over this fit's points
     }
   }
 

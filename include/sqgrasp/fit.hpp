@@ -142,6 +142,9 @@ struct FitOptions {
   double refine_max_shift{0.35};
   double refine_max_axis_change{0.5};
   int refine_iterations{15};
+  // Weight of the mirrored points during the refinement (0 = the visible points alone): a
+  // little of the completed cloud holds the fit back from growing behind the visible side.
+  double refine_mirrored_weight{0.0};
 
   static constexpr int kMaxExponentStarts = 4;
   // (e1, e2) of the starts, in order: ellipsoid, box, cylinder, box-like cylinder ends.
@@ -213,6 +216,7 @@ class SuperquadricFitter {
   int n_used_{0};
   int n_visible_used_{0};  // the first n_visible_used_ of p_O_ were seen (not mirrored)
   int n_eval_{0};          // points Evaluate() looks at: n_used_, or the visible ones
+  double mirrored_weight_{1.0};  // weight of p_O_[n_visible_used_, n_used_) in Evaluate()
   double centre_limit_{0.0};
   bool has_support_{false};
   Eigen::Vector3d support_n_O_{Eigen::Vector3d::UnitZ()};  // the support plane in O

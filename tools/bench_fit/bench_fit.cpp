@@ -337,6 +337,11 @@ int main(int argc, char** argv) {
     FitOptions o = base;
     o.refine_visible = !base.refine_visible;
     configs.push_back({base.refine_visible ? "no visible refinement" : "visible refinement", o, centre, mirror});
+    for (double wm : {0.1, 0.3}) {
+      o = base;
+      o.refine_mirrored_weight = wm;
+      configs.push_back({wm == 0.1 ? "refine, mirrored weight 0.1" : "refine, mirrored weight 0.3", o, centre, mirror});
+    }
   }
   {
     FitOptions o = base;
