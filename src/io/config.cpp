@@ -330,7 +330,7 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Read("refine_visible", o.refine_visible);
   s.Read("refine_max_shift", o.refine_max_shift, 0.0, 10.0);
   s.Read("refine_max_axis_change", o.refine_max_axis_change, 0.0, 10.0);
-  s.Read("refine_iterations", o.refine_iterations, 1, 10000);
+  s.Read("refine_mirrored_weight", o.refine_mirrored_weight, 0.0, 1.0);
   if (!(o.min_axis < o.max_axis)) s.Fail("max_axis", "must be larger than min_axis");
   s.Finish();
 }
