@@ -253,6 +253,68 @@ TEST(FitTest, SwitchingAndMultiStartNeverDoWorse) {
   EXPECT_EQ(a.starts, 1);
 }
 
+// The plane the superquadric stands on (its lowest point), n = its z axis, in F.
+Plane TableUnder(const Superquadric& sq) {
+  Plane p;
+  p.n = sq.X_FS.linear().col(2);
+  p.d = -p.n.dot(sq.X_FS.translation() - sq.shape.a.z() * p.n);
+  return p;
+}
+
+TEST(FitTest, VisibleRefinementCorrectsABiasedCentre) {
+  // A ball whose completed cloud was mirrored about a centre 6 mm towards the camera (what
+  // the footprint centre of a half-seen round object does).
+  const Superquadric truth = Placed(kSphere, 0.0);
+  const Eigen::Vector3d c = truth.X_FS.translation();
+  const Eigen::Vector3d towards = -(c - c.dot(truth.X_FS.linear().col(2)) * truth.X_FS.linear().col(2)).normalized();
+  const Eigen::Vector3d biased = c + 0.006 * towards;
+  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.003, 0.001, biased, 21);
+  RigidTransform X_FO = truth.X_FS;
+  X_FO.translation() = biased;
+  const Plane table = TableUnder(truth);
+  double error[2] = {0.0, 0.0};
+  bool refined[2] = {false, false};
+  for (int k = 0; k < 2; ++k) {
+    FitOptions options;
+    options.refine_visible = k == 1;
+    SuperquadricFitter fitter(options, 20000);
+    FitResult result;
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, &table,
+                           static_cast<int>(cloud.size() / 2))
+                    .ok());
+    error[k] = MeanRadialErrorRatio(truth, result.sq, 0.003);
+    refined[k] = result.refined;
+  }
+  EXPECT_FALSE(refined[0]);
+  EXPECT_TRUE(refined[1]);
+  EXPECT_GT(error[0], 0.03);
+  EXPECT_LT(error[1], 0.015);
+}
+
+TEST(FitTest, SupportContactFixesTheHeight) {
+  // A box mirrored about a centre 2 mm too high: without the table its bottom floats.
+  const Superquadric truth = Placed(kBox, 0.3);
+  const Eigen::Vector3d up = truth.X_FS.linear().col(2);
+  const Eigen::Vector3d high = truth.X_FS.translation() + 0.002 * up;
+  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.003, 0.0005, high, 23);
+  RigidTransform X_FO = truth.X_FS;
+  X_FO.translation() = high;
+  const Plane table = TableUnder(truth);
+  FitOptions options;
+  options.refine_visible = false;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult with, without;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &with, &table).ok());
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &without).ok());
+  EXPECT_NEAR(with.sq.shape.a.z(), kBox.a.z(), 5e-4);
+  EXPECT_GT(std::abs(without.sq.shape.a.z() - kBox.a.z()), 1e-3);
+  // The contact is one weighted residual against the mirrored top's pull: the bottom comes
+  // down most of the way.
+  const double bottom = table.SignedDistance(with.sq.X_FS.translation()) - with.sq.shape.a.z();
+  const double bottom_without = table.SignedDistance(without.sq.X_FS.translation()) - without.sq.shape.a.z();
+  EXPECT_LT(std::abs(bottom), 0.5 * std::abs(bottom_without));
+}
+
 // --- Invariance, determinism, failures, memory ------------------------------------------
 
 TEST(FitTest, SameCloudMovedRigidlyGivesTheSameShape) {
@@ -366,8 +428,10 @@ TEST(FitTest, FitDoesNotAllocate) {
     SuperquadricFitter fitter(options, 20000);
     FitResult result;
     std::vector<Point3f> bad(3, NanPoint());
+    const Plane table = TableUnder(truth);
     testing::AllocationScope scope;
-    const Status ok = fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result);
+    const Status ok = fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result, &table,
+                                 static_cast<int>(cloud.size() / 2));
     const Status fail = fitter.Fit(bad.data(), 3, truth.X_FS, &result);
     EXPECT_EQ(scope.count(), 0u);
     EXPECT_TRUE(ok.ok()) << ok.reason();
