@@ -105,8 +105,9 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
   t = Clock::now();
   int object_count = 0;
   if (cloud.organized()) {
-    s = RunSegment(config_.segment, SegmentInput{&cloud, &candidates_, &normals, &plane}, segment_ws_,
-                   &result->segment);
+    const SegmentInput segment_in{&cloud,  &candidates_, &normals, &plane,
+                                  config_.workspace.max_height, &result->plane};
+    s = RunSegment(config_.segment, segment_in, segment_ws_, &result->segment);
     if (!s.ok()) return finish(s);
     object_count = result->segment.object_count;
     for (int k = 0; k < object_count; ++k) {

@@ -19,6 +19,11 @@ constexpr std::int32_t kUnlabelled = -1;
 constexpr int kFootprintRows = 256;
 // Region adjacency table: distinct pairs of touching regions per merge pass.
 constexpr int kPairSlots = 1 << 14;
+// A region with this many pixels within kCeilingBand of the workspace ceiling reaches it.
+constexpr int kCeilingPixels = 20;
+constexpr double kCeilingBand = 0.01;
+// A region's centroid must lie this far inside the support's footprint hull, m.
+constexpr double kFootInside = 0.01;
 
 struct FootprintRows {
   double y0{0.0};
@@ -158,6 +163,7 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   region_size_.assign(n + 1, 0);
   region_offset_.assign(n + 1, 0);
   original_size_.assign(n + 1, 0);
+  region_sum_.assign(n + 1, Eigen::Vector3f::Zero());
   region_pixels_.assign(n, 0);
   part_projected_.assign(kPartSamples, Eigen::Vector2d::Zero());
   part_extremes_.assign(2 * kPartHullBins + 2, Eigen::Vector2d::Zero());
@@ -524,12 +530,52 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
     if (ws.remap_[r] == r && ws.region_size_[r] < min_px) ++result->dropped_small;
   }
 
-  // 4. Keep large-enough, not-too-large regions, the biggest first, up to the cap.
+  // 4. Keep large-enough, not-too-large regions, the biggest first, up to the cap. A
+  // region that reaches the workspace's ceiling goes on above it: a wall or a person, not
+  // an object standing on the table.
+  // A region whose centroid, projected on the plane, is not inside the support's footprint
+  // stands on nothing there: the foot of a wall lies on the footprint's boundary.
+  for (int r = 0; r < regions; ++r) {
+    ws.best_border_[r] = 0;
+    ws.region_sum_[r] = Eigen::Vector3f::Zero();
+  }
+  if (input.plane != nullptr) {
+    const Eigen::Vector3f nf = input.plane->n.cast<float>();
+    const float top = input.ceiling > 0.0 ? static_cast<float>(input.ceiling - kCeilingBand) -
+                                                static_cast<float>(input.plane->d)
+                                          : std::numeric_limits<float>::infinity();
+    for (int i = 0; i < N; ++i) {
+      if (labels[i] < 0) continue;
+      const int r = ws.remap_[labels[i]];
+      if (nf.dot(cloud[i]) > top) ++ws.best_border_[r];
+      ws.region_sum_[r] += cloud[i];
+    }
+  }
+  const PlaneResult* support = input.support;
+  auto over_support = [&](int r) {
+    if (support == nullptr || support->footprint_size < 3) return true;
+    const Eigen::Vector3d c = ws.region_sum_[r].cast<double>() / ws.original_total(r);
+    const Eigen::Vector2d q(support->e1.dot(c), support->e2.dot(c));
+    const int h = support->footprint_size;
+    for (int e = 0; e < h; ++e) {
+      const Eigen::Vector2d& a = support->footprint[e];
+      const Eigen::Vector2d& b = support->footprint[(e + 1) % h];
+      const Eigen::Vector2d ab = b - a;
+      if ((ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / ab.norm() < kFootInside) {
+        return false;
+      }
+    }
+    return true;
+  };
   int kept = 0;
   for (int r = 0; r < regions; ++r) {
     if (ws.remap_[r] != r || ws.region_size_[r] < min_px) continue;
     if (ws.region_size_[r] > options.max_region_pixels) {
       ++result->dropped_large;
+      continue;
+    }
+    if (ws.best_border_[r] >= kCeilingPixels || !over_support(r)) {
+      ++result->dropped_tall;
       continue;
     }
     ws.order_[kept++] = r;

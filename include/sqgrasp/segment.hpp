@@ -19,7 +19,9 @@
 //     max_normal_angle (noise at silhouettes). Regions smaller than min_region_pixels are merged into the
 //     large region they share the longest depth-continuous border with (LCCP's small
 //     segment merge), or dropped; larger than
-//     max_region_pixels are dropped; at most max_objects are kept (the largest).
+//     max_region_pixels, reaching the workspace ceiling (max_height above the plane), or
+//     whose centroid is not 1 cm inside the support's footprint (a wall rising from the
+//     table's edge) are dropped; at most max_objects are kept (the largest).
 //     Regions of at most merge_part_fraction of a neighbour's size that share at least
 //     merge_min_border_px of depth-continuous border with it join it too (parts: the
 //     inside of a mug seen through its opening, a handle cut off by concave junctions).
@@ -116,6 +118,10 @@ struct SegmentInput {
   const CandidateMask* candidates{nullptr};
   const NormalsResult* normals{nullptr};
   const Plane* plane{nullptr};  // the support plane; enables the contained-part merge
+  // WorkspaceOptions::max_height: regions reaching it (walls) are dropped; 0 = off.
+  double ceiling{0.0};
+  // The support's footprint: regions whose centroid is not inside it are dropped.
+  const PlaneResult* support{nullptr};
 };
 
 struct SegmentResult {
@@ -132,6 +138,7 @@ struct SegmentResult {
   int dropped_large{0};      // regions over max_region_pixels
   int dropped_over_cap{0};   // regions beyond max_objects
   int dropped_fragments{0};  // small floating pieces beside an object
+  int dropped_tall{0};       // walls: regions reaching the ceiling or off the footprint
   bool merge_overflow{false};  // more touching pairs than the adjacency table holds
 };
 
@@ -163,6 +170,9 @@ class SegmentWorkspace {
   std::vector<Eigen::Vector2d> part_extremes_;
   std::vector<Eigen::Vector2d> part_hull_;
   std::vector<std::int32_t> original_size_;  // region sizes right after the flood fill
+  std::vector<Eigen::Vector3f> region_sum_;  // sum of each final region's points
+  // Pixels of root r after merging (region_size_ may be zeroed for dropped fragments).
+  double original_total(int r) const { return std::max(1, region_size_[r]); }
   std::vector<std::int32_t> best_target_;    // per merge pass: where a region goes
   std::vector<std::int32_t> best_border_;
   std::vector<std::uint64_t> pair_keys_;     // region adjacency hash (pairs of regions)
