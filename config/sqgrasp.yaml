@@ -208,3 +208,38 @@ hal:
     gripper_close: 0.010     # metres
     gripper_force: 40.0      # newtons
     position_tolerance: 0.002  # radians allowed between target and actual at the end
+
+scene:
+  # The synthetic Kinect of `sqgrasp scene` (include/sqgrasp/scene.hpp); its flags
+  # override these. The world frame has z up and the floor at z = 0.
+  objects: 5                    # objects resting on the table (clutter: touching, never interpenetrating)
+  kinds: all                    # all, or a comma list of sphere, box, cylinder, superellipsoid, cone, mug, banana, screwdriver
+  table:
+    length: 1.2                 # along world x, m
+    width: 0.8                  # along world y, m
+    height: 0.75                # top above the floor, m
+    thickness: 0.04             # m
+  clutter_length: 0.40          # objects' centres are drawn in this rectangle on the table, m
+  clutter_width: 0.30
+  max_attempts: 400             # pose draws per object before the scene fails
+  camera:
+    distance: 0.9               # camera centre to the table centre, m
+    elevation_deg: 50           # above the table plane; 90 = straight down
+    yaw_deg: 0                  # azimuth about world z; 0 = looking along world +y
+
+sensor:
+  # The Kinect v1 defects of the synthetic sensor; each can be switched off
+  # (`sqgrasp scene --noise off` switches all off).
+  disparity: true               # depth through the 11-bit raw disparity (Burrus); needed by the next two
+  disparity_noise: true         # Gaussian disparity noise
+  depth_sigma_coefficient: 1.425e-3  # total random depth error sigma_z = this * z^2 (noise and rounding), 1/m
+  quantize: true                # round to whole raw disparity steps (about 2.5 mm at 0.9 m)
+  lateral_noise: true           # jitter the depth ray by a Gaussian of lateral_sigma_px
+  lateral_sigma_px: 0.5
+  grazing_dropout: true         # no reading at grazing incidence: probability 0 at start, 1 at full
+  grazing_start_deg: 75
+  grazing_full_deg: 80
+  projector_shadow: true        # no reading where the projector cannot see the surface
+  projector_baseline: 0.075     # projector position along camera +x, m
+  min_range: 0.5                # no reading nearer (z) than this, m; 0 = no limit
+  max_range: 4.0                # no reading farther than this, m; 0 = no limit

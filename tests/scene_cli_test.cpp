@@ -11,6 +11,8 @@
 #include <sstream>
 #include <string>
 
+#include "sqgrasp/config.hpp"
+#include "sqgrasp/io/config_file.hpp"
 #include "sqgrasp/io/ground_truth.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/io/png.hpp"
@@ -126,6 +128,59 @@ TEST(SceneCli, FilesAgreeWithTheLibraryAndEachOther) {
   EXPECT_NE(json.find("\"schema\": \"sqgrasp/1\""), std::string::npos);
   EXPECT_NE(json.find("\"plane_camera\""), std::string::npos);
   EXPECT_GT(Slurp(dir + "/depth_preview.png").size(), 1000u);
+}
+
+TEST(SceneCli, ShippedSceneAndSensorSectionsEqualTheBuiltInDefaults) {
+  const Config file = io::LoadConfigFile(SQGRASP_SOURCE_DIR "/config/sqgrasp.yaml");
+  const SceneOptions scene;
+  const CameraPose camera;
+  const SensorOptions sensor;
+  EXPECT_EQ(file.scene.objects, scene.objects);
+  EXPECT_EQ(file.scene.kinds, scene.kinds);
+  EXPECT_EQ(file.scene.table.length, scene.table.length);
+  EXPECT_EQ(file.scene.table.width, scene.table.width);
+  EXPECT_EQ(file.scene.table.height, scene.table.height);
+  EXPECT_EQ(file.scene.table.thickness, scene.table.thickness);
+  EXPECT_EQ(file.scene.clutter_length, scene.clutter_length);
+  EXPECT_EQ(file.scene.clutter_width, scene.clutter_width);
+  EXPECT_EQ(file.scene.max_attempts, scene.max_attempts);
+  EXPECT_EQ(file.scene_camera.distance, camera.distance);
+  EXPECT_EQ(file.scene_camera.elevation_deg, camera.elevation_deg);
+  EXPECT_EQ(file.scene_camera.yaw_deg, camera.yaw_deg);
+  EXPECT_EQ(file.sensor.disparity, sensor.disparity);
+  EXPECT_EQ(file.sensor.disparity_noise, sensor.disparity_noise);
+  EXPECT_EQ(file.sensor.depth_sigma_coefficient, sensor.depth_sigma_coefficient);
+  EXPECT_EQ(file.sensor.quantize, sensor.quantize);
+  EXPECT_EQ(file.sensor.lateral_noise, sensor.lateral_noise);
+  EXPECT_EQ(file.sensor.lateral_sigma_px, sensor.lateral_sigma_px);
+  EXPECT_EQ(file.sensor.grazing_dropout, sensor.grazing_dropout);
+  EXPECT_EQ(file.sensor.grazing_start_deg, sensor.grazing_start_deg);
+  EXPECT_EQ(file.sensor.grazing_full_deg, sensor.grazing_full_deg);
+  EXPECT_EQ(file.sensor.projector_shadow, sensor.projector_shadow);
+  EXPECT_EQ(file.sensor.projector_baseline, sensor.projector_baseline);
+  EXPECT_EQ(file.sensor.min_range, sensor.min_range);
+  EXPECT_EQ(file.sensor.max_range, sensor.max_range);
+}
+
+TEST(SceneCli, ConfigSectionsSetTheDefaults) {
+  // Every defect switched off in the sensor section gives the same cloud as --noise off;
+  // the scene section's camera and object count act like the flags.
+  const std::string cfg = TempDir() + "/ideal.yaml";
+  std::ofstream(cfg) << "scene:\n  objects: 4\n  camera:\n    distance: 1.0\n"
+                        "sensor:\n  disparity: false\n  disparity_noise: false\n"
+                        "  quantize: false\n  lateral_noise: false\n  grazing_dropout: false\n"
+                        "  projector_shadow: false\n  min_range: 0\n  max_range: 0\n";
+  const std::string a = TempDir() + "/cfg_a", b = TempDir() + "/cfg_b";
+  const CommandResult ra = RunSqgrasp("scene --out " + a + " --config " + cfg);
+  ASSERT_EQ(ra.exit_code, 0) << ra.err;
+  const CommandResult rb = RunSqgrasp("scene --out " + b + " --objects 4 --distance 1.0 --noise off");
+  ASSERT_EQ(rb.exit_code, 0) << rb.err;
+  EXPECT_EQ(Slurp(a + "/scene.pcd"), Slurp(b + "/scene.pcd"));
+  EXPECT_EQ(Slurp(a + "/labels.png"), Slurp(b + "/labels.png"));
+  std::ofstream(cfg) << "sensor:\n  grazing_start_deg: 85\n";
+  const CommandResult bad = RunSqgrasp("scene --out " + a + " --config " + cfg);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("sensor.grazing_start_deg"), std::string::npos) << bad.err;
 }
 
 TEST(SceneCli, BadFlagsAreOneLineAndExit2) {

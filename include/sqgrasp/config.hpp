@@ -21,6 +21,8 @@
 #include "sqgrasp/segment.hpp"
 // The hardware section (hal): plain data only, no CAN.
 #include "sqgrasp/hal/hal_config.hpp"
+// The synthetic Kinect (sections scene, sensor).
+#include "sqgrasp/scene.hpp"
 
 namespace sqgrasp {
 
@@ -59,6 +61,11 @@ struct Config {
   GraspOptions grasp;
   // The arm and gripper hardware (CAN transport, CANopen nodes, limits).
   hal::HalConfig hal;
+  // The synthetic Kinect of `sqgrasp scene`: what is on the table, where the camera is,
+  // and the sensor's defects.
+  SceneOptions scene;
+  CameraPose scene_camera;
+  SensorOptions sensor;
 };
 
 }  // namespace sqgrasp

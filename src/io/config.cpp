@@ -335,6 +335,66 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Finish();
 }
 
+void ReadScene(ConfigSection s, SceneOptions& o, CameraPose& camera) {
+  s.Read("objects", o.objects, 0, 1000);
+  std::string kinds = "all";
+  s.Read("kinds", kinds);
+  if (kinds != "all") {
+    o.kinds = 0;
+    std::stringstream list(kinds);
+    std::string item;
+    while (std::getline(list, item, ',')) {
+      ObjectKind kind{};
+      if (!ParseObjectKind(item, &kind)) {
+        s.Fail("kinds", "unknown kind '" + item +
+                            "' (sphere, box, cylinder, superellipsoid, cone, mug, banana, "
+                            "screwdriver, or all)");
+      }
+      o.kinds |= KindBit(kind);
+    }
+  }
+  ConfigSection t = s.Child("table");
+  t.Read("length", o.table.length, 0.1, 10.0);
+  t.Read("width", o.table.width, 0.1, 10.0);
+  t.Read("height", o.table.height, 0.05, 3.0);
+  t.Read("thickness", o.table.thickness, 0.005, 0.5);
+  t.Finish();
+  s.Read("clutter_length", o.clutter_length, 0.05, 10.0);
+  s.Read("clutter_width", o.clutter_width, 0.05, 10.0);
+  s.Read("max_attempts", o.max_attempts, 1, 100000);
+  ConfigSection c = s.Child("camera");
+  c.Read("distance", camera.distance, 0.3, 5.0);
+  c.Read("elevation_deg", camera.elevation_deg, 5.0, 90.0);
+  c.Read("yaw_deg", camera.yaw_deg, -360.0, 360.0);
+  c.Finish();
+  if (const Status st = o.Validate(); !st.ok()) s.Fail("clutter_length", st.reason());
+  s.Finish();
+}
+
+void ReadSensor(ConfigSection s, SensorOptions& o) {
+  s.Read("disparity", o.disparity);
+  s.Read("disparity_noise", o.disparity_noise);
+  s.Read("depth_sigma_coefficient", o.depth_sigma_coefficient, 0.0, 0.05);
+  s.Read("quantize", o.quantize);
+  s.Read("lateral_noise", o.lateral_noise);
+  s.Read("lateral_sigma_px", o.lateral_sigma_px, 0.0, 10.0);
+  s.Read("grazing_dropout", o.grazing_dropout);
+  s.Read("grazing_start_deg", o.grazing_start_deg, 1.0, 90.0);
+  s.Read("grazing_full_deg", o.grazing_full_deg, 1.0, 90.0);
+  s.Read("projector_shadow", o.projector_shadow);
+  s.Read("projector_baseline", o.projector_baseline, -1.0, 1.0);
+  s.Read("min_range", o.min_range, 0.0, 10.0);
+  s.Read("max_range", o.max_range, 0.0, 20.0);
+  if ((o.disparity_noise || o.quantize) && !o.disparity)
+    s.Fail("disparity", "disparity noise and quantisation act on the raw disparity: keep it on");
+  if (o.grazing_start_deg > o.grazing_full_deg)
+    s.Fail("grazing_start_deg", "must not exceed grazing_full_deg");
+  if (o.max_range > 0.0 && o.max_range <= o.min_range)
+    s.Fail("max_range", "must exceed min_range (or be 0, no limit)");
+  if (const Status st = o.Validate(); !st.ok()) s.Fail("disparity", st.reason());
+  s.Finish();
+}
+
 Config ReadRoot(const YAML::Node& root, const std::string& name) {
   Config config;
   ConfigSection s(root, name, "");
@@ -351,6 +411,8 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ReadGripper(s.Child("gripper"), config.gripper);
   ReadGrasp(s.Child("grasp"), config.grasp);
   ReadHal(s.Child("hal"), config.hal);
+  ReadScene(s.Child("scene"), config.scene, config.scene_camera);
+  ReadSensor(s.Child("sensor"), config.sensor);
   s.Finish();
 
   const Intrinsics& k = config.camera.intrinsics;

@@ -23,7 +23,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: sqgrasp scene --out DIR [--seed N] [--objects K] [--kinds LIST] [--distance M]\n"
     "                     [--elevation DEG] [--yaw DEG] [--noise on|off] [--noise-seed N]\n"
-    "                     [--preview]\n"
+    "                     [--preview] [--config FILE]\n"
     "\n"
     "Renders a 640x480 synthetic Kinect v1 frame of K objects resting in clutter on a table\n"
     "and writes into DIR (created if missing):\n"
@@ -46,7 +46,10 @@ constexpr const char* kUsage =
     "  --noise on|off    the Kinect's defects (disparity noise, steps, lateral jitter,\n"
     "                    grazing dropout, projector shadow, 0.5 m minimum range); off gives\n"
     "                    the exact depth through each pixel centre (default on)\n"
-    "  --noise-seed N    seed of the sensor noise (default: the scene seed)\n";
+    "  --noise-seed N    seed of the sensor noise (default: the scene seed)\n"
+    "  --config FILE     defaults of these flags, the table, the clutter area and each sensor\n"
+    "                    defect from the sections camera, scene and sensor (default: the\n"
+    "                    built-in values, equal to config/sqgrasp.yaml)\n";
 
 std::uint32_t ParseKinds(const std::string& list) {
   if (list == "all") return kAllObjectKinds;
@@ -92,35 +95,38 @@ std::vector<Rgb> DepthPreview(const SensorFrame& frame) {
 
 int RunScene(Args& args) {
   if (!args.Parse({"--out", "--seed", "--objects", "--kinds", "--distance", "--elevation", "--yaw",
-                   "--noise", "--noise-seed"},
+                   "--noise", "--noise-seed", "--config"},
                   {"--preview"})) {
     std::fputs(kUsage, stdout);
     return kExitOk;
   }
   const std::string out = args.Require("--out");
+  const Config config = LoadConfigOrDefault(args);
   io::SceneProvenance provenance;
   provenance.seed = static_cast<std::uint64_t>(
       args.GetInt("--seed", static_cast<long>(kDemoSeed), 0, 0x7fffffffffffffffL));
-  SceneOptions options;
+  SceneOptions options = config.scene;
   options.objects = static_cast<int>(args.GetInt("--objects", options.objects, 0, 30));
   if (const auto kinds = args.Get("--kinds")) options.kinds = ParseKinds(*kinds);
   provenance.kinds = options.kinds;
   CameraPose& pose = provenance.camera;
+  pose = config.scene_camera;
   pose.distance = args.GetDouble("--distance", pose.distance, 0.3, 5.0);
   pose.elevation_deg = args.GetDouble("--elevation", pose.elevation_deg, 5.0, 90.0);
   pose.yaw_deg = args.GetDouble("--yaw", pose.yaw_deg, -360.0, 360.0);
   provenance.noise = args.GetOnOff("--noise", true);
   provenance.noise_seed = static_cast<std::uint64_t>(
       args.GetInt("--noise-seed", static_cast<long>(provenance.seed), 0, 0x7fffffffffffffffL));
-  const SensorOptions sensor = provenance.noise ? SensorOptions{} : SensorOptions::Ideal();
+  const SensorOptions sensor = provenance.noise ? config.sensor : SensorOptions::Ideal();
 
   Scene scene;
   if (const Status s = MakeScene(options, pose, provenance.seed, &scene); !s.ok()) {
     throw UsageError(s.reason());
   }
-  constexpr int kMaxObjects = 32;
-  SensorFrame frame(scene.intrinsics, kMaxObjects);
-  SceneRenderer renderer(kMaxObjects);
+  scene.intrinsics = config.camera.intrinsics;
+  const int max_objects = std::max(32, options.objects);
+  SensorFrame frame(scene.intrinsics, max_objects);
+  SceneRenderer renderer(max_objects);
   if (const Status s = renderer.Render(scene, sensor, provenance.noise_seed, &frame); !s.ok()) {
     throw UsageError(s.reason());
   }
