@@ -126,11 +126,18 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
   const Eigen::Vector3d up = UpInCamera(options, input.X_WC);
   const double thr = options.distance_threshold;
 
-  // 1. Deterministic subsample: one finite point per stride block, at a random offset
-  // (the first finite one from there, within the block).
+  // 1. Deterministic subsample: one finite point per stride block, at a random offset.
   SplitMix64 rng(options.seed);
-  const std::size_t blocks = std::min<std::size_t>(options.sample_size, total);
-  const std::size_t step = std::max<std::size_t>(1, total / std::max<std::size_t>(blocks, 1));
+  int finite = 0;
+  for (std::size_t i = 0; i < total; ++i) finite += IsFinite(cloud[i]) ? 1 : 0;
+  result->finite_points = finite;
+  if (finite < 3) {
+    return fail(Status::Error(StatusCode::kDegenerate,
+                              "no support plane: %d finite points in a %dx%d frame", finite,
+                              cloud.width(), cloud.height()));
+  }
+  const std::size_t blocks = std::min<std::size_t>(options.sample_size, finite);
+  const std::size_t step = std::max<std::size_t>(1, total / blocks);
   int m = 0;
   for (std::size_t b = 0; b < blocks && m < options.sample_size; ++b) {
     const std::size_t begin = b * step;
@@ -145,17 +152,6 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
       }
     }
   }
-  if (m < 3) {
-    int finite = 0;
-    for (std::size_t i = 0; i < total; ++i) finite += IsFinite(cloud[i]) ? 1 : 0;
-    result->finite_points = finite;
-    return fail(Status::Error(StatusCode::kDegenerate,
-                              "no support plane: %d finite points in a %dx%d frame", finite,
-                              cloud.width(), cloud.height()));
-  }
-  // Blocks without any finite point are empty regions of the frame, so m blocks stand for
-  // about m * step pixels' worth of finite points.
-  const int finite = static_cast<int>(std::min<std::size_t>(total, static_cast<std::size_t>(m) * step));
   const double full_per_sample = static_cast<double>(finite) / std::max(m, 1);
   // A candidate must explain at least this many subsample points to be worth keeping.
   const int min_sub = std::max(3, static_cast<int>(options.min_inliers / full_per_sample / 4));
@@ -221,7 +217,7 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
   result->candidates = candidates;
   if (candidates == 0) {
     return fail(Status::Error(StatusCode::kNotFound,
-                              "no support plane: no plane of %d+ points among about %d finite points "
+                              "no support plane: no plane of %d+ points in %d finite points "
                               "(threshold %.3f m)",
                               options.min_inliers, finite, thr));
   }
@@ -273,17 +269,14 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
                               closest_inliers * full_per_sample));
   }
 
-  // 4. Refine on the full cloud: one least-squares pass over all points within the band
-  // of the subsample's plane (which is already within noise of the final one).
+  // 4. Refine on the full cloud: two least-squares passes over all inliers.
   Plane plane = ws.candidates_[chosen].plane;
   long inliers = 0;
-  int finite_points = 0;
-  {
+  for (int pass = 0; pass < 2; ++pass) {
     Moments mom;
     for (std::size_t i = 0; i < total; ++i) {
       const Point3f& pf = cloud[i];
       if (!IsFinite(pf)) continue;
-      ++finite_points;
       const Eigen::Vector3d p = pf.cast<double>();
       if (std::abs(plane.SignedDistance(p)) < thr) mom.Add(p);
     }
@@ -291,7 +284,6 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
     Plane refined;
     if (mom.Fit(plane.n, &refined)) plane = refined;
   }
-  result->finite_points = finite_points;
   plane.OrientTowardsOrigin();
   result->plane = plane;
   result->inliers = static_cast<int>(inliers);

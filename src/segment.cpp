@@ -287,50 +287,10 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options,
         }
         return ma > 0 ? static_cast<double>(inside) / ma : 0.0;
       };
-      // Share of region s's outline (pixels with a 4-neighbour outside s) that has a pixel
-      // of l within merge_gap_px along a row or column, in front of it or level with it;
-      // and the tops of both. The inside of a mug is framed by its rim this way and lies
-      // no higher; an object behind l shows above it, one in front is not behind l.
-      auto enclosed_behind = [&]() {
-        const int ns = ws.part_count_[k];
-        int outline = 0, framed = 0;
-        float top_s = -1e9f, top_l = -1e9f;
-        for (int j = 0; j < ns; ++j) {
-          const int i = ws.region_pixels_[ws.part_offset_[k] + j];
-          top_s = std::max(top_s, nf.dot(cloud[i]) + d);
-          const int u = i % W, v = i / W;
-          const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
-          bool edge = false, near_l = false;
-          for (int dir = 0; dir < 4; ++dir) {
-            for (int g = 1; g <= options.merge_gap_px + 1; ++g) {
-              const int uu = u + g * du[dir], vv = v + g * dv[dir];
-              if (uu < 0 || uu >= W || vv < 0 || vv >= cloud.height()) break;
-              const int q = vv * W + uu;
-              int rq = labels[q] >= 0 ? ws.remap_[labels[q]] : -1;
-              while (rq >= 0 && ws.remap_[rq] != rq) rq = ws.remap_[rq];
-              if (rq == s) {
-                if (g == 1) break;  // inside s along this direction
-                continue;
-              }
-              if (g == 1) edge = true;
-              if (rq == l && cloud[q].z() < cloud[i].z() + 0.01f) near_l = true;
-            }
-          }
-          outline += edge;
-          framed += edge && near_l;
-        }
-        const int nl = ws.part_count_[t];
-        for (int j = 0; j < nl; j += 4) {
-          top_l = std::max(top_l, nf.dot(cloud[ws.region_pixels_[ws.part_offset_[t] + j]]) + d);
-        }
-        return outline > 0 && framed >= 0.5 * outline && top_s <= top_l + margin;
-      };
       float base = 0.0f, base_l = 0.0f;
       // Either way round: the inside of a mug lies within the hull of its outer wall and
-      // rim, or the outer wall within the hull of the inside (back wall and floor); or the
-      // inside is framed by the outer wall (seen from low, its floor hidden).
-      if (inside_share(k, t, &base) >= 0.8 || inside_share(t, k, &base_l) >= 0.8 ||
-          enclosed_behind()) {
+      // rim, or the outer wall within the hull of the inside (back wall and floor).
+      if (inside_share(k, t, &base) >= 0.8 || inside_share(t, k, &base_l) >= 0.8) {
         ws.remap_[s] = l;
         ws.region_size_[l] += ws.region_size_[s];
         ++result->merged_small;

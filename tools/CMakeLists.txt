@@ -5,21 +5,9 @@ add_executable(sqgrasp
   sqgrasp/cmd_info.cpp
   sqgrasp/cmd_detect.cpp
   sqgrasp/cmd_fit.cpp
-  sqgrasp/cmd_hal.cpp
   sqgrasp/cmd_scene.cpp
-  sqgrasp/cmd_demo.cpp
 )
-target_link_libraries(sqgrasp PRIVATE sqgrasp_perception sqgrasp_io sqgrasp_core
-  sqgrasp_hal_sim sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal)
-
-# The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which
-# starts it for config/sim.yaml.
-add_executable(sqgrasp-drive-sim drive_sim/main.cpp)
-# (sqgrasp_fit: sqgrasp_io reads the fit section with it but does not link it itself.)
-target_link_libraries(sqgrasp-drive-sim PRIVATE sqgrasp_hal_sim sqgrasp_hal_udp sqgrasp_io sqgrasp_fit)
-# HAL benchmark: CanopenHal::Update per cycle against the simulator (README "Hardware").
-add_executable(bench_hal bench_hal/bench_hal.cpp)
-target_link_libraries(bench_hal PRIVATE sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
+target_link_libraries(sqgrasp PRIVATE sqgrasp_perception sqgrasp_io sqgrasp_core)
 
 # The ground-truth grasp evaluator (true shapes of the synthetic scenes), used by
 # bench_grasp and its test.

@@ -57,9 +57,8 @@ struct PlaneResult {
   Status status;
   bool found{false};
   Plane plane;             // n.p_C + d = 0, n towards the camera
-  int inliers{0};          // points of the full cloud within distance_threshold of the
-                           // subsample's plane, on which `plane` is the least-squares fit
-  int finite_points{0};    // finite points in the input (when a candidate plane was found)
+  int inliers{0};          // points of the full cloud within distance_threshold
+  int finite_points{0};    // finite points in the input
   int candidates{0};       // planes the sequential RANSAC extracted
   double tilt_rad{0.0};    // angle between n and "up" (world z or the prior)
   int hypotheses{0};       // RANSAC hypotheses evaluated, all candidates together

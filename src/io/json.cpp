@@ -18,37 +18,33 @@ std::string FormatNumber(double v) {
 void JsonWriter::Newline() {
   if (indent_ == 0) return;
   out_ += '\n';
-  out_.append(open_.size() * static_cast<std::size_t>(indent_), ' ');
+  out_.append(first_.size() * static_cast<std::size_t>(indent_), ' ');
 }
 
-void JsonWriter::BeforeValue(bool starts_object) {
+void JsonWriter::BeforeValue() {
   if (after_key_) {
     after_key_ = false;
     return;
   }
-  if (open_.empty()) return;
-  Open& o = open_.back();
-  const bool own_line = indent_ != 0 && (!o.array || starts_object);
-  if (!o.first) out_ += own_line ? "," : ", ";
-  o.first = false;
-  if (own_line) {
-    o.broken = true;
+  if (!first_.empty()) {
+    if (!first_.back()) out_ += indent_ ? "," : ", ";
+    first_.back() = false;
     Newline();
   }
 }
 
 JsonWriter& JsonWriter::BeginObject() {
-  BeforeValue(true);
+  BeforeValue();
   out_ += '{';
-  open_.push_back(Open{});
+  first_.push_back(true);
   return *this;
 }
 
 JsonWriter& JsonWriter::EndObject() {
-  assert(!open_.empty() && !open_.back().array);
-  const bool broken = open_.back().broken;
-  open_.pop_back();
-  if (broken) Newline();
+  assert(!first_.empty());
+  const bool empty = first_.back();
+  first_.pop_back();
+  if (!empty) Newline();
   out_ += '}';
   return *this;
 }
@@ -56,15 +52,15 @@ JsonWriter& JsonWriter::EndObject() {
 JsonWriter& JsonWriter::BeginArray() {
   BeforeValue();
   out_ += '[';
-  open_.push_back(Open{true, true, false});
+  first_.push_back(true);
   return *this;
 }
 
 JsonWriter& JsonWriter::EndArray() {
-  assert(!open_.empty() && open_.back().array);
-  const bool broken = open_.back().broken;
-  open_.pop_back();
-  if (broken) Newline();
+  assert(!first_.empty());
+  const bool empty = first_.back();
+  first_.pop_back();
+  if (!empty) Newline();
   out_ += ']';
   return *this;
 }
@@ -132,26 +128,35 @@ void JsonWriter::WriteString(std::string_view v) {
 
 JsonWriter& JsonWriter::Value(const Eigen::Vector3d& v) {
   BeginArray();
+  const int saved = indent_;
+  indent_ = 0;  // short vectors stay on one line
   for (int i = 0; i < 3; ++i) Value(v[i]);
   EndArray();
+  indent_ = saved;
   return *this;
 }
 
 JsonWriter& JsonWriter::Value(const Eigen::Matrix3d& m) {
   BeginArray();
+  const int saved = indent_;
+  indent_ = 0;
   for (int r = 0; r < 3; ++r) Value(Eigen::Vector3d(m.row(r).transpose()));
   EndArray();
+  indent_ = saved;
   return *this;
 }
 
 JsonWriter& JsonWriter::Value(const Eigen::Matrix4d& m) {
   BeginArray();
+  const int saved = indent_;
+  indent_ = 0;
   for (int r = 0; r < 4; ++r) {
     BeginArray();
     for (int c = 0; c < 4; ++c) Value(m(r, c));
     EndArray();
   }
   EndArray();
+  indent_ = saved;
   return *this;
 }
 

@@ -22,8 +22,6 @@ constexpr Command kCommands[] = {
     {"info", "describe a PCD file (size, encoding, fields, finite points, bounding box)", RunInfo},
     {"detect", "find the support plane and the objects on it, with poses (JSON)", RunDetect},
     {"fit", "fit a superquadric to a segmented cloud, or to each colour segment (JSON)", RunFit},
-    {"hal", "CAN bus and CANopen drives: selftest of arm and gripper (JSON lines)", RunHal},
-    {"demo", "the main job: the whole pipeline on the built-in demo scene", RunDemo},
     {"scene", "render a synthetic Kinect frame of a cluttered table with ground truth", RunScene},
 };
 
