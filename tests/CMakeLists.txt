@@ -42,6 +42,20 @@ sqgrasp_test(hal_can_test sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inpr
 sqgrasp_test(hal_sdo_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 sqgrasp_test(hal_canopen_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 sqgrasp_test(hal_mock_test sqgrasp_hal_mock sqgrasp_hal)
+sqgrasp_test(hal_config_test sqgrasp_io sqgrasp_fit sqgrasp_core)
+# Across processes: the master here, sqgrasp-drive-sim (and sqgrasp) as separate programs.
+sqgrasp_test(hal_udp_sim_test sqgrasp_hal_udp sqgrasp_hal)
+target_compile_definitions(hal_udp_sim_test PRIVATE
+  SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
+add_dependencies(hal_udp_sim_test sqgrasp-drive-sim)
+sqgrasp_test(hal_selftest_test sqgrasp_hal)
+target_compile_definitions(hal_selftest_test PRIVATE
+  SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
+add_dependencies(hal_selftest_test sqgrasp sqgrasp-drive-sim)
+# The selftest as the README runs it, against the simulator (config/sim.yaml).
+add_test(NAME hal_selftest_sim
+  COMMAND sqgrasp hal --config ${PROJECT_SOURCE_DIR}/config/sim.yaml selftest)
+set_tests_properties(hal_selftest_sim PROPERTIES TIMEOUT 120)
 sqgrasp_test(plane_test sqgrasp_perception sqgrasp_core)
 sqgrasp_test(pipeline_test sqgrasp_perception sqgrasp_io sqgrasp_core)
 sqgrasp_test(normals_test sqgrasp_perception sqgrasp_core)

@@ -5,17 +5,23 @@ add_executable(sqgrasp
   sqgrasp/cmd_info.cpp
   sqgrasp/cmd_detect.cpp
   sqgrasp/cmd_fit.cpp
+  sqgrasp/cmd_hal.cpp
   sqgrasp/cmd_scene.cpp
 )
-target_link_libraries(sqgrasp PRIVATE sqgrasp_perception sqgrasp_io sqgrasp_core)
+target_link_libraries(sqgrasp PRIVATE sqgrasp_perception sqgrasp_io sqgrasp_core
+  sqgrasp_hal_sim sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal)
+
+# The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which
+# starts it for config/sim.yaml.
+add_executable(sqgrasp-drive-sim drive_sim/main.cpp)
+# (sqgrasp_fit: sqgrasp_io reads the fit section with it but does not link it itself.)
+target_link_libraries(sqgrasp-drive-sim PRIVATE sqgrasp_hal_sim sqgrasp_hal_udp sqgrasp_io sqgrasp_fit)
 
 # The ground-truth grasp evaluator (true shapes of the synthetic scenes), used by
 # bench_grasp and its test.
 add_library(sqgrasp_grasp_eval STATIC grasp_eval/grasp_eval.cpp)
 target_include_directories(sqgrasp_grasp_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/grasp_eval)
 target_link_libraries(sqgrasp_grasp_eval PUBLIC sqgrasp_grasp sqgrasp_scene sqgrasp_core)
-add_executable(bench_grasp bench_grasp/bench_grasp.cpp)  # Table III: success on true shapes
-target_link_libraries(bench_grasp PRIVATE sqgrasp_grasp_eval sqgrasp_fit sqgrasp_perception sqgrasp_grasp sqgrasp_scene sqgrasp_core)
 
 # Benchmarks: built with the project, never run by ctest. Run them by hand
 # (see the README for the commands and the figures they printed).

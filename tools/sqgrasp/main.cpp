@@ -23,6 +23,7 @@ constexpr Command kCommands[] = {
     {"detect", "find the support plane and the objects on it, with poses (JSON)", RunDetect},
     {"fit", "fit a superquadric to a segmented cloud, or to each colour segment (JSON)", RunFit},
     {"scene", "render a synthetic Kinect frame of a cluttered table with ground truth", RunScene},
+    {"hal", "CAN bus and CANopen drives: selftest of arm and gripper (JSON lines)", RunHal},
 };
 
 void PrintUsage(std::FILE* out) {

@@ -1,0 +1,167 @@
+// `sqgrasp hal selftest` as a user runs it: against the simulator process (exit 0, one
+// JSON line per step), with an injected fault (exit 4, the line names the node and why),
+// with a SocketCAN configuration on a kernel without CAN (exit 4, the clear message), the
+// in-process simulator with a candump frame log, and usage/configuration errors (exit 2).
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "sqgrasp/hal/frame_log.hpp"
+
+namespace {
+
+struct RunResult {
+  int exit_code{-1};
+  std::vector<std::string> lines;  // stdout
+  std::string err;
+};
+
+RunResult RunSqgrasp(const std::string& args) {
+  const std::string err_path = ::testing::TempDir() + "/hal_selftest_err_" + std::to_string(getpid());
+  const std::string cmd = std::string(SQGRASP_BINARY) + " " + args + " 2>" + err_path;
+  RunResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  while (std::fgets(buf, sizeof(buf), p) != nullptr) {
+    std::string line(buf);
+    if (!line.empty() && line.back() == '\n') line.pop_back();
+    r.lines.push_back(line);
+  }
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err_path);
+  std::stringstream s;
+  s << e.rdbuf();
+  r.err = s.str();
+  std::remove(err_path.c_str());
+  return r;
+}
+
+std::string WriteConfig(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + "/" + name + "_" + std::to_string(getpid()) + ".yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+
+// A quick selftest: small, short moves.
+constexpr const char* kQuick = R"(hal:
+  transport: udp
+  start_simulator: true
+  simulator_path: ")" SQGRASP_DRIVE_SIM R"("
+  boot_timeout_ms: 5000
+  heartbeat_consumer_ms: 1000
+  state_timeout_ms: 3000
+  selftest:
+    joint_step: 0.02
+    move_time: 0.1
+    gripper_open: 0.06
+    gripper_close: 0.04
+)";
+
+int Count(const RunResult& r, const std::string& needle) {
+  int n = 0;
+  for (const std::string& l : r.lines) n += l.find(needle) != std::string::npos;
+  return n;
+}
+
+TEST(HalSelftestTest, PassesAgainstTheSimulatorProcess) {
+  const std::string cfg = WriteConfig("hal_quick", kQuick);
+  const RunResult r = RunSqgrasp("hal --config " + cfg + " selftest");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  for (const std::string& l : r.lines) {
+    EXPECT_EQ(l.rfind("{\"schema\": \"sqgrasp/1\", \"step\": ", 0), 0u) << l;
+    EXPECT_NE(l.find("\"ok\": true"), std::string::npos) << l;
+  }
+  EXPECT_EQ(Count(r, "\"step\": \"configure\""), 7);
+  EXPECT_EQ(Count(r, "\"step\": \"enable\""), 7);
+  EXPECT_EQ(Count(r, "\"step\": \"move\""), 6);
+  EXPECT_EQ(Count(r, "\"step\": \"gripper_open\""), 1);
+  EXPECT_EQ(Count(r, "\"step\": \"gripper_close\""), 1);
+  EXPECT_EQ(Count(r, "\"step\": \"disable\""), 7);
+  EXPECT_EQ(Count(r, "\"step\": \"stop\""), 1);
+  std::remove(cfg.c_str());
+}
+
+TEST(HalSelftestTest, InjectedFaultExitsFourNamingTheNode) {
+  const std::string cfg = WriteConfig("hal_fault", kQuick);
+  const RunResult r = RunSqgrasp("hal --config " + cfg + " --sim-fault overcurrent:3 selftest");
+  EXPECT_EQ(r.exit_code, 4) << r.err;
+  bool named = false;
+  for (const std::string& l : r.lines) {
+    named |= l.find("\"node\": 3") != std::string::npos && l.find("\"ok\": false") != std::string::npos &&
+             l.find("EMCY 0x2310 over-current") != std::string::npos;
+  }
+  EXPECT_TRUE(named);
+  std::remove(cfg.c_str());
+}
+
+TEST(HalSelftestTest, SocketCanWithoutKernelSupportSaysSo) {
+  const std::string cfg = WriteConfig("hal_socketcan", "hal:\n  transport: socketcan\n  interface: can0\n");
+  const RunResult r = RunSqgrasp("hal --config " + cfg + " selftest");
+  std::remove(cfg.c_str());
+  if (r.err.find("no such CAN interface") != std::string::npos) {
+    GTEST_SKIP() << "this kernel has CAN support: " << r.err;
+  }
+  EXPECT_EQ(r.exit_code, 4);
+  EXPECT_EQ(r.err,
+            "sqgrasp hal: socketcan can0: the kernel has no CAN support (socket(PF_CAN) failed: "
+            "EAFNOSUPPORT); load the can and can_raw modules or use transport: udp\n");
+  ASSERT_EQ(r.lines.size(), 1u);
+  EXPECT_NE(r.lines[0].find("\"step\": \"bus\""), std::string::npos);
+  EXPECT_NE(r.lines[0].find("\"ok\": false"), std::string::npos);
+}
+
+TEST(HalSelftestTest, InprocSimulatorWithFrameLog) {
+  const std::string log = ::testing::TempDir() + "/hal_selftest_" + std::to_string(getpid()) + ".log";
+  const std::string cfg = WriteConfig("hal_inproc", std::string(R"(hal:
+  transport: inproc
+  start_simulator: true
+  frame_log: ")") + log + R"("
+  selftest:
+    joint_step: 0.02
+    move_time: 0.1
+)");
+  const RunResult r = RunSqgrasp("hal --config " + cfg + " selftest");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(log);
+  std::string line;
+  int lines = 0;
+  int syncs = 0;
+  while (std::getline(in, line)) {
+    sqgrasp::hal::CanFrame f;
+    std::int64_t t = 0;
+    ASSERT_TRUE(sqgrasp::hal::ParseCandumpLine(line.c_str(), &f, &t)) << line;
+    EXPECT_NE(line.find(") inproc "), std::string::npos);
+    ++lines;
+    syncs += f.id == 0x080;
+  }
+  EXPECT_GT(lines, 1000);
+  EXPECT_GT(syncs, 200);
+  std::remove(cfg.c_str());
+  std::remove(log.c_str());
+}
+
+TEST(HalSelftestTest, UsageAndConfigErrorsExitTwo) {
+  RunResult r = RunSqgrasp("hal selftset");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("unknown action 'selftset'"), std::string::npos) << r.err;
+  const std::string cfg = WriteConfig("hal_bad", "hal:\n  sync_period_us: 5\n");
+  r = RunSqgrasp("hal --config " + cfg + " selftest");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("hal.sync_period_us: must be in [500, 100000], got 5"), std::string::npos)
+      << r.err;
+  std::remove(cfg.c_str());
+  r = RunSqgrasp("hal --help");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_FALSE(r.lines.empty());
+}
+
+}  // namespace

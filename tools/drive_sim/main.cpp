@@ -1,0 +1,200 @@
+// sqgrasp-drive-sim: CiA 402 drives and a gripper (hal/sim) on the loopback UDP CAN bus,
+// in real time, so that `sqgrasp hal selftest` and the cross-process tests have a robot
+// to talk to. The nodes come from the same configuration file as sqgrasp's (hal section).
+//
+//   sqgrasp-drive-sim [--config FILE] --peer-port PORT [--udp-port PORT]
+//                     [--object-width M] [--fault SPEC]... [--max-runtime S]
+//
+// Faults: overcurrent:NODE[:STATE] (EMCY 0x2310 when NODE enters STATE, default
+// operation_enabled), silent-heartbeat:NODE[:MS] (heartbeats stop MS after NODE became
+// operational, default 300), no-sdo:NODE (ignores SDO requests), gripper-empty (the
+// fingers close on nothing). Exits on SIGTERM/SIGINT, when its parent dies, when sqgrasp's
+// heartbeat has been gone for 5 s after it was seen, or after --max-runtime seconds.
+#include <poll.h>
+#include <sys/prctl.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <string>
+#include <vector>
+
+#include "sim/drive_sim.hpp"
+#include "sqgrasp/hal/canopen.hpp"
+#include "sqgrasp/io/config_file.hpp"
+#include "udp/udp_can.hpp"
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void OnSignal(int) { g_stop = 1; }
+
+std::int64_t MonotonicMicros() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+
+int Usage(const char* why) {
+  std::fprintf(stderr,
+               "sqgrasp-drive-sim: %s\nusage: sqgrasp-drive-sim [--config FILE] --peer-port PORT "
+               "[--udp-port PORT] [--object-width M] [--fault SPEC]... [--max-runtime S]\n"
+               "faults: overcurrent:NODE[:STATE] silent-heartbeat:NODE[:MS] no-sdo:NODE "
+               "gripper-empty\n",
+               why);
+  return 2;
+}
+
+bool ParseState(const std::string& s, sqgrasp::hal::cia402::State* out) {
+  using sqgrasp::hal::cia402::State;
+  for (State st : {State::kSwitchOnDisabled, State::kReadyToSwitchOn, State::kSwitchedOn,
+                   State::kOperationEnabled, State::kQuickStopActive}) {
+    if (s == sqgrasp::hal::cia402::ToString(st)) {
+      *out = st;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool ParseInt(const std::string& s, long lo, long hi, long* out) {
+  char* end = nullptr;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (s.empty() || *end != '\0' || v < lo || v > hi) return false;
+  *out = v;
+  return true;
+}
+
+struct SilentHeartbeat {
+  int node;
+  std::int64_t after_us;
+  std::int64_t operational_since_us;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace sqgrasp;
+  std::string config_path;
+  long peer_port = 0;
+  long udp_port = 0;
+  double object_width = 0.0;
+  double max_runtime_s = 600.0;
+  std::vector<std::string> faults;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* flag) -> const char* {
+      if (i + 1 >= argc) {
+        std::exit(Usage((std::string(flag) + " needs a value").c_str()));
+      }
+      return argv[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      Usage("CiA 402 drive simulator on the loopback UDP CAN bus");
+      return 0;
+    } else if (a == "--config") {
+      config_path = value("--config");
+    } else if (a == "--peer-port") {
+      if (!ParseInt(value("--peer-port"), 1, 65535, &peer_port)) return Usage("bad --peer-port");
+    } else if (a == "--udp-port") {
+      if (!ParseInt(value("--udp-port"), 0, 65535, &udp_port)) return Usage("bad --udp-port");
+    } else if (a == "--object-width") {
+      object_width = std::atof(value("--object-width"));
+      if (!(object_width >= 0.0 && object_width < 0.5)) return Usage("bad --object-width");
+    } else if (a == "--max-runtime") {
+      max_runtime_s = std::atof(value("--max-runtime"));
+      if (!(max_runtime_s > 0.0)) return Usage("bad --max-runtime");
+    } else if (a == "--fault") {
+      faults.push_back(value("--fault"));
+    } else {
+      return Usage(("unknown argument '" + a + "'").c_str());
+    }
+  }
+  if (peer_port == 0) return Usage("--peer-port is required");
+
+  Config config;
+  if (!config_path.empty()) {
+    try {
+      config = io::LoadConfigFile(config_path);
+    } catch (const io::ConfigError& e) {
+      std::fprintf(stderr, "sqgrasp-drive-sim: %s\n", e.what());
+      return 2;
+    }
+  }
+  // Started by sqgrasp: go when it goes, even if it was killed without a word.
+  prctl(PR_SET_PDEATHSIG, SIGTERM);
+  std::signal(SIGTERM, OnSignal);
+  std::signal(SIGINT, OnSignal);
+
+  hal::UdpCanTransport bus;
+  if (Status s = bus.Open(static_cast<int>(udp_port), static_cast<int>(peer_port)); !s.ok()) {
+    std::fprintf(stderr, "sqgrasp-drive-sim: %s\n", s.reason());
+    return 4;
+  }
+  hal::DriveSim sim(&bus);
+  sim.AddNodesFromConfig(config.hal, object_width);
+
+  std::vector<SilentHeartbeat> silent;
+  for (const std::string& f : faults) {
+    const std::size_t c1 = f.find(':');
+    const std::string kind = f.substr(0, c1);
+    std::string rest = c1 == std::string::npos ? "" : f.substr(c1 + 1);
+    const std::size_t c2 = rest.find(':');
+    const std::string node_text = rest.substr(0, c2);
+    const std::string arg = c2 == std::string::npos ? "" : rest.substr(c2 + 1);
+    long node = 0;
+    if (kind == "gripper-empty") {
+      sim.SetGripperObject(config.hal.gripper.node_id, 0.0);
+      continue;
+    }
+    if (!ParseInt(node_text, 1, 127, &node)) return Usage(("bad node in fault '" + f + "'").c_str());
+    if (kind == "overcurrent") {
+      hal::cia402::State st = hal::cia402::State::kOperationEnabled;
+      if (!arg.empty() && !ParseState(arg, &st)) {
+        return Usage(("bad state in fault '" + f + "' (e.g. operation_enabled)").c_str());
+      }
+      sim.InjectOverCurrent(static_cast<int>(node), st);
+    } else if (kind == "silent-heartbeat") {
+      long ms = 300;
+      if (!arg.empty() && !ParseInt(arg, 0, 3600000, &ms)) return Usage("bad silent-heartbeat time");
+      silent.push_back({static_cast<int>(node), ms * 1000, -1});
+    } else if (kind == "no-sdo") {
+      sim.SetSdoSilent(static_cast<int>(node), true);
+    } else {
+      return Usage(("unknown fault '" + f + "'").c_str());
+    }
+  }
+  std::fprintf(stderr, "sqgrasp-drive-sim: %d joints%s on udp 127.0.0.1:%d -> %ld\n",
+               config.hal.joints.count, config.hal.gripper.node_id ? " + gripper" : "",
+               bus.local_port(), peer_port);
+
+  const std::int64_t start = MonotonicMicros();
+  std::int64_t master_seen_us = -1;
+  std::uint64_t syncs = 0;
+  while (!g_stop) {
+    const std::int64_t now = MonotonicMicros();
+    sim.Update(now);
+    // The master's liveness, judged from its SYNCs (it sends them while configured).
+    if (sim.syncs_seen() != syncs) {
+      syncs = sim.syncs_seen();
+      master_seen_us = now;
+    }
+    if (master_seen_us >= 0 && now - master_seen_us > 5'000'000) break;
+    if (now - start > static_cast<std::int64_t>(max_runtime_s * 1e6)) break;
+    for (SilentHeartbeat& s : silent) {
+      if (s.operational_since_us < 0 &&
+          sim.nmt_state(s.node) == hal::canopen::kNmtOperational) {
+        s.operational_since_us = now;
+      }
+      if (s.operational_since_us >= 0 && now - s.operational_since_us >= s.after_us) {
+        sim.SetHeartbeatSilent(s.node, true);
+      }
+    }
+    pollfd p{bus.fd(), POLLIN, 0};
+    ::poll(&p, 1, 1);
+  }
+  return 0;
+}
