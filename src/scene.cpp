@@ -16,8 +16,8 @@ constexpr int kHitTable = -1;
 constexpr int kHitFloor = -2;
 constexpr int kHitNothing = -3;
 
-constexpr const char* kKindNames[kObjectKindCount] = {
-    "sphere", "box", "cylinder", "superellipsoid", "cone", "mug", "banana", "screwdriver"};
+constexpr const char* kKindNames[kObjectKindCount] = {"sphere", "box", "cylinder", "superellipsoid",
+                                                      "cone",   "mug", "banana",   "screwdriver"};
 
 // Support of a footprint piece of an object placed by X_WO, for a world direction u.
 double WorldSupport(const FootprintPiece& piece, const RigidTransform& X_WO,
@@ -43,10 +43,10 @@ bool PiecesSeparated(const FootprintPiece& a, const RigidTransform& X_WA, const 
                      const RigidTransform& X_WB) {
   // Candidate axes: the line between the pieces' centres (exact for discs), both
   // objects' own axes (exact for rectangles side by side), then a fan of directions.
-  const Eigen::Vector2d ca = X_WA.linear().topLeftCorner<2, 2>() * PieceCenter(a) +
-                             X_WA.translation().head<2>();
-  const Eigen::Vector2d cb = X_WB.linear().topLeftCorner<2, 2>() * PieceCenter(b) +
-                             X_WB.translation().head<2>();
+  const Eigen::Vector2d ca =
+      X_WA.linear().topLeftCorner<2, 2>() * PieceCenter(a) + X_WA.translation().head<2>();
+  const Eigen::Vector2d cb =
+      X_WB.linear().topLeftCorner<2, 2>() * PieceCenter(b) + X_WB.translation().head<2>();
   const Eigen::Vector2d dc = cb - ca;
   if (dc.norm() > 1e-12 && SeparatedAlong(a, X_WA, b, X_WB, dc.normalized())) return true;
   for (const RigidTransform* X : {&X_WA, &X_WB}) {
@@ -303,8 +303,9 @@ Status PlaceObjects(const SceneOptions& options, std::uint64_t seed, Scene* scen
       object.X_WO.translation() = Eigen::Vector3d(x, y, rest_z);
       object.X_WO.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       if (!FootprintOnTable(object, table, kTableMargin)) continue;
-      placed = std::all_of(scene->objects.begin(), scene->objects.end(),
-                           [&](const SceneObject& other) { return FootprintsSeparated(object, other); });
+      placed =
+          std::all_of(scene->objects.begin(), scene->objects.end(),
+                      [&](const SceneObject& other) { return FootprintsSeparated(object, other); });
     }
     if (!placed)
       return Status::Error(StatusCode::kNotFound,
@@ -427,7 +428,8 @@ Rgb ObjectColor(int k) {
   return kPalette[k % (sizeof(kPalette) / sizeof(kPalette[0]))];
 }
 
-SceneRenderer::SceneRenderer(int max_objects) : cache_(static_cast<std::size_t>(std::max(max_objects, 0))) {}
+SceneRenderer::SceneRenderer(int max_objects)
+    : cache_(static_cast<std::size_t>(std::max(max_objects, 0))) {}
 
 SceneRenderer::Hit SceneRenderer::Cast(const Scene& scene, const Eigen::Vector3d& o_C,
                                        const Eigen::Vector3d& d_C, double t_min, double t_max,
@@ -513,7 +515,9 @@ Status SceneRenderer::Render(const Scene& scene, const SensorOptions& options,
   }
 
   const double raw_sigma =
-      options.disparity_noise ? kinect::RawNoiseSigma(options.depth_sigma_coefficient, options.quantize) : 0.0;
+      options.disparity_noise
+          ? kinect::RawNoiseSigma(options.depth_sigma_coefficient, options.quantize)
+          : 0.0;
   const double cos_start = std::cos(options.grazing_start_deg * kDeg);
   const double cos_full = std::cos(options.grazing_full_deg * kDeg);
   const Eigen::Vector3d projector_C(options.projector_baseline, 0.0, 0.0);
@@ -541,7 +545,8 @@ Status SceneRenderer::Render(const Scene& scene, const SensorOptions& options,
 
       frame->labels[i] = hit.object >= 0 ? static_cast<std::uint16_t>(hit.object + 1) : 0;
       const double cos_incidence = hit.object == kHitNothing ? 0.0 : -d_C.dot(hit.normal_C);
-      frame->rgb[i] = hit.object == kHitNothing ? Rgb{} : Shade(ObjectColor(hit.object), cos_incidence);
+      frame->rgb[i] =
+          hit.object == kHitNothing ? Rgb{} : Shade(ObjectColor(hit.object), cos_incidence);
       frame->raw_disparity[i] = kinect::kNoReading;
       frame->true_depth[i] = nan;
       if (hit.object == kHitNothing) continue;
@@ -561,8 +566,7 @@ Status SceneRenderer::Render(const Scene& scene, const SensorOptions& options,
         const Eigen::Vector3d w = p_C - projector_C;
         const double length = w.norm();
         if (hit.normal_C.dot(-w) <= 0.0) continue;  // the surface faces away from the projector
-        const Hit blocker =
-            Cast(scene, projector_C, w / length, 0.0, length - kShadowSlack, false);
+        const Hit blocker = Cast(scene, projector_C, w / length, 0.0, length - kShadowSlack, false);
         if (blocker.object != kHitNothing) continue;
       }
 

@@ -203,8 +203,8 @@ bool ClipToBox(const Aabb& box, const Eigen::Vector3d& o, const Eigen::Vector3d&
   return true;
 }
 
-bool SphereTrace(const Shape& shape, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                 double t0, double t1, double* t_hit) {
+bool SphereTrace(const Shape& shape, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t0,
+                 double t1, double* t_hit) {
   double t = t0;
   for (int it = 0; it < 256; ++it) {
     const double s = SdNonSuperquadric(shape, o + t * d);
@@ -289,8 +289,8 @@ Status ValidateShape(const Shape& shape) {
       return Status::Ok();
     case ShapeKind::kMug: {
       const MugShape& m = shape.mug;
-      if (!positive(m.radius) || !positive(m.height) || !positive(m.wall) ||
-          !positive(m.bottom) || !positive(m.handle_radius) || !positive(m.handle_tube))
+      if (!positive(m.radius) || !positive(m.height) || !positive(m.wall) || !positive(m.bottom) ||
+          !positive(m.handle_radius) || !positive(m.handle_tube))
         return Status::Error(StatusCode::kInvalidArgument, "mug dimensions must be > 0");
       if (m.wall >= m.radius || m.bottom >= m.height)
         return Status::Error(StatusCode::kInvalidArgument,
@@ -356,8 +356,8 @@ Eigen::Vector3d Normal(const Shape& shape, const Eigen::Vector3d& p_O) {
   return g / n;
 }
 
-bool IntersectRay(const Shape& shape, const Eigen::Vector3d& origin_O,
-                  const Eigen::Vector3d& dir_O, double t_min, double t_max, double* t) {
+bool IntersectRay(const Shape& shape, const Eigen::Vector3d& origin_O, const Eigen::Vector3d& dir_O,
+                  double t_min, double t_max, double* t) {
   double t0 = t_min;
   double t1 = t_max;
   Aabb box = BoundingBox(shape);
@@ -411,8 +411,7 @@ double BoundingRadius(const Shape& shape) {
       return s.a.norm();
     }
     case ShapeKind::kCone:
-      return std::max(Length2(shape.cone.radius, shape.cone.height / 2.0),
-                      shape.cone.height / 2.0);
+      return std::max(Length2(shape.cone.radius, shape.cone.height / 2.0), shape.cone.height / 2.0);
     default: {
       const Aabb box = BoundingBox(shape);
       return box.center.norm() + box.half_extents.norm();
@@ -429,8 +428,10 @@ double ShapeVolume(const Shape& shape) {
     case ShapeKind::kMug: {
       const MugShape& m = shape.mug;
       const double inner = m.radius - m.wall;
-      const double cup = kPi * (m.radius * m.radius * m.height - inner * inner * (m.height - m.bottom));
-      const double half_torus = 0.5 * (kPi * m.handle_tube * m.handle_tube) * (2.0 * kPi * m.handle_radius);
+      const double cup =
+          kPi * (m.radius * m.radius * m.height - inner * inner * (m.height - m.bottom));
+      const double half_torus =
+          0.5 * (kPi * m.handle_tube * m.handle_tube) * (2.0 * kPi * m.handle_radius);
       return cup + half_torus;
     }
     case ShapeKind::kBanana: {

@@ -62,8 +62,9 @@ TEST(Png, SamePixelsGiveSameBytes) {
 }
 
 TEST(Png, FileWriteAndRead) {
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("sqgrasp_png_test_" + std::to_string(::getpid()) + ".png")).string();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("sqgrasp_png_test_" + std::to_string(::getpid()) + ".png"))
+                               .string();
   std::vector<std::uint16_t> labels(640 * 480, 0);
   labels[1000] = 3;
   WritePngGray16(path, 640, 480, labels);

@@ -68,7 +68,8 @@ TEST(SceneCli, SameArgumentsSameBytes) {
   ASSERT_EQ(rb.exit_code, 0) << rb.err;
   EXPECT_NE(rb.out.find("\"schema\": \"sqgrasp/1\""), std::string::npos);
   EXPECT_TRUE(rb.err.empty()) << rb.err;
-  ASSERT_EQ(RunSqgrasp("scene --out " + c + " --seed 13 --objects 6 --distance 1.1 "
+  ASSERT_EQ(RunSqgrasp("scene --out " + c +
+                       " --seed 13 --objects 6 --distance 1.1 "
                        "--elevation 60 --yaw 25")
                 .exit_code,
             0);
@@ -173,7 +174,8 @@ TEST(SceneCli, ConfigSectionsSetTheDefaults) {
   const std::string a = TempDir() + "/cfg_a", b = TempDir() + "/cfg_b";
   const CommandResult ra = RunSqgrasp("scene --out " + a + " --config " + cfg);
   ASSERT_EQ(ra.exit_code, 0) << ra.err;
-  const CommandResult rb = RunSqgrasp("scene --out " + b + " --objects 4 --distance 1.0 --noise off");
+  const CommandResult rb =
+      RunSqgrasp("scene --out " + b + " --objects 4 --distance 1.0 --noise off");
   ASSERT_EQ(rb.exit_code, 0) << rb.err;
   EXPECT_EQ(Slurp(a + "/scene.pcd"), Slurp(b + "/scene.pcd"));
   EXPECT_EQ(Slurp(a + "/labels.png"), Slurp(b + "/labels.png"));

@@ -148,9 +148,8 @@ TEST(SceneRender, NoiseOffBoxDepthMatchesAnalytic) {
 
 TEST(SceneRender, NoiseOffCylinderDepthMatchesAnalytic) {
   const double r = 0.03, h = 0.05;
-  const Scene scene =
-      SingleObjectScene(Shape::Superellipsoid({Eigen::Vector3d(r, r, h), 0.1, 1.0}),
-                        ObjectKind::kCylinder, 0.0, {0.8, 60.0, -30.0});
+  const Scene scene = SingleObjectScene(Shape::Superellipsoid({Eigen::Vector3d(r, r, h), 0.1, 1.0}),
+                                        ObjectKind::kCylinder, 0.0, {0.8, 60.0, -30.0});
   const SensorFrame frame = RenderFrame(scene, SensorOptions::Ideal());
   const RigidTransform X_OC = scene.objects[0].X_WO.inverse() * scene.X_WC;
   int checked = 0;
@@ -213,8 +212,8 @@ TEST(SceneRender, LabelsMatchTheObjectsTheRaysHit) {
       for (int k = 0; k < static_cast<int>(scene.objects.size()); ++k) {
         const RigidTransform X_OC = scene.objects[k].X_WO.inverse() * scene.X_WC;
         double t = 0.0;
-        if (IntersectRay(scene.objects[k].shape, X_OC.translation(), X_OC.linear() * d_C, 0.0,
-                         10.0, &t) &&
+        if (IntersectRay(scene.objects[k].shape, X_OC.translation(), X_OC.linear() * d_C, 0.0, 10.0,
+                         &t) &&
             t < t_nearest) {
           nearest = k;
           t_nearest = t;
@@ -311,12 +310,14 @@ void CountShadowSides(const Scene& scene, const SensorFrame& frame, int* shadowe
       const std::size_t i = frame.cloud.Index(u, v);
       if (frame.labels[i] != 0 || !std::isfinite(frame.true_depth[i]) || IsFinite(frame.cloud[i]))
         continue;
-      const Eigen::Vector3d p_W = scene.X_WC * scene.intrinsics.Unproject(u, v, frame.true_depth[i]);
+      const Eigen::Vector3d p_W =
+          scene.X_WC * scene.intrinsics.Unproject(u, v, frame.true_depth[i]);
       if (std::abs(p_W.z() - scene.table.height) > 2e-3) continue;
       ++*shadowed;
       int right = 1000, left = 1000;
       for (int k = 1; k < 80; ++k) {
-        if (u + k < 640 && frame.labels[frame.cloud.Index(u + k, v)] != 0) right = std::min(right, k);
+        if (u + k < 640 && frame.labels[frame.cloud.Index(u + k, v)] != 0)
+          right = std::min(right, k);
         if (u - k >= 0 && frame.labels[frame.cloud.Index(u - k, v)] != 0) left = std::min(left, k);
       }
       if (right < left) ++*object_right;
@@ -326,9 +327,9 @@ void CountShadowSides(const Scene& scene, const SensorFrame& frame, int* shadowe
 }
 
 TEST(SceneNoise, ShadowsLieOnTheSideAwayFromTheProjector) {
-  const Scene scene = SingleObjectScene(
-      Shape::Superellipsoid({Eigen::Vector3d(0.03, 0.03, 0.08), 0.1, 0.1}), ObjectKind::kBox, 0.3,
-      {0.9, 35.0, 0.0});
+  const Scene scene =
+      SingleObjectScene(Shape::Superellipsoid({Eigen::Vector3d(0.03, 0.03, 0.08), 0.1, 0.1}),
+                        ObjectKind::kBox, 0.3, {0.9, 35.0, 0.0});
   SensorOptions options = SensorOptions::Ideal();
   options.projector_shadow = true;
   int shadowed = 0, right = 0, left = 0;

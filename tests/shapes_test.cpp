@@ -55,7 +55,8 @@ TEST(Shapes, AllDefaultsAreValid) {
 
 TEST(Shapes, ValidateRejectsBadParameters) {
   EXPECT_FALSE(ValidateShape(Shape::Superellipsoid({Eigen::Vector3d(0.0, 0.1, 0.1), 1, 1})).ok());
-  EXPECT_FALSE(ValidateShape(Shape::Superellipsoid({Eigen::Vector3d(0.1, 0.1, 0.1), 0.05, 1})).ok());
+  EXPECT_FALSE(
+      ValidateShape(Shape::Superellipsoid({Eigen::Vector3d(0.1, 0.1, 0.1), 0.05, 1})).ok());
   EXPECT_FALSE(ValidateShape(Shape::Cone({-0.01, 0.1})).ok());
   MugShape mug;
   mug.wall = mug.radius;
@@ -241,12 +242,12 @@ TEST(Shapes, ConeAndScrewdriverFramesAreAsDocumented) {
   EXPECT_TRUE(Inside(sd, {0.0999, 0.0, 0.0}));
   EXPECT_FALSE(Inside(sd, {0.1001, 0.0, 0.0}));
 
-  const Shape mug = Shape::Mug(MugShape{});  // radius 0.04, height 0.1, hole from z = -0.042
-  EXPECT_FALSE(Inside(mug, {0.0, 0.0, 0.0}));   // the hole
+  const Shape mug = Shape::Mug(MugShape{});      // radius 0.04, height 0.1, hole from z = -0.042
+  EXPECT_FALSE(Inside(mug, {0.0, 0.0, 0.0}));    // the hole
   EXPECT_TRUE(Inside(mug, {0.0, 0.0, -0.045}));  // the floor
   EXPECT_TRUE(Inside(mug, {0.0375, 0.0, 0.0}));  // the wall
   EXPECT_TRUE(Inside(mug, {0.04 + 0.025, 0.0, 0.0}));  // the handle's far end
-  EXPECT_FALSE(Inside(mug, {0.05, 0.0, 0.0}));   // inside the handle's loop
+  EXPECT_FALSE(Inside(mug, {0.05, 0.0, 0.0}));         // inside the handle's loop
 }
 
 }  // namespace

@@ -2,16 +2,16 @@
 // hundreds of scenes know their cost. Renders --scenes N random scenes (seeds 1..N, the
 // command's defaults: 5 objects of all kinds, 0.9 m, 50 degrees) once each with the full
 // sensor model and once without noise, and prints the medians (and 90th percentiles) of
-// the placement and per-frame render times (wall and this thread's CPU time), and the per-pixel noise spread measured on
-// a flat table at 0.8, 1.2 and 1.6 m against the model 1.425e-3 z^2.
+// the placement and per-frame render times (wall and this thread's CPU time), and the
+// per-pixel noise spread on a flat table at 0.8, 1.2 and 1.6 m against 1.425e-3 z^2.
 //
 //   bench_scene [--scenes N]     (default 50)
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <string>
 #include <vector>
 

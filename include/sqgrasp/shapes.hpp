@@ -121,8 +121,8 @@ double SignedDistanceBound(const Shape& shape, const Eigen::Vector3d& p_O);
 // First intersection of the ray origin_O + t dir_O (dir unit length) with the surface for
 // t in [t_min, t_max]. When the origin is inside, the hit is at t_min. Returns false when
 // the ray misses. *t is within kRayTolerance of the true intersection.
-bool IntersectRay(const Shape& shape, const Eigen::Vector3d& origin_O,
-                  const Eigen::Vector3d& dir_O, double t_min, double t_max, double* t);
+bool IntersectRay(const Shape& shape, const Eigen::Vector3d& origin_O, const Eigen::Vector3d& dir_O,
+                  double t_min, double t_max, double* t);
 
 // Tight axis-aligned bounding box in O, and the radius of a sphere about O's origin that
 // contains the solid.
@@ -140,11 +140,11 @@ double ShapeVolume(const Shape& shape);
 struct FootprintPiece {
   enum class Type : std::uint8_t { kSuperellipse, kCapsule, kRectangle };
   Type type{Type::kRectangle};
-  Eigen::Vector2d p0{Eigen::Vector2d::Zero()};  // centre (superellipse, rectangle) or end
-  Eigen::Vector2d p1{Eigen::Vector2d::Zero()};  // other end (capsule)
+  Eigen::Vector2d p0{Eigen::Vector2d::Zero()};    // centre (superellipse, rectangle) or end
+  Eigen::Vector2d p1{Eigen::Vector2d::Zero()};    // other end (capsule)
   Eigen::Vector2d half{Eigen::Vector2d::Zero()};  // semi-axes / half sides
-  double radius{0.0};    // capsule radius
-  double exponent{1.0};  // superellipse e2
+  double radius{0.0};                             // capsule radius
+  double exponent{1.0};                           // superellipse e2
 
   // h(u) for a direction u (unit) in O's x-y plane.
   double Support(const Eigen::Vector2d& u) const;

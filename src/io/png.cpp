@@ -105,8 +105,7 @@ const char* DecodeRows(std::string_view in, DecodedRaw* result) {
   if (in.size() < 8 || png_sig_cmp(reinterpret_cast<png_const_bytep>(in.data()), 0, 8) != 0)
     return "not a PNG file (bad signature)";
   static thread_local ErrorText error{};
-  png_structp png =
-      png_create_read_struct(PNG_LIBPNG_VER_STRING, &error, OnPngError, OnPngWarning);
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &error, OnPngError, OnPngWarning);
   if (png == nullptr) return "libpng: cannot create a read structure";
   png_infop info = png_create_info_struct(png);
   if (info == nullptr) {
