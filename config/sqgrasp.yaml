@@ -126,7 +126,7 @@ gripper:
   palm_length: 0.130            # palm extent along the closing line (>= w + 2 thickness), m
   palm_width: 0.060             # palm extent across the closing line, m
   palm_height: 0.080            # palm extent along the approach, behind the fingers, m
-  clearance: 0.010              # opening = contact width + this (at most max_opening), m
+  clearance: 0.020              # opening = contact width + this (at most max_opening), m
   pregrasp_distance: 0.100      # pregrasp = position - this * approach, m
   max_approach_angle_deg: 90    # alpha: largest angle between approach and -up (never from below)
 
@@ -142,7 +142,7 @@ grasp:
   axis_equal_tolerance: 0.05    # relative semi-axis difference below this counts as a1 = a2
   longer_axis: true             # also try the longer in-plane axis (beyond the paper)
   fingertip_margin: 0.005       # least distance from the contacts to the fingertips, m
-  palm_clearance: 0.005         # palm stays this far from the object's first surface, m
+  palm_clearance: 0.010         # palm stays this far from the object's first surface, m
   table_clearance: 0.003        # gripper stays this far above the support plane, m
   collision_margin: 0.004       # gripper boxes grown by this against neighbours, m
   target_margin: 0.001          # ... and against the target on the way in, m
@@ -150,12 +150,17 @@ grasp:
   max_samples_per_object: 3000  # the spacing grows for large objects to stay within this
   max_contact_normal_deg: 20    # contact normals within this of the closing line
   clearance_reference: 0.03     # clearance to neighbours at which its score term saturates, m
-  weights:                      # score = weighted mean of four terms in [0, 1]
+  weights:                      # score = weighted mean of five terms in [0, 1]
     centre: 1.0                 # grasp centre near the object centre
     curvature: 1.0              # low curvature at the contacts (paper's k)
     clearance: 1.0              # clearance to neighbours
     vertical: 1.0               # approach near -up
+    view: 1.0                   # closing across the camera's line of sight (measured width)
   max_grasps: 5                 # grasps reported per object, best first (at most 8)
+  max_cloud_points: 800         # measured points per object joining the collision checks
+  min_points_between: 10        # target points required between the pads (0: no check)
+  min_normal_points: 8          # seen points needed to check the surface under a pad against
+                                # max_contact_normal_deg (0: no check)
 
 hal:
   # The arm and gripper hardware: CANopen CiA 402 drives on a CAN transport. Defaults

@@ -28,7 +28,16 @@ Eigen::Vector2d RadialPoint(double A, double B, double e, double w) {
   return {r * c, r * s};
 }
 
-ContactPair MakePair(const GraspPlane& g, const Eigen::Vector2d& q, ContactRule rule) {
+// Outward normal of the section at a curve point (gradient of the implicit form).
+Eigen::Vector2d SectionNormal(double A, double B, double e, const Eigen::Vector2d& q) {
+  const double p = 2.0 / e;
+  const Eigen::Vector2d n(SignedPow(q.x() / A, p - 1.0) / A, SignedPow(q.y() / B, p - 1.0) / B);
+  const double len = n.norm();
+  return len > 0.0 ? Eigen::Vector2d(n / len) : Eigen::Vector2d(q.normalized());
+}
+
+ContactPair MakePair(const GraspPlane& g, const Eigen::Vector2d& q, ContactRule rule,
+                     double patch_half_width) {
   ContactPair pair;
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
   p[g.i] = q.x();
@@ -39,6 +48,7 @@ ContactPair MakePair(const GraspPlane& g, const Eigen::Vector2d& q, ContactRule 
   pair.closing_S = p.normalized();
   const double t = SuperellipseParameter(g.A, g.B, g.e, std::abs(q.x()), std::abs(q.y()));
   pair.curvature = SuperellipseCurvature(g.A, g.B, g.e, t);
+  pair.patch_curvature = PatchCurvature(g.A, g.B, g.e, q.x(), q.y(), patch_half_width);
   pair.rule = rule;
   return pair;
 }
@@ -67,6 +77,21 @@ double SuperellipseCurvature(double A, double B, double e, double t) {
   const double inner = A * A * std::exp((2.0 * e - 4.0) * lc) + B * B * std::exp((2.0 * e - 4.0) * ls);
   const double k = num / (e * std::pow(inner, 1.5));
   return std::isfinite(k) ? k : 1e12;
+}
+
+double PatchCurvature(double A, double B, double e, double u, double v, double delta) {
+  const Eigen::Vector2d p(u, v);
+  const Eigen::Vector2d n = SectionNormal(A, B, e, p);
+  const Eigen::Vector2d tangent(-n.y(), n.x());
+  Eigen::Vector2d ends[2];
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector2d q = p + (k == 0 ? -delta : delta) * tangent;
+    ends[k] = RadialPoint(A, B, e, std::atan2(q.y(), q.x()));
+  }
+  const Eigen::Vector2d n0 = SectionNormal(A, B, e, ends[0]), n1 = SectionNormal(A, B, e, ends[1]);
+  const double arc = (ends[1] - p).norm() + (p - ends[0]).norm();
+  const double turn = std::atan2(std::abs(n0.x() * n1.y() - n0.y() * n1.x()), n0.dot(n1));
+  return arc > 0.0 ? turn / arc : 0.0;
 }
 
 double SuperellipseParameter(double A, double B, double e, double u, double v) {
@@ -123,7 +148,7 @@ int PlaneContacts(const SuperquadricShape& s, int approach_axis, const ContactOp
   const GraspPlane g = PlaneNormalTo(s, approach_axis);
   int n = 0;
   auto push = [&](const Eigen::Vector2d& q, ContactRule rule) {
-    if (n < capacity) out[n++] = MakePair(g, q, rule);
+    if (n < capacity) out[n++] = MakePair(g, q, rule, options.patch_half_width);
   };
   const bool equal = std::abs(g.A - g.B) <= options.axis_equal_tolerance * std::max(g.A, g.B);
   const bool e_is_one = std::abs(g.e - 1.0) <= options.exponent_tolerance;
@@ -192,17 +217,29 @@ bool LineExit(const SuperquadricShape& s, const Eigen::Vector3d& o, const Eigen:
     *exit_S = d * std::pow(F, -s.e1 / 2.0);
     return true;
   }
-  if (!(InsideOutside(s, o) < 1.0)) return false;
+  // The gauge G = F^(e1/2) is convex and 1-homogeneous, so along the line G - 1 is convex
+  // with one root after the inside start: regula falsi with the Illinois modification
+  // brackets it and converges superlinearly (bisection would need ~30 steps).
+  auto g = [&](double l) { return std::pow(InsideOutside(s, o + l * d), s.e1 / 2.0) - 1.0; };
   double lo = 0.0, hi = o.norm() + s.a.norm() * 1.01;
-  for (int it = 0; it < 48; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    if (InsideOutside(s, o + mid * d) < 1.0) {
-      lo = mid;
+  double glo = g(lo), ghi = g(hi);
+  if (!(glo < 0.0) || !(ghi > 0.0)) return false;
+  int side = 0;
+  for (int it = 0; it < 40 && hi - lo > 1e-8; ++it) {
+    const double x = (lo * ghi - hi * glo) / (ghi - glo);
+    const double gx = g(x);
+    if (gx > 0.0) {
+      hi = x, ghi = gx;
+      if (side == -1) glo *= 0.5;
+      side = -1;
     } else {
-      hi = mid;
+      lo = x, glo = gx;
+      if (side == 1) ghi *= 0.5;
+      side = 1;
     }
+    if (std::abs(gx) < 1e-10) break;
   }
-  *exit_S = o + 0.5 * (lo + hi) * d;
+  *exit_S = o + (glo > -ghi ? lo : hi) * d;
   return true;
 }
 

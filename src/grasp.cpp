@@ -7,12 +7,25 @@
 #include <cstdio>
 #include <limits>
 
+#include <Eigen/Eigenvalues>
+
 #include "sqgrasp/config.hpp"
 
 namespace sqgrasp {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Bounding spheres of consecutive runs of `block` points.
+void MakeBlocks(const Eigen::Vector3d* p, int n, int block, Eigen::Vector4d* out) {
+  for (int b = 0; b * block < n; ++b) {
+    const int end = std::min(n, (b + 1) * block);
+    Eigen::Vector3d lo = p[b * block], hi = lo;
+    for (int i = b * block + 1; i < end; ++i) lo = lo.cwiseMin(p[i]), hi = hi.cwiseMax(p[i]);
+    const Eigen::Vector3d c = 0.5 * (lo + hi);
+    out[b] << c, 0.5 * (hi - lo).norm();
+  }
+}
 
 bool Finite(const SuperquadricShape& s) {
   return s.a.allFinite() && (s.a.array() > 0.0).all() && std::isfinite(s.e1) &&
@@ -35,6 +48,7 @@ const char* ToString(RejectReason reason) {
     case RejectReason::kContactNormal: return "contact_normal";
     case RejectReason::kTable: return "table";
     case RejectReason::kTarget: return "target";
+    case RejectReason::kEmpty: return "empty";
     case RejectReason::kNeighbourAtGrasp: return "neighbour_at_grasp";
     case RejectReason::kNeighbourOnApproach: return "neighbour_on_approach";
     case RejectReason::kCapacity: return "capacity";
@@ -59,9 +73,10 @@ Status GraspOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "grasp: max_grasps must be in [1, %d]",
                          kMaxGraspsPerObject);
   }
-  const double w = weight_centre + weight_curvature + weight_clearance + weight_vertical;
+  const double w =
+      weight_centre + weight_curvature + weight_clearance + weight_vertical + weight_view;
   if (!(weight_centre >= 0.0 && weight_curvature >= 0.0 && weight_clearance >= 0.0 &&
-        weight_vertical >= 0.0 && w > 0.0)) {
+        weight_vertical >= 0.0 && weight_view >= 0.0 && w > 0.0)) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "grasp: score weights must be >= 0 with a positive sum");
   }
@@ -78,11 +93,21 @@ GraspPlanner::GraspPlanner(const GripperOptions& gripper, const GraspOptions& op
       max_objects_(std::max(1, capacities.max_objects)),
       max_candidates_(std::max(1, capacities.max_grasp_candidates)) {
   options_.max_samples_per_object = std::max(64, options_.max_samples_per_object);
+  // The pad patch over which the ranking's contact curvature is averaged.
+  options_.contacts.patch_half_width = 0.5 * gripper_.finger_width;
   objects_.resize(max_objects_);
   enabled_.assign(max_objects_, 0);
   bound_radius_.assign(max_objects_, 0.0);
   samples_.resize(static_cast<std::size_t>(max_objects_) * options_.max_samples_per_object);
   sample_count_.assign(max_objects_, 0);
+  options_.max_cloud_points = std::max(0, options_.max_cloud_points);
+  cloud_.resize(static_cast<std::size_t>(max_objects_) * options_.max_cloud_points);
+  cloud_count_.assign(max_objects_, 0);
+  cloud_visible_.assign(max_objects_, 0);
+  const int sample_blocks = (options_.max_samples_per_object + kBlock - 1) / kBlock;
+  const int cloud_blocks = (options_.max_cloud_points + kBlock - 1) / kBlock;
+  sample_blocks_.resize(static_cast<std::size_t>(max_objects_) * sample_blocks);
+  cloud_blocks_.resize(static_cast<std::size_t>(max_objects_) * std::max(1, cloud_blocks));
   candidates_.resize(max_candidates_);
 }
 
@@ -109,6 +134,8 @@ Status GraspPlanner::SetScene(const Superquadric* objects, int count, const Plan
     objects_[k] = objects[k];
     enabled_[k] = (enabled == nullptr || enabled[k]) && Finite(objects[k].shape) ? 1 : 0;
     sample_count_[k] = 0;
+    cloud_count_[k] = 0;
+    cloud_visible_[k] = 0;
     if (!enabled_[k]) continue;
     const SuperquadricShape& s = objects[k].shape;
     bound_radius_[k] = s.a.norm();
@@ -141,8 +168,36 @@ Status GraspPlanner::SetScene(const Superquadric* objects, int count, const Plan
       }
     }
     sample_count_[k] = n;
+    MakeBlocks(&samples_[static_cast<std::size_t>(k) * cap], n, kBlock,
+               &sample_blocks_[static_cast<std::size_t>(k) * ((cap + kBlock - 1) / kBlock)]);
   }
   object_count_ = count;
+  return Status::Ok();
+}
+
+Status GraspPlanner::SetObjectPoints(int object, const Point3f* points, int n,
+                                     const RigidTransform& X_FP, int visible) {
+  if (visible < 0 || visible > n) visible = n;
+  if (object < 0 || object >= object_count_) {
+    return Status::Error(StatusCode::kInvalidArgument, "grasp: object %d is not in the scene",
+                         object);
+  }
+  const int cap = options_.max_cloud_points;
+  const int stride = std::max(1, (n + cap - 1) / std::max(1, cap));
+  int m = 0;
+  cloud_visible_[object] = 0;
+  for (int i = 0; i < n && m < cap; i += stride) {
+    if (!IsFinite(points[i])) continue;
+    if (i < visible) cloud_visible_[object] = m + 1;
+    const Eigen::Vector3d p = X_FP * points[i].cast<double>();
+    cloud_[static_cast<std::size_t>(object) * cap + m++] = p;
+    // The near-object test must reach every point, also those outside the fit.
+    bound_radius_[object] =
+        std::max(bound_radius_[object], (p - objects_[object].X_FS.translation()).norm());
+  }
+  cloud_count_[object] = m;
+  MakeBlocks(&cloud_[static_cast<std::size_t>(object) * cap], m, kBlock,
+             &cloud_blocks_[static_cast<std::size_t>(object) * std::max(1, (cap + kBlock - 1) / kBlock)]);
   return Status::Ok();
 }
 
@@ -154,28 +209,50 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
   bool any_near = false;
   for (int b = 0; b < box_count; ++b) any_near |= boxes[b].Distance(centre) <= reach;
   if (!any_near) return false;
-  // A box can hold a small object whole, with no surface sample near its faces... the
-  // samples are on the surface, so they are inside the box then too. What samples can
-  // miss is a box thinner than their spacing cutting through: the margin covers that,
-  // and a box corner or centre inside the object is tested directly.
+  // Surface samples inside a (grown) box find every overlap but one: a box thinner than
+  // the sample spacing passing between samples. The margin covers most of that; a box
+  // whose centre is inside the object is caught directly.
   const SuperquadricShape& s = objects_[object].shape;
   const RigidTransform X_SF = objects_[object].X_FS.inverse();
   for (int b = 0; b < box_count; ++b) {
     if (InsideOutside(s, X_SF * boxes[b].center) < 1.0) return true;
   }
-  const int n = sample_count_[object];
-  const Eigen::Vector3d* p = &samples_[static_cast<std::size_t>(object) * options_.max_samples_per_object];
+  // The gripper's boxes share one orientation (GripperBoxes), so each point is rotated into
+  // the gripper frame once and compared with every box there.
+  const Eigen::Matrix3d Rt = boxes[0].R.transpose();
+  const Eigen::Vector3d origin = boxes[0].center;
+  Eigen::Vector3d lo[kGripperPartCount], hi[kGripperPartCount];
+  const double extra = clearance != nullptr ? options_.clearance_reference : margin;
+  for (int b = 0; b < box_count; ++b) {
+    const Eigen::Vector3d c = Rt * (boxes[b].center - origin);
+    lo[b] = c - boxes[b].half;
+    hi[b] = c + boxes[b].half;
+  }
   double best = kInf;
-  for (int i = 0; i < n; ++i) {
-    for (int b = 0; b < box_count; ++b) {
-      if (clearance != nullptr) {
-        const double d = boxes[b].Distance(p[i]);
-        if (d <= margin) return true;
-        best = std::min(best, d);
-      } else if (boxes[b].Contains(p[i], margin)) {
-        return true;
+  auto test = [&](const Eigen::Vector3d* p, int n, const Eigen::Vector4d* blocks) {
+    for (int k = 0; k * kBlock < n; ++k) {
+      const Eigen::Vector3d c = Rt * (blocks[k].head<3>() - origin);
+      const double r = blocks[k].w() + extra;
+      const int end = std::min(n, (k + 1) * kBlock);
+      for (int b = 0; b < box_count; ++b) {
+        // The block's sphere against this box (grown by what is measured).
+        if ((c.array() + r < lo[b].array()).any() || (c.array() - r > hi[b].array()).any()) continue;
+        for (int i = k * kBlock; i < end; ++i) {
+          const Eigen::Vector3d q = Rt * (p[i] - origin);
+          const double d = (lo[b] - q).cwiseMax(q - hi[b]).cwiseMax(0.0).norm();
+          if (d <= margin) return true;
+          best = std::min(best, d);
+        }
       }
     }
+    return false;
+  };
+  const int scap = options_.max_samples_per_object, ccap = options_.max_cloud_points;
+  if (test(&samples_[static_cast<std::size_t>(object) * scap], sample_count_[object],
+           &sample_blocks_[static_cast<std::size_t>(object) * ((scap + kBlock - 1) / kBlock)]) ||
+      test(&cloud_[static_cast<std::size_t>(object) * ccap], cloud_count_[object],
+           &cloud_blocks_[static_cast<std::size_t>(object) * std::max(1, (ccap + kBlock - 1) / kBlock)])) {
+    return true;
   }
   if (clearance != nullptr) *clearance = std::min(*clearance, best);
   return false;
@@ -269,9 +346,66 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
       return reject(RejectReason::kTarget);
     }
   }
-  // Neighbours: at the grasp (also measuring clearance), then along the approach.
   OrientedBox at_grasp[kGripperPartCount];
   GripperBoxes(gripper_, X_FG, g.opening, g.tip_offset, 0.0, at_grasp);
+  // Evidence between the pads: each half of the region the closing fingers sweep at the
+  // grasp must hold points, or one finger would close on air (a bent object whose
+  // superquadric centre lies off the object, say).
+  if (options_.min_points_between > 0 && cloud_count_[target] > 0) {
+    OrientedBox half = at_grasp[kFinger0];
+    half.half.x() = 0.25 * g.opening;
+    const int need = (options_.min_points_between + 1) / 2;
+    const Eigen::Vector3d* q = &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+    for (int side = -1; side <= 1; side += 2) {
+      half.center = X_FG * Eigen::Vector3d(0.25 * side * g.opening, 0.0,
+                                           g.tip_offset - 0.5 * gripper_.finger_depth);
+      int inside = 0;
+      for (int i = 0; i < cloud_count_[target] && inside < need; ++i) inside += half.Contains(q[i]);
+      if (inside < need) return reject(RejectReason::kEmpty);
+    }
+  }
+  // The measured surface under each pad: the seen points inside the pad's footprint (y, z
+  // of G) on that contact's side, the outermost along the closing line (within 4 mm of the
+  // outermost), fitted with a plane.
+  if (options_.min_normal_points > 0 && cloud_visible_[target] >= options_.min_normal_points) {
+    const Eigen::Vector3d* q = &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+    const RigidTransform X_GF = X_FG.inverse();
+    const double z_lo = g.tip_offset - gripper_.finger_depth, z_hi = g.tip_offset;
+    for (int side = -1; side <= 1; side += 2) {
+      double outer = 0.0;
+      for (int i = 0; i < cloud_visible_[target]; ++i) {
+        const Eigen::Vector3d p = X_GF * q[i];
+        if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi) continue;
+        outer = std::max(outer, side * p.x());
+      }
+      if (!(outer > 0.0)) continue;
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+      int count = 0;
+      for (int i = 0; i < cloud_visible_[target]; ++i) {
+        const Eigen::Vector3d p = X_GF * q[i];
+        if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi ||
+            side * p.x() < outer - 0.004) {
+          continue;
+        }
+        sum += p;
+        sum_sq += p * p.transpose();
+        ++count;
+      }
+      if (count < options_.min_normal_points) continue;
+      const Eigen::Vector3d mean = sum / count;
+      const Eigen::Matrix3d cov = sum_sq / count - mean * mean.transpose();
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+      // A patch spread over both pad directions (not a line of points) has a normal.
+      if (!(eig.eigenvalues()(1) > 1e-6)) continue;
+      const Eigen::Vector3d n = eig.eigenvectors().col(0);  // smallest: the plane normal
+      if (std::atan2(n.cross(Eigen::Vector3d::UnitX()).norm(), std::abs(n.x())) >
+          options_.max_contact_normal_rad) {
+        return reject(RejectReason::kContactNormal);
+      }
+    }
+  }
+  // Neighbours: at the grasp (also measuring clearance), then along the approach.
   double clearance = options_.clearance_reference;
   for (int k = 0; k < object_count_; ++k) {
     if (k == target || !enabled_[k]) continue;
@@ -290,13 +424,23 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   const double r_obj = shape.a.maxCoeff();
   g.clearance = std::max(0.0, std::min(clearance, options_.clearance_reference));
   g.centre_term = 1.0 - std::min(1.0, (g.position - sq.X_FS.translation()).norm() / r_obj);
-  g.curvature_term = 1.0 / (1.0 + pair.curvature * rho);
+  g.curvature_term = 1.0 / (1.0 + pair.patch_curvature * rho);
   g.clearance_term = g.clearance / options_.clearance_reference;
   g.vertical_term = std::max(0.0, g.approach.dot(-up_));
+  g.view_term = 1.0;
+  if (has_viewpoint_) {
+    const Eigen::Vector3d sight = g.position - camera_F_;
+    if (sight.norm() > 1e-9) {
+      const Eigen::Vector3d s = sight.normalized();
+      g.view_term = 0.5 * (1.0 - std::abs(g.closing.dot(s))) + 0.5 * std::max(0.0, g.approach.dot(s));
+    }
+  }
   const GraspOptions& o = options_;
   g.score = (o.weight_centre * g.centre_term + o.weight_curvature * g.curvature_term +
-             o.weight_clearance * g.clearance_term + o.weight_vertical * g.vertical_term) /
-            (o.weight_centre + o.weight_curvature + o.weight_clearance + o.weight_vertical);
+             o.weight_clearance * g.clearance_term + o.weight_vertical * g.vertical_term +
+             o.weight_view * g.view_term) /
+            (o.weight_centre + o.weight_curvature + o.weight_clearance + o.weight_vertical +
+             o.weight_view);
   c->accepted = true;
   c->reason = RejectReason::kCount;
 }

@@ -67,7 +67,8 @@ TEST(GraspTest, BoxOnTableGetsATopGraspAcrossItsShortSide) {
   GripperOptions g;
   GraspPlanner planner(g, GraspOptions{}, Caps());
   ASSERT_TRUE(planner.Check().ok());
-  const Superquadric box = OnTable(kBox, 0.3, 0.1, 0.4);
+  // 100 x 50 x 50 mm: its top is within reach of centred contacts (25 <= 40 - 5 - 10 mm).
+  const Superquadric box = OnTable({{0.05, 0.025, 0.025}, 0.1, 0.1}, 0.3, 0.1, 0.4);
   const GraspSet set = PlanOne(planner, &box, 1, 0);
   ASSERT_TRUE(set.status.ok()) << set.status.reason();
   ASSERT_GT(set.count, 0);
@@ -77,15 +78,14 @@ TEST(GraspTest, BoxOnTableGetsATopGraspAcrossItsShortSide) {
   EXPECT_NEAR(best.approach.dot(-kUp), 1.0, 1e-9);  // top grasp
   EXPECT_NEAR(best.width, 0.05, 1e-6);              // across the 50 mm side
   EXPECT_NEAR(std::abs(best.closing.dot(box.X_FS.linear().col(1))), 1.0, 1e-9);
-  // Centred: the box top is within reach of the contacts (30 mm <= 40 - 5 - 5).
   EXPECT_NEAR((best.position - box.X_FS.translation()).norm(), 0.0, 1e-9);
-  EXPECT_NEAR(best.opening, 0.06, 1e-12);
+  EXPECT_NEAR(best.opening, 0.05 + g.clearance, 1e-12);
   // The fingertips stop above the table and the palm above the box top.
   OrientedBox boxes[kGripperPartCount];
   GripperBoxes(g, GraspFrame(best.position, best.approach, best.closing), best.opening,
                best.tip_offset, 0.0, boxes);
   for (const OrientedBox& b : boxes) EXPECT_GE(b.LowestAbove(kTable), 0.003 - 1e-9);
-  EXPECT_GE(boxes[kPalm].LowestAbove(kTable), 0.06 + 0.005 - 1e-9);
+  EXPECT_GE(boxes[kPalm].LowestAbove(kTable), 0.05 + 0.01 - 1e-9);
   EXPECT_EQ(set.candidates, planner.candidate_count());
   int rejected = 0;
   for (int r : set.rejected) rejected += r;
@@ -251,13 +251,17 @@ TEST(GraspTest, TallObjectTopGraspNearTheTopByDefaultNotWithThePaperRule) {
 
 TEST(GraspTest, AntipodalContactsOnRoundedShapes) {
   GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
-  const Superquadric s = OnTable({{0.04, 0.02, 0.025}, 0.5, 1.6}, 0.0, 0.0, 0.3);
+  const Superquadric s = OnTable({{0.04, 0.02, 0.015}, 0.5, 1.6}, 0.0, 0.0, 0.3);
   const GraspSet set = PlanOne(planner, &s, 1, 0);
   ASSERT_GT(set.count, 0);
   bool saw_antipodal = false;
   for (int i = 0; i < planner.candidate_count(); ++i) {
     const GraspCandidate& c = planner.candidate(i);
-    if (!c.accepted || c.grasp.rule != ContactRule::kAntipodal) continue;
+    // The pairs of the search itself: contact line through the centre (not moved for reach).
+    if (!c.accepted || c.grasp.rule != ContactRule::kAntipodal ||
+        (c.grasp.position - s.X_FS.translation()).norm() > 1e-9) {
+      continue;
+    }
     saw_antipodal = true;
     EXPECT_LT(AngleBetween(c.grasp.normals[0], -c.grasp.closing), 2.0 * kPi / 180.0);
     EXPECT_LT(AngleBetween(c.grasp.normals[1], c.grasp.closing), 2.0 * kPi / 180.0);

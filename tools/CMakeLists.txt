@@ -16,12 +16,17 @@ target_link_libraries(sqgrasp PRIVATE sqgrasp_perception sqgrasp_io sqgrasp_core
 add_executable(sqgrasp-drive-sim drive_sim/main.cpp)
 # (sqgrasp_fit: sqgrasp_io reads the fit section with it but does not link it itself.)
 target_link_libraries(sqgrasp-drive-sim PRIVATE sqgrasp_hal_sim sqgrasp_hal_udp sqgrasp_io sqgrasp_fit)
+# HAL benchmark: CanopenHal::Update per cycle against the simulator (README "Hardware").
+add_executable(bench_hal bench_hal/bench_hal.cpp)
+target_link_libraries(bench_hal PRIVATE sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 
 # The ground-truth grasp evaluator (true shapes of the synthetic scenes), used by
 # bench_grasp and its test.
 add_library(sqgrasp_grasp_eval STATIC grasp_eval/grasp_eval.cpp)
 target_include_directories(sqgrasp_grasp_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/grasp_eval)
 target_link_libraries(sqgrasp_grasp_eval PUBLIC sqgrasp_grasp sqgrasp_scene sqgrasp_core)
+add_executable(bench_grasp bench_grasp/bench_grasp.cpp)  # Table III: success on true shapes
+target_link_libraries(bench_grasp PRIVATE sqgrasp_grasp_eval sqgrasp_fit sqgrasp_perception sqgrasp_grasp sqgrasp_scene sqgrasp_core)
 
 # Benchmarks: built with the project, never run by ctest. Run them by hand
 # (see the README for the commands and the figures they printed).

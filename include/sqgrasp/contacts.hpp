@@ -39,6 +39,8 @@ struct ContactOptions {
   // Also emit the longer in-plane axis as a lower-priority pair (not in the paper; a
   // second chance when neighbours block the Table I pair).
   bool longer_axis{true};
+  // Half width of the finger pad patch over which patch_curvature averages (m).
+  double patch_half_width{0.011};
 };
 
 // One antipodal pair in S: p_S[1] = -p_S[0], both on the surface.
@@ -46,6 +48,10 @@ struct ContactPair {
   Eigen::Vector3d p_S[2]{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   Eigen::Vector3d closing_S{Eigen::Vector3d::UnitX()};  // unit, from p_S[0] to p_S[1]
   double curvature{0.0};  // curvature of the plane's cross-section at the contacts, 1/m
+  // The section's mean curvature over the pad patch around the contact (turning of the
+  // normal over +-patch_half_width along the tangent, divided by the arc): finite at a
+  // vertex, where the pointwise k is unbounded, and near-elliptic for e just above 1.
+  double patch_curvature{0.0};
   ContactRule rule{ContactRule::kShorterAxis};
 };
 
@@ -54,6 +60,12 @@ struct ContactPair {
 // magnitude. t is clamped to [1e-6, pi/2 - 1e-6]: at the axes the curvature is 0 for e < 1
 // (flat face) and unbounded for e > 1 (the vertex); the clamp keeps it finite.
 double SuperellipseCurvature(double A, double B, double e, double t);
+
+// PatchCurvature: the mean curvature of the section (semi-axes A, B, exponent e) over the
+// arc from p - delta tangent to p + delta tangent (both projected radially onto the
+// curve), p = (u, v) a point of the curve: the angle between the normals there over the
+// arc length between the two points.
+double PatchCurvature(double A, double B, double e, double u, double v, double delta);
 
 // The superellipse parameter t in [0, pi/2] of the first-quadrant point (|u|, |v|) of the
 // curve (inverse of the parametrisation above).
@@ -90,7 +102,7 @@ int PlaneContacts(const SuperquadricShape& s, int approach_axis, const ContactOp
 double SupportDistance(const SuperquadricShape& s, const Eigen::Vector3d& u_S);
 
 // Where the line o + lambda d (d unit) leaves the surface for lambda > 0, when o is inside
-// (F(o) < 1). Bisection on F to 1e-7 relative; false when o is not inside.
+// (F(o) < 1). Bisection on F to under a micrometre; false when o is not inside.
 bool LineExit(const SuperquadricShape& s, const Eigen::Vector3d& o_S, const Eigen::Vector3d& d_S,
               Eigen::Vector3d* exit_S);
 

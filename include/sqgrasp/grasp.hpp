@@ -29,13 +29,22 @@
 // the gripper above the table; open fingers or palm hitting the target on the way in;
 // gripper boxes hitting a neighbour at the grasp, or on the approach.
 //
-// Score in [0, 1], a weighted mean of four terms (weights in config):
+// Score in [0, 1], a weighted mean of five terms (weights in config):
 //   centre     1 - min(1, |position - object centre| / max(a))
-//   curvature  1 / (1 + k rho): k the cross-section curvature at the contacts (paper's k),
-//              rho the mean in-plane semi-axis: flat face 1, circle 0.5, vertex -> 0
+//   curvature  1 / (1 + k rho): k the cross-section's curvature at the contacts averaged over
+//              the pad (ContactPair::patch_curvature; the paper's pointwise k(eta) is
+//              unbounded at any vertex of an e > 1 section, however mild), rho the mean
+//              in-plane semi-axis: flat face 1, circle about 0.5, sharp vertex -> 0
 //   clearance  min(1, c / clearance_reference), c the smallest distance from the gripper
 //              boxes at the grasp to a neighbour's surface samples
 //   vertical   max(0, cos(angle(approach, -up))): top grasps 1, side grasps 0
+//   view       0.5 (1 - |closing . s|) + 0.5 max(0, approach . s), s the unit line of sight
+//              from the camera to the grasp (SetViewpoint; 1 without one). A single view
+//              measures an object's extent across the line of sight (its silhouette) but
+//              only infers it along the line (mirroring about a centre biased towards the
+//              camera), so closing across the line of sight trusts a measured width; and
+//              approach . s > 0 means the palm faces a surface the camera saw, not a
+//              mirrored guess (beyond the paper)
 // Grasps are returned best first; ties keep the candidate order.
 //
 // Per frame: SetScene() samples each object's surface once (for the neighbour checks),
@@ -48,6 +57,7 @@
 
 #include <Eigen/Core>
 
+#include "sqgrasp/cloud.hpp"
 #include "sqgrasp/contacts.hpp"
 #include "sqgrasp/gripper.hpp"
 #include "sqgrasp/status.hpp"
@@ -66,6 +76,7 @@ enum class RejectReason : int {
   kContactNormal,         // contact normal outside the allowed angle to the closing line
   kTable,                 // no fingertip position keeps the gripper above the table
   kTarget,                // open fingers or palm hit the target on the way in
+  kEmpty,                 // too few of the target's points between the fingers
   kNeighbourAtGrasp,      // gripper boxes intersect a neighbour at the grasp
   kNeighbourOnApproach,   // ... between the pre-grasp and the grasp
   kCapacity,              // candidate storage full (max_grasp_candidates)
@@ -82,7 +93,7 @@ struct GraspOptions {
   double tilt_step_rad{0.2617993877991494};  // 15 degrees
   double max_tilt_rad{0.5235987755982988};   // 30 degrees
   double fingertip_margin{0.005};   // least distance from the contacts to the fingertips, m
-  double palm_clearance{0.005};     // palm stays this far from the first surface, m
+  double palm_clearance{0.010};     // palm stays this far from the first surface, m
   double table_clearance{0.003};    // gripper stays this far above the support plane, m
   double collision_margin{0.004};   // boxes grown by this against neighbours, m
   double target_margin{0.001};      // ... and against the target itself, m
@@ -94,7 +105,18 @@ struct GraspOptions {
   double weight_curvature{1.0};
   double weight_clearance{1.0};
   double weight_vertical{1.0};
+  double weight_view{1.0};
   int max_grasps{5};  // grasps kept per object, <= kMaxGraspsPerObject
+  // Object points (SetObjectPoints) kept per object for the checks, evenly strided.
+  int max_cloud_points{800};
+  // With object points given: at least this many of the target's points must lie between
+  // the finger pads at the grasp (0: no check).
+  int min_points_between{10};
+  // With object points given: the surface the pad meets, fitted to the seen points near each
+  // contact (the outermost ones along the closing line within the pad), must face the
+  // closing line within max_contact_normal; needs at least this many points (0: no check).
+  // It catches what a superquadric cannot describe, such as a cone's slanted side.
+  int min_normal_points{8};
 
   Status Validate() const;
 };
@@ -114,6 +136,7 @@ struct Grasp {
   double curvature_term{0.0};
   double clearance_term{0.0};
   double vertical_term{0.0};
+  double view_term{0.0};
   double clearance{0.0};  // to the nearest neighbour, capped at clearance_reference, m
   ContactRule rule{ContactRule::kShorterAxis};
   int axis{2};           // S axis the untilted approach runs along
@@ -152,6 +175,22 @@ class GraspPlanner {
   Status SetScene(const Superquadric* objects, int count, const Plane& support_F,
                   const Eigen::Vector3d& up_F, const bool* enabled = nullptr);
 
+  // Optional, after SetScene: the measured points of object k (visible and mirrored, in
+  // frame P; p_F = X_FP p_P). A superquadric is an approximation; the points are the
+  // evidence. They join the surface samples in every collision check (the target's points
+  // too, so the open fingers clear what was seen, not only the fit), and the grasp region
+  // between the pads must hold at least min_points_between of the target's points.
+  // Points [0, visible) were seen by the camera, the rest completed (mirrored); the contact
+  // normal check (min_normal_points) uses the seen ones only. visible < 0: all seen.
+  Status SetObjectPoints(int object, const Point3f* points_P, int n, const RigidTransform& X_FP,
+                         int visible = -1);
+
+  // Optional: where the camera is (frame F), for the score's view term. Kept until changed.
+  void SetViewpoint(const Eigen::Vector3d& camera_F) {
+    camera_F_ = camera_F;
+    has_viewpoint_ = true;
+  }
+
   // Grasps for object `target` of the scene, best first, into *out.
   Status Plan(int target, GraspSet* out);
 
@@ -181,8 +220,18 @@ class GraspPlanner {
   int object_count_{0};
   Plane support_;
   Eigen::Vector3d up_{Eigen::Vector3d::UnitZ()};
+  Eigen::Vector3d camera_F_{Eigen::Vector3d::Zero()};
+  bool has_viewpoint_{false};
   std::vector<Eigen::Vector3d> samples_;  // max_objects x max_samples_per_object
   std::vector<int> sample_count_;
+  std::vector<Eigen::Vector3d> cloud_;  // max_objects x max_cloud_points
+  std::vector<int> cloud_count_;
+  std::vector<int> cloud_visible_;  // the first cloud_visible_[k] stored points were seen
+  // Bounding spheres (centre, radius) of consecutive runs of kBlock samples / points, so a
+  // collision check skips whole runs far from the gripper.
+  static constexpr int kBlock = 16;
+  std::vector<Eigen::Vector4d> sample_blocks_;
+  std::vector<Eigen::Vector4d> cloud_blocks_;
   std::vector<GraspCandidate> candidates_;
   int candidate_count_{0};
 };

@@ -25,7 +25,7 @@ struct GripperOptions {
   double palm_length{0.130};        // palm extent along x_G, m (>= w + 2 thickness)
   double palm_width{0.060};         // palm extent along y_G, m
   double palm_height{0.080};        // palm extent along z_G (behind the fingers), m
-  double clearance{0.010};          // opening = width + clearance (capped at w), m
+  double clearance{0.030};          // opening = width + clearance (capped at w), m
   double pregrasp_distance{0.100};  // pregrasp = position - distance * approach, m
   // alpha: the largest angle between the approach and -up. 90 degrees allows side grasps;
   // an approach from below the table is never allowed.

@@ -96,9 +96,13 @@ void ReadGrasp(ConfigSection s, GraspOptions& o) {
     w.Read("curvature", o.weight_curvature, 0.0, 100.0);
     w.Read("clearance", o.weight_clearance, 0.0, 100.0);
     w.Read("vertical", o.weight_vertical, 0.0, 100.0);
+    w.Read("view", o.weight_view, 0.0, 100.0);
     w.Finish();
   }
   s.Read("max_grasps", o.max_grasps, 1, kMaxGraspsPerObject);
+  s.Read("max_cloud_points", o.max_cloud_points, 0, 1 << 20);
+  s.Read("min_points_between", o.min_points_between, 0, 100000);
+  s.Read("min_normal_points", o.min_normal_points, 0, 100000);
   if (Status st = o.Validate(); !st.ok()) s.Fail("weights", st.reason());
   s.Finish();
 }

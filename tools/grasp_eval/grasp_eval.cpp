@@ -96,7 +96,9 @@ EvalResult EvaluateGrasp(const Scene& scene, int target, const GripperOptions& g
     const double sigma = distance * (1.0 - static_cast<double>(s) / steps);
     const Eigen::Vector3d shift = -sigma * approach;
     bool table = false, object = false;
-    for (int b = 0; b < kGripperPartCount && !table; ++b) {
+    for (int b = 0; b < kGripperPartCount && !table && !object; ++b) {
+      result.hit_part = b;
+      result.hit_distance = sigma;
       const Eigen::Vector3d c = boxes[b].center + shift;
       const double r_box = boxes[b].half.norm();
       if (c.z() - r_box < table_z) {
@@ -112,6 +114,7 @@ EvalResult EvaluateGrasp(const Scene& scene, int target, const GripperOptions& g
         for (const Eigen::Vector3d& q : local[b]) {
           if (Inside(*bodies[k].shape, bodies[k].X_OW * (c + boxes[b].R * q))) {
             object = true;
+            result.hit_object = k;
             break;
           }
         }

@@ -61,6 +61,11 @@ struct EvalResult {
   double width{0.0};
   double normal_angle_rad[2]{0.0, 0.0};  // contact normal to the closing line
   int touched[2]{-1, -1};                // object index each finger touched, -1 none
+  // For approach failures: the gripper part (GripperPart), the object (-1: the table) and
+  // how far before the grasp pose (m) the first touch happened.
+  int hit_part{-1};
+  int hit_object{-1};
+  double hit_distance{0.0};
 };
 
 // Executes `grasp_W` (a grasp expressed in W) on object `target` of `scene`.
