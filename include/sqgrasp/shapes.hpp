@@ -129,9 +129,9 @@ bool IntersectRay(const Shape& shape, const Eigen::Vector3d& origin_O, const Eig
 Aabb BoundingBox(const Shape& shape);
 double BoundingRadius(const Shape& shape);
 
-// Enclosed volume (m^3): exact for superellipsoids, cones, bananas and screwdrivers; for
-// mugs exact body and hole plus the handle's half torus outside the body's radius
-// approximated as the half torus beyond x = radius.
+// Enclosed volume (m^3): exact for superellipsoids, cones, bananas and screwdrivers. For
+// mugs the cup is exact and the handle counts as a half torus, ignoring the small part
+// of it that lies inside the wall (within a few per cent of the true volume).
 double ShapeVolume(const Shape& shape);
 
 // The horizontal footprint (projection onto O's x-y plane) as a few convex pieces, each
