@@ -9,6 +9,7 @@
 
 #include "alloc_counter.hpp"
 #include "perception_fixtures.hpp"
+#include "sqgrasp/io/config_file.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline.hpp"
 
@@ -161,6 +162,39 @@ TEST(PipelineTest, FrameLargerThanCapacitiesIsRejected) {
   FrameResult frame = pipeline.MakeResult();
   OrganizedCloud cloud(640, 480, false);
   EXPECT_EQ(pipeline.ProcessFrame(cloud, &frame).code(), StatusCode::kCapacityExceeded);
+}
+
+TEST(PipelineTest, ShippedConfigHasThePerceptionDefaults) {
+  const Config file = io::LoadConfigFile(SQGRASP_SOURCE_DIR "/config/sqgrasp.yaml");
+  const Config def;
+  EXPECT_EQ(file.plane.distance_threshold, def.plane.distance_threshold);
+  EXPECT_EQ(file.plane.min_inliers, def.plane.min_inliers);
+  EXPECT_EQ(file.plane.max_tilt_deg, def.plane.max_tilt_deg);
+  EXPECT_LT((file.plane.prior_normal_C - def.plane.prior_normal_C).norm(), 1e-12);
+  EXPECT_EQ(file.plane.seed, def.plane.seed);
+  EXPECT_EQ(file.normals.smoothing_radius, def.normals.smoothing_radius);
+  EXPECT_EQ(file.normals.max_depth_step, def.normals.max_depth_step);
+  EXPECT_EQ(file.segment.max_depth_step, def.segment.max_depth_step);
+  EXPECT_EQ(file.segment.concavity_tolerance_deg, def.segment.concavity_tolerance_deg);
+  EXPECT_EQ(file.segment.min_region_pixels, def.segment.min_region_pixels);
+  EXPECT_EQ(file.segment.merge_part_fraction, def.segment.merge_part_fraction);
+  EXPECT_EQ(file.segment.merge_gap, def.segment.merge_gap);
+  EXPECT_EQ(file.segment.fragment_base_height, def.segment.fragment_base_height);
+  EXPECT_EQ(file.workspace.min_height, def.workspace.min_height);
+  EXPECT_EQ(file.workspace.base_height, def.workspace.base_height);
+  EXPECT_EQ(file.workspace.max_range, def.workspace.max_range);
+  EXPECT_EQ(file.workspace.footprint_margin, def.workspace.footprint_margin);
+  EXPECT_EQ(file.outliers.voxel_size, def.outliers.voxel_size);
+  EXPECT_EQ(file.outliers.min_neighbors, def.outliers.min_neighbors);
+  EXPECT_EQ(file.pose.centre, def.pose.centre);
+  EXPECT_EQ(file.mirror.method, def.mirror.method);
+  // And a bad value names its key.
+  try {
+    (void)io::LoadConfigText("segment:\n  min_region_pixels: 0\n", "t.yaml");
+    FAIL();
+  } catch (const io::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("segment.min_region_pixels"), std::string::npos);
+  }
 }
 
 // ---- real clouds ----

@@ -257,6 +257,12 @@ void ReadSegment(ConfigSection s, SegmentOptions& o) {
   s.Read("convexity_offset_px", o.convexity_offset_px, 1, 32);
   s.Read("min_region_pixels", o.min_region_pixels, 1, 1 << 24);
   s.Read("max_region_pixels", o.max_region_pixels, 1, 1 << 24);
+  s.Read("merge_part_fraction", o.merge_part_fraction, 0.0, 1.0);
+  s.Read("merge_min_border_px", o.merge_min_border_px, 1, 100000);
+  s.Read("merge_passes", o.merge_passes, 0, 16);
+  s.Read("merge_gap_px", o.merge_gap_px, 1, 32);
+  s.Read("merge_gap", o.merge_gap, 0.0, 0.5);
+  s.Read("fragment_base_height", o.fragment_base_height, 0.0, 5.0);
   if (o.max_region_pixels < o.min_region_pixels) {
     s.Fail("max_region_pixels", "must be >= min_region_pixels");
   }
