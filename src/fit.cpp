@@ -494,18 +494,31 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     const bool visible_only = options_.refine_mirrored_weight <= 0.0;
     n_eval_ = visible_only ? n_visible_used_ : n_used_;
     mirrored_weight_ = visible_only ? 1.0 : options_.refine_mirrored_weight;
-    result->iterations += Solve(&s, options_.refine_iterations, &refined);
-    n_eval_ = n_used_;
-    mirrored_weight_ = 1.0;
-    const Eigen::Vector3d shift = s.t_OS - best.t_OS;
-    const double horizontal = std::hypot(shift.x(), shift.y());
     // The smaller horizontal extent of the completed-cloud fit: its axes projected on O's x-y.
     double min_h = std::numeric_limits<double>::infinity();
     for (int c = 0; c < 3; ++c)
       if (std::abs(best.R_OS(2, c)) < 0.7) min_h = std::min(min_h, best.shape.a(c));
-    const double change = (s.shape.a - best.shape.a).cwiseQuotient(best.shape.a).cwiseAbs().maxCoeff();
-    if (std::isfinite(refined.cost) && s.shape.a.allFinite() && s.R_OS.allFinite() &&
-        horizontal <= options_.refine_max_shift * min_h && change <= options_.refine_max_axis_change) {
+    auto plausible = [&](const State& r) {
+      const Eigen::Vector3d shift = r.t_OS - best.t_OS;
+      const double change = (r.shape.a - best.shape.a).cwiseQuotient(best.shape.a).cwiseAbs().maxCoeff();
+      return r.shape.a.allFinite() && r.R_OS.allFinite() &&
+             std::hypot(shift.x(), shift.y()) <= options_.refine_max_shift * min_h &&
+             change <= options_.refine_max_axis_change;
+    };
+    // In chunks of 5 iterations, so that a fit growing behind the visible side is given up
+    // as soon as it leaves the plausible region instead of after the whole budget.
+    bool ok = true;
+    for (int done = 0; done < options_.refine_iterations && ok;) {
+      const int chunk = std::min(5, options_.refine_iterations - done);
+      const int used = Solve(&s, chunk, &refined);
+      result->iterations += used;
+      done += chunk;
+      ok = std::isfinite(refined.cost) && plausible(s);
+      if (used < chunk) break;  // converged
+    }
+    n_eval_ = n_used_;
+    mirrored_weight_ = 1.0;
+    if (ok) {
       best = s;
       best_eval = refined;
       result->refined = true;

@@ -18,6 +18,11 @@
 // O's z (the support normal). Bounds: a_i in [min_axis, max_axis], e1, e2 in [0.1, 1.9], by
 // projecting every step onto the box (the gain ratio uses the projected step).
 //
+// Two additions that the benchmark (tools/bench_fit) showed to matter more than the solver:
+// a contact residual with the support plane (objects rest on it, so the height is not left
+// to the noisiest point), and a refinement on the visible points alone that corrects the
+// centre which mirroring took from the pose stage, kept only when it stays plausible.
+//
 // Memory: everything is sized in the constructor from (options, max_points). Fit() copies
 // a deterministic, evenly strided subsample of at most `point_budget` points into that
 // storage and accumulates J^T J (11x11) and J^T r (11) point by point: no N-row Jacobian.

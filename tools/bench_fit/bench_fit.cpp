@@ -386,6 +386,11 @@ int main(int argc, char** argv) {
     o.init = FitInit::kCovariance;
     configs.push_back({"covariance init (paper)", o, centre, mirror});
     o = base;
+    o.exponent_starts = 2;
+    configs.push_back({"2 exponent starts", o, centre, mirror});
+    o.exponent_starts = 4;
+    configs.push_back({"4 exponent starts", o, centre, mirror});
+    o = base;
     o.exponent_starts = 4;
     o.axis_permutations = 3;
     configs.push_back({"12 starts", o, centre, mirror});
