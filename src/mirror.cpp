@@ -11,9 +11,9 @@ Status RunMirror(const MirrorOptions& options, const MirrorInput& input, ObjectC
   const int visible = object->visible;
   object->total = visible;
   if (visible < 0 || visible > object->capacity()) {
-    result->status = Status::Error(StatusCode::kInvalidArgument,
-                                   "mirror: %d visible points in a buffer of %d", visible,
-                                   object->capacity());
+    result->status =
+        Status::Error(StatusCode::kInvalidArgument, "mirror: %d visible points in a buffer of %d",
+                      visible, object->capacity());
     return result->status;
   }
   if (options.method == MirrorMethod::kNone || visible == 0) {

@@ -22,8 +22,7 @@ Status NormalsOptions::Validate() const {
   return Status::Ok();
 }
 
-NormalsWorkspace::NormalsWorkspace(const NormalsOptions& /*options*/, int max_width,
-                                   int max_height)
+NormalsWorkspace::NormalsWorkspace(const NormalsOptions& /*options*/, int max_width, int max_height)
     : max_width_(max_width), max_height_(max_height) {
   const std::size_t table = static_cast<std::size_t>(max_width + 1) * (max_height + 1);
   const std::size_t pixels = static_cast<std::size_t>(max_width) * max_height;

@@ -128,10 +128,10 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       ws.point_slot_[k] = -1;
       continue;
     }
-    const int s = lookup(Pack(static_cast<int>(std::floor(p.x() * inv)),
-                              static_cast<int>(std::floor(p.y() * inv)),
-                              static_cast<int>(std::floor(p.z() * inv))),
-                         true);
+    const int s = lookup(
+        Pack(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
+             static_cast<int>(std::floor(p.z() * inv))),
+        true);
     ws.point_slot_[k] = s;
     if (s >= 0) ++ws.counts_[s];
   }

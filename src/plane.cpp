@@ -2,11 +2,10 @@
 // by what stands on it, refined by least squares on the full cloud's inliers.
 #include "sqgrasp/plane.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Eigenvalues>
 
 #include "sqgrasp/pose.hpp"
 
@@ -104,7 +103,8 @@ PlaneWorkspace::PlaneWorkspace(const PlaneOptions& options)
       taken_(static_cast<std::size_t>(options.sample_size)),
       candidates_(static_cast<std::size_t>(options.max_planes)),
       projected_(static_cast<std::size_t>(options.sample_size)),
-      hull_scratch_(static_cast<std::size_t>(std::max(options.sample_size + 1, kMaxFootprintVertices))) {}
+      hull_scratch_(
+          static_cast<std::size_t>(std::max(options.sample_size + 1, kMaxFootprintVertices))) {}
 
 Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorkspace& ws,
                 PlaneResult* result) {
@@ -118,26 +118,19 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
   }
   if (static_cast<int>(ws.sample_.size()) < options.sample_size ||
       static_cast<int>(ws.candidates_.size()) < options.max_planes) {
-    return fail(Status::Error(StatusCode::kInvalidArgument,
-                              "plane: workspace sized for other options"));
+    return fail(
+        Status::Error(StatusCode::kInvalidArgument, "plane: workspace sized for other options"));
   }
   const OrganizedCloud& cloud = *input.cloud;
   const std::size_t total = cloud.size();
   const Eigen::Vector3d up = UpInCamera(options, input.X_WC);
   const double thr = options.distance_threshold;
 
-  // 1. Deterministic subsample: one finite point per stride block, at a random offset.
+  // 1. Deterministic subsample: one finite point per stride block, at a random offset
+  // (the first finite one from there, within the block).
   SplitMix64 rng(options.seed);
-  int finite = 0;
-  for (std::size_t i = 0; i < total; ++i) finite += IsFinite(cloud[i]) ? 1 : 0;
-  result->finite_points = finite;
-  if (finite < 3) {
-    return fail(Status::Error(StatusCode::kDegenerate,
-                              "no support plane: %d finite points in a %dx%d frame", finite,
-                              cloud.width(), cloud.height()));
-  }
-  const std::size_t blocks = std::min<std::size_t>(options.sample_size, finite);
-  const std::size_t step = std::max<std::size_t>(1, total / blocks);
+  const std::size_t blocks = std::min<std::size_t>(options.sample_size, total);
+  const std::size_t step = std::max<std::size_t>(1, total / std::max<std::size_t>(blocks, 1));
   int m = 0;
   for (std::size_t b = 0; b < blocks && m < options.sample_size; ++b) {
     const std::size_t begin = b * step;
@@ -152,6 +145,18 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
       }
     }
   }
+  if (m < 3) {
+    int finite = 0;
+    for (std::size_t i = 0; i < total; ++i) finite += IsFinite(cloud[i]) ? 1 : 0;
+    result->finite_points = finite;
+    return fail(Status::Error(StatusCode::kDegenerate,
+                              "no support plane: %d finite points in a %dx%d frame", finite,
+                              cloud.width(), cloud.height()));
+  }
+  // Blocks without any finite point are empty regions of the frame, so m blocks stand for
+  // about m * step pixels' worth of finite points.
+  const int finite =
+      static_cast<int>(std::min<std::size_t>(total, static_cast<std::size_t>(m) * step));
   const double full_per_sample = static_cast<double>(finite) / std::max(m, 1);
   // A candidate must explain at least this many subsample points to be worth keeping.
   const int min_sub = std::max(3, static_cast<int>(options.min_inliers / full_per_sample / 4));
@@ -216,10 +221,11 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
   }
   result->candidates = candidates;
   if (candidates == 0) {
-    return fail(Status::Error(StatusCode::kNotFound,
-                              "no support plane: no plane of %d+ points in %d finite points "
-                              "(threshold %.3f m)",
-                              options.min_inliers, finite, thr));
+    return fail(
+        Status::Error(StatusCode::kNotFound,
+                      "no support plane: no plane of %d+ points among about %d finite points "
+                      "(threshold %.3f m)",
+                      options.min_inliers, finite, thr));
   }
 
   // 3. Rank: facing up, then inliers plus the points standing above the plane's extent.
@@ -269,14 +275,17 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
                               closest_inliers * full_per_sample));
   }
 
-  // 4. Refine on the full cloud: two least-squares passes over all inliers.
+  // 4. Refine on the full cloud: one least-squares pass over all points within the band
+  // of the subsample's plane (which is already within noise of the final one).
   Plane plane = ws.candidates_[chosen].plane;
   long inliers = 0;
-  for (int pass = 0; pass < 2; ++pass) {
+  int finite_points = 0;
+  {
     Moments mom;
     for (std::size_t i = 0; i < total; ++i) {
       const Point3f& pf = cloud[i];
       if (!IsFinite(pf)) continue;
+      ++finite_points;
       const Eigen::Vector3d p = pf.cast<double>();
       if (std::abs(plane.SignedDistance(p)) < thr) mom.Add(p);
     }
@@ -284,6 +293,7 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
     Plane refined;
     if (mom.Fit(plane.n, &refined)) plane = refined;
   }
+  result->finite_points = finite_points;
   plane.OrientTowardsOrigin();
   result->plane = plane;
   result->inliers = static_cast<int>(inliers);

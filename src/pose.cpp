@@ -16,8 +16,8 @@ double Cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Ve
 
 Status PoseOptions::Validate() const {
   if (hull_bins < 4 || hull_bins > 4096) {
-    return Status::Error(StatusCode::kInvalidArgument, "pose.hull_bins must be in [4, 4096], got %d",
-                         hull_bins);
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "pose.hull_bins must be in [4, 4096], got %d", hull_bins);
   }
   if (min_points < 3) {
     return Status::Error(StatusCode::kInvalidArgument, "pose.min_points must be >= 3, got %d",
@@ -154,20 +154,20 @@ Status RunPose(const PoseOptions& options, const PoseInput& input, PoseWorkspace
                PoseResult* result) {
   *result = PoseResult{};
   if (input.count > ws.max_points_) {
-    result->status = Status::Error(StatusCode::kCapacityExceeded,
-                                   "pose: %d points exceed the workspace's %d", input.count,
-                                   ws.max_points_);
+    result->status =
+        Status::Error(StatusCode::kCapacityExceeded, "pose: %d points exceed the workspace's %d",
+                      input.count, ws.max_points_);
     return result->status;
   }
   if (static_cast<int>(ws.extremes_.size()) < 2 * options.hull_bins + 2) {
-    result->status = Status::Error(StatusCode::kInvalidArgument,
-                                   "pose: workspace built for fewer hull bins than %d",
-                                   options.hull_bins);
+    result->status =
+        Status::Error(StatusCode::kInvalidArgument,
+                      "pose: workspace built for fewer hull bins than %d", options.hull_bins);
     return result->status;
   }
   if (input.count < options.min_points) {
-    result->status = Status::Error(StatusCode::kDegenerate, "pose: %d points, need %d",
-                                   input.count, options.min_points);
+    result->status = Status::Error(StatusCode::kDegenerate, "pose: %d points, need %d", input.count,
+                                   options.min_points);
     return result->status;
   }
   const Eigen::Vector3d n = input.plane.n.normalized();
@@ -185,8 +185,8 @@ Status RunPose(const PoseOptions& options, const PoseInput& input, PoseWorkspace
     h_max = std::max(h_max, n.dot(p) + d);
     ws.projected_[i] = Eigen::Vector2d(e1.dot(p), e2.dot(p));
   }
-  const int ne = ColumnExtremes2d(ws.projected_.data(), input.count, options.hull_bins,
-                                  ws.extremes_.data());
+  const int ne =
+      ColumnExtremes2d(ws.projected_.data(), input.count, options.hull_bins, ws.extremes_.data());
   const int h = ConvexHull2d(ws.extremes_.data(), ne, ws.hull_.data());
   const Rectangle2d rect = MinAreaRectangle(ws.hull_.data(), h);
 
@@ -203,12 +203,11 @@ Status RunPose(const PoseOptions& options, const PoseInput& input, PoseWorkspace
   result->extent = Eigen::Vector3d(rect.length, rect.width, height);
   result->centre_paper_C = sum / input.count;
   // A point with plane coordinates (cx, cy) on the plane is cx e1 + cy e2 - d n.
-  result->centre_footprint_C =
-      rect.centre.x() * e1 + rect.centre.y() * e2 + (0.5 * height - d) * n;
+  result->centre_footprint_C = rect.centre.x() * e1 + rect.centre.y() * e2 + (0.5 * height - d) * n;
   result->X_CO = RigidTransform::Identity();
   result->X_CO.linear() = R_CO;
-  result->X_CO.translation() = options.centre == CentreMethod::kPaper ? result->centre_paper_C
-                                                                      : result->centre_footprint_C;
+  result->X_CO.translation() =
+      options.centre == CentreMethod::kPaper ? result->centre_paper_C : result->centre_footprint_C;
   result->status = Status::Ok();
   return result->status;
 }

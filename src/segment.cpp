@@ -1,11 +1,11 @@
 // Candidate mask over the support plane, and convexity-aware region growing on the grid.
 #include "sqgrasp/segment.hpp"
 
-#include "sqgrasp/pose.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
+
+#include "sqgrasp/pose.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -178,9 +178,8 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   objects_.assign(static_cast<std::size_t>(max_objects), ObjectSpan{});
 }
 
-void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options,
-                                           const SegmentInput& input, int regions,
-                                           SegmentResult* result) {
+void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const SegmentInput& input,
+                                           int regions, SegmentResult* result) {
   SegmentWorkspace& ws = *this;
   const OrganizedCloud& cloud = *input.cloud;
   const int W = cloud.width();
@@ -287,10 +286,50 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options,
         }
         return ma > 0 ? static_cast<double>(inside) / ma : 0.0;
       };
+      // Share of region s's outline (pixels with a 4-neighbour outside s) that has a pixel
+      // of l within merge_gap_px along a row or column, in front of it or level with it;
+      // and the tops of both. The inside of a mug is framed by its rim this way and lies
+      // no higher; an object behind l shows above it, one in front is not behind l.
+      auto enclosed_behind = [&]() {
+        const int ns = ws.part_count_[k];
+        int outline = 0, framed = 0;
+        float top_s = -1e9f, top_l = -1e9f;
+        for (int j = 0; j < ns; ++j) {
+          const int i = ws.region_pixels_[ws.part_offset_[k] + j];
+          top_s = std::max(top_s, nf.dot(cloud[i]) + d);
+          const int u = i % W, v = i / W;
+          const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
+          bool edge = false, near_l = false;
+          for (int dir = 0; dir < 4; ++dir) {
+            for (int g = 1; g <= options.merge_gap_px + 1; ++g) {
+              const int uu = u + g * du[dir], vv = v + g * dv[dir];
+              if (uu < 0 || uu >= W || vv < 0 || vv >= cloud.height()) break;
+              const int q = vv * W + uu;
+              int rq = labels[q] >= 0 ? ws.remap_[labels[q]] : -1;
+              while (rq >= 0 && ws.remap_[rq] != rq) rq = ws.remap_[rq];
+              if (rq == s) {
+                if (g == 1) break;  // inside s along this direction
+                continue;
+              }
+              if (g == 1) edge = true;
+              if (rq == l && cloud[q].z() < cloud[i].z() + 0.01f) near_l = true;
+            }
+          }
+          outline += edge;
+          framed += edge && near_l;
+        }
+        const int nl = ws.part_count_[t];
+        for (int j = 0; j < nl; j += 4) {
+          top_l = std::max(top_l, nf.dot(cloud[ws.region_pixels_[ws.part_offset_[t] + j]]) + d);
+        }
+        return outline > 0 && framed >= 0.5 * outline && top_s <= top_l + margin;
+      };
       float base = 0.0f, base_l = 0.0f;
       // Either way round: the inside of a mug lies within the hull of its outer wall and
-      // rim, or the outer wall within the hull of the inside (back wall and floor).
-      if (inside_share(k, t, &base) >= 0.8 || inside_share(t, k, &base_l) >= 0.8) {
+      // rim, or the outer wall within the hull of the inside (back wall and floor); or the
+      // inside is framed by the outer wall (seen from low, its floor hidden).
+      if (inside_share(k, t, &base) >= 0.8 || inside_share(t, k, &base_l) >= 0.8 ||
+          enclosed_behind()) {
         ws.remap_[s] = l;
         ws.region_size_[l] += ws.region_size_[s];
         ++result->merged_small;
@@ -339,8 +378,7 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
       input.normals->normals == nullptr || input.normals->width != W ||
       input.normals->height != H) {
     return fail(Status::Error(StatusCode::kInvalidArgument,
-                              "segment: candidates and normals are not of this %dx%d frame", W,
-                              H));
+                              "segment: candidates and normals are not of this %dx%d frame", W, H));
   }
   const std::uint8_t* mask = input.candidates->data();
   const Point3f* normals = input.normals->normals;
@@ -438,7 +476,8 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
     bool overflow = false;
     auto add_border = [&](int a, int b) {
       if (a > b) std::swap(a, b);
-      const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
+      const std::uint64_t key =
+          (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
       std::uint64_t h = key * 0x9E3779B97F4A7C15ull;
       int slot = static_cast<int>(h >> 40) & (slots - 1);
       for (int probe = 0; probe < slots; ++probe) {
@@ -495,8 +534,9 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
       const int small = smaller(a, b) ? a : b;
       const int large = small == a ? b : a;
       const bool tiny = ws.region_size_[small] < min_px;
-      const bool part = ws.region_size_[small] <= options.merge_part_fraction * ws.region_size_[large] &&
-                        border >= options.merge_min_border_px;
+      const bool part =
+          ws.region_size_[small] <= options.merge_part_fraction * ws.region_size_[large] &&
+          border >= options.merge_min_border_px;
       if (!tiny && !part) continue;
       if (border > ws.best_border_[small] ||
           (border == ws.best_border_[small] && large < ws.best_target_[small])) {
@@ -515,7 +555,8 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
     // Recompute root sizes from the original region sizes.
     for (int r = 0; r < regions; ++r) ws.best_border_[r] = 0;
     for (int r = 0; r < regions; ++r) ws.best_border_[find(r)] += ws.original_size_[r];
-    for (int r = 0; r < regions; ++r) ws.region_size_[r] = ws.remap_[r] == r ? ws.best_border_[r] : 0;
+    for (int r = 0; r < regions; ++r)
+      ws.region_size_[r] = ws.remap_[r] == r ? ws.best_border_[r] : 0;
   }
   for (int r = 0; r < regions; ++r) ws.remap_[r] = find(r);
 

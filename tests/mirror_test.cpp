@@ -1,9 +1,10 @@
 // Mirroring: the paper's point reflection m = 2c - p, the half turn about the vertical
 // axis, the shared fixed buffer and its capacity limit.
+#include "sqgrasp/mirror.hpp"
+
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
-#include "sqgrasp/mirror.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -28,7 +29,8 @@ TEST(MirrorTest, PointReflectionThroughCentre) {
   ObjectCloud o = Visible(100, 400);
   const RigidTransform X = Pose();
   MirrorResult r;
-  ASSERT_TRUE(RunMirror(MirrorOptions{MirrorMethod::kPointReflection}, MirrorInput{X}, &o, &r).ok());
+  ASSERT_TRUE(
+      RunMirror(MirrorOptions{MirrorMethod::kPointReflection}, MirrorInput{X}, &o, &r).ok());
   EXPECT_EQ(r.mirrored, 100);
   EXPECT_EQ(o.total, 200);
   const Eigen::Vector3f c = X.translation().cast<float>();

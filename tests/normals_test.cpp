@@ -1,12 +1,13 @@
 // Grid normals: a plane, a cylinder seen from one side, a box in front of a wall (depth
 // edge), the mask, unorganized input, no allocation.
+#include "sqgrasp/normals.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "alloc_counter.hpp"
 #include "perception_fixtures.hpp"
-#include "sqgrasp/normals.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -31,7 +32,8 @@ TEST(NormalsTest, PlaneNormalsPointToCamera) {
   NormalsWorkspace ws(options, 640, 480);
   NormalsResult result;
   ASSERT_TRUE(RunNormals(options, NormalsInput{&r.cloud, nullptr}, ws, &result).ok());
-  const Eigen::Vector3f up_C = (r.X_WC.linear().transpose() * Eigen::Vector3d::UnitZ()).cast<float>();
+  const Eigen::Vector3f up_C =
+      (r.X_WC.linear().transpose() * Eigen::Vector3d::UnitZ()).cast<float>();
   int n = 0, good = 0;
   for (int v = 10; v < 470; v += 7) {
     for (int u = 10; u < 630; u += 7) {

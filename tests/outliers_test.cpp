@@ -1,11 +1,12 @@
 // Outlier removal: stray points and a detached clump go, the object stays; the budget;
 // disabled filter; no allocation.
+#include "sqgrasp/outliers.hpp"
+
 #include <gtest/gtest.h>
 
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "sqgrasp/outliers.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -33,8 +34,9 @@ TEST(OutliersTest, StraysAndDetachedClumpRemoved) {
   OutlierWorkspace ws(options, 4000);
   ObjectCloud object(8000);
   OutlierResult r;
-  ASSERT_TRUE(RunOutliers(options, OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0},
-                          ws, &object, &r)
+  ASSERT_TRUE(RunOutliers(options,
+                          OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws,
+                          &object, &r)
                   .ok())
       << r.status.reason();
   EXPECT_EQ(r.considered, static_cast<int>(idx.size()));
@@ -54,8 +56,9 @@ TEST(OutliersTest, BudgetTakesAnEvenSubset) {
   OutlierWorkspace ws(options, 4000);
   ObjectCloud object(1000);  // budget: half the capacity
   OutlierResult r;
-  ASSERT_TRUE(RunOutliers(options, OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0},
-                          ws, &object, &r)
+  ASSERT_TRUE(RunOutliers(options,
+                          OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws,
+                          &object, &r)
                   .ok());
   EXPECT_EQ(r.considered, 500);
   EXPECT_EQ(object.visible, 500);
@@ -70,9 +73,8 @@ TEST(OutliersTest, VoxelOverflowKeepsPointsAndSaysSo) {
   OutlierWorkspace ws(options, 4000);
   ObjectCloud object(8000);
   OutlierResult r;
-  const Status s =
-      RunOutliers(options, OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws,
-                  &object, &r);
+  const Status s = RunOutliers(
+      options, OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws, &object, &r);
   EXPECT_EQ(s.code(), StatusCode::kCapacityExceeded);
   EXPECT_EQ(object.visible, static_cast<int>(idx.size()));
 }
@@ -84,8 +86,9 @@ TEST(OutliersTest, RepeatedRunsAreIdenticalAndDoNotAllocate) {
   OutlierWorkspace ws(options, 4000);
   ObjectCloud a(8000), b(8000);
   OutlierResult ra, rb;
-  ASSERT_TRUE(RunOutliers(options, OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0},
-                          ws, &a, &ra)
+  ASSERT_TRUE(RunOutliers(options,
+                          OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws, &a,
+                          &ra)
                   .ok());
   testing::AllocationScope scope;
   const Status s = RunOutliers(

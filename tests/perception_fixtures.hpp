@@ -4,13 +4,12 @@
 // (scene.hpp) is the realistic test bed, used by the benchmark.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 #include "sqgrasp/cloud.hpp"
 #include "sqgrasp/geometry.hpp"
@@ -39,8 +38,8 @@ inline RigidTransform Orbit(const Eigen::Vector3d& target, double distance, doub
                             double azimuth_deg = -90.0) {
   const double el = elevation_deg * kPi / 180.0, az = azimuth_deg * kPi / 180.0;
   const Eigen::Vector3d eye =
-      target + distance * Eigen::Vector3d(std::cos(el) * std::cos(az),
-                                          std::cos(el) * std::sin(az), std::sin(el));
+      target + distance * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
+                                          std::sin(el));
   return LookAt(eye, target);
 }
 
@@ -134,8 +133,8 @@ class TestScene {
         if (label < 0) continue;
         double z = best;  // dir_C.z == 1, so the ray parameter is the depth
         if (noise_sigma > 0.0) {
-          const double g = std::sqrt(-2.0 * std::log(std::max(next(), 1e-300))) *
-                           std::cos(2.0 * kPi * next());
+          const double g =
+              std::sqrt(-2.0 * std::log(std::max(next(), 1e-300))) * std::cos(2.0 * kPi * next());
           z += noise_sigma * z * z * g;
         }
         cloud->at(u, v) = (dir_C * z).cast<float>();

@@ -1,6 +1,8 @@
 // The perception pipeline end to end: synthetic tables with known objects, frames with no
 // plane or no points, unorganized input, determinism, no allocation per frame, and the
 // real clouds of ../shared/data (support plane and objects as their README describes).
+#include "sqgrasp/pipeline.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -11,7 +13,6 @@
 #include "perception_fixtures.hpp"
 #include "sqgrasp/io/config_file.hpp"
 #include "sqgrasp/io/pcd.hpp"
-#include "sqgrasp/pipeline.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -121,7 +122,8 @@ TEST(PipelineTest, DeterministicAndAllocationFree) {
   }
   ASSERT_EQ(a.object_count, b.object_count);
   EXPECT_EQ(a.plane.plane.d, b.plane.plane.d);
-  EXPECT_EQ(std::memcmp(a.segment.labels, b.segment.labels, sizeof(std::int32_t) * r.cloud.size()), 0);
+  EXPECT_EQ(std::memcmp(a.segment.labels, b.segment.labels, sizeof(std::int32_t) * r.cloud.size()),
+            0);
   for (int k = 0; k < a.object_count; ++k) {
     EXPECT_EQ(a.objects[k].pixel_count, b.objects[k].pixel_count);
     EXPECT_EQ(a.objects[k].cloud.total, b.objects[k].cloud.total);

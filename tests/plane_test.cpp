@@ -1,5 +1,7 @@
 // Support-plane RANSAC: known coefficients, the wall that is larger than the table,
 // frames with no plane or no points, unorganized input, determinism, no allocation.
+#include "sqgrasp/plane.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -7,7 +9,6 @@
 
 #include "alloc_counter.hpp"
 #include "perception_fixtures.hpp"
-#include "sqgrasp/plane.hpp"
 
 namespace sqgrasp {
 namespace {

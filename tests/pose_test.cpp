@@ -1,5 +1,7 @@
 // Pose: convex hull, rotating calipers, and the object frame from points on a plane
 // (z = plane normal, x along the longer footprint side, height, both centres).
+#include "sqgrasp/pose.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +9,6 @@
 
 #include "alloc_counter.hpp"
 #include "perception_fixtures.hpp"
-#include "sqgrasp/pose.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -15,7 +16,7 @@ namespace {
 using testing::kPi;
 
 TEST(PoseTest, HullOfSquareWithInteriorAndCollinearPoints) {
-  std::vector<Eigen::Vector2d> pts = {{0, 0}, {1, 0}, {1, 1}, {0, 1}, {0.5, 0.5},
+  std::vector<Eigen::Vector2d> pts = {{0, 0},   {1, 0},     {1, 1},   {0, 1}, {0.5, 0.5},
                                       {0.5, 0}, {0.2, 0.7}, {1, 0.5}, {0, 0}};
   std::vector<Eigen::Vector2d> hull(pts.size() + 1);
   const int h = ConvexHull2d(pts.data(), static_cast<int>(pts.size()), hull.data());
@@ -36,8 +37,8 @@ TEST(PoseTest, CalipersFindRotatedRectangle) {
     std::vector<Eigen::Vector2d> pts;
     for (int i = 0; i <= 20; ++i) {
       for (int j = 0; j <= 10; ++j) {
-        pts.push_back(Eigen::Vector2d(0.3, -0.2) + rot * Eigen::Vector2d(0.1 * i / 20.0 - 0.05,
-                                                                         0.04 * j / 10.0 - 0.02));
+        pts.push_back(Eigen::Vector2d(0.3, -0.2) +
+                      rot * Eigen::Vector2d(0.1 * i / 20.0 - 0.05, 0.04 * j / 10.0 - 0.02));
       }
     }
     std::vector<Eigen::Vector2d> hull(pts.size() + 1);
@@ -70,7 +71,8 @@ struct BoxCloud {
 BoxCloud MakeBox(double yaw, const Eigen::Vector3d& size) {
   BoxCloud b;
   // Plane tilted like a table seen from 50 degrees, 0.8 m from the camera.
-  const Eigen::Vector3d n = Eigen::Vector3d(0.0, -std::sin(50 * kPi / 180), -std::cos(50 * kPi / 180));
+  const Eigen::Vector3d n =
+      Eigen::Vector3d(0.0, -std::sin(50 * kPi / 180), -std::cos(50 * kPi / 180));
   b.plane.n = n;
   b.plane.d = 0.8;
   const Eigen::Vector3d foot = -b.plane.d * n + Eigen::Vector3d(0.02, 0.0, 0.0);
@@ -86,7 +88,8 @@ BoxCloud MakeBox(double yaw, const Eigen::Vector3d& size) {
       if (axis == 2 && sign < 0) continue;  // bottom, on the table
       Eigen::Vector3d normal_B = Eigen::Vector3d::Zero();
       normal_B[axis] = sign;
-      const Eigen::Vector3d face_centre_C = b.X_CB * (Eigen::Vector3d(0, 0, h.z()) + normal_B.cwiseProduct(h));
+      const Eigen::Vector3d face_centre_C =
+          b.X_CB * (Eigen::Vector3d(0, 0, h.z()) + normal_B.cwiseProduct(h));
       if ((R * normal_B).dot(-face_centre_C) <= 0.0) continue;
       const int u_axis = (axis + 1) % 3, v_axis = (axis + 2) % 3;
       for (int i = 0; i <= 30; ++i) {
@@ -109,8 +112,9 @@ TEST(PoseTest, BoxOnPlaneGivesYawExtentAndCentres) {
     const PoseOptions options;
     PoseWorkspace ws(options, static_cast<int>(b.points.size()));
     PoseResult r;
-    ASSERT_TRUE(RunPose(options, PoseInput{b.points.data(), static_cast<int>(b.points.size()), b.plane},
-                        ws, &r)
+    ASSERT_TRUE(RunPose(options,
+                        PoseInput{b.points.data(), static_cast<int>(b.points.size()), b.plane}, ws,
+                        &r)
                     .ok());
     EXPECT_TRUE(IsRotation(r.X_CO.linear(), 1e-9));
     EXPECT_LT(AngleBetween(r.X_CO.linear().col(2), b.plane.n), 1e-9);
@@ -134,8 +138,9 @@ TEST(PoseTest, PaperCentreIsTheMean) {
   options.centre = CentreMethod::kPaper;
   PoseWorkspace ws(options, static_cast<int>(b.points.size()));
   PoseResult r;
-  ASSERT_TRUE(RunPose(options, PoseInput{b.points.data(), static_cast<int>(b.points.size()), b.plane},
-                      ws, &r)
+  ASSERT_TRUE(RunPose(options,
+                      PoseInput{b.points.data(), static_cast<int>(b.points.size()), b.plane}, ws,
+                      &r)
                   .ok());
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const Point3f& p : b.points) mean += p.cast<double>();
@@ -160,7 +165,8 @@ TEST(PoseTest, RunDoesNotAllocate) {
   PoseWorkspace ws(options, static_cast<int>(b.points.size()));
   PoseResult r;
   testing::AllocationScope scope;
-  const Status s = RunPose(options, PoseInput{b.points.data(), static_cast<int>(b.points.size()), b.plane}, ws, &r);
+  const Status s = RunPose(
+      options, PoseInput{b.points.data(), static_cast<int>(b.points.size()), b.plane}, ws, &r);
   EXPECT_EQ(scope.count(), 0u);
   EXPECT_TRUE(s.ok());
 }

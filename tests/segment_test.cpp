@@ -1,6 +1,8 @@
 // Segmentation: touching boxes split at their concave seam, a cylinder seen from one side
 // stays whole, the wall beside a table is not an object, the candidate band, determinism,
 // unorganized input, no allocation.
+#include "sqgrasp/segment.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -10,7 +12,6 @@
 #include "perception_fixtures.hpp"
 #include "sqgrasp/normals.hpp"
 #include "sqgrasp/plane.hpp"
-#include "sqgrasp/segment.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -39,9 +40,10 @@ struct Stages {
     if (!s.ok()) return s;
     s = RunNormals(normals_options, NormalsInput{&cloud, mask.data()}, normals_ws, &normals);
     if (!s.ok()) return s;
-    return RunSegment(segment_options,
-                      SegmentInput{&cloud, &mask, &normals, &plane.plane, workspace_options.max_height, &plane},
-                      segment_ws, &segment);
+    return RunSegment(
+        segment_options,
+        SegmentInput{&cloud, &mask, &normals, &plane.plane, workspace_options.max_height, &plane},
+        segment_ws, &segment);
   }
 };
 
@@ -60,7 +62,8 @@ Rendered Render(const TestScene& scene, double distance, double elevation, doubl
 // The object best matching truth label `t`, and its IoU.
 double BestIoU(const SegmentResult& s, const std::vector<int>& labels, int t) {
   double best = 0.0;
-  for (int k = 0; k < s.object_count; ++k) best = std::max(best, testing::IoU(s.labels, k, labels, t));
+  for (int k = 0; k < s.object_count; ++k)
+    best = std::max(best, testing::IoU(s.labels, k, labels, t));
   return best;
 }
 
@@ -170,7 +173,8 @@ TEST(SegmentTest, UnorganizedInputHasAReason) {
   NormalsResult normals;
   SegmentWorkspace ws(640, 480, 8);
   SegmentResult result;
-  const Status s = RunSegment(SegmentOptions{}, SegmentInput{&flat, &mask, &normals, nullptr}, ws, &result);
+  const Status s =
+      RunSegment(SegmentOptions{}, SegmentInput{&flat, &mask, &normals, nullptr}, ws, &result);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(std::string(s.reason()).find("organized"), std::string::npos);
 }

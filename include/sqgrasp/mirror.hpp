@@ -28,9 +28,12 @@ enum class MirrorMethod {
 // "point" | "half_turn" | "none" (inline: the configuration reader uses it too).
 inline const char* ToString(MirrorMethod method) {
   switch (method) {
-    case MirrorMethod::kPointReflection: return "point";
-    case MirrorMethod::kHalfTurn: return "half_turn";
-    case MirrorMethod::kNone: return "none";
+    case MirrorMethod::kPointReflection:
+      return "point";
+    case MirrorMethod::kHalfTurn:
+      return "half_turn";
+    case MirrorMethod::kNone:
+      return "none";
   }
   return "unknown";
 }

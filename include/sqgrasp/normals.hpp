@@ -24,8 +24,8 @@
 namespace sqgrasp {
 
 struct NormalsOptions {
-  int smoothing_radius{3};   // box half-size in pixels: (2r+1)^2 support
-  int tangent_offset{3};     // pixels between the points whose difference spans a tangent
+  int smoothing_radius{3};      // box half-size in pixels: (2r+1)^2 support
+  int tangent_offset{3};        // pixels between the points whose difference spans a tangent
   double max_depth_step{0.02};  // a step |dz| > this * z per pixel is a depth edge
 
   Status Validate() const;

@@ -53,9 +53,9 @@ struct OutlierInput {
 
 struct OutlierResult {
   Status status;
-  int considered{0};       // points looked at (after the budget's subsampling)
-  int removed_sparse{0};   // filter 1
-  int removed_detached{0}; // filter 2
+  int considered{0};        // points looked at (after the budget's subsampling)
+  int removed_sparse{0};    // filter 1
+  int removed_detached{0};  // filter 2
   int kept{0};
 };
 

@@ -14,11 +14,10 @@
 // input and seed give the same plane bit for bit. No allocation in Run().
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "sqgrasp/cloud.hpp"
 #include "sqgrasp/geometry.hpp"
@@ -56,12 +55,13 @@ struct PlaneInput {
 struct PlaneResult {
   Status status;
   bool found{false};
-  Plane plane;             // n.p_C + d = 0, n towards the camera
-  int inliers{0};          // points of the full cloud within distance_threshold
-  int finite_points{0};    // finite points in the input
-  int candidates{0};       // planes the sequential RANSAC extracted
-  double tilt_rad{0.0};    // angle between n and "up" (world z or the prior)
-  int hypotheses{0};       // RANSAC hypotheses evaluated, all candidates together
+  Plane plane;           // n.p_C + d = 0, n towards the camera
+  int inliers{0};        // points of the full cloud within distance_threshold of the
+                         // subsample's plane, on which `plane` is the least-squares fit
+  int finite_points{0};  // finite points in the input (when a candidate plane was found)
+  int candidates{0};     // planes the sequential RANSAC extracted
+  double tilt_rad{0.0};  // angle between n and "up" (world z or the prior)
+  int hypotheses{0};     // RANSAC hypotheses evaluated, all candidates together
   // The support footprint: the convex hull (counter-clockwise) of the subsample inliers in
   // plane coordinates (q = (e1.p, e2.p)); objects stand inside it.
   Eigen::Vector3d e1{1.0, 0.0, 0.0};
@@ -82,7 +82,7 @@ class PlaneWorkspace {
     Plane plane;
     int sub_inliers{0};
   };
-  std::vector<Point3f> sample_;        // subsample, capacity sample_size
+  std::vector<Point3f> sample_;          // subsample, capacity sample_size
   std::vector<std::int32_t> remaining_;  // indices into sample_ not yet explained
   std::vector<std::uint8_t> taken_;
   std::vector<Candidate> candidates_;

@@ -16,10 +16,9 @@
 // slabs along e1), which bounds the hull error by the slab width and keeps the sort small.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "sqgrasp/cloud.hpp"
 #include "sqgrasp/geometry.hpp"
@@ -55,7 +54,7 @@ struct PoseResult {
   Status status;
   RigidTransform X_CO{RigidTransform::Identity()};  // object frame O in the camera frame
   Eigen::Vector3d extent{Eigen::Vector3d::Zero()};  // full size along O's x, y, z, m
-  double height{0.0};                              // highest point above the plane, m
+  double height{0.0};                               // highest point above the plane, m
   Eigen::Vector3d centre_paper_C{Eigen::Vector3d::Zero()};
   Eigen::Vector3d centre_footprint_C{Eigen::Vector3d::Zero()};
   int hull_vertices{0};

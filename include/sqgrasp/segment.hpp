@@ -4,34 +4,37 @@
 // Two steps, both allocation-free after construction:
 //  1. MarkCandidates: the pixels that may belong to objects -- finite, within the
 //     workspace's range from the camera, between min_height and max_height above the
-//     support plane (base_height..min_height: may join, never seed), and over the
-//     support's footprint (inside its inlier hull, plus a
-//     margin), so walls and clutter beside the table are not objects.
-//  2. RunSegment: flood fill over 4-neighbours of candidates. Two neighbours p, q join
-//     unless (a) their depths differ by more than max_depth_step * z, or (b) the surface
-//     between them is concave, as
-//     LCCP decides it: with n_a, n_b and x_a, x_b taken convexity_offset_px beyond p and q
-//     along the edge (so the smoothed normals of both faces are compared, not the blur at
-//     the crease), the connection is convex when (n_a - n_b).(x_a - x_b) > 0 and then
-//     always passes (an object's own edges, even the fold of a mug's rim); otherwise it is
-//     cut when angle(n_a, n_b) > concavity_tolerance (touching objects meet in such a
-//     valley) or when the normals of p and q themselves differ by more than
-//     max_normal_angle (noise at silhouettes). Regions smaller than min_region_pixels are merged into the
-//     large region they share the longest depth-continuous border with (LCCP's small
-//     segment merge), or dropped; larger than
-//     max_region_pixels, reaching the workspace ceiling (max_height above the plane), or
-//     whose centroid is not 1 cm inside the support's footprint (a wall rising from the
-//     table's edge) are dropped; at most max_objects are kept (the largest).
-//     Regions of at most merge_part_fraction of a neighbour's size that share at least
-//     merge_min_border_px of depth-continuous border with it join it too (parts: the
-//     inside of a mug seen through its opening, a handle cut off by concave junctions).
+//     support plane (from base_height to min_height: may join a region, never start
+//     one), and over the support's footprint (its inlier hull plus a margin).
+//  2. RunSegment:
+//     a. Flood fill over 4-neighbours of candidates. Neighbours p, q join unless their
+//        depths differ by more than max_depth_step * z, or the surface between them is
+//        concave as LCCP decides it: with n_a, n_b, x_a, x_b taken convexity_offset_px
+//        beyond p and q along the edge (the smoothed normals of both faces, not the blur
+//        at the crease), a convex connection ((n_a - n_b).(x_a - x_b) > 0) always passes
+//        (an object's own edges, even the fold of a mug's rim); otherwise it is cut when
+//        angle(n_a, n_b) > concavity_tolerance (touching objects meet in such a valley)
+//        or when the normals of p and q differ by more than max_normal_angle.
+//     b. Border merging, merge_passes rounds: a region joins the larger neighbour it
+//        shares the longest border with (pixels up to merge_gap_px apart whose points
+//        are within merge_gap) when it is under min_region_pixels (LCCP's small-segment
+//        merge) or at most merge_part_fraction of that neighbour with a border of at
+//        least merge_min_border_px (a handle cut off by concave junctions).
+//     c. Contained parts: a smaller region whose points lie inside a larger one's
+//        footprint hull on the plane (or the other way round), or whose outline is mostly
+//        framed by the larger one in front of it and no higher, joins it (the inside of a
+//        mug). A small part beside an object, fitting neither way and floating more than
+//        fragment_base_height above the plane, is dropped as a fragment.
+//     d. Regions over max_region_pixels, reaching the workspace ceiling (max_height), or
+//        whose centroid is not 1 cm inside the support's footprint (a wall rising from
+//        the table's edge) are dropped; at most max_objects are kept, the largest.
 //
 // Output: a label image (object index, -1 = none) and, per object, its pixel indices in
 // raster order and inclusive pixel bounds, ordered by decreasing size.
 //
 // Unorganized input (height 1): there is no grid to grow over; RunSegment answers with
 // kInvalidArgument and the reason "segmentation needs an organized cloud". The pipeline
-// then reports it and still runs plane, pose and mirroring when it is given one object.
+// then takes the candidates as one object (see pipeline.hpp).
 #pragma once
 
 #include <array>
@@ -52,10 +55,10 @@ struct WorkspaceOptions {
   // from above (its lowest centimetre) but never start one: the table's noise reaches
   // min_height, the objects' bases go down to the table.
   double base_height{0.004};
-  double max_height{0.5};    // above the support plane, m
-  double min_range{0.2};     // distance from the camera centre, m
-  double max_range{2.0};     // m
-  bool require_footprint{true};  // only points over the support's inlier hull
+  double max_height{0.5};         // above the support plane, m
+  double min_range{0.2};          // distance from the camera centre, m
+  double max_range{2.0};          // m
+  bool require_footprint{true};   // only points over the support's inlier hull
   double footprint_margin{0.03};  // m added around that hull
 
   Status Validate() const;
@@ -70,12 +73,12 @@ struct SegmentOptions {
   double merge_part_fraction{0.1};       // a region this small relative to a neighbour...
   int merge_min_border_px{4};            // ...sharing this much border joins it as a part
   int merge_passes{3};                   // rounds of merging (chains of parts)
-  int merge_gap_px{3};     // pixels a row/column apart count as a shared border when...
+  int merge_gap_px{3};      // pixels a row/column apart count as a shared border when...
   double merge_gap{0.015};  // ...their points are this close, m
   // A part (see merge_part_fraction) near a larger object that it does not fit inside is
   // dropped as a fragment when its lowest point is higher than this above the plane, m.
   double fragment_base_height{0.04};
-  int max_region_pixels{150000};         // larger regions are dropped (walls, clutter)
+  int max_region_pixels{150000};  // larger regions are dropped (walls, clutter)
 
   Status Validate() const;
 };
@@ -132,13 +135,13 @@ struct SegmentResult {
   const ObjectSpan* objects{nullptr};
   int object_count{0};
   int candidate_pixels{0};
-  int regions{0};            // regions grown before merging and filtering
-  int merged_small{0};       // small regions merged into a neighbour
-  int dropped_small{0};      // small regions with no neighbour to join
-  int dropped_large{0};      // regions over max_region_pixels
-  int dropped_over_cap{0};   // regions beyond max_objects
-  int dropped_fragments{0};  // small floating pieces beside an object
-  int dropped_tall{0};       // walls: regions reaching the ceiling or off the footprint
+  int regions{0};              // regions grown before merging and filtering
+  int merged_small{0};         // small regions merged into a neighbour
+  int dropped_small{0};        // small regions with no neighbour to join
+  int dropped_large{0};        // regions over max_region_pixels
+  int dropped_over_cap{0};     // regions beyond max_objects
+  int dropped_fragments{0};    // small floating pieces beside an object
+  int dropped_tall{0};         // walls: regions reaching the ceiling or off the footprint
   bool merge_overflow{false};  // more touching pairs than the adjacency table holds
 };
 
@@ -152,13 +155,13 @@ class SegmentWorkspace {
                            SegmentResult*);
   int max_pixels_{0};
   int max_objects_{0};
-  std::vector<std::int32_t> labels_;   // during growing: region id; at the end: object index
+  std::vector<std::int32_t> labels_;  // during growing: region id; at the end: object index
   std::vector<std::int32_t> queue_;
   std::vector<std::int32_t> region_size_;
   std::vector<std::int32_t> region_offset_;
   void MergeContainedParts(const SegmentOptions& options, const SegmentInput& input, int regions,
                            SegmentResult* result);
-  static constexpr int kMaxParts = 128;       // regions the contained-part merge considers
+  static constexpr int kMaxParts = 128;  // regions the contained-part merge considers
   static constexpr int kPartHullBins = 64;
   static constexpr int kPartSamples = 4096;
   std::array<int, kMaxParts> part_root_{};
@@ -173,12 +176,12 @@ class SegmentWorkspace {
   std::vector<Eigen::Vector3f> region_sum_;  // sum of each final region's points
   // Pixels of root r after merging (region_size_ may be zeroed for dropped fragments).
   double original_total(int r) const { return std::max(1, region_size_[r]); }
-  std::vector<std::int32_t> best_target_;    // per merge pass: where a region goes
+  std::vector<std::int32_t> best_target_;  // per merge pass: where a region goes
   std::vector<std::int32_t> best_border_;
-  std::vector<std::uint64_t> pair_keys_;     // region adjacency hash (pairs of regions)
-  std::vector<std::int32_t> pair_counts_;    // border length of each pair, pixels
-  std::vector<std::int32_t> remap_;          // region -> final region (merges)
-  std::vector<std::int32_t> order_;          // kept regions by decreasing size
+  std::vector<std::uint64_t> pair_keys_;   // region adjacency hash (pairs of regions)
+  std::vector<std::int32_t> pair_counts_;  // border length of each pair, pixels
+  std::vector<std::int32_t> remap_;        // region -> final region (merges)
+  std::vector<std::int32_t> order_;        // kept regions by decreasing size
   std::vector<std::int32_t> pixel_indices_;
   std::vector<ObjectSpan> objects_;
 };

@@ -44,8 +44,8 @@ double Quantile(std::vector<double> v, double q) {
 struct KindStats {
   std::vector<double> centre_paper_mm, centre_footprint_mm, yaw_deg, height_mm;
   int objects{0};
-  int matched{0};   // IoU >= 0.5: pose errors measured
-  int iou_ok{0};    // IoU >= 0.8
+  int matched{0};  // IoU >= 0.5: pose errors measured
+  int iou_ok{0};   // IoU >= 0.8
 };
 
 // Exact point of pixel i from the renderer's noise-free depth.
@@ -138,7 +138,9 @@ int Run(int argc, char** argv) {
       overrides.emplace_back(argv[i + 1], std::atof(argv[i + 2]));
       i += 2;
     } else {
-      std::fprintf(stderr, "usage: bench_perception [--scenes N] [--seed S] [--extrinsics] [--set KEY VALUE]...\n");
+      std::fprintf(
+          stderr,
+          "usage: bench_perception [--scenes N] [--seed S] [--extrinsics] [--set KEY VALUE]...\n");
       return a == "--help" ? 0 : 2;
     }
   }
@@ -307,11 +309,12 @@ int Run(int argc, char** argv) {
               extrinsics ? "with extrinsics (world up)" : "no extrinsics (camera-frame prior)");
   int plane_within = 0;
   for (double e : plane_err_deg) plane_within += e <= 1.0;
-  std::printf("plane: normal error median %.3f deg, max %.3f deg; within 1 deg in %d/%d scenes "
-              "(%d without a plane)\n",
-              Median(plane_err_deg),
-              plane_err_deg.empty() ? 0.0 : *std::max_element(plane_err_deg.begin(), plane_err_deg.end()),
-              plane_within, static_cast<int>(plane_err_deg.size()), plane_fail);
+  std::printf(
+      "plane: normal error median %.3f deg, max %.3f deg; within 1 deg in %d/%d scenes "
+      "(%d without a plane)\n",
+      Median(plane_err_deg),
+      plane_err_deg.empty() ? 0.0 : *std::max_element(plane_err_deg.begin(), plane_err_deg.end()),
+      plane_within, static_cast<int>(plane_err_deg.size()), plane_fail);
   std::printf("objects with >= %d visible pixels: %d (flush coplanar touching: %d, touching: %d)\n",
               kMinVisible, objects_total, flush_objects, touching_objects);
   std::printf("IoU >= 0.8: %d/%d = %.1f %% (target 95 %%), median IoU %.3f, 5th percentile %.3f\n",
@@ -321,8 +324,8 @@ int Run(int argc, char** argv) {
               touching_ok, touching_objects, flush_ok, flush_objects);
   std::printf("over-segmented objects: %d, under-segmented segments: %d, missed objects: %d\n",
               over, under, missed);
-  std::printf("\n%-15s %7s %7s %7s | %-23s | %-23s | %-15s | %s\n", "kind", "objects", "IoU>.8", "IoU>.5",
-              "centre paper mm med/p90", "centre footpr mm med/p90", "yaw deg med/p90",
+  std::printf("\n%-15s %7s %7s %7s | %-23s | %-23s | %-15s | %s\n", "kind", "objects", "IoU>.8",
+              "IoU>.5", "centre paper mm med/p90", "centre footpr mm med/p90", "yaw deg med/p90",
               "height err mm med");
   for (int k = 0; k < kObjectKindCount; ++k) {
     const KindStats& ks = kinds[k];
@@ -338,11 +341,12 @@ int Run(int argc, char** argv) {
     perception.push_back(t_plane[i] + t_normals[i] + t_segment[i] + t_outliers[i] + t_pose[i] +
                          t_mirror[i]);
   }
-  std::printf("\nper-stage time, median over frames (ms): plane %.2f, normals %.2f, segment %.2f, "
-              "outliers %.2f, pose %.2f, mirror %.2f; perception %.2f (p90 %.2f); fit %.2f, total %.2f\n",
-              Median(t_plane), Median(t_normals), Median(t_segment), Median(t_outliers),
-              Median(t_pose), Median(t_mirror), Median(perception), Quantile(perception, 0.9),
-              Median(t_fit), Median(t_total));
+  std::printf(
+      "\nper-stage time, median over frames (ms): plane %.2f, normals %.2f, segment %.2f, "
+      "outliers %.2f, pose %.2f, mirror %.2f; perception %.2f (p90 %.2f); fit %.2f, total %.2f\n",
+      Median(t_plane), Median(t_normals), Median(t_segment), Median(t_outliers), Median(t_pose),
+      Median(t_mirror), Median(perception), Quantile(perception, 0.9), Median(t_fit),
+      Median(t_total));
   return 0;
 }
 
