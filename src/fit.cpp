@@ -6,18 +6,17 @@
 // clamped before exp. That keeps every point finite, including points on the axes.
 #include "sqgrasp/fit.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
-
 namespace sqgrasp {
 namespace {
 
-constexpr double kTiny = 1e-150;  // clamp before log: log(kTiny) = -345
-constexpr double kMaxExp = 300.0;  // clamp before exp: e^300 is finite, squares stay finite
+constexpr double kTiny = 1e-150;          // clamp before log: log(kTiny) = -345
+constexpr double kMaxExp = 300.0;         // clamp before exp: e^300 is finite, squares stay finite
 constexpr double kMinPointRadius = 1e-9;  // points this close to the centre carry no ray
 
 // Parameter indices.
@@ -68,24 +67,33 @@ void LossOf(FitLoss loss, double scale, double r, double* cost, double* weight) 
 }  // namespace
 
 Status FitOptions::Validate() const {
-  if (point_budget < 11) return Status::Error(StatusCode::kInvalidArgument, "fit.point_budget %d < 11", point_budget);
-  if (max_iterations < 1) return Status::Error(StatusCode::kInvalidArgument, "fit.max_iterations must be >= 1");
+  if (point_budget < 11)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.point_budget %d < 11", point_budget);
+  if (max_iterations < 1)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.max_iterations must be >= 1");
   if (exponent_starts < 1 || exponent_starts > kMaxExponentStarts)
-    return Status::Error(StatusCode::kInvalidArgument, "fit.exponent_starts must be 1..%d", kMaxExponentStarts);
+    return Status::Error(StatusCode::kInvalidArgument, "fit.exponent_starts must be 1..%d",
+                         kMaxExponentStarts);
   if (axis_permutations < 1 || axis_permutations > 3)
     return Status::Error(StatusCode::kInvalidArgument, "fit.axis_permutations must be 1..3");
-  if (refine_iterations < 1) return Status::Error(StatusCode::kInvalidArgument, "fit.refine_iterations must be >= 1");
+  if (refine_iterations < 1)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.refine_iterations must be >= 1");
   if (!(refine_max_shift >= 0.0) || !(refine_max_axis_change >= 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit: refine limits must be >= 0");
-  if (!(support_weight >= 0.0)) return Status::Error(StatusCode::kInvalidArgument, "fit.support_weight must be >= 0");
-  if (switch_iterations < 1) return Status::Error(StatusCode::kInvalidArgument, "fit.switch_iterations must be >= 1");
-  if (!(loss_scale > 0.0)) return Status::Error(StatusCode::kInvalidArgument, "fit.loss_scale must be > 0");
+  if (!(support_weight >= 0.0))
+    return Status::Error(StatusCode::kInvalidArgument, "fit.support_weight must be >= 0");
+  if (switch_iterations < 1)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.switch_iterations must be >= 1");
+  if (!(loss_scale > 0.0))
+    return Status::Error(StatusCode::kInvalidArgument, "fit.loss_scale must be > 0");
   if (!(min_axis > 0.0) || !(max_axis > min_axis))
     return Status::Error(StatusCode::kInvalidArgument, "fit: need 0 < min_axis < max_axis");
   if (!(step_tolerance >= 0.0) || !(cost_tolerance >= 0.0) || !(gradient_tolerance >= 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit: tolerances must be >= 0");
-  if (!(initial_damping > 0.0)) return Status::Error(StatusCode::kInvalidArgument, "fit.initial_damping must be > 0");
-  if (!(max_centre_shift > 0.0)) return Status::Error(StatusCode::kInvalidArgument, "fit.max_centre_shift must be > 0");
+  if (!(initial_damping > 0.0))
+    return Status::Error(StatusCode::kInvalidArgument, "fit.initial_damping must be > 0");
+  if (!(max_centre_shift > 0.0))
+    return Status::Error(StatusCode::kInvalidArgument, "fit.max_centre_shift must be > 0");
   return Status::Ok();
 }
 
@@ -203,7 +211,8 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
   for (int i = 0; i < n_eval_; ++i) {
     const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
     if (p_S.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
-    const double r = FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
+    const double r =
+        FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
     double c = 0.0, w = 1.0;
     LossOf(options_.loss, options_.loss_scale, r, &c, &w);
     if (i >= n_visible_used_ && mirrored_weight_ != 1.0) {
@@ -340,16 +349,21 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
   };
   if (Status v = options_.Validate(); !v.ok()) return fail(v);
   if (n < 0 || (n > 0 && points_F == nullptr))
-    return fail(Status::Error(StatusCode::kInvalidArgument, "fit: %d points at %p", n, static_cast<const void*>(points_F)));
+    return fail(Status::Error(StatusCode::kInvalidArgument, "fit: %d points at %p", n,
+                              static_cast<const void*>(points_F)));
   if (n > max_points_)
-    return fail(Status::Error(StatusCode::kCapacityExceeded, "fit: %d points, capacity %d", n, max_points_));
+    return fail(Status::Error(StatusCode::kCapacityExceeded, "fit: %d points, capacity %d", n,
+                              max_points_));
   if (!X_FO.matrix().allFinite() || !IsRotation(X_FO.linear(), 1e-4))
-    return fail(Status::Error(StatusCode::kInvalidArgument, "fit: initial pose is not a rigid transform"));
+    return fail(
+        Status::Error(StatusCode::kInvalidArgument, "fit: initial pose is not a rigid transform"));
 
   has_support_ = false;
   if (support_F != nullptr && options_.support_weight > 0.0) {
-    if (!support_F->n.allFinite() || !std::isfinite(support_F->d) || std::abs(support_F->n.norm() - 1.0) > 1e-3)
-      return fail(Status::Error(StatusCode::kInvalidArgument, "fit: support plane is not a unit-normal plane"));
+    if (!support_F->n.allFinite() || !std::isfinite(support_F->d) ||
+        std::abs(support_F->n.norm() - 1.0) > 1e-3)
+      return fail(Status::Error(StatusCode::kInvalidArgument,
+                                "fit: support plane is not a unit-normal plane"));
     has_support_ = true;
     support_n_O_ = X_FO.linear().transpose() * support_F->n;
     support_d_O_ = support_F->n.dot(X_FO.translation()) + support_F->d;
@@ -359,7 +373,8 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
   for (int i = 0; i < n; ++i) finite += IsFinite(points_F[i]) ? 1 : 0;
   const int need = num_active_ + 1;
   if (finite < need)
-    return fail(Status::Error(StatusCode::kDegenerate, "fit: %d finite points, need at least %d", finite, need));
+    return fail(Status::Error(StatusCode::kDegenerate, "fit: %d finite points, need at least %d",
+                              finite, need));
 
   // Deterministic, evenly strided subsample of the finite points (visible and mirrored
   // halves are both covered because the stride runs over the whole array).
@@ -422,7 +437,8 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     for (int e = 2; e >= 0; --e) {
       int best = -1;
       for (int ax = 0; ax < 3; ++ax)
-        if (!used[ax] && (best < 0 || std::abs(eig.eigenvectors()(ax, e)) > std::abs(eig.eigenvectors()(best, e))))
+        if (!used[ax] && (best < 0 || std::abs(eig.eigenvectors()(ax, e)) >
+                                          std::abs(eig.eigenvectors()(best, e))))
           best = ax;
       used[best] = true;
       a_O(best) = std::sqrt(3.0 * lambda(e));
@@ -479,7 +495,8 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     const double ratio = std::min(b.a.x(), b.a.y()) / std::max(b.a.x(), b.a.y());
     if (ratio > 0.7) {
       State s = base;
-      s.R_OS = base.R_OS * Eigen::AngleAxisd(M_PI / 4.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      s.R_OS =
+          base.R_OS * Eigen::AngleAxisd(M_PI / 4.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       const double scale = std::pow(2.0, 0.5 * (1.0 - b.e2)) * 0.5 * (b.a.x() + b.a.y());
       s.shape.a.x() = s.shape.a.y() = std::clamp(scale, options_.min_axis, options_.max_axis);
       s.shape.e2 = std::clamp(2.0 - b.e2, kMinExponent, kMaxExponent);
@@ -500,7 +517,8 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       if (std::abs(best.R_OS(2, c)) < 0.7) min_h = std::min(min_h, best.shape.a(c));
     auto plausible = [&](const State& r) {
       const Eigen::Vector3d shift = r.t_OS - best.t_OS;
-      const double change = (r.shape.a - best.shape.a).cwiseQuotient(best.shape.a).cwiseAbs().maxCoeff();
+      const double change =
+          (r.shape.a - best.shape.a).cwiseQuotient(best.shape.a).cwiseAbs().maxCoeff();
       return r.shape.a.allFinite() && r.R_OS.allFinite() &&
              std::hypot(shift.x(), shift.y()) <= options_.refine_max_shift * min_h &&
              change <= options_.refine_max_axis_change;
@@ -522,7 +540,8 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       best = s;
       best_eval = refined;
       result->refined = true;
-      if (visible_only) n_used_ = n_visible_used_;  // the residual reported is over this fit's points
+      if (visible_only)
+        n_used_ = n_visible_used_;  // the residual reported is over this fit's points
     }
   }
 

@@ -7,7 +7,9 @@
 namespace sqgrasp {
 namespace {
 
-double Beta(double x, double y) { return std::exp(std::lgamma(x) + std::lgamma(y) - std::lgamma(x + y)); }
+double Beta(double x, double y) {
+  return std::exp(std::lgamma(x) + std::lgamma(y) - std::lgamma(x + y));
+}
 
 double Sign(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
 
@@ -52,7 +54,8 @@ Eigen::Vector3d SurfaceNormal(const SuperquadricShape& s, const Eigen::Vector3d&
 Eigen::Vector3d SurfacePoint(const SuperquadricShape& s, double eta, double omega) {
   const double ce = SignedPow(std::cos(eta), s.e1);
   return {s.a.x() * ce * SignedPow(std::cos(omega), s.e2),
-          s.a.y() * ce * SignedPow(std::sin(omega), s.e2), s.a.z() * SignedPow(std::sin(eta), s.e1)};
+          s.a.y() * ce * SignedPow(std::sin(omega), s.e2),
+          s.a.z() * SignedPow(std::sin(eta), s.e1)};
 }
 
 Eigen::Vector3d ParametricNormal(const SuperquadricShape& s, double eta, double omega) {
@@ -196,7 +199,8 @@ SurfaceMesh MeshSurface(const SuperquadricShape& s, double spacing) {
   if (rings < 1 || cols < 3) return mesh;
   mesh.vertices.push_back(SurfacePoint(s, -M_PI / 2.0, 0.0));  // bottom pole: index 0
   for (int i = 1; i <= rings; ++i)
-    for (double w : omega) mesh.vertices.push_back(SurfacePoint(s, eta[static_cast<std::size_t>(i)], w));
+    for (double w : omega)
+      mesh.vertices.push_back(SurfacePoint(s, eta[static_cast<std::size_t>(i)], w));
   mesh.vertices.push_back(SurfacePoint(s, M_PI / 2.0, 0.0));  // top pole
   const int top = static_cast<int>(mesh.vertices.size()) - 1;
   auto at = [&](int ring, int col) { return 1 + ring * cols + (col % cols); };
@@ -208,7 +212,8 @@ SurfaceMesh MeshSurface(const SuperquadricShape& s, double spacing) {
       mesh.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i + 1, j)});
     }
   }
-  for (int j = 0; j < cols; ++j) mesh.triangles.push_back({at(rings - 1, j), at(rings - 1, j + 1), top});
+  for (int j = 0; j < cols; ++j)
+    mesh.triangles.push_back({at(rings - 1, j), at(rings - 1, j + 1), top});
   return mesh;
 }
 

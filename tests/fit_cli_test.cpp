@@ -52,9 +52,11 @@ int Count(const std::string& s, const std::string& what) {
 
 TEST(FitCliTest, FitsEachSegmentOfTheAuthorsCloud) {
   const std::string ply = "/tmp/sqgrasp_fit_cli_test.ply";
-  const CommandResult r = RunSqgrasp("fit --input '" + kData +
-                                     "/segmented_objects.pcd' --split-by-rgb --up -0.027,-0.629,-0.777 "
-                                     "--ply " + ply);
+  const CommandResult r =
+      RunSqgrasp("fit --input '" + kData +
+                 "/segmented_objects.pcd' --split-by-rgb --up -0.027,-0.629,-0.777 "
+                 "--ply " +
+                 ply);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(r.err.empty()) << r.err;
   EXPECT_NE(r.out.find("\"schema\": \"sqgrasp/1\""), std::string::npos);
@@ -68,10 +70,11 @@ TEST(FitCliTest, FitsEachSegmentOfTheAuthorsCloud) {
   EXPECT_GT(data.vertices.size(), 2u * 18884u);
   EXPECT_GT(data.triangles.size(), 7u * 100u);
   // The same input gives the same bytes.
-  EXPECT_EQ(RunSqgrasp("fit --input '" + kData +
-                       "/segmented_objects.pcd' --split-by-rgb --up -0.027,-0.629,-0.777 --ply " + ply)
-                .out,
-            r.out);
+  EXPECT_EQ(
+      RunSqgrasp("fit --input '" + kData +
+                 "/segmented_objects.pcd' --split-by-rgb --up -0.027,-0.629,-0.777 --ply " + ply)
+          .out,
+      r.out);
 }
 
 TEST(FitCliTest, WholeCloudIsOneObject) {
@@ -82,11 +85,10 @@ TEST(FitCliTest, WholeCloudIsOneObject) {
 }
 
 TEST(FitCliTest, BadInputIsOneLineAndExitTwo) {
-  for (const std::string& args :
-       {std::string("fit"), std::string("fit --input /nonexistent.pcd"),
-        "fit --input '" + kData + "/segmented_objects.pcd' --up 0,0,0",
-        "fit --input '" + kData + "/segmented_objects.pcd' --up 1,2",
-        "fit --input '" + kData + "/segmented_objects.pcd' --bogus"}) {
+  for (const std::string& args : {std::string("fit"), std::string("fit --input /nonexistent.pcd"),
+                                  "fit --input '" + kData + "/segmented_objects.pcd' --up 0,0,0",
+                                  "fit --input '" + kData + "/segmented_objects.pcd' --up 1,2",
+                                  "fit --input '" + kData + "/segmented_objects.pcd' --bogus"}) {
     const CommandResult r = RunSqgrasp(args);
     EXPECT_EQ(r.exit_code, 2) << args;
     EXPECT_EQ(Count(r.err, "\n"), 1) << args << ": " << r.err;

@@ -1,6 +1,8 @@
 // The Levenberg-Marquardt superquadric fitter: analytic Jacobian against central
 // differences, exact recovery of known superellipsoids, frame invariance, degenerate
 // inputs, determinism and no heap allocation in Fit().
+#include "sqgrasp/fit.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,7 +10,6 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "sqgrasp/fit.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -52,7 +53,8 @@ RigidTransform X_FW() {
 
 std::vector<Point3f> SurfaceCloud(const Superquadric& sq, double spacing) {
   std::vector<Point3f> cloud;
-  for (const Eigen::Vector3d& p : SampleSurface(sq.shape, spacing)) cloud.push_back((sq.X_FS * p).cast<float>());
+  for (const Eigen::Vector3d& p : SampleSurface(sq.shape, spacing))
+    cloud.push_back((sq.X_FS * p).cast<float>());
   return cloud;
 }
 
@@ -66,11 +68,13 @@ std::vector<Point3f> MirroredCloud(const Superquadric& sq, double spacing, doubl
     const Eigen::Vector3d p = sq.X_FS * p_S;
     const Eigen::Vector3d n = sq.X_FS.linear() * SurfaceNormal(sq.shape, p_S);
     if (n.dot(-p) <= 0.0) continue;
-    const Eigen::Vector3d noisy = p + sigma * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal());
+    const Eigen::Vector3d noisy =
+        p + sigma * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal());
     visible.push_back(noisy.cast<float>());
   }
   std::vector<Point3f> cloud = visible;
-  for (const Point3f& p : visible) cloud.push_back((2.0 * centre_F - p.cast<double>()).cast<float>());
+  for (const Point3f& p : visible)
+    cloud.push_back((2.0 * centre_F - p.cast<double>()).cast<float>());
   return cloud;
 }
 
@@ -90,19 +94,25 @@ const SuperquadricShape kMixed{{0.05, 0.03, 0.04}, 0.5, 1.5};
 // --- Jacobian ---------------------------------------------------------------------------
 
 double Perturbed(FitResidual kind, SuperquadricShape s, Eigen::Vector3d p, int k, double h) {
-  if (k < 3) s.a(k) += h;
-  else if (k == 3) s.e1 += h;
-  else if (k == 4) s.e2 += h;
-  else if (k < 8) p(k - 5) -= h;  // translation step dt: p_S = p - dt
-  else p = Eigen::AngleAxisd(h, Eigen::Vector3d::Unit(k - 8)).toRotationMatrix().transpose() * p;
+  if (k < 3)
+    s.a(k) += h;
+  else if (k == 3)
+    s.e1 += h;
+  else if (k == 4)
+    s.e2 += h;
+  else if (k < 8)
+    p(k - 5) -= h;  // translation step dt: p_S = p - dt
+  else
+    p = Eigen::AngleAxisd(h, Eigen::Vector3d::Unit(k - 8)).toRotationMatrix().transpose() * p;
   return FitPointResidual(kind, s, p, nullptr);
 }
 
 TEST(FitTest, AnalyticJacobianMatchesCentralDifferences) {
-  const SuperquadricShape shapes[] = {kBox, kCylinder, kSphere, kPinched, kMixed,
-                                      {{0.05, 0.04, 0.03}, 0.15, 1.85}};
-  const Eigen::Vector3d points[] = {{0.021, -0.013, 0.034}, {-0.06, 0.02, -0.01}, {0.01, 0.0, 0.05},
-                                    {0.0, 0.0, -0.04}, {0.08, 0.05, 0.06}, {0.0, -0.03, 0.0}};
+  const SuperquadricShape shapes[] = {kBox,     kCylinder, kSphere,
+                                      kPinched, kMixed,    {{0.05, 0.04, 0.03}, 0.15, 1.85}};
+  const Eigen::Vector3d points[] = {{0.021, -0.013, 0.034}, {-0.06, 0.02, -0.01},
+                                    {0.01, 0.0, 0.05},      {0.0, 0.0, -0.04},
+                                    {0.08, 0.05, 0.06},     {0.0, -0.03, 0.0}};
   // Every mode's Jacobian is a column subset of these 11 (mode a: 0-4; b: + 5-7, 10; c: all).
   for (FitResidual kind : {FitResidual::kRadial, FitResidual::kSolina, FitResidual::kAuthors}) {
     for (const SuperquadricShape& s : shapes) {
@@ -114,7 +124,8 @@ TEST(FitTest, AnalyticJacobianMatchesCentralDifferences) {
         EXPECT_NEAR(r, FitPointResidual(kind, s, p, nullptr), 1e-15);
         for (int k = 0; k < 11; ++k) {
           const double h = 1e-6;
-          const double numeric = (Perturbed(kind, s, p, k, h) - Perturbed(kind, s, p, k, -h)) / (2 * h);
+          const double numeric =
+              (Perturbed(kind, s, p, k, h) - Perturbed(kind, s, p, k, -h)) / (2 * h);
           EXPECT_NEAR(J(k), numeric, 1e-5 * std::max(1.0, std::abs(numeric)))
               << "residual " << static_cast<int>(kind) << " param " << k << " e " << s.e1 << ","
               << s.e2 << " p " << p.transpose();
@@ -136,9 +147,10 @@ TEST(FitTest, ResidualIsFiniteEverywhere) {
   FitJacobianRow J;
   for (FitResidual kind : {FitResidual::kRadial, FitResidual::kSolina, FitResidual::kAuthors}) {
     for (const SuperquadricShape& s : {kBox, kPinched, kMixed}) {
-      for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1e-200, 0, 0),
-                                       Eigen::Vector3d(0, 0, 1e-30), Eigen::Vector3d(5.0, -5.0, 5.0),
-                                       Eigen::Vector3d(0, 0.04, 0), Eigen::Vector3d(1e-9, 1e-9, 1e-9)}) {
+      for (const Eigen::Vector3d& p :
+           {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1e-200, 0, 0), Eigen::Vector3d(0, 0, 1e-30),
+            Eigen::Vector3d(5.0, -5.0, 5.0), Eigen::Vector3d(0, 0.04, 0),
+            Eigen::Vector3d(1e-9, 1e-9, 1e-9)}) {
         EXPECT_TRUE(std::isfinite(FitPointResidual(kind, s, p, &J))) << p.transpose();
         EXPECT_TRUE(J.allFinite()) << p.transpose();
       }
@@ -169,11 +181,12 @@ TEST(FitTest, RecoversKnownShapesExactlyFromNoiseFreeSamples) {
       const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
       // Mode a is given the true pose; b and c start 4 mm and 6 degrees off.
       RigidTransform X_FO = truth.X_FS;
-      if (mode != FitMode::kShape) X_FO = truth.X_FS * Pose(0.1, Eigen::Vector3d(0.004, -0.003, 0.002));
+      if (mode != FitMode::kShape)
+        X_FO = truth.X_FS * Pose(0.1, Eigen::Vector3d(0.004, -0.003, 0.002));
       FitResult result;
       ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result).ok());
-      SCOPED_TRACE(::testing::Message() << "mode " << static_cast<int>(mode) << " e " << shape.e1 << ","
-                                      << shape.e2);
+      SCOPED_TRACE(::testing::Message()
+                   << "mode " << static_cast<int>(mode) << " e " << shape.e1 << "," << shape.e2);
       ExpectShapeNear(result.sq.shape, shape, 2e-4, 0.02);
       EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 1e-3);
       EXPECT_LT((result.sq.X_FS.translation() - truth.X_FS.translation()).norm(), 5e-4);
@@ -188,8 +201,8 @@ TEST(FitTest, MirroredNoisyHalfIsRecoveredToAFewPercent) {
   int seed = 1;
   for (const SuperquadricShape& shape : {kBox, kCylinder, kSphere, kMixed}) {
     const Superquadric truth = Placed(shape, 0.7);
-    const std::vector<Point3f> cloud =
-        MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(), static_cast<std::uint64_t>(seed++));
+    const std::vector<Point3f> cloud = MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(),
+                                                     static_cast<std::uint64_t>(seed++));
     FitResult result;
     ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
     EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 0.02) << shape.e1 << "," << shape.e2;
@@ -205,7 +218,9 @@ TEST(FitTest, FullModeRecoversATiltedObject) {
   const Superquadric truth = Placed(kMixed, 0.3, 0.25);  // rolled 14 degrees off upright
   const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
   FitResult result;
-  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), Placed(kMixed, 0.3).X_FS, &result).ok());
+  ASSERT_TRUE(
+      fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), Placed(kMixed, 0.3).X_FS, &result)
+          .ok());
   ExpectShapeNear(result.sq.shape, kMixed, 5e-4, 0.03);
   EXPECT_LT(AngleBetween(result.sq.X_FS.linear().col(2), truth.X_FS.linear().col(2)), 0.01);
 }
@@ -238,7 +253,8 @@ TEST(FitTest, RobustLossResistsOutliers) {
 
 TEST(FitTest, SwitchingAndMultiStartNeverDoWorse) {
   const Superquadric truth = Placed(kBox, 0.9);
-  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.003, 0.001, truth.X_FS.translation(), 3);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.001, truth.X_FS.translation(), 3);
   FitOptions plain;
   FitOptions more = plain;
   more.exponent_starts = 4;
@@ -266,7 +282,8 @@ TEST(FitTest, VisibleRefinementCorrectsABiasedCentre) {
   // the footprint centre of a half-seen round object does).
   const Superquadric truth = Placed(kSphere, 0.0);
   const Eigen::Vector3d c = truth.X_FS.translation();
-  const Eigen::Vector3d towards = -(c - c.dot(truth.X_FS.linear().col(2)) * truth.X_FS.linear().col(2)).normalized();
+  const Eigen::Vector3d towards =
+      -(c - c.dot(truth.X_FS.linear().col(2)) * truth.X_FS.linear().col(2)).normalized();
   const Eigen::Vector3d biased = c + 0.006 * towards;
   const std::vector<Point3f> cloud = MirroredCloud(truth, 0.003, 0.001, biased, 21);
   RigidTransform X_FO = truth.X_FS;
@@ -279,8 +296,9 @@ TEST(FitTest, VisibleRefinementCorrectsABiasedCentre) {
     options.refine_visible = k == 1;
     SuperquadricFitter fitter(options, 20000);
     FitResult result;
-    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, &table,
-                           static_cast<int>(cloud.size() / 2))
+    ASSERT_TRUE(fitter
+                    .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, &table,
+                         static_cast<int>(cloud.size() / 2))
                     .ok());
     error[k] = MeanRadialErrorRatio(truth, result.sq, 0.003);
     refined[k] = result.refined;
@@ -311,7 +329,8 @@ TEST(FitTest, SupportContactFixesTheHeight) {
   // The contact is one weighted residual against the mirrored top's pull: the bottom comes
   // down most of the way.
   const double bottom = table.SignedDistance(with.sq.X_FS.translation()) - with.sq.shape.a.z();
-  const double bottom_without = table.SignedDistance(without.sq.X_FS.translation()) - without.sq.shape.a.z();
+  const double bottom_without =
+      table.SignedDistance(without.sq.X_FS.translation()) - without.sq.shape.a.z();
   EXPECT_LT(std::abs(bottom), 0.5 * std::abs(bottom_without));
 }
 
@@ -319,9 +338,11 @@ TEST(FitTest, SupportContactFixesTheHeight) {
 
 TEST(FitTest, SameCloudMovedRigidlyGivesTheSameShape) {
   const Superquadric truth = Placed(kMixed, 0.5);
-  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.003, 0.001, truth.X_FS.translation(), 11);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.001, truth.X_FS.translation(), 11);
   RigidTransform T = RigidTransform::Identity();
-  T.linear() = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  T.linear() =
+      Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
   T.translation() = Eigen::Vector3d(-0.4, 0.25, 1.3);
   std::vector<Point3f> moved;
   for (const Point3f& p : cloud) moved.push_back((T * p.cast<double>()).cast<float>());
@@ -340,7 +361,8 @@ TEST(FitTest, SameCloudMovedRigidlyGivesTheSameShape) {
 
 TEST(FitTest, IsDeterministic) {
   const Superquadric truth = Placed(kBox, 0.2);
-  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.002, 0.002, truth.X_FS.translation(), 5);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.002, 0.002, truth.X_FS.translation(), 5);
   FitOptions options;
   options.exponent_starts = 2;
   options.switching = true;
@@ -376,7 +398,8 @@ TEST(FitTest, DegenerateInputsFailWithAReason) {
   SuperquadricFitter fitter(options, 1000);
   const Eigen::Vector3f c = X_FW().translation().cast<float>();
   std::vector<Point3f> few;
-  for (int i = 0; i < 11; ++i) few.push_back(c + Point3f(0.01f * i, 0.02f * (i % 3), 0.01f * (i % 2)));
+  for (int i = 0; i < 11; ++i)
+    few.push_back(c + Point3f(0.01f * i, 0.02f * (i % 3), 0.01f * (i % 2)));
   ExpectFailure(fitter, few, StatusCode::kDegenerate);  // 11 points for 11 parameters
   ExpectFailure(fitter, {}, StatusCode::kDegenerate);
   std::vector<Point3f> line, spot, nans;
@@ -417,7 +440,8 @@ TEST(FitTest, InvalidOptionsAreRejected) {
 
 TEST(FitTest, FitDoesNotAllocate) {
   const Superquadric truth = Placed(kCylinder, 0.3);
-  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.002, 0.0015, truth.X_FS.translation(), 9);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.002, 0.0015, truth.X_FS.translation(), 9);
   for (FitMode mode : {FitMode::kShape, FitMode::kShapeYaw, FitMode::kFull}) {
     FitOptions options;
     options.mode = mode;
@@ -430,8 +454,8 @@ TEST(FitTest, FitDoesNotAllocate) {
     std::vector<Point3f> bad(3, NanPoint());
     const Plane table = TableUnder(truth);
     testing::AllocationScope scope;
-    const Status ok = fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result, &table,
-                                 static_cast<int>(cloud.size() / 2));
+    const Status ok = fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result,
+                                 &table, static_cast<int>(cloud.size() / 2));
     const Status fail = fitter.Fit(bad.data(), 3, truth.X_FS, &result);
     EXPECT_EQ(scope.count(), 0u);
     EXPECT_TRUE(ok.ok()) << ok.reason();

@@ -1,18 +1,18 @@
 // The superellipsoid model: surface points satisfy F = 1, normals match the gradient,
 // the radial distance matches its definition, the volume matches known solids.
+#include "sqgrasp/superquadric.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <map>
 #include <utility>
 
-#include "sqgrasp/superquadric.hpp"
-
 namespace sqgrasp {
 namespace {
 
 const SuperquadricShape kShapes[] = {
-    {{0.05, 0.03, 0.08}, 1.0, 1.0}, {{0.07, 0.045, 0.0225}, 0.1, 0.1},
+    {{0.05, 0.03, 0.08}, 1.0, 1.0},    {{0.07, 0.045, 0.0225}, 0.1, 0.1},
     {{0.023, 0.023, 0.075}, 0.1, 1.0}, {{0.04, 0.06, 0.05}, 1.9, 1.9},
     {{0.04, 0.06, 0.05}, 0.5, 1.5},
 };
@@ -95,7 +95,8 @@ TEST(SuperquadricTest, SuperellipseAnglesStepByTheArcLength) {
     for (std::size_t i = 1; i < t.size(); ++i) {
       EXPECT_GT(t[i], t[i - 1]);
       const Eigen::Vector2d p(a * SignedPow(std::cos(t[i]), e), b * SignedPow(std::sin(t[i]), e));
-      const Eigen::Vector2d q(a * SignedPow(std::cos(t[i - 1]), e), b * SignedPow(std::sin(t[i - 1]), e));
+      const Eigen::Vector2d q(a * SignedPow(std::cos(t[i - 1]), e),
+                              b * SignedPow(std::sin(t[i - 1]), e));
       total += (p - q).norm();
       longest = std::max(longest, (p - q).norm());
     }
@@ -157,7 +158,8 @@ TEST(SuperquadricTest, RadialErrorRatioIsZeroForTheSameShapeAndScalesWithSize) {
   EXPECT_NEAR(MeanRadialErrorRatio(truth, truth, 0.003), 0.0, 1e-9);
   Superquadric bigger = truth;
   bigger.shape.a *= 1.05;
-  EXPECT_NEAR(MeanRadialErrorRatio(truth, bigger, 0.003), 0.05, 1e-6);  // the ray meets it at 1.05 |p|
+  EXPECT_NEAR(MeanRadialErrorRatio(truth, bigger, 0.003), 0.05,
+              1e-6);  // the ray meets it at 1.05 |p|
 }
 
 }  // namespace

@@ -28,10 +28,9 @@
 // storage and accumulates J^T J (11x11) and J^T r (11) point by point: no N-row Jacobian.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "sqgrasp/cloud.hpp"
 #include "sqgrasp/geometry.hpp"
@@ -41,9 +40,9 @@
 namespace sqgrasp {
 
 enum class FitMode {
-  kShape = 5,      // (a) the paper's: a1..a3, e1, e2; pose fixed by the pose stage
-  kShapeYaw = 9,   // (b) + position (3) + yaw about the up axis
-  kFull = 11,      // (c) + roll and pitch: objects that do not stand upright
+  kShape = 5,     // (a) the paper's: a1..a3, e1, e2; pose fixed by the pose stage
+  kShapeYaw = 9,  // (b) + position (3) + yaw about the up axis
+  kFull = 11,     // (c) + roll and pitch: objects that do not stand upright
 };
 
 enum class FitResidual {
@@ -67,39 +66,49 @@ enum class FitInit {
 // Inline, so that the configuration reader needs no link to the fitter.
 inline const char* ToString(FitMode mode) {
   switch (mode) {
-    case FitMode::kShape: return "shape";
-    case FitMode::kShapeYaw: return "shape_yaw";
-    case FitMode::kFull: return "full";
+    case FitMode::kShape:
+      return "shape";
+    case FitMode::kShapeYaw:
+      return "shape_yaw";
+    case FitMode::kFull:
+      return "full";
   }
   return "?";
 }
 
 inline const char* ToString(FitResidual residual) {
   switch (residual) {
-    case FitResidual::kRadial: return "radial";
-    case FitResidual::kSolina: return "solina";
-    case FitResidual::kAuthors: return "authors";
+    case FitResidual::kRadial:
+      return "radial";
+    case FitResidual::kSolina:
+      return "solina";
+    case FitResidual::kAuthors:
+      return "authors";
   }
   return "?";
 }
 
 inline const char* ToString(FitLoss loss) {
   switch (loss) {
-    case FitLoss::kNone: return "none";
-    case FitLoss::kHuber: return "huber";
-    case FitLoss::kCauchy: return "cauchy";
+    case FitLoss::kNone:
+      return "none";
+    case FitLoss::kHuber:
+      return "huber";
+    case FitLoss::kCauchy:
+      return "cauchy";
   }
   return "?";
 }
 
 inline const char* ToString(FitInit init) {
   switch (init) {
-    case FitInit::kExtents: return "extents";
-    case FitInit::kCovariance: return "covariance";
+    case FitInit::kExtents:
+      return "extents";
+    case FitInit::kCovariance:
+      return "covariance";
   }
   return "?";
 }
-
 
 struct FitOptions {
   FitMode mode{FitMode::kShapeYaw};
@@ -108,11 +117,11 @@ struct FitOptions {
   double loss_scale{0.004};  // metres for kRadial; in residual units otherwise
   FitInit init{FitInit::kExtents};
 
-  int point_budget{400};    // points used per fit, after mirroring (evenly strided subsample)
-  int max_iterations{40};   // per start
+  int point_budget{400};   // points used per fit, after mirroring (evenly strided subsample)
+  int max_iterations{40};  // per start
   // Starts: every (e1, e2) pair of the list below times the first `axis_permutations`
   // cyclic axis assignments (1: S = O; 2: + S's z along O's x; 3: + along O's y).
-  int exponent_starts{1};   // how many pairs of kStartExponents to use, 1..kMaxExponentStarts
+  int exponent_starts{1};  // how many pairs of kStartExponents to use, 1..kMaxExponentStarts
   int axis_permutations{1};
   // EMS-style switching (Liu et al. 2022): from the best fit, also try the equivalent
   // candidates (axes cycled with their exponents; for two similar axes a 45 degree turn
@@ -161,14 +170,14 @@ struct FitOptions {
 };
 
 struct FitResult {
-  Superquadric sq;  // in the frame of the input points: p_F = sq.X_FS * p_S
+  Superquadric sq;           // in the frame of the input points: p_F = sq.X_FS * p_S
   double cost{0.0};          // 0.5 sum rho(r_i) over the points used, at the best start
   double rms_residual{0.0};  // sqrt(mean r_i^2) over the points used (residual units)
   int iterations{0};         // LM iterations over all starts
   int starts{0};             // starts (and switched candidates) run
   bool refined{false};       // the visible refinement was run and kept
   int points_used{0};
-  Status status;             // OK, or why no fit was produced
+  Status status;  // OK, or why no fit was produced
 };
 
 // Internal: the residual of one point and its derivatives with respect to all 11
@@ -189,8 +198,8 @@ class SuperquadricFitter {
   // superquadric is in frame F. Never allocates; never leaves a NaN in `result`.
   // `visible`, when >= 0, says that points_F[0, visible) were seen and the rest were made
   // by mirroring (the ObjectCloud layout); it enables the visible refinement.
-  Status Fit(const Point3f* points_F, int n, const RigidTransform& X_FO_initial,
-             FitResult* result, const Plane* support_F = nullptr, int visible = -1);
+  Status Fit(const Point3f* points_F, int n, const RigidTransform& X_FO_initial, FitResult* result,
+             const Plane* support_F = nullptr, int visible = -1);
 
   const FitOptions& options() const { return options_; }
   int max_points() const { return max_points_; }
@@ -219,8 +228,8 @@ class SuperquadricFitter {
   int num_active_{0};
   std::vector<Eigen::Vector3d> p_O_;  // the subsample in O, capacity point_budget
   int n_used_{0};
-  int n_visible_used_{0};  // the first n_visible_used_ of p_O_ were seen (not mirrored)
-  int n_eval_{0};          // points Evaluate() looks at: n_used_, or the visible ones
+  int n_visible_used_{0};        // the first n_visible_used_ of p_O_ were seen (not mirrored)
+  int n_eval_{0};                // points Evaluate() looks at: n_used_, or the visible ones
   double mirrored_weight_{1.0};  // weight of p_O_[n_visible_used_, n_used_) in Evaluate()
   double centre_limit_{0.0};
   bool has_support_{false};

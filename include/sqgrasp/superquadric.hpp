@@ -10,10 +10,9 @@
 // finite for any finite input (the paper's bounds e in [0.1, 1.9] are assumed).
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "sqgrasp/geometry.hpp"
 

@@ -133,8 +133,8 @@ std::vector<View> RenderViews() {
         obj.kind = ObjectKind::kSuperellipsoid;
         obj.shape = Shape::Superellipsoid(kKinds[k].shape);
         const Eigen::Vector3d top = scene.table.TopCenter();
-        obj.X_WO.linear() =
-            Eigen::AngleAxisd(yaws_deg[p] * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        obj.X_WO.linear() = Eigen::AngleAxisd(yaws_deg[p] * M_PI / 180.0, Eigen::Vector3d::UnitZ())
+                                .toRotationMatrix();
         obj.X_WO.translation() = top + Eigen::Vector3d(dx[p], dy[p], kKinds[k].shape.a.z());
         scene.objects.push_back(obj);
         CameraPose cam;
@@ -148,7 +148,8 @@ std::vector<View> RenderViews() {
         }
         indices.clear();
         for (int i = 0; i < 640 * 480; ++i)
-          if (frame.labels[static_cast<std::size_t>(i)] == 1 && IsFinite(frame.cloud[static_cast<std::size_t>(i)]))
+          if (frame.labels[static_cast<std::size_t>(i)] == 1 &&
+              IsFinite(frame.cloud[static_cast<std::size_t>(i)]))
             indices.push_back(i);
         OutlierInput in;
         in.cloud = &frame.cloud;
@@ -205,9 +206,11 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
         const Eigen::Vector3d dc = pose.X_CO.translation() - v.truth_C.X_FS.translation();
         Eigen::Vector3d view = v.truth_C.X_FS.translation();
         view = (view - view.dot(up) * up).normalized();
-        std::fprintf(stderr, "%s kind %d pose %d dist %d: centre error up %+.1f view %+.1f lateral %+.1f mm\n", c.name,
-                     v.kind, v.pose, v.distance, 1e3 * dc.dot(up), 1e3 * dc.dot(view),
-                     1e3 * dc.dot(up.cross(view)));
+        std::fprintf(
+            stderr,
+            "%s kind %d pose %d dist %d: centre error up %+.1f view %+.1f lateral %+.1f mm\n",
+            c.name, v.kind, v.pose, v.distance, 1e3 * dc.dot(up), 1e3 * dc.dot(view),
+            1e3 * dc.dot(up.cross(view)));
       }
       if (c.oracle_pose) pose.X_CO = v.truth_C.X_FS;
       MirrorOptions mo;
@@ -218,7 +221,8 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
     }
     if (s.ok) {
       const auto t0 = std::chrono::steady_clock::now();
-      Status st = fitter.Fit(object.points.data(), object.total, pose.X_CO, &fit, &v.plane_C, object.visible);
+      Status st = fitter.Fit(object.points.data(), object.total, pose.X_CO, &fit, &v.plane_C,
+                             object.visible);
       for (int r = 0; r < c.remirror && st.ok(); ++r) {
         RigidTransform X = pose.X_CO;
         X.translation() = fit.sq.X_FS.translation();
@@ -243,10 +247,12 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
       s.shape = fit.sq.shape;
       if (std::getenv("BENCH_FIT_DEBUG") && v.distance == 1) {
         const Eigen::Vector3d dc = fit.sq.X_FS.translation() - v.truth_C.X_FS.translation();
-        std::fprintf(stderr, "FIT %s kind %d pose %d: a %.1f %.1f %.1f e %.2f %.2f centre err %.1f %.1f %.1f mm it %d\n",
+        std::fprintf(stderr,
+                     "FIT %s kind %d pose %d: a %.1f %.1f %.1f e %.2f %.2f centre err %.1f %.1f "
+                     "%.1f mm it %d\n",
                      c.name, v.kind, v.pose, 1e3 * fit.sq.shape.a.x(), 1e3 * fit.sq.shape.a.y(),
-                     1e3 * fit.sq.shape.a.z(), fit.sq.shape.e1, fit.sq.shape.e2, 1e3 * dc.x(), 1e3 * dc.y(),
-                     1e3 * dc.z(), fit.iterations);
+                     1e3 * fit.sq.shape.a.z(), fit.sq.shape.e1, fit.sq.shape.e2, 1e3 * dc.x(),
+                     1e3 * dc.y(), 1e3 * dc.z(), fit.iterations);
       }
       s.radial = MeanRadialErrorRatio(v.truth_C, fit.sq, 0.002);
       if (chamfer) s.chamfer = Chamfer(SurfaceIn(v.truth_C, 0.004), SurfaceIn(fit.sq, 0.004));
@@ -275,7 +281,8 @@ void RunClutter(const FitOptions& fit_options, int scenes) {
     CameraPose cam;
     cam.distance = 0.7 + 0.05 * (k % 8);
     if (!MakeScene(so, cam, 500u + static_cast<std::uint64_t>(k), &scene).ok()) continue;
-    if (!renderer.Render(scene, SensorOptions{}, 900u + static_cast<std::uint64_t>(k), &frame).ok()) continue;
+    if (!renderer.Render(scene, SensorOptions{}, 900u + static_cast<std::uint64_t>(k), &frame).ok())
+      continue;
     if (!pipeline.ProcessFrame(frame.cloud, &result).ok()) continue;
     for (int i = 0; i < result.object_count; ++i) {
       const DetectedObject& o = result.objects[static_cast<std::size_t>(i)];
@@ -283,9 +290,10 @@ void RunClutter(const FitOptions& fit_options, int scenes) {
       ++objects;
       FitResult fit;
       const auto t0 = std::chrono::steady_clock::now();
-      const Status st =
-          fitter.Fit(o.cloud.points.data(), o.cloud.total, o.pose.X_CO, &fit, &result.plane.plane, o.cloud.visible);
-      times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      const Status st = fitter.Fit(o.cloud.points.data(), o.cloud.total, o.pose.X_CO, &fit,
+                                   &result.plane.plane, o.cloud.visible);
+      times.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       if (!st.ok()) ++failed;
       const bool finite = fit.sq.shape.a.allFinite() && std::isfinite(fit.sq.shape.e1) &&
                           std::isfinite(fit.sq.shape.e2) && fit.sq.X_FS.matrix().allFinite() &&
@@ -293,11 +301,12 @@ void RunClutter(const FitOptions& fit_options, int scenes) {
       if (!finite) ++nonfinite;
     }
   }
-  std::printf("\nClutter (sqgrasp Pipeline on %d seeded 5-object scenes, all kinds incl. cones, mugs,\n"
-              "bananas, screwdrivers; default fit): %d objects fitted, %d failed with a status, "
-              "%d non-finite; fit time median %.3f ms, max %.3f ms\n",
-              scenes, objects, failed, nonfinite, Median(times),
-              times.empty() ? 0.0 : *std::max_element(times.begin(), times.end()));
+  std::printf(
+      "\nClutter (sqgrasp Pipeline on %d seeded 5-object scenes, all kinds incl. cones, mugs,\n"
+      "bananas, screwdrivers; default fit): %d objects fitted, %d failed with a status, "
+      "%d non-finite; fit time median %.3f ms, max %.3f ms\n",
+      scenes, objects, failed, nonfinite, Median(times),
+      times.empty() ? 0.0 : *std::max_element(times.begin(), times.end()));
 }
 
 }  // namespace
@@ -322,25 +331,30 @@ int main(int argc, char** argv) {
   const FitOptions base = shipped.fit;
   const CentreMethod centre = shipped.pose.centre;
   const MirrorMethod mirror = shipped.mirror.method;
-  const CentreMethod other_centre = centre == CentreMethod::kPaper ? CentreMethod::kFootprint : CentreMethod::kPaper;
+  const CentreMethod other_centre =
+      centre == CentreMethod::kPaper ? CentreMethod::kFootprint : CentreMethod::kPaper;
   const MirrorMethod other_mirror =
       mirror == MirrorMethod::kHalfTurn ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;
   std::vector<Variant> configs;
   configs.push_back({"default", base, centre, mirror});
-  configs.push_back({other_centre == CentreMethod::kPaper ? "paper centre (mean of visible)" : "footprint centre",
-                     base, other_centre, mirror});
-  configs.push_back({other_mirror == MirrorMethod::kPointReflection ? "point reflection (paper)" : "half turn",
-                     base, centre, other_mirror});
+  configs.push_back(
+      {other_centre == CentreMethod::kPaper ? "paper centre (mean of visible)" : "footprint centre",
+       base, other_centre, mirror});
+  configs.push_back(
+      {other_mirror == MirrorMethod::kPointReflection ? "point reflection (paper)" : "half turn",
+       base, centre, other_mirror});
   configs.push_back({"other centre + other mirror", base, other_centre, other_mirror});
   configs.push_back({"TRUE pose (diagnostic)", base, centre, mirror, true});
   {
     FitOptions o = base;
     o.refine_visible = !base.refine_visible;
-    configs.push_back({base.refine_visible ? "no visible refinement" : "visible refinement", o, centre, mirror});
+    configs.push_back(
+        {base.refine_visible ? "no visible refinement" : "visible refinement", o, centre, mirror});
     for (double wm : {0.1, 0.3}) {
       o = base;
       o.refine_mirrored_weight = wm;
-      configs.push_back({wm == 0.1 ? "refine, mirrored weight 0.1" : "refine, mirrored weight 0.3", o, centre, mirror});
+      configs.push_back({wm == 0.1 ? "refine, mirrored weight 0.1" : "refine, mirrored weight 0.3",
+                         o, centre, mirror});
     }
   }
   {
@@ -420,21 +434,24 @@ int main(int argc, char** argv) {
 
   std::printf("bench_fit: %d kinds x %d poses x %d distances = %zu views, synthetic Kinect v1\n",
               kKindCount, kPoses, kDistanceCount, views.size());
-  std::printf("default: centre %s, mirror %s, mode %d, residual %d, loss %d (scale %.3f m), "
-              "%d points, %d x %d starts, switching %s, <= %d iterations\n\n",
-              ToString(centre), ToString(mirror), static_cast<int>(base.mode), static_cast<int>(base.residual), static_cast<int>(base.loss),
-              base.loss_scale, base.point_budget, base.exponent_starts, base.axis_permutations,
-              base.switching ? "on" : "off", base.max_iterations);
+  std::printf(
+      "default: centre %s, mirror %s, mode %d, residual %d, loss %d (scale %.3f m), "
+      "%d points, %d x %d starts, switching %s, <= %d iterations\n\n",
+      ToString(centre), ToString(mirror), static_cast<int>(base.mode),
+      static_cast<int>(base.residual), static_cast<int>(base.loss), base.loss_scale,
+      base.point_budget, base.exponent_starts, base.axis_permutations,
+      base.switching ? "on" : "off", base.max_iterations);
 
   std::vector<std::vector<Sample>> all;
-  for (std::size_t c = 0; c < configs.size(); ++c) all.push_back(RunConfig(configs[c], views, c == 0));
+  for (std::size_t c = 0; c < configs.size(); ++c)
+    all.push_back(RunConfig(configs[c], views, c == 0));
 
   // Table II, default configuration.
   const std::vector<Sample>& d = all[0];
   std::printf("Table II (default configuration; mean over 5 poses)\n");
-  std::printf("%-13s %-32s %-32s %6s %6s %6s %8s %7s %7s %5s %6s\n", "object", "truth a1 a2 a3 (mm) e1 e2",
-              "fit @0.9 m a1 a2 a3 (mm) e1 e2", "err.6", "err.9", "err1.2", "chamf.9", "t med", "t max",
-              "iter", "starts");
+  std::printf("%-13s %-32s %-32s %6s %6s %6s %8s %7s %7s %5s %6s\n", "object",
+              "truth a1 a2 a3 (mm) e1 e2", "fit @0.9 m a1 a2 a3 (mm) e1 e2", "err.6", "err.9",
+              "err1.2", "chamf.9", "t med", "t max", "iter", "starts");
   for (int k = 0; k < kKindCount; ++k) {
     std::vector<double> err[3], ch, t;
     std::vector<double> it, st;
@@ -459,13 +476,14 @@ int main(int argc, char** argv) {
     a /= na;
     const SuperquadricShape& g = kKinds[k].shape;
     char truth[64], fit[64];
-    std::snprintf(truth, sizeof truth, "%5.1f %5.1f %5.1f  %4.2f %4.2f", 1e3 * g.a.x(), 1e3 * g.a.y(),
-                  1e3 * g.a.z(), g.e1, g.e2);
-    std::snprintf(fit, sizeof fit, "%5.1f %5.1f %5.1f  %4.2f %4.2f", 1e3 * a.x(), 1e3 * a.y(), 1e3 * a.z(),
-                  e1 / na, e2 / na);
+    std::snprintf(truth, sizeof truth, "%5.1f %5.1f %5.1f  %4.2f %4.2f", 1e3 * g.a.x(),
+                  1e3 * g.a.y(), 1e3 * g.a.z(), g.e1, g.e2);
+    std::snprintf(fit, sizeof fit, "%5.1f %5.1f %5.1f  %4.2f %4.2f", 1e3 * a.x(), 1e3 * a.y(),
+                  1e3 * a.z(), e1 / na, e2 / na);
     std::printf("%-13s %-32s %-32s %5.2f%% %5.2f%% %5.2f%% %6.2fmm %5.3fms %5.3fms %5.1f %6.1f\n",
-                kKinds[k].name, truth, fit, 100 * Mean(err[0]), 100 * Mean(err[1]), 100 * Mean(err[2]),
-                1e3 * Mean(ch), Median(t), *std::max_element(t.begin(), t.end()), Mean(it), Mean(st));
+                kKinds[k].name, truth, fit, 100 * Mean(err[0]), 100 * Mean(err[1]),
+                100 * Mean(err[2]), 1e3 * Mean(ch), Median(t),
+                *std::max_element(t.begin(), t.end()), Mean(it), Mean(st));
   }
   std::printf("(paper, Table II: 5.23 to 9.2 %% radial error, 0.535 to 0.95 s per object)\n\n");
 
@@ -478,7 +496,8 @@ int main(int argc, char** argv) {
     for (int k = 0; k < kKindCount; ++k) {
       std::vector<double> e;
       for (std::size_t i = 0; i < views.size(); ++i)
-        if (views[i].kind == k && views[i].distance == 1 && std::isfinite(all[c][i].radial)) e.push_back(all[c][i].radial);
+        if (views[i].kind == k && views[i].distance == 1 && std::isfinite(all[c][i].radial))
+          e.push_back(all[c][i].radial);
       std::printf(" %8.2f%%", 100 * Mean(e));
     }
     std::vector<double> e, t;
@@ -495,8 +514,9 @@ int main(int argc, char** argv) {
       worst = std::max(worst, s.radial);
       t.push_back(s.time_ms);
     }
-    std::printf(" %7.2f%% %7.2f%% %6.3fms %6.3fms %5d %5.1fmm\n", 100 * Mean(e), 100 * worst, Median(t),
-                t.empty() ? 0.0 : *std::max_element(t.begin(), t.end()), fail, 1e3 * Mean(ce));
+    std::printf(" %7.2f%% %7.2f%% %6.3fms %6.3fms %5d %5.1fmm\n", 100 * Mean(e), 100 * worst,
+                Median(t), t.empty() ? 0.0 : *std::max_element(t.begin(), t.end()), fail,
+                1e3 * Mean(ce));
   }
 
   // Targets at the default configuration.
@@ -515,7 +535,9 @@ int main(int argc, char** argv) {
   }
   if (!(Median(t) <= 1.0) || nonfinite > 0) met = false;
   RunClutter(base, clutter_scenes);
-  std::printf("\nTargets (default configuration): radial error <= 3 %% for every kind at 0.9 m, "
-              "median fit <= 1 ms, no NaN: %s\n", met ? "MET" : "NOT MET");
+  std::printf(
+      "\nTargets (default configuration): radial error <= 3 %% for every kind at 0.9 m, "
+      "median fit <= 1 ms, no NaN: %s\n",
+      met ? "MET" : "NOT MET");
   return 0;
 }

@@ -69,8 +69,10 @@ int RunFit(Args& args) {
     up.normalize();
   }
   const bool split = args.Has("--split-by-rgb");
-  if (Status v = config.fit.Validate(); !v.ok()) throw UsageError(std::string("configuration: ") + v.reason());
-  if (Status v = config.pose.Validate(); !v.ok()) throw UsageError(std::string("configuration: ") + v.reason());
+  if (Status v = config.fit.Validate(); !v.ok())
+    throw UsageError(std::string("configuration: ") + v.reason());
+  if (Status v = config.pose.Validate(); !v.ok())
+    throw UsageError(std::string("configuration: ") + v.reason());
 
   io::PcdData pcd;
   try {
@@ -79,7 +81,8 @@ int RunFit(Args& args) {
     throw InputError(e.what());
   }
   const OrganizedCloud& cloud = pcd.cloud;
-  if (split && !cloud.has_rgb()) throw InputError(input + ": --split-by-rgb needs an rgb or rgba field");
+  if (split && !cloud.has_rgb())
+    throw InputError(input + ": --split-by-rgb needs an rgb or rgba field");
 
   // Segments in order of first appearance (deterministic); the support plane through the
   // lowest point of the whole cloud along `up`.
@@ -168,9 +171,11 @@ int RunFit(Args& args) {
     if (args.Has("--ply")) {
       for (int i = 0; i < object.total; ++i) {
         ply.vertices.push_back(object.points[static_cast<std::size_t>(i)]);
-        ply.colors.push_back(i < object.visible ? (seg.has_color ? seg.color : kSceneColor) : kMirroredColor);
+        ply.colors.push_back(i < object.visible ? (seg.has_color ? seg.color : kSceneColor)
+                                                : kMirroredColor);
       }
-      if (fit.status.ok()) AppendSuperquadricMesh(fit.sq, MeshColor(static_cast<int>(k)), 0.003, &ply);
+      if (fit.status.ok())
+        AppendSuperquadricMesh(fit.sq, MeshColor(static_cast<int>(k)), 0.003, &ply);
     }
   }
   w.EndArray();

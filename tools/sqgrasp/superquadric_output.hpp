@@ -17,20 +17,29 @@ namespace sqgrasp::cli {
 inline std::string StatusName(const Status& s) {
   if (s.ok()) return "ok";
   switch (s.code()) {
-    case StatusCode::kInvalidArgument: return "invalid_argument";
-    case StatusCode::kCapacityExceeded: return "capacity_exceeded";
-    case StatusCode::kNotFound: return "not_found";
-    case StatusCode::kDegenerate: return "degenerate";
-    case StatusCode::kNotConverged: return "not_converged";
-    case StatusCode::kTimeout: return "timeout";
-    case StatusCode::kFault: return "fault";
-    case StatusCode::kOk: break;
+    case StatusCode::kInvalidArgument:
+      return "invalid_argument";
+    case StatusCode::kCapacityExceeded:
+      return "capacity_exceeded";
+    case StatusCode::kNotFound:
+      return "not_found";
+    case StatusCode::kDegenerate:
+      return "degenerate";
+    case StatusCode::kNotConverged:
+      return "not_converged";
+    case StatusCode::kTimeout:
+      return "timeout";
+    case StatusCode::kFault:
+      return "fault";
+    case StatusCode::kOk:
+      break;
   }
   return "error";
 }
 
 // "superquadric": {...}; sq_F is fit.sq expressed in the output frame.
-inline void WriteSuperquadricJson(io::JsonWriter& w, const FitResult& fit, const Superquadric& sq_F) {
+inline void WriteSuperquadricJson(io::JsonWriter& w, const FitResult& fit,
+                                  const Superquadric& sq_F) {
   w.Key("superquadric").BeginObject();
   if (fit.status.ok()) {
     w.Field("a", sq_F.shape.a);
@@ -58,7 +67,8 @@ inline void WriteSuperquadricJson(io::JsonWriter& w, const FitResult& fit, const
 }
 
 // Appends the superquadric's surface mesh (vertices about `spacing` apart) in `color`.
-inline void AppendSuperquadricMesh(const Superquadric& sq, Rgb color, double spacing, io::PlyData* ply) {
+inline void AppendSuperquadricMesh(const Superquadric& sq, Rgb color, double spacing,
+                                   io::PlyData* ply) {
   const SurfaceMesh mesh = MeshSurface(sq.shape, spacing);
   const auto base = static_cast<std::uint32_t>(ply->vertices.size());
   for (const Eigen::Vector3d& v : mesh.vertices) {
@@ -66,14 +76,15 @@ inline void AppendSuperquadricMesh(const Superquadric& sq, Rgb color, double spa
     ply->colors.push_back(color);
   }
   for (const auto& t : mesh.triangles) {
-    ply->triangles.push_back({base + static_cast<std::uint32_t>(t[0]), base + static_cast<std::uint32_t>(t[1]),
+    ply->triangles.push_back({base + static_cast<std::uint32_t>(t[0]),
+                              base + static_cast<std::uint32_t>(t[1]),
                               base + static_cast<std::uint32_t>(t[2])});
   }
 }
 
 // Distinct mesh colours per object index.
 inline Rgb MeshColor(int k) {
-  static constexpr Rgb kColors[] = {{230, 159, 0}, {86, 180, 233}, {0, 158, 115}, {240, 228, 66},
+  static constexpr Rgb kColors[] = {{230, 159, 0}, {86, 180, 233}, {0, 158, 115},  {240, 228, 66},
                                     {0, 114, 178}, {213, 94, 0},   {204, 121, 167}};
   return kColors[static_cast<std::size_t>(k) % (sizeof(kColors) / sizeof(kColors[0]))];
 }
