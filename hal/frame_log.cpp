@@ -23,11 +23,16 @@ int HexValue(char c) {
 
 const char* ToString(CanResult r) {
   switch (r) {
-    case CanResult::kOk: return "ok";
-    case CanResult::kEmpty: return "empty";
-    case CanResult::kWouldBlock: return "would_block";
-    case CanResult::kBusOff: return "bus_off";
-    case CanResult::kError: return "error";
+    case CanResult::kOk:
+      return "ok";
+    case CanResult::kEmpty:
+      return "empty";
+    case CanResult::kWouldBlock:
+      return "would_block";
+    case CanResult::kBusOff:
+      return "bus_off";
+    case CanResult::kError:
+      return "error";
   }
   return "unknown";
 }

@@ -2,11 +2,11 @@
 // injection, candump's log format, CAN over loopback UDP, and SocketCAN's report on a
 // kernel without CAN support (with a vcan test where a kernel has vcan).
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 
 #include "alloc_counter.hpp"
 #include "inproc/inproc_bus.hpp"
@@ -130,7 +130,8 @@ TEST(HalCanTest, FrameLogWritesEveryFrameBothWays) {
   InprocBus bus(2, 16);
   auto* a = bus.Attach();
   auto* b = bus.Attach();
-  const std::string path = ::testing::TempDir() + "/hal_frame_log_" + std::to_string(getpid()) + ".log";
+  const std::string path =
+      ::testing::TempDir() + "/hal_frame_log_" + std::to_string(getpid()) + ".log";
   {
     FrameLogTransport log(a, path, &FixedClock);
     ASSERT_TRUE(log.ok()) << log.last_error();

@@ -13,8 +13,8 @@
 namespace sqgrasp::hal {
 namespace {
 
-using testing::Rig;
 using cia402::State;
+using testing::Rig;
 
 TEST(HalCanopenTest, ConfigureBootsAndMapsEveryNode) {
   Rig rig;
@@ -69,11 +69,11 @@ TEST(HalCanopenTest, PdoRemapFollowsDisableClearWriteCountEnable) {
   }
   ASSERT_EQ(writes.size(), 7u);
   EXPECT_EQ(writes[0], (std::pair<std::uint16_t, std::uint32_t>{0x4001, 0x80000201u}));  // disable
-  EXPECT_EQ(writes[1].first, 0x4002);                                        // transmission type
+  EXPECT_EQ(writes[1].first, 0x4002);                                           // transmission type
   EXPECT_EQ(writes[2], (std::pair<std::uint16_t, std::uint32_t>{0x6000, 0u}));  // count 0
   EXPECT_EQ(writes[3], (std::pair<std::uint16_t, std::uint32_t>{0x6001, 0x60400010u}));
   EXPECT_EQ(writes[4], (std::pair<std::uint16_t, std::uint32_t>{0x6002, 0x607A0020u}));
-  EXPECT_EQ(writes[5], (std::pair<std::uint16_t, std::uint32_t>{0x6000, 2u}));  // count
+  EXPECT_EQ(writes[5], (std::pair<std::uint16_t, std::uint32_t>{0x6000, 2u}));      // count
   EXPECT_EQ(writes[6], (std::pair<std::uint16_t, std::uint32_t>{0x4001, 0x201u}));  // enable
 }
 
@@ -118,7 +118,8 @@ TEST(HalCanopenTest, QuickStopEndsSwitchOnDisabled) {
   ASSERT_TRUE(rig.RunUntil([&] { return rig.hal_.state() == HalState::kInactive; }, 2'000'000));
   for (int id = 1; id <= 7; ++id) EXPECT_EQ(rig.sim_.drive_state(id), State::kSwitchOnDisabled);
   bool saw_quick_stop = false;
-  for (const auto& tf : rig.frames_) saw_quick_stop |= tf.frame.id == 0x203 && GetU16(tf.frame.data) == 0x02;
+  for (const auto& tf : rig.frames_)
+    saw_quick_stop |= tf.frame.id == 0x203 && GetU16(tf.frame.data) == 0x02;
   EXPECT_TRUE(saw_quick_stop);
 }
 
@@ -148,8 +149,8 @@ TEST(HalCanopenTest, CspTargetsFollowSyncWithTwoPeriodLatency) {
   }
   // SYNCs come exactly every 4 ms, each followed by one RPDO per node before the next.
   std::vector<std::int64_t> sync_times;
-  std::vector<std::int32_t> target_j3;    // node 3 RPDO targets, one per SYNC
-  std::vector<std::int32_t> actual_j3;    // node 3 TPDO positions, one per SYNC
+  std::vector<std::int32_t> target_j3;  // node 3 RPDO targets, one per SYNC
+  std::vector<std::int32_t> actual_j3;  // node 3 TPDO positions, one per SYNC
   int rpdos_since_sync = -1;
   for (const auto& tf : rig.frames_) {
     const CanFrame& f = tf.frame;
@@ -217,13 +218,16 @@ TEST(HalCanopenTest, ProfilePositionMoveReachesGoal) {
   t.count = 6;
   for (int j = 0; j < 6; ++j) t.position[j] = js.position[j] + 0.3;
   ASSERT_TRUE(rig.hal_.SetJointTargets(t).ok());
-  rig.RunUntil([&] {
-    rig.hal_.ReadJointStates(&js);
-    for (int j = 0; j < 6; ++j) {
-      if (std::abs(js.position[j] - t.position[j]) > 1e-5 || !js.target_reached[j]) return false;
-    }
-    return true;
-  }, 3'000'000);
+  rig.RunUntil(
+      [&] {
+        rig.hal_.ReadJointStates(&js);
+        for (int j = 0; j < 6; ++j) {
+          if (std::abs(js.position[j] - t.position[j]) > 1e-5 || !js.target_reached[j])
+            return false;
+        }
+        return true;
+      },
+      3'000'000);
   for (int j = 0; j < 6; ++j) EXPECT_NEAR(js.position[j], t.position[j], 1e-5);
   // Back to CSP holds the position.
   ASSERT_TRUE(rig.hal_.SetJointMode(JointMode::kCyclicPosition, rig.now_).ok());
@@ -240,10 +244,12 @@ TEST(HalCanopenTest, GripperGripsWithTheForceLimit) {
   GripperCommand close{0.010, 47.0, true};
   ASSERT_TRUE(rig.hal_.CommandGripper(close).ok());
   GripperState g;
-  rig.RunUntil([&] {
-    rig.hal_.ReadGripperState(&g);
-    return g.contact;
-  }, 2'000'000);
+  rig.RunUntil(
+      [&] {
+        rig.hal_.ReadGripperState(&g);
+        return g.contact;
+      },
+      2'000'000);
   ASSERT_TRUE(g.contact);
   EXPECT_NEAR(g.opening, 0.050, 1e-5);
   EXPECT_NEAR(g.force, 47.0, 0.5);  // 200 per mille of 235 N
@@ -254,10 +260,12 @@ TEST(HalCanopenTest, GripperGripsWithTheForceLimit) {
   EXPECT_EQ(rig.hal_.CommandGripper({0.09, 40.0, false}).code(), StatusCode::kInvalidArgument);
   // Open again.
   ASSERT_TRUE(rig.hal_.CommandGripper({0.080, 40.0, false}).ok());
-  rig.RunUntil([&] {
-    rig.hal_.ReadGripperState(&g);
-    return g.reached;
-  }, 2'000'000);
+  rig.RunUntil(
+      [&] {
+        rig.hal_.ReadGripperState(&g);
+        return g.reached;
+      },
+      2'000'000);
   EXPECT_TRUE(g.reached);
   EXPECT_NEAR(g.opening, 0.080, 1e-5);
   EXPECT_EQ(rig.hal_.state(), HalState::kActive);
@@ -392,8 +400,8 @@ TEST(HalCanopenTest, DrivesStopWhenTheMasterDies) {
   }
   int heartbeat_emcy = 0;
   for (const auto& tf : rig.frames_) {
-    heartbeat_emcy += (tf.frame.id & 0x780) == 0x080 && tf.frame.id != 0x080 &&
-                      GetU16(tf.frame.data) == 0x8130;
+    heartbeat_emcy +=
+        (tf.frame.id & 0x780) == 0x080 && tf.frame.id != 0x080 && GetU16(tf.frame.data) == 0x8130;
   }
   EXPECT_EQ(heartbeat_emcy, 7);
 }

@@ -63,7 +63,8 @@ TEST(HalConfigTest, ReadsNestedValues) {
     position_max: [1, 2]
   gripper:
     node_id: 0
-)", "t.yaml");
+)",
+                                      "t.yaml");
   EXPECT_EQ(c.hal.transport, "socketcan");
   EXPECT_EQ(c.hal.interface, "can1");
   EXPECT_EQ(c.hal.joints.count, 2);
@@ -81,8 +82,7 @@ TEST(HalConfigTest, RefusesBadValues) {
   EXPECT_NE(ErrorOf("hal:\n  joints:\n    node_ids: [1, 2, 3]\n").find("hal.joints.node_ids"),
             std::string::npos);
   EXPECT_NE(ErrorOf("hal:\n  master_node_id: 7\n").find("equals the node id"), std::string::npos);
-  EXPECT_NE(ErrorOf("hal:\n  heartbeat_producer_ms: 500\n").find("longer than"),
-            std::string::npos);
+  EXPECT_NE(ErrorOf("hal:\n  heartbeat_producer_ms: 500\n").find("longer than"), std::string::npos);
   EXPECT_NE(ErrorOf("hal:\n  pdo:\n    velocity_torque_tpdo: 1\n").find("must differ"),
             std::string::npos);
   EXPECT_NE(ErrorOf("hal:\n  gripper:\n    max_force: 300\n").find("rated_force"),

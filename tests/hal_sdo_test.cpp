@@ -136,7 +136,7 @@ TEST_F(HalSdoTest, PdoRemapNeedsDisableAndZeroCount) {
   // RPDO1 is enabled by default: its mapping is locked.
   EXPECT_EQ(Write32(0x1600, 0, 0, 1), SdoClient::State::kFailed);
   EXPECT_EQ(sdo_.abort_code(), canopen::kAbortDeviceState);
-  ASSERT_EQ(Write32(0x1400, 1, 0x80000205), SdoClient::State::kDone);  // disable
+  ASSERT_EQ(Write32(0x1400, 1, 0x80000205), SdoClient::State::kDone);    // disable
   EXPECT_EQ(Write32(0x1600, 2, 0x607A0020), SdoClient::State::kFailed);  // count still 1
   EXPECT_EQ(sdo_.abort_code(), canopen::kAbortDeviceState);
   ASSERT_EQ(Write32(0x1600, 0, 0, 1), SdoClient::State::kDone);
@@ -212,11 +212,16 @@ TEST(HalCanopenCodecTest, StatuswordStates) {
     std::uint16_t sw;
     State state;
   } cases[] = {
-      {0x0000, State::kNotReadyToSwitchOn}, {0x0040, State::kSwitchOnDisabled},
-      {0x0060, State::kSwitchOnDisabled},   {0x0021, State::kReadyToSwitchOn},
-      {0x0231, State::kReadyToSwitchOn},    {0x0233, State::kSwitchedOn},
-      {0x1637, State::kOperationEnabled},   {0x0007, State::kQuickStopActive},
-      {0x000F, State::kFaultReactionActive}, {0x0008, State::kFault},
+      {0x0000, State::kNotReadyToSwitchOn},
+      {0x0040, State::kSwitchOnDisabled},
+      {0x0060, State::kSwitchOnDisabled},
+      {0x0021, State::kReadyToSwitchOn},
+      {0x0231, State::kReadyToSwitchOn},
+      {0x0233, State::kSwitchedOn},
+      {0x1637, State::kOperationEnabled},
+      {0x0007, State::kQuickStopActive},
+      {0x000F, State::kFaultReactionActive},
+      {0x0008, State::kFault},
       {0x0218, State::kFault},
   };
   for (const Case& c : cases) {

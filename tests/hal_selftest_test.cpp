@@ -3,7 +3,6 @@
 // with a SocketCAN configuration on a kernel without CAN (exit 4, the clear message), the
 // in-process simulator with a candump frame log, and usage/configuration errors (exit 2).
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -24,7 +23,8 @@ struct RunResult {
 };
 
 RunResult RunSqgrasp(const std::string& args) {
-  const std::string err_path = ::testing::TempDir() + "/hal_selftest_err_" + std::to_string(getpid());
+  const std::string err_path =
+      ::testing::TempDir() + "/hal_selftest_err_" + std::to_string(getpid());
   const std::string cmd = std::string(SQGRASP_BINARY) + " " + args + " 2>" + err_path;
   RunResult r;
   FILE* p = popen(cmd.c_str(), "r");
@@ -46,7 +46,8 @@ RunResult RunSqgrasp(const std::string& args) {
 }
 
 std::string WriteConfig(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + "/" + name + "_" + std::to_string(getpid()) + ".yaml";
+  const std::string path =
+      ::testing::TempDir() + "/" + name + "_" + std::to_string(getpid()) + ".yaml";
   std::ofstream(path) << text;
   return path;
 }
@@ -96,7 +97,8 @@ TEST(HalSelftestTest, InjectedFaultExitsFourNamingTheNode) {
   EXPECT_EQ(r.exit_code, 4) << r.err;
   bool named = false;
   for (const std::string& l : r.lines) {
-    named |= l.find("\"node\": 3") != std::string::npos && l.find("\"ok\": false") != std::string::npos &&
+    named |= l.find("\"node\": 3") != std::string::npos &&
+             l.find("\"ok\": false") != std::string::npos &&
              l.find("EMCY 0x2310 over-current") != std::string::npos;
   }
   EXPECT_TRUE(named);
@@ -104,7 +106,8 @@ TEST(HalSelftestTest, InjectedFaultExitsFourNamingTheNode) {
 }
 
 TEST(HalSelftestTest, SocketCanWithoutKernelSupportSaysSo) {
-  const std::string cfg = WriteConfig("hal_socketcan", "hal:\n  transport: socketcan\n  interface: can0\n");
+  const std::string cfg =
+      WriteConfig("hal_socketcan", "hal:\n  transport: socketcan\n  interface: can0\n");
   const RunResult r = RunSqgrasp("hal --config " + cfg + " selftest");
   std::remove(cfg.c_str());
   if (r.err.find("no such CAN interface") != std::string::npos) {
@@ -120,7 +123,8 @@ TEST(HalSelftestTest, SocketCanWithoutKernelSupportSaysSo) {
 }
 
 TEST(HalSelftestTest, InprocSimulatorWithFrameLog) {
-  const std::string log = ::testing::TempDir() + "/hal_selftest_" + std::to_string(getpid()) + ".log";
+  const std::string log =
+      ::testing::TempDir() + "/hal_selftest_" + std::to_string(getpid()) + ".log";
   const std::string cfg = WriteConfig("hal_inproc", std::string(R"(hal:
   transport: inproc
   start_simulator: true

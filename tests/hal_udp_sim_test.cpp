@@ -3,7 +3,6 @@
 // the main path (boot, configure, enable, a CSP move, the gripper's grip force, disable,
 // stop) and the injected faults ending in a safe, reported state within bounded time.
 #include <gtest/gtest.h>
-
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -134,10 +133,12 @@ TEST_F(HalUdpSimTest, BringUpMoveGripAndStopAcrossProcesses) {
   EXPECT_EQ(hal_->state(), HalState::kActive) << FirstFault();
   ASSERT_TRUE(hal_->CommandGripper({0.0, 100.0, true}).ok());
   GripperState g;
-  RunUntil([&] {
-    hal_->ReadGripperState(&g);
-    return g.contact;
-  }, 3'000'000);
+  RunUntil(
+      [&] {
+        hal_->ReadGripperState(&g);
+        return g.contact;
+      },
+      3'000'000);
   EXPECT_TRUE(g.contact);
   EXPECT_NEAR(g.opening, 0.04, 1e-5);
   EXPECT_NEAR(g.force, 100.0, 0.2);  // 426 per mille of 235 N
@@ -156,13 +157,15 @@ TEST_F(HalUdpSimTest, OverCurrentAcrossProcessesStopsTheArm) {
       << FirstFault();
   // The others leave operation enabled (quick stop), as their feedback shows.
   JointStates js;
-  ASSERT_TRUE(RunUntil([&] {
-    hal_->ReadJointStates(&js);
-    for (int j = 0; j < 6; ++j) {
-      if (js.enabled[j]) return false;
-    }
-    return true;
-  }, 3'000'000));
+  ASSERT_TRUE(RunUntil(
+      [&] {
+        hal_->ReadJointStates(&js);
+        for (int j = 0; j < 6; ++j) {
+          if (js.enabled[j]) return false;
+        }
+        return true;
+      },
+      3'000'000));
 }
 
 TEST_F(HalUdpSimTest, SilentHeartbeatAcrossProcesses) {

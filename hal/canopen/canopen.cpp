@@ -60,14 +60,22 @@ constexpr CodeText kEmcyTexts[] = {
 };
 
 constexpr CodeText kEmcyClasses[] = {
-    {0x10, "generic error"},        {0x20, "current"},
-    {0x21, "current, device input side"}, {0x22, "current inside the device"},
-    {0x23, "current, device output side"}, {0x30, "voltage"},
-    {0x40, "temperature"},          {0x50, "device hardware"},
-    {0x60, "device software"},      {0x70, "additional modules"},
-    {0x80, "monitoring"},           {0x81, "communication"},
-    {0x86, "control"},              {0x90, "external error"},
-    {0xF0, "additional functions"}, {0xFF, "device specific"},
+    {0x10, "generic error"},
+    {0x20, "current"},
+    {0x21, "current, device input side"},
+    {0x22, "current inside the device"},
+    {0x23, "current, device output side"},
+    {0x30, "voltage"},
+    {0x40, "temperature"},
+    {0x50, "device hardware"},
+    {0x60, "device software"},
+    {0x70, "additional modules"},
+    {0x80, "monitoring"},
+    {0x81, "communication"},
+    {0x86, "control"},
+    {0x90, "external error"},
+    {0xF0, "additional functions"},
+    {0xFF, "device specific"},
 };
 
 void PutIndex(std::uint8_t* b, std::uint16_t index, std::uint8_t sub) {
@@ -79,11 +87,16 @@ void PutIndex(std::uint8_t* b, std::uint16_t index, std::uint8_t sub) {
 
 const char* NmtStateName(std::uint8_t state) {
   switch (state) {
-    case kNmtBootUp: return "boot_up";
-    case kNmtStopped: return "stopped";
-    case kNmtOperational: return "operational";
-    case kNmtPreOp: return "pre_operational";
-    default: return "unknown";
+    case kNmtBootUp:
+      return "boot_up";
+    case kNmtStopped:
+      return "stopped";
+    case kNmtOperational:
+      return "operational";
+    case kNmtPreOp:
+      return "pre_operational";
+    default:
+      return "unknown";
   }
 }
 

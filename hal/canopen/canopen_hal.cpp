@@ -16,8 +16,8 @@ constexpr std::int64_t kBootRetryUs = 500000;
 
 bool IsEnabled(State s) { return s == State::kOperationEnabled; }
 bool IsPoweredDown(State s) {
-  return s == State::kSwitchOnDisabled || s == State::kReadyToSwitchOn ||
-         s == State::kSwitchedOn || s == State::kNotReadyToSwitchOn;
+  return s == State::kSwitchOnDisabled || s == State::kReadyToSwitchOn || s == State::kSwitchedOn ||
+         s == State::kNotReadyToSwitchOn;
 }
 bool IsDownOrFault(State s) { return IsPoweredDown(s) || s == State::kFault; }
 
@@ -37,42 +37,66 @@ void NodeName(int joint, bool gripper, int id, char* out, std::size_t n) {
 
 const char* ToString(HalState s) {
   switch (s) {
-    case HalState::kUnconfigured: return "unconfigured";
-    case HalState::kConfiguring: return "configuring";
-    case HalState::kInactive: return "inactive";
-    case HalState::kActivating: return "activating";
-    case HalState::kActive: return "active";
-    case HalState::kDeactivating: return "deactivating";
-    case HalState::kFault: return "fault";
+    case HalState::kUnconfigured:
+      return "unconfigured";
+    case HalState::kConfiguring:
+      return "configuring";
+    case HalState::kInactive:
+      return "inactive";
+    case HalState::kActivating:
+      return "activating";
+    case HalState::kActive:
+      return "active";
+    case HalState::kDeactivating:
+      return "deactivating";
+    case HalState::kFault:
+      return "fault";
   }
   return "unknown";
 }
 
 const char* ToString(FaultKind k) {
   switch (k) {
-    case FaultKind::kBus: return "bus";
-    case FaultKind::kBoot: return "boot";
-    case FaultKind::kSdo: return "sdo";
-    case FaultKind::kHeartbeatLost: return "heartbeat_lost";
-    case FaultKind::kEmergency: return "emergency";
-    case FaultKind::kDriveFault: return "drive_fault";
-    case FaultKind::kStateTimeout: return "state_timeout";
-    case FaultKind::kLimit: return "limit";
-    case FaultKind::kNoObject: return "no_object";
-    case FaultKind::kInjected: return "injected";
+    case FaultKind::kBus:
+      return "bus";
+    case FaultKind::kBoot:
+      return "boot";
+    case FaultKind::kSdo:
+      return "sdo";
+    case FaultKind::kHeartbeatLost:
+      return "heartbeat_lost";
+    case FaultKind::kEmergency:
+      return "emergency";
+    case FaultKind::kDriveFault:
+      return "drive_fault";
+    case FaultKind::kStateTimeout:
+      return "state_timeout";
+    case FaultKind::kLimit:
+      return "limit";
+    case FaultKind::kNoObject:
+      return "no_object";
+    case FaultKind::kInjected:
+      return "injected";
   }
   return "unknown";
 }
 
 const char* CanopenHal::ToString(NodePhase p) {
   switch (p) {
-    case NodePhase::kOff: return "off";
-    case NodePhase::kBooting: return "booting";
-    case NodePhase::kScript: return "configuring";
-    case NodePhase::kStarting: return "starting";
-    case NodePhase::kReady: return "operational";
-    case NodePhase::kLost: return "lost";
-    case NodePhase::kFailed: return "failed";
+    case NodePhase::kOff:
+      return "off";
+    case NodePhase::kBooting:
+      return "booting";
+    case NodePhase::kScript:
+      return "configuring";
+    case NodePhase::kStarting:
+      return "starting";
+    case NodePhase::kReady:
+      return "operational";
+    case NodePhase::kLost:
+      return "lost";
+    case NodePhase::kFailed:
+      return "failed";
   }
   return "unknown";
 }
@@ -220,8 +244,7 @@ void CanopenHal::BuildConfigScript(Node& n) {
   if (config_.pdo.velocity_torque_tpdo != 0) {
     const int v = config_.pdo.velocity_torque_tpdo - 1;
     const std::uint32_t vt[2] = {0x606C0020, 0x60770010};
-    AddPdoMapping(n, static_cast<std::uint16_t>(0x1800 + v),
-                  static_cast<std::uint16_t>(0x1A00 + v),
+    AddPdoMapping(n, static_cast<std::uint16_t>(0x1800 + v), static_cast<std::uint16_t>(0x1A00 + v),
                   canopen::kTpdo[v] + static_cast<std::uint32_t>(n.id), vt, 2);
   }
   const std::int8_t mode = n.gripper ? kModeProfilePosition : kModeCyclicPosition;
@@ -270,11 +293,10 @@ void CanopenHal::RunScript(Node& n) {
     if (!n.step_started) {
       std::uint8_t bytes[4];
       PutU32(bytes, s.value);
-      const Status st = s.size == 0
-                            ? n.sdo.StartUpload(s.index, s.sub, now_us_,
-                                                config_.sdo_timeout_ms * 1000LL)
-                            : n.sdo.StartDownload(s.index, s.sub, bytes, s.size, now_us_,
-                                                  config_.sdo_timeout_ms * 1000LL);
+      const Status st =
+          s.size == 0 ? n.sdo.StartUpload(s.index, s.sub, now_us_, config_.sdo_timeout_ms * 1000LL)
+                      : n.sdo.StartDownload(s.index, s.sub, bytes, s.size, now_us_,
+                                            config_.sdo_timeout_ms * 1000LL);
       if (!st.ok()) {
         RecordFault(n.id, FaultKind::kSdo, 0, "%s: %s", name, st.reason());
         n.phase = NodePhase::kFailed;
@@ -418,8 +440,8 @@ void CanopenHal::CheckDrive(Node& n) {
       (n.statusword & cia402::kSwTargetReached) && !(n.statusword & cia402::kSwInternalLimit)) {
     n.no_object_reported = true;
     RecordFault(n.id, FaultKind::kNoObject, 0,
-                "%s: closed to %.1f mm without touching anything (a grasp expected contact)",
-                name, 1000.0 * n.position / n.counts_per_unit);
+                "%s: closed to %.1f mm without touching anything (a grasp expected contact)", name,
+                1000.0 * n.position / n.counts_per_unit);
   }
 }
 
@@ -455,8 +477,7 @@ void CanopenHal::Dispatch(const CanFrame& f) {
       n->phase = NodePhase::kScript;
     } else if (n->phase == NodePhase::kStarting && st == canopen::kNmtOperational) {
       n->phase = NodePhase::kReady;
-    } else if (n->phase == NodePhase::kReady && st != canopen::kNmtOperational &&
-               !shutting_down_) {
+    } else if (n->phase == NodePhase::kReady && st != canopen::kNmtOperational && !shutting_down_) {
       RecordFault(n->id, FaultKind::kBoot, 0, "%s: left operational (heartbeat says %s)", name,
                   canopen::NmtStateName(st));
       n->phase = NodePhase::kLost;
@@ -471,9 +492,8 @@ void CanopenHal::Dispatch(const CanFrame& f) {
   if (function == canopen::kEmcy) {
     canopen::Emcy e;
     if (!canopen::DecodeEmcy(f, &e) || e.code == 0) return;
-    RecordFault(n->id, FaultKind::kEmergency, e.code,
-                "%s: EMCY 0x%04X %s (error register 0x%02X)", name, e.code,
-                canopen::EmcyText(e.code), e.error_register);
+    RecordFault(n->id, FaultKind::kEmergency, e.code, "%s: EMCY 0x%04X %s (error register 0x%02X)",
+                name, e.code, canopen::EmcyText(e.code), e.error_register);
     EnterFault();
     return;
   }
@@ -813,14 +833,11 @@ Status CanopenHal::CommandGripper(const GripperCommand& command) {
   }
   if (state_ != HalState::kActive) return Busy("command the gripper");
   const HalGripperLimits& g = config_.gripper;
-  if (!std::isfinite(command.opening) || command.opening < 0.0 ||
-      command.opening > g.max_opening) {
-    return Status::Error(StatusCode::kInvalidArgument,
-                         "gripper opening %.4f m outside [0, %.4f]", command.opening,
-                         g.max_opening);
+  if (!std::isfinite(command.opening) || command.opening < 0.0 || command.opening > g.max_opening) {
+    return Status::Error(StatusCode::kInvalidArgument, "gripper opening %.4f m outside [0, %.4f]",
+                         command.opening, g.max_opening);
   }
-  if (!std::isfinite(command.force) || command.force < g.min_force ||
-      command.force > g.max_force) {
+  if (!std::isfinite(command.force) || command.force < g.min_force || command.force > g.max_force) {
     return Status::Error(StatusCode::kInvalidArgument, "gripper force %.1f N outside [%.1f, %.1f]",
                          command.force, g.min_force, g.max_force);
   }

@@ -20,8 +20,7 @@ MockHal::MockHal(const HalConfig& config, bool instant, std::size_t record_capac
   gripper_.opening = config.gripper.max_opening;
 }
 
-void MockHal::Log(CommandKind kind, bool accepted, const JointTargets* j,
-                  const GripperCommand* g) {
+void MockHal::Log(CommandKind kind, bool accepted, const JointTargets* j, const GripperCommand* g) {
   Record r;
   r.kind = kind;
   r.time_us = now_us_;
@@ -81,16 +80,15 @@ Status MockHal::Transition(HalState from_ok, HalState via, HalState to, std::int
 }
 
 Status MockHal::Configure(std::int64_t now_us) {
-  const Status s =
-      Transition(HalState::kUnconfigured, HalState::kConfiguring, HalState::kInactive, now_us,
-                 "configure");
+  const Status s = Transition(HalState::kUnconfigured, HalState::kConfiguring, HalState::kInactive,
+                              now_us, "configure");
   Log(CommandKind::kConfigure, s.ok(), nullptr, nullptr);
   return s;
 }
 
 Status MockHal::Activate(std::int64_t now_us) {
-  const Status s = Transition(HalState::kInactive, HalState::kActivating, HalState::kActive,
-                              now_us, "activate");
+  const Status s =
+      Transition(HalState::kInactive, HalState::kActivating, HalState::kActive, now_us, "activate");
   Log(CommandKind::kActivate, s.ok(), nullptr, nullptr);
   return s;
 }
@@ -111,8 +109,9 @@ Status MockHal::QuickStop(std::int64_t now_us) {
     for (int j = 0; j < joints_.count; ++j) targets_.position[j] = joints_.position[j];
   }
   Log(CommandKind::kQuickStop, ok, nullptr, nullptr);
-  if (!ok) return Status::Error(StatusCode::kInvalidArgument, "cannot quick stop while %s",
-                                ToString(state_));
+  if (!ok)
+    return Status::Error(StatusCode::kInvalidArgument, "cannot quick stop while %s",
+                         ToString(state_));
   return Status::Ok();
 }
 
@@ -141,8 +140,9 @@ Status MockHal::SetJointMode(JointMode mode, std::int64_t now_us) {
   const bool ok = state_ == HalState::kInactive || state_ == HalState::kActive;
   if (ok) mode_ = mode;
   Log(CommandKind::kSetJointMode, ok, nullptr, nullptr);
-  if (!ok) return Status::Error(StatusCode::kInvalidArgument, "cannot change mode while %s",
-                                ToString(state_));
+  if (!ok)
+    return Status::Error(StatusCode::kInvalidArgument, "cannot change mode while %s",
+                         ToString(state_));
   return Status::Ok();
 }
 
@@ -155,8 +155,8 @@ Status MockHal::SetJointTargets(const JointTargets& targets) {
     s = Status::Error(StatusCode::kInvalidArgument, "cannot move joints while %s",
                       ToString(state_));
   } else if (targets.count != joints_.count) {
-    s = Status::Error(StatusCode::kInvalidArgument, "%d joint targets for %d joints",
-                      targets.count, joints_.count);
+    s = Status::Error(StatusCode::kInvalidArgument, "%d joint targets for %d joints", targets.count,
+                      joints_.count);
   } else {
     for (int j = 0; j < targets.count && s.ok(); ++j) {
       const double q = targets.position[j];
@@ -220,8 +220,8 @@ Status MockHal::Update(std::int64_t now_us) {
   gripper_.stamp_us = now_us;
   if (active && gripper_commanded_) {
     const double goal = gripper_command_.opening;
-    const bool blocked = object_width_ > 0.0 && goal < object_width_ &&
-                         gripper_.opening >= object_width_;
+    const bool blocked =
+        object_width_ > 0.0 && goal < object_width_ && gripper_.opening >= object_width_;
     const double stop = blocked ? object_width_ : goal;
     double step = stop - gripper_.opening;
     if (!instant_) {

@@ -96,7 +96,8 @@ class DriveSim::Node {
     for (int k = 0; k < kPdos; ++k) {
       const std::uint32_t cob = Read(static_cast<std::uint16_t>(0x1400 + k), 1);
       if ((cob & 0x80000000u) || f.id != (cob & 0x7FF)) continue;
-      const std::uint8_t type = static_cast<std::uint8_t>(Read(static_cast<std::uint16_t>(0x1400 + k), 2));
+      const std::uint8_t type =
+          static_cast<std::uint8_t>(Read(static_cast<std::uint16_t>(0x1400 + k), 2));
       if (type <= 240) {
         rpdo_buffer_[k] = f;
         rpdo_pending_[k] = true;
@@ -181,7 +182,8 @@ class DriveSim::Node {
     const std::uint32_t n = static_cast<std::uint32_t>(id());
     Add(0x1000, 0, 4, kRo, 0x00020000u | kDeviceProfile);
     Add(0x1001, 0, 1, kRo, 0);
-    AddString(0x1008, 0, 32, kRo, p_.gripper ? "sqgrasp-sim parallel gripper" : "sqgrasp-sim servo drive");
+    AddString(0x1008, 0, 32, kRo,
+              p_.gripper ? "sqgrasp-sim parallel gripper" : "sqgrasp-sim servo drive");
     AddString(0x1009, 0, 8, kRo, "1.0");
     Add(0x1016, 0, 1, kRo, 1);
     Add(0x1016, 1, 4, kRw, 0);
@@ -209,12 +211,13 @@ class DriveSim::Node {
         Add(tm, static_cast<std::uint8_t>(s), 4, kRw, first && s == 1 ? 0x60410010u : 0u);
       }
     }
-    Add(0x2000, 0, 4, kRw, 0);  // scratch entry (tests write and read it)
+    Add(0x2000, 0, 4, kRw, 0);          // scratch entry (tests write and read it)
     AddString(0x2001, 0, 32, kRw, "");  // user label, long enough for segmented transfers
     Add(kControlword, 0, 2, kRw, 0, true);
     Add(kStatusword, 0, 2, kRo, 0, true);
     Add(kQuickStopOption, 0, 2, kRw, 2);
-    Add(kModesOfOperation, 0, 1, kRw, p_.gripper ? kModeProfilePosition : kModeCyclicPosition, true);
+    Add(kModesOfOperation, 0, 1, kRw, p_.gripper ? kModeProfilePosition : kModeCyclicPosition,
+        true);
     Add(kModesDisplay, 0, 1, kRo, p_.gripper ? kModeProfilePosition : kModeCyclicPosition, true);
     Add(kPositionActual, 0, 4, kRo, 0, true);
     Add(kFollowingErrorWindow, 0, 4, kRw, 0);
@@ -223,8 +226,10 @@ class DriveSim::Node {
     Add(kTorqueActual, 0, 2, kRo, 0, true);
     Add(kTargetPosition, 0, 4, kRw, 0, true);
     Add(kSoftwareLimits, 0, 1, kRo, 2);
-    Add(kSoftwareLimits, 1, 4, kRw, static_cast<std::uint32_t>(static_cast<std::int32_t>(p_.min_position)));
-    Add(kSoftwareLimits, 2, 4, kRw, static_cast<std::uint32_t>(static_cast<std::int32_t>(p_.max_position)));
+    Add(kSoftwareLimits, 1, 4, kRw,
+        static_cast<std::uint32_t>(static_cast<std::int32_t>(p_.min_position)));
+    Add(kSoftwareLimits, 2, 4, kRw,
+        static_cast<std::uint32_t>(static_cast<std::int32_t>(p_.max_position)));
     Add(kProfileVelocity, 0, 4, kRw, static_cast<std::uint32_t>(p_.max_velocity / 4), true);
     Add(kProfileAcceleration, 0, 4, kRw, static_cast<std::uint32_t>(p_.max_acceleration / 4));
     Add(kProfileDeceleration, 0, 4, kRw, static_cast<std::uint32_t>(p_.max_acceleration / 4));
@@ -275,8 +280,8 @@ class DriveSim::Node {
         int bits = 0;
         for (std::uint32_t s = 1; s <= v; ++s) {
           const std::uint32_t m = Read(e.index, static_cast<std::uint8_t>(s));
-          const OdEntry* target = Find(static_cast<std::uint16_t>(m >> 16),
-                                       static_cast<std::uint8_t>((m >> 8) & 0xFF));
+          const OdEntry* target =
+              Find(static_cast<std::uint16_t>(m >> 16), static_cast<std::uint8_t>((m >> 8) & 0xFF));
           if (target == nullptr || !target->mappable || (m & 0xFF) != target->size * 8u) {
             return co::kAbortNotMappable;
           }
@@ -520,8 +525,8 @@ class DriveSim::Node {
         const std::size_t left = transfer_.size - transfer_.offset;
         const std::size_t n = left > 7 ? 7 : left;
         const bool last = n == left;
-        std::uint8_t r[8] = {static_cast<std::uint8_t>((transfer_.toggle << 4) | ((7 - n) << 1) |
-                                                       (last ? 1 : 0))};
+        std::uint8_t r[8] = {
+            static_cast<std::uint8_t>((transfer_.toggle << 4) | ((7 - n) << 1) | (last ? 1 : 0))};
         std::memcpy(r + 1, transfer_.buffer + transfer_.offset, n);
         transfer_.offset += n;
         transfer_.toggle ^= 1;
@@ -568,7 +573,8 @@ class DriveSim::Node {
     std::size_t offset = 0;
     for (std::uint32_t s = 1; s <= count; ++s) {
       const std::uint32_t m = Read(map, static_cast<std::uint8_t>(s));
-      const OdEntry* e = Find(static_cast<std::uint16_t>(m >> 16), static_cast<std::uint8_t>(m >> 8));
+      const OdEntry* e =
+          Find(static_cast<std::uint16_t>(m >> 16), static_cast<std::uint8_t>(m >> 8));
       const std::size_t len = (m & 0xFF) / 8;
       if (e == nullptr || offset + len > 8) return false;
       std::memcpy(f->data + offset, e->bytes, len);
@@ -656,7 +662,7 @@ class DriveSim::Node {
         if (c == C::kShutdown) state_ = State::kReadyToSwitchOn;  // 2
         break;
       case State::kReadyToSwitchOn:
-        if (c == C::kSwitchOn) state_ = State::kSwitchedOn;  // 3
+        if (c == C::kSwitchOn) state_ = State::kSwitchedOn;         // 3
         if (c == C::kEnableOperation) state_ = State::kSwitchedOn;  // 3, then 4 next time
         if (c == C::kDisableVoltage || c == C::kQuickStop) state_ = State::kSwitchOnDisabled;  // 7
         break;
@@ -667,14 +673,14 @@ class DriveSim::Node {
           pp_target_ = pos_;
           pp_active_ = false;
         }
-        if (c == C::kShutdown) state_ = State::kReadyToSwitchOn;  // 6
+        if (c == C::kShutdown) state_ = State::kReadyToSwitchOn;                               // 6
         if (c == C::kDisableVoltage || c == C::kQuickStop) state_ = State::kSwitchOnDisabled;  // 10
         break;
       case State::kOperationEnabled:
-        if (c == C::kSwitchOn) state_ = State::kSwitchedOn;             // 5
-        if (c == C::kShutdown) state_ = State::kReadyToSwitchOn;        // 8
-        if (c == C::kDisableVoltage) state_ = State::kSwitchOnDisabled; // 9
-        if (c == C::kQuickStop) state_ = State::kQuickStopActive;       // 11
+        if (c == C::kSwitchOn) state_ = State::kSwitchedOn;              // 5
+        if (c == C::kShutdown) state_ = State::kReadyToSwitchOn;         // 8
+        if (c == C::kDisableVoltage) state_ = State::kSwitchOnDisabled;  // 9
+        if (c == C::kQuickStop) state_ = State::kQuickStopActive;        // 11
         if (state_ != State::kOperationEnabled) {
           vel_ = state_ == State::kQuickStopActive ? vel_ : 0.0;
           break;

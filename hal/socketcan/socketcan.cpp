@@ -1,9 +1,6 @@
 // SocketCAN raw socket backend (see socketcan.hpp).
 #include "socketcan/socketcan.hpp"
 
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
 #include <linux/can.h>
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
@@ -11,6 +8,10 @@
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 
 namespace sqgrasp::hal {
 
@@ -21,8 +22,7 @@ void SocketCanTransport::Close() {
   fd_ = -1;
 }
 
-Status SocketCanTransport::Open(const char* interface, const CanFilter* filters,
-                                int filter_count) {
+Status SocketCanTransport::Open(const char* interface, const CanFilter* filters, int filter_count) {
   Close();
   std::snprintf(interface_, sizeof(interface_), "%s", interface);
   if (std::strlen(interface) >= IFNAMSIZ) {

@@ -2,12 +2,13 @@
 #include "udp/udp_can.hpp"
 
 #include <arpa/inet.h>
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
 #include <fcntl.h>
 #include <sys/socket.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 
 namespace sqgrasp::hal {
 namespace {
@@ -96,8 +97,7 @@ CanResult UdpCanTransport::Receive(CanFrame* frame) {
     std::uint8_t d[32];
     sockaddr_in from{};
     socklen_t len = sizeof(from);
-    const ssize_t n =
-        ::recvfrom(fd_, d, sizeof(d), 0, reinterpret_cast<sockaddr*>(&from), &len);
+    const ssize_t n = ::recvfrom(fd_, d, sizeof(d), 0, reinterpret_cast<sockaddr*>(&from), &len);
     if (n < 0) {
       if (errno == EAGAIN || errno == EWOULDBLOCK) return CanResult::kEmpty;
       if (errno == ECONNREFUSED || errno == EINTR) continue;

@@ -8,8 +8,9 @@
 // port 0, tells the other its port, and learns the answer's source. Up to kMaxPeers.
 #pragma once
 
-#include <cstdint>
 #include <netinet/in.h>
+
+#include <cstdint>
 
 #include "sqgrasp/hal/can.hpp"
 #include "sqgrasp/status.hpp"

@@ -150,7 +150,8 @@ int main(int argc, char** argv) {
       sim.SetGripperObject(config.hal.gripper.node_id, 0.0);
       continue;
     }
-    if (!ParseInt(node_text, 1, 127, &node)) return Usage(("bad node in fault '" + f + "'").c_str());
+    if (!ParseInt(node_text, 1, 127, &node))
+      return Usage(("bad node in fault '" + f + "'").c_str());
     if (kind == "overcurrent") {
       hal::cia402::State st = hal::cia402::State::kOperationEnabled;
       if (!arg.empty() && !ParseState(arg, &st)) {
@@ -159,7 +160,8 @@ int main(int argc, char** argv) {
       sim.InjectOverCurrent(static_cast<int>(node), st);
     } else if (kind == "silent-heartbeat") {
       long ms = 300;
-      if (!arg.empty() && !ParseInt(arg, 0, 3600000, &ms)) return Usage("bad silent-heartbeat time");
+      if (!arg.empty() && !ParseInt(arg, 0, 3600000, &ms))
+        return Usage("bad silent-heartbeat time");
       silent.push_back({static_cast<int>(node), ms * 1000, -1});
     } else if (kind == "no-sdo") {
       sim.SetSdoSilent(static_cast<int>(node), true);
@@ -185,8 +187,7 @@ int main(int argc, char** argv) {
     if (master_seen_us >= 0 && now - master_seen_us > 5'000'000) break;
     if (now - start > static_cast<std::int64_t>(max_runtime_s * 1e6)) break;
     for (SilentHeartbeat& s : silent) {
-      if (s.operational_since_us < 0 &&
-          sim.nmt_state(s.node) == hal::canopen::kNmtOperational) {
+      if (s.operational_since_us < 0 && sim.nmt_state(s.node) == hal::canopen::kNmtOperational) {
         s.operational_since_us = now;
       }
       if (s.operational_since_us >= 0 && now - s.operational_since_us >= s.after_us) {

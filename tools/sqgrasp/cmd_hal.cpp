@@ -280,8 +280,8 @@ class Selftest {
 
   bool Configure() {
     (void)hal_.Configure(NowUs());
-    const std::int64_t limit = 2LL * c_.boot_timeout_ms * 1000 +
-                               CanopenHal::kMaxSteps * 2LL * c_.sdo_timeout_ms * 1000;
+    const std::int64_t limit =
+        2LL * c_.boot_timeout_ms * 1000 + CanopenHal::kMaxSteps * 2LL * c_.sdo_timeout_ms * 1000;
     if (!RunUntil([&] { return hal_.state() != HalState::kConfiguring; }, limit) ||
         hal_.state() != HalState::kInactive) {
       return Fail("configure", "configuration did not finish");
@@ -318,8 +318,9 @@ class Selftest {
       start.count = js.count;
       for (int k = 0; k < js.count; ++k) start.position[k] = js.position[k];
       JointTargets out = start;
-      const double step =
-          start.position[j] + t.joint_step <= c_.joints.position_max[j] ? t.joint_step : -t.joint_step;
+      const double step = start.position[j] + t.joint_step <= c_.joints.position_max[j]
+                              ? t.joint_step
+                              : -t.joint_step;
       out.position[j] += step;
       const MinimumJerkMove there(start, out, t.move_time, c_.joints);
       const MinimumJerkMove back(out, start, t.move_time, c_.joints);
@@ -362,12 +363,13 @@ class Selftest {
             return error <= t.position_tolerance;
           },
           1000000);
-      const bool ok = error <= t.position_tolerance && peak >= std::abs(step) - t.position_tolerance;
-      const std::string detail =
-          Format("joint %d out %+.4f rad and back in %.2f s over %llu SYNC periods; peak %.4f rad, "
-                 "final error %.6f rad",
-                 j + 1, step, total, static_cast<unsigned long long>(hal_.sync_count() - syncs0),
-                 peak, error);
+      const bool ok =
+          error <= t.position_tolerance && peak >= std::abs(step) - t.position_tolerance;
+      const std::string detail = Format(
+          "joint %d out %+.4f rad and back in %.2f s over %llu SYNC periods; peak %.4f rad, "
+          "final error %.6f rad",
+          j + 1, step, total, static_cast<unsigned long long>(hal_.sync_count() - syncs0), peak,
+          error);
       if (!ok) return Fail("move", detail);
       Line("move", c_.joints.node_ids[j], "operation_enabled", true, detail);
     }
@@ -451,10 +453,9 @@ int RunHal(Args& args) {
     return kExitOk;
   }
   if (args.positional().empty() || args.positional()[0] != "selftest") {
-    throw UsageError(args.positional().empty()
-                         ? "missing action (selftest; see sqgrasp hal --help)"
-                         : "unknown action '" + args.positional()[0] +
-                               "' (selftest; see sqgrasp hal --help)");
+    throw UsageError(args.positional().empty() ? "missing action (selftest; see sqgrasp hal --help)"
+                                               : "unknown action '" + args.positional()[0] +
+                                                     "' (selftest; see sqgrasp hal --help)");
   }
   const Config config = LoadConfigOrDefault(args);
   const HalConfig& c = config.hal;

@@ -29,10 +29,10 @@ struct CanFrame {
 enum CanErrorClass : std::uint32_t {
   kCanErrorTxTimeout = 1u << 0,
   kCanErrorBusOff = 1u << 1,
-  kCanErrorPassive = 1u << 2,   // controller reached error passive (TEC or REC >= 128)
-  kCanErrorWarning = 1u << 3,   // controller reached the warning level (>= 96)
-  kCanErrorBus = 1u << 4,       // protocol violation on the bus
-  kCanErrorRestarted = 1u << 5, // controller restarted after bus-off
+  kCanErrorPassive = 1u << 2,    // controller reached error passive (TEC or REC >= 128)
+  kCanErrorWarning = 1u << 3,    // controller reached the warning level (>= 96)
+  kCanErrorBus = 1u << 4,        // protocol violation on the bus
+  kCanErrorRestarted = 1u << 5,  // controller restarted after bus-off
 };
 
 enum class CanResult {

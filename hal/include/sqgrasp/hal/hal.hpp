@@ -29,8 +29,8 @@ enum class HalState {
 const char* ToString(HalState s);
 
 enum class JointMode {
-  kCyclicPosition,  // CiA 402 mode 8: a target every SYNC (trajectories)
-  kProfilePosition, // CiA 402 mode 1: the drive plans a point-to-point move
+  kCyclicPosition,   // CiA 402 mode 8: a target every SYNC (trajectories)
+  kProfilePosition,  // CiA 402 mode 1: the drive plans a point-to-point move
 };
 
 struct JointTargets {
@@ -45,7 +45,7 @@ struct JointStates {
   double torque[kMaxJoints]{};    // per mille of rated torque
   bool enabled[kMaxJoints]{};     // in operation enabled
   bool target_reached[kMaxJoints]{};
-  std::int64_t stamp_us{0};       // time of the newest feedback
+  std::int64_t stamp_us{0};  // time of the newest feedback
 };
 
 struct GripperCommand {
@@ -59,11 +59,11 @@ struct GripperCommand {
 struct GripperState {
   bool present{false};
   bool enabled{false};
-  double opening{0.0};   // metres
-  double force{0.0};     // newtons, from torque actual
+  double opening{0.0};  // metres
+  double force{0.0};    // newtons, from torque actual
   bool moving{false};
-  bool reached{false};   // at the commanded opening
-  bool contact{false};   // stopped by an object at the force limit
+  bool reached{false};  // at the commanded opening
+  bool contact{false};  // stopped by an object at the force limit
   std::int64_t stamp_us{0};
 };
 

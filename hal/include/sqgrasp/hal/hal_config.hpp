@@ -31,42 +31,41 @@ struct HalJointLimits {
   std::array<double, kMaxJoints> position_max{6.283185, 6.283185, 3.141593, 6.283185,
                                               6.283185, 6.283185, 6.283185, 6.283185};
   std::array<double, kMaxJoints> max_velocity{3.14, 3.14, 3.14, 3.14, 3.14, 3.14, 3.14, 3.14};
-  std::array<double, kMaxJoints> max_acceleration{10.0, 10.0, 10.0, 10.0,
-                                                  10.0, 10.0, 10.0, 10.0};
+  std::array<double, kMaxJoints> max_acceleration{10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0};
 };
 
 struct HalGripperLimits {
-  int node_id{7};               // 0 = no gripper
-  double counts_per_m{1.0e6};   // one count per micrometre of opening
-  double max_opening{0.085};    // metres, fully open
-  double rated_force{235.0};    // newtons at 1000 per mille of 0x6072 max torque
-  double min_force{20.0};       // newtons, the smallest grip force accepted
-  double max_force{235.0};      // newtons, the largest grip force accepted
-  double speed{0.15};           // metres per second (profile velocity)
-  double acceleration{1.0};     // metres per second squared
+  int node_id{7};              // 0 = no gripper
+  double counts_per_m{1.0e6};  // one count per micrometre of opening
+  double max_opening{0.085};   // metres, fully open
+  double rated_force{235.0};   // newtons at 1000 per mille of 0x6072 max torque
+  double min_force{20.0};      // newtons, the smallest grip force accepted
+  double max_force{235.0};     // newtons, the largest grip force accepted
+  double speed{0.15};          // metres per second (profile velocity)
+  double acceleration{1.0};    // metres per second squared
 };
 
 struct HalSelftest {
-  double joint_step{0.05};       // radians each joint moves out and back
-  double move_time{0.6};         // seconds for each half of the out-and-back move
-  double gripper_open{0.085};    // metres
-  double gripper_close{0.010};   // metres
-  double gripper_force{40.0};    // newtons
+  double joint_step{0.05};           // radians each joint moves out and back
+  double move_time{0.6};             // seconds for each half of the out-and-back move
+  double gripper_open{0.085};        // metres
+  double gripper_close{0.010};       // metres
+  double gripper_force{40.0};        // newtons
   double position_tolerance{0.002};  // radians (joints) allowed at the end of a move
 };
 
 struct HalConfig {
-  std::string transport{"udp"};   // socketcan | udp | inproc
-  std::string interface{"can0"};  // SocketCAN interface name
-  int udp_port{0};                // local UDP port of the loopback bus; 0 = ephemeral
-  int udp_peer_port{0};           // where the other end listens; 0 = learn from its frames
-  int master_node_id{127};        // node id of sqgrasp's own heartbeat
+  std::string transport{"udp"};      // socketcan | udp | inproc
+  std::string interface { "can0" };  // SocketCAN interface name
+  int udp_port{0};                   // local UDP port of the loopback bus; 0 = ephemeral
+  int udp_peer_port{0};              // where the other end listens; 0 = learn from its frames
+  int master_node_id{127};           // node id of sqgrasp's own heartbeat
   int sync_period_us{4000};
   int heartbeat_producer_ms{100};  // sqgrasp's heartbeat, and each node's (0x1017)
   int heartbeat_consumer_ms{400};  // a node silent this long is a fault (both ways, 0x1016)
   int sdo_timeout_ms{200};
-  int boot_timeout_ms{3000};       // boot-up after NMT reset, and NMT start
-  int state_timeout_ms{1500};      // CiA 402 transitions (enable, disable, quick stop)
+  int boot_timeout_ms{3000};         // boot-up after NMT reset, and NMT start
+  int state_timeout_ms{1500};        // CiA 402 transitions (enable, disable, quick stop)
   double following_tolerance{0.05};  // radians between commanded and actual in CSP
   std::string frame_log;             // candump log file; empty = off
   bool start_simulator{false};       // sqgrasp starts sqgrasp-drive-sim itself
