@@ -18,33 +18,37 @@ std::string FormatNumber(double v) {
 void JsonWriter::Newline() {
   if (indent_ == 0) return;
   out_ += '\n';
-  out_.append(first_.size() * static_cast<std::size_t>(indent_), ' ');
+  out_.append(open_.size() * static_cast<std::size_t>(indent_), ' ');
 }
 
-void JsonWriter::BeforeValue() {
+void JsonWriter::BeforeValue(bool starts_object) {
   if (after_key_) {
     after_key_ = false;
     return;
   }
-  if (!first_.empty()) {
-    if (!first_.back()) out_ += indent_ ? "," : ", ";
-    first_.back() = false;
+  if (open_.empty()) return;
+  Open& o = open_.back();
+  const bool own_line = indent_ != 0 && (!o.array || starts_object);
+  if (!o.first) out_ += own_line ? "," : ", ";
+  o.first = false;
+  if (own_line) {
+    o.broken = true;
     Newline();
   }
 }
 
 JsonWriter& JsonWriter::BeginObject() {
-  BeforeValue();
+  BeforeValue(true);
   out_ += '{';
-  first_.push_back(true);
+  open_.push_back(Open{});
   return *this;
 }
 
 JsonWriter& JsonWriter::EndObject() {
-  assert(!first_.empty());
-  const bool empty = first_.back();
-  first_.pop_back();
-  if (!empty) Newline();
+  assert(!open_.empty() && !open_.back().array);
+  const bool broken = open_.back().broken;
+  open_.pop_back();
+  if (broken) Newline();
   out_ += '}';
   return *this;
 }
@@ -52,15 +56,15 @@ JsonWriter& JsonWriter::EndObject() {
 JsonWriter& JsonWriter::BeginArray() {
   BeforeValue();
   out_ += '[';
-  first_.push_back(true);
+  open_.push_back(Open{true, true, false});
   return *this;
 }
 
 JsonWriter& JsonWriter::EndArray() {
-  assert(!first_.empty());
-  const bool empty = first_.back();
-  first_.pop_back();
-  if (!empty) Newline();
+  assert(!open_.empty() && open_.back().array);
+  const bool broken = open_.back().broken;
+  open_.pop_back();
+  if (broken) Newline();
   out_ += ']';
   return *this;
 }
@@ -128,35 +132,26 @@ void JsonWriter::WriteString(std::string_view v) {
 
 JsonWriter& JsonWriter::Value(const Eigen::Vector3d& v) {
   BeginArray();
-  const int saved = indent_;
-  indent_ = 0;  // short vectors stay on one line
   for (int i = 0; i < 3; ++i) Value(v[i]);
   EndArray();
-  indent_ = saved;
   return *this;
 }
 
 JsonWriter& JsonWriter::Value(const Eigen::Matrix3d& m) {
   BeginArray();
-  const int saved = indent_;
-  indent_ = 0;
   for (int r = 0; r < 3; ++r) Value(Eigen::Vector3d(m.row(r).transpose()));
   EndArray();
-  indent_ = saved;
   return *this;
 }
 
 JsonWriter& JsonWriter::Value(const Eigen::Matrix4d& m) {
   BeginArray();
-  const int saved = indent_;
-  indent_ = 0;
   for (int r = 0; r < 4; ++r) {
     BeginArray();
     for (int c = 0; c < 4; ++c) Value(m(r, c));
     EndArray();
   }
   EndArray();
-  indent_ = saved;
   return *this;
 }
 

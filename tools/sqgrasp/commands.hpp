@@ -17,7 +17,8 @@ struct Command {
 int RunInfo(Args& args);  // cmd_info.cpp: describe a PCD file
 int RunDetect(Args& args);  // cmd_detect.cpp: plane, objects, poses of one frame
 int RunFit(Args& args);  // cmd_fit.cpp: superquadric of a segmented cloud (or of each colour)
-int RunScene(Args& args);  // cmd_scene.cpp: synthetic Kinect frame with ground truth
 int RunHal(Args& args);  // cmd_hal.cpp: bring the CAN bus and the drives up (selftest)
+int RunDemo(Args& args);  // cmd_demo.cpp: the main job on the built-in demo scene
+int RunScene(Args& args);  // cmd_scene.cpp: synthetic Kinect frame with ground truth
 
 }  // namespace sqgrasp::cli

@@ -19,11 +19,12 @@ constexpr Command kCommands[] = {
        std::puts("sqgrasp 0.1.0");
        return kExitOk;
      }},
+    {"demo", "the main job: the whole pipeline on the built-in demo scene", RunDemo},
     {"info", "describe a PCD file (size, encoding, fields, finite points, bounding box)", RunInfo},
     {"detect", "find the support plane and the objects on it, with poses (JSON)", RunDetect},
     {"fit", "fit a superquadric to a segmented cloud, or to each colour segment (JSON)", RunFit},
-    {"scene", "render a synthetic Kinect frame of a cluttered table with ground truth", RunScene},
     {"hal", "CAN bus and CANopen drives: selftest of arm and gripper (JSON lines)", RunHal},
+    {"scene", "render a synthetic Kinect frame of a cluttered table with ground truth", RunScene},
 };
 
 void PrintUsage(std::FILE* out) {

@@ -60,12 +60,19 @@ class JsonWriter {
   const std::string& str() const { return out_; }
 
  private:
-  void BeforeValue();
+  struct Open {
+    bool first{true};   // no element written yet
+    bool array{false};
+    bool broken{false};  // elements went on their own lines
+  };
+  // In pretty mode objects put each member on its own line; arrays stay on one line
+  // unless they hold objects, so vectors and matrices read as rows.
+  void BeforeValue(bool starts_object = false);
   void Newline();
   void WriteString(std::string_view v);
 
   std::string out_;
-  std::vector<bool> first_;  // per open container: no element written yet
+  std::vector<Open> open_;
   bool after_key_{false};
   int indent_{0};
 };
