@@ -414,6 +414,21 @@ TEST(HalCanopenTest, SendFailureIsABusFault) {
   EXPECT_NE(rig.FirstFault().find("CAN send on inproc failed"), std::string::npos);
 }
 
+TEST(HalCanopenTest, BusOffErrorFrameIsAFault) {
+  Rig rig;
+  ASSERT_TRUE(rig.ConfigureAndActivate()) << rig.FirstFault();
+  CanFrame err;
+  err.flags = CanFrame::kError;
+  err.id = kCanErrorBusOff;
+  err.dlc = 8;
+  ASSERT_EQ(rig.sim_ep_->Send(err), CanResult::kOk);  // as SocketCAN reports it
+  ASSERT_TRUE(rig.RunUntil([&] { return rig.hal_.state() == HalState::kFault; }, 10'000));
+  Fault f[2];
+  ASSERT_GE(rig.hal_.ReadFaults(f, 2), 1);
+  EXPECT_EQ(f[0].kind, FaultKind::kBus);
+  EXPECT_STREQ(f[0].text, "inproc: CAN controller is bus-off");
+}
+
 TEST(HalCanopenTest, CyclicStepAllocatesNothing) {
   Rig rig;
   rig.record_ = false;

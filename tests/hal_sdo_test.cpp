@@ -190,6 +190,70 @@ TEST_F(HalSdoTest, NmtAndHeartbeat) {
   EXPECT_EQ(sim_.ReadObject(5, 0x1017, 0), 0u);  // communication objects back to defaults
 }
 
+// Every transition of the CiA 402 power state machine in the simulator, commanded by SDO
+// writes of the controlword (the figure's numbering in the comments).
+TEST_F(HalSdoTest, EveryCia402Transition) {
+  using cia402::State;
+  auto cw = [&](std::uint16_t v) {
+    ASSERT_EQ(Write32(cia402::kControlword, 0, v, 2), SdoClient::State::kDone) << sdo_.error();
+    sim_.Update(now_ += 1000);
+  };
+  auto state = [&] { return sim_.drive_state(5); };
+  EXPECT_EQ(state(), State::kSwitchOnDisabled);  // 1: after boot
+  cw(0x06);
+  EXPECT_EQ(state(), State::kReadyToSwitchOn);  // 2
+  cw(0x07);
+  EXPECT_EQ(state(), State::kSwitchedOn);  // 3
+  cw(0x0F);
+  EXPECT_EQ(state(), State::kOperationEnabled);  // 4
+  cw(0x07);
+  EXPECT_EQ(state(), State::kSwitchedOn);  // 5
+  cw(0x06);
+  EXPECT_EQ(state(), State::kReadyToSwitchOn);  // 6
+  cw(0x00);
+  EXPECT_EQ(state(), State::kSwitchOnDisabled);  // 7
+  cw(0x06);
+  cw(0x07);
+  cw(0x0F);
+  cw(0x06);
+  EXPECT_EQ(state(), State::kReadyToSwitchOn);  // 8
+  cw(0x07);
+  cw(0x0F);
+  cw(0x00);
+  EXPECT_EQ(state(), State::kSwitchOnDisabled);  // 9
+  cw(0x06);
+  cw(0x07);
+  cw(0x02);
+  EXPECT_EQ(state(), State::kSwitchOnDisabled);  // 10
+  // The ramps of 11-12 and 13-14 need a moving motor: a profile position move.
+  ASSERT_EQ(Write32(cia402::kModesOfOperation, 0, 1, 1), SdoClient::State::kDone);
+  auto start_moving = [&] {
+    cw(0x06);
+    cw(0x07);
+    cw(0x0F);
+    ASSERT_EQ(Write32(cia402::kTargetPosition, 0, 100000000), SdoClient::State::kDone);
+    cw(0x3F);  // new set-point, change immediately
+    for (int i = 0; i < 50; ++i) sim_.Update(now_ += 1000);
+  };
+  start_moving();
+  cw(0x02);
+  EXPECT_EQ(state(), State::kQuickStopActive);  // 11
+  for (int i = 0; i < 2000; ++i) sim_.Update(now_ += 1000);
+  EXPECT_EQ(state(), State::kSwitchOnDisabled);  // 12: stopped, quick stop option 2
+  start_moving();
+  sim_.InjectOverCurrent(5, State::kOperationEnabled);
+  sim_.Update(now_ += 1000);
+  EXPECT_EQ(state(), State::kFaultReactionActive);  // 13
+  for (int i = 0; i < 2000; ++i) sim_.Update(now_ += 1000);
+  EXPECT_EQ(state(), State::kFault);                // 14
+  EXPECT_EQ(sim_.ReadObject(5, 0x1001, 0), 0x03u);  // generic + current
+  cw(0x0F);
+  EXPECT_EQ(state(), State::kFault);  // no way out but a reset edge
+  cw(0x80);
+  EXPECT_EQ(state(), State::kSwitchOnDisabled);  // 15
+  EXPECT_EQ(sim_.ReadObject(5, 0x1001, 0), 0u);
+}
+
 TEST(HalCanopenCodecTest, EmcyDecoding) {
   CanFrame f = canopen::MakeEmcy(3, 0x2310, 0x03);
   canopen::Emcy e;

@@ -7,9 +7,10 @@
 // server (expedited and segmented, aborts for unknown objects, read-only entries, length
 // mismatches and remapping an enabled PDO), NMT, heartbeat producer and consumer, PDOs
 // with SYNC-driven or event-driven transmission, the CiA 402 power state machine, profile
-// position and cyclic synchronous position with velocity and acceleration limits, and
-// EMCY. The gripper is a drive whose position is the opening; an object between the
-// fingers stops it, and the torque then rises to 0x6072 max torque (the grip force).
+// position (a trapezoid within velocity and acceleration limits), cyclic synchronous
+// position (velocity-limited, with the following-error window 0x6065), quick-stop and
+// fault-reaction ramps, and EMCY. The gripper is a drive whose position is the opening; an object
+// between the fingers stops it, and the torque then rises to 0x6072 max torque (the grip force).
 //
 // Faults a test injects: over-current when a drive is in a given state, a node whose
 // heartbeat stops, a node that ignores SDO requests, a gripper that closes on nothing.
