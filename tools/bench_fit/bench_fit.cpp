@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,7 @@ struct Sample {
   double radial{0.0};   // fraction
   double chamfer{0.0};  // m
   double time_ms{0.0};
+  double cpu_ms{0.0};  // thread CPU time: what the fit costs whatever else the machine runs
   int iterations{0};
   int starts{0};
   bool finite{true};
@@ -79,6 +81,12 @@ struct Sample {
   double centre_error{0.0};  // pose stage centre vs true centre, m
   SuperquadricShape shape;
 };
+
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
 
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -220,6 +228,7 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
       if (!RunMirror(mo, min, &object, &mirror).ok()) s.ok = false;
     }
     if (s.ok) {
+      const double c0 = ThreadCpuMs();
       const auto t0 = std::chrono::steady_clock::now();
       Status st = fitter.Fit(object.points.data(), object.total, pose.X_CO, &fit, &v.plane_C,
                              object.visible);
@@ -236,6 +245,7 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
       }
       const auto t1 = std::chrono::steady_clock::now();
       s.time_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+      s.cpu_ms = ThreadCpuMs() - c0;
       s.ok = st.ok();
       s.iterations = fit.iterations;
       s.starts = fit.starts;
@@ -521,12 +531,18 @@ int main(int argc, char** argv) {
 
   // Targets at the default configuration.
   bool met = true;
-  std::vector<double> t;
+  std::vector<double> t, cpu;
   int nonfinite = 0;
   for (std::size_t i = 0; i < views.size(); ++i) {
     t.push_back(d[i].time_ms);
+    cpu.push_back(d[i].cpu_ms);
     if (!d[i].finite) ++nonfinite;
   }
+  std::printf(
+      "\nDefault fit time over all %zu views: wall median %.3f ms, max %.3f ms; thread CPU "
+      "median %.3f ms, max %.3f ms\n",
+      views.size(), Median(t), *std::max_element(t.begin(), t.end()), Median(cpu),
+      *std::max_element(cpu.begin(), cpu.end()));
   for (int k = 0; k < kKindCount; ++k) {
     std::vector<double> e;
     for (std::size_t i = 0; i < views.size(); ++i)
