@@ -174,6 +174,7 @@ class SegmentWorkspace {
   std::vector<Eigen::Vector2d> part_hull_;
   std::vector<std::int32_t> original_size_;  // region sizes right after the flood fill
   std::vector<Eigen::Vector3f> region_sum_;  // sum of each final region's points
+  std::vector<std::uint8_t> region_high_;    // grown from a pixel above min_height
   // Pixels of root r after merging (region_size_ may be zeroed for dropped fragments).
   double original_total(int r) const { return std::max(1, region_size_[r]); }
   std::vector<std::int32_t> best_target_;  // per merge pass: where a region goes
