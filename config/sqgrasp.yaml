@@ -100,7 +100,6 @@ fit:
   max_iterations: 40          # LM iterations per start
   exponent_starts: 1          # (e1, e2) starts: 1 (1,1), 2 + (0.3,0.3), 3 + (0.3,1), 4 + (1,0.3)
   axis_permutations: 1        # 1: S = O; 2, 3: also start with S's z along O's x, y
-  start_iterations: 8         # with several starts: iterations each; the best continues
   switching: false            # EMS-style equivalent candidates from the best fit
   switch_iterations: 15       # iteration cap of each switched candidate
   step_tolerance: 1.0e-5      # stop when the step is this small relative to the parameters
@@ -162,6 +161,8 @@ grasp:
   min_points_between: 10        # target points required between the pads (0: no check)
   min_normal_points: 8          # seen points needed to check the surface under a pad against
                                 # max_contact_normal_deg (0: no check)
+  max_fit_rms: 0.008            # the frame's best grasp prefers objects fitted this well
+                                # (rms residual, m); the others only when none has a grasp
 
 hal:
   # The arm and gripper hardware: CANopen CiA 402 drives on a CAN transport. Defaults

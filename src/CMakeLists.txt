@@ -28,7 +28,7 @@ add_library(sqgrasp_perception STATIC
   pipeline.cpp
 )
 target_include_directories(sqgrasp_perception PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(sqgrasp_perception PUBLIC sqgrasp_fit sqgrasp_core)
+target_link_libraries(sqgrasp_perception PUBLIC sqgrasp_fit sqgrasp_grasp sqgrasp_core)
 
 # Grasp synthesis: Table I contacts, the gripper model, collision checks and ranking.
 add_library(sqgrasp_grasp STATIC

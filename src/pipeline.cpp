@@ -36,6 +36,9 @@ Pipeline::Pipeline(const Config& config)
       outlier_ws_(config.outliers, config.capacities.max_points_per_object),
       pose_ws_(config.pose, config.capacities.max_points_per_object),
       fitter_(config.fit, config.capacities.max_points_per_object),
+      grasp_planner_(config.gripper, config.grasp, config.capacities),
+      grasp_objects_(static_cast<std::size_t>(config.capacities.max_objects)),
+      grasp_enabled_(new bool[static_cast<std::size_t>(config.capacities.max_objects)]()),
       unorganized_indices_(static_cast<std::size_t>(config.capacities.frame_width) *
                            config.capacities.frame_height) {
   Check(config.plane.Validate());
@@ -45,12 +48,68 @@ Pipeline::Pipeline(const Config& config)
   Check(config.outliers.Validate());
   Check(config.pose.Validate());
   Check(config.fit.Validate());
+  Check(grasp_planner_.Check());
   if (config.capacities.max_objects < 1 || config.capacities.max_points_per_object < 16) {
     throw std::invalid_argument("capacities: need max_objects >= 1, max_points_per_object >= 16");
   }
 }
 
+void Pipeline::RunGrasps(FrameResult* result) {
+  const Clock::time_point t = Clock::now();
+  const int n = result->object_count;
+  for (int k = 0; k < n; ++k) {
+    const DetectedObject& o = result->objects[k];
+    grasp_objects_[k] = o.sq_F;
+    grasp_enabled_[k] = o.status.ok() && o.fit.status.ok();
+  }
+  // Up: world z with extrinsics, else the support normal (plane_F is then in the camera frame).
+  const Eigen::Vector3d up = result->output_in_world ? Eigen::Vector3d::UnitZ() : result->plane_F.n;
+  const Status scene = grasp_planner_.SetScene(grasp_objects_.data(), n, result->plane_F, up,
+                                               grasp_enabled_.get());
+  grasp_planner_.SetViewpoint(result->X_FC.translation());
+  // Every object's points first: they are obstacles for the others' grasps.
+  for (int k = 0; k < n && scene.ok(); ++k) {
+    const ObjectCloud& c = result->objects[k].cloud;
+    if (grasp_enabled_[k]) {
+      grasp_planner_.SetObjectPoints(k, c.points.data(), c.total, result->X_FC, c.visible)
+          .IgnoreError();
+    }
+  }
+  // Best: the highest score, objects whose fit explains their points first.
+  double best_score = -1.0;
+  for (int k = 0; k < n; ++k) {
+    GraspSet& g = result->objects[k].grasps;
+    if (!scene.ok() || !grasp_enabled_[k]) {
+      g.count = 0;
+      g.candidates = 0;
+      g.rejected.fill(0);
+      g.status = !scene.ok() ? scene
+                             : Status::Error(StatusCode::kNotFound,
+                                             "no grasp: the object has no superquadric");
+      continue;
+    }
+    grasp_planner_.Plan(k, &g).IgnoreError();
+    const bool trusted = result->objects[k].fit.rms_residual <= config_.grasp.max_fit_rms;
+    const double rank = g.count > 0 ? g.grasps[0].score + (trusted ? 1.0 : 0.0) : -1.0;
+    if (g.count > 0 && rank > best_score) {
+      best_score = rank;
+      result->best_object = k;
+      result->best_grasp = 0;
+    }
+  }
+  if (result->best_object < 0) {
+    result->best_status =
+        n == 0 ? Status::Error(StatusCode::kNotFound, "no grasp: no objects")
+               : Status::Error(StatusCode::kNotFound, "no grasp on any of %d objects (object 0: %s)",
+                               n, result->objects[0].grasps.status.reason());
+  }
+  result->timing.grasp_ms += MsSince(t);
+}
+
 Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) {
+  result->best_object = -1;
+  result->best_grasp = -1;
+  result->best_status = Status::Error(StatusCode::kNotFound, "no grasp: no objects");
   const Clock::time_point frame_start = Clock::now();
   const Capacities& cap = config_.capacities;
   result->timing = StageTiming{};
@@ -184,6 +243,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     // ---- later stages: grasps, per object, here. ----
   }
   result->object_count = object_count;
+  RunGrasps(result);
 
   if (object_count == 0) {
     const SegmentResult& sg = result->segment;

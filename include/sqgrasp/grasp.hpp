@@ -117,6 +117,10 @@ struct GraspOptions {
   // closing line within max_contact_normal; needs at least this many points (0: no check).
   // It catches what a superquadric cannot describe, such as a cone's slanted side.
   int min_normal_points{8};
+  // The frame's best grasp (Pipeline) prefers objects whose superquadric explains their
+  // points: fit rms residual at most this (m). Objects beyond it (shapes a superquadric
+  // does not describe: bent, hollow, conical) are chosen only when no other has a grasp.
+  double max_fit_rms{0.008};
 
   Status Validate() const;
 };

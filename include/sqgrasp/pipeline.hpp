@@ -20,11 +20,13 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "sqgrasp/cloud.hpp"
 #include "sqgrasp/config.hpp"
 #include "sqgrasp/fit.hpp"
+#include "sqgrasp/grasp.hpp"
 #include "sqgrasp/mirror.hpp"
 #include "sqgrasp/normals.hpp"
 #include "sqgrasp/outliers.hpp"
@@ -45,6 +47,7 @@ struct StageTiming {
   double pose_ms{0.0};
   double mirror_ms{0.0};
   double fit_ms{0.0};  // superquadric fit
+  double grasp_ms{0.0};  // grasp synthesis, all objects (surface sampling included)
   // Later stages add their fields here (fit_ms, grasp_ms).
   double total_ms{0.0};
 };
@@ -68,7 +71,9 @@ struct DetectedObject {
   // frame, sq_F in the output frame. Valid when fit.status is OK.
   FitResult fit;
   Superquadric sq_F;
-  // ---- later stages: the grasp stage adds its candidates here. ----
+  // Grasp synthesis (grasp.hpp) in the output frame: the best grasps first, the counts of
+  // rejected candidates by reason; status kNotFound with the reason when there is none.
+  GraspSet grasps;
 };
 
 struct FrameResult {
@@ -87,6 +92,12 @@ struct FrameResult {
   SegmentResult segment;
   std::vector<DetectedObject> objects;  // capacity max_objects; [0, object_count) valid
   int object_count{0};
+  // The best grasp of the frame: objects[best_object].grasps.grasps[best_grasp], the
+  // highest score over the objects whose fit's rms residual is within grasp.max_fit_rms
+  // (over all objects when none of those has a grasp), or -1 with best_status saying why.
+  int best_object{-1};
+  int best_grasp{-1};
+  Status best_status;
   StageTiming timing;
 };
 
@@ -105,6 +116,9 @@ class Pipeline {
   const Config& config() const { return config_; }
 
  private:
+  // Grasp synthesis on the fitted objects of `result` (objects [0, object_count)).
+  void RunGrasps(FrameResult* result);
+
   Config config_;
   PlaneWorkspace plane_ws_;
   CandidateMask candidates_;
@@ -113,6 +127,9 @@ class Pipeline {
   OutlierWorkspace outlier_ws_;
   PoseWorkspace pose_ws_;
   SuperquadricFitter fitter_;
+  GraspPlanner grasp_planner_;
+  std::vector<Superquadric> grasp_objects_;   // the frame's superquadrics, contiguous
+  std::unique_ptr<bool[]> grasp_enabled_;     // which of them exist
   std::vector<std::int32_t> unorganized_indices_;  // the one-object fallback's pixel list
   // Later stages add their workspaces here (fit, grasp).
 };

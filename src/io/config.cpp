@@ -103,6 +103,7 @@ void ReadGrasp(ConfigSection s, GraspOptions& o) {
   s.Read("max_cloud_points", o.max_cloud_points, 0, 1 << 20);
   s.Read("min_points_between", o.min_points_between, 0, 100000);
   s.Read("min_normal_points", o.min_normal_points, 0, 100000);
+  s.Read("max_fit_rms", o.max_fit_rms, 0.0, 1.0);
   if (Status st = o.Validate(); !st.ok()) s.Fail("weights", st.reason());
   s.Finish();
 }
@@ -327,7 +328,6 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Read("max_iterations", o.max_iterations, 1, 10000);
   s.Read("exponent_starts", o.exponent_starts, 1, FitOptions::kMaxExponentStarts);
   s.Read("axis_permutations", o.axis_permutations, 1, 3);
-  s.Read("start_iterations", o.start_iterations, 1, 10000);
   s.Read("switching", o.switching);
   s.Read("switch_iterations", o.switch_iterations, 1, 10000);
   s.Read("step_tolerance", o.step_tolerance, 0.0, 1.0);

@@ -76,11 +76,8 @@ class Bench {
       : config_(config),
         pipeline_(config),
         result_(pipeline_.MakeResult()),
-        planner_(config.gripper, config.grasp, config.capacities),
         renderer_(config.capacities.max_objects),
-        frame_(Intrinsics::KinectV1Depth(), config.capacities.max_objects),
-        fits_(config.capacities.max_objects),
-        sets_(config.capacities.max_objects) {}
+        frame_(Intrinsics::KinectV1Depth(), config.capacities.max_objects) {}
 
   // Runs one scene; returns the outcome (kSuccess or why not).
   int Run(const Scene& scene, std::uint64_t noise_seed, bool verbose) {
@@ -93,60 +90,38 @@ class Bench {
       frame_ms_.push_back(Ms(Clock::now() - t0));
       return kNoObject;
     }
-    // The Pipeline's fits, in the output frame (the world: extrinsics are configured).
-    bool enabled[64] = {};
-    for (int k = 0; k < n && k < 64; ++k) {
-      const DetectedObject& o = result_.objects[k];
-      enabled[k] = o.status.ok() && o.fit.status.ok();
-      fits_[k] = o.sq_F;
-    }
-    const Plane& table_W = result_.plane_F;
-    const Clock::time_point t1 = Clock::now();
-    planner_.SetScene(fits_.data(), n, table_W, Eigen::Vector3d::UnitZ(), enabled).IgnoreError();
-    planner_.SetViewpoint(scene.X_WC.translation());
-    for (int k = 0; k < n; ++k) {
-      if (!enabled[k]) continue;
-      const ObjectCloud& cloud = result_.objects[k].cloud;
-      planner_.SetObjectPoints(k, cloud.points.data(), cloud.total, scene.X_WC, cloud.visible)
-          .IgnoreError();
-    }
-    const double scene_ms = Ms(Clock::now() - t1);
-    int best_object = -1;
-    for (int k = 0; k < n; ++k) {
-      sets_[k].count = 0;
-      if (!enabled[k]) continue;
-      const Clock::time_point t2 = Clock::now();
-      planner_.Plan(k, &sets_[k]).IgnoreError();
-      grasp_ms_.push_back(Ms(Clock::now() - t2) + scene_ms / n);
-      for (int r = 0; r < kRejectReasonCount; ++r) rejected_[r] += sets_[k].rejected[r];
-      if (sets_[k].count > 0 &&
-          (best_object < 0 || sets_[k].grasps[0].score > sets_[best_object].grasps[0].score)) {
-        best_object = k;
-      }
-    }
+    // The Pipeline's grasps (output frame = world: extrinsics are configured), and its
+    // choice of the frame's best grasp.
+    grasp_ms_.push_back(result_.timing.grasp_ms / n);
     frame_ms_.push_back(Ms(Clock::now() - t0));
+    for (int k = 0; k < n; ++k) {
+      for (int r = 0; r < kRejectReasonCount; ++r) rejected_[r] += result_.objects[k].grasps.rejected[r];
+    }
+    const int best_object = result_.best_object;
     if (best_object < 0) {
-      if (verbose) std::printf("  no grasp on %d objects: %s\n", n, sets_[0].status.reason());
+      if (verbose) std::printf("  no grasp on %d objects: %s\n", n, result_.best_status.reason());
       return kNoGrasp;
     }
     // The true object the chosen one is: nearest centre in the table plane.
-    const Eigen::Vector3d c = fits_[best_object].X_FS.translation();
+    const Eigen::Vector3d c = result_.objects[best_object].sq_F.X_FS.translation();
     int target = 0;
     double best_d = 1e300;
     for (int k = 0; k < static_cast<int>(scene.objects.size()); ++k) {
       const double d = (scene.objects[k].X_WO.translation() - c).head<2>().norm();
       if (d < best_d) best_d = d, target = k;
     }
-    const Grasp& g = sets_[best_object].grasps[0];
+    const Grasp& g = result_.objects[best_object].grasps.grasps[result_.best_grasp];
     const eval::EvalResult r = eval::EvaluateGrasp(scene, target, config_.gripper, g);
     if (verbose) {
-      const SuperquadricShape& s = fits_[best_object].shape;
+      const SuperquadricShape& s = result_.objects[best_object].sq_F.shape;
       std::printf("  %s on %s: fit a=(%.3f %.3f %.3f) e=(%.2f %.2f); grasp %s axis %d tilt %.0f "
-                  "width %.3f approach (%.2f %.2f %.2f) score %.3f; width %.3f angles %.1f %.1f\n",
+                  "width %.3f approach (%.2f %.2f %.2f) score %.3f; width %.3f angles %.1f %.1f; "
+                  "fit rms %.4f\n",
                   r.success ? "ok  " : eval::ToString(r.failure), ToString(scene.objects[target].kind),
                   s.a.x(), s.a.y(), s.a.z(), s.e1, s.e2, ToString(g.rule), g.axis,
                   g.tilt_rad * 180 / kPi, g.width, g.approach.x(), g.approach.y(), g.approach.z(),
-                  g.score, r.width, r.normal_angle_rad[0] * 180 / kPi, r.normal_angle_rad[1] * 180 / kPi);
+                  g.score, r.width, r.normal_angle_rad[0] * 180 / kPi, r.normal_angle_rad[1] * 180 / kPi,
+                  result_.objects[best_object].fit.rms_residual);
       if (r.hit_part >= 0 && !r.success) {
         std::printf("    hit: part %d object %d (target %d) %.3f m before the grasp; tip %.3f opening %.3f\n",
                     r.hit_part, r.hit_object, target, r.hit_distance, g.tip_offset, g.opening);
@@ -163,11 +138,8 @@ class Bench {
   Config config_;
   Pipeline pipeline_;
   FrameResult result_;
-  GraspPlanner planner_;
   SceneRenderer renderer_;
   SensorFrame frame_;
-  std::vector<Superquadric> fits_;
-  std::vector<GraspSet> sets_;
 };
 
 double Median(std::vector<double> v) {

@@ -11,6 +11,7 @@
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline.hpp"
+#include "grasp_output.hpp"
 #include "superquadric_output.hpp"
 
 namespace sqgrasp::cli {
@@ -114,6 +115,7 @@ int RunDetect(Args& args) {
     w.Field("mirrored", o.mirror.mirrored);
     w.Field("mirror", ToString(config.mirror.method));
     WriteSuperquadricJson(w, o.fit, o.sq_F);
+    WriteGraspsJson(w, o.grasps);
     if (o.status.ok()) {
       w.NullField("reason");
     } else {
@@ -122,6 +124,7 @@ int RunDetect(Args& args) {
     w.EndObject();
   }
   w.EndArray();
+  WriteBestJson(w, frame);
   if (status.ok()) {
     w.NullField("reason");
   } else {
@@ -136,6 +139,7 @@ int RunDetect(Args& args) {
       .Field("pose", t.pose_ms)
       .Field("mirror", t.mirror_ms)
       .Field("fit", t.fit_ms)
+      .Field("grasp", t.grasp_ms)
       .Field("total", t.total_ms);
   w.EndObject();
   w.EndObject();
