@@ -28,7 +28,7 @@ sqgrasp_test(superquadric_test sqgrasp_core)
 sqgrasp_test(fit_test sqgrasp_fit sqgrasp_core)
 sqgrasp_test(contacts_test sqgrasp_grasp sqgrasp_core)
 sqgrasp_test(grasp_test sqgrasp_grasp sqgrasp_core)
-sqgrasp_test(grasp_eval_test sqgrasp_grasp_eval sqgrasp_grasp sqgrasp_scene sqgrasp_core)
+sqgrasp_test(grasp_eval_test sqgrasp_grasp_eval sqgrasp_perception sqgrasp_grasp sqgrasp_scene sqgrasp_core)
 sqgrasp_test(fit_cli_test sqgrasp_io sqgrasp_core)
 add_dependencies(fit_cli_test sqgrasp)  # runs the command it tests
 sqgrasp_test(shapes_test sqgrasp_scene sqgrasp_core)

@@ -6,6 +6,9 @@
 
 #include <cmath>
 
+#include "sqgrasp/config.hpp"
+#include "sqgrasp/pipeline.hpp"
+
 namespace sqgrasp::eval {
 namespace {
 
@@ -117,6 +120,38 @@ TEST(GraspEvalTest, TransformGraspMovesEverything) {
   EXPECT_NEAR((w.position - X * g.position).norm(), 0.0, 1e-12);
   EXPECT_NEAR((w.approach - X.linear() * g.approach).norm(), 0.0, 1e-12);
   EXPECT_EQ(w.opening, g.opening);
+}
+
+// The whole way: a rendered Kinect frame (ideal sensor) through the Pipeline, whose best
+// grasp is then executed on the true shape.
+TEST(GraspEvalTest, PipelineBestGraspOnARenderedBoxSucceeds) {
+  Scene scene;
+  SceneObject box;
+  box.kind = ObjectKind::kBox;
+  box.shape = Shape::Superellipsoid({{0.045, 0.03, 0.025}, 0.1, 0.1});
+  box.X_WO.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  box.X_WO.translation() = scene.table.TopCenter() + Eigen::Vector3d(0.02, 0.03, 0.025);
+  scene.objects.push_back(box);
+  scene.X_WC = CameraLookingAt(scene.table.TopCenter(), CameraPose{0.9, 55.0, 10.0});
+  SceneRenderer renderer(4);
+  SensorFrame frame(scene.intrinsics, 4);
+  ASSERT_TRUE(renderer.Render(scene, SensorOptions::Ideal(), 1, &frame).ok());
+
+  Config config;
+  config.camera.has_extrinsics = true;
+  config.camera.X_WC = scene.X_WC;
+  Pipeline pipeline(config);
+  FrameResult result = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(frame.cloud, &result).ok()) << result.status.reason();
+  ASSERT_EQ(result.object_count, 1);
+  ASSERT_EQ(result.best_object, 0) << result.best_status.reason();
+  const GraspSet& set = result.objects[0].grasps;
+  ASSERT_GT(set.count, 0);
+  const Grasp& g = set.grasps[result.best_grasp];
+  EXPECT_LE(g.approach.z(), 0.0);  // world frame: never from below
+  const EvalResult r = EvaluateGrasp(scene, 0, config.gripper, g);
+  EXPECT_TRUE(r.success) << ToString(r.failure);
+  EXPECT_NEAR(r.width, 0.06, 0.003);  // across the 60 mm side
 }
 
 }  // namespace
