@@ -82,6 +82,8 @@ Status FitOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "fit: refine limits must be >= 0");
   if (!(support_weight >= 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit.support_weight must be >= 0");
+  if (start_iterations < 1)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.start_iterations must be >= 1");
   if (switch_iterations < 1)
     return Status::Error(StatusCode::kInvalidArgument, "fit.switch_iterations must be >= 1");
   if (!(loss_scale > 0.0))
@@ -465,6 +467,9 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     }
   };
 
+  const bool multi = options_.exponent_starts * options_.axis_permutations > 1 &&
+                     options_.start_iterations < options_.max_iterations;
+  const int start_iterations = options_.start_iterations;
   for (int perm = 0; perm < options_.axis_permutations; ++perm) {
     const Eigen::Matrix3d R = Permutation(perm);
     for (int k = 0; k < options_.exponent_starts; ++k) {
@@ -474,7 +479,19 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       for (int c = 0; c < 3; ++c) s.shape.a(c) = a_O((c + perm) % 3);
       s.shape.e1 = FitOptions::kStartExponents[static_cast<std::size_t>(k)][0];
       s.shape.e2 = FitOptions::kStartExponents[static_cast<std::size_t>(k)][1];
-      consider(s, options_.max_iterations);
+      consider(s, multi ? start_iterations : options_.max_iterations);
+    }
+  }
+  // With several starts, each ran a short budget; the best one continues to convergence.
+  if (multi && std::isfinite(best_cost)) {
+    State s = best;
+    const int used = Solve(&s, options_.max_iterations - start_iterations, &eval);
+    result->iterations += used;
+    if (std::isfinite(eval.cost) && s.t_OS.norm() <= centre_limit_ && s.shape.a.allFinite() &&
+        s.R_OS.allFinite() && eval.cost <= best_cost) {
+      best_cost = eval.cost;
+      best = s;
+      best_eval = eval;
     }
   }
 

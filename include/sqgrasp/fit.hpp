@@ -123,6 +123,9 @@ struct FitOptions {
   // cyclic axis assignments (1: S = O; 2: + S's z along O's x; 3: + along O's y).
   int exponent_starts{1};  // how many pairs of kStartExponents to use, 1..kMaxExponentStarts
   int axis_permutations{1};
+  // With more than one start, each runs this many iterations and only the lowest-cost one
+  // continues up to max_iterations (>= max_iterations: every start runs to the end).
+  int start_iterations{8};
   // EMS-style switching (Liu et al. 2022): from the best fit, also try the equivalent
   // candidates (axes cycled with their exponents; for two similar axes a 45 degree turn
   // with e2 -> 2 - e2) and keep the lowest cost.

@@ -412,6 +412,11 @@ int main(int argc, char** argv) {
     o = base;
     o.exponent_starts = 2;
     configs.push_back({"2 exponent starts", o, centre, mirror});
+    o.start_iterations = o.max_iterations;
+    configs.push_back({"2 exponent starts, each to the end", o, centre, mirror});
+    o.start_iterations = 5;
+    configs.push_back({"2 exponent starts, 5 it each", o, centre, mirror});
+    o = base;
     o.exponent_starts = 4;
     configs.push_back({"4 exponent starts", o, centre, mirror});
     o = base;
