@@ -100,6 +100,7 @@ fit:
   max_iterations: 40          # LM iterations per start
   exponent_starts: 1          # (e1, e2) starts: 1 (1,1), 2 + (0.3,0.3), 3 + (0.3,1), 4 + (1,0.3)
   axis_permutations: 1        # 1: S = O; 2, 3: also start with S's z along O's x, y
+  start_iterations: 8         # with several starts: iterations each; the best continues
   switching: false            # EMS-style equivalent candidates from the best fit
   switch_iterations: 15       # iteration cap of each switched candidate
   step_tolerance: 1.0e-5      # stop when the step is this small relative to the parameters

@@ -328,6 +328,7 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Read("max_iterations", o.max_iterations, 1, 10000);
   s.Read("exponent_starts", o.exponent_starts, 1, FitOptions::kMaxExponentStarts);
   s.Read("axis_permutations", o.axis_permutations, 1, 3);
+  s.Read("start_iterations", o.start_iterations, 1, 10000);
   s.Read("switching", o.switching);
   s.Read("switch_iterations", o.switch_iterations, 1, 10000);
   s.Read("step_tolerance", o.step_tolerance, 0.0, 1.0);
