@@ -189,6 +189,22 @@ TEST(ContactsTest, MinimumCurvatureAtAxesBelowOneAndAt45DegreesAboveOne) {
   EXPECT_TRUE(std::isfinite(SuperellipseCurvature(A, B, 0.1, 0.0)));
 }
 
+TEST(ContactsTest, PatchCurvatureIsFiniteAtVerticesAndExactOnCirclesAndFaces) {
+  // A circle: 1/r whatever the patch; a box face: 0; a mild e > 1 vertex stays near the
+  // ellipse's value where the pointwise k(eta) is unbounded.
+  EXPECT_NEAR(PatchCurvature(0.04, 0.04, 1.0, 0.04, 0.0, 0.01), 25.0, 0.2);
+  EXPECT_NEAR(PatchCurvature(0.04, 0.04, 1.0, 0.04 / std::sqrt(2.0), 0.04 / std::sqrt(2.0), 0.005),
+              25.0, 0.2);
+  EXPECT_LT(PatchCurvature(0.05, 0.03, 0.1, 0.05, 0.0, 0.01), 0.5);
+  const double mild = PatchCurvature(0.04, 0.03, 1.1, 0.04, 0.0, 0.01);
+  const double ellipse = PatchCurvature(0.04, 0.03, 1.0, 0.04, 0.0, 0.01);
+  EXPECT_TRUE(std::isfinite(mild));
+  EXPECT_NEAR(mild, ellipse, 0.5 * ellipse);
+  EXPECT_GT(SuperellipseCurvature(0.04, 0.03, 1.1, 0.0), 10.0 * mild);
+  // A sharp vertex (e = 1.9) turns the normal far more than the circle of the same size.
+  EXPECT_GT(PatchCurvature(0.04, 0.04, 1.9, 0.04, 0.0, 0.01), 2.5 * 25.0);
+}
+
 TEST(ContactsTest, SupportDistanceMatchesSampledSurface) {
   const SuperquadricShape shapes[] = {{{0.05, 0.03, 0.08}, 1.0, 1.0},
                                       {{0.07, 0.045, 0.0225}, 0.2, 0.2},

@@ -14,9 +14,9 @@
 //  - Clutter: --scenes (default 200) seeded scenes of 3 to 10 objects of every kind the
 //    scene generator has (superellipsoids, cones, mugs, bananas, screwdrivers).
 //
-// Time per grasp decision: the GraspPlanner's SetScene (surface sampling of every object,
-// shared by the frame) divided by the object count plus Plan for one object, wall clock
-// (steady_clock), median and max over all objects of the run. Everything else is
+// Time per grasp decision: the Pipeline's grasp stage time of a frame (surface sampling of
+// every object, then synthesis with all collision checks for each) divided by the frame's
+// object count, wall clock (steady_clock), median and max over the frames of the run. Everything else is
 // deterministic (seeded scenes, noise and placement).
 //
 // Usage: bench_grasp [--scenes N] [--seed S] [--verbose]
@@ -272,8 +272,9 @@ int main(int argc, char** argv) {
   for (int r = 0; r < kRejectReasonCount; ++r) {
     std::printf(" %s %ld", ToString(static_cast<RejectReason>(r)), bench.rejected_[r]);
   }
-  std::printf("\n\ntime per grasp decision (synthesis incl. collision checks, per object): "
-              "median %.3f ms, max %.3f ms over %zu objects\n",
+  std::printf("\n\ntime per grasp decision (synthesis incl. collision checks and surface "
+              "sampling, per object: a frame's grasp time / its objects): median %.3f ms, "
+              "max %.3f ms over %zu frames\n",
               Median(bench.grasp_ms_), Max(bench.grasp_ms_), bench.grasp_ms_.size());
   std::printf("time per frame (perception + fits + grasps): median %.1f ms, max %.1f ms\n",
               Median(bench.frame_ms_), Max(bench.frame_ms_));
