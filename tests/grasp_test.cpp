@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "alloc_counter.hpp"
 #include "sqgrasp/config.hpp"
@@ -327,14 +328,53 @@ TEST(GraspTest, BadInputIsAStatusNotACrash) {
   EXPECT_FALSE(GraspPlanner(bad, GraspOptions{}, Caps()).Check().ok());
 }
 
+// Points of the surface of a superquadric (frame F), as a camera would give them.
+std::vector<Point3f> SurfacePoints(const Superquadric& q, const Eigen::Vector3d& shift) {
+  std::vector<Point3f> points;
+  for (double eta = -1.5; eta <= 1.5; eta += 0.1) {
+    for (double w = -3.1; w <= 3.1; w += 0.1) {
+      points.push_back((q.X_FS * SurfacePoint(q.shape, eta, w) + shift).cast<float>());
+    }
+  }
+  return points;
+}
+
+TEST(GraspTest, MeasuredPointsMustLieBetweenThePads) {
+  GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
+  const Superquadric box = OnTable({{0.04, 0.025, 0.025}, 0.1, 0.1}, 0.0, 0.0);
+  ASSERT_TRUE(planner.SetScene(&box, 1, kTable, kUp).ok());
+  // The object's points agree with its superquadric (here: the planner's own evenly
+  // spread surface samples): no candidate lacks evidence.
+  std::vector<Point3f> on;
+  for (int i = 0; i < planner.sample_count(0); ++i) on.push_back(planner.sample(0, i).cast<float>());
+  ASSERT_TRUE(planner.SetObjectPoints(0, on.data(), static_cast<int>(on.size()), RigidTransform::Identity()).ok());
+  GraspSet set;
+  ASSERT_TRUE(planner.Plan(0, &set).ok()) << set.status.reason();
+  EXPECT_EQ(set.rejected[static_cast<int>(RejectReason::kEmpty)], 0);
+  // The points say the object is 30 cm away from the superquadric (a bad fit): no grasp
+  // would close on anything, and each says so.
+  std::vector<Point3f> off = on;
+  for (Point3f& p : off) p.x() += 0.3f;
+  ASSERT_TRUE(planner.SetScene(&box, 1, kTable, kUp).ok());
+  ASSERT_TRUE(planner.SetObjectPoints(0, off.data(), static_cast<int>(off.size()), RigidTransform::Identity()).ok());
+  EXPECT_FALSE(planner.Plan(0, &set).ok());
+  EXPECT_EQ(set.count, 0);
+  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kEmpty)], 0);
+  EXPECT_NE(std::string(set.status.reason()).find("empty"), std::string::npos);
+}
+
 TEST(GraspTest, SetSceneAndPlanDoNotAllocate) {
   GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
   Superquadric objects[4] = {OnTable(kBox, 0.0, 0.0), OnTable(kBall, 0.09, 0.0),
                              OnTable(kCan, -0.02, 0.07), OnTable({{0.03, 0.02, 0.04}, 0.5, 1.6}, 0.0, -0.08)};
   GraspSet set;
+  const std::vector<Point3f> points = SurfacePoints(objects[0], Eigen::Vector3d::Zero());
   ASSERT_TRUE(planner.SetScene(objects, 4, kTable, kUp).ok());  // warm-up
   sqgrasp::testing::AllocationScope scope;
   planner.SetScene(objects, 4, kTable, kUp).IgnoreError();
+  planner.SetObjectPoints(0, points.data(), static_cast<int>(points.size()), RigidTransform::Identity(), 100)
+      .IgnoreError();
+  planner.SetViewpoint(Eigen::Vector3d(0.0, -0.6, 0.7));
   for (int k = 0; k < 4; ++k) planner.Plan(k, &set).IgnoreError();
   EXPECT_EQ(scope.count(), 0u);
 }
