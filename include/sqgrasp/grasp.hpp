@@ -24,10 +24,13 @@
 // towards the gripper until the contacts lie within the finger depth of the first surface
 // met along the approach, the support plane of the superquadric in that direction; kPaper:
 // the extent along the approach must not exceed the finger depth, contacts at the centre);
-// contact normals more than max_contact_normal from the closing line (only moved contact
-// lines can fail it: the centred Table I pairs are antipodal); no fingertip position keeps
-// the gripper above the table; open fingers or palm hitting the target on the way in;
-// gripper boxes hitting a neighbour at the grasp, or on the approach.
+// contact normals more than max_contact_normal from the closing line (on the superquadric
+// only moved contact lines can fail it: the centred Table I pairs are antipodal); no
+// fingertip position keeps the gripper above the table; open fingers or palm hitting the
+// target on the way in; with measured points (SetObjectPoints): too few of them between
+// the pads (kEmpty), or the seen surface under a pad slanted beyond max_contact_normal;
+// gripper boxes hitting a neighbour (its superquadric's surface samples and its points) at
+// the grasp, or on the approach.
 //
 // Score in [0, 1], a weighted mean of five terms (weights in config):
 //   centre     1 - min(1, |position - object centre| / max(a))
