@@ -164,6 +164,7 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   region_offset_.assign(n + 1, 0);
   original_size_.assign(n + 1, 0);
   region_sum_.assign(n + 1, Eigen::Vector3f::Zero());
+  region_high_.assign(n + 1, 0);
   region_pixels_.assign(n, 0);
   part_projected_.assign(kPartSamples, Eigen::Vector2d::Zero());
   part_extremes_.assign(2 * kPartHullBins + 2, Eigen::Vector2d::Zero());
@@ -239,7 +240,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
     const int s = ws.part_root_[k];
     for (int t = 0; t < roots; ++t) {
       const int l = ws.part_root_[t];
-      if (t == k || ws.remap_[l] != l || ws.remap_[s] != s) continue;
+      if (t == k || ws.remap_[l] != l || ws.remap_[s] != s || !ws.region_high_[l]) continue;
       if (ws.region_size_[s] >= ws.region_size_[l]) continue;
       const bool part = ws.region_size_[s] <= options.merge_part_fraction * ws.region_size_[l];
       const std::array<int, 4>& bs = ws.part_box_[k];
@@ -335,7 +336,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
         ++result->merged_small;
         break;
       }
-      if (part && base > options.fragment_base_height) {
+      if (part && ws.region_high_[s] && base > options.fragment_base_height) {
         // A small piece hanging in the air beside an object, resting on nothing: a
         // fragment (stereo speckle over a rim, a part cut off by a depth gap), not an object.
         ws.region_size_[s] = 0;
@@ -425,31 +426,36 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
   };
 
   // 1. Flood fill.
+  // Regions grow first from pixels well above the plane, taking the base-band pixels they
+  // reach; the base-band pixels left then form "low" regions, which survive only by
+  // joining an object as a contained part (the floor inside a mug) in step 2c.
   int regions = 0;
-  for (int seed = 0; seed < N; ++seed) {
-    // Base-band pixels (just above the plane) join a region but never start one.
-    if (labels[seed] != kUnlabelled || mask[seed] != kSeedCandidate) continue;
-    const int id = regions++;
-    int head = 0, tail = 0;
-    ws.queue_[tail++] = seed;
-    labels[seed] = id;
-    while (head < tail) {
-      const int p = ws.queue_[head++];
-      const int u = p % W, v = p / W;
-      constexpr int kDu[4] = {1, -1, 0, 0};
-      constexpr int kDv[4] = {0, 0, 1, -1};
-      for (int k = 0; k < 4; ++k) {
-        const int uu = u + kDu[k], vv = v + kDv[k];
-        if (uu < 0 || uu >= W || vv < 0 || vv >= H) continue;
-        const int q = vv * W + uu;
-        if (labels[q] != kUnlabelled) continue;
-        if (!connected(u, v, kDu[k], kDv[k])) continue;
-        labels[q] = id;
-        ws.queue_[tail++] = q;
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int seed = 0; seed < N; ++seed) {
+      if (labels[seed] != kUnlabelled || (pass == 0 && mask[seed] != kSeedCandidate)) continue;
+      const int id = regions++;
+      ws.region_high_[id] = pass == 0;
+      int head = 0, tail = 0;
+      ws.queue_[tail++] = seed;
+      labels[seed] = id;
+      while (head < tail) {
+        const int p = ws.queue_[head++];
+        const int u = p % W, v = p / W;
+        constexpr int kDu[4] = {1, -1, 0, 0};
+        constexpr int kDv[4] = {0, 0, 1, -1};
+        for (int k = 0; k < 4; ++k) {
+          const int uu = u + kDu[k], vv = v + kDv[k];
+          if (uu < 0 || uu >= W || vv < 0 || vv >= H) continue;
+          const int q = vv * W + uu;
+          if (labels[q] != kUnlabelled) continue;
+          if (!connected(u, v, kDu[k], kDv[k])) continue;
+          labels[q] = id;
+          ws.queue_[tail++] = q;
+        }
       }
+      ws.region_size_[id] = tail;
+      ws.original_size_[id] = tail;
     }
-    ws.region_size_[id] = tail;
-    ws.original_size_[id] = tail;
   }
   result->regions = regions;
 
@@ -533,6 +539,7 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
       const int border = ws.pair_counts_[k];
       const int small = smaller(a, b) ? a : b;
       const int large = small == a ? b : a;
+      if (!ws.region_high_[small] || !ws.region_high_[large]) continue;  // low: step 2c only
       const bool tiny = ws.region_size_[small] < min_px;
       const bool part =
           ws.region_size_[small] <= options.merge_part_fraction * ws.region_size_[large] &&
@@ -610,7 +617,7 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
   };
   int kept = 0;
   for (int r = 0; r < regions; ++r) {
-    if (ws.remap_[r] != r || ws.region_size_[r] < min_px) continue;
+    if (ws.remap_[r] != r || ws.region_size_[r] < min_px || !ws.region_high_[r]) continue;
     if (ws.region_size_[r] > options.max_region_pixels) {
       ++result->dropped_large;
       continue;

@@ -4,10 +4,14 @@
 // Two steps, both allocation-free after construction:
 //  1. MarkCandidates: the pixels that may belong to objects -- finite, within the
 //     workspace's range from the camera, between min_height and max_height above the
-//     support plane (from base_height to min_height: may join a region, never start
-//     one), and over the support's footprint (its inlier hull plus a margin).
+//     support plane, and over the support's footprint (its inlier hull plus a margin).
+//     Pixels from base_height to min_height (the objects' lowest centimetre, where the
+//     table's noise also reaches) are marked as base band.
 //  2. RunSegment:
-//     a. Flood fill over 4-neighbours of candidates. Neighbours p, q join unless their
+//     a. Flood fill over 4-neighbours of candidates, first from pixels above the base
+//        band (taking the base-band pixels they reach), then from the base-band pixels
+//        left, which form "low" regions that survive only as contained parts (c: the
+//        floor inside a mug) and never merge by border. Neighbours p, q join unless their
 //        depths differ by more than max_depth_step * z, or the surface between them is
 //        concave as LCCP decides it: with n_a, n_b, x_a, x_b taken convexity_offset_px
 //        beyond p and q along the edge (the smoothed normals of both faces, not the blur
@@ -174,6 +178,7 @@ class SegmentWorkspace {
   std::vector<Eigen::Vector2d> part_hull_;
   std::vector<std::int32_t> original_size_;  // region sizes right after the flood fill
   std::vector<Eigen::Vector3f> region_sum_;  // sum of each final region's points
+  std::vector<std::uint8_t> region_high_;    // grown from a pixel above min_height
   // Pixels of root r after merging (region_size_ may be zeroed for dropped fragments).
   double original_total(int r) const { return std::max(1, region_size_[r]); }
   std::vector<std::int32_t> best_target_;  // per merge pass: where a region goes
