@@ -29,7 +29,16 @@ find_package(liblzf REQUIRED)  # Debian liblzf-dev: PCD binary_compressed
 find_package(Threads REQUIRED)
 
 # Shared data (real clouds) lives outside the project, next to it.
-set(SQGRASP_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the real point clouds")
+# The shared folder sits beside the checkout; a clone made elsewhere finds the
+# workplace's copy, or is pointed at one with -DSQGRASP_DATA_DIR=...
+set(_sqgrasp_data "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
+if(NOT EXISTS "${_sqgrasp_data}/README.md" AND EXISTS "/work/shared/data/README.md")
+  set(_sqgrasp_data "/work/shared/data")
+endif()
+set(SQGRASP_DATA_DIR "${_sqgrasp_data}" CACHE PATH "Folder of the real point clouds")
+if(NOT EXISTS "${SQGRASP_DATA_DIR}/README.md")
+  message(WARNING "Real point clouds not found in ${SQGRASP_DATA_DIR}: the tests that read them will fail")
+endif()
 
 add_subdirectory(src)
 add_subdirectory(hal)

@@ -18,6 +18,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 
 namespace sqgrasp::io {
@@ -45,6 +46,7 @@ struct SplitMix {
 
 std::string ReadAll(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open (the real clouds of ../shared/data)");
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
