@@ -9,40 +9,19 @@
 #include <sstream>
 #include <string>
 
+#include "cli_runner.hpp"
 #include "sqgrasp/io/ply.hpp"
 
 namespace sqgrasp {
 namespace {
 
+using testing::CommandResult;
+using testing::RunSqgrasp;
+using testing::Slurp;
+using testing::Spit;
+using testing::TempDir;
+
 const std::string kData = SQGRASP_DATA_DIR;
-
-struct CommandResult {
-  int exit_code{-1};
-  std::string out;
-  std::string err;
-};
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-CommandResult RunSqgrasp(const std::string& args) {
-  const std::string err_path = "/tmp/sqgrasp_fit_cli_test_stderr.txt";
-  const std::string cmd = std::string("'") + SQGRASP_BINARY + "' " + args + " 2>'" + err_path + "'";
-  CommandResult r;
-  std::FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = Slurp(err_path);
-  return r;
-}
 
 int Count(const std::string& s, const std::string& what) {
   int n = 0;

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 
+#include "cli_runner.hpp"
 #include "sqgrasp/config.hpp"
 #include "sqgrasp/io/config_file.hpp"
 #include "sqgrasp/io/ground_truth.hpp"
@@ -21,42 +22,11 @@
 namespace sqgrasp {
 namespace {
 
-struct CommandResult {
-  int exit_code{-1};
-  std::string out;
-  std::string err;
-};
-
-std::string TempDir() {
-  static std::string dir = [] {
-    char tmpl[] = "/tmp/sqgrasp_scene_cli_test.XXXXXX";
-    const char* d = mkdtemp(tmpl);
-    return std::string(d ? d : "/tmp");
-  }();
-  return dir;
-}
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-CommandResult RunSqgrasp(const std::string& args) {
-  const std::string err_path = TempDir() + "/stderr.txt";
-  const std::string cmd = std::string("'") + SQGRASP_BINARY + "' " + args + " 2>'" + err_path + "'";
-  CommandResult r;
-  std::FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = Slurp(err_path);
-  return r;
-}
+using testing::CommandResult;
+using testing::RunSqgrasp;
+using testing::Slurp;
+using testing::Spit;
+using testing::TempDir;
 
 const char* kFiles[] = {"scene.pcd", "rgb.png", "labels.png", "ground_truth.json"};
 
