@@ -37,8 +37,8 @@ add_executable(bench_perception bench_perception/bench_perception.cpp)
 target_link_libraries(bench_perception PRIVATE sqgrasp_perception sqgrasp_scene sqgrasp_core)
 add_executable(bench_fit bench_fit/bench_fit.cpp)
 target_link_libraries(bench_fit PRIVATE sqgrasp_fit sqgrasp_perception sqgrasp_scene sqgrasp_core)
-add_executable(bench_pcd bench_pcd.cpp)  # PCD read/write times per encoding
+add_executable(bench_pcd bench_pcd/bench_pcd.cpp)  # PCD read/write times per encoding
 target_link_libraries(bench_pcd PRIVATE sqgrasp_io sqgrasp_core)
 target_compile_definitions(bench_pcd PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")
-add_executable(bench_scene bench_scene.cpp)  # synthetic Kinect: render time per frame, noise spread
+add_executable(bench_scene bench_scene/bench_scene.cpp)  # synthetic Kinect: render time per frame, noise spread
 target_link_libraries(bench_scene PRIVATE sqgrasp_scene sqgrasp_core)
