@@ -13,30 +13,6 @@
 
 namespace sqgrasp::cli {
 
-// Lower-case status names for JSON ("ok", "degenerate", ...).
-inline std::string StatusName(const Status& s) {
-  if (s.ok()) return "ok";
-  switch (s.code()) {
-    case StatusCode::kInvalidArgument:
-      return "invalid_argument";
-    case StatusCode::kCapacityExceeded:
-      return "capacity_exceeded";
-    case StatusCode::kNotFound:
-      return "not_found";
-    case StatusCode::kDegenerate:
-      return "degenerate";
-    case StatusCode::kNotConverged:
-      return "not_converged";
-    case StatusCode::kTimeout:
-      return "timeout";
-    case StatusCode::kFault:
-      return "fault";
-    case StatusCode::kOk:
-      break;
-  }
-  return "error";
-}
-
 // "superquadric": {...}; sq_F is fit.sq expressed in the output frame.
 inline void WriteSuperquadricJson(io::JsonWriter& w, const FitResult& fit,
                                   const Superquadric& sq_F) {
@@ -57,7 +33,7 @@ inline void WriteSuperquadricJson(io::JsonWriter& w, const FitResult& fit,
   w.Field("starts", fit.starts);
   w.Field("points", fit.points_used);
   w.Field("refined", fit.refined);
-  w.Field("status", StatusName(fit.status));
+  w.Field("status", ToString(fit.status.code()));  // "ok", "degenerate", ...
   if (fit.status.ok()) {
     w.NullField("reason");
   } else {
