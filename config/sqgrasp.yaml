@@ -114,6 +114,7 @@ fit:
   refine_visible: true        # refine on the seen points alone (modes shape_yaw, full)
   refine_max_shift: 0.35      # ... kept if the centre moves <= this x the smaller horizontal axis
   refine_max_axis_change: 0.5 # ... and no axis changes by more than this fraction
+  refine_iterations: 15       # iteration cap of the refinement
   refine_mirrored_weight: 0.0 # weight of the mirrored points in it (0: the seen points alone)
 
 gripper:

@@ -47,6 +47,130 @@ void ReadCapacities(ConfigSection s, Capacities& c) {
   s.Finish();
 }
 
+// ---- perception sections (plane, normals, segment, workspace, outliers, pose, mirror) ----
+
+void ReadPlane(ConfigSection s, PlaneOptions& o) {
+  s.Read("distance_threshold", o.distance_threshold, 0.001, 0.2);
+  s.Read("max_hypotheses", o.max_hypotheses, 1, 100000);
+  s.Read("sample_size", o.sample_size, 10, 1 << 20);
+  s.Read("max_planes", o.max_planes, 1, 32);
+  s.Read("min_inliers", o.min_inliers, 3, 1 << 24);
+  s.Read("max_tilt_deg", o.max_tilt_deg, 0.1, 90.0);
+  double prior[3] = {o.prior_normal_C.x(), o.prior_normal_C.y(), o.prior_normal_C.z()};
+  s.ReadVector("prior_normal", prior, 3, -1.0, 1.0);
+  o.prior_normal_C = Eigen::Vector3d(prior[0], prior[1], prior[2]);
+  if (o.prior_normal_C.norm() < 1e-3) s.Fail("prior_normal", "must not be the zero vector");
+  s.Read("above_band", o.above_band, 0.0, 5.0);
+  int seed = static_cast<int>(o.seed);
+  s.Read("seed", seed, 0, 2147483647);
+  o.seed = static_cast<std::uint64_t>(seed);
+  s.Finish();
+}
+
+void ReadNormals(ConfigSection s, NormalsOptions& o) {
+  s.Read("smoothing_radius", o.smoothing_radius, 0, 32);
+  s.Read("tangent_offset", o.tangent_offset, 1, 32);
+  s.Read("max_depth_step", o.max_depth_step, 0.001, 0.5);
+  s.Finish();
+}
+
+void ReadSegment(ConfigSection s, SegmentOptions& o) {
+  s.Read("max_depth_step", o.max_depth_step, 0.001, 0.5);
+  s.Read("max_normal_angle_deg", o.max_normal_angle_deg, 1.0, 180.0);
+  s.Read("concavity_tolerance_deg", o.concavity_tolerance_deg, 0.0, 180.0);
+  s.Read("convexity_offset_px", o.convexity_offset_px, 1, 32);
+  s.Read("min_region_pixels", o.min_region_pixels, 1, 1 << 24);
+  s.Read("max_region_pixels", o.max_region_pixels, 1, 1 << 24);
+  s.Read("merge_part_fraction", o.merge_part_fraction, 0.0, 1.0);
+  s.Read("merge_min_border_px", o.merge_min_border_px, 1, 100000);
+  s.Read("merge_passes", o.merge_passes, 0, 16);
+  s.Read("merge_gap_px", o.merge_gap_px, 1, 32);
+  s.Read("merge_gap", o.merge_gap, 0.0, 0.5);
+  s.Read("fragment_base_height", o.fragment_base_height, 0.0, 5.0);
+  if (o.max_region_pixels < o.min_region_pixels) {
+    s.Fail("max_region_pixels", "must be >= min_region_pixels");
+  }
+  s.Finish();
+}
+
+void ReadWorkspace(ConfigSection s, WorkspaceOptions& o) {
+  s.Read("min_height", o.min_height, 0.0, 5.0);
+  s.Read("base_height", o.base_height, 0.0, 5.0);
+  s.Read("max_height", o.max_height, 0.001, 10.0);
+  s.Read("min_range", o.min_range, 0.0, 100.0);
+  s.Read("max_range", o.max_range, 0.01, 100.0);
+  s.Read("require_footprint", o.require_footprint);
+  s.Read("footprint_margin", o.footprint_margin, 0.0, 1.0);
+  if (o.max_height <= o.min_height) s.Fail("max_height", "must be > min_height");
+  if (o.max_range <= o.min_range) s.Fail("max_range", "must be > min_range");
+  s.Finish();
+}
+
+void ReadOutliers(ConfigSection s, OutlierOptions& o) {
+  s.Read("enabled", o.enabled);
+  s.Read("voxel_size", o.voxel_size, 0.001, 0.2);
+  s.Read("min_neighbors", o.min_neighbors, 1, 100000);
+  s.Read("keep_fraction", o.keep_fraction, 0.0, 1.0);
+  s.Read("max_voxels", o.max_voxels, 64, 1 << 22);
+  s.Finish();
+}
+
+void ReadPose(ConfigSection s, PoseOptions& o) {
+  std::string centre = ToString(o.centre);
+  s.ReadChoice("centre", centre, {"paper", "footprint"});
+  o.centre = centre == "paper" ? CentreMethod::kPaper : CentreMethod::kFootprint;
+  s.Read("hull_bins", o.hull_bins, 4, 4096);
+  s.Read("min_points", o.min_points, 3, 1 << 20);
+  s.Finish();
+}
+
+void ReadMirror(ConfigSection s, MirrorOptions& o) {
+  std::string method = ToString(o.method);
+  s.ReadChoice("method", method, {"point", "half_turn", "none"});
+  o.method = method == "point"       ? MirrorMethod::kPointReflection
+             : method == "half_turn" ? MirrorMethod::kHalfTurn
+                                     : MirrorMethod::kNone;
+  s.Finish();
+}
+
+void ReadFit(ConfigSection s, FitOptions& o) {
+  std::string mode = ToString(o.mode), residual = ToString(o.residual), loss = ToString(o.loss),
+              init = ToString(o.init);
+  s.ReadChoice("mode", mode, {"shape", "shape_yaw", "full"});
+  o.mode = mode == "shape" ? FitMode::kShape : mode == "shape_yaw" ? FitMode::kShapeYaw : FitMode::kFull;
+  s.ReadChoice("residual", residual, {"radial", "solina", "authors"});
+  o.residual = residual == "radial"   ? FitResidual::kRadial
+               : residual == "solina" ? FitResidual::kSolina
+                                      : FitResidual::kAuthors;
+  s.ReadChoice("loss", loss, {"none", "huber", "cauchy"});
+  o.loss = loss == "none" ? FitLoss::kNone : loss == "huber" ? FitLoss::kHuber : FitLoss::kCauchy;
+  s.Read("loss_scale", o.loss_scale, 1e-6, 1.0);
+  s.ReadChoice("init", init, {"extents", "covariance"});
+  o.init = init == "extents" ? FitInit::kExtents : FitInit::kCovariance;
+  s.Read("point_budget", o.point_budget, 11, 1 << 20);
+  s.Read("max_iterations", o.max_iterations, 1, 10000);
+  s.Read("exponent_starts", o.exponent_starts, 1, FitOptions::kMaxExponentStarts);
+  s.Read("axis_permutations", o.axis_permutations, 1, 3);
+  s.Read("start_iterations", o.start_iterations, 1, 10000);
+  s.Read("switching", o.switching);
+  s.Read("switch_iterations", o.switch_iterations, 1, 10000);
+  s.Read("step_tolerance", o.step_tolerance, 0.0, 1.0);
+  s.Read("cost_tolerance", o.cost_tolerance, 0.0, 1.0);
+  s.Read("gradient_tolerance", o.gradient_tolerance, 0.0, 1.0);
+  s.Read("initial_damping", o.initial_damping, 1e-12, 1e6);
+  s.Read("min_axis", o.min_axis, 1e-5, 1.0);
+  s.Read("max_axis", o.max_axis, 1e-3, 100.0);
+  s.Read("max_centre_shift", o.max_centre_shift, 1e-3, 100.0);
+  s.Read("support_weight", o.support_weight, 0.0, 1e3);
+  s.Read("refine_visible", o.refine_visible);
+  s.Read("refine_max_shift", o.refine_max_shift, 0.0, 10.0);
+  s.Read("refine_max_axis_change", o.refine_max_axis_change, 0.0, 10.0);
+  s.Read("refine_iterations", o.refine_iterations, 1, 10000);
+  s.Read("refine_mirrored_weight", o.refine_mirrored_weight, 0.0, 1.0);
+  if (!(o.min_axis < o.max_axis)) s.Fail("max_axis", "must be larger than min_axis");
+  s.Finish();
+}
+
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
 // An angle kept in radians but written in degrees in the file (keys ending in _deg).
@@ -221,129 +345,6 @@ void ReadHal(ConfigSection s, hal::HalConfig& c) {
       }
     }
   }
-  s.Finish();
-}
-
-// ---- perception sections (plane, normals, segment, workspace, outliers, pose, mirror) ----
-
-void ReadPlane(ConfigSection s, PlaneOptions& o) {
-  s.Read("distance_threshold", o.distance_threshold, 0.001, 0.2);
-  s.Read("max_hypotheses", o.max_hypotheses, 1, 100000);
-  s.Read("sample_size", o.sample_size, 10, 1 << 20);
-  s.Read("max_planes", o.max_planes, 1, 32);
-  s.Read("min_inliers", o.min_inliers, 3, 1 << 24);
-  s.Read("max_tilt_deg", o.max_tilt_deg, 0.1, 90.0);
-  double prior[3] = {o.prior_normal_C.x(), o.prior_normal_C.y(), o.prior_normal_C.z()};
-  s.ReadVector("prior_normal", prior, 3, -1.0, 1.0);
-  o.prior_normal_C = Eigen::Vector3d(prior[0], prior[1], prior[2]);
-  if (o.prior_normal_C.norm() < 1e-3) s.Fail("prior_normal", "must not be the zero vector");
-  s.Read("above_band", o.above_band, 0.0, 5.0);
-  int seed = static_cast<int>(o.seed);
-  s.Read("seed", seed, 0, 2147483647);
-  o.seed = static_cast<std::uint64_t>(seed);
-  s.Finish();
-}
-
-void ReadNormals(ConfigSection s, NormalsOptions& o) {
-  s.Read("smoothing_radius", o.smoothing_radius, 0, 32);
-  s.Read("tangent_offset", o.tangent_offset, 1, 32);
-  s.Read("max_depth_step", o.max_depth_step, 0.001, 0.5);
-  s.Finish();
-}
-
-void ReadSegment(ConfigSection s, SegmentOptions& o) {
-  s.Read("max_depth_step", o.max_depth_step, 0.001, 0.5);
-  s.Read("max_normal_angle_deg", o.max_normal_angle_deg, 1.0, 180.0);
-  s.Read("concavity_tolerance_deg", o.concavity_tolerance_deg, 0.0, 180.0);
-  s.Read("convexity_offset_px", o.convexity_offset_px, 1, 32);
-  s.Read("min_region_pixels", o.min_region_pixels, 1, 1 << 24);
-  s.Read("max_region_pixels", o.max_region_pixels, 1, 1 << 24);
-  s.Read("merge_part_fraction", o.merge_part_fraction, 0.0, 1.0);
-  s.Read("merge_min_border_px", o.merge_min_border_px, 1, 100000);
-  s.Read("merge_passes", o.merge_passes, 0, 16);
-  s.Read("merge_gap_px", o.merge_gap_px, 1, 32);
-  s.Read("merge_gap", o.merge_gap, 0.0, 0.5);
-  s.Read("fragment_base_height", o.fragment_base_height, 0.0, 5.0);
-  if (o.max_region_pixels < o.min_region_pixels) {
-    s.Fail("max_region_pixels", "must be >= min_region_pixels");
-  }
-  s.Finish();
-}
-
-void ReadWorkspace(ConfigSection s, WorkspaceOptions& o) {
-  s.Read("min_height", o.min_height, 0.0, 5.0);
-  s.Read("base_height", o.base_height, 0.0, 5.0);
-  s.Read("max_height", o.max_height, 0.001, 10.0);
-  s.Read("min_range", o.min_range, 0.0, 100.0);
-  s.Read("max_range", o.max_range, 0.01, 100.0);
-  s.Read("require_footprint", o.require_footprint);
-  s.Read("footprint_margin", o.footprint_margin, 0.0, 1.0);
-  if (o.max_height <= o.min_height) s.Fail("max_height", "must be > min_height");
-  if (o.max_range <= o.min_range) s.Fail("max_range", "must be > min_range");
-  s.Finish();
-}
-
-void ReadOutliers(ConfigSection s, OutlierOptions& o) {
-  s.Read("enabled", o.enabled);
-  s.Read("voxel_size", o.voxel_size, 0.001, 0.2);
-  s.Read("min_neighbors", o.min_neighbors, 1, 100000);
-  s.Read("keep_fraction", o.keep_fraction, 0.0, 1.0);
-  s.Read("max_voxels", o.max_voxels, 64, 1 << 22);
-  s.Finish();
-}
-
-void ReadPose(ConfigSection s, PoseOptions& o) {
-  std::string centre = ToString(o.centre);
-  s.ReadChoice("centre", centre, {"paper", "footprint"});
-  o.centre = centre == "paper" ? CentreMethod::kPaper : CentreMethod::kFootprint;
-  s.Read("hull_bins", o.hull_bins, 4, 4096);
-  s.Read("min_points", o.min_points, 3, 1 << 20);
-  s.Finish();
-}
-
-void ReadMirror(ConfigSection s, MirrorOptions& o) {
-  std::string method = ToString(o.method);
-  s.ReadChoice("method", method, {"point", "half_turn", "none"});
-  o.method = method == "point"       ? MirrorMethod::kPointReflection
-             : method == "half_turn" ? MirrorMethod::kHalfTurn
-                                     : MirrorMethod::kNone;
-  s.Finish();
-}
-
-void ReadFit(ConfigSection s, FitOptions& o) {
-  std::string mode = ToString(o.mode), residual = ToString(o.residual), loss = ToString(o.loss),
-              init = ToString(o.init);
-  s.ReadChoice("mode", mode, {"shape", "shape_yaw", "full"});
-  o.mode = mode == "shape" ? FitMode::kShape : mode == "shape_yaw" ? FitMode::kShapeYaw : FitMode::kFull;
-  s.ReadChoice("residual", residual, {"radial", "solina", "authors"});
-  o.residual = residual == "radial"   ? FitResidual::kRadial
-               : residual == "solina" ? FitResidual::kSolina
-                                      : FitResidual::kAuthors;
-  s.ReadChoice("loss", loss, {"none", "huber", "cauchy"});
-  o.loss = loss == "none" ? FitLoss::kNone : loss == "huber" ? FitLoss::kHuber : FitLoss::kCauchy;
-  s.Read("loss_scale", o.loss_scale, 1e-6, 1.0);
-  s.ReadChoice("init", init, {"extents", "covariance"});
-  o.init = init == "extents" ? FitInit::kExtents : FitInit::kCovariance;
-  s.Read("point_budget", o.point_budget, 11, 1 << 20);
-  s.Read("max_iterations", o.max_iterations, 1, 10000);
-  s.Read("exponent_starts", o.exponent_starts, 1, FitOptions::kMaxExponentStarts);
-  s.Read("axis_permutations", o.axis_permutations, 1, 3);
-  s.Read("start_iterations", o.start_iterations, 1, 10000);
-  s.Read("switching", o.switching);
-  s.Read("switch_iterations", o.switch_iterations, 1, 10000);
-  s.Read("step_tolerance", o.step_tolerance, 0.0, 1.0);
-  s.Read("cost_tolerance", o.cost_tolerance, 0.0, 1.0);
-  s.Read("gradient_tolerance", o.gradient_tolerance, 0.0, 1.0);
-  s.Read("initial_damping", o.initial_damping, 1e-12, 1e6);
-  s.Read("min_axis", o.min_axis, 1e-5, 1.0);
-  s.Read("max_axis", o.max_axis, 1e-3, 100.0);
-  s.Read("max_centre_shift", o.max_centre_shift, 1e-3, 100.0);
-  s.Read("support_weight", o.support_weight, 0.0, 1e3);
-  s.Read("refine_visible", o.refine_visible);
-  s.Read("refine_max_shift", o.refine_max_shift, 0.0, 10.0);
-  s.Read("refine_max_axis_change", o.refine_max_axis_change, 0.0, 10.0);
-  s.Read("refine_mirrored_weight", o.refine_mirrored_weight, 0.0, 1.0);
-  if (!(o.min_axis < o.max_axis)) s.Fail("max_axis", "must be larger than min_axis");
   s.Finish();
 }
 
