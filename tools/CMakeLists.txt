@@ -9,7 +9,7 @@ add_executable(sqgrasp
   sqgrasp/cmd_scene.cpp
   sqgrasp/cmd_demo.cpp
 )
-target_link_libraries(sqgrasp PRIVATE sqgrasp_perception sqgrasp_io sqgrasp_core
+target_link_libraries(sqgrasp PRIVATE sqgrasp_grasp_eval sqgrasp_perception sqgrasp_io sqgrasp_core
   sqgrasp_hal_sim sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal)
 
 # The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which

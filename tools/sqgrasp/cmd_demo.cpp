@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "grasp_eval.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/pipeline.hpp"
 #include "sqgrasp/scene.hpp"
@@ -23,7 +24,9 @@ constexpr const char* kUsage =
     "Renders a cluttered table with the synthetic Kinect (the built-in demo scene unless\n"
     "--seed or --objects is given), runs the whole per-frame pipeline on the frame and\n"
     "prints one JSON object: per ground-truth object what was detected (overlap with the\n"
-    "true pixels, centre error, fitted superquadric), the plane error and the stage timing.\n"
+    "true pixels, centre error, fitted superquadric, grasps found), the frame's best grasp\n"
+    "and what happens when it is executed on the TRUE shapes (the ground-truth grasp\n"
+    "evaluator), the plane error and the stage timing.\n"
     "The camera pose of the scene is used as the calibrated extrinsics, so results are in\n"
     "the world frame, unless --camera-frame is given.\n";
 
@@ -48,6 +51,34 @@ Match MatchDetection(const DetectedObject& o, const SensorFrame& frame) {
   const int truth_pixels = frame.visible_pixels[m.truth];
   m.iou = static_cast<double>(best) / (o.pixel_count + truth_pixels - best);
   return m;
+}
+
+// "best_grasp": the frame's first-ranked grasp and its execution on the true shapes.
+void WriteBestGrasp(io::JsonWriter& w, const Scene& scene, const Config& config,
+                    const FrameResult& result, const std::vector<Match>& matches,
+                    const RigidTransform& X_FW) {
+  if (result.best_object < 0) {
+    w.Key("best_grasp").BeginObject().NullField("grasp").Field("reason", result.best_status.reason());
+    w.EndObject();
+    return;
+  }
+  const Grasp& grasp_F = result.objects[result.best_object].grasps.grasps[result.best_grasp];
+  const int truth = matches[result.best_object].truth;
+  w.Key("best_grasp").BeginObject();
+  w.Field("detection", result.objects[result.best_object].id);
+  w.Field("truth", truth);
+  w.Field("kind", truth >= 0 ? ToString(scene.objects[truth].kind) : "none");
+  w.Field("position", grasp_F.position).Field("approach", grasp_F.approach);
+  w.Field("closing", grasp_F.closing).Field("width", grasp_F.width);
+  w.Field("opening", grasp_F.opening).Field("score", grasp_F.score);
+  if (truth >= 0) {
+    const Grasp grasp_W = eval::TransformGrasp(X_FW.inverse(), grasp_F);
+    const eval::EvalResult e = eval::EvaluateGrasp(scene, truth, config.gripper, grasp_W);
+    w.Field("executed_on_truth", e.success ? "success" : eval::ToString(e.failure));
+  } else {
+    w.Field("executed_on_truth", "no target");
+  }
+  w.EndObject();
 }
 
 }  // namespace
@@ -142,11 +173,13 @@ int RunDemo(Args& args) {
       } else {
         w.Field("superquadric", o.fit.status.reason());
       }
+      w.Field("grasps", o.grasps.count);
       w.EndObject();
     }
     w.EndObject();
   }
   w.EndArray();
+  WriteBestGrasp(w, scene, config, result, matches, X_FW);
   if (status.ok()) {
     w.NullField("reason");
   } else {
@@ -156,7 +189,7 @@ int RunDemo(Args& args) {
   w.Key("timing_ms").BeginObject();
   w.Field("plane", t.plane_ms).Field("normals", t.normals_ms).Field("segment", t.segment_ms);
   w.Field("outliers", t.outliers_ms).Field("pose", t.pose_ms).Field("mirror", t.mirror_ms);
-  w.Field("fit", t.fit_ms).Field("total", t.total_ms);
+  w.Field("fit", t.fit_ms).Field("grasp", t.grasp_ms).Field("total", t.total_ms);
   w.EndObject();
   w.EndObject();
   std::puts(w.str().c_str());
