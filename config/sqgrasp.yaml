@@ -82,7 +82,8 @@ outliers:
   max_voxels: 16384           # voxel hash capacity per object
 
 pose:
-  centre: footprint           # footprint (min-area rectangle centre at half height) | paper (mean)
+  centre: footprint           # footprint (at half height: circle fitted to the hull's near half
+                              # when the footprint is round, else min-area rectangle) | paper (mean)
   hull_bins: 128              # slabs of the hull's extreme-point prefilter
   min_points: 10              # fewer visible points: no pose
 

@@ -144,6 +144,80 @@ Rectangle2d MinAreaRectangle(const Eigen::Vector2d* p, int h) {
   return best;
 }
 
+Circle2d FitCircle(const Eigen::Vector2d* p, int h) {
+  Circle2d c;
+  if (h < 3) return c;
+  // Centred coordinates keep the normal equations well conditioned at any plane offset.
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (int i = 0; i < h; ++i) mean += p[i];
+  mean /= h;
+  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  for (int i = 0; i < h; ++i) scatter += (p[i] - mean) * (p[i] - mean).transpose();
+  // Collinear (or nearly) vertices: no circle; a huge one would fit them.
+  if (!(scatter.determinant() > 1e-6 * scatter.trace() * scatter.trace())) return c;
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (int i = 0; i < h; ++i) {
+    const Eigen::Vector2d u = p[i] - mean;
+    const Eigen::Vector3d row(u.x(), u.y(), 1.0);
+    A += row * row.transpose();
+    b -= row * u.squaredNorm();
+  }
+  // Kasa: x^2 + y^2 + D x + E y + F = 0 in the least-squares sense.
+  const Eigen::Vector3d def = A.ldlt().solve(b);
+  Eigen::Vector2d centre(-0.5 * def.x(), -0.5 * def.y());
+  const double r2 = centre.squaredNorm() - def.z();
+  if (!def.allFinite() || !(r2 > 0.0)) return c;
+  double radius = std::sqrt(r2);
+  // Gauss-Newton on the geometric distance |u - c| - r, over the vertices near the first
+  // fit (Kasa under-weights short arcs and lets a stray vertex pull the centre).
+  const double gate = 2.5 * kCircleTolerance;
+  for (int iter = 0; iter < 5; ++iter) {
+    Eigen::Matrix3d JtJ = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d Jtr = Eigen::Vector3d::Zero();
+    int used = 0;
+    for (int i = 0; i < h; ++i) {
+      const Eigen::Vector2d u = p[i] - mean - centre;
+      const double dist = u.norm();
+      const double res = dist - radius;
+      if (dist <= 0.0 || std::abs(res) > gate * radius) continue;
+      const Eigen::Vector3d J(-u.x() / dist, -u.y() / dist, -1.0);
+      JtJ += J * J.transpose();
+      Jtr += J * res;
+      ++used;
+    }
+    if (used < 3) break;
+    const Eigen::Vector3d step = JtJ.ldlt().solve(-Jtr);
+    if (!step.allFinite()) break;
+    centre += step.head<2>();
+    radius += step.z();
+    if (step.norm() < 1e-9 * radius) break;
+  }
+  if (!(radius > 0.0) || !centre.allFinite()) return c;
+  c.centre = centre + mean;
+  c.radius = radius;
+  const double tol = kCircleTolerance * radius;
+  double perimeter = 0.0;
+  double longest = 0.0;
+  double on_length = 0.0;
+  for (int i = 0; i < h; ++i) {
+    const Eigen::Vector2d a = p[i] - c.centre;
+    const Eigen::Vector2d e = p[(i + 1) % h] - c.centre;
+    const Eigen::Vector2d m = 0.5 * (a + e);
+    const double len = (e - a).norm();
+    perimeter += len;
+    longest = std::max(longest, len);
+    if (std::abs(a.norm() - radius) > tol || std::abs(e.norm() - radius) > tol ||
+        std::abs(m.norm() - radius) > tol) {
+      continue;  // off the circle, or a chord (the unseen back of a round footprint)
+    }
+    on_length += len;
+    c.arc += std::abs(std::atan2(a.x() * e.y() - a.y() * e.x(), a.dot(e)));
+  }
+  c.on_fraction = perimeter > longest ? on_length / (perimeter - longest) : 0.0;
+  return c;
+}
+
 PoseWorkspace::PoseWorkspace(const PoseOptions& options, int max_points)
     : projected_(static_cast<std::size_t>(std::max(max_points, 1))),
       extremes_(static_cast<std::size_t>(2 * options.hull_bins + 2)),
@@ -189,6 +263,32 @@ Status RunPose(const PoseOptions& options, const PoseInput& input, PoseWorkspace
       ColumnExtremes2d(ws.projected_.data(), input.count, options.hull_bins, ws.extremes_.data());
   const int h = ConvexHull2d(ws.extremes_.data(), ne, ws.hull_.data());
   const Rectangle2d rect = MinAreaRectangle(ws.hull_.data(), h);
+  // The circle is fitted to the camera-facing half of the hull only: there the hull is the
+  // side wall's silhouette, while the far rim of a top face loses pixels to the depth edge
+  // (mixed pixels, dropouts) and pulls a whole-hull fit towards the camera. The half is a
+  // contiguous run of the counter-clockwise hull, closed by a chord like a half-seen disc.
+  // The half is split at a first fit to the whole hull (the rectangle's centre sits r / 2
+  // towards the camera when only the near half is seen, and would cut the arc short).
+  // extremes_ is free once the hull is built and holds at least h points.
+  const Circle2d whole = FitCircle(ws.hull_.data(), h);
+  const Eigen::Vector2d split = whole.radius > 0.0 ? whole.centre : rect.centre;
+  const Eigen::Vector2d toward = -split;  // the camera (plane origin) seen from it
+  auto near = [&](int i) { return (ws.hull_[(i + h) % h] - split).dot(toward) > 0.0; };
+  int first = -1;
+  for (int i = 0; i < h && first < 0; ++i) {
+    if (near(i) && !near(i - 1)) first = i;
+  }
+  int nh = 0;
+  if (first < 0 && h > 0 && near(0)) {
+    for (int i = 0; i < h; ++i) ws.extremes_[nh++] = ws.hull_[i];  // all of it faces us
+  } else if (first >= 0) {
+    for (int i = first; near(i) && nh < h; ++i) ws.extremes_[nh++] = ws.hull_[i % h];
+  }
+  const Circle2d circle = FitCircle(ws.extremes_.data(), nh);
+  const double ratio = rect.length > 0.0 ? circle.radius / rect.length : 0.0;
+  const bool round = circle.radius > 0.0 && circle.arc >= kCircleMinArc &&
+                     circle.on_fraction >= kCircleMinOnFraction && ratio >= kCircleMinRatio &&
+                     ratio <= kCircleMaxRatio && rect.width >= kCircleMinWidth * circle.radius;
 
   Eigen::Vector3d x_O = rect.axis.x() * e1 + rect.axis.y() * e2;
   if (x_O.dot(x_hint_C) < 0.0) x_O = -x_O;
@@ -203,7 +303,15 @@ Status RunPose(const PoseOptions& options, const PoseInput& input, PoseWorkspace
   result->extent = Eigen::Vector3d(rect.length, rect.width, height);
   result->centre_paper_C = sum / input.count;
   // A point with plane coordinates (cx, cy) on the plane is cx e1 + cy e2 - d n.
-  result->centre_footprint_C = rect.centre.x() * e1 + rect.centre.y() * e2 + (0.5 * height - d) * n;
+  const Eigen::Vector3d lift = (0.5 * height - d) * n;
+  result->centre_rectangle_C = rect.centre.x() * e1 + rect.centre.y() * e2 + lift;
+  result->footprint_round = round;
+  result->circle_radius = circle.radius;
+  result->circle_arc = circle.arc;
+  result->circle_on_fraction = circle.on_fraction;
+  result->centre_footprint_C =
+      round ? Eigen::Vector3d(circle.centre.x() * e1 + circle.centre.y() * e2 + lift)
+            : result->centre_rectangle_C;
   result->X_CO = RigidTransform::Identity();
   result->X_CO.linear() = R_CO;
   result->X_CO.translation() =

@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -129,6 +131,104 @@ TEST(PoseTest, BoxOnPlaneGivesYawExtentAndCentres) {
     // The mean of the visible faces lies towards the camera: farther from the centre.
     EXPECT_GT((r.centre_paper_C - true_centre).norm(), 0.01) << yaw_deg;
     EXPECT_LT((r.X_CO.translation() - r.centre_footprint_C).norm(), 1e-12);  // default centre
+    // A box is centred by its rectangle, not by the circle through its corners.
+    EXPECT_FALSE(r.footprint_round)
+        << yaw_deg << " arc " << r.circle_arc << " on " << r.circle_on_fraction;
+    EXPECT_LT((r.centre_footprint_C - r.centre_rectangle_C).norm(), 1e-12);
+  }
+  // A square footprint too (its corners' circle has r / side = 0.71, its edges are chords).
+  const BoxCloud cube = MakeBox(0.5, Eigen::Vector3d(0.05, 0.05, 0.05));
+  const PoseOptions options;
+  PoseWorkspace ws(options, static_cast<int>(cube.points.size()));
+  PoseResult r;
+  ASSERT_TRUE(
+      RunPose(options,
+              PoseInput{cube.points.data(), static_cast<int>(cube.points.size()), cube.plane}, ws,
+              &r)
+          .ok());
+  EXPECT_FALSE(r.footprint_round);
+  EXPECT_LT((r.centre_footprint_C - cube.X_CB * Eigen::Vector3d(0, 0, 0.025)).norm(), 1e-3);
+}
+
+TEST(PoseTest, FitCircleToArcAndChord) {
+  // 150 degrees of arc, then the chord back: Kasa + Gauss-Newton recover the centre; the
+  // chord is not counted as arc.
+  const Eigen::Vector2d centre(0.31, -0.12);
+  const double radius = 0.04;
+  std::vector<Eigen::Vector2d> hull;
+  for (int i = 0; i <= 30; ++i) {
+    const double t = (-75.0 + 5.0 * i) * kPi / 180.0;
+    hull.push_back(centre + radius * Eigen::Vector2d(std::cos(t), std::sin(t)));
+  }
+  const Circle2d c = FitCircle(hull.data(), static_cast<int>(hull.size()));
+  EXPECT_LT((c.centre - centre).norm(), 1e-9);
+  EXPECT_NEAR(c.radius, radius, 1e-9);
+  EXPECT_NEAR(c.arc, 150.0 * kPi / 180.0, 1e-9);
+  EXPECT_NEAR(c.on_fraction, 1.0, 1e-12);  // the chord is the longest edge
+  EXPECT_EQ(FitCircle(hull.data(), 2).radius, 0.0);
+  Eigen::Vector2d line[3] = {{0, 0}, {1, 0}, {2, 0}};
+  EXPECT_EQ(FitCircle(line, 3).radius, 0.0);  // collinear: no circle
+}
+
+// Points on the camera-facing half of an upright cylinder's side (no top: the worst case),
+// standing on the same tilted plane as MakeBox, with optional depth noise along the ray.
+struct CylinderCloud {
+  std::vector<Point3f> points;
+  Plane plane;
+  Eigen::Vector3d centre_C;  // the cylinder's centre (half height)
+};
+
+CylinderCloud MakeHalfCylinder(double radius, double height, double noise) {
+  CylinderCloud c;
+  const Eigen::Vector3d n =
+      Eigen::Vector3d(0.0, -std::sin(50 * kPi / 180), -std::cos(50 * kPi / 180));
+  c.plane.n = n;
+  c.plane.d = 0.8;
+  // 0.4 m along the plane from the camera's foot: seen 63 degrees above the table.
+  const Eigen::Vector3d away(0.0, std::cos(50 * kPi / 180), -std::sin(50 * kPi / 180));
+  const Eigen::Vector3d foot = -c.plane.d * n - 0.4 * away + Eigen::Vector3d(0.03, 0.0, 0.0);
+  const Eigen::Matrix3d R = FrameFromZX(n, Eigen::Vector3d::UnitX());
+  c.centre_C = foot + 0.5 * height * n;
+  std::uint64_t state = 12345;
+  auto uniform = [&state]() {  // splitmix64 -> [-1, 1)
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return 2.0 * static_cast<double>(z >> 11) / 9007199254740992.0 - 1.0;
+  };
+  for (int i = 0; i < 360; ++i) {
+    const double t = i * kPi / 180.0;
+    const Eigen::Vector3d radial = R * Eigen::Vector3d(std::cos(t), std::sin(t), 0.0);
+    for (int j = 0; j <= 20; ++j) {
+      const Eigen::Vector3d p = foot + radius * radial + (height * j / 20.0) * n;
+      if (radial.dot(-p) <= 0.0) continue;  // faces away from the camera
+      c.points.push_back((p + noise * uniform() * p.normalized()).cast<float>());
+    }
+  }
+  return c;
+}
+
+TEST(PoseTest, HalfVisibleCylinderIsCentredByItsCircle) {
+  for (double radius : {0.023, 0.0375}) {
+    for (double noise : {0.0, 0.001}) {
+      const CylinderCloud c = MakeHalfCylinder(radius, 0.15, noise);
+      const PoseOptions options;
+      PoseWorkspace ws(options, static_cast<int>(c.points.size()));
+      PoseResult r;
+      ASSERT_TRUE(RunPose(options,
+                          PoseInput{c.points.data(), static_cast<int>(c.points.size()), c.plane},
+                          ws, &r)
+                      .ok());
+      EXPECT_TRUE(r.footprint_round)
+          << radius << " " << noise << " arc " << r.circle_arc << " on " << r.circle_on_fraction;
+      EXPECT_LT((r.centre_footprint_C - c.centre_C).norm(), 1e-3) << radius << " " << noise;
+      EXPECT_LT((r.X_CO.translation() - c.centre_C).norm(), 1e-3);
+      EXPECT_NEAR(r.circle_radius, radius, 1.5e-3);
+      // The rectangle of the seen half-disc is off by about r / 2, towards the camera.
+      EXPECT_GT((r.centre_rectangle_C - c.centre_C).norm(), 0.3 * radius);
+      EXPECT_LT(r.centre_rectangle_C.norm(), c.centre_C.norm());
+    }
   }
 }
 
@@ -159,16 +259,51 @@ TEST(PoseTest, TooFewPointsAndCapacity) {
             StatusCode::kCapacityExceeded);
 }
 
+TEST(PoseTest, CrescentIsNotRound) {
+  // A banana-like band between two 140-degree arcs (r 0.10 and 0.07 m) on the plane: its
+  // outer curve is a circle and its hull closes with a chord, but it is a thin crescent.
+  const CylinderCloud ref = MakeHalfCylinder(0.03, 0.03, 0.0);  // for the plane and place
+  const Eigen::Matrix3d R = FrameFromZX(ref.plane.n, Eigen::Vector3d::UnitX());
+  const Eigen::Vector3d foot = ref.centre_C - 0.015 * ref.plane.n;
+  std::vector<Point3f> points;
+  for (int i = 0; i <= 140; ++i) {
+    const double t = (-160.0 + i) * kPi / 180.0;  // the bulge towards the camera
+    for (int j = 0; j <= 10; ++j) {
+      const double rad = 0.07 + 0.003 * j;
+      for (int k = 0; k <= 4; ++k) {
+        const Eigen::Vector3d p = foot +
+                                  R * Eigen::Vector3d(rad * std::cos(t), rad * std::sin(t), 0.0) +
+                                  0.008 * k * ref.plane.n;
+        points.push_back(p.cast<float>());
+      }
+    }
+  }
+  const PoseOptions options;
+  PoseWorkspace ws(options, static_cast<int>(points.size()));
+  PoseResult r;
+  ASSERT_TRUE(
+      RunPose(options, PoseInput{points.data(), static_cast<int>(points.size()), ref.plane}, ws, &r)
+          .ok());
+  EXPECT_FALSE(r.footprint_round) << r.circle_radius << " arc " << r.circle_arc;
+  EXPECT_LT((r.centre_footprint_C - r.centre_rectangle_C).norm(), 1e-12);
+}
+
 TEST(PoseTest, RunDoesNotAllocate) {
   const BoxCloud b = MakeBox(0.4, Eigen::Vector3d(0.1, 0.05, 0.2));
+  const CylinderCloud c = MakeHalfCylinder(0.03, 0.1, 0.001);  // the circle path too
   const PoseOptions options;
-  PoseWorkspace ws(options, static_cast<int>(b.points.size()));
+  PoseWorkspace ws(options, static_cast<int>(std::max(b.points.size(), c.points.size())));
   PoseResult r;
+  PoseResult rc;
   testing::AllocationScope scope;
   const Status s = RunPose(
       options, PoseInput{b.points.data(), static_cast<int>(b.points.size()), b.plane}, ws, &r);
+  const Status sc = RunPose(
+      options, PoseInput{c.points.data(), static_cast<int>(c.points.size()), c.plane}, ws, &rc);
   EXPECT_EQ(scope.count(), 0u);
   EXPECT_TRUE(s.ok());
+  EXPECT_TRUE(sc.ok());
+  EXPECT_TRUE(rc.footprint_round);
 }
 
 }  // namespace
