@@ -37,6 +37,8 @@ sqgrasp_test(png_test sqgrasp_io sqgrasp_core)
 sqgrasp_test(scene_test sqgrasp_scene sqgrasp_core)
 sqgrasp_test(scene_cli_test sqgrasp_io sqgrasp_scene sqgrasp_core)
 add_dependencies(scene_cli_test sqgrasp)  # runs the command it tests
+sqgrasp_test(demo_cli_test)
+add_dependencies(demo_cli_test sqgrasp)  # runs the command it tests
 # The hardware abstraction layer: transports, CANopen, the master against the simulator.
 sqgrasp_test(hal_can_test sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal)
 sqgrasp_test(hal_sdo_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
