@@ -23,6 +23,8 @@
 namespace sqgrasp::io {
 namespace {
 
+using internal::AppendBytes;
+using internal::AppendFloatText;
 using internal::IsSpace;
 using internal::ParseInteger;
 using internal::ParseReal;
@@ -517,22 +519,6 @@ void DecodeData(const ParsedHeader& h, std::string_view data, const std::string&
       DecodeBinary(data.data(), h.header.points, h.layout, true, fill_rgb, cloud);
       return;
   }
-}
-
-void AppendFloatText(std::string& out, float v) {
-  if (std::isnan(v)) {
-    out += "nan";
-    return;
-  }
-  char buf[32];
-  // Shortest text that reads back to the same float, independent of the locale.
-  const auto [end, ec] = std::to_chars(buf, buf + sizeof(buf), v);
-  out.append(buf, ec == std::errc() ? end : buf);
-}
-
-template <typename T>
-void AppendBytes(std::string& out, const T& v) {
-  out.append(reinterpret_cast<const char*>(&v), sizeof(T));
 }
 
 }  // namespace

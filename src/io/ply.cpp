@@ -15,6 +15,8 @@
 namespace sqgrasp::io {
 namespace {
 
+using internal::AppendBytes;
+using internal::AppendFloatText;
 using internal::ParseInteger;
 using internal::ParseReal;
 using internal::Quote;
@@ -44,21 +46,6 @@ void Validate(const PlyData& data, const std::string& name) {
   }
 }
 
-void AppendFloat(std::string& out, float v) {
-  if (std::isnan(v)) {
-    out += "nan";
-    return;
-  }
-  char buf[32];
-  const auto [end, ec] = std::to_chars(buf, buf + sizeof(buf), v);
-  out.append(buf, ec == std::errc() ? end : buf);
-}
-
-template <typename T>
-void AppendBytes(std::string& out, const T& v) {
-  out.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-
 std::string Write(const PlyData& data, PlyEncoding encoding, const std::string& name) {
   Validate(data, name);
   const bool rgb = !data.colors.empty();
@@ -78,7 +65,7 @@ std::string Write(const PlyData& data, PlyEncoding encoding, const std::string& 
       const Eigen::Vector3f& p = data.vertices[i];
       for (int a = 0; a < 3; ++a) {
         if (a > 0) out += ' ';
-        AppendFloat(out, p[a]);
+        AppendFloatText(out, p[a]);
       }
       if (rgb) {
         const Rgb& c = data.colors[i];

@@ -1,8 +1,10 @@
-// Small text helpers shared by the format readers: tokens, whole-token numbers that do not
-// depend on the locale, and quoting of untrusted input so an error message stays one line.
+// Small text helpers shared by the format readers and writers: tokens, whole-token numbers
+// that do not depend on the locale, quoting of untrusted input so an error message stays one
+// line, and appending numbers as text or raw bytes.
 #pragma once
 
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <optional>
 #include <string>
@@ -69,6 +71,24 @@ std::optional<T> ParseReal(std::string_view s) {
     return static_cast<T>(std::strtod(copy.c_str(), nullptr));
   }
   return std::nullopt;
+}
+
+// The shortest text that reads back to the same float, independent of the locale; "nan"
+// for NaN.
+inline void AppendFloatText(std::string& out, float v) {
+  if (std::isnan(v)) {
+    out += "nan";
+    return;
+  }
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof(buf), v);
+  out.append(buf, ec == std::errc() ? end : buf);
+}
+
+// The object's bytes in host order (little-endian on every target).
+template <typename T>
+void AppendBytes(std::string& out, const T& v) {
+  out.append(reinterpret_cast<const char*>(&v), sizeof(T));
 }
 
 }  // namespace sqgrasp::io::internal
