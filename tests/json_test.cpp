@@ -40,3 +40,18 @@ TEST(JsonTest, NumberFormatIsFixed) {
 
 }  // namespace
 }  // namespace sqgrasp::io
+
+namespace sqgrasp::io {
+namespace {
+
+TEST(JsonTest, PoseIsPositionAndRotationRows) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = Eigen::Vector3d(0.5, -1, 2);
+  X.linear() << 0, -1, 0, 1, 0, 0, 0, 0, 1;  // columns: the posed frame's axes
+  JsonWriter w;
+  w.BeginObject().Field("pose", X).EndObject();
+  EXPECT_EQ(w.str(), R"({"pose": {"position": [0.5, -1, 2], "rotation": [[0, -1, 0], [1, 0, 0], [0, 0, 1]]}})");
+}
+
+}  // namespace
+}  // namespace sqgrasp::io

@@ -9,13 +9,6 @@
 namespace sqgrasp::io {
 namespace {
 
-void WritePose(JsonWriter& w, const RigidTransform& X) {
-  w.BeginObject();
-  w.Field("position", Eigen::Vector3d(X.translation()));
-  w.Field("rotation", Eigen::Matrix3d(X.linear()));
-  w.EndObject();
-}
-
 // Where O's origin is, per kind (the same words as shapes.hpp).
 const char* OriginDescription(ShapeKind kind) {
   switch (kind) {
@@ -137,10 +130,8 @@ std::string GroundTruthJson(const Scene& scene, const SensorFrame& frame,
     w.Key("bounding_box").BeginObject();
     w.Field("center", box.center).Field("half_extents", box.half_extents);
     w.EndObject();
-    w.Key("pose_camera");
-    WritePose(w, scene.X_CO(k));
-    w.Key("pose_world");
-    WritePose(w, o.X_WO);
+    w.Field("pose_camera", scene.X_CO(k));
+    w.Field("pose_world", o.X_WO);
     const int labelled = k < frame.object_count
                              ? static_cast<int>(std::count(frame.labels.begin(), frame.labels.end(),
                                                            static_cast<std::uint16_t>(k + 1)))

@@ -144,6 +144,13 @@ JsonWriter& JsonWriter::Value(const Eigen::Matrix3d& m) {
   return *this;
 }
 
+JsonWriter& JsonWriter::Value(const Eigen::Isometry3d& X) {
+  BeginObject();
+  Field("position", Eigen::Vector3d(X.translation()));
+  Field("rotation", Eigen::Matrix3d(X.linear()));
+  return EndObject();
+}
+
 JsonWriter& JsonWriter::Value(const Eigen::Matrix4d& m) {
   BeginArray();
   for (int r = 0; r < 4; ++r) {

@@ -33,13 +33,6 @@ constexpr const char* kUsage =
     "  --ply FILE  write the scene points (their colour, else grey), the mirrored points\n"
     "              (magenta) and each fitted superquadric as a mesh, in the output frame\n";
 
-void WritePose(io::JsonWriter& w, const RigidTransform& X) {
-  w.Key("pose").BeginObject();
-  w.Field("position", Eigen::Vector3d(X.translation()));
-  w.Field("rotation", Eigen::Matrix3d(X.linear()));
-  w.EndObject();
-}
-
 }  // namespace
 
 int RunDetect(Args& args) {
@@ -105,7 +98,7 @@ int RunDetect(Args& args) {
       w.EndArray();
     }
     if (o.status.ok() || o.status.code() == StatusCode::kCapacityExceeded) {
-      WritePose(w, o.X_FO);
+      w.Field("pose", o.X_FO);
       w.Field("extent", o.pose.extent);
       w.Field("centre", ToString(config.pose.centre));
     } else {

@@ -155,10 +155,7 @@ int RunFit(Args& args) {
       fit.status = st;
     }
     if (pose.status.ok()) {
-      w.Key("pose").BeginObject();
-      w.Field("position", Eigen::Vector3d(pose.X_CO.translation()));
-      w.Field("rotation", Eigen::Matrix3d(pose.X_CO.linear()));
-      w.EndObject();
+      w.Field("pose", pose.X_CO);
       w.Field("extent", pose.extent);
     } else {
       w.NullField("pose").NullField("extent");

@@ -20,10 +20,7 @@ inline void WriteSuperquadricJson(io::JsonWriter& w, const FitResult& fit,
   if (fit.status.ok()) {
     w.Field("a", sq_F.shape.a);
     w.Key("e").BeginArray().Value(sq_F.shape.e1).Value(sq_F.shape.e2).EndArray();
-    w.Key("pose").BeginObject();
-    w.Field("position", Eigen::Vector3d(sq_F.X_FS.translation()));
-    w.Field("rotation", Eigen::Matrix3d(sq_F.X_FS.linear()));
-    w.EndObject();
+    w.Field("pose", sq_F.X_FS);
     w.Field("cost", fit.cost);
     w.Field("rms_residual", fit.rms_residual);
   } else {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace sqgrasp::io {
 
@@ -46,6 +47,8 @@ class JsonWriter {
   // A matrix as a list of rows (R[row][col]).
   JsonWriter& Value(const Eigen::Matrix3d& m);
   JsonWriter& Value(const Eigen::Matrix4d& m);
+  // A pose as the output schema writes it: {"position": [3], "rotation": [3 rows]}.
+  JsonWriter& Value(const Eigen::Isometry3d& X);
 
   template <typename T>
   JsonWriter& Field(std::string_view key, const T& v) {
