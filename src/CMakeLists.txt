@@ -68,5 +68,5 @@ add_library(sqgrasp_io STATIC
   io/ground_truth.cpp
 )
 target_include_directories(sqgrasp_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
-# The config readers call the stages' Validate() (grasp: gripper and grasp sections).
-target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core sqgrasp_grasp sqgrasp_scene PRIVATE yaml-cpp PNG::PNG liblzf::liblzf)
+# The config readers call the stages' own validation and names (fit, grasp, scene sections).
+target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core sqgrasp_fit sqgrasp_grasp sqgrasp_scene PRIVATE yaml-cpp PNG::PNG liblzf::liblzf)

@@ -15,8 +15,7 @@ target_link_libraries(sqgrasp PRIVATE sqgrasp_grasp_eval sqgrasp_perception sqgr
 # The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which
 # starts it for config/sim.yaml.
 add_executable(sqgrasp-drive-sim drive_sim/main.cpp)
-# (sqgrasp_fit: sqgrasp_io reads the fit section with it but does not link it itself.)
-target_link_libraries(sqgrasp-drive-sim PRIVATE sqgrasp_hal_sim sqgrasp_hal_udp sqgrasp_io sqgrasp_fit)
+target_link_libraries(sqgrasp-drive-sim PRIVATE sqgrasp_hal_sim sqgrasp_hal_udp sqgrasp_io)
 # HAL benchmark: CanopenHal::Update per cycle against the simulator (README "Hardware").
 add_executable(bench_hal bench_hal/bench_hal.cpp)
 target_link_libraries(bench_hal PRIVATE sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)

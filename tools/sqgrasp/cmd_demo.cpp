@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "frame_output.hpp"
 #include "grasp_eval.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/pipeline.hpp"
@@ -185,12 +186,7 @@ int RunDemo(Args& args) {
   } else {
     w.Field("reason", status.reason());
   }
-  const StageTiming& t = result.timing;
-  w.Key("timing_ms").BeginObject();
-  w.Field("plane", t.plane_ms).Field("normals", t.normals_ms).Field("segment", t.segment_ms);
-  w.Field("outliers", t.outliers_ms).Field("pose", t.pose_ms).Field("mirror", t.mirror_ms);
-  w.Field("fit", t.fit_ms).Field("grasp", t.grasp_ms).Field("total", t.total_ms);
-  w.EndObject();
+  WriteTimingJson(w, result.timing);
   w.EndObject();
   std::puts(w.str().c_str());
   return kExitOk;

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "frame_output.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline.hpp"
@@ -123,18 +124,7 @@ int RunDetect(Args& args) {
   } else {
     w.Field("reason", status.reason());
   }
-  const StageTiming& t = frame.timing;
-  w.Key("timing_ms").BeginObject();
-  w.Field("plane", t.plane_ms)
-      .Field("normals", t.normals_ms)
-      .Field("segment", t.segment_ms)
-      .Field("outliers", t.outliers_ms)
-      .Field("pose", t.pose_ms)
-      .Field("mirror", t.mirror_ms)
-      .Field("fit", t.fit_ms)
-      .Field("grasp", t.grasp_ms)
-      .Field("total", t.total_ms);
-  w.EndObject();
+  WriteTimingJson(w, frame.timing);
   w.EndObject();
   if (const auto path = args.Get("--ply")) {
     io::PlyData ply;
