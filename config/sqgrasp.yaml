@@ -63,6 +63,13 @@ segment:
   merge_gap_px: 3             # pixels this far apart along a row/column count as a border...
   merge_gap: 0.015            # ... when their points are this close, metres
   fragment_base_height: 0.04  # a floating part beside an object, lowest point above this: dropped
+  contained_share: 0.8        # a part this much inside a larger object's footprint (no higher) joins it
+  touching_share: 0.5         # ... or this much inside while touching it (merge_min_border_px)
+  min_low_part_pixels: 20     # base-band regions this large may join as contained parts (mug floors)
+  thin_part_width: 0.015      # a part narrower than this (metres) joins the object it touches; 0 = off
+  thin_min_border_px: 2       # ... touching it along at least this many pixels
+  round_min_arc_deg: 240.0    # a touching part joins when both footprints make one circle over
+  round_min_on_fraction: 0.6  # ... this arc and this share of the perimeter; arc 0 = off
 
 workspace:
   # Where objects may be; points elsewhere are never segmented.

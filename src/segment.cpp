@@ -168,7 +168,9 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   region_pixels_.assign(n, 0);
   part_projected_.assign(kPartSamples, Eigen::Vector2d::Zero());
   part_extremes_.assign(2 * kPartHullBins + 2, Eigen::Vector2d::Zero());
-  part_hull_.assign(2 * kPartHullBins + 3, Eigen::Vector2d::Zero());
+  part_hulls_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, Eigen::Vector2d::Zero());
+  clip_a_.assign(2 * kHullCap + 1, Eigen::Vector2d::Zero());
+  clip_b_.assign(2 * kHullCap + 1, Eigen::Vector2d::Zero());
   best_target_.assign(n + 1, 0);
   best_border_.assign(n + 1, 0);
   pair_keys_.assign(kPairSlots, 0);
@@ -184,29 +186,39 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   SegmentWorkspace& ws = *this;
   const OrganizedCloud& cloud = *input.cloud;
   const int W = cloud.width();
-  const int N = W * cloud.height();
+  const int H = cloud.height();
+  const int N = W * H;
   const std::int32_t* labels = ws.labels_.data();
   const int min_px = options.min_region_pixels;
   // Roots that are objects (>= min_px), at most kMaxParts of them, with pixel bounds.
+  // Then low regions down to min_low_part_pixels (pieces of a mug's floor, split by the
+  // noise of the table band it lies in), while slots are left.
   int roots = 0;
   for (int r = 0; r < regions && roots < SegmentWorkspace::kMaxParts; ++r) {
     if (ws.remap_[r] == r && ws.region_size_[r] >= min_px) ws.part_root_[roots++] = r;
   }
+  if (roots < 1) return;
+  for (int r = 0; r < regions && roots < SegmentWorkspace::kMaxParts; ++r) {
+    if (ws.remap_[r] == r && !ws.region_high_[r] && ws.region_size_[r] < min_px &&
+        ws.region_size_[r] >= options.min_low_part_pixels) {
+      ws.part_root_[roots++] = r;
+    }
+  }
   if (roots < 2) return;
+  for (int r = 0; r < regions; ++r) ws.best_target_[r] = -1;
   for (int k = 0; k < roots; ++k) {
-    ws.part_box_[k] = {W, cloud.height(), -1, -1};
+    ws.part_box_[k] = {W, H, -1, -1};
     ws.part_count_[k] = 0;
     ws.best_target_[ws.part_root_[k]] = k;  // root -> part slot
   }
   // Group the roots' pixels (counting sort by slot).
+  auto slot_of = [&](int i) {
+    if (labels[i] < 0) return -1;
+    return ws.best_target_[ws.remap_[labels[i]]];
+  };
   for (int i = 0; i < N; ++i) {
-    if (labels[i] < 0) continue;
-    const int r = ws.remap_[labels[i]];
-    if (ws.region_size_[r] < min_px || ws.best_target_[r] < 0 || ws.best_target_[r] >= roots ||
-        ws.part_root_[ws.best_target_[r]] != r) {
-      continue;
-    }
-    ++ws.part_count_[ws.best_target_[r]];
+    const int k = slot_of(i);
+    if (k >= 0) ++ws.part_count_[k];
   }
   int offset = 0;
   for (int k = 0; k < roots; ++k) {
@@ -215,13 +227,8 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
     ws.part_count_[k] = 0;
   }
   for (int i = 0; i < N; ++i) {
-    if (labels[i] < 0) continue;
-    const int r = ws.remap_[labels[i]];
-    if (ws.region_size_[r] < min_px || ws.best_target_[r] < 0 || ws.best_target_[r] >= roots ||
-        ws.part_root_[ws.best_target_[r]] != r) {
-      continue;
-    }
-    const int k = ws.best_target_[r];
+    const int k = slot_of(i);
+    if (k < 0) continue;
     ws.region_pixels_[ws.part_offset_[k] + ws.part_count_[k]++] = i;
     std::array<int, 4>& box = ws.part_box_[k];
     const int u = i % W, v = i / W;
@@ -234,111 +241,260 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   const float d = static_cast<float>(plane.d);
   const double margin = options.merge_gap;
   constexpr int kBins = SegmentWorkspace::kPartHullBins;
-  constexpr int kSamples = 256;
-  // Smallest first, so a part of a part still finds the object.
-  for (int k = roots - 1; k >= 0; --k) {
-    const int s = ws.part_root_[k];
-    for (int t = 0; t < roots; ++t) {
-      const int l = ws.part_root_[t];
-      if (t == k || ws.remap_[l] != l || ws.remap_[s] != s || !ws.region_high_[l]) continue;
-      if (ws.region_size_[s] >= ws.region_size_[l]) continue;
-      const bool part = ws.region_size_[s] <= options.merge_part_fraction * ws.region_size_[l];
-      const std::array<int, 4>& bs = ws.part_box_[k];
-      const std::array<int, 4>& bl = ws.part_box_[t];
-      constexpr int kNear = 10;  // pixels: only regions near each other in the image
-      if (bs[2] < bl[0] - kNear || bs[0] > bl[2] + kNear || bs[3] < bl[1] - kNear ||
-          bs[1] > bl[3] + kNear) {
-        continue;
+  constexpr int kCap = SegmentWorkspace::kHullCap;
+  // Per slot: the footprint hull on the plane (from an evenly spaced subset of the
+  // points), its area and narrowest width, and the lowest and highest point.
+  for (int k = 0; k < roots; ++k) {
+    const int n = ws.part_count_[k];
+    const int m = std::min(n, SegmentWorkspace::kPartSamples);
+    float top = -1e9f, base = 1e9f;
+    for (int j = 0; j < m; ++j) {
+      const Point3f& p =
+          cloud[ws.region_pixels_[ws.part_offset_[k] + static_cast<long>(j) * n / m]];
+      ws.part_projected_[j] = Eigen::Vector2d(e1.dot(p), e2.dot(p));
+      const float h = nf.dot(p) + d;
+      top = std::max(top, h);
+      base = std::min(base, h);
+    }
+    const int ne = ColumnExtremes2d(ws.part_projected_.data(), m, kBins, ws.part_extremes_.data());
+    Eigen::Vector2d* hull = ws.part_hulls_.data() + static_cast<long>(k) * kCap;
+    ws.part_hull_n_[k] = ConvexHull2d(ws.part_extremes_.data(), ne, hull);
+    ws.part_top_[k] = top;
+    ws.part_base_[k] = base;
+  }
+  auto hull_of = [&](int k) { return ws.part_hulls_.data() + static_cast<long>(k) * kCap; };
+  // Share of slot a's points (an evenly spaced subset) that lie inside group b's
+  // footprint hull (plus the margin) and not above b's top.
+  auto overlap = [&](int ka, int kb) {
+    constexpr int kSamples = 256;
+    const int h = ws.part_hull_n_[kb];
+    if (h < 3) return 0.0;
+    const Eigen::Vector2d* hull = hull_of(kb);
+    const float top = ws.part_top_[kb] + static_cast<float>(margin);
+    const int na = ws.part_count_[ka];
+    const int ma = std::min(na, kSamples);
+    int inside = 0;
+    for (int j = 0; j < ma; ++j) {
+      const Point3f& p =
+          cloud[ws.region_pixels_[ws.part_offset_[ka] + static_cast<long>(j) * na / ma]];
+      if (nf.dot(p) + d > top) continue;
+      const Eigen::Vector2d q(e1.dot(p), e2.dot(p));
+      bool in = true;
+      for (int e = 0; e < h && in; ++e) {
+        const Eigen::Vector2d& a = hull[e];
+        const Eigen::Vector2d ab = hull[(e + 1) % h] - a;
+        // Signed distance to the edge's line, positive inside (counter-clockwise hull).
+        in = (ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / ab.norm() >= -margin;
       }
-      // Share of region `a`'s points (an evenly spaced subset) that lie inside region `b`'s
-      // footprint hull (plus the margin) and not above b's top.
-      auto inside_share = [&](int ka, int kb, float* base_a) {
-        const int nb = ws.part_count_[kb];
-        const int mb = std::min(nb, SegmentWorkspace::kPartSamples);
-        float top = -1e9f;
-        for (int j = 0; j < mb; ++j) {
-          const Point3f& p =
-              cloud[ws.region_pixels_[ws.part_offset_[kb] + static_cast<long>(j) * nb / mb]];
-          ws.part_projected_[j] = Eigen::Vector2d(e1.dot(p), e2.dot(p));
-          top = std::max(top, nf.dot(p) + d);
-        }
-        const int ne =
-            ColumnExtremes2d(ws.part_projected_.data(), mb, kBins, ws.part_extremes_.data());
-        const int h = ConvexHull2d(ws.part_extremes_.data(), ne, ws.part_hull_.data());
-        const int na = ws.part_count_[ka];
-        const int ma = std::min(na, kSamples);
-        int inside = 0;
-        *base_a = 1e9f;
-        for (int j = 0; j < ma; ++j) {
-          const Point3f& p =
-              cloud[ws.region_pixels_[ws.part_offset_[ka] + static_cast<long>(j) * na / ma]];
-          *base_a = std::min(*base_a, nf.dot(p) + d);
-          if (h < 3 || nf.dot(p) + d > top + margin) continue;
-          const Eigen::Vector2d q(e1.dot(p), e2.dot(p));
-          bool in = true;
-          for (int e = 0; e < h && in; ++e) {
-            const Eigen::Vector2d& a = ws.part_hull_[e];
-            const Eigen::Vector2d& b = ws.part_hull_[(e + 1) % h];
-            const Eigen::Vector2d ab = b - a;
-            // Signed distance to the edge's line, positive inside (counter-clockwise hull).
-            in = (ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / ab.norm() >= -margin;
+      inside += in;
+    }
+    return ma > 0 ? static_cast<double>(inside) / ma : 0.0;
+  };
+  // Pixels of slot k with a pixel of group l within merge_gap_px along a row or column
+  // whose point is within merge_gap (touching in 3-D, not just in the image).
+  const float gap2 = static_cast<float>(options.merge_gap * options.merge_gap);
+  auto group_of = [&](int q) {
+    int r = labels[q] >= 0 ? ws.remap_[labels[q]] : -1;
+    while (r >= 0 && ws.remap_[r] != r) r = ws.remap_[r];
+    return r;
+  };
+  auto touching = [&](int k, int l) {
+    const int ns = ws.part_count_[k];
+    int count = 0;
+    for (int j = 0; j < ns; ++j) {
+      const int i = ws.region_pixels_[ws.part_offset_[k] + j];
+      const int u = i % W, v = i / W;
+      constexpr int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
+      bool near = false;
+      for (int dir = 0; dir < 4 && !near; ++dir) {
+        for (int g = 1; g <= options.merge_gap_px; ++g) {
+          const int uu = u + g * du[dir], vv = v + g * dv[dir];
+          if (uu < 0 || uu >= W || vv < 0 || vv >= H) break;
+          const int q = vv * W + uu;
+          if (group_of(q) == l && (cloud[q] - cloud[i]).squaredNorm() <= gap2) {
+            near = true;
+            break;
           }
-          inside += in;
         }
-        return ma > 0 ? static_cast<double>(inside) / ma : 0.0;
-      };
-      // Share of region s's outline (pixels with a 4-neighbour outside s) that has a pixel
-      // of l within merge_gap_px along a row or column, in front of it or level with it;
-      // and the tops of both. The inside of a mug is framed by its rim this way and lies
-      // no higher; an object behind l shows above it, one in front is not behind l.
-      auto enclosed_behind = [&]() {
-        const int ns = ws.part_count_[k];
-        int outline = 0, framed = 0;
-        float top_s = -1e9f, top_l = -1e9f;
-        for (int j = 0; j < ns; ++j) {
-          const int i = ws.region_pixels_[ws.part_offset_[k] + j];
-          top_s = std::max(top_s, nf.dot(cloud[i]) + d);
-          const int u = i % W, v = i / W;
-          const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
-          bool edge = false, near_l = false;
-          for (int dir = 0; dir < 4; ++dir) {
-            for (int g = 1; g <= options.merge_gap_px + 1; ++g) {
-              const int uu = u + g * du[dir], vv = v + g * dv[dir];
-              if (uu < 0 || uu >= W || vv < 0 || vv >= cloud.height()) break;
-              const int q = vv * W + uu;
-              int rq = labels[q] >= 0 ? ws.remap_[labels[q]] : -1;
-              while (rq >= 0 && ws.remap_[rq] != rq) rq = ws.remap_[rq];
-              if (rq == s) {
-                if (g == 1) break;  // inside s along this direction
-                continue;
-              }
-              if (g == 1) edge = true;
-              if (rq == l && cloud[q].z() < cloud[i].z() + 0.01f) near_l = true;
+      }
+      count += near;
+    }
+    return count;
+  };
+  // Share of slot k's outline (pixels with a 4-neighbour outside it) that has a pixel of
+  // group l within merge_gap_px along a row or column, in front of it or level with it.
+  // The inside of a mug is framed by its rim this way; an object behind l shows above
+  // it (checked by the caller), one in front is not behind l.
+  auto framed_share = [&](int k, int l) {
+    const int ns = ws.part_count_[k];
+    const int s = ws.part_root_[k];
+    int outline = 0, framed = 0;
+    for (int j = 0; j < ns; ++j) {
+      const int i = ws.region_pixels_[ws.part_offset_[k] + j];
+      const int u = i % W, v = i / W;
+      constexpr int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
+      bool edge = false, near_l = false;
+      for (int dir = 0; dir < 4; ++dir) {
+        for (int g = 1; g <= options.merge_gap_px + 1; ++g) {
+          const int uu = u + g * du[dir], vv = v + g * dv[dir];
+          if (uu < 0 || uu >= W || vv < 0 || vv >= H) break;
+          const int q = vv * W + uu;
+          const int rq = group_of(q);
+          if (rq == s) {
+            if (g == 1) break;  // inside s along this direction
+            continue;
+          }
+          if (g == 1) edge = true;
+          if (rq == l && cloud[q].z() < cloud[i].z() + 0.01f) near_l = true;
+        }
+      }
+      outline += edge;
+      framed += edge && near_l;
+    }
+    return outline > 0 ? static_cast<double>(framed) / outline : 0.0;
+  };
+  // Whether the hull of slots a and b together is round: on one circle (FitCircle's
+  // tolerance) over round_min_arc_deg and round_min_on_fraction of its perimeter.
+  const double round_arc = options.round_min_arc_deg * kPi / 180.0;
+  auto round_together = [&](int ka, int kb) {
+    const int ha = ws.part_hull_n_[ka], hb = ws.part_hull_n_[kb];
+    if (ha < 3 || hb < 3) return false;
+    Eigen::Vector2d* pts = ws.clip_a_.data();
+    std::copy(hull_of(ka), hull_of(ka) + ha, pts);
+    std::copy(hull_of(kb), hull_of(kb) + hb, pts + ha);
+    const int h = ConvexHull2d(pts, ha + hb, ws.clip_b_.data());
+    const Circle2d c = FitCircle(ws.clip_b_.data(), h);
+    return c.radius > 0.0 && c.arc >= round_arc && c.on_fraction >= options.round_min_on_fraction;
+  };
+  // Slots by increasing size (then id), so parts of parts find their object.
+  for (int k = 0; k < roots; ++k) ws.part_order_[k] = k;
+  std::sort(ws.part_order_.begin(), ws.part_order_.begin() + roots, [&](int a, int b) {
+    const int sa = ws.region_size_[ws.part_root_[a]], sb = ws.region_size_[ws.part_root_[b]];
+    return sa < sb || (sa == sb && a < b);
+  });
+  auto alive = [&](int k) {
+    const int r = ws.part_root_[k];
+    return ws.remap_[r] == r && ws.region_size_[r] > 0;
+  };
+  auto near_boxes = [&](int k, int t) {
+    constexpr int kNear = 10;  // pixels: only regions near each other in the image
+    const std::array<int, 4>& bs = ws.part_box_[k];
+    const std::array<int, 4>& bl = ws.part_box_[t];
+    return !(bs[2] < bl[0] - kNear || bs[0] > bl[2] + kNear || bs[3] < bl[1] - kNear ||
+             bs[1] > bl[3] + kNear);
+  };
+  auto merge = [&](int k, int t) {
+    const int s = ws.part_root_[k], l = ws.part_root_[t];
+    ws.remap_[s] = l;
+    ws.region_size_[l] += ws.region_size_[s];
+    ++result->merged_small;
+    // The group's footprint: the hull of both hulls.
+    const int hs = ws.part_hull_n_[k], hl = ws.part_hull_n_[t];
+    Eigen::Vector2d* pts = ws.clip_a_.data();
+    std::copy(hull_of(t), hull_of(t) + hl, pts);
+    std::copy(hull_of(k), hull_of(k) + hs, pts + hl);
+    int h = ConvexHull2d(pts, hl + hs, ws.clip_b_.data());
+    if (h > kCap) {  // keep the hull within its slot: thin it by column extremes
+      const int ne = ColumnExtremes2d(ws.clip_b_.data(), h, kBins, ws.part_extremes_.data());
+      h = ConvexHull2d(ws.part_extremes_.data(), ne, ws.clip_b_.data());
+    }
+    std::copy(ws.clip_b_.data(), ws.clip_b_.data() + h, hull_of(t));
+    ws.part_hull_n_[t] = h;
+    ws.part_top_[t] = std::max(ws.part_top_[t], ws.part_top_[k]);
+    ws.part_base_[t] = std::min(ws.part_base_[t], ws.part_base_[k]);
+    std::array<int, 4>& bl = ws.part_box_[t];
+    const std::array<int, 4>& bs = ws.part_box_[k];
+    bl = {std::min(bl[0], bs[0]), std::min(bl[1], bs[1]), std::max(bl[2], bs[2]),
+          std::max(bl[3], bs[3])};
+  };
+  const float fmargin = static_cast<float>(margin);
+  for (int pass = 0; pass < SegmentWorkspace::kContainPasses; ++pass) {
+    bool merged = false;
+    for (int o = 0; o < roots; ++o) {
+      const int k = ws.part_order_[o];
+      if (!alive(k)) continue;
+      const int s = ws.part_root_[k];
+      const bool high = ws.region_high_[s] != 0;
+      int best = -1;
+      double best_score = 0.0;
+      for (int t = 0; t < roots; ++t) {
+        if (t == k || !alive(t)) continue;
+        const int l = ws.part_root_[t];
+        if (!ws.region_high_[l] || !near_boxes(k, t)) continue;
+        // A high part joins a larger object; a low one (the floor inside a mug) any high
+        // region, since a floor seen from above is larger than each arc of the rim.
+        if (high && ws.region_size_[s] >= ws.region_size_[l]) continue;
+        // Either way round: the inside of a mug lies within the footprint of its outer
+        // wall and rim and no higher, or the outer wall within the footprint of the
+        // inside (back wall and floor); or the inside is framed by the outer wall
+        // (seen from low, its floor hidden).
+        double score = overlap(k, t);
+        if (high) score = std::max(score, overlap(t, k));
+        if (score < options.contained_share && high &&
+            ws.part_top_[k] <= ws.part_top_[t] + fmargin &&
+            framed_share(k, l) >= 0.5) {
+          score = options.contained_share;
+        }
+        // Half inside and touching in 3-D: an arc of a mug's rim with the handle attached
+        // (the handle sticks out of every footprint). Two solids that touch only meet
+        // there; they do not reach this far into each other's footprint.
+        if (score < options.contained_share && score >= options.touching_share &&
+            touching(k, l) >= options.merge_min_border_px) {
+          score = options.contained_share;
+        }
+        // One round footprint together: the outer wall of a mug seen from the side covers
+        // the near half of its circle, the inside (back wall, floor) the far half. Two
+        // separate solids side by side make an oval or a figure eight, not a circle.
+        if (score < options.contained_share && high && options.round_min_arc_deg > 0.0 &&
+            ws.part_top_[k] <= ws.part_top_[t] + fmargin && round_together(k, t) &&
+            touching(k, l) >= options.merge_min_border_px) {
+          score = options.contained_share;
+        }
+        if (score >= options.contained_share && score > best_score) {
+          best_score = score;
+          best = t;
+        }
+      }
+      if (best < 0 && high && options.thin_part_width > 0.0 && ws.part_hull_n_[k] >= 1) {
+        // Nothing this narrow stands alone next to an object it touches: a screwdriver's
+        // shaft, a mug's handle. It joins the touching object it shares most border with.
+        const Rectangle2d rect = MinAreaRectangle(hull_of(k), ws.part_hull_n_[k]);
+        if (rect.width < options.thin_part_width) {
+          int best_border = 0;
+          for (int t = 0; t < roots; ++t) {
+            if (t == k || !alive(t)) continue;
+            const int l = ws.part_root_[t];
+            if (!ws.region_high_[l] || !near_boxes(k, t) ||
+                ws.region_size_[s] >= ws.region_size_[l]) {
+              continue;
+            }
+            const int border = touching(k, l);
+            if (border >= options.thin_min_border_px && border > best_border) {
+              best_border = border;
+              best = t;
             }
           }
-          outline += edge;
-          framed += edge && near_l;
         }
-        const int nl = ws.part_count_[t];
-        for (int j = 0; j < nl; j += 4) {
-          top_l = std::max(top_l, nf.dot(cloud[ws.region_pixels_[ws.part_offset_[t] + j]]) + d);
-        }
-        return outline > 0 && framed >= 0.5 * outline && top_s <= top_l + margin;
-      };
-      float base = 0.0f, base_l = 0.0f;
-      // Either way round: the inside of a mug lies within the hull of its outer wall and
-      // rim, or the outer wall within the hull of the inside (back wall and floor); or the
-      // inside is framed by the outer wall (seen from low, its floor hidden).
-      if (inside_share(k, t, &base) >= 0.8 || inside_share(t, k, &base_l) >= 0.8 ||
-          enclosed_behind()) {
-        ws.remap_[s] = l;
-        ws.region_size_[l] += ws.region_size_[s];
-        ++result->merged_small;
-        break;
       }
-      if (part && ws.region_high_[s] && base > options.fragment_base_height) {
-        // A small piece hanging in the air beside an object, resting on nothing: a
-        // fragment (stereo speckle over a rim, a part cut off by a depth gap), not an object.
+      if (best >= 0) {
+        merge(k, best);
+        merged = true;
+      }
+    }
+    if (!merged) break;
+  }
+  // A small part beside an object, hanging in the air and resting on nothing: a fragment
+  // (stereo speckle over a rim, a part cut off by a depth gap), not an object.
+  for (int o = 0; o < roots; ++o) {
+    const int k = ws.part_order_[o];
+    if (!alive(k)) continue;
+    const int s = ws.part_root_[k];
+    if (!ws.region_high_[s] || ws.part_base_[k] <= options.fragment_base_height) continue;
+    for (int t = 0; t < roots; ++t) {
+      if (t == k || !alive(t)) continue;
+      const int l = ws.part_root_[t];
+      if (!ws.region_high_[l] || !near_boxes(k, t)) continue;
+      if (ws.region_size_[s] <= options.merge_part_fraction * ws.region_size_[l]) {
         ws.region_size_[s] = 0;
         ++result->dropped_fragments;
         break;

@@ -24,11 +24,31 @@
 //        are within merge_gap) when it is under min_region_pixels (LCCP's small-segment
 //        merge) or at most merge_part_fraction of that neighbour with a border of at
 //        least merge_min_border_px (a handle cut off by concave junctions).
-//     c. Contained parts: a smaller region whose points lie inside a larger one's
-//        footprint hull on the plane (or the other way round), or whose outline is mostly
-//        framed by the larger one in front of it and no higher, joins it (the inside of a
-//        mug). A small part beside an object, fitting neither way and floating more than
-//        fragment_base_height above the plane, is dropped as a fragment.
+//     c. Contained parts, over regions of at least min_region_pixels (and base-band
+//        regions of at least min_low_part_pixels), smallest first, in rounds until
+//        nothing changes; each merge grows the target's footprint hull (on the plane) to
+//        the hull of both, so chains of parts find their object. A region joins a larger
+//        one (a base-band region: any region grown from above, since a mug's floor seen
+//        from above is larger than each arc of its rim) when
+//          - contained_share of its points lie inside the other's footprint hull (plus
+//            merge_gap) and no higher than its top, or the other way round (the inside of
+//            a mug in its outer wall, or the outer wall within the inside's back wall and
+//            floor), or touching_share of them while the two touch in 3-D (pixels up to
+//            merge_gap_px apart with points within merge_gap) along merge_min_border_px
+//            pixels (a rim arc with the handle attached, which sticks out of every hull);
+//          - its outline is mostly framed by the other in front of it and no higher (the
+//            inside seen from low, its floor hidden);
+//          - they touch and their footprints together are round (one circle over
+//            round_min_arc_deg, round_min_on_fraction of the perimeter): a mug's outer
+//            wall (the near half of its circle) and its inside (the far half). Separate
+//            solids side by side make an oval, not a circle;
+//          - it is narrower than thin_part_width (its footprint's min-area rectangle) and
+//            touches the other along thin_min_border_px pixels: nothing that thin stands
+//            alone next to an object (a screwdriver's shaft, cut off at the handle's end
+//            face; a mug's handle).
+//        Solids do not interpenetrate, so only a part of the object can be inside its
+//        footprint. A small part beside an object that joins nothing and floats more than
+//        fragment_base_height above the plane is dropped as a fragment.
 //     d. Regions over max_region_pixels, reaching the workspace ceiling (max_height), or
 //        whose centroid is not 1 cm inside the support's footprint (a wall rising from
 //        the table's edge) are dropped; at most max_objects are kept, the largest.
@@ -82,6 +102,24 @@ struct SegmentOptions {
   // A part (see merge_part_fraction) near a larger object that it does not fit inside is
   // dropped as a fragment when its lowest point is higher than this above the plane, m.
   double fragment_base_height{0.04};
+  // A part whose points lie this much (share) inside a larger object's footprint hull on
+  // the plane, and no higher, is part of it (the inside of a mug).
+  double contained_share{0.8};
+  // ...or this much inside while touching it in 3-D along merge_min_border_px pixels.
+  double touching_share{0.5};
+  // Regions grown from the base band (see WorkspaceOptions) this small or larger are
+  // considered as contained parts (pieces of a mug's floor); smaller ones are dropped.
+  int min_low_part_pixels{20};
+  // A part touching a larger object joins it when the footprint hull of both together is
+  // round (a body of revolution seen in two pieces: a mug's outer wall and its inside):
+  // on one circle over this arc and this share of its perimeter. 0 = off.
+  double round_min_arc_deg{240.0};
+  double round_min_on_fraction{0.6};
+  // A region whose footprint on the plane is narrower than this (m) cannot stand alone:
+  // it joins a larger object it touches in 3-D along at least thin_min_border_px pixels
+  // (a screwdriver's shaft, a mug's handle). 0 = off.
+  double thin_part_width{0.015};
+  int thin_min_border_px{2};
   int max_region_pixels{150000};  // larger regions are dropped (walls, clutter)
 
   Status Validate() const;
@@ -168,6 +206,8 @@ class SegmentWorkspace {
   static constexpr int kMaxParts = 128;  // regions the contained-part merge considers
   static constexpr int kPartHullBins = 64;
   static constexpr int kPartSamples = 4096;
+  static constexpr int kHullCap = 2 * kPartHullBins + 3;  // vertices of a part's footprint
+  static constexpr int kContainPasses = 8;  // rounds of the contained-part merge (chains)
   std::array<int, kMaxParts> part_root_{};
   std::array<int, kMaxParts> part_count_{};
   std::array<int, kMaxParts> part_offset_{};
@@ -175,7 +215,13 @@ class SegmentWorkspace {
   std::vector<std::int32_t> region_pixels_;  // pixels grouped by part
   std::vector<Eigen::Vector2d> part_projected_;
   std::vector<Eigen::Vector2d> part_extremes_;
-  std::vector<Eigen::Vector2d> part_hull_;
+  std::vector<Eigen::Vector2d> part_hulls_;  // kMaxParts footprints of kHullCap vertices
+  std::array<int, kMaxParts> part_hull_n_{};
+  std::array<float, kMaxParts> part_top_{};   // highest point above the plane, m
+  std::array<float, kMaxParts> part_base_{};  // lowest
+  std::array<int, kMaxParts> part_order_{};   // slots by increasing size
+  std::vector<Eigen::Vector2d> clip_a_;       // 2 * kHullCap: hull union scratch
+  std::vector<Eigen::Vector2d> clip_b_;
   std::vector<std::int32_t> original_size_;  // region sizes right after the flood fill
   std::vector<Eigen::Vector3f> region_sum_;  // sum of each final region's points
   std::vector<std::uint8_t> region_high_;    // grown from a pixel above min_height

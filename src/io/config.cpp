@@ -87,6 +87,13 @@ void ReadSegment(ConfigSection s, SegmentOptions& o) {
   s.Read("merge_gap_px", o.merge_gap_px, 1, 32);
   s.Read("merge_gap", o.merge_gap, 0.0, 0.5);
   s.Read("fragment_base_height", o.fragment_base_height, 0.0, 5.0);
+  s.Read("contained_share", o.contained_share, 0.0, 1.0);
+  s.Read("touching_share", o.touching_share, 0.0, 1.0);
+  s.Read("min_low_part_pixels", o.min_low_part_pixels, 1, 1 << 24);
+  s.Read("thin_part_width", o.thin_part_width, 0.0, 1.0);
+  s.Read("thin_min_border_px", o.thin_min_border_px, 1, 100000);
+  s.Read("round_min_arc_deg", o.round_min_arc_deg, 0.0, 360.0);
+  s.Read("round_min_on_fraction", o.round_min_on_fraction, 0.0, 1.0);
   if (o.max_region_pixels < o.min_region_pixels) {
     s.Fail("max_region_pixels", "must be >= min_region_pixels");
   }

@@ -164,6 +164,20 @@ int Run(int argc, char** argv) {
       config.workspace.min_height = value;
     } else if (key == "workspace.base_height") {
       config.workspace.base_height = value;
+    } else if (key == "segment.thin_part_width") {
+      config.segment.thin_part_width = value;
+    } else if (key == "segment.thin_min_border_px") {
+      config.segment.thin_min_border_px = static_cast<int>(value);
+    } else if (key == "segment.touching_share") {
+      config.segment.touching_share = value;
+    } else if (key == "segment.min_low_part_pixels") {
+      config.segment.min_low_part_pixels = static_cast<int>(value);
+    } else if (key == "segment.round_min_arc_deg") {
+      config.segment.round_min_arc_deg = value;
+    } else if (key == "segment.round_min_on_fraction") {
+      config.segment.round_min_on_fraction = value;
+    } else if (key == "segment.contained_share") {
+      config.segment.contained_share = value;
     } else if (key == "segment.merge_gap") {
       config.segment.merge_gap = value;
     } else if (key == "normals.smoothing_radius") {
