@@ -13,6 +13,10 @@ namespace sqgrasp {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Planes within this angle are parallel (a table top and the floor under it), degrees.
+constexpr double kParallelDeg = 5.0;
+// Subsample points standing on a plane for it to carry objects (a few: objects are small).
+constexpr int kMinObjectSamples = 3;
 
 // SplitMix64: tiny, fast, and the same sequence on every platform and standard library.
 class SplitMix64 {
@@ -261,11 +265,36 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
       const double q1 = R.col(0).dot(p), q2 = R.col(1).dot(p);
       if (q1 >= lo1 && q1 <= hi1 && q2 >= lo2 && q2 <= hi2) ++above;
     }
+    ws.candidates_[c].up = true;
+    ws.candidates_[c].above = above;
     const double score = (ws.candidates_[c].sub_inliers + above) * cos_tilt;
     if (score > best_score) {
       best_score = score;
       chosen = c;
     }
+  }
+  // A table standing on the floor: seen from far and low, the floor can outscore the
+  // table. A parallel plane facing up, higher above the chosen one than above_band (so
+  // it is not an object standing on it), with enough inliers and objects of its own is
+  // the surface the objects stand on; the highest such plane wins.
+  if (chosen >= 0) {
+    const Plane& low = ws.candidates_[chosen].plane;
+    const double cos_parallel = std::cos(kParallelDeg * kPi / 180.0);
+    double highest = options.above_band;
+    int upper = -1;
+    for (int c = 0; c < candidates; ++c) {
+      const PlaneWorkspace::Candidate& cand = ws.candidates_[c];
+      if (c == chosen || !cand.up || cand.plane.n.dot(low.n) < cos_parallel) continue;
+      // Both normals point towards the camera: the plane nearer to it is the higher one.
+      const double height = low.d - cand.plane.d;
+      if (height <= highest || cand.sub_inliers * full_per_sample < options.min_inliers ||
+          cand.above < kMinObjectSamples) {
+        continue;
+      }
+      highest = height;
+      upper = c;
+    }
+    if (upper >= 0) chosen = upper;
   }
   if (chosen < 0) {
     return fail(Status::Error(StatusCode::kNotFound,

@@ -6,9 +6,12 @@
 // the largest (a back wall can have more points than the table): a candidate must face
 // "up" -- world z when the camera pose X_WC is known, else a prior normal in the camera
 // frame -- and candidates are ranked by (inliers + points standing above the plane's
-// footprint) times the cosine of their tilt. The chosen plane is refined once more on all
-// inliers of the full cloud. Its normal points towards the camera (d > 0), which makes it
-// "up" for every later stage.
+// footprint) times the cosine of their tilt. A table seen from far and low can score
+// below the floor under it: a parallel candidate facing up that lies more than above_band
+// higher than the winner (so it is no object standing on it), with min_inliers and a few
+// points standing on it in turn, replaces it (the highest such). The chosen plane is
+// refined once more on all inliers of the full cloud. Its normal points towards the camera
+// (d > 0), which makes it "up" for every later stage.
 //
 // Works on organized and unorganized (height 1) clouds alike. Deterministic: the same
 // input and seed give the same plane bit for bit. No allocation in Run().
@@ -81,6 +84,8 @@ class PlaneWorkspace {
   struct Candidate {
     Plane plane;
     int sub_inliers{0};
+    bool up{false};  // within max_tilt_deg of up
+    int above{0};    // subsample points standing on it (within above_band over its extent)
   };
   std::vector<Point3f> sample_;          // subsample, capacity sample_size
   std::vector<std::int32_t> remaining_;  // indices into sample_ not yet explained
