@@ -100,9 +100,9 @@ mirror:
 fit:
   # The superquadric fit (hand-written Levenberg-Marquardt, include/sqgrasp/fit.hpp).
   mode: shape_yaw             # shape (5: pose fixed, the paper) | shape_yaw (9: + position, yaw) | full (11)
-  residual: radial            # radial (|p|(1 - F^(-e1/2)), metres) | solina | authors (their code's form)
+  residual: authors           # authors (their code's form, measured best) | radial (|p|(1 - F^(-e1/2)), metres) | solina
   loss: none                  # none | huber | cauchy (robust loss against outliers)
-  loss_scale: 0.004           # where the robust loss turns, metres for the radial residual
+  loss_scale: 0.004           # where the robust loss turns, metres (radial, authors); solina: its own units
   init: extents               # a_i from: extents (half the cloud's extent) | covariance (the paper's)
   point_budget: 400           # points per fit after mirroring (deterministic even subsample)
   max_iterations: 40          # LM iterations per start
@@ -111,6 +111,8 @@ fit:
   start_iterations: 8         # with several starts: iterations each; the best continues
   switching: false            # EMS-style equivalent candidates from the best fit
   switch_iterations: 15       # iteration cap of each switched candidate
+  diamond_check: true         # without switching: a diamond-like fit (e2 > 1.3, similar horizontal
+                              # axes) is also tried as the square turned 45 deg; the lower cost stands
   step_tolerance: 1.0e-5      # stop when the step is this small relative to the parameters
   cost_tolerance: 1.0e-5      # stop when the cost decreases by less than this fraction
   gradient_tolerance: 1.0e-12 # stop when the largest gradient entry is this small
@@ -121,9 +123,14 @@ fit:
   support_weight: 1.0         # the object rests on the support plane: weight in point counts (0 = off)
   refine_visible: true        # refine on the seen points alone (modes shape_yaw, full)
   refine_max_shift: 0.35      # ... kept if the centre moves <= this x the smaller horizontal axis
-  refine_max_axis_change: 0.5 # ... and no axis changes by more than this fraction
+  refine_max_axis_change: 0.2 # ... and no axis changes by more than this fraction
   refine_iterations: 15       # iteration cap of the refinement
   refine_mirrored_weight: 0.0 # weight of the mirrored points in it (0: the seen points alone)
+  refine_round: true          # a round cross-section (upright, a1 ~ a2, e2 ~ 1) is refined as one
+                              # (a2 = a1, e2 = 1, no yaw) before a free refinement is tried
+  round_axis_ratio: 0.85      # ... round: smaller horizontal axis >= this x the larger
+  round_max_e2_deviation: 0.3 # ... and |e2 - 1| <= this
+  round_max_axis_change: 0.5  # refine_max_axis_change of the round refinement
 
 gripper:
   # A two-finger parallel-jaw gripper; defaults: a Robotiq 2F-85 class gripper. Gripper

@@ -22,6 +22,9 @@ constexpr double kMinPointRadius = 1e-9;  // points this close to the centre car
 // Parameter indices.
 constexpr int kA1 = 0, kE1 = 3, kE2 = 4, kT = 5, kW = 8;
 
+// A cross-section with e2 above this is diamond-like (see FitOptions::diamond_check).
+constexpr double kDiamondE2 = 1.3;
+
 double ClampedExp(double v) { return std::exp(std::min(v, kMaxExp)); }
 
 Eigen::Matrix3d RotationFromVector(const Eigen::Vector3d& w) {
@@ -64,6 +67,15 @@ void LossOf(FitLoss loss, double scale, double r, double* cost, double* weight) 
   *weight = 1.0;
 }
 
+// What one metre of radial distance is in the residual's units, to first order: the
+// robust loss scale and the support contact are given in metres for every residual.
+// Radial: 1. Authors': |p| (t - 1) K = t d K with d the radial distance, so K. Solina's
+// form has no such factor (it varies with the point), so its units are its own.
+double MetreInResidualUnits(FitResidual kind, const SuperquadricShape& s) {
+  if (kind != FitResidual::kAuthors) return 1.0;
+  return std::sqrt(std::sqrt(s.a.x() * s.a.y() * s.a.z()));
+}
+
 }  // namespace
 
 Status FitOptions::Validate() const {
@@ -78,8 +90,13 @@ Status FitOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "fit.axis_permutations must be 1..3");
   if (refine_iterations < 1)
     return Status::Error(StatusCode::kInvalidArgument, "fit.refine_iterations must be >= 1");
-  if (!(refine_max_shift >= 0.0) || !(refine_max_axis_change >= 0.0))
+  if (!(refine_max_shift >= 0.0) || !(refine_max_axis_change >= 0.0) ||
+      !(round_max_axis_change >= 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit: refine limits must be >= 0");
+  if (!(round_axis_ratio >= 0.0 && round_axis_ratio <= 1.0))
+    return Status::Error(StatusCode::kInvalidArgument, "fit.round_axis_ratio must be in [0, 1]");
+  if (!(round_max_e2_deviation >= 0.0))
+    return Status::Error(StatusCode::kInvalidArgument, "fit.round_max_e2_deviation must be >= 0");
   if (!(support_weight >= 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit.support_weight must be >= 0");
   if (start_iterations < 1)
@@ -209,6 +226,10 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
     out->g.setZero();
   }
   const Eigen::Matrix3d R_SO = s.R_OS.transpose();
+  const double unit = MetreInResidualUnits(options_.residual, s.shape);
+  // The scale follows the shape (the authors' residual): the weights are those of the
+  // current iterate, as in iteratively reweighted least squares.
+  const double loss_scale = options_.loss_scale * unit;
   FitJacobianRow j;
   for (int i = 0; i < n_eval_; ++i) {
     const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
@@ -216,7 +237,11 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
     const double r =
         FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
     double c = 0.0, w = 1.0;
-    LossOf(options_.loss, options_.loss_scale, r, &c, &w);
+    LossOf(options_.loss, loss_scale, r, &c, &w);
+    if (round_ && with_jacobian) {
+      j(kA1) += j(kA1 + 1);
+      j(kA1 + 1) = 0.0;
+    }
     if (i >= n_visible_used_ && mirrored_weight_ != 1.0) {
       c *= mirrored_weight_;
       w *= mirrored_weight_;
@@ -235,13 +260,18 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
     const Eigen::Vector3d n_S = R_SO * support_n_O_;
     Eigen::Index k = 0;
     n_S.cwiseAbs().maxCoeff(&k);
-    const double r = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
+    // In metres, times `unit` so that its weight means the same for every residual.
+    const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
+    const double r = unit * gap;
     const double w = options_.support_weight * n_eval_;
     out->cost += 0.5 * w * r * r;
     if (with_jacobian) {
       j.setZero();
-      j(kA1 + k) = -1.0;
-      j.segment<3>(kT) = n_S;
+      if (options_.residual == FitResidual::kAuthors) {
+        for (int c = 0; c < 3; ++c) j(kA1 + c) = 0.25 * r / s.shape.a(c);  // d unit / d a_c
+      }
+      j(kA1 + k) -= unit;
+      j.segment<3>(kT) = unit * n_S;
       out->H.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
       out->g.noalias() += (w * r) * j;
     }
@@ -255,7 +285,15 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
 int SuperquadricFitter::Solve(State* s, int max_iterations, Normal* N) {
   using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 11, 11>;
   using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 11, 1>;
-  const int P = num_active_;
+  // A round cross-section (round_): a2 follows a1 (Evaluate folds its column into a1's),
+  // e2 stays 1 and the yaw about S's z is not observable, so those three are not estimated.
+  int active[11];
+  int P = 0;
+  for (int k = 0; k < num_active_; ++k) {
+    const int p = active_[k];
+    if (round_ && (p == kA1 + 1 || p == kE2 || p == kW + 2)) continue;
+    active[P++] = p;
+  }
   if (!Evaluate(*s, N, true)) {
     N->cost = std::numeric_limits<double>::infinity();
     return 0;
@@ -271,8 +309,8 @@ int SuperquadricFitter::Solve(State* s, int max_iterations, Normal* N) {
   while (it < max_iterations) {
     ++it;
     for (int r = 0; r < P; ++r) {
-      g(r) = N->g(active_[r]);
-      for (int c = 0; c < P; ++c) H(r, c) = N->H(active_[r], active_[c]);
+      g(r) = N->g(active[r]);
+      for (int c = 0; c < P; ++c) H(r, c) = N->H(active[r], active[c]);
     }
     if (g.lpNorm<Eigen::Infinity>() <= options_.gradient_tolerance) break;
     // Marquardt's scaling by diag(J^T J), floored so that a parameter the points do not
@@ -291,7 +329,7 @@ int SuperquadricFitter::Solve(State* s, int max_iterations, Normal* N) {
     State c = *s;
     Eigen::Vector3d dt = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
     for (int k = 0; k < P; ++k) {
-      const int p = active_[k];
+      const int p = active[k];
       if (p < 3) {
         c.shape.a(p) = std::clamp(s->shape.a(p) + delta(k), options_.min_axis, options_.max_axis);
         delta(k) = c.shape.a(p) - s->shape.a(p);
@@ -307,11 +345,12 @@ int SuperquadricFitter::Solve(State* s, int max_iterations, Normal* N) {
         w(p - kW) = delta(k);
       }
     }
+    if (round_) c.shape.a(1) = c.shape.a(0);
     c.t_OS = s->t_OS + s->R_OS * dt;
     c.R_OS = s->R_OS * RotationFromVector(w);
 
     for (int k = 0; k < P; ++k) {
-      const int p = active_[k];
+      const int p = active[k];
       x(k) = p < 3 ? s->shape.a(p) : (p == kE1 ? s->shape.e1 : (p == kE2 ? s->shape.e2 : 0.0));
     }
     const double x_norm = x.norm() + s->t_OS.norm();
@@ -495,6 +534,21 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     }
   }
 
+  // Two similar horizontal axes: the same cross-section 45 degrees turned, e2 -> 2 - e2,
+  // axes scaled by 2^((1 - e2)/2) (square of half side a = diamond of half diagonal a sqrt 2).
+  auto turned = [&](const State& base) {
+    const SuperquadricShape& b = base.shape;
+    State s = base;
+    s.R_OS = base.R_OS * Eigen::AngleAxisd(M_PI / 4.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const double scale = std::pow(2.0, 0.5 * (1.0 - b.e2)) * 0.5 * (b.a.x() + b.a.y());
+    s.shape.a.x() = s.shape.a.y() = std::clamp(scale, options_.min_axis, options_.max_axis);
+    s.shape.e2 = std::clamp(2.0 - b.e2, kMinExponent, kMaxExponent);
+    return s;
+  };
+  auto similar_horizontal = [](const SuperquadricShape& b) {
+    return std::min(b.a.x(), b.a.y()) > 0.7 * std::max(b.a.x(), b.a.y());
+  };
+
   if (options_.switching && std::isfinite(best_cost)) {
     const State base = best;
     const SuperquadricShape& b = base.shape;
@@ -507,23 +561,21 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       s.shape.e2 = b.e1;
       consider(s, options_.switch_iterations);
     }
-    // Two similar horizontal axes: the same cross-section 45 degrees turned, e2 -> 2 - e2,
-    // axes scaled by 2^((1 - e2)/2) (square of half side a = diamond of half diagonal a sqrt 2).
-    const double ratio = std::min(b.a.x(), b.a.y()) / std::max(b.a.x(), b.a.y());
-    if (ratio > 0.7) {
-      State s = base;
-      s.R_OS =
-          base.R_OS * Eigen::AngleAxisd(M_PI / 4.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-      const double scale = std::pow(2.0, 0.5 * (1.0 - b.e2)) * 0.5 * (b.a.x() + b.a.y());
-      s.shape.a.x() = s.shape.a.y() = std::clamp(scale, options_.min_axis, options_.max_axis);
-      s.shape.e2 = std::clamp(2.0 - b.e2, kMinExponent, kMaxExponent);
+    if (similar_horizontal(b)) {
+      State s = turned(base);
       consider(s, options_.switch_iterations);
     }
+  } else if (options_.diamond_check && std::isfinite(best_cost) && best.shape.e2 > kDiamondE2 &&
+             similar_horizontal(best.shape) && std::abs(best.R_OS(2, 2)) > 0.9) {
+    // A square footprint fitted from a start whose yaw is off (or a round first guess) can
+    // settle as a diamond: e2 near 2, 45 degrees turned, a local minimum. Its square
+    // description is tried too; the lower cost stands.
+    State s = turned(best);
+    consider(s, options_.switch_iterations);
   }
 
   if (options_.refine_visible && options_.mode != FitMode::kShape && std::isfinite(best_cost) &&
       n_visible_used_ >= need && n_visible_used_ < n_used_) {
-    State s = best;
     Normal refined;
     const bool visible_only = options_.refine_mirrored_weight <= 0.0;
     n_eval_ = visible_only ? n_visible_used_ : n_used_;
@@ -538,28 +590,49 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
           (r.shape.a - best.shape.a).cwiseQuotient(best.shape.a).cwiseAbs().maxCoeff();
       return r.shape.a.allFinite() && r.R_OS.allFinite() &&
              std::hypot(shift.x(), shift.y()) <= options_.refine_max_shift * min_h &&
-             change <= options_.refine_max_axis_change;
+             change <= (round_ ? options_.round_max_axis_change : options_.refine_max_axis_change);
     };
     // In chunks of 5 iterations, so that a fit growing behind the visible side is given up
     // as soon as it leaves the plausible region instead of after the whole budget.
-    bool ok = true;
-    for (int done = 0; done < options_.refine_iterations && ok;) {
-      const int chunk = std::min(5, options_.refine_iterations - done);
-      const int used = Solve(&s, chunk, &refined);
-      result->iterations += used;
-      done += chunk;
-      ok = std::isfinite(refined.cost) && plausible(s);
-      if (used < chunk) break;  // converged
+    auto refine = [&](State s) {
+      bool ok = true;
+      for (int done = 0; done < options_.refine_iterations && ok;) {
+        const int chunk = std::min(5, options_.refine_iterations - done);
+        const int used = Solve(&s, chunk, &refined);
+        result->iterations += used;
+        done += chunk;
+        ok = std::isfinite(refined.cost) && plausible(s);
+        if (used < chunk) break;  // converged
+      }
+      if (ok) {
+        best = s;
+        best_eval = refined;
+        result->refined = true;
+      }
+      return ok;
+    };
+    // A round cross-section (upright, a1 ~ a2, e2 ~ 1: cans, cylinders, balls) is refined
+    // as one: a2 = a1, e2 = 1. The front arc then fixes the centre and the radius, where a
+    // free fit on the visible half can stretch an axis behind it.
+    const SuperquadricShape& b = best.shape;
+    const bool round =
+        options_.refine_round && std::abs(best.R_OS(2, 2)) > 0.9 &&
+        std::min(b.a.x(), b.a.y()) >= options_.round_axis_ratio * std::max(b.a.x(), b.a.y()) &&
+        std::abs(b.e2 - 1.0) <= options_.round_max_e2_deviation;
+    bool done = false;
+    if (round) {
+      State s = best;
+      s.shape.a.x() = s.shape.a.y() = 0.5 * (b.a.x() + b.a.y());
+      s.shape.e2 = 1.0;
+      round_ = true;
+      done = refine(s);
+      round_ = false;
     }
+    if (!done) refine(best);
     n_eval_ = n_used_;
     mirrored_weight_ = 1.0;
-    if (ok) {
-      best = s;
-      best_eval = refined;
-      result->refined = true;
-      if (visible_only)
-        n_used_ = n_visible_used_;  // the residual reported is over this fit's points
-    }
+    if (result->refined && visible_only)
+      n_used_ = n_visible_used_;  // the residual reported is over this fit's points
   }
 
   if (!std::isfinite(best_cost))
@@ -573,7 +646,17 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
   X_OS.translation() = best.t_OS;
   result->sq.X_FS = X_FO * X_OS;
   result->cost = best_eval.cost;
-  result->rms_residual = std::sqrt(best_eval.sum_sq / n_used_);
+  // The radial distance whatever residual was minimised, so that it reads in metres.
+  {
+    const Eigen::Matrix3d R_SO = best.R_OS.transpose();
+    double sum_sq = 0.0;
+    for (int i = 0; i < n_used_; ++i) {
+      const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - best.t_OS);
+      const double d = FitPointResidual(FitResidual::kRadial, best.shape, p_S, nullptr);
+      sum_sq += d * d;
+    }
+    result->rms_residual = std::sqrt(sum_sq / n_used_);
+  }
   result->points_used = n_used_;
   result->status = Status::Ok();
   return Status::Ok();

@@ -309,6 +309,65 @@ TEST(FitTest, VisibleRefinementCorrectsABiasedCentre) {
   EXPECT_LT(error[1], 0.015);
 }
 
+TEST(FitTest, RoundRefinementFindsAHalfSeenCylindersCentre) {
+  // A cylinder mirrored about a centre 5 mm towards the camera. A free refinement on the
+  // seen half can stretch one axis behind it (and is then rejected); kept round, the front
+  // arc fixes the centre and the radius.
+  const Superquadric truth = Placed(kCylinder, 0.3);
+  const Eigen::Vector3d c = truth.X_FS.translation();
+  const Eigen::Vector3d up = truth.X_FS.linear().col(2);
+  const Eigen::Vector3d towards = -(c - c.dot(up) * up).normalized();
+  const Eigen::Vector3d biased = c + 0.005 * towards;
+  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.002, 0.001, biased, 29);
+  RigidTransform X_FO = truth.X_FS;
+  X_FO.translation() = biased;
+  const Plane table = TableUnder(truth);
+  double error[2] = {0.0, 0.0};
+  double centre_error[2] = {0.0, 0.0};
+  FitResult result[2];
+  for (int k = 0; k < 2; ++k) {
+    FitOptions options;
+    options.refine_round = k == 1;
+    SuperquadricFitter fitter(options, 20000);
+    ASSERT_TRUE(fitter
+                    .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result[k], &table,
+                         static_cast<int>(cloud.size() / 2))
+                    .ok());
+    error[k] = MeanRadialErrorRatio(truth, result[k].sq, 0.003);
+    centre_error[k] = (result[k].sq.X_FS.translation() - c).norm();
+  }
+  EXPECT_TRUE(result[1].refined);
+  EXPECT_EQ(result[1].sq.shape.a.x(), result[1].sq.shape.a.y());
+  EXPECT_EQ(result[1].sq.shape.e2, 1.0);
+  EXPECT_LT(centre_error[1], 1e-3);
+  EXPECT_LT(error[1], 0.015);
+  EXPECT_LT(error[1], 0.5 * error[0]);
+  EXPECT_GT(centre_error[0], 3e-3);  // without it, the mirroring's centre stands
+}
+
+TEST(FitTest, DiamondCheckTurnsADiamondFitBackIntoTheSquare) {
+  // A cube started 40 degrees off its true yaw: from the round first guess (e2 = 1) the
+  // cross-section settles as the 45-degree-turned diamond (e2 near 1.9), a local minimum
+  // that describes it worse; the check tries the square and keeps it.
+  const SuperquadricShape cube{{0.025, 0.025, 0.025}, 0.1, 0.1};
+  const Superquadric truth = Placed(cube, 0.2);
+  const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.002);
+  const RigidTransform X_FO = truth.X_FS * Pose(40.0 * M_PI / 180.0, Eigen::Vector3d::Zero());
+  FitResult result[2];
+  for (int k = 0; k < 2; ++k) {
+    FitOptions options;
+    options.diamond_check = k == 1;
+    options.point_budget = 1000;
+    SuperquadricFitter fitter(options, 20000);
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result[k]).ok());
+  }
+  EXPECT_GT(result[0].sq.shape.e2, 1.3);
+  EXPECT_LT(result[1].sq.shape.e2, 0.3);
+  EXPECT_LT(result[1].cost, result[0].cost);
+  EXPECT_LT(MeanRadialErrorRatio(truth, result[1].sq, 0.002), 0.01);
+  EXPECT_GT(result[1].starts, result[0].starts);
+}
+
 TEST(FitTest, SupportContactFixesTheHeight) {
   // A box mirrored about a centre 2 mm too high: without the table its bottom floats.
   const Superquadric truth = Placed(kBox, 0.3);

@@ -2,13 +2,16 @@
 // Marquardt written here (after Ceres' tiny_solver) that fits a superellipsoid to one
 // completed (visible + mirrored) object cloud, without touching the heap while it runs.
 //
-// Residual (reference.md section 1): the default is the radial Euclidean distance of each
+// Residual (reference.md section 1), selectable: the radial Euclidean distance of each
 // point to the surface along the ray from the centre, r = |p| (1 - F(p)^(-e1/2)) (Jaklic et
-// al. 2000). It is in metres, so the robust loss scale and the reported residual mean what
-// they say, it does not prefer small shapes (the volume factor of the classic form does),
-// and it is the quantity the accuracy benchmark measures. The classic form
-// sqrt(a1 a2 a3) (F^e1 - 1) (Solina & Bajcsy) and the authors' released variant
-// |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4) are selectable for comparison.
+// al. 2000, metres); the classic sqrt(a1 a2 a3) (F^e1 - 1) (Solina & Bajcsy); and the
+// authors' released variant |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4), the default because
+// tools/bench_fit measures it best on the synthetic Kinect for every Table II kind and
+// distance (e.g. worst view 4.4 % against 11.7 % for the radial form). It weighs points
+// outside the surface more than those inside and its volume factor leans towards the
+// smaller of two near-equal fits; the sensor's depth-edge effects (jittered rays at the
+// silhouette, noise) put points outside the true surface, which the radial form follows.
+// Whatever the fit's residual, FitResult::rms_residual is the radial distance in metres.
 //
 // Parameters: the shape (a1, a2, a3, e1, e2) and, by mode, the pose X_OS of the
 // superquadric frame S in the initial object frame O (O from the pose stage: z = up).
@@ -112,9 +115,11 @@ inline const char* ToString(FitInit init) {
 
 struct FitOptions {
   FitMode mode{FitMode::kShapeYaw};
-  FitResidual residual{FitResidual::kRadial};
+  FitResidual residual{FitResidual::kAuthors};
   FitLoss loss{FitLoss::kNone};
-  double loss_scale{0.004};  // metres for kRadial; in residual units otherwise
+  // Where the robust loss turns: metres of radial distance for kRadial and kAuthors (whose
+  // residual is about (a1 a2 a3)^(1/4) times it), Solina's own units for kSolina.
+  double loss_scale{0.004};
   FitInit init{FitInit::kExtents};
 
   int point_budget{400};   // points used per fit, after mirroring (evenly strided subsample)
@@ -131,6 +136,11 @@ struct FitOptions {
   // with e2 -> 2 - e2) and keep the lowest cost.
   bool switching{false};
   int switch_iterations{15};  // iteration cap of each switched candidate
+  // Without switching: an upright fit whose horizontal cross-section came out diamond-like
+  // (e2 > 1.3, similar horizontal axes) is also tried as the equivalent square turned 45
+  // degrees (e2 -> 2 - e2) for switch_iterations; the lower cost stands. A die from a
+  // round first guess otherwise often settles as the diamond, a local minimum.
+  bool diamond_check{true};
 
   double step_tolerance{1e-5};  // stop when |dx| <= tol (|x| + tol)
   double cost_tolerance{1e-5};  // stop when the relative cost decrease is below this
@@ -157,11 +167,22 @@ struct FitOptions {
   // test and the completed-cloud fit stands.
   bool refine_visible{true};
   double refine_max_shift{0.35};
-  double refine_max_axis_change{0.5};
+  double refine_max_axis_change{0.2};
   int refine_iterations{15};
   // Weight of the mirrored points during the refinement (0 = the visible points alone): a
   // little of the completed cloud holds the fit back from growing behind the visible side.
   double refine_mirrored_weight{0.0};
+  // A completed-cloud fit with a round cross-section (upright, smaller horizontal axis >=
+  // round_axis_ratio x the larger, |e2 - 1| <= round_max_e2_deviation: cans, cylinders,
+  // balls) is refined with that cross-section kept round (a2 = a1, e2 = 1, no yaw), and
+  // freely only if that fails the plausibility test. The seen front arc then fixes the
+  // centre and the radius, where a free fit on a half-seen cylinder stretches one axis
+  // behind it (measured: rejected in most views, leaving the pose stage's centre). It
+  // cannot stretch one axis alone, so its axis-change limit is round_max_axis_change.
+  bool refine_round{true};
+  double round_axis_ratio{0.85};
+  double round_max_e2_deviation{0.3};
+  double round_max_axis_change{0.5};
 
   static constexpr int kMaxExponentStarts = 4;
   // (e1, e2) of the starts, in order: ellipsoid, box, cylinder, box-like cylinder ends.
@@ -175,7 +196,9 @@ struct FitOptions {
 struct FitResult {
   Superquadric sq;           // in the frame of the input points: p_F = sq.X_FS * p_S
   double cost{0.0};          // 0.5 sum rho(r_i) over the points used, at the best start
-  double rms_residual{0.0};  // sqrt(mean r_i^2) over the points used (residual units)
+  // sqrt(mean d_i^2) over the points used, d_i the radial distance of point i to the
+  // surface (metres, whatever FitOptions::residual the fit minimised).
+  double rms_residual{0.0};
   int iterations{0};         // LM iterations over all starts
   int starts{0};             // starts (and switched candidates) run
   bool refined{false};       // the visible refinement was run and kept
@@ -236,6 +259,7 @@ class SuperquadricFitter {
   double mirrored_weight_{1.0};  // weight of p_O_[n_visible_used_, n_used_) in Evaluate()
   double centre_limit_{0.0};
   bool has_support_{false};
+  bool round_{false};  // Solve/Evaluate: a2 tied to a1, e2 and yaw fixed (a round refinement)
   Eigen::Vector3d support_n_O_{Eigen::Vector3d::UnitZ()};  // the support plane in O
   double support_d_O_{0.0};
 };

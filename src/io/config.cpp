@@ -174,6 +174,11 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Read("refine_max_axis_change", o.refine_max_axis_change, 0.0, 10.0);
   s.Read("refine_iterations", o.refine_iterations, 1, 10000);
   s.Read("refine_mirrored_weight", o.refine_mirrored_weight, 0.0, 1.0);
+  s.Read("refine_round", o.refine_round);
+  s.Read("round_axis_ratio", o.round_axis_ratio, 0.0, 1.0);
+  s.Read("round_max_e2_deviation", o.round_max_e2_deviation, 0.0, 1.8);
+  s.Read("round_max_axis_change", o.round_max_axis_change, 0.0, 10.0);
+  s.Read("diamond_check", o.diamond_check);
   if (!(o.min_axis < o.max_axis)) s.Fail("max_axis", "must be larger than min_axis");
   s.Finish();
 }

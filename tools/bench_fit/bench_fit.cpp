@@ -194,6 +194,15 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
   SuperquadricFitter fitter(c.fit, capacity);
   for (const View& v : views) {
     Sample s;
+    // BENCH_FIT_ONLY=kind,pose,distance (indices) fits that one view only, for debugging.
+    if (const char* only = std::getenv("BENCH_FIT_ONLY")) {
+      int k = -1, p = -1, d = -1;
+      std::sscanf(only, "%d,%d,%d", &k, &p, &d);
+      if (v.kind != k || v.pose != p || v.distance != d) {
+        samples.push_back(s);
+        continue;
+      }
+    }
     const int n = std::min(static_cast<int>(v.visible_C.size()), capacity / 2);
     std::copy(v.visible_C.begin(), v.visible_C.begin() + n, object.points.begin());
     object.visible = object.total = n;
@@ -400,12 +409,23 @@ int main(int argc, char** argv) {
     o = base;
     o.loss = FitLoss::kCauchy;
     configs.push_back({"Cauchy loss", o, centre, mirror});
+    for (FitResidual r : {FitResidual::kRadial, FitResidual::kAuthors, FitResidual::kSolina}) {
+      if (r == base.residual) continue;
+      o = base;
+      o.residual = r;
+      configs.push_back({r == FitResidual::kRadial    ? "radial residual"
+                         : r == FitResidual::kAuthors ? "authors' residual"
+                                                      : "Solina residual",
+                         o, centre, mirror});
+    }
     o = base;
-    o.residual = FitResidual::kAuthors;
-    configs.push_back({"authors' residual", o, centre, mirror});
+    o.refine_round = !base.refine_round;
+    configs.push_back(
+        {base.refine_round ? "no round refinement" : "round refinement", o, centre, mirror});
     o = base;
-    o.residual = FitResidual::kSolina;
-    configs.push_back({"Solina residual", o, centre, mirror});
+    o.diamond_check = !base.diamond_check;
+    configs.push_back(
+        {base.diamond_check ? "no diamond check" : "diamond check", o, centre, mirror});
     o = base;
     o.init = FitInit::kCovariance;
     configs.push_back({"covariance init (paper)", o, centre, mirror});
@@ -450,12 +470,13 @@ int main(int argc, char** argv) {
   std::printf("bench_fit: %d kinds x %d poses x %d distances = %zu views, synthetic Kinect v1\n",
               kKindCount, kPoses, kDistanceCount, views.size());
   std::printf(
-      "default: centre %s, mirror %s, mode %d, residual %d, loss %d (scale %.3f m), "
-      "%d points, %d x %d starts, switching %s, <= %d iterations\n\n",
-      ToString(centre), ToString(mirror), static_cast<int>(base.mode),
-      static_cast<int>(base.residual), static_cast<int>(base.loss), base.loss_scale,
-      base.point_budget, base.exponent_starts, base.axis_permutations,
-      base.switching ? "on" : "off", base.max_iterations);
+      "default: centre %s, mirror %s, mode %s, residual %s, loss %s (scale %.3f), "
+      "%d points, %d x %d starts, switching %s, diamond check %s, round refinement %s, "
+      "<= %d iterations\n\n",
+      ToString(centre), ToString(mirror), ToString(base.mode), ToString(base.residual),
+      ToString(base.loss), base.loss_scale, base.point_budget, base.exponent_starts,
+      base.axis_permutations, base.switching ? "on" : "off", base.diamond_check ? "on" : "off",
+      base.refine_round ? "on" : "off", base.max_iterations);
 
   std::vector<std::vector<Sample>> all;
   for (std::size_t c = 0; c < configs.size(); ++c)
