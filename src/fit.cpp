@@ -272,6 +272,10 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
       }
       j(kA1 + k) -= unit;
       j.segment<3>(kT) = unit * n_S;
+      if (round_) {
+        j(kA1) += j(kA1 + 1);
+        j(kA1 + 1) = 0.0;
+      }
       out->H.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
       out->g.noalias() += (w * r) * j;
     }

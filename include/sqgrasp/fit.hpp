@@ -4,13 +4,12 @@
 //
 // Residual (reference.md section 1), selectable: the radial Euclidean distance of each
 // point to the surface along the ray from the centre, r = |p| (1 - F(p)^(-e1/2)) (Jaklic et
-// al. 2000, metres); the classic sqrt(a1 a2 a3) (F^e1 - 1) (Solina & Bajcsy); and the
-// authors' released variant |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4), the default because
-// tools/bench_fit measures it best on the synthetic Kinect for every Table II kind and
-// distance (e.g. worst view 4.4 % against 11.7 % for the radial form). It weighs points
-// outside the surface more than those inside and its volume factor leans towards the
-// smaller of two near-equal fits; the sensor's depth-edge effects (jittered rays at the
-// silhouette, noise) put points outside the true surface, which the radial form follows.
+// al. 2000, metres; the default); the classic sqrt(a1 a2 a3) (F^e1 - 1) (Solina & Bajcsy);
+// and the authors' released variant |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4). Measured
+// (README, issue 5): the authors' form fits the Table II kinds closer (its volume factor
+// leans towards the smaller of two near-equal fits, against the points that the sensor's
+// depth-edge effects put outside the true surface), but those smaller models grasp worse
+// in clutter (bench_grasp 91.5 % against 95.0 %), so the radial form is the default.
 // Whatever the fit's residual, FitResult::rms_residual is the radial distance in metres.
 //
 // Parameters: the shape (a1, a2, a3, e1, e2) and, by mode, the pose X_OS of the
@@ -115,7 +114,7 @@ inline const char* ToString(FitInit init) {
 
 struct FitOptions {
   FitMode mode{FitMode::kShapeYaw};
-  FitResidual residual{FitResidual::kAuthors};
+  FitResidual residual{FitResidual::kRadial};
   FitLoss loss{FitLoss::kNone};
   // Where the robust loss turns: metres of radial distance for kRadial and kAuthors (whose
   // residual is about (a1 a2 a3)^(1/4) times it), Solina's own units for kSolina.

@@ -174,6 +174,7 @@ int main(int argc, char** argv) {
   int scenes = 200;
   std::uint64_t seed = 1;
   bool verbose = false;
+  const char* residual = nullptr;  // fit.residual other than the shipped one, for comparison
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc) {
       scenes = std::atoi(argv[++i]);
@@ -181,8 +182,14 @@ int main(int argc, char** argv) {
       seed = std::strtoull(argv[++i], nullptr, 10);
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
+    } else if (!std::strcmp(argv[i], "--fit-residual") && i + 1 < argc &&
+               (!std::strcmp(argv[i + 1], "radial") || !std::strcmp(argv[i + 1], "authors") ||
+                !std::strcmp(argv[i + 1], "solina"))) {
+      residual = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: bench_grasp [--scenes N] [--seed S] [--verbose]\n");
+      std::fprintf(stderr,
+                   "usage: bench_grasp [--scenes N] [--seed S] [--verbose] "
+                   "[--fit-residual radial|authors|solina]\n");
       return 2;
     }
   }
@@ -194,11 +201,17 @@ int main(int argc, char** argv) {
   Config config;
   config.camera.has_extrinsics = true;
   config.camera.X_WC = CameraLookingAt(table.TopCenter(), camera);
+  if (residual != nullptr) {
+    config.fit.residual = !std::strcmp(residual, "radial")    ? FitResidual::kRadial
+                          : !std::strcmp(residual, "authors") ? FitResidual::kAuthors
+                                                              : FitResidual::kSolina;
+  }
   Bench bench(config);
   SceneRandom rng(seed);
 
-  std::printf("bench_grasp: first-ranked grasp executed on the true shapes (seed %llu)\n",
-              static_cast<unsigned long long>(seed));
+  std::printf("bench_grasp: first-ranked grasp executed on the true shapes (seed %llu, fit "
+              "residual %s)\n",
+              static_cast<unsigned long long>(seed), ToString(config.fit.residual));
   std::printf("gripper: opening %.0f mm, finger depth %.0f mm, friction mu %.2f; camera %.1f m at "
               "%.0f deg elevation\n\n",
               config.gripper.max_opening * 1e3, config.gripper.finger_depth * 1e3,
