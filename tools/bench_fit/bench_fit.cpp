@@ -122,7 +122,7 @@ std::vector<Eigen::Vector3d> SurfaceIn(const Superquadric& sq, double spacing) {
   return out;
 }
 
-std::vector<View> RenderViews() {
+std::vector<View> RenderViews(const SensorOptions& sensor) {
   std::vector<View> views;
   SceneRenderer renderer(4);
   SensorFrame frame(Intrinsics::KinectV1Depth(), 4);
@@ -150,7 +150,7 @@ std::vector<View> RenderViews() {
         // Look at the object so that every view sees it whole.
         scene.X_WC = CameraLookingAt(obj.X_WO.translation(), cam);
         const std::uint64_t seed = 1000u + static_cast<std::uint64_t>(100 * k + 10 * p + d);
-        if (Status st = renderer.Render(scene, SensorOptions{}, seed, &frame); !st.ok()) {
+        if (Status st = renderer.Render(scene, sensor, seed, &frame); !st.ok()) {
           std::fprintf(stderr, "render failed: %s\n", st.reason());
           std::exit(1);
         }
@@ -334,16 +334,32 @@ void RunClutter(const FitOptions& fit_options, int scenes) {
 int main(int argc, char** argv) {
   using namespace sqgrasp;
   int clutter_scenes = 20;
+  // --without DEFECT renders the views without one of the synthetic Kinect's defects: what
+  // each costs the fit (the clutter scenes keep them all).
+  SensorOptions sensor;
+  std::string without;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    const std::string next = i + 1 < argc ? argv[i + 1] : "";
     if (a == "--clutter-scenes" && i + 1 < argc) {
       clutter_scenes = std::atoi(argv[++i]);
+    } else if (a == "--without" && (next == "lateral" || next == "noise" ||
+                                    next == "quantize" || next == "grazing" || next == "shadow")) {
+      ++i;
+      without += " " + next;
+      if (next == "lateral") sensor.lateral_noise = false;
+      if (next == "noise") sensor.disparity_noise = false;
+      if (next == "quantize") sensor.quantize = false;
+      if (next == "grazing") sensor.grazing_dropout = false;
+      if (next == "shadow") sensor.projector_shadow = false;
     } else {
-      std::fprintf(stderr, "usage: bench_fit [--clutter-scenes N]\n");
+      std::fprintf(stderr,
+                   "usage: bench_fit [--clutter-scenes N] "
+                   "[--without lateral|noise|quantize|grazing|shadow]...\n");
       return 2;
     }
   }
-  const std::vector<View> views = RenderViews();
+  const std::vector<View> views = RenderViews(sensor);
 
   // The default row is the shipped configuration (config/sqgrasp.yaml = Config{}).
   const sqgrasp::Config shipped;
@@ -467,8 +483,9 @@ int main(int argc, char** argv) {
                        MirrorMethod::kPointReflection});
   }
 
-  std::printf("bench_fit: %d kinds x %d poses x %d distances = %zu views, synthetic Kinect v1\n",
-              kKindCount, kPoses, kDistanceCount, views.size());
+  std::printf("bench_fit: %d kinds x %d poses x %d distances = %zu views, synthetic Kinect v1%s%s\n",
+              kKindCount, kPoses, kDistanceCount, views.size(),
+              without.empty() ? "" : " without", without.c_str());
   std::printf(
       "default: centre %s, mirror %s, mode %s, residual %s, loss %s (scale %.3f), "
       "%d points, %d x %d starts, switching %s, diamond check %s, round refinement %s, "
