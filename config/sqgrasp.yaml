@@ -70,6 +70,7 @@ segment:
   thin_min_border_px: 2       # ... touching it along at least this many pixels
   round_min_arc_deg: 240.0    # a touching part joins when both footprints make one circle over
   round_min_on_fraction: 0.6  # ... this arc and this share of the perimeter; arc 0 = off
+  low_part_margin: 0.005      # base-band pixels farther outside the object's footprint are dropped, m
 
 workspace:
   # Where objects may be; points elsewhere are never segmented.

@@ -169,6 +169,7 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   part_projected_.assign(kPartSamples, Eigen::Vector2d::Zero());
   part_extremes_.assign(2 * kPartHullBins + 2, Eigen::Vector2d::Zero());
   part_hulls_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, Eigen::Vector2d::Zero());
+  part_group_hulls_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, Eigen::Vector2d::Zero());
   clip_a_.assign(2 * kHullCap + 1, Eigen::Vector2d::Zero());
   clip_b_.assign(2 * kHullCap + 1, Eigen::Vector2d::Zero());
   best_target_.assign(n + 1, 0);
@@ -259,17 +260,46 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
     const int ne = ColumnExtremes2d(ws.part_projected_.data(), m, kBins, ws.part_extremes_.data());
     Eigen::Vector2d* hull = ws.part_hulls_.data() + static_cast<long>(k) * kCap;
     ws.part_hull_n_[k] = ConvexHull2d(ws.part_extremes_.data(), ne, hull);
+    ws.part_group_hull_n_[k] = ws.part_hull_n_[k];
+    std::copy(hull, hull + ws.part_hull_n_[k],
+              ws.part_group_hulls_.data() + static_cast<long>(k) * kCap);
     ws.part_top_[k] = top;
     ws.part_base_[k] = base;
   }
   auto hull_of = [&](int k) { return ws.part_hulls_.data() + static_cast<long>(k) * kCap; };
+  auto group_hull_of = [&](int k) {
+    return ws.part_group_hulls_.data() + static_cast<long>(k) * kCap;
+  };
+  auto root_of = [&](int r) {
+    while (ws.remap_[r] != r) r = ws.remap_[r];
+    return r;
+  };
+  auto in_hull = [](const Eigen::Vector2d* hull, int h, const Eigen::Vector2d& q, double m) {
+    if (h < 3) return false;
+    for (int e = 0; e < h; ++e) {
+      const Eigen::Vector2d& a = hull[e];
+      const Eigen::Vector2d ab = hull[(e + 1) % h] - a;
+      // Signed distance to the edge's line, positive inside (counter-clockwise hull).
+      if ((ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / ab.norm() < -m) return false;
+    }
+    return true;
+  };
+  // Whether q lies within margin m of the footprint of group `root`: of one of its parts'
+  // own hulls (the group's convex hull would span the concave gaps of an L or a handle
+  // and its shaft), of parts grown from above only if `high_only`.
+  auto in_group = [&](int root, int roots_n, const Eigen::Vector2d& q, double m, bool high_only) {
+    for (int j = 0; j < roots_n; ++j) {
+      const int r = ws.part_root_[j];
+      if ((high_only && !ws.region_high_[r]) || root_of(r) != root) continue;
+      if (in_hull(hull_of(j), ws.part_hull_n_[j], q, m)) return true;
+    }
+    return false;
+  };
   // Share of slot a's points (an evenly spaced subset) that lie inside group b's
   // footprint hull (plus the margin) and not above b's top.
-  auto overlap = [&](int ka, int kb) {
+  auto overlap = [&](int ka, int kb, double m) {
     constexpr int kSamples = 256;
-    const int h = ws.part_hull_n_[kb];
-    if (h < 3) return 0.0;
-    const Eigen::Vector2d* hull = hull_of(kb);
+    const int root = ws.part_root_[kb];
     const float top = ws.part_top_[kb] + static_cast<float>(margin);
     const int na = ws.part_count_[ka];
     const int ma = std::min(na, kSamples);
@@ -278,15 +308,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
       const Point3f& p =
           cloud[ws.region_pixels_[ws.part_offset_[ka] + static_cast<long>(j) * na / ma]];
       if (nf.dot(p) + d > top) continue;
-      const Eigen::Vector2d q(e1.dot(p), e2.dot(p));
-      bool in = true;
-      for (int e = 0; e < h && in; ++e) {
-        const Eigen::Vector2d& a = hull[e];
-        const Eigen::Vector2d ab = hull[(e + 1) % h] - a;
-        // Signed distance to the edge's line, positive inside (counter-clockwise hull).
-        in = (ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / ab.norm() >= -margin;
-      }
-      inside += in;
+      inside += in_group(root, roots, Eigen::Vector2d(e1.dot(p), e2.dot(p)), m, false);
     }
     return ma > 0 ? static_cast<double>(inside) / ma : 0.0;
   };
@@ -357,11 +379,11 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   // tolerance) over round_min_arc_deg and round_min_on_fraction of its perimeter.
   const double round_arc = options.round_min_arc_deg * kPi / 180.0;
   auto round_together = [&](int ka, int kb) {
-    const int ha = ws.part_hull_n_[ka], hb = ws.part_hull_n_[kb];
+    const int ha = ws.part_group_hull_n_[ka], hb = ws.part_group_hull_n_[kb];
     if (ha < 3 || hb < 3) return false;
     Eigen::Vector2d* pts = ws.clip_a_.data();
-    std::copy(hull_of(ka), hull_of(ka) + ha, pts);
-    std::copy(hull_of(kb), hull_of(kb) + hb, pts + ha);
+    std::copy(group_hull_of(ka), group_hull_of(ka) + ha, pts);
+    std::copy(group_hull_of(kb), group_hull_of(kb) + hb, pts + ha);
     const int h = ConvexHull2d(pts, ha + hb, ws.clip_b_.data());
     const Circle2d c = FitCircle(ws.clip_b_.data(), h);
     return c.radius > 0.0 && c.arc >= round_arc && c.on_fraction >= options.round_min_on_fraction;
@@ -388,20 +410,42 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
     ws.remap_[s] = l;
     ws.region_size_[l] += ws.region_size_[s];
     ++result->merged_small;
-    // The group's footprint: the hull of both hulls.
-    const int hs = ws.part_hull_n_[k], hl = ws.part_hull_n_[t];
-    Eigen::Vector2d* pts = ws.clip_a_.data();
-    std::copy(hull_of(t), hull_of(t) + hl, pts);
-    std::copy(hull_of(k), hull_of(k) + hs, pts + hl);
-    int h = ConvexHull2d(pts, hl + hs, ws.clip_b_.data());
-    if (h > kCap) {  // keep the hull within its slot: thin it by column extremes
-      const int ne = ColumnExtremes2d(ws.clip_b_.data(), h, kBins, ws.part_extremes_.data());
-      h = ConvexHull2d(ws.part_extremes_.data(), ne, ws.clip_b_.data());
-    }
-    std::copy(ws.clip_b_.data(), ws.clip_b_.data() + h, hull_of(t));
-    ws.part_hull_n_[t] = h;
-    ws.part_top_[t] = std::max(ws.part_top_[t], ws.part_top_[k]);
     ws.part_base_[t] = std::min(ws.part_base_[t], ws.part_base_[k]);
+    // The group's convex hull (for the round test) grows by the part's hull.
+    auto unite = [&](Eigen::Vector2d* into, int* n_into, const Eigen::Vector2d* add, int n_add) {
+      Eigen::Vector2d* pts = ws.clip_a_.data();
+      std::copy(into, into + *n_into, pts);
+      std::copy(add, add + n_add, pts + *n_into);
+      int h = ConvexHull2d(pts, *n_into + n_add, ws.clip_b_.data());
+      if (h > kCap) {  // keep the hull within its slot: thin it by column extremes
+        const int ne = ColumnExtremes2d(ws.clip_b_.data(), h, kBins, ws.part_extremes_.data());
+        h = ConvexHull2d(ws.part_extremes_.data(), ne, ws.clip_b_.data());
+      }
+      std::copy(ws.clip_b_.data(), ws.clip_b_.data() + h, into);
+      *n_into = h;
+    };
+    if (ws.region_high_[s]) {
+      unite(group_hull_of(t), &ws.part_group_hull_n_[t], group_hull_of(k),
+            ws.part_group_hull_n_[k]);
+    } else {
+      // A base-band part keeps as its footprint only its points inside the group's (plus
+      // the margin): the floor of a mug seen past one arc of its rim completes the
+      // circle, table noise along two objects' feet does not bridge them.
+      const int n = ws.part_count_[k];
+      const int m = std::min(n, SegmentWorkspace::kPartSamples);
+      int inside = 0;
+      for (int j = 0; j < m; ++j) {
+        const Point3f& p =
+            cloud[ws.region_pixels_[ws.part_offset_[k] + static_cast<long>(j) * n / m]];
+        const Eigen::Vector2d q(e1.dot(p), e2.dot(p));
+        if (in_group(l, roots, q, margin, false)) ws.part_projected_[inside++] = q;
+      }
+      const int ne =
+          ColumnExtremes2d(ws.part_projected_.data(), inside, kBins, ws.part_extremes_.data());
+      ws.part_hull_n_[k] = inside >= 3 ? ConvexHull2d(ws.part_extremes_.data(), ne, hull_of(k)) : 0;
+      unite(group_hull_of(t), &ws.part_group_hull_n_[t], hull_of(k), ws.part_hull_n_[k]);
+    }
+    ws.part_top_[t] = std::max(ws.part_top_[t], ws.part_top_[k]);
     std::array<int, 4>& bl = ws.part_box_[t];
     const std::array<int, 4>& bs = ws.part_box_[k];
     bl = {std::min(bl[0], bs[0]), std::min(bl[1], bs[1]), std::max(bl[2], bs[2]),
@@ -428,8 +472,8 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
         // wall and rim and no higher, or the outer wall within the footprint of the
         // inside (back wall and floor); or the inside is framed by the outer wall
         // (seen from low, its floor hidden).
-        double score = overlap(k, t);
-        if (high) score = std::max(score, overlap(t, k));
+        double score = overlap(k, t, margin);
+        if (high) score = std::max(score, overlap(t, k, margin));
         if (score < options.contained_share && high &&
             ws.part_top_[k] <= ws.part_top_[t] + fmargin &&
             framed_share(k, l) >= 0.5) {
@@ -438,7 +482,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
         // Half inside and touching in 3-D: an arc of a mug's rim with the handle attached
         // (the handle sticks out of every footprint). Two solids that touch only meet
         // there; they do not reach this far into each other's footprint.
-        if (score < options.contained_share && score >= options.touching_share &&
+        if (score < options.contained_share && high && score >= options.touching_share &&
             touching(k, l) >= options.merge_min_border_px) {
           score = options.contained_share;
         }
@@ -450,6 +494,9 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
             touching(k, l) >= options.merge_min_border_px) {
           score = options.contained_share;
         }
+        // A base-band piece between two objects' feet is inside both footprints with the
+        // margin; it belongs to the one it lies deepest in (then the one earlier in order).
+        if (!high && score >= options.contained_share) score = 1.0 + overlap(k, t, 0.0);
         if (score >= options.contained_share && score > best_score) {
           best_score = score;
           best = t;
@@ -505,6 +552,23 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
     int root = r;
     while (ws.remap_[root] != root) root = ws.remap_[root];
     ws.remap_[r] = root;
+  }
+  // Base-band pixels that joined an object keep only what lies inside its footprint hull
+  // (plus low_part_margin): the floor of a mug does, table noise beside its foot does not.
+  std::int32_t* lab = ws.labels_.data();
+  const double low_margin = options.low_part_margin;
+  for (int i = 0; i < N; ++i) {
+    const int r = lab[i];
+    if (r < 0 || ws.region_high_[r]) continue;
+    const int root = ws.remap_[r];
+    if (root == r) continue;  // not merged: dropped as a low region
+    const Point3f& p = cloud[i];
+    const bool in = in_group(root, roots, Eigen::Vector2d(e1.dot(p), e2.dot(p)), low_margin, true);
+    if (!in) {
+      lab[i] = kNotCandidate;
+      --ws.region_size_[root];
+      --ws.original_size_[r];
+    }
   }
 }
 
@@ -604,7 +668,14 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
           if (uu < 0 || uu >= W || vv < 0 || vv >= H) continue;
           const int q = vv * W + uu;
           if (labels[q] != kUnlabelled) continue;
-          if (!connected(u, v, kDu[k], kDv[k])) continue;
+          // Low regions (pass 1) grow by depth alone: the base band is where the table's
+          // noise lives, its normals (over a support full of holes) are noise too, and a
+          // low region only ever survives as a contained part.
+          if (pass == 1 ? std::abs(cloud[p].z() - cloud[q].z()) >
+                              step * std::min(cloud[p].z(), cloud[q].z())
+                        : !connected(u, v, kDu[k], kDv[k])) {
+            continue;
+          }
           labels[q] = id;
           ws.queue_[tail++] = q;
         }

@@ -11,7 +11,8 @@
 //     a. Flood fill over 4-neighbours of candidates, first from pixels above the base
 //        band (taking the base-band pixels they reach), then from the base-band pixels
 //        left, which form "low" regions that survive only as contained parts (c: the
-//        floor inside a mug) and never merge by border. Neighbours p, q join unless their
+//        floor inside a mug) and never merge by border. Low regions grow by the depth
+//        step alone: their normals, over a table band full of holes, are noise. Neighbours p, q join unless their
 //        depths differ by more than max_depth_step * z, or the surface between them is
 //        concave as LCCP decides it: with n_a, n_b, x_a, x_b taken convexity_offset_px
 //        beyond p and q along the edge (the smoothed normals of both faces, not the blur
@@ -26,10 +27,12 @@
 //        least merge_min_border_px (a handle cut off by concave junctions).
 //     c. Contained parts, over regions of at least min_region_pixels (and base-band
 //        regions of at least min_low_part_pixels), smallest first, in rounds until
-//        nothing changes; each merge grows the target's footprint hull (on the plane) to
-//        the hull of both, so chains of parts find their object. A region joins a larger
-//        one (a base-band region: any region grown from above, since a mug's floor seen
-//        from above is larger than each arc of its rim) when
+//        nothing changes. A group's footprint is the union of its parts' hulls on the
+//        plane (not their convex hull, which would span the gap between a handle and a
+//        shaft), so chains of parts find their object. A region joins a larger one (a
+//        base-band region: any region grown from above, since a mug's floor seen from
+//        above is larger than each arc of its rim; the one it lies deepest in, and only
+//        its points inside that footprint count as its own footprint) when
 //          - contained_share of its points lie inside the other's footprint hull (plus
 //            merge_gap) and no higher than its top, or the other way round (the inside of
 //            a mug in its outer wall, or the outer wall within the inside's back wall and
@@ -48,7 +51,9 @@
 //            face; a mug's handle).
 //        Solids do not interpenetrate, so only a part of the object can be inside its
 //        footprint. A small part beside an object that joins nothing and floats more than
-//        fragment_base_height above the plane is dropped as a fragment.
+//        fragment_base_height above the plane is dropped as a fragment. Base-band pixels
+//        of merged low regions farther than low_part_margin outside the hulls of their
+//        object's parts grown from above are dropped (table noise by its foot).
 //     d. Regions over max_region_pixels, reaching the workspace ceiling (max_height), or
 //        whose centroid is not 1 cm inside the support's footprint (a wall rising from
 //        the table's edge) are dropped; at most max_objects are kept, the largest.
@@ -110,6 +115,9 @@ struct SegmentOptions {
   // Regions grown from the base band (see WorkspaceOptions) this small or larger are
   // considered as contained parts (pieces of a mug's floor); smaller ones are dropped.
   int min_low_part_pixels{20};
+  // Their pixels outside the footprint hull of the object they joined, by more than this
+  // (m), are dropped (table noise beside an object's foot).
+  double low_part_margin{0.005};
   // A part touching a larger object joins it when the footprint hull of both together is
   // round (a body of revolution seen in two pieces: a mug's outer wall and its inside):
   // on one circle over this arc and this share of its perimeter. 0 = off.
@@ -215,8 +223,10 @@ class SegmentWorkspace {
   std::vector<std::int32_t> region_pixels_;  // pixels grouped by part
   std::vector<Eigen::Vector2d> part_projected_;
   std::vector<Eigen::Vector2d> part_extremes_;
-  std::vector<Eigen::Vector2d> part_hulls_;  // kMaxParts footprints of kHullCap vertices
+  std::vector<Eigen::Vector2d> part_hulls_;  // kMaxParts own footprints, kHullCap vertices
   std::array<int, kMaxParts> part_hull_n_{};
+  std::vector<Eigen::Vector2d> part_group_hulls_;  // hull of the group a slot heads
+  std::array<int, kMaxParts> part_group_hull_n_{};
   std::array<float, kMaxParts> part_top_{};   // highest point above the plane, m
   std::array<float, kMaxParts> part_base_{};  // lowest
   std::array<int, kMaxParts> part_order_{};   // slots by increasing size

@@ -176,6 +176,8 @@ int Run(int argc, char** argv) {
       config.segment.round_min_arc_deg = value;
     } else if (key == "segment.round_min_on_fraction") {
       config.segment.round_min_on_fraction = value;
+    } else if (key == "segment.low_part_margin") {
+      config.segment.low_part_margin = value;
     } else if (key == "segment.contained_share") {
       config.segment.contained_share = value;
     } else if (key == "segment.merge_gap") {
