@@ -472,27 +472,34 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
         // wall and rim and no higher, or the outer wall within the footprint of the
         // inside (back wall and floor); or the inside is framed by the outer wall
         // (seen from low, its floor hidden).
-        double score = overlap(k, t, margin);
-        if (high) score = std::max(score, overlap(t, k, margin));
-        if (score < options.contained_share && high &&
-            ws.part_top_[k] <= ws.part_top_[t] + fmargin &&
+        double share = overlap(k, t, margin);
+        if (high) share = std::max(share, overlap(t, k, margin));
+        double score = share;
+        // Targets that pass by one of the rules below rank just above the threshold, by
+        // the most specific rule that holds: one round footprint together, then half
+        // inside and touching, then framed.
+        auto by_rule = [&](int rank) {
+          score = std::max(score, options.contained_share + 1e-3 * rank);
+        };
+        const bool contained = share >= options.contained_share;
+        if (!contained && high && ws.part_top_[k] <= ws.part_top_[t] + fmargin &&
             framed_share(k, l) >= 0.5) {
-          score = options.contained_share;
+          by_rule(1);
         }
         // Half inside and touching in 3-D: an arc of a mug's rim with the handle attached
         // (the handle sticks out of every footprint). Two solids that touch only meet
         // there; they do not reach this far into each other's footprint.
-        if (score < options.contained_share && high && score >= options.touching_share &&
+        if (!contained && high && share >= options.touching_share &&
             touching(k, l) >= options.merge_min_border_px) {
-          score = options.contained_share;
+          by_rule(2);
         }
         // One round footprint together: the outer wall of a mug seen from the side covers
         // the near half of its circle, the inside (back wall, floor) the far half. Two
         // separate solids side by side make an oval or a figure eight, not a circle.
-        if (score < options.contained_share && high && options.round_min_arc_deg > 0.0 &&
+        if (!contained && high && options.round_min_arc_deg > 0.0 &&
             ws.part_top_[k] <= ws.part_top_[t] + fmargin && round_together(k, t) &&
             touching(k, l) >= options.merge_min_border_px) {
-          score = options.contained_share;
+          by_rule(3);
         }
         // A base-band piece between two objects' feet is inside both footprints with the
         // margin; it belongs to the one it lies deepest in (then the one earlier in order).
