@@ -174,7 +174,9 @@ int main(int argc, char** argv) {
   int scenes = 200;
   std::uint64_t seed = 1;
   bool verbose = false;
-  const char* residual = nullptr;  // fit.residual other than the shipped one, for comparison
+  // fit.residual and mirror.method other than the shipped ones, for comparison.
+  const char* residual = nullptr;
+  const char* mirror = nullptr;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc) {
       scenes = std::atoi(argv[++i]);
@@ -186,10 +188,13 @@ int main(int argc, char** argv) {
                (!std::strcmp(argv[i + 1], "radial") || !std::strcmp(argv[i + 1], "authors") ||
                 !std::strcmp(argv[i + 1], "solina"))) {
       residual = argv[++i];
+    } else if (!std::strcmp(argv[i], "--mirror") && i + 1 < argc &&
+               (!std::strcmp(argv[i + 1], "point") || !std::strcmp(argv[i + 1], "half_turn"))) {
+      mirror = argv[++i];
     } else {
       std::fprintf(stderr,
                    "usage: bench_grasp [--scenes N] [--seed S] [--verbose] "
-                   "[--fit-residual radial|authors|solina]\n");
+                   "[--fit-residual radial|authors|solina] [--mirror point|half_turn]\n");
       return 2;
     }
   }
@@ -206,12 +211,17 @@ int main(int argc, char** argv) {
                           : !std::strcmp(residual, "authors") ? FitResidual::kAuthors
                                                               : FitResidual::kSolina;
   }
+  if (mirror != nullptr) {
+    config.mirror.method =
+        !std::strcmp(mirror, "point") ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;
+  }
   Bench bench(config);
   SceneRandom rng(seed);
 
   std::printf("bench_grasp: first-ranked grasp executed on the true shapes (seed %llu, fit "
-              "residual %s)\n",
-              static_cast<unsigned long long>(seed), ToString(config.fit.residual));
+              "residual %s, mirror %s)\n",
+              static_cast<unsigned long long>(seed), ToString(config.fit.residual),
+              ToString(config.mirror.method));
   std::printf("gripper: opening %.0f mm, finger depth %.0f mm, friction mu %.2f; camera %.1f m at "
               "%.0f deg elevation\n\n",
               config.gripper.max_opening * 1e3, config.gripper.finger_depth * 1e3,
