@@ -1,5 +1,6 @@
-// Support-plane RANSAC: known coefficients, the wall that is larger than the table,
-// frames with no plane or no points, unorganized input, determinism, no allocation.
+// Support-plane RANSAC: known coefficients, the wall that is larger than the table, the
+// floor under a table, frames with no plane or no points, unorganized input, determinism,
+// no allocation.
 #include "sqgrasp/plane.hpp"
 
 #include <gtest/gtest.h>
@@ -135,6 +136,35 @@ TEST(PlaneTest, PrefersTableOverLargerWall) {
     EXPECT_GE(result.inliers, 0.97 * table);
     EXPECT_LE(result.inliers, 1.15 * table);
   }
+}
+
+TEST(PlaneTest, PrefersTableOverTheLargerFloorUnderIt) {
+  // A camera far away sees a small table and the floor 0.75 m below it, with many more
+  // points: parallel planes, both facing up, the floor outscores the table. Objects stand
+  // on the upper one.
+  TestScene scene;
+  scene.AddTable(0.3, 0.2);
+  scene.AddBox(-0.1, 0.0, 0.0, Eigen::Vector3d(0.08, 0.08, 0.12), 1);
+  scene.AddBox(0.12, 0.05, 0.5, Eigen::Vector3d(0.06, 0.1, 0.08), 1);
+  scene.AddWall(Eigen::Vector3d(0.0, 0.0, -0.75), Eigen::Vector3d(0, 0, 1), 2.5, 2.5, 2);
+  Rendered r;
+  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 1.5, 45.0);
+  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, 2e-3);
+  int floor = 0, table = 0;
+  for (int l : r.labels) {
+    floor += l == 2;
+    table += l == 0;
+  }
+  ASSERT_GT(floor, 3 * table);  // the floor really is the largest plane
+  const Plane truth = TruePlane(r.X_WC);
+  const PlaneOptions options;
+  PlaneWorkspace ws(options);
+  PlaneResult result;
+  ASSERT_TRUE(RunPlane(options, PlaneInput{&r.cloud, nullptr}, ws, &result).ok())
+      << result.status.reason();
+  EXPECT_GE(result.candidates, 2);
+  EXPECT_LT(AngleBetween(result.plane.n, truth.n), 0.01);
+  EXPECT_NEAR(result.plane.d, truth.d, 0.01);  // the table's offset, not the floor's
 }
 
 TEST(PlaneTest, WallOnlyIsRejectedWithReason) {

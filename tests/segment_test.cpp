@@ -1,17 +1,21 @@
 // Segmentation: touching boxes split at their concave seam, a cylinder seen from one side
 // stays whole, the wall beside a table is not an object, the candidate band, determinism,
-// unorganized input, no allocation.
+// unorganized input, no allocation; the contained-part rules on the synthetic Kinect's mug
+// (its inside, floor, rim arcs and handle are one object from above and from the side) and
+// screwdriver (the thin shaft joins the handle it touches, a block beside it stays apart).
 #include "sqgrasp/segment.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cstring>
 #include <string>
+#include <utility>
 
 #include "alloc_counter.hpp"
 #include "perception_fixtures.hpp"
 #include "sqgrasp/normals.hpp"
 #include "sqgrasp/plane.hpp"
+#include "sqgrasp/scene.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -165,6 +169,140 @@ TEST(SegmentTest, DeterministicAndAllocationFree) {
   EXPECT_TRUE(s.ok());
   EXPECT_TRUE(m.ok());
   EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
+}
+
+// A table with the given objects (kind, shape, x, y, yaw on the table top), seen by the
+// synthetic Kinect with every defect on, and the frame's ground truth.
+struct KinectScene {
+  Scene scene;
+  SensorFrame frame{Intrinsics::KinectV1Depth(), 8};
+
+  void Add(ObjectKind kind, const Shape& shape, double x, double y, double yaw) {
+    SceneObject o;
+    o.kind = kind;
+    o.shape = shape;
+    o.X_WO = RigidTransform::Identity();
+    o.X_WO.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    o.X_WO.translation() = Eigen::Vector3d(
+        x, y, scene.table.height + BoundingBox(shape).half_extents.z());
+    scene.objects.push_back(o);
+  }
+  Status Render(double distance, double elevation_deg, double yaw_deg, std::uint64_t seed) {
+    scene.X_WC = CameraLookingAt(scene.table.TopCenter(),
+                                 CameraPose{distance, elevation_deg, yaw_deg});
+    SceneRenderer renderer(8);
+    return renderer.Render(scene, SensorOptions{}, seed, &frame);
+  }
+  // IoU of the best object for truth object k (labels k + 1), over pixels with depth.
+  double BestIoU(const SegmentResult& s, int k) const {
+    double best = 0.0;
+    for (int o = 0; o < s.object_count; ++o) {
+      int inter = 0, uni = 0;
+      for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
+        if (!IsFinite(frame.cloud[i])) continue;
+        const bool a = frame.labels[i] == k + 1, b = s.labels[i] == o;
+        inter += a && b;
+        uni += a || b;
+      }
+      if (uni > 0) best = std::max(best, static_cast<double>(inter) / uni);
+    }
+    return best;
+  }
+};
+
+MugShape TestMug() {
+  MugShape m;
+  m.radius = 0.04;
+  m.height = 0.095;
+  m.wall = 0.005;
+  m.bottom = 0.008;
+  m.handle_tube = 0.006;
+  m.handle_radius = 0.03;
+  return m;
+}
+
+// Segments a mug on a table seen from 0.95 m with `options`; the object count and the
+// best IoU with the mug.
+std::pair<int, double> SegmentMug(const SegmentOptions& options, double elevation, double yaw,
+                                  std::uint64_t seed) {
+  KinectScene ks;
+  ks.Add(ObjectKind::kMug, Shape::Mug(TestMug()), 0.0, 0.0, 0.4);
+  EXPECT_TRUE(ks.Render(0.95, elevation, yaw, seed).ok());
+  Stages st;
+  st.segment_options = options;
+  EXPECT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+  return {st.segment.object_count, ks.BestIoU(st.segment, 0)};
+}
+
+TEST(SegmentTest, MugFromAboveRimArcsJoin) {
+  // Seen from above the rim is a ring a few pixels wide that breaks into arcs; the handle
+  // hangs below the rim and grows with one of them, which then sticks out of every
+  // footprint: half inside the others' footprints and touching them, it joins.
+  const auto [count, iou] = SegmentMug(SegmentOptions{}, 85.0, 300.0, 5);
+  EXPECT_EQ(count, 1);
+  EXPECT_GT(iou, 0.9);
+  SegmentOptions off;
+  off.touching_share = 1.01;  // never: only the other rules
+  EXPECT_EQ(SegmentMug(off, 85.0, 300.0, 5).first, 2);
+}
+
+TEST(SegmentTest, MugFloorInTheBaseBandJoins) {
+  // The floor of the mug lies 8 mm above the table, in the base band: it grows as low
+  // regions, which join the mug as contained parts.
+  const double with = SegmentMug(SegmentOptions{}, 85.0, 30.0, 3).second;
+  SegmentOptions off;
+  off.min_low_part_pixels = 1 << 24;  // no low region is ever considered
+  const double without = SegmentMug(off, 85.0, 30.0, 3).second;
+  EXPECT_GT(with, 0.95);
+  EXPECT_GT(with, without + 0.01);
+}
+
+TEST(SegmentTest, MugFromTheSideOuterWallAndInsideJoin) {
+  // From the side the outer wall covers the near half of the mug's circle and the inside
+  // (back wall and floor) the far half: their footprints together are round.
+  const auto [count, iou] = SegmentMug(SegmentOptions{}, 55.0, 300.0, 5);
+  EXPECT_EQ(count, 1);
+  EXPECT_GT(iou, 0.9);
+  SegmentOptions off;
+  off.round_min_arc_deg = 0.0;
+  EXPECT_EQ(SegmentMug(off, 55.0, 300.0, 5).first, 2);
+}
+
+TEST(SegmentTest, MugHandleIsAThinPart) {
+  // Seen from low the handle is cut off from the wall by concave junctions; its footprint
+  // is a strip the tube's width across, too narrow to stand alone.
+  const auto [count, iou] = SegmentMug(SegmentOptions{}, 40.0, 30.0, 3);
+  EXPECT_EQ(count, 1);
+  EXPECT_GT(iou, 0.9);
+  SegmentOptions off;
+  off.thin_part_width = 0.0;
+  EXPECT_EQ(SegmentMug(off, 40.0, 30.0, 3).first, 2);
+}
+
+TEST(SegmentTest, ThinShaftJoinsItsHandleNotTheBlockBesideIt) {
+  // A screwdriver lying on the table: the shaft (6 mm across) meets the handle's end face
+  // in a concave corner, so it grows as a region of its own; nothing that narrow stands
+  // alone beside an object it touches. A block beside the screwdriver stays an object.
+  ScrewdriverShape sd;
+  sd.handle_radius = 0.015;
+  sd.handle_length = 0.1;
+  sd.shaft_radius = 0.003;
+  sd.shaft_length = 0.12;
+  KinectScene ks;
+  ks.Add(ObjectKind::kScrewdriver, Shape::Screwdriver(sd), 0.0, 0.0, 0.0);
+  ks.Add(ObjectKind::kBox, Shape::Superellipsoid({Eigen::Vector3d(0.03, 0.03, 0.04), 0.1, 0.1}),
+         -0.05, 0.06, 0.0);
+  ASSERT_TRUE(ks.Render(0.8, 60.0, 10.0, 9).ok());
+  Stages st;
+  ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+  EXPECT_EQ(st.segment.object_count, 2);
+  EXPECT_GT(ks.BestIoU(st.segment, 0), 0.85);
+  EXPECT_GT(ks.BestIoU(st.segment, 1), 0.85);
+  // Without the thin-part rule the shaft is an object of its own.
+  Stages off;
+  off.segment_options.thin_part_width = 0.0;
+  ASSERT_TRUE(off.Run(ks.frame.cloud).ok());
+  EXPECT_EQ(off.segment.object_count, 3);
 }
 
 TEST(SegmentTest, UnorganizedInputHasAReason) {
