@@ -375,8 +375,11 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
     }
     return outline > 0 ? static_cast<double>(framed) / outline : 0.0;
   };
-  // Whether the hull of slots a and b together is round: on one circle (FitCircle's
-  // tolerance) over round_min_arc_deg and round_min_on_fraction of its perimeter.
+  // Whether slots a (the part) and b (the object) together have a round footprint: the
+  // hull of both, less a protrusion (a mug's handle), on one circle (FitCircle's
+  // tolerance) over round_min_arc_deg and round_min_on_fraction of its perimeter; and
+  // contained_share of a's points inside that circle (solids do not interpenetrate: a
+  // block beside a cylinder, its hull completing no circle, lies outside the cylinder's).
   const double round_arc = options.round_min_arc_deg * kPi / 180.0;
   auto round_together = [&](int ka, int kb) {
     const int ha = ws.part_group_hull_n_[ka], hb = ws.part_group_hull_n_[kb];
@@ -384,9 +387,62 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
     Eigen::Vector2d* pts = ws.clip_a_.data();
     std::copy(group_hull_of(ka), group_hull_of(ka) + ha, pts);
     std::copy(group_hull_of(kb), group_hull_of(kb) + hb, pts + ha);
-    const int h = ConvexHull2d(pts, ha + hb, ws.clip_b_.data());
-    const Circle2d c = FitCircle(ws.clip_b_.data(), h);
-    return c.radius > 0.0 && c.arc >= round_arc && c.on_fraction >= options.round_min_on_fraction;
+    Eigen::Vector2d* hull = ws.clip_b_.data();
+    const int h = ConvexHull2d(pts, ha + hb, hull);
+    if (h < 6) return false;
+    // The circle through three vertices a third of the hull apart that most vertices lie
+    // on (deterministic triples), then FitCircle over those vertices in hull order: the
+    // edge across a protrusion becomes a chord, like the unseen back of a round footprint.
+    int best_on = 0;
+    Eigen::Vector2d best_c = Eigen::Vector2d::Zero();
+    double best_r = 0.0;
+    const int third = h / 3;
+    for (int i = 0; i < third; ++i) {
+      const Eigen::Vector2d& a = hull[i];
+      const Eigen::Vector2d& b = hull[i + third];
+      const Eigen::Vector2d& c = hull[i + 2 * third];
+      const double den =
+          2.0 * (a.x() * (b.y() - c.y()) + b.x() * (c.y() - a.y()) + c.x() * (a.y() - b.y()));
+      if (std::abs(den) < 1e-12) continue;
+      const Eigen::Vector2d centre(
+          (a.squaredNorm() * (b.y() - c.y()) + b.squaredNorm() * (c.y() - a.y()) +
+           c.squaredNorm() * (a.y() - b.y())) /
+              den,
+          (a.squaredNorm() * (c.x() - b.x()) + b.squaredNorm() * (a.x() - c.x()) +
+           c.squaredNorm() * (b.x() - a.x())) /
+              den);
+      const double r = (a - centre).norm();
+      int on = 0;
+      for (int j = 0; j < h; ++j)
+        on += std::abs((hull[j] - centre).norm() - r) <= kCircleTolerance * r;
+      if (on > best_on) {
+        best_on = on;
+        best_c = centre;
+        best_r = r;
+      }
+    }
+    if (best_on < 3) return false;
+    int n = 0;
+    for (int j = 0; j < h; ++j) {
+      if (std::abs((hull[j] - best_c).norm() - best_r) <= kCircleTolerance * best_r)
+        pts[n++] = hull[j];
+    }
+    const Circle2d circle = FitCircle(pts, n);
+    if (!(circle.radius > 0.0) || circle.arc < round_arc ||
+        circle.on_fraction < options.round_min_on_fraction) {
+      return false;
+    }
+    constexpr int kSamples = 256;
+    const int na = ws.part_count_[ka];
+    const int ma = std::min(na, kSamples);
+    const double reach = (1.0 + kCircleTolerance) * circle.radius;
+    int inside = 0;
+    for (int j = 0; j < ma; ++j) {
+      const Point3f& p =
+          cloud[ws.region_pixels_[ws.part_offset_[ka] + static_cast<long>(j) * na / ma]];
+      inside += (Eigen::Vector2d(e1.dot(p), e2.dot(p)) - circle.centre).norm() <= reach;
+    }
+    return ma > 0 && inside >= options.contained_share * ma;
   };
   // Slots by increasing size (then id), so parts of parts find their object.
   for (int k = 0; k < roots; ++k) ws.part_order_[k] = k;

@@ -183,13 +183,13 @@ struct KinectScene {
     o.shape = shape;
     o.X_WO = RigidTransform::Identity();
     o.X_WO.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    o.X_WO.translation() = Eigen::Vector3d(
-        x, y, scene.table.height + BoundingBox(shape).half_extents.z());
+    o.X_WO.translation() =
+        Eigen::Vector3d(x, y, scene.table.height + BoundingBox(shape).half_extents.z());
     scene.objects.push_back(o);
   }
   Status Render(double distance, double elevation_deg, double yaw_deg, std::uint64_t seed) {
-    scene.X_WC = CameraLookingAt(scene.table.TopCenter(),
-                                 CameraPose{distance, elevation_deg, yaw_deg});
+    scene.X_WC =
+        CameraLookingAt(scene.table.TopCenter(), CameraPose{distance, elevation_deg, yaw_deg});
     SceneRenderer renderer(8);
     return renderer.Render(scene, SensorOptions{}, seed, &frame);
   }
@@ -266,6 +266,23 @@ TEST(SegmentTest, MugFromTheSideOuterWallAndInsideJoin) {
   SegmentOptions off;
   off.round_min_arc_deg = 0.0;
   EXPECT_EQ(SegmentMug(off, 55.0, 300.0, 5).first, 2);
+}
+
+TEST(SegmentTest, BlockTouchingACylinderStaysApart) {
+  // The cylinder's footprint is round and the block touches it: the round-footprint rule
+  // must not join them (the block lies outside the cylinder's circle).
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddCylinder(0.0, 0.0, 0.045, 0.12, 1);
+  scene.AddBox(0.065, 0.0, 0.3, Eigen::Vector3d(0.04, 0.04, 0.07), 2);
+  for (double azimuth : {-90.0, -45.0, -135.0}) {
+    const Rendered r = Render(scene, 0.9, 50.0, azimuth);
+    Stages st;
+    ASSERT_TRUE(st.Run(r.cloud).ok()) << st.segment.status.reason();
+    EXPECT_EQ(st.segment.object_count, 2) << azimuth;
+    EXPECT_GT(BestIoU(st.segment, r.labels, 1), 0.85) << azimuth;
+    EXPECT_GT(BestIoU(st.segment, r.labels, 2), 0.85) << azimuth;
+  }
 }
 
 TEST(SegmentTest, MugHandleIsAThinPart) {

@@ -11,8 +11,9 @@
 //     a. Flood fill over 4-neighbours of candidates, first from pixels above the base
 //        band (taking the base-band pixels they reach), then from the base-band pixels
 //        left, which form "low" regions that survive only as contained parts (c: the
-//        floor inside a mug) and never merge by border. Low regions grow by the depth
-//        step alone: their normals, over a table band full of holes, are noise. Neighbours p, q join unless their
+//        floor inside a mug) and never merge by border; they grow by the depth step
+//        alone (their normals, over a table band full of holes, are noise). Regions from
+//        above: neighbours p, q join unless their
 //        depths differ by more than max_depth_step * z, or the surface between them is
 //        concave as LCCP decides it: with n_a, n_b, x_a, x_b taken convexity_offset_px
 //        beyond p and q along the edge (the smoothed normals of both faces, not the blur
@@ -41,10 +42,12 @@
 //            pixels (a rim arc with the handle attached, which sticks out of every hull);
 //          - its outline is mostly framed by the other in front of it and no higher (the
 //            inside seen from low, its floor hidden);
-//          - they touch and their footprints together are round (one circle over
-//            round_min_arc_deg, round_min_on_fraction of the perimeter): a mug's outer
-//            wall (the near half of its circle) and its inside (the far half). Separate
-//            solids side by side make an oval, not a circle;
+//          - they touch, their footprints together are round (the hull of both, less a
+//            protrusion such as a handle, on one circle over round_min_arc_deg and
+//            round_min_on_fraction of the perimeter) and contained_share of its points
+//            lie inside that circle: a mug's outer wall (the near half of its circle) and
+//            its inside (the far half). Separate solids side by side make an oval, and a
+//            block beside a cylinder lies outside the cylinder's circle;
 //          - it is narrower than thin_part_width (its footprint's min-area rectangle) and
 //            touches the other along thin_min_border_px pixels: nothing that thin stands
 //            alone next to an object (a screwdriver's shaft, cut off at the handle's end
