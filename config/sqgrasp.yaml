@@ -130,7 +130,7 @@ fit:
   refine_round: true          # a round cross-section (upright, a1 ~ a2, e2 ~ 1) is refined as one
                               # (a2 = a1, e2 = 1, no yaw) before a free refinement is tried
   round_axis_ratio: 0.85      # ... round: smaller horizontal axis >= this x the larger
-  round_max_e2_deviation: 0.3 # ... and |e2 - 1| <= this
+  round_max_e2_deviation: 0.2 # ... and |e2 - 1| <= this
   round_max_axis_change: 0.5  # refine_max_axis_change of the round refinement
 
 gripper:

@@ -24,6 +24,9 @@ constexpr int kA1 = 0, kE1 = 3, kE2 = 4, kT = 5, kW = 8;
 
 // A cross-section with e2 above this is diamond-like (see FitOptions::diamond_check).
 constexpr double kDiamondE2 = 1.3;
+// Horizontal axes within this ratio describe the same cross-section turned 45 degrees
+// (switching and the diamond check).
+constexpr double kSimilarAxes = 0.7;
 
 double ClampedExp(double v) { return std::exp(std::min(v, kMaxExp)); }
 
@@ -220,16 +223,12 @@ SuperquadricFitter::SuperquadricFitter(const FitOptions& options, int max_points
 
 bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobian) const {
   out->cost = 0.0;
-  out->sum_sq = 0.0;
   if (with_jacobian) {
     out->H.setZero();
     out->g.setZero();
   }
   const Eigen::Matrix3d R_SO = s.R_OS.transpose();
   const double unit = MetreInResidualUnits(options_.residual, s.shape);
-  // The scale follows the shape (the authors' residual): the weights are those of the
-  // current iterate, as in iteratively reweighted least squares.
-  const double loss_scale = options_.loss_scale * unit;
   FitJacobianRow j;
   for (int i = 0; i < n_eval_; ++i) {
     const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
@@ -237,7 +236,7 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
     const double r =
         FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
     double c = 0.0, w = 1.0;
-    LossOf(options_.loss, loss_scale, r, &c, &w);
+    LossOf(options_.loss, loss_scale_, r, &c, &w);
     if (round_ && with_jacobian) {
       j(kA1) += j(kA1 + 1);
       j(kA1 + 1) = 0.0;
@@ -247,7 +246,6 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
       w *= mirrored_weight_;
     }
     out->cost += c;
-    out->sum_sq += r * r;
     if (with_jacobian) {
       out->H.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
       out->g.noalias() += (w * r) * j;
@@ -260,7 +258,8 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
     const Eigen::Vector3d n_S = R_SO * support_n_O_;
     Eigen::Index k = 0;
     n_S.cwiseAbs().maxCoeff(&k);
-    // In metres, times `unit` so that its weight means the same for every residual.
+    // In metres, times `unit` so that its weight means the same for the radial and the
+    // authors' residual (Solina's has no fixed scale to metres; there it is in metres).
     const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
     const double r = unit * gap;
     const double w = options_.support_weight * n_eval_;
@@ -291,13 +290,21 @@ int SuperquadricFitter::Solve(State* s, int max_iterations, Normal* N) {
   using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 11, 1>;
   // A round cross-section (round_): a2 follows a1 (Evaluate folds its column into a1's),
   // e2 stays 1 and the yaw about S's z is not observable, so those three are not estimated.
-  int active[11];
+  int active[11]{};
   int P = 0;
   for (int k = 0; k < num_active_; ++k) {
     const int p = active_[k];
     if (round_ && (p == kA1 + 1 || p == kE2 || p == kW + 2)) continue;
     active[P++] = p;
   }
+  if (round_) {  // the tie holds from the start
+    s->shape.a.y() = s->shape.a.x();
+    s->shape.e2 = 1.0;
+  }
+  // The robust loss scale in residual units, fixed for this run so that the cost the gain
+  // ratio compares is the function whose gradient built the step (the authors' residual
+  // scales with the shape: its metre is (a1 a2 a3)^(1/4)).
+  loss_scale_ = options_.loss_scale * MetreInResidualUnits(options_.residual, s->shape);
   if (!Evaluate(*s, N, true)) {
     N->cost = std::numeric_limits<double>::infinity();
     return 0;
@@ -550,7 +557,7 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     return s;
   };
   auto similar_horizontal = [](const SuperquadricShape& b) {
-    return std::min(b.a.x(), b.a.y()) > 0.7 * std::max(b.a.x(), b.a.y());
+    return std::min(b.a.x(), b.a.y()) > kSimilarAxes * std::max(b.a.x(), b.a.y());
   };
 
   if (options_.switching && std::isfinite(best_cost)) {
@@ -569,7 +576,8 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       State s = turned(base);
       consider(s, options_.switch_iterations);
     }
-  } else if (options_.diamond_check && std::isfinite(best_cost) && best.shape.e2 > kDiamondE2 &&
+  } else if (options_.diamond_check && options_.mode != FitMode::kShape &&
+             std::isfinite(best_cost) && best.shape.e2 > kDiamondE2 &&
              similar_horizontal(best.shape) && std::abs(best.R_OS(2, 2)) > 0.9) {
     // A square footprint fitted from a start whose yaw is off (or a round first guess) can
     // settle as a diamond: e2 near 2, 45 degrees turned, a local minimum. Its square

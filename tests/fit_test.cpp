@@ -322,12 +322,15 @@ TEST(FitTest, RoundRefinementFindsAHalfSeenCylindersCentre) {
   RigidTransform X_FO = truth.X_FS;
   X_FO.translation() = biased;
   const Plane table = TableUnder(truth);
-  double error[2] = {0.0, 0.0};
-  double centre_error[2] = {0.0, 0.0};
-  FitResult result[2];
-  for (int k = 0; k < 2; ++k) {
+  double error[3] = {0.0, 0.0, 0.0};
+  double centre_error[3] = {0.0, 0.0, 0.0};
+  FitResult result[3];
+  for (int k = 0; k < 3; ++k) {
     FitOptions options;
-    options.refine_round = k == 1;
+    options.refine_round = k >= 1;
+    // 2: the round refinement may not change any axis, so it fails its plausibility test
+    // and the free refinement is tried instead.
+    if (k == 2) options.round_max_axis_change = 0.0;
     SuperquadricFitter fitter(options, 20000);
     ASSERT_TRUE(fitter
                     .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result[k], &table,
@@ -342,7 +345,9 @@ TEST(FitTest, RoundRefinementFindsAHalfSeenCylindersCentre) {
   EXPECT_LT(centre_error[1], 1e-3);
   EXPECT_LT(error[1], 0.015);
   EXPECT_LT(error[1], 0.5 * error[0]);
-  EXPECT_GT(centre_error[0], 3e-3);  // without it, the mirroring's centre stands
+  // The fallback is the free refinement's (or the completed-cloud fit's) answer.
+  EXPECT_EQ(result[2].sq.shape.a, result[0].sq.shape.a);
+  EXPECT_EQ(centre_error[2], centre_error[0]);
 }
 
 TEST(FitTest, DiamondCheckTurnsADiamondFitBackIntoTheSquare) {
@@ -495,6 +500,32 @@ TEST(FitTest, InvalidOptionsAreRejected) {
   o = FitOptions{};
   o.min_axis = 0.0;
   EXPECT_FALSE(o.Validate().ok());
+  o = FitOptions{};
+  o.round_axis_ratio = 1.5;
+  EXPECT_FALSE(o.Validate().ok());
+  o = FitOptions{};
+  o.round_max_e2_deviation = -0.1;
+  EXPECT_FALSE(o.Validate().ok());
+  o = FitOptions{};
+  o.round_max_axis_change = NAN;
+  EXPECT_FALSE(o.Validate().ok());
+}
+
+TEST(FitTest, RmsResidualIsInMetresForEveryResidual) {
+  // 1 mm of noise on a ball: whichever residual is minimised, the reported rms is the
+  // radial distance in metres (the authors' raw residual is about 20 times smaller here).
+  const Superquadric truth = Placed(kSphere, 0.0);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.001, truth.X_FS.translation(), 31);
+  for (FitResidual kind : {FitResidual::kRadial, FitResidual::kAuthors, FitResidual::kSolina}) {
+    FitOptions options;
+    options.residual = kind;
+    SuperquadricFitter fitter(options, 20000);
+    FitResult result;
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+    EXPECT_GT(result.rms_residual, 0.0006) << ToString(kind);
+    EXPECT_LT(result.rms_residual, 0.0015) << ToString(kind);
+  }
 }
 
 TEST(FitTest, FitDoesNotAllocate) {
@@ -520,6 +551,26 @@ TEST(FitTest, FitDoesNotAllocate) {
     EXPECT_TRUE(ok.ok()) << ok.reason();
     EXPECT_FALSE(fail.ok());
   }
+  // The default options' paths: the round refinement (a half-seen cylinder) and the
+  // diamond check (a cube started 40 degrees off), with the authors' residual and a loss.
+  FitOptions options;
+  options.residual = FitResidual::kAuthors;
+  options.loss = FitLoss::kCauchy;
+  SuperquadricFitter fitter(options, 20000);
+  const SuperquadricShape cube{{0.025, 0.025, 0.025}, 0.1, 0.1};
+  const Superquadric box = Placed(cube, 0.2);
+  const std::vector<Point3f> box_cloud = SurfaceCloud(box, 0.002);
+  const RigidTransform X_FO = box.X_FS * Pose(40.0 * M_PI / 180.0, Eigen::Vector3d::Zero());
+  const Plane table = TableUnder(truth);
+  FitResult round, diamond;
+  testing::AllocationScope scope;
+  const Status a = fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &round,
+                              &table, static_cast<int>(cloud.size() / 2));
+  const Status b = fitter.Fit(box_cloud.data(), static_cast<int>(box_cloud.size()), X_FO, &diamond);
+  EXPECT_EQ(scope.count(), 0u);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_TRUE(round.refined);
+  EXPECT_EQ(round.sq.shape.e2, 1.0);  // the round refinement ran and was kept
 }
 
 }  // namespace

@@ -20,10 +20,13 @@
 // O's z (the support normal). Bounds: a_i in [min_axis, max_axis], e1, e2 in [0.1, 1.9], by
 // projecting every step onto the box (the gain ratio uses the projected step).
 //
-// Two additions that the benchmark (tools/bench_fit) showed to matter more than the solver:
-// a contact residual with the support plane (objects rest on it, so the height is not left
-// to the noisiest point), and a refinement on the visible points alone that corrects the
-// centre which mirroring took from the pose stage, kept only when it stays plausible.
+// What the benchmark (tools/bench_fit) showed to matter more than the solver: a contact
+// residual with the support plane (objects rest on it, so the height is not left to the
+// noisiest point); a refinement on the visible points alone that corrects the centre
+// which mirroring took from the pose stage, kept only when it stays plausible, and run
+// with the cross-section kept round for round objects (a free one stretches a half-seen
+// cylinder behind it); and a check that a square cross-section did not settle as the
+// equivalent 45-degree diamond.
 //
 // Memory: everything is sized in the constructor from (options, max_points). Fit() copies
 // a deterministic, evenly strided subsample of at most `point_budget` points into that
@@ -135,10 +138,11 @@ struct FitOptions {
   // with e2 -> 2 - e2) and keep the lowest cost.
   bool switching{false};
   int switch_iterations{15};  // iteration cap of each switched candidate
-  // Without switching: an upright fit whose horizontal cross-section came out diamond-like
-  // (e2 > 1.3, similar horizontal axes) is also tried as the equivalent square turned 45
-  // degrees (e2 -> 2 - e2) for switch_iterations; the lower cost stands. A die from a
-  // round first guess otherwise often settles as the diamond, a local minimum.
+  // Without switching, in modes b and c: an upright fit whose horizontal cross-section
+  // came out diamond-like (e2 > 1.3, similar horizontal axes) is also tried as the
+  // equivalent square turned 45 degrees (e2 -> 2 - e2) for switch_iterations; the lower
+  // cost stands. A die from a round first guess otherwise often settles as the diamond,
+  // a local minimum.
   bool diamond_check{true};
 
   double step_tolerance{1e-5};  // stop when |dx| <= tol (|x| + tol)
@@ -180,7 +184,7 @@ struct FitOptions {
   // cannot stretch one axis alone, so its axis-change limit is round_max_axis_change.
   bool refine_round{true};
   double round_axis_ratio{0.85};
-  double round_max_e2_deviation{0.3};
+  double round_max_e2_deviation{0.2};
   double round_max_axis_change{0.5};
 
   static constexpr int kMaxExponentStarts = 4;
@@ -193,14 +197,14 @@ struct FitOptions {
 };
 
 struct FitResult {
-  Superquadric sq;           // in the frame of the input points: p_F = sq.X_FS * p_S
-  double cost{0.0};          // 0.5 sum rho(r_i) over the points used, at the best start
+  Superquadric sq;   // in the frame of the input points: p_F = sq.X_FS * p_S
+  double cost{0.0};  // 0.5 sum rho(r_i) over the points used, at the best start
   // sqrt(mean d_i^2) over the points used, d_i the radial distance of point i to the
   // surface (metres, whatever FitOptions::residual the fit minimised).
   double rms_residual{0.0};
-  int iterations{0};         // LM iterations over all starts
-  int starts{0};             // starts (and switched candidates) run
-  bool refined{false};       // the visible refinement was run and kept
+  int iterations{0};    // LM iterations over all starts
+  int starts{0};        // starts (and switched candidates) run
+  bool refined{false};  // the visible refinement was run and kept
   int points_used{0};
   Status status;  // OK, or why no fit was produced
 };
@@ -239,7 +243,6 @@ class SuperquadricFitter {
     Eigen::Matrix<double, 11, 11> H;
     FitJacobianRow g;
     double cost{0.0};
-    double sum_sq{0.0};
   };
 
   // Cost (and normal equations when `normal` wants them) at `s`. False if non-finite.
@@ -258,7 +261,8 @@ class SuperquadricFitter {
   double mirrored_weight_{1.0};  // weight of p_O_[n_visible_used_, n_used_) in Evaluate()
   double centre_limit_{0.0};
   bool has_support_{false};
-  bool round_{false};  // Solve/Evaluate: a2 tied to a1, e2 and yaw fixed (a round refinement)
+  bool round_{false};       // Solve/Evaluate: a2 tied to a1, e2 and yaw fixed (a round refinement)
+  double loss_scale_{0.0};  // Evaluate's robust loss scale, set by Solve
   Eigen::Vector3d support_n_O_{Eigen::Vector3d::UnitZ()};  // the support plane in O
   double support_d_O_{0.0};
 };

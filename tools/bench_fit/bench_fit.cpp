@@ -194,15 +194,6 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
   SuperquadricFitter fitter(c.fit, capacity);
   for (const View& v : views) {
     Sample s;
-    // BENCH_FIT_ONLY=kind,pose,distance (indices) fits that one view only, for debugging.
-    if (const char* only = std::getenv("BENCH_FIT_ONLY")) {
-      int k = -1, p = -1, d = -1;
-      std::sscanf(only, "%d,%d,%d", &k, &p, &d);
-      if (v.kind != k || v.pose != p || v.distance != d) {
-        samples.push_back(s);
-        continue;
-      }
-    }
     const int n = std::min(static_cast<int>(v.visible_C.size()), capacity / 2);
     std::copy(v.visible_C.begin(), v.visible_C.begin() + n, object.points.begin());
     object.visible = object.total = n;
