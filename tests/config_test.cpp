@@ -28,6 +28,42 @@ TEST(ConfigTest, ShippedFileEqualsBuiltInDefaults) {
   EXPECT_EQ(file.capacities.max_points_per_object, def.capacities.max_points_per_object);
 }
 
+// Every fit key: the benchmarks measure Config{} as "the shipped configuration".
+TEST(ConfigTest, ShippedFitSectionEqualsBuiltInDefaults) {
+  const FitOptions file = LoadConfigFile(SQGRASP_SOURCE_DIR "/config/sqgrasp.yaml").fit;
+  const FitOptions def;
+  EXPECT_EQ(file.mode, def.mode);
+  EXPECT_EQ(file.residual, def.residual);
+  EXPECT_EQ(file.loss, def.loss);
+  EXPECT_EQ(file.loss_scale, def.loss_scale);
+  EXPECT_EQ(file.init, def.init);
+  EXPECT_EQ(file.point_budget, def.point_budget);
+  EXPECT_EQ(file.max_iterations, def.max_iterations);
+  EXPECT_EQ(file.exponent_starts, def.exponent_starts);
+  EXPECT_EQ(file.axis_permutations, def.axis_permutations);
+  EXPECT_EQ(file.start_iterations, def.start_iterations);
+  EXPECT_EQ(file.switching, def.switching);
+  EXPECT_EQ(file.switch_iterations, def.switch_iterations);
+  EXPECT_EQ(file.diamond_check, def.diamond_check);
+  EXPECT_EQ(file.step_tolerance, def.step_tolerance);
+  EXPECT_EQ(file.cost_tolerance, def.cost_tolerance);
+  EXPECT_EQ(file.gradient_tolerance, def.gradient_tolerance);
+  EXPECT_EQ(file.initial_damping, def.initial_damping);
+  EXPECT_EQ(file.min_axis, def.min_axis);
+  EXPECT_EQ(file.max_axis, def.max_axis);
+  EXPECT_EQ(file.max_centre_shift, def.max_centre_shift);
+  EXPECT_EQ(file.support_weight, def.support_weight);
+  EXPECT_EQ(file.refine_visible, def.refine_visible);
+  EXPECT_EQ(file.refine_max_shift, def.refine_max_shift);
+  EXPECT_EQ(file.refine_max_axis_change, def.refine_max_axis_change);
+  EXPECT_EQ(file.refine_iterations, def.refine_iterations);
+  EXPECT_EQ(file.refine_mirrored_weight, def.refine_mirrored_weight);
+  EXPECT_EQ(file.refine_round, def.refine_round);
+  EXPECT_EQ(file.round_axis_ratio, def.round_axis_ratio);
+  EXPECT_EQ(file.round_max_e2_deviation, def.round_max_e2_deviation);
+  EXPECT_EQ(file.round_max_axis_change, def.round_max_axis_change);
+}
+
 TEST(ConfigTest, EmptyTextGivesDefaults) {
   const Config c = LoadConfigText("", "empty.yaml");
   EXPECT_EQ(c.camera.intrinsics.fx, Intrinsics{}.fx);
