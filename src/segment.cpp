@@ -444,6 +444,25 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
     }
     return ma > 0 && inside >= options.contained_share * ma;
   };
+  // Whether the points of slot ka outside group kb's footprint (plus the margin) make a
+  // footprint narrower than thin_part_width (and are at least a few).
+  auto thin_outside = [&](int ka, int kb) {
+    const int root = ws.part_root_[kb];
+    const int na = ws.part_count_[ka];
+    const int ma = std::min(na, SegmentWorkspace::kPartSamples);
+    int outside = 0;
+    for (int j = 0; j < ma; ++j) {
+      const Point3f& p =
+          cloud[ws.region_pixels_[ws.part_offset_[ka] + static_cast<long>(j) * na / ma]];
+      const Eigen::Vector2d q(e1.dot(p), e2.dot(p));
+      if (!in_group(root, roots, q, margin, false)) ws.part_projected_[outside++] = q;
+    }
+    if (outside < 3 || outside == ma) return false;  // inside, or all of it (not thin)
+    const int ne =
+        ColumnExtremes2d(ws.part_projected_.data(), outside, kBins, ws.part_extremes_.data());
+    const int h = ConvexHull2d(ws.part_extremes_.data(), ne, ws.clip_b_.data());
+    return MinAreaRectangle(ws.clip_b_.data(), h).width < options.thin_part_width;
+  };
   // Slots by increasing size (then id), so parts of parts find their object.
   for (int k = 0; k < roots; ++k) ws.part_order_[k] = k;
   std::sort(ws.part_order_.begin(), ws.part_order_.begin() + roots, [&](int a, int b) {
@@ -567,22 +586,24 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
       }
       if (best < 0 && high && options.thin_part_width > 0.0 && ws.part_hull_n_[k] >= 1) {
         // Nothing this narrow stands alone next to an object it touches: a screwdriver's
-        // shaft, a mug's handle. It joins the touching object it shares most border with.
-        const Rectangle2d rect = MinAreaRectangle(hull_of(k), ws.part_hull_n_[k]);
-        if (rect.width < options.thin_part_width) {
-          int best_border = 0;
-          for (int t = 0; t < roots; ++t) {
-            if (t == k || !alive(t)) continue;
-            const int l = ws.part_root_[t];
-            if (!ws.region_high_[l] || !near_boxes(k, t) ||
-                ws.region_size_[s] >= ws.region_size_[l]) {
-              continue;
-            }
-            const int border = touching(k, l);
-            if (border >= options.thin_min_border_px && border > best_border) {
-              best_border = border;
-              best = t;
-            }
+        // shaft, a mug's handle. A part joins the touching object it shares most border
+        // with when it is that narrow, or when what of it lies outside that object's
+        // footprint is (a handle grown together with a piece of the rim).
+        const bool thin =
+            MinAreaRectangle(hull_of(k), ws.part_hull_n_[k]).width < options.thin_part_width;
+        int best_border = 0;
+        for (int t = 0; t < roots; ++t) {
+          if (t == k || !alive(t)) continue;
+          const int l = ws.part_root_[t];
+          if (!ws.region_high_[l] || !near_boxes(k, t) ||
+              ws.region_size_[s] >= ws.region_size_[l]) {
+            continue;
+          }
+          if (!thin && !thin_outside(k, t)) continue;
+          const int border = touching(k, l);
+          if (border >= options.thin_min_border_px && border > best_border) {
+            best_border = border;
+            best = t;
           }
         }
       }

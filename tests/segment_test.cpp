@@ -237,13 +237,21 @@ std::pair<int, double> SegmentMug(const SegmentOptions& options, double elevatio
 TEST(SegmentTest, MugFromAboveRimArcsJoin) {
   // Seen from above the rim is a ring a few pixels wide that breaks into arcs; the handle
   // hangs below the rim and grows with one of them, which then sticks out of every
-  // footprint: half inside the others' footprints and touching them, it joins.
+  // footprint: half inside the others' footprints and touching them, or inside but for a
+  // thin protrusion (the handle), it joins.
   const auto [count, iou] = SegmentMug(SegmentOptions{}, 85.0, 300.0, 5);
   EXPECT_EQ(count, 1);
   EXPECT_GT(iou, 0.9);
   SegmentOptions off;
-  off.touching_share = 1.01;  // never: only the other rules
+  off.touching_share = 1.01;  // never
+  off.thin_part_width = 0.0;
   EXPECT_EQ(SegmentMug(off, 85.0, 300.0, 5).first, 2);
+  // From 78 degrees the handle grows with a short piece of the rim: what of it lies
+  // outside the mug's footprint is a strip the handle's width across.
+  EXPECT_EQ(SegmentMug(SegmentOptions{}, 78.0, 30.0, 3).first, 1);
+  SegmentOptions no_thin;
+  no_thin.thin_part_width = 0.0;
+  EXPECT_EQ(SegmentMug(no_thin, 78.0, 30.0, 3).first, 2);
 }
 
 TEST(SegmentTest, MugFloorInTheBaseBandJoins) {

@@ -48,10 +48,11 @@
 //            lie inside that circle: a mug's outer wall (the near half of its circle) and
 //            its inside (the far half). Separate solids side by side make an oval, and a
 //            block beside a cylinder lies outside the cylinder's circle;
-//          - it is narrower than thin_part_width (its footprint's min-area rectangle) and
-//            touches the other along thin_min_border_px pixels: nothing that thin stands
-//            alone next to an object (a screwdriver's shaft, cut off at the handle's end
-//            face; a mug's handle).
+//          - it is narrower than thin_part_width (its footprint's min-area rectangle), or
+//            what of it lies outside the other's footprint is, and it touches the other
+//            along thin_min_border_px pixels: nothing that thin stands alone next to an
+//            object (a screwdriver's shaft, cut off at the handle's end face; a mug's
+//            handle, alone or grown together with a piece of the rim).
 //        Solids do not interpenetrate, so only a part of the object can be inside its
 //        footprint. A small part beside an object that joins nothing and floats more than
 //        fragment_base_height above the plane is dropped as a fragment. Base-band pixels
@@ -126,9 +127,10 @@ struct SegmentOptions {
   // on one circle over this arc and this share of its perimeter. 0 = off.
   double round_min_arc_deg{240.0};
   double round_min_on_fraction{0.6};
-  // A region whose footprint on the plane is narrower than this (m) cannot stand alone:
-  // it joins a larger object it touches in 3-D along at least thin_min_border_px pixels
-  // (a screwdriver's shaft, a mug's handle). 0 = off.
+  // A region whose footprint on the plane (or the part of it outside a larger object's
+  // footprint) is narrower than this (m) cannot stand alone: it joins that object when
+  // it touches it in 3-D along at least thin_min_border_px pixels (a screwdriver's shaft,
+  // a mug's handle). 0 = off.
   double thin_part_width{0.015};
   int thin_min_border_px{2};
   int max_region_pixels{150000};  // larger regions are dropped (walls, clutter)
