@@ -276,6 +276,27 @@ TEST(SegmentTest, MugFromTheSideOuterWallAndInsideJoin) {
   EXPECT_EQ(SegmentMug(off, 55.0, 300.0, 5).first, 2);
 }
 
+TEST(SegmentTest, ContainedPartMergeIsDeterministicAndAllocationFree) {
+  // A mug from above and a screwdriver beside it exercise every contained-part rule.
+  ScrewdriverShape sd;
+  KinectScene ks;
+  ks.Add(ObjectKind::kMug, Shape::Mug(TestMug()), 0.0, 0.0, 0.4);
+  ks.Add(ObjectKind::kScrewdriver, Shape::Screwdriver(sd), 0.02, 0.1, 0.3);
+  ASSERT_TRUE(ks.Render(0.95, 80.0, 30.0, 3).ok());
+  Stages st;
+  ASSERT_TRUE(st.Run(ks.frame.cloud).ok());
+  EXPECT_GT(st.segment.merged_small, 0);
+  std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
+  const SegmentInput in{
+      &ks.frame.cloud, &st.mask, &st.normals, &st.plane.plane, st.workspace_options.max_height,
+      &st.plane};
+  testing::AllocationScope scope;
+  const Status s = RunSegment(st.segment_options, in, st.segment_ws, &st.segment);
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(s.ok());
+  EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
+}
+
 TEST(SegmentTest, BlockTouchingACylinderStaysApart) {
   // The cylinder's footprint is round and the block touches it: the round-footprint rule
   // must not join them (the block lies outside the cylinder's circle).
