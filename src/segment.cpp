@@ -569,11 +569,11 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
           by_rule(2);
         }
         // One round footprint together: the outer wall of a mug seen from the side covers
-        // the near half of its circle, the inside (back wall, floor) the far half. Two
-        // separate solids side by side make an oval or a figure eight, not a circle.
+        // the near half of its circle, the inside (back wall, floor) the far half; they
+        // need not touch (the rim between them is a few noisy pixels). Two separate solids
+        // side by side make an oval or a figure eight, not a circle.
         if (!contained && high && options.round_min_arc_deg > 0.0 &&
-            ws.part_top_[k] <= ws.part_top_[t] + fmargin && round_together(k, t) &&
-            touching(k, l) >= options.merge_min_border_px) {
+            ws.part_top_[k] <= ws.part_top_[t] + fmargin && round_together(k, t)) {
           by_rule(3);
         }
         // A base-band piece between two objects' feet is inside both footprints with the

@@ -42,12 +42,13 @@
 //            pixels (a rim arc with the handle attached, which sticks out of every hull);
 //          - its outline is mostly framed by the other in front of it and no higher (the
 //            inside seen from low, its floor hidden);
-//          - they touch, their footprints together are round (the hull of both, less a
+//          - their footprints together are round (the hull of both, less a
 //            protrusion such as a handle, on one circle over round_min_arc_deg and
 //            round_min_on_fraction of the perimeter) and contained_share of its points
 //            lie inside that circle: a mug's outer wall (the near half of its circle) and
-//            its inside (the far half). Separate solids side by side make an oval, and a
-//            block beside a cylinder lies outside the cylinder's circle;
+//            its inside (the far half), which need not touch (the rim between them is
+//            a few noisy pixels). Separate solids side by side make an oval, and a block
+//            beside a cylinder lies outside the cylinder's circle;
 //          - it is narrower than thin_part_width (its footprint's min-area rectangle), or
 //            what of it lies outside the other's footprint is, and it touches the other
 //            along thin_min_border_px pixels: nothing that thin stands alone next to an
@@ -122,9 +123,10 @@ struct SegmentOptions {
   // Their pixels outside the footprint hull of the object they joined, by more than this
   // (m), are dropped (table noise beside an object's foot).
   double low_part_margin{0.005};
-  // A part touching a larger object joins it when the footprint hull of both together is
+  // A part near a larger object joins it when the footprint hull of both together is
   // round (a body of revolution seen in two pieces: a mug's outer wall and its inside):
-  // on one circle over this arc and this share of its perimeter. 0 = off.
+  // on one circle over this arc and this share of its perimeter, with contained_share of
+  // the part inside the circle. 0 = off.
   double round_min_arc_deg{240.0};
   double round_min_on_fraction{0.6};
   // A region whose footprint on the plane (or the part of it outside a larger object's
