@@ -436,13 +436,25 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
     const int na = ws.part_count_[ka];
     const int ma = std::min(na, kSamples);
     const double reach = (1.0 + kCircleTolerance) * circle.radius;
-    int inside = 0;
+    int inside = 0, outside = 0;
     for (int j = 0; j < ma; ++j) {
       const Point3f& p =
           cloud[ws.region_pixels_[ws.part_offset_[ka] + static_cast<long>(j) * na / ma]];
-      inside += (Eigen::Vector2d(e1.dot(p), e2.dot(p)) - circle.centre).norm() <= reach;
+      const Eigen::Vector2d q(e1.dot(p), e2.dot(p));
+      if ((q - circle.centre).norm() <= reach) {
+        ++inside;
+      } else {
+        ws.part_projected_[outside++] = q;
+      }
     }
-    return ma > 0 && inside >= options.contained_share * ma;
+    if (ma == 0 || inside < options.touching_share * ma) return false;
+    if (inside >= options.contained_share * ma || outside < 3) return true;
+    // Mostly inside, and what sticks out is thin: a rim arc with the handle attached.
+    if (!(options.thin_part_width > 0.0)) return false;
+    const int ne =
+        ColumnExtremes2d(ws.part_projected_.data(), outside, kBins, ws.part_extremes_.data());
+    const int hh = ConvexHull2d(ws.part_extremes_.data(), ne, pts);
+    return MinAreaRectangle(pts, hh).width < options.thin_part_width;
   };
   // Whether the points of slot ka outside group kb's footprint (plus the margin) make a
   // footprint narrower than thin_part_width (and are at least a few).

@@ -45,7 +45,9 @@
 //          - their footprints together are round (the hull of both, less a
 //            protrusion such as a handle, on one circle over round_min_arc_deg and
 //            round_min_on_fraction of the perimeter) and contained_share of its points
-//            lie inside that circle: a mug's outer wall (the near half of its circle) and
+//            lie inside that circle (or touching_share, the rest a strip narrower than
+//            thin_part_width: a rim arc with the handle): a mug's outer wall (the near
+//            half of its circle) and
 //            its inside (the far half), which need not touch (the rim between them is
 //            a few noisy pixels). Separate solids side by side make an oval, and a block
 //            beside a cylinder lies outside the cylinder's circle;
