@@ -68,7 +68,7 @@ segment:
   min_low_part_pixels: 20     # base-band regions this large may join as contained parts (mug floors)
   thin_part_width: 0.015      # a part narrower than this (metres) joins the object it touches; 0 = off
   thin_min_border_px: 2       # ... touching it along at least this many pixels
-  round_min_arc_deg: 240.0    # a part joins when both footprints make one circle (it inside) over
+  round_min_arc_deg: 200.0    # a part joins when both footprints make one circle (it inside) over
   round_min_on_fraction: 0.6  # ... this arc and this share of the perimeter; arc 0 = off
   low_part_margin: 0.005      # base-band pixels farther outside the object's footprint are dropped, m
 

@@ -128,8 +128,9 @@ struct SegmentOptions {
   // A part near a larger object joins it when the footprint hull of both together is
   // round (a body of revolution seen in two pieces: a mug's outer wall and its inside):
   // on one circle over this arc and this share of its perimeter, with contained_share of
-  // the part inside the circle. 0 = off.
-  double round_min_arc_deg{240.0};
+  // the part inside the circle. 0 = off. More than the half circle one side of a round
+  // body shows: at 180 bench_perception's under-segmentation rises (6 -> 8 segments).
+  double round_min_arc_deg{200.0};
   double round_min_on_fraction{0.6};
   // A region whose footprint on the plane (or the part of it outside a larger object's
   // footprint) is narrower than this (m) cannot stand alone: it joins that object when
