@@ -12,10 +12,10 @@
 //        band (taking the base-band pixels they reach), then from the base-band pixels
 //        left, which form "low" regions that survive only as contained parts (c: the
 //        floor inside a mug) and never merge by border; they grow by the depth step
-//        alone (their normals, over a table band full of holes, are noise). Regions from
-//        above: neighbours p, q join unless their
-//        depths differ by more than max_depth_step * z, or the surface between them is
-//        concave as LCCP decides it: with n_a, n_b, x_a, x_b taken convexity_offset_px
+//        alone (their normals, over a table band full of holes, are noise). In regions
+//        from above, neighbours p, q join unless their depths differ by more than
+//        max_depth_step * z, or the surface between them is concave as LCCP decides
+//        it: with n_a, n_b, x_a, x_b taken convexity_offset_px
 //        beyond p and q along the edge (the smoothed normals of both faces, not the blur
 //        at the crease), a convex connection ((n_a - n_b).(x_a - x_b) > 0) always passes
 //        (an object's own edges, even the fold of a mug's rim); otherwise it is cut when
@@ -47,20 +47,23 @@
 //            round_min_on_fraction of the perimeter) and contained_share of its points
 //            lie inside that circle (or touching_share, the rest a strip narrower than
 //            thin_part_width: a rim arc with the handle): a mug's outer wall (the near
-//            half of its circle) and
-//            its inside (the far half), which need not touch (the rim between them is
-//            a few noisy pixels). Separate solids side by side make an oval, and a block
-//            beside a cylinder lies outside the cylinder's circle;
+//            half of its circle) and its inside (the far half), which need not touch
+//            (the rim between them is a few noisy pixels). Separate solids side by side
+//            make an oval, and a block beside a cylinder lies outside its circle;
 //          - it is narrower than thin_part_width (its footprint's min-area rectangle), or
 //            what of it lies outside the other's footprint is, and it touches the other
 //            along thin_min_border_px pixels: nothing that thin stands alone next to an
 //            object (a screwdriver's shaft, cut off at the handle's end face; a mug's
 //            handle, alone or grown together with a piece of the rim).
-//        Solids do not interpenetrate, so only a part of the object can be inside its
-//        footprint. A small part beside an object that joins nothing and floats more than
-//        fragment_base_height above the plane is dropped as a fragment. Base-band pixels
-//        of merged low regions farther than low_part_margin outside the hulls of their
-//        object's parts grown from above are dropped (table noise by its foot).
+//        Only regions within 10 pixels of each other in the image are compared. Among
+//        several targets, containment ranks by its share, then the rules above by how
+//        specific they are (round, touching half inside, framed); thin parts go to the
+//        target they share most border with. Solids do not interpenetrate, so only a
+//        part of the object can be inside its footprint. A small part beside an object
+//        that joins nothing and floats more than fragment_base_height above the plane is
+//        dropped as a fragment. Base-band pixels of merged low regions farther than
+//        low_part_margin outside the hulls of their object's parts grown from above are
+//        dropped (table noise by its foot).
 //     d. Regions over max_region_pixels, reaching the workspace ceiling (max_height), or
 //        whose centroid is not 1 cm inside the support's footprint (a wall rising from
 //        the table's edge) are dropped; at most max_objects are kept, the largest.
