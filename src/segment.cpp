@@ -494,7 +494,6 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   };
   auto merge = [&](int k, int t) {
     const int s = ws.part_root_[k], l = ws.part_root_[t];
-    ws.remap_[s] = l;
     ws.region_size_[l] += ws.region_size_[s];
     ++result->merged_small;
     ws.part_base_[t] = std::min(ws.part_base_[t], ws.part_base_[k]);
@@ -532,6 +531,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
       ws.part_hull_n_[k] = inside >= 3 ? ConvexHull2d(ws.part_extremes_.data(), ne, hull_of(k)) : 0;
       unite(group_hull_of(t), &ws.part_group_hull_n_[t], hull_of(k), ws.part_hull_n_[k]);
     }
+    ws.remap_[s] = l;  // after the trimming: s is not yet part of l's footprint there
     ws.part_top_[t] = std::max(ws.part_top_[t], ws.part_top_[k]);
     std::array<int, 4>& bl = ws.part_box_[t];
     const std::array<int, 4>& bs = ws.part_box_[k];
