@@ -265,14 +265,22 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
               ws.part_group_hulls_.data() + static_cast<long>(k) * kCap);
     ws.part_top_[k] = top;
     ws.part_base_[k] = base;
+    ws.part_gid_[k] = ws.part_root_[k];
   }
   auto hull_of = [&](int k) { return ws.part_hulls_.data() + static_cast<long>(k) * kCap; };
+  // Bounds of each slot's own hull: most points are far from most hulls.
+  auto set_bounds = [&](int k) {
+    std::array<double, 4>& b = ws.part_bounds_[k];
+    b = {1e9, 1e9, -1e9, -1e9};
+    const Eigen::Vector2d* hull = hull_of(k);
+    for (int i = 0; i < ws.part_hull_n_[k]; ++i) {
+      b = {std::min(b[0], hull[i].x()), std::min(b[1], hull[i].y()), std::max(b[2], hull[i].x()),
+           std::max(b[3], hull[i].y())};
+    }
+  };
+  for (int k = 0; k < roots; ++k) set_bounds(k);
   auto group_hull_of = [&](int k) {
     return ws.part_group_hulls_.data() + static_cast<long>(k) * kCap;
-  };
-  auto root_of = [&](int r) {
-    while (ws.remap_[r] != r) r = ws.remap_[r];
-    return r;
   };
   auto in_hull = [](const Eigen::Vector2d* hull, int h, const Eigen::Vector2d& q, double m) {
     if (h < 3) return false;
@@ -286,11 +294,13 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   };
   // Whether q lies within margin m of the footprint of group `root`: of one of its parts'
   // own hulls (the group's convex hull would span the concave gaps of an L or a handle
-  // and its shaft), of parts grown from above only if `high_only`.
+  // and its shaft), of parts grown from above only if `high_only`. Within m of every
+  // edge's line and of the hull's bounds (so not far out beyond a sharp corner).
   auto in_group = [&](int root, int roots_n, const Eigen::Vector2d& q, double m, bool high_only) {
     for (int j = 0; j < roots_n; ++j) {
-      const int r = ws.part_root_[j];
-      if ((high_only && !ws.region_high_[r]) || root_of(r) != root) continue;
+      if (ws.part_gid_[j] != root || (high_only && !ws.region_high_[ws.part_root_[j]])) continue;
+      const std::array<double, 4>& b = ws.part_bounds_[j];
+      if (q.x() < b[0] - m || q.x() > b[2] + m || q.y() < b[1] - m || q.y() > b[3] + m) continue;
       if (in_hull(hull_of(j), ws.part_hull_n_[j], q, m)) return true;
     }
     return false;
@@ -529,9 +539,13 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
       const int ne =
           ColumnExtremes2d(ws.part_projected_.data(), inside, kBins, ws.part_extremes_.data());
       ws.part_hull_n_[k] = inside >= 3 ? ConvexHull2d(ws.part_extremes_.data(), ne, hull_of(k)) : 0;
+      set_bounds(k);
       unite(group_hull_of(t), &ws.part_group_hull_n_[t], hull_of(k), ws.part_hull_n_[k]);
     }
     ws.remap_[s] = l;  // after the trimming: s is not yet part of l's footprint there
+    for (int j = 0; j < roots; ++j) {
+      if (ws.part_gid_[j] == s) ws.part_gid_[j] = l;
+    }
     ws.part_top_[t] = std::max(ws.part_top_[t], ws.part_top_[k]);
     std::array<int, 4>& bl = ws.part_box_[t];
     const std::array<int, 4>& bs = ws.part_box_[k];

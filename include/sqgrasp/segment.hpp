@@ -243,6 +243,8 @@ class SegmentWorkspace {
   std::array<float, kMaxParts> part_top_{};   // highest point above the plane, m
   std::array<float, kMaxParts> part_base_{};  // lowest
   std::array<int, kMaxParts> part_order_{};   // slots by increasing size
+  std::array<int, kMaxParts> part_gid_{};     // root region of the group a slot is in
+  std::array<std::array<double, 4>, kMaxParts> part_bounds_{};  // own hull's x0, y0, x1, y1
   std::vector<Eigen::Vector2d> clip_a_;       // 2 * kHullCap: hull union scratch
   std::vector<Eigen::Vector2d> clip_b_;
   std::vector<std::int32_t> original_size_;  // region sizes right after the flood fill
