@@ -19,6 +19,12 @@ constexpr std::int32_t kUnlabelled = -1;
 constexpr int kFootprintRows = 256;
 // Region adjacency table: distinct pairs of touching regions per merge pass.
 constexpr int kPairSlots = 1 << 14;
+constexpr int kMaxPairProbes = 64;  // linear probes per lookup in the pair table
+// Work bound of the contained-part merge (step c), in its own units (about 1 ns each on
+// the 2-core machine of the README): 200 synthetic clutter scenes need at most 6 million
+// (tools/bench_perception); adversarial frames (tools/bench_worst: hundreds of nested
+// rings) would need 200 million.
+constexpr long kMergeWork = 16'000'000;
 // A region with this many pixels within kCeilingBand of the workspace ceiling reaches it.
 constexpr int kCeilingPixels = 20;
 constexpr double kCeilingBand = 0.01;
@@ -282,8 +288,12 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   auto group_hull_of = [&](int k) {
     return ws.part_group_hulls_.data() + static_cast<long>(k) * kCap;
   };
-  auto in_hull = [](const Eigen::Vector2d* hull, int h, const Eigen::Vector2d& q, double m) {
+  // The merge's work so far (hull edge tests, slots scanned, pixels examined: about a
+  // nanosecond each here), bounded by kMergeWork so that no frame's merge runs away.
+  long work = 0;
+  auto in_hull = [&work](const Eigen::Vector2d* hull, int h, const Eigen::Vector2d& q, double m) {
     if (h < 3) return false;
+    work += h;
     for (int e = 0; e < h; ++e) {
       const Eigen::Vector2d& a = hull[e];
       const Eigen::Vector2d ab = hull[(e + 1) % h] - a;
@@ -297,6 +307,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   // and its shaft), of parts grown from above only if `high_only`. Within m of every
   // edge's line and of the hull's bounds (so not far out beyond a sharp corner).
   auto in_group = [&](int root, int roots_n, const Eigen::Vector2d& q, double m, bool high_only) {
+    work += roots_n;
     for (int j = 0; j < roots_n; ++j) {
       if (ws.part_gid_[j] != root || (high_only && !ws.region_high_[ws.part_root_[j]])) continue;
       const std::array<double, 4>& b = ws.part_bounds_[j];
@@ -332,6 +343,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   };
   auto touching = [&](int k, int l) {
     const int ns = ws.part_count_[k];
+    work += 4L * ns;
     int count = 0;
     for (int j = 0; j < ns; ++j) {
       const int i = ws.region_pixels_[ws.part_offset_[k] + j];
@@ -359,6 +371,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   // it (checked by the caller), one in front is not behind l.
   auto framed_share = [&](int k, int l) {
     const int ns = ws.part_count_[k];
+    work += 4L * ns;
     const int s = ws.part_root_[k];
     int outline = 0, framed = 0;
     for (int j = 0; j < ns; ++j) {
@@ -553,9 +566,10 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
           std::max(bl[3], bs[3])};
   };
   const float fmargin = static_cast<float>(margin);
-  for (int pass = 0; pass < SegmentWorkspace::kContainPasses; ++pass) {
+  bool cut = false;  // the work bound was reached: the merges so far stand, no more
+  for (int pass = 0; pass < SegmentWorkspace::kContainPasses && !cut; ++pass) {
     bool merged = false;
-    for (int o = 0; o < roots; ++o) {
+    for (int o = 0; o < roots && !cut; ++o) {
       const int k = ws.part_order_[o];
       if (!alive(k)) continue;
       const int s = ws.part_root_[k];
@@ -563,6 +577,10 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
       int best = -1;
       double best_score = 0.0;
       for (int t = 0; t < roots; ++t) {
+        if (work > kMergeWork) {
+          cut = true;
+          break;
+        }
         if (t == k || !alive(t)) continue;
         const int l = ws.part_root_[t];
         if (!ws.region_high_[l] || !near_boxes(k, t)) continue;
@@ -610,7 +628,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
           best = t;
         }
       }
-      if (best < 0 && high && options.thin_part_width > 0.0 && ws.part_hull_n_[k] >= 1) {
+      if (best < 0 && !cut && high && options.thin_part_width > 0.0 && ws.part_hull_n_[k] >= 1) {
         // Nothing this narrow stands alone next to an object it touches: a screwdriver's
         // shaft, a mug's handle. A part joins the touching object it shares most border
         // with when it is that narrow, or when what of it lies outside that object's
@@ -667,7 +685,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   // (plus low_part_margin): the floor of a mug does, table noise beside its foot does not.
   std::int32_t* lab = ws.labels_.data();
   const double low_margin = options.low_part_margin;
-  for (int i = 0; i < N; ++i) {
+  for (int i = 0; i < N && work <= kMergeWork; ++i) {
     const int r = lab[i];
     if (r < 0 || ws.region_high_[r]) continue;
     const int root = ws.remap_[r];
@@ -680,6 +698,7 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
       --ws.original_size_[r];
     }
   }
+  if (work > kMergeWork) result->merge_overflow = true;
 }
 
 Status RunSegment(const SegmentOptions& options, const SegmentInput& input, SegmentWorkspace& ws,
@@ -823,7 +842,9 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
           (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
       std::uint64_t h = key * 0x9E3779B97F4A7C15ull;
       int slot = static_cast<int>(h >> 40) & (slots - 1);
-      for (int probe = 0; probe < slots; ++probe) {
+      // At most kMaxPairProbes slots: a full table (a frame of speckle, thousands of tiny
+      // regions) would otherwise cost a whole-table scan per pixel pair.
+      for (int probe = 0; probe < kMaxPairProbes; ++probe) {
         if (ws.pair_keys_[slot] == key) {
           ++ws.pair_counts_[slot];
           return;

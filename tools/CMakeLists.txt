@@ -34,6 +34,9 @@ target_link_libraries(bench_grasp PRIVATE sqgrasp_grasp_eval sqgrasp_fit sqgrasp
 # Kinect scenes (README "Perception").
 add_executable(bench_perception bench_perception/bench_perception.cpp)
 target_link_libraries(bench_perception PRIVATE sqgrasp_perception sqgrasp_scene sqgrasp_core)
+# Worst-case frames: the whole Pipeline on adversarial inputs (README "Perception").
+add_executable(bench_worst bench_worst/bench_worst.cpp)
+target_link_libraries(bench_worst PRIVATE sqgrasp_perception sqgrasp_core)
 add_executable(bench_fit bench_fit/bench_fit.cpp)
 target_link_libraries(bench_fit PRIVATE sqgrasp_fit sqgrasp_perception sqgrasp_scene sqgrasp_core)
 add_executable(bench_pcd bench_pcd/bench_pcd.cpp)  # PCD read/write times per encoding
