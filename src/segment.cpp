@@ -199,18 +199,33 @@ void SegmentWorkspace::MergeContainedParts(const SegmentOptions& options, const 
   const int min_px = options.min_region_pixels;
   // Roots that are objects (>= min_px), at most kMaxParts of them, with pixel bounds.
   // Then low regions down to min_low_part_pixels (pieces of a mug's floor, split by the
-  // noise of the table band it lies in), while slots are left.
+  // noise of the table band it lies in), while slots are left. When a tier has more than
+  // the slots left, its largest regions get them (not the first in raster order, which
+  // would favour the top of the image), and merge_overflow says so. order_ is free here.
   int roots = 0;
-  for (int r = 0; r < regions && roots < SegmentWorkspace::kMaxParts; ++r) {
-    if (ws.remap_[r] == r && ws.region_size_[r] >= min_px) ws.part_root_[roots++] = r;
-  }
-  if (roots < 1) return;
-  for (int r = 0; r < regions && roots < SegmentWorkspace::kMaxParts; ++r) {
-    if (ws.remap_[r] == r && !ws.region_high_[r] && ws.region_size_[r] < min_px &&
-        ws.region_size_[r] >= options.min_low_part_pixels) {
-      ws.part_root_[roots++] = r;
+  auto take = [&](auto wanted) {
+    int n = 0;
+    for (int r = 0; r < regions; ++r)
+      if (ws.remap_[r] == r && wanted(r)) ws.order_[n++] = r;
+    const int room = SegmentWorkspace::kMaxParts - roots;
+    if (n > room) {
+      std::nth_element(ws.order_.begin(), ws.order_.begin() + room, ws.order_.begin() + n,
+                       [&](int a, int b) {
+                         return ws.region_size_[a] > ws.region_size_[b] ||
+                                (ws.region_size_[a] == ws.region_size_[b] && a < b);
+                       });
+      std::sort(ws.order_.begin(), ws.order_.begin() + room);  // back to region order
+      n = room;
+      result->merge_overflow = true;
     }
-  }
+    for (int i = 0; i < n; ++i) ws.part_root_[roots++] = ws.order_[i];
+  };
+  take([&](int r) { return ws.region_size_[r] >= min_px; });
+  if (roots < 1) return;
+  take([&](int r) {
+    return !ws.region_high_[r] && ws.region_size_[r] < min_px &&
+           ws.region_size_[r] >= options.min_low_part_pixels;
+  });
   if (roots < 2) return;
   for (int r = 0; r < regions; ++r) ws.best_target_[r] = -1;
   for (int k = 0; k < roots; ++k) {

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <utility>
@@ -349,6 +351,48 @@ TEST(SegmentTest, ThinShaftJoinsItsHandleNotTheBlockBesideIt) {
   off.segment_options.thin_part_width = 0.0;
   ASSERT_TRUE(off.Run(ks.frame.cloud).ok());
   EXPECT_EQ(off.segment.object_count, 3);
+}
+
+// A flat table 1 m below a camera looking straight down, with `height(u, v)` above it.
+template <typename Height>
+OrganizedCloud TableFrame(Height height) {
+  OrganizedCloud cloud(640, 480, false);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const double z = 1.0 - height(u, v);
+      cloud.at(u, v) =
+          Eigen::Vector3f(static_cast<float>((u - 319.5) / 525.0 * z),
+                          static_cast<float>((v - 239.5) / 525.0 * z), static_cast<float>(z));
+    }
+  }
+  return cloud;
+}
+
+TEST(SegmentTest, AdversarialFramesHitTheBoundsAndSaySo) {
+  // Hundreds of nested square rings (every one inside the others' footprints) and a
+  // checkerboard of about 800 tiles: more parts than the contained-part merge has slots,
+  // more touching pairs than the pair table holds. Both still segment, without
+  // allocating, and say that a bound was reached (tools/bench_worst times them).
+  const OrganizedCloud rings = TableFrame([](int u, int v) {
+    const int r = std::max(std::abs(u - 320), std::abs(v - 240));
+    return r < 14 || r >= 238 ? 0.0 : (((r - 14) / 2) % 2 ? 0.036 : 0.02);
+  });
+  const OrganizedCloud board = TableFrame([](int u, int v) {
+    if (u <= 60 || u >= 580 || v <= 40 || v >= 440) return 0.0;
+    return (u / 16 + v / 16) % 2 ? 0.02 : 0.036;
+  });
+  Stages stages;
+  for (const OrganizedCloud* cloud : {&rings, &board}) {
+    ASSERT_TRUE(stages.Run(*cloud).ok());  // warm up: the first frame may size nothing
+    testing::AllocationScope scope;
+    const Status s = stages.Run(*cloud);
+    EXPECT_EQ(scope.count(), 0u);
+    ASSERT_TRUE(s.ok()) << s.reason();
+    EXPECT_TRUE(stages.segment.merge_overflow);
+    EXPECT_GT(stages.segment.regions, 100);
+    EXPECT_GE(stages.segment.object_count, 1);
+    EXPECT_LE(stages.segment.object_count, 32);
+  }
 }
 
 TEST(SegmentTest, UnorganizedInputHasAReason) {

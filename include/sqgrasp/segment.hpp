@@ -205,7 +205,11 @@ struct SegmentResult {
   int dropped_over_cap{0};     // regions beyond max_objects
   int dropped_fragments{0};    // small floating pieces beside an object
   int dropped_tall{0};         // walls: regions reaching the ceiling or off the footprint
-  bool merge_overflow{false};  // more touching pairs than the adjacency table holds
+  // A merge step hit a bound: more touching pairs than the adjacency table holds, more
+  // parts than the contained-part merge has slots (the largest got them), or that merge's
+  // work bound (adversarial frames; tools/bench_worst). The segmentation stands, with
+  // fewer merges than it might have made.
+  bool merge_overflow{false};
 };
 
 class SegmentWorkspace {
