@@ -110,6 +110,21 @@ Status SegmentOptions::Validate() const {
                          "segment: need convexity_offset_px >= 1 and 1 <= min_region_pixels "
                          "<= max_region_pixels");
   }
+  if (!(contained_share >= 0.0 && contained_share <= 1.0) ||
+      !(touching_share >= 0.0 && touching_share <= contained_share) ||
+      !(round_min_on_fraction >= 0.0 && round_min_on_fraction <= 1.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "segment: need 0 <= touching_share <= contained_share <= 1 and "
+                         "round_min_on_fraction in [0, 1]");
+  }
+  if (!(round_min_arc_deg >= 0.0 && round_min_arc_deg <= 360.0) || !(low_part_margin >= 0.0) ||
+      !(thin_part_width >= 0.0) || !(fragment_base_height >= 0.0) || min_low_part_pixels < 1 ||
+      thin_min_border_px < 1) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "segment: need round_min_arc_deg in [0, 360], low_part_margin, "
+                         "thin_part_width, fragment_base_height >= 0, min_low_part_pixels and "
+                         "thin_min_border_px >= 1");
+  }
   return Status::Ok();
 }
 

@@ -98,6 +98,7 @@ void ReadSegment(ConfigSection s, SegmentOptions& o) {
   if (o.max_region_pixels < o.min_region_pixels) {
     s.Fail("max_region_pixels", "must be >= min_region_pixels");
   }
+  if (o.touching_share > o.contained_share) s.Fail("touching_share", "must be <= contained_share");
   s.Finish();
 }
 
