@@ -101,7 +101,7 @@ mirror:
 fit:
   # The superquadric fit (hand-written Levenberg-Marquardt, include/sqgrasp/fit.hpp).
   mode: shape_yaw             # shape (5: pose fixed, the paper) | shape_yaw (9: + position, yaw) | full (11)
-  residual: radial            # radial (|p|(1 - F^(-e1/2)), metres) | authors (their code's form) | solina
+  residual: authors           # authors (their code's form, measured best) | radial (|p|(1 - F^(-e1/2)), metres) | solina
   loss: none                  # none | huber | cauchy (robust loss against outliers)
   loss_scale: 0.004           # where the robust loss turns, metres (radial, authors); solina: its own units
   init: extents               # a_i from: extents (half the cloud's extent) | covariance (the paper's)

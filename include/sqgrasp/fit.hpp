@@ -4,12 +4,15 @@
 //
 // Residual (reference.md section 1), selectable: the radial Euclidean distance of each
 // point to the surface along the ray from the centre, r = |p| (1 - F(p)^(-e1/2)) (Jaklic et
-// al. 2000, metres; the default); the classic sqrt(a1 a2 a3) (F^e1 - 1) (Solina & Bajcsy);
-// and the authors' released variant |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4). Measured
-// (README, issue 5): the authors' form fits the Table II kinds closer (its volume factor
-// leans towards the smaller of two near-equal fits, against the points that the sensor's
-// depth-edge effects put outside the true surface), but those smaller models grasp worse
-// in clutter (bench_grasp 91.5 % against 95.0 %), so the radial form is the default.
+// al. 2000, metres); the classic sqrt(a1 a2 a3) (F^e1 - 1) (Solina & Bajcsy); and the
+// authors' released variant |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4), the default. Measured
+// (README, issue 5): the authors' form fits every Table II kind closer (mean 1.16 against
+// 1.82 % at 0.9 m, worst view 4.4 against 11.7 %): its volume factor leans towards the
+// smaller of two near-equal fits, against the points that the sensor's depth-edge effects
+// (rays jittered across the silhouette) put outside the true surface, which the radial
+// form follows; grasping in clutter is the same within one scene of 200 (bench_grasp).
+// Its units are not metres, so the robust loss scale and the support contact are
+// converted (MetreInResidualUnits in fit.cpp).
 // Whatever the fit's residual, FitResult::rms_residual is the radial distance in metres.
 //
 // Parameters: the shape (a1, a2, a3, e1, e2) and, by mode, the pose X_OS of the
@@ -117,7 +120,7 @@ inline const char* ToString(FitInit init) {
 
 struct FitOptions {
   FitMode mode{FitMode::kShapeYaw};
-  FitResidual residual{FitResidual::kRadial};
+  FitResidual residual{FitResidual::kAuthors};
   FitLoss loss{FitLoss::kNone};
   // Where the robust loss turns: metres of radial distance for kRadial and kAuthors (whose
   // residual is about (a1 a2 a3)^(1/4) times it), Solina's own units for kSolina.
