@@ -363,6 +363,15 @@ int Run(int argc, char** argv) {
       Median(t_plane), Median(t_normals), Median(t_segment), Median(t_outliers), Median(t_pose),
       Median(t_mirror), Median(perception), Quantile(perception, 0.9), Median(t_fit),
       Median(t_total));
+  // The targets: plane within 1 degree in every scene, IoU >= 0.8 for 95 % of the
+  // objects with >= kMinVisible pixels (flush coplanar pairs left out). Times are printed
+  // above, not judged here: they depend on what else the machine runs.
+  const bool plane_met = plane_fail == 0 && plane_within == static_cast<int>(plane_err_deg.size());
+  const bool iou_met = eligible > 0 && eligible_ok >= 0.95 * eligible;
+  std::printf(
+      "\ntargets: plane within 1 deg in every scene: %s; IoU >= 0.8 for >= 95 %% of "
+      "objects: %s\n",
+      plane_met ? "met" : "NOT met", iou_met ? "met" : "NOT met");
   return 0;
 }
 
