@@ -6,8 +6,8 @@
 // point to the surface along the ray from the centre, r = |p| (1 - F(p)^(-e1/2)) (Jaklic et
 // al. 2000, metres); the classic sqrt(a1 a2 a3) (F^e1 - 1) (Solina & Bajcsy); and the
 // authors' released variant |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4), the default. Measured
-// (README, issue 5): the authors' form fits every Table II kind closer (mean 1.16 against
-// 1.82 % at 0.9 m, worst view 4.4 against 11.7 %): its volume factor leans towards the
+// (README, issue 5): the authors' form fits the Table II kinds closer (mean at 0.9 m 0.93
+// against 1.52 %, worst view 4.4 against 11.7 %): its volume factor leans towards the
 // smaller of two near-equal fits, against the points that the sensor's depth-edge effects
 // (rays jittered across the silhouette) put outside the true surface, which the radial
 // form follows; grasping in clutter is the same within one scene of 200 (bench_grasp).
@@ -54,9 +54,9 @@ enum class FitMode {
 };
 
 enum class FitResidual {
-  kRadial,   // |p| (1 - F^(-e1/2)): radial Euclidean distance, metres (default)
+  kRadial,   // |p| (1 - F^(-e1/2)): radial Euclidean distance, metres
   kSolina,   // sqrt(a1 a2 a3) (F^e1 - 1)
-  kAuthors,  // |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4): the authors' released code
+  kAuthors,  // |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4): the authors' released code (default)
 };
 
 enum class FitLoss {

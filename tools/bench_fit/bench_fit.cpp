@@ -319,6 +319,13 @@ void RunClutter(const FitOptions& fit_options, int scenes) {
       times.empty() ? 0.0 : *std::max_element(times.begin(), times.end()));
 }
 
+// A whole number >= lo written in full ("12", not "12x"), or -1.
+long ParseWhole(const char* s, long lo) {
+  char* end = nullptr;
+  const long v = std::strtol(s, &end, 10);
+  return end != s && *end == '\0' && v >= lo ? v : -1;
+}
+
 }  // namespace
 }  // namespace sqgrasp
 
@@ -332,10 +339,10 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const std::string next = i + 1 < argc ? argv[i + 1] : "";
-    if (a == "--clutter-scenes" && i + 1 < argc) {
-      clutter_scenes = std::atoi(argv[++i]);
-    } else if (a == "--without" && (next == "lateral" || next == "noise" ||
-                                    next == "quantize" || next == "grazing" || next == "shadow")) {
+    if (a == "--clutter-scenes" && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
+      clutter_scenes = static_cast<int>(ParseWhole(argv[++i], 0));
+    } else if (a == "--without" && (next == "lateral" || next == "noise" || next == "quantize" ||
+                                    next == "grazing" || next == "shadow")) {
       ++i;
       without += " " + next;
       if (next == "lateral") sensor.lateral_noise = false;
@@ -474,9 +481,10 @@ int main(int argc, char** argv) {
                        MirrorMethod::kPointReflection});
   }
 
-  std::printf("bench_fit: %d kinds x %d poses x %d distances = %zu views, synthetic Kinect v1%s%s\n",
-              kKindCount, kPoses, kDistanceCount, views.size(),
-              without.empty() ? "" : " without", without.c_str());
+  std::printf(
+      "bench_fit: %d kinds x %d poses x %d distances = %zu views, synthetic Kinect v1%s%s\n",
+      kKindCount, kPoses, kDistanceCount, views.size(), without.empty() ? "" : " without",
+      without.c_str());
   std::printf(
       "default: centre %s, mirror %s, mode %s, residual %s, loss %s (scale %.3f), "
       "%d points, %d x %d starts, switching %s, diamond check %s, round refinement %s, "

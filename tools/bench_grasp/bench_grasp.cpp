@@ -16,8 +16,8 @@
 //
 // Time per grasp decision: the Pipeline's grasp stage time of a frame (surface sampling of
 // every object, then synthesis with all collision checks for each) divided by the frame's
-// object count, wall clock (steady_clock), median and max over the frames of the run. Everything else is
-// deterministic (seeded scenes, noise and placement).
+// object count, wall clock (steady_clock), median and max over the frames of the run. Everything
+// else is deterministic (seeded scenes, noise and placement).
 //
 // Usage: bench_grasp [--scenes N] [--seed S] [--verbose]
 #include <algorithm>
@@ -95,7 +95,8 @@ class Bench {
     grasp_ms_.push_back(result_.timing.grasp_ms / n);
     frame_ms_.push_back(Ms(Clock::now() - t0));
     for (int k = 0; k < n; ++k) {
-      for (int r = 0; r < kRejectReasonCount; ++r) rejected_[r] += result_.objects[k].grasps.rejected[r];
+      for (int r = 0; r < kRejectReasonCount; ++r)
+        rejected_[r] += result_.objects[k].grasps.rejected[r];
     }
     const int best_object = result_.best_object;
     if (best_object < 0) {
@@ -114,17 +115,20 @@ class Bench {
     const eval::EvalResult r = eval::EvaluateGrasp(scene, target, config_.gripper, g);
     if (verbose) {
       const SuperquadricShape& s = result_.objects[best_object].sq_F.shape;
-      std::printf("  %s on %s: fit a=(%.3f %.3f %.3f) e=(%.2f %.2f); grasp %s axis %d tilt %.0f "
-                  "width %.3f approach (%.2f %.2f %.2f) score %.3f; width %.3f angles %.1f %.1f; "
-                  "fit rms %.4f\n",
-                  r.success ? "ok  " : eval::ToString(r.failure), ToString(scene.objects[target].kind),
-                  s.a.x(), s.a.y(), s.a.z(), s.e1, s.e2, ToString(g.rule), g.axis,
-                  g.tilt_rad * 180 / kPi, g.width, g.approach.x(), g.approach.y(), g.approach.z(),
-                  g.score, r.width, r.normal_angle_rad[0] * 180 / kPi, r.normal_angle_rad[1] * 180 / kPi,
-                  result_.objects[best_object].fit.rms_residual);
+      std::printf(
+          "  %s on %s: fit a=(%.3f %.3f %.3f) e=(%.2f %.2f); grasp %s axis %d tilt %.0f "
+          "width %.3f approach (%.2f %.2f %.2f) score %.3f; width %.3f angles %.1f %.1f; "
+          "fit rms %.4f\n",
+          r.success ? "ok  " : eval::ToString(r.failure), ToString(scene.objects[target].kind),
+          s.a.x(), s.a.y(), s.a.z(), s.e1, s.e2, ToString(g.rule), g.axis, g.tilt_rad * 180 / kPi,
+          g.width, g.approach.x(), g.approach.y(), g.approach.z(), g.score, r.width,
+          r.normal_angle_rad[0] * 180 / kPi, r.normal_angle_rad[1] * 180 / kPi,
+          result_.objects[best_object].fit.rms_residual);
       if (r.hit_part >= 0 && !r.success) {
-        std::printf("    hit: part %d object %d (target %d) %.3f m before the grasp; tip %.3f opening %.3f\n",
-                    r.hit_part, r.hit_object, target, r.hit_distance, g.tip_offset, g.opening);
+        std::printf(
+            "    hit: part %d object %d (target %d) %.3f m before the grasp; tip %.3f opening "
+            "%.3f\n",
+            r.hit_part, r.hit_object, target, r.hit_distance, g.tip_offset, g.opening);
       }
     }
     return r.success ? kSuccess : static_cast<int>(r.failure);
@@ -147,7 +151,9 @@ double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
 }
-double Max(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+double Max(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
+}
 
 struct IsolatedKind {
   const char* name;
@@ -166,6 +172,12 @@ std::vector<IsolatedKind> IsolatedKinds() {
   };
 }
 
+// A whole number >= lo written in full ("12", not "12x"), or -1.
+long ParseWhole(const char* s, long lo) {
+  char* end = nullptr;
+  const long v = std::strtol(s, &end, 10);
+  return end != s && *end == '\0' && v >= lo ? v : -1;
+}
 }  // namespace
 }  // namespace sqgrasp
 
@@ -178,10 +190,10 @@ int main(int argc, char** argv) {
   const char* residual = nullptr;
   const char* mirror = nullptr;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc) {
-      scenes = std::atoi(argv[++i]);
-    } else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
-      seed = std::strtoull(argv[++i], nullptr, 10);
+    if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
+      scenes = static_cast<int>(ParseWhole(argv[++i], 0));
+    } else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
+      seed = static_cast<std::uint64_t>(ParseWhole(argv[++i], 0));
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--fit-residual") && i + 1 < argc &&
@@ -218,14 +230,16 @@ int main(int argc, char** argv) {
   Bench bench(config);
   SceneRandom rng(seed);
 
-  std::printf("bench_grasp: first-ranked grasp executed on the true shapes (seed %llu, fit "
-              "residual %s, mirror %s)\n",
-              static_cast<unsigned long long>(seed), ToString(config.fit.residual),
-              ToString(config.mirror.method));
-  std::printf("gripper: opening %.0f mm, finger depth %.0f mm, friction mu %.2f; camera %.1f m at "
-              "%.0f deg elevation\n\n",
-              config.gripper.max_opening * 1e3, config.gripper.finger_depth * 1e3,
-              eval::EvalOptions{}.friction_coefficient, camera.distance, camera.elevation_deg);
+  std::printf(
+      "bench_grasp: first-ranked grasp executed on the true shapes (seed %llu, fit "
+      "residual %s, mirror %s)\n",
+      static_cast<unsigned long long>(seed), ToString(config.fit.residual),
+      ToString(config.mirror.method));
+  std::printf(
+      "gripper: opening %.0f mm, finger depth %.0f mm, friction mu %.2f; camera %.1f m at "
+      "%.0f deg elevation\n\n",
+      config.gripper.max_opening * 1e3, config.gripper.finger_depth * 1e3,
+      eval::EvalOptions{}.friction_coefficient, camera.distance, camera.elevation_deg);
 
   // Isolation: 3 locations (left-near, far, right-near of the camera's view) x 3 trials.
   const Eigen::Vector2d locations[3] = {{-0.12, -0.06}, {0.0, 0.12}, {0.12, -0.06}};
@@ -245,12 +259,14 @@ int main(int argc, char** argv) {
         const double yaw = rng.Uniform(-kPi, kPi);
         o.X_WO = RigidTransform::Identity();
         o.X_WO.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-        o.X_WO.translation() =
-            Eigen::Vector3d(table.center_W.x() + locations[loc].x(), table.center_W.y() + locations[loc].y(),
-                            table.height + BoundingBox(o.shape).half_extents.z());
+        o.X_WO.translation() = Eigen::Vector3d(
+            table.center_W.x() + locations[loc].x(), table.center_W.y() + locations[loc].y(),
+            table.height + BoundingBox(o.shape).half_extents.z());
         scene.objects.push_back(o);
         scene.X_WC = config.camera.X_WC;
-        if (verbose) std::printf("%s loc %d trial %d yaw %.0f\n", kind.name, loc + 1, trial + 1, yaw * 180 / kPi);
+        if (verbose)
+          std::printf("%s loc %d trial %d yaw %.0f\n", kind.name, loc + 1, trial + 1,
+                      yaw * 180 / kPi);
         const int outcome = bench.Run(scene, rng.NextU64(), verbose);
         stats.Add(outcome);
         per_loc[loc] += outcome == kSuccess;
@@ -284,9 +300,10 @@ int main(int argc, char** argv) {
     if (verbose) std::printf("clutter scene %d: %d objects\n", clutter.trials, options.objects);
     clutter.Add(bench.Run(scene, rng.NextU64(), verbose));
   }
-  std::printf("clutter: %d scenes of 3-10 objects (%d placements skipped), first-ranked grasp "
-              "success %.1f%%\n",
-              clutter.trials, skipped, clutter.Rate());
+  std::printf(
+      "clutter: %d scenes of 3-10 objects (%d placements skipped), first-ranked grasp "
+      "success %.1f%%\n",
+      clutter.trials, skipped, clutter.Rate());
   std::printf("clutter outcomes:");
   for (int o = 0; o < kOutcomeCount; ++o) {
     if (clutter.outcomes[o] > 0) std::printf(" %s %d", OutcomeName(o), clutter.outcomes[o]);
@@ -295,16 +312,18 @@ int main(int argc, char** argv) {
   for (int r = 0; r < kRejectReasonCount; ++r) {
     std::printf(" %s %ld", ToString(static_cast<RejectReason>(r)), bench.rejected_[r]);
   }
-  std::printf("\n\ntime per grasp decision (synthesis incl. collision checks and surface "
-              "sampling, per object: a frame's grasp time / its objects): median %.3f ms, "
-              "max %.3f ms over %zu frames\n",
-              Median(bench.grasp_ms_), Max(bench.grasp_ms_), bench.grasp_ms_.size());
+  std::printf(
+      "\n\ntime per grasp decision (synthesis incl. collision checks and surface "
+      "sampling, per object: a frame's grasp time / its objects): median %.3f ms, "
+      "max %.3f ms over %zu frames\n",
+      Median(bench.grasp_ms_), Max(bench.grasp_ms_), bench.grasp_ms_.size());
   std::printf("time per frame (perception + fits + grasps): median %.1f ms, max %.1f ms\n",
               Median(bench.frame_ms_), Max(bench.frame_ms_));
   const bool time_ok = Median(bench.grasp_ms_) <= 1.0;
-  std::printf("\ntargets: isolation >= 90%% per kind: %s; clutter >= 85%%: %s; synthesis <= 1 ms "
-              "per object (median): %s\n",
-              iso_ok ? "met" : "NOT met", clutter.Rate() >= 85.0 ? "met" : "NOT met",
-              time_ok ? "met" : "NOT met");
+  std::printf(
+      "\ntargets: isolation >= 90%% per kind: %s; clutter >= 85%%: %s; synthesis <= 1 ms "
+      "per object (median): %s\n",
+      iso_ok ? "met" : "NOT met", clutter.Rate() >= 85.0 ? "met" : "NOT met",
+      time_ok ? "met" : "NOT met");
   return 0;
 }

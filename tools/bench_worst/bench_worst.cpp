@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -64,6 +65,13 @@ struct Frame {
   HeightFn height;
 };
 
+// A whole number >= lo written in full ("12", not "12x"), or -1.
+long ParseWhole(const char* s, long lo) {
+  char* end = nullptr;
+  const long v = std::strtol(s, &end, 10);
+  return end != s && *end == '\0' && v >= lo ? v : -1;
+}
+
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0.0 : v[v.size() / 2];
@@ -76,8 +84,8 @@ int main(int argc, char** argv) {
   using namespace sqgrasp;
   int reps = 5;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--reps") && i + 1 < argc && std::atoi(argv[i + 1]) > 0) {
-      reps = std::atoi(argv[++i]);
+    if (!std::strcmp(argv[i], "--reps") && i + 1 < argc && ParseWhole(argv[i + 1], 1) > 0) {
+      reps = static_cast<int>(ParseWhole(argv[++i], 1));
     } else {
       std::fprintf(stderr, "usage: bench_worst [--reps N]\n");
       return 2;
