@@ -79,6 +79,13 @@ double MetreInResidualUnits(FitResidual kind, const SuperquadricShape& s) {
   return std::sqrt(std::sqrt(s.a.x() * s.a.y() * s.a.z()));
 }
 
+// A round cross-section's tie a2 = a1: a2's derivative joins a1's (Solve then leaves a2
+// out of the step and sets it to a1).
+void FoldRound(FitJacobianRow* j) {
+  (*j)(kA1) += (*j)(kA1 + 1);
+  (*j)(kA1 + 1) = 0.0;
+}
+
 }  // namespace
 
 Status FitOptions::Validate() const {
@@ -157,7 +164,7 @@ double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eige
       break;
     }
     case FitResidual::kAuthors: {
-      const double K = std::sqrt(std::sqrt(a1 * a2 * a3));
+      const double K = MetreInResidualUnits(FitResidual::kAuthors, s);
       const double t = ClampedExp(0.5 * e1 * lF);
       h = rn * (t - 1.0) * K;
       cF = 0.5 * e1 * rn * t * K;
@@ -237,10 +244,7 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
         FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
     double c = 0.0, w = 1.0;
     LossOf(options_.loss, loss_scale_, r, &c, &w);
-    if (round_ && with_jacobian) {
-      j(kA1) += j(kA1 + 1);
-      j(kA1 + 1) = 0.0;
-    }
+    if (round_ && with_jacobian) FoldRound(&j);
     if (i >= n_visible_used_ && mirrored_weight_ != 1.0) {
       c *= mirrored_weight_;
       w *= mirrored_weight_;
@@ -271,10 +275,7 @@ bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobia
       }
       j(kA1 + k) -= unit;
       j.segment<3>(kT) = unit * n_S;
-      if (round_) {
-        j(kA1) += j(kA1 + 1);
-        j(kA1 + 1) = 0.0;
-      }
+      if (round_) FoldRound(&j);
       out->H.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
       out->g.noalias() += (w * r) * j;
     }

@@ -20,25 +20,29 @@ target_link_libraries(sqgrasp-drive-sim PRIVATE sqgrasp_hal_sim sqgrasp_hal_udp 
 add_executable(bench_hal bench_hal/bench_hal.cpp)
 target_link_libraries(bench_hal PRIVATE sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 
+# What every benchmark shares (its median, its flag parsing): header-only.
+add_library(sqgrasp_bench_common INTERFACE)
+target_include_directories(sqgrasp_bench_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/bench_common)
+
 # The ground-truth grasp evaluator (true shapes of the synthetic scenes), used by
 # bench_grasp and its test.
 add_library(sqgrasp_grasp_eval STATIC grasp_eval/grasp_eval.cpp)
 target_include_directories(sqgrasp_grasp_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/grasp_eval)
 target_link_libraries(sqgrasp_grasp_eval PUBLIC sqgrasp_grasp sqgrasp_scene sqgrasp_core)
 add_executable(bench_grasp bench_grasp/bench_grasp.cpp)  # Table III: success on true shapes
-target_link_libraries(bench_grasp PRIVATE sqgrasp_grasp_eval sqgrasp_fit sqgrasp_perception sqgrasp_grasp sqgrasp_scene sqgrasp_core)
+target_link_libraries(bench_grasp PRIVATE sqgrasp_bench_common sqgrasp_grasp_eval sqgrasp_fit sqgrasp_perception sqgrasp_grasp sqgrasp_scene sqgrasp_core)
 
 # Benchmarks: built with the project, never run by ctest. Run them by hand
 # (see the README for the commands and the figures they printed).
 # Perception benchmark: plane, segmentation IoU, pose errors and stage timing on synthetic
 # Kinect scenes (README "Perception").
 add_executable(bench_perception bench_perception/bench_perception.cpp)
-target_link_libraries(bench_perception PRIVATE sqgrasp_perception sqgrasp_scene sqgrasp_core)
+target_link_libraries(bench_perception PRIVATE sqgrasp_bench_common sqgrasp_perception sqgrasp_scene sqgrasp_core)
 # Worst-case frames: the whole Pipeline on adversarial inputs (README "Perception").
 add_executable(bench_worst bench_worst/bench_worst.cpp)
-target_link_libraries(bench_worst PRIVATE sqgrasp_perception sqgrasp_core)
+target_link_libraries(bench_worst PRIVATE sqgrasp_bench_common sqgrasp_perception sqgrasp_core)
 add_executable(bench_fit bench_fit/bench_fit.cpp)
-target_link_libraries(bench_fit PRIVATE sqgrasp_fit sqgrasp_perception sqgrasp_scene sqgrasp_core)
+target_link_libraries(bench_fit PRIVATE sqgrasp_bench_common sqgrasp_fit sqgrasp_perception sqgrasp_scene sqgrasp_core)
 add_executable(bench_pcd bench_pcd/bench_pcd.cpp)  # PCD read/write times per encoding
 target_link_libraries(bench_pcd PRIVATE sqgrasp_io sqgrasp_core)
 target_compile_definitions(bench_pcd PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.hpp"
 #include "sqgrasp/fit.hpp"
 #include "sqgrasp/mirror.hpp"
 #include "sqgrasp/outliers.hpp"
@@ -31,6 +32,9 @@
 
 namespace sqgrasp {
 namespace {
+
+using bench::Median;
+using bench::ParseWhole;
 
 struct Kind {
   const char* name;
@@ -86,13 +90,6 @@ double ThreadCpuMs() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 double Mean(const std::vector<double>& v) {
@@ -317,13 +314,6 @@ void RunClutter(const FitOptions& fit_options, int scenes) {
       "%d non-finite; fit time median %.3f ms, max %.3f ms\n",
       scenes, objects, failed, nonfinite, Median(times),
       times.empty() ? 0.0 : *std::max_element(times.begin(), times.end()));
-}
-
-// A whole number >= lo written in full ("12", not "12x"), or -1.
-long ParseWhole(const char* s, long lo) {
-  char* end = nullptr;
-  const long v = std::strtol(s, &end, 10);
-  return end != s && *end == '\0' && v >= lo ? v : -1;
 }
 
 }  // namespace

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.hpp"
 #include "grasp_eval.hpp"
 #include "sqgrasp/config.hpp"
 #include "sqgrasp/grasp.hpp"
@@ -38,6 +39,9 @@
 
 namespace sqgrasp {
 namespace {
+
+using bench::Median;
+using bench::ParseWhole;
 
 using Clock = std::chrono::steady_clock;
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
@@ -146,11 +150,6 @@ class Bench {
   SensorFrame frame_;
 };
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 double Max(const std::vector<double>& v) {
   return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
 }
@@ -172,12 +171,6 @@ std::vector<IsolatedKind> IsolatedKinds() {
   };
 }
 
-// A whole number >= lo written in full ("12", not "12x"), or -1.
-long ParseWhole(const char* s, long lo) {
-  char* end = nullptr;
-  const long v = std::strtol(s, &end, 10);
-  return end != s && *end == '\0' && v >= lo ? v : -1;
-}
 }  // namespace
 }  // namespace sqgrasp
 

@@ -20,21 +20,18 @@
 #include <utility>
 #include <vector>
 
+#include "bench_common.hpp"
 #include "sqgrasp/pipeline.hpp"
 #include "sqgrasp/scene.hpp"
 
 namespace sqgrasp {
 namespace {
 
+using bench::Median;
+
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMinVisible = 200;
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());

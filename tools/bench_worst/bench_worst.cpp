@@ -24,11 +24,15 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.hpp"
 #include "sqgrasp/config.hpp"
 #include "sqgrasp/pipeline.hpp"
 
 namespace sqgrasp {
 namespace {
+
+using bench::Median;
+using bench::ParseWhole;
 
 constexpr int kW = 640, kH = 480;
 constexpr double kF = 525.0, kCx = 319.5, kCy = 239.5, kTable = 1.0;
@@ -64,18 +68,6 @@ struct Frame {
   const char* name;
   HeightFn height;
 };
-
-// A whole number >= lo written in full ("12", not "12x"), or -1.
-long ParseWhole(const char* s, long lo) {
-  char* end = nullptr;
-  const long v = std::strtol(s, &end, 10);
-  return end != s && *end == '\0' && v >= lo ? v : -1;
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
 
 }  // namespace
 }  // namespace sqgrasp

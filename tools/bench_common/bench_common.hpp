@@ -1,0 +1,27 @@
+// Small pieces every benchmark under tools/ uses: the median they report and the parsing
+// of their whole-number flags. Header-only (target sqgrasp_bench_common).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <vector>
+
+namespace sqgrasp::bench {
+
+// The median (the mean of the two middle values for an even count); NaN when empty.
+inline double Median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// A whole number >= lo written in full ("12", not "12x"), or -1.
+inline long ParseWhole(const char* s, long lo) {
+  char* end = nullptr;
+  const long v = std::strtol(s, &end, 10);
+  return end != s && *end == '\0' && v >= lo ? v : -1;
+}
+
+}  // namespace sqgrasp::bench
