@@ -1,5 +1,5 @@
 # sqgrasp_hal: the hardware abstraction layer (arm and gripper over CANopen).
-# Depends on nothing in the core but plain types.
+# Depends on nothing of the core: it shares only sqgrasp_base (Status) with it.
 
 # The interfaces (include/sqgrasp/hal) with the CANopen master, the frame log and the
 # trajectory helper; each backend is a sibling library that depends on the interface only.
@@ -13,7 +13,7 @@ add_library(sqgrasp_hal STATIC
 target_include_directories(sqgrasp_hal PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include
   ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sqgrasp_hal PUBLIC sqgrasp_core)
+target_link_libraries(sqgrasp_hal PUBLIC sqgrasp_base)
 
 # The only library that includes <linux/can.h>.
 add_library(sqgrasp_hal_socketcan STATIC socketcan/socketcan.cpp)

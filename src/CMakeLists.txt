@@ -1,72 +1,82 @@
-# The core: one static library per area, so that each area's tests link only what they
-# need. All of them depend on Eigen only and know nothing of files, YAML, the command
-# line, CAN or systemd. One source line per stage.
+# The libraries, one per layer (folders of include/sqgrasp/ and src/, mirrored by tests/),
+# so that each layer's tests link only what they test. Who may use whom: README
+# "Architecture"; tests/layout_test.cpp checks the includes against it.
+set(SQGRASP_INCLUDE ${PROJECT_SOURCE_DIR}/include)
 
-# Base types: status, clouds, transforms.
+# base: what the core and the hardware layer share (Status). Standard library only.
+add_library(sqgrasp_base STATIC base/status.cpp)
+target_include_directories(sqgrasp_base PUBLIC ${SQGRASP_INCLUDE})
+
+# core: clouds, frames and transforms, 2-D geometry, capacities, the seeded generator.
+# Eigen only.
 add_library(sqgrasp_core STATIC
-  status.cpp
-  cloud.cpp
-  superquadric.cpp
+  core/cloud.cpp
+  core/geometry2d.cpp
 )
-target_include_directories(sqgrasp_core PUBLIC ${PROJECT_SOURCE_DIR}/include
-  # config.hpp holds the HAL's HalConfig: header-only plain data, standard library only.
-  ${PROJECT_SOURCE_DIR}/hal/include)
-target_link_libraries(sqgrasp_core PUBLIC Eigen3::Eigen)
+target_link_libraries(sqgrasp_core PUBLIC sqgrasp_base Eigen3::Eigen)
 
-# (areas added by their issues below: sqgrasp_scene, sqgrasp_perception, sqgrasp_fit,
-#  sqgrasp_grasp)
-
-# Perception front end: support plane, normals, segmentation, outliers, pose, mirroring,
-# and the per-frame pipeline that runs them.
+# perception: support plane, normals, segmentation, outliers, pose, mirroring.
 add_library(sqgrasp_perception STATIC
-  plane.cpp
-  normals.cpp
-  segment.cpp
-  outliers.cpp
-  pose.cpp
-  mirror.cpp
-  pipeline.cpp
+  perception/plane.cpp
+  perception/normals.cpp
+  perception/segment.cpp
+  perception/outliers.cpp
+  perception/pose.cpp
+  perception/mirror.cpp
 )
-target_include_directories(sqgrasp_perception PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(sqgrasp_perception PUBLIC sqgrasp_fit sqgrasp_grasp sqgrasp_core)
+target_link_libraries(sqgrasp_perception PUBLIC sqgrasp_core)
 
-# Grasp synthesis: Table I contacts, the gripper model, collision checks and ranking.
-add_library(sqgrasp_grasp STATIC
-  contacts.cpp
-  gripper.cpp
-  grasp.cpp
-)
-target_include_directories(sqgrasp_grasp PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(sqgrasp_grasp PUBLIC sqgrasp_core)
-
-# Superquadric fitting: the Levenberg-Marquardt fitter.
+# fit: the superquadric model and the Levenberg-Marquardt fitter.
 add_library(sqgrasp_fit STATIC
-  fit.cpp
+  fit/superquadric.cpp
+  fit/fitter.cpp
 )
-target_include_directories(sqgrasp_fit PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(sqgrasp_fit PUBLIC sqgrasp_core)
 
-# The synthetic Kinect: true shapes, cluttered table scenes, the ray-cast sensor model,
-# and the Burrus disparity formula shared with the capture paths.
-add_library(sqgrasp_scene STATIC
-  kinect.cpp
-  shapes.cpp
-  scene.cpp
+# grasp: the gripper model, Table I contacts, the planner (Algorithm 1, collisions, ranking).
+add_library(sqgrasp_grasp STATIC
+  grasp/gripper.cpp
+  grasp/contacts.cpp
+  grasp/planner.cpp
 )
-target_include_directories(sqgrasp_scene PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(sqgrasp_scene PUBLIC sqgrasp_core)
+target_link_libraries(sqgrasp_grasp PUBLIC sqgrasp_fit sqgrasp_core)
 
-# The edges: file formats, JSON output, the YAML configuration.
+# pipeline: one frame through the stages above, workspaces owned once.
+add_library(sqgrasp_pipeline STATIC pipeline/pipeline.cpp)
+target_link_libraries(sqgrasp_pipeline PUBLIC sqgrasp_perception sqgrasp_fit sqgrasp_grasp
+  sqgrasp_core)
+
+# capture: where frames come from; today the Kinect v1 raw-disparity model (Burrus).
+add_library(sqgrasp_capture STATIC capture/kinect_depth.cpp)
+target_link_libraries(sqgrasp_capture PUBLIC sqgrasp_core)
+
+# io: file formats (PCD, PLY, PNG) and JSON output. The only place that knows files.
 add_library(sqgrasp_io STATIC
   io/json.cpp
-  io/config_reader.cpp
-  io/config.cpp
   io/file_bytes.cpp
   io/pcd.cpp
   io/ply.cpp
   io/png.cpp
-  io/ground_truth.cpp
 )
-target_include_directories(sqgrasp_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
-# The config readers call the stages' own validation and names (fit, grasp, scene sections).
-target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core sqgrasp_fit sqgrasp_grasp sqgrasp_scene PRIVATE yaml-cpp PNG::PNG liblzf::liblzf)
+target_link_libraries(sqgrasp_io PUBLIC sqgrasp_core PRIVATE PNG::PNG liblzf::liblzf)
+
+# sim: the test bed: true shapes, cluttered scenes, the synthetic Kinect, the ground-truth
+# grasp evaluator and the scene's ground-truth file. Linked by the demo, the benchmarks
+# and the tests.
+add_library(sqgrasp_sim STATIC
+  sim/shapes.cpp
+  sim/scene.cpp
+  sim/grasp_eval.cpp
+  sim/ground_truth.cpp
+)
+target_link_libraries(sqgrasp_sim PUBLIC sqgrasp_capture sqgrasp_grasp sqgrasp_fit sqgrasp_core
+  sqgrasp_io)
+
+# config: the whole configuration assembled at the edge (YAML), validated by each
+# library's own options.
+add_library(sqgrasp_config STATIC
+  io/config_reader.cpp
+  io/config.cpp
+)
+target_link_libraries(sqgrasp_config PUBLIC sqgrasp_pipeline sqgrasp_sim sqgrasp_hal
+  PRIVATE yaml-cpp)

@@ -1,13 +1,18 @@
-# The GoogleTest suite. One executable per test file; benchmarks are not here.
+# The GoogleTest suite, one folder per layer (as include/sqgrasp/ and src/), one
+# executable per test file; benchmarks are not here. support/: what the tests share (the
+# heap-allocation counter, the command runner).
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_library(sqgrasp_alloc_counter STATIC alloc_counter.cpp)
-target_include_directories(sqgrasp_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+add_library(sqgrasp_alloc_counter STATIC support/alloc_counter.cpp)
+target_include_directories(sqgrasp_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
-# sqgrasp_test(<name> <libraries...>): tests/<name>.cpp -> executable <name>.
-function(sqgrasp_test name)
-  add_executable(${name} ${name}.cpp)
+# sqgrasp_test(<folder/name> <libraries...>): tests/<folder>/<name>.cpp -> executable <name>.
+function(sqgrasp_test path)
+  get_filename_component(name ${path} NAME)
+  get_filename_component(dir ${path} DIRECTORY)
+  add_executable(${name} ${path}.cpp)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
   target_link_libraries(${name} PRIVATE ${ARGN} sqgrasp_alloc_counter GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}"
@@ -16,41 +21,68 @@ function(sqgrasp_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
-# One line per test file, added with the stage it tests.
-sqgrasp_test(config_test sqgrasp_io sqgrasp_core)
-sqgrasp_test(json_test sqgrasp_io sqgrasp_core)
-sqgrasp_test(cloud_test sqgrasp_core)
-sqgrasp_test(pcd_test sqgrasp_io sqgrasp_core liblzf::liblzf)
-sqgrasp_test(ply_test sqgrasp_io sqgrasp_core)
-sqgrasp_test(info_cli_test sqgrasp_io sqgrasp_core)
-add_dependencies(info_cli_test sqgrasp)  # runs the command it tests
-sqgrasp_test(superquadric_test sqgrasp_core)
-sqgrasp_test(fit_test sqgrasp_fit sqgrasp_core)
-sqgrasp_test(contacts_test sqgrasp_grasp sqgrasp_core)
-sqgrasp_test(grasp_test sqgrasp_grasp sqgrasp_core)
-sqgrasp_test(grasp_eval_test sqgrasp_grasp_eval sqgrasp_perception sqgrasp_grasp sqgrasp_scene sqgrasp_core)
-sqgrasp_test(fit_cli_test sqgrasp_io sqgrasp_core)
-add_dependencies(fit_cli_test sqgrasp)  # runs the command it tests
-sqgrasp_test(shapes_test sqgrasp_scene sqgrasp_core)
-sqgrasp_test(kinect_test sqgrasp_scene sqgrasp_core)
-sqgrasp_test(png_test sqgrasp_io sqgrasp_core)
-sqgrasp_test(scene_test sqgrasp_scene sqgrasp_core)
-sqgrasp_test(scene_cli_test sqgrasp_io sqgrasp_scene sqgrasp_core)
-add_dependencies(scene_cli_test sqgrasp)  # runs the command it tests
-sqgrasp_test(demo_cli_test)
-add_dependencies(demo_cli_test sqgrasp)  # runs the command it tests
-# The hardware abstraction layer: transports, CANopen, the master against the simulator.
-sqgrasp_test(hal_can_test sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal)
-sqgrasp_test(hal_sdo_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
-sqgrasp_test(hal_canopen_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
-sqgrasp_test(hal_mock_test sqgrasp_hal_mock sqgrasp_hal)
-sqgrasp_test(hal_config_test sqgrasp_io sqgrasp_core)
+# The layering: every #include follows the README's "who may use whom".
+sqgrasp_test(layout_test)
+
+# core
+sqgrasp_test(core/cloud_test sqgrasp_core)
+sqgrasp_test(core/geometry2d_test sqgrasp_core)
+
+# io: files and the configuration
+sqgrasp_test(io/config_test sqgrasp_config)
+sqgrasp_test(io/json_test sqgrasp_io)
+sqgrasp_test(io/pcd_test sqgrasp_io liblzf::liblzf)
+sqgrasp_test(io/ply_test sqgrasp_io)
+sqgrasp_test(io/png_test sqgrasp_io)
+
+# capture
+sqgrasp_test(capture/kinect_depth_test sqgrasp_capture)
+
+# perception
+sqgrasp_test(perception/plane_test sqgrasp_perception)
+sqgrasp_test(perception/normals_test sqgrasp_perception)
+sqgrasp_test(perception/segment_test sqgrasp_perception sqgrasp_sim)
+sqgrasp_test(perception/outliers_test sqgrasp_perception)
+sqgrasp_test(perception/pose_test sqgrasp_perception)
+sqgrasp_test(perception/mirror_test sqgrasp_perception)
+
+# fit
+sqgrasp_test(fit/superquadric_test sqgrasp_fit)
+sqgrasp_test(fit/fitter_test sqgrasp_fit)
+
+# grasp
+sqgrasp_test(grasp/contacts_test sqgrasp_grasp)
+sqgrasp_test(grasp/planner_test sqgrasp_grasp)
+
+# pipeline
+sqgrasp_test(pipeline/pipeline_test sqgrasp_config)
+
+# sim: the synthetic Kinect and the ground-truth grasp evaluator
+sqgrasp_test(sim/shapes_test sqgrasp_sim)
+sqgrasp_test(sim/scene_test sqgrasp_sim)
+sqgrasp_test(sim/grasp_eval_test sqgrasp_config)
+
+# the `sqgrasp` command, run as a process
+sqgrasp_test(cli/info_cli_test sqgrasp_io)
+sqgrasp_test(cli/fit_cli_test sqgrasp_io)
+sqgrasp_test(cli/scene_cli_test sqgrasp_config)
+sqgrasp_test(cli/demo_cli_test)
+foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test)
+  add_dependencies(${t} sqgrasp)  # runs the command it tests
+endforeach()
+
+# hal: transports, CANopen, the master against the simulator
+sqgrasp_test(hal/hal_can_test sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal)
+sqgrasp_test(hal/hal_sdo_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
+sqgrasp_test(hal/hal_canopen_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
+sqgrasp_test(hal/hal_mock_test sqgrasp_hal_mock sqgrasp_hal)
+sqgrasp_test(hal/hal_config_test sqgrasp_config)
 # Across processes: the master here, sqgrasp-drive-sim (and sqgrasp) as separate programs.
-sqgrasp_test(hal_udp_sim_test sqgrasp_hal_udp sqgrasp_hal)
+sqgrasp_test(hal/hal_udp_sim_test sqgrasp_hal_udp sqgrasp_hal)
 target_compile_definitions(hal_udp_sim_test PRIVATE
   SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
 add_dependencies(hal_udp_sim_test sqgrasp-drive-sim)
-sqgrasp_test(hal_selftest_test sqgrasp_hal)
+sqgrasp_test(hal/hal_selftest_test sqgrasp_hal)
 target_compile_definitions(hal_selftest_test PRIVATE
   SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
 add_dependencies(hal_selftest_test sqgrasp sqgrasp-drive-sim)
@@ -58,10 +90,3 @@ add_dependencies(hal_selftest_test sqgrasp sqgrasp-drive-sim)
 add_test(NAME hal_selftest_sim
   COMMAND sqgrasp hal --config ${PROJECT_SOURCE_DIR}/config/sim.yaml selftest)
 set_tests_properties(hal_selftest_sim PROPERTIES TIMEOUT 120)
-sqgrasp_test(plane_test sqgrasp_perception sqgrasp_core)
-sqgrasp_test(pipeline_test sqgrasp_perception sqgrasp_io sqgrasp_core)
-sqgrasp_test(normals_test sqgrasp_perception sqgrasp_core)
-sqgrasp_test(segment_test sqgrasp_perception sqgrasp_scene sqgrasp_core)
-sqgrasp_test(outliers_test sqgrasp_perception sqgrasp_core)
-sqgrasp_test(pose_test sqgrasp_perception sqgrasp_core)
-sqgrasp_test(mirror_test sqgrasp_perception sqgrasp_core)

@@ -11,7 +11,7 @@
 #include <cstdint>
 
 #include "sqgrasp/hal/can.hpp"
-#include "sqgrasp/status.hpp"
+#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp::hal {
 

@@ -425,25 +425,25 @@ void ReadSensor(ConfigSection s, SensorOptions& o) {
 Config ReadRoot(const YAML::Node& root, const std::string& name) {
   Config config;
   ConfigSection s(root, name, "");
-  ReadCamera(s.Child("camera"), config.camera);
-  ReadCapacities(s.Child("capacities"), config.capacities);
-  ReadPlane(s.Child("plane"), config.plane);
-  ReadNormals(s.Child("normals"), config.normals);
-  ReadSegment(s.Child("segment"), config.segment);
-  ReadWorkspace(s.Child("workspace"), config.workspace);
-  ReadOutliers(s.Child("outliers"), config.outliers);
-  ReadPose(s.Child("pose"), config.pose);
-  ReadMirror(s.Child("mirror"), config.mirror);
-  ReadFit(s.Child("fit"), config.fit);
-  ReadGripper(s.Child("gripper"), config.gripper);
-  ReadGrasp(s.Child("grasp"), config.grasp);
+  ReadCamera(s.Child("camera"), config.pipeline.camera);
+  ReadCapacities(s.Child("capacities"), config.pipeline.capacities);
+  ReadPlane(s.Child("plane"), config.pipeline.plane);
+  ReadNormals(s.Child("normals"), config.pipeline.normals);
+  ReadSegment(s.Child("segment"), config.pipeline.segment);
+  ReadWorkspace(s.Child("workspace"), config.pipeline.workspace);
+  ReadOutliers(s.Child("outliers"), config.pipeline.outliers);
+  ReadPose(s.Child("pose"), config.pipeline.pose);
+  ReadMirror(s.Child("mirror"), config.pipeline.mirror);
+  ReadFit(s.Child("fit"), config.pipeline.fit);
+  ReadGripper(s.Child("gripper"), config.pipeline.gripper);
+  ReadGrasp(s.Child("grasp"), config.pipeline.grasp);
   ReadHal(s.Child("hal"), config.hal);
   ReadScene(s.Child("scene"), config.scene, config.scene_camera);
   ReadSensor(s.Child("sensor"), config.sensor);
   s.Finish();
 
-  const Intrinsics& k = config.camera.intrinsics;
-  const Capacities& cap = config.capacities;
+  const Intrinsics& k = config.pipeline.camera.intrinsics;
+  const Capacities& cap = config.pipeline.capacities;
   if (static_cast<long>(k.width) * k.height > static_cast<long>(cap.frame_width) * cap.frame_height) {
     s.Child("capacities").Fail("frame_width", "frame " + std::to_string(cap.frame_width) + "x" +
                                                   std::to_string(cap.frame_height) +

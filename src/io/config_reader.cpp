@@ -8,7 +8,7 @@
 
 #include <Eigen/SVD>
 
-#include "sqgrasp/geometry.hpp"
+#include "sqgrasp/core/geometry.hpp"
 
 namespace sqgrasp::io {
 namespace {

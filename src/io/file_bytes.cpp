@@ -1,5 +1,5 @@
 // Whole-file reads and writes with one-line errors, for the format readers and writers.
-#include "file_bytes.hpp"
+#include "sqgrasp/io/file_bytes.hpp"
 
 #include <sys/stat.h>
 

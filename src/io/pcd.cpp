@@ -17,7 +17,7 @@
 #include <optional>
 #include <span>
 
-#include "file_bytes.hpp"
+#include "sqgrasp/io/file_bytes.hpp"
 #include "text_parse.hpp"
 
 namespace sqgrasp::io {

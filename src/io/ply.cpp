@@ -9,7 +9,7 @@
 #include <cstring>
 #include <limits>
 
-#include "file_bytes.hpp"
+#include "sqgrasp/io/file_bytes.hpp"
 #include "text_parse.hpp"
 
 namespace sqgrasp::io {

@@ -13,7 +13,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "file_bytes.hpp"
+#include "sqgrasp/io/file_bytes.hpp"
 
 namespace sqgrasp::io {
 namespace {

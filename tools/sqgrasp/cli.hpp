@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "sqgrasp/config.hpp"
+#include "sqgrasp/io/config.hpp"
 
 namespace sqgrasp::cli {
 

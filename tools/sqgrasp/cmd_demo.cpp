@@ -10,11 +10,11 @@
 
 #include "commands.hpp"
 #include "frame_output.hpp"
-#include "grasp_eval.hpp"
+#include "sqgrasp/sim/grasp_eval.hpp"
 #include "sqgrasp/io/json.hpp"
-#include "sqgrasp/pipeline.hpp"
-#include "sqgrasp/scene.hpp"
-#include "sqgrasp/shapes.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
+#include "sqgrasp/sim/scene.hpp"
+#include "sqgrasp/sim/shapes.hpp"
 
 namespace sqgrasp::cli {
 namespace {
@@ -74,7 +74,7 @@ void WriteBestGrasp(io::JsonWriter& w, const Scene& scene, const Config& config,
   w.Field("opening", grasp_F.opening).Field("score", grasp_F.score);
   if (truth >= 0) {
     const Grasp grasp_W = eval::TransformGrasp(X_FW.inverse(), grasp_F);
-    const eval::EvalResult e = eval::EvaluateGrasp(scene, truth, config.gripper, grasp_W);
+    const eval::EvalResult e = eval::EvaluateGrasp(scene, truth, config.pipeline.gripper, grasp_W);
     w.Field("executed_on_truth", e.success ? "success" : eval::ToString(e.failure));
   } else {
     w.Field("executed_on_truth", "no target");
@@ -101,10 +101,10 @@ int RunDemo(Args& args) {
   } else {
     scene = DemoScene();
   }
-  scene.intrinsics = config.camera.intrinsics;
+  scene.intrinsics = config.pipeline.camera.intrinsics;
   if (!args.Has("--camera-frame")) {
-    config.camera.has_extrinsics = true;
-    config.camera.X_WC = scene.X_WC;
+    config.pipeline.camera.has_extrinsics = true;
+    config.pipeline.camera.X_WC = scene.X_WC;
   }
 
   SceneRenderer renderer(static_cast<int>(scene.objects.size()));
@@ -114,7 +114,7 @@ int RunDemo(Args& args) {
 
   std::unique_ptr<Pipeline> pipeline;
   try {
-    pipeline = std::make_unique<Pipeline>(config);
+    pipeline = std::make_unique<Pipeline>(config.pipeline);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("configuration: ") + e.what());
   }
@@ -130,7 +130,7 @@ int RunDemo(Args& args) {
   w.Field("frame", result.output_in_world ? "world" : "camera");
   const Plane truth_C = scene.TablePlaneInCamera();
   if (result.plane.found) {
-    w.Field("plane_error_deg", AngleBetween(result.plane.plane.n, truth_C.n) * 180.0 / M_PI);
+    w.Field("plane_error_deg", AngleBetween(result.plane.plane.n, truth_C.n) * 180.0 / kPi);
   } else {
     w.NullField("plane_error_deg");
   }

@@ -11,7 +11,7 @@
 #include "frame_output.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
-#include "sqgrasp/pipeline.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
 #include "grasp_output.hpp"
 #include "superquadric_output.hpp"
 
@@ -50,7 +50,7 @@ int RunDetect(Args& args) {
     throw InputError(e.what());
   }
   const OrganizedCloud& cloud = pcd.cloud;
-  const Capacities& cap = config.capacities;
+  const Capacities& cap = config.pipeline.capacities;
   if (cloud.organized() ? (cloud.width() > cap.frame_width || cloud.height() > cap.frame_height)
                         : cloud.size() > static_cast<std::size_t>(cap.frame_width) * cap.frame_height) {
     throw InputError(input + ": " + std::to_string(cloud.width()) + "x" +
@@ -60,7 +60,7 @@ int RunDetect(Args& args) {
   }
   std::unique_ptr<Pipeline> pipeline;
   try {
-    pipeline = std::make_unique<Pipeline>(config);
+    pipeline = std::make_unique<Pipeline>(config.pipeline);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("configuration: ") + e.what());
   }
@@ -101,13 +101,13 @@ int RunDetect(Args& args) {
     if (o.status.ok() || o.status.code() == StatusCode::kCapacityExceeded) {
       w.Field("pose", o.X_FO);
       w.Field("extent", o.pose.extent);
-      w.Field("centre", ToString(config.pose.centre));
+      w.Field("centre", ToString(config.pipeline.pose.centre));
     } else {
       w.NullField("pose").NullField("extent").NullField("centre");
     }
     w.Field("outliers_removed", o.outliers.removed_sparse + o.outliers.removed_detached);
     w.Field("mirrored", o.mirror.mirrored);
-    w.Field("mirror", ToString(config.mirror.method));
+    w.Field("mirror", ToString(config.pipeline.mirror.method));
     WriteSuperquadricJson(w, o.fit, o.sq_F);
     WriteGraspsJson(w, o.grasps);
     if (o.status.ok()) {

@@ -11,13 +11,13 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "sqgrasp/fit.hpp"
+#include "sqgrasp/fit/fitter.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/io/ply.hpp"
-#include "sqgrasp/mirror.hpp"
-#include "sqgrasp/outliers.hpp"
-#include "sqgrasp/pose.hpp"
+#include "sqgrasp/perception/mirror.hpp"
+#include "sqgrasp/perception/outliers.hpp"
+#include "sqgrasp/perception/pose.hpp"
 #include "superquadric_output.hpp"
 
 namespace sqgrasp::cli {
@@ -69,9 +69,9 @@ int RunFit(Args& args) {
     up.normalize();
   }
   const bool split = args.Has("--split-by-rgb");
-  if (Status v = config.fit.Validate(); !v.ok())
+  if (Status v = config.pipeline.fit.Validate(); !v.ok())
     throw UsageError(std::string("configuration: ") + v.reason());
-  if (Status v = config.pose.Validate(); !v.ok())
+  if (Status v = config.pipeline.pose.Validate(); !v.ok())
     throw UsageError(std::string("configuration: ") + v.reason());
 
   io::PcdData pcd;
@@ -116,8 +116,8 @@ int RunFit(Args& args) {
   std::size_t largest = 0;
   for (const Segment& s : segments) largest = std::max(largest, s.points.size());
   const int capacity = static_cast<int>(2 * largest);
-  PoseWorkspace pose_ws(config.pose, capacity);
-  SuperquadricFitter fitter(config.fit, capacity);
+  PoseWorkspace pose_ws(config.pipeline.pose, capacity);
+  SuperquadricFitter fitter(config.pipeline.fit, capacity);
   ObjectCloud object(capacity);
   io::PlyData ply;
 
@@ -125,9 +125,9 @@ int RunFit(Args& args) {
   w.BeginObject().Field("schema", io::kSchema).Field("input", input).Field("frame", "input");
   w.Field("up", up);
   w.Key("support").BeginObject().Field("normal", plane.n).Field("d", plane.d).EndObject();
-  w.Field("mirror", ToString(config.mirror.method));
-  w.Field("mode", ToString(config.fit.mode));
-  w.Field("residual", ToString(config.fit.residual));
+  w.Field("mirror", ToString(config.pipeline.mirror.method));
+  w.Field("mode", ToString(config.pipeline.fit.mode));
+  w.Field("residual", ToString(config.pipeline.fit.residual));
   w.Key("objects").BeginArray();
   int fitted = 0;
   for (std::size_t k = 0; k < segments.size(); ++k) {
@@ -147,8 +147,8 @@ int RunFit(Args& args) {
     PoseResult pose;
     MirrorResult mirror;
     FitResult fit;
-    Status st = RunPose(config.pose, PoseInput{object.points.data(), n, plane}, pose_ws, &pose);
-    if (st.ok()) st = RunMirror(config.mirror, MirrorInput{pose.X_CO}, &object, &mirror);
+    Status st = RunPose(config.pipeline.pose, PoseInput{object.points.data(), n, plane}, pose_ws, &pose);
+    if (st.ok()) st = RunMirror(config.pipeline.mirror, MirrorInput{pose.X_CO}, &object, &mirror);
     if (st.ok()) {
       st = fitter.Fit(object.points.data(), object.total, pose.X_CO, &fit, nullptr, object.visible);
     } else {

@@ -11,11 +11,11 @@
 #include <string>
 
 #include "commands.hpp"
-#include "sqgrasp/io/ground_truth.hpp"
+#include "sqgrasp/sim/ground_truth.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/io/png.hpp"
-#include "sqgrasp/scene.hpp"
+#include "sqgrasp/sim/scene.hpp"
 
 namespace sqgrasp::cli {
 namespace {
@@ -123,7 +123,7 @@ int RunScene(Args& args) {
   if (const Status s = MakeScene(options, pose, provenance.seed, &scene); !s.ok()) {
     throw UsageError(s.reason());
   }
-  scene.intrinsics = config.camera.intrinsics;
+  scene.intrinsics = config.pipeline.camera.intrinsics;
   const int max_objects = std::max(32, options.objects);
   SensorFrame frame(scene.intrinsics, max_objects);
   SceneRenderer renderer(max_objects);

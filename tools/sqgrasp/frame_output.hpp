@@ -2,7 +2,7 @@
 #pragma once
 
 #include "sqgrasp/io/json.hpp"
-#include "sqgrasp/pipeline.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
 
 namespace sqgrasp::cli {
 

@@ -3,9 +3,9 @@
 // frame's best grasp.
 #pragma once
 
-#include "sqgrasp/grasp.hpp"
+#include "sqgrasp/grasp/planner.hpp"
 #include "sqgrasp/io/json.hpp"
-#include "sqgrasp/pipeline.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
 
 namespace sqgrasp::cli {
 

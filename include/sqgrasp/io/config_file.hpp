@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "sqgrasp/config.hpp"
+#include "sqgrasp/io/config.hpp"
 #include "sqgrasp/io/config_reader.hpp"
 
 namespace sqgrasp::io {

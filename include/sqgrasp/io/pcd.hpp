@@ -19,7 +19,7 @@
 #include <string_view>
 #include <vector>
 
-#include "sqgrasp/cloud.hpp"
+#include "sqgrasp/core/cloud.hpp"
 #include "sqgrasp/io/format_error.hpp"
 
 namespace sqgrasp::io {

@@ -8,7 +8,7 @@
 #include <cstdint>
 
 #include "sqgrasp/hal/can.hpp"
-#include "sqgrasp/status.hpp"
+#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp::hal::canopen {
 

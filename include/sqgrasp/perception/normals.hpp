@@ -1,0 +1,67 @@
+// Surface normals over the organized grid (input of the region growing; the paper's VCCS
+// supervoxels carry a normal each, here every pixel does).
+//
+// Integral images of x, y, z and a point count give every pixel a box-smoothed point in
+// O(1); the normal is the cross product of the smoothed points' central differences
+// along u and v, `tangent_offset` pixels apart, oriented towards the camera. A full
+// per-pixel covariance costs about 50 ms a frame on this machine; this costs a few.
+// Depth edges: smoothing and differences never cross a depth step larger than
+// `max_depth_step` (relative to z): the box shrinks to 3x3 and then to the raw point, and a
+// difference becomes one-sided or shorter. An optional mask restricts both the smoothing
+// support and the pixels that get a normal (the pipeline passes "above the support
+// plane", so the table does not bend the objects' lower edges).
+//
+// Needs an organized cloud (height > 1). Pixels without a normal hold NaN. No allocation
+// in Run().
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "sqgrasp/core/cloud.hpp"
+#include "sqgrasp/base/status.hpp"
+
+namespace sqgrasp {
+
+struct NormalsOptions {
+  int smoothing_radius{3};      // box half-size in pixels: (2r+1)^2 support
+  int tangent_offset{3};        // pixels between the points whose difference spans a tangent
+  double max_depth_step{0.02};  // a step |dz| > this * z per pixel is a depth edge
+
+  Status Validate() const;
+};
+
+struct NormalsInput {
+  const OrganizedCloud* cloud{nullptr};
+  const std::uint8_t* mask{nullptr};  // width*height, nonzero = use; null = every finite point
+};
+
+struct NormalsResult {
+  Status status;
+  const Point3f* normals{nullptr};  // width*height unit normals (camera frame), NaN = none
+  int width{0};
+  int height{0};
+  int computed{0};  // pixels that got a normal
+};
+
+class NormalsWorkspace {
+ public:
+  NormalsWorkspace() = default;
+  NormalsWorkspace(const NormalsOptions& options, int max_width, int max_height);
+
+ private:
+  friend Status RunNormals(const NormalsOptions&, const NormalsInput&, NormalsWorkspace&,
+                           NormalsResult*);
+  int max_width_{0};
+  int max_height_{0};
+  // (W+1)*(H+1) summed-area tables; doubles keep 300k summed metres exact enough.
+  std::vector<double> sx_, sy_, sz_;
+  std::vector<std::int32_t> sn_;
+  std::vector<Point3f> smoothed_;
+  std::vector<Point3f> normals_;
+};
+
+Status RunNormals(const NormalsOptions& options, const NormalsInput& input,
+                  NormalsWorkspace& workspace, NormalsResult* result);
+
+}  // namespace sqgrasp

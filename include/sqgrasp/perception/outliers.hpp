@@ -1,0 +1,75 @@
+// Per-object outlier removal on a fixed budget (the paper: "all the point clouds are
+// processed through a series of outlier removal algorithms", section "Creating a mirrored
+// surface"), and the object's point buffer that pose and mirroring then use.
+//
+// Two filters, both O(points) over a fixed-capacity voxel hash (no kd-tree):
+//  1. density: a point whose 3x3x3 voxel neighbourhood (voxel_size cells) holds fewer than
+//     min_neighbors points is a stray (flying pixels at depth edges, speckle);
+//  2. detached clumps: voxels are joined 26-connected and only the component holding most
+//     points is kept when others are smaller than keep_fraction of it (a stray blob of
+//     another surface that the region growing let through a thin bridge).
+// The budget: at most `max_visible` points are looked at (an evenly spaced subset of the
+// object's pixels when it has more), so the cost per object is bounded whatever its size.
+// The kept points are written, in the object's pixel order, into an ObjectCloud whose
+// second half is left for mirroring.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "sqgrasp/core/cloud.hpp"
+#include "sqgrasp/base/status.hpp"
+
+namespace sqgrasp {
+
+struct OutlierOptions {
+  bool enabled{true};
+  double voxel_size{0.01};    // m
+  int min_neighbors{6};       // points in the 27 voxels around a point, itself included
+  double keep_fraction{0.2};  // components smaller than this share of the largest go
+  int max_voxels{16384};      // hash capacity (power of two used internally)
+
+  Status Validate() const;
+};
+
+struct OutlierInput {
+  const OrganizedCloud* cloud{nullptr};
+  const std::int32_t* indices{nullptr};  // the object's point indices in the cloud
+  int count{0};
+  int max_visible{0};  // budget: at most this many points are kept (0 = capacity / 2)
+};
+
+struct OutlierResult {
+  Status status;
+  int considered{0};        // points looked at (after the budget's subsampling)
+  int removed_sparse{0};    // filter 1
+  int removed_detached{0};  // filter 2
+  int kept{0};
+};
+
+class OutlierWorkspace {
+ public:
+  OutlierWorkspace() = default;
+  // `max_points`: the most points one call will look at.
+  OutlierWorkspace(const OutlierOptions& options, int max_points);
+
+ private:
+  friend Status RunOutliers(const OutlierOptions&, const OutlierInput&, OutlierWorkspace&,
+                            ObjectCloud*, OutlierResult*);
+  int Find(int cell);
+  std::vector<std::uint64_t> keys_;       // hash slots: packed voxel coordinates
+  std::vector<std::int32_t> counts_;      // points per slot
+  std::vector<std::int32_t> neighbours_;  // points in the slot's 27-neighbourhood
+  std::vector<std::int32_t> parent_;      // union-find over slots
+  std::vector<std::int32_t> used_slots_;
+  std::vector<std::int32_t> point_slot_;
+  std::vector<std::int32_t> component_points_;
+  int mask_{0};
+  int max_points_{0};
+};
+
+// Fills `object` (visible = kept points, total = visible) from `input`.
+Status RunOutliers(const OutlierOptions& options, const OutlierInput& input,
+                   OutlierWorkspace& workspace, ObjectCloud* object, OutlierResult* result);
+
+}  // namespace sqgrasp

@@ -1,0 +1,137 @@
+// The per-frame perception loop: support plane -> candidates + normals -> segmentation ->
+// per object: outliers -> pose -> mirroring (the paper's Algorithm 1, "CompleteCloud"),
+// then the later stages' additions (superquadric fit, grasps).
+//
+// A Pipeline is built once from PipelineOptions: it owns one workspace per stage, sized
+// from options.capacities, and ProcessFrame() never allocates. Results land in a FrameResult
+// made once by MakeResult() and reused every frame. Each stage's status is recorded in the
+// result, not thrown; ProcessFrame returns kOk when objects were found, kNotFound (with the
+// reason, e.g. "no support plane: ...") for a valid frame without objects, and another code
+// only for a broken contract (frame larger than the capacities).
+//
+// Frames: every stage works in the camera frame C. The output frame F is the world W when
+// extrinsics X_WC are configured, else C; X_FO and plane_F are given in it.
+//
+// Unorganized input (height 1): plane, pose and mirroring run; there is no grid to grow
+// regions over, so all points over the support plane inside the workspace are taken as
+// one object (the case of a pre-segmented object cloud), which FrameResult::segment's
+// status says.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "sqgrasp/core/cloud.hpp"
+#include "sqgrasp/pipeline/pipeline_options.hpp"
+#include "sqgrasp/fit/fitter.hpp"
+#include "sqgrasp/grasp/planner.hpp"
+#include "sqgrasp/perception/mirror.hpp"
+#include "sqgrasp/perception/normals.hpp"
+#include "sqgrasp/perception/outliers.hpp"
+#include "sqgrasp/perception/plane.hpp"
+#include "sqgrasp/perception/pose.hpp"
+#include "sqgrasp/perception/segment.hpp"
+#include "sqgrasp/base/status.hpp"
+
+namespace sqgrasp {
+
+// Wall-clock time per stage of the last frame, ms (std::chrono::steady_clock). Per-object
+// stages are summed over the objects. Data for benchmarks and logs, never asserted on.
+struct StageTiming {
+  double plane_ms{0.0};
+  double normals_ms{0.0};  // candidate mask + normals
+  double segment_ms{0.0};
+  double outliers_ms{0.0};
+  double pose_ms{0.0};
+  double mirror_ms{0.0};
+  double fit_ms{0.0};  // superquadric fit
+  double grasp_ms{0.0};  // grasp synthesis, all objects (surface sampling included)
+  // Later stages add their fields here (fit_ms, grasp_ms).
+  double total_ms{0.0};
+};
+
+struct DetectedObject {
+  int id{0};
+  // Segmentation: the object's pixel indices (views into the pipeline, valid until the
+  // next frame) and inclusive bounds u0, v0, u1, v1 (organized input only).
+  const std::int32_t* pixels{nullptr};
+  int pixel_count{0};
+  bool has_bbox{false};
+  std::array<int, 4> bbox_px{};
+  OutlierResult outliers;
+  PoseResult pose;  // X_CO, extent, both centres
+  RigidTransform X_FO{RigidTransform::Identity()};  // pose in the output frame
+  MirrorResult mirror;
+  // The completed cloud, camera frame: points[0, visible) seen, [visible, total) mirrored.
+  ObjectCloud cloud;
+  Status status;  // the first per-object stage that failed, with its reason
+  // The superquadric fitted to the completed cloud (fit.hpp): fit.sq is in the camera
+  // frame, sq_F in the output frame. Valid when fit.status is OK.
+  FitResult fit;
+  Superquadric sq_F;
+  // Grasp synthesis (grasp.hpp) in the output frame: the best grasps first, the counts of
+  // rejected candidates by reason; status kNotFound with the reason when there is none.
+  GraspSet grasps;
+};
+
+struct FrameResult {
+  FrameResult() = default;
+  // Allocates every buffer once: max_objects objects of max_points_per_object points.
+  explicit FrameResult(const Capacities& capacities);
+
+  Status status;  // overall: kOk, or why there are no objects
+  int width{0};
+  int height{0};
+  bool organized{false};
+  bool output_in_world{false};  // F = W (extrinsics configured) or F = C
+  RigidTransform X_FC{RigidTransform::Identity()};
+  PlaneResult plane;  // camera frame
+  Plane plane_F;      // the support plane in the output frame (valid when plane.found)
+  SegmentResult segment;
+  std::vector<DetectedObject> objects;  // capacity max_objects; [0, object_count) valid
+  int object_count{0};
+  // The best grasp of the frame: objects[best_object].grasps.grasps[best_grasp], the
+  // highest score over the objects whose fit's rms residual is within grasp.max_fit_rms
+  // (over all objects when none of those has a grasp), or -1 with best_status saying why.
+  int best_object{-1};
+  int best_grasp{-1};
+  Status best_status;
+  StageTiming timing;
+};
+
+class Pipeline {
+ public:
+  // Validates every stage's options first (throws std::invalid_argument with the reason:
+  // this is start-up, not the per-frame path), then sizes all workspaces.
+  explicit Pipeline(const PipelineOptions& options);
+
+  // A result sized for this pipeline; make it once and reuse it.
+  FrameResult MakeResult() const { return FrameResult(options_.capacities); }
+
+  // Runs every stage on `cloud` (camera frame). No allocation.
+  Status ProcessFrame(const OrganizedCloud& cloud, FrameResult* result);
+
+  const PipelineOptions& options() const { return options_; }
+
+ private:
+  // Grasp synthesis on the fitted objects of `result` (objects [0, object_count)).
+  void RunGrasps(FrameResult* result);
+
+  PipelineOptions options_;  // first member: validated before any workspace is sized
+  PlaneWorkspace plane_ws_;
+  CandidateMask candidates_;
+  NormalsWorkspace normals_ws_;
+  SegmentWorkspace segment_ws_;
+  OutlierWorkspace outlier_ws_;
+  PoseWorkspace pose_ws_;
+  SuperquadricFitter fitter_;
+  GraspPlanner grasp_planner_;
+  std::vector<Superquadric> grasp_objects_;   // the frame's superquadrics, contiguous
+  std::unique_ptr<bool[]> grasp_enabled_;     // which of them exist
+  std::vector<std::int32_t> unorganized_indices_;  // the one-object fallback's pixel list
+  // Later stages add their workspaces here (fit, grasp).
+};
+
+}  // namespace sqgrasp

@@ -1,0 +1,214 @@
+// The synthetic Kinect: cluttered table scenes with exact ground truth, ray-cast with
+// the sensor's defects (issue 3).
+//
+// A Scene is a table (a finite box whose top is at `height` above the floor z = 0 of
+// the world frame W, z up), objects resting on it (shapes.hpp gives each kind's frame O;
+// X_WO places it) and a camera X_WC looking at the table. PlaceObjects() samples a
+// clutter of objects with a seeded generator: objects may touch, never interpenetrate
+// (their horizontal footprints are kept apart, which is sufficient whatever the heights).
+// SceneRenderer ray-casts a SensorFrame: an organized cloud in the camera frame C
+// (x right, y down, z forward; NaN where there is no reading), a label image, an RGB
+// image and the 11-bit raw disparities, with each defect of SensorOptions switchable.
+//
+// Everything is deterministic: the generator below is splitmix64 with hand-written
+// uniform and Gaussian draws, so the same seed gives the same scene and frame with any
+// standard library. Rendering allocates nothing; storage is sized when the frame and
+// renderer are built.
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "sqgrasp/core/cloud.hpp"
+#include "sqgrasp/core/geometry.hpp"
+#include "sqgrasp/core/random.hpp"
+#include "sqgrasp/capture/kinect_depth.hpp"
+#include "sqgrasp/sim/shapes.hpp"
+#include "sqgrasp/base/status.hpp"
+
+namespace sqgrasp {
+
+
+// What the scene generator draws. Spheres, boxes and cylinders are superellipsoids with
+// fixed exponents; `superellipsoid` draws any a and e1, e2 in [0.1, 1.9].
+enum class ObjectKind : std::uint8_t {
+  kSphere,
+  kBox,
+  kCylinder,
+  kSuperellipsoid,
+  kCone,
+  kMug,
+  kBanana,
+  kScrewdriver,
+};
+inline constexpr int kObjectKindCount = 8;
+inline constexpr std::uint32_t kAllObjectKinds = (1u << kObjectKindCount) - 1;
+
+const char* ToString(ObjectKind kind);
+// Parses a kind's name (as ToString prints it); false when unknown.
+bool ParseObjectKind(std::string_view name, ObjectKind* kind);
+inline std::uint32_t KindBit(ObjectKind kind) { return 1u << static_cast<int>(kind); }
+
+// A shape of the kind with sizes drawn from household ranges (2-7 cm semi-axes, mugs
+// 7-9 cm across, screwdrivers 16-25 cm long, ...).
+Shape RandomShape(ObjectKind kind, SplitMix64& rng);
+
+struct Table {
+  Eigen::Vector2d center_W{0.0, 0.0};  // centre of the top in world x-y
+  double length{1.2};                  // along world x (m)
+  double width{0.8};                   // along world y (m)
+  double height{0.75};                 // top above the floor z = 0
+  double thickness{0.04};
+  Eigen::Vector3d TopCenter() const { return {center_W.x(), center_W.y(), height}; }
+};
+
+struct SceneObject {
+  ObjectKind kind{ObjectKind::kSphere};
+  Shape shape;
+  RigidTransform X_WO{RigidTransform::Identity()};
+};
+
+struct SceneOptions {
+  int objects{5};
+  std::uint32_t kinds{kAllObjectKinds};  // bit set of KindBit(kind) to draw from
+  Table table;
+  // Objects are placed (fully) inside this rectangle centred on the table's top.
+  double clutter_length{0.40};
+  double clutter_width{0.30};
+  int max_attempts{400};  // pose draws per object before giving up
+
+  Status Validate() const;
+};
+
+// Camera placement: `distance` from the camera centre to the table point it looks at,
+// `elevation` above the table plane (90 = straight down), `yaw` the azimuth about world z
+// (0: camera on the -y side looking along +y, image x along world +x).
+struct CameraPose {
+  double distance{0.9};
+  double elevation_deg{50.0};
+  double yaw_deg{0.0};
+};
+
+// X_WC of a camera placed as `pose` around the look-at point target_W (world z up).
+RigidTransform CameraLookingAt(const Eigen::Vector3d& target_W, const CameraPose& pose);
+
+struct Scene {
+  Table table;
+  std::vector<SceneObject> objects;  // object k has label k + 1
+  Intrinsics intrinsics{Intrinsics::KinectV1Depth()};
+  RigidTransform X_WC{RigidTransform::Identity()};
+
+  // The table's top plane in the camera frame, n towards the camera.
+  Plane TablePlaneInCamera() const;
+  // X_CO of object k.
+  RigidTransform X_CO(int k) const { return X_WC.inverse() * objects[k].X_WO; }
+};
+
+// True when the horizontal footprints of the two objects (placed by their X_WO) are
+// separated, which guarantees the solids do not interpenetrate. Conservative: it may
+// report an overlap for two objects that only come close.
+bool FootprintsSeparated(const SceneObject& a, const SceneObject& b);
+
+// Fills scene->table and scene->objects with options.objects objects resting upright on
+// the table (lying kinds on their side), drawn with `seed`. Leaves camera fields alone.
+// Fails (kNotFound) when an object finds no free place within max_attempts draws.
+Status PlaceObjects(const SceneOptions& options, std::uint64_t seed, Scene* scene);
+
+// PlaceObjects, then the camera looking at the table's centre from `pose`.
+Status MakeScene(const SceneOptions& options, const CameraPose& pose, std::uint64_t seed,
+                 Scene* scene);
+
+// The built-in demo scene of the README's main command: five mixed objects (seed
+// kDemoSeed) seen from 0.9 m at 50 degrees elevation.
+inline constexpr std::uint64_t kDemoSeed = 7;
+Scene DemoScene();
+
+// The sensor defects; each can be switched off. Defaults model a Kinect v1.
+struct SensorOptions {
+  // Depth passes through the 11-bit raw disparity (kinect.hpp, Burrus); depths whose
+  // disparity leaves 0..2046 have no reading. Noise and quantisation act on the raw
+  // disparity and need this on.
+  bool disparity{true};
+  bool disparity_noise{true};
+  // Total random depth error spread sigma_z = coefficient z^2 (noise plus rounding).
+  double depth_sigma_coefficient{kinect::kDepthSigmaCoefficient};
+  bool quantize{true};  // round to whole raw disparity steps
+  // Depth is sampled through a ray jittered by a Gaussian of this many pixels.
+  bool lateral_noise{true};
+  double lateral_sigma_px{0.5};
+  // No reading where the viewing ray meets the surface at more than grazing_full_deg
+  // from its normal; between grazing_start_deg and that the reading drops out with a
+  // probability rising linearly from 0 to 1.
+  bool grazing_dropout{true};
+  double grazing_start_deg{75.0};
+  double grazing_full_deg{80.0};
+  // No reading where the projector (at +projector_baseline along camera x) cannot see
+  // the surface point.
+  bool projector_shadow{true};
+  double projector_baseline{0.075};
+  // Depth (z) limits; no reading outside them.
+  double min_range{0.5};
+  double max_range{4.0};
+
+  // Every defect off: exact depth of the ray through each pixel centre.
+  static SensorOptions Ideal();
+  Status Validate() const;
+};
+
+// What one rendered frame holds; all images are row-major width x height.
+struct SensorFrame {
+  SensorFrame() = default;
+  SensorFrame(const Intrinsics& intrinsics, int max_objects);
+
+  Intrinsics intrinsics;
+  OrganizedCloud cloud;  // camera frame, with the RGB colours, NaN = no reading
+  // 0 = nothing/table/floor, k + 1 = object k: what the pixel's (depth) ray hit, also
+  // where the depth has dropped out.
+  std::vector<std::uint16_t> labels;
+  std::vector<Rgb> rgb;  // objects in distinct colours, Lambert-shaded; table, floor
+  std::vector<std::uint16_t> raw_disparity;  // 11-bit Burrus raw, kinect::kNoReading = none
+  // z of the exact hit of the pixel's ray before any depth defect (NaN when it hit
+  // nothing), for tests and error measurement.
+  std::vector<float> true_depth;
+  // Per object: pixels labelled with it that have a depth reading. Sized max_objects.
+  std::vector<int> visible_pixels;
+  int object_count{0};
+};
+
+// The Kinect depth-camera palette colour of label k + 1, and of the table and floor.
+Rgb ObjectColor(int k);
+
+class SceneRenderer {
+ public:
+  explicit SceneRenderer(int max_objects = 32);
+
+  // Ray-casts `scene` into `frame` (sized for scene.intrinsics and enough objects).
+  // `noise_seed` drives every random defect. No allocation.
+  Status Render(const Scene& scene, const SensorOptions& options, std::uint64_t noise_seed,
+                SensorFrame* frame);
+
+ private:
+  struct ObjectCache {
+    RigidTransform X_OC{RigidTransform::Identity()};
+    Eigen::Vector3d center_C{Eigen::Vector3d::Zero()};  // bounding sphere, camera frame
+    double radius{0.0};
+  };
+  struct Hit {
+    double t{0.0};
+    int object{-1};  // -1 table, -2 floor, -3 nothing
+    Eigen::Vector3d normal_C{Eigen::Vector3d::Zero()};
+  };
+  // Nearest hit of origin_C + t dir_C (unit) for t in (t_min, t_max).
+  Hit Cast(const Scene& scene, const Eigen::Vector3d& origin_C, const Eigen::Vector3d& dir_C,
+           double t_min, double t_max, bool need_normal) const;
+
+  std::vector<ObjectCache> cache_;
+  int object_count_{0};
+  // The table box and floor in the camera frame.
+  RigidTransform X_CW_{RigidTransform::Identity()};
+};
+
+}  // namespace sqgrasp

@@ -1,0 +1,530 @@
+// Grasp synthesis: Algorithm 1 of the paper plus collision checks and ranking (see
+// grasp.hpp for the candidate order, the filters and the score).
+#include "sqgrasp/grasp/planner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <Eigen/Eigenvalues>
+
+
+namespace sqgrasp {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Bounding spheres of consecutive runs of `block` points.
+void MakeBlocks(const Eigen::Vector3d* p, int n, int block, Eigen::Vector4d* out) {
+  for (int b = 0; b * block < n; ++b) {
+    const int end = std::min(n, (b + 1) * block);
+    Eigen::Vector3d lo = p[b * block], hi = lo;
+    for (int i = b * block + 1; i < end; ++i) lo = lo.cwiseMin(p[i]), hi = hi.cwiseMax(p[i]);
+    const Eigen::Vector3d c = 0.5 * (lo + hi);
+    out[b] << c, 0.5 * (hi - lo).norm();
+  }
+}
+
+bool Finite(const SuperquadricShape& s) {
+  return s.a.allFinite() && (s.a.array() > 0.0).all() && std::isfinite(s.e1) &&
+         std::isfinite(s.e2) && s.e1 > 0.0 && s.e1 < 2.0 && s.e2 > 0.0 && s.e2 < 2.0;
+}
+
+// Rodrigues rotation of v about the unit axis k by angle t.
+Eigen::Vector3d Rotate(const Eigen::Vector3d& v, const Eigen::Vector3d& k, double t) {
+  const double c = std::cos(t), s = std::sin(t);
+  return v * c + k.cross(v) * s + k * k.dot(v) * (1.0 - c);
+}
+
+}  // namespace
+
+const char* ToString(RejectReason reason) {
+  switch (reason) {
+    case RejectReason::kApproachAngle: return "approach_angle";
+    case RejectReason::kTooWide: return "too_wide";
+    case RejectReason::kFingerReach: return "finger_reach";
+    case RejectReason::kContactNormal: return "contact_normal";
+    case RejectReason::kTable: return "table";
+    case RejectReason::kTarget: return "target";
+    case RejectReason::kEmpty: return "empty";
+    case RejectReason::kNeighbourAtGrasp: return "neighbour_at_grasp";
+    case RejectReason::kNeighbourOnApproach: return "neighbour_on_approach";
+    case RejectReason::kCapacity: return "capacity";
+    case RejectReason::kCount: break;
+  }
+  return "none";
+}
+
+Status GraspOptions::Validate() const {
+  if (!(tilt_step_rad > 0.0) || !(max_tilt_rad >= 0.0) || max_tilt_rad > 1.5707963267948966) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "grasp: tilt_step must be > 0 and max_tilt in [0, 90] degrees");
+  }
+  if (!(contacts.circle_step_rad > 0.0)) {
+    return Status::Error(StatusCode::kInvalidArgument, "grasp: circle_step must be > 0");
+  }
+  if (!(sample_spacing > 0.0) || max_samples_per_object < 64) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "grasp: sample_spacing must be > 0 and max_samples_per_object >= 64");
+  }
+  if (max_grasps < 1 || max_grasps > kMaxGraspsPerObject) {
+    return Status::Error(StatusCode::kInvalidArgument, "grasp: max_grasps must be in [1, %d]",
+                         kMaxGraspsPerObject);
+  }
+  const double w =
+      weight_centre + weight_curvature + weight_clearance + weight_vertical + weight_view;
+  if (!(weight_centre >= 0.0 && weight_curvature >= 0.0 && weight_clearance >= 0.0 &&
+        weight_vertical >= 0.0 && weight_view >= 0.0 && w > 0.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "grasp: score weights must be >= 0 with a positive sum");
+  }
+  if (!(clearance_reference > 0.0)) {
+    return Status::Error(StatusCode::kInvalidArgument, "grasp: clearance_reference must be > 0");
+  }
+  return Status::Ok();
+}
+
+GraspPlanner::GraspPlanner(const GripperOptions& gripper, const GraspOptions& options,
+                           const Capacities& capacities)
+    : gripper_(gripper),
+      options_(options),
+      max_objects_(std::max(1, capacities.max_objects)),
+      max_candidates_(std::max(1, capacities.max_grasp_candidates)) {
+  options_.max_samples_per_object = std::max(64, options_.max_samples_per_object);
+  // The pad patch over which the ranking's contact curvature is averaged.
+  options_.contacts.patch_half_width = 0.5 * gripper_.finger_width;
+  objects_.resize(max_objects_);
+  enabled_.assign(max_objects_, 0);
+  bound_radius_.assign(max_objects_, 0.0);
+  samples_.resize(static_cast<std::size_t>(max_objects_) * options_.max_samples_per_object);
+  sample_count_.assign(max_objects_, 0);
+  options_.max_cloud_points = std::max(0, options_.max_cloud_points);
+  cloud_.resize(static_cast<std::size_t>(max_objects_) * options_.max_cloud_points);
+  cloud_count_.assign(max_objects_, 0);
+  cloud_visible_.assign(max_objects_, 0);
+  const int sample_blocks = (options_.max_samples_per_object + kBlock - 1) / kBlock;
+  const int cloud_blocks = (options_.max_cloud_points + kBlock - 1) / kBlock;
+  sample_blocks_.resize(static_cast<std::size_t>(max_objects_) * sample_blocks);
+  cloud_blocks_.resize(static_cast<std::size_t>(max_objects_) * std::max(1, cloud_blocks));
+  candidates_.resize(max_candidates_);
+}
+
+Status GraspPlanner::Check() const {
+  if (Status s = gripper_.Validate(); !s.ok()) return s;
+  return options_.Validate();
+}
+
+Status GraspPlanner::SetScene(const Superquadric* objects, int count, const Plane& support_F,
+                              const Eigen::Vector3d& up_F, const bool* enabled) {
+  object_count_ = 0;
+  if (count < 0 || count > max_objects_) {
+    return Status::Error(StatusCode::kCapacityExceeded,
+                         "grasp: %d objects, storage for %d (capacities.max_objects)", count,
+                         max_objects_);
+  }
+  if (!(up_F.norm() > 0.5) || !support_F.n.allFinite() || !std::isfinite(support_F.d)) {
+    return Status::Error(StatusCode::kInvalidArgument, "grasp: invalid up vector or plane");
+  }
+  support_ = support_F;
+  up_ = up_F.normalized();
+  const int cap = options_.max_samples_per_object;
+  for (int k = 0; k < count; ++k) {
+    objects_[k] = objects[k];
+    enabled_[k] = (enabled == nullptr || enabled[k]) && Finite(objects[k].shape) ? 1 : 0;
+    sample_count_[k] = 0;
+    cloud_count_[k] = 0;
+    cloud_visible_[k] = 0;
+    if (!enabled_[k]) continue;
+    const SuperquadricShape& s = objects[k].shape;
+    bound_radius_[k] = s.a.norm();
+    // Surface samples: a grid on each face of the bounding box [-a, a], projected
+    // radially onto the surface (p F(p)^(-e1/2)). Unlike an (eta, omega) grid, this keeps
+    // box-like shapes (e near 0.1) evenly covered instead of crowding the edges.
+    const Eigen::Vector3d& a = s.a;
+    const double area = 8.0 * (a.x() * a.y() + a.y() * a.z() + a.x() * a.z());
+    double spacing = options_.sample_spacing;
+    // Each face gets at least 2 x 2 points, so leave room for the +1 per grid line.
+    spacing = std::max(spacing, std::sqrt(area / (0.5 * cap)));
+    int n = 0;
+    for (int axis = 0; axis < 3; ++axis) {
+      const int i = (axis + 1) % 3, j = (axis + 2) % 3;
+      const int ni = std::max(2, static_cast<int>(std::ceil(2.0 * a[i] / spacing)) + 1);
+      const int nj = std::max(2, static_cast<int>(std::ceil(2.0 * a[j] / spacing)) + 1);
+      for (int side = -1; side <= 1; side += 2) {
+        for (int u = 0; u < ni; ++u) {
+          for (int v = 0; v < nj; ++v) {
+            if (n >= cap) break;
+            Eigen::Vector3d q;
+            q[axis] = side * a[axis];
+            q[i] = a[i] * (-1.0 + 2.0 * u / (ni - 1));
+            q[j] = a[j] * (-1.0 + 2.0 * v / (nj - 1));
+            const double F = InsideOutside(s, q);
+            samples_[static_cast<std::size_t>(k) * cap + n++] =
+                objects[k].X_FS * (q * std::pow(F, -s.e1 / 2.0));
+          }
+        }
+      }
+    }
+    sample_count_[k] = n;
+    MakeBlocks(&samples_[static_cast<std::size_t>(k) * cap], n, kBlock,
+               &sample_blocks_[static_cast<std::size_t>(k) * ((cap + kBlock - 1) / kBlock)]);
+  }
+  object_count_ = count;
+  return Status::Ok();
+}
+
+Status GraspPlanner::SetObjectPoints(int object, const Point3f* points, int n,
+                                     const RigidTransform& X_FP, int visible) {
+  if (visible < 0 || visible > n) visible = n;
+  if (object < 0 || object >= object_count_) {
+    return Status::Error(StatusCode::kInvalidArgument, "grasp: object %d is not in the scene",
+                         object);
+  }
+  const int cap = options_.max_cloud_points;
+  const int stride = std::max(1, (n + cap - 1) / std::max(1, cap));
+  int m = 0;
+  cloud_visible_[object] = 0;
+  for (int i = 0; i < n && m < cap; i += stride) {
+    if (!IsFinite(points[i])) continue;
+    if (i < visible) cloud_visible_[object] = m + 1;
+    const Eigen::Vector3d p = X_FP * points[i].cast<double>();
+    cloud_[static_cast<std::size_t>(object) * cap + m++] = p;
+    // The near-object test must reach every point, also those outside the fit.
+    bound_radius_[object] =
+        std::max(bound_radius_[object], (p - objects_[object].X_FS.translation()).norm());
+  }
+  cloud_count_[object] = m;
+  MakeBlocks(&cloud_[static_cast<std::size_t>(object) * cap], m, kBlock,
+             &cloud_blocks_[static_cast<std::size_t>(object) * std::max(1, (cap + kBlock - 1) / kBlock)]);
+  return Status::Ok();
+}
+
+bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_count, double margin,
+                              double* clearance) const {
+  const Eigen::Vector3d centre = objects_[object].X_FS.translation();
+  const double reach = bound_radius_[object] + margin +
+                       (clearance != nullptr ? options_.clearance_reference : 0.0);
+  bool any_near = false;
+  for (int b = 0; b < box_count; ++b) any_near |= boxes[b].Distance(centre) <= reach;
+  if (!any_near) return false;
+  // Surface samples inside a (grown) box find every overlap but one: a box thinner than
+  // the sample spacing passing between samples. The margin covers most of that; a box
+  // whose centre is inside the object is caught directly.
+  const SuperquadricShape& s = objects_[object].shape;
+  const RigidTransform X_SF = objects_[object].X_FS.inverse();
+  for (int b = 0; b < box_count; ++b) {
+    if (InsideOutside(s, X_SF * boxes[b].center) < 1.0) return true;
+  }
+  // The gripper's boxes share one orientation (GripperBoxes), so each point is rotated into
+  // the gripper frame once and compared with every box there.
+  const Eigen::Matrix3d Rt = boxes[0].R.transpose();
+  const Eigen::Vector3d origin = boxes[0].center;
+  Eigen::Vector3d lo[kGripperPartCount], hi[kGripperPartCount];
+  const double extra = clearance != nullptr ? options_.clearance_reference : margin;
+  for (int b = 0; b < box_count; ++b) {
+    const Eigen::Vector3d c = Rt * (boxes[b].center - origin);
+    lo[b] = c - boxes[b].half;
+    hi[b] = c + boxes[b].half;
+  }
+  double best = kInf;
+  auto test = [&](const Eigen::Vector3d* p, int n, const Eigen::Vector4d* blocks) {
+    for (int k = 0; k * kBlock < n; ++k) {
+      const Eigen::Vector3d c = Rt * (blocks[k].head<3>() - origin);
+      const double r = blocks[k].w() + extra;
+      const int end = std::min(n, (k + 1) * kBlock);
+      for (int b = 0; b < box_count; ++b) {
+        // The block's sphere against this box (grown by what is measured).
+        if ((c.array() + r < lo[b].array()).any() || (c.array() - r > hi[b].array()).any()) continue;
+        for (int i = k * kBlock; i < end; ++i) {
+          const Eigen::Vector3d q = Rt * (p[i] - origin);
+          const double d = (lo[b] - q).cwiseMax(q - hi[b]).cwiseMax(0.0).norm();
+          if (d <= margin) return true;
+          best = std::min(best, d);
+        }
+      }
+    }
+    return false;
+  };
+  const int scap = options_.max_samples_per_object, ccap = options_.max_cloud_points;
+  if (test(&samples_[static_cast<std::size_t>(object) * scap], sample_count_[object],
+           &sample_blocks_[static_cast<std::size_t>(object) * ((scap + kBlock - 1) / kBlock)]) ||
+      test(&cloud_[static_cast<std::size_t>(object) * ccap], cloud_count_[object],
+           &cloud_blocks_[static_cast<std::size_t>(object) * std::max(1, (ccap + kBlock - 1) / kBlock)])) {
+    return true;
+  }
+  if (clearance != nullptr) *clearance = std::min(*clearance, best);
+  return false;
+}
+
+void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const ContactPair& pair,
+                            double rho, GraspCandidate* c) const {
+  const Superquadric& sq = objects_[target];
+  const SuperquadricShape& shape = sq.shape;
+  const Eigen::Matrix3d& R_FS = sq.X_FS.linear();
+  Grasp& g = c->grasp;
+  c->accepted = false;
+  auto reject = [c](RejectReason r) { c->reason = r; };
+
+  g.approach = (R_FS * s_S).normalized();
+  g.closing = (R_FS * pair.closing_S).normalized();
+  g.rule = pair.rule;
+  // Algorithm 1, first loop: the angle to -up.
+  if (AngleBetween(g.approach, -up_) > gripper_.max_approach_angle_rad + 1e-9) {
+    return reject(RejectReason::kApproachAngle);
+  }
+  // Second loop: the width of the (centred) Table I pair against the gripper's opening.
+  g.width = (pair.p_S[1] - pair.p_S[0]).norm();
+  if (g.width > gripper_.max_opening) return reject(RejectReason::kTooWide);
+
+  // Finger reach. u points from the centre towards the gripper; h_u is how far the first
+  // surface met along the approach (the support plane in that direction) is from the centre.
+  const Eigen::Vector3d u_S = -s_S;
+  const double h_u = SupportDistance(shape, u_S);
+  const double depth_max = gripper_.finger_depth - options_.fingertip_margin - options_.palm_clearance;
+  double shift = 0.0;
+  if (options_.reach_rule == GraspOptions::ReachRule::kPaper) {
+    if (h_u > gripper_.finger_depth) return reject(RejectReason::kFingerReach);
+  } else {
+    shift = std::max(0.0, h_u - depth_max);
+  }
+  Eigen::Vector3d p_S[2] = {pair.p_S[0], pair.p_S[1]};
+  if (shift > 0.0) {
+    const Eigen::Vector3d o = shift * u_S;
+    if (!LineExit(shape, o, -pair.closing_S, &p_S[0]) ||
+        !LineExit(shape, o, pair.closing_S, &p_S[1])) {
+      return reject(RejectReason::kFingerReach);
+    }
+    g.width = (p_S[1] - p_S[0]).norm();
+    if (g.width > gripper_.max_opening) return reject(RejectReason::kTooWide);
+  }
+  const double depth = h_u - shift;  // contacts below the first surface, along the approach
+  for (int k = 0; k < 2; ++k) {
+    g.contacts[k] = sq.X_FS * p_S[k];
+    g.normals[k] = R_FS * SurfaceNormal(shape, p_S[k]);
+  }
+  const double normal_angle = std::max(AngleBetween(g.normals[0], -g.closing),
+                                       AngleBetween(g.normals[1], g.closing));
+  if (normal_angle > options_.max_contact_normal_rad) return reject(RejectReason::kContactNormal);
+
+  g.position = 0.5 * (g.contacts[0] + g.contacts[1]);
+  const RigidTransform X_FG = GraspFrame(g.position, g.approach, g.closing);
+  g.closing = X_FG.linear().col(0);
+  g.opening = std::min(g.width + gripper_.clearance, gripper_.max_opening);
+
+  // Fingertip offset: as deep as the palm allows (palm_clearance above the first surface),
+  // raised where the table is in the way. Every box moves by m along the approach, and the
+  // approach never points up, so the lowest corner falls linearly with m.
+  const double m_palm = gripper_.finger_depth - depth - options_.palm_clearance;
+  if (m_palm < options_.fingertip_margin - 1e-9) return reject(RejectReason::kFingerReach);
+  OrientedBox boxes[kGripperPartCount];
+  GripperBoxes(gripper_, X_FG, g.opening, 0.0, 0.0, boxes);
+  double lowest = kInf;
+  for (const OrientedBox& b : boxes) lowest = std::min(lowest, b.LowestAbove(support_));
+  const double slope = g.approach.dot(support_.n);  // <= 0 unless the plane tilts from up
+  double m_table = kInf;
+  if (slope < -1e-9) {
+    m_table = (lowest - options_.table_clearance) / -slope;
+  } else if (lowest < options_.table_clearance) {
+    m_table = -kInf;
+  }
+  g.tip_offset = std::min(m_palm, m_table);
+  if (g.tip_offset < options_.fingertip_margin - 1e-9) return reject(RejectReason::kTable);
+  g.pregrasp = g.position - gripper_.pregrasp_distance * g.approach;
+  // Moving back along -approach raises the gripper, so the grasp pose is the lowest pose of
+  // the approach: the table check above covers the whole path.
+
+  // The open fingers and the palm on their way in, against the target itself.
+  GripperBoxes(gripper_, X_FG, g.opening, g.tip_offset, gripper_.pregrasp_distance, boxes);
+  if (HitsObject(target, boxes, kGripperPartCount, options_.target_margin, nullptr)) {
+    // Wider open might pass: the section below the contacts can be wider than at them.
+    g.opening = gripper_.max_opening;
+    GripperBoxes(gripper_, X_FG, g.opening, g.tip_offset, gripper_.pregrasp_distance, boxes);
+    if (g.opening <= g.width ||
+        HitsObject(target, boxes, kGripperPartCount, options_.target_margin, nullptr)) {
+      return reject(RejectReason::kTarget);
+    }
+  }
+  OrientedBox at_grasp[kGripperPartCount];
+  GripperBoxes(gripper_, X_FG, g.opening, g.tip_offset, 0.0, at_grasp);
+  // Evidence between the pads: each half of the region the closing fingers sweep at the
+  // grasp must hold points, or one finger would close on air (a bent object whose
+  // superquadric centre lies off the object, say).
+  if (options_.min_points_between > 0 && cloud_count_[target] > 0) {
+    OrientedBox half = at_grasp[kFinger0];
+    half.half.x() = 0.25 * g.opening;
+    const int need = (options_.min_points_between + 1) / 2;
+    const Eigen::Vector3d* q = &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+    for (int side = -1; side <= 1; side += 2) {
+      half.center = X_FG * Eigen::Vector3d(0.25 * side * g.opening, 0.0,
+                                           g.tip_offset - 0.5 * gripper_.finger_depth);
+      int inside = 0;
+      for (int i = 0; i < cloud_count_[target] && inside < need; ++i) inside += half.Contains(q[i]);
+      if (inside < need) return reject(RejectReason::kEmpty);
+    }
+  }
+  // The measured surface under each pad: the seen points inside the pad's footprint (y, z
+  // of G) on that contact's side, the outermost along the closing line (within 4 mm of the
+  // outermost), fitted with a plane.
+  if (options_.min_normal_points > 0 && cloud_visible_[target] >= options_.min_normal_points) {
+    const Eigen::Vector3d* q = &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+    const RigidTransform X_GF = X_FG.inverse();
+    const double z_lo = g.tip_offset - gripper_.finger_depth, z_hi = g.tip_offset;
+    for (int side = -1; side <= 1; side += 2) {
+      double outer = 0.0;
+      for (int i = 0; i < cloud_visible_[target]; ++i) {
+        const Eigen::Vector3d p = X_GF * q[i];
+        if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi) continue;
+        outer = std::max(outer, side * p.x());
+      }
+      if (!(outer > 0.0)) continue;
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+      int count = 0;
+      for (int i = 0; i < cloud_visible_[target]; ++i) {
+        const Eigen::Vector3d p = X_GF * q[i];
+        if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi ||
+            side * p.x() < outer - 0.004) {
+          continue;
+        }
+        sum += p;
+        sum_sq += p * p.transpose();
+        ++count;
+      }
+      if (count < options_.min_normal_points) continue;
+      const Eigen::Vector3d mean = sum / count;
+      const Eigen::Matrix3d cov = sum_sq / count - mean * mean.transpose();
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+      // A patch spread over both pad directions (not a line of points) has a normal.
+      if (!(eig.eigenvalues()(1) > 1e-6)) continue;
+      const Eigen::Vector3d n = eig.eigenvectors().col(0);  // smallest: the plane normal
+      if (std::atan2(n.cross(Eigen::Vector3d::UnitX()).norm(), std::abs(n.x())) >
+          options_.max_contact_normal_rad) {
+        return reject(RejectReason::kContactNormal);
+      }
+    }
+  }
+  // Neighbours: at the grasp (also measuring clearance), then along the approach.
+  double clearance = options_.clearance_reference;
+  for (int k = 0; k < object_count_; ++k) {
+    if (k == target || !enabled_[k]) continue;
+    if (HitsObject(k, at_grasp, kGripperPartCount, options_.collision_margin, &clearance)) {
+      return reject(RejectReason::kNeighbourAtGrasp);
+    }
+  }
+  for (int k = 0; k < object_count_; ++k) {
+    if (k == target || !enabled_[k]) continue;
+    if (HitsObject(k, boxes, kGripperPartCount, options_.collision_margin, nullptr)) {
+      return reject(RejectReason::kNeighbourOnApproach);
+    }
+  }
+
+  // Score (grasp.hpp).
+  const double r_obj = shape.a.maxCoeff();
+  g.clearance = std::max(0.0, std::min(clearance, options_.clearance_reference));
+  g.centre_term = 1.0 - std::min(1.0, (g.position - sq.X_FS.translation()).norm() / r_obj);
+  g.curvature_term = 1.0 / (1.0 + pair.patch_curvature * rho);
+  g.clearance_term = g.clearance / options_.clearance_reference;
+  g.vertical_term = std::max(0.0, g.approach.dot(-up_));
+  g.view_term = 1.0;
+  if (has_viewpoint_) {
+    const Eigen::Vector3d sight = g.position - camera_F_;
+    if (sight.norm() > 1e-9) {
+      const Eigen::Vector3d s = sight.normalized();
+      g.view_term = 0.5 * (1.0 - std::abs(g.closing.dot(s))) + 0.5 * std::max(0.0, g.approach.dot(s));
+    }
+  }
+  const GraspOptions& o = options_;
+  g.score = (o.weight_centre * g.centre_term + o.weight_curvature * g.curvature_term +
+             o.weight_clearance * g.clearance_term + o.weight_vertical * g.vertical_term +
+             o.weight_view * g.view_term) /
+            (o.weight_centre + o.weight_curvature + o.weight_clearance + o.weight_vertical +
+             o.weight_view);
+  c->accepted = true;
+  c->reason = RejectReason::kCount;
+}
+
+Status GraspPlanner::Plan(int target, GraspSet* out) {
+  out->count = 0;
+  out->candidates = 0;
+  out->rejected.fill(0);
+  out->status = Status::Ok();
+  candidate_count_ = 0;
+  if (target < 0 || target >= object_count_ || !enabled_[target]) {
+    out->status = Status::Error(StatusCode::kInvalidArgument,
+                                "grasp: object %d is not in the scene (%d objects)", target,
+                                object_count_);
+    return out->status;
+  }
+  const Superquadric& sq = objects_[target];
+  const SuperquadricShape& shape = sq.shape;
+
+  // Approach axes by semi-axis length: the min(a_i) direction first.
+  // (Insertion sort: std::stable_sort may allocate a buffer.)
+  int axes[3] = {0, 1, 2};
+  for (int i = 1; i < 3; ++i) {
+    for (int j = i; j > 0 && shape.a[axes[j]] < shape.a[axes[j - 1]]; --j) std::swap(axes[j], axes[j - 1]);
+  }
+  const int max_tilt_steps =
+      static_cast<int>(std::floor(options_.max_tilt_rad / options_.tilt_step_rad + 1e-9));
+  constexpr int kMaxPairs = 8;
+  ContactPair pairs[kMaxPairs];
+
+  for (int axis : axes) {
+    const int n_pairs = PlaneContacts(shape, axis, options_.contacts, pairs, kMaxPairs);
+    const GraspPlane plane = PlaneNormalTo(shape, axis);
+    const double rho = 0.5 * (plane.A + plane.B);
+    // The sign whose approach points more downwards first.
+    const Eigen::Vector3d e_F = sq.X_FS.linear().col(axis);
+    const int first_sign = e_F.dot(-up_) >= 0.0 ? 1 : -1;
+    for (int sign : {first_sign, -first_sign}) {
+      Eigen::Vector3d s0 = Eigen::Vector3d::Zero();
+      s0[axis] = sign;
+      for (int p = 0; p < n_pairs; ++p) {
+        for (int t = 0; t <= 2 * max_tilt_steps; ++t) {
+          // 0, +step, -step, +2 step, -2 step, ...
+          const int k = (t + 1) / 2;
+          const double tilt = (t % 2 == 1 ? 1.0 : -1.0) * k * options_.tilt_step_rad;
+          if (candidate_count_ >= max_candidates_) {
+            ++out->rejected[static_cast<int>(RejectReason::kCapacity)];
+            ++out->candidates;
+            continue;
+          }
+          GraspCandidate& c = candidates_[candidate_count_++];
+          ++out->candidates;
+          c.grasp = Grasp{};
+          c.grasp.axis = axis;
+          c.grasp.sign = sign;
+          c.grasp.tilt_rad = tilt;
+          Evaluate(target, Rotate(s0, pairs[p].closing_S, tilt), pairs[p], rho, &c);
+          if (!c.accepted) {
+            ++out->rejected[static_cast<int>(c.reason)];
+            continue;
+          }
+          // Insert into the best-first list (stable: equal scores keep candidate order).
+          const int keep = options_.max_grasps;
+          int pos = out->count;
+          while (pos > 0 && out->grasps[pos - 1].score < c.grasp.score) --pos;
+          if (pos >= keep) continue;
+          for (int q = std::min(out->count, keep - 1); q > pos; --q) out->grasps[q] = out->grasps[q - 1];
+          out->grasps[pos] = c.grasp;
+          out->count = std::min(out->count + 1, keep);
+        }
+      }
+    }
+  }
+  if (out->count == 0) {
+    // "no grasp: 40 candidates; too_wide 24, approach_angle 16"
+    char buf[Status::kReasonCapacity];
+    int len = std::snprintf(buf, sizeof(buf), "no grasp: %d candidates;", out->candidates);
+    for (int r = 0; r < kRejectReasonCount; ++r) {
+      if (out->rejected[r] == 0 || len < 0 || len >= static_cast<int>(sizeof(buf))) continue;
+      len += std::snprintf(buf + len, sizeof(buf) - len, " %s %d",
+                           ToString(static_cast<RejectReason>(r)), out->rejected[r]);
+    }
+    out->status = Status::Error(StatusCode::kNotFound, "%s", buf);
+  }
+  return out->status;
+}
+
+}  // namespace sqgrasp

@@ -1,0 +1,187 @@
+// Grid normals from integral images: box-smoothed points, then crossed central differences.
+#include "sqgrasp/perception/normals.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace sqgrasp {
+
+Status NormalsOptions::Validate() const {
+  if (smoothing_radius < 0 || smoothing_radius > 32) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "normals.smoothing_radius must be in [0, 32], got %d", smoothing_radius);
+  }
+  if (tangent_offset < 1 || tangent_offset > 32) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "normals.tangent_offset must be in [1, 32], got %d", tangent_offset);
+  }
+  if (!(max_depth_step > 0.0 && max_depth_step < 1.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "normals.max_depth_step must be in (0, 1), got %g", max_depth_step);
+  }
+  return Status::Ok();
+}
+
+NormalsWorkspace::NormalsWorkspace(const NormalsOptions& /*options*/, int max_width, int max_height)
+    : max_width_(max_width), max_height_(max_height) {
+  const std::size_t table = static_cast<std::size_t>(max_width + 1) * (max_height + 1);
+  const std::size_t pixels = static_cast<std::size_t>(max_width) * max_height;
+  sx_.assign(table, 0.0);
+  sy_.assign(table, 0.0);
+  sz_.assign(table, 0.0);
+  sn_.assign(table, 0);
+  smoothed_.assign(pixels, NanPoint());
+  normals_.assign(pixels, NanPoint());
+}
+
+Status RunNormals(const NormalsOptions& options, const NormalsInput& input, NormalsWorkspace& ws,
+                  NormalsResult* result) {
+  *result = NormalsResult{};
+  auto fail = [result](Status s) {
+    result->status = s;
+    return s;
+  };
+  if (input.cloud == nullptr) {
+    return fail(Status::Error(StatusCode::kInvalidArgument, "normals: no input cloud"));
+  }
+  const OrganizedCloud& cloud = *input.cloud;
+  const int W = cloud.width();
+  const int H = cloud.height();
+  if (!cloud.organized()) {
+    return fail(Status::Error(StatusCode::kInvalidArgument,
+                              "normals need an organized cloud, got %dx%d", W, H));
+  }
+  if (W > ws.max_width_ || H > ws.max_height_) {
+    return fail(Status::Error(StatusCode::kCapacityExceeded,
+                              "normals: frame %dx%d exceeds the workspace's %dx%d", W, H,
+                              ws.max_width_, ws.max_height_));
+  }
+  const std::uint8_t* mask = input.mask;
+  auto used = [&](int i) { return (mask == nullptr || mask[i] != 0) && IsFinite(cloud[i]); };
+
+  // Summed-area tables: S[(v+1)*stride + u+1] = sum over [0..u] x [0..v].
+  const int stride = W + 1;
+  for (int u = 0; u <= W; ++u) {
+    ws.sx_[u] = ws.sy_[u] = ws.sz_[u] = 0.0;
+    ws.sn_[u] = 0;
+  }
+  for (int v = 0; v < H; ++v) {
+    double rx = 0.0, ry = 0.0, rz = 0.0;
+    std::int32_t rn = 0;
+    const std::size_t up = static_cast<std::size_t>(v) * stride;
+    const std::size_t row = up + stride;
+    ws.sx_[row] = ws.sy_[row] = ws.sz_[row] = 0.0;
+    ws.sn_[row] = 0;
+    for (int u = 0; u < W; ++u) {
+      const int i = v * W + u;
+      if (used(i)) {
+        const Point3f& p = cloud[i];
+        rx += p.x();
+        ry += p.y();
+        rz += p.z();
+        ++rn;
+      }
+      ws.sx_[row + u + 1] = ws.sx_[up + u + 1] + rx;
+      ws.sy_[row + u + 1] = ws.sy_[up + u + 1] + ry;
+      ws.sz_[row + u + 1] = ws.sz_[up + u + 1] + rz;
+      ws.sn_[row + u + 1] = ws.sn_[up + u + 1] + rn;
+    }
+  }
+  // Mean of the used points in the box of half-size r around (u, v), clamped to the image.
+  auto box_mean = [&](int u, int v, int r, Point3f* out) {
+    const int u0 = std::max(0, u - r), u1 = std::min(W - 1, u + r);
+    const int v0 = std::max(0, v - r), v1 = std::min(H - 1, v + r);
+    const std::size_t a = static_cast<std::size_t>(v0) * stride + u0;
+    const std::size_t b = static_cast<std::size_t>(v0) * stride + u1 + 1;
+    const std::size_t c = static_cast<std::size_t>(v1 + 1) * stride + u0;
+    const std::size_t d = static_cast<std::size_t>(v1 + 1) * stride + u1 + 1;
+    const int n = ws.sn_[d] - ws.sn_[b] - ws.sn_[c] + ws.sn_[a];
+    if (n <= 0) return false;
+    const double inv = 1.0 / n;
+    *out = Point3f(static_cast<float>((ws.sx_[d] - ws.sx_[b] - ws.sx_[c] + ws.sx_[a]) * inv),
+                   static_cast<float>((ws.sy_[d] - ws.sy_[b] - ws.sy_[c] + ws.sy_[a]) * inv),
+                   static_cast<float>((ws.sz_[d] - ws.sz_[b] - ws.sz_[c] + ws.sz_[a]) * inv));
+    return true;
+  };
+
+  const float step = static_cast<float>(options.max_depth_step);
+  const int R = options.smoothing_radius;
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const int i = v * W + u;
+      ws.smoothed_[i] = NanPoint();
+      ws.normals_[i] = NanPoint();
+      if (!used(i)) continue;
+      const Point3f& p = cloud[i];
+      // A box that straddles a depth edge drags the mean off the surface: shrink it.
+      const float tolerance = 0.5f * step * p.z();
+      Point3f s;
+      if (R > 1 && box_mean(u, v, R, &s) && std::abs(s.z() - p.z()) <= tolerance) {
+        ws.smoothed_[i] = s;
+      } else if (R >= 1 && box_mean(u, v, 1, &s) && std::abs(s.z() - p.z()) <= tolerance) {
+        ws.smoothed_[i] = s;
+      } else {
+        ws.smoothed_[i] = p;
+      }
+    }
+  }
+
+  const int T = options.tangent_offset;
+  // Tangent along (du, dv) at pixel (u, v) from smoothed points on the same surface.
+  auto tangent = [&](int u, int v, int du, int dv, Eigen::Vector3f* t) {
+    const int i = v * W + u;
+    const Point3f& s0 = ws.smoothed_[i];
+    const float z = s0.z();
+    for (int o = T; o >= 1; --o) {
+      const int up = u + o * du, vp = v + o * dv, um = u - o * du, vm = v - o * dv;
+      const Point3f* plus = nullptr;
+      const Point3f* minus = nullptr;
+      if (up >= 0 && up < W && vp >= 0 && vp < H) {
+        const Point3f& q = ws.smoothed_[vp * W + up];
+        if (!std::isnan(q.z()) && std::abs(q.z() - z) <= step * z * o) plus = &q;
+      }
+      if (um >= 0 && um < W && vm >= 0 && vm < H) {
+        const Point3f& q = ws.smoothed_[vm * W + um];
+        if (!std::isnan(q.z()) && std::abs(q.z() - z) <= step * z * o) minus = &q;
+      }
+      if (plus != nullptr && minus != nullptr) {
+        *t = *plus - *minus;
+        return true;
+      }
+      if (plus != nullptr) {
+        *t = *plus - s0;
+        return true;
+      }
+      if (minus != nullptr) {
+        *t = s0 - *minus;
+        return true;
+      }
+    }
+    return false;
+  };
+
+  int computed = 0;
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const int i = v * W + u;
+      if (std::isnan(ws.smoothed_[i].z())) continue;
+      Eigen::Vector3f tu, tv;
+      if (!tangent(u, v, 1, 0, &tu) || !tangent(u, v, 0, 1, &tv)) continue;
+      Eigen::Vector3f n = tu.cross(tv);
+      const float len = n.norm();
+      if (!(len > 1e-12f)) continue;
+      n /= len;
+      if (n.dot(cloud[i]) > 0.0f) n = -n;  // towards the camera at the origin
+      ws.normals_[i] = n;
+      ++computed;
+    }
+  }
+  result->normals = ws.normals_.data();
+  result->width = W;
+  result->height = H;
+  result->computed = computed;
+  result->status = Status::Ok();
+  return result->status;
+}
+
+}  // namespace sqgrasp

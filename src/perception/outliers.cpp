@@ -1,0 +1,200 @@
+// Voxel-hash density filter and detached-clump removal over one object's points.
+#include "sqgrasp/perception/outliers.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace sqgrasp {
+namespace {
+
+constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+constexpr int kBias = 1 << 20;  // voxel coordinates are stored as 21-bit unsigned fields
+
+std::uint64_t Pack(int x, int y, int z) {
+  return (static_cast<std::uint64_t>(x + kBias) << 42) |
+         (static_cast<std::uint64_t>(y + kBias) << 21) | static_cast<std::uint64_t>(z + kBias);
+}
+void Unpack(std::uint64_t key, int* x, int* y, int* z) {
+  constexpr std::uint64_t kField = (1u << 21) - 1;
+  *x = static_cast<int>((key >> 42) & kField) - kBias;
+  *y = static_cast<int>((key >> 21) & kField) - kBias;
+  *z = static_cast<int>(key & kField) - kBias;
+}
+std::uint64_t Mix(std::uint64_t k) {
+  k ^= k >> 33;
+  k *= 0xFF51AFD7ED558CCDull;
+  k ^= k >> 33;
+  return k;
+}
+
+}  // namespace
+
+Status OutlierOptions::Validate() const {
+  if (!(voxel_size >= 0.001 && voxel_size <= 0.2)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "outliers.voxel_size must be in [0.001, 0.2] m, got %g", voxel_size);
+  }
+  if (min_neighbors < 1 || !(keep_fraction >= 0.0 && keep_fraction <= 1.0) || max_voxels < 64) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "outliers: need min_neighbors >= 1, keep_fraction in [0, 1], "
+                         "max_voxels >= 64");
+  }
+  return Status::Ok();
+}
+
+OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points)
+    : max_points_(max_points) {
+  int slots = 64;
+  while (slots < 2 * options.max_voxels) slots *= 2;
+  mask_ = slots - 1;
+  keys_.assign(static_cast<std::size_t>(slots), kEmpty);
+  counts_.assign(static_cast<std::size_t>(slots), 0);
+  neighbours_.assign(static_cast<std::size_t>(slots), 0);
+  parent_.assign(static_cast<std::size_t>(slots), 0);
+  component_points_.assign(static_cast<std::size_t>(slots), 0);
+  used_slots_.assign(static_cast<std::size_t>(options.max_voxels), 0);
+  point_slot_.assign(static_cast<std::size_t>(std::max(max_points, 1)), 0);
+}
+
+int OutlierWorkspace::Find(int s) {
+  while (parent_[s] != s) {
+    parent_[s] = parent_[parent_[s]];
+    s = parent_[s];
+  }
+  return s;
+}
+
+Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, OutlierWorkspace& ws,
+                   ObjectCloud* object, OutlierResult* result) {
+  *result = OutlierResult{};
+  object->visible = object->total = 0;
+  auto fail = [result](Status s) {
+    result->status = s;
+    return s;
+  };
+  if (input.cloud == nullptr || (input.count > 0 && input.indices == nullptr)) {
+    return fail(Status::Error(StatusCode::kInvalidArgument, "outliers: no input"));
+  }
+  const int budget = std::min({input.max_visible > 0 ? input.max_visible : object->capacity() / 2,
+                               object->capacity(), ws.max_points_});
+  const int n = input.count;
+  const int m = std::min(n, budget);
+  result->considered = m;
+  const OrganizedCloud& cloud = *input.cloud;
+  auto point = [&](int k) -> const Point3f& {
+    const long idx = static_cast<long>(k) * n / std::max(m, 1);
+    return cloud[static_cast<std::size_t>(input.indices[idx])];
+  };
+  auto copy_all = [&]() {
+    int kept = 0;
+    for (int k = 0; k < m; ++k) {
+      if (IsFinite(point(k))) object->points[kept++] = point(k);
+    }
+    object->visible = object->total = result->kept = kept;
+  };
+  if (!options.enabled || m == 0) {
+    copy_all();
+    result->status = Status::Ok();
+    return result->status;
+  }
+
+  const float inv = static_cast<float>(1.0 / options.voxel_size);
+  const int max_used = static_cast<int>(ws.used_slots_.size());
+  int used = 0;
+  bool overflow = false;
+  auto lookup = [&](std::uint64_t key, bool insert) -> int {
+    int s = static_cast<int>(Mix(key) & static_cast<std::uint64_t>(ws.mask_));
+    while (ws.keys_[s] != kEmpty) {
+      if (ws.keys_[s] == key) return s;
+      s = (s + 1) & ws.mask_;
+    }
+    if (!insert) return -1;
+    if (used == max_used) {
+      overflow = true;
+      return -1;
+    }
+    ws.keys_[s] = key;
+    ws.counts_[s] = 0;
+    ws.parent_[s] = s;
+    ws.component_points_[s] = 0;
+    ws.used_slots_[used++] = s;
+    return s;
+  };
+
+  // Pass 1: voxel counts.
+  for (int k = 0; k < m && !overflow; ++k) {
+    const Point3f& p = point(k);
+    if (!IsFinite(p)) {
+      ws.point_slot_[k] = -1;
+      continue;
+    }
+    const int s = lookup(
+        Pack(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
+             static_cast<int>(std::floor(p.z() * inv))),
+        true);
+    ws.point_slot_[k] = s;
+    if (s >= 0) ++ws.counts_[s];
+  }
+  Status status = Status::Ok();
+  if (overflow) {
+    status = Status::Error(StatusCode::kCapacityExceeded,
+                           "outliers: object spans more than %d voxels of %.3f m; kept unfiltered",
+                           max_used, options.voxel_size);
+    copy_all();
+  } else {
+    // Pass 2: neighbourhood counts per voxel, then join dense voxels 26-connected.
+    for (int u = 0; u < used; ++u) {
+      const int s = ws.used_slots_[u];
+      int x, y, z;
+      Unpack(ws.keys_[s], &x, &y, &z);
+      int sum = 0;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz) {
+            const int t = lookup(Pack(x + dx, y + dy, z + dz), false);
+            if (t >= 0) sum += ws.counts_[t];
+          }
+      ws.neighbours_[s] = sum;
+    }
+    for (int u = 0; u < used; ++u) {
+      const int s = ws.used_slots_[u];
+      if (ws.neighbours_[s] < options.min_neighbors) continue;
+      int x, y, z;
+      Unpack(ws.keys_[s], &x, &y, &z);
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz) {
+            const int t = lookup(Pack(x + dx, y + dy, z + dz), false);
+            if (t < 0 || ws.neighbours_[t] < options.min_neighbors) continue;
+            const int a = ws.Find(s), b = ws.Find(t);
+            if (a != b) ws.parent_[std::max(a, b)] = std::min(a, b);
+          }
+    }
+    int largest = 0;
+    for (int k = 0; k < m; ++k) {
+      const int s = ws.point_slot_[k];
+      if (s < 0 || ws.neighbours_[s] < options.min_neighbors) continue;
+      const int c = ws.Find(s);
+      largest = std::max(largest, ++ws.component_points_[c]);
+    }
+    const double min_component = options.keep_fraction * largest;
+    int kept = 0;
+    for (int k = 0; k < m; ++k) {
+      const int s = ws.point_slot_[k];
+      if (s < 0) continue;
+      if (ws.neighbours_[s] < options.min_neighbors) {
+        ++result->removed_sparse;
+      } else if (ws.component_points_[ws.Find(s)] < min_component) {
+        ++result->removed_detached;
+      } else {
+        object->points[kept++] = point(k);
+      }
+    }
+    object->visible = object->total = result->kept = kept;
+  }
+  for (int u = 0; u < used; ++u) ws.keys_[ws.used_slots_[u]] = kEmpty;
+  result->status = status;
+  return result->status;
+}
+
+}  // namespace sqgrasp

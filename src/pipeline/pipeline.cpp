@@ -1,0 +1,271 @@
+// The per-frame perception loop over preallocated workspaces.
+#include "sqgrasp/pipeline/pipeline.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+#include <string>
+
+namespace sqgrasp {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+void Check(const Status& s) {
+  if (!s.ok()) throw std::invalid_argument(s.reason());
+}
+
+}  // namespace
+
+FrameResult::FrameResult(const Capacities& capacities) {
+  objects.resize(static_cast<std::size_t>(capacities.max_objects));
+  for (DetectedObject& o : objects) o.cloud = ObjectCloud(capacities.max_points_per_object);
+}
+
+Status PipelineOptions::Validate() const {
+  const Status checks[] = {plane.Validate(),   normals.Validate(), segment.Validate(),
+                           workspace.Validate(), outliers.Validate(), pose.Validate(),
+                           fit.Validate(),     gripper.Validate(), grasp.Validate()};
+  for (const Status& s : checks) {
+    if (!s.ok()) return s;
+  }
+  if (capacities.max_objects < 1 || capacities.max_points_per_object < 16) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "capacities: need max_objects >= 1, max_points_per_object >= 16");
+  }
+  return Status::Ok();
+}
+
+namespace {
+
+// The options, or std::invalid_argument with the first failure's reason.
+const PipelineOptions& Validated(const PipelineOptions& options) {
+  Check(options.Validate());
+  return options;
+}
+
+}  // namespace
+
+Pipeline::Pipeline(const PipelineOptions& options)
+    : options_(Validated(options)),
+      plane_ws_(options.plane),
+      candidates_(options.capacities.frame_width * options.capacities.frame_height),
+      normals_ws_(options.normals, options.capacities.frame_width, options.capacities.frame_height),
+      segment_ws_(options.capacities.frame_width, options.capacities.frame_height,
+                  options.capacities.max_objects),
+      outlier_ws_(options.outliers, options.capacities.max_points_per_object),
+      pose_ws_(options.pose, options.capacities.max_points_per_object),
+      fitter_(options.fit, options.capacities.max_points_per_object),
+      grasp_planner_(options.gripper, options.grasp, options.capacities),
+      grasp_objects_(static_cast<std::size_t>(options.capacities.max_objects)),
+      grasp_enabled_(new bool[static_cast<std::size_t>(options.capacities.max_objects)]()),
+      unorganized_indices_(static_cast<std::size_t>(options.capacities.frame_width) *
+                           options.capacities.frame_height) {}
+
+void Pipeline::RunGrasps(FrameResult* result) {
+  const Clock::time_point t = Clock::now();
+  const int n = result->object_count;
+  for (int k = 0; k < n; ++k) {
+    const DetectedObject& o = result->objects[k];
+    grasp_objects_[k] = o.sq_F;
+    grasp_enabled_[k] = o.status.ok() && o.fit.status.ok();
+  }
+  // Up: world z with extrinsics, else the support normal (plane_F is then in the camera frame).
+  const Eigen::Vector3d up = result->output_in_world ? Eigen::Vector3d::UnitZ() : result->plane_F.n;
+  const Status scene = grasp_planner_.SetScene(grasp_objects_.data(), n, result->plane_F, up,
+                                               grasp_enabled_.get());
+  grasp_planner_.SetViewpoint(result->X_FC.translation());
+  // Every object's points first: they are obstacles for the others' grasps.
+  for (int k = 0; k < n && scene.ok(); ++k) {
+    const ObjectCloud& c = result->objects[k].cloud;
+    if (grasp_enabled_[k]) {
+      grasp_planner_.SetObjectPoints(k, c.points.data(), c.total, result->X_FC, c.visible)
+          .IgnoreError();
+    }
+  }
+  // Best: the highest score, objects whose fit explains their points first.
+  double best_score = -1.0;
+  for (int k = 0; k < n; ++k) {
+    GraspSet& g = result->objects[k].grasps;
+    if (!scene.ok() || !grasp_enabled_[k]) {
+      g.count = 0;
+      g.candidates = 0;
+      g.rejected.fill(0);
+      g.status = !scene.ok() ? scene
+                             : Status::Error(StatusCode::kNotFound,
+                                             "no grasp: the object has no superquadric");
+      continue;
+    }
+    grasp_planner_.Plan(k, &g).IgnoreError();
+    const bool trusted = result->objects[k].fit.rms_residual <= options_.grasp.max_fit_rms;
+    const double rank = g.count > 0 ? g.grasps[0].score + (trusted ? 1.0 : 0.0) : -1.0;
+    if (g.count > 0 && rank > best_score) {
+      best_score = rank;
+      result->best_object = k;
+      result->best_grasp = 0;
+    }
+  }
+  if (result->best_object < 0) {
+    result->best_status =
+        n == 0 ? Status::Error(StatusCode::kNotFound, "no grasp: no objects")
+               : Status::Error(StatusCode::kNotFound, "no grasp on any of %d objects (object 0: %s)",
+                               n, result->objects[0].grasps.status.reason());
+  }
+  result->timing.grasp_ms += MsSince(t);
+}
+
+Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) {
+  result->best_object = -1;
+  result->best_grasp = -1;
+  result->best_status = Status::Error(StatusCode::kNotFound, "no grasp: no objects");
+  const Clock::time_point frame_start = Clock::now();
+  const Capacities& cap = options_.capacities;
+  result->timing = StageTiming{};
+  result->object_count = 0;
+  result->width = cloud.width();
+  result->height = cloud.height();
+  result->organized = cloud.organized();
+  result->output_in_world = options_.camera.has_extrinsics;
+  result->X_FC = options_.camera.has_extrinsics ? options_.camera.X_WC : RigidTransform::Identity();
+  result->segment = SegmentResult{};
+  auto finish = [&](Status s) {
+    result->status = s;
+    result->timing.total_ms = MsSince(frame_start);
+    return s;
+  };
+  if (static_cast<int>(result->objects.size()) < cap.max_objects) {
+    return finish(Status::Error(StatusCode::kInvalidArgument,
+                                "frame result not made by this pipeline's MakeResult()"));
+  }
+  const std::size_t pixels = cloud.size();
+  const bool fits = cloud.organized()
+                        ? cloud.width() <= cap.frame_width && cloud.height() <= cap.frame_height
+                        : pixels <= static_cast<std::size_t>(cap.frame_width) * cap.frame_height;
+  if (!fits) {
+    return finish(Status::Error(StatusCode::kCapacityExceeded,
+                                "frame %dx%d exceeds the configured %dx%d", cloud.width(),
+                                cloud.height(), cap.frame_width, cap.frame_height));
+  }
+
+  // 1. Support plane.
+  Clock::time_point t = Clock::now();
+  const PlaneInput plane_in{&cloud, options_.camera.has_extrinsics ? &options_.camera.X_WC : nullptr};
+  const Status plane_status = RunPlane(options_.plane, plane_in, plane_ws_, &result->plane);
+  result->timing.plane_ms = MsSince(t);
+  if (!plane_status.ok()) return finish(plane_status);
+  const Plane& plane = result->plane.plane;
+  result->plane_F.n = result->X_FC.linear() * plane.n;
+  result->plane_F.d = plane.d - result->plane_F.n.dot(result->X_FC.translation());
+
+  // 2. Candidates over the plane, and normals over them.
+  t = Clock::now();
+  Status s = MarkCandidates(options_.workspace, cloud, result->plane, &candidates_);
+  if (!s.ok()) return finish(s);
+  NormalsResult normals;
+  if (cloud.organized()) {
+    s = RunNormals(options_.normals, NormalsInput{&cloud, candidates_.data()}, normals_ws_, &normals);
+    if (!s.ok()) return finish(s);
+  }
+  result->timing.normals_ms = MsSince(t);
+
+  // 3. Segmentation (organized), or all candidates as one object (unorganized).
+  t = Clock::now();
+  int object_count = 0;
+  if (cloud.organized()) {
+    const SegmentInput segment_in{&cloud,  &candidates_, &normals, &plane,
+                                  options_.workspace.max_height, &result->plane};
+    s = RunSegment(options_.segment, segment_in, segment_ws_, &result->segment);
+    if (!s.ok()) return finish(s);
+    object_count = result->segment.object_count;
+    for (int k = 0; k < object_count; ++k) {
+      const ObjectSpan& span = result->segment.objects[k];
+      DetectedObject& o = result->objects[k];
+      o.pixels = result->segment.pixel_indices + span.offset;
+      o.pixel_count = span.count;
+      o.has_bbox = true;
+      o.bbox_px = span.bbox_px;
+    }
+  } else {
+    int n = 0;
+    const std::uint8_t* mask = candidates_.data();
+    for (std::size_t i = 0; i < pixels; ++i) {
+      if (mask[i]) unorganized_indices_[n++] = static_cast<std::int32_t>(i);
+    }
+    result->segment.status = Status::Error(
+        StatusCode::kInvalidArgument,
+        "unorganized input: no grid to segment, the %d points over the plane are one object", n);
+    result->segment.candidate_pixels = n;
+    if (n >= options_.segment.min_region_pixels) {
+      object_count = 1;
+      DetectedObject& o = result->objects[0];
+      o.pixels = unorganized_indices_.data();
+      o.pixel_count = n;
+      o.has_bbox = false;
+      o.bbox_px = {};
+    }
+  }
+  result->timing.segment_ms = MsSince(t);
+
+  // 4. Per object: outliers -> pose -> mirror.
+  for (int k = 0; k < object_count; ++k) {
+    DetectedObject& o = result->objects[k];
+    o.id = k;
+    o.status = Status::Ok();
+    o.pose = PoseResult{};
+    o.mirror = MirrorResult{};
+    o.fit = FitResult{};
+    o.fit.status = Status::Error(StatusCode::kNotFound, "not fitted: no pose");
+    t = Clock::now();
+    const OutlierInput out_in{&cloud, o.pixels, o.pixel_count, 0};
+    const Status os = RunOutliers(options_.outliers, out_in, outlier_ws_, &o.cloud, &o.outliers);
+    // An outlier budget overflow keeps the points unfiltered: worth reporting, not fatal.
+    if (!os.ok()) o.status = os;
+    result->timing.outliers_ms += MsSince(t);
+
+    t = Clock::now();
+    const PoseInput pose_in{o.cloud.points.data(), o.cloud.visible, plane};
+    const Status ps = RunPose(options_.pose, pose_in, pose_ws_, &o.pose);
+    result->timing.pose_ms += MsSince(t);
+    if (!ps.ok()) {
+      o.status = ps;
+      continue;
+    }
+    o.X_FO = result->X_FC * o.pose.X_CO;
+
+    t = Clock::now();
+    const Status ms = RunMirror(options_.mirror, MirrorInput{o.pose.X_CO}, &o.cloud, &o.mirror);
+    result->timing.mirror_ms += MsSince(t);
+    if (!ms.ok()) o.status = ms;
+
+    // The superquadric on the completed cloud, resting on the support plane.
+    t = Clock::now();
+    const Status fs = fitter_.Fit(o.cloud.points.data(), o.cloud.total, o.pose.X_CO, &o.fit, &plane,
+                                  o.cloud.visible);
+    result->timing.fit_ms += MsSince(t);
+    if (fs.ok()) {
+      o.sq_F.shape = o.fit.sq.shape;
+      o.sq_F.X_FS = result->X_FC * o.fit.sq.X_FS;
+    } else if (o.status.ok()) {
+      o.status = fs;
+    }
+    // ---- later stages: grasps, per object, here. ----
+  }
+  result->object_count = object_count;
+  RunGrasps(result);
+
+  if (object_count == 0) {
+    const SegmentResult& sg = result->segment;
+    return finish(Status::Error(StatusCode::kNotFound,
+                                "no objects: %d candidate pixels over the plane, %d regions "
+                                "(%d too small, %d too large; min %d pixels)",
+                                sg.candidate_pixels, sg.regions, sg.dropped_small,
+                                sg.dropped_large, options_.segment.min_region_pixels));
+  }
+  return finish(Status::Ok());
+}
+
+}  // namespace sqgrasp

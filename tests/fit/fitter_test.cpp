@@ -1,0 +1,572 @@
+// The Levenberg-Marquardt superquadric fitter: analytic Jacobian against central
+// differences, exact recovery of known superellipsoids, frame invariance, degenerate
+// inputs, determinism and no heap allocation in Fit().
+#include "sqgrasp/fit/fitter.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "sqgrasp/core/random.hpp"
+
+namespace sqgrasp {
+namespace {
+
+// splitmix64 and a Box-Muller normal, so the test clouds are the same on any library.
+class Rng {
+ public:
+  explicit Rng(std::uint64_t seed) : state_(seed) {}
+  double Uniform() { return state_.Uniform(); }
+  double Normal() {
+    const double u = std::max(Uniform(), 1e-300), v = Uniform();
+    return std::sqrt(-2.0 * std::log(u)) * std::cos(2.0 * kPi * v);
+  }
+
+ private:
+  SplitMix64 state_;
+};
+
+RigidTransform Pose(double yaw, const Eigen::Vector3d& t, double roll = 0.0) {
+  RigidTransform X = RigidTransform::Identity();
+  X.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  X.translation() = t;
+  return X;
+}
+
+// A camera-like frame F: O's up is F's (0, -0.6, -0.8), the object 0.9 m away.
+RigidTransform X_FW() {
+  RigidTransform X = RigidTransform::Identity();
+  X.linear() = FrameFromZX(Eigen::Vector3d(0.0, -0.6, -0.8), Eigen::Vector3d::UnitX());
+  X.translation() = Eigen::Vector3d(0.05, 0.1, 0.9);
+  return X;
+}
+
+std::vector<Point3f> SurfaceCloud(const Superquadric& sq, double spacing) {
+  std::vector<Point3f> cloud;
+  for (const Eigen::Vector3d& p : SampleSurface(sq.shape, spacing))
+    cloud.push_back((sq.X_FS * p).cast<float>());
+  return cloud;
+}
+
+// The visible half (normals facing the camera at the origin of F) with Gaussian noise,
+// plus its point reflection through `centre_F`.
+std::vector<Point3f> MirroredCloud(const Superquadric& sq, double spacing, double sigma,
+                                   const Eigen::Vector3d& centre_F, std::uint64_t seed) {
+  Rng rng(seed);
+  std::vector<Point3f> visible;
+  for (const Eigen::Vector3d& p_S : SampleSurface(sq.shape, spacing)) {
+    const Eigen::Vector3d p = sq.X_FS * p_S;
+    const Eigen::Vector3d n = sq.X_FS.linear() * SurfaceNormal(sq.shape, p_S);
+    if (n.dot(-p) <= 0.0) continue;
+    const Eigen::Vector3d noisy =
+        p + sigma * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal());
+    visible.push_back(noisy.cast<float>());
+  }
+  std::vector<Point3f> cloud = visible;
+  for (const Point3f& p : visible)
+    cloud.push_back((2.0 * centre_F - p.cast<double>()).cast<float>());
+  return cloud;
+}
+
+Superquadric Placed(const SuperquadricShape& shape, double yaw, double roll = 0.0) {
+  Superquadric sq;
+  sq.shape = shape;
+  sq.X_FS = X_FW() * Pose(yaw, Eigen::Vector3d(0.0, 0.0, shape.a.z()), roll);
+  return sq;
+}
+
+const SuperquadricShape kBox{{0.07, 0.045, 0.0225}, 0.1, 0.1};
+const SuperquadricShape kCylinder{{0.023, 0.023, 0.075}, 0.1, 1.0};
+const SuperquadricShape kSphere{{0.035, 0.035, 0.035}, 1.0, 1.0};
+const SuperquadricShape kPinched{{0.04, 0.06, 0.05}, 1.9, 1.9};
+const SuperquadricShape kMixed{{0.05, 0.03, 0.04}, 0.5, 1.5};
+
+// --- Jacobian ---------------------------------------------------------------------------
+
+double Perturbed(FitResidual kind, SuperquadricShape s, Eigen::Vector3d p, int k, double h) {
+  if (k < 3)
+    s.a(k) += h;
+  else if (k == 3)
+    s.e1 += h;
+  else if (k == 4)
+    s.e2 += h;
+  else if (k < 8)
+    p(k - 5) -= h;  // translation step dt: p_S = p - dt
+  else
+    p = Eigen::AngleAxisd(h, Eigen::Vector3d::Unit(k - 8)).toRotationMatrix().transpose() * p;
+  return FitPointResidual(kind, s, p, nullptr);
+}
+
+TEST(FitTest, AnalyticJacobianMatchesCentralDifferences) {
+  const SuperquadricShape shapes[] = {kBox,     kCylinder, kSphere,
+                                      kPinched, kMixed,    {{0.05, 0.04, 0.03}, 0.15, 1.85}};
+  const Eigen::Vector3d points[] = {{0.021, -0.013, 0.034}, {-0.06, 0.02, -0.01},
+                                    {0.01, 0.0, 0.05},      {0.0, 0.0, -0.04},
+                                    {0.08, 0.05, 0.06},     {0.0, -0.03, 0.0}};
+  // Every mode's Jacobian is a column subset of these 11 (mode a: 0-4; b: + 5-7, 10; c: all).
+  for (FitResidual kind : {FitResidual::kRadial, FitResidual::kSolina, FitResidual::kAuthors}) {
+    for (const SuperquadricShape& s : shapes) {
+      for (const Eigen::Vector3d& p : points) {
+        FitJacobianRow J;
+        const double r = FitPointResidual(kind, s, p, &J);
+        ASSERT_TRUE(std::isfinite(r));
+        ASSERT_TRUE(J.allFinite());
+        EXPECT_NEAR(r, FitPointResidual(kind, s, p, nullptr), 1e-15);
+        for (int k = 0; k < 11; ++k) {
+          const double h = 1e-6;
+          const double numeric =
+              (Perturbed(kind, s, p, k, h) - Perturbed(kind, s, p, k, -h)) / (2 * h);
+          EXPECT_NEAR(J(k), numeric, 1e-5 * std::max(1.0, std::abs(numeric)))
+              << "residual " << static_cast<int>(kind) << " param " << k << " e " << s.e1 << ","
+              << s.e2 << " p " << p.transpose();
+        }
+      }
+    }
+  }
+}
+
+TEST(FitTest, ResidualIsTheRadialDistance) {
+  const SuperquadricShape s = kMixed;
+  const Eigen::Vector3d q = SurfacePoint(s, 0.3, 0.9);
+  EXPECT_NEAR(FitPointResidual(FitResidual::kRadial, s, q, nullptr), 0.0, 1e-12);
+  EXPECT_NEAR(FitPointResidual(FitResidual::kRadial, s, 1.4 * q, nullptr), 0.4 * q.norm(), 1e-12);
+  EXPECT_NEAR(FitPointResidual(FitResidual::kRadial, s, 0.7 * q, nullptr), -0.3 * q.norm(), 1e-12);
+}
+
+TEST(FitTest, ResidualIsFiniteEverywhere) {
+  FitJacobianRow J;
+  for (FitResidual kind : {FitResidual::kRadial, FitResidual::kSolina, FitResidual::kAuthors}) {
+    for (const SuperquadricShape& s : {kBox, kPinched, kMixed}) {
+      for (const Eigen::Vector3d& p :
+           {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1e-200, 0, 0), Eigen::Vector3d(0, 0, 1e-30),
+            Eigen::Vector3d(5.0, -5.0, 5.0), Eigen::Vector3d(0, 0.04, 0),
+            Eigen::Vector3d(1e-9, 1e-9, 1e-9)}) {
+        EXPECT_TRUE(std::isfinite(FitPointResidual(kind, s, p, &J))) << p.transpose();
+        EXPECT_TRUE(J.allFinite()) << p.transpose();
+      }
+    }
+  }
+}
+
+// --- Recovery ---------------------------------------------------------------------------
+
+void ExpectShapeNear(const SuperquadricShape& got, const SuperquadricShape& want, double a_tol,
+                     double e_tol) {
+  EXPECT_NEAR(got.a.x(), want.a.x(), a_tol);
+  EXPECT_NEAR(got.a.y(), want.a.y(), a_tol);
+  EXPECT_NEAR(got.a.z(), want.a.z(), a_tol);
+  EXPECT_NEAR(got.e1, want.e1, e_tol);
+  EXPECT_NEAR(got.e2, want.e2, e_tol);
+}
+
+TEST(FitTest, RecoversKnownShapesExactlyFromNoiseFreeSamples) {
+  for (FitMode mode : {FitMode::kShape, FitMode::kShapeYaw, FitMode::kFull}) {
+    FitOptions options;
+    options.mode = mode;
+    options.max_iterations = 100;
+    options.point_budget = 1500;
+    SuperquadricFitter fitter(options, 20000);
+    for (const SuperquadricShape& shape : {kBox, kCylinder, kSphere, kPinched, kMixed}) {
+      const Superquadric truth = Placed(shape, 0.4);
+      const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
+      // Mode a is given the true pose; b and c start 4 mm and 6 degrees off.
+      RigidTransform X_FO = truth.X_FS;
+      if (mode != FitMode::kShape)
+        X_FO = truth.X_FS * Pose(0.1, Eigen::Vector3d(0.004, -0.003, 0.002));
+      FitResult result;
+      ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result).ok());
+      SCOPED_TRACE(::testing::Message()
+                   << "mode " << static_cast<int>(mode) << " e " << shape.e1 << "," << shape.e2);
+      ExpectShapeNear(result.sq.shape, shape, 2e-4, 0.02);
+      EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 1e-3);
+      EXPECT_LT((result.sq.X_FS.translation() - truth.X_FS.translation()).norm(), 5e-4);
+      EXPECT_LT(result.rms_residual, 1e-4);
+    }
+  }
+}
+
+TEST(FitTest, MirroredNoisyHalfIsRecoveredToAFewPercent) {
+  FitOptions options;
+  SuperquadricFitter fitter(options, 20000);
+  int seed = 1;
+  for (const SuperquadricShape& shape : {kBox, kCylinder, kSphere, kMixed}) {
+    const Superquadric truth = Placed(shape, 0.7);
+    const std::vector<Point3f> cloud = MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(),
+                                                     static_cast<std::uint64_t>(seed++));
+    FitResult result;
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+    EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 0.02) << shape.e1 << "," << shape.e2;
+    EXPECT_EQ(result.points_used, options.point_budget);
+  }
+}
+
+TEST(FitTest, FullModeRecoversATiltedObject) {
+  FitOptions options;
+  options.mode = FitMode::kFull;
+  options.point_budget = 1000;
+  SuperquadricFitter fitter(options, 20000);
+  const Superquadric truth = Placed(kMixed, 0.3, 0.25);  // rolled 14 degrees off upright
+  const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
+  FitResult result;
+  ASSERT_TRUE(
+      fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), Placed(kMixed, 0.3).X_FS, &result)
+          .ok());
+  ExpectShapeNear(result.sq.shape, kMixed, 5e-4, 0.03);
+  EXPECT_LT(AngleBetween(result.sq.X_FS.linear().col(2), truth.X_FS.linear().col(2)), 0.01);
+}
+
+TEST(FitTest, RobustLossResistsOutliers) {
+  const Superquadric truth = Placed(kCylinder, 0.2);
+  std::vector<Point3f> cloud = SurfaceCloud(truth, 0.004);
+  Rng rng(7);
+  const std::size_t n = cloud.size();
+  for (std::size_t i = 0; i < n / 10; ++i) {  // 10 % of points 2 to 5 cm off the surface
+    const std::size_t k = static_cast<std::size_t>(rng.Uniform() * static_cast<double>(n));
+    const Eigen::Vector3d c = truth.X_FS.translation();
+    const Eigen::Vector3d p = cloud[k].cast<double>();
+    cloud[k] = (p + (p - c).normalized() * (0.02 + 0.03 * rng.Uniform())).cast<float>();
+  }
+  double error[2] = {0.0, 0.0};
+  int i = 0;
+  for (FitLoss loss : {FitLoss::kNone, FitLoss::kCauchy}) {
+    FitOptions options;
+    options.loss = loss;
+    options.point_budget = 1000;
+    SuperquadricFitter fitter(options, 20000);
+    FitResult result;
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+    error[i++] = MeanRadialErrorRatio(truth, result.sq, 0.003);
+  }
+  EXPECT_LT(error[1], 0.02);
+  EXPECT_LT(error[1], 0.5 * error[0]);
+}
+
+TEST(FitTest, SwitchingAndMultiStartNeverDoWorse) {
+  const Superquadric truth = Placed(kBox, 0.9);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.001, truth.X_FS.translation(), 3);
+  FitOptions plain;
+  FitOptions more = plain;
+  more.exponent_starts = 4;
+  more.axis_permutations = 3;
+  more.switching = true;
+  FitResult a, b;
+  SuperquadricFitter fa(plain, 20000), fb(more, 20000);
+  ASSERT_TRUE(fa.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &a).ok());
+  ASSERT_TRUE(fb.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &b).ok());
+  EXPECT_LE(b.cost, a.cost * (1.0 + 1e-12));
+  EXPECT_GE(b.starts, 12);
+  EXPECT_EQ(a.starts, 1);
+}
+
+// The plane the superquadric stands on (its lowest point), n = its z axis, in F.
+Plane TableUnder(const Superquadric& sq) {
+  Plane p;
+  p.n = sq.X_FS.linear().col(2);
+  p.d = -p.n.dot(sq.X_FS.translation() - sq.shape.a.z() * p.n);
+  return p;
+}
+
+TEST(FitTest, VisibleRefinementCorrectsABiasedCentre) {
+  // A ball whose completed cloud was mirrored about a centre 6 mm towards the camera (what
+  // the footprint centre of a half-seen round object does).
+  const Superquadric truth = Placed(kSphere, 0.0);
+  const Eigen::Vector3d c = truth.X_FS.translation();
+  const Eigen::Vector3d towards =
+      -(c - c.dot(truth.X_FS.linear().col(2)) * truth.X_FS.linear().col(2)).normalized();
+  const Eigen::Vector3d biased = c + 0.006 * towards;
+  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.003, 0.001, biased, 21);
+  RigidTransform X_FO = truth.X_FS;
+  X_FO.translation() = biased;
+  const Plane table = TableUnder(truth);
+  double error[2] = {0.0, 0.0};
+  bool refined[2] = {false, false};
+  for (int k = 0; k < 2; ++k) {
+    FitOptions options;
+    options.refine_visible = k == 1;
+    SuperquadricFitter fitter(options, 20000);
+    FitResult result;
+    ASSERT_TRUE(fitter
+                    .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, &table,
+                         static_cast<int>(cloud.size() / 2))
+                    .ok());
+    error[k] = MeanRadialErrorRatio(truth, result.sq, 0.003);
+    refined[k] = result.refined;
+  }
+  EXPECT_FALSE(refined[0]);
+  EXPECT_TRUE(refined[1]);
+  EXPECT_GT(error[0], 0.03);
+  EXPECT_LT(error[1], 0.015);
+}
+
+TEST(FitTest, RoundRefinementFindsAHalfSeenCylindersCentre) {
+  // A cylinder mirrored about a centre 5 mm towards the camera. A free refinement on the
+  // seen half can stretch one axis behind it (and is then rejected); kept round, the front
+  // arc fixes the centre and the radius.
+  const Superquadric truth = Placed(kCylinder, 0.3);
+  const Eigen::Vector3d c = truth.X_FS.translation();
+  const Eigen::Vector3d up = truth.X_FS.linear().col(2);
+  const Eigen::Vector3d towards = -(c - c.dot(up) * up).normalized();
+  const Eigen::Vector3d biased = c + 0.005 * towards;
+  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.002, 0.001, biased, 29);
+  RigidTransform X_FO = truth.X_FS;
+  X_FO.translation() = biased;
+  const Plane table = TableUnder(truth);
+  double error[3] = {0.0, 0.0, 0.0};
+  double centre_error[3] = {0.0, 0.0, 0.0};
+  FitResult result[3];
+  for (int k = 0; k < 3; ++k) {
+    FitOptions options;
+    options.refine_round = k >= 1;
+    // 2: the round refinement may not change any axis, so it fails its plausibility test
+    // and the free refinement is tried instead.
+    if (k == 2) options.round_max_axis_change = 0.0;
+    SuperquadricFitter fitter(options, 20000);
+    ASSERT_TRUE(fitter
+                    .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result[k], &table,
+                         static_cast<int>(cloud.size() / 2))
+                    .ok());
+    error[k] = MeanRadialErrorRatio(truth, result[k].sq, 0.003);
+    centre_error[k] = (result[k].sq.X_FS.translation() - c).norm();
+  }
+  EXPECT_TRUE(result[1].refined);
+  EXPECT_EQ(result[1].sq.shape.a.x(), result[1].sq.shape.a.y());
+  EXPECT_EQ(result[1].sq.shape.e2, 1.0);
+  EXPECT_LT(centre_error[1], 1e-3);
+  EXPECT_LT(error[1], 0.015);
+  EXPECT_LT(error[1], 0.5 * error[0]);
+  // The fallback is the free refinement's (or the completed-cloud fit's) answer.
+  EXPECT_EQ(result[2].sq.shape.a, result[0].sq.shape.a);
+  EXPECT_EQ(centre_error[2], centre_error[0]);
+}
+
+TEST(FitTest, DiamondCheckTurnsADiamondFitBackIntoTheSquare) {
+  // A cube started 40 degrees off its true yaw: from the round first guess (e2 = 1) the
+  // cross-section settles as the 45-degree-turned diamond (e2 near 1.9), a local minimum
+  // that describes it worse; the check tries the square and keeps it.
+  const SuperquadricShape cube{{0.025, 0.025, 0.025}, 0.1, 0.1};
+  const Superquadric truth = Placed(cube, 0.2);
+  const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.002);
+  const RigidTransform X_FO = truth.X_FS * Pose(40.0 * kPi / 180.0, Eigen::Vector3d::Zero());
+  FitResult result[2];
+  for (int k = 0; k < 2; ++k) {
+    FitOptions options;
+    options.diamond_check = k == 1;
+    options.point_budget = 1000;
+    SuperquadricFitter fitter(options, 20000);
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result[k]).ok());
+  }
+  EXPECT_GT(result[0].sq.shape.e2, 1.3);
+  EXPECT_LT(result[1].sq.shape.e2, 0.3);
+  EXPECT_LT(result[1].cost, result[0].cost);
+  EXPECT_LT(MeanRadialErrorRatio(truth, result[1].sq, 0.002), 0.01);
+  EXPECT_GT(result[1].starts, result[0].starts);
+}
+
+TEST(FitTest, SupportContactFixesTheHeight) {
+  // A box mirrored about a centre 2 mm too high: without the table its bottom floats.
+  const Superquadric truth = Placed(kBox, 0.3);
+  const Eigen::Vector3d up = truth.X_FS.linear().col(2);
+  const Eigen::Vector3d high = truth.X_FS.translation() + 0.002 * up;
+  const std::vector<Point3f> cloud = MirroredCloud(truth, 0.003, 0.0005, high, 23);
+  RigidTransform X_FO = truth.X_FS;
+  X_FO.translation() = high;
+  const Plane table = TableUnder(truth);
+  FitOptions options;
+  options.refine_visible = false;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult with, without;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &with, &table).ok());
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &without).ok());
+  EXPECT_NEAR(with.sq.shape.a.z(), kBox.a.z(), 5e-4);
+  EXPECT_GT(std::abs(without.sq.shape.a.z() - kBox.a.z()), 1e-3);
+  // The contact is one weighted residual against the mirrored top's pull: the bottom comes
+  // down most of the way.
+  const double bottom = table.SignedDistance(with.sq.X_FS.translation()) - with.sq.shape.a.z();
+  const double bottom_without =
+      table.SignedDistance(without.sq.X_FS.translation()) - without.sq.shape.a.z();
+  EXPECT_LT(std::abs(bottom), 0.5 * std::abs(bottom_without));
+}
+
+// --- Invariance, determinism, failures, memory ------------------------------------------
+
+TEST(FitTest, SameCloudMovedRigidlyGivesTheSameShape) {
+  const Superquadric truth = Placed(kMixed, 0.5);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.001, truth.X_FS.translation(), 11);
+  RigidTransform T = RigidTransform::Identity();
+  T.linear() =
+      Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(-0.4, 0.25, 1.3);
+  std::vector<Point3f> moved;
+  for (const Point3f& p : cloud) moved.push_back((T * p.cast<double>()).cast<float>());
+  for (FitMode mode : {FitMode::kShape, FitMode::kShapeYaw, FitMode::kFull}) {
+    FitOptions options;
+    options.mode = mode;
+    SuperquadricFitter fitter(options, 20000);
+    FitResult a, b;
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &a).ok());
+    ASSERT_TRUE(fitter.Fit(moved.data(), static_cast<int>(moved.size()), T * truth.X_FS, &b).ok());
+    // float rounding of the moved input is the only difference.
+    ExpectShapeNear(b.sq.shape, a.sq.shape, 1e-5, 1e-3);
+    EXPECT_LT((b.sq.X_FS.matrix() - (T * a.sq.X_FS).matrix()).cwiseAbs().maxCoeff(), 1e-4);
+  }
+}
+
+TEST(FitTest, IsDeterministic) {
+  const Superquadric truth = Placed(kBox, 0.2);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.002, 0.002, truth.X_FS.translation(), 5);
+  FitOptions options;
+  options.exponent_starts = 2;
+  options.switching = true;
+  SuperquadricFitter f1(options, 20000), f2(options, 20000);
+  FitResult a, b, c;
+  ASSERT_TRUE(f1.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &a).ok());
+  ASSERT_TRUE(f2.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &b).ok());
+  ASSERT_TRUE(f1.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &c).ok());
+  for (const FitResult* r : {&b, &c}) {
+    EXPECT_EQ(r->sq.shape.a, a.sq.shape.a);
+    EXPECT_EQ(r->sq.shape.e1, a.sq.shape.e1);
+    EXPECT_EQ(r->sq.shape.e2, a.sq.shape.e2);
+    EXPECT_EQ(r->sq.X_FS.matrix(), a.sq.X_FS.matrix());
+    EXPECT_EQ(r->cost, a.cost);
+    EXPECT_EQ(r->iterations, a.iterations);
+  }
+}
+
+void ExpectFailure(SuperquadricFitter& fitter, const std::vector<Point3f>& cloud, StatusCode code) {
+  FitResult result;
+  const Status st = fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FW(), &result);
+  EXPECT_FALSE(st.ok());
+  EXPECT_EQ(st.code(), code) << st.reason();
+  EXPECT_FALSE(result.status.ok());
+  EXPECT_GT(std::string(st.reason()).size(), 5u);
+  EXPECT_TRUE(result.sq.shape.a.allFinite() && result.sq.X_FS.matrix().allFinite() &&
+              std::isfinite(result.cost));
+}
+
+TEST(FitTest, DegenerateInputsFailWithAReason) {
+  FitOptions options;
+  options.mode = FitMode::kFull;
+  SuperquadricFitter fitter(options, 1000);
+  const Eigen::Vector3f c = X_FW().translation().cast<float>();
+  std::vector<Point3f> few;
+  for (int i = 0; i < 11; ++i)
+    few.push_back(c + Point3f(0.01f * i, 0.02f * (i % 3), 0.01f * (i % 2)));
+  ExpectFailure(fitter, few, StatusCode::kDegenerate);  // 11 points for 11 parameters
+  ExpectFailure(fitter, {}, StatusCode::kDegenerate);
+  std::vector<Point3f> line, spot, nans;
+  for (int i = 0; i < 200; ++i) {
+    line.push_back(c + Point3f(0.001f * i, -0.0005f * i, 0.0002f * i));
+    spot.push_back(c + Point3f(1e-5f * (i % 3), 0.0f, 0.0f));
+    nans.push_back(NanPoint());
+  }
+  ExpectFailure(fitter, line, StatusCode::kDegenerate);
+  ExpectFailure(fitter, spot, StatusCode::kDegenerate);
+  ExpectFailure(fitter, nans, StatusCode::kDegenerate);
+  std::vector<Point3f> too_many(1001, c);
+  ExpectFailure(fitter, too_many, StatusCode::kCapacityExceeded);
+}
+
+TEST(FitTest, NaNPointsAreSkippedNotFitted) {
+  const Superquadric truth = Placed(kSphere, 0.0);
+  std::vector<Point3f> cloud = SurfaceCloud(truth, 0.004);
+  for (std::size_t i = 0; i < cloud.size(); i += 5) cloud[i] = NanPoint();
+  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+  EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 1e-3);
+}
+
+TEST(FitTest, InvalidOptionsAreRejected) {
+  FitOptions o;
+  EXPECT_TRUE(o.Validate().ok());
+  o.point_budget = 3;
+  EXPECT_FALSE(o.Validate().ok());
+  o = FitOptions{};
+  o.exponent_starts = 9;
+  EXPECT_FALSE(o.Validate().ok());
+  o = FitOptions{};
+  o.min_axis = 0.0;
+  EXPECT_FALSE(o.Validate().ok());
+  o = FitOptions{};
+  o.round_axis_ratio = 1.5;
+  EXPECT_FALSE(o.Validate().ok());
+  o = FitOptions{};
+  o.round_max_e2_deviation = -0.1;
+  EXPECT_FALSE(o.Validate().ok());
+  o = FitOptions{};
+  o.round_max_axis_change = NAN;
+  EXPECT_FALSE(o.Validate().ok());
+}
+
+TEST(FitTest, RmsResidualIsInMetresForEveryResidual) {
+  // 1 mm of noise on a ball: whichever residual is minimised, the reported rms is the
+  // radial distance in metres (the authors' raw residual is about 20 times smaller here).
+  const Superquadric truth = Placed(kSphere, 0.0);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.001, truth.X_FS.translation(), 31);
+  for (FitResidual kind : {FitResidual::kRadial, FitResidual::kAuthors, FitResidual::kSolina}) {
+    FitOptions options;
+    options.residual = kind;
+    SuperquadricFitter fitter(options, 20000);
+    FitResult result;
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+    EXPECT_GT(result.rms_residual, 0.0006) << ToString(kind);
+    EXPECT_LT(result.rms_residual, 0.0015) << ToString(kind);
+  }
+}
+
+TEST(FitTest, FitDoesNotAllocate) {
+  const Superquadric truth = Placed(kCylinder, 0.3);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.002, 0.0015, truth.X_FS.translation(), 9);
+  for (FitMode mode : {FitMode::kShape, FitMode::kShapeYaw, FitMode::kFull}) {
+    FitOptions options;
+    options.mode = mode;
+    options.exponent_starts = 4;
+    options.axis_permutations = 3;
+    options.switching = true;
+    options.loss = FitLoss::kHuber;
+    SuperquadricFitter fitter(options, 20000);
+    FitResult result;
+    std::vector<Point3f> bad(3, NanPoint());
+    const Plane table = TableUnder(truth);
+    testing::AllocationScope scope;
+    const Status ok = fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result,
+                                 &table, static_cast<int>(cloud.size() / 2));
+    const Status fail = fitter.Fit(bad.data(), 3, truth.X_FS, &result);
+    EXPECT_EQ(scope.count(), 0u);
+    EXPECT_TRUE(ok.ok()) << ok.reason();
+    EXPECT_FALSE(fail.ok());
+  }
+  // The default options' paths: the round refinement (a half-seen cylinder) and the
+  // diamond check (a cube started 40 degrees off), with the authors' residual and a loss.
+  FitOptions options;
+  options.residual = FitResidual::kAuthors;
+  options.loss = FitLoss::kCauchy;
+  SuperquadricFitter fitter(options, 20000);
+  const SuperquadricShape cube{{0.025, 0.025, 0.025}, 0.1, 0.1};
+  const Superquadric box = Placed(cube, 0.2);
+  const std::vector<Point3f> box_cloud = SurfaceCloud(box, 0.002);
+  const RigidTransform X_FO = box.X_FS * Pose(40.0 * kPi / 180.0, Eigen::Vector3d::Zero());
+  const Plane table = TableUnder(truth);
+  FitResult round, diamond;
+  testing::AllocationScope scope;
+  const Status a = fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &round,
+                              &table, static_cast<int>(cloud.size() / 2));
+  const Status b = fitter.Fit(box_cloud.data(), static_cast<int>(box_cloud.size()), X_FO, &diamond);
+  EXPECT_EQ(scope.count(), 0u);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_TRUE(round.refined);
+  EXPECT_EQ(round.sq.shape.e2, 1.0);  // the round refinement ran and was kept
+}
+
+}  // namespace
+}  // namespace sqgrasp

@@ -1,0 +1,382 @@
+// Grasp synthesis: conventions of the output, Algorithm 1's filters (approach angle,
+// width, finger reach), the collision checks against the table and neighbours, the
+// ranking, the candidate order, frame invariance and the absence of heap allocation.
+#include "sqgrasp/grasp/planner.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "sqgrasp/core/capacities.hpp"
+
+namespace sqgrasp {
+namespace {
+
+
+const Plane kTable{{0.0, 0.0, 1.0}, 0.0};  // z = 0, up = +z
+const Eigen::Vector3d kUp = Eigen::Vector3d::UnitZ();
+
+// A superquadric standing upright on the table at (x, y), yawed.
+Superquadric OnTable(const SuperquadricShape& s, double x, double y, double yaw = 0.0) {
+  Superquadric q;
+  q.shape = s;
+  q.X_FS = RigidTransform::Identity();
+  q.X_FS.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  q.X_FS.translation() = Eigen::Vector3d(x, y, s.a.z());
+  return q;
+}
+
+const SuperquadricShape kBox{{0.05, 0.025, 0.03}, 0.1, 0.1};     // 100 x 50 x 60 mm
+const SuperquadricShape kBall{{0.035, 0.035, 0.035}, 1.0, 1.0};  // 70 mm ball
+const SuperquadricShape kCan{{0.023, 0.023, 0.075}, 0.1, 1.0};   // toy cylinder
+
+Capacities Caps() { return Capacities{}; }
+
+GraspSet PlanOne(GraspPlanner& planner, const Superquadric* objects, int n, int target,
+                 const Plane& plane = kTable, const Eigen::Vector3d& up = kUp) {
+  EXPECT_TRUE(planner.SetScene(objects, n, plane, up).ok());
+  GraspSet set;
+  planner.Plan(target, &set).IgnoreError();
+  return set;
+}
+
+void ExpectConventions(const GripperOptions& g, const Grasp& grasp, const Superquadric& sq) {
+  EXPECT_NEAR(grasp.approach.norm(), 1.0, 1e-9);
+  EXPECT_NEAR(grasp.closing.norm(), 1.0, 1e-9);
+  EXPECT_NEAR(grasp.approach.dot(grasp.closing), 0.0, 1e-9);
+  EXPECT_NEAR((grasp.position - 0.5 * (grasp.contacts[0] + grasp.contacts[1])).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(grasp.width, (grasp.contacts[1] - grasp.contacts[0]).norm(), 1e-9);
+  EXPECT_NEAR((grasp.contacts[1] - grasp.contacts[0]).normalized().dot(grasp.closing), 1.0, 1e-6);
+  EXPECT_LE(grasp.width, g.max_opening);
+  EXPECT_NEAR(grasp.opening >= g.max_opening - 1e-12 ? g.max_opening : grasp.opening,
+              std::min(grasp.width + g.clearance, g.max_opening), 1e-12);
+  EXPECT_GT(grasp.opening, grasp.width);
+  EXPECT_NEAR((grasp.pregrasp - (grasp.position - g.pregrasp_distance * grasp.approach)).norm(), 0.0,
+              1e-12);
+  EXPECT_LE(grasp.approach.dot(kUp), 1e-9);  // never from below
+  const RigidTransform X_SF = sq.X_FS.inverse();
+  for (int k = 0; k < 2; ++k) EXPECT_NEAR(InsideOutside(sq.shape, X_SF * grasp.contacts[k]), 1.0, 1e-6);
+  EXPECT_GE(grasp.score, 0.0);
+  EXPECT_LE(grasp.score, 1.0);
+}
+
+TEST(GraspTest, BoxOnTableGetsATopGraspAcrossItsShortSide) {
+  GripperOptions g;
+  GraspPlanner planner(g, GraspOptions{}, Caps());
+  ASSERT_TRUE(planner.Check().ok());
+  // 100 x 50 x 50 mm: its top is within reach of centred contacts (25 <= 40 - 5 - 10 mm).
+  const Superquadric box = OnTable({{0.05, 0.025, 0.025}, 0.1, 0.1}, 0.3, 0.1, 0.4);
+  const GraspSet set = PlanOne(planner, &box, 1, 0);
+  ASSERT_TRUE(set.status.ok()) << set.status.reason();
+  ASSERT_GT(set.count, 0);
+  for (int i = 0; i < set.count; ++i) ExpectConventions(g, set.grasps[i], box);
+  for (int i = 1; i < set.count; ++i) EXPECT_GE(set.grasps[i - 1].score, set.grasps[i].score);
+  const Grasp& best = set.grasps[0];
+  EXPECT_NEAR(best.approach.dot(-kUp), 1.0, 1e-9);  // top grasp
+  EXPECT_NEAR(best.width, 0.05, 1e-6);              // across the 50 mm side
+  EXPECT_NEAR(std::abs(best.closing.dot(box.X_FS.linear().col(1))), 1.0, 1e-9);
+  EXPECT_NEAR((best.position - box.X_FS.translation()).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(best.opening, 0.05 + g.clearance, 1e-12);
+  // The fingertips stop above the table and the palm above the box top.
+  OrientedBox boxes[kGripperPartCount];
+  GripperBoxes(g, GraspFrame(best.position, best.approach, best.closing), best.opening,
+               best.tip_offset, 0.0, boxes);
+  for (const OrientedBox& b : boxes) EXPECT_GE(b.LowestAbove(kTable), 0.003 - 1e-9);
+  EXPECT_GE(boxes[kPalm].LowestAbove(kTable), 0.05 + 0.01 - 1e-9);
+  EXPECT_EQ(set.candidates, planner.candidate_count());
+  int rejected = 0;
+  for (int r : set.rejected) rejected += r;
+  int accepted = 0;
+  for (int i = 0; i < planner.candidate_count(); ++i) accepted += planner.candidate(i).accepted;
+  EXPECT_EQ(accepted + rejected, set.candidates);
+  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kApproachAngle)], 0);  // from below
+}
+
+TEST(GraspTest, CandidateOrderStartsWithTheShortestAxis) {
+  // The paper's order: the min(a_i) approach axis first, then its tilts, then the next axis.
+  GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
+  const Superquadric box = OnTable({{0.03, 0.02, 0.04}, 0.1, 0.1}, 0.0, 0.0);
+  PlanOne(planner, &box, 1, 0);
+  ASSERT_GT(planner.candidate_count(), 10);
+  EXPECT_EQ(planner.candidate(0).grasp.axis, 1);  // a2 = 20 mm
+  EXPECT_EQ(planner.candidate(0).grasp.tilt_rad, 0.0);
+  EXPECT_GT(std::abs(planner.candidate(1).grasp.tilt_rad), 0.0);
+  int last_axis_change = 0, changes = 0;
+  for (int i = 1; i < planner.candidate_count(); ++i) {
+    if (planner.candidate(i).grasp.axis != planner.candidate(i - 1).grasp.axis) {
+      ++changes, last_axis_change = i;
+    }
+  }
+  EXPECT_EQ(changes, 2);  // 1 -> 0 -> 2
+  EXPECT_EQ(planner.candidate(last_axis_change).grasp.axis, 2);
+}
+
+TEST(GraspTest, ObjectTooWideYieldsNoGraspAndSaysWhy) {
+  GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
+  const Superquadric big = OnTable({{0.10, 0.08, 0.06}, 0.1, 0.1}, 0.0, 0.0);  // 160 mm min side
+  const GraspSet set = PlanOne(planner, &big, 1, 0);
+  EXPECT_EQ(set.count, 0);
+  EXPECT_EQ(set.status.code(), StatusCode::kNotFound);
+  EXPECT_NE(std::string(set.status.reason()).find("too_wide"), std::string::npos)
+      << set.status.reason();
+  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kTooWide)], 0);
+  for (int i = 0; i < planner.candidate_count(); ++i) {
+    const GraspCandidate& c = planner.candidate(i);
+    EXPECT_FALSE(c.accepted);
+    EXPECT_TRUE(c.reason == RejectReason::kTooWide || c.reason == RejectReason::kApproachAngle)
+        << ToString(c.reason);
+  }
+}
+
+TEST(GraspTest, GraspsThroughTheTableAreRejected) {
+  GripperOptions g;
+  GraspPlanner planner(g, GraspOptions{}, Caps());
+  // A flat box: side grasps would put the fingers (22 mm wide) into the table.
+  const Superquadric flat = OnTable({{0.06, 0.03, 0.008}, 0.1, 0.1}, 0.0, 0.0);
+  const GraspSet set = PlanOne(planner, &flat, 1, 0);
+  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kTable)], 0);
+  for (int i = 0; i < planner.candidate_count(); ++i) {
+    const GraspCandidate& c = planner.candidate(i);
+    if (!c.accepted) continue;
+    OrientedBox boxes[kGripperPartCount];
+    GripperBoxes(g, GraspFrame(c.grasp.position, c.grasp.approach, c.grasp.closing), c.grasp.opening,
+                 c.grasp.tip_offset, g.pregrasp_distance, boxes);
+    for (const OrientedBox& b : boxes) EXPECT_GT(b.LowestAbove(kTable), 0.0);
+  }
+  // The same object sunk half into a raised table: every grasp would go through it.
+  const Plane raised{{0.0, 0.0, 1.0}, -0.008};
+  const GraspSet sunk = PlanOne(planner, &flat, 1, 0, raised);
+  EXPECT_EQ(sunk.count, 0);
+  EXPECT_NE(std::string(sunk.status.reason()).find("table"), std::string::npos) << sunk.status.reason();
+}
+
+TEST(GraspTest, GraspIntoANeighbourIsRejected) {
+  GripperOptions g;
+  GraspPlanner planner(g, GraspOptions{}, Caps());
+  // 60 x 50 x 60 mm: graspable across either side.
+  const Superquadric box = OnTable({{0.03, 0.025, 0.03}, 0.1, 0.1}, 0.0, 0.0);
+  const GraspSet alone = PlanOne(planner, &box, 1, 0);
+  ASSERT_GT(alone.count, 0);
+  const Grasp best_alone = alone.grasps[0];
+  EXPECT_NEAR(best_alone.width, 0.05, 1e-6);
+  // A 50 mm tall neighbour where the best grasp's finger 1 goes: 8 mm beyond the contact.
+  const Eigen::Vector3d where = best_alone.contacts[1] + (0.008 + 0.02) * best_alone.closing;
+  Superquadric objects[2] = {box, OnTable({{0.02, 0.02, 0.025}, 0.1, 1.0}, where.x(), where.y())};
+  const GraspSet set = PlanOne(planner, objects, 2, 0);
+  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kNeighbourAtGrasp)], 0) << set.status.reason();
+  // The first candidate (the one chosen alone) is now rejected for the neighbour.
+  for (int i = 0; i < planner.candidate_count(); ++i) {
+    const GraspCandidate& c = planner.candidate(i);
+    if ((c.grasp.approach - best_alone.approach).norm() < 1e-9 &&
+        (c.grasp.closing - best_alone.closing).norm() < 1e-9) {
+      EXPECT_FALSE(c.accepted);
+      EXPECT_EQ(c.reason, RejectReason::kNeighbourAtGrasp);
+    }
+  }
+  // No surviving grasp's boxes (at the grasp or on the approach) touch the neighbour.
+  for (int i = 0; i < set.count; ++i) {
+    const Grasp& gr = set.grasps[i];
+    OrientedBox boxes[kGripperPartCount];
+    GripperBoxes(g, GraspFrame(gr.position, gr.approach, gr.closing), gr.opening, gr.tip_offset,
+                 g.pregrasp_distance, boxes);
+    for (int s = 0; s < planner.sample_count(1); ++s) {
+      for (const OrientedBox& b : boxes) EXPECT_FALSE(b.Contains(planner.sample(1, s)));
+    }
+  }
+  // Clearance enters the score: the survivors score below the isolated best.
+  ASSERT_GT(set.count, 0) << set.status.reason();
+  EXPECT_LT(set.grasps[0].score, best_alone.score);
+  // The untilted top grasp across the free side passes the neighbour at less than the
+  // clearance reference; tilting away from the neighbour scores higher.
+  double least = 1.0;
+  for (int i = 0; i < set.count; ++i) least = std::min(least, set.grasps[i].clearance);
+  EXPECT_LT(least, 0.03);
+  EXPECT_NEAR(std::abs(set.grasps[0].closing.dot(best_alone.closing)), 0.0, 1e-6);
+}
+
+TEST(GraspTest, NeighbourOverTheApproachPathIsRejected) {
+  GripperOptions g;
+  GraspPlanner planner(g, GraspOptions{}, Caps());
+  const Superquadric box = OnTable(kBox, 0.0, 0.0);
+  // A "shelf" floating 120 mm above the box: top grasps hit it between pre-grasp and grasp.
+  Superquadric shelf;
+  shelf.shape = {{0.15, 0.15, 0.005}, 0.1, 0.1};
+  shelf.X_FS.translation() = Eigen::Vector3d(0.0, 0.0, 0.06 + 0.12);
+  Superquadric objects[2] = {box, shelf};
+  const GraspSet set = PlanOne(planner, objects, 2, 0);
+  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kNeighbourOnApproach)], 0);
+  for (int i = 0; i < set.count; ++i) EXPECT_LT(set.grasps[i].approach.dot(-kUp), 0.99);
+}
+
+TEST(GraspTest, ApproachAngleLimitAlpha) {
+  GripperOptions g;
+  g.max_approach_angle_rad = 20.0 * kPi / 180.0;
+  GraspPlanner planner(g, GraspOptions{}, Caps());
+  const Superquadric can = OnTable(kCan, 0.0, 0.0);
+  const GraspSet set = PlanOne(planner, &can, 1, 0);
+  ASSERT_GT(set.count, 0);
+  for (int i = 0; i < planner.candidate_count(); ++i) {
+    const GraspCandidate& c = planner.candidate(i);
+    if (c.accepted) {
+      EXPECT_LE(AngleBetween(c.grasp.approach, -kUp), g.max_approach_angle_rad + 1e-9);
+    }
+  }
+}
+
+TEST(GraspTest, TallObjectTopGraspNearTheTopByDefaultNotWithThePaperRule) {
+  GripperOptions g;
+  g.max_approach_angle_rad = 10.0 * kPi / 180.0;  // top grasps only
+  const Superquadric can = OnTable(kCan, 0.0, 0.0);  // 150 mm tall, fingers 40 mm deep
+  GraspPlanner surface(g, GraspOptions{}, Caps());
+  const GraspSet set = PlanOne(surface, &can, 1, 0);
+  ASSERT_GT(set.count, 0) << set.status.reason();
+  const Grasp& best = set.grasps[0];
+  const double top = 0.15;
+  // Contacts within the finger depth of the top, and the palm above the top.
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_LE(top - best.contacts[k].z(), g.finger_depth);
+    EXPECT_NEAR(best.normals[k].z(), 0.0, 0.05);
+  }
+  EXPECT_NEAR(best.width, 0.046, 1e-4);
+  GraspOptions paper;
+  paper.reach_rule = GraspOptions::ReachRule::kPaper;
+  GraspPlanner strict(g, paper, Caps());
+  const GraspSet none = PlanOne(strict, &can, 1, 0);
+  EXPECT_EQ(none.count, 0);
+  EXPECT_GT(none.rejected[static_cast<int>(RejectReason::kFingerReach)], 0);
+}
+
+TEST(GraspTest, AntipodalContactsOnRoundedShapes) {
+  GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
+  const Superquadric s = OnTable({{0.04, 0.02, 0.015}, 0.5, 1.6}, 0.0, 0.0, 0.3);
+  const GraspSet set = PlanOne(planner, &s, 1, 0);
+  ASSERT_GT(set.count, 0);
+  bool saw_antipodal = false;
+  for (int i = 0; i < planner.candidate_count(); ++i) {
+    const GraspCandidate& c = planner.candidate(i);
+    // The pairs of the search itself: contact line through the centre (not moved for reach).
+    if (!c.accepted || c.grasp.rule != ContactRule::kAntipodal ||
+        (c.grasp.position - s.X_FS.translation()).norm() > 1e-9) {
+      continue;
+    }
+    saw_antipodal = true;
+    EXPECT_LT(AngleBetween(c.grasp.normals[0], -c.grasp.closing), 2.0 * kPi / 180.0);
+    EXPECT_LT(AngleBetween(c.grasp.normals[1], c.grasp.closing), 2.0 * kPi / 180.0);
+  }
+  EXPECT_TRUE(saw_antipodal);
+}
+
+TEST(GraspTest, SameGraspsInAnotherFrame) {
+  // The scene seen from a camera: plane, up and objects moved by X_CW; the grasps move too.
+  RigidTransform X_CW = RigidTransform::Identity();
+  X_CW.linear() = (Eigen::AngleAxisd(2.2, Eigen::Vector3d::UnitX()) *
+                   Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+  X_CW.translation() = Eigen::Vector3d(0.1, 0.2, 0.9);
+  Superquadric world[3] = {OnTable(kBox, 0.0, 0.0, 0.2), OnTable(kBall, 0.09, 0.0),
+                           OnTable(kCan, -0.02, 0.07)};
+  Superquadric camera[3];
+  for (int k = 0; k < 3; ++k) camera[k] = {world[k].shape, X_CW * world[k].X_FS};
+  Plane table_C;
+  table_C.n = X_CW.linear() * kTable.n;
+  table_C.d = -table_C.n.dot(X_CW.translation());
+  GraspPlanner a(GripperOptions{}, GraspOptions{}, Caps()), b(GripperOptions{}, GraspOptions{}, Caps());
+  for (int target = 0; target < 3; ++target) {
+    const GraspSet in_w = PlanOne(a, world, 3, target);
+    const GraspSet in_c = PlanOne(b, camera, 3, target, table_C, X_CW.linear() * kUp);
+    ASSERT_EQ(in_w.count, in_c.count);
+    ASSERT_EQ(in_w.rejected, in_c.rejected);
+    for (int i = 0; i < in_w.count; ++i) {
+      EXPECT_NEAR((X_CW * in_w.grasps[i].position - in_c.grasps[i].position).norm(), 0.0, 1e-6);
+      EXPECT_NEAR((X_CW.linear() * in_w.grasps[i].approach - in_c.grasps[i].approach).norm(), 0.0, 1e-6);
+      EXPECT_NEAR(in_w.grasps[i].score, in_c.grasps[i].score, 1e-6);
+    }
+  }
+}
+
+TEST(GraspTest, CapacityIsReportedNotExceeded) {
+  Capacities caps;
+  caps.max_grasp_candidates = 10;
+  GraspPlanner planner(GripperOptions{}, GraspOptions{}, caps);
+  const Superquadric box = OnTable(kBox, 0.0, 0.0);
+  const GraspSet set = PlanOne(planner, &box, 1, 0);
+  EXPECT_EQ(planner.candidate_count(), 10);
+  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kCapacity)], 0);
+  EXPECT_EQ(set.candidates, 10 + set.rejected[static_cast<int>(RejectReason::kCapacity)]);
+}
+
+TEST(GraspTest, BadInputIsAStatusNotACrash) {
+  GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
+  const Superquadric box = OnTable(kBox, 0.0, 0.0);
+  ASSERT_TRUE(planner.SetScene(&box, 1, kTable, kUp).ok());
+  GraspSet set;
+  EXPECT_EQ(planner.Plan(3, &set).code(), StatusCode::kInvalidArgument);
+  Superquadric broken = box;
+  broken.shape.a.x() = std::nan("");
+  ASSERT_TRUE(planner.SetScene(&broken, 1, kTable, kUp).ok());
+  EXPECT_EQ(planner.Plan(0, &set).code(), StatusCode::kInvalidArgument);
+  Capacities caps;
+  caps.max_objects = 2;
+  GraspPlanner small(GripperOptions{}, GraspOptions{}, caps);
+  Superquadric many[3] = {box, box, box};
+  EXPECT_EQ(small.SetScene(many, 3, kTable, kUp).code(), StatusCode::kCapacityExceeded);
+  GripperOptions bad;
+  bad.palm_length = 0.05;
+  EXPECT_FALSE(GraspPlanner(bad, GraspOptions{}, Caps()).Check().ok());
+}
+
+// Points of the surface of a superquadric (frame F), as a camera would give them.
+std::vector<Point3f> SurfacePoints(const Superquadric& q, const Eigen::Vector3d& shift) {
+  std::vector<Point3f> points;
+  for (double eta = -1.5; eta <= 1.5; eta += 0.1) {
+    for (double w = -3.1; w <= 3.1; w += 0.1) {
+      points.push_back((q.X_FS * SurfacePoint(q.shape, eta, w) + shift).cast<float>());
+    }
+  }
+  return points;
+}
+
+TEST(GraspTest, MeasuredPointsMustLieBetweenThePads) {
+  GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
+  const Superquadric box = OnTable({{0.04, 0.025, 0.025}, 0.1, 0.1}, 0.0, 0.0);
+  ASSERT_TRUE(planner.SetScene(&box, 1, kTable, kUp).ok());
+  // The object's points agree with its superquadric (here: the planner's own evenly
+  // spread surface samples): no candidate lacks evidence.
+  std::vector<Point3f> on;
+  for (int i = 0; i < planner.sample_count(0); ++i) on.push_back(planner.sample(0, i).cast<float>());
+  ASSERT_TRUE(planner.SetObjectPoints(0, on.data(), static_cast<int>(on.size()), RigidTransform::Identity()).ok());
+  GraspSet set;
+  ASSERT_TRUE(planner.Plan(0, &set).ok()) << set.status.reason();
+  EXPECT_EQ(set.rejected[static_cast<int>(RejectReason::kEmpty)], 0);
+  // The points say the object is 30 cm away from the superquadric (a bad fit): no grasp
+  // would close on anything, and each says so.
+  std::vector<Point3f> off = on;
+  for (Point3f& p : off) p.x() += 0.3f;
+  ASSERT_TRUE(planner.SetScene(&box, 1, kTable, kUp).ok());
+  ASSERT_TRUE(planner.SetObjectPoints(0, off.data(), static_cast<int>(off.size()), RigidTransform::Identity()).ok());
+  EXPECT_FALSE(planner.Plan(0, &set).ok());
+  EXPECT_EQ(set.count, 0);
+  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kEmpty)], 0);
+  EXPECT_NE(std::string(set.status.reason()).find("empty"), std::string::npos);
+}
+
+TEST(GraspTest, SetSceneAndPlanDoNotAllocate) {
+  GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
+  Superquadric objects[4] = {OnTable(kBox, 0.0, 0.0), OnTable(kBall, 0.09, 0.0),
+                             OnTable(kCan, -0.02, 0.07), OnTable({{0.03, 0.02, 0.04}, 0.5, 1.6}, 0.0, -0.08)};
+  GraspSet set;
+  const std::vector<Point3f> points = SurfacePoints(objects[0], Eigen::Vector3d::Zero());
+  ASSERT_TRUE(planner.SetScene(objects, 4, kTable, kUp).ok());  // warm-up
+  sqgrasp::testing::AllocationScope scope;
+  planner.SetScene(objects, 4, kTable, kUp).IgnoreError();
+  planner.SetObjectPoints(0, points.data(), static_cast<int>(points.size()), RigidTransform::Identity(), 100)
+      .IgnoreError();
+  planner.SetViewpoint(Eigen::Vector3d(0.0, -0.6, 0.7));
+  for (int k = 0; k < 4; ++k) planner.Plan(k, &set).IgnoreError();
+  EXPECT_EQ(scope.count(), 0u);
+}
+
+}  // namespace
+}  // namespace sqgrasp

@@ -1,0 +1,103 @@
+// Outlier removal: stray points and a detached clump go, the object stays; the budget;
+// disabled filter; no allocation.
+#include "sqgrasp/perception/outliers.hpp"
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "alloc_counter.hpp"
+
+namespace sqgrasp {
+namespace {
+
+// A dense 10 x 10 cm patch (2 mm grid, 2601 points) at 0.8 m, 8 isolated strays and a
+// 3 x 3 mm clump of 16 points 5 cm away.
+OrganizedCloud Patch(std::vector<std::int32_t>* indices) {
+  OrganizedCloud cloud(3000, 1, false);
+  int n = 0;
+  for (int i = 0; i <= 50; ++i)
+    for (int j = 0; j <= 50; ++j) cloud[n++] = Point3f(0.002f * i, 0.002f * j, 0.8f);
+  for (int k = 0; k < 8; ++k) cloud[n++] = Point3f(-0.05f - 0.03f * k, 0.3f, 0.8f + 0.02f * k);
+  for (int k = 0; k < 16; ++k) {
+    cloud[n++] = Point3f(0.15f + 0.001f * (k % 4), 0.05f + 0.001f * (k / 4), 0.8f);
+  }
+  indices->clear();
+  for (int i = 0; i < n; ++i) indices->push_back(i);
+  return cloud;
+}
+
+TEST(OutliersTest, StraysAndDetachedClumpRemoved) {
+  std::vector<std::int32_t> idx;
+  const OrganizedCloud cloud = Patch(&idx);
+  const OutlierOptions options;
+  OutlierWorkspace ws(options, 4000);
+  ObjectCloud object(8000);
+  OutlierResult r;
+  ASSERT_TRUE(RunOutliers(options,
+                          OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws,
+                          &object, &r)
+                  .ok())
+      << r.status.reason();
+  EXPECT_EQ(r.considered, static_cast<int>(idx.size()));
+  EXPECT_EQ(r.removed_sparse, 8);
+  EXPECT_EQ(r.removed_detached, 16);
+  EXPECT_EQ(r.kept, 51 * 51);
+  EXPECT_EQ(object.visible, r.kept);
+  EXPECT_EQ(object.total, object.visible);
+  for (int i = 0; i < object.visible; ++i) ASSERT_LE(object.points[i].x(), 0.1f + 1e-6f);
+}
+
+TEST(OutliersTest, BudgetTakesAnEvenSubset) {
+  std::vector<std::int32_t> idx;
+  const OrganizedCloud cloud = Patch(&idx);
+  OutlierOptions options;
+  options.enabled = false;
+  OutlierWorkspace ws(options, 4000);
+  ObjectCloud object(1000);  // budget: half the capacity
+  OutlierResult r;
+  ASSERT_TRUE(RunOutliers(options,
+                          OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws,
+                          &object, &r)
+                  .ok());
+  EXPECT_EQ(r.considered, 500);
+  EXPECT_EQ(object.visible, 500);
+  EXPECT_EQ(object.points[0], cloud[0]);
+}
+
+TEST(OutliersTest, VoxelOverflowKeepsPointsAndSaysSo) {
+  std::vector<std::int32_t> idx;
+  const OrganizedCloud cloud = Patch(&idx);
+  OutlierOptions options;
+  options.max_voxels = 64;  // the patch spans 121 voxels of 1 cm
+  OutlierWorkspace ws(options, 4000);
+  ObjectCloud object(8000);
+  OutlierResult r;
+  const Status s = RunOutliers(
+      options, OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws, &object, &r);
+  EXPECT_EQ(s.code(), StatusCode::kCapacityExceeded);
+  EXPECT_EQ(object.visible, static_cast<int>(idx.size()));
+}
+
+TEST(OutliersTest, RepeatedRunsAreIdenticalAndDoNotAllocate) {
+  std::vector<std::int32_t> idx;
+  const OrganizedCloud cloud = Patch(&idx);
+  const OutlierOptions options;
+  OutlierWorkspace ws(options, 4000);
+  ObjectCloud a(8000), b(8000);
+  OutlierResult ra, rb;
+  ASSERT_TRUE(RunOutliers(options,
+                          OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws, &a,
+                          &ra)
+                  .ok());
+  testing::AllocationScope scope;
+  const Status s = RunOutliers(
+      options, OutlierInput{&cloud, idx.data(), static_cast<int>(idx.size()), 0}, ws, &b, &rb);
+  EXPECT_EQ(scope.count(), 0u);
+  ASSERT_TRUE(s.ok());
+  ASSERT_EQ(a.visible, b.visible);
+  for (int i = 0; i < a.visible; ++i) ASSERT_EQ(a.points[i], b.points[i]);
+}
+
+}  // namespace
+}  // namespace sqgrasp

@@ -1,0 +1,217 @@
+// Support-plane RANSAC: known coefficients, the wall that is larger than the table, the
+// floor under a table, frames with no plane or no points, unorganized input, determinism,
+// no allocation.
+#include "sqgrasp/perception/plane.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+
+#include "alloc_counter.hpp"
+#include "perception_fixtures.hpp"
+
+namespace sqgrasp {
+namespace {
+
+using testing::Orbit;
+using testing::TestScene;
+
+// The table plane z_W = 0 in the camera frame, oriented towards the camera.
+Plane TruePlane(const RigidTransform& X_WC) {
+  Plane p;
+  p.n = X_WC.linear().transpose() * Eigen::Vector3d::UnitZ();
+  p.d = -p.n.dot(X_WC.inverse().translation());
+  p.OrientTowardsOrigin();
+  return p;
+}
+
+struct Rendered {
+  OrganizedCloud cloud;
+  std::vector<int> labels;
+  RigidTransform X_WC;
+};
+
+Rendered TableScene(double elevation_deg, double noise = 0.0) {
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddBox(0.0, 0.0, 0.3, Eigen::Vector3d(0.1, 0.06, 0.15), 1);
+  Rendered r;
+  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 1.0, elevation_deg);
+  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, noise);
+  return r;
+}
+
+TEST(PlaneTest, FindsKnownPlane) {
+  for (double elevation : {30.0, 55.0, 89.0}) {
+    const Rendered r = TableScene(elevation, 1.4e-3);
+    const PlaneOptions options;
+    PlaneWorkspace ws(options);
+    PlaneResult result;
+    ASSERT_TRUE(RunPlane(options, PlaneInput{&r.cloud, nullptr}, ws, &result).ok())
+        << result.status.reason();
+    const Plane truth = TruePlane(r.X_WC);
+    EXPECT_LT(AngleBetween(result.plane.n, truth.n), 0.2 * kPi / 180) << elevation;
+    EXPECT_NEAR(result.plane.d, truth.d, 2e-3);
+    EXPECT_GT(result.plane.d, 0.0);  // normal towards the camera
+    int table_pixels = 0;
+    for (int l : r.labels) table_pixels += l == 0;
+    EXPECT_NEAR(result.inliers, table_pixels, 0.03 * table_pixels);
+    EXPECT_GE(result.footprint_size, 3);
+  }
+}
+
+TEST(PlaneTest, DeterministicBitForBit) {
+  const Rendered r = TableScene(45.0, 2e-3);
+  const PlaneOptions options;
+  PlaneWorkspace ws(options);
+  PlaneResult a, b;
+  ASSERT_TRUE(RunPlane(options, PlaneInput{&r.cloud, nullptr}, ws, &a).ok());
+  PlaneWorkspace ws2(options);
+  ASSERT_TRUE(RunPlane(options, PlaneInput{&r.cloud, nullptr}, ws2, &b).ok());
+  EXPECT_EQ(std::memcmp(a.plane.n.data(), b.plane.n.data(), sizeof(double) * 3), 0);
+  EXPECT_EQ(a.plane.d, b.plane.d);
+  EXPECT_EQ(a.inliers, b.inliers);
+  EXPECT_EQ(a.hypotheses, b.hypotheses);
+}
+
+TEST(PlaneTest, AllNanFrameIsDegenerate) {
+  OrganizedCloud cloud(640, 480, false);
+  const PlaneOptions options;
+  PlaneWorkspace ws(options);
+  PlaneResult result;
+  const Status s = RunPlane(options, PlaneInput{&cloud, nullptr}, ws, &result);
+  EXPECT_EQ(s.code(), StatusCode::kDegenerate);
+  EXPECT_FALSE(result.found);
+  EXPECT_NE(std::string(s.reason()).find("0 finite points"), std::string::npos) << s.reason();
+}
+
+TEST(PlaneTest, FrameWithoutPlaneIsNotFound) {
+  // Scattered points at random depths from 0.5 to 3 m on every other pixel: many points,
+  // no plane (any 2 cm band holds under 1 % of them, fewer than min_inliers).
+  const Intrinsics k;
+  OrganizedCloud cloud(k.width, k.height, false);
+  std::uint64_t state = 3;
+  for (int v = 0; v < k.height; ++v) {
+    for (int u = (v & 1); u < k.width; u += 2) {
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      const double z = 0.5 + 2.5 * static_cast<double>(state >> 11) / 9007199254740992.0;
+      cloud.at(u, v) = k.Unproject(u, v, z).cast<float>();
+    }
+  }
+  const PlaneOptions options;
+  PlaneWorkspace ws(options);
+  PlaneResult result;
+  const Status s = RunPlane(options, PlaneInput{&cloud, nullptr}, ws, &result);
+  EXPECT_EQ(s.code(), StatusCode::kNotFound) << s.reason();
+  EXPECT_FALSE(result.found);
+  EXPECT_NE(std::string(s.reason()).find("no support plane"), std::string::npos) << s.reason();
+}
+
+TEST(PlaneTest, PrefersTableOverLargerWall) {
+  // A low camera sees a small table and, behind it, a wall with many more points.
+  TestScene scene;
+  scene.AddTable(0.3, 0.2);
+  scene.AddBox(0.0, 0.0, 0.0, Eigen::Vector3d(0.08, 0.08, 0.12), 1);
+  scene.AddWall(Eigen::Vector3d(0.0, 0.5, 0.2), Eigen::Vector3d(0, -1, 0), 2.0, 1.5, 2);
+  Rendered r;
+  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 30.0);
+  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels);
+  int wall = 0, table = 0;
+  for (int l : r.labels) {
+    wall += l == 2;
+    table += l == 0;
+  }
+  ASSERT_GT(wall, 2 * table);  // the wall really is the largest plane
+  const Plane truth = TruePlane(r.X_WC);
+  const PlaneOptions options;
+  for (bool extrinsics : {false, true}) {
+    PlaneWorkspace ws(options);
+    PlaneResult result;
+    ASSERT_TRUE(
+        RunPlane(options, PlaneInput{&r.cloud, extrinsics ? &r.X_WC : nullptr}, ws, &result).ok())
+        << result.status.reason();
+    EXPECT_LT(AngleBetween(result.plane.n, truth.n), 0.01) << extrinsics;
+    // The table, plus the strip of wall within the band where it meets the table's plane.
+    EXPECT_GE(result.inliers, 0.97 * table);
+    EXPECT_LE(result.inliers, 1.15 * table);
+  }
+}
+
+TEST(PlaneTest, PrefersTableOverTheLargerFloorUnderIt) {
+  // A camera far away sees a small table and the floor 0.75 m below it, with many more
+  // points: parallel planes, both facing up, the floor outscores the table. Objects stand
+  // on the upper one.
+  TestScene scene;
+  scene.AddTable(0.3, 0.2);
+  scene.AddBox(-0.1, 0.0, 0.0, Eigen::Vector3d(0.08, 0.08, 0.12), 1);
+  scene.AddBox(0.12, 0.05, 0.5, Eigen::Vector3d(0.06, 0.1, 0.08), 1);
+  scene.AddWall(Eigen::Vector3d(0.0, 0.0, -0.75), Eigen::Vector3d(0, 0, 1), 2.5, 2.5, 2);
+  Rendered r;
+  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 1.5, 45.0);
+  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, 2e-3);
+  int floor = 0, table = 0;
+  for (int l : r.labels) {
+    floor += l == 2;
+    table += l == 0;
+  }
+  ASSERT_GT(floor, 3 * table);  // the floor really is the largest plane
+  const Plane truth = TruePlane(r.X_WC);
+  const PlaneOptions options;
+  PlaneWorkspace ws(options);
+  PlaneResult result;
+  ASSERT_TRUE(RunPlane(options, PlaneInput{&r.cloud, nullptr}, ws, &result).ok())
+      << result.status.reason();
+  EXPECT_GE(result.candidates, 2);
+  EXPECT_LT(AngleBetween(result.plane.n, truth.n), 0.01);
+  EXPECT_NEAR(result.plane.d, truth.d, 0.01);  // the table's offset, not the floor's
+}
+
+TEST(PlaneTest, WallOnlyIsRejectedWithReason) {
+  TestScene scene;
+  scene.AddWall(Eigen::Vector3d(0.0, 0.5, 0.2), Eigen::Vector3d(0, -1, 0), 2.0, 1.5, 2);
+  Rendered r;
+  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 30.0);
+  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels);
+  const PlaneOptions options;
+  PlaneWorkspace ws(options);
+  PlaneResult result;
+  const Status s = RunPlane(options, PlaneInput{&r.cloud, &r.X_WC}, ws, &result);
+  EXPECT_EQ(s.code(), StatusCode::kNotFound);
+  EXPECT_NE(std::string(s.reason()).find("none within 40 deg of up"), std::string::npos)
+      << s.reason();
+}
+
+TEST(PlaneTest, UnorganizedInputGivesTheSamePlane) {
+  const Rendered r = TableScene(45.0);
+  OrganizedCloud flat(static_cast<int>(r.cloud.size()), 1, false);
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) flat[i] = r.cloud[i];
+  const PlaneOptions options;
+  PlaneWorkspace ws(options);
+  PlaneResult a, b;
+  ASSERT_TRUE(RunPlane(options, PlaneInput{&r.cloud, nullptr}, ws, &a).ok());
+  ASSERT_TRUE(RunPlane(options, PlaneInput{&flat, nullptr}, ws, &b).ok());
+  EXPECT_LT(AngleBetween(a.plane.n, b.plane.n), 1e-9);
+  EXPECT_EQ(a.inliers, b.inliers);
+}
+
+TEST(PlaneTest, RunDoesNotAllocate) {
+  const Rendered r = TableScene(45.0, 1.4e-3);
+  const PlaneOptions options;
+  PlaneWorkspace ws(options);
+  PlaneResult result;
+  testing::AllocationScope scope;
+  const Status s = RunPlane(options, PlaneInput{&r.cloud, &r.X_WC}, ws, &result);
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(s.ok());
+}
+
+TEST(PlaneTest, OptionsValidate) {
+  PlaneOptions o;
+  EXPECT_TRUE(o.Validate().ok());
+  o.distance_threshold = 0.0;
+  EXPECT_EQ(o.Validate().code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace sqgrasp

@@ -1,0 +1,411 @@
+// Segmentation: touching boxes split at their concave seam, a cylinder seen from one side
+// stays whole, the wall beside a table is not an object, the candidate band, determinism,
+// unorganized input, no allocation; the contained-part rules on the synthetic Kinect's mug
+// (its inside, floor, rim arcs and handle are one object from above and from the side) and
+// screwdriver (the thin shaft joins the handle it touches, a block beside it stays apart).
+#include "sqgrasp/perception/segment.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <utility>
+
+#include "alloc_counter.hpp"
+#include "perception_fixtures.hpp"
+#include "sqgrasp/perception/normals.hpp"
+#include "sqgrasp/perception/plane.hpp"
+#include "sqgrasp/sim/scene.hpp"
+
+namespace sqgrasp {
+namespace {
+
+using testing::Orbit;
+using testing::TestScene;
+
+// Plane -> candidates -> normals -> segment, each workspace built once.
+struct Stages {
+  PlaneOptions plane_options;
+  WorkspaceOptions workspace_options;
+  NormalsOptions normals_options;
+  SegmentOptions segment_options;
+  PlaneWorkspace plane_ws{plane_options};
+  CandidateMask mask{640 * 480};
+  NormalsWorkspace normals_ws{normals_options, 640, 480};
+  SegmentWorkspace segment_ws{640, 480, 32};
+  PlaneResult plane;
+  NormalsResult normals;
+  SegmentResult segment;
+
+  Status Run(const OrganizedCloud& cloud) {
+    Status s = RunPlane(plane_options, PlaneInput{&cloud, nullptr}, plane_ws, &plane);
+    if (!s.ok()) return s;
+    s = MarkCandidates(workspace_options, cloud, plane, &mask);
+    if (!s.ok()) return s;
+    s = RunNormals(normals_options, NormalsInput{&cloud, mask.data()}, normals_ws, &normals);
+    if (!s.ok()) return s;
+    return RunSegment(
+        segment_options,
+        SegmentInput{&cloud, &mask, &normals, &plane.plane, workspace_options.max_height, &plane},
+        segment_ws, &segment);
+  }
+};
+
+struct Rendered {
+  OrganizedCloud cloud;
+  std::vector<int> labels;
+};
+
+Rendered Render(const TestScene& scene, double distance, double elevation, double azimuth = -90) {
+  Rendered r;
+  scene.Render(Intrinsics{}, Orbit(Eigen::Vector3d::Zero(), distance, elevation, azimuth), &r.cloud,
+               &r.labels, 1.4e-3);
+  return r;
+}
+
+// The object best matching truth label `t`, and its IoU.
+double BestIoU(const SegmentResult& s, const std::vector<int>& labels, int t) {
+  double best = 0.0;
+  for (int k = 0; k < s.object_count; ++k)
+    best = std::max(best, testing::IoU(s.labels, k, labels, t));
+  return best;
+}
+
+TEST(SegmentTest, TwoTouchingBoxesOfDifferentHeightsSplit) {
+  // Side by side, touching along a face, backs aligned; the lower box is shallower, so the
+  // taller box's side shows above and in front of it and meets its top and front in
+  // concave seams (or, seen straight on, behind a depth step).
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddBox(-0.05, 0.0, 0.0, Eigen::Vector3d(0.10, 0.10, 0.18), 1);
+  scene.AddBox(0.05, 0.02, 0.0, Eigen::Vector3d(0.10, 0.06, 0.10), 2);
+  for (double azimuth : {-90.0, -60.0, -120.0}) {
+    const Rendered r = Render(scene, 0.9, 45.0, azimuth);
+    Stages st;
+    ASSERT_TRUE(st.Run(r.cloud).ok()) << st.segment.status.reason();
+    EXPECT_EQ(st.segment.object_count, 2) << azimuth;
+    EXPECT_GT(BestIoU(st.segment, r.labels, 1), 0.85) << azimuth;
+    EXPECT_GT(BestIoU(st.segment, r.labels, 2), 0.85) << azimuth;
+  }
+}
+
+TEST(SegmentTest, FlushCoplanarBoxesHaveNoCue) {
+  // Equal boxes touching face to face, seen from the front: tops and fronts are flush, so
+  // nothing in the geometry separates them. This documents the limit (one object).
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddBox(-0.05, 0.0, 0.0, Eigen::Vector3d(0.10, 0.10, 0.10), 1);
+  scene.AddBox(0.05, 0.0, 0.0, Eigen::Vector3d(0.10, 0.10, 0.10), 2);
+  const Rendered r = Render(scene, 0.9, 45.0);
+  Stages st;
+  ASSERT_TRUE(st.Run(r.cloud).ok());
+  EXPECT_EQ(st.segment.object_count, 1);
+}
+
+TEST(SegmentTest, CylinderSeenFromOneSideIsOneObject) {
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddCylinder(0.0, 0.0, 0.04, 0.15, 1);
+  for (double elevation : {20.0, 45.0, 80.0}) {
+    const Rendered r = Render(scene, 0.8, elevation);
+    Stages st;
+    ASSERT_TRUE(st.Run(r.cloud).ok());
+    EXPECT_EQ(st.segment.object_count, 1) << elevation;
+    EXPECT_GT(BestIoU(st.segment, r.labels, 1), 0.9) << elevation;
+  }
+}
+
+TEST(SegmentTest, WallLargerThanTableIsNotAnObject) {
+  TestScene scene;
+  scene.AddTable(0.3, 0.2);
+  scene.AddBox(0.0, 0.0, 0.5, Eigen::Vector3d(0.08, 0.06, 0.12), 1);
+  scene.AddWall(Eigen::Vector3d(0.0, 0.5, 0.2), Eigen::Vector3d(0, -1, 0), 2.0, 1.5, 2);
+  const Rendered r = Render(scene, 0.9, 30.0);
+  Stages st;
+  ASSERT_TRUE(st.Run(r.cloud).ok());
+  ASSERT_EQ(st.segment.object_count, 1);
+  EXPECT_GT(BestIoU(st.segment, r.labels, 1), 0.85);
+  // The wall meets the table's plane along its back edge, so its foot is on the table's
+  // footprint; it is dropped as standing on the footprint's edge, not over it.
+  EXPECT_EQ(st.segment.dropped_tall, 1);
+}
+
+TEST(SegmentTest, SpansAndBoundsMatchLabels) {
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddBox(-0.15, 0.0, 0.2, Eigen::Vector3d(0.08, 0.08, 0.1), 1);
+  scene.AddSphere(0.12, 0.0, 0.05, 2);
+  const Rendered r = Render(scene, 0.9, 50.0);
+  Stages st;
+  ASSERT_TRUE(st.Run(r.cloud).ok());
+  ASSERT_EQ(st.segment.object_count, 2);
+  EXPECT_GE(st.segment.objects[0].count, st.segment.objects[1].count);  // biggest first
+  for (int k = 0; k < 2; ++k) {
+    const ObjectSpan& o = st.segment.objects[k];
+    for (int j = 0; j < o.count; ++j) {
+      const int i = st.segment.pixel_indices[o.offset + j];
+      ASSERT_EQ(st.segment.labels[i], k);
+      const int u = i % 640, v = i / 640;
+      ASSERT_TRUE(u >= o.bbox_px[0] && u <= o.bbox_px[2] && v >= o.bbox_px[1] && v <= o.bbox_px[3]);
+    }
+  }
+}
+
+TEST(SegmentTest, DeterministicAndAllocationFree) {
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddBox(-0.05, 0.0, 0.0, Eigen::Vector3d(0.10, 0.10, 0.18), 1);
+  scene.AddBox(0.05, 0.02, 0.0, Eigen::Vector3d(0.10, 0.06, 0.10), 2);
+  scene.AddCylinder(0.0, 0.15, 0.03, 0.1, 3);
+  const Rendered r = Render(scene, 0.9, 45.0);
+  Stages st;
+  ASSERT_TRUE(st.Run(r.cloud).ok());
+  std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
+  const SegmentInput in{&r.cloud, &st.mask, &st.normals, &st.plane.plane};
+  testing::AllocationScope scope;
+  const Status s = RunSegment(st.segment_options, in, st.segment_ws, &st.segment);
+  const Status m = MarkCandidates(st.workspace_options, r.cloud, st.plane, &st.mask);
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(s.ok());
+  EXPECT_TRUE(m.ok());
+  EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
+}
+
+// A table with the given objects (kind, shape, x, y, yaw on the table top), seen by the
+// synthetic Kinect with every defect on, and the frame's ground truth.
+struct KinectScene {
+  Scene scene;
+  SensorFrame frame{Intrinsics::KinectV1Depth(), 8};
+
+  void Add(ObjectKind kind, const Shape& shape, double x, double y, double yaw) {
+    SceneObject o;
+    o.kind = kind;
+    o.shape = shape;
+    o.X_WO = RigidTransform::Identity();
+    o.X_WO.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    o.X_WO.translation() =
+        Eigen::Vector3d(x, y, scene.table.height + BoundingBox(shape).half_extents.z());
+    scene.objects.push_back(o);
+  }
+  Status Render(double distance, double elevation_deg, double yaw_deg, std::uint64_t seed) {
+    scene.X_WC =
+        CameraLookingAt(scene.table.TopCenter(), CameraPose{distance, elevation_deg, yaw_deg});
+    SceneRenderer renderer(8);
+    return renderer.Render(scene, SensorOptions{}, seed, &frame);
+  }
+  // IoU of the best object for truth object k (labels k + 1), over pixels with depth.
+  double BestIoU(const SegmentResult& s, int k) const {
+    double best = 0.0;
+    for (int o = 0; o < s.object_count; ++o) {
+      int inter = 0, uni = 0;
+      for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
+        if (!IsFinite(frame.cloud[i])) continue;
+        const bool a = frame.labels[i] == k + 1, b = s.labels[i] == o;
+        inter += a && b;
+        uni += a || b;
+      }
+      if (uni > 0) best = std::max(best, static_cast<double>(inter) / uni);
+    }
+    return best;
+  }
+};
+
+MugShape TestMug() {
+  MugShape m;
+  m.radius = 0.04;
+  m.height = 0.095;
+  m.wall = 0.005;
+  m.bottom = 0.008;
+  m.handle_tube = 0.006;
+  m.handle_radius = 0.03;
+  return m;
+}
+
+// Segments a mug on a table seen from 0.95 m with `options`; the object count and the
+// best IoU with the mug.
+std::pair<int, double> SegmentMug(const SegmentOptions& options, double elevation, double yaw,
+                                  std::uint64_t seed) {
+  KinectScene ks;
+  ks.Add(ObjectKind::kMug, Shape::Mug(TestMug()), 0.0, 0.0, 0.4);
+  EXPECT_TRUE(ks.Render(0.95, elevation, yaw, seed).ok());
+  Stages st;
+  st.segment_options = options;
+  EXPECT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+  return {st.segment.object_count, ks.BestIoU(st.segment, 0)};
+}
+
+TEST(SegmentTest, MugFromAboveRimArcsJoin) {
+  // Seen from above the rim is a ring a few pixels wide that breaks into arcs; the handle
+  // hangs below the rim and grows with one of them, which then sticks out of every
+  // footprint: half inside the others' footprints and touching them, or inside but for a
+  // thin protrusion (the handle), it joins.
+  const auto [count, iou] = SegmentMug(SegmentOptions{}, 85.0, 300.0, 5);
+  EXPECT_EQ(count, 1);
+  EXPECT_GT(iou, 0.9);
+  SegmentOptions off;
+  off.touching_share = 1.01;  // never
+  off.thin_part_width = 0.0;
+  EXPECT_EQ(SegmentMug(off, 85.0, 300.0, 5).first, 2);
+  // From 78 degrees the handle grows with a short piece of the rim: what of it lies
+  // outside the mug's footprint is a strip the handle's width across.
+  EXPECT_EQ(SegmentMug(SegmentOptions{}, 78.0, 30.0, 3).first, 1);
+  SegmentOptions no_thin;
+  no_thin.thin_part_width = 0.0;
+  EXPECT_EQ(SegmentMug(no_thin, 78.0, 30.0, 3).first, 2);
+}
+
+TEST(SegmentTest, MugFloorInTheBaseBandJoins) {
+  // The floor of the mug lies 8 mm above the table, in the base band: it grows as low
+  // regions, which join the mug as contained parts.
+  const double with = SegmentMug(SegmentOptions{}, 85.0, 30.0, 3).second;
+  SegmentOptions off;
+  off.min_low_part_pixels = 1 << 24;  // no low region is ever considered
+  const double without = SegmentMug(off, 85.0, 30.0, 3).second;
+  EXPECT_GT(with, 0.95);
+  EXPECT_GT(with, without + 0.01);
+}
+
+TEST(SegmentTest, MugFromTheSideOuterWallAndInsideJoin) {
+  // From the side the outer wall covers the near half of the mug's circle and the inside
+  // (back wall and floor) the far half: their footprints together are round.
+  const auto [count, iou] = SegmentMug(SegmentOptions{}, 55.0, 300.0, 5);
+  EXPECT_EQ(count, 1);
+  EXPECT_GT(iou, 0.9);
+  SegmentOptions off;
+  off.round_min_arc_deg = 0.0;
+  EXPECT_EQ(SegmentMug(off, 55.0, 300.0, 5).first, 2);
+}
+
+TEST(SegmentTest, ContainedPartMergeIsDeterministicAndAllocationFree) {
+  // A mug from above and a screwdriver beside it exercise every contained-part rule.
+  ScrewdriverShape sd;
+  KinectScene ks;
+  ks.Add(ObjectKind::kMug, Shape::Mug(TestMug()), 0.0, 0.0, 0.4);
+  ks.Add(ObjectKind::kScrewdriver, Shape::Screwdriver(sd), 0.02, 0.1, 0.3);
+  ASSERT_TRUE(ks.Render(0.95, 80.0, 30.0, 3).ok());
+  Stages st;
+  ASSERT_TRUE(st.Run(ks.frame.cloud).ok());
+  EXPECT_GT(st.segment.merged_small, 0);
+  std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
+  const SegmentInput in{
+      &ks.frame.cloud, &st.mask, &st.normals, &st.plane.plane, st.workspace_options.max_height,
+      &st.plane};
+  testing::AllocationScope scope;
+  const Status s = RunSegment(st.segment_options, in, st.segment_ws, &st.segment);
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(s.ok());
+  EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
+}
+
+TEST(SegmentTest, BlockTouchingACylinderStaysApart) {
+  // The cylinder's footprint is round and the block touches it: the round-footprint rule
+  // must not join them (the block lies outside the cylinder's circle).
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddCylinder(0.0, 0.0, 0.045, 0.12, 1);
+  scene.AddBox(0.065, 0.0, 0.3, Eigen::Vector3d(0.04, 0.04, 0.07), 2);
+  for (double azimuth : {-90.0, -45.0, -135.0}) {
+    const Rendered r = Render(scene, 0.9, 50.0, azimuth);
+    Stages st;
+    ASSERT_TRUE(st.Run(r.cloud).ok()) << st.segment.status.reason();
+    EXPECT_EQ(st.segment.object_count, 2) << azimuth;
+    EXPECT_GT(BestIoU(st.segment, r.labels, 1), 0.85) << azimuth;
+    EXPECT_GT(BestIoU(st.segment, r.labels, 2), 0.85) << azimuth;
+  }
+}
+
+TEST(SegmentTest, MugHandleIsAThinPart) {
+  // Seen from low the handle is cut off from the wall by concave junctions; its footprint
+  // is a strip the tube's width across, too narrow to stand alone.
+  const auto [count, iou] = SegmentMug(SegmentOptions{}, 40.0, 30.0, 3);
+  EXPECT_EQ(count, 1);
+  EXPECT_GT(iou, 0.9);
+  SegmentOptions off;
+  off.thin_part_width = 0.0;
+  EXPECT_EQ(SegmentMug(off, 40.0, 30.0, 3).first, 2);
+}
+
+TEST(SegmentTest, ThinShaftJoinsItsHandleNotTheBlockBesideIt) {
+  // A screwdriver lying on the table: the shaft (6 mm across) meets the handle's end face
+  // in a concave corner, so it grows as a region of its own; nothing that narrow stands
+  // alone beside an object it touches. A block beside the screwdriver stays an object.
+  ScrewdriverShape sd;
+  sd.handle_radius = 0.015;
+  sd.handle_length = 0.1;
+  sd.shaft_radius = 0.003;
+  sd.shaft_length = 0.12;
+  KinectScene ks;
+  ks.Add(ObjectKind::kScrewdriver, Shape::Screwdriver(sd), 0.0, 0.0, 0.0);
+  ks.Add(ObjectKind::kBox, Shape::Superellipsoid({Eigen::Vector3d(0.03, 0.03, 0.04), 0.1, 0.1}),
+         -0.05, 0.06, 0.0);
+  ASSERT_TRUE(ks.Render(0.8, 60.0, 10.0, 9).ok());
+  Stages st;
+  ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+  EXPECT_EQ(st.segment.object_count, 2);
+  EXPECT_GT(ks.BestIoU(st.segment, 0), 0.85);
+  EXPECT_GT(ks.BestIoU(st.segment, 1), 0.85);
+  // Without the thin-part rule the shaft is an object of its own.
+  Stages off;
+  off.segment_options.thin_part_width = 0.0;
+  ASSERT_TRUE(off.Run(ks.frame.cloud).ok());
+  EXPECT_EQ(off.segment.object_count, 3);
+}
+
+// A flat table 1 m below a camera looking straight down, with `height(u, v)` above it.
+template <typename Height>
+OrganizedCloud TableFrame(Height height) {
+  OrganizedCloud cloud(640, 480, false);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const double z = 1.0 - height(u, v);
+      cloud.at(u, v) =
+          Eigen::Vector3f(static_cast<float>((u - 319.5) / 525.0 * z),
+                          static_cast<float>((v - 239.5) / 525.0 * z), static_cast<float>(z));
+    }
+  }
+  return cloud;
+}
+
+TEST(SegmentTest, AdversarialFramesHitTheBoundsAndSaySo) {
+  // Hundreds of nested square rings (every one inside the others' footprints) and a
+  // checkerboard of about 800 tiles: more parts than the contained-part merge has slots,
+  // more touching pairs than the pair table holds. Both still segment, without
+  // allocating, and say that a bound was reached (tools/bench_worst times them).
+  const OrganizedCloud rings = TableFrame([](int u, int v) {
+    const int r = std::max(std::abs(u - 320), std::abs(v - 240));
+    return r < 14 || r >= 238 ? 0.0 : (((r - 14) / 2) % 2 ? 0.036 : 0.02);
+  });
+  const OrganizedCloud board = TableFrame([](int u, int v) {
+    if (u <= 60 || u >= 580 || v <= 40 || v >= 440) return 0.0;
+    return (u / 16 + v / 16) % 2 ? 0.02 : 0.036;
+  });
+  Stages stages;
+  for (const OrganizedCloud* cloud : {&rings, &board}) {
+    ASSERT_TRUE(stages.Run(*cloud).ok());  // warm up: the first frame may size nothing
+    testing::AllocationScope scope;
+    const Status s = stages.Run(*cloud);
+    EXPECT_EQ(scope.count(), 0u);
+    ASSERT_TRUE(s.ok()) << s.reason();
+    EXPECT_TRUE(stages.segment.merge_overflow);
+    EXPECT_GT(stages.segment.regions, 100);
+    EXPECT_GE(stages.segment.object_count, 1);
+    EXPECT_LE(stages.segment.object_count, 32);
+  }
+}
+
+TEST(SegmentTest, UnorganizedInputHasAReason) {
+  OrganizedCloud flat(1000, 1, false);
+  CandidateMask mask(1000);
+  NormalsResult normals;
+  SegmentWorkspace ws(640, 480, 8);
+  SegmentResult result;
+  const Status s =
+      RunSegment(SegmentOptions{}, SegmentInput{&flat, &mask, &normals, nullptr}, ws, &result);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.reason()).find("organized"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sqgrasp

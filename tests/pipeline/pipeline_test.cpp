@@ -1,0 +1,271 @@
+// The perception pipeline end to end: synthetic tables with known objects, frames with no
+// plane or no points, unorganized input, determinism, no allocation per frame, and the
+// real clouds of ../shared/data (support plane and objects as their README describes).
+#include "sqgrasp/pipeline/pipeline.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include "alloc_counter.hpp"
+#include "perception_fixtures.hpp"
+#include "sqgrasp/io/config_file.hpp"
+#include "sqgrasp/io/pcd.hpp"
+
+namespace sqgrasp {
+namespace {
+
+using testing::Orbit;
+using testing::TestScene;
+
+struct Rendered {
+  OrganizedCloud cloud;
+  std::vector<int> labels;
+  RigidTransform X_WC;
+};
+
+// Three objects standing apart: a box, a cylinder and a sphere.
+Rendered ThreeObjects(double noise = 1.4e-3) {
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddBox(-0.15, 0.0, 0.4, Eigen::Vector3d(0.10, 0.06, 0.16), 1);
+  scene.AddCylinder(0.05, 0.05, 0.035, 0.12, 2);
+  scene.AddSphere(0.2, -0.05, 0.04, 3);
+  Rendered r;
+  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 45.0);
+  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, noise);
+  return r;
+}
+
+TEST(PipelineTest, FindsThreeObjectsWithPoses) {
+  const Rendered r = ThreeObjects();
+  Config config;
+  config.pipeline.camera.has_extrinsics = true;
+  config.pipeline.camera.X_WC = r.X_WC;
+  Pipeline pipeline(config.pipeline);
+  FrameResult frame = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(r.cloud, &frame).ok()) << frame.status.reason();
+  ASSERT_TRUE(frame.output_in_world);
+  EXPECT_LT(AngleBetween(frame.plane_F.n, Eigen::Vector3d::UnitZ()), 0.005);
+  EXPECT_NEAR(frame.plane_F.d, 0.0, 3e-3);
+  ASSERT_EQ(frame.object_count, 3);
+  // Footprint centres in the world: box (-0.15, 0, 0.08), cylinder (0.05, 0.05, 0.06),
+  // sphere (0.2, -0.05, 0.04).
+  const Eigen::Vector3d truth[3] = {{-0.15, 0.0, 0.08}, {0.05, 0.05, 0.06}, {0.2, -0.05, 0.04}};
+  for (int t = 0; t < 3; ++t) {
+    double best = 1e9;
+    int k_best = -1;
+    for (int k = 0; k < frame.object_count; ++k) {
+      const double e = (frame.objects[k].X_FO.translation() - truth[t]).norm();
+      if (e < best) best = e, k_best = k;
+    }
+    EXPECT_LT(best, 0.02) << "object " << t;
+    const DetectedObject& o = frame.objects[k_best];
+    EXPECT_TRUE(o.status.ok()) << o.status.reason();
+    EXPECT_EQ(o.cloud.total, o.cloud.visible + o.mirror.mirrored);
+    EXPECT_GT(o.mirror.mirrored, 0);
+    EXPECT_TRUE(IsRotation(o.X_FO.linear(), 1e-6));
+    EXPECT_LT(AngleBetween(o.X_FO.linear().col(2), Eigen::Vector3d::UnitZ()), 0.005);
+    const double iou = testing::IoU(frame.segment.labels, k_best, r.labels, t + 1);
+    EXPECT_GT(iou, 0.85) << "object " << t;
+  }
+  // The box's height and footprint.
+  double best = 1e9;
+  int box = 0;
+  for (int k = 0; k < frame.object_count; ++k) {
+    const double e = (frame.objects[k].X_FO.translation() - truth[0]).norm();
+    if (e < best) best = e, box = k;
+  }
+  EXPECT_NEAR(frame.objects[box].pose.extent.z(), 0.16, 0.006);
+  EXPECT_NEAR(frame.objects[box].pose.extent.x(), 0.10, 0.01);
+}
+
+TEST(PipelineTest, AllNanFrameGivesReason) {
+  OrganizedCloud cloud(640, 480, false);
+  Pipeline pipeline{PipelineOptions{}};
+  FrameResult frame = pipeline.MakeResult();
+  const Status s = pipeline.ProcessFrame(cloud, &frame);
+  EXPECT_FALSE(s.ok());
+  EXPECT_FALSE(frame.plane.found);
+  EXPECT_EQ(frame.object_count, 0);
+  EXPECT_NE(std::string(s.reason()).find("no support plane"), std::string::npos) << s.reason();
+}
+
+TEST(PipelineTest, EmptyTableGivesNoObjectsReason) {
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  Rendered r;
+  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 45.0);
+  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, 1.4e-3);
+  Pipeline pipeline{PipelineOptions{}};
+  FrameResult frame = pipeline.MakeResult();
+  const Status s = pipeline.ProcessFrame(r.cloud, &frame);
+  EXPECT_EQ(s.code(), StatusCode::kNotFound);
+  EXPECT_TRUE(frame.plane.found);
+  EXPECT_EQ(frame.object_count, 0);
+  EXPECT_NE(std::string(s.reason()).find("no objects"), std::string::npos) << s.reason();
+}
+
+TEST(PipelineTest, DeterministicAndAllocationFree) {
+  const Rendered r = ThreeObjects();
+  Pipeline pipeline{PipelineOptions{}};
+  FrameResult a = pipeline.MakeResult();
+  FrameResult b = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(r.cloud, &a).ok());
+  {
+    testing::AllocationScope scope;
+    const Status s = pipeline.ProcessFrame(r.cloud, &b);
+    EXPECT_EQ(scope.count(), 0u);
+    ASSERT_TRUE(s.ok());
+  }
+  ASSERT_EQ(a.object_count, b.object_count);
+  EXPECT_EQ(a.plane.plane.d, b.plane.plane.d);
+  EXPECT_EQ(std::memcmp(a.segment.labels, b.segment.labels, sizeof(std::int32_t) * r.cloud.size()),
+            0);
+  for (int k = 0; k < a.object_count; ++k) {
+    EXPECT_EQ(a.objects[k].pixel_count, b.objects[k].pixel_count);
+    EXPECT_EQ(a.objects[k].cloud.total, b.objects[k].cloud.total);
+    EXPECT_TRUE(a.objects[k].pose.X_CO.matrix() == b.objects[k].pose.X_CO.matrix());
+    EXPECT_EQ(std::memcmp(a.objects[k].cloud.points.data(), b.objects[k].cloud.points.data(),
+                          sizeof(Point3f) * a.objects[k].cloud.total),
+              0);
+  }
+}
+
+TEST(PipelineTest, UnorganizedInputIsOneObject) {
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddBox(0.0, 0.0, 0.3, Eigen::Vector3d(0.1, 0.06, 0.15), 1);
+  Rendered r;
+  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 45.0);
+  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, 1.4e-3);
+  OrganizedCloud flat(static_cast<int>(r.cloud.size()), 1, false);
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) flat[i] = r.cloud[i];
+  Config config;
+  config.pipeline.camera.has_extrinsics = true;
+  config.pipeline.camera.X_WC = r.X_WC;
+  Pipeline pipeline(config.pipeline);
+  FrameResult frame = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(flat, &frame).ok()) << frame.status.reason();
+  ASSERT_EQ(frame.object_count, 1);
+  EXPECT_FALSE(frame.objects[0].has_bbox);
+  EXPECT_NE(std::string(frame.segment.status.reason()).find("unorganized"), std::string::npos);
+  EXPECT_LT((frame.objects[0].X_FO.translation() - Eigen::Vector3d(0, 0, 0.075)).norm(), 0.01);
+  EXPECT_NEAR(frame.objects[0].pose.extent.z(), 0.15, 0.006);
+}
+
+TEST(PipelineTest, FrameLargerThanCapacitiesIsRejected) {
+  Config config;
+  config.pipeline.capacities.frame_width = 320;
+  config.pipeline.capacities.frame_height = 240;
+  Pipeline pipeline(config.pipeline);
+  FrameResult frame = pipeline.MakeResult();
+  OrganizedCloud cloud(640, 480, false);
+  EXPECT_EQ(pipeline.ProcessFrame(cloud, &frame).code(), StatusCode::kCapacityExceeded);
+}
+
+TEST(PipelineTest, ShippedConfigHasThePerceptionDefaults) {
+  const Config file = io::LoadConfigFile(SQGRASP_SOURCE_DIR "/config/sqgrasp.yaml");
+  const Config def;
+  EXPECT_EQ(file.pipeline.plane.distance_threshold, def.pipeline.plane.distance_threshold);
+  EXPECT_EQ(file.pipeline.plane.min_inliers, def.pipeline.plane.min_inliers);
+  EXPECT_EQ(file.pipeline.plane.max_tilt_deg, def.pipeline.plane.max_tilt_deg);
+  EXPECT_LT((file.pipeline.plane.prior_normal_C - def.pipeline.plane.prior_normal_C).norm(), 1e-12);
+  EXPECT_EQ(file.pipeline.plane.seed, def.pipeline.plane.seed);
+  EXPECT_EQ(file.pipeline.normals.smoothing_radius, def.pipeline.normals.smoothing_radius);
+  EXPECT_EQ(file.pipeline.normals.max_depth_step, def.pipeline.normals.max_depth_step);
+  EXPECT_EQ(file.pipeline.segment.max_depth_step, def.pipeline.segment.max_depth_step);
+  EXPECT_EQ(file.pipeline.segment.concavity_tolerance_deg, def.pipeline.segment.concavity_tolerance_deg);
+  EXPECT_EQ(file.pipeline.segment.min_region_pixels, def.pipeline.segment.min_region_pixels);
+  EXPECT_EQ(file.pipeline.segment.merge_part_fraction, def.pipeline.segment.merge_part_fraction);
+  EXPECT_EQ(file.pipeline.segment.merge_gap, def.pipeline.segment.merge_gap);
+  EXPECT_EQ(file.pipeline.segment.fragment_base_height, def.pipeline.segment.fragment_base_height);
+  EXPECT_EQ(file.pipeline.workspace.min_height, def.pipeline.workspace.min_height);
+  EXPECT_EQ(file.pipeline.workspace.base_height, def.pipeline.workspace.base_height);
+  EXPECT_EQ(file.pipeline.workspace.max_range, def.pipeline.workspace.max_range);
+  EXPECT_EQ(file.pipeline.workspace.footprint_margin, def.pipeline.workspace.footprint_margin);
+  EXPECT_EQ(file.pipeline.outliers.voxel_size, def.pipeline.outliers.voxel_size);
+  EXPECT_EQ(file.pipeline.outliers.min_neighbors, def.pipeline.outliers.min_neighbors);
+  EXPECT_EQ(file.pipeline.pose.centre, def.pipeline.pose.centre);
+  EXPECT_EQ(file.pipeline.mirror.method, def.pipeline.mirror.method);
+  // And a bad value names its key.
+  try {
+    (void)io::LoadConfigText("segment:\n  min_region_pixels: 0\n", "t.yaml");
+    FAIL();
+  } catch (const io::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("segment.min_region_pixels"), std::string::npos);
+  }
+}
+
+// ---- real clouds ----
+
+bool ReadData(const char* name, io::PcdData* out) {
+  const std::string path = std::string(SQGRASP_DATA_DIR) + "/" + name;
+  if (!std::ifstream(path).good()) return false;
+  *out = io::ReadPcdFile(path);
+  return true;
+}
+
+TEST(PipelineRealData, MilkSceneFloorAndThreeObjects) {
+  io::PcdData pcd;
+  if (!ReadData("milk_cartoon_all_small_clorox.pcd", &pcd)) GTEST_SKIP() << "no data dir";
+  Pipeline pipeline{PipelineOptions{}};
+  FrameResult frame = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok()) << frame.status.reason();
+  // README: n = (0.008, -0.823, -0.569), d = 0.463, about 195,000 inliers.
+  EXPECT_LT(AngleBetween(frame.plane.plane.n, Eigen::Vector3d(0.008, -0.823, -0.569)), 0.01);
+  EXPECT_NEAR(frame.plane.plane.d, 0.463, 0.005);
+  EXPECT_NEAR(frame.plane.inliers, 195000, 10000);
+  int large = 0, small = 0;
+  for (int k = 0; k < frame.object_count; ++k) {
+    const DetectedObject& o = frame.objects[k];
+    if (o.pose.X_CO.translation().norm() > 1.2) continue;
+    if (o.pixel_count >= 5000) {
+      ++large;
+      // 0.21 to 0.26 m tall, footprints about 0.05 to 0.13 m.
+      EXPECT_GT(o.pose.extent.z(), 0.19);
+      EXPECT_LT(o.pose.extent.z(), 0.28);
+      EXPECT_LT(o.pose.extent.x(), 0.16);
+    } else {
+      ++small;  // the Clorox handle, separated from its bottle by a depth gap
+      EXPECT_LT(o.pixel_count, 1500);
+    }
+  }
+  EXPECT_EQ(large, 3);
+  EXPECT_LE(small, 1);
+}
+
+TEST(PipelineRealData, MugSceneTableNotWallAndOneMug) {
+  io::PcdData pcd;
+  if (!ReadData("table_scene_mug_stereo_textured.pcd", &pcd)) GTEST_SKIP() << "no data dir";
+  Pipeline pipeline{PipelineOptions{}};
+  FrameResult frame = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok()) << frame.status.reason();
+  // README: n = (0.016, -0.838, -0.546), d = 0.529.
+  EXPECT_LT(AngleBetween(frame.plane.plane.n, Eigen::Vector3d(0.016, -0.838, -0.546)), 0.01);
+  EXPECT_NEAR(frame.plane.plane.d, 0.529, 0.005);
+  ASSERT_EQ(frame.object_count, 1);
+  const DetectedObject& mug = frame.objects[0];
+  // About 15,700 points, 0.11 m tall, footprint about 0.12 x 0.09 m with the handle.
+  EXPECT_GT(mug.pixel_count, 12000);
+  EXPECT_LT(mug.pixel_count, 17000);
+  EXPECT_NEAR(mug.pose.extent.z(), 0.11, 0.015);
+  EXPECT_NEAR(mug.pose.extent.x(), 0.12, 0.02);
+}
+
+TEST(PipelineRealData, RealFrameDoesNotAllocate) {
+  io::PcdData pcd;
+  if (!ReadData("milk_cartoon_all_small_clorox.pcd", &pcd)) GTEST_SKIP() << "no data dir";
+  Pipeline pipeline{PipelineOptions{}};
+  FrameResult frame = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok());
+  testing::AllocationScope scope;
+  const Status s = pipeline.ProcessFrame(pcd.cloud, &frame);
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(s.ok());
+}
+
+}  // namespace
+}  // namespace sqgrasp

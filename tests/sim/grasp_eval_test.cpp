@@ -1,0 +1,158 @@
+// The ground-truth grasp evaluator: a good grasp succeeds, and each failure reason is
+// produced by the situation it names.
+#include "sqgrasp/sim/grasp_eval.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sqgrasp/io/config.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
+
+namespace sqgrasp::eval {
+namespace {
+
+constexpr double kTableZ = 0.75;
+
+SceneObject Upright(const SuperquadricShape& s, double x, double y) {
+  SceneObject o;
+  o.kind = ObjectKind::kSuperellipsoid;
+  o.shape = Shape::Superellipsoid(s);
+  o.X_WO = RigidTransform::Identity();
+  o.X_WO.translation() = Eigen::Vector3d(x, y, kTableZ + s.a.z());
+  return o;
+}
+
+Scene OneBox() {
+  Scene scene;
+  scene.table.height = kTableZ;
+  scene.objects.push_back(Upright({{0.04, 0.025, 0.03}, 0.1, 0.1}, 0.0, 0.0));
+  return scene;
+}
+
+// A top grasp across y at height z above the table (fingertips `tip` below the centre).
+Grasp TopGrasp(double y_offset, double z, double width, double tip) {
+  Grasp g;
+  g.position = Eigen::Vector3d(0.0, y_offset, kTableZ + z);
+  g.approach = -Eigen::Vector3d::UnitZ();
+  g.closing = Eigen::Vector3d::UnitY();
+  g.width = width;
+  g.opening = std::min(width + 0.01, 0.085);
+  g.tip_offset = tip;
+  g.pregrasp = g.position - 0.1 * g.approach;
+  return g;
+}
+
+TEST(GraspEvalTest, CentredTopGraspOnABoxSucceeds) {
+  const Scene scene = OneBox();
+  // Fingertips 8 mm below the centre: the palm stays 2 mm above the box top.
+  const EvalResult r = EvaluateGrasp(scene, 0, GripperOptions{}, TopGrasp(0.0, 0.03, 0.05, 0.008));
+  ASSERT_TRUE(r.success) << ToString(r.failure);
+  EXPECT_NEAR(r.width, 0.05, 2e-3);
+  EXPECT_NEAR(r.contacts_W[0].y(), -0.025, 1e-3);
+  EXPECT_NEAR(r.contacts_W[1].y(), 0.025, 1e-3);
+  EXPECT_LT(r.normal_angle_rad[0], 0.05);
+  EXPECT_EQ(r.touched[0], 0);
+  EXPECT_EQ(r.touched[1], 0);
+}
+
+TEST(GraspEvalTest, FingersIntoTheTableFail) {
+  Scene scene;
+  scene.table.height = kTableZ;
+  scene.objects.push_back(Upright({{0.04, 0.025, 0.01}, 0.1, 0.1}, 0.0, 0.0));
+  // Fingertips 15 mm below a centre 10 mm above the table.
+  const EvalResult r = EvaluateGrasp(scene, 0, GripperOptions{}, TopGrasp(0.0, 0.01, 0.05, 0.015));
+  EXPECT_FALSE(r.success);
+  EXPECT_EQ(r.failure, Failure::kApproachTable);
+}
+
+TEST(GraspEvalTest, PalmOnTheObjectFails) {
+  const Scene scene = OneBox();
+  // Fingertips 20 mm below the centre: the palm (40 mm behind them) is inside the box top.
+  const EvalResult r = EvaluateGrasp(scene, 0, GripperOptions{}, TopGrasp(0.0, 0.03, 0.05, 0.02));
+  EXPECT_EQ(r.failure, Failure::kApproachObject);
+}
+
+TEST(GraspEvalTest, NeighbourInTheFingersPathFails) {
+  Scene scene = OneBox();
+  scene.objects.push_back(Upright({{0.02, 0.02, 0.03}, 0.1, 1.0}, 0.0, 0.047));
+  const EvalResult r = EvaluateGrasp(scene, 0, GripperOptions{}, TopGrasp(0.0, 0.03, 0.05, 0.008));
+  EXPECT_EQ(r.failure, Failure::kApproachObject);
+  // Farther away the fingers pass; planned on the wrong object, the pads touch the box.
+  Scene apart = OneBox();
+  apart.objects.push_back(Upright({{0.02, 0.02, 0.03}, 0.1, 1.0}, 0.0, 0.085));
+  const EvalResult ok = EvaluateGrasp(apart, 0, GripperOptions{}, TopGrasp(0.0, 0.03, 0.05, 0.008));
+  EXPECT_TRUE(ok.success) << ToString(ok.failure);
+  const EvalResult wrong = EvaluateGrasp(apart, 1, GripperOptions{}, TopGrasp(0.0, 0.03, 0.05, 0.008));
+  EXPECT_EQ(wrong.failure, Failure::kTouchesOther);
+}
+
+TEST(GraspEvalTest, FingerThatClosesOnAirFails) {
+  const Scene scene = OneBox();
+  // Beside the box: the pads close on air.
+  const EvalResult r = EvaluateGrasp(scene, 0, GripperOptions{}, TopGrasp(0.2, 0.03, 0.05, 0.008));
+  EXPECT_EQ(r.failure, Failure::kFingerMissed);
+}
+
+TEST(GraspEvalTest, SlantedContactsOnABallFailTheFrictionCone) {
+  Scene scene;
+  scene.table.height = kTableZ;
+  scene.objects.push_back(Upright({{0.03, 0.03, 0.03}, 1.0, 1.0}, 0.0, 0.0));
+  // Fingertips 20 mm above the equator: the pads touch with their tips, where the
+  // sphere's normal is asin(20/30) = 42 degrees from horizontal.
+  Grasp g = TopGrasp(0.0, 0.05, 0.045, 0.0);
+  g.opening = 0.07;
+  const EvalResult r = EvaluateGrasp(scene, 0, GripperOptions{}, g);
+  EXPECT_EQ(r.failure, Failure::kFriction) << ToString(r.failure);
+  EXPECT_NEAR(r.normal_angle_rad[0], std::asin(20.0 / 30.0), 0.05);
+  // Through the equator it holds.
+  Grasp level = TopGrasp(0.0, 0.03, 0.06, 0.008);
+  level.opening = 0.075;
+  EXPECT_TRUE(EvaluateGrasp(scene, 0, GripperOptions{}, level).success);
+}
+
+TEST(GraspEvalTest, TransformGraspMovesEverything) {
+  RigidTransform X = RigidTransform::Identity();
+  X.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  X.translation() = Eigen::Vector3d(0.1, -0.2, 0.3);
+  const Grasp g = TopGrasp(0.01, 0.03, 0.05, 0.02);
+  const Grasp w = TransformGrasp(X, g);
+  EXPECT_NEAR((w.position - X * g.position).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((w.approach - X.linear() * g.approach).norm(), 0.0, 1e-12);
+  EXPECT_EQ(w.opening, g.opening);
+}
+
+// The whole way: a rendered Kinect frame (ideal sensor) through the Pipeline, whose best
+// grasp is then executed on the true shape.
+TEST(GraspEvalTest, PipelineBestGraspOnARenderedBoxSucceeds) {
+  Scene scene;
+  SceneObject box;
+  box.kind = ObjectKind::kBox;
+  box.shape = Shape::Superellipsoid({{0.045, 0.03, 0.025}, 0.1, 0.1});
+  box.X_WO.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  box.X_WO.translation() = scene.table.TopCenter() + Eigen::Vector3d(0.02, 0.03, 0.025);
+  scene.objects.push_back(box);
+  scene.X_WC = CameraLookingAt(scene.table.TopCenter(), CameraPose{0.9, 55.0, 10.0});
+  SceneRenderer renderer(4);
+  SensorFrame frame(scene.intrinsics, 4);
+  ASSERT_TRUE(renderer.Render(scene, SensorOptions::Ideal(), 1, &frame).ok());
+
+  Config config;
+  config.pipeline.camera.has_extrinsics = true;
+  config.pipeline.camera.X_WC = scene.X_WC;
+  Pipeline pipeline(config.pipeline);
+  FrameResult result = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(frame.cloud, &result).ok()) << result.status.reason();
+  ASSERT_EQ(result.object_count, 1);
+  ASSERT_EQ(result.best_object, 0) << result.best_status.reason();
+  const GraspSet& set = result.objects[0].grasps;
+  ASSERT_GT(set.count, 0);
+  const Grasp& g = set.grasps[result.best_grasp];
+  EXPECT_LE(g.approach.z(), 0.0);  // world frame: never from below
+  const EvalResult r = EvaluateGrasp(scene, 0, config.pipeline.gripper, g);
+  EXPECT_TRUE(r.success) << ToString(r.failure);
+  EXPECT_NEAR(r.width, 0.06, 0.003);  // across the 60 mm side
+}
+
+}  // namespace
+}  // namespace sqgrasp::eval

@@ -1,0 +1,321 @@
+// bench_grasp: grasp success on the TRUE shapes of synthetic scenes, as the paper's
+// Table III, and the time per grasp decision.
+//
+// Every scene goes the whole way a real frame goes: the synthetic Kinect renders it with
+// its defects (sqgrasp_scene), the perception Pipeline finds the plane and the objects and
+// which fits a superquadric to each completed object, the GraspPlanner plans on the
+// superquadrics (the neighbours' fits are the obstacles), and the first-ranked grasp of
+// the scene (the best score over all objects) is executed by the ground-truth evaluator
+// (tools/grasp_eval) on the true shapes. A scene with no detected object or no grasp counts
+// as a failure with that reason.
+//
+//  - Isolation: ball, box, toy cylinder and the screwdriver-like object, each at 3
+//    locations on the table x 3 trials with a random yaw (and sensor noise seed).
+//  - Clutter: --scenes (default 200) seeded scenes of 3 to 10 objects of every kind the
+//    scene generator has (superellipsoids, cones, mugs, bananas, screwdrivers).
+//
+// Time per grasp decision: the Pipeline's grasp stage time of a frame (surface sampling of
+// every object, then synthesis with all collision checks for each) divided by the frame's
+// object count, wall clock (steady_clock), median and max over the frames of the run. Everything
+// else is deterministic (seeded scenes, noise and placement).
+//
+// Usage: bench_grasp [--scenes N] [--seed S] [--verbose]
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "bench_common.hpp"
+#include "sqgrasp/sim/grasp_eval.hpp"
+#include "sqgrasp/io/config.hpp"
+#include "sqgrasp/grasp/planner.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
+#include "sqgrasp/sim/scene.hpp"
+
+namespace sqgrasp {
+namespace {
+
+using bench::Median;
+using bench::ParseWhole;
+
+using Clock = std::chrono::steady_clock;
+double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+
+// Outcome of one scene, for the tables.
+enum Outcome : int {
+  kSuccess = 0,
+  kNoObject = eval::kFailureCount,  // after the evaluator's failure codes
+  kNoGrasp,
+  kOutcomeCount,
+};
+const char* OutcomeName(int o) {
+  if (o == kSuccess) return "success";
+  if (o == kNoObject) return "no_object";
+  if (o == kNoGrasp) return "no_grasp";
+  return eval::ToString(static_cast<eval::Failure>(o));
+}
+
+struct Stats {
+  std::array<int, kOutcomeCount> outcomes{};
+  int trials{0};
+  int successes{0};
+  void Add(int outcome) {
+    ++outcomes[outcome];
+    ++trials;
+    successes += outcome == kSuccess;
+  }
+  double Rate() const { return trials > 0 ? 100.0 * successes / trials : 0.0; }
+};
+
+class Bench {
+ public:
+  explicit Bench(const Config& config)
+      : config_(config),
+        pipeline_(config.pipeline),
+        result_(pipeline_.MakeResult()),
+        renderer_(config.pipeline.capacities.max_objects),
+        frame_(Intrinsics::KinectV1Depth(), config.pipeline.capacities.max_objects) {}
+
+  // Runs one scene; returns the outcome (kSuccess or why not).
+  int Run(const Scene& scene, std::uint64_t noise_seed, bool verbose) {
+    if (!renderer_.Render(scene, SensorOptions{}, noise_seed, &frame_).ok()) return kNoObject;
+    const Clock::time_point t0 = Clock::now();
+    pipeline_.ProcessFrame(frame_.cloud, &result_).IgnoreError();
+    const int n = result_.object_count;
+    if (n == 0) {
+      if (verbose) std::printf("  no object: %s\n", result_.status.reason());
+      frame_ms_.push_back(Ms(Clock::now() - t0));
+      return kNoObject;
+    }
+    // The Pipeline's grasps (output frame = world: extrinsics are configured), and its
+    // choice of the frame's best grasp.
+    grasp_ms_.push_back(result_.timing.grasp_ms / n);
+    frame_ms_.push_back(Ms(Clock::now() - t0));
+    for (int k = 0; k < n; ++k) {
+      for (int r = 0; r < kRejectReasonCount; ++r)
+        rejected_[r] += result_.objects[k].grasps.rejected[r];
+    }
+    const int best_object = result_.best_object;
+    if (best_object < 0) {
+      if (verbose) std::printf("  no grasp on %d objects: %s\n", n, result_.best_status.reason());
+      return kNoGrasp;
+    }
+    // The true object the chosen one is: nearest centre in the table plane.
+    const Eigen::Vector3d c = result_.objects[best_object].sq_F.X_FS.translation();
+    int target = 0;
+    double best_d = 1e300;
+    for (int k = 0; k < static_cast<int>(scene.objects.size()); ++k) {
+      const double d = (scene.objects[k].X_WO.translation() - c).head<2>().norm();
+      if (d < best_d) best_d = d, target = k;
+    }
+    const Grasp& g = result_.objects[best_object].grasps.grasps[result_.best_grasp];
+    const eval::EvalResult r = eval::EvaluateGrasp(scene, target, config_.pipeline.gripper, g);
+    if (verbose) {
+      const SuperquadricShape& s = result_.objects[best_object].sq_F.shape;
+      std::printf(
+          "  %s on %s: fit a=(%.3f %.3f %.3f) e=(%.2f %.2f); grasp %s axis %d tilt %.0f "
+          "width %.3f approach (%.2f %.2f %.2f) score %.3f; width %.3f angles %.1f %.1f; "
+          "fit rms %.4f\n",
+          r.success ? "ok  " : eval::ToString(r.failure), ToString(scene.objects[target].kind),
+          s.a.x(), s.a.y(), s.a.z(), s.e1, s.e2, ToString(g.rule), g.axis, g.tilt_rad * 180 / kPi,
+          g.width, g.approach.x(), g.approach.y(), g.approach.z(), g.score, r.width,
+          r.normal_angle_rad[0] * 180 / kPi, r.normal_angle_rad[1] * 180 / kPi,
+          result_.objects[best_object].fit.rms_residual);
+      if (r.hit_part >= 0 && !r.success) {
+        std::printf(
+            "    hit: part %d object %d (target %d) %.3f m before the grasp; tip %.3f opening "
+            "%.3f\n",
+            r.hit_part, r.hit_object, target, r.hit_distance, g.tip_offset, g.opening);
+      }
+    }
+    return r.success ? kSuccess : static_cast<int>(r.failure);
+  }
+
+  std::vector<double> grasp_ms_;
+  std::vector<double> frame_ms_;
+  std::array<long, kRejectReasonCount> rejected_{};
+
+ private:
+  Config config_;
+  Pipeline pipeline_;
+  FrameResult result_;
+  SceneRenderer renderer_;
+  SensorFrame frame_;
+};
+
+double Max(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
+}
+
+struct IsolatedKind {
+  const char* name;
+  ObjectKind kind;
+  Shape shape;
+};
+
+std::vector<IsolatedKind> IsolatedKinds() {
+  ScrewdriverShape screwdriver;  // 15 mm handle radius x 100 mm, 3 mm shaft x 100 mm
+  return {
+      {"ball", ObjectKind::kSphere, Shape::Superellipsoid({{0.035, 0.035, 0.035}, 1.0, 1.0})},
+      {"box", ObjectKind::kBox, Shape::Superellipsoid({{0.05, 0.03, 0.025}, 0.1, 0.1})},
+      {"toy cylinder", ObjectKind::kCylinder,
+       Shape::Superellipsoid({{0.023, 0.023, 0.075}, 0.1, 1.0})},
+      {"screwdriver", ObjectKind::kScrewdriver, Shape::Screwdriver(screwdriver)},
+  };
+}
+
+}  // namespace
+}  // namespace sqgrasp
+
+int main(int argc, char** argv) {
+  using namespace sqgrasp;
+  int scenes = 200;
+  std::uint64_t seed = 1;
+  bool verbose = false;
+  // fit.residual and mirror.method other than the shipped ones, for comparison.
+  const char* residual = nullptr;
+  const char* mirror = nullptr;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
+      scenes = static_cast<int>(ParseWhole(argv[++i], 0));
+    } else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
+      seed = static_cast<std::uint64_t>(ParseWhole(argv[++i], 0));
+    } else if (!std::strcmp(argv[i], "--verbose")) {
+      verbose = true;
+    } else if (!std::strcmp(argv[i], "--fit-residual") && i + 1 < argc &&
+               (!std::strcmp(argv[i + 1], "radial") || !std::strcmp(argv[i + 1], "authors") ||
+                !std::strcmp(argv[i + 1], "solina"))) {
+      residual = argv[++i];
+    } else if (!std::strcmp(argv[i], "--mirror") && i + 1 < argc &&
+               (!std::strcmp(argv[i + 1], "point") || !std::strcmp(argv[i + 1], "half_turn"))) {
+      mirror = argv[++i];
+    } else {
+      std::fprintf(stderr,
+                   "usage: bench_grasp [--scenes N] [--seed S] [--verbose] "
+                   "[--fit-residual radial|authors|solina] [--mirror point|half_turn]\n");
+      return 2;
+    }
+  }
+
+  // One camera for every scene, looking at the table centre; the output frame is the
+  // world (extrinsics configured), as on a calibrated robot.
+  const Table table;
+  const CameraPose camera{0.9, 50.0, 0.0};
+  Config config;
+  config.pipeline.camera.has_extrinsics = true;
+  config.pipeline.camera.X_WC = CameraLookingAt(table.TopCenter(), camera);
+  if (residual != nullptr) {
+    config.pipeline.fit.residual = !std::strcmp(residual, "radial")    ? FitResidual::kRadial
+                          : !std::strcmp(residual, "authors") ? FitResidual::kAuthors
+                                                              : FitResidual::kSolina;
+  }
+  if (mirror != nullptr) {
+    config.pipeline.mirror.method =
+        !std::strcmp(mirror, "point") ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;
+  }
+  Bench bench(config);
+  SplitMix64 rng(seed);
+
+  std::printf(
+      "bench_grasp: first-ranked grasp executed on the true shapes (seed %llu, fit "
+      "residual %s, mirror %s)\n",
+      static_cast<unsigned long long>(seed), ToString(config.pipeline.fit.residual),
+      ToString(config.pipeline.mirror.method));
+  std::printf(
+      "gripper: opening %.0f mm, finger depth %.0f mm, friction mu %.2f; camera %.1f m at "
+      "%.0f deg elevation\n\n",
+      config.pipeline.gripper.max_opening * 1e3, config.pipeline.gripper.finger_depth * 1e3,
+      eval::EvalOptions{}.friction_coefficient, camera.distance, camera.elevation_deg);
+
+  // Isolation: 3 locations (left-near, far, right-near of the camera's view) x 3 trials.
+  const Eigen::Vector2d locations[3] = {{-0.12, -0.06}, {0.0, 0.12}, {0.12, -0.06}};
+  std::array<int, kOutcomeCount> iso_failures{};
+  std::printf("%-14s %6s %6s %6s %9s\n", "object", "loc 1", "loc 2", "loc 3", "success");
+  bool iso_ok = true;
+  for (const IsolatedKind& kind : IsolatedKinds()) {
+    Stats stats;
+    int per_loc[3] = {0, 0, 0};
+    for (int loc = 0; loc < 3; ++loc) {
+      for (int trial = 0; trial < 3; ++trial) {
+        Scene scene;
+        scene.table = table;
+        SceneObject o;
+        o.kind = kind.kind;
+        o.shape = kind.shape;
+        const double yaw = rng.Uniform(-kPi, kPi);
+        o.X_WO = RigidTransform::Identity();
+        o.X_WO.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        o.X_WO.translation() = Eigen::Vector3d(
+            table.center_W.x() + locations[loc].x(), table.center_W.y() + locations[loc].y(),
+            table.height + BoundingBox(o.shape).half_extents.z());
+        scene.objects.push_back(o);
+        scene.X_WC = config.pipeline.camera.X_WC;
+        if (verbose)
+          std::printf("%s loc %d trial %d yaw %.0f\n", kind.name, loc + 1, trial + 1,
+                      yaw * 180 / kPi);
+        const int outcome = bench.Run(scene, rng.Next(), verbose);
+        stats.Add(outcome);
+        per_loc[loc] += outcome == kSuccess;
+        ++iso_failures[outcome];
+      }
+    }
+    iso_ok &= stats.Rate() >= 90.0;
+    std::printf("%-14s %4d/3 %4d/3 %4d/3 %8.1f%%\n", kind.name, per_loc[0], per_loc[1], per_loc[2],
+                stats.Rate());
+  }
+  std::printf("isolation outcomes:");
+  for (int o = 0; o < kOutcomeCount; ++o) {
+    if (iso_failures[o] > 0) std::printf(" %s %d", OutcomeName(o), iso_failures[o]);
+  }
+  std::printf("\n\n");
+
+  // Clutter.
+  Stats clutter;
+  int skipped = 0;
+  std::uint64_t scene_seed = seed * 1000003ull;
+  while (clutter.trials < scenes) {
+    SceneOptions options;
+    options.table = table;
+    options.objects = 3 + static_cast<int>(rng.UniformInt(8));
+    Scene scene;
+    if (!PlaceObjects(options, scene_seed++, &scene).ok()) {
+      ++skipped;
+      continue;
+    }
+    scene.X_WC = config.pipeline.camera.X_WC;
+    if (verbose) std::printf("clutter scene %d: %d objects\n", clutter.trials, options.objects);
+    clutter.Add(bench.Run(scene, rng.Next(), verbose));
+  }
+  std::printf(
+      "clutter: %d scenes of 3-10 objects (%d placements skipped), first-ranked grasp "
+      "success %.1f%%\n",
+      clutter.trials, skipped, clutter.Rate());
+  std::printf("clutter outcomes:");
+  for (int o = 0; o < kOutcomeCount; ++o) {
+    if (clutter.outcomes[o] > 0) std::printf(" %s %d", OutcomeName(o), clutter.outcomes[o]);
+  }
+  std::printf("\ncandidates rejected by synthesis (all objects):");
+  for (int r = 0; r < kRejectReasonCount; ++r) {
+    std::printf(" %s %ld", ToString(static_cast<RejectReason>(r)), bench.rejected_[r]);
+  }
+  std::printf(
+      "\n\ntime per grasp decision (synthesis incl. collision checks and surface "
+      "sampling, per object: a frame's grasp time / its objects): median %.3f ms, "
+      "max %.3f ms over %zu frames\n",
+      Median(bench.grasp_ms_), Max(bench.grasp_ms_), bench.grasp_ms_.size());
+  std::printf("time per frame (perception + fits + grasps): median %.1f ms, max %.1f ms\n",
+              Median(bench.frame_ms_), Max(bench.frame_ms_));
+  const bool time_ok = Median(bench.grasp_ms_) <= 1.0;
+  std::printf(
+      "\ntargets: isolation >= 90%% per kind: %s; clutter >= 85%%: %s; synthesis <= 1 ms "
+      "per object (median): %s\n",
+      iso_ok ? "met" : "NOT met", clutter.Rate() >= 85.0 ? "met" : "NOT met",
+      time_ok ? "met" : "NOT met");
+  return 0;
+}
