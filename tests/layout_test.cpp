@@ -30,16 +30,16 @@ const std::map<std::string, std::set<std::string>>& Allowed() {
       {"sim", {"base", "core", "io", "capture", "perception", "fit", "grasp", "sim"}},
       {"robot", {"base", "core", "fit", "grasp", "hal", "robot"}},
       {"runtime",
-       {"base", "core", "io", "capture", "perception", "fit", "grasp", "pipeline", "robot",
-        "hal", "sim", "runtime"}},
+       {"base", "core", "io", "capture", "perception", "fit", "grasp", "pipeline", "robot", "hal",
+        "sim", "runtime"}},
       {"hal", {"base", "hal"}},
   };
   return allowed;
 }
 
-const std::set<std::string> kConfigAllowed = {"base", "core",     "io",  "capture", "perception",
-                                              "fit",  "grasp",    "sim", "hal",     "pipeline",
-                                              "robot", "runtime"};
+const std::set<std::string> kConfigAllowed = {"base",       "core",     "io",    "capture",
+                                              "perception", "fit",      "grasp", "sim",
+                                              "hal",        "pipeline", "robot", "runtime"};
 
 struct Violation {
   std::string file;
@@ -114,7 +114,8 @@ TEST(LayoutTest, OnlyTheSocketCanBackendIncludesLinuxCan) {
     for (const auto& entry : fs::recursive_directory_iterator(root / top)) {
       if (!entry.is_regular_file()) continue;
       const fs::path relative = fs::relative(entry.path(), root);
-      if (relative.begin()->string() == "hal" && std::next(relative.begin())->string() == "socketcan")
+      if (relative.begin()->string() == "hal" &&
+          std::next(relative.begin())->string() == "socketcan")
         continue;
       std::ifstream in(entry.path());
       std::string text;

@@ -7,14 +7,22 @@ namespace sqgrasp {
 
 const char* ToString(StatusCode code) {
   switch (code) {
-    case StatusCode::kOk: return "ok";
-    case StatusCode::kInvalidArgument: return "invalid_argument";
-    case StatusCode::kCapacityExceeded: return "capacity_exceeded";
-    case StatusCode::kNotFound: return "not_found";
-    case StatusCode::kDegenerate: return "degenerate";
-    case StatusCode::kNotConverged: return "not_converged";
-    case StatusCode::kTimeout: return "timeout";
-    case StatusCode::kFault: return "fault";
+    case StatusCode::kOk:
+      return "ok";
+    case StatusCode::kInvalidArgument:
+      return "invalid_argument";
+    case StatusCode::kCapacityExceeded:
+      return "capacity_exceeded";
+    case StatusCode::kNotFound:
+      return "not_found";
+    case StatusCode::kDegenerate:
+      return "degenerate";
+    case StatusCode::kNotConverged:
+      return "not_converged";
+    case StatusCode::kTimeout:
+      return "timeout";
+    case StatusCode::kFault:
+      return "fault";
   }
   return "unknown";
 }

@@ -57,12 +57,18 @@ ContactPair MakePair(const GraspPlane& g, const Eigen::Vector2d& q, ContactRule 
 
 const char* ToString(ContactRule rule) {
   switch (rule) {
-    case ContactRule::kShorterAxis: return "shorter_axis";
-    case ContactRule::kEitherAxis: return "either_axis";
-    case ContactRule::kCircle: return "circle";
-    case ContactRule::kDiagonal: return "diagonal";
-    case ContactRule::kAntipodal: return "antipodal";
-    case ContactRule::kLongerAxis: return "longer_axis";
+    case ContactRule::kShorterAxis:
+      return "shorter_axis";
+    case ContactRule::kEitherAxis:
+      return "either_axis";
+    case ContactRule::kCircle:
+      return "circle";
+    case ContactRule::kDiagonal:
+      return "diagonal";
+    case ContactRule::kAntipodal:
+      return "antipodal";
+    case ContactRule::kLongerAxis:
+      return "longer_axis";
   }
   return "unknown";
 }
@@ -74,7 +80,8 @@ double SuperellipseCurvature(double A, double B, double e, double t) {
   // where c^(e-4) and s^(e-4) alone would overflow.
   const double lc = std::log(c), ls = std::log(s);
   const double num = std::abs(e - 2.0) * A * B * std::exp((e - 4.0) * (lc + ls));
-  const double inner = A * A * std::exp((2.0 * e - 4.0) * lc) + B * B * std::exp((2.0 * e - 4.0) * ls);
+  const double inner =
+      A * A * std::exp((2.0 * e - 4.0) * lc) + B * B * std::exp((2.0 * e - 4.0) * ls);
   const double k = num / (e * std::pow(inner, 1.5));
   return std::isfinite(k) ? k : 1e12;
 }
@@ -103,9 +110,15 @@ double SuperellipseParameter(double A, double B, double e, double u, double v) {
 GraspPlane PlaneNormalTo(const SuperquadricShape& s, int approach_axis) {
   GraspPlane g;
   switch (approach_axis) {
-    case 0: g.i = 1, g.j = 2, g.e = s.e1; break;  // y-z plane: vertical profile, e1
-    case 1: g.i = 0, g.j = 2, g.e = s.e1; break;  // x-z plane: e1
-    default: g.i = 0, g.j = 1, g.e = s.e2; break;  // x-y plane: horizontal section, e2
+    case 0:
+      g.i = 1, g.j = 2, g.e = s.e1;
+      break;  // y-z plane: vertical profile, e1
+    case 1:
+      g.i = 0, g.j = 2, g.e = s.e1;
+      break;  // x-z plane: e1
+    default:
+      g.i = 0, g.j = 1, g.e = s.e2;
+      break;  // x-y plane: horizontal section, e2
   }
   g.A = s.a[g.i];
   g.B = s.a[g.j];
@@ -203,7 +216,8 @@ int PlaneContacts(const SuperquadricShape& s, int approach_axis, const ContactOp
 
 double SupportDistance(const SuperquadricShape& s, const Eigen::Vector3d& u) {
   const double q1 = 2.0 / (2.0 - s.e1), q2 = 2.0 / (2.0 - s.e2);
-  const double xy = std::pow(std::abs(s.a.x() * u.x()), q2) + std::pow(std::abs(s.a.y() * u.y()), q2);
+  const double xy =
+      std::pow(std::abs(s.a.x() * u.x()), q2) + std::pow(std::abs(s.a.y() * u.y()), q2);
   const double total = std::pow(xy, q1 / q2) + std::pow(std::abs(s.a.z() * u.z()), q1);
   return std::pow(total, 1.0 / q1);
 }

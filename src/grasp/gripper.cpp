@@ -7,7 +7,7 @@ namespace sqgrasp {
 
 Status GripperOptions::Validate() const {
   const double values[] = {max_opening, finger_depth, finger_width, finger_thickness,
-                           palm_length, palm_width, palm_height};
+                           palm_length, palm_width,   palm_height};
   for (double v : values) {
     if (!(v > 0.0) || !std::isfinite(v)) {
       return Status::Error(StatusCode::kInvalidArgument, "gripper: dimensions must be > 0");
@@ -55,10 +55,9 @@ void GripperBoxes(const GripperOptions& g, const RigidTransform& X_FG, double op
       {-x_out, -0.5 * g.finger_width, finger_z_lo - sweep},
       {x_in, -0.5 * g.finger_width, finger_z_lo - sweep},
       {-0.5 * g.palm_length, -0.5 * g.palm_width, palm_z_lo - sweep}};
-  const double hi[kGripperPartCount][3] = {
-      {-x_in, 0.5 * g.finger_width, finger_z_hi},
-      {x_out, 0.5 * g.finger_width, finger_z_hi},
-      {0.5 * g.palm_length, 0.5 * g.palm_width, palm_z_hi}};
+  const double hi[kGripperPartCount][3] = {{-x_in, 0.5 * g.finger_width, finger_z_hi},
+                                           {x_out, 0.5 * g.finger_width, finger_z_hi},
+                                           {0.5 * g.palm_length, 0.5 * g.palm_width, palm_z_hi}};
   for (int k = 0; k < kGripperPartCount; ++k) {
     const Eigen::Vector3d l(lo[k][0], lo[k][1], lo[k][2]), h(hi[k][0], hi[k][1], hi[k][2]);
     boxes[k].R = X_FG.linear();

@@ -2,13 +2,11 @@
 // grasp.hpp for the candidate order, the filters and the score).
 #include "sqgrasp/grasp/planner.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
-
-#include <Eigen/Eigenvalues>
-
 
 namespace sqgrasp {
 namespace {
@@ -41,17 +39,28 @@ Eigen::Vector3d Rotate(const Eigen::Vector3d& v, const Eigen::Vector3d& k, doubl
 
 const char* ToString(RejectReason reason) {
   switch (reason) {
-    case RejectReason::kApproachAngle: return "approach_angle";
-    case RejectReason::kTooWide: return "too_wide";
-    case RejectReason::kFingerReach: return "finger_reach";
-    case RejectReason::kContactNormal: return "contact_normal";
-    case RejectReason::kTable: return "table";
-    case RejectReason::kTarget: return "target";
-    case RejectReason::kEmpty: return "empty";
-    case RejectReason::kNeighbourAtGrasp: return "neighbour_at_grasp";
-    case RejectReason::kNeighbourOnApproach: return "neighbour_on_approach";
-    case RejectReason::kCapacity: return "capacity";
-    case RejectReason::kCount: break;
+    case RejectReason::kApproachAngle:
+      return "approach_angle";
+    case RejectReason::kTooWide:
+      return "too_wide";
+    case RejectReason::kFingerReach:
+      return "finger_reach";
+    case RejectReason::kContactNormal:
+      return "contact_normal";
+    case RejectReason::kTable:
+      return "table";
+    case RejectReason::kTarget:
+      return "target";
+    case RejectReason::kEmpty:
+      return "empty";
+    case RejectReason::kNeighbourAtGrasp:
+      return "neighbour_at_grasp";
+    case RejectReason::kNeighbourOnApproach:
+      return "neighbour_on_approach";
+    case RejectReason::kCapacity:
+      return "capacity";
+    case RejectReason::kCount:
+      break;
   }
   return "none";
 }
@@ -195,16 +204,17 @@ Status GraspPlanner::SetObjectPoints(int object, const Point3f* points, int n,
         std::max(bound_radius_[object], (p - objects_[object].X_FS.translation()).norm());
   }
   cloud_count_[object] = m;
-  MakeBlocks(&cloud_[static_cast<std::size_t>(object) * cap], m, kBlock,
-             &cloud_blocks_[static_cast<std::size_t>(object) * std::max(1, (cap + kBlock - 1) / kBlock)]);
+  MakeBlocks(
+      &cloud_[static_cast<std::size_t>(object) * cap], m, kBlock,
+      &cloud_blocks_[static_cast<std::size_t>(object) * std::max(1, (cap + kBlock - 1) / kBlock)]);
   return Status::Ok();
 }
 
 bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_count, double margin,
                               double* clearance) const {
   const Eigen::Vector3d centre = objects_[object].X_FS.translation();
-  const double reach = bound_radius_[object] + margin +
-                       (clearance != nullptr ? options_.clearance_reference : 0.0);
+  const double reach =
+      bound_radius_[object] + margin + (clearance != nullptr ? options_.clearance_reference : 0.0);
   bool any_near = false;
   for (int b = 0; b < box_count; ++b) any_near |= boxes[b].Distance(centre) <= reach;
   if (!any_near) return false;
@@ -235,7 +245,8 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
       const int end = std::min(n, (k + 1) * kBlock);
       for (int b = 0; b < box_count; ++b) {
         // The block's sphere against this box (grown by what is measured).
-        if ((c.array() + r < lo[b].array()).any() || (c.array() - r > hi[b].array()).any()) continue;
+        if ((c.array() + r < lo[b].array()).any() || (c.array() - r > hi[b].array()).any())
+          continue;
         for (int i = k * kBlock; i < end; ++i) {
           const Eigen::Vector3d q = Rt * (p[i] - origin);
           const double d = (lo[b] - q).cwiseMax(q - hi[b]).cwiseMax(0.0).norm();
@@ -250,7 +261,8 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
   if (test(&samples_[static_cast<std::size_t>(object) * scap], sample_count_[object],
            &sample_blocks_[static_cast<std::size_t>(object) * ((scap + kBlock - 1) / kBlock)]) ||
       test(&cloud_[static_cast<std::size_t>(object) * ccap], cloud_count_[object],
-           &cloud_blocks_[static_cast<std::size_t>(object) * std::max(1, (ccap + kBlock - 1) / kBlock)])) {
+           &cloud_blocks_[static_cast<std::size_t>(object) *
+                          std::max(1, (ccap + kBlock - 1) / kBlock)])) {
     return true;
   }
   if (clearance != nullptr) *clearance = std::min(*clearance, best);
@@ -281,7 +293,8 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   // surface met along the approach (the support plane in that direction) is from the centre.
   const Eigen::Vector3d u_S = -s_S;
   const double h_u = SupportDistance(shape, u_S);
-  const double depth_max = gripper_.finger_depth - options_.fingertip_margin - options_.palm_clearance;
+  const double depth_max =
+      gripper_.finger_depth - options_.fingertip_margin - options_.palm_clearance;
   double shift = 0.0;
   if (options_.reach_rule == GraspOptions::ReachRule::kPaper) {
     if (h_u > gripper_.finger_depth) return reject(RejectReason::kFingerReach);
@@ -303,8 +316,8 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
     g.contacts[k] = sq.X_FS * p_S[k];
     g.normals[k] = R_FS * SurfaceNormal(shape, p_S[k]);
   }
-  const double normal_angle = std::max(AngleBetween(g.normals[0], -g.closing),
-                                       AngleBetween(g.normals[1], g.closing));
+  const double normal_angle =
+      std::max(AngleBetween(g.normals[0], -g.closing), AngleBetween(g.normals[1], g.closing));
   if (normal_angle > options_.max_contact_normal_rad) return reject(RejectReason::kContactNormal);
 
   g.position = 0.5 * (g.contacts[0] + g.contacts[1]);
@@ -354,7 +367,8 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
     OrientedBox half = at_grasp[kFinger0];
     half.half.x() = 0.25 * g.opening;
     const int need = (options_.min_points_between + 1) / 2;
-    const Eigen::Vector3d* q = &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+    const Eigen::Vector3d* q =
+        &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
     for (int side = -1; side <= 1; side += 2) {
       half.center = X_FG * Eigen::Vector3d(0.25 * side * g.opening, 0.0,
                                            g.tip_offset - 0.5 * gripper_.finger_depth);
@@ -367,7 +381,8 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   // of G) on that contact's side, the outermost along the closing line (within 4 mm of the
   // outermost), fitted with a plane.
   if (options_.min_normal_points > 0 && cloud_visible_[target] >= options_.min_normal_points) {
-    const Eigen::Vector3d* q = &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+    const Eigen::Vector3d* q =
+        &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
     const RigidTransform X_GF = X_FG.inverse();
     const double z_lo = g.tip_offset - gripper_.finger_depth, z_hi = g.tip_offset;
     for (int side = -1; side <= 1; side += 2) {
@@ -431,7 +446,8 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
     const Eigen::Vector3d sight = g.position - camera_F_;
     if (sight.norm() > 1e-9) {
       const Eigen::Vector3d s = sight.normalized();
-      g.view_term = 0.5 * (1.0 - std::abs(g.closing.dot(s))) + 0.5 * std::max(0.0, g.approach.dot(s));
+      g.view_term =
+          0.5 * (1.0 - std::abs(g.closing.dot(s))) + 0.5 * std::max(0.0, g.approach.dot(s));
     }
   }
   const GraspOptions& o = options_;
@@ -451,9 +467,9 @@ Status GraspPlanner::Plan(int target, GraspSet* out) {
   out->status = Status::Ok();
   candidate_count_ = 0;
   if (target < 0 || target >= object_count_ || !enabled_[target]) {
-    out->status = Status::Error(StatusCode::kInvalidArgument,
-                                "grasp: object %d is not in the scene (%d objects)", target,
-                                object_count_);
+    out->status =
+        Status::Error(StatusCode::kInvalidArgument,
+                      "grasp: object %d is not in the scene (%d objects)", target, object_count_);
     return out->status;
   }
   const Superquadric& sq = objects_[target];
@@ -463,7 +479,8 @@ Status GraspPlanner::Plan(int target, GraspSet* out) {
   // (Insertion sort: std::stable_sort may allocate a buffer.)
   int axes[3] = {0, 1, 2};
   for (int i = 1; i < 3; ++i) {
-    for (int j = i; j > 0 && shape.a[axes[j]] < shape.a[axes[j - 1]]; --j) std::swap(axes[j], axes[j - 1]);
+    for (int j = i; j > 0 && shape.a[axes[j]] < shape.a[axes[j - 1]]; --j)
+      std::swap(axes[j], axes[j - 1]);
   }
   const int max_tilt_steps =
       static_cast<int>(std::floor(options_.max_tilt_rad / options_.tilt_step_rad + 1e-9));
@@ -506,7 +523,8 @@ Status GraspPlanner::Plan(int target, GraspSet* out) {
           int pos = out->count;
           while (pos > 0 && out->grasps[pos - 1].score < c.grasp.score) --pos;
           if (pos >= keep) continue;
-          for (int q = std::min(out->count, keep - 1); q > pos; --q) out->grasps[q] = out->grasps[q - 1];
+          for (int q = std::min(out->count, keep - 1); q > pos; --q)
+            out->grasps[q] = out->grasps[q - 1];
           out->grasps[pos] = c.grasp;
           out->count = std::min(out->count + 1, keep);
         }

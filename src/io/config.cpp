@@ -1,10 +1,10 @@
 // The configuration schema: one reader per section, mirroring config/sqgrasp.yaml.
+#include <yaml-cpp/yaml.h>
+
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <vector>
-
-#include <yaml-cpp/yaml.h>
 
 #include "sqgrasp/io/config_file.hpp"
 
@@ -23,8 +23,10 @@ void ReadCamera(ConfigSection s, CameraConfig& c) {
     ConfigSection e = s.Child("extrinsics");
     double t[3] = {0.0, 0.0, 0.0};
     Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-    if (!e.Has("translation")) e.Fail("translation", "missing (extrinsics need translation and rotation)");
-    if (!e.Has("rotation")) e.Fail("rotation", "missing (extrinsics need translation and rotation)");
+    if (!e.Has("translation"))
+      e.Fail("translation", "missing (extrinsics need translation and rotation)");
+    if (!e.Has("rotation"))
+      e.Fail("rotation", "missing (extrinsics need translation and rotation)");
     e.ReadVector("translation", t, 3, -100.0, 100.0);
     e.ReadRotation("rotation", R);
     e.Finish();
@@ -146,7 +148,9 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   std::string mode = ToString(o.mode), residual = ToString(o.residual), loss = ToString(o.loss),
               init = ToString(o.init);
   s.ReadChoice("mode", mode, {"shape", "shape_yaw", "full"});
-  o.mode = mode == "shape" ? FitMode::kShape : mode == "shape_yaw" ? FitMode::kShapeYaw : FitMode::kFull;
+  o.mode = mode == "shape"       ? FitMode::kShape
+           : mode == "shape_yaw" ? FitMode::kShapeYaw
+                                 : FitMode::kFull;
   s.ReadChoice("residual", residual, {"radial", "solina", "authors"});
   o.residual = residual == "radial"   ? FitResidual::kRadial
                : residual == "solina" ? FitResidual::kSolina
@@ -212,7 +216,8 @@ void ReadGripper(ConfigSection s, GripperOptions& o) {
 void ReadGrasp(ConfigSection s, GraspOptions& o) {
   std::string rule = o.reach_rule == GraspOptions::ReachRule::kPaper ? "paper" : "surface";
   s.ReadChoice("reach_rule", rule, {"surface", "paper"});
-  o.reach_rule = rule == "paper" ? GraspOptions::ReachRule::kPaper : GraspOptions::ReachRule::kSurface;
+  o.reach_rule =
+      rule == "paper" ? GraspOptions::ReachRule::kPaper : GraspOptions::ReachRule::kSurface;
   ReadDegrees(s, "tilt_step_deg", o.tilt_step_rad, 1.0, 90.0);
   ReadDegrees(s, "max_tilt_deg", o.max_tilt_rad, 0.0, 90.0);
   ReadDegrees(s, "circle_step_deg", o.contacts.circle_step_rad, 5.0, 90.0);
@@ -444,12 +449,13 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
 
   const Intrinsics& k = config.pipeline.camera.intrinsics;
   const Capacities& cap = config.pipeline.capacities;
-  if (static_cast<long>(k.width) * k.height > static_cast<long>(cap.frame_width) * cap.frame_height) {
-    s.Child("capacities").Fail("frame_width", "frame " + std::to_string(cap.frame_width) + "x" +
-                                                  std::to_string(cap.frame_height) +
-                                                  " is smaller than the camera's " +
-                                                  std::to_string(k.width) + "x" +
-                                                  std::to_string(k.height));
+  if (static_cast<long>(k.width) * k.height >
+      static_cast<long>(cap.frame_width) * cap.frame_height) {
+    s.Child("capacities")
+        .Fail("frame_width", "frame " + std::to_string(cap.frame_width) + "x" +
+                                 std::to_string(cap.frame_height) +
+                                 " is smaller than the camera's " + std::to_string(k.width) + "x" +
+                                 std::to_string(k.height));
   }
   return config;
 }
@@ -461,7 +467,8 @@ Config LoadConfigText(const std::string& text, const std::string& name) {
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
+    throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) +
+                      ": YAML syntax error: " + e.msg);
   }
   return ReadRoot(root, name);
 }

@@ -1,12 +1,11 @@
 // ConfigSection: typed reads with ranges over yaml-cpp, one-line errors.
 #include "sqgrasp/io/config_reader.hpp"
 
-#include <cmath>
-#include <sstream>
-
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/SVD>
+#include <cmath>
+#include <sstream>
 
 #include "sqgrasp/core/geometry.hpp"
 
@@ -57,8 +56,9 @@ ConfigSection::ConfigSection(const YAML::Node& node, std::string file, std::stri
     : node_(std::make_unique<YAML::Node>(node)), file_(std::move(file)), path_(std::move(path)) {
   if (node_->IsDefined() && !node_->IsNull() && !node_->IsMap()) {
     const int line = node_->Mark().line >= 0 ? node_->Mark().line + 1 : 0;
-    throw ConfigError(file_ + ":" + std::to_string(line) + ": " + (path_.empty() ? "(top)" : path_) +
-                      ": expected a mapping of keys, got " + Shown(*node_));
+    throw ConfigError(file_ + ":" + std::to_string(line) + ": " +
+                      (path_.empty() ? "(top)" : path_) + ": expected a mapping of keys, got " +
+                      Shown(*node_));
   }
 }
 
@@ -126,8 +126,8 @@ void ConfigSection::Read(const char* key, int& value, int lo, int hi) {
     Fail(key, "expected a whole number, got " + Shown(*n));
   }
   if (v < lo || v > hi) {
-    Fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                  Number(v));
+    Fail(key,
+         "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + Number(v));
   }
   value = static_cast<int>(v);
 }
@@ -182,8 +182,10 @@ void ConfigSection::ReadVector(const char* key, double* values, int count, doubl
   for (int i = 0; i < count; ++i) {
     double v = 0.0;
     const YAML::Node item = (*n)[i];
-    if (!ParseDouble(item, v)) Fail(key, "item " + std::to_string(i) + ": expected a number, got " + Shown(item));
-    if (!std::isfinite(v)) Fail(key, "item " + std::to_string(i) + ": must be finite, got " + Shown(item));
+    if (!ParseDouble(item, v))
+      Fail(key, "item " + std::to_string(i) + ": expected a number, got " + Shown(item));
+    if (!std::isfinite(v))
+      Fail(key, "item " + std::to_string(i) + ": must be finite, got " + Shown(item));
     if (v < lo || v > hi) {
       Fail(key, "item " + std::to_string(i) + ": must be in [" + Number(lo) + ", " + Number(hi) +
                     "], got " + Number(v));

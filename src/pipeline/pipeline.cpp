@@ -27,9 +27,9 @@ FrameResult::FrameResult(const Capacities& capacities) {
 }
 
 Status PipelineOptions::Validate() const {
-  const Status checks[] = {plane.Validate(),   normals.Validate(), segment.Validate(),
+  const Status checks[] = {plane.Validate(),     normals.Validate(),  segment.Validate(),
                            workspace.Validate(), outliers.Validate(), pose.Validate(),
-                           fit.Validate(),     gripper.Validate(), grasp.Validate()};
+                           fit.Validate(),       gripper.Validate(),  grasp.Validate()};
   for (const Status& s : checks) {
     if (!s.ok()) return s;
   }
@@ -76,8 +76,8 @@ void Pipeline::RunGrasps(FrameResult* result) {
   }
   // Up: world z with extrinsics, else the support normal (plane_F is then in the camera frame).
   const Eigen::Vector3d up = result->output_in_world ? Eigen::Vector3d::UnitZ() : result->plane_F.n;
-  const Status scene = grasp_planner_.SetScene(grasp_objects_.data(), n, result->plane_F, up,
-                                               grasp_enabled_.get());
+  const Status scene =
+      grasp_planner_.SetScene(grasp_objects_.data(), n, result->plane_F, up, grasp_enabled_.get());
   grasp_planner_.SetViewpoint(result->X_FC.translation());
   // Every object's points first: they are obstacles for the others' grasps.
   for (int k = 0; k < n && scene.ok(); ++k) {
@@ -110,10 +110,10 @@ void Pipeline::RunGrasps(FrameResult* result) {
     }
   }
   if (result->best_object < 0) {
-    result->best_status =
-        n == 0 ? Status::Error(StatusCode::kNotFound, "no grasp: no objects")
-               : Status::Error(StatusCode::kNotFound, "no grasp on any of %d objects (object 0: %s)",
-                               n, result->objects[0].grasps.status.reason());
+    result->best_status = n == 0 ? Status::Error(StatusCode::kNotFound, "no grasp: no objects")
+                                 : Status::Error(StatusCode::kNotFound,
+                                                 "no grasp on any of %d objects (object 0: %s)", n,
+                                                 result->objects[0].grasps.status.reason());
   }
   result->timing.grasp_ms += MsSince(t);
 }
@@ -153,7 +153,8 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
 
   // 1. Support plane.
   Clock::time_point t = Clock::now();
-  const PlaneInput plane_in{&cloud, options_.camera.has_extrinsics ? &options_.camera.X_WC : nullptr};
+  const PlaneInput plane_in{&cloud,
+                            options_.camera.has_extrinsics ? &options_.camera.X_WC : nullptr};
   const Status plane_status = RunPlane(options_.plane, plane_in, plane_ws_, &result->plane);
   result->timing.plane_ms = MsSince(t);
   if (!plane_status.ok()) return finish(plane_status);
@@ -167,7 +168,8 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
   if (!s.ok()) return finish(s);
   NormalsResult normals;
   if (cloud.organized()) {
-    s = RunNormals(options_.normals, NormalsInput{&cloud, candidates_.data()}, normals_ws_, &normals);
+    s = RunNormals(options_.normals, NormalsInput{&cloud, candidates_.data()}, normals_ws_,
+                   &normals);
     if (!s.ok()) return finish(s);
   }
   result->timing.normals_ms = MsSince(t);
@@ -176,8 +178,8 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
   t = Clock::now();
   int object_count = 0;
   if (cloud.organized()) {
-    const SegmentInput segment_in{&cloud,  &candidates_, &normals, &plane,
-                                  options_.workspace.max_height, &result->plane};
+    const SegmentInput segment_in{
+        &cloud, &candidates_, &normals, &plane, options_.workspace.max_height, &result->plane};
     s = RunSegment(options_.segment, segment_in, segment_ws_, &result->segment);
     if (!s.ok()) return finish(s);
     object_count = result->segment.object_count;
@@ -262,8 +264,8 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     return finish(Status::Error(StatusCode::kNotFound,
                                 "no objects: %d candidate pixels over the plane, %d regions "
                                 "(%d too small, %d too large; min %d pixels)",
-                                sg.candidate_pixels, sg.regions, sg.dropped_small,
-                                sg.dropped_large, options_.segment.min_region_pixels));
+                                sg.candidate_pixels, sg.regions, sg.dropped_small, sg.dropped_large,
+                                options_.segment.min_region_pixels));
   }
   return finish(Status::Ok());
 }

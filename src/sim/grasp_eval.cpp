@@ -11,7 +11,8 @@ namespace {
 
 // Points on the surface of a box of half extents `half` (box coordinates), spacing about
 // `spacing` (at least the corners and edges of every face).
-void SampleBoxSurface(const Eigen::Vector3d& half, double spacing, std::vector<Eigen::Vector3d>* out) {
+void SampleBoxSurface(const Eigen::Vector3d& half, double spacing,
+                      std::vector<Eigen::Vector3d>* out) {
   for (int axis = 0; axis < 3; ++axis) {
     const int i = (axis + 1) % 3, j = (axis + 2) % 3;
     const int ni = std::max(2, static_cast<int>(std::ceil(2.0 * half[i] / spacing)) + 1);
@@ -41,15 +42,24 @@ struct Body {
 
 const char* ToString(Failure failure) {
   switch (failure) {
-    case Failure::kNone: return "none";
-    case Failure::kApproachTable: return "approach_table";
-    case Failure::kApproachObject: return "approach_object";
-    case Failure::kFingerMissed: return "finger_missed";
-    case Failure::kTouchesOther: return "touches_other";
-    case Failure::kTooWide: return "too_wide";
-    case Failure::kFriction: return "friction";
-    case Failure::kContactDepth: return "contact_depth";
-    case Failure::kCount: break;
+    case Failure::kNone:
+      return "none";
+    case Failure::kApproachTable:
+      return "approach_table";
+    case Failure::kApproachObject:
+      return "approach_object";
+    case Failure::kFingerMissed:
+      return "finger_missed";
+    case Failure::kTouchesOther:
+      return "touches_other";
+    case Failure::kTooWide:
+      return "too_wide";
+    case Failure::kFriction:
+      return "friction";
+    case Failure::kContactDepth:
+      return "contact_depth";
+    case Failure::kCount:
+      break;
   }
   return "unknown";
 }
@@ -132,12 +142,15 @@ EvalResult EvaluateGrasp(const Scene& scene, int target, const GripperOptions& g
 
   // 2. Closing: rays from every pad sample along the finger's motion.
   const double travel = 0.5 * grasp.opening;
-  const int ny = std::max(2, static_cast<int>(std::ceil(gripper.finger_width / options.pad_spacing)) + 1);
-  const int nz = std::max(2, static_cast<int>(std::ceil(gripper.finger_depth / options.pad_spacing)) + 1);
+  const int ny =
+      std::max(2, static_cast<int>(std::ceil(gripper.finger_width / options.pad_spacing)) + 1);
+  const int nz =
+      std::max(2, static_cast<int>(std::ceil(gripper.finger_depth / options.pad_spacing)) + 1);
   for (int f = 0; f < 2; ++f) {
-    const double side = f == 0 ? -1.0 : 1.0;     // finger 0 sits at -x_G
+    const double side = f == 0 ? -1.0 : 1.0;      // finger 0 sits at -x_G
     const Eigen::Vector3d dir = -side * closing;  // and moves towards +x_G
-    std::vector<double> hit_t(static_cast<std::size_t>(ny) * nz, std::numeric_limits<double>::infinity());
+    std::vector<double> hit_t(static_cast<std::size_t>(ny) * nz,
+                              std::numeric_limits<double>::infinity());
     std::vector<int> hit_k(hit_t.size(), -1);
     std::vector<Eigen::Vector3d> origin(hit_t.size());
     double best = std::numeric_limits<double>::infinity();
@@ -145,7 +158,8 @@ EvalResult EvaluateGrasp(const Scene& scene, int target, const GripperOptions& g
     for (int iy = 0; iy < ny; ++iy) {
       for (int iz = 0; iz < nz; ++iz) {
         const double y = gripper.finger_width * (-0.5 + static_cast<double>(iy) / (ny - 1));
-        const double z = grasp.tip_offset - gripper.finger_depth * static_cast<double>(iz) / (nz - 1);
+        const double z =
+            grasp.tip_offset - gripper.finger_depth * static_cast<double>(iz) / (nz - 1);
         const std::size_t idx = static_cast<std::size_t>(iy) * nz + iz;
         origin[idx] = X_WG * Eigen::Vector3d(side * travel, y, z);
         for (int k = 0; k < n_objects; ++k) {

@@ -8,7 +8,6 @@
 namespace sqgrasp {
 namespace {
 
-
 // sqrt(x^2 + y^2) without std::hypot's overflow care, which costs several times more and
 // is not needed at scene scales.
 inline double Length2(double x, double y) { return std::sqrt(x * x + y * y); }

@@ -14,9 +14,9 @@
 #include "cli_runner.hpp"
 #include "sqgrasp/io/config.hpp"
 #include "sqgrasp/io/config_file.hpp"
-#include "sqgrasp/sim/ground_truth.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/io/png.hpp"
+#include "sqgrasp/sim/ground_truth.hpp"
 #include "sqgrasp/sim/scene.hpp"
 
 namespace sqgrasp {

@@ -1,8 +1,9 @@
 // OrganizedCloud capacity rules, pinhole projection, geometry helpers.
+#include "sqgrasp/core/cloud.hpp"
+
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
-#include "sqgrasp/core/cloud.hpp"
 
 namespace sqgrasp {
 namespace {

@@ -83,7 +83,7 @@ TEST(Geometry2dTest, InsideConvexPolygonWithMargin) {
   EXPECT_TRUE(InsideConvexPolygon(square, 4, {0.5, 0.5}, 0.0));
   EXPECT_TRUE(InsideConvexPolygon(square, 4, {1.0, 0.5}, 0.0));  // on an edge
   EXPECT_FALSE(InsideConvexPolygon(square, 4, {1.05, 0.5}, 0.0));
-  EXPECT_TRUE(InsideConvexPolygon(square, 4, {1.05, 0.5}, 0.1));   // grown by the margin
+  EXPECT_TRUE(InsideConvexPolygon(square, 4, {1.05, 0.5}, 0.1));    // grown by the margin
   EXPECT_FALSE(InsideConvexPolygon(square, 4, {0.95, 0.5}, -0.1));  // shrunk
   // The margin is a distance to every edge's line: beyond a corner it reaches further.
   EXPECT_TRUE(InsideConvexPolygon(square, 4, {1.09, 1.09}, 0.1));

@@ -9,7 +9,6 @@
 namespace sqgrasp {
 namespace {
 
-
 double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / kPi;
 }
@@ -102,7 +101,8 @@ TEST(ContactsTest, TableIExponentAboveOneEqualAxesUsesTheCorrectedDiagonal) {
 TEST(ContactsTest, AntipodalSearchOnUnequalAxesAboveOne) {
   // e > 1, a1 != a2, in all three planes (x-y uses e2; x-z and y-z use e1).
   const SuperquadricShape shapes[] = {
-      {{0.05, 0.025, 0.04}, 0.6, 1.5}, {{0.03, 0.06, 0.04}, 1.3, 1.8},
+      {{0.05, 0.025, 0.04}, 0.6, 1.5},
+      {{0.03, 0.06, 0.04}, 1.3, 1.8},
       {{0.025, 0.03, 0.09}, 1.5, 1.2},  // paper's figure: a1 = 0.5 a3, e1 = 1.5 (x-z)
       {{0.05, 0.025, 0.04}, 1.2, 1.05}};
   for (const SuperquadricShape& s : shapes) {
@@ -149,7 +149,8 @@ TEST(ContactsTest, SideGraspPlanesUseTheVerticalExponent) {
 }
 
 // Curvature of the circle through three nearby points of the sampled surface.
-double NumericCurvature(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& p2) {
+double NumericCurvature(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                        const Eigen::Vector3d& p2) {
   const double a = (p1 - p0).norm(), b = (p2 - p1).norm(), c = (p2 - p0).norm();
   return 2.0 * (p1 - p0).cross(p2 - p0).norm() / (a * b * c);
 }
@@ -216,7 +217,8 @@ TEST(ContactsTest, SupportDistanceMatchesSampledSurface) {
     for (const auto& u : dirs) {
       double best = 0.0;
       for (double eta = -kPi / 2; eta <= kPi / 2; eta += 0.008) {
-        for (double w = -kPi; w <= kPi; w += 0.008) best = std::max(best, u.dot(SurfacePoint(s, eta, w)));
+        for (double w = -kPi; w <= kPi; w += 0.008)
+          best = std::max(best, u.dot(SurfacePoint(s, eta, w)));
       }
       EXPECT_NEAR(SupportDistance(s, u), best, 5e-4 * s.a.maxCoeff());
       EXPECT_GE(SupportDistance(s, u), best - 1e-12);

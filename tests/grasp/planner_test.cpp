@@ -15,7 +15,6 @@
 namespace sqgrasp {
 namespace {
 
-
 const Plane kTable{{0.0, 0.0, 1.0}, 0.0};  // z = 0, up = +z
 const Eigen::Vector3d kUp = Eigen::Vector3d::UnitZ();
 
@@ -54,11 +53,12 @@ void ExpectConventions(const GripperOptions& g, const Grasp& grasp, const Superq
   EXPECT_NEAR(grasp.opening >= g.max_opening - 1e-12 ? g.max_opening : grasp.opening,
               std::min(grasp.width + g.clearance, g.max_opening), 1e-12);
   EXPECT_GT(grasp.opening, grasp.width);
-  EXPECT_NEAR((grasp.pregrasp - (grasp.position - g.pregrasp_distance * grasp.approach)).norm(), 0.0,
-              1e-12);
+  EXPECT_NEAR((grasp.pregrasp - (grasp.position - g.pregrasp_distance * grasp.approach)).norm(),
+              0.0, 1e-12);
   EXPECT_LE(grasp.approach.dot(kUp), 1e-9);  // never from below
   const RigidTransform X_SF = sq.X_FS.inverse();
-  for (int k = 0; k < 2; ++k) EXPECT_NEAR(InsideOutside(sq.shape, X_SF * grasp.contacts[k]), 1.0, 1e-6);
+  for (int k = 0; k < 2; ++k)
+    EXPECT_NEAR(InsideOutside(sq.shape, X_SF * grasp.contacts[k]), 1.0, 1e-6);
   EXPECT_GE(grasp.score, 0.0);
   EXPECT_LE(grasp.score, 1.0);
 }
@@ -142,15 +142,16 @@ TEST(GraspTest, GraspsThroughTheTableAreRejected) {
     const GraspCandidate& c = planner.candidate(i);
     if (!c.accepted) continue;
     OrientedBox boxes[kGripperPartCount];
-    GripperBoxes(g, GraspFrame(c.grasp.position, c.grasp.approach, c.grasp.closing), c.grasp.opening,
-                 c.grasp.tip_offset, g.pregrasp_distance, boxes);
+    GripperBoxes(g, GraspFrame(c.grasp.position, c.grasp.approach, c.grasp.closing),
+                 c.grasp.opening, c.grasp.tip_offset, g.pregrasp_distance, boxes);
     for (const OrientedBox& b : boxes) EXPECT_GT(b.LowestAbove(kTable), 0.0);
   }
   // The same object sunk half into a raised table: every grasp would go through it.
   const Plane raised{{0.0, 0.0, 1.0}, -0.008};
   const GraspSet sunk = PlanOne(planner, &flat, 1, 0, raised);
   EXPECT_EQ(sunk.count, 0);
-  EXPECT_NE(std::string(sunk.status.reason()).find("table"), std::string::npos) << sunk.status.reason();
+  EXPECT_NE(std::string(sunk.status.reason()).find("table"), std::string::npos)
+      << sunk.status.reason();
 }
 
 TEST(GraspTest, GraspIntoANeighbourIsRejected) {
@@ -166,7 +167,8 @@ TEST(GraspTest, GraspIntoANeighbourIsRejected) {
   const Eigen::Vector3d where = best_alone.contacts[1] + (0.008 + 0.02) * best_alone.closing;
   Superquadric objects[2] = {box, OnTable({{0.02, 0.02, 0.025}, 0.1, 1.0}, where.x(), where.y())};
   const GraspSet set = PlanOne(planner, objects, 2, 0);
-  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kNeighbourAtGrasp)], 0) << set.status.reason();
+  EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kNeighbourAtGrasp)], 0)
+      << set.status.reason();
   // The first candidate (the one chosen alone) is now rejected for the neighbour.
   for (int i = 0; i < planner.candidate_count(); ++i) {
     const GraspCandidate& c = planner.candidate(i);
@@ -228,7 +230,7 @@ TEST(GraspTest, ApproachAngleLimitAlpha) {
 
 TEST(GraspTest, TallObjectTopGraspNearTheTopByDefaultNotWithThePaperRule) {
   GripperOptions g;
-  g.max_approach_angle_rad = 10.0 * kPi / 180.0;  // top grasps only
+  g.max_approach_angle_rad = 10.0 * kPi / 180.0;     // top grasps only
   const Superquadric can = OnTable(kCan, 0.0, 0.0);  // 150 mm tall, fingers 40 mm deep
   GraspPlanner surface(g, GraspOptions{}, Caps());
   const GraspSet set = PlanOne(surface, &can, 1, 0);
@@ -273,7 +275,8 @@ TEST(GraspTest, SameGraspsInAnotherFrame) {
   // The scene seen from a camera: plane, up and objects moved by X_CW; the grasps move too.
   RigidTransform X_CW = RigidTransform::Identity();
   X_CW.linear() = (Eigen::AngleAxisd(2.2, Eigen::Vector3d::UnitX()) *
-                   Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+                   Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()))
+                      .toRotationMatrix();
   X_CW.translation() = Eigen::Vector3d(0.1, 0.2, 0.9);
   Superquadric world[3] = {OnTable(kBox, 0.0, 0.0, 0.2), OnTable(kBall, 0.09, 0.0),
                            OnTable(kCan, -0.02, 0.07)};
@@ -282,7 +285,8 @@ TEST(GraspTest, SameGraspsInAnotherFrame) {
   Plane table_C;
   table_C.n = X_CW.linear() * kTable.n;
   table_C.d = -table_C.n.dot(X_CW.translation());
-  GraspPlanner a(GripperOptions{}, GraspOptions{}, Caps()), b(GripperOptions{}, GraspOptions{}, Caps());
+  GraspPlanner a(GripperOptions{}, GraspOptions{}, Caps()),
+      b(GripperOptions{}, GraspOptions{}, Caps());
   for (int target = 0; target < 3; ++target) {
     const GraspSet in_w = PlanOne(a, world, 3, target);
     const GraspSet in_c = PlanOne(b, camera, 3, target, table_C, X_CW.linear() * kUp);
@@ -290,7 +294,8 @@ TEST(GraspTest, SameGraspsInAnotherFrame) {
     ASSERT_EQ(in_w.rejected, in_c.rejected);
     for (int i = 0; i < in_w.count; ++i) {
       EXPECT_NEAR((X_CW * in_w.grasps[i].position - in_c.grasps[i].position).norm(), 0.0, 1e-6);
-      EXPECT_NEAR((X_CW.linear() * in_w.grasps[i].approach - in_c.grasps[i].approach).norm(), 0.0, 1e-6);
+      EXPECT_NEAR((X_CW.linear() * in_w.grasps[i].approach - in_c.grasps[i].approach).norm(), 0.0,
+                  1e-6);
       EXPECT_NEAR(in_w.grasps[i].score, in_c.grasps[i].score, 1e-6);
     }
   }
@@ -345,8 +350,11 @@ TEST(GraspTest, MeasuredPointsMustLieBetweenThePads) {
   // The object's points agree with its superquadric (here: the planner's own evenly
   // spread surface samples): no candidate lacks evidence.
   std::vector<Point3f> on;
-  for (int i = 0; i < planner.sample_count(0); ++i) on.push_back(planner.sample(0, i).cast<float>());
-  ASSERT_TRUE(planner.SetObjectPoints(0, on.data(), static_cast<int>(on.size()), RigidTransform::Identity()).ok());
+  for (int i = 0; i < planner.sample_count(0); ++i)
+    on.push_back(planner.sample(0, i).cast<float>());
+  ASSERT_TRUE(
+      planner.SetObjectPoints(0, on.data(), static_cast<int>(on.size()), RigidTransform::Identity())
+          .ok());
   GraspSet set;
   ASSERT_TRUE(planner.Plan(0, &set).ok()) << set.status.reason();
   EXPECT_EQ(set.rejected[static_cast<int>(RejectReason::kEmpty)], 0);
@@ -355,7 +363,10 @@ TEST(GraspTest, MeasuredPointsMustLieBetweenThePads) {
   std::vector<Point3f> off = on;
   for (Point3f& p : off) p.x() += 0.3f;
   ASSERT_TRUE(planner.SetScene(&box, 1, kTable, kUp).ok());
-  ASSERT_TRUE(planner.SetObjectPoints(0, off.data(), static_cast<int>(off.size()), RigidTransform::Identity()).ok());
+  ASSERT_TRUE(
+      planner
+          .SetObjectPoints(0, off.data(), static_cast<int>(off.size()), RigidTransform::Identity())
+          .ok());
   EXPECT_FALSE(planner.Plan(0, &set).ok());
   EXPECT_EQ(set.count, 0);
   EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kEmpty)], 0);
@@ -365,13 +376,16 @@ TEST(GraspTest, MeasuredPointsMustLieBetweenThePads) {
 TEST(GraspTest, SetSceneAndPlanDoNotAllocate) {
   GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
   Superquadric objects[4] = {OnTable(kBox, 0.0, 0.0), OnTable(kBall, 0.09, 0.0),
-                             OnTable(kCan, -0.02, 0.07), OnTable({{0.03, 0.02, 0.04}, 0.5, 1.6}, 0.0, -0.08)};
+                             OnTable(kCan, -0.02, 0.07),
+                             OnTable({{0.03, 0.02, 0.04}, 0.5, 1.6}, 0.0, -0.08)};
   GraspSet set;
   const std::vector<Point3f> points = SurfacePoints(objects[0], Eigen::Vector3d::Zero());
   ASSERT_TRUE(planner.SetScene(objects, 4, kTable, kUp).ok());  // warm-up
   sqgrasp::testing::AllocationScope scope;
   planner.SetScene(objects, 4, kTable, kUp).IgnoreError();
-  planner.SetObjectPoints(0, points.data(), static_cast<int>(points.size()), RigidTransform::Identity(), 100)
+  planner
+      .SetObjectPoints(0, points.data(), static_cast<int>(points.size()),
+                       RigidTransform::Identity(), 100)
       .IgnoreError();
   planner.SetViewpoint(Eigen::Vector3d(0.0, -0.6, 0.7));
   for (int k = 0; k < 4; ++k) planner.Plan(k, &set).IgnoreError();

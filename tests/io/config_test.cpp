@@ -25,7 +25,8 @@ TEST(ConfigTest, ShippedFileEqualsBuiltInDefaults) {
   EXPECT_EQ(file.pipeline.camera.intrinsics.width, def.pipeline.camera.intrinsics.width);
   EXPECT_FALSE(file.pipeline.camera.has_extrinsics);
   EXPECT_EQ(file.pipeline.capacities.max_objects, def.pipeline.capacities.max_objects);
-  EXPECT_EQ(file.pipeline.capacities.max_points_per_object, def.pipeline.capacities.max_points_per_object);
+  EXPECT_EQ(file.pipeline.capacities.max_points_per_object,
+            def.pipeline.capacities.max_points_per_object);
 }
 
 // Every fit key: the benchmarks measure Config{} as "the shipped configuration".
@@ -78,7 +79,8 @@ camera:
     rotation: [[1, 0, 0], [0, -1, 0], [0, 0, -1]]
 capacities:
   max_objects: 8
-)", "t.yaml");
+)",
+                                  "t.yaml");
   EXPECT_EQ(c.pipeline.camera.intrinsics.fx, 525.0);
   EXPECT_TRUE(c.pipeline.camera.has_extrinsics);
   EXPECT_NEAR(c.pipeline.camera.X_WC.translation().z(), 0.9, 1e-12);
@@ -123,14 +125,17 @@ TEST(ConfigTest, OutOfRange) {
 }
 
 TEST(ConfigTest, BadExtrinsics) {
-  EXPECT_NE(ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0]\n    rotation: [[1,0,0],[0,1,0],[0,0,1]]\n")
+  EXPECT_NE(ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0]\n    rotation: "
+                    "[[1,0,0],[0,1,0],[0,0,1]]\n")
                 .find("camera.extrinsics.translation: expected a list of 3"),
             std::string::npos);
-  EXPECT_NE(ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0, 1]\n    rotation: [[1,0,0],[0,1,0],[0,0,2]]\n")
+  EXPECT_NE(ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0, 1]\n    rotation: "
+                    "[[1,0,0],[0,1,0],[0,0,2]]\n")
                 .find("not a rotation"),
             std::string::npos);
-  EXPECT_NE(ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0, 1]\n").find("rotation: missing"),
-            std::string::npos);
+  EXPECT_NE(
+      ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0, 1]\n").find("rotation: missing"),
+      std::string::npos);
 }
 
 TEST(ConfigTest, FrameCapacitySmallerThanCamera) {

@@ -1,9 +1,9 @@
 // JsonWriter: separators, nesting, escaping, fixed number format.
+#include "sqgrasp/io/json.hpp"
+
 #include <gtest/gtest.h>
 
 #include <limits>
-
-#include "sqgrasp/io/json.hpp"
 
 namespace sqgrasp::io {
 namespace {
@@ -15,8 +15,9 @@ TEST(JsonTest, CompactObject) {
   w.Key("list").BeginArray().Value(true).Null().EndArray();
   w.Key("empty").BeginObject().EndObject();
   w.EndObject();
-  EXPECT_EQ(w.str(),
-            R"({"schema": "sqgrasp/1", "n": 3, "x": 0.5, "v": [1, 2, 3], "list": [true, null], "empty": {}})");
+  EXPECT_EQ(
+      w.str(),
+      R"({"schema": "sqgrasp/1", "n": 3, "x": 0.5, "v": [1, 2, 3], "list": [true, null], "empty": {}})");
 }
 
 TEST(JsonTest, PrettyNested) {
@@ -27,7 +28,11 @@ TEST(JsonTest, PrettyNested) {
 
 TEST(JsonTest, EscapesAndNonFinite) {
   JsonWriter w;
-  w.BeginArray().Value("a\"b\\c\n\x01").Value(std::numeric_limits<double>::quiet_NaN()).Value(-0.0).EndArray();
+  w.BeginArray()
+      .Value("a\"b\\c\n\x01")
+      .Value(std::numeric_limits<double>::quiet_NaN())
+      .Value(-0.0)
+      .EndArray();
   EXPECT_EQ(w.str(), R"(["a\"b\\c\n\u0001", null, 0])");
 }
 
@@ -50,7 +55,9 @@ TEST(JsonTest, PoseIsPositionAndRotationRows) {
   X.linear() << 0, -1, 0, 1, 0, 0, 0, 0, 1;  // columns: the posed frame's axes
   JsonWriter w;
   w.BeginObject().Field("pose", X).EndObject();
-  EXPECT_EQ(w.str(), R"({"pose": {"position": [0.5, -1, 2], "rotation": [[0, -1, 0], [1, 0, 0], [0, 0, 1]]}})");
+  EXPECT_EQ(
+      w.str(),
+      R"({"pose": {"position": [0.5, -1, 2], "rotation": [[0, -1, 0], [1, 0, 0], [0, 0, 1]]}})");
 }
 
 }  // namespace

@@ -3,8 +3,6 @@
 // of malformed header or data, and truncated or corrupted real files.
 #include "sqgrasp/io/pcd.hpp"
 
-#include "sqgrasp/core/random.hpp"
-
 #include <gtest/gtest.h>
 #include <lzf.h>
 #include <sys/resource.h>
@@ -23,6 +21,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "sqgrasp/core/random.hpp"
+
 namespace sqgrasp::io {
 namespace {
 
@@ -33,8 +33,6 @@ const std::string kSegmented = kData + "/segmented_objects.pcd";
 
 constexpr PcdEncoding kEncodings[] = {PcdEncoding::kAscii, PcdEncoding::kBinary,
                                       PcdEncoding::kBinaryCompressed};
-
-
 
 std::string ReadAll(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -15,7 +15,6 @@
 namespace sqgrasp {
 namespace {
 
-
 // Points on the visible faces of a box (yaw, size) standing on a tilted plane.
 struct BoxCloud {
   std::vector<Point3f> points;

@@ -177,7 +177,8 @@ TEST(PipelineTest, ShippedConfigHasThePerceptionDefaults) {
   EXPECT_EQ(file.pipeline.normals.smoothing_radius, def.pipeline.normals.smoothing_radius);
   EXPECT_EQ(file.pipeline.normals.max_depth_step, def.pipeline.normals.max_depth_step);
   EXPECT_EQ(file.pipeline.segment.max_depth_step, def.pipeline.segment.max_depth_step);
-  EXPECT_EQ(file.pipeline.segment.concavity_tolerance_deg, def.pipeline.segment.concavity_tolerance_deg);
+  EXPECT_EQ(file.pipeline.segment.concavity_tolerance_deg,
+            def.pipeline.segment.concavity_tolerance_deg);
   EXPECT_EQ(file.pipeline.segment.min_region_pixels, def.pipeline.segment.min_region_pixels);
   EXPECT_EQ(file.pipeline.segment.merge_part_fraction, def.pipeline.segment.merge_part_fraction);
   EXPECT_EQ(file.pipeline.segment.merge_gap, def.pipeline.segment.merge_gap);

@@ -83,7 +83,8 @@ TEST(GraspEvalTest, NeighbourInTheFingersPathFails) {
   apart.objects.push_back(Upright({{0.02, 0.02, 0.03}, 0.1, 1.0}, 0.0, 0.085));
   const EvalResult ok = EvaluateGrasp(apart, 0, GripperOptions{}, TopGrasp(0.0, 0.03, 0.05, 0.008));
   EXPECT_TRUE(ok.success) << ToString(ok.failure);
-  const EvalResult wrong = EvaluateGrasp(apart, 1, GripperOptions{}, TopGrasp(0.0, 0.03, 0.05, 0.008));
+  const EvalResult wrong =
+      EvaluateGrasp(apart, 1, GripperOptions{}, TopGrasp(0.0, 0.03, 0.05, 0.008));
   EXPECT_EQ(wrong.failure, Failure::kTouchesOther);
 }
 

@@ -38,10 +38,12 @@ void* operator new(std::size_t n) {
 }
 void* operator new[](std::size_t n) { return operator new(n); }
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return std::malloc(n ? n : 1); }
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return std::malloc(n ? n : 1); }
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  return std::malloc(n ? n : 1);
+}
 void* operator new(std::size_t n, std::align_val_t a) {
-  void* p = std::aligned_alloc(static_cast<std::size_t>(a),
-                               (n + static_cast<std::size_t>(a) - 1) & ~(static_cast<std::size_t>(a) - 1));
+  void* p = std::aligned_alloc(static_cast<std::size_t>(a), (n + static_cast<std::size_t>(a) - 1) &
+                                                                ~(static_cast<std::size_t>(a) - 1));
   if (!p) throw std::bad_alloc();
   g_allocations.fetch_add(1, std::memory_order_relaxed);
   return p;

@@ -17,7 +17,6 @@
 
 namespace sqgrasp::testing {
 
-
 // The camera's pose looking from `eye` at `target` in a z-up world (x right, y down).
 inline RigidTransform LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
   const Eigen::Vector3d z = (target - eye).normalized();

@@ -24,11 +24,11 @@
 
 #include "bench_common.hpp"
 #include "sqgrasp/fit/fitter.hpp"
+#include "sqgrasp/io/config.hpp"
 #include "sqgrasp/perception/mirror.hpp"
 #include "sqgrasp/perception/outliers.hpp"
-#include "sqgrasp/io/config.hpp"
-#include "sqgrasp/pipeline/pipeline.hpp"
 #include "sqgrasp/perception/pose.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
 #include "sqgrasp/sim/scene.hpp"
 
 namespace sqgrasp {

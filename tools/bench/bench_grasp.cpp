@@ -31,10 +31,10 @@
 #include <vector>
 
 #include "bench_common.hpp"
-#include "sqgrasp/sim/grasp_eval.hpp"
-#include "sqgrasp/io/config.hpp"
 #include "sqgrasp/grasp/planner.hpp"
+#include "sqgrasp/io/config.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
+#include "sqgrasp/sim/grasp_eval.hpp"
 #include "sqgrasp/sim/scene.hpp"
 
 namespace sqgrasp {
@@ -45,7 +45,6 @@ using bench::ParseWhole;
 
 using Clock = std::chrono::steady_clock;
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
-
 
 // Outcome of one scene, for the tables.
 enum Outcome : int {
@@ -212,8 +211,8 @@ int main(int argc, char** argv) {
   config.pipeline.camera.X_WC = CameraLookingAt(table.TopCenter(), camera);
   if (residual != nullptr) {
     config.pipeline.fit.residual = !std::strcmp(residual, "radial")    ? FitResidual::kRadial
-                          : !std::strcmp(residual, "authors") ? FitResidual::kAuthors
-                                                              : FitResidual::kSolina;
+                                   : !std::strcmp(residual, "authors") ? FitResidual::kAuthors
+                                                                       : FitResidual::kSolina;
   }
   if (mirror != nullptr) {
     config.pipeline.mirror.method =

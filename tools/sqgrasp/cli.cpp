@@ -54,7 +54,8 @@ bool Args::Parse(std::initializer_list<const char*> value_flags,
 }
 
 bool Args::Has(const std::string& flag) const {
-  return std::any_of(values_.begin(), values_.end(), [&](const auto& kv) { return kv.first == flag; });
+  return std::any_of(values_.begin(), values_.end(),
+                     [&](const auto& kv) { return kv.first == flag; });
 }
 
 std::optional<std::string> Args::Get(const std::string& flag) const {

@@ -10,9 +10,9 @@
 
 #include "commands.hpp"
 #include "frame_output.hpp"
-#include "sqgrasp/sim/grasp_eval.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
+#include "sqgrasp/sim/grasp_eval.hpp"
 #include "sqgrasp/sim/scene.hpp"
 #include "sqgrasp/sim/shapes.hpp"
 
@@ -33,8 +33,8 @@ constexpr const char* kUsage =
 
 // The ground-truth object most of a detection's pixels belong to, and its overlap.
 struct Match {
-  int truth{-1};        // index into scene.objects, -1 when mostly table or nothing
-  double iou{0.0};      // |detected & true| / |detected | true| over labelled pixels
+  int truth{-1};    // index into scene.objects, -1 when mostly table or nothing
+  double iou{0.0};  // |detected & true| / |detected | true| over labelled pixels
 };
 
 Match MatchDetection(const DetectedObject& o, const SensorFrame& frame) {
@@ -59,7 +59,10 @@ void WriteBestGrasp(io::JsonWriter& w, const Scene& scene, const Config& config,
                     const FrameResult& result, const std::vector<Match>& matches,
                     const RigidTransform& X_FW) {
   if (result.best_object < 0) {
-    w.Key("best_grasp").BeginObject().NullField("grasp").Field("reason", result.best_status.reason());
+    w.Key("best_grasp")
+        .BeginObject()
+        .NullField("grasp")
+        .Field("reason", result.best_status.reason());
     w.EndObject();
     return;
   }
@@ -93,7 +96,8 @@ int RunDemo(Args& args) {
   Scene scene;
   std::uint64_t seed = kDemoSeed;
   if (args.Has("--seed") || args.Has("--objects")) {
-    seed = static_cast<std::uint64_t>(args.GetInt("--seed", static_cast<long>(kDemoSeed), 0, 1L << 40));
+    seed = static_cast<std::uint64_t>(
+        args.GetInt("--seed", static_cast<long>(kDemoSeed), 0, 1L << 40));
     SceneOptions options;
     options.objects = static_cast<int>(args.GetInt("--objects", options.objects, 1, 10));
     const Status placed = MakeScene(options, CameraPose{}, seed, &scene);
@@ -110,7 +114,8 @@ int RunDemo(Args& args) {
   SceneRenderer renderer(static_cast<int>(scene.objects.size()));
   SensorFrame frame(scene.intrinsics, static_cast<int>(scene.objects.size()));
   const Status rendered = renderer.Render(scene, SensorOptions{}, seed, &frame);
-  if (!rendered.ok()) throw UsageError(std::string("cannot render the scene: ") + rendered.reason());
+  if (!rendered.ok())
+    throw UsageError(std::string("cannot render the scene: ") + rendered.reason());
 
   std::unique_ptr<Pipeline> pipeline;
   try {
@@ -120,13 +125,18 @@ int RunDemo(Args& args) {
   }
   FrameResult result = pipeline->MakeResult();
   const Status status = pipeline->ProcessFrame(frame.cloud, &result);
-  if (status.code() == StatusCode::kInvalidArgument || status.code() == StatusCode::kCapacityExceeded) {
+  if (status.code() == StatusCode::kInvalidArgument ||
+      status.code() == StatusCode::kCapacityExceeded) {
     throw UsageError(std::string("the frame does not fit the configuration: ") + status.reason());
   }
 
-  const RigidTransform X_FW = result.output_in_world ? RigidTransform::Identity() : scene.X_WC.inverse();
+  const RigidTransform X_FW =
+      result.output_in_world ? RigidTransform::Identity() : scene.X_WC.inverse();
   io::JsonWriter w(2);
-  w.BeginObject().Field("schema", io::kSchema).Field("job", "demo").Field("seed", static_cast<long>(seed));
+  w.BeginObject()
+      .Field("schema", io::kSchema)
+      .Field("job", "demo")
+      .Field("seed", static_cast<long>(seed));
   w.Field("frame", result.output_in_world ? "world" : "camera");
   const Plane truth_C = scene.TablePlaneInCamera();
   if (result.plane.found) {

@@ -9,10 +9,10 @@
 
 #include "commands.hpp"
 #include "frame_output.hpp"
+#include "grasp_output.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
-#include "grasp_output.hpp"
 #include "superquadric_output.hpp"
 
 namespace sqgrasp::cli {
@@ -51,12 +51,14 @@ int RunDetect(Args& args) {
   }
   const OrganizedCloud& cloud = pcd.cloud;
   const Capacities& cap = config.pipeline.capacities;
-  if (cloud.organized() ? (cloud.width() > cap.frame_width || cloud.height() > cap.frame_height)
-                        : cloud.size() > static_cast<std::size_t>(cap.frame_width) * cap.frame_height) {
-    throw InputError(input + ": " + std::to_string(cloud.width()) + "x" +
-                     std::to_string(cloud.height()) + " points exceed capacities.frame_width x "
-                     "frame_height (" + std::to_string(cap.frame_width) + "x" +
-                     std::to_string(cap.frame_height) + ")");
+  if (cloud.organized()
+          ? (cloud.width() > cap.frame_width || cloud.height() > cap.frame_height)
+          : cloud.size() > static_cast<std::size_t>(cap.frame_width) * cap.frame_height) {
+    throw InputError(
+        input + ": " + std::to_string(cloud.width()) + "x" + std::to_string(cloud.height()) +
+        " points exceed capacities.frame_width x "
+        "frame_height (" +
+        std::to_string(cap.frame_width) + "x" + std::to_string(cap.frame_height) + ")");
   }
   std::unique_ptr<Pipeline> pipeline;
   try {

@@ -147,7 +147,8 @@ int RunFit(Args& args) {
     PoseResult pose;
     MirrorResult mirror;
     FitResult fit;
-    Status st = RunPose(config.pipeline.pose, PoseInput{object.points.data(), n, plane}, pose_ws, &pose);
+    Status st =
+        RunPose(config.pipeline.pose, PoseInput{object.points.data(), n, plane}, pose_ws, &pose);
     if (st.ok()) st = RunMirror(config.pipeline.mirror, MirrorInput{pose.X_CO}, &object, &mirror);
     if (st.ok()) {
       st = fitter.Fit(object.points.data(), object.total, pose.X_CO, &fit, nullptr, object.visible);

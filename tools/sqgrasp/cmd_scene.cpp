@@ -11,10 +11,10 @@
 #include <string>
 
 #include "commands.hpp"
-#include "sqgrasp/sim/ground_truth.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/io/png.hpp"
+#include "sqgrasp/sim/ground_truth.hpp"
 #include "sqgrasp/sim/scene.hpp"
 
 namespace sqgrasp::cli {

@@ -14,11 +14,11 @@ struct Command {
 // Add a subcommand: declare it here, implement it in cmd_<name>.cpp, list it in
 // main.cpp's kCommands and in tools/CMakeLists.txt.
 
-int RunInfo(Args& args);  // cmd_info.cpp: describe a PCD file
+int RunInfo(Args& args);    // cmd_info.cpp: describe a PCD file
 int RunDetect(Args& args);  // cmd_detect.cpp: plane, objects, poses of one frame
-int RunFit(Args& args);  // cmd_fit.cpp: superquadric of a segmented cloud (or of each colour)
-int RunHal(Args& args);  // cmd_hal.cpp: bring the CAN bus and the drives up (selftest)
-int RunDemo(Args& args);  // cmd_demo.cpp: the main job on the built-in demo scene
-int RunScene(Args& args);  // cmd_scene.cpp: synthetic Kinect frame with ground truth
+int RunFit(Args& args);     // cmd_fit.cpp: superquadric of a segmented cloud (or of each colour)
+int RunHal(Args& args);     // cmd_hal.cpp: bring the CAN bus and the drives up (selftest)
+int RunDemo(Args& args);    // cmd_demo.cpp: the main job on the built-in demo scene
+int RunScene(Args& args);   // cmd_scene.cpp: synthetic Kinect frame with ground truth
 
 }  // namespace sqgrasp::cli

@@ -11,7 +11,8 @@ namespace sqgrasp::cli {
 namespace {
 
 constexpr Command kCommands[] = {
-    {"version", "print the program version", [](Args& args) {
+    {"version", "print the program version",
+     [](Args& args) {
        if (!args.Parse({}, {})) {
          std::puts("usage: sqgrasp version");
          return kExitOk;
@@ -28,8 +29,9 @@ constexpr Command kCommands[] = {
 };
 
 void PrintUsage(std::FILE* out) {
-  std::fputs("usage: sqgrasp <command> [flags]   (sqgrasp <command> --help for its flags)\n\ncommands:\n",
-             out);
+  std::fputs(
+      "usage: sqgrasp <command> [flags]   (sqgrasp <command> --help for its flags)\n\ncommands:\n",
+      out);
   for (const Command& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
 }
 

@@ -7,13 +7,12 @@
 // is stored with height 1.
 #pragma once
 
+#include <Eigen/Core>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "sqgrasp/core/geometry.hpp"
 

@@ -19,12 +19,12 @@ namespace sqgrasp {
 
 // Which Table I row produced a contact pair.
 enum class ContactRule {
-  kShorterAxis,     // e <= 1, unequal axes: the ends of the shorter in-plane axis
-  kEitherAxis,      // e < 1, equal axes: either axis end
-  kCircle,          // e = 1, equal axes: any direction (sampled in steps)
-  kDiagonal,        // e > 1, equal axes: the 45 degree points
-  kAntipodal,       // e > 1, unequal axes: the interior pair whose normal passes the centre
-  kLongerAxis,      // beyond Table I: the longer axis, a fallback for clutter
+  kShorterAxis,  // e <= 1, unequal axes: the ends of the shorter in-plane axis
+  kEitherAxis,   // e < 1, equal axes: either axis end
+  kCircle,       // e = 1, equal axes: any direction (sampled in steps)
+  kDiagonal,     // e > 1, equal axes: the 45 degree points
+  kAntipodal,    // e > 1, unequal axes: the interior pair whose normal passes the centre
+  kLongerAxis,   // beyond Table I: the longer axis, a fallback for clutter
 };
 
 const char* ToString(ContactRule rule);

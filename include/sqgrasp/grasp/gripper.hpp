@@ -12,8 +12,8 @@
 
 #include <Eigen/Core>
 
-#include "sqgrasp/core/geometry.hpp"
 #include "sqgrasp/base/status.hpp"
+#include "sqgrasp/core/geometry.hpp"
 
 namespace sqgrasp {
 

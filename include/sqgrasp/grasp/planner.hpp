@@ -55,34 +55,32 @@
 // constructor from the capacities.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <vector>
 
-#include <Eigen/Core>
-
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/core/capacities.hpp"
 #include "sqgrasp/core/cloud.hpp"
+#include "sqgrasp/fit/superquadric.hpp"
 #include "sqgrasp/grasp/contacts.hpp"
 #include "sqgrasp/grasp/gripper.hpp"
-#include "sqgrasp/base/status.hpp"
-#include "sqgrasp/fit/superquadric.hpp"
 
 namespace sqgrasp {
-
 
 inline constexpr int kMaxGraspsPerObject = 8;
 
 enum class RejectReason : int {
-  kApproachAngle = 0,     // approach more than alpha from -up (or from below)
-  kTooWide,               // contact width above the maximum opening
-  kFingerReach,           // the fingers cannot reach the contacts
-  kContactNormal,         // contact normal outside the allowed angle to the closing line
-  kTable,                 // no fingertip position keeps the gripper above the table
-  kTarget,                // open fingers or palm hit the target on the way in
-  kEmpty,                 // too few of the target's points between the fingers
-  kNeighbourAtGrasp,      // gripper boxes intersect a neighbour at the grasp
-  kNeighbourOnApproach,   // ... between the pre-grasp and the grasp
-  kCapacity,              // candidate storage full (max_grasp_candidates)
+  kApproachAngle = 0,    // approach more than alpha from -up (or from below)
+  kTooWide,              // contact width above the maximum opening
+  kFingerReach,          // the fingers cannot reach the contacts
+  kContactNormal,        // contact normal outside the allowed angle to the closing line
+  kTable,                // no fingertip position keeps the gripper above the table
+  kTarget,               // open fingers or palm hit the target on the way in
+  kEmpty,                // too few of the target's points between the fingers
+  kNeighbourAtGrasp,     // gripper boxes intersect a neighbour at the grasp
+  kNeighbourOnApproach,  // ... between the pre-grasp and the grasp
+  kCapacity,             // candidate storage full (max_grasp_candidates)
   kCount,
 };
 inline constexpr int kRejectReasonCount = static_cast<int>(RejectReason::kCount);
@@ -95,13 +93,13 @@ struct GraspOptions {
   ReachRule reach_rule{ReachRule::kSurface};
   double tilt_step_rad{0.2617993877991494};  // 15 degrees
   double max_tilt_rad{0.5235987755982988};   // 30 degrees
-  double fingertip_margin{0.005};   // least distance from the contacts to the fingertips, m
-  double palm_clearance{0.010};     // palm stays this far from the first surface, m
-  double table_clearance{0.003};    // gripper stays this far above the support plane, m
-  double collision_margin{0.004};   // boxes grown by this against neighbours, m
-  double target_margin{0.001};      // ... and against the target itself, m
-  double sample_spacing{0.004};     // surface sample spacing for collision checks, m
-  int max_samples_per_object{3000}; // spacing grows for large objects to stay within this
+  double fingertip_margin{0.005};    // least distance from the contacts to the fingertips, m
+  double palm_clearance{0.010};      // palm stays this far from the first surface, m
+  double table_clearance{0.003};     // gripper stays this far above the support plane, m
+  double collision_margin{0.004};    // boxes grown by this against neighbours, m
+  double target_margin{0.001};       // ... and against the target itself, m
+  double sample_spacing{0.004};      // surface sample spacing for collision checks, m
+  int max_samples_per_object{3000};  // spacing grows for large objects to stay within this
   double max_contact_normal_rad{0.3490658503988659};  // 20 degrees (mu 0.5 allows 26.6)
   double clearance_reference{0.03};  // clearance at which its score term saturates, m
   double weight_centre{1.0};

@@ -7,6 +7,7 @@
 // Used only at start-up, never on the per-frame path.
 #pragma once
 
+#include <Eigen/Core>
 #include <initializer_list>
 #include <memory>
 #include <set>
@@ -14,8 +15,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace YAML {
 class Node;

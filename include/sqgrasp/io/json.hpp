@@ -5,13 +5,12 @@
 // edges only (command output, ground-truth files), never on the per-frame path.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 namespace sqgrasp::io {
 
@@ -64,7 +63,7 @@ class JsonWriter {
 
  private:
   struct Open {
-    bool first{true};   // no element written yet
+    bool first{true};  // no element written yet
     bool array{false};
     bool broken{false};  // elements went on their own lines
   };

@@ -13,9 +13,9 @@
 // of the visible points is mirrored (reported). No allocation, no workspace needed.
 #pragma once
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/core/geometry.hpp"
 #include "sqgrasp/perception/outliers.hpp"
-#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp {
 

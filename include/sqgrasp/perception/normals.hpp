@@ -18,8 +18,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "sqgrasp/core/cloud.hpp"
 #include "sqgrasp/base/status.hpp"
+#include "sqgrasp/core/cloud.hpp"
 
 namespace sqgrasp {
 

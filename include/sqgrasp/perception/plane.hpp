@@ -22,9 +22,9 @@
 #include <cstdint>
 #include <vector>
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/core/cloud.hpp"
 #include "sqgrasp/core/geometry.hpp"
-#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp {
 

@@ -36,10 +36,10 @@
 #include <cstdint>
 #include <vector>
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/core/cloud.hpp"
 #include "sqgrasp/core/geometry.hpp"
 #include "sqgrasp/core/geometry2d.hpp"
-#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp {
 

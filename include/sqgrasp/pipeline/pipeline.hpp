@@ -23,8 +23,8 @@
 #include <memory>
 #include <vector>
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/core/cloud.hpp"
-#include "sqgrasp/pipeline/pipeline_options.hpp"
 #include "sqgrasp/fit/fitter.hpp"
 #include "sqgrasp/grasp/planner.hpp"
 #include "sqgrasp/perception/mirror.hpp"
@@ -33,7 +33,7 @@
 #include "sqgrasp/perception/plane.hpp"
 #include "sqgrasp/perception/pose.hpp"
 #include "sqgrasp/perception/segment.hpp"
-#include "sqgrasp/base/status.hpp"
+#include "sqgrasp/pipeline/pipeline_options.hpp"
 
 namespace sqgrasp {
 
@@ -46,7 +46,7 @@ struct StageTiming {
   double outliers_ms{0.0};
   double pose_ms{0.0};
   double mirror_ms{0.0};
-  double fit_ms{0.0};  // superquadric fit
+  double fit_ms{0.0};    // superquadric fit
   double grasp_ms{0.0};  // grasp synthesis, all objects (surface sampling included)
   // Later stages add their fields here (fit_ms, grasp_ms).
   double total_ms{0.0};
@@ -61,7 +61,7 @@ struct DetectedObject {
   bool has_bbox{false};
   std::array<int, 4> bbox_px{};
   OutlierResult outliers;
-  PoseResult pose;  // X_CO, extent, both centres
+  PoseResult pose;                                  // X_CO, extent, both centres
   RigidTransform X_FO{RigidTransform::Identity()};  // pose in the output frame
   MirrorResult mirror;
   // The completed cloud, camera frame: points[0, visible) seen, [visible, total) mirrored.
@@ -128,8 +128,8 @@ class Pipeline {
   PoseWorkspace pose_ws_;
   SuperquadricFitter fitter_;
   GraspPlanner grasp_planner_;
-  std::vector<Superquadric> grasp_objects_;   // the frame's superquadrics, contiguous
-  std::unique_ptr<bool[]> grasp_enabled_;     // which of them exist
+  std::vector<Superquadric> grasp_objects_;        // the frame's superquadrics, contiguous
+  std::unique_ptr<bool[]> grasp_enabled_;          // which of them exist
   std::vector<std::int32_t> unorganized_indices_;  // the one-object fallback's pixel list
   // Later stages add their workspaces here (fit, grasp).
 };

@@ -24,8 +24,8 @@
 
 #include <Eigen/Core>
 
-#include "sqgrasp/grasp/planner.hpp"
 #include "sqgrasp/grasp/gripper.hpp"
+#include "sqgrasp/grasp/planner.hpp"
 #include "sqgrasp/sim/scene.hpp"
 
 namespace sqgrasp::eval {
@@ -36,18 +36,18 @@ struct EvalOptions {
   double finger_spacing{0.002};      // surface sample spacing on the fingers, m
   double palm_spacing{0.004};        // ... on the palm, m
   double pad_spacing{0.001};         // pad samples for closing, m
-  double contact_band{0.0005};       // pad points within this of the first touch form the contact, m
+  double contact_band{0.0005};  // pad points within this of the first touch form the contact, m
 };
 
 enum class Failure : int {
   kNone = 0,
-  kApproachTable,    // the gripper meets the table between pre-grasp and grasp
-  kApproachObject,   // ... or an object (target or neighbour)
-  kFingerMissed,     // a finger closed without touching anything
-  kTouchesOther,     // a finger touched a neighbour first
-  kTooWide,          // width at the contacts above the maximum opening
-  kFriction,         // a contact normal outside the friction cone
-  kContactDepth,     // a contact outside the finger depth
+  kApproachTable,   // the gripper meets the table between pre-grasp and grasp
+  kApproachObject,  // ... or an object (target or neighbour)
+  kFingerMissed,    // a finger closed without touching anything
+  kTouchesOther,    // a finger touched a neighbour first
+  kTooWide,         // width at the contacts above the maximum opening
+  kFriction,        // a contact normal outside the friction cone
+  kContactDepth,    // a contact outside the finger depth
   kCount,
 };
 inline constexpr int kFailureCount = static_cast<int>(Failure::kCount);

@@ -16,21 +16,19 @@
 // renderer are built.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string_view>
 #include <vector>
 
-#include <Eigen/Core>
-
+#include "sqgrasp/base/status.hpp"
+#include "sqgrasp/capture/kinect_depth.hpp"
 #include "sqgrasp/core/cloud.hpp"
 #include "sqgrasp/core/geometry.hpp"
 #include "sqgrasp/core/random.hpp"
-#include "sqgrasp/capture/kinect_depth.hpp"
 #include "sqgrasp/sim/shapes.hpp"
-#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp {
-
 
 // What the scene generator draws. Spheres, boxes and cylinders are superellipsoids with
 // fixed exponents; `superellipsoid` draws any a and e1, e2 in [0.1, 1.9].

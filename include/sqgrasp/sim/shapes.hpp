@@ -33,13 +33,12 @@
 // which converges monotonically from outside, also to within kRayTolerance.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string_view>
 
-#include <Eigen/Core>
-
-#include "sqgrasp/core/geometry.hpp"
 #include "sqgrasp/base/status.hpp"
+#include "sqgrasp/core/geometry.hpp"
 #include "sqgrasp/fit/superquadric.hpp"
 
 namespace sqgrasp {
