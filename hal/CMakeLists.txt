@@ -34,3 +34,9 @@ target_link_libraries(sqgrasp_hal_mock PUBLIC sqgrasp_hal)
 # The CiA 402 drive simulator (tools/drive_sim runs it over UDP; tests run it in-process).
 add_library(sqgrasp_hal_sim STATIC sim/drive_sim.cpp)
 target_link_libraries(sqgrasp_hal_sim PUBLIC sqgrasp_hal)
+
+# Opens the bus a HalConfig names (socketcan, udp, or inproc with the simulator, and the
+# frame log): for the programs; the one library that links every backend.
+add_library(sqgrasp_hal_transports STATIC transport_factory.cpp)
+target_link_libraries(sqgrasp_hal_transports PUBLIC sqgrasp_hal
+  PRIVATE sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal_sim)

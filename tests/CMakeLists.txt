@@ -45,6 +45,7 @@ sqgrasp_test(hal_sdo_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 sqgrasp_test(hal_canopen_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 sqgrasp_test(hal_mock_test sqgrasp_hal_mock sqgrasp_hal)
 sqgrasp_test(hal_config_test sqgrasp_io sqgrasp_core)
+sqgrasp_test(hal_transports_test sqgrasp_hal_transports sqgrasp_hal)
 # Across processes: the master here, sqgrasp-drive-sim (and sqgrasp) as separate programs.
 sqgrasp_test(hal_udp_sim_test sqgrasp_hal_udp sqgrasp_hal)
 target_compile_definitions(hal_udp_sim_test PRIVATE

@@ -455,5 +455,126 @@ TEST(HalCanopenTest, CyclicStepAllocatesNothing) {
   EXPECT_EQ(rig.hal_.state(), HalState::kActive);
 }
 
+// Every way into kFault ends in the same safe state: the fault recorded with its kind,
+// Update reporting it, every command refused, nothing pending, from then on only quick
+// stop or disable voltage sent to the drives and nothing at all to a node marked lost or
+// failed, and (where the drives still hear the master) no drive it still commands left in
+// operation enabled.
+struct FaultPath {
+  const char* name;
+  FaultKind kind;
+  void (*tweak)(HalConfig*);
+  void (*inject)(Rig&);
+  bool drives_reachable;   // the simulator still hears the master after the fault
+  bool while_configuring;  // injected before Configure, else once the drives are enabled
+};
+
+void NoTweak(HalConfig*) {}
+
+const FaultPath kFaultPaths[] = {
+    {"over-current EMCY", FaultKind::kEmergency, NoTweak,
+     [](Rig& r) { r.sim_.InjectOverCurrent(4, State::kOperationEnabled); }, true, false},
+    {"silent node", FaultKind::kHeartbeatLost, NoTweak,
+     [](Rig& r) { r.sim_.SetHeartbeatSilent(5, true); }, true, false},
+    {"node leaves operational", FaultKind::kBoot, NoTweak,
+     [](Rig& r) { (void)r.sniffer_->Send(canopen::MakeNmt(canopen::kNmtPreOperational, 3)); }, true,
+     false},
+    {"node reboots", FaultKind::kBoot, NoTweak, [](Rig& r) { r.sim_.PowerCycle(2); }, true, false},
+    {"send failure", FaultKind::kBus, NoTweak,
+     [](Rig& r) { InprocBus::FailSends(r.master_ep_, 1); }, true, false},
+    {"bus-off", FaultKind::kBus, NoTweak,
+     [](Rig& r) {
+       CanFrame err;
+       err.flags = CanFrame::kError;
+       err.id = kCanErrorBusOff;
+       (void)r.sim_ep_->Send(err);
+     },
+     true, false},
+    {"error passive", FaultKind::kBus, NoTweak,
+     [](Rig& r) {
+       CanFrame err;
+       err.flags = CanFrame::kError;
+       err.id = kCanErrorPassive;
+       (void)r.sim_ep_->Send(err);
+     },
+     true, false},
+    {"transition timeout", FaultKind::kStateTimeout,
+     [](HalConfig* c) {
+       c->state_timeout_ms = 200;
+       c->heartbeat_consumer_ms = 5000;  // the silent drives must not be a heartbeat fault first
+     },
+     [](Rig& r) {
+       InprocBus::Detach(r.sim_ep_, true);
+       (void)r.hal_.Deactivate(r.now_);
+     },
+     false, false},
+    {"SDO timeout", FaultKind::kSdo, NoTweak, [](Rig& r) { r.sim_.SetSdoSilent(6, true); }, true,
+     true},
+    {"no boot-up", FaultKind::kBoot, [](HalConfig* c) { c->boot_timeout_ms = 500; },
+     [](Rig& r) { r.bus_.DropFrames(0x703, 0x7FF, -1); }, true, true},
+};
+
+TEST(HalCanopenTest, EveryFaultPathEndsInTheSameSafeState) {
+  for (const FaultPath& path : kFaultPaths) {
+    SCOPED_TRACE(path.name);
+    HalConfig config = testing::DefaultTestConfig();
+    path.tweak(&config);
+    Rig rig(config);
+    if (path.while_configuring) {
+      path.inject(rig);
+      ASSERT_TRUE(rig.hal_.Configure(rig.now_).ok());
+    } else {
+      ASSERT_TRUE(rig.ConfigureAndActivate()) << rig.FirstFault();
+      path.inject(rig);
+    }
+    ASSERT_TRUE(rig.RunUntil([&] { return rig.hal_.state() == HalState::kFault; }, 1'000'000));
+    const std::size_t fault_frame = rig.frames_.size();
+    rig.RunUntil([] { return false; }, 500'000);
+
+    Fault f[ArmGripperHal::kMaxFaults];
+    ASSERT_GE(rig.hal_.ReadFaults(f, ArmGripperHal::kMaxFaults), 1);
+    EXPECT_EQ(f[0].kind, path.kind) << f[0].text;
+    const Status update = rig.hal_.Update(rig.now_);
+    EXPECT_EQ(update.code(), StatusCode::kFault);
+    EXPECT_STREQ(update.reason(), f[0].text);
+    EXPECT_EQ(rig.hal_.state(), HalState::kFault);
+    EXPECT_FALSE(rig.hal_.transition_pending());
+
+    JointTargets hold{};
+    hold.count = rig.hal_.joint_count();
+    EXPECT_EQ(rig.hal_.SetJointTargets(hold).code(), StatusCode::kInvalidArgument);
+    EXPECT_EQ(rig.hal_.CommandGripper({0.05, 40.0, false}).code(), StatusCode::kInvalidArgument);
+    EXPECT_EQ(rig.hal_.Activate(rig.now_).code(), StatusCode::kInvalidArgument);
+    EXPECT_EQ(rig.hal_.Deactivate(rig.now_).code(), StatusCode::kInvalidArgument);
+    EXPECT_EQ(rig.hal_.SetJointMode(JointMode::kProfilePosition, rig.now_).code(),
+              StatusCode::kInvalidArgument);
+
+    bool off_bus[128] = {};
+    for (int i = 0; i < rig.hal_.node_count(); ++i) {
+      const CanopenHal::NodeView v = rig.hal_.node(i);
+      off_bus[v.node_id] =
+          v.phase == CanopenHal::NodePhase::kLost || v.phase == CanopenHal::NodePhase::kFailed;
+    }
+    int commands = 0;
+    for (std::size_t k = fault_frame; k < rig.frames_.size(); ++k) {
+      const CanFrame& c = rig.frames_[k].frame;
+      if (c.id < 0x201 || c.id > 0x27F) continue;  // RPDO1: controlword + target
+      ++commands;
+      EXPECT_FALSE(off_bus[c.id - 0x200]) << "command to lost node " << c.id - 0x200;
+      const std::uint16_t cw = GetU16(c.data);
+      EXPECT_TRUE(cw == 0x02 || cw == 0x00) << std::hex << "node " << c.id - 0x200 << " cw " << cw;
+    }
+    if (!path.while_configuring) {
+      EXPECT_GT(commands, 0);
+    }
+    if (path.drives_reachable) {
+      for (int id = 1; id <= 7; ++id) {
+        if (off_bus[id]) continue;  // the master sends a lost node nothing more
+        EXPECT_NE(rig.sim_.drive_state(id), State::kOperationEnabled) << "node " << id;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace sqgrasp::hal

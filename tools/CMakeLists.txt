@@ -10,7 +10,7 @@ add_executable(sqgrasp
   sqgrasp/cmd_demo.cpp
 )
 target_link_libraries(sqgrasp PRIVATE sqgrasp_grasp_eval sqgrasp_perception sqgrasp_io sqgrasp_core
-  sqgrasp_hal_sim sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal)
+  sqgrasp_hal_transports sqgrasp_hal)
 
 # The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which
 # starts it for config/sim.yaml.

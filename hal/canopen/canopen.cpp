@@ -165,12 +165,16 @@ CanFrame MakeEmcy(int node, std::uint16_t code, std::uint8_t error_register) {
 
 // ---- SDO client ----
 
-bool SdoClient::Send(const std::uint8_t bytes[8]) {
+CanFrame SdoClient::Request(const std::uint8_t bytes[8]) const {
   CanFrame f;
   f.id = kSdoRx + static_cast<std::uint32_t>(node_);
   f.dlc = 8;
   std::memcpy(f.data, bytes, 8);
-  const CanResult r = bus_->Send(f);
+  return f;
+}
+
+bool SdoClient::Send(const std::uint8_t bytes[8]) {
+  const CanResult r = bus_->Send(Request(bytes));
   if (r != CanResult::kOk) {
     Fail(kAbortGeneral, ToString(r), false);
     std::snprintf(error_, sizeof(error_), "node %d: SDO %s 0x%04X:%02X: cannot send (%s%s%s)",
@@ -183,20 +187,48 @@ bool SdoClient::Send(const std::uint8_t bytes[8]) {
 
 void SdoClient::Fail(std::uint32_t abort_code, const char* why, bool send_abort) {
   if (send_abort) {
-    std::uint8_t b[8] = {0x80};
+    std::uint8_t b[8] = {kSdoAbort};
     PutIndex(b, index_, sub_);
     PutU32(b + 4, abort_code);
-    CanFrame f;
-    f.id = kSdoRx + static_cast<std::uint32_t>(node_);
-    f.dlc = 8;
-    std::memcpy(f.data, b, 8);
-    (void)bus_->Send(f);
+    (void)bus_->Send(Request(b));
   }
   abort_code_ = abort_code;
   state_ = State::kFailed;
   phase_ = Phase::kNone;
   std::snprintf(error_, sizeof(error_), "node %d: SDO %s 0x%04X:%02X %s", node_,
                 upload_ ? "upload" : "download", index_, sub_, why);
+}
+
+void SdoClient::Begin(bool upload, std::uint16_t index, std::uint8_t sub, std::int64_t now_us,
+                      std::int64_t timeout_us) {
+  upload_ = upload;
+  index_ = index;
+  sub_ = sub;
+  offset_ = 0;
+  toggle_ = 0;
+  abort_code_ = 0;
+  error_[0] = '\0';
+  timeout_us_ = timeout_us;
+  deadline_us_ = now_us + timeout_us;
+  state_ = State::kBusy;
+}
+
+void SdoClient::Complete() {
+  state_ = State::kDone;
+  phase_ = Phase::kNone;
+}
+
+bool SdoClient::Toggled(std::uint8_t command) {
+  if (SdoToggleOf(command) != toggle_) {
+    Fail(kAbortToggle, "failed: toggle bit not alternated", true);
+    return false;
+  }
+  toggle_ ^= 1;
+  return true;
+}
+
+void SdoClient::FailTooLong() {
+  Fail(kAbortLength, "failed: object longer than the client's buffer", true);
 }
 
 Status SdoClient::StartDownload(std::uint16_t index, std::uint8_t sub, const std::uint8_t* data,
@@ -206,25 +238,16 @@ Status SdoClient::StartDownload(std::uint16_t index, std::uint8_t sub, const std
     return Status::Error(StatusCode::kInvalidArgument, "node %d: SDO download of %zu bytes", node_,
                          size);
   }
-  upload_ = false;
-  index_ = index;
-  sub_ = sub;
+  Begin(false, index, sub, now_us, timeout_us);
   std::memcpy(data_, data, size);
   size_ = size;
-  offset_ = 0;
-  toggle_ = 0;
-  abort_code_ = 0;
-  error_[0] = '\0';
-  timeout_us_ = timeout_us;
-  deadline_us_ = now_us + timeout_us;
-  state_ = State::kBusy;
   std::uint8_t b[8] = {};
   PutIndex(b, index, sub);
-  if (size <= 4) {
-    b[0] = static_cast<std::uint8_t>(0x23 | ((4 - size) << 2));
+  if (size <= kSdoExpeditedMax) {
+    b[0] = SdoExpedited(kSdoInitiateDownload, size);
     std::memcpy(b + 4, data, size);
   } else {
-    b[0] = 0x21;
+    b[0] = kSdoInitiateDownload | kSdoSizeIndicated;
     PutU32(b + 4, static_cast<std::uint32_t>(size));
   }
   phase_ = Phase::kDownloadInit;
@@ -235,18 +258,9 @@ Status SdoClient::StartDownload(std::uint16_t index, std::uint8_t sub, const std
 Status SdoClient::StartUpload(std::uint16_t index, std::uint8_t sub, std::int64_t now_us,
                               std::int64_t timeout_us) {
   if (busy()) return Status::Error(StatusCode::kInvalidArgument, "node %d: SDO busy", node_);
-  upload_ = true;
-  index_ = index;
-  sub_ = sub;
+  Begin(true, index, sub, now_us, timeout_us);
   size_ = 0;
-  offset_ = 0;
-  toggle_ = 0;
-  abort_code_ = 0;
-  error_[0] = '\0';
-  timeout_us_ = timeout_us;
-  deadline_us_ = now_us + timeout_us;
-  state_ = State::kBusy;
-  std::uint8_t b[8] = {0x40};
+  std::uint8_t b[8] = {kSdoInitiateUpload};
   PutIndex(b, index, sub);
   phase_ = Phase::kUploadInit;
   if (!Send(b)) return Status::Error(StatusCode::kFault, "%s", error_);
@@ -255,10 +269,9 @@ Status SdoClient::StartUpload(std::uint16_t index, std::uint8_t sub, std::int64_
 
 void SdoClient::SendSegment() {
   const std::size_t left = size_ - offset_;
-  const std::size_t n = left > 7 ? 7 : left;
+  const std::size_t n = left > kSdoSegmentMax ? kSdoSegmentMax : left;
   const bool last = offset_ + n == size_;
-  std::uint8_t b[8] = {};
-  b[0] = static_cast<std::uint8_t>((toggle_ << 4) | ((7 - n) << 1) | (last ? 1 : 0));
+  std::uint8_t b[8] = {SdoSegment(kSdoDownloadSegment, toggle_, n, last)};
   std::memcpy(b + 1, data_ + offset_, n);
   offset_ += n;
   phase_ = Phase::kDownloadSegment;
@@ -266,7 +279,7 @@ void SdoClient::SendSegment() {
 }
 
 void SdoClient::RequestUploadSegment() {
-  std::uint8_t b[8] = {static_cast<std::uint8_t>(0x60 | (toggle_ << 4))};
+  std::uint8_t b[8] = {static_cast<std::uint8_t>(kSdoUploadSegment | (toggle_ ? kSdoToggle : 0))};
   phase_ = Phase::kUploadSegment;
   (void)Send(b);
 }
@@ -274,9 +287,9 @@ void SdoClient::RequestUploadSegment() {
 void SdoClient::OnFrame(const CanFrame& frame, std::int64_t now_us) {
   if (state_ != State::kBusy || frame.dlc < 8) return;
   const std::uint8_t* b = frame.data;
-  const std::uint8_t scs = b[0] & 0xE0;
+  const std::uint8_t scs = b[0] & kSdoSpecifierMask;
   const bool same_object = GetU16(b + 1) == index_ && b[3] == sub_;
-  if (scs == 0x80) {
+  if (scs == kSdoAbort) {
     if (!same_object) return;
     const std::uint32_t code = GetU32(b + 4);
     char why[120];
@@ -287,42 +300,35 @@ void SdoClient::OnFrame(const CanFrame& frame, std::int64_t now_us) {
   deadline_us_ = now_us + timeout_us_;
   switch (phase_) {
     case Phase::kDownloadInit:
-      if (scs != 0x60 || !same_object) return;
-      if (size_ <= 4) {
-        state_ = State::kDone;
-        phase_ = Phase::kNone;
+      if (scs != kSdoInitiateDownloadReply || !same_object) return;
+      if (size_ <= kSdoExpeditedMax) {
+        Complete();
       } else {
         SendSegment();
       }
       return;
     case Phase::kDownloadSegment:
-      if (scs != 0x20) return;
-      if (((b[0] >> 4) & 1) != toggle_) {
-        Fail(kAbortToggle, "failed: toggle bit not alternated", true);
-        return;
-      }
-      toggle_ ^= 1;
+      if (scs != kSdoDownloadSegmentReply) return;
+      if (!Toggled(b[0])) return;
       if (offset_ == size_) {
-        state_ = State::kDone;
-        phase_ = Phase::kNone;
+        Complete();
       } else {
         SendSegment();
       }
       return;
     case Phase::kUploadInit: {
-      if (scs != 0x40 || !same_object) return;
-      const bool expedited = (b[0] & 0x02) != 0;
-      const bool size_indicated = (b[0] & 0x01) != 0;
+      if (scs != kSdoInitiateUploadReply || !same_object) return;
+      const bool expedited = (b[0] & kSdoExpedited) != 0;
+      const bool size_indicated = (b[0] & kSdoSizeIndicated) != 0;
       if (expedited) {
-        size_ = size_indicated ? 4 - ((b[0] >> 2) & 0x3) : 4;
+        size_ = size_indicated ? SdoExpeditedSize(b[0]) : kSdoExpeditedMax;
         std::memcpy(data_, b + 4, size_);
-        state_ = State::kDone;
-        phase_ = Phase::kNone;
+        Complete();
         return;
       }
       const std::uint32_t total = size_indicated ? GetU32(b + 4) : kMaxData;
       if (total > kMaxData) {
-        Fail(kAbortLength, "failed: object longer than the client's buffer", true);
+        FailTooLong();
         return;
       }
       offset_ = 0;
@@ -331,22 +337,17 @@ void SdoClient::OnFrame(const CanFrame& frame, std::int64_t now_us) {
       return;
     }
     case Phase::kUploadSegment: {
-      if (scs != 0x00) return;
-      if (((b[0] >> 4) & 1) != toggle_) {
-        Fail(kAbortToggle, "failed: toggle bit not alternated", true);
-        return;
-      }
-      const std::size_t n = 7 - ((b[0] >> 1) & 0x7);
+      if (scs != kSdoUploadSegmentReply) return;
+      if (!Toggled(b[0])) return;
+      const std::size_t n = SdoSegmentSize(b[0]);
       if (size_ + n > kMaxData) {
-        Fail(kAbortLength, "failed: object longer than the client's buffer", true);
+        FailTooLong();
         return;
       }
       std::memcpy(data_ + size_, b + 1, n);
       size_ += n;
-      toggle_ ^= 1;
-      if (b[0] & 0x01) {
-        state_ = State::kDone;
-        phase_ = Phase::kNone;
+      if (b[0] & kSdoLastSegment) {
+        Complete();
       } else {
         RequestUploadSegment();
       }

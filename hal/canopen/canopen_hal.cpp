@@ -142,11 +142,11 @@ CanopenHal::NodeView CanopenHal::node(int i) const {
   return v;
 }
 
-// ---- faults ----
+// ---- faults: the one way into the safe state, and the one way out of communication ----
 
-void CanopenHal::RecordFault(int node, FaultKind kind, std::uint16_t code, const char* format,
-                             ...) {
-  Node* n = NodeById(node);
+bool CanopenHal::RecordFaultV(int node, FaultKind kind, std::uint16_t code, const char* format,
+                              va_list args) {
+  const Node* n = NodeById(node);
   Fault* slot = nullptr;
   // An EMCY explains a drive fault seen a moment earlier in the statusword: replace the
   // vaguer entry rather than list the same event twice.
@@ -156,18 +156,23 @@ void CanopenHal::RecordFault(int node, FaultKind kind, std::uint16_t code, const
     }
   }
   if (slot == nullptr) {
-    if (fault_count_ == kMaxFaults) return;  // the first faults are the causes; keep those
+    if (fault_count_ == kMaxFaults) return false;  // the first faults are the causes; keep those
     slot = &faults_[fault_count_++];
   }
   slot->node = node;
   slot->kind = kind;
   slot->emcy_code = code;
   slot->time_us = now_us_;
+  std::vsnprintf(slot->text, sizeof(slot->text), format, args);
+  return true;
+}
+
+void CanopenHal::RecordFault(int node, FaultKind kind, std::uint16_t code, const char* format,
+                             ...) {
   va_list args;
   va_start(args, format);
-  std::vsnprintf(slot->text, sizeof(slot->text), format, args);
+  (void)RecordFaultV(node, kind, code, format, args);
   va_end(args);
-  if (n != nullptr && kind != FaultKind::kNoObject) n->faulted = true;
 }
 
 int CanopenHal::ReadFaults(Fault* out, int capacity) const {
@@ -175,7 +180,25 @@ int CanopenHal::ReadFaults(Fault* out, int capacity) const {
   return fault_count_;
 }
 
-void CanopenHal::EnterFault() {
+void CanopenHal::TripV(Node* node, NodeLoss loss, FaultKind kind, std::uint16_t code,
+                       const char* format, va_list args) {
+  if (RecordFaultV(node != nullptr ? node->id : 0, kind, code, format, args) && node != nullptr) {
+    node->faulted = true;
+  }
+  EnterSafeState(node, loss);
+}
+
+void CanopenHal::Trip(Node* node, NodeLoss loss, FaultKind kind, std::uint16_t code,
+                      const char* format, ...) {
+  va_list args;
+  va_start(args, format);
+  TripV(node, loss, kind, code, format, args);
+  va_end(args);
+}
+
+void CanopenHal::EnterSafeState(Node* node, NodeLoss loss) {
+  if (node != nullptr && loss == NodeLoss::kLost) node->phase = NodePhase::kLost;
+  if (node != nullptr && loss == NodeLoss::kFailed) node->phase = NodePhase::kFailed;
   if (state_ == HalState::kFault) return;
   // Stop every drive on its quick-stop ramp; a faulted drive is already stopping itself.
   SetGoalAll(cia402::Goal::kQuickStop);
@@ -184,15 +207,38 @@ void CanopenHal::EnterFault() {
   state_ = HalState::kFault;
 }
 
+void CanopenHal::TransportFailed(const char* format, ...) {
+  // A broken transport fails every call: the first failure is reported, every one trips.
+  if (bus_fault_reported_) {
+    EnterSafeState(nullptr, NodeLoss::kNone);
+    return;
+  }
+  bus_fault_reported_ = true;
+  va_list args;
+  va_start(args, format);
+  TripV(nullptr, NodeLoss::kNone, FaultKind::kBus, 0, format, args);
+  va_end(args);
+}
+
+void CanopenHal::DropCommunication(bool stop_nodes) {
+  if (stop_nodes) Send(canopen::MakeNmt(canopen::kNmtStop, 0));
+  communicating_ = false;
+  shutting_down_ = false;
+}
+
+void CanopenHal::ReleaseNodes(bool abandon_transfers) {
+  for (int i = 0; i < node_count_; ++i) {
+    if (abandon_transfers) nodes_[i].sdo.Cancel();
+    nodes_[i].phase = NodePhase::kOff;
+  }
+  state_ = HalState::kUnconfigured;
+}
+
 void CanopenHal::Send(const CanFrame& f) {
   const CanResult r = bus_->Send(f);
   if (r == CanResult::kOk || r == CanResult::kWouldBlock) return;
-  if (!bus_fault_reported_) {
-    bus_fault_reported_ = true;
-    RecordFault(0, FaultKind::kBus, 0, "CAN send on %s failed: %s%s%s", bus_->name(),
-                hal::ToString(r), bus_->last_error()[0] ? ": " : "", bus_->last_error());
-  }
-  EnterFault();
+  TransportFailed("CAN send on %s failed: %s%s%s", bus_->name(), hal::ToString(r),
+                  bus_->last_error()[0] ? ": " : "", bus_->last_error());
 }
 
 // ---- configuration script ----
@@ -213,39 +259,44 @@ void CanopenHal::AddPdoMapping(Node& n, std::uint16_t comm, std::uint16_t map, s
                                const std::uint32_t* entries, int count) {
   // CiA 301's remapping procedure: a PDO may only be remapped while disabled and with its
   // mapping count at zero.
-  AddStep(n, comm, 1, 4, cob | 0x80000000u);
-  AddStep(n, comm, 2, 1, static_cast<std::uint32_t>(config_.pdo.transmission_type));
-  AddStep(n, map, 0, 1, 0);
+  using namespace canopen;
+  AddStep(n, comm, kPdoCobId, 4, cob | kPdoDisabled);
+  AddStep(n, comm, kPdoTransmissionType, 1,
+          static_cast<std::uint32_t>(config_.pdo.transmission_type));
+  AddStep(n, map, kPdoCount, 1, 0);
   for (int i = 0; i < count; ++i) {
     AddStep(n, map, static_cast<std::uint8_t>(i + 1), 4, entries[i]);
   }
-  AddStep(n, map, 0, 1, static_cast<std::uint32_t>(count));
-  AddStep(n, comm, 1, 4, cob);
+  AddStep(n, map, kPdoCount, 1, static_cast<std::uint32_t>(count));
+  AddStep(n, comm, kPdoCobId, 4, cob);
 }
 
 void CanopenHal::BuildConfigScript(Node& n) {
   using namespace cia402;
+  using canopen::PdoEntry;
   n.step_count = 0;
   n.step_pos = 0;
   n.step_started = false;
-  AddCheck(n, 0x1000, 0, kDeviceProfile, 0xFFFF);
-  AddStep(n, 0x1017, 0, 2, static_cast<std::uint32_t>(config_.heartbeat_producer_ms));
-  AddStep(n, 0x1016, 1, 4,
-          (static_cast<std::uint32_t>(config_.master_node_id) << 16) |
-              static_cast<std::uint32_t>(config_.heartbeat_consumer_ms));
+  AddCheck(n, canopen::kDeviceType, 0, kDeviceProfile, canopen::kDeviceProfileMask);
+  AddStep(n, canopen::kProducerHeartbeatTime, 0, 2,
+          static_cast<std::uint32_t>(config_.heartbeat_producer_ms));
+  AddStep(n, canopen::kConsumerHeartbeatTime, 1, 4,
+          canopen::ConsumerHeartbeat(config_.master_node_id, config_.heartbeat_consumer_ms));
+  const std::uint32_t id = static_cast<std::uint32_t>(n.id);
   const int r = config_.pdo.command_rpdo - 1;
-  const std::uint32_t rpdo[3] = {0x60400010, 0x607A0020, 0x60720010};
-  AddPdoMapping(n, static_cast<std::uint16_t>(0x1400 + r), static_cast<std::uint16_t>(0x1600 + r),
-                canopen::kRpdo[r] + static_cast<std::uint32_t>(n.id), rpdo, n.gripper ? 3 : 2);
+  const std::uint32_t rpdo[3] = {PdoEntry(kControlword, 0, 16), PdoEntry(kTargetPosition, 0, 32),
+                                 PdoEntry(kMaxTorque, 0, 16)};
+  AddPdoMapping(n, canopen::RpdoCommunication(r), canopen::RpdoMapping(r), canopen::kRpdo[r] + id,
+                rpdo, n.gripper ? 3 : 2);
   const int t = config_.pdo.feedback_tpdo - 1;
-  const std::uint32_t tpdo[2] = {0x60410010, 0x60640020};
-  AddPdoMapping(n, static_cast<std::uint16_t>(0x1800 + t), static_cast<std::uint16_t>(0x1A00 + t),
-                canopen::kTpdo[t] + static_cast<std::uint32_t>(n.id), tpdo, 2);
+  const std::uint32_t tpdo[2] = {PdoEntry(kStatusword, 0, 16), PdoEntry(kPositionActual, 0, 32)};
+  AddPdoMapping(n, canopen::TpdoCommunication(t), canopen::TpdoMapping(t), canopen::kTpdo[t] + id,
+                tpdo, 2);
   if (config_.pdo.velocity_torque_tpdo != 0) {
     const int v = config_.pdo.velocity_torque_tpdo - 1;
-    const std::uint32_t vt[2] = {0x606C0020, 0x60770010};
-    AddPdoMapping(n, static_cast<std::uint16_t>(0x1800 + v), static_cast<std::uint16_t>(0x1A00 + v),
-                  canopen::kTpdo[v] + static_cast<std::uint32_t>(n.id), vt, 2);
+    const std::uint32_t vt[2] = {PdoEntry(kVelocityActual, 0, 32), PdoEntry(kTorqueActual, 0, 16)};
+    AddPdoMapping(n, canopen::TpdoCommunication(v), canopen::TpdoMapping(v), canopen::kTpdo[v] + id,
+                  vt, 2);
   }
   const std::int8_t mode = n.gripper ? kModeProfilePosition : kModeCyclicPosition;
   AddStep(n, kModesOfOperation, 0, 1, static_cast<std::uint8_t>(mode));
@@ -253,11 +304,13 @@ void CanopenHal::BuildConfigScript(Node& n) {
   // Interpolation period: value x 10^index seconds, in 100 us units when it fits a byte.
   const int period_us = config_.sync_period_us;
   if (period_us / 100 <= 255 && period_us % 100 == 0) {
-    AddStep(n, kInterpolationPeriod, 1, 1, static_cast<std::uint32_t>(period_us / 100));
-    AddStep(n, kInterpolationPeriod, 2, 1, static_cast<std::uint8_t>(-4));
+    AddStep(n, kInterpolationPeriod, kInterpolationValue, 1,
+            static_cast<std::uint32_t>(period_us / 100));
+    AddStep(n, kInterpolationPeriod, kInterpolationExponent, 1, static_cast<std::uint8_t>(-4));
   } else {
-    AddStep(n, kInterpolationPeriod, 1, 1, static_cast<std::uint32_t>(period_us / 1000));
-    AddStep(n, kInterpolationPeriod, 2, 1, static_cast<std::uint8_t>(-3));
+    AddStep(n, kInterpolationPeriod, kInterpolationValue, 1,
+            static_cast<std::uint32_t>(period_us / 1000));
+    AddStep(n, kInterpolationPeriod, kInterpolationExponent, 1, static_cast<std::uint8_t>(-3));
   }
   double lo = 0.0, hi = 0.0, vel = 0.0, acc = 0.0, window = 0.0;
   if (n.gripper) {
@@ -273,8 +326,8 @@ void CanopenHal::BuildConfigScript(Node& n) {
     window = config_.following_tolerance;
   }
   const double c = n.counts_per_unit;
-  AddStep(n, kSoftwareLimits, 1, 4, static_cast<std::uint32_t>(ToCounts(lo, c)));
-  AddStep(n, kSoftwareLimits, 2, 4, static_cast<std::uint32_t>(ToCounts(hi, c)));
+  AddStep(n, kSoftwareLimits, kMinPositionLimit, 4, static_cast<std::uint32_t>(ToCounts(lo, c)));
+  AddStep(n, kSoftwareLimits, kMaxPositionLimit, 4, static_cast<std::uint32_t>(ToCounts(hi, c)));
   AddStep(n, kFollowingErrorWindow, 0, 4, static_cast<std::uint32_t>(ToCounts(window, c)));
   AddStep(n, kProfileVelocity, 0, 4, static_cast<std::uint32_t>(ToCounts(vel, c)));
   AddStep(n, kProfileAcceleration, 0, 4, static_cast<std::uint32_t>(ToCounts(acc, c)));
@@ -298,9 +351,7 @@ void CanopenHal::RunScript(Node& n) {
                       : n.sdo.StartDownload(s.index, s.sub, bytes, s.size, now_us_,
                                             config_.sdo_timeout_ms * 1000LL);
       if (!st.ok()) {
-        RecordFault(n.id, FaultKind::kSdo, 0, "%s: %s", name, st.reason());
-        n.phase = NodePhase::kFailed;
-        EnterFault();
+        Trip(&n, NodeLoss::kFailed, FaultKind::kSdo, 0, "%s: %s", name, st.reason());
         return;
       }
       n.step_started = true;
@@ -308,27 +359,24 @@ void CanopenHal::RunScript(Node& n) {
     }
     if (n.sdo.busy()) return;
     if (n.sdo.state() == canopen::SdoClient::State::kFailed) {
-      RecordFault(n.id, FaultKind::kSdo, 0, "%s: %s", name, n.sdo.error());
-      n.phase = NodePhase::kFailed;
       n.step_started = false;
-      EnterFault();
+      Trip(&n, NodeLoss::kFailed, FaultKind::kSdo, 0, "%s: %s", name, n.sdo.error());
       return;
     }
     if (s.size == 0) {
       const std::uint32_t got = n.sdo.value_u32();
-      if (s.index == 0x1000) n.device_type = got;
+      if (s.index == canopen::kDeviceType) n.device_type = got;
       if (s.index == cia402::kModesDisplay) n.mode_display = static_cast<std::int8_t>(got);
       if ((got & s.expect_mask) != (s.value & s.expect_mask)) {
-        if (s.index == 0x1000) {
-          RecordFault(n.id, FaultKind::kSdo, 0,
-                      "%s: device type 0x%08X is not a CiA 402 drive (profile %u)", name, got,
-                      got & 0xFFFF);
+        if (s.index == canopen::kDeviceType) {
+          Trip(&n, NodeLoss::kFailed, FaultKind::kSdo, 0,
+               "%s: device type 0x%08X is not a CiA 402 drive (profile %u)", name, got,
+               got & canopen::kDeviceProfileMask);
         } else {
-          RecordFault(n.id, FaultKind::kSdo, 0, "%s: 0x%04X:%02X reads 0x%X, expected 0x%X", name,
-                      s.index, s.sub, got & s.expect_mask, s.value & s.expect_mask);
+          Trip(&n, NodeLoss::kFailed, FaultKind::kSdo, 0,
+               "%s: 0x%04X:%02X reads 0x%X, expected 0x%X", name, s.index, s.sub,
+               got & s.expect_mask, s.value & s.expect_mask);
         }
-        n.phase = NodePhase::kFailed;
-        EnterFault();
         return;
       }
     }
@@ -350,12 +398,10 @@ void CanopenHal::RunNode(Node& n) {
       return;
     case NodePhase::kBooting:
       if (now_us_ >= n.phase_deadline_us) {
-        RecordFault(n.id, FaultKind::kBoot, 0,
-                    "%s: no boot-up message within %d ms of NMT reset communication (is it "
-                    "powered and on the bus?)",
-                    name, config_.boot_timeout_ms);
-        n.phase = NodePhase::kFailed;
-        EnterFault();
+        Trip(&n, NodeLoss::kFailed, FaultKind::kBoot, 0,
+             "%s: no boot-up message within %d ms of NMT reset communication (is it powered and "
+             "on the bus?)",
+             name, config_.boot_timeout_ms);
       } else if (now_us_ >= n.retry_us) {
         n.retry_us = now_us_ + kBootRetryUs;
         Send(canopen::MakeNmt(canopen::kNmtResetCommunication, n.id));
@@ -376,21 +422,17 @@ void CanopenHal::RunNode(Node& n) {
         Send(canopen::MakeNmt(canopen::kNmtStart, n.id));
       }
       if (now_us_ >= n.phase_deadline_us) {
-        RecordFault(n.id, FaultKind::kBoot, 0,
-                    "%s: not operational within %d ms of NMT start (heartbeat says %s)", name,
-                    config_.boot_timeout_ms, canopen::NmtStateName(n.nmt_state));
-        n.phase = NodePhase::kFailed;
-        EnterFault();
+        Trip(&n, NodeLoss::kFailed, FaultKind::kBoot, 0,
+             "%s: not operational within %d ms of NMT start (heartbeat says %s)", name,
+             config_.boot_timeout_ms, canopen::NmtStateName(n.nmt_state));
       }
       return;
     case NodePhase::kReady:
       if (now_us_ - n.last_heartbeat_us > config_.heartbeat_consumer_ms * 1000LL) {
-        RecordFault(n.id, FaultKind::kHeartbeatLost, 0,
-                    "%s: heartbeat lost, silent for %lld ms (limit %d ms)", name,
-                    static_cast<long long>((now_us_ - n.last_heartbeat_us) / 1000),
-                    config_.heartbeat_consumer_ms);
-        n.phase = NodePhase::kLost;
-        EnterFault();
+        Trip(&n, NodeLoss::kLost, FaultKind::kHeartbeatLost, 0,
+             "%s: heartbeat lost, silent for %lld ms (limit %d ms)", name,
+             static_cast<long long>((now_us_ - n.last_heartbeat_us) / 1000),
+             config_.heartbeat_consumer_ms);
         return;
       }
       if (n.step_pos < n.step_count) RunScript(n);
@@ -407,9 +449,8 @@ void CanopenHal::CheckDrive(Node& n) {
   // After a fault reset the feedback shows the fault for a SYNC or two more.
   const bool resetting = n.fault_reset > 0 || now_us_ < n.reset_grace_until_us;
   if ((s == State::kFault || s == State::kFaultReactionActive) && !n.faulted && !resetting) {
-    RecordFault(n.id, FaultKind::kDriveFault, 0, "%s: drive in CiA 402 %s (statusword 0x%04X)",
-                name, cia402::ToString(s), n.statusword);
-    EnterFault();
+    Trip(&n, NodeLoss::kNone, FaultKind::kDriveFault, 0,
+         "%s: drive in CiA 402 %s (statusword 0x%04X)", name, cia402::ToString(s), n.statusword);
   }
   if (s != State::kOperationEnabled) {
     HoldPosition(n);
@@ -447,29 +488,26 @@ void CanopenHal::CheckDrive(Node& n) {
 
 void CanopenHal::Dispatch(const CanFrame& f) {
   if (f.is_error()) {
-    if (f.id & kCanErrorBusOff) {
-      RecordFault(0, FaultKind::kBus, 0, "%s: CAN controller is bus-off", bus_->name());
-      EnterFault();
-    } else if (f.id & kCanErrorPassive) {
-      RecordFault(0, FaultKind::kBus, 0, "%s: CAN controller is error passive", bus_->name());
-      EnterFault();
-    } else if (f.id & kCanErrorTxTimeout) {
-      RecordFault(0, FaultKind::kBus, 0, "%s: CAN transmit timed out (no node acknowledges?)",
-                  bus_->name());
-      EnterFault();
+    const char* what = (f.id & kCanErrorBusOff)    ? "CAN controller is bus-off"
+                       : (f.id & kCanErrorPassive) ? "CAN controller is error passive"
+                       : (f.id & kCanErrorTxTimeout)
+                           ? "CAN transmit timed out (no node acknowledges?)"
+                           : nullptr;
+    if (what != nullptr) {
+      Trip(nullptr, NodeLoss::kNone, FaultKind::kBus, 0, "%s: %s", bus_->name(), what);
     }
     return;
   }
   if (f.flags & (CanFrame::kExtended | CanFrame::kRemote)) return;
-  const std::uint32_t function = f.id & 0x780;
-  const int id = static_cast<int>(f.id & 0x7F);
+  const std::uint32_t function = f.id & canopen::kCobFunctionMask;
+  const int id = static_cast<int>(f.id & canopen::kCobNodeMask);
   Node* n = NodeById(id);
   if (n == nullptr) return;
   char name[40];
   NodeName(n->joint, n->gripper, n->id, name, sizeof(name));
   if (function == canopen::kHeartbeat) {
     if (f.dlc < 1) return;
-    const std::uint8_t st = f.data[0] & 0x7F;
+    const std::uint8_t st = f.data[0] & canopen::kHeartbeatStateMask;
     n->nmt_state = st;
     n->last_heartbeat_us = now_us_;
     if (n->phase == NodePhase::kBooting && st == canopen::kNmtBootUp) {
@@ -478,10 +516,8 @@ void CanopenHal::Dispatch(const CanFrame& f) {
     } else if (n->phase == NodePhase::kStarting && st == canopen::kNmtOperational) {
       n->phase = NodePhase::kReady;
     } else if (n->phase == NodePhase::kReady && st != canopen::kNmtOperational && !shutting_down_) {
-      RecordFault(n->id, FaultKind::kBoot, 0, "%s: left operational (heartbeat says %s)", name,
-                  canopen::NmtStateName(st));
-      n->phase = NodePhase::kLost;
-      EnterFault();
+      Trip(n, NodeLoss::kLost, FaultKind::kBoot, 0, "%s: left operational (heartbeat says %s)",
+           name, canopen::NmtStateName(st));
     }
     return;
   }
@@ -492,9 +528,9 @@ void CanopenHal::Dispatch(const CanFrame& f) {
   if (function == canopen::kEmcy) {
     canopen::Emcy e;
     if (!canopen::DecodeEmcy(f, &e) || e.code == 0) return;
-    RecordFault(n->id, FaultKind::kEmergency, e.code, "%s: EMCY 0x%04X %s (error register 0x%02X)",
-                name, e.code, canopen::EmcyText(e.code), e.error_register);
-    EnterFault();
+    Trip(n, NodeLoss::kNone, FaultKind::kEmergency, e.code,
+         "%s: EMCY 0x%04X %s (error register 0x%02X)", name, e.code, canopen::EmcyText(e.code),
+         e.error_register);
     return;
   }
   const std::uint32_t fb = canopen::kTpdo[config_.pdo.feedback_tpdo - 1];
@@ -563,7 +599,7 @@ bool CanopenHal::transition_pending() const {
 
 void CanopenHal::UpdateLifecycle() {
   const bool late = now_us_ >= transition_deadline_us_;
-  const Node* waiting = nullptr;
+  Node* waiting = nullptr;
   for (int i = 0; i < node_count_ && waiting == nullptr; ++i) {
     const State s = cia402::DecodeStatusword(nodes_[i].statusword);
     if (state_ == HalState::kActivating && !IsEnabled(s)) waiting = &nodes_[i];
@@ -588,11 +624,9 @@ void CanopenHal::UpdateLifecycle() {
     case HalState::kDeactivating:
       if (AllDrives(shutting_down_ ? IsDownOrFault : IsPoweredDown)) {
         if (shutting_down_) {
-          Send(canopen::MakeNmt(canopen::kNmtStop, 0));
-          for (int i = 0; i < node_count_; ++i) nodes_[i].phase = NodePhase::kOff;
-          communicating_ = false;
-          shutting_down_ = false;
-          state_ = HalState::kUnconfigured;
+          // A transfer of a mode change still under way times out on its own.
+          DropCommunication(true);
+          ReleaseNodes(false);
         } else {
           state_ = HalState::kInactive;
         }
@@ -619,9 +653,7 @@ void CanopenHal::UpdateLifecycle() {
     if (shutting_down_) {
       // Leaving anyway: the nodes are told to stop, and their heartbeat consumers will
       // stop the drives if this process goes away.
-      Send(canopen::MakeNmt(canopen::kNmtStop, 0));
-      communicating_ = false;
-      shutting_down_ = false;
+      DropCommunication(true);
     }
     char name[40] = "a node";
     State s = State::kNotReadyToSwitchOn;
@@ -631,11 +663,10 @@ void CanopenHal::UpdateLifecycle() {
       s = cia402::DecodeStatusword(waiting->statusword);
       sw = waiting->statusword;
     }
-    RecordFault(waiting ? waiting->id : 0, FaultKind::kStateTimeout, 0,
-                "%s: did not reach %s within %d ms (in %s, statusword 0x%04X)", name,
-                state_ == HalState::kActivating ? "operation enabled" : "a powered-down state",
-                config_.state_timeout_ms, cia402::ToString(s), sw);
-    EnterFault();
+    Trip(waiting, NodeLoss::kNone, FaultKind::kStateTimeout, 0,
+         "%s: did not reach %s within %d ms (in %s, statusword 0x%04X)", name,
+         state_ == HalState::kActivating ? "operation enabled" : "a powered-down state",
+         config_.state_timeout_ms, cia402::ToString(s), sw);
   }
 }
 
@@ -727,12 +758,9 @@ Status CanopenHal::ResetFaults(std::int64_t now_us) {
     if (n.phase != NodePhase::kReady) lost = true;
   }
   if (lost) {
-    for (int i = 0; i < node_count_; ++i) {
-      nodes_[i].sdo.Cancel();
-      nodes_[i].phase = NodePhase::kOff;
-    }
-    communicating_ = false;
-    state_ = HalState::kUnconfigured;
+    // The nodes still operational stop their drives by their heartbeat consumers.
+    DropCommunication(false);
+    ReleaseNodes(true);
     return Status::Ok();
   }
   for (int i = 0; i < node_count_; ++i) {
@@ -751,13 +779,8 @@ Status CanopenHal::Shutdown(std::int64_t now_us) {
   bool any_ready = false;
   for (int i = 0; i < node_count_; ++i) any_ready |= nodes_[i].phase == NodePhase::kReady;
   if (!any_ready || state_ == HalState::kConfiguring) {
-    Send(canopen::MakeNmt(canopen::kNmtStop, 0));
-    for (int i = 0; i < node_count_; ++i) {
-      nodes_[i].sdo.Cancel();
-      nodes_[i].phase = NodePhase::kOff;
-    }
-    communicating_ = false;
-    state_ = HalState::kUnconfigured;
+    DropCommunication(true);
+    ReleaseNodes(true);
     return Status::Ok();
   }
   SetGoalAll(cia402::Goal::kDisabled);
@@ -888,12 +911,7 @@ Status CanopenHal::Update(std::int64_t now_us) {
     const CanResult r = bus_->Receive(&f);
     if (r == CanResult::kEmpty) break;
     if (r != CanResult::kOk) {
-      if (!bus_fault_reported_) {
-        bus_fault_reported_ = true;
-        RecordFault(0, FaultKind::kBus, 0, "CAN receive on %s failed: %s", bus_->name(),
-                    bus_->last_error());
-      }
-      EnterFault();
+      TransportFailed("CAN receive on %s failed: %s", bus_->name(), bus_->last_error());
       break;
     }
     Dispatch(f);

@@ -17,9 +17,12 @@
 //
 // Fault reaction: any fault (EMCY, a drive in fault, a silent node, a bus error, a
 // transition that timed out) is recorded with a readable text and every other drive is
-// sent quick stop; the HAL state is kFault until ResetFaults.
+// sent quick stop; the HAL state is kFault until ResetFaults, and a node that fell silent
+// or failed its configuration is sent nothing more until Configure. Every fault path goes
+// through Trip, and every end of communication through DropCommunication.
 #pragma once
 
+#include <cstdarg>
 #include <cstdint>
 
 #include "sqgrasp/hal/can.hpp"
@@ -146,9 +149,38 @@ class CanopenHal final : public ArmGripperHal {
   bool AllDrives(bool (*pred)(cia402::State)) const;
   void SetGoalAll(cia402::Goal goal);
   void HoldPosition(Node& n) { n.target = n.position; }
+
+  // What a fault means for the node it names: it still takes part (kNone), it fell silent
+  // or left operational (kLost), or its boot or configuration failed (kFailed). A lost or
+  // failed node is sent no commands, and ResetFaults then leaves the HAL unconfigured.
+  enum class NodeLoss { kNone, kLost, kFailed };
+
+  // Adds a fault to the list (an EMCY replaces the drive fault it explains); false when
+  // the list is full. Recording alone changes no state: a missed grasp is only reported.
+  bool RecordFaultV(int node, FaultKind kind, std::uint16_t code, const char* format, va_list args)
+      __attribute__((format(printf, 5, 0)));
   void RecordFault(int node, FaultKind kind, std::uint16_t code, const char* format, ...)
       __attribute__((format(printf, 5, 6)));
-  void EnterFault();
+  // The fault reaction, the one way into kFault: records the fault of `node` (nullptr: the
+  // bus or the master), marks the node by `loss` and enters the safe state.
+  void Trip(Node* node, NodeLoss loss, FaultKind kind, std::uint16_t code, const char* format, ...)
+      __attribute__((format(printf, 6, 7)));
+  void TripV(Node* node, NodeLoss loss, FaultKind kind, std::uint16_t code, const char* format,
+             va_list args) __attribute__((format(printf, 6, 0)));
+  // The safe state, which the HAL state kFault holds: every drive sent toward quick stop,
+  // a pending mode change or shutdown dropped, commands refused until ResetFaults. Only
+  // Trip and TransportFailed call it.
+  void EnterSafeState(Node* node, NodeLoss loss);
+  // A send or receive the transport refused: a kBus fault, recorded once until the next
+  // Configure or ResetFaults (a broken transport fails every call); trips every time.
+  void TransportFailed(const char* format, ...) __attribute__((format(printf, 2, 3)));
+  // Ends the cyclic traffic (SYNC, the master's heartbeat, RPDOs) and any shutdown under
+  // way; with `stop_nodes` the nodes are first sent NMT stop, else they find the master
+  // silent by their heartbeat consumers. The only place communication stops.
+  void DropCommunication(bool stop_nodes);
+  // After DropCommunication: every node off (with `abandon_transfers`, its SDO transfer
+  // aborted) and the HAL unconfigured until Configure.
+  void ReleaseNodes(bool abandon_transfers);
   void Send(const CanFrame& f);
   Status Busy(const char* what) const;
 

@@ -67,61 +67,54 @@ void MockHal::InjectFault(int node, FaultKind kind, const char* text) {
   gripper_.moving = false;
 }
 
-Status MockHal::Transition(HalState from_ok, HalState via, HalState to, std::int64_t now_us,
-                           const char* what) {
-  if (state_ != from_ok) {
-    return Status::Error(StatusCode::kInvalidArgument, "cannot %s while %s", what,
-                         ToString(state_));
-  }
+Status MockHal::Busy(const char* what) const {
+  return Status::Error(StatusCode::kInvalidArgument, "cannot %s while %s", what, ToString(state_));
+}
+
+void MockHal::Begin(HalState via, HalState to, std::int64_t now_us) {
   state_ = via;
   pending_ = to;
   pending_at_us_ = now_us + transition_us_;
-  return Status::Ok();
+}
+
+Status MockHal::Transition(CommandKind kind, HalState from_ok, HalState via, HalState to,
+                           std::int64_t now_us, const char* what) {
+  const bool ok = state_ == from_ok;
+  const Status s = ok ? Status::Ok() : Busy(what);
+  if (ok) Begin(via, to, now_us);
+  Log(kind, ok, nullptr, nullptr);
+  return s;
 }
 
 Status MockHal::Configure(std::int64_t now_us) {
-  const Status s = Transition(HalState::kUnconfigured, HalState::kConfiguring, HalState::kInactive,
-                              now_us, "configure");
-  Log(CommandKind::kConfigure, s.ok(), nullptr, nullptr);
-  return s;
+  return Transition(CommandKind::kConfigure, HalState::kUnconfigured, HalState::kConfiguring,
+                    HalState::kInactive, now_us, "configure");
 }
 
 Status MockHal::Activate(std::int64_t now_us) {
-  const Status s =
-      Transition(HalState::kInactive, HalState::kActivating, HalState::kActive, now_us, "activate");
-  Log(CommandKind::kActivate, s.ok(), nullptr, nullptr);
-  return s;
+  return Transition(CommandKind::kActivate, HalState::kInactive, HalState::kActivating,
+                    HalState::kActive, now_us, "activate");
 }
 
 Status MockHal::Deactivate(std::int64_t now_us) {
-  const Status s = Transition(HalState::kActive, HalState::kDeactivating, HalState::kInactive,
-                              now_us, "deactivate");
-  Log(CommandKind::kDeactivate, s.ok(), nullptr, nullptr);
-  return s;
+  return Transition(CommandKind::kDeactivate, HalState::kActive, HalState::kDeactivating,
+                    HalState::kInactive, now_us, "deactivate");
 }
 
 Status MockHal::QuickStop(std::int64_t now_us) {
   const bool ok = state_ != HalState::kUnconfigured && state_ != HalState::kConfiguring;
+  const Status s = ok ? Status::Ok() : Busy("quick stop");
   if (ok && state_ != HalState::kFault) {
-    state_ = HalState::kDeactivating;
-    pending_ = HalState::kInactive;
-    pending_at_us_ = now_us + transition_us_;
+    Begin(HalState::kDeactivating, HalState::kInactive, now_us);
     for (int j = 0; j < joints_.count; ++j) targets_.position[j] = joints_.position[j];
   }
   Log(CommandKind::kQuickStop, ok, nullptr, nullptr);
-  if (!ok)
-    return Status::Error(StatusCode::kInvalidArgument, "cannot quick stop while %s",
-                         ToString(state_));
-  return Status::Ok();
+  return s;
 }
 
 Status MockHal::ResetFaults(std::int64_t now_us) {
   fault_count_ = 0;
-  if (state_ == HalState::kFault) {
-    state_ = HalState::kDeactivating;
-    pending_ = HalState::kInactive;
-    pending_at_us_ = now_us + transition_us_;
-  }
+  if (state_ == HalState::kFault) Begin(HalState::kDeactivating, HalState::kInactive, now_us);
   Log(CommandKind::kResetFaults, true, nullptr, nullptr);
   return Status::Ok();
 }
@@ -138,12 +131,10 @@ Status MockHal::Shutdown(std::int64_t now_us) {
 Status MockHal::SetJointMode(JointMode mode, std::int64_t now_us) {
   (void)now_us;
   const bool ok = state_ == HalState::kInactive || state_ == HalState::kActive;
+  const Status s = ok ? Status::Ok() : Busy("change mode");
   if (ok) mode_ = mode;
   Log(CommandKind::kSetJointMode, ok, nullptr, nullptr);
-  if (!ok)
-    return Status::Error(StatusCode::kInvalidArgument, "cannot change mode while %s",
-                         ToString(state_));
-  return Status::Ok();
+  return s;
 }
 
 Status MockHal::SetJointTargets(const JointTargets& targets) {
@@ -152,8 +143,7 @@ Status MockHal::SetJointTargets(const JointTargets& targets) {
     --fail_joint_targets_;
     s = Status::Error(StatusCode::kFault, "injected failure of SetJointTargets");
   } else if (state_ != HalState::kActive) {
-    s = Status::Error(StatusCode::kInvalidArgument, "cannot move joints while %s",
-                      ToString(state_));
+    s = Busy("move joints");
   } else if (targets.count != joints_.count) {
     s = Status::Error(StatusCode::kInvalidArgument, "%d joint targets for %d joints", targets.count,
                       joints_.count);
@@ -179,8 +169,7 @@ Status MockHal::CommandGripper(const GripperCommand& command) {
   if (!gripper_.present) {
     s = Status::Error(StatusCode::kInvalidArgument, "no gripper configured");
   } else if (state_ != HalState::kActive) {
-    s = Status::Error(StatusCode::kInvalidArgument, "cannot command the gripper while %s",
-                      ToString(state_));
+    s = Busy("command the gripper");
   } else if (!(command.opening >= 0.0 && command.opening <= g.max_opening)) {
     s = Status::Error(StatusCode::kInvalidArgument, "gripper opening %.4f m outside [0, %.4f]",
                       command.opening, g.max_opening);

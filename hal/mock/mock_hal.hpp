@@ -75,8 +75,13 @@ class MockHal final : public ArmGripperHal {
 
  private:
   void Log(CommandKind kind, bool accepted, const JointTargets* j, const GripperCommand* g);
-  Status Transition(HalState from_ok, HalState via, HalState to, std::int64_t now_us,
-                    const char* what);
+  // "cannot <what> while <state>".
+  Status Busy(const char* what) const;
+  // Starts a transition: in `via` now, in `to` at the first Update transition_us later.
+  void Begin(HalState via, HalState to, std::int64_t now_us);
+  // A lifecycle call allowed only in `from_ok`; logged as `kind` either way.
+  Status Transition(CommandKind kind, HalState from_ok, HalState via, HalState to,
+                    std::int64_t now_us, const char* what);
   void AddFault(int node, FaultKind kind, const char* text);
 
   HalConfig config_;

@@ -33,6 +33,16 @@ struct OdEntry {
 
 constexpr int kMaxEntries = 160;
 constexpr int kPdos = 4;
+constexpr std::uint32_t kVendorId = 0x00005153;  // the simulator's own (0x1018 sub 1)
+
+// The simulator's manufacturer-specific objects: a value and a label long enough for
+// segmented transfers, which the tests write and read.
+constexpr std::uint16_t kScratchValue = co::kManufacturerArea;
+constexpr std::uint16_t kScratchLabel = co::kManufacturerArea + 1;
+
+bool IsPdoParameter(std::uint16_t index, std::uint16_t first) {
+  return index >= first && index < first + kPdos;
+}
 
 }  // namespace
 
@@ -82,10 +92,10 @@ class DriveSim::Node {
       if (nmt_ != co::kNmtStopped && !sdo_silent_ && f.dlc == 8) Sdo(f.data);
       return;
     }
-    if ((f.id & 0x780) == co::kHeartbeat) {
-      const int producer = static_cast<int>(f.id & 0x7F);
-      const std::uint32_t consumer = Read(0x1016, 1);
-      if (consumer != 0 && static_cast<int>((consumer >> 16) & 0x7F) == producer) {
+    if ((f.id & co::kCobFunctionMask) == co::kHeartbeat) {
+      const int producer = static_cast<int>(f.id & co::kCobNodeMask);
+      const std::uint32_t consumer = Read(co::kConsumerHeartbeatTime, 1);
+      if (consumer != 0 && co::ConsumerHeartbeatNode(consumer) == producer) {
         master_seen_ = true;
         master_lost_ = false;
         last_master_us_ = now;
@@ -94,11 +104,11 @@ class DriveSim::Node {
     }
     if (nmt_ != co::kNmtOperational) return;
     for (int k = 0; k < kPdos; ++k) {
-      const std::uint32_t cob = Read(static_cast<std::uint16_t>(0x1400 + k), 1);
-      if ((cob & 0x80000000u) || f.id != (cob & 0x7FF)) continue;
+      const std::uint32_t cob = Read(co::RpdoCommunication(k), co::kPdoCobId);
+      if ((cob & co::kPdoDisabled) || f.id != (cob & co::kCobIdMask)) continue;
       const std::uint8_t type =
-          static_cast<std::uint8_t>(Read(static_cast<std::uint16_t>(0x1400 + k), 2));
-      if (type <= 240) {
+          static_cast<std::uint8_t>(Read(co::RpdoCommunication(k), co::kPdoTransmissionType));
+      if (type <= co::kMaxSyncTransmission) {
         rpdo_buffer_[k] = f;
         rpdo_pending_[k] = true;
       } else {
@@ -118,15 +128,16 @@ class DriveSim::Node {
     last_update_us_ = now;
     now_us_ = now;
     // Heartbeat consumer: monitoring starts with the first heartbeat received.
-    const std::uint32_t consumer = Read(0x1016, 1);
-    const std::int64_t consumer_us = static_cast<std::int64_t>(consumer & 0xFFFF) * 1000;
+    const std::uint32_t consumer = Read(co::kConsumerHeartbeatTime, 1);
+    const std::int64_t consumer_us =
+        static_cast<std::int64_t>(co::ConsumerHeartbeatMs(consumer)) * 1000;
     if (master_seen_ && !master_lost_ && consumer_us > 0 && now - last_master_us_ > consumer_us) {
       master_lost_ = true;
-      RaiseFault(0x8130, 0x11);
+      RaiseFault(co::kEmcyHeartbeat, co::kErrorGeneric | co::kErrorCommunication);
     }
     if (overcurrent_armed_ && state_ == overcurrent_state_) {
       overcurrent_armed_ = false;
-      RaiseFault(0x2310, 0x03);
+      RaiseFault(co::kEmcyOverCurrent, co::kErrorGeneric | co::kErrorCurrent);
     }
     StateMachine();
     Move(dt);
@@ -136,7 +147,8 @@ class DriveSim::Node {
     Write16(cia402::kTorqueActual, static_cast<std::uint16_t>(static_cast<std::int16_t>(torque_)));
     peak_torque_ = std::max(peak_torque_, std::abs(torque_));
     if (nmt_ == co::kNmtOperational) SendEventTpdos();
-    const std::int64_t hb_us = static_cast<std::int64_t>(Read(0x1017, 0)) * 1000;
+    const std::int64_t hb_us =
+        static_cast<std::int64_t>(Read(co::kProducerHeartbeatTime, 0)) * 1000;
     if (hb_us > 0 && now >= next_heartbeat_us_) {
       if (!heartbeat_silent_) Send(co::MakeHeartbeat(id(), nmt_));
       next_heartbeat_us_ = now + hb_us;
@@ -145,74 +157,57 @@ class DriveSim::Node {
 
  private:
   // ---- object dictionary ----
-  OdEntry* Add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, Access a,
-               std::uint32_t value, bool mappable = false) {
+  // A new entry holding `length` bytes of `data` (its default, restored at reset).
+  OdEntry& AddEntry(std::uint16_t index, std::uint8_t sub, std::uint8_t size, Access a,
+                    const void* data, std::uint8_t length) {
     assert(od_count_ < kMaxEntries);
     OdEntry& e = od_[od_count_++];
     e.index = index;
     e.sub = sub;
     e.size = size;
     e.access = a;
-    e.mappable = mappable;
-    e.comm = index < 0x2000;
-    e.length = size;
-    PutU32(e.bytes, value);
+    e.comm = index < co::kManufacturerArea;
+    e.length = length;
+    std::memcpy(e.bytes, data, length);
     std::memcpy(e.defaults, e.bytes, sizeof(e.bytes));
     e.default_length = e.length;
-    return &e;
+    return e;
+  }
+  void Add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, Access a, std::uint32_t value,
+           bool mappable = false) {
+    std::uint8_t bytes[4];
+    PutU32(bytes, value);
+    AddEntry(index, sub, size, a, bytes, size).mappable = mappable;
   }
   void AddString(std::uint16_t index, std::uint8_t sub, std::uint8_t capacity, Access a,
                  const char* text) {
-    assert(od_count_ < kMaxEntries);
-    OdEntry& e = od_[od_count_++];
-    e.index = index;
-    e.sub = sub;
-    e.size = capacity;
-    e.access = a;
-    e.string = true;
-    e.comm = index < 0x2000;
-    e.length = static_cast<std::uint8_t>(std::strlen(text));
-    std::memcpy(e.bytes, text, e.length);
-    std::memcpy(e.defaults, e.bytes, sizeof(e.bytes));
-    e.default_length = e.length;
+    AddEntry(index, sub, capacity, a, text, static_cast<std::uint8_t>(std::strlen(text))).string =
+        true;
   }
 
   void BuildDictionary() {
     using namespace cia402;
     const std::uint32_t n = static_cast<std::uint32_t>(id());
-    Add(0x1000, 0, 4, kRo, 0x00020000u | kDeviceProfile);
-    Add(0x1001, 0, 1, kRo, 0);
-    AddString(0x1008, 0, 32, kRo,
+    Add(co::kDeviceType, 0, 4, kRo, kDeviceTypeServo | kDeviceProfile);
+    Add(co::kErrorRegister, 0, 1, kRo, 0);
+    AddString(co::kDeviceName, 0, 32, kRo,
               p_.gripper ? "sqgrasp-sim parallel gripper" : "sqgrasp-sim servo drive");
-    AddString(0x1009, 0, 8, kRo, "1.0");
-    Add(0x1016, 0, 1, kRo, 1);
-    Add(0x1016, 1, 4, kRw, 0);
-    Add(0x1017, 0, 2, kRw, 0);
-    Add(0x1018, 0, 1, kRo, 1);
-    Add(0x1018, 1, 4, kRo, 0x00005153);  // vendor id
+    AddString(co::kSoftwareVersion, 0, 8, kRo, "1.0");
+    Add(co::kConsumerHeartbeatTime, 0, 1, kRo, 1);
+    Add(co::kConsumerHeartbeatTime, 1, 4, kRw, 0);
+    Add(co::kProducerHeartbeatTime, 0, 2, kRw, 0);
+    Add(co::kIdentity, 0, 1, kRo, 1);
+    Add(co::kIdentity, 1, 4, kRo, kVendorId);
+    // Out of reset PDO 1 each way carries the controlword and the statusword; the others
+    // are disabled and empty. Every PDO is event driven until the master says otherwise.
+    const std::uint32_t rpdo_default = co::PdoEntry(kControlword, 0, 16);
+    const std::uint32_t tpdo_default = co::PdoEntry(kStatusword, 0, 16);
     for (int k = 0; k < kPdos; ++k) {
-      const std::uint16_t rc = static_cast<std::uint16_t>(0x1400 + k);
-      const std::uint16_t rm = static_cast<std::uint16_t>(0x1600 + k);
-      const std::uint16_t tc = static_cast<std::uint16_t>(0x1800 + k);
-      const std::uint16_t tm = static_cast<std::uint16_t>(0x1A00 + k);
-      const bool first = k == 0;
-      Add(rc, 0, 1, kRo, 2);
-      Add(rc, 1, 4, kRw, (first ? 0u : 0x80000000u) | (co::kRpdo[k] + n));
-      Add(rc, 2, 1, kRw, 0xFF);
-      Add(rm, 0, 1, kRw, first ? 1 : 0);
-      for (int s = 1; s <= 8; ++s) {
-        Add(rm, static_cast<std::uint8_t>(s), 4, kRw, first && s == 1 ? 0x60400010u : 0u);
-      }
-      Add(tc, 0, 1, kRo, 2);
-      Add(tc, 1, 4, kRw, (first ? 0u : 0x80000000u) | (co::kTpdo[k] + n));
-      Add(tc, 2, 1, kRw, 0xFF);
-      Add(tm, 0, 1, kRw, first ? 1 : 0);
-      for (int s = 1; s <= 8; ++s) {
-        Add(tm, static_cast<std::uint8_t>(s), 4, kRw, first && s == 1 ? 0x60410010u : 0u);
-      }
+      AddPdo(co::RpdoCommunication(k), co::RpdoMapping(k), co::kRpdo[k] + n, k == 0, rpdo_default);
+      AddPdo(co::TpdoCommunication(k), co::TpdoMapping(k), co::kTpdo[k] + n, k == 0, tpdo_default);
     }
-    Add(0x2000, 0, 4, kRw, 0);          // scratch entry (tests write and read it)
-    AddString(0x2001, 0, 32, kRw, "");  // user label, long enough for segmented transfers
+    Add(kScratchValue, 0, 4, kRw, 0);
+    AddString(kScratchLabel, 0, 32, kRw, "");
     Add(kControlword, 0, 2, kRw, 0, true);
     Add(kStatusword, 0, 2, kRo, 0, true);
     Add(kQuickStopOption, 0, 2, kRw, 2);
@@ -226,18 +221,32 @@ class DriveSim::Node {
     Add(kTorqueActual, 0, 2, kRo, 0, true);
     Add(kTargetPosition, 0, 4, kRw, 0, true);
     Add(kSoftwareLimits, 0, 1, kRo, 2);
-    Add(kSoftwareLimits, 1, 4, kRw,
+    Add(kSoftwareLimits, kMinPositionLimit, 4, kRw,
         static_cast<std::uint32_t>(static_cast<std::int32_t>(p_.min_position)));
-    Add(kSoftwareLimits, 2, 4, kRw,
+    Add(kSoftwareLimits, kMaxPositionLimit, 4, kRw,
         static_cast<std::uint32_t>(static_cast<std::int32_t>(p_.max_position)));
     Add(kProfileVelocity, 0, 4, kRw, static_cast<std::uint32_t>(p_.max_velocity / 4), true);
     Add(kProfileAcceleration, 0, 4, kRw, static_cast<std::uint32_t>(p_.max_acceleration / 4));
     Add(kProfileDeceleration, 0, 4, kRw, static_cast<std::uint32_t>(p_.max_acceleration / 4));
     Add(kQuickStopDeceleration, 0, 4, kRw, static_cast<std::uint32_t>(p_.max_acceleration));
     Add(kInterpolationPeriod, 0, 1, kRo, 2);
-    Add(kInterpolationPeriod, 1, 1, kRw, 1);
-    Add(kInterpolationPeriod, 2, 1, kRw, static_cast<std::uint8_t>(-3));
-    Add(kSupportedModes, 0, 4, kRo, (1u << 0) | (1u << 7));
+    Add(kInterpolationPeriod, kInterpolationValue, 1, kRw, 1);
+    Add(kInterpolationPeriod, kInterpolationExponent, 1, kRw, static_cast<std::uint8_t>(-3));
+    Add(kSupportedModes, 0, 4, kRo,
+        (1u << (kModeProfilePosition - 1)) | (1u << (kModeCyclicPosition - 1)));
+  }
+
+  // A PDO's communication parameter (COB-ID `cob`, enabled when `enabled`, event driven)
+  // and its mapping (`entry` first when enabled, else empty).
+  void AddPdo(std::uint16_t comm, std::uint16_t map, std::uint32_t cob, bool enabled,
+              std::uint32_t entry) {
+    Add(comm, co::kPdoCount, 1, kRo, 2);
+    Add(comm, co::kPdoCobId, 4, kRw, (enabled ? 0u : co::kPdoDisabled) | cob);
+    Add(comm, co::kPdoTransmissionType, 1, kRw, co::kEventDrivenProfile);
+    Add(map, co::kPdoCount, 1, kRw, enabled ? 1 : 0);
+    for (int s = 1; s <= co::kMaxPdoEntries; ++s) {
+      Add(map, static_cast<std::uint8_t>(s), 4, kRw, enabled && s == 1 ? entry : 0u);
+    }
   }
 
   OdEntry* Find(std::uint16_t index, std::uint8_t sub) {
@@ -270,38 +279,42 @@ class DriveSim::Node {
     std::uint8_t b[4] = {};
     std::memcpy(b, data, std::min<std::size_t>(4, len));
     const std::uint32_t v = GetU32(b);
-    const bool rpdo_map = e.index >= 0x1600 && e.index < 0x1600 + kPdos;
-    const bool tpdo_map = e.index >= 0x1A00 && e.index < 0x1A00 + kPdos;
+    const bool rpdo_map = IsPdoParameter(e.index, co::kRpdoMapping);
+    const bool tpdo_map = IsPdoParameter(e.index, co::kTpdoMapping);
     if (rpdo_map || tpdo_map) {
-      const std::uint16_t comm = static_cast<std::uint16_t>(e.index - 0x200);
-      if (!(Read(comm, 1) & 0x80000000u)) return co::kAbortDeviceState;  // PDO still enabled
-      if (e.sub == 0) {
-        if (v > 8) return co::kAbortRange;
+      const std::uint16_t comm = rpdo_map ? co::RpdoCommunication(e.index - co::kRpdoMapping)
+                                          : co::TpdoCommunication(e.index - co::kTpdoMapping);
+      if (!(Read(comm, co::kPdoCobId) & co::kPdoDisabled)) {
+        return co::kAbortDeviceState;  // PDO still enabled
+      }
+      if (e.sub == co::kPdoCount) {
+        if (v > co::kMaxPdoEntries) return co::kAbortRange;
         int bits = 0;
         for (std::uint32_t s = 1; s <= v; ++s) {
           const std::uint32_t m = Read(e.index, static_cast<std::uint8_t>(s));
-          const OdEntry* target =
-              Find(static_cast<std::uint16_t>(m >> 16), static_cast<std::uint8_t>((m >> 8) & 0xFF));
-          if (target == nullptr || !target->mappable || (m & 0xFF) != target->size * 8u) {
+          const OdEntry* target = Find(co::PdoEntryIndex(m), co::PdoEntrySub(m));
+          const int length = co::PdoEntryBits(m);
+          if (target == nullptr || !target->mappable || length != target->size * 8) {
             return co::kAbortNotMappable;
           }
-          bits += static_cast<int>(m & 0xFF);
+          bits += length;
         }
-        if (bits > 64) return co::kAbortPdoLength;
-      } else if (Read(e.index, 0) != 0) {
+        if (bits > co::kMaxPdoBits) return co::kAbortPdoLength;
+      } else if (Read(e.index, co::kPdoCount) != 0) {
         return co::kAbortDeviceState;  // entries change only while the count is zero
       }
     }
-    const bool pdo_comm = (e.index >= 0x1400 && e.index < 0x1400 + kPdos) ||
-                          (e.index >= 0x1800 && e.index < 0x1800 + kPdos);
-    if (pdo_comm && e.sub == 1) {
-      const std::uint32_t old = Read(e.index, 1);
+    const bool pdo_comm = IsPdoParameter(e.index, co::kRpdoCommunication) ||
+                          IsPdoParameter(e.index, co::kTpdoCommunication);
+    if (pdo_comm && e.sub == co::kPdoCobId) {
+      const std::uint32_t old = Read(e.index, co::kPdoCobId);
       // A valid PDO's COB-ID may not change to another valid one (CiA 301 7.5.2.35).
-      if (!(old & 0x80000000u) && !(v & 0x80000000u) && (old & 0x7FF) != (v & 0x7FF)) {
+      if (!(old & co::kPdoDisabled) && !(v & co::kPdoDisabled) &&
+          (old & co::kCobIdMask) != (v & co::kCobIdMask)) {
         return co::kAbortRange;
       }
     }
-    if (pdo_comm && e.sub == 2 && v == 0) return co::kAbortRange;
+    if (pdo_comm && e.sub == co::kPdoTransmissionType && v == 0) return co::kAbortRange;
     if (e.index == cia402::kModesOfOperation) {
       const std::int8_t m = static_cast<std::int8_t>(v);
       if (m != cia402::kModeProfilePosition && m != cia402::kModeCyclicPosition) {
@@ -319,17 +332,24 @@ class DriveSim::Node {
       Find(cia402::kModesDisplay, 0)->bytes[0] = e.bytes[0];
       ref_ = pos_;
     }
-    if (e.index == 0x1017) next_heartbeat_us_ = now_us_;
-    if (e.index == 0x1016) master_seen_ = false;
+    if (e.index == co::kProducerHeartbeatTime) next_heartbeat_us_ = now_us_;
+    if (e.index == co::kConsumerHeartbeatTime) master_seen_ = false;
   }
 
   // ---- NMT ----
   void Boot() {
     booted_ = true;
-    for (int i = 0; i < od_count_; ++i) ResetEntry(od_[i]);
     state_ = State::kSwitchOnDisabled;  // self-test passed: not ready -> switch on disabled
     vel_ = 0.0;
     ref_ = pos_;
+    ResetCommunication(false);
+  }
+  // Back to the defaults (the communication objects only, or the whole dictionary at
+  // boot), no transfer or PDO under way, then the boot-up message and pre-operational.
+  void ResetCommunication(bool communication_only) {
+    for (int i = 0; i < od_count_; ++i) {
+      if (!communication_only || od_[i].comm) ResetEntry(od_[i]);
+    }
     master_seen_ = master_lost_ = false;
     transfer_ = Transfer{};
     for (bool& p : rpdo_pending_) p = false;
@@ -362,15 +382,7 @@ class DriveSim::Node {
         break;
       case co::kNmtResetCommunication:
         LeaveOperational();
-        for (int i = 0; i < od_count_; ++i) {
-          if (od_[i].comm) ResetEntry(od_[i]);
-        }
-        master_seen_ = master_lost_ = false;
-        transfer_ = Transfer{};
-        for (bool& p : rpdo_pending_) p = false;
-        for (bool& t : tpdo_sent_) t = false;
-        nmt_ = co::kNmtPreOp;
-        Send(co::MakeHeartbeat(id(), co::kNmtBootUp));
+        ResetCommunication(true);
         break;
       default:
         break;
@@ -401,7 +413,7 @@ class DriveSim::Node {
     Send(f);
   }
   void SdoAbort(std::uint16_t index, std::uint8_t sub, std::uint32_t code) {
-    std::uint8_t b[8] = {0x80};
+    std::uint8_t b[8] = {co::kSdoAbort};
     PutU16(b + 1, index);
     b[3] = sub;
     PutU32(b + 4, code);
@@ -409,28 +421,33 @@ class DriveSim::Node {
     transfer_ = Transfer{};
   }
 
+  // The entry a request names, or nullptr after answering with the abort that says why.
+  OdEntry* FindOrAbort(std::uint16_t index, std::uint8_t sub) {
+    OdEntry* e = Find(index, sub);
+    if (e == nullptr) {
+      SdoAbort(index, sub, IndexExists(index) ? co::kAbortNoSubindex : co::kAbortNoObject);
+    }
+    return e;
+  }
+
   void Sdo(const std::uint8_t* b) {
-    const std::uint8_t ccs = b[0] >> 5;
     const std::uint16_t index = GetU16(b + 1);
     const std::uint8_t sub = b[3];
-    switch (ccs) {
-      case 1: {  // initiate download
-        OdEntry* e = Find(index, sub);
-        if (e == nullptr) {
-          SdoAbort(index, sub, IndexExists(index) ? co::kAbortNoSubindex : co::kAbortNoObject);
-          return;
-        }
-        const bool expedited = b[0] & 0x02;
-        const bool sized = b[0] & 0x01;
+    switch (b[0] & co::kSdoSpecifierMask) {
+      case co::kSdoInitiateDownload: {
+        OdEntry* e = FindOrAbort(index, sub);
+        if (e == nullptr) return;
+        const bool expedited = b[0] & co::kSdoExpedited;
+        const bool sized = b[0] & co::kSdoSizeIndicated;
+        const std::uint8_t done[8] = {co::kSdoInitiateDownloadReply, b[1], b[2], b[3]};
         if (expedited) {
-          const std::size_t len = sized ? 4 - ((b[0] >> 2) & 0x3) : e->size;
+          const std::size_t len = sized ? co::SdoExpeditedSize(b[0]) : e->size;
           if (const std::uint32_t abort = CheckWrite(*e, b + 4, len)) {
             SdoAbort(index, sub, abort);
             return;
           }
           StoreWrite(*e, b + 4, len);
-          std::uint8_t r[8] = {0x60, b[1], b[2], b[3]};
-          SdoReply(r);
+          SdoReply(done);
           return;
         }
         const std::uint32_t total = sized ? GetU32(b + 4) : 0;
@@ -446,30 +463,30 @@ class DriveSim::Node {
         transfer_.active = true;
         transfer_.entry = e;
         transfer_.size = total;
-        std::uint8_t r[8] = {0x60, b[1], b[2], b[3]};
-        SdoReply(r);
+        SdoReply(done);
         return;
       }
-      case 0: {  // download segment
+      case co::kSdoDownloadSegment: {
         if (!transfer_.active || transfer_.upload) {
           SdoAbort(0, 0, co::kAbortCommand);
           return;
         }
         OdEntry* e = transfer_.entry;
-        if (((b[0] >> 4) & 1) != transfer_.toggle) {
+        if (co::SdoToggleOf(b[0]) != transfer_.toggle) {
           SdoAbort(e->index, e->sub, co::kAbortToggle);
           return;
         }
-        const std::size_t n = 7 - ((b[0] >> 1) & 0x7);
+        const std::size_t n = co::SdoSegmentSize(b[0]);
         if (transfer_.offset + n > sizeof(transfer_.buffer)) {
           SdoAbort(e->index, e->sub, co::kAbortLength);
           return;
         }
         std::memcpy(transfer_.buffer + transfer_.offset, b + 1, n);
         transfer_.offset += n;
-        std::uint8_t r[8] = {static_cast<std::uint8_t>(0x20 | (transfer_.toggle << 4))};
+        std::uint8_t r[8] = {static_cast<std::uint8_t>(co::kSdoDownloadSegmentReply |
+                                                       (transfer_.toggle ? co::kSdoToggle : 0))};
         transfer_.toggle ^= 1;
-        if (b[0] & 0x01) {
+        if (b[0] & co::kSdoLastSegment) {
           if (transfer_.size != 0 && transfer_.offset != transfer_.size) {
             SdoAbort(e->index, e->sub, co::kAbortLength);
             return;
@@ -484,20 +501,17 @@ class DriveSim::Node {
         SdoReply(r);
         return;
       }
-      case 2: {  // initiate upload
-        OdEntry* e = Find(index, sub);
-        if (e == nullptr) {
-          SdoAbort(index, sub, IndexExists(index) ? co::kAbortNoSubindex : co::kAbortNoObject);
-          return;
-        }
+      case co::kSdoInitiateUpload: {
+        OdEntry* e = FindOrAbort(index, sub);
+        if (e == nullptr) return;
         if (e->access == kWo) {
           SdoAbort(index, sub, co::kAbortWriteOnly);
           return;
         }
         const std::size_t len = e->string ? e->length : e->size;
         std::uint8_t r[8] = {0, b[1], b[2], b[3]};
-        if (len <= 4 && !e->string) {
-          r[0] = static_cast<std::uint8_t>(0x43 | ((4 - len) << 2));
+        if (len <= co::kSdoExpeditedMax && !e->string) {
+          r[0] = co::SdoExpedited(co::kSdoInitiateUploadReply, len);
           std::memcpy(r + 4, e->bytes, len);
           SdoReply(r);
           return;
@@ -508,25 +522,24 @@ class DriveSim::Node {
         transfer_.entry = e;
         transfer_.size = len;
         std::memcpy(transfer_.buffer, e->bytes, len);
-        r[0] = 0x41;
+        r[0] = co::kSdoInitiateUploadReply | co::kSdoSizeIndicated;
         PutU32(r + 4, static_cast<std::uint32_t>(len));
         SdoReply(r);
         return;
       }
-      case 3: {  // upload segment
+      case co::kSdoUploadSegment: {
         if (!transfer_.active || !transfer_.upload) {
           SdoAbort(0, 0, co::kAbortCommand);
           return;
         }
-        if (((b[0] >> 4) & 1) != transfer_.toggle) {
+        if (co::SdoToggleOf(b[0]) != transfer_.toggle) {
           SdoAbort(transfer_.entry->index, transfer_.entry->sub, co::kAbortToggle);
           return;
         }
         const std::size_t left = transfer_.size - transfer_.offset;
-        const std::size_t n = left > 7 ? 7 : left;
+        const std::size_t n = left > co::kSdoSegmentMax ? co::kSdoSegmentMax : left;
         const bool last = n == left;
-        std::uint8_t r[8] = {
-            static_cast<std::uint8_t>((transfer_.toggle << 4) | ((7 - n) << 1) | (last ? 1 : 0))};
+        std::uint8_t r[8] = {co::SdoSegment(co::kSdoUploadSegmentReply, transfer_.toggle, n, last)};
         std::memcpy(r + 1, transfer_.buffer + transfer_.offset, n);
         transfer_.offset += n;
         transfer_.toggle ^= 1;
@@ -534,7 +547,7 @@ class DriveSim::Node {
         SdoReply(r);
         return;
       }
-      case 4:  // abort from the client
+      case co::kSdoAbort:  // from the client
         transfer_ = Transfer{};
         return;
       default:
@@ -545,15 +558,15 @@ class DriveSim::Node {
 
   // ---- PDO ----
   void ApplyRpdo(int k, const CanFrame& f) {
-    const std::uint16_t map = static_cast<std::uint16_t>(0x1600 + k);
-    const std::uint32_t count = Read(map, 0);
+    const std::uint16_t map = co::RpdoMapping(k);
+    const std::uint32_t count = Read(map, co::kPdoCount);
     std::size_t offset = 0;
     for (std::uint32_t s = 1; s <= count; ++s) {
       const std::uint32_t m = Read(map, static_cast<std::uint8_t>(s));
-      OdEntry* e = Find(static_cast<std::uint16_t>(m >> 16), static_cast<std::uint8_t>(m >> 8));
-      const std::size_t len = (m & 0xFF) / 8;
+      OdEntry* e = Find(co::PdoEntryIndex(m), co::PdoEntrySub(m));
+      const std::size_t len = co::PdoEntryBits(m) / 8;
       if (e == nullptr || offset + len > f.dlc) {
-        RaiseFault(0x8210, 0x10);  // PDO not processed due to length error
+        RaiseFault(co::kEmcyPdoLength, co::kErrorCommunication);
         return;
       }
       if (e->access != kRo) std::memcpy(e->bytes, f.data + offset, len);
@@ -564,18 +577,17 @@ class DriveSim::Node {
 
   // Packs TPDO k from the dictionary; false when it is disabled or empty.
   bool PackTpdo(int k, CanFrame* f) const {
-    const std::uint32_t cob = Read(static_cast<std::uint16_t>(0x1800 + k), 1);
-    const std::uint16_t map = static_cast<std::uint16_t>(0x1A00 + k);
-    const std::uint32_t count = Read(map, 0);
-    if ((cob & 0x80000000u) || count == 0) return false;
-    f->id = cob & 0x7FF;
+    const std::uint32_t cob = Read(co::TpdoCommunication(k), co::kPdoCobId);
+    const std::uint16_t map = co::TpdoMapping(k);
+    const std::uint32_t count = Read(map, co::kPdoCount);
+    if ((cob & co::kPdoDisabled) || count == 0) return false;
+    f->id = cob & co::kCobIdMask;
     f->flags = 0;
     std::size_t offset = 0;
     for (std::uint32_t s = 1; s <= count; ++s) {
       const std::uint32_t m = Read(map, static_cast<std::uint8_t>(s));
-      const OdEntry* e =
-          Find(static_cast<std::uint16_t>(m >> 16), static_cast<std::uint8_t>(m >> 8));
-      const std::size_t len = (m & 0xFF) / 8;
+      const OdEntry* e = Find(co::PdoEntryIndex(m), co::PdoEntrySub(m));
+      const std::size_t len = co::PdoEntryBits(m) / 8;
       if (e == nullptr || offset + len > 8) return false;
       std::memcpy(f->data + offset, e->bytes, len);
       offset += len;
@@ -589,8 +601,8 @@ class DriveSim::Node {
     // Synchronous TPDOs sample at the SYNC, before the RPDOs received since the last one
     // take effect (CiA 301: synchronous RPDO data is applied at the next SYNC).
     for (int k = 0; k < kPdos; ++k) {
-      const std::uint32_t type = Read(static_cast<std::uint16_t>(0x1800 + k), 2);
-      if (type == 0 || type > 240 || sync_counter_ % type != 0) continue;
+      const std::uint32_t type = Read(co::TpdoCommunication(k), co::kPdoTransmissionType);
+      if (type == 0 || type > co::kMaxSyncTransmission || sync_counter_ % type != 0) continue;
       CanFrame f;
       if (PackTpdo(k, &f)) Send(f);
     }
@@ -606,8 +618,8 @@ class DriveSim::Node {
 
   void SendEventTpdos() {
     for (int k = 0; k < kPdos; ++k) {
-      const std::uint32_t type = Read(static_cast<std::uint16_t>(0x1800 + k), 2);
-      if (type < 0xFE) continue;
+      const std::uint32_t type = Read(co::TpdoCommunication(k), co::kPdoTransmissionType);
+      if (type < co::kEventDrivenManufacturer) continue;
       CanFrame f;
       if (!PackTpdo(k, &f)) continue;
       if (tpdo_sent_[k] && f.dlc == tpdo_last_[k].dlc &&
@@ -632,8 +644,9 @@ class DriveSim::Node {
 
   void RaiseFault(std::uint16_t code, std::uint8_t error_register) {
     if (state_ == State::kFault || state_ == State::kFaultReactionActive) return;
-    Find(0x1001, 0)->bytes[0] |= error_register;
-    CanFrame f = co::MakeEmcy(id(), code, Find(0x1001, 0)->bytes[0]);
+    std::uint8_t& errors = Find(co::kErrorRegister, 0)->bytes[0];
+    errors |= error_register;
+    CanFrame f = co::MakeEmcy(id(), code, errors);
     Send(f);
     ++sim_->emcy_sent_;
     const bool moving = state_ == State::kOperationEnabled || state_ == State::kQuickStopActive;
@@ -649,8 +662,8 @@ class DriveSim::Node {
     prev_cw_ = cw;
     if (state_ == State::kFault) {
       if (reset_edge) {  // transition 15
-        Find(0x1001, 0)->bytes[0] = 0;
-        Send(co::MakeEmcy(id(), 0x0000, 0));
+        Find(co::kErrorRegister, 0)->bytes[0] = 0;
+        Send(co::MakeEmcy(id(), co::kEmcyNoError, 0));
         state_ = State::kSwitchOnDisabled;
       }
       return;
@@ -752,7 +765,8 @@ class DriveSim::Node {
       torque_ = static_cast<int>(std::min(300.0, std::abs(vel_) / vmax * 300.0));
       const double window = static_cast<double>(Read(cia402::kFollowingErrorWindow, 0));
       following_error_ = window > 0 && std::abs(ref_ - pos_) > window;
-      if (following_error_) RaiseFault(0x8611, 0x21);
+      if (following_error_)
+        RaiseFault(co::kEmcyFollowingError, co::kErrorGeneric | co::kErrorDeviceProfile);
       return;
     }
     // Profile position: a trapezoid toward pp_target_.

@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
       sim.SetGripperObject(config.hal.gripper.node_id, 0.0);
       continue;
     }
-    if (!ParseInt(node_text, 1, 127, &node))
+    if (!ParseInt(node_text, 1, hal::canopen::kMaxNodeId, &node))
       return Usage(("bad node in fault '" + f + "'").c_str());
     if (kind == "overcurrent") {
       hal::cia402::State st = hal::cia402::State::kOperationEnabled;

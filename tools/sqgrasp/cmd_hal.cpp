@@ -14,19 +14,14 @@
 #include <cstring>
 #include <ctime>
 #include <functional>
-#include <memory>
 #include <string>
 #include <vector>
 
 #include "canopen/canopen_hal.hpp"
 #include "commands.hpp"
-#include "inproc/inproc_bus.hpp"
-#include "sim/drive_sim.hpp"
-#include "socketcan/socketcan.hpp"
-#include "sqgrasp/hal/frame_log.hpp"
 #include "sqgrasp/hal/trajectory.hpp"
+#include "sqgrasp/hal/transport_factory.hpp"
 #include "sqgrasp/io/json.hpp"
-#include "udp/udp_can.hpp"
 
 extern char** environ;
 
@@ -95,55 +90,31 @@ class Bench {
  public:
   ~Bench() { StopSimulator(); }
 
-  // False with `why` when the bus cannot be opened or the simulator started.
+  // False with `why` when the bus cannot be opened or the simulator started. The
+  // simulator process starts before the frame log opens, so that a simulator that cannot
+  // start leaves no log behind.
   bool Open(const HalConfig& c, const std::string& config_path,
             const std::vector<std::string>& sim_faults, std::string* detail, std::string* why) {
-    if (c.transport == "socketcan") {
-      socketcan_ = std::make_unique<SocketCanTransport>();
-      // Only the frames of CANopen's predefined connection set for 7-bit node ids.
-      const CanFilter all{0, 0};
-      if (Status s = socketcan_->Open(c.interface.c_str(), &all, 1); !s.ok()) {
-        *why = s.reason();
-        return false;
-      }
-      transport_ = socketcan_.get();
-      *detail = "socketcan " + c.interface;
-    } else if (c.transport == "udp") {
-      udp_ = std::make_unique<UdpCanTransport>();
-      if (Status s = udp_->Open(c.udp_port, c.udp_peer_port); !s.ok()) {
-        *why = s.reason();
-        return false;
-      }
-      transport_ = udp_.get();
-      *detail = Format("udp 127.0.0.1:%d", udp_->local_port());
-      if (c.start_simulator && !Spawn(c, config_path, sim_faults, why)) return false;
-    } else {
-      inproc_ = std::make_unique<InprocBus>(2, 4096);
-      InprocBus::Endpoint* master = inproc_->Attach();
-      sim_ = std::make_unique<DriveSim>(inproc_->Attach());
-      sim_->AddNodesFromConfig(c, 0.0);
-      transport_ = master;
-      *detail = "inproc bus with the simulator in this process";
+    if (Status s = bus_.OpenTransport(c); !s.ok()) {
+      *why = s.reason();
+      return false;
     }
-    if (!c.frame_log.empty()) {
-      log_ = std::make_unique<FrameLogTransport>(transport_, c.frame_log);
-      if (!log_->ok()) {
-        *why = log_->last_error();
-        return false;
-      }
-      transport_ = log_.get();
-      *detail += ", frame log " + c.frame_log;
+    if (c.transport == "udp" && c.start_simulator && !Spawn(c, config_path, sim_faults, why)) {
+      return false;
     }
+    if (Status s = bus_.OpenFrameLog(c); !s.ok()) {
+      *why = s.reason();
+      return false;
+    }
+    *detail = bus_.description();
     return true;
   }
 
-  CanTransport* transport() const { return transport_; }
+  CanTransport* transport() const { return bus_.transport(); }
   pid_t simulator_pid() const { return pid_; }
   const std::string& simulator_path() const { return sim_path_; }
 
-  void Tick(std::int64_t now_us) {
-    if (sim_) sim_->Update(now_us);
-  }
+  void Tick(std::int64_t now_us) { bus_.Tick(now_us); }
 
   // Empty while the simulator (if any) runs; else why it is gone.
   std::string SimulatorGone() {
@@ -182,7 +153,8 @@ class Bench {
              " (build the sqgrasp-drive-sim target, or set hal.simulator_path)";
       return false;
     }
-    std::vector<std::string> args = {sim_path_, "--peer-port", std::to_string(udp_->local_port())};
+    std::vector<std::string> args = {sim_path_, "--peer-port",
+                                     std::to_string(bus_.udp_local_port())};
     if (!config_path.empty()) {
       args.push_back("--config");
       args.push_back(config_path);
@@ -203,12 +175,7 @@ class Bench {
     return true;
   }
 
-  std::unique_ptr<SocketCanTransport> socketcan_;
-  std::unique_ptr<UdpCanTransport> udp_;
-  std::unique_ptr<InprocBus> inproc_;
-  std::unique_ptr<DriveSim> sim_;
-  std::unique_ptr<FrameLogTransport> log_;
-  CanTransport* transport_{nullptr};
+  ConfiguredBus bus_;
   pid_t pid_{-1};
   std::string sim_path_;
 };

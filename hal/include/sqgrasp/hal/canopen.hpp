@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include "sqgrasp/hal/can.hpp"
+#include "sqgrasp/hal/canopen_objects.hpp"
 #include "sqgrasp/status.hpp"
 
 namespace sqgrasp::hal::canopen {
@@ -112,10 +113,18 @@ class SdoClient {
 
  private:
   enum class Phase { kNone, kDownloadInit, kDownloadSegment, kUploadInit, kUploadSegment };
+  // Starts a transfer's bookkeeping (everything but the data).
+  void Begin(bool upload, std::uint16_t index, std::uint8_t sub, std::int64_t now_us,
+             std::int64_t timeout_us);
+  CanFrame Request(const std::uint8_t bytes[8]) const;
   bool Send(const std::uint8_t bytes[8]);
   void SendSegment();
   void RequestUploadSegment();
   void Fail(std::uint32_t abort_code, const char* why, bool send_abort);
+  void Complete();
+  // A segment reply's toggle bit: flips ours and true when it alternated, else fails.
+  bool Toggled(std::uint8_t command);
+  void FailTooLong();
 
   CanTransport* bus_{nullptr};
   int node_{0};

@@ -1,31 +1,14 @@
 // CiA 402 (drives and motion control) facts shared by the master and the simulator: the
-// power state machine decoded from the statusword, the controlword commands, the object
-// indices and the modes of operation. See ../shared/docs/reference.md section 3.
+// power state machine decoded from the statusword, the controlword commands and the modes
+// of operation (the object indices are in canopen_objects.hpp). See
+// ../shared/docs/reference.md section 3.
 #pragma once
 
 #include <cstdint>
 
-namespace sqgrasp::hal::cia402 {
+#include "sqgrasp/hal/canopen_objects.hpp"  // the object indices (cia402::kControlword, ...)
 
-inline constexpr std::uint16_t kControlword = 0x6040;
-inline constexpr std::uint16_t kStatusword = 0x6041;
-inline constexpr std::uint16_t kQuickStopOption = 0x605A;
-inline constexpr std::uint16_t kModesOfOperation = 0x6060;
-inline constexpr std::uint16_t kModesDisplay = 0x6061;
-inline constexpr std::uint16_t kPositionActual = 0x6064;
-inline constexpr std::uint16_t kFollowingErrorWindow = 0x6065;
-inline constexpr std::uint16_t kVelocityActual = 0x606C;
-inline constexpr std::uint16_t kMaxTorque = 0x6072;
-inline constexpr std::uint16_t kTorqueActual = 0x6077;
-inline constexpr std::uint16_t kTargetPosition = 0x607A;
-inline constexpr std::uint16_t kSoftwareLimits = 0x607D;
-inline constexpr std::uint16_t kProfileVelocity = 0x6081;
-inline constexpr std::uint16_t kProfileAcceleration = 0x6083;
-inline constexpr std::uint16_t kProfileDeceleration = 0x6084;
-inline constexpr std::uint16_t kQuickStopDeceleration = 0x6085;
-inline constexpr std::uint16_t kInterpolationPeriod = 0x60C2;
-inline constexpr std::uint16_t kSupportedModes = 0x6502;
-inline constexpr std::uint16_t kDeviceProfile = 402;  // low 16 bits of 0x1000
+namespace sqgrasp::hal::cia402 {
 
 inline constexpr std::int8_t kModeProfilePosition = 1;
 inline constexpr std::int8_t kModeCyclicPosition = 8;
