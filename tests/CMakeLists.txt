@@ -55,10 +55,12 @@ sqgrasp_test(hal_selftest_test sqgrasp_hal)
 target_compile_definitions(hal_selftest_test PRIVATE
   SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
 add_dependencies(hal_selftest_test sqgrasp sqgrasp-drive-sim)
-# The selftest as the README runs it, against the simulator (config/sim.yaml).
+# The selftest as the README runs it, against the simulator (config/sim.yaml). Its
+# margins are those of config/sim.yaml (documented there), so under ctest -j it
+# counts as the two processes it is and does not share its cores with other tests.
 add_test(NAME hal_selftest_sim
   COMMAND sqgrasp hal --config ${PROJECT_SOURCE_DIR}/config/sim.yaml selftest)
-set_tests_properties(hal_selftest_sim PROPERTIES TIMEOUT 120)
+set_tests_properties(hal_selftest_sim PROPERTIES TIMEOUT 120 PROCESSORS 2)
 sqgrasp_test(plane_test sqgrasp_perception sqgrasp_core)
 sqgrasp_test(pipeline_test sqgrasp_perception sqgrasp_io sqgrasp_core)
 sqgrasp_test(normals_test sqgrasp_perception sqgrasp_core)

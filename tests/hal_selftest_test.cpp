@@ -2,6 +2,12 @@
 // JSON line per step), with an injected fault (exit 4, the line names the node and why),
 // with a SocketCAN configuration on a kernel without CAN (exit 4, the clear message), the
 // in-process simulator with a candump frame log, and usage/configuration errors (exit 2).
+//
+// sqgrasp and its simulator run on the wall clock in two processes, so no simulated
+// clock can serve; the configurations below make them immune to a loaded machine
+// instead. The selftest waits for events, each with a deadline of its own (from the
+// timeouts configured here, or a second or two beyond the motion), and each timeout
+// here is far above the time a descheduled process may lose.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -52,17 +58,26 @@ std::string WriteConfig(const std::string& name, const std::string& text) {
   return path;
 }
 
-// A quick selftest: small, short moves.
+// A quick selftest: small moves. The margins against a loaded machine, where either
+// process may go unscheduled for tens, at times hundreds, of milliseconds:
+// - boot 10 s (the simulator process starts first), SDO replies 2 s (normally < 2 ms),
+//   heartbeats 3 s (sent every 100 ms), CiA 402 transitions 5 s (normally ~3 SYNCs):
+//   each ten times a 200 ms stall or more.
+// - move_time 0.5 s: the selftest wants to see each joint within 2 mrad of its 20 mrad
+//   step, where a minimum-jerk move out and back stays for about half of move_time
+//   around the turn (0.25 s); the simulator must get to run once in that time, or the
+//   peak goes unseen.
 constexpr const char* kQuick = R"(hal:
   transport: udp
   start_simulator: true
   simulator_path: ")" SQGRASP_DRIVE_SIM R"("
-  boot_timeout_ms: 5000
-  heartbeat_consumer_ms: 1000
-  state_timeout_ms: 3000
+  boot_timeout_ms: 10000
+  sdo_timeout_ms: 2000
+  heartbeat_consumer_ms: 3000
+  state_timeout_ms: 5000
   selftest:
     joint_step: 0.02
-    move_time: 0.1
+    move_time: 0.5
     gripper_open: 0.06
     gripper_close: 0.04
 )";
@@ -125,9 +140,14 @@ TEST(HalSelftestTest, SocketCanWithoutKernelSupportSaysSo) {
 TEST(HalSelftestTest, InprocSimulatorWithFrameLog) {
   const std::string log =
       ::testing::TempDir() + "/hal_selftest_" + std::to_string(getpid()) + ".log";
+  // One process steps both ends on one clock, so a stall delays both alike; but the
+  // simulator checks the master's heartbeat before the master gets to send the next one,
+  // so that timeout (and the SDO one) carries the same margin as above.
   const std::string cfg = WriteConfig("hal_inproc", std::string(R"(hal:
   transport: inproc
   start_simulator: true
+  sdo_timeout_ms: 2000
+  heartbeat_consumer_ms: 3000
   frame_log: ")") + log + R"("
   selftest:
     joint_step: 0.02
