@@ -77,6 +77,7 @@ sqgrasp_test(hal/hal_sdo_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 sqgrasp_test(hal/hal_canopen_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 sqgrasp_test(hal/hal_mock_test sqgrasp_hal_mock sqgrasp_hal)
 sqgrasp_test(hal/hal_config_test sqgrasp_config)
+sqgrasp_test(hal/hal_transports_test sqgrasp_hal_transports sqgrasp_hal)
 # Across processes: the master here, sqgrasp-drive-sim (and sqgrasp) as separate programs.
 sqgrasp_test(hal/hal_udp_sim_test sqgrasp_hal_udp sqgrasp_hal)
 target_compile_definitions(hal_udp_sim_test PRIVATE
@@ -89,4 +90,4 @@ add_dependencies(hal_selftest_test sqgrasp sqgrasp-drive-sim)
 # The selftest as the README runs it, against the simulator (config/sim.yaml).
 add_test(NAME hal_selftest_sim
   COMMAND sqgrasp hal --config ${PROJECT_SOURCE_DIR}/config/sim.yaml selftest)
-set_tests_properties(hal_selftest_sim PROPERTIES TIMEOUT 120)
+set_tests_properties(hal_selftest_sim PROPERTIES TIMEOUT 120 PROCESSORS 2)
