@@ -18,21 +18,47 @@ namespace {
 constexpr double kTiny = 1e-150;          // clamp before log: log(kTiny) = -345
 constexpr double kMaxExp = 300.0;         // clamp before exp: e^300 is finite, squares stay finite
 constexpr double kMinPointRadius = 1e-9;  // points this close to the centre carry no ray
+// A coordinate below this fraction of its semi-axis is near the axis: its derivative is
+// taken through the log domain, where the plain ratio would be 0 * inf.
+constexpr double kNearAxis = 1e-6;
+constexpr double kMinRotationAngle = 1e-12;  // radians: a smaller rotation vector is no turn
 
-// Parameter indices.
-constexpr int kA1 = 0, kE1 = 3, kE2 = 4, kT = 5, kW = 8;
+// Parameter indices (the order of FitJacobianRow).
+constexpr int kA1 = 0, kA2 = 1, kE1 = 3, kE2 = 4, kT = 5, kW = 8;
+constexpr int kYaw = kW + 2;  // the rotation about S's z
 
+// Input checks.
+constexpr double kRotationTolerance = 1e-4;    // of the initial pose's rotation (IsRotation)
+constexpr double kUnitNormalTolerance = 1e-3;  // | |n| - 1 | of the support plane's normal
+constexpr double kMinSpread = 1e-3;            // metres: the two largest spreads of the points
+
+// Levenberg-Marquardt (Nielsen's damping update).
+constexpr double kDampingGrowth = 2.0;           // the first factor of a rejected step (nu)
+constexpr double kMinDampingFactor = 1.0 / 3.0;  // the most an accepted step lowers lambda
+constexpr double kMaxDamping = 1e16;             // lambda past this: no descent left, give up
+// The damping of a parameter is floored at this fraction of the largest diagonal (plus
+// kAbsoluteDampingFloor), so that a parameter the points do not see is still damped.
+constexpr double kRelativeDampingFloor = 1e-9;
+constexpr double kAbsoluteDampingFloor = 1e-30;
+
+// |R_OS(2, 2)| above this: S's z within 26 degrees of O's z, the fit stands upright.
+constexpr double kUprightCos = 0.9;
+// |R_OS(2, c)| below this: S's axis c is within 44 degrees of O's x-y plane (horizontal).
+constexpr double kHorizontalCos = 0.7;
 // A cross-section with e2 above this is diamond-like (see FitOptions::diamond_check).
 constexpr double kDiamondE2 = 1.3;
 // Horizontal axes within this ratio describe the same cross-section turned 45 degrees
 // (switching and the diamond check).
 constexpr double kSimilarAxes = 0.7;
+constexpr double kDiamondTurn = M_PI / 4.0;  // radians, about S's z
+// The visible refinement runs in chunks of this many iterations, checked in between.
+constexpr int kRefineChunk = 5;
 
 double ClampedExp(double v) { return std::exp(std::min(v, kMaxExp)); }
 
 Eigen::Matrix3d RotationFromVector(const Eigen::Vector3d& w) {
   const double angle = w.norm();
-  if (angle < 1e-12) return Eigen::Matrix3d::Identity();
+  if (angle < kMinRotationAngle) return Eigen::Matrix3d::Identity();
   return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
 }
 
@@ -82,22 +108,48 @@ double MetreInResidualUnits(FitResidual kind, const SuperquadricShape& s) {
 // A round cross-section's tie a2 = a1: a2's derivative joins a1's (Solve then leaves a2
 // out of the step and sets it to a1).
 void FoldRound(FitJacobianRow* j) {
-  (*j)(kA1) += (*j)(kA1 + 1);
-  (*j)(kA1 + 1) = 0.0;
+  (*j)(kA1) += (*j)(kA2);
+  (*j)(kA2) = 0.0;
+}
+
+// A solve run in two parts, `first` then `second` from where it stopped, as one.
+FitSolveSummary Continued(const FitSolveSummary& first, const FitSolveSummary& second) {
+  FitSolveSummary both = second;
+  both.solve = first.solve;
+  both.initial_cost = first.initial_cost;
+  both.iterations = first.iterations + second.iterations;
+  return both;
+}
+
+// Two similar horizontal axes: a cross-section that may be the 45-degree turn of another.
+bool SimilarHorizontal(const SuperquadricShape& s) {
+  return std::min(s.a.x(), s.a.y()) > kSimilarAxes * std::max(s.a.x(), s.a.y());
+}
+
+// The same cross-section turned 45 degrees about S's z: e2 -> 2 - e2, the horizontal axes
+// scaled by 2^((1 - e2)/2) (a square of half side a is a diamond of half diagonal a sqrt 2).
+void TurnCrossSection(double min_axis, double max_axis, Eigen::Matrix3d* R_OS,
+                      SuperquadricShape* shape) {
+  *R_OS = *R_OS * Eigen::AngleAxisd(kDiamondTurn, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const double scale = std::pow(2.0, 0.5 * (1.0 - shape->e2)) * 0.5 * (shape->a.x() + shape->a.y());
+  shape->a.x() = shape->a.y() = std::clamp(scale, min_axis, max_axis);
+  shape->e2 = std::clamp(2.0 - shape->e2, kMinExponent, kMaxExponent);
 }
 
 }  // namespace
 
 Status FitOptions::Validate() const {
-  if (point_budget < 11)
-    return Status::Error(StatusCode::kInvalidArgument, "fit.point_budget %d < 11", point_budget);
+  if (point_budget < kFitParameterCount)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.point_budget %d < %d", point_budget,
+                         kFitParameterCount);
   if (max_iterations < 1)
     return Status::Error(StatusCode::kInvalidArgument, "fit.max_iterations must be >= 1");
   if (exponent_starts < 1 || exponent_starts > kMaxExponentStarts)
     return Status::Error(StatusCode::kInvalidArgument, "fit.exponent_starts must be 1..%d",
                          kMaxExponentStarts);
-  if (axis_permutations < 1 || axis_permutations > 3)
-    return Status::Error(StatusCode::kInvalidArgument, "fit.axis_permutations must be 1..3");
+  if (axis_permutations < 1 || axis_permutations > kMaxAxisPermutations)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.axis_permutations must be 1..%d",
+                         kMaxAxisPermutations);
   if (refine_iterations < 1)
     return Status::Error(StatusCode::kInvalidArgument, "fit.refine_iterations must be >= 1");
   if (!(refine_max_shift >= 0.0) || !(refine_max_axis_change >= 0.0) ||
@@ -185,19 +237,20 @@ double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eige
   // d(ln F)/dp: (2/e1) (W/F) (X/S) / x, evaluated as one exponent so that the limits on
   // the axes (0, not 0 * inf) come out right.
   const double lWF = r21 * lS - lF;
-  // Away from the axes (u >= 1e-6) the plain ratios are safe and save an exp each.
+  // Away from the axes (u >= kNearAxis) the plain ratios are safe and save an exp each.
   auto axis_term = [&](double l, double coord, double a, double ratio) {
     if (coord == 0.0) return 0.0;
     const double u = std::abs(coord) / a;
-    const double mag = u >= 1e-6 ? q2 * wF * ratio / std::abs(coord)
-                                 : q2 / a * ClampedExp(lWF + (p2 - 1.0) * l - lS);
+    const double mag = u >= kNearAxis ? q2 * wF * ratio / std::abs(coord)
+                                      : q2 / a * ClampedExp(lWF + (p2 - 1.0) * l - lS);
     return coord > 0.0 ? mag : -mag;
   };
   Eigen::Vector3d grad_lnF(axis_term(lx, p.x(), a1, xS), axis_term(ly, p.y(), a2, yS), 0.0);
   if (p.z() != 0.0) {
     const double u = std::abs(p.z()) / a3;
-    const double mag = u >= 1e-6 ? q2 * zF / std::abs(p.z())
-                                 : q2 / a3 * ClampedExp((q2 - 1.0) * lz - lF);  // (2/e1) (Z/F) / z
+    const double mag = u >= kNearAxis
+                           ? q2 * zF / std::abs(p.z())
+                           : q2 / a3 * ClampedExp((q2 - 1.0) * lz - lF);  // (2/e1) (Z/F) / z
     grad_lnF.z() = p.z() > 0.0 ? mag : -mag;
   }
 
@@ -218,216 +271,80 @@ SuperquadricFitter::SuperquadricFitter(const FitOptions& options, int max_points
     : options_(options), max_points_(std::max(max_points, 0)) {
   const int n = std::max(1, std::min(options_.point_budget, std::max(max_points_, 1)));
   p_O_.resize(static_cast<std::size_t>(n));
-  // Active parameters by mode.
-  for (int k = 0; k < 5; ++k) active_[num_active_++] = k;
+  for (int k = 0; k < kFitShapeParameterCount; ++k) mode_parameters_[num_mode_parameters_++] = k;
   if (options_.mode == FitMode::kShapeYaw) {
-    for (int k = kT; k < kT + 3; ++k) active_[num_active_++] = k;
-    active_[num_active_++] = kW + 2;
+    for (int k = kT; k < kT + 3; ++k) mode_parameters_[num_mode_parameters_++] = k;
+    mode_parameters_[num_mode_parameters_++] = kYaw;
   } else if (options_.mode == FitMode::kFull) {
-    for (int k = kT; k < kT + 6; ++k) active_[num_active_++] = k;
+    for (int k = kT; k < kT + 6; ++k) mode_parameters_[num_mode_parameters_++] = k;
   }
-}
-
-bool SuperquadricFitter::Evaluate(const State& s, Normal* out, bool with_jacobian) const {
-  out->cost = 0.0;
-  if (with_jacobian) {
-    out->H.setZero();
-    out->g.setZero();
-  }
-  const Eigen::Matrix3d R_SO = s.R_OS.transpose();
-  const double unit = MetreInResidualUnits(options_.residual, s.shape);
-  FitJacobianRow j;
-  for (int i = 0; i < n_eval_; ++i) {
-    const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
-    if (p_S.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
-    const double r =
-        FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
-    double c = 0.0, w = 1.0;
-    LossOf(options_.loss, loss_scale_, r, &c, &w);
-    if (round_ && with_jacobian) FoldRound(&j);
-    if (i >= n_visible_used_ && mirrored_weight_ != 1.0) {
-      c *= mirrored_weight_;
-      w *= mirrored_weight_;
-    }
-    out->cost += c;
-    if (with_jacobian) {
-      out->H.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
-      out->g.noalias() += (w * r) * j;
-    }
-  }
-  if (has_support_) {
-    // Contact with the support: the vertical S axis k (the one closest to the plane
-    // normal) reaches a_k below the centre. Rotation leaves it unchanged to first order
-    // for an upright superquadric, so only a_k and the translation enter its Jacobian.
-    const Eigen::Vector3d n_S = R_SO * support_n_O_;
-    Eigen::Index k = 0;
-    n_S.cwiseAbs().maxCoeff(&k);
-    // In metres, times `unit` so that its weight means the same for the radial and the
-    // authors' residual (Solina's has no fixed scale to metres; there it is in metres).
-    const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
-    const double r = unit * gap;
-    const double w = options_.support_weight * n_eval_;
-    out->cost += 0.5 * w * r * r;
-    if (with_jacobian) {
-      j.setZero();
-      if (options_.residual == FitResidual::kAuthors) {
-        for (int c = 0; c < 3; ++c) j(kA1 + c) = 0.25 * r / s.shape.a(c);  // d unit / d a_c
-      }
-      j(kA1 + k) -= unit;
-      j.segment<3>(kT) = unit * n_S;
-      if (round_) FoldRound(&j);
-      out->H.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
-      out->g.noalias() += (w * r) * j;
-    }
-  }
-  if (with_jacobian) out->H.triangularView<Eigen::StrictlyUpper>() = out->H.transpose();
-  if (!std::isfinite(out->cost)) return false;
-  if (with_jacobian && (!out->H.allFinite() || !out->g.allFinite())) return false;
-  return true;
-}
-
-int SuperquadricFitter::Solve(State* s, int max_iterations, Normal* N) {
-  using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 11, 11>;
-  using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 11, 1>;
-  // A round cross-section (round_): a2 follows a1 (Evaluate folds its column into a1's),
-  // e2 stays 1 and the yaw about S's z is not observable, so those three are not estimated.
-  int active[11]{};
-  int P = 0;
-  for (int k = 0; k < num_active_; ++k) {
-    const int p = active_[k];
-    if (round_ && (p == kA1 + 1 || p == kE2 || p == kW + 2)) continue;
-    active[P++] = p;
-  }
-  if (round_) {  // the tie holds from the start
-    s->shape.a.y() = s->shape.a.x();
-    s->shape.e2 = 1.0;
-  }
-  // The robust loss scale in residual units, fixed for this run so that the cost the gain
-  // ratio compares is the function whose gradient built the step (the authors' residual
-  // scales with the shape: its metre is (a1 a2 a3)^(1/4)).
-  loss_scale_ = options_.loss_scale * MetreInResidualUnits(options_.residual, s->shape);
-  if (!Evaluate(*s, N, true)) {
-    N->cost = std::numeric_limits<double>::infinity();
-    return 0;
-  }
-  Mat H(P, P);
-  Vec g(P), delta(P), x(P);
-  Mat A(P, P);
-  Eigen::LDLT<Mat> ldlt(P);
-  Normal Nc;
-  double lambda = options_.initial_damping;
-  double nu = 2.0;
-  int it = 0;
-  while (it < max_iterations) {
-    ++it;
-    for (int r = 0; r < P; ++r) {
-      g(r) = N->g(active[r]);
-      for (int c = 0; c < P; ++c) H(r, c) = N->H(active[r], active[c]);
-    }
-    if (g.lpNorm<Eigen::Infinity>() <= options_.gradient_tolerance) break;
-    // Marquardt's scaling by diag(J^T J), floored so that a parameter the points do not
-    // see (a flat direction) is still damped.
-    const double diag_max = H.diagonal().maxCoeff();
-    A = H;
-    for (int k = 0; k < P; ++k) A(k, k) += lambda * std::max(H(k, k), 1e-9 * diag_max + 1e-30);
-    ldlt.compute(A);
-    delta = ldlt.solve(-g);
-    if (ldlt.info() != Eigen::Success || !delta.allFinite()) {
-      lambda *= nu;
-      nu *= 2.0;
-      continue;
-    }
-    // The candidate, projected onto the bounds; the pose step stays on the manifold.
-    State c = *s;
-    Eigen::Vector3d dt = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
-    for (int k = 0; k < P; ++k) {
-      const int p = active[k];
-      if (p < 3) {
-        c.shape.a(p) = std::clamp(s->shape.a(p) + delta(k), options_.min_axis, options_.max_axis);
-        delta(k) = c.shape.a(p) - s->shape.a(p);
-      } else if (p == kE1) {
-        c.shape.e1 = std::clamp(s->shape.e1 + delta(k), kMinExponent, kMaxExponent);
-        delta(k) = c.shape.e1 - s->shape.e1;
-      } else if (p == kE2) {
-        c.shape.e2 = std::clamp(s->shape.e2 + delta(k), kMinExponent, kMaxExponent);
-        delta(k) = c.shape.e2 - s->shape.e2;
-      } else if (p < kW) {
-        dt(p - kT) = delta(k);
-      } else {
-        w(p - kW) = delta(k);
-      }
-    }
-    if (round_) c.shape.a(1) = c.shape.a(0);
-    c.t_OS = s->t_OS + s->R_OS * dt;
-    c.R_OS = s->R_OS * RotationFromVector(w);
-
-    for (int k = 0; k < P; ++k) {
-      const int p = active[k];
-      x(k) = p < 3 ? s->shape.a(p) : (p == kE1 ? s->shape.e1 : (p == kE2 ? s->shape.e2 : 0.0));
-    }
-    const double x_norm = x.norm() + s->t_OS.norm();
-    if (delta.norm() <= options_.step_tolerance * (x_norm + options_.step_tolerance)) break;
-
-    const double predicted = -(g.dot(delta) + 0.5 * delta.dot(H * delta));
-    const bool finite = Evaluate(c, &Nc, true);
-    const double actual = N->cost - Nc.cost;
-    if (finite && predicted > 0.0 && actual > 0.0) {
-      const double rho = actual / predicted;
-      const double old_cost = N->cost;
-      *s = c;
-      *N = Nc;
-      const double t = 2.0 * rho - 1.0;
-      lambda *= std::max(1.0 / 3.0, 1.0 - t * t * t);
-      nu = 2.0;
-      if (actual <= options_.cost_tolerance * old_cost) break;
-    } else {
-      lambda *= nu;
-      nu *= 2.0;
-      if (lambda > 1e16) break;  // no descent left at any damping
-    }
-  }
-  // Re-orthonormalise: many small rotation steps accumulate rounding.
-  const Eigen::Quaterniond q(s->R_OS);
-  s->R_OS = q.normalized().toRotationMatrix();
-  return it;
 }
 
 Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransform& X_FO,
                                FitResult* result, const Plane* support_F, int visible) {
   if (result == nullptr) return Status::Error(StatusCode::kInvalidArgument, "fit: result is null");
   *result = FitResult{};
-  auto fail = [&](Status st) {
-    result->status = st;
-    return st;
-  };
-  if (Status v = options_.Validate(); !v.ok()) return fail(v);
-  if (n < 0 || (n > 0 && points_F == nullptr))
-    return fail(Status::Error(StatusCode::kInvalidArgument, "fit: %d points at %p", n,
-                              static_cast<const void*>(points_F)));
-  if (n > max_points_)
-    return fail(Status::Error(StatusCode::kCapacityExceeded, "fit: %d points, capacity %d", n,
-                              max_points_));
-  if (!X_FO.matrix().allFinite() || !IsRotation(X_FO.linear(), 1e-4))
-    return fail(
-        Status::Error(StatusCode::kInvalidArgument, "fit: initial pose is not a rigid transform"));
+  Eigen::Vector3d a_O;
+  Status status = CheckInput(points_F, n, X_FO, support_F);
+  if (status.ok()) status = PreparePoints(points_F, n, X_FO, support_F, visible);
+  if (status.ok()) status = InitialAxes(&a_O);
+  if (!status.ok()) {
+    result->status = status;
+    return status;
+  }
+  centre_limit_ = options_.max_centre_shift * a_O.maxCoeff();
 
-  has_support_ = false;
-  if (support_F != nullptr && options_.support_weight > 0.0) {
-    if (!support_F->n.allFinite() || !std::isfinite(support_F->d) ||
-        std::abs(support_F->n.norm() - 1.0) > 1e-3)
-      return fail(Status::Error(StatusCode::kInvalidArgument,
-                                "fit: support plane is not a unit-normal plane"));
-    has_support_ = true;
+  Candidate best = RunStarts(a_O, result);
+  if (!best.found) {
+    result->status = Status::Error(
+        StatusCode::kNotConverged,
+        "fit: no start gave a finite fit within the centre limit (%d starts)", result->starts);
+    return result->status;
+  }
+  if (options_.switching) {
+    TrySwitched(&best, result);
+  } else {
+    CheckDiamond(&best, result);
+  }
+  RefineOnVisible(&best, result);
+  WriteResult(best, X_FO, result);
+  return result->status;
+}
+
+Status SuperquadricFitter::CheckInput(const Point3f* points_F, int n, const RigidTransform& X_FO,
+                                      const Plane* support_F) const {
+  if (Status v = options_.Validate(); !v.ok()) return v;
+  if (n < 0 || (n > 0 && points_F == nullptr))
+    return Status::Error(StatusCode::kInvalidArgument, "fit: %d points at %p", n,
+                         static_cast<const void*>(points_F));
+  if (n > max_points_)
+    return Status::Error(StatusCode::kCapacityExceeded, "fit: %d points, capacity %d", n,
+                         max_points_);
+  if (!X_FO.matrix().allFinite() || !IsRotation(X_FO.linear(), kRotationTolerance))
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "fit: initial pose is not a rigid transform");
+  if (support_F != nullptr && options_.support_weight > 0.0 &&
+      (!support_F->n.allFinite() || !std::isfinite(support_F->d) ||
+       std::abs(support_F->n.norm() - 1.0) > kUnitNormalTolerance))
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "fit: support plane is not a unit-normal plane");
+  return Status::Ok();
+}
+
+Status SuperquadricFitter::PreparePoints(const Point3f* points_F, int n, const RigidTransform& X_FO,
+                                         const Plane* support_F, int visible) {
+  has_support_ = support_F != nullptr && options_.support_weight > 0.0;
+  if (has_support_) {
     support_n_O_ = X_FO.linear().transpose() * support_F->n;
     support_d_O_ = support_F->n.dot(X_FO.translation()) + support_F->d;
   }
 
   int finite = 0;
   for (int i = 0; i < n; ++i) finite += IsFinite(points_F[i]) ? 1 : 0;
-  const int need = num_active_ + 1;
+  const int need = num_mode_parameters_ + 1;
   if (finite < need)
-    return fail(Status::Error(StatusCode::kDegenerate, "fit: %d finite points, need at least %d",
-                              finite, need));
+    return Status::Error(StatusCode::kDegenerate, "fit: %d finite points, need at least %d", finite,
+                         need);
 
   // Deterministic, evenly strided subsample of the finite points (visible and mirrored
   // halves are both covered because the stride runs over the whole array).
@@ -435,22 +352,22 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
   n_used_ = std::min(finite, budget);
   const RigidTransform X_OF = X_FO.inverse();
   n_visible_used_ = 0;
-  {
-    int j = 0, k = 0;
-    long next = 0;
-    for (int i = 0; i < n && k < n_used_; ++i) {
-      if (!IsFinite(points_F[i])) continue;
-      if (j == next) {
-        p_O_[static_cast<std::size_t>(k)] = X_OF * points_F[i].cast<double>();
-        if (i < visible) ++n_visible_used_;
-        ++k;
-        next = static_cast<long>(k) * finite / n_used_;
-      }
-      ++j;
+  int j = 0, k = 0;
+  long next = 0;
+  for (int i = 0; i < n && k < n_used_; ++i) {
+    if (!IsFinite(points_F[i])) continue;
+    if (j == next) {
+      p_O_[static_cast<std::size_t>(k)] = X_OF * points_F[i].cast<double>();
+      if (i < visible) ++n_visible_used_;
+      ++k;
+      next = static_cast<long>(k) * finite / n_used_;
     }
+    ++j;
   }
+  return Status::Ok();
+}
 
-  n_eval_ = n_used_;
+Status SuperquadricFitter::InitialAxes(Eigen::Vector3d* a_O) const {
   // Shape statistics in O: mean, covariance, extents.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -473,19 +390,18 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
   const Eigen::Vector3d lambda = eig.eigenvalues().cwiseMax(0.0);  // ascending
   // Degenerate: all points at one spot (largest spread under 1 mm) or on a line (second
   // spread under 1 mm while the largest is not).
-  if (!(std::sqrt(lambda(2)) >= 1e-3))
-    return fail(Status::Error(StatusCode::kDegenerate, "fit: points span %.2g m, need >= 1 mm",
-                              std::sqrt(lambda(2))));
-  if (!(std::sqrt(lambda(1)) >= 1e-3))
-    return fail(Status::Error(StatusCode::kDegenerate,
-                              "fit: points are collinear (second spread %.2g m, need >= 1 mm)",
-                              std::sqrt(lambda(1))));
+  if (!(std::sqrt(lambda(2)) >= kMinSpread))
+    return Status::Error(StatusCode::kDegenerate, "fit: points span %.2g m, need >= 1 mm",
+                         std::sqrt(lambda(2)));
+  if (!(std::sqrt(lambda(1)) >= kMinSpread))
+    return Status::Error(StatusCode::kDegenerate,
+                         "fit: points are collinear (second spread %.2g m, need >= 1 mm)",
+                         std::sqrt(lambda(1)));
 
-  Eigen::Vector3d a_O;
   if (options_.init == FitInit::kCovariance) {
     // Match each eigenvector to the O axis it is closest to; sqrt(3 lambda) is the
     // semi-axis of a uniform solid or sphere surface with that variance.
-    a_O.setConstant(options_.min_axis);
+    a_O->setConstant(options_.min_axis);
     bool used[3] = {false, false, false};
     for (int e = 2; e >= 0; --e) {
       int best = -1;
@@ -494,33 +410,52 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
                                           std::abs(eig.eigenvectors()(best, e))))
           best = ax;
       used[best] = true;
-      a_O(best) = std::sqrt(3.0 * lambda(e));
+      (*a_O)(best) = std::sqrt(3.0 * lambda(e));
     }
   } else {
-    a_O = 0.5 * (hi - lo);
+    *a_O = 0.5 * (hi - lo);
   }
-  a_O = a_O.cwiseMax(options_.min_axis).cwiseMin(options_.max_axis);
-  centre_limit_ = options_.max_centre_shift * a_O.maxCoeff();
+  *a_O = a_O->cwiseMax(options_.min_axis).cwiseMin(options_.max_axis);
+  return Status::Ok();
+}
 
-  State best;
-  Normal best_eval, eval;
-  double best_cost = std::numeric_limits<double>::infinity();
-  auto consider = [&](State& s, int iterations) {
-    const int used = Solve(&s, iterations, &eval);
-    result->iterations += used;
-    result->starts += 1;
-    const bool sane = std::isfinite(eval.cost) && s.t_OS.norm() <= centre_limit_ &&
-                      s.shape.a.allFinite() && s.R_OS.allFinite();
-    if (sane && eval.cost < best_cost) {
-      best_cost = eval.cost;
-      best = s;
-      best_eval = eval;
-    }
-  };
+SuperquadricFitter::Problem SuperquadricFitter::CompletedCloudProblem(FitSolve solve) const {
+  Problem problem;
+  problem.solve = solve;
+  problem.moving = mode_parameters_;
+  problem.num_moving = num_mode_parameters_;
+  problem.support_contact = has_support_;
+  problem.num_points = n_used_;
+  problem.num_visible = n_visible_used_;
+  return problem;
+}
 
+bool SuperquadricFitter::Sane(const State& s, double cost) const {
+  return std::isfinite(cost) && s.t_OS.norm() <= centre_limit_ && s.shape.a.allFinite() &&
+         s.R_OS.allFinite();
+}
+
+void SuperquadricFitter::Consider(const Problem& problem, State s, int max_iterations,
+                                  Candidate* best, FitResult* result) const {
+  const FitSolveSummary summary = Solve(problem, max_iterations, &s);
+  result->iterations += summary.iterations;
+  result->starts += 1;
+  if (Sane(s, summary.final_cost) &&
+      (!best->found || summary.final_cost < best->summary.final_cost)) {
+    best->state = s;
+    best->summary = summary;
+    best->num_points = problem.num_points;
+    best->found = true;
+  }
+}
+
+SuperquadricFitter::Candidate SuperquadricFitter::RunStarts(const Eigen::Vector3d& a_O,
+                                                            FitResult* result) const {
+  const Problem problem = CompletedCloudProblem(FitSolve::kStart);
   const bool multi = options_.exponent_starts * options_.axis_permutations > 1 &&
                      options_.start_iterations < options_.max_iterations;
-  const int start_iterations = options_.start_iterations;
+  const int start_iterations = multi ? options_.start_iterations : options_.max_iterations;
+  Candidate best;
   for (int perm = 0; perm < options_.axis_permutations; ++perm) {
     const Eigen::Matrix3d R = Permutation(perm);
     for (int k = 0; k < options_.exponent_starts; ++k) {
@@ -530,149 +465,341 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
       for (int c = 0; c < 3; ++c) s.shape.a(c) = a_O((c + perm) % 3);
       s.shape.e1 = FitOptions::kStartExponents[static_cast<std::size_t>(k)][0];
       s.shape.e2 = FitOptions::kStartExponents[static_cast<std::size_t>(k)][1];
-      consider(s, multi ? start_iterations : options_.max_iterations);
+      Consider(problem, s, start_iterations, &best, result);
     }
   }
   // With several starts, each ran a short budget; the best one continues to convergence.
-  if (multi && std::isfinite(best_cost)) {
-    State s = best;
-    const int used = Solve(&s, options_.max_iterations - start_iterations, &eval);
-    result->iterations += used;
-    if (std::isfinite(eval.cost) && s.t_OS.norm() <= centre_limit_ && s.shape.a.allFinite() &&
-        s.R_OS.allFinite() && eval.cost <= best_cost) {
-      best_cost = eval.cost;
-      best = s;
-      best_eval = eval;
+  if (multi && best.found) {
+    State s = best.state;
+    const FitSolveSummary more =
+        Solve(problem, options_.max_iterations - options_.start_iterations, &s);
+    result->iterations += more.iterations;
+    if (Sane(s, more.final_cost) && more.final_cost <= best.summary.final_cost) {
+      best.state = s;
+      best.summary = Continued(best.summary, more);
     }
   }
+  return best;
+}
 
-  // Two similar horizontal axes: the same cross-section 45 degrees turned, e2 -> 2 - e2,
-  // axes scaled by 2^((1 - e2)/2) (square of half side a = diamond of half diagonal a sqrt 2).
-  auto turned = [&](const State& base) {
-    const SuperquadricShape& b = base.shape;
+void SuperquadricFitter::TrySwitched(Candidate* best, FitResult* result) const {
+  const Problem problem = CompletedCloudProblem(FitSolve::kSwitched);
+  const State base = best->state;
+  const SuperquadricShape& b = base.shape;
+  // Axes cycled with their exponents (z takes the old x, then the old y).
+  for (int perm = 1; perm < FitOptions::kMaxAxisPermutations; ++perm) {
     State s = base;
-    s.R_OS = base.R_OS * Eigen::AngleAxisd(M_PI / 4.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    const double scale = std::pow(2.0, 0.5 * (1.0 - b.e2)) * 0.5 * (b.a.x() + b.a.y());
-    s.shape.a.x() = s.shape.a.y() = std::clamp(scale, options_.min_axis, options_.max_axis);
-    s.shape.e2 = std::clamp(2.0 - b.e2, kMinExponent, kMaxExponent);
-    return s;
-  };
-  auto similar_horizontal = [](const SuperquadricShape& b) {
-    return std::min(b.a.x(), b.a.y()) > kSimilarAxes * std::max(b.a.x(), b.a.y());
-  };
-
-  if (options_.switching && std::isfinite(best_cost)) {
-    const State base = best;
-    const SuperquadricShape& b = base.shape;
-    // Axes cycled with their exponents (z takes the old x, then the old y).
-    for (int perm = 1; perm <= 2; ++perm) {
-      State s = base;
-      s.R_OS = base.R_OS * Permutation(perm);
-      for (int c = 0; c < 3; ++c) s.shape.a(c) = b.a((c + perm) % 3);
-      s.shape.e1 = b.e2;
-      s.shape.e2 = b.e1;
-      consider(s, options_.switch_iterations);
-    }
-    if (similar_horizontal(b)) {
-      State s = turned(base);
-      consider(s, options_.switch_iterations);
-    }
-  } else if (options_.diamond_check && options_.mode != FitMode::kShape &&
-             std::isfinite(best_cost) && best.shape.e2 > kDiamondE2 &&
-             similar_horizontal(best.shape) && std::abs(best.R_OS(2, 2)) > 0.9) {
-    // A square footprint fitted from a start whose yaw is off (or a round first guess) can
-    // settle as a diamond: e2 near 2, 45 degrees turned, a local minimum. Its square
-    // description is tried too; the lower cost stands.
-    State s = turned(best);
-    consider(s, options_.switch_iterations);
+    s.R_OS = base.R_OS * Permutation(perm);
+    for (int c = 0; c < 3; ++c) s.shape.a(c) = b.a((c + perm) % 3);
+    s.shape.e1 = b.e2;
+    s.shape.e2 = b.e1;
+    Consider(problem, s, options_.switch_iterations, best, result);
   }
-
-  if (options_.refine_visible && options_.mode != FitMode::kShape && std::isfinite(best_cost) &&
-      n_visible_used_ >= need && n_visible_used_ < n_used_) {
-    Normal refined;
-    const bool visible_only = options_.refine_mirrored_weight <= 0.0;
-    n_eval_ = visible_only ? n_visible_used_ : n_used_;
-    mirrored_weight_ = visible_only ? 1.0 : options_.refine_mirrored_weight;
-    // The smaller horizontal extent of the completed-cloud fit: its axes projected on O's x-y.
-    double min_h = std::numeric_limits<double>::infinity();
-    for (int c = 0; c < 3; ++c)
-      if (std::abs(best.R_OS(2, c)) < 0.7) min_h = std::min(min_h, best.shape.a(c));
-    auto plausible = [&](const State& r) {
-      const Eigen::Vector3d shift = r.t_OS - best.t_OS;
-      const double change =
-          (r.shape.a - best.shape.a).cwiseQuotient(best.shape.a).cwiseAbs().maxCoeff();
-      return r.shape.a.allFinite() && r.R_OS.allFinite() &&
-             std::hypot(shift.x(), shift.y()) <= options_.refine_max_shift * min_h &&
-             change <= (round_ ? options_.round_max_axis_change : options_.refine_max_axis_change);
-    };
-    // In chunks of 5 iterations, so that a fit growing behind the visible side is given up
-    // as soon as it leaves the plausible region instead of after the whole budget.
-    auto refine = [&](State s) {
-      bool ok = true;
-      for (int done = 0; done < options_.refine_iterations && ok;) {
-        const int chunk = std::min(5, options_.refine_iterations - done);
-        const int used = Solve(&s, chunk, &refined);
-        result->iterations += used;
-        done += chunk;
-        ok = std::isfinite(refined.cost) && plausible(s);
-        if (used < chunk) break;  // converged
-      }
-      if (ok) {
-        best = s;
-        best_eval = refined;
-        result->refined = true;
-      }
-      return ok;
-    };
-    // A round cross-section (upright, a1 ~ a2, e2 ~ 1: cans, cylinders, balls) is refined
-    // as one: a2 = a1, e2 = 1. The front arc then fixes the centre and the radius, where a
-    // free fit on the visible half can stretch an axis behind it.
-    const SuperquadricShape& b = best.shape;
-    const bool round =
-        options_.refine_round && std::abs(best.R_OS(2, 2)) > 0.9 &&
-        std::min(b.a.x(), b.a.y()) >= options_.round_axis_ratio * std::max(b.a.x(), b.a.y()) &&
-        std::abs(b.e2 - 1.0) <= options_.round_max_e2_deviation;
-    bool done = false;
-    if (round) {
-      State s = best;
-      s.shape.a.x() = s.shape.a.y() = 0.5 * (b.a.x() + b.a.y());
-      s.shape.e2 = 1.0;
-      round_ = true;
-      done = refine(s);
-      round_ = false;
-    }
-    if (!done) refine(best);
-    n_eval_ = n_used_;
-    mirrored_weight_ = 1.0;
-    if (result->refined && visible_only)
-      n_used_ = n_visible_used_;  // the residual reported is over this fit's points
+  if (SimilarHorizontal(b)) {
+    State s = base;
+    TurnCrossSection(options_.min_axis, options_.max_axis, &s.R_OS, &s.shape);
+    Consider(problem, s, options_.switch_iterations, best, result);
   }
+}
 
-  if (!std::isfinite(best_cost))
-    return fail(Status::Error(StatusCode::kNotConverged,
-                              "fit: no start gave a finite fit within the centre limit (%d starts)",
-                              result->starts));
+void SuperquadricFitter::CheckDiamond(Candidate* best, FitResult* result) const {
+  // A square footprint fitted from a start whose yaw is off (or a round first guess) can
+  // settle as a diamond: e2 near 2, 45 degrees turned, a local minimum. Its square
+  // description is tried too; the lower cost stands.
+  const State& fit = best->state;
+  if (!options_.diamond_check || options_.mode == FitMode::kShape || !(fit.shape.e2 > kDiamondE2) ||
+      !SimilarHorizontal(fit.shape) || !(std::abs(fit.R_OS(2, 2)) > kUprightCos))
+    return;
+  State s = fit;
+  TurnCrossSection(options_.min_axis, options_.max_axis, &s.R_OS, &s.shape);
+  Consider(CompletedCloudProblem(FitSolve::kDiamondCheck), s, options_.switch_iterations, best,
+           result);
+}
 
-  result->sq.shape = best.shape;
+void SuperquadricFitter::RefineOnVisible(Candidate* best, FitResult* result) const {
+  if (!options_.refine_visible || options_.mode == FitMode::kShape ||
+      n_visible_used_ < num_mode_parameters_ + 1 || n_visible_used_ >= n_used_)
+    return;
+  Problem free = CompletedCloudProblem(FitSolve::kVisibleRefinement);
+  if (options_.refine_mirrored_weight <= 0.0) {
+    free.num_points = n_visible_used_;
+  } else {
+    free.mirrored_weight = options_.refine_mirrored_weight;
+  }
+  const State completed = best->state;
+  // A round cross-section (upright, a1 ~ a2, e2 ~ 1: cans, cylinders, balls) is refined
+  // as one: a2 = a1, e2 = 1. The front arc then fixes the centre and the radius, where a
+  // free fit on the visible half can stretch an axis behind it.
+  const SuperquadricShape& b = completed.shape;
+  const bool round =
+      options_.refine_round && std::abs(completed.R_OS(2, 2)) > kUprightCos &&
+      std::min(b.a.x(), b.a.y()) >= options_.round_axis_ratio * std::max(b.a.x(), b.a.y()) &&
+      std::abs(b.e2 - 1.0) <= options_.round_max_e2_deviation;
+  if (round) {
+    // a2 follows a1 (Evaluate folds its column into a1's), e2 stays 1 and the yaw about
+    // S's z is not observable, so those three do not move.
+    Problem tied = free;
+    tied.solve = FitSolve::kRoundRefinement;
+    tied.round_tie = true;
+    tied.num_moving = 0;
+    for (int k = 0; k < free.num_moving; ++k) {
+      const int p = free.moving[k];
+      if (p == kA2 || p == kE2 || p == kYaw) continue;
+      tied.moving[tied.num_moving++] = p;
+    }
+    State s = completed;
+    s.shape.a.x() = s.shape.a.y() = 0.5 * (b.a.x() + b.a.y());
+    s.shape.e2 = 1.0;
+    if (Refine(tied, s, completed, best, result)) return;
+  }
+  Refine(free, completed, completed, best, result);
+}
+
+bool SuperquadricFitter::Refine(const Problem& problem, State s, const State& completed,
+                                Candidate* best, FitResult* result) const {
+  // The smaller horizontal extent of the completed-cloud fit: its axes projected on O's x-y.
+  double min_h = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < 3; ++c)
+    if (std::abs(completed.R_OS(2, c)) < kHorizontalCos)
+      min_h = std::min(min_h, completed.shape.a(c));
+  const double max_axis_change =
+      problem.round_tie ? options_.round_max_axis_change : options_.refine_max_axis_change;
+  auto plausible = [&](const State& r) {
+    const Eigen::Vector3d shift = r.t_OS - completed.t_OS;
+    const double change =
+        (r.shape.a - completed.shape.a).cwiseQuotient(completed.shape.a).cwiseAbs().maxCoeff();
+    return r.shape.a.allFinite() && r.R_OS.allFinite() &&
+           std::hypot(shift.x(), shift.y()) <= options_.refine_max_shift * min_h &&
+           change <= max_axis_change;
+  };
+  // In chunks, so that a fit growing behind the visible side is given up as soon as it
+  // leaves the plausible region instead of after the whole budget.
+  FitSolveSummary summary;
+  bool ok = true;
+  for (int done = 0; done < options_.refine_iterations && ok;) {
+    const int chunk = std::min(kRefineChunk, options_.refine_iterations - done);
+    const FitSolveSummary part = Solve(problem, chunk, &s);
+    summary = done == 0 ? part : Continued(summary, part);
+    result->iterations += part.iterations;
+    done += chunk;
+    ok = std::isfinite(part.final_cost) && plausible(s);
+    // Stopped before its budget (converged, or gave up at the damping limit): no more chunks.
+    if (part.iterations < chunk) break;
+  }
+  if (!ok) return false;
+  best->state = s;
+  best->summary = summary;
+  best->num_points = problem.num_points;
+  result->refined = true;
+  return true;
+}
+
+void SuperquadricFitter::WriteResult(const Candidate& best, const RigidTransform& X_FO,
+                                     FitResult* result) const {
+  result->sq.shape = best.state.shape;
   RigidTransform X_OS = RigidTransform::Identity();
-  X_OS.linear() = best.R_OS;
-  X_OS.translation() = best.t_OS;
+  X_OS.linear() = best.state.R_OS;
+  X_OS.translation() = best.state.t_OS;
   result->sq.X_FS = X_FO * X_OS;
-  result->cost = best_eval.cost;
+  result->cost = best.summary.final_cost;
   // The radial distance whatever residual was minimised, so that it reads in metres.
-  {
-    const Eigen::Matrix3d R_SO = best.R_OS.transpose();
-    double sum_sq = 0.0;
-    for (int i = 0; i < n_used_; ++i) {
-      const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - best.t_OS);
-      const double d = FitPointResidual(FitResidual::kRadial, best.shape, p_S, nullptr);
-      sum_sq += d * d;
-    }
-    result->rms_residual = std::sqrt(sum_sq / n_used_);
+  const Eigen::Matrix3d R_SO = best.state.R_OS.transpose();
+  double sum_sq = 0.0;
+  for (int i = 0; i < best.num_points; ++i) {
+    const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - best.state.t_OS);
+    const double d = FitPointResidual(FitResidual::kRadial, best.state.shape, p_S, nullptr);
+    sum_sq += d * d;
   }
-  result->points_used = n_used_;
+  result->rms_residual = std::sqrt(sum_sq / best.num_points);
+  result->points_used = best.num_points;
+  result->final_solve = best.summary;
   result->status = Status::Ok();
-  return Status::Ok();
+}
+
+bool SuperquadricFitter::Evaluate(const Problem& problem, double loss_scale, const State& s,
+                                  NormalEquations* equations, bool with_jacobian) const {
+  equations->cost = 0.0;
+  if (with_jacobian) {
+    equations->JtJ.setZero();
+    equations->Jtr.setZero();
+  }
+  const Eigen::Matrix3d R_SO = s.R_OS.transpose();
+  const double unit = MetreInResidualUnits(options_.residual, s.shape);
+  FitJacobianRow j;
+  for (int i = 0; i < problem.num_points; ++i) {
+    const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
+    if (p_S.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
+    const double r =
+        FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
+    double c = 0.0, w = 1.0;
+    LossOf(options_.loss, loss_scale, r, &c, &w);
+    if (problem.round_tie && with_jacobian) FoldRound(&j);
+    if (i >= problem.num_visible && problem.mirrored_weight != 1.0) {
+      c *= problem.mirrored_weight;
+      w *= problem.mirrored_weight;
+    }
+    equations->cost += c;
+    if (with_jacobian) {
+      equations->JtJ.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
+      equations->Jtr.noalias() += (w * r) * j;
+    }
+  }
+  if (problem.support_contact) {
+    // Contact with the support: the vertical S axis k (the one closest to the plane
+    // normal) reaches a_k below the centre. Rotation leaves it unchanged to first order
+    // for an upright superquadric, so only a_k and the translation enter its Jacobian.
+    const Eigen::Vector3d n_S = R_SO * support_n_O_;
+    Eigen::Index k = 0;
+    n_S.cwiseAbs().maxCoeff(&k);
+    // In metres, times `unit` so that its weight means the same for the radial and the
+    // authors' residual (Solina's has no fixed scale to metres; there it is in metres).
+    const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
+    const double r = unit * gap;
+    const double w = options_.support_weight * problem.num_points;
+    equations->cost += 0.5 * w * r * r;
+    if (with_jacobian) {
+      j.setZero();
+      if (options_.residual == FitResidual::kAuthors) {
+        for (int c = 0; c < 3; ++c) j(kA1 + c) = 0.25 * r / s.shape.a(c);  // d unit / d a_c
+      }
+      j(kA1 + k) -= unit;
+      j.segment<3>(kT) = unit * n_S;
+      if (problem.round_tie) FoldRound(&j);
+      equations->JtJ.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
+      equations->Jtr.noalias() += (w * r) * j;
+    }
+  }
+  if (with_jacobian)
+    equations->JtJ.triangularView<Eigen::StrictlyUpper>() = equations->JtJ.transpose();
+  if (!std::isfinite(equations->cost)) return false;
+  if (with_jacobian && (!equations->JtJ.allFinite() || !equations->Jtr.allFinite())) return false;
+  return true;
+}
+
+FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterations,
+                                          State* s) const {
+  using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kFitParameterCount,
+                            kFitParameterCount>;
+  using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kFitParameterCount, 1>;
+  FitSolveSummary summary;
+  summary.solve = problem.solve;
+  const int P = problem.num_moving;
+  if (problem.round_tie) {  // the tie holds from the start
+    s->shape.a.y() = s->shape.a.x();
+    s->shape.e2 = 1.0;
+  }
+  // The robust loss scale in residual units, fixed for this run so that the cost the gain
+  // ratio compares is the function whose gradient built the step (the authors' residual
+  // scales with the shape: its metre is (a1 a2 a3)^(1/4)).
+  const double loss_scale = options_.loss_scale * MetreInResidualUnits(options_.residual, s->shape);
+  NormalEquations equations[2];
+  NormalEquations* current = &equations[0];  // at *s
+  NormalEquations* trial = &equations[1];    // at the candidate step
+  if (!Evaluate(problem, loss_scale, *s, current, true)) {
+    summary.termination = FitTermination::kEvaluationFailed;
+    summary.initial_cost = summary.final_cost = std::numeric_limits<double>::infinity();
+    return summary;
+  }
+  summary.initial_cost = current->cost;
+  summary.termination = FitTermination::kMaxIterations;
+  Mat JtJ(P, P);
+  Vec Jtr(P), delta(P), x(P);
+  Mat A(P, P);
+  Eigen::LDLT<Mat> ldlt(P);
+  // Nielsen's damping: a rejected step multiplies lambda by nu, which doubles each time.
+  double lambda = options_.initial_damping;
+  double nu = kDampingGrowth;
+  auto reject = [&] {
+    lambda *= nu;
+    nu *= 2.0;
+  };
+  int it = 0;
+  while (it < max_iterations) {
+    ++it;
+    for (int r = 0; r < P; ++r) {
+      Jtr(r) = current->Jtr(problem.moving[r]);
+      for (int c = 0; c < P; ++c) JtJ(r, c) = current->JtJ(problem.moving[r], problem.moving[c]);
+    }
+    if (Jtr.lpNorm<Eigen::Infinity>() <= options_.gradient_tolerance) {
+      summary.termination = FitTermination::kGradientTooSmall;
+      break;
+    }
+    // Marquardt's scaling by diag(J^T J), floored so that a parameter the points do not
+    // see (a flat direction) is still damped.
+    const double diag_max = JtJ.diagonal().maxCoeff();
+    A = JtJ;
+    for (int k = 0; k < P; ++k)
+      A(k, k) +=
+          lambda * std::max(JtJ(k, k), kRelativeDampingFloor * diag_max + kAbsoluteDampingFloor);
+    ldlt.compute(A);
+    delta = ldlt.solve(-Jtr);
+    if (ldlt.info() != Eigen::Success || !delta.allFinite()) {
+      reject();
+      continue;
+    }
+    // The candidate, projected onto the bounds; the pose step stays on the manifold.
+    State c = *s;
+    Eigen::Vector3d dt = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
+    for (int k = 0; k < P; ++k) {
+      const int p = problem.moving[k];
+      if (p < kE1) {
+        c.shape.a(p) = std::clamp(s->shape.a(p) + delta(k), options_.min_axis, options_.max_axis);
+        delta(k) = c.shape.a(p) - s->shape.a(p);
+      } else if (p == kE1) {
+        c.shape.e1 = std::clamp(s->shape.e1 + delta(k), kMinExponent, kMaxExponent);
+        delta(k) = c.shape.e1 - s->shape.e1;
+      } else if (p == kE2) {
+        c.shape.e2 = std::clamp(s->shape.e2 + delta(k), kMinExponent, kMaxExponent);
+        delta(k) = c.shape.e2 - s->shape.e2;
+      } else if (p < kW) {
+        dt(p - kT) = delta(k);
+      } else {
+        w(p - kW) = delta(k);
+      }
+    }
+    if (problem.round_tie) c.shape.a(kA2) = c.shape.a(kA1);
+    c.t_OS = s->t_OS + s->R_OS * dt;
+    c.R_OS = s->R_OS * RotationFromVector(w);
+
+    for (int k = 0; k < P; ++k) {
+      const int p = problem.moving[k];
+      x(k) = p < kE1 ? s->shape.a(p) : (p == kE1 ? s->shape.e1 : (p == kE2 ? s->shape.e2 : 0.0));
+    }
+    const double x_norm = x.norm() + s->t_OS.norm();
+    if (delta.norm() <= options_.step_tolerance * (x_norm + options_.step_tolerance)) {
+      summary.termination = FitTermination::kStepTooSmall;
+      break;
+    }
+
+    const double predicted = -(Jtr.dot(delta) + 0.5 * delta.dot(JtJ * delta));
+    const bool finite = Evaluate(problem, loss_scale, c, trial, true);
+    const double actual = current->cost - trial->cost;
+    if (finite && predicted > 0.0 && actual > 0.0) {
+      const double rho = actual / predicted;
+      const double old_cost = current->cost;
+      *s = c;
+      std::swap(current, trial);
+      const double t = 2.0 * rho - 1.0;
+      lambda *= std::max(kMinDampingFactor, 1.0 - t * t * t);
+      nu = kDampingGrowth;
+      if (actual <= options_.cost_tolerance * old_cost) {
+        summary.termination = FitTermination::kCostChangeTooSmall;
+        break;
+      }
+    } else {
+      reject();
+      if (lambda > kMaxDamping) {
+        summary.termination = FitTermination::kDampingTooLarge;
+        break;
+      }
+    }
+  }
+  // Re-orthonormalise: many small rotation steps accumulate rounding.
+  const Eigen::Quaterniond q(s->R_OS);
+  s->R_OS = q.normalized().toRotationMatrix();
+  summary.final_cost = current->cost;
+  summary.iterations = it;
+  return summary;
 }
 
 }  // namespace sqgrasp

@@ -44,6 +44,9 @@ TEST(FitCliTest, FitsEachSegmentOfTheAuthorsCloud) {
   EXPECT_NE(r.out.find("\"fitted\": 7"), std::string::npos);
   EXPECT_NE(r.out.find("\"color\": \"#d664c7\", \"points\": 8644"), std::string::npos);
   EXPECT_EQ(r.out.find("\"a\": null"), std::string::npos);  // no object without a shape
+  // Each says how its final solve ended.
+  EXPECT_EQ(Count(r.out, "\"termination\": \""), 7);
+  EXPECT_EQ(Count(r.out, "\"initial_cost\": "), 7);
   // The PLY holds the points, their mirrors and seven meshes.
   const io::PlyData data = io::ReadPlyBuffer(Slurp(ply), ply);
   EXPECT_GT(data.vertices.size(), 2u * 18884u);

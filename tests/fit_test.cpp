@@ -398,6 +398,94 @@ TEST(FitTest, SupportContactFixesTheHeight) {
   EXPECT_LT(std::abs(bottom), 0.5 * std::abs(bottom_without));
 }
 
+// --- Solve summary -----------------------------------------------------------------------
+
+TEST(FitTest, SummaryDescribesTheSolveThatProducedTheFit) {
+  const Superquadric truth = Placed(kMixed, 0.4);
+  const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
+  const RigidTransform X_FO = truth.X_FS * Pose(0.1, Eigen::Vector3d(0.004, -0.003, 0.002));
+  FitOptions options;
+  options.max_iterations = 100;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result).ok());
+  const FitSolveSummary& solve = result.final_solve;
+  EXPECT_EQ(solve.solve, FitSolve::kStart);
+  EXPECT_TRUE(Converged(solve.termination)) << ToString(solve.termination);
+  EXPECT_EQ(solve.final_cost, result.cost);
+  EXPECT_GT(solve.initial_cost, solve.final_cost);
+  EXPECT_GE(solve.iterations, 1);
+  EXPECT_EQ(solve.iterations, result.iterations);  // one start, nothing after it
+}
+
+TEST(FitTest, SummaryReportsTheIterationLimit) {
+  const Superquadric truth = Placed(kBox, 0.3);
+  const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
+  FitOptions options;
+  options.max_iterations = 1;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+  EXPECT_EQ(result.final_solve.termination, FitTermination::kMaxIterations);
+  EXPECT_FALSE(Converged(result.final_solve.termination));
+  EXPECT_EQ(result.final_solve.iterations, 1);
+}
+
+TEST(FitTest, SummaryReportsGivingUpAtTheDampingLimitAsNotConverged) {
+  // With every tolerance 0 the solve runs on past the minimum, where no step lowers the
+  // cost any more: it is rejected until the damping passes its limit.
+  const Superquadric truth = Placed(kSphere, 0.0);
+  const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.004);
+  FitOptions options;
+  options.step_tolerance = 0.0;
+  options.cost_tolerance = 0.0;
+  options.gradient_tolerance = 0.0;
+  options.max_iterations = 500;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+  EXPECT_EQ(result.final_solve.termination, FitTermination::kDampingTooLarge);
+  EXPECT_FALSE(Converged(result.final_solve.termination));
+  EXPECT_LT(result.final_solve.iterations, options.max_iterations);
+  EXPECT_STREQ(ToString(result.final_solve.termination), "damping_too_large");
+}
+
+TEST(FitTest, SummaryNamesTheRefinementAndTheDiamondCheck) {
+  // The half-seen cylinder of RoundRefinementFindsAHalfSeenCylindersCentre: kept round.
+  const Superquadric cylinder = Placed(kCylinder, 0.3);
+  const Eigen::Vector3d c = cylinder.X_FS.translation();
+  const Eigen::Vector3d up = cylinder.X_FS.linear().col(2);
+  const Eigen::Vector3d biased = c - 0.005 * (c - c.dot(up) * up).normalized();
+  const std::vector<Point3f> cloud = MirroredCloud(cylinder, 0.002, 0.001, biased, 29);
+  RigidTransform X_FO = cylinder.X_FS;
+  X_FO.translation() = biased;
+  const Plane table = TableUnder(cylinder);
+  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitResult round;
+  ASSERT_TRUE(fitter
+                  .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &round, &table,
+                       static_cast<int>(cloud.size() / 2))
+                  .ok());
+  ASSERT_TRUE(round.refined);
+  EXPECT_EQ(round.final_solve.solve, FitSolve::kRoundRefinement);
+  EXPECT_EQ(round.final_solve.final_cost, round.cost);
+  EXPECT_LE(round.final_solve.iterations, FitOptions{}.refine_iterations);
+
+  // The cube of DiamondCheckTurnsADiamondFitBackIntoTheSquare: the square stands.
+  const SuperquadricShape cube{{0.025, 0.025, 0.025}, 0.1, 0.1};
+  const Superquadric box = Placed(cube, 0.2);
+  const std::vector<Point3f> box_cloud = SurfaceCloud(box, 0.002);
+  FitOptions options;
+  options.point_budget = 1000;
+  SuperquadricFitter box_fitter(options, 20000);
+  FitResult square;
+  ASSERT_TRUE(box_fitter
+                  .Fit(box_cloud.data(), static_cast<int>(box_cloud.size()),
+                       box.X_FS * Pose(40.0 * M_PI / 180.0, Eigen::Vector3d::Zero()), &square)
+                  .ok());
+  EXPECT_EQ(square.final_solve.solve, FitSolve::kDiamondCheck);
+}
+
 // --- Invariance, determinism, failures, memory ------------------------------------------
 
 TEST(FitTest, SameCloudMovedRigidlyGivesTheSameShape) {
@@ -454,6 +542,8 @@ void ExpectFailure(SuperquadricFitter& fitter, const std::vector<Point3f>& cloud
   EXPECT_GT(std::string(st.reason()).size(), 5u);
   EXPECT_TRUE(result.sq.shape.a.allFinite() && result.sq.X_FS.matrix().allFinite() &&
               std::isfinite(result.cost));
+  EXPECT_EQ(result.final_solve.solve, FitSolve::kNone);
+  EXPECT_EQ(result.final_solve.termination, FitTermination::kNone);
 }
 
 TEST(FitTest, DegenerateInputsFailWithAReason) {

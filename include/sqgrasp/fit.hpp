@@ -5,15 +5,10 @@
 // Residual (reference.md section 1), selectable: the radial Euclidean distance of each
 // point to the surface along the ray from the centre, r = |p| (1 - F(p)^(-e1/2)) (Jaklic et
 // al. 2000, metres); the classic sqrt(a1 a2 a3) (F^e1 - 1) (Solina & Bajcsy); and the
-// authors' released variant |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4), the default. Measured
-// (README, issue 5): the authors' form fits the Table II kinds closer (mean at 0.9 m 0.93
-// against 1.52 %, worst view 4.4 against 11.7 %): its volume factor leans towards the
-// smaller of two near-equal fits, against the points that the sensor's depth-edge effects
-// (rays jittered across the silhouette) put outside the true surface, which the radial
-// form follows; grasping in clutter is the same within one scene of 200 (bench_grasp).
-// Its units are not metres, so the robust loss scale and the support contact are
-// converted (MetreInResidualUnits in fit.cpp).
-// Whatever the fit's residual, FitResult::rms_residual is the radial distance in metres.
+// authors' released variant |p| (F^(e1/2) - 1) (a1 a2 a3)^(1/4), the default. The authors'
+// form is not in metres, so the robust loss scale and the support contact, given in
+// metres, are converted to its units. Whatever the fit's residual, FitResult::rms_residual
+// is the radial distance in metres.
 //
 // Parameters: the shape (a1, a2, a3, e1, e2) and, by mode, the pose X_OS of the
 // superquadric frame S in the initial object frame O (O from the pose stage: z = up).
@@ -23,13 +18,10 @@
 // O's z (the support normal). Bounds: a_i in [min_axis, max_axis], e1, e2 in [0.1, 1.9], by
 // projecting every step onto the box (the gain ratio uses the projected step).
 //
-// What the benchmark (tools/bench_fit) showed to matter more than the solver: a contact
-// residual with the support plane (objects rest on it, so the height is not left to the
-// noisiest point); a refinement on the visible points alone that corrects the centre
-// which mirroring took from the pose stage, kept only when it stays plausible, and run
-// with the cross-section kept round for round objects (a free one stretches a half-seen
-// cylinder behind it); and a check that a square cross-section did not settle as the
-// equivalent 45-degree diamond.
+// One Fit() runs, in order: the starts (the best continues to max_iterations), then either
+// the switched candidates or the diamond check, then the visible refinement; each is
+// described at its option in FitOptions. With a support plane, a contact residual ties the
+// superquadric's lowest point to it.
 //
 // Memory: everything is sized in the constructor from (options, max_points). Fit() copies
 // a deterministic, evenly strided subsample of at most `point_budget` points into that
@@ -131,8 +123,8 @@ struct FitOptions {
   int max_iterations{40};  // per start
   // Starts: every (e1, e2) pair of the list below times the first `axis_permutations`
   // cyclic axis assignments (1: S = O; 2: + S's z along O's x; 3: + along O's y).
-  int exponent_starts{1};  // how many pairs of kStartExponents to use, 1..kMaxExponentStarts
-  int axis_permutations{1};
+  int exponent_starts{1};    // how many pairs of kStartExponents to use, 1..kMaxExponentStarts
+  int axis_permutations{1};  // 1..kMaxAxisPermutations
   // With more than one start, each runs this many iterations and only the lowest-cost one
   // continues up to max_iterations (>= max_iterations: every start runs to the end).
   int start_iterations{8};
@@ -148,10 +140,10 @@ struct FitOptions {
   // a local minimum.
   bool diamond_check{true};
 
-  double step_tolerance{1e-5};  // stop when |dx| <= tol (|x| + tol)
-  double cost_tolerance{1e-5};  // stop when the relative cost decrease is below this
-  double gradient_tolerance{1e-12};
-  double initial_damping{1e-3};  // lambda, relative to diag(J^T J)
+  double step_tolerance{1e-5};       // stop when |dx| <= tol (|x| + tol)
+  double cost_tolerance{1e-5};       // stop when the relative cost decrease is below this
+  double gradient_tolerance{1e-12};  // stop when max |J^T r| over the moving parameters <= this
+  double initial_damping{1e-3};      // lambda, relative to diag(J^T J), at the start of a solve
 
   double min_axis{0.002};  // metres
   double max_axis{2.0};    // metres
@@ -182,8 +174,8 @@ struct FitOptions {
   // round_axis_ratio x the larger, |e2 - 1| <= round_max_e2_deviation: cans, cylinders,
   // balls) is refined with that cross-section kept round (a2 = a1, e2 = 1, no yaw), and
   // freely only if that fails the plausibility test. The seen front arc then fixes the
-  // centre and the radius, where a free fit on a half-seen cylinder stretches one axis
-  // behind it (measured: rejected in most views, leaving the pose stage's centre). It
+  // centre and the radius, where a free fit on a half-seen cylinder can stretch one axis
+  // behind it (and then fail the plausibility test, leaving the pose stage's centre). It
   // cannot stretch one axis alone, so its axis-change limit is round_max_axis_change.
   bool refine_round{true};
   double round_axis_ratio{0.85};
@@ -191,6 +183,7 @@ struct FitOptions {
   double round_max_axis_change{0.5};
 
   static constexpr int kMaxExponentStarts = 4;
+  static constexpr int kMaxAxisPermutations = 3;  // the cyclic assignments of three axes
   // (e1, e2) of the starts, in order: ellipsoid, box, cylinder, box-like cylinder ends.
   static constexpr std::array<std::array<double, 2>, kMaxExponentStarts> kStartExponents{
       {{1.0, 1.0}, {0.3, 0.3}, {0.3, 1.0}, {1.0, 0.3}}};
@@ -199,23 +192,110 @@ struct FitOptions {
   Status Validate() const;
 };
 
+// Why one Levenberg-Marquardt solve stopped.
+enum class FitTermination {
+  kNone,                // no solve produced the result (FitResult::status says why)
+  kGradientTooSmall,    // converged: max |J^T r| <= gradient_tolerance
+  kStepTooSmall,        // converged: |dx| <= step_tolerance (|x| + step_tolerance)
+  kCostChangeTooSmall,  // converged: an accepted step lowered the cost by a fraction
+                        // <= cost_tolerance
+  kDampingTooLarge,     // gave up: steps were rejected until the damping passed its limit
+                        // (1e16 x diag(J^T J)): no step lowers the cost
+  kMaxIterations,       // the solve's iteration budget ran out
+  kEvaluationFailed,    // the cost at the solve's first state was not finite
+};
+
+// Which solve of a Fit() produced the reported superquadric (FitOptions describes each).
+enum class FitSolve {
+  kNone,               // no fit
+  kStart,              // a start (with its continuation when several starts ran)
+  kSwitched,           // a switched candidate (FitOptions::switching)
+  kDiamondCheck,       // the square tried for a diamond-like fit (FitOptions::diamond_check)
+  kRoundRefinement,    // the visible refinement with the cross-section kept round
+  kVisibleRefinement,  // the free visible refinement
+};
+
+inline const char* ToString(FitTermination termination) {
+  switch (termination) {
+    case FitTermination::kNone:
+      return "none";
+    case FitTermination::kGradientTooSmall:
+      return "gradient_too_small";
+    case FitTermination::kStepTooSmall:
+      return "step_too_small";
+    case FitTermination::kCostChangeTooSmall:
+      return "cost_change_too_small";
+    case FitTermination::kDampingTooLarge:
+      return "damping_too_large";
+    case FitTermination::kMaxIterations:
+      return "max_iterations";
+    case FitTermination::kEvaluationFailed:
+      return "evaluation_failed";
+  }
+  return "?";
+}
+
+inline const char* ToString(FitSolve solve) {
+  switch (solve) {
+    case FitSolve::kNone:
+      return "none";
+    case FitSolve::kStart:
+      return "start";
+    case FitSolve::kSwitched:
+      return "switched";
+    case FitSolve::kDiamondCheck:
+      return "diamond_check";
+    case FitSolve::kRoundRefinement:
+      return "round_refinement";
+    case FitSolve::kVisibleRefinement:
+      return "visible_refinement";
+  }
+  return "?";
+}
+
+// True for the three reasons that mean the solve converged.
+inline bool Converged(FitTermination termination) {
+  return termination == FitTermination::kGradientTooSmall ||
+         termination == FitTermination::kStepTooSmall ||
+         termination == FitTermination::kCostChangeTooSmall;
+}
+
+// One solve, in the manner of Ceres' TinySolver::Summary. Costs are 0.5 sum rho(r_i) over
+// the points that solve used (plus the support contact), in residual units squared. A
+// solve that Fit() runs in parts (a start and its continuation, the refinement's chunks)
+// is summarised as one: the first part's initial cost, the last part's final cost and
+// termination, the iterations of all parts.
+struct FitSolveSummary {
+  FitSolve solve{FitSolve::kNone};
+  FitTermination termination{FitTermination::kNone};
+  double initial_cost{0.0};
+  double final_cost{0.0};  // FitResult::cost when this is the result's solve
+  int iterations{0};
+};
+
 struct FitResult {
   Superquadric sq;   // in the frame of the input points: p_F = sq.X_FS * p_S
-  double cost{0.0};  // 0.5 sum rho(r_i) over the points used, at the best start
+  double cost{0.0};  // 0.5 sum rho(r_i) over the points used, at the reported fit
   // sqrt(mean d_i^2) over the points used, d_i the radial distance of point i to the
   // surface (metres, whatever FitOptions::residual the fit minimised).
   double rms_residual{0.0};
-  int iterations{0};    // LM iterations over all starts
-  int starts{0};        // starts (and switched candidates) run
+  int iterations{0};    // LM iterations over all solves
+  int starts{0};        // starts (and switched or diamond-check candidates) run
   bool refined{false};  // the visible refinement was run and kept
   int points_used{0};
+  // The solve that produced `sq` (kNone in every field when `status` is not OK).
+  FitSolveSummary final_solve;
   Status status;  // OK, or why no fit was produced
 };
 
+// The parameters, in the order of a Jacobian row: a1, a2, a3, e1, e2, translation step in
+// S (3), rotation step about S's axes (3).
+inline constexpr int kFitParameterCount = 11;
+inline constexpr int kFitShapeParameterCount = 5;
+
 // Internal: the residual of one point and its derivatives with respect to all 11
-// parameters (a1, a2, a3, e1, e2, translation step in S (3), rotation step about S (3)),
-// at p_S (the point in the superquadric's frame). Exposed for the Jacobian test.
-using FitJacobianRow = Eigen::Matrix<double, 11, 1>;
+// parameters at p_S (the point in the superquadric's frame). Exposed for the Jacobian test.
+using FitJacobianRow = Eigen::Matrix<double, kFitParameterCount, 1>;
 double FitPointResidual(FitResidual kind, const SuperquadricShape& shape,
                         const Eigen::Vector3d& p_S, FitJacobianRow* jacobian);
 
@@ -237,35 +317,89 @@ class SuperquadricFitter {
   int max_points() const { return max_points_; }
 
  private:
+  // A point of the search: the shape and the pose X_OS.
   struct State {
     SuperquadricShape shape;
     Eigen::Matrix3d R_OS{Eigen::Matrix3d::Identity()};
     Eigen::Vector3d t_OS{Eigen::Vector3d::Zero()};
   };
-  struct Normal {
-    Eigen::Matrix<double, 11, 11> H;
-    FitJacobianRow g;
+  // The Gauss-Newton normal equations at a state: J^T W J, J^T W r over all 11 parameters
+  // and the cost, W the robust loss's weights.
+  struct NormalEquations {
+    Eigen::Matrix<double, kFitParameterCount, kFitParameterCount> JtJ;
+    FitJacobianRow Jtr;
     double cost{0.0};
   };
+  // What one solve fits, beyond the options' residual and loss (the same for every solve):
+  // the parameters that move and the residuals that enter the cost.
+  struct Problem {
+    FitSolve solve{FitSolve::kNone};  // the role of this solve in Fit(), for its summary
+    std::array<int, kFitParameterCount> moving{};  // parameter indices the steps change
+    int num_moving{0};
+    // a2 tied to a1 (a2's Jacobian column folded into a1's), e2 = 1, no yaw: a round
+    // cross-section. The tie is imposed on the state when the solve begins.
+    bool round_tie{false};
+    bool support_contact{false};  // the contact residual with support_n_O_, support_d_O_
+    int num_points{0};            // p_O_[0, num_points) enter the cost
+    int num_visible{0};           // p_O_[0, num_visible) were seen, the rest mirrored
+    double mirrored_weight{1.0};  // weight of the mirrored points' residuals
+  };
+  // The best state found so far and the solve that found it.
+  struct Candidate {
+    State state;
+    FitSolveSummary summary;
+    int num_points{0};  // the points its cost is over
+    bool found{false};
+  };
 
-  // Cost (and normal equations when `normal` wants them) at `s`. False if non-finite.
-  bool Evaluate(const State& s, Normal* normal, bool with_jacobian) const;
-  // Runs LM from `s` (in place) for at most `max_iterations`; returns iterations used.
-  int Solve(State* s, int max_iterations, Normal* final_eval);
+  // The phases of Fit(), in order. CheckInput: the options, the pose and the support
+  // plane are valid and the points fit the storage. PreparePoints: the support plane in O
+  // and the subsample of the finite points in O (p_O_, n_used_, n_visible_used_).
+  // InitialAxes: the starts' semi-axes in O, or why the points are degenerate. RunStarts:
+  // the best of the starts. TrySwitched or CheckDiamond: a better equivalent of it, if one
+  // is found. RefineOnVisible: the refinement on the visible points, when it is plausible.
+  // WriteResult: the best fit in frame F, its rms radial residual and its summary.
+  Status CheckInput(const Point3f* points_F, int n, const RigidTransform& X_FO,
+                    const Plane* support_F) const;
+  Status PreparePoints(const Point3f* points_F, int n, const RigidTransform& X_FO,
+                       const Plane* support_F, int visible);
+  Status InitialAxes(Eigen::Vector3d* a_O) const;
+  Candidate RunStarts(const Eigen::Vector3d& a_O, FitResult* result) const;
+  void TrySwitched(Candidate* best, FitResult* result) const;
+  void CheckDiamond(Candidate* best, FitResult* result) const;
+  void RefineOnVisible(Candidate* best, FitResult* result) const;
+  void WriteResult(const Candidate& best, const RigidTransform& X_FO, FitResult* result) const;
+
+  // The problem of the completed cloud: the mode's parameters, every point, the support.
+  Problem CompletedCloudProblem(FitSolve solve) const;
+  // A state a solve may end with: finite, and its centre within centre_limit_ of O's.
+  bool Sane(const State& s, double cost) const;
+  // Solves `problem` from `s` and keeps the result in `best` when it is sane and cheaper.
+  // Counts the iterations and the start in `result`.
+  void Consider(const Problem& problem, State s, int max_iterations, Candidate* best,
+                FitResult* result) const;
+  // Refines `s` on `problem` in chunks, given up as soon as it leaves the plausible region
+  // around the completed-cloud fit `completed`; true (and `best` replaced, result->refined
+  // set) when it stays plausible to the end.
+  bool Refine(const Problem& problem, State s, const State& completed, Candidate* best,
+              FitResult* result) const;
+
+  // Cost (and the normal equations when `with_jacobian`) of `problem` at `s`, the robust
+  // loss turning at `loss_scale` residual units. False if non-finite.
+  bool Evaluate(const Problem& problem, double loss_scale, const State& s,
+                NormalEquations* equations, bool with_jacobian) const;
+  // Runs LM on `problem` from `s` (in place) for at most `max_iterations`.
+  FitSolveSummary Solve(const Problem& problem, int max_iterations, State* s) const;
 
   FitOptions options_;
   int max_points_{0};
-  int active_[11]{};  // indices of the parameters the mode estimates
-  int num_active_{0};
+  std::array<int, kFitParameterCount> mode_parameters_{};  // the parameters the mode estimates
+  int num_mode_parameters_{0};
   std::vector<Eigen::Vector3d> p_O_;  // the subsample in O, capacity point_budget
   int n_used_{0};
-  int n_visible_used_{0};        // the first n_visible_used_ of p_O_ were seen (not mirrored)
-  int n_eval_{0};                // points Evaluate() looks at: n_used_, or the visible ones
-  double mirrored_weight_{1.0};  // weight of p_O_[n_visible_used_, n_used_) in Evaluate()
+  int n_visible_used_{0};  // the first n_visible_used_ of p_O_ were seen (not mirrored)
   double centre_limit_{0.0};
   bool has_support_{false};
-  bool round_{false};       // Solve/Evaluate: a2 tied to a1, e2 and yaw fixed (a round refinement)
-  double loss_scale_{0.0};  // Evaluate's robust loss scale, set by Solve
   Eigen::Vector3d support_n_O_{Eigen::Vector3d::UnitZ()};  // the support plane in O
   double support_d_O_{0.0};
 };

@@ -30,6 +30,17 @@ inline void WriteSuperquadricJson(io::JsonWriter& w, const FitResult& fit,
   w.Field("starts", fit.starts);
   w.Field("points", fit.points_used);
   w.Field("refined", fit.refined);
+  // The solve that produced the fit (FitSolveSummary).
+  if (fit.status.ok()) {
+    w.Field("solve", ToString(fit.final_solve.solve));
+    w.Field("termination", ToString(fit.final_solve.termination));
+    w.Field("initial_cost", fit.final_solve.initial_cost);
+    w.Field("final_cost", fit.final_solve.final_cost);
+    w.Field("solve_iterations", fit.final_solve.iterations);
+  } else {
+    w.NullField("solve").NullField("termination").NullField("initial_cost");
+    w.NullField("final_cost").NullField("solve_iterations");
+  }
   w.Field("status", ToString(fit.status.code()));  // "ok", "degenerate", ...
   if (fit.status.ok()) {
     w.NullField("reason");
