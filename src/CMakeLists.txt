@@ -22,6 +22,7 @@ add_library(sqgrasp_perception STATIC
   plane.cpp
   normals.cpp
   segment.cpp
+  segment_parts.cpp
   outliers.cpp
   pose.cpp
   mirror.cpp

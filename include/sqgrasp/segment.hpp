@@ -7,10 +7,10 @@
 //     support plane, and over the support's footprint (its inlier hull plus a margin).
 //     Pixels from base_height to min_height (the objects' lowest centimetre, where the
 //     table's noise also reaches) are marked as base band.
-//  2. RunSegment:
-//     a. Flood fill over 4-neighbours of candidates, first from pixels above the base
+//  2. RunSegment, in five steps:
+//     2a. Flood fill over 4-neighbours of candidates, first from pixels above the base
 //        band (taking the base-band pixels they reach), then from the base-band pixels
-//        left, which form "low" regions that survive only as contained parts (c: the
+//        left, which form "low" regions that survive only as contained parts (2c: the
 //        floor inside a mug) and never merge by border; they grow by the depth step
 //        alone (their normals, over a table band full of holes, are noise). In regions
 //        from above, neighbours p, q join unless their depths differ by more than
@@ -21,55 +21,67 @@
 //        (an object's own edges, even the fold of a mug's rim); otherwise it is cut when
 //        angle(n_a, n_b) > concavity_tolerance (touching objects meet in such a valley)
 //        or when the normals of p and q differ by more than max_normal_angle.
-//     b. Border merging, merge_passes rounds: a region joins the larger neighbour it
+//     2b. Border merging, merge_passes rounds: a region joins the larger neighbour it
 //        shares the longest border with (pixels up to merge_gap_px apart whose points
 //        are within merge_gap) when it is under min_region_pixels (LCCP's small-segment
 //        merge) or at most merge_part_fraction of that neighbour with a border of at
 //        least merge_min_border_px (a handle cut off by concave junctions).
-//     c. Contained parts, over regions of at least min_region_pixels (and base-band
-//        regions of at least min_low_part_pixels), smallest first, in rounds until
-//        nothing changes. A group's footprint is the union of its parts' hulls on the
-//        plane (not their convex hull, which would span the gap between a handle and a
-//        shaft), so chains of parts find their object. A region joins a larger one (a
-//        base-band region: any region grown from above, since a mug's floor seen from
-//        above is larger than each arc of its rim; the one it lies deepest in, and only
-//        its points inside that footprint count as its own footprint) when
-//          - contained_share of its points lie inside the other's footprint hull (plus
-//            merge_gap) and no higher than its top, or the other way round (the inside of
-//            a mug in its outer wall, or the outer wall within the inside's back wall and
-//            floor), or touching_share of them while the two touch in 3-D (pixels up to
-//            merge_gap_px apart with points within merge_gap) along merge_min_border_px
-//            pixels (a rim arc with the handle attached, which sticks out of every hull);
-//          - its outline is mostly framed by the other in front of it and no higher (the
-//            inside seen from low, its floor hidden);
-//          - their footprints together are round (the hull of both, less a
-//            protrusion such as a handle, on one circle over round_min_arc_deg and
-//            round_min_on_fraction of the perimeter) and contained_share of its points
-//            lie inside that circle (or touching_share, the rest a strip narrower than
-//            thin_part_width: a rim arc with the handle): a mug's outer wall (the near
-//            half of its circle) and its inside (the far half), which need not touch
-//            (the rim between them is a few noisy pixels). Separate solids side by side
-//            make an oval, and a block beside a cylinder lies outside its circle;
-//          - it is narrower than thin_part_width (its footprint's min-area rectangle), or
-//            what of it lies outside the other's footprint is, and it touches the other
-//            along thin_min_border_px pixels: nothing that thin stands alone next to an
-//            object (a screwdriver's shaft, cut off at the handle's end face; a mug's
-//            handle, alone or grown together with a piece of the rim).
-//        Only regions within 10 pixels of each other in the image are compared. Among
-//        several targets, containment ranks by its share, then the rules above by how
-//        specific they are (round, touching half inside, framed); thin parts go to the
-//        target they share most border with. Solids do not interpenetrate, so only a
-//        part of the object can be inside its footprint. A small part beside an object
-//        that joins nothing and floats more than fragment_base_height above the plane is
-//        dropped as a fragment. Base-band pixels of merged low regions farther than
-//        low_part_margin outside the hulls of their object's parts grown from above are
-//        dropped (table noise by its foot).
-//     d. Regions over max_region_pixels, reaching the workspace ceiling (max_height), or
-//        whose centroid is not 1 cm inside the support's footprint (a wall rising from
-//        the table's edge) are dropped; at most max_objects are kept, the largest.
-//
-// Output: a label image (object index, -1 = none) and, per object, its pixel indices in
-// raster order and inclusive pixel bounds, ordered by decreasing size.
+//     2c. Contained parts, given the support plane:
+//        2c1. The part table: the regions of at least min_region_pixels, then the
+//          base-band regions of at least min_low_part_pixels, at most kMaxParts of them
+//          (the largest of a tier when it does not fit), each with its footprint on the
+//          plane (the hull of its points), its lowest and highest point and its pixel
+//          bounds. A group's footprint is the union of its parts' hulls (not their convex
+//          hull, which would span the gap between a handle and a shaft), so chains of
+//          parts find their object.
+//        2c2. Smallest first, in rounds until nothing changes, a region joins a larger
+//          one (a base-band region: any region grown from above, since a mug's floor seen
+//          from above is larger than each arc of its rim; the one it lies deepest in, and
+//          only its points inside that footprint count as its own footprint) when
+//          - footprint containment: contained_share of its points lie inside the other's
+//            footprint (plus merge_gap) and no higher than its top, or the other way
+//            round (the inside of a mug in its outer wall, or the outer wall within the
+//            inside's back wall and floor);
+//          - framed in front: its outline is mostly framed by the other in front of it
+//            and no higher (the inside seen from low, its floor hidden);
+//          - touching half inside: touching_share of its points lie inside while the two
+//            touch in 3-D (pixels up to merge_gap_px apart with points within merge_gap)
+//            along merge_min_border_px pixels (a rim arc with the handle attached, which
+//            sticks out of every hull);
+//          - round joint footprint: their footprints together are round (the convex hull
+//            of both, less a protrusion such as a handle, on one circle over
+//            round_min_arc_deg and round_min_on_fraction of the perimeter) and
+//            contained_share of its points lie inside that circle (or touching_share,
+//            the rest a strip narrower than thin_part_width: a rim arc with the handle):
+//            a mug's outer wall (the near half of its circle) and its inside (the far
+//            half), which need not touch (the rim between them is a few noisy pixels).
+//            Separate solids side by side make an oval, and a block beside a cylinder
+//            lies outside its circle;
+//          - thin part: it is narrower than thin_part_width (its footprint's min-area
+//            rectangle), or what of it lies outside the other's footprint is, and it
+//            touches the other along thin_min_border_px pixels: nothing that thin stands
+//            alone next to an object (a screwdriver's shaft, cut off at the handle's end
+//            face; a mug's handle, alone or grown together with a piece of the rim).
+//          Only regions within 10 pixels of each other in the image are compared. Among
+//          several targets, containment ranks by its share, then the rules above by how
+//          specific they are (round, touching half inside, framed); thin parts go to the
+//          target they share most border with. Solids do not interpenetrate, so only a
+//          part of the object can be inside its footprint.
+//        2c3. Fragments: a small part beside an object (at most merge_part_fraction of
+//          it) that joined nothing and floats more than fragment_base_height above the
+//          plane is dropped.
+//        2c4. Base-band pixels of merged low regions farther than low_part_margin outside
+//          the hulls of their object's parts grown from above are dropped (table noise by
+//          its foot).
+//        The step's work is bounded (adversarial frames); at the bound it stops, the
+//        merges so far stand, and merge_overflow says so.
+//     2d. Region filter: regions still under min_region_pixels, low regions that joined
+//        nothing, regions over max_region_pixels, reaching the workspace ceiling
+//        (max_height), or whose centroid is not 1 cm inside the support's
+//        footprint (a wall rising from the table's edge) are dropped; at most max_objects
+//        are kept, the largest.
+//     2e. Output: a label image (object index, -1 = none) and, per object, its pixel
+//        indices in raster order and inclusive pixel bounds, ordered by decreasing size.
 //
 // Unorganized input (height 1): there is no grid to grow over; RunSegment answers with
 // kInvalidArgument and the reason "segmentation needs an organized cloud". The pipeline
@@ -130,9 +142,9 @@ struct SegmentOptions {
   double low_part_margin{0.005};
   // A part near a larger object joins it when the footprint hull of both together is
   // round (a body of revolution seen in two pieces: a mug's outer wall and its inside):
-  // on one circle over this arc and this share of its perimeter, with contained_share of
-  // the part inside the circle. 0 = off. More than the half circle one side of a round
-  // body shows: at 180 bench_perception's under-segmentation rises (6 -> 8 segments).
+  // on one circle over this arc (deg) and this share of its perimeter, with contained_share
+  // of the part inside the circle. 0 = off. More than the half circle one side of a round
+  // body shows (a lower arc also joins pieces of separate objects).
   double round_min_arc_deg{200.0};
   double round_min_on_fraction{0.6};
   // A region whose footprint on the plane (or the part of it outside a larger object's
@@ -198,13 +210,13 @@ struct SegmentResult {
   const ObjectSpan* objects{nullptr};
   int object_count{0};
   int candidate_pixels{0};
-  int regions{0};              // regions grown before merging and filtering
-  int merged_small{0};         // small regions merged into a neighbour
-  int dropped_small{0};        // small regions with no neighbour to join
-  int dropped_large{0};        // regions over max_region_pixels
-  int dropped_over_cap{0};     // regions beyond max_objects
-  int dropped_fragments{0};    // small floating pieces beside an object
-  int dropped_tall{0};         // walls: regions reaching the ceiling or off the footprint
+  int regions{0};            // regions grown before merging and filtering
+  int merged_small{0};       // small regions merged into a neighbour
+  int dropped_small{0};      // small regions with no neighbour to join
+  int dropped_large{0};      // regions over max_region_pixels
+  int dropped_over_cap{0};   // regions beyond max_objects
+  int dropped_fragments{0};  // small floating pieces beside an object
+  int dropped_tall{0};       // walls: regions reaching the ceiling or off the footprint
   // A merge step hit a bound: more touching pairs than the adjacency table holds, more
   // parts than the contained-part merge has slots (the largest got them), or that merge's
   // work bound (adversarial frames; tools/bench_worst). The segmentation stands, with
@@ -212,6 +224,11 @@ struct SegmentResult {
   bool merge_overflow{false};
 };
 
+class SegmentRun;          // steps 2a, 2b, 2d and 2e (src/segment.cpp)
+class ContainedPartMerge;  // step 2c (src/segment_parts.hpp)
+
+// Every buffer RunSegment uses, sized once for frames of up to max_width x max_height
+// pixels and max_objects objects.
 class SegmentWorkspace {
  public:
   SegmentWorkspace() = default;
@@ -220,48 +237,66 @@ class SegmentWorkspace {
  private:
   friend Status RunSegment(const SegmentOptions&, const SegmentInput&, SegmentWorkspace&,
                            SegmentResult*);
+  friend class SegmentRun;
+  friend class ContainedPartMerge;
+
+  static constexpr int kMaxParts = 128;      // slots of the part table (step 2c)
+  static constexpr int kPartHullBins = 64;   // columns a footprint hull is thinned to
+  static constexpr int kPartSamples = 4096;  // points of a part a footprint is taken from
+  static constexpr int kHullCap = 2 * kPartHullBins + 3;  // vertices of a footprint hull
+  static constexpr int kContainPasses = 8;                // rounds of step 2c2 (chains of parts)
+
   int max_pixels_{0};
   int max_objects_{0};
-  std::vector<std::int32_t> labels_;  // during growing: region id; at the end: object index
-  std::vector<std::int32_t> queue_;
-  std::vector<std::int32_t> region_size_;
-  std::vector<std::int32_t> region_offset_;
-  void MergeContainedParts(const SegmentOptions& options, const SegmentInput& input, int regions,
-                           SegmentResult* result);
-  static constexpr int kMaxParts = 128;  // regions the contained-part merge considers
-  static constexpr int kPartHullBins = 64;
-  static constexpr int kPartSamples = 4096;
-  static constexpr int kHullCap = 2 * kPartHullBins + 3;  // vertices of a part's footprint
-  static constexpr int kContainPasses = 8;  // rounds of the contained-part merge (chains)
-  std::array<int, kMaxParts> part_root_{};
-  std::array<int, kMaxParts> part_count_{};
-  std::array<int, kMaxParts> part_offset_{};
-  std::array<std::array<int, 4>, kMaxParts> part_box_{};
-  std::vector<std::int32_t> region_pixels_;  // pixels grouped by part
-  std::vector<Eigen::Vector2d> part_projected_;
-  std::vector<Eigen::Vector2d> part_extremes_;
-  std::vector<Eigen::Vector2d> part_hulls_;  // kMaxParts own footprints, kHullCap vertices
-  std::array<int, kMaxParts> part_hull_n_{};
-  std::vector<Eigen::Vector2d> part_group_hulls_;  // hull of the group a slot heads
-  std::array<int, kMaxParts> part_group_hull_n_{};
-  std::array<float, kMaxParts> part_top_{};   // highest point above the plane, m
-  std::array<float, kMaxParts> part_base_{};  // lowest
-  std::array<int, kMaxParts> part_order_{};   // slots by increasing size
-  std::array<int, kMaxParts> part_gid_{};     // root region of the group a slot is in
-  std::array<std::array<double, 4>, kMaxParts> part_bounds_{};  // own hull's x0, y0, x1, y1
-  std::vector<Eigen::Vector2d> clip_a_;       // 2 * kHullCap: hull union scratch
-  std::vector<Eigen::Vector2d> clip_b_;
-  std::vector<std::int32_t> original_size_;  // region sizes right after the flood fill
-  std::vector<Eigen::Vector3f> region_sum_;  // sum of each final region's points
-  std::vector<std::uint8_t> region_high_;    // grown from a pixel above min_height
-  // Pixels of root r after merging (region_size_ may be zeroed for dropped fragments).
-  double original_total(int r) const { return std::max(1, region_size_[r]); }
-  std::vector<std::int32_t> best_target_;  // per merge pass: where a region goes
-  std::vector<std::int32_t> best_border_;
-  std::vector<std::uint64_t> pair_keys_;   // region adjacency hash (pairs of regions)
+
+  // Per pixel. labels_ holds two things, so that the label image needs no copy: in steps
+  // 2a-2d the region a pixel grew into (negative: none), in step 2e its object index or -1.
+  std::vector<std::int32_t> labels_;
+  std::vector<std::int32_t> queue_;  // 2a: pixels the flood fill has yet to expand
+
+  // Per region (a frame has at most one region per pixel).
+  std::vector<std::int32_t> region_size_;       // pixels of a region while a root (2c3 drop: 0)
+  std::vector<std::int32_t> original_size_;     // pixels right after 2a, less those 2c4 drops
+  std::vector<std::uint8_t> region_high_;       // grown from a pixel above min_height
+  std::vector<std::int32_t> remap_;             // the region it merged into (a root: itself)
+  std::vector<std::int32_t> merge_target_;      // 2b: the neighbour it joins this round, or -1
+  std::vector<std::int32_t> merge_border_px_;   // 2b: its border with that neighbour, pixels
+  std::vector<std::int32_t> ceiling_pixels_;    // 2d: pixels near the workspace ceiling
+  std::vector<Eigen::Vector3f> region_sum_;     // 2d: sum of a root region's points, m
+  std::vector<std::int32_t> kept_regions_;      // 2d: the regions kept, by decreasing size
+  std::vector<std::int32_t> object_of_region_;  // 2d-2e: object index of a kept root, or -1
+
+  // 2b: the region adjacency table, open addressing over pairs of touching regions.
+  std::vector<std::uint64_t> pair_keys_;   // the two regions of a pair (empty: ~0)
   std::vector<std::int32_t> pair_counts_;  // border length of each pair, pixels
-  std::vector<std::int32_t> remap_;        // region -> final region (merges)
-  std::vector<std::int32_t> order_;        // kept regions by decreasing size
+
+  // 2c: the part table, one slot per region considered (at most kMaxParts). A group is
+  // the slots whose regions merged, named by its root region.
+  std::vector<std::int32_t> part_candidates_;  // 2c1: root regions of a tier (per region)
+  std::vector<std::int32_t> slot_of_root_;     // 2c1: slot of a root region, or -1 (per region)
+  std::vector<std::int32_t> part_pixels_;      // every slot's pixels, slot after slot
+  std::array<int, kMaxParts> part_root_{};     // the root region a slot holds
+  std::array<int, kMaxParts> part_offset_{};   // its first pixel in part_pixels_
+  std::array<int, kMaxParts> part_count_{};    // and how many
+  std::array<std::array<int, 4>, kMaxParts> part_box_{};  // pixel bounds: u0, v0, u1, v1
+  std::array<float, kMaxParts> part_top_{};               // highest point above the plane, m
+  std::array<float, kMaxParts> part_base_{};              // lowest
+  std::array<int, kMaxParts> part_order_{};               // slots by increasing size
+  std::array<int, kMaxParts> part_group_{};               // root region of the group a slot is in
+  std::vector<Eigen::Vector2d> part_hulls_;      // own footprints, kHullCap vertices a slot, m
+  std::array<int, kMaxParts> part_hull_size_{};  // vertices of each
+  std::array<std::array<double, 4>, kMaxParts> part_bounds_{};  // own hull's x0, y0, x1, y1
+  std::vector<Eigen::Vector2d> group_hulls_;  // convex hull of the group a slot heads, m
+  std::array<int, kMaxParts> group_hull_size_{};
+  // Scratch of the footprint geometry, on the plane (m).
+  std::vector<Eigen::Vector2d> part_projected_;   // points of one part (kPartSamples)
+  std::vector<Eigen::Vector2d> part_extremes_;    // column extremes of points (ColumnExtremes2d)
+  std::vector<Eigen::Vector2d> hull_points_;      // two hulls' vertices, to unite
+  std::vector<Eigen::Vector2d> joint_hull_;       // the convex hull of both
+  std::vector<Eigen::Vector2d> circle_vertices_;  // joint hull vertices on one circle
+  std::vector<Eigen::Vector2d> outside_hull_;     // hull of a part's points outside a group
+
+  // 2e: the output.
   std::vector<std::int32_t> pixel_indices_;
   std::vector<ObjectSpan> objects_;
 };

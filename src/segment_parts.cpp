@@ -1,0 +1,670 @@
+// Step 2c of the segmentation (segment.hpp): parts inside an object's outline join it
+// though no border links them (the inside of a mug, cut into strips by its concave wall;
+// the side of a mug seen through its handle; a screwdriver's shaft).
+#include "segment_parts.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace sqgrasp {
+namespace {
+
+// Work bound of the step, in its own units (hull edge tests, slots scanned, pixels
+// examined: about 1 ns each on the 2-core machine of the README). 200 synthetic clutter
+// scenes need at most 6 million (tools/bench_perception); adversarial frames
+// (tools/bench_worst: hundreds of nested rings) would need 200 million.
+constexpr long kMergeWork = 16'000'000;
+// Only slots whose pixel bounds are this close (pixels) are compared.
+constexpr int kNearBoxPx = 10;
+// Points of a part sampled to estimate the share of it inside a footprint or a circle.
+constexpr int kShareSamples = 256;
+// Framed in front (2c2): a pixel of the other region frames the part's outline when its
+// depth is at most this much behind the part's pixel (m), on this share of the outline.
+constexpr float kFrameDepthTolerance = 0.01f;
+constexpr double kMinFramedShare = 0.5;
+// Targets that pass by a rule rank just above contained_share, by rule: this much apart.
+constexpr double kRuleRankStep = 1e-3;
+constexpr int kFramedRank = 1;
+constexpr int kTouchingRank = 2;
+constexpr int kRoundRank = 3;
+// A base-band part contained in a target scores this plus the share of it inside the
+// target's footprint without the margin: targets rank by how deep it lies in them.
+constexpr double kLowPartScoreBase = 1.0;
+// Round joint footprint: the joint hull needs this many vertices to be tested, and three
+// vertices whose circumcircle's denominator is under this (m^2) are collinear.
+constexpr int kMinRoundHull = 6;
+constexpr double kCollinear = 1e-12;
+
+// The circle through three vertices a third of the hull apart that most vertices lie on
+// (within kCircleTolerance of its radius); the number of those vertices, 0 if none.
+int CircleOfMostVertices(const Eigen::Vector2d* hull, int h, Eigen::Vector2d* centre,
+                         double* radius) {
+  int best_on = 0;
+  const int third = h / 3;
+  for (int i = 0; i < third; ++i) {
+    const Eigen::Vector2d& a = hull[i];
+    const Eigen::Vector2d& b = hull[i + third];
+    const Eigen::Vector2d& c = hull[i + 2 * third];
+    const double den =
+        2.0 * (a.x() * (b.y() - c.y()) + b.x() * (c.y() - a.y()) + c.x() * (a.y() - b.y()));
+    if (std::abs(den) < kCollinear) continue;
+    const Eigen::Vector2d through(
+        (a.squaredNorm() * (b.y() - c.y()) + b.squaredNorm() * (c.y() - a.y()) +
+         c.squaredNorm() * (a.y() - b.y())) /
+            den,
+        (a.squaredNorm() * (c.x() - b.x()) + b.squaredNorm() * (a.x() - c.x()) +
+         c.squaredNorm() * (b.x() - a.x())) /
+            den);
+    const double r = (a - through).norm();
+    int on = 0;
+    for (int j = 0; j < h; ++j)
+      on += std::abs((hull[j] - through).norm() - r) <= kCircleTolerance * r;
+    if (on > best_on) {
+      best_on = on;
+      *centre = through;
+      *radius = r;
+    }
+  }
+  return best_on;
+}
+
+}  // namespace
+
+ContainedPartMerge::ContainedPartMerge(const SegmentOptions& options, const SegmentInput& input,
+                                       int regions, SegmentWorkspace& ws, SegmentResult* result)
+    : options_(options),
+      cloud_(*input.cloud),
+      regions_(regions),
+      ws_(ws),
+      result_(result),
+      width_(input.cloud->width()),
+      height_(input.cloud->height()) {
+  const Plane& plane = *input.plane;
+  const Eigen::Matrix3d R = FrameFromZX(plane.n, Eigen::Vector3d::UnitX());
+  e1_ = R.col(0).cast<float>();
+  e2_ = R.col(1).cast<float>();
+  nf_ = plane.n.cast<float>();
+  d_ = static_cast<float>(plane.d);
+  gap2_ = static_cast<float>(options.merge_gap * options.merge_gap);
+}
+
+void ContainedPartMerge::Run() {
+  if (!TakeParts()) return;
+  GroupPixels();
+  BuildFootprints();
+  SortSlotsBySize();
+  for (int pass = 0; pass < SegmentWorkspace::kContainPasses && !cut_; ++pass) {
+    if (!MergeRound()) break;
+  }
+  DropFragments();
+  FlattenRemap();
+  TrimLowPixels();
+  if (work_ > kMergeWork) result_->merge_overflow = true;
+}
+
+// ---- 2c1: the part table ----
+
+// The root regions `wanted` accepts, in region order. When there are more than the slots
+// left, the largest get them (not the first in raster order, which would favour the top
+// of the image), and merge_overflow says so.
+template <typename Wanted>
+void ContainedPartMerge::TakeTier(Wanted wanted) {
+  std::int32_t* candidates = ws_.part_candidates_.data();
+  int n = 0;
+  for (int r = 0; r < regions_; ++r)
+    if (ws_.remap_[r] == r && wanted(r)) candidates[n++] = r;
+  const int room = SegmentWorkspace::kMaxParts - slots_;
+  if (n > room) {
+    std::nth_element(candidates, candidates + room, candidates + n, [&](int a, int b) {
+      return ws_.region_size_[a] > ws_.region_size_[b] ||
+             (ws_.region_size_[a] == ws_.region_size_[b] && a < b);
+    });
+    std::sort(candidates, candidates + room);  // back to region order
+    n = room;
+    result_->merge_overflow = true;
+  }
+  for (int i = 0; i < n; ++i) ws_.part_root_[slots_++] = candidates[i];
+}
+
+// Roots that are objects (>= min_region_pixels), then low regions down to
+// min_low_part_pixels (pieces of a mug's floor, split by the noise of the table band it
+// lies in), while slots are left.
+bool ContainedPartMerge::TakeParts() {
+  const int min_px = options_.min_region_pixels;
+  TakeTier([&](int r) { return ws_.region_size_[r] >= min_px; });
+  if (slots_ < 1) return false;
+  TakeTier([&](int r) {
+    return !ws_.region_high_[r] && ws_.region_size_[r] < min_px &&
+           ws_.region_size_[r] >= options_.min_low_part_pixels;
+  });
+  return slots_ >= 2;
+}
+
+// Each slot's pixels, slot after slot in part_pixels_ (a counting sort), and their bounds.
+void ContainedPartMerge::GroupPixels() {
+  const int width = width_, height = height_;  // locals: see SegmentRun (segment.cpp)
+  for (int r = 0; r < regions_; ++r) ws_.slot_of_root_[r] = -1;
+  for (int k = 0; k < slots_; ++k) {
+    ws_.part_box_[k] = {width, height, -1, -1};
+    ws_.part_count_[k] = 0;
+    ws_.slot_of_root_[ws_.part_root_[k]] = k;
+  }
+  const std::int32_t* labels = ws_.labels_.data();
+  auto slot_of = [&](int i) {
+    if (labels[i] < 0) return -1;
+    return ws_.slot_of_root_[ws_.remap_[labels[i]]];
+  };
+  const int pixels = width * height;
+  for (int i = 0; i < pixels; ++i) {
+    const int k = slot_of(i);
+    if (k >= 0) ++ws_.part_count_[k];
+  }
+  int offset = 0;
+  for (int k = 0; k < slots_; ++k) {
+    ws_.part_offset_[k] = offset;
+    offset += ws_.part_count_[k];
+    ws_.part_count_[k] = 0;
+  }
+  for (int i = 0; i < pixels; ++i) {
+    const int k = slot_of(i);
+    if (k < 0) continue;
+    ws_.part_pixels_[ws_.part_offset_[k] + ws_.part_count_[k]++] = i;
+    std::array<int, 4>& box = ws_.part_box_[k];
+    const int u = i % width, v = i / width;
+    box = {std::min(box[0], u), std::min(box[1], v), std::max(box[2], u), std::max(box[3], v)};
+  }
+}
+
+// Per slot: the footprint hull on the plane (from an evenly spaced subset of the points)
+// and its bounds, and the lowest and highest point. Every slot starts as a group of its own.
+void ContainedPartMerge::BuildFootprints() {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  for (int k = 0; k < slots_; ++k) {
+    const int m = std::min(ws_.part_count_[k], SegmentWorkspace::kPartSamples);
+    float top = -kInf, base = kInf;
+    for (int j = 0; j < m; ++j) {
+      const Point3f& p = Sample(k, j, m);
+      ws_.part_projected_[j] = Project(p);
+      const float h = Height(p);
+      top = std::max(top, h);
+      base = std::min(base, h);
+    }
+    const int ne = ColumnExtremes2d(ws_.part_projected_.data(), m, SegmentWorkspace::kPartHullBins,
+                                    ws_.part_extremes_.data());
+    ws_.part_hull_size_[k] = ConvexHull2d(ws_.part_extremes_.data(), ne, OwnHull(k));
+    ws_.group_hull_size_[k] = ws_.part_hull_size_[k];
+    std::copy(OwnHull(k), OwnHull(k) + ws_.part_hull_size_[k], GroupHull(k));
+    ws_.part_top_[k] = top;
+    ws_.part_base_[k] = base;
+    ws_.part_group_[k] = ws_.part_root_[k];
+    SetBounds(k);
+  }
+}
+
+// Slots by increasing size (then slot), so that parts of parts find their object.
+void ContainedPartMerge::SortSlotsBySize() {
+  for (int k = 0; k < slots_; ++k) ws_.part_order_[k] = k;
+  std::sort(ws_.part_order_.begin(), ws_.part_order_.begin() + slots_, [&](int a, int b) {
+    const int sa = ws_.region_size_[ws_.part_root_[a]], sb = ws_.region_size_[ws_.part_root_[b]];
+    return sa < sb || (sa == sb && a < b);
+  });
+}
+
+// ---- 2c2: the rules ----
+
+bool ContainedPartMerge::MergeRound() {
+  bool merged = false;
+  for (int o = 0; o < slots_ && !cut_; ++o) {
+    const int k = ws_.part_order_[o];
+    if (!Alive(k)) continue;
+    int best = BestContainer(k);
+    if (best < 0 && !cut_ && ws_.region_high_[ws_.part_root_[k]] &&
+        options_.thin_part_width > 0.0 && ws_.part_hull_size_[k] >= 1) {
+      best = BestThinTarget(k);
+    }
+    if (best >= 0) {
+      Merge(k, best);
+      merged = true;
+    }
+  }
+  return merged;
+}
+
+// The target with the best score of at least contained_share (the first among equals),
+// or -1. Sets cut_ when the work bound is reached (the best so far stands).
+int ContainedPartMerge::BestContainer(int k) {
+  const bool high = ws_.region_high_[ws_.part_root_[k]] != 0;
+  int best = -1;
+  double best_score = 0.0;
+  for (int t = 0; t < slots_; ++t) {
+    if (work_ > kMergeWork) {
+      cut_ = true;
+      break;
+    }
+    if (!MayJoin(k, t)) continue;
+    const double score = high ? HighPartScore(k, t) : LowPartScore(k, t);
+    if (score >= options_.contained_share && score > best_score) {
+      best_score = score;
+      best = t;
+    }
+  }
+  return best;
+}
+
+// Thin part: nothing this narrow stands alone next to an object it touches (a
+// screwdriver's shaft, a mug's handle). A part joins the touching object it shares most
+// border with when it is that narrow, or when what of it lies outside that object's
+// footprint is (a handle grown together with a piece of the rim); -1 if none.
+int ContainedPartMerge::BestThinTarget(int k) {
+  const bool thin =
+      MinAreaRectangle(OwnHull(k), ws_.part_hull_size_[k]).width < options_.thin_part_width;
+  int best = -1;
+  int best_border = 0;
+  for (int t = 0; t < slots_; ++t) {
+    if (!MayJoin(k, t)) continue;
+    if (!thin && !ThinOutside(k, t)) continue;
+    const int border = TouchingPixels(k, ws_.part_root_[t]);
+    if (border >= options_.thin_min_border_px && border > best_border) {
+      best_border = border;
+      best = t;
+    }
+  }
+  return best;
+}
+
+// Whether slot t is a target for part k: another live region grown from above, near it in
+// the image, and for a part grown from above, larger. A low part (the floor inside a mug)
+// may join any region from above, since a floor seen from above is larger than each arc
+// of the rim.
+bool ContainedPartMerge::MayJoin(int k, int t) const {
+  if (t == k || !Alive(t)) return false;
+  const int s = ws_.part_root_[k], l = ws_.part_root_[t];
+  if (!ws_.region_high_[l] || !NearBoxes(k, t)) return false;
+  return !ws_.region_high_[s] || ws_.region_size_[s] < ws_.region_size_[l];
+}
+
+// A base-band piece between two objects' feet is inside both footprints with the margin;
+// it belongs to the one it lies deepest in (then the one earlier in order).
+double ContainedPartMerge::LowPartScore(int k, int t) {
+  const double share = Overlap(k, t, options_.merge_gap);
+  return share >= options_.contained_share ? kLowPartScoreBase + Overlap(k, t, 0.0) : share;
+}
+
+// Footprint containment either way round: the inside of a mug lies within the footprint
+// of its outer wall and rim and no higher, or the outer wall within the footprint of the
+// inside (back wall and floor). Short of that, the other rules, ranked by how specific
+// they are.
+double ContainedPartMerge::HighPartScore(int k, int t) {
+  double share = Overlap(k, t, options_.merge_gap);
+  share = std::max(share, Overlap(t, k, options_.merge_gap));
+  if (share >= options_.contained_share) return share;
+  double score = share;
+  auto by_rule = [&](int rank) {
+    score = std::max(score, options_.contained_share + kRuleRankStep * rank);
+  };
+  if (FramedInFront(k, t)) by_rule(kFramedRank);
+  if (TouchingHalfInside(k, t, share)) by_rule(kTouchingRank);
+  if (RoundJointFootprint(k, t)) by_rule(kRoundRank);
+  return score;
+}
+
+// Framed in front: the inside of a mug seen from low, its floor hidden, is framed by the
+// outer wall; an object behind the target shows above it, one in front is not behind it.
+bool ContainedPartMerge::FramedInFront(int k, int t) {
+  const float margin = static_cast<float>(options_.merge_gap);
+  return ws_.part_top_[k] <= ws_.part_top_[t] + margin &&
+         FramedShare(k, ws_.part_root_[t]) >= kMinFramedShare;
+}
+
+// Touching half inside: an arc of a mug's rim with the handle attached (the handle sticks
+// out of every footprint). Two solids that touch only meet there; they do not reach this
+// far into each other's footprint.
+bool ContainedPartMerge::TouchingHalfInside(int k, int t, double share) {
+  return share >= options_.touching_share &&
+         TouchingPixels(k, ws_.part_root_[t]) >= options_.merge_min_border_px;
+}
+
+// Round joint footprint: the outer wall of a mug seen from the side covers the near half
+// of its circle, the inside (back wall, floor) the far half; they need not touch (the rim
+// between them is a few noisy pixels). Two separate solids side by side make an oval or a
+// figure eight, not a circle. The convex hull of both groups' hulls, less a protrusion (a
+// mug's handle), is on one circle (FitCircle's tolerance) over round_min_arc_deg and
+// round_min_on_fraction of its perimeter, and part k lies inside that circle.
+bool ContainedPartMerge::RoundJointFootprint(int k, int t) {
+  if (!(options_.round_min_arc_deg > 0.0)) return false;
+  const float margin = static_cast<float>(options_.merge_gap);
+  if (!(ws_.part_top_[k] <= ws_.part_top_[t] + margin)) return false;
+  const int ha = ws_.group_hull_size_[k], hb = ws_.group_hull_size_[t];
+  if (ha < kMinPolygonVertices || hb < kMinPolygonVertices) return false;
+  Vec2* points = ws_.hull_points_.data();
+  std::copy(GroupHull(k), GroupHull(k) + ha, points);
+  std::copy(GroupHull(t), GroupHull(t) + hb, points + ha);
+  Vec2* hull = ws_.joint_hull_.data();
+  const int h = ConvexHull2d(points, ha + hb, hull);
+  if (h < kMinRoundHull) return false;
+  // The circle most vertices lie on, then FitCircle over those vertices in hull order: the
+  // edge across a protrusion becomes a chord, like the unseen back of a round footprint.
+  Vec2 centre = Vec2::Zero();
+  double radius = 0.0;
+  if (CircleOfMostVertices(hull, h, &centre, &radius) < kMinPolygonVertices) return false;
+  Vec2* on_circle = ws_.circle_vertices_.data();
+  int n = 0;
+  for (int j = 0; j < h; ++j) {
+    if (std::abs((hull[j] - centre).norm() - radius) <= kCircleTolerance * radius)
+      on_circle[n++] = hull[j];
+  }
+  const Circle2d circle = FitCircle(on_circle, n);
+  if (!(circle.radius > 0.0) || circle.arc < DegToRad(options_.round_min_arc_deg) ||
+      circle.on_fraction < options_.round_min_on_fraction) {
+    return false;
+  }
+  return MostlyInsideCircle(k, circle);
+}
+
+// contained_share of part k's points inside the circle (solids do not interpenetrate: a
+// block beside a cylinder, its hull completing no circle, lies outside the cylinder's), or
+// touching_share with what sticks out thin: a rim arc with the handle attached.
+bool ContainedPartMerge::MostlyInsideCircle(int k, const Circle2d& circle) {
+  const int m = std::min(ws_.part_count_[k], kShareSamples);
+  const double reach = (1.0 + kCircleTolerance) * circle.radius;
+  int inside = 0, outside = 0;
+  for (int j = 0; j < m; ++j) {
+    const Vec2 q = Project(Sample(k, j, m));
+    if ((q - circle.centre).norm() <= reach) {
+      ++inside;
+    } else {
+      ws_.part_projected_[outside++] = q;
+    }
+  }
+  if (m == 0 || inside < options_.touching_share * m) return false;
+  if (inside >= options_.contained_share * m || outside < kMinPolygonVertices) return true;
+  if (!(options_.thin_part_width > 0.0)) return false;
+  return ThinFootprint(outside);
+}
+
+// Whether the points of part k outside group t's footprint (plus merge_gap) make a
+// footprint narrower than thin_part_width (and are at least a few, and not all of it).
+bool ContainedPartMerge::ThinOutside(int k, int t) {
+  const int root = ws_.part_root_[t];
+  const int m = std::min(ws_.part_count_[k], SegmentWorkspace::kPartSamples);
+  int outside = 0;
+  for (int j = 0; j < m; ++j) {
+    const Vec2 q = Project(Sample(k, j, m));
+    if (!InGroup(root, q, options_.merge_gap, false)) ws_.part_projected_[outside++] = q;
+  }
+  if (outside < kMinPolygonVertices || outside == m) return false;
+  return ThinFootprint(outside);
+}
+
+// Part k joins group t: sizes, the lowest and highest point, the group's convex hull (for
+// the round rule), the pixel bounds and the group of every slot in k's group.
+void ContainedPartMerge::Merge(int k, int t) {
+  const int s = ws_.part_root_[k], l = ws_.part_root_[t];
+  ws_.region_size_[l] += ws_.region_size_[s];
+  ++result_->merged_small;
+  ws_.part_base_[t] = std::min(ws_.part_base_[t], ws_.part_base_[k]);
+  if (ws_.region_high_[s]) {
+    UniteGroupHull(t, GroupHull(k), ws_.group_hull_size_[k]);
+  } else {
+    KeepFootprintInside(k, l);
+    UniteGroupHull(t, OwnHull(k), ws_.part_hull_size_[k]);
+  }
+  ws_.remap_[s] = l;  // after the trimming: s is not yet part of l's footprint there
+  for (int j = 0; j < slots_; ++j) {
+    if (ws_.part_group_[j] == s) ws_.part_group_[j] = l;
+  }
+  ws_.part_top_[t] = std::max(ws_.part_top_[t], ws_.part_top_[k]);
+  std::array<int, 4>& bl = ws_.part_box_[t];
+  const std::array<int, 4>& bs = ws_.part_box_[k];
+  bl = {std::min(bl[0], bs[0]), std::min(bl[1], bs[1]), std::max(bl[2], bs[2]),
+        std::max(bl[3], bs[3])};
+}
+
+// A base-band part keeps as its own footprint only its points inside group l's (plus
+// merge_gap): the floor of a mug seen past one arc of its rim completes the circle, table
+// noise along two objects' feet does not bridge them.
+void ContainedPartMerge::KeepFootprintInside(int k, int l) {
+  const int m = std::min(ws_.part_count_[k], SegmentWorkspace::kPartSamples);
+  int inside = 0;
+  for (int j = 0; j < m; ++j) {
+    const Vec2 q = Project(Sample(k, j, m));
+    if (InGroup(l, q, options_.merge_gap, false)) ws_.part_projected_[inside++] = q;
+  }
+  const int ne = ColumnExtremes2d(ws_.part_projected_.data(), inside,
+                                  SegmentWorkspace::kPartHullBins, ws_.part_extremes_.data());
+  ws_.part_hull_size_[k] =
+      inside >= kMinPolygonVertices ? ConvexHull2d(ws_.part_extremes_.data(), ne, OwnHull(k)) : 0;
+  SetBounds(k);
+}
+
+// Group t's convex hull grows by the polygon add[0..n_add), thinned by column extremes
+// when it would not fit its slot.
+void ContainedPartMerge::UniteGroupHull(int t, const Vec2* add, int n_add) {
+  Vec2* into = GroupHull(t);
+  int& n_into = ws_.group_hull_size_[t];
+  Vec2* points = ws_.hull_points_.data();
+  Vec2* hull = ws_.joint_hull_.data();
+  std::copy(into, into + n_into, points);
+  std::copy(add, add + n_add, points + n_into);
+  int h = ConvexHull2d(points, n_into + n_add, hull);
+  if (h > SegmentWorkspace::kHullCap) {
+    const int ne =
+        ColumnExtremes2d(hull, h, SegmentWorkspace::kPartHullBins, ws_.part_extremes_.data());
+    h = ConvexHull2d(ws_.part_extremes_.data(), ne, hull);
+  }
+  std::copy(hull, hull + h, into);
+  n_into = h;
+}
+
+// ---- 2c3, 2c4 ----
+
+// A small part beside an object, hanging in the air and resting on nothing: a fragment
+// (stereo speckle over a rim, a part cut off by a depth gap), not an object.
+void ContainedPartMerge::DropFragments() {
+  for (int o = 0; o < slots_; ++o) {
+    const int k = ws_.part_order_[o];
+    if (!Alive(k)) continue;
+    const int s = ws_.part_root_[k];
+    if (!ws_.region_high_[s] || ws_.part_base_[k] <= options_.fragment_base_height) continue;
+    for (int t = 0; t < slots_; ++t) {
+      if (t == k || !Alive(t)) continue;
+      const int l = ws_.part_root_[t];
+      if (!ws_.region_high_[l] || !NearBoxes(k, t)) continue;
+      if (ws_.region_size_[s] <= options_.merge_part_fraction * ws_.region_size_[l]) {
+        ws_.region_size_[s] = 0;
+        ++result_->dropped_fragments;
+        break;
+      }
+    }
+  }
+}
+
+void ContainedPartMerge::FlattenRemap() {
+  for (int r = 0; r < regions_; ++r) {
+    int root = r;
+    while (ws_.remap_[root] != root) root = ws_.remap_[root];
+    ws_.remap_[r] = root;
+  }
+}
+
+// Base-band pixels that joined an object keep only what lies inside its footprint hulls
+// grown from above (plus low_part_margin): the floor of a mug does, table noise beside its
+// foot does not. Within the work bound.
+void ContainedPartMerge::TrimLowPixels() {
+  std::int32_t* labels = ws_.labels_.data();
+  const int pixels = width_ * height_;
+  for (int i = 0; i < pixels && work_ <= kMergeWork; ++i) {
+    const int r = labels[i];
+    if (r < 0 || ws_.region_high_[r]) continue;
+    const int root = ws_.remap_[r];
+    if (root == r) continue;  // not merged: dropped as a low region
+    if (!InGroup(root, Project(cloud_[i]), options_.low_part_margin, true)) {
+      labels[i] = kNotCandidate;
+      --ws_.region_size_[root];
+      --ws_.original_size_[r];
+    }
+  }
+}
+
+// ---- Footprint geometry ----
+
+const Point3f& ContainedPartMerge::Sample(int k, int j, int m) const {
+  const int n = ws_.part_count_[k];
+  return cloud_[ws_.part_pixels_[ws_.part_offset_[k] + static_cast<long>(j) * n / m]];
+}
+
+Eigen::Vector2d* ContainedPartMerge::OwnHull(int k) {
+  return ws_.part_hulls_.data() + static_cast<long>(k) * SegmentWorkspace::kHullCap;
+}
+
+Eigen::Vector2d* ContainedPartMerge::GroupHull(int k) {
+  return ws_.group_hulls_.data() + static_cast<long>(k) * SegmentWorkspace::kHullCap;
+}
+
+// Bounds of slot k's own hull: most points are far from most hulls.
+void ContainedPartMerge::SetBounds(int k) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::array<double, 4>& b = ws_.part_bounds_[k];
+  b = {kInf, kInf, -kInf, -kInf};
+  const Vec2* hull = OwnHull(k);
+  for (int i = 0; i < ws_.part_hull_size_[k]; ++i) {
+    b = {std::min(b[0], hull[i].x()), std::min(b[1], hull[i].y()), std::max(b[2], hull[i].x()),
+         std::max(b[3], hull[i].y())};
+  }
+}
+
+// Whether q lies within m of every edge's line of the counter-clockwise hull[0..h).
+bool ContainedPartMerge::InHull(const Vec2* hull, int h, const Vec2& q, double m) {
+  if (h < kMinPolygonVertices) return false;
+  work_ += h;
+  for (int e = 0; e < h; ++e) {
+    const Vec2& a = hull[e];
+    const Vec2 ab = hull[(e + 1) % h] - a;
+    // Signed distance to the edge's line, positive inside.
+    if ((ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / ab.norm() < -m) return false;
+  }
+  return true;
+}
+
+// Whether q lies within margin m of the footprint of group `root`: of one of its parts'
+// own hulls (the group's convex hull would span the concave gaps of an L or a handle and
+// its shaft), of parts grown from above only if `high_only`. Within m of every edge's
+// line and of the hull's bounds (so not far out beyond a sharp corner).
+bool ContainedPartMerge::InGroup(int root, const Vec2& q, double m, bool high_only) {
+  work_ += slots_;
+  for (int j = 0; j < slots_; ++j) {
+    if (ws_.part_group_[j] != root || (high_only && !ws_.region_high_[ws_.part_root_[j]])) {
+      continue;
+    }
+    const std::array<double, 4>& b = ws_.part_bounds_[j];
+    if (q.x() < b[0] - m || q.x() > b[2] + m || q.y() < b[1] - m || q.y() > b[3] + m) continue;
+    if (InHull(OwnHull(j), ws_.part_hull_size_[j], q, m)) return true;
+  }
+  return false;
+}
+
+// Share of slot ka's points (an evenly spaced subset) that lie inside group kb's
+// footprint (plus m) and not above kb's top (plus merge_gap).
+double ContainedPartMerge::Overlap(int ka, int kb, double m) {
+  const int root = ws_.part_root_[kb];
+  const float top = ws_.part_top_[kb] + static_cast<float>(options_.merge_gap);
+  const int samples = std::min(ws_.part_count_[ka], kShareSamples);
+  int inside = 0;
+  for (int j = 0; j < samples; ++j) {
+    const Point3f& p = Sample(ka, j, samples);
+    if (Height(p) > top) continue;
+    inside += InGroup(root, Project(p), m, false);
+  }
+  return samples > 0 ? static_cast<double>(inside) / samples : 0.0;
+}
+
+// Whether the points part_projected_[0..n) make a footprint narrower than thin_part_width.
+bool ContainedPartMerge::ThinFootprint(int n) {
+  const int ne = ColumnExtremes2d(ws_.part_projected_.data(), n, SegmentWorkspace::kPartHullBins,
+                                  ws_.part_extremes_.data());
+  const int h = ConvexHull2d(ws_.part_extremes_.data(), ne, ws_.outside_hull_.data());
+  return MinAreaRectangle(ws_.outside_hull_.data(), h).width < options_.thin_part_width;
+}
+
+// ---- The image ----
+
+// The root region of a pixel's region (-1: none), following merges of this step.
+int ContainedPartMerge::GroupOf(int pixel) const {
+  const std::int32_t label = ws_.labels_[pixel];
+  int r = label >= 0 ? ws_.remap_[label] : -1;
+  while (r >= 0 && ws_.remap_[r] != r) r = ws_.remap_[r];
+  return r;
+}
+
+// Pixels of slot k with a pixel of group l within merge_gap_px along a row or column whose
+// point is within merge_gap (touching in 3-D, not just in the image).
+int ContainedPartMerge::TouchingPixels(int k, int l) {
+  const int n = ws_.part_count_[k];
+  work_ += static_cast<long>(kNeighbours) * n;
+  int count = 0;
+  for (int j = 0; j < n; ++j) {
+    const int i = ws_.part_pixels_[ws_.part_offset_[k] + j];
+    const int u = i % width_, v = i / width_;
+    bool near = false;
+    for (int dir = 0; dir < kNeighbours && !near; ++dir) {
+      for (int g = 1; g <= options_.merge_gap_px; ++g) {
+        const int uu = u + g * kNeighbourDu[dir], vv = v + g * kNeighbourDv[dir];
+        if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) break;
+        const int q = vv * width_ + uu;
+        if (GroupOf(q) == l && (cloud_[q] - cloud_[i]).squaredNorm() <= gap2_) {
+          near = true;
+          break;
+        }
+      }
+    }
+    count += near;
+  }
+  return count;
+}
+
+// Share of slot k's outline (pixels with a 4-neighbour outside it) that has a pixel of
+// group l within merge_gap_px + 1 along a row or column, in front of it or level with it.
+double ContainedPartMerge::FramedShare(int k, int l) {
+  const int n = ws_.part_count_[k];
+  work_ += static_cast<long>(kNeighbours) * n;
+  const int s = ws_.part_root_[k];
+  int outline = 0, framed = 0;
+  for (int j = 0; j < n; ++j) {
+    const int i = ws_.part_pixels_[ws_.part_offset_[k] + j];
+    const int u = i % width_, v = i / width_;
+    bool edge = false, near_l = false;
+    for (int dir = 0; dir < kNeighbours; ++dir) {
+      for (int g = 1; g <= options_.merge_gap_px + 1; ++g) {
+        const int uu = u + g * kNeighbourDu[dir], vv = v + g * kNeighbourDv[dir];
+        if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) break;
+        const int q = vv * width_ + uu;
+        const int rq = GroupOf(q);
+        if (rq == s) {
+          if (g == 1) break;  // inside s along this direction
+          continue;
+        }
+        if (g == 1) edge = true;
+        if (rq == l && cloud_[q].z() < cloud_[i].z() + kFrameDepthTolerance) near_l = true;
+      }
+    }
+    outline += edge;
+    framed += edge && near_l;
+  }
+  return outline > 0 ? static_cast<double>(framed) / outline : 0.0;
+}
+
+// Whether slot k still heads a group that has not been dropped.
+bool ContainedPartMerge::Alive(int k) const {
+  const int r = ws_.part_root_[k];
+  return ws_.remap_[r] == r && ws_.region_size_[r] > 0;
+}
+
+bool ContainedPartMerge::NearBoxes(int k, int t) const {
+  const std::array<int, 4>& bs = ws_.part_box_[k];
+  const std::array<int, 4>& bl = ws_.part_box_[t];
+  return !(bs[2] < bl[0] - kNearBoxPx || bs[0] > bl[2] + kNearBoxPx || bs[3] < bl[1] - kNearBoxPx ||
+           bs[1] > bl[3] + kNearBoxPx);
+}
+
+}  // namespace sqgrasp
