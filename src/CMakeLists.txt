@@ -20,6 +20,7 @@ add_library(sqgrasp_perception STATIC
   perception/plane.cpp
   perception/normals.cpp
   perception/segment.cpp
+  perception/segment_parts.cpp
   perception/outliers.cpp
   perception/pose.cpp
   perception/mirror.cpp

@@ -50,7 +50,7 @@ constexpr double kDiamondE2 = 1.3;
 // Horizontal axes within this ratio describe the same cross-section turned 45 degrees
 // (switching and the diamond check).
 constexpr double kSimilarAxes = 0.7;
-constexpr double kDiamondTurn = M_PI / 4.0;  // radians, about S's z
+constexpr double kDiamondTurn = kPi / 4.0;  // radians, about S's z
 // The visible refinement runs in chunks of this many iterations, checked in between.
 constexpr int kRefineChunk = 5;
 
