@@ -12,8 +12,8 @@
 
 #include <cstdint>
 
-#include "sqgrasp/hal/can.hpp"
 #include "sqgrasp/base/status.hpp"
+#include "sqgrasp/hal/can.hpp"
 
 namespace sqgrasp::hal {
 

@@ -6,10 +6,10 @@
 #include <cstdint>
 #include <string>
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/fit/fitter.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/ply.hpp"
-#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp::cli {
 

@@ -32,9 +32,9 @@
 #include <array>
 #include <vector>
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/core/cloud.hpp"
 #include "sqgrasp/core/geometry.hpp"
-#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/fit/superquadric.hpp"
 
 namespace sqgrasp {

@@ -92,10 +92,10 @@
 #include <cstdint>
 #include <vector>
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/core/cloud.hpp"
 #include "sqgrasp/perception/normals.hpp"
 #include "sqgrasp/perception/plane.hpp"
-#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp {
 

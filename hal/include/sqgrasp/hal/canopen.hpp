@@ -7,9 +7,9 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/hal/can.hpp"
 #include "sqgrasp/hal/canopen_objects.hpp"
-#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp::hal::canopen {
 

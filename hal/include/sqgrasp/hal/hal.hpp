@@ -12,8 +12,8 @@
 
 #include <cstdint>
 
-#include "sqgrasp/hal/hal_config.hpp"
 #include "sqgrasp/base/status.hpp"
+#include "sqgrasp/hal/hal_config.hpp"
 
 namespace sqgrasp::hal {
 

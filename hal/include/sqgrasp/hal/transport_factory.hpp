@@ -16,9 +16,9 @@
 #include <memory>
 #include <string>
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/hal/can.hpp"
 #include "sqgrasp/hal/hal_config.hpp"
-#include "sqgrasp/base/status.hpp"
 
 namespace sqgrasp::hal {
 
