@@ -7,7 +7,7 @@
 namespace sqgrasp {
 namespace {
 
-constexpr double kHalfPi = 1.57079632679489661923;
+constexpr double kHalfPi = kPi / 2.0;
 
 // The superellipse's signed normal-line distance from the centre, scaled by 1/|p|: the
 // sine of the angle between the normal and the radial line (sign tells the side).
@@ -175,7 +175,7 @@ int PlaneContacts(const SuperquadricShape& s, int approach_axis, const ContactOp
     // Table I, e = 1, a1 = a2: (a1 cos w, a1 sin w) for all w. That point is on the surface
     // only for e exactly 1 and a1 = a2; within the tolerances the radial intersection in
     // direction w is used instead, which is on the surface for any e and axes.
-    for (double w = 0.0; w < 3.14159265358979 - 1e-9; w += options.circle_step_rad) {
+    for (double w = 0.0; w < kPi - 1e-9; w += options.circle_step_rad) {
       push(RadialPoint(g.A, g.B, g.e, w), ContactRule::kCircle);
     }
     return n;
@@ -196,8 +196,8 @@ int PlaneContacts(const SuperquadricShape& s, int approach_axis, const ContactOp
     // surface only for e = 1. The 45 degree point of the surface is a1 2^(-e/2) on each
     // axis (F = (2 (2^(-e/2))^(2/e)) = 1), and with unequal-but-within-tolerance axes the
     // radial intersection at 45 degrees generalises it.
-    push(RadialPoint(g.A, g.B, g.e, 0.25 * 3.14159265358979), ContactRule::kDiagonal);
-    push(RadialPoint(g.A, g.B, g.e, -0.25 * 3.14159265358979), ContactRule::kDiagonal);
+    push(RadialPoint(g.A, g.B, g.e, 0.25 * kPi), ContactRule::kDiagonal);
+    push(RadialPoint(g.A, g.B, g.e, -0.25 * kPi), ContactRule::kDiagonal);
     return n;
   }
   double t = 0.0;

@@ -23,7 +23,7 @@ Status GripperOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument,
                          "gripper: clearance and pregrasp_distance must be >= 0");
   }
-  if (!(max_approach_angle_rad >= 0.0 && max_approach_angle_rad <= 1.5707963267948966 + 1e-9)) {
+  if (!(max_approach_angle_rad >= 0.0 && max_approach_angle_rad <= kPi / 2.0 + 1e-9)) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "gripper: the approach angle limit must be in [0, 90] degrees");
   }

@@ -12,6 +12,19 @@ namespace sqgrasp {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// Slack on comparisons against a limit (radians or metres), so a value exactly at the
+// limit passes despite rounding.
+constexpr double kLimitSlack = 1e-9;
+// Shortest line of sight (m) that has a direction for the view term.
+constexpr double kMinSightLength = 1e-9;
+// The pad's surface patch: points within this depth (m) of the outermost point along the
+// closing line, and a patch whose second covariance eigenvalue (m^2) exceeds the floor,
+// so it spreads over both pad directions and has a normal.
+constexpr double kPadPatchDepth = 0.004;
+constexpr double kPadPatchMinSpread = 1e-6;
+// The evidence test's boxes: each half of the region between the pads (half of the
+// opening, centred a quarter of it from the middle).
+constexpr double kHalfBetweenPads = 0.25;
 
 // Bounding spheres of consecutive runs of `block` points.
 void MakeBlocks(const Eigen::Vector3d* p, int n, int block, Eigen::Vector4d* out) {
@@ -59,14 +72,12 @@ const char* ToString(RejectReason reason) {
       return "neighbour_on_approach";
     case RejectReason::kCapacity:
       return "capacity";
-    case RejectReason::kCount:
-      break;
   }
   return "none";
 }
 
 Status GraspOptions::Validate() const {
-  if (!(tilt_step_rad > 0.0) || !(max_tilt_rad >= 0.0) || max_tilt_rad > 1.5707963267948966) {
+  if (!(tilt_step_rad > 0.0) || !(max_tilt_rad >= 0.0) || max_tilt_rad > kPi / 2.0) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "grasp: tilt_step must be > 0 and max_tilt in [0, 90] degrees");
   }
@@ -275,14 +286,14 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   const SuperquadricShape& shape = sq.shape;
   const Eigen::Matrix3d& R_FS = sq.X_FS.linear();
   Grasp& g = c->grasp;
-  c->accepted = false;
-  auto reject = [c](RejectReason r) { c->reason = r; };
+  c->rejection.reset();
+  auto reject = [c](RejectReason r) { c->rejection = r; };
 
-  g.approach = (R_FS * s_S).normalized();
-  g.closing = (R_FS * pair.closing_S).normalized();
+  g.approach_F = (R_FS * s_S).normalized();
+  g.closing_F = (R_FS * pair.closing_S).normalized();
   g.rule = pair.rule;
   // Algorithm 1, first loop: the angle to -up.
-  if (AngleBetween(g.approach, -up_) > gripper_.max_approach_angle_rad + 1e-9) {
+  if (AngleBetween(g.approach_F, -up_) > gripper_.max_approach_angle_rad + kLimitSlack) {
     return reject(RejectReason::kApproachAngle);
   }
   // Second loop: the width of the (centred) Table I pair against the gripper's opening.
@@ -313,37 +324,37 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   }
   const double depth = h_u - shift;  // contacts below the first surface, along the approach
   for (int k = 0; k < 2; ++k) {
-    g.contacts[k] = sq.X_FS * p_S[k];
-    g.normals[k] = R_FS * SurfaceNormal(shape, p_S[k]);
+    g.contacts_F[k] = sq.X_FS * p_S[k];
+    g.normals_F[k] = R_FS * SurfaceNormal(shape, p_S[k]);
   }
   const double normal_angle =
-      std::max(AngleBetween(g.normals[0], -g.closing), AngleBetween(g.normals[1], g.closing));
+      std::max(AngleBetween(g.normals_F[0], -g.closing_F), AngleBetween(g.normals_F[1], g.closing_F));
   if (normal_angle > options_.max_contact_normal_rad) return reject(RejectReason::kContactNormal);
 
-  g.position = 0.5 * (g.contacts[0] + g.contacts[1]);
-  const RigidTransform X_FG = GraspFrame(g.position, g.approach, g.closing);
-  g.closing = X_FG.linear().col(0);
+  g.position_F = 0.5 * (g.contacts_F[0] + g.contacts_F[1]);
+  const RigidTransform X_FG = GraspFrame(g.position_F, g.approach_F, g.closing_F);
+  g.closing_F = X_FG.linear().col(0);
   g.opening = std::min(g.width + gripper_.clearance, gripper_.max_opening);
 
   // Fingertip offset: as deep as the palm allows (palm_clearance above the first surface),
   // raised where the table is in the way. Every box moves by m along the approach, and the
   // approach never points up, so the lowest corner falls linearly with m.
   const double m_palm = gripper_.finger_depth - depth - options_.palm_clearance;
-  if (m_palm < options_.fingertip_margin - 1e-9) return reject(RejectReason::kFingerReach);
+  if (m_palm < options_.fingertip_margin - kLimitSlack) return reject(RejectReason::kFingerReach);
   OrientedBox boxes[kGripperPartCount];
   GripperBoxes(gripper_, X_FG, g.opening, 0.0, 0.0, boxes);
   double lowest = kInf;
   for (const OrientedBox& b : boxes) lowest = std::min(lowest, b.LowestAbove(support_));
-  const double slope = g.approach.dot(support_.n);  // <= 0 unless the plane tilts from up
+  const double slope = g.approach_F.dot(support_.n);  // <= 0 unless the plane tilts from up
   double m_table = kInf;
-  if (slope < -1e-9) {
+  if (slope < -kLimitSlack) {
     m_table = (lowest - options_.table_clearance) / -slope;
   } else if (lowest < options_.table_clearance) {
     m_table = -kInf;
   }
   g.tip_offset = std::min(m_palm, m_table);
-  if (g.tip_offset < options_.fingertip_margin - 1e-9) return reject(RejectReason::kTable);
-  g.pregrasp = g.position - gripper_.pregrasp_distance * g.approach;
+  if (g.tip_offset < options_.fingertip_margin - kLimitSlack) return reject(RejectReason::kTable);
+  g.pregrasp_F = g.position_F - gripper_.pregrasp_distance * g.approach_F;
   // Moving back along -approach raises the gripper, so the grasp pose is the lowest pose of
   // the approach: the table check above covers the whole path.
 
@@ -365,12 +376,12 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   // superquadric centre lies off the object, say).
   if (options_.min_points_between > 0 && cloud_count_[target] > 0) {
     OrientedBox half = at_grasp[kFinger0];
-    half.half.x() = 0.25 * g.opening;
+    half.half.x() = kHalfBetweenPads * g.opening;
     const int need = (options_.min_points_between + 1) / 2;
     const Eigen::Vector3d* q =
         &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
     for (int side = -1; side <= 1; side += 2) {
-      half.center = X_FG * Eigen::Vector3d(0.25 * side * g.opening, 0.0,
+      half.center = X_FG * Eigen::Vector3d(kHalfBetweenPads * side * g.opening, 0.0,
                                            g.tip_offset - 0.5 * gripper_.finger_depth);
       int inside = 0;
       for (int i = 0; i < cloud_count_[target] && inside < need; ++i) inside += half.Contains(q[i]);
@@ -399,7 +410,7 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
       for (int i = 0; i < cloud_visible_[target]; ++i) {
         const Eigen::Vector3d p = X_GF * q[i];
         if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi ||
-            side * p.x() < outer - 0.004) {
+            side * p.x() < outer - kPadPatchDepth) {
           continue;
         }
         sum += p;
@@ -411,7 +422,7 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
       const Eigen::Matrix3d cov = sum_sq / count - mean * mean.transpose();
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
       // A patch spread over both pad directions (not a line of points) has a normal.
-      if (!(eig.eigenvalues()(1) > 1e-6)) continue;
+      if (!(eig.eigenvalues()(1) > kPadPatchMinSpread)) continue;
       const Eigen::Vector3d n = eig.eigenvectors().col(0);  // smallest: the plane normal
       if (std::atan2(n.cross(Eigen::Vector3d::UnitX()).norm(), std::abs(n.x())) >
           options_.max_contact_normal_rad) {
@@ -437,17 +448,17 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   // Score (grasp.hpp).
   const double r_obj = shape.a.maxCoeff();
   g.clearance = std::max(0.0, std::min(clearance, options_.clearance_reference));
-  g.centre_term = 1.0 - std::min(1.0, (g.position - sq.X_FS.translation()).norm() / r_obj);
+  g.centre_term = 1.0 - std::min(1.0, (g.position_F - sq.X_FS.translation()).norm() / r_obj);
   g.curvature_term = 1.0 / (1.0 + pair.patch_curvature * rho);
   g.clearance_term = g.clearance / options_.clearance_reference;
-  g.vertical_term = std::max(0.0, g.approach.dot(-up_));
+  g.vertical_term = std::max(0.0, g.approach_F.dot(-up_));
   g.view_term = 1.0;
   if (has_viewpoint_) {
-    const Eigen::Vector3d sight = g.position - camera_F_;
-    if (sight.norm() > 1e-9) {
+    const Eigen::Vector3d sight = g.position_F - camera_F_;
+    if (sight.norm() > kMinSightLength) {
       const Eigen::Vector3d s = sight.normalized();
       g.view_term =
-          0.5 * (1.0 - std::abs(g.closing.dot(s))) + 0.5 * std::max(0.0, g.approach.dot(s));
+          0.5 * (1.0 - std::abs(g.closing_F.dot(s))) + 0.5 * std::max(0.0, g.approach_F.dot(s));
     }
   }
   const GraspOptions& o = options_;
@@ -456,8 +467,6 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
              o.weight_view * g.view_term) /
             (o.weight_centre + o.weight_curvature + o.weight_clearance + o.weight_vertical +
              o.weight_view);
-  c->accepted = true;
-  c->reason = RejectReason::kCount;
 }
 
 Status GraspPlanner::Plan(int target, GraspSet* out) {
@@ -483,7 +492,7 @@ Status GraspPlanner::Plan(int target, GraspSet* out) {
       std::swap(axes[j], axes[j - 1]);
   }
   const int max_tilt_steps =
-      static_cast<int>(std::floor(options_.max_tilt_rad / options_.tilt_step_rad + 1e-9));
+      static_cast<int>(std::floor(options_.max_tilt_rad / options_.tilt_step_rad + kLimitSlack));
   constexpr int kMaxPairs = 8;
   ContactPair pairs[kMaxPairs];
 
@@ -514,8 +523,8 @@ Status GraspPlanner::Plan(int target, GraspSet* out) {
           c.grasp.sign = sign;
           c.grasp.tilt_rad = tilt;
           Evaluate(target, Rotate(s0, pairs[p].closing_S, tilt), pairs[p], rho, &c);
-          if (!c.accepted) {
-            ++out->rejected[static_cast<int>(c.reason)];
+          if (!c.accepted()) {
+            ++out->rejected[static_cast<int>(*c.rejection)];
             continue;
           }
           // Insert into the best-first list (stable: equal scores keep candidate order).

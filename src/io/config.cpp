@@ -189,7 +189,7 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Finish();
 }
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+constexpr double kDegToRad = kPi / 180.0;
 
 // An angle kept in radians but written in degrees in the file (keys ending in _deg).
 void ReadDegrees(ConfigSection& s, const char* key, double& radians, double lo_deg, double hi_deg) {

@@ -67,13 +67,13 @@ const char* ToString(Failure failure) {
 Grasp TransformGrasp(const RigidTransform& X_WF, const Grasp& g) {
   Grasp out = g;
   const Eigen::Matrix3d& R = X_WF.linear();
-  out.position = X_WF * g.position;
-  out.pregrasp = X_WF * g.pregrasp;
-  out.approach = R * g.approach;
-  out.closing = R * g.closing;
+  out.position_F = X_WF * g.position_F;
+  out.pregrasp_F = X_WF * g.pregrasp_F;
+  out.approach_F = R * g.approach_F;
+  out.closing_F = R * g.closing_F;
   for (int k = 0; k < 2; ++k) {
-    out.contacts[k] = X_WF * g.contacts[k];
-    out.normals[k] = R * g.normals[k];
+    out.contacts_F[k] = X_WF * g.contacts_F[k];
+    out.normals_F[k] = R * g.normals_F[k];
   }
   return out;
 }
@@ -87,7 +87,7 @@ EvalResult EvaluateGrasp(const Scene& scene, int target, const GripperOptions& g
   for (const SceneObject& o : scene.objects) {
     bodies.push_back({&o.shape, o.X_WO.inverse(), o.X_WO.translation(), BoundingRadius(o.shape)});
   }
-  const RigidTransform X_WG = GraspFrame(grasp.position, grasp.approach, grasp.closing);
+  const RigidTransform X_WG = GraspFrame(grasp.position_F, grasp.approach_F, grasp.closing_F);
   const Eigen::Vector3d approach = X_WG.linear().col(2);
   const Eigen::Vector3d closing = X_WG.linear().col(0);
   const double table_z = scene.table.height;
@@ -100,7 +100,7 @@ EvalResult EvaluateGrasp(const Scene& scene, int target, const GripperOptions& g
     SampleBoxSurface(boxes[b].half, b == kPalm ? options.palm_spacing : options.finger_spacing,
                      &local[b]);
   }
-  const double distance = std::max(0.0, (grasp.position - grasp.pregrasp).norm());
+  const double distance = std::max(0.0, (grasp.position_F - grasp.pregrasp_F).norm());
   const int steps = std::max(1, static_cast<int>(std::ceil(distance / options.approach_step)));
   for (int s = 0; s <= steps; ++s) {
     const double sigma = distance * (1.0 - static_cast<double>(s) / steps);
@@ -214,7 +214,7 @@ EvalResult EvaluateGrasp(const Scene& scene, int target, const GripperOptions& g
     result.failure = Failure::kFriction;
     return result;
   }
-  const Eigen::Vector3d tip = grasp.position + grasp.tip_offset * approach;
+  const Eigen::Vector3d tip = grasp.position_F + grasp.tip_offset * approach;
   for (int f = 0; f < 2; ++f) {
     const double depth = (tip - result.contacts_W[f]).dot(approach);
     if (depth < -1e-6 || depth > gripper.finger_depth + 1e-6) {

@@ -476,7 +476,7 @@ TEST(FitTest, SummaryNamesTheRefinementAndTheDiamondCheck) {
   FitResult square;
   ASSERT_TRUE(box_fitter
                   .Fit(box_cloud.data(), static_cast<int>(box_cloud.size()),
-                       box.X_FS * Pose(40.0 * M_PI / 180.0, Eigen::Vector3d::Zero()), &square)
+                       box.X_FS * Pose(40.0 * kPi / 180.0, Eigen::Vector3d::Zero()), &square)
                   .ok());
   EXPECT_EQ(square.final_solve.solve, FitSolve::kDiamondCheck);
 }

@@ -43,22 +43,22 @@ GraspSet PlanOne(GraspPlanner& planner, const Superquadric* objects, int n, int 
 }
 
 void ExpectConventions(const GripperOptions& g, const Grasp& grasp, const Superquadric& sq) {
-  EXPECT_NEAR(grasp.approach.norm(), 1.0, 1e-9);
-  EXPECT_NEAR(grasp.closing.norm(), 1.0, 1e-9);
-  EXPECT_NEAR(grasp.approach.dot(grasp.closing), 0.0, 1e-9);
-  EXPECT_NEAR((grasp.position - 0.5 * (grasp.contacts[0] + grasp.contacts[1])).norm(), 0.0, 1e-9);
-  EXPECT_NEAR(grasp.width, (grasp.contacts[1] - grasp.contacts[0]).norm(), 1e-9);
-  EXPECT_NEAR((grasp.contacts[1] - grasp.contacts[0]).normalized().dot(grasp.closing), 1.0, 1e-6);
+  EXPECT_NEAR(grasp.approach_F.norm(), 1.0, 1e-9);
+  EXPECT_NEAR(grasp.closing_F.norm(), 1.0, 1e-9);
+  EXPECT_NEAR(grasp.approach_F.dot(grasp.closing_F), 0.0, 1e-9);
+  EXPECT_NEAR((grasp.position_F - 0.5 * (grasp.contacts_F[0] + grasp.contacts_F[1])).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(grasp.width, (grasp.contacts_F[1] - grasp.contacts_F[0]).norm(), 1e-9);
+  EXPECT_NEAR((grasp.contacts_F[1] - grasp.contacts_F[0]).normalized().dot(grasp.closing_F), 1.0, 1e-6);
   EXPECT_LE(grasp.width, g.max_opening);
   EXPECT_NEAR(grasp.opening >= g.max_opening - 1e-12 ? g.max_opening : grasp.opening,
               std::min(grasp.width + g.clearance, g.max_opening), 1e-12);
   EXPECT_GT(grasp.opening, grasp.width);
-  EXPECT_NEAR((grasp.pregrasp - (grasp.position - g.pregrasp_distance * grasp.approach)).norm(),
+  EXPECT_NEAR((grasp.pregrasp_F - (grasp.position_F - g.pregrasp_distance * grasp.approach_F)).norm(),
               0.0, 1e-12);
-  EXPECT_LE(grasp.approach.dot(kUp), 1e-9);  // never from below
+  EXPECT_LE(grasp.approach_F.dot(kUp), 1e-9);  // never from below
   const RigidTransform X_SF = sq.X_FS.inverse();
   for (int k = 0; k < 2; ++k)
-    EXPECT_NEAR(InsideOutside(sq.shape, X_SF * grasp.contacts[k]), 1.0, 1e-6);
+    EXPECT_NEAR(InsideOutside(sq.shape, X_SF * grasp.contacts_F[k]), 1.0, 1e-6);
   EXPECT_GE(grasp.score, 0.0);
   EXPECT_LE(grasp.score, 1.0);
 }
@@ -75,14 +75,14 @@ TEST(GraspTest, BoxOnTableGetsATopGraspAcrossItsShortSide) {
   for (int i = 0; i < set.count; ++i) ExpectConventions(g, set.grasps[i], box);
   for (int i = 1; i < set.count; ++i) EXPECT_GE(set.grasps[i - 1].score, set.grasps[i].score);
   const Grasp& best = set.grasps[0];
-  EXPECT_NEAR(best.approach.dot(-kUp), 1.0, 1e-9);  // top grasp
+  EXPECT_NEAR(best.approach_F.dot(-kUp), 1.0, 1e-9);  // top grasp
   EXPECT_NEAR(best.width, 0.05, 1e-6);              // across the 50 mm side
-  EXPECT_NEAR(std::abs(best.closing.dot(box.X_FS.linear().col(1))), 1.0, 1e-9);
-  EXPECT_NEAR((best.position - box.X_FS.translation()).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(std::abs(best.closing_F.dot(box.X_FS.linear().col(1))), 1.0, 1e-9);
+  EXPECT_NEAR((best.position_F - box.X_FS.translation()).norm(), 0.0, 1e-9);
   EXPECT_NEAR(best.opening, 0.05 + g.clearance, 1e-12);
   // The fingertips stop above the table and the palm above the box top.
   OrientedBox boxes[kGripperPartCount];
-  GripperBoxes(g, GraspFrame(best.position, best.approach, best.closing), best.opening,
+  GripperBoxes(g, GraspFrame(best.position_F, best.approach_F, best.closing_F), best.opening,
                best.tip_offset, 0.0, boxes);
   for (const OrientedBox& b : boxes) EXPECT_GE(b.LowestAbove(kTable), 0.003 - 1e-9);
   EXPECT_GE(boxes[kPalm].LowestAbove(kTable), 0.05 + 0.01 - 1e-9);
@@ -90,7 +90,7 @@ TEST(GraspTest, BoxOnTableGetsATopGraspAcrossItsShortSide) {
   int rejected = 0;
   for (int r : set.rejected) rejected += r;
   int accepted = 0;
-  for (int i = 0; i < planner.candidate_count(); ++i) accepted += planner.candidate(i).accepted;
+  for (int i = 0; i < planner.candidate_count(); ++i) accepted += planner.candidate(i).accepted();
   EXPECT_EQ(accepted + rejected, set.candidates);
   EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kApproachAngle)], 0);  // from below
 }
@@ -125,9 +125,9 @@ TEST(GraspTest, ObjectTooWideYieldsNoGraspAndSaysWhy) {
   EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kTooWide)], 0);
   for (int i = 0; i < planner.candidate_count(); ++i) {
     const GraspCandidate& c = planner.candidate(i);
-    EXPECT_FALSE(c.accepted);
-    EXPECT_TRUE(c.reason == RejectReason::kTooWide || c.reason == RejectReason::kApproachAngle)
-        << ToString(c.reason);
+    EXPECT_FALSE(c.accepted());
+    EXPECT_TRUE(c.rejection == RejectReason::kTooWide || c.rejection == RejectReason::kApproachAngle)
+        << ToString(*c.rejection);
   }
 }
 
@@ -140,9 +140,9 @@ TEST(GraspTest, GraspsThroughTheTableAreRejected) {
   EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kTable)], 0);
   for (int i = 0; i < planner.candidate_count(); ++i) {
     const GraspCandidate& c = planner.candidate(i);
-    if (!c.accepted) continue;
+    if (!c.accepted()) continue;
     OrientedBox boxes[kGripperPartCount];
-    GripperBoxes(g, GraspFrame(c.grasp.position, c.grasp.approach, c.grasp.closing),
+    GripperBoxes(g, GraspFrame(c.grasp.position_F, c.grasp.approach_F, c.grasp.closing_F),
                  c.grasp.opening, c.grasp.tip_offset, g.pregrasp_distance, boxes);
     for (const OrientedBox& b : boxes) EXPECT_GT(b.LowestAbove(kTable), 0.0);
   }
@@ -164,7 +164,7 @@ TEST(GraspTest, GraspIntoANeighbourIsRejected) {
   const Grasp best_alone = alone.grasps[0];
   EXPECT_NEAR(best_alone.width, 0.05, 1e-6);
   // A 50 mm tall neighbour where the best grasp's finger 1 goes: 8 mm beyond the contact.
-  const Eigen::Vector3d where = best_alone.contacts[1] + (0.008 + 0.02) * best_alone.closing;
+  const Eigen::Vector3d where = best_alone.contacts_F[1] + (0.008 + 0.02) * best_alone.closing_F;
   Superquadric objects[2] = {box, OnTable({{0.02, 0.02, 0.025}, 0.1, 1.0}, where.x(), where.y())};
   const GraspSet set = PlanOne(planner, objects, 2, 0);
   EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kNeighbourAtGrasp)], 0)
@@ -172,17 +172,17 @@ TEST(GraspTest, GraspIntoANeighbourIsRejected) {
   // The first candidate (the one chosen alone) is now rejected for the neighbour.
   for (int i = 0; i < planner.candidate_count(); ++i) {
     const GraspCandidate& c = planner.candidate(i);
-    if ((c.grasp.approach - best_alone.approach).norm() < 1e-9 &&
-        (c.grasp.closing - best_alone.closing).norm() < 1e-9) {
-      EXPECT_FALSE(c.accepted);
-      EXPECT_EQ(c.reason, RejectReason::kNeighbourAtGrasp);
+    if ((c.grasp.approach_F - best_alone.approach_F).norm() < 1e-9 &&
+        (c.grasp.closing_F - best_alone.closing_F).norm() < 1e-9) {
+      EXPECT_FALSE(c.accepted());
+      EXPECT_EQ(c.rejection, RejectReason::kNeighbourAtGrasp);
     }
   }
   // No surviving grasp's boxes (at the grasp or on the approach) touch the neighbour.
   for (int i = 0; i < set.count; ++i) {
     const Grasp& gr = set.grasps[i];
     OrientedBox boxes[kGripperPartCount];
-    GripperBoxes(g, GraspFrame(gr.position, gr.approach, gr.closing), gr.opening, gr.tip_offset,
+    GripperBoxes(g, GraspFrame(gr.position_F, gr.approach_F, gr.closing_F), gr.opening, gr.tip_offset,
                  g.pregrasp_distance, boxes);
     for (int s = 0; s < planner.sample_count(1); ++s) {
       for (const OrientedBox& b : boxes) EXPECT_FALSE(b.Contains(planner.sample(1, s)));
@@ -196,7 +196,7 @@ TEST(GraspTest, GraspIntoANeighbourIsRejected) {
   double least = 1.0;
   for (int i = 0; i < set.count; ++i) least = std::min(least, set.grasps[i].clearance);
   EXPECT_LT(least, 0.03);
-  EXPECT_NEAR(std::abs(set.grasps[0].closing.dot(best_alone.closing)), 0.0, 1e-6);
+  EXPECT_NEAR(std::abs(set.grasps[0].closing_F.dot(best_alone.closing_F)), 0.0, 1e-6);
 }
 
 TEST(GraspTest, NeighbourOverTheApproachPathIsRejected) {
@@ -210,7 +210,7 @@ TEST(GraspTest, NeighbourOverTheApproachPathIsRejected) {
   Superquadric objects[2] = {box, shelf};
   const GraspSet set = PlanOne(planner, objects, 2, 0);
   EXPECT_GT(set.rejected[static_cast<int>(RejectReason::kNeighbourOnApproach)], 0);
-  for (int i = 0; i < set.count; ++i) EXPECT_LT(set.grasps[i].approach.dot(-kUp), 0.99);
+  for (int i = 0; i < set.count; ++i) EXPECT_LT(set.grasps[i].approach_F.dot(-kUp), 0.99);
 }
 
 TEST(GraspTest, ApproachAngleLimitAlpha) {
@@ -222,8 +222,8 @@ TEST(GraspTest, ApproachAngleLimitAlpha) {
   ASSERT_GT(set.count, 0);
   for (int i = 0; i < planner.candidate_count(); ++i) {
     const GraspCandidate& c = planner.candidate(i);
-    if (c.accepted) {
-      EXPECT_LE(AngleBetween(c.grasp.approach, -kUp), g.max_approach_angle_rad + 1e-9);
+    if (c.accepted()) {
+      EXPECT_LE(AngleBetween(c.grasp.approach_F, -kUp), g.max_approach_angle_rad + 1e-9);
     }
   }
 }
@@ -239,8 +239,8 @@ TEST(GraspTest, TallObjectTopGraspNearTheTopByDefaultNotWithThePaperRule) {
   const double top = 0.15;
   // Contacts within the finger depth of the top, and the palm above the top.
   for (int k = 0; k < 2; ++k) {
-    EXPECT_LE(top - best.contacts[k].z(), g.finger_depth);
-    EXPECT_NEAR(best.normals[k].z(), 0.0, 0.05);
+    EXPECT_LE(top - best.contacts_F[k].z(), g.finger_depth);
+    EXPECT_NEAR(best.normals_F[k].z(), 0.0, 0.05);
   }
   EXPECT_NEAR(best.width, 0.046, 1e-4);
   GraspOptions paper;
@@ -260,13 +260,13 @@ TEST(GraspTest, AntipodalContactsOnRoundedShapes) {
   for (int i = 0; i < planner.candidate_count(); ++i) {
     const GraspCandidate& c = planner.candidate(i);
     // The pairs of the search itself: contact line through the centre (not moved for reach).
-    if (!c.accepted || c.grasp.rule != ContactRule::kAntipodal ||
-        (c.grasp.position - s.X_FS.translation()).norm() > 1e-9) {
+    if (!c.accepted() || c.grasp.rule != ContactRule::kAntipodal ||
+        (c.grasp.position_F - s.X_FS.translation()).norm() > 1e-9) {
       continue;
     }
     saw_antipodal = true;
-    EXPECT_LT(AngleBetween(c.grasp.normals[0], -c.grasp.closing), 2.0 * kPi / 180.0);
-    EXPECT_LT(AngleBetween(c.grasp.normals[1], c.grasp.closing), 2.0 * kPi / 180.0);
+    EXPECT_LT(AngleBetween(c.grasp.normals_F[0], -c.grasp.closing_F), 2.0 * kPi / 180.0);
+    EXPECT_LT(AngleBetween(c.grasp.normals_F[1], c.grasp.closing_F), 2.0 * kPi / 180.0);
   }
   EXPECT_TRUE(saw_antipodal);
 }
@@ -293,8 +293,8 @@ TEST(GraspTest, SameGraspsInAnotherFrame) {
     ASSERT_EQ(in_w.count, in_c.count);
     ASSERT_EQ(in_w.rejected, in_c.rejected);
     for (int i = 0; i < in_w.count; ++i) {
-      EXPECT_NEAR((X_CW * in_w.grasps[i].position - in_c.grasps[i].position).norm(), 0.0, 1e-6);
-      EXPECT_NEAR((X_CW.linear() * in_w.grasps[i].approach - in_c.grasps[i].approach).norm(), 0.0,
+      EXPECT_NEAR((X_CW * in_w.grasps[i].position_F - in_c.grasps[i].position_F).norm(), 0.0, 1e-6);
+      EXPECT_NEAR((X_CW.linear() * in_w.grasps[i].approach_F - in_c.grasps[i].approach_F).norm(), 0.0,
                   1e-6);
       EXPECT_NEAR(in_w.grasps[i].score, in_c.grasps[i].score, 1e-6);
     }

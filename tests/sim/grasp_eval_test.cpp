@@ -33,13 +33,13 @@ Scene OneBox() {
 // A top grasp across y at height z above the table (fingertips `tip` below the centre).
 Grasp TopGrasp(double y_offset, double z, double width, double tip) {
   Grasp g;
-  g.position = Eigen::Vector3d(0.0, y_offset, kTableZ + z);
-  g.approach = -Eigen::Vector3d::UnitZ();
-  g.closing = Eigen::Vector3d::UnitY();
+  g.position_F = Eigen::Vector3d(0.0, y_offset, kTableZ + z);
+  g.approach_F = -Eigen::Vector3d::UnitZ();
+  g.closing_F = Eigen::Vector3d::UnitY();
   g.width = width;
   g.opening = std::min(width + 0.01, 0.085);
   g.tip_offset = tip;
-  g.pregrasp = g.position - 0.1 * g.approach;
+  g.pregrasp_F = g.position_F - 0.1 * g.approach_F;
   return g;
 }
 
@@ -118,8 +118,8 @@ TEST(GraspEvalTest, TransformGraspMovesEverything) {
   X.translation() = Eigen::Vector3d(0.1, -0.2, 0.3);
   const Grasp g = TopGrasp(0.01, 0.03, 0.05, 0.02);
   const Grasp w = TransformGrasp(X, g);
-  EXPECT_NEAR((w.position - X * g.position).norm(), 0.0, 1e-12);
-  EXPECT_NEAR((w.approach - X.linear() * g.approach).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((w.position_F - X * g.position_F).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((w.approach_F - X.linear() * g.approach_F).norm(), 0.0, 1e-12);
   EXPECT_EQ(w.opening, g.opening);
 }
 
@@ -149,7 +149,7 @@ TEST(GraspEvalTest, PipelineBestGraspOnARenderedBoxSucceeds) {
   const GraspSet& set = result.objects[0].grasps;
   ASSERT_GT(set.count, 0);
   const Grasp& g = set.grasps[result.best_grasp];
-  EXPECT_LE(g.approach.z(), 0.0);  // world frame: never from below
+  EXPECT_LE(g.approach_F.z(), 0.0);  // world frame: never from below
   const EvalResult r = EvaluateGrasp(scene, 0, config.pipeline.gripper, g);
   EXPECT_TRUE(r.success) << ToString(r.failure);
   EXPECT_NEAR(r.width, 0.06, 0.003);  // across the 60 mm side

@@ -123,7 +123,7 @@ class Bench {
           "fit rms %.4f\n",
           r.success ? "ok  " : eval::ToString(r.failure), ToString(scene.objects[target].kind),
           s.a.x(), s.a.y(), s.a.z(), s.e1, s.e2, ToString(g.rule), g.axis, g.tilt_rad * 180 / kPi,
-          g.width, g.approach.x(), g.approach.y(), g.approach.z(), g.score, r.width,
+          g.width, g.approach_F.x(), g.approach_F.y(), g.approach_F.z(), g.score, r.width,
           r.normal_angle_rad[0] * 180 / kPi, r.normal_angle_rad[1] * 180 / kPi,
           result_.objects[best_object].fit.rms_residual);
       if (r.hit_part >= 0 && !r.success) {

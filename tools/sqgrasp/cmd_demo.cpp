@@ -66,17 +66,17 @@ void WriteBestGrasp(io::JsonWriter& w, const Scene& scene, const Config& config,
     w.EndObject();
     return;
   }
-  const Grasp& grasp_F = result.objects[result.best_object].grasps.grasps[result.best_grasp];
+  const Grasp& grasp = result.objects[result.best_object].grasps.grasps[result.best_grasp];
   const int truth = matches[result.best_object].truth;
   w.Key("best_grasp").BeginObject();
   w.Field("detection", result.objects[result.best_object].id);
   w.Field("truth", truth);
   w.Field("kind", truth >= 0 ? ToString(scene.objects[truth].kind) : "none");
-  w.Field("position", grasp_F.position).Field("approach", grasp_F.approach);
-  w.Field("closing", grasp_F.closing).Field("width", grasp_F.width);
-  w.Field("opening", grasp_F.opening).Field("score", grasp_F.score);
+  w.Field("position", grasp.position_F).Field("approach", grasp.approach_F);
+  w.Field("closing", grasp.closing_F).Field("width", grasp.width);
+  w.Field("opening", grasp.opening).Field("score", grasp.score);
   if (truth >= 0) {
-    const Grasp grasp_W = eval::TransformGrasp(X_FW.inverse(), grasp_F);
+    const Grasp grasp_W = eval::TransformGrasp(X_FW.inverse(), grasp);
     const eval::EvalResult e = eval::EvaluateGrasp(scene, truth, config.pipeline.gripper, grasp_W);
     w.Field("executed_on_truth", e.success ? "success" : eval::ToString(e.failure));
   } else {

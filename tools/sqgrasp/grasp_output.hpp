@@ -15,9 +15,9 @@ inline void WriteGraspsJson(io::JsonWriter& w, const GraspSet& set) {
   for (int i = 0; i < set.count; ++i) {
     const Grasp& g = set.grasps[i];
     w.BeginObject();
-    w.Field("position", g.position).Field("approach", g.approach).Field("closing", g.closing);
-    w.Field("width", g.width).Field("opening", g.opening).Field("pregrasp", g.pregrasp);
-    w.Key("contacts").BeginArray().Value(g.contacts[0]).Value(g.contacts[1]).EndArray();
+    w.Field("position", g.position_F).Field("approach", g.approach_F).Field("closing", g.closing_F);
+    w.Field("width", g.width).Field("opening", g.opening).Field("pregrasp", g.pregrasp_F);
+    w.Key("contacts").BeginArray().Value(g.contacts_F[0]).Value(g.contacts_F[1]).EndArray();
     w.Field("score", g.score).Field("tip_offset", g.tip_offset);
     w.Field("rule", ToString(g.rule));
     w.EndObject();

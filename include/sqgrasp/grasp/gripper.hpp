@@ -29,7 +29,7 @@ struct GripperOptions {
   double pregrasp_distance{0.100};  // pregrasp = position - distance * approach, m
   // alpha: the largest angle between the approach and -up. 90 degrees allows side grasps;
   // an approach from below the table is never allowed.
-  double max_approach_angle_rad{1.5707963267948966};
+  double max_approach_angle_rad{kPi / 2.0};
 
   Status Validate() const;
 };

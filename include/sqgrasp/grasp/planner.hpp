@@ -6,8 +6,8 @@
 //
 // Conventions (docs/output.md, section "Grasps"), all in the output frame F (world when
 // extrinsics are configured, else camera): `up` is world z or the support-plane normal;
-// `approach` is the unit direction the gripper moves in (a top grasp has approach = -up);
-// `position` is the midpoint of the two contacts (the TCP); `closing` is the unit vector
+// `approach_F` is the unit direction the gripper moves in (a top grasp has approach = -up);
+// `position_F` is the midpoint of the two contacts (the TCP); `closing_F` is the unit vector
 // from finger 0 to finger 1; `width` is the contact distance; `opening` = width +
 // clearance, at most the maximum opening; `pregrasp` = position - pregrasp_distance *
 // approach; the fingertips lie `tip_offset` beyond position along the approach.
@@ -57,6 +57,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <optional>
 #include <vector>
 
 #include "sqgrasp/base/status.hpp"
@@ -81,9 +82,9 @@ enum class RejectReason : int {
   kNeighbourAtGrasp,     // gripper boxes intersect a neighbour at the grasp
   kNeighbourOnApproach,  // ... between the pre-grasp and the grasp
   kCapacity,             // candidate storage full (max_grasp_candidates)
-  kCount,
 };
-inline constexpr int kRejectReasonCount = static_cast<int>(RejectReason::kCount);
+// How many reasons there are (kCapacity is the last).
+inline constexpr int kRejectReasonCount = static_cast<int>(RejectReason::kCapacity) + 1;
 // Stable snake_case names, used as JSON keys ("approach_angle", "too_wide", ...).
 const char* ToString(RejectReason reason);
 
@@ -126,13 +127,15 @@ struct GraspOptions {
   Status Validate() const;
 };
 
+// Points and directions are in the planner's frame F (the frame of SetScene: world when
+// extrinsics are configured, else camera), as their _F suffix says.
 struct Grasp {
-  Eigen::Vector3d position{Eigen::Vector3d::Zero()};
-  Eigen::Vector3d approach{Eigen::Vector3d::UnitZ()};
-  Eigen::Vector3d closing{Eigen::Vector3d::UnitX()};
-  Eigen::Vector3d pregrasp{Eigen::Vector3d::Zero()};
-  Eigen::Vector3d contacts[2]{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-  Eigen::Vector3d normals[2]{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};  // outward
+  Eigen::Vector3d position_F{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d approach_F{Eigen::Vector3d::UnitZ()};  // unit, palm towards the fingers
+  Eigen::Vector3d closing_F{Eigen::Vector3d::UnitX()};   // unit, from finger 0 to finger 1
+  Eigen::Vector3d pregrasp_F{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d contacts_F[2]{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  Eigen::Vector3d normals_F[2]{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};  // outward
   double width{0.0};
   double opening{0.0};
   double tip_offset{0.0};  // fingertips beyond position along the approach, m
@@ -152,8 +155,8 @@ struct Grasp {
 // Every candidate of the last Plan(), kept for debugging and pictures.
 struct GraspCandidate {
   Grasp grasp;
-  bool accepted{false};
-  RejectReason reason{RejectReason::kCount};  // kCount when accepted
+  std::optional<RejectReason> rejection;  // why it was rejected; empty when accepted
+  bool accepted() const { return !rejection.has_value(); }
 };
 
 // One object's result: the best grasps, and why the others were rejected.
