@@ -327,8 +327,8 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
     g.contacts_F[k] = sq.X_FS * p_S[k];
     g.normals_F[k] = R_FS * SurfaceNormal(shape, p_S[k]);
   }
-  const double normal_angle =
-      std::max(AngleBetween(g.normals_F[0], -g.closing_F), AngleBetween(g.normals_F[1], g.closing_F));
+  const double normal_angle = std::max(AngleBetween(g.normals_F[0], -g.closing_F),
+                                       AngleBetween(g.normals_F[1], g.closing_F));
   if (normal_angle > options_.max_contact_normal_rad) return reject(RejectReason::kContactNormal);
 
   g.position_F = 0.5 * (g.contacts_F[0] + g.contacts_F[1]);

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "cli_runner.hpp"
+#include "shared_data.hpp"
 #include "sqgrasp/io/ply.hpp"
 
 namespace sqgrasp {
@@ -21,8 +22,6 @@ using testing::Slurp;
 using testing::Spit;
 using testing::TempDir;
 
-const std::string kData = SQGRASP_DATA_DIR;
-
 int Count(const std::string& s, const std::string& what) {
   int n = 0;
   for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
@@ -32,8 +31,8 @@ int Count(const std::string& s, const std::string& what) {
 TEST(FitCliTest, FitsEachSegmentOfTheAuthorsCloud) {
   const std::string ply = "/tmp/sqgrasp_fit_cli_test.ply";
   const CommandResult r =
-      RunSqgrasp("fit --input '" + kData +
-                 "/segmented_objects.pcd' --split-by-rgb --up -0.027,-0.629,-0.777 "
+      RunSqgrasp("fit --input '" + testing::SharedData("segmented_objects.pcd") +
+                 "' --split-by-rgb --up -0.027,-0.629,-0.777 "
                  "--ply " +
                  ply);
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -52,25 +51,26 @@ TEST(FitCliTest, FitsEachSegmentOfTheAuthorsCloud) {
   EXPECT_GT(data.vertices.size(), 2u * 18884u);
   EXPECT_GT(data.triangles.size(), 7u * 100u);
   // The same input gives the same bytes.
-  EXPECT_EQ(
-      RunSqgrasp("fit --input '" + kData +
-                 "/segmented_objects.pcd' --split-by-rgb --up -0.027,-0.629,-0.777 --ply " + ply)
-          .out,
-      r.out);
+  EXPECT_EQ(RunSqgrasp("fit --input '" + testing::SharedData("segmented_objects.pcd") +
+                       "' --split-by-rgb --up -0.027,-0.629,-0.777 --ply " + ply)
+                .out,
+            r.out);
 }
 
 TEST(FitCliTest, WholeCloudIsOneObject) {
-  const CommandResult r = RunSqgrasp("fit --input '" + kData + "/segmented_objects.pcd'");
+  const CommandResult r =
+      RunSqgrasp("fit --input '" + testing::SharedData("segmented_objects.pcd") + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(Count(r.out, "\"superquadric\": "), 1);
   EXPECT_NE(r.out.find("\"color\": null"), std::string::npos);
 }
 
 TEST(FitCliTest, BadInputIsOneLineAndExitTwo) {
-  for (const std::string& args : {std::string("fit"), std::string("fit --input /nonexistent.pcd"),
-                                  "fit --input '" + kData + "/segmented_objects.pcd' --up 0,0,0",
-                                  "fit --input '" + kData + "/segmented_objects.pcd' --up 1,2",
-                                  "fit --input '" + kData + "/segmented_objects.pcd' --bogus"}) {
+  for (const std::string& args :
+       {std::string("fit"), std::string("fit --input /nonexistent.pcd"),
+        "fit --input '" + testing::SharedData("segmented_objects.pcd") + "' --up 0,0,0",
+        "fit --input '" + testing::SharedData("segmented_objects.pcd") + "' --up 1,2",
+        "fit --input '" + testing::SharedData("segmented_objects.pcd") + "' --bogus"}) {
     const CommandResult r = RunSqgrasp(args);
     EXPECT_EQ(r.exit_code, 2) << args;
     EXPECT_EQ(Count(r.err, "\n"), 1) << args << ": " << r.err;

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "cli_runner.hpp"
+#include "shared_data.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 
@@ -23,8 +24,6 @@ using testing::RunSqgrasp;
 using testing::Slurp;
 using testing::Spit;
 using testing::TempDir;
-
-const std::string kData = SQGRASP_DATA_DIR;
 
 std::string Quoted(const std::string& path) { return "'" + path + "'"; }
 
@@ -90,7 +89,7 @@ TEST(InfoCliTest, RealCloudsPrintTheirNumbers) {
        "\"fields\": [\"x\", \"y\", \"z\", \"rgb\"], \"points\": 18884, \"finite\": 18884, "},
   };
   for (const Case& c : cases) {
-    const std::string path = kData + "/" + c.file;
+    const std::string path = testing::SharedData(c.file);
     const CommandResult r = RunSqgrasp("info " + Quoted(path));
     EXPECT_EQ(r.exit_code, 0) << r.err;
     EXPECT_TRUE(r.err.empty()) << r.err;
@@ -98,7 +97,8 @@ TEST(InfoCliTest, RealCloudsPrintTheirNumbers) {
     EXPECT_NE(r.out.find(c.expect), std::string::npos) << r.out;
   }
   // The segmented objects lie between 0.739 and 0.908 m in front of the camera.
-  const CommandResult seg = RunSqgrasp("info " + Quoted(kData + "/segmented_objects.pcd"));
+  const CommandResult seg =
+      RunSqgrasp("info " + Quoted(testing::SharedData("segmented_objects.pcd")));
   EXPECT_NE(seg.out.find("\"bbox_min\": [-0.164953336, -0.245653331, 0.739000022], "
                          "\"bbox_max\": [0.227249533, 0.044879999, 0.908000052]}"),
             std::string::npos)
@@ -116,7 +116,7 @@ TEST(InfoCliTest, CloudWithoutFinitePointsHasNullBox) {
 }
 
 TEST(InfoCliTest, TruncatedFileIsOneLineAndExitTwo) {
-  const std::string milk = Slurp(kData + "/milk_cartoon_all_small_clorox.pcd");
+  const std::string milk = Slurp(testing::SharedData("milk_cartoon_all_small_clorox.pcd"));
   const std::string path = TempDir() + "/truncated.pcd";
   Spit(path, milk.substr(0, milk.size() / 2));
   ExpectOneLineError(RunSqgrasp("info " + Quoted(path)),
@@ -136,7 +136,7 @@ TEST(InfoCliTest, GarbledFilesAreOneLineAndExitTwo) {
   Spit(path, noise);
   ExpectOneLineError(RunSqgrasp("info " + Quoted(path)), path + ": ");
   // A sound header over a garbled LZF block.
-  const std::string milk = Slurp(kData + "/milk_cartoon_all_small_clorox.pcd");
+  const std::string milk = Slurp(testing::SharedData("milk_cartoon_all_small_clorox.pcd"));
   std::string bad = milk;
   const std::size_t data = milk.find("DATA binary_compressed\n") + 23 + 8;
   for (std::size_t i = data; i < data + 64; ++i) bad[i] = '\xff';

@@ -46,15 +46,18 @@ void ExpectConventions(const GripperOptions& g, const Grasp& grasp, const Superq
   EXPECT_NEAR(grasp.approach_F.norm(), 1.0, 1e-9);
   EXPECT_NEAR(grasp.closing_F.norm(), 1.0, 1e-9);
   EXPECT_NEAR(grasp.approach_F.dot(grasp.closing_F), 0.0, 1e-9);
-  EXPECT_NEAR((grasp.position_F - 0.5 * (grasp.contacts_F[0] + grasp.contacts_F[1])).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((grasp.position_F - 0.5 * (grasp.contacts_F[0] + grasp.contacts_F[1])).norm(), 0.0,
+              1e-9);
   EXPECT_NEAR(grasp.width, (grasp.contacts_F[1] - grasp.contacts_F[0]).norm(), 1e-9);
-  EXPECT_NEAR((grasp.contacts_F[1] - grasp.contacts_F[0]).normalized().dot(grasp.closing_F), 1.0, 1e-6);
+  EXPECT_NEAR((grasp.contacts_F[1] - grasp.contacts_F[0]).normalized().dot(grasp.closing_F), 1.0,
+              1e-6);
   EXPECT_LE(grasp.width, g.max_opening);
   EXPECT_NEAR(grasp.opening >= g.max_opening - 1e-12 ? g.max_opening : grasp.opening,
               std::min(grasp.width + g.clearance, g.max_opening), 1e-12);
   EXPECT_GT(grasp.opening, grasp.width);
-  EXPECT_NEAR((grasp.pregrasp_F - (grasp.position_F - g.pregrasp_distance * grasp.approach_F)).norm(),
-              0.0, 1e-12);
+  EXPECT_NEAR(
+      (grasp.pregrasp_F - (grasp.position_F - g.pregrasp_distance * grasp.approach_F)).norm(), 0.0,
+      1e-12);
   EXPECT_LE(grasp.approach_F.dot(kUp), 1e-9);  // never from below
   const RigidTransform X_SF = sq.X_FS.inverse();
   for (int k = 0; k < 2; ++k)
@@ -76,7 +79,7 @@ TEST(GraspTest, BoxOnTableGetsATopGraspAcrossItsShortSide) {
   for (int i = 1; i < set.count; ++i) EXPECT_GE(set.grasps[i - 1].score, set.grasps[i].score);
   const Grasp& best = set.grasps[0];
   EXPECT_NEAR(best.approach_F.dot(-kUp), 1.0, 1e-9);  // top grasp
-  EXPECT_NEAR(best.width, 0.05, 1e-6);              // across the 50 mm side
+  EXPECT_NEAR(best.width, 0.05, 1e-6);                // across the 50 mm side
   EXPECT_NEAR(std::abs(best.closing_F.dot(box.X_FS.linear().col(1))), 1.0, 1e-9);
   EXPECT_NEAR((best.position_F - box.X_FS.translation()).norm(), 0.0, 1e-9);
   EXPECT_NEAR(best.opening, 0.05 + g.clearance, 1e-12);
@@ -126,7 +129,8 @@ TEST(GraspTest, ObjectTooWideYieldsNoGraspAndSaysWhy) {
   for (int i = 0; i < planner.candidate_count(); ++i) {
     const GraspCandidate& c = planner.candidate(i);
     EXPECT_FALSE(c.accepted());
-    EXPECT_TRUE(c.rejection == RejectReason::kTooWide || c.rejection == RejectReason::kApproachAngle)
+    EXPECT_TRUE(c.rejection == RejectReason::kTooWide ||
+                c.rejection == RejectReason::kApproachAngle)
         << ToString(*c.rejection);
   }
 }
@@ -182,8 +186,8 @@ TEST(GraspTest, GraspIntoANeighbourIsRejected) {
   for (int i = 0; i < set.count; ++i) {
     const Grasp& gr = set.grasps[i];
     OrientedBox boxes[kGripperPartCount];
-    GripperBoxes(g, GraspFrame(gr.position_F, gr.approach_F, gr.closing_F), gr.opening, gr.tip_offset,
-                 g.pregrasp_distance, boxes);
+    GripperBoxes(g, GraspFrame(gr.position_F, gr.approach_F, gr.closing_F), gr.opening,
+                 gr.tip_offset, g.pregrasp_distance, boxes);
     for (int s = 0; s < planner.sample_count(1); ++s) {
       for (const OrientedBox& b : boxes) EXPECT_FALSE(b.Contains(planner.sample(1, s)));
     }
@@ -294,8 +298,8 @@ TEST(GraspTest, SameGraspsInAnotherFrame) {
     ASSERT_EQ(in_w.rejected, in_c.rejected);
     for (int i = 0; i < in_w.count; ++i) {
       EXPECT_NEAR((X_CW * in_w.grasps[i].position_F - in_c.grasps[i].position_F).norm(), 0.0, 1e-6);
-      EXPECT_NEAR((X_CW.linear() * in_w.grasps[i].approach_F - in_c.grasps[i].approach_F).norm(), 0.0,
-                  1e-6);
+      EXPECT_NEAR((X_CW.linear() * in_w.grasps[i].approach_F - in_c.grasps[i].approach_F).norm(),
+                  0.0, 1e-6);
       EXPECT_NEAR(in_w.grasps[i].score, in_c.grasps[i].score, 1e-6);
     }
   }

@@ -21,15 +21,15 @@
 #include <stdexcept>
 #include <string>
 
+#include "shared_data.hpp"
 #include "sqgrasp/core/random.hpp"
 
 namespace sqgrasp::io {
 namespace {
 
-const std::string kData = SQGRASP_DATA_DIR;
-const std::string kMilk = kData + "/milk_cartoon_all_small_clorox.pcd";
-const std::string kMug = kData + "/table_scene_mug_stereo_textured.pcd";
-const std::string kSegmented = kData + "/segmented_objects.pcd";
+std::string MilkPcd() { return testing::SharedData("milk_cartoon_all_small_clorox.pcd"); }
+std::string MugPcd() { return testing::SharedData("table_scene_mug_stereo_textured.pcd"); }
+std::string SegmentedPcd() { return testing::SharedData("segmented_objects.pcd"); }
 
 constexpr PcdEncoding kEncodings[] = {PcdEncoding::kAscii, PcdEncoding::kBinary,
                                       PcdEncoding::kBinaryCompressed};
@@ -270,7 +270,7 @@ TEST(PcdTest, MissingFileAndUnwritablePathNameTheFile) {
 // --- the real clouds ------------------------------------------------------------------
 
 TEST(PcdTest, ReadsRealMilkCloud) {
-  const PcdData d = ReadPcdFile(kMilk);
+  const PcdData d = ReadPcdFile(MilkPcd());
   EXPECT_EQ(d.header.encoding, PcdEncoding::kBinaryCompressed);
   EXPECT_EQ(d.header.fields, (std::vector<std::string>{"x", "y", "z", "rgba"}));
   EXPECT_EQ(d.cloud.width(), 640);
@@ -294,7 +294,7 @@ TEST(PcdTest, ReadsRealMilkCloud) {
 }
 
 TEST(PcdTest, ReadsRealMugCloud) {
-  const PcdData d = ReadPcdFile(kMug);
+  const PcdData d = ReadPcdFile(MugPcd());
   EXPECT_EQ(d.cloud.width(), 640);
   EXPECT_EQ(d.cloud.height(), 480);
   EXPECT_EQ(d.cloud.CountFinite(), 209280u);
@@ -305,7 +305,7 @@ TEST(PcdTest, ReadsRealMugCloud) {
 }
 
 TEST(PcdTest, ReadsRealSegmentedObjectsWithTheirSevenLabelColours) {
-  const PcdData d = ReadPcdFile(kSegmented);
+  const PcdData d = ReadPcdFile(SegmentedPcd());
   EXPECT_EQ(d.header.encoding, PcdEncoding::kAscii);
   EXPECT_EQ(d.cloud.width(), 18884);
   EXPECT_EQ(d.cloud.height(), 1);
@@ -326,11 +326,11 @@ TEST(PcdTest, ReadsRealSegmentedObjectsWithTheirSevenLabelColours) {
 }
 
 TEST(PcdTest, RealCloudRewrittenInEveryEncodingReadsBackTheSame) {
-  const PcdData mug = ReadPcdFile(kMug);
+  const PcdData mug = ReadPcdFile(MugPcd());
   for (const PcdEncoding e : {PcdEncoding::kBinary, PcdEncoding::kBinaryCompressed}) {
     ExpectSameCloud(mug.cloud, ReadPcdBuffer(WritePcdBuffer(mug.cloud, e), "mug").cloud);
   }
-  const PcdData seg = ReadPcdFile(kSegmented);
+  const PcdData seg = ReadPcdFile(SegmentedPcd());
   ExpectSameCloud(seg.cloud,
                   ReadPcdBuffer(WritePcdBuffer(seg.cloud, PcdEncoding::kAscii), "s").cloud);
 }
@@ -566,7 +566,7 @@ TEST(PcdTest, MalformedDataAreOneLineErrors) {
 // --- truncated and corrupted real files never crash -----------------------------------
 
 TEST(PcdTest, TruncatedRealFileIsAlwaysAFormatError) {
-  const std::string bytes = ReadAll(kMilk);
+  const std::string bytes = ReadAll(MilkPcd());
   ASSERT_GT(bytes.size(), 1000000u);
   const std::size_t header_end = bytes.find("DATA binary_compressed\n") + 23;
   // PCL pads the file after the LZF block (to a page); cutting the padding is harmless.
@@ -612,7 +612,7 @@ void CorruptAndParse(const std::string& original, std::size_t lo, std::size_t hi
 TEST(PcdTest, CorruptedBytesNeverCrash) {
   int errors = 0;
   // The real binary_compressed file: its header, then its LZF stream.
-  const std::string milk = ReadAll(kMilk);
+  const std::string milk = ReadAll(MilkPcd());
   const std::size_t milk_header = milk.find("DATA binary_compressed\n") + 23;
   CorruptAndParse(milk, 0, milk_header + 8, 30, 1, 11, &errors);
   CorruptAndParse(milk, milk_header + 8, milk.size(), 8, 20, 12, &errors);
@@ -623,7 +623,7 @@ TEST(PcdTest, CorruptedBytesNeverCrash) {
     CorruptAndParse(b, 0, b.size(), 300, 3, 13 + static_cast<int>(e), &errors);
   }
   // The real ascii file.
-  const std::string seg = ReadAll(kSegmented);
+  const std::string seg = ReadAll(SegmentedPcd());
   CorruptAndParse(seg, 0, seg.size(), 10, 5, 17, &errors);
   EXPECT_GT(errors, 100);  // the corruption did reach the checks
 }

@@ -11,6 +11,7 @@
 
 #include "alloc_counter.hpp"
 #include "perception_fixtures.hpp"
+#include "shared_data.hpp"
 #include "sqgrasp/io/config_file.hpp"
 #include "sqgrasp/io/pcd.hpp"
 
@@ -203,7 +204,7 @@ TEST(PipelineTest, ShippedConfigHasThePerceptionDefaults) {
 // ---- real clouds ----
 
 bool ReadData(const char* name, io::PcdData* out) {
-  const std::string path = std::string(SQGRASP_DATA_DIR) + "/" + name;
+  const std::string path = testing::SharedData(name);
   if (!std::ifstream(path).good()) return false;
   *out = io::ReadPcdFile(path);
   return true;
@@ -211,7 +212,8 @@ bool ReadData(const char* name, io::PcdData* out) {
 
 TEST(PipelineRealData, MilkSceneFloorAndThreeObjects) {
   io::PcdData pcd;
-  if (!ReadData("milk_cartoon_all_small_clorox.pcd", &pcd)) GTEST_SKIP() << "no data dir";
+  if (!ReadData("milk_cartoon_all_small_clorox.pcd", &pcd))
+    return;  // SharedData has failed the test
   Pipeline pipeline{PipelineOptions{}};
   FrameResult frame = pipeline.MakeResult();
   ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok()) << frame.status.reason();
@@ -240,7 +242,8 @@ TEST(PipelineRealData, MilkSceneFloorAndThreeObjects) {
 
 TEST(PipelineRealData, MugSceneTableNotWallAndOneMug) {
   io::PcdData pcd;
-  if (!ReadData("table_scene_mug_stereo_textured.pcd", &pcd)) GTEST_SKIP() << "no data dir";
+  if (!ReadData("table_scene_mug_stereo_textured.pcd", &pcd))
+    return;  // SharedData has failed the test
   Pipeline pipeline{PipelineOptions{}};
   FrameResult frame = pipeline.MakeResult();
   ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok()) << frame.status.reason();
@@ -258,7 +261,8 @@ TEST(PipelineRealData, MugSceneTableNotWallAndOneMug) {
 
 TEST(PipelineRealData, RealFrameDoesNotAllocate) {
   io::PcdData pcd;
-  if (!ReadData("milk_cartoon_all_small_clorox.pcd", &pcd)) GTEST_SKIP() << "no data dir";
+  if (!ReadData("milk_cartoon_all_small_clorox.pcd", &pcd))
+    return;  // SharedData has failed the test
   Pipeline pipeline{PipelineOptions{}};
   FrameResult frame = pipeline.MakeResult();
   ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok());
