@@ -1,5 +1,5 @@
 // `sqgrasp scene`: renders a synthetic Kinect frame of a cluttered table and writes it
-// with its exact ground truth (issue 3): scene.pcd, rgb.png, labels.png and
+// with its exact ground truth: scene.pcd, rgb.png, labels.png and
 // ground_truth.json in one folder. Same arguments, same bytes. Without flags it writes
 // the built-in demo scene. Files and fields are documented in docs/output.md.
 #include <algorithm>

@@ -1,6 +1,6 @@
-// The per-frame perception loop: support plane -> candidates + normals -> segmentation ->
-// per object: outliers -> pose -> mirroring (the paper's Algorithm 1, "CompleteCloud"),
-// then the later stages' additions (superquadric fit, grasps).
+// One frame through every stage: support plane -> candidates + normals -> segmentation ->
+// per object: outliers -> pose -> mirroring (the paper's Algorithm 1, "CompleteCloud") ->
+// superquadric fit -> grasp synthesis over all objects.
 //
 // A Pipeline is built once from PipelineOptions: it owns one workspace per stage, sized
 // from options.capacities, and ProcessFrame() never allocates. Results land in a FrameResult
@@ -48,7 +48,6 @@ struct StageTiming {
   double mirror_ms{0.0};
   double fit_ms{0.0};    // superquadric fit
   double grasp_ms{0.0};  // grasp synthesis, all objects (surface sampling included)
-  // Later stages add their fields here (fit_ms, grasp_ms).
   double total_ms{0.0};
 };
 
@@ -131,7 +130,6 @@ class Pipeline {
   std::vector<Superquadric> grasp_objects_;        // the frame's superquadrics, contiguous
   std::unique_ptr<bool[]> grasp_enabled_;          // which of them exist
   std::vector<std::int32_t> unorganized_indices_;  // the one-object fallback's pixel list
-  // Later stages add their workspaces here (fit, grasp).
 };
 
 }  // namespace sqgrasp

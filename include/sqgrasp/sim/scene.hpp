@@ -1,5 +1,5 @@
 // The synthetic Kinect: cluttered table scenes with exact ground truth, ray-cast with
-// the sensor's defects (issue 3).
+// the sensor's defects.
 //
 // A Scene is a table (a finite box whose top is at `height` above the floor z = 0 of
 // the world frame W, z up), objects resting on it (shapes.hpp gives each kind's frame O;
