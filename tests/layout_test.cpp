@@ -15,8 +15,9 @@ namespace {
 namespace fs = std::filesystem;
 
 // The layers each layer's code may include (itself included). The core layers only look
-// down; io's configuration (io/config*) assembles every library's options and may include
-// any layer but the programs'.
+// down. io's configuration (io/config*, layer "config") assembles every library's options:
+// it may include any layer, and only the runtime and the programs include it. The runtime
+// may use the test bed (sim): the synthetic frame source of config/sim.yaml.
 const std::map<std::string, std::set<std::string>>& Allowed() {
   static const std::map<std::string, std::set<std::string>> allowed = {
       {"base", {"base"}},
@@ -33,13 +34,12 @@ const std::map<std::string, std::set<std::string>>& Allowed() {
        {"base", "core", "io", "capture", "perception", "fit", "grasp", "pipeline", "robot", "hal",
         "sim", "runtime"}},
       {"hal", {"base", "hal"}},
+      {"config",
+       {"base", "core", "io", "capture", "perception", "fit", "grasp", "pipeline", "sim", "hal",
+        "robot", "config"}},
   };
   return allowed;
 }
-
-const std::set<std::string> kConfigAllowed = {"base",       "core",     "io",    "capture",
-                                              "perception", "fit",      "grasp", "sim",
-                                              "hal",        "pipeline", "robot", "runtime"};
 
 struct Violation {
   std::string file;
@@ -47,12 +47,20 @@ struct Violation {
   std::string include;
 };
 
+// "config" for io's configuration files, else the folder's layer.
+std::string RefineIo(const std::string& layer, const std::string& file) {
+  return layer == "io" && file.rfind("config", 0) == 0 ? "config" : layer;
+}
+
 // The layer a file of the tree belongs to ("" when the rules do not cover it).
 std::string LayerOf(const fs::path& relative) {
   const std::vector<std::string> parts(relative.begin(), relative.end());
+  const std::string file = relative.filename().string();
   if (parts.size() >= 2 && parts[0] == "hal") return "hal";
-  if (parts.size() >= 4 && parts[0] == "include" && parts[1] == "sqgrasp") return parts[2];
-  if (parts.size() >= 3 && parts[0] == "src") return parts[1];
+  if (parts.size() >= 4 && parts[0] == "include" && parts[1] == "sqgrasp") {
+    return RefineIo(parts[2], file);
+  }
+  if (parts.size() >= 3 && parts[0] == "src") return RefineIo(parts[1], file);
   return "";
 }
 
@@ -60,7 +68,8 @@ std::string LayerOf(const fs::path& relative) {
 std::string IncludedLayer(const std::string& include) {
   if (include.rfind("sqgrasp/", 0) != 0) return "";
   const std::size_t end = include.find('/', 8);
-  return end == std::string::npos ? "sqgrasp" : include.substr(8, end - 8);
+  if (end == std::string::npos) return "sqgrasp";
+  return RefineIo(include.substr(8, end - 8), include.substr(include.rfind('/') + 1));
 }
 
 std::vector<Violation> FindViolations(const fs::path& root) {
@@ -81,11 +90,16 @@ std::vector<Violation> FindViolations(const fs::path& root) {
         found.push_back({relative.string(), 0, "(layer '" + layer + "' has no rule)"});
         continue;
       }
-      const bool is_config = layer == "io" && entry.path().stem().string().rfind("config", 0) == 0;
-      const std::set<std::string>& may = is_config ? kConfigAllowed : rule->second;
+      const std::set<std::string>& may = rule->second;
       std::ifstream in(entry.path());
       std::string text;
       for (int line = 1; std::getline(in, text); ++line) {
+        if (text.find("#include <sqgrasp/") != std::string::npos ||
+            text.find("#include \"../") != std::string::npos) {
+          found.push_back(
+              {relative.string(), line, text + " (include project headers as \"sqgrasp/...\")"});
+          continue;
+        }
         const std::size_t at = text.find("#include \"");
         if (at == std::string::npos) continue;
         const std::size_t begin = at + 10;

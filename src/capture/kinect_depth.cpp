@@ -1,4 +1,4 @@
-// Burrus' raw disparity <-> depth formula and the noise conversion of kinect.hpp.
+// Burrus' raw disparity <-> depth formula and the noise conversion of capture/kinect_depth.hpp.
 #include "sqgrasp/capture/kinect_depth.hpp"
 
 #include <cmath>

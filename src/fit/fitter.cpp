@@ -1,4 +1,4 @@
-// The Levenberg-Marquardt superquadric fitter (see fit.hpp for the model and choices).
+// The Levenberg-Marquardt superquadric fitter (see fit/fitter.hpp for the model and choices).
 //
 // The inside-outside function and its derivatives are computed in the log domain
 // (lx = log|x/a1|, ...): every power becomes exp(k * log), the ratios W/F, Z/F, X/S, Y/S

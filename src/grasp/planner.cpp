@@ -1,5 +1,5 @@
 // Grasp synthesis: Algorithm 1 of the paper plus collision checks and ranking (see
-// grasp.hpp for the candidate order, the filters and the score).
+// grasp/planner.hpp for the candidate order, the filters and the score).
 #include "sqgrasp/grasp/planner.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -445,7 +445,7 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
     }
   }
 
-  // Score (grasp.hpp).
+  // Score (grasp/planner.hpp).
   const double r_obj = shape.a.maxCoeff();
   g.clearance = std::max(0.0, std::min(clearance, options_.clearance_reference));
   g.centre_term = 1.0 - std::min(1.0, (g.position_F - sq.X_FS.translation()).norm() / r_obj);

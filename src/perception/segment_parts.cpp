@@ -13,7 +13,7 @@ namespace {
 // Work bound of the step, in its own units (hull edge tests, slots scanned, pixels
 // examined: about 1 ns each on the 2-core machine of the README). 200 synthetic clutter
 // scenes need at most 6 million (tools/bench_perception); adversarial frames
-// (tools/bench_worst: hundreds of nested rings) would need 200 million.
+// (tools/bench/bench_worst.cpp: hundreds of nested rings) would need 200 million.
 constexpr long kMergeWork = 16'000'000;
 // Only slots whose pixel bounds are this close (pixels) are compared.
 constexpr int kNearBoxPx = 10;

@@ -13,14 +13,8 @@
 #include "shared_data.hpp"
 #include "sqgrasp/io/ply.hpp"
 
-namespace sqgrasp {
+namespace sqgrasp::testing {
 namespace {
-
-using testing::CommandResult;
-using testing::RunSqgrasp;
-using testing::Slurp;
-using testing::Spit;
-using testing::TempDir;
 
 int Count(const std::string& s, const std::string& what) {
   int n = 0;
@@ -85,4 +79,4 @@ TEST(FitCliTest, HelpExitsZero) {
 }
 
 }  // namespace
-}  // namespace sqgrasp
+}  // namespace sqgrasp::testing

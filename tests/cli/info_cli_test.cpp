@@ -16,14 +16,8 @@
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 
-namespace sqgrasp {
+namespace sqgrasp::testing {
 namespace {
-
-using testing::CommandResult;
-using testing::RunSqgrasp;
-using testing::Slurp;
-using testing::Spit;
-using testing::TempDir;
 
 std::string Quoted(const std::string& path) { return "'" + path + "'"; }
 
@@ -138,7 +132,10 @@ TEST(InfoCliTest, GarbledFilesAreOneLineAndExitTwo) {
   // A sound header over a garbled LZF block.
   const std::string milk = Slurp(testing::SharedData("milk_cartoon_all_small_clorox.pcd"));
   std::string bad = milk;
-  const std::size_t data = milk.find("DATA binary_compressed\n") + 23 + 8;
+  const std::size_t header_end = milk.find("DATA binary_compressed\n");
+  ASSERT_NE(header_end, std::string::npos);
+  const std::size_t data = header_end + 23 + 8;
+  ASSERT_LT(data + 64, milk.size());
   for (std::size_t i = data; i < data + 64; ++i) bad[i] = '\xff';
   Spit(path, bad);
   ExpectOneLineError(RunSqgrasp("info " + Quoted(path)), path + ": bad LZF stream");
@@ -160,4 +157,4 @@ TEST(InfoCliTest, UsageErrors) {
 }
 
 }  // namespace
-}  // namespace sqgrasp
+}  // namespace sqgrasp::testing

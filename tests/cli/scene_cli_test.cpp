@@ -19,14 +19,8 @@
 #include "sqgrasp/sim/ground_truth.hpp"
 #include "sqgrasp/sim/scene.hpp"
 
-namespace sqgrasp {
+namespace sqgrasp::testing {
 namespace {
-
-using testing::CommandResult;
-using testing::RunSqgrasp;
-using testing::Slurp;
-using testing::Spit;
-using testing::TempDir;
 
 const char* kFiles[] = {"scene.pcd", "rgb.png", "labels.png", "ground_truth.json"};
 
@@ -173,4 +167,4 @@ TEST(SceneCli, BadFlagsAreOneLineAndExit2) {
 }
 
 }  // namespace
-}  // namespace sqgrasp
+}  // namespace sqgrasp::testing

@@ -13,13 +13,8 @@ namespace sqgrasp {
 namespace {
 
 using testing::Orbit;
+using testing::Rendered;
 using testing::TestScene;
-
-struct Rendered {
-  OrganizedCloud cloud;
-  std::vector<int> labels;
-  RigidTransform X_WC;
-};
 
 TEST(NormalsTest, PlaneNormalsPointToCamera) {
   TestScene scene;

@@ -19,13 +19,8 @@ namespace sqgrasp {
 namespace {
 
 using testing::Orbit;
+using testing::Rendered;
 using testing::TestScene;
-
-struct Rendered {
-  OrganizedCloud cloud;
-  std::vector<int> labels;
-  RigidTransform X_WC;
-};
 
 // Three objects standing apart: a box, a cylinder and a sphere.
 Rendered ThreeObjects(double noise = 1.4e-3) {
@@ -203,17 +198,10 @@ TEST(PipelineTest, ShippedConfigHasThePerceptionDefaults) {
 
 // ---- real clouds ----
 
-bool ReadData(const char* name, io::PcdData* out) {
-  const std::string path = testing::SharedData(name);
-  if (!std::ifstream(path).good()) return false;
-  *out = io::ReadPcdFile(path);
-  return true;
-}
+io::PcdData ReadData(const char* name) { return io::ReadPcdFile(testing::SharedData(name)); }
 
 TEST(PipelineRealData, MilkSceneFloorAndThreeObjects) {
-  io::PcdData pcd;
-  if (!ReadData("milk_cartoon_all_small_clorox.pcd", &pcd))
-    return;  // SharedData has failed the test
+  const io::PcdData pcd = ReadData("milk_cartoon_all_small_clorox.pcd");
   Pipeline pipeline{PipelineOptions{}};
   FrameResult frame = pipeline.MakeResult();
   ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok()) << frame.status.reason();
@@ -241,9 +229,7 @@ TEST(PipelineRealData, MilkSceneFloorAndThreeObjects) {
 }
 
 TEST(PipelineRealData, MugSceneTableNotWallAndOneMug) {
-  io::PcdData pcd;
-  if (!ReadData("table_scene_mug_stereo_textured.pcd", &pcd))
-    return;  // SharedData has failed the test
+  const io::PcdData pcd = ReadData("table_scene_mug_stereo_textured.pcd");
   Pipeline pipeline{PipelineOptions{}};
   FrameResult frame = pipeline.MakeResult();
   ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok()) << frame.status.reason();
@@ -260,9 +246,7 @@ TEST(PipelineRealData, MugSceneTableNotWallAndOneMug) {
 }
 
 TEST(PipelineRealData, RealFrameDoesNotAllocate) {
-  io::PcdData pcd;
-  if (!ReadData("milk_cartoon_all_small_clorox.pcd", &pcd))
-    return;  // SharedData has failed the test
+  const io::PcdData pcd = ReadData("milk_cartoon_all_small_clorox.pcd");
   Pipeline pipeline{PipelineOptions{}};
   FrameResult frame = pipeline.MakeResult();
   ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok());

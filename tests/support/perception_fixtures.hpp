@@ -216,4 +216,11 @@ inline double IoU(const std::int32_t* pred_labels, int pred, const std::vector<i
   return uni > 0 ? static_cast<double>(inter) / uni : 0.0;
 }
 
+// A rendered frame: the cloud, the primitive label per pixel (-1: none) and the camera.
+struct Rendered {
+  OrganizedCloud cloud;
+  std::vector<int> labels;
+  RigidTransform X_WC;
+};
+
 }  // namespace sqgrasp::testing

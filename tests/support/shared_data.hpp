@@ -3,21 +3,21 @@
 // same way everywhere: one line naming the file and where the folder is looked for.
 #pragma once
 
-#include <gtest/gtest.h>
-
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 
 namespace sqgrasp::testing {
 
-// The path of `name` in the shared data folder; a test failure (not a skip) when the file
-// is not there. Call it inside a test body.
+// The path of `name` in the shared data folder. When the file is not there it throws, so
+// the test stops there and fails (never skips) with that one line. Call it inside a test.
 inline std::string SharedData(const std::string& name) {
   const std::string path = std::string(SQGRASP_DATA_DIR) + "/" + name;
   if (!std::filesystem::is_regular_file(path)) {
-    ADD_FAILURE() << path
-                  << ": shared data missing (the real clouds live in ../shared/data beside the "
-                     "checkout; point the build at them with -DSQGRASP_DATA_DIR=...)";
+    throw std::runtime_error(path +
+                             ": shared data missing (the real clouds live in ../shared/data "
+                             "beside the checkout; point the build at them with "
+                             "-DSQGRASP_DATA_DIR=...)");
   }
   return path;
 }

@@ -6,7 +6,7 @@
 // which fits a superquadric to each completed object, the GraspPlanner plans on the
 // superquadrics (the neighbours' fits are the obstacles), and the first-ranked grasp of
 // the scene (the best score over all objects) is executed by the ground-truth evaluator
-// (tools/grasp_eval) on the true shapes. A scene with no detected object or no grasp counts
+// (sim/grasp_eval.hpp) on the true shapes. A scene with no detected object or no grasp counts
 // as a failure with that reason.
 //
 //  - Isolation: ball, box, toy cylinder and the screwdriver-like object, each at 3

@@ -144,6 +144,14 @@ Config LoadConfigOrDefault(const Args& args) {
   }
 }
 
+void WritePly(const std::string& path, const io::PlyData& ply) {
+  try {
+    io::WritePlyFile(path, ply, io::PlyEncoding::kBinary);
+  } catch (const io::FormatError& e) {
+    throw InputError(e.what());
+  }
+}
+
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open (" + std::strerror(errno) + ")");

@@ -143,11 +143,7 @@ int RunDetect(Args& args) {
       }
       if (o.fit.status.ok()) AppendSuperquadricMesh(o.sq_F, MeshColor(k), 0.003, &ply);
     }
-    try {
-      io::WritePlyFile(*path, ply, io::PlyEncoding::kBinary);
-    } catch (const io::FormatError& e) {
-      throw InputError(e.what());
-    }
+    WritePly(*path, ply);
   }
   std::puts(w.str().c_str());
   return kExitOk;

@@ -180,11 +180,7 @@ int RunFit(Args& args) {
   w.Field("fitted", fitted);
   w.EndObject();
   if (const auto path = args.Get("--ply")) {
-    try {
-      io::WritePlyFile(*path, ply, io::PlyEncoding::kBinary);
-    } catch (const io::FormatError& e) {
-      throw InputError(e.what());
-    }
+    WritePly(*path, ply);
   }
   std::puts(w.str().c_str());
   return kExitOk;

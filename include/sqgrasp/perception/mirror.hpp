@@ -14,8 +14,8 @@
 #pragma once
 
 #include "sqgrasp/base/status.hpp"
+#include "sqgrasp/core/cloud.hpp"
 #include "sqgrasp/core/geometry.hpp"
-#include "sqgrasp/perception/outliers.hpp"
 
 namespace sqgrasp {
 

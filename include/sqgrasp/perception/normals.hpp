@@ -3,8 +3,8 @@
 //
 // Integral images of x, y, z and a point count give every pixel a box-smoothed point in
 // O(1); the normal is the cross product of the smoothed points' central differences
-// along u and v, `tangent_offset` pixels apart, oriented towards the camera. A full
-// per-pixel covariance costs about 50 ms a frame on this machine; this costs a few.
+// along u and v, `tangent_offset` pixels apart, oriented towards the camera: O(1) per pixel
+// whatever the smoothing radius (a per-pixel covariance would cost O(radius^2)).
 // Depth edges: smoothing and differences never cross a depth step larger than
 // `max_depth_step` (relative to z): the box shrinks to 3x3 and then to the raw point, and a
 // difference becomes one-sided or shorter. An optional mask restricts both the smoothing

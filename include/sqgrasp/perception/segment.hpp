@@ -219,13 +219,13 @@ struct SegmentResult {
   int dropped_tall{0};       // walls: regions reaching the ceiling or off the footprint
   // A merge step hit a bound: more touching pairs than the adjacency table holds, more
   // parts than the contained-part merge has slots (the largest got them), or that merge's
-  // work bound (adversarial frames; tools/bench_worst). The segmentation stands, with
+  // work bound (adversarial frames; tools/bench/bench_worst.cpp). The segmentation stands, with
   // fewer merges than it might have made.
   bool merge_overflow{false};
 };
 
-class SegmentRun;          // steps 2a, 2b, 2d and 2e (src/segment.cpp)
-class ContainedPartMerge;  // step 2c (src/segment_parts.hpp)
+class SegmentRun;          // steps 2a, 2b, 2d and 2e (src/perception/segment.cpp)
+class ContainedPartMerge;  // step 2c (src/perception/segment_parts.hpp)
 
 // Every buffer RunSegment uses, sized once for frames of up to max_width x max_height
 // pixels and max_objects objects.

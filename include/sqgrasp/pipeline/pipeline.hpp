@@ -66,11 +66,11 @@ struct DetectedObject {
   // The completed cloud, camera frame: points[0, visible) seen, [visible, total) mirrored.
   ObjectCloud cloud;
   Status status;  // the first per-object stage that failed, with its reason
-  // The superquadric fitted to the completed cloud (fit.hpp): fit.sq is in the camera
+  // The superquadric fitted to the completed cloud (fit/fitter.hpp): fit.sq is in the camera
   // frame, sq_F in the output frame. Valid when fit.status is OK.
   FitResult fit;
   Superquadric sq_F;
-  // Grasp synthesis (grasp.hpp) in the output frame: the best grasps first, the counts of
+  // Grasp synthesis (grasp/planner.hpp) in the output frame: the best grasps first, the counts of
   // rejected candidates by reason; status kNotFound with the reason when there is none.
   GraspSet grasps;
 };

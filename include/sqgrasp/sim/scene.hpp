@@ -126,7 +126,7 @@ Scene DemoScene();
 
 // The sensor defects; each can be switched off. Defaults model a Kinect v1.
 struct SensorOptions {
-  // Depth passes through the 11-bit raw disparity (kinect.hpp, Burrus); depths whose
+  // Depth passes through the 11-bit raw disparity (capture/kinect_depth.hpp, Burrus); depths whose
   // disparity leaves 0..2046 have no reading. Noise and quantisation act on the raw
   // disparity and need this on.
   bool disparity{true};
