@@ -268,3 +268,39 @@ sensor:
   projector_baseline: 0.075     # projector position along camera +x, m
   min_range: 0.5                # no reading nearer (z) than this, m; 0 = no limit
   max_range: 4.0                # no reading farther than this, m; 0 = no limit
+
+capture:
+  # Where frames come from (`sqgrasp capture`, include/sqgrasp/capture/). Every source
+  # delivers an organized 640x480 cloud in the camera frame, NaN where there is no depth.
+  source: synthetic             # kinect | pcd | synthetic
+  kinect:
+    # A Kinect v1 through libfreenect (needs the udev rule of libfreenect0.5 and group plugdev).
+    device_index: 0             # which Kinect, when serial is empty
+    serial: ""                  # camera serial number; empty = open by index
+    rgb: false                  # also stream RGB (a depth frame never waits for it)
+    set_tilt: false             # move the motor to tilt_deg at start; false = leave it alone
+    tilt_deg: 0                 # -30..30
+    led: -1                     # -1 = leave alone; 0 off, 1 green, 2 red, 3 yellow, 4 blink green, 6 blink red-yellow
+    poll_timeout_ms: 50         # one wait for USB events is at most this
+    reconnect_min_ms: 250       # after the device is lost, retry after this, doubling ...
+    reconnect_max_ms: 4000      # ... up to this
+  pcd:
+    # A sequence of PCD files: exactly one of files, folder, glob.
+    files: ""                   # comma-separated paths, played in this order
+    folder: ""                  # every *.pcd in the folder, sorted by name
+    glob: ""                    # e.g. frames/f-*.pcd (* and ? in the file name), sorted by name
+    rate_hz: 0                  # 0 = as fast as the caller asks
+    repeat: false               # start again after the last file instead of ending
+    memory_budget_mb: 512       # files whose total size fits are loaded once at start, else read per frame
+  synthetic:
+    # The synthetic Kinect: scenes seed, seed+1, ... rendered into a ring at start (the
+    # table, clutter area and sensor defects come from the scene and sensor sections).
+    seed: 1
+    frames: 8                   # scenes in the ring
+    objects: 5                  # objects per scene
+    kinds: all                  # all, or a comma list as scene.kinds
+    distance: [0.8, 1.0]        # camera to table centre, drawn uniformly, m
+    elevation_deg: [40, 60]     # above the table plane, drawn uniformly
+    noise: true                 # the sensor section's defects; false = exact depth
+    rate_hz: 30                 # 0 = as fast as the caller asks
+    repeat: true                # go round the ring again; false = end after `frames`

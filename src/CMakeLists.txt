@@ -47,9 +47,24 @@ add_library(sqgrasp_pipeline STATIC pipeline/pipeline.cpp)
 target_link_libraries(sqgrasp_pipeline PUBLIC sqgrasp_perception sqgrasp_fit sqgrasp_grasp
   sqgrasp_core)
 
-# capture: where frames come from; today the Kinect v1 raw-disparity model (Burrus).
-add_library(sqgrasp_capture STATIC capture/kinect_depth.cpp)
-target_link_libraries(sqgrasp_capture PUBLIC sqgrasp_core)
+# capture: where frames come from: the Kinect v1 raw-disparity model (Burrus), the
+# FrameSource interface, the raw-to-cloud table, the pcd source.
+add_library(sqgrasp_capture STATIC
+  capture/kinect_depth.cpp
+  capture/frame_source.cpp
+  capture/raw_to_cloud.cpp
+  capture/pcd_source.cpp
+  capture/fakenect_recording.cpp
+)
+target_link_libraries(sqgrasp_capture PUBLIC sqgrasp_core sqgrasp_io)
+
+# capture_kinect: the Kinect v1 source over libfreenect (Debian libfreenect-dev), apart so
+# that only what opens a camera links libfreenect.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
+add_library(sqgrasp_capture_kinect STATIC capture/kinect.cpp)
+target_link_libraries(sqgrasp_capture_kinect PUBLIC sqgrasp_capture PRIVATE PkgConfig::FREENECT
+  ${CMAKE_DL_LIBS})
 
 # io: file formats (PCD, PLY, PNG) and JSON output. The only place that knows files.
 add_library(sqgrasp_io STATIC
@@ -69,6 +84,7 @@ add_library(sqgrasp_sim STATIC
   sim/scene.cpp
   sim/grasp_eval.cpp
   sim/ground_truth.cpp
+  sim/synthetic_source.cpp
 )
 target_link_libraries(sqgrasp_sim PUBLIC sqgrasp_capture sqgrasp_grasp sqgrasp_fit sqgrasp_core
   sqgrasp_io)

@@ -37,6 +37,25 @@ sqgrasp_test(io/png_test sqgrasp_io)
 
 # capture
 sqgrasp_test(capture/kinect_depth_test sqgrasp_capture)
+sqgrasp_test(capture/raw_to_cloud_test sqgrasp_capture)
+sqgrasp_test(capture/pcd_source_test sqgrasp_capture)
+sqgrasp_test(capture/synthetic_source_test sqgrasp_config)
+# Through Debian's fakenect (libfreenect0.5) in place of libfreenect: its folder from dpkg.
+execute_process(COMMAND dpkg -L libfreenect0.5 OUTPUT_VARIABLE _libfreenect_files
+  ERROR_QUIET OUTPUT_STRIP_TRAILING_WHITESPACE)
+string(REGEX MATCH "[^\n]*/fakenect/libfreenect\\.so\\.0\\.5" _fakenect_lib
+  "${_libfreenect_files}")
+get_filename_component(SQGRASP_FAKENECT_DIR "${_fakenect_lib}" DIRECTORY)
+sqgrasp_test(capture/capture_cli_test sqgrasp_config)
+# The kinect source in process, over fakenect (the test writes its own recordings).
+add_executable(kinect_source_test capture/kinect_source_test.cpp)
+target_include_directories(kinect_source_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/capture)
+target_link_libraries(kinect_source_test PRIVATE sqgrasp_capture_kinect sqgrasp_alloc_counter
+  GTest::gtest GTest::gtest_main)
+gtest_discover_tests(kinect_source_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60
+  ENVIRONMENT "LD_LIBRARY_PATH=${SQGRASP_FAKENECT_DIR}")
+target_compile_definitions(capture_cli_test PRIVATE SQGRASP_FAKENECT_DIR="${SQGRASP_FAKENECT_DIR}")
+add_dependencies(capture_cli_test sqgrasp)
 
 # perception
 sqgrasp_test(perception/plane_test sqgrasp_perception)

@@ -9,9 +9,11 @@ add_executable(sqgrasp
   sqgrasp/cmd_hal.cpp
   sqgrasp/cmd_scene.cpp
   sqgrasp/cmd_demo.cpp
+  sqgrasp/cmd_capture.cpp
+  sqgrasp/cmd_record.cpp
 )
 target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_pipeline sqgrasp_io
-  sqgrasp_core sqgrasp_hal_transports sqgrasp_hal)
+  sqgrasp_core sqgrasp_hal_transports sqgrasp_hal sqgrasp_capture_kinect)
 
 # The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which
 # starts it for config/sim.yaml.
@@ -42,3 +44,5 @@ target_compile_definitions(bench_pcd PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DI
 sqgrasp_bench(bench_scene sqgrasp_sim)
 # HAL: CanopenHal::Update per cycle against the simulator.
 sqgrasp_bench(bench_hal sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
+# Capture: raw Kinect frame -> organized cloud per 640x480 frame.
+sqgrasp_bench(bench_capture sqgrasp_sim)

@@ -427,6 +427,88 @@ void ReadSensor(ConfigSection s, SensorOptions& o) {
   s.Finish();
 }
 
+// The capture section: the source and each source's keys (capture/capture_options.hpp).
+void ReadCapture(ConfigSection s, capture::CaptureOptions& o) {
+  std::string source = capture::ToString(o.source);
+  s.ReadChoice("source", source, {"kinect", "pcd", "synthetic"});
+  o.source = source == "kinect" ? capture::SourceKind::kKinect
+             : source == "pcd"  ? capture::SourceKind::kPcd
+                                : capture::SourceKind::kSynthetic;
+  {
+    ConfigSection k = s.Child("kinect");
+    capture::KinectOptions& c = o.kinect;
+    k.Read("device_index", c.device_index, 0, 63);
+    k.Read("serial", c.serial);
+    k.Read("rgb", c.rgb);
+    k.Read("set_tilt", c.set_tilt);
+    k.Read("tilt_deg", c.tilt_deg, -30.0, 30.0);
+    k.Read("led", c.led, -1, 6);
+    k.Read("poll_timeout_ms", c.poll_timeout_ms, 1, 1000);
+    k.Read("reconnect_min_ms", c.reconnect_min_ms, 1, 60000);
+    k.Read("reconnect_max_ms", c.reconnect_max_ms, 1, 600000);
+    if (const Status st = c.Validate(); !st.ok()) k.Fail("reconnect_min_ms", st.reason());
+    k.Finish();
+  }
+  {
+    ConfigSection p = s.Child("pcd");
+    capture::PcdSourceOptions& c = o.pcd;
+    std::string files;
+    p.Read("files", files);
+    std::stringstream list(files);
+    std::string item;
+    while (std::getline(list, item, ',')) {
+      const std::size_t b = item.find_first_not_of(" \t");
+      if (b == std::string::npos) continue;
+      c.files.push_back(item.substr(b, item.find_last_not_of(" \t") - b + 1));
+    }
+    p.Read("folder", c.folder);
+    p.Read("glob", c.glob);
+    p.Read("rate_hz", c.rate_hz, 0.0, 1000.0);
+    p.Read("repeat", c.repeat);
+    p.Read("memory_budget_mb", c.memory_budget_mb, 0, 1 << 20);
+    // A pcd source with no files is valid until it is the source in use.
+    if (o.source == capture::SourceKind::kPcd) {
+      if (const Status st = c.Validate(); !st.ok()) p.Fail("files", st.reason());
+    }
+    p.Finish();
+  }
+  {
+    ConfigSection y = s.Child("synthetic");
+    capture::SyntheticSourceOptions& c = o.synthetic;
+    int seed = static_cast<int>(c.seed);
+    y.Read("seed", seed, 0, 2147483647);
+    c.seed = static_cast<std::uint64_t>(seed);
+    y.Read("frames", c.frames, 1, 1000);
+    y.Read("objects", c.objects, 0, 30);
+    std::string kinds = "all";
+    y.Read("kinds", kinds);
+    if (kinds != "all") {
+      c.kinds = 0;
+      std::stringstream list(kinds);
+      std::string item;
+      while (std::getline(list, item, ',')) {
+        ObjectKind kind{};
+        if (!ParseObjectKind(item, &kind)) y.Fail("kinds", "unknown kind '" + item + "'");
+        c.kinds |= KindBit(kind);
+      }
+    }
+    double distance[2] = {c.distance_min, c.distance_max};
+    y.ReadVector("distance", distance, 2, 0.3, 5.0);
+    c.distance_min = distance[0];
+    c.distance_max = distance[1];
+    double elevation[2] = {c.elevation_min_deg, c.elevation_max_deg};
+    y.ReadVector("elevation_deg", elevation, 2, 5.0, 90.0);
+    c.elevation_min_deg = elevation[0];
+    c.elevation_max_deg = elevation[1];
+    y.Read("noise", c.noise);
+    y.Read("rate_hz", c.rate_hz, 0.0, 1000.0);
+    y.Read("repeat", c.repeat);
+    if (const Status st = c.Validate(); !st.ok()) y.Fail("distance", st.reason());
+    y.Finish();
+  }
+  s.Finish();
+}
+
 Config ReadRoot(const YAML::Node& root, const std::string& name) {
   Config config;
   ConfigSection s(root, name, "");
@@ -445,6 +527,7 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ReadHal(s.Child("hal"), config.hal);
   ReadScene(s.Child("scene"), config.scene, config.scene_camera);
   ReadSensor(s.Child("sensor"), config.sensor);
+  ReadCapture(s.Child("capture"), config.capture);
   s.Finish();
 
   const Intrinsics& k = config.pipeline.camera.intrinsics;

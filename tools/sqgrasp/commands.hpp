@@ -21,4 +21,8 @@ int RunHal(Args& args);     // cmd_hal.cpp: bring the CAN bus and the drives up 
 int RunDemo(Args& args);    // cmd_demo.cpp: the main job on the built-in demo scene
 int RunScene(Args& args);   // cmd_scene.cpp: synthetic Kinect frame with ground truth
 
+// Capture (issue 12).
+int RunCapture(Args& args);  // cmd_capture.cpp: take frames from the configured source
+int RunRecord(Args& args);   // cmd_record.cpp: write a fakenect recording
+
 }  // namespace sqgrasp::cli

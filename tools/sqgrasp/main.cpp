@@ -26,6 +26,8 @@ constexpr Command kCommands[] = {
     {"fit", "fit a superquadric to a segmented cloud, or to each colour segment (JSON)", RunFit},
     {"hal", "CAN bus and CANopen drives: selftest of arm and gripper (JSON lines)", RunHal},
     {"scene", "render a synthetic Kinect frame of a cluttered table with ground truth", RunScene},
+    {"capture", "take frames from the configured camera or recording (JSON lines)", RunCapture},
+    {"record", "write a fakenect recording of synthetic scenes or PCD files", RunRecord},
 };
 
 void PrintUsage(std::FILE* out) {

@@ -7,6 +7,8 @@
 // src/io/config.cpp, and its keys with comments in config/sqgrasp.yaml.
 #pragma once
 
+// The capture section: which frame source, and each source's keys.
+#include "sqgrasp/capture/capture_options.hpp"
 // The hardware section (hal): plain data only, no CAN.
 #include "sqgrasp/hal/hal_config.hpp"
 // Sections camera, capacities, plane, normals, segment, workspace, outliers, pose, mirror,
@@ -27,6 +29,8 @@ struct Config {
   SceneOptions scene;
   CameraPose scene_camera;
   SensorOptions sensor;
+  // Where frames come from (`sqgrasp capture`, the per-frame loop).
+  capture::CaptureOptions capture;
 };
 
 }  // namespace sqgrasp
