@@ -35,7 +35,9 @@ void FakenectRecordingWriter::Add(const std::uint16_t* raw, const Rgb* rgb) {
   char name[96];
   const std::size_t pixels = static_cast<std::size_t>(kRecordingWidth) * kRecordingHeight;
   if (rgb != nullptr) {
-    std::snprintf(name, sizeof(name), "r-%.6f-%u.ppm", t, timestamp);
+    // Half a period before its depth frame: the Kinect's two cameras are not in step,
+    // and a replayed depth frame finds this colour image already delivered.
+    std::snprintf(name, sizeof(name), "r-%.6f-%u.ppm", t - 0.5 * kRecordingFramePeriod, timestamp);
     static_assert(sizeof(Rgb) == 3);
     WriteBytes(folder_ + "/" + name, "P6 640 480 255\n", rgb, pixels * 3);
     index_.emplace_back(name);

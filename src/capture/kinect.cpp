@@ -215,7 +215,7 @@ FrameStatus KinectSource::Next(OrganizedCloud& cloud, FrameInfo& info, int timeo
     tv.tv_usec = static_cast<suseconds_t>((wait - static_cast<double>(tv.tv_sec)) * 1e6);
     const int r = freenect_process_events_timeout(Ctx(context_), &tv);
     if (r < 0) {
-      if (replay_) {
+      if (replay_ && r == -1) {
         ended_ = true;  // fakenect: no more lines in INDEX.txt
         return FrameStatus::kEndOfStream;
       }

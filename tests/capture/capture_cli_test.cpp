@@ -92,7 +92,7 @@ TEST(RecordCli, WritesWhatFakenectReads) {
   EXPECT_NE(r.out.find("\"frames\": 2"), std::string::npos) << r.out;
   const std::vector<std::string> index = Lines(Slurp(dir + "/INDEX.txt"));
   ASSERT_EQ(index.size(), 4u);
-  EXPECT_EQ(index[0], "r-0.033333-0.ppm");
+  EXPECT_EQ(index[0], "r-0.016667-0.ppm");
   EXPECT_EQ(index[1], "d-0.033333-0.pgm");
   EXPECT_EQ(index[3], "d-0.066667-2000000.pgm");
   const std::string pgm = Slurp(dir + "/" + index[1]);

@@ -20,11 +20,16 @@
 
 namespace {
 std::size_t allocations_in_libfreenect = 0;
-}
+int fail_calls = 0;  // the next this many calls return LIBUSB_ERROR_NO_DEVICE (-4)
+}  // namespace
 
 // Interposes libfreenect's (here fakenect's) function: the executable's definition wins
 // over the shared library's, and this calls that one.
 extern "C" int freenect_process_events_timeout(void* ctx, timeval* timeout) {
+  if (fail_calls > 0) {
+    --fail_calls;
+    return -4;
+  }
   using Fn = int (*)(void*, timeval*);
   static const Fn real = reinterpret_cast<Fn>(dlsym(RTLD_NEXT, "freenect_process_events_timeout"));
   const std::size_t before = sqgrasp::testing::AllocationCount();
@@ -100,6 +105,36 @@ TEST(KinectSource, RunsOverFakenect) {
   EXPECT_EQ(scope.count() - library, 0u) << "allocations by sqgrasp's code";
   EXPECT_EQ(frames, 3);
   EXPECT_EQ(status, FrameStatus::kEndOfStream);
+  EXPECT_EQ(source.Next(cloud, info, 1000), FrameStatus::kEndOfStream);
+  source.Stop();
+}
+
+TEST(KinectSource, LostDeviceIsReportedRetriedAndBack) {
+  const std::string dir = WriteRecording("kinect_lost", 3);
+  ASSERT_EQ(setenv("FAKENECT_PATH", dir.c_str(), 1), 0);
+  KinectOptions options;
+  options.reconnect_min_ms = 20;
+  options.reconnect_max_ms = 40;
+  KinectSource source(options);
+  ASSERT_TRUE(source.Start().ok());
+  OrganizedCloud cloud(640, 480, false);
+  FrameInfo info;
+  ASSERT_EQ(source.Next(cloud, info, 1000), FrameStatus::kFrame);
+  fail_calls = 1;
+  ASSERT_EQ(source.Next(cloud, info, 1000), FrameStatus::kDeviceLost);
+  EXPECT_NE(std::string(info.note).find("device lost"), std::string::npos) << info.note;
+  // Within the backoff the call waits at most its timeout and reports the loss again.
+  const double t0 = MonotonicSeconds();
+  EXPECT_EQ(source.Next(cloud, info, 1), FrameStatus::kDeviceLost);
+  EXPECT_LT(MonotonicSeconds() - t0, 0.015);
+  FrameStatus status = FrameStatus::kDeviceLost;
+  for (int calls = 0; calls < 20 && status == FrameStatus::kDeviceLost; ++calls)
+    status = source.Next(cloud, info, 50);
+  ASSERT_EQ(status, FrameStatus::kFrame);
+  EXPECT_TRUE(info.reconnected);
+  EXPECT_EQ(info.frame_index, 1u);
+  ASSERT_EQ(source.Next(cloud, info, 1000), FrameStatus::kFrame);
+  EXPECT_FALSE(info.reconnected);
   EXPECT_EQ(source.Next(cloud, info, 1000), FrameStatus::kEndOfStream);
   source.Stop();
 }

@@ -5,10 +5,10 @@
 // recorder's own choice: fakenect passes it through, nothing checks it). Its depth file is
 // `d-<t_k, %.6f>-<timestamp>.pgm`: the line `P5 640 480 65535`, a newline, then 640x480
 // raw 11-bit disparities as little-endian uint16 in the device's pixel order, exactly the
-// device buffer. An RGB image, when given, is `r-<t_k>-<timestamp>.ppm` (`P6 640 480 255`,
-// then 640x480x3 bytes) and is listed before the depth file of the same frame, so a
-// replayed depth frame finds its colour already there. INDEX.txt lists the files in that
-// order, one name a line; Finish() writes it. Files INDEX.txt does not list (such as a
+// device buffer. An RGB image, when given, is `r-<t_k - 1/60 s>-<timestamp>.ppm`
+// (`P6 640 480 255`, then 640x480x3 bytes), listed before the depth file of the same
+// frame, so a replayed depth frame finds its colour already there. INDEX.txt lists the files in
+// that order, one name a line; Finish() writes it. Files INDEX.txt does not list (such as a
 // ground_truth/ folder beside them) are ignored by fakenect.
 #pragma once
 

@@ -17,7 +17,7 @@
 // kStallSeconds) makes Next() return kDeviceLost, and the following calls retry opening
 // it every reconnect_min_ms, doubling up to reconnect_max_ms, until it is back (the first
 // frame then has `reconnected`). Over fakenect (detected because it lacks
-// freenect_list_device_attributes) the end of the recording is kEndOfStream; FAKENECT_PATH
+// freenect_list_device_attributes) the end of the recording (its -1) is kEndOfStream; FAKENECT_PATH
 // unset or without INDEX.txt is an error at Start() (fakenect would exit the process).
 // Motor and LED are touched only when configured. Next() allocates nothing in sqgrasp's
 // code; libfreenect's own USB handling (and fakenect's file reading) allocate inside it.
