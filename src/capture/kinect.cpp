@@ -233,7 +233,11 @@ FrameStatus KinectSource::Next(OrganizedCloud& cloud, FrameInfo& info, int timeo
   depth_fresh_ = false;
   last_frame_s_ = MonotonicSeconds();
   const std::uint16_t* raw = depth_[depth_complete_].data();
-  if (table_.Convert(raw, cloud) < 0) return FrameStatus::kNoFrameYet;
+  if (table_.Convert(raw, cloud) < 0) {
+    std::snprintf(note_, sizeof(note_), "kinect: the cloud holds %zu points, a frame has %d",
+                  cloud.capacity(), kWidth * kHeight);
+    return FrameStatus::kNoFrameYet;
+  }
   info.has_rgb = false;
   if (options_.rgb && cloud.has_rgb() && video_complete_ >= 0) {
     const std::uint8_t* rgb = video_[video_complete_].data();

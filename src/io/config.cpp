@@ -500,6 +500,9 @@ void ReadCapture(ConfigSection s, capture::CaptureOptions& o) {
     y.ReadVector("elevation_deg", elevation, 2, 5.0, 90.0);
     c.elevation_min_deg = elevation[0];
     c.elevation_max_deg = elevation[1];
+    if (c.distance_min > c.distance_max) y.Fail("distance", "[min, max]: min exceeds max");
+    if (c.elevation_min_deg > c.elevation_max_deg)
+      y.Fail("elevation_deg", "[min, max]: min exceeds max");
     y.Read("noise", c.noise);
     y.Read("rate_hz", c.rate_hz, 0.0, 1000.0);
     y.Read("repeat", c.repeat);

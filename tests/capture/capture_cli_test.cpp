@@ -227,6 +227,15 @@ TEST(CaptureCli, BadInputIsOneLineAndExitTwo) {
   EXPECT_EQ(c.exit_code, 2);
   EXPECT_EQ(Lines(c.err).size(), 1u) << c.err;
   EXPECT_NE(c.err.find("capture.source"), std::string::npos) << c.err;
+  // A synthetic scene that cannot be placed is bad input, not a hardware fault.
+  const std::string crowded =
+      WriteConfig("crowded.yaml",
+                  "scene:\n  clutter_length: 0.05\n  clutter_width: 0.05\ncapture:\n  synthetic:\n"
+                  "    objects: 30\n    frames: 1\n");
+  c = RunSqgrasp("capture --config " + crowded);
+  EXPECT_EQ(c.exit_code, 2) << c.err;
+  EXPECT_EQ(Lines(c.err).size(), 1u) << c.err;
+  EXPECT_NE(c.err.find("synthetic: scene 0"), std::string::npos) << c.err;
   c = RunSqgrasp("capture --frames zero");
   EXPECT_EQ(c.exit_code, 2);
   EXPECT_NE(c.err.find("--frames"), std::string::npos) << c.err;

@@ -87,7 +87,10 @@ TEST(CaptureConfig, SectionIsReadAndValidated) {
   fails("capture:\n  source: webcam\n", "capture.source");
   fails("capture:\n  source: pcd\n", "capture.pcd.files");
   fails("capture:\n  synthetic:\n    distance: [1.0, 0.8]\n", "capture.synthetic.distance");
+  fails("capture:\n  synthetic:\n    elevation_deg: [60, 40]\n", "capture.synthetic.elevation_deg");
   fails("capture:\n  kinect:\n    led: 9\n", "capture.kinect.led");
+  fails("capture:\n  kinect:\n    reconnect_min_ms: 500\n    reconnect_max_ms: 100\n",
+        "capture.kinect.reconnect_min_ms");
   fails("capture:\n  kinect:\n    colour: true\n", "capture.kinect.colour");
 }
 

@@ -108,7 +108,11 @@ int RunCapture(Args& args) {
   }
   if (const Status s = source->Start(); !s.ok()) {
     std::fprintf(stderr, "%s\n", s.reason());
-    return s.code() == StatusCode::kInvalidArgument ? kExitUsage : kExitFault;
+    // Only a camera that is missing or failing is a hardware fault; a source that cannot
+    // start from its files or options is bad input.
+    const bool hardware =
+        options.source == capture::SourceKind::kKinect && s.code() != StatusCode::kInvalidArgument;
+    return hardware ? kExitFault : kExitUsage;
   }
   std::string storage;
   if (const auto* pcd = dynamic_cast<const capture::PcdSource*>(source.get())) {
