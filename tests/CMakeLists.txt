@@ -46,7 +46,11 @@ execute_process(COMMAND dpkg -L libfreenect0.5 OUTPUT_VARIABLE _libfreenect_file
 string(REGEX MATCH "[^\n]*/fakenect/libfreenect\\.so\\.0\\.5" _fakenect_lib
   "${_libfreenect_files}")
 get_filename_component(SQGRASP_FAKENECT_DIR "${_fakenect_lib}" DIRECTORY)
+# `sqgrasp record` -> `sqgrasp capture` over fakenect, the pcd and synthetic sources, the
+# missing device with the real libfreenect.
 sqgrasp_test(capture/capture_cli_test sqgrasp_config)
+target_compile_definitions(capture_cli_test PRIVATE SQGRASP_FAKENECT_DIR="${SQGRASP_FAKENECT_DIR}")
+add_dependencies(capture_cli_test sqgrasp)
 # The kinect source in process, over fakenect (the test writes its own recordings).
 add_executable(kinect_source_test capture/kinect_source_test.cpp)
 target_include_directories(kinect_source_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/capture)
@@ -54,8 +58,6 @@ target_link_libraries(kinect_source_test PRIVATE sqgrasp_capture_kinect sqgrasp_
   GTest::gtest GTest::gtest_main)
 gtest_discover_tests(kinect_source_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60
   ENVIRONMENT "LD_LIBRARY_PATH=${SQGRASP_FAKENECT_DIR}")
-target_compile_definitions(capture_cli_test PRIVATE SQGRASP_FAKENECT_DIR="${SQGRASP_FAKENECT_DIR}")
-add_dependencies(capture_cli_test sqgrasp)
 
 # perception
 sqgrasp_test(perception/plane_test sqgrasp_perception)
