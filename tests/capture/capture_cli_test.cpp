@@ -27,22 +27,9 @@ using sqgrasp::testing::Slurp;
 using sqgrasp::testing::Spit;
 using sqgrasp::testing::TempDir;
 
-// `ENV sqgrasp ARGS`, as RunSqgrasp, with environment assignments in front.
+// `ENV sqgrasp ARGS`.
 CommandResult RunWithEnv(const std::string& env, const std::string& args) {
-  const std::string err_path = TempDir() + "/stderr_env.txt";
-  const std::string cmd =
-      "env " + env + " '" + std::string(SQGRASP_BINARY) + "' " + args + " 2>'" + err_path + "'";
-  CommandResult r;
-  std::FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.signalled = WIFSIGNALED(status) || (WIFEXITED(status) && WEXITSTATUS(status) > 128);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = Slurp(err_path);
-  return r;
+  return RunSqgrasp(args, env);
 }
 
 std::vector<std::string> Lines(const std::string& text) {

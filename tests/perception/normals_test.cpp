@@ -9,19 +9,13 @@
 #include "alloc_counter.hpp"
 #include "perception_fixtures.hpp"
 
-namespace sqgrasp {
+namespace sqgrasp::testing {
 namespace {
-
-using testing::Orbit;
-using testing::Rendered;
-using testing::TestScene;
 
 TEST(NormalsTest, PlaneNormalsPointToCamera) {
   TestScene scene;
   scene.AddTable(1.0, 1.0);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 50.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, 1.4e-3);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 50.0), 1.4e-3);
   const NormalsOptions options;
   NormalsWorkspace ws(options, 640, 480);
   NormalsResult result;
@@ -44,9 +38,7 @@ TEST(NormalsTest, PlaneNormalsPointToCamera) {
 TEST(NormalsTest, CylinderSeenFromOneSideHasRadialNormals) {
   TestScene scene;
   scene.AddCylinder(0.0, 0.0, 0.05, 0.2, 1);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d(0, 0, 0.1), 0.7, 10.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d(0, 0, 0.1), 0.7, 10.0));
   const NormalsOptions options;
   NormalsWorkspace ws(options, 640, 480);
   NormalsResult result;
@@ -94,9 +86,7 @@ TEST(NormalsTest, DepthEdgeDoesNotBendTheFrontFace) {
 TEST(NormalsTest, MaskLimitsTheOutput) {
   TestScene scene;
   scene.AddTable(1.0, 1.0);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 50.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 50.0));
   std::vector<std::uint8_t> mask(640 * 480, 0);
   for (int v = 100; v < 200; ++v)
     for (int u = 100; u < 200; ++u) mask[v * 640 + u] = 1;
@@ -124,9 +114,7 @@ TEST(NormalsTest, RunDoesNotAllocate) {
   TestScene scene;
   scene.AddTable(1.0, 1.0);
   scene.AddBox(0.0, 0.0, 0.3, Eigen::Vector3d(0.1, 0.1, 0.1), 1);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 50.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, 1.4e-3);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 50.0), 1.4e-3);
   const NormalsOptions options;
   NormalsWorkspace ws(options, 640, 480);
   NormalsResult result;
@@ -137,4 +125,4 @@ TEST(NormalsTest, RunDoesNotAllocate) {
 }
 
 }  // namespace
-}  // namespace sqgrasp
+}  // namespace sqgrasp::testing

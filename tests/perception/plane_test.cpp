@@ -11,11 +11,8 @@
 #include "alloc_counter.hpp"
 #include "perception_fixtures.hpp"
 
-namespace sqgrasp {
+namespace sqgrasp::testing {
 namespace {
-
-using testing::Orbit;
-using testing::TestScene;
 
 // The table plane z_W = 0 in the camera frame, oriented towards the camera.
 Plane TruePlane(const RigidTransform& X_WC) {
@@ -26,20 +23,11 @@ Plane TruePlane(const RigidTransform& X_WC) {
   return p;
 }
 
-struct Rendered {
-  OrganizedCloud cloud;
-  std::vector<int> labels;
-  RigidTransform X_WC;
-};
-
 Rendered TableScene(double elevation_deg, double noise = 0.0) {
   TestScene scene;
   scene.AddTable(0.6, 0.4);
   scene.AddBox(0.0, 0.0, 0.3, Eigen::Vector3d(0.1, 0.06, 0.15), 1);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 1.0, elevation_deg);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, noise);
-  return r;
+  return RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 1.0, elevation_deg), noise);
 }
 
 TEST(PlaneTest, FindsKnownPlane) {
@@ -114,9 +102,7 @@ TEST(PlaneTest, PrefersTableOverLargerWall) {
   scene.AddTable(0.3, 0.2);
   scene.AddBox(0.0, 0.0, 0.0, Eigen::Vector3d(0.08, 0.08, 0.12), 1);
   scene.AddWall(Eigen::Vector3d(0.0, 0.5, 0.2), Eigen::Vector3d(0, -1, 0), 2.0, 1.5, 2);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 30.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 30.0));
   int wall = 0, table = 0;
   for (int l : r.labels) {
     wall += l == 2;
@@ -147,9 +133,7 @@ TEST(PlaneTest, PrefersTableOverTheLargerFloorUnderIt) {
   scene.AddBox(-0.1, 0.0, 0.0, Eigen::Vector3d(0.08, 0.08, 0.12), 1);
   scene.AddBox(0.12, 0.05, 0.5, Eigen::Vector3d(0.06, 0.1, 0.08), 1);
   scene.AddWall(Eigen::Vector3d(0.0, 0.0, -0.75), Eigen::Vector3d(0, 0, 1), 2.5, 2.5, 2);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 1.5, 45.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, 2e-3);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 1.5, 45.0), 2e-3);
   int floor = 0, table = 0;
   for (int l : r.labels) {
     floor += l == 2;
@@ -170,9 +154,7 @@ TEST(PlaneTest, PrefersTableOverTheLargerFloorUnderIt) {
 TEST(PlaneTest, WallOnlyIsRejectedWithReason) {
   TestScene scene;
   scene.AddWall(Eigen::Vector3d(0.0, 0.5, 0.2), Eigen::Vector3d(0, -1, 0), 2.0, 1.5, 2);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 30.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 30.0));
   const PlaneOptions options;
   PlaneWorkspace ws(options);
   PlaneResult result;
@@ -214,4 +196,4 @@ TEST(PlaneTest, OptionsValidate) {
 }
 
 }  // namespace
-}  // namespace sqgrasp
+}  // namespace sqgrasp::testing

@@ -15,12 +15,8 @@
 #include "sqgrasp/io/config_file.hpp"
 #include "sqgrasp/io/pcd.hpp"
 
-namespace sqgrasp {
+namespace sqgrasp::testing {
 namespace {
-
-using testing::Orbit;
-using testing::Rendered;
-using testing::TestScene;
 
 // Three objects standing apart: a box, a cylinder and a sphere.
 Rendered ThreeObjects(double noise = 1.4e-3) {
@@ -29,9 +25,7 @@ Rendered ThreeObjects(double noise = 1.4e-3) {
   scene.AddBox(-0.15, 0.0, 0.4, Eigen::Vector3d(0.10, 0.06, 0.16), 1);
   scene.AddCylinder(0.05, 0.05, 0.035, 0.12, 2);
   scene.AddSphere(0.2, -0.05, 0.04, 3);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 45.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, noise);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 45.0), noise);
   return r;
 }
 
@@ -92,9 +86,7 @@ TEST(PipelineTest, AllNanFrameGivesReason) {
 TEST(PipelineTest, EmptyTableGivesNoObjectsReason) {
   TestScene scene;
   scene.AddTable(0.6, 0.4);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 45.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, 1.4e-3);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 45.0), 1.4e-3);
   Pipeline pipeline{PipelineOptions{}};
   FrameResult frame = pipeline.MakeResult();
   const Status s = pipeline.ProcessFrame(r.cloud, &frame);
@@ -134,9 +126,7 @@ TEST(PipelineTest, UnorganizedInputIsOneObject) {
   TestScene scene;
   scene.AddTable(0.6, 0.4);
   scene.AddBox(0.0, 0.0, 0.3, Eigen::Vector3d(0.1, 0.06, 0.15), 1);
-  Rendered r;
-  r.X_WC = Orbit(Eigen::Vector3d::Zero(), 0.9, 45.0);
-  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, 1.4e-3);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 45.0), 1.4e-3);
   OrganizedCloud flat(static_cast<int>(r.cloud.size()), 1, false);
   for (std::size_t i = 0; i < r.cloud.size(); ++i) flat[i] = r.cloud[i];
   Config config;
@@ -257,4 +247,4 @@ TEST(PipelineRealData, RealFrameDoesNotAllocate) {
 }
 
 }  // namespace
-}  // namespace sqgrasp
+}  // namespace sqgrasp::testing

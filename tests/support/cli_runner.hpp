@@ -43,10 +43,12 @@ inline void Spit(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary) << bytes;
 }
 
-// Runs `sqgrasp ARGS` (ARGS as a shell would split them).
-inline CommandResult RunSqgrasp(const std::string& args) {
+// Runs `sqgrasp ARGS` (ARGS as a shell would split them); `env`, when given, is a list of
+// NAME=value assignments the command runs with (`env ENV sqgrasp ARGS`).
+inline CommandResult RunSqgrasp(const std::string& args, const std::string& env = "") {
   const std::string err_path = TempDir() + "/stderr.txt";
-  const std::string cmd = std::string("'") + SQGRASP_BINARY + "' " + args + " 2>'" + err_path + "'";
+  const std::string cmd = (env.empty() ? std::string() : "env " + env + " ") + "'" +
+                          SQGRASP_BINARY + "' " + args + " 2>'" + err_path + "'";
   CommandResult r;
   std::FILE* p = popen(cmd.c_str(), "r");
   if (p == nullptr) return r;

@@ -223,4 +223,14 @@ struct Rendered {
   RigidTransform X_WC;
 };
 
+// The scene seen by a Kinect v1 (default intrinsics) from X_WC, with depth noise sigma
+// `noise_sigma` z^2.
+inline Rendered RenderFrom(const TestScene& scene, const RigidTransform& X_WC,
+                           double noise_sigma = 0.0) {
+  Rendered r;
+  r.X_WC = X_WC;
+  scene.Render(Intrinsics{}, r.X_WC, &r.cloud, &r.labels, noise_sigma);
+  return r;
+}
+
 }  // namespace sqgrasp::testing

@@ -144,6 +144,14 @@ Config LoadConfigOrDefault(const Args& args) {
   }
 }
 
+io::PcdData ReadPcd(const std::string& path) {
+  try {
+    return io::ReadPcdFile(path);
+  } catch (const io::FormatError& e) {
+    throw InputError(e.what());
+  }
+}
+
 void WritePly(const std::string& path, const io::PlyData& ply) {
   try {
     io::WritePlyFile(path, ply, io::PlyEncoding::kBinary);

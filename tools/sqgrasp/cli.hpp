@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "sqgrasp/io/config.hpp"
+#include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/io/ply.hpp"
 
 namespace sqgrasp::cli {
@@ -74,6 +75,8 @@ Config LoadConfigOrDefault(const Args& args);
 std::string ReadFile(const std::string& path);
 // Writes a whole file (creating nothing but the file); throws InputError on failure.
 void WriteFile(const std::string& path, const std::string& bytes);
+// Reads a PCD file; throws InputError with the reader's line (file and problem) on failure.
+io::PcdData ReadPcd(const std::string& path);
 // Writes a binary PLY file; throws InputError with the writer's line on failure.
 void WritePly(const std::string& path, const io::PlyData& ply);
 

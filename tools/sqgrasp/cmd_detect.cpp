@@ -43,12 +43,7 @@ int RunDetect(Args& args) {
   }
   const std::string input = args.Require("--input");
   const Config config = LoadConfigOrDefault(args);
-  io::PcdData pcd;
-  try {
-    pcd = io::ReadPcdFile(input);
-  } catch (const io::FormatError& e) {
-    throw InputError(e.what());
-  }
+  const io::PcdData pcd = ReadPcd(input);
   const OrganizedCloud& cloud = pcd.cloud;
   const Capacities& cap = config.pipeline.capacities;
   if (cloud.organized()

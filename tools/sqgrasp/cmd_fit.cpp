@@ -74,12 +74,7 @@ int RunFit(Args& args) {
   if (Status v = config.pipeline.pose.Validate(); !v.ok())
     throw UsageError(std::string("configuration: ") + v.reason());
 
-  io::PcdData pcd;
-  try {
-    pcd = io::ReadPcdFile(input);
-  } catch (const io::FormatError& e) {
-    throw InputError(e.what());
-  }
+  const io::PcdData pcd = ReadPcd(input);
   const OrganizedCloud& cloud = pcd.cloud;
   if (split && !cloud.has_rgb())
     throw InputError(input + ": --split-by-rgb needs an rgb or rgba field");

@@ -30,12 +30,7 @@ int RunInfo(Args& args) {
     throw UsageError("needs one FILE.pcd (see sqgrasp info --help)");
   }
   const std::string& path = args.positional()[0];
-  io::PcdData pcd;
-  try {
-    pcd = io::ReadPcdFile(path);
-  } catch (const io::FormatError& e) {
-    throw InputError(e.what());
-  }
+  const io::PcdData pcd = ReadPcd(path);
   const OrganizedCloud& cloud = pcd.cloud;
   constexpr float kInf = std::numeric_limits<float>::infinity();
   Point3f lo{kInf, kInf, kInf};
