@@ -47,6 +47,14 @@ add_library(sqgrasp_pipeline STATIC pipeline/pipeline.cpp)
 target_link_libraries(sqgrasp_pipeline PUBLIC sqgrasp_perception sqgrasp_fit sqgrasp_grasp
   sqgrasp_core)
 
+# robot: the arm's kinematics (DH, FK, IK), motion planning and the pick-and-place sequence
+# over the HAL interface. Eigen and the HAL's interfaces only.
+add_library(sqgrasp_robot STATIC
+  robot/arm_model.cpp
+  robot/ik.cpp
+)
+target_link_libraries(sqgrasp_robot PUBLIC sqgrasp_grasp sqgrasp_fit sqgrasp_core sqgrasp_hal)
+
 # capture: where frames come from; today the Kinect v1 raw-disparity model (Burrus).
 add_library(sqgrasp_capture STATIC capture/kinect_depth.cpp)
 target_link_libraries(sqgrasp_capture PUBLIC sqgrasp_core)

@@ -62,6 +62,9 @@ sqgrasp_test(sim/shapes_test sqgrasp_sim)
 sqgrasp_test(sim/scene_test sqgrasp_sim)
 sqgrasp_test(sim/grasp_eval_test sqgrasp_config)
 
+# robot: kinematics, motion, the pick sequence (mock HAL) and hardware in the loop
+sqgrasp_test(robot/kinematics_test sqgrasp_robot)
+
 # the `sqgrasp` command, run as a process
 sqgrasp_test(cli/info_cli_test sqgrasp_io)
 sqgrasp_test(cli/fit_cli_test sqgrasp_io)
