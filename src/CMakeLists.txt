@@ -52,6 +52,7 @@ target_link_libraries(sqgrasp_pipeline PUBLIC sqgrasp_perception sqgrasp_fit sqg
 add_library(sqgrasp_robot STATIC
   robot/arm_model.cpp
   robot/ik.cpp
+  robot/motion.cpp
 )
 target_link_libraries(sqgrasp_robot PUBLIC sqgrasp_grasp sqgrasp_fit sqgrasp_core sqgrasp_hal)
 

@@ -64,6 +64,7 @@ sqgrasp_test(sim/grasp_eval_test sqgrasp_config)
 
 # robot: kinematics, motion, the pick sequence (mock HAL) and hardware in the loop
 sqgrasp_test(robot/kinematics_test sqgrasp_robot)
+sqgrasp_test(robot/motion_test sqgrasp_robot)
 
 # the `sqgrasp` command, run as a process
 sqgrasp_test(cli/info_cli_test sqgrasp_io)
