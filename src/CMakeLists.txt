@@ -53,6 +53,7 @@ add_library(sqgrasp_robot STATIC
   robot/arm_model.cpp
   robot/ik.cpp
   robot/motion.cpp
+  robot/pick.cpp
 )
 target_link_libraries(sqgrasp_robot PUBLIC sqgrasp_grasp sqgrasp_fit sqgrasp_core sqgrasp_hal)
 

@@ -65,6 +65,10 @@ sqgrasp_test(sim/grasp_eval_test sqgrasp_config)
 # robot: kinematics, motion, the pick sequence (mock HAL) and hardware in the loop
 sqgrasp_test(robot/kinematics_test sqgrasp_robot)
 sqgrasp_test(robot/motion_test sqgrasp_robot)
+# The pick sequence over the mock HAL in the simulated world of `sqgrasp pick --hal mock`.
+sqgrasp_test(robot/pick_sequence_test sqgrasp_robot sqgrasp_config sqgrasp_hal_mock)
+target_sources(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
+target_include_directories(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp)
 
 # the `sqgrasp` command, run as a process
 sqgrasp_test(cli/info_cli_test sqgrasp_io)

@@ -1,0 +1,185 @@
+// The simulated world of the pick (see pick_world.hpp).
+#include "pick_world.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace sqgrasp::cli {
+
+Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
+               const robot::JointVector& joints, std::int64_t* now_us) {
+  const std::int64_t period = config.sync_period_us;
+  auto wait = [&](hal::HalState goal, double seconds) {
+    for (std::int64_t t = 0; t < static_cast<std::int64_t>(seconds * 1e6); t += period) {
+      *now_us += period;
+      hal->Update(*now_us).IgnoreError();
+      if (hal->state() == goal && !hal->transition_pending()) return true;
+      if (hal->state() == hal::HalState::kFault) return false;
+    }
+    return false;
+  };
+  if (hal->state() == hal::HalState::kUnconfigured) {
+    if (Status s = hal->Configure(*now_us); !s.ok()) return s;
+    if (!wait(hal::HalState::kInactive, 10.0)) {
+      return Status::Error(StatusCode::kTimeout, "park: the HAL did not configure");
+    }
+  }
+  if (hal->state() == hal::HalState::kInactive) {
+    if (Status s = hal->SetJointMode(hal::JointMode::kCyclicPosition, *now_us); !s.ok()) return s;
+    if (Status s = hal->Activate(*now_us); !s.ok()) return s;
+    if (!wait(hal::HalState::kActive, 10.0)) {
+      return Status::Error(StatusCode::kTimeout, "park: the HAL did not activate");
+    }
+  }
+  hal::JointStates js;
+  hal->ReadJointStates(&js);
+  hal::JointTargets from, to;
+  from.count = to.count = js.count;
+  for (int j = 0; j < js.count; ++j) {
+    from.position[j] = js.position[j];
+    to.position[j] = j < robot::kArmJoints ? joints[j] : js.position[j];
+  }
+  hal::HalJointLimits slow = config.joints;
+  for (int j = 0; j < slow.count; ++j) {
+    slow.max_velocity[j] *= 0.5;
+    slow.max_acceleration[j] *= 0.5;
+  }
+  const hal::MinimumJerkMove move(from, to, 0.5, slow);
+  const int periods = static_cast<int>(std::ceil(move.duration() * 1e6 / period));
+  hal::JointTargets targets;
+  for (int i = 1; i <= periods + 50; ++i) {
+    move.Sample(i * period * 1e-6, &targets);
+    if (Status s = hal->SetJointTargets(targets); !s.ok()) return s;
+    *now_us += period;
+    if (Status s = hal->Update(*now_us); !s.ok()) return s;
+  }
+  return Status::Ok();
+}
+
+RigidTransform BaseOnSupportPlane(const FrameResult& result, double offset) {
+  Eigen::Vector3d up = result.plane_F.n;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (int k = 0; k < result.object_count; ++k) {
+    if (!result.objects[k].fit.status.ok()) continue;
+    centre += result.objects[k].sq_F.X_FS.translation();
+    ++n;
+  }
+  if (n > 0) centre /= n;
+  centre -= result.plane_F.SignedDistance(centre) * up;  // onto the plane
+  const Eigen::Vector3d camera_F = result.X_FC.translation();
+  Eigen::Vector3d away = centre - camera_F;
+  away -= away.dot(up) * up;
+  if (away.norm() < 1e-9) away = FrameFromZX(up, Eigen::Vector3d::UnitX()).col(0);
+  RigidTransform X_FB = RigidTransform::Identity();
+  X_FB.linear() = FrameFromZX(up, away.normalized());
+  X_FB.translation() = centre + offset * away.normalized();
+  return X_FB;
+}
+
+robot::PickRequest MakePickRequest(const FrameResult& result, const RigidTransform& X_BF) {
+  robot::PickRequest request;
+  struct Ranked {
+    int object;
+    int grasp;
+    double score;
+  };
+  std::vector<Ranked> ranked;
+  for (int k = 0; k < result.object_count; ++k) {
+    const DetectedObject& o = result.objects[k];
+    if (!o.fit.status.ok()) continue;
+    for (int i = 0; i < o.grasps.count; ++i) ranked.push_back({k, i, o.grasps.grasps[i].score});
+  }
+  std::stable_sort(ranked.begin(), ranked.end(),
+                   [](const Ranked& a, const Ranked& b) { return a.score > b.score; });
+  for (const Ranked& r : ranked) {
+    if (request.count == robot::kMaxPickCandidates) break;
+    robot::PickCandidate& c = request.candidates[request.count++];
+    c.object = r.object;
+    c.grasp = r.grasp;
+    c.grasp_B = eval::TransformGrasp(X_BF, result.objects[r.object].grasps.grasps[r.grasp]);
+  }
+  robot::CollisionScene& scene = request.scene;
+  scene.has_plane = result.plane.found;
+  scene.support_B.n = X_BF.linear() * result.plane_F.n;
+  scene.support_B.d = result.plane_F.d - scene.support_B.n.dot(X_BF.translation());
+  for (int k = 0; k < result.object_count && k < robot::kMaxCollisionObjects; ++k) {
+    scene.objects_B[k] = result.objects[k].sq_F;
+    scene.objects_B[k].X_FS = X_BF * result.objects[k].sq_F.X_FS;
+    if (!result.objects[k].fit.status.ok()) scene.objects_B[k].shape.a.setConstant(1e-4);
+  }
+  scene.count = std::min(result.object_count, robot::kMaxCollisionObjects);
+  const Eigen::Vector3d up_F =
+      result.output_in_world ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d(result.plane_F.n);
+  request.up_B = X_BF.linear() * up_F;
+  return request;
+}
+
+PickWorld::PickWorld(hal::MockHal* mock, const robot::ArmModel& arm, const GripperOptions& gripper,
+                     const Scene* truth, std::vector<Superquadric> perceived_W)
+    : mock_(mock),
+      arm_(arm),
+      gripper_(gripper),
+      truth_(truth),
+      perceived_W_(std::move(perceived_W)),
+      open_width_(gripper.max_opening) {}
+
+Status PickWorld::CommandGripper(const hal::GripperCommand& command) {
+  if (!command.expect_contact) {
+    open_width_ = command.opening;
+    return mock_->CommandGripper(command);
+  }
+  ++closings_;
+  hal::JointStates js;
+  mock_->ReadJointStates(&js);
+  robot::JointVector q;
+  for (int j = 0; j < robot::kArmJoints; ++j) q[j] = js.position[j];
+  X_BG_closing_ = robot::GripperPose(arm_, q);
+  const RigidTransform X_WG = arm_.X_WB * X_BG_closing_;
+  Grasp g;
+  g.position = X_WG.translation();
+  g.approach = X_WG.linear().col(2);
+  g.closing = X_WG.linear().col(0);
+  g.pregrasp = g.position - gripper_.pregrasp_distance * g.approach;
+  g.opening = open_width_;
+  g.tip_offset = tip_offset_;
+  double width = 0.0;
+  held_ = false;
+  if (truth_ != nullptr) {
+    for (int k = 0; k < static_cast<int>(truth_->objects.size()) && !held_; ++k) {
+      const eval::EvalResult e = eval::EvaluateGrasp(*truth_, k, gripper_, g);
+      if (k == 0 || e.success) evaluation_ = e;
+      if (e.success) {
+        held_ = true;
+        width = e.width;
+      }
+    }
+  } else {
+    for (const Superquadric& sq : perceived_W_) {
+      const Eigen::Vector3d c_S = sq.X_FS.inverse() * g.position;
+      if (InsideOutside(sq.shape, c_S) > 1.0) continue;
+      const Eigen::Vector3d x_S = sq.X_FS.linear().transpose() * g.closing;
+      double chord = 0.0;
+      for (const double side : {-1.0, 1.0}) {
+        double t = 0.0;
+        while (t < 0.5 * gripper_.max_opening &&
+               InsideOutside(sq.shape, c_S + side * t * x_S) <= 1.0) {
+          t += 0.0005;
+        }
+        chord += t;
+      }
+      if (chord < open_width_) {
+        held_ = true;
+        width = chord;
+        evaluation_ = eval::EvalResult{};
+        evaluation_.success = true;
+        evaluation_.width = chord;
+      }
+      break;
+    }
+  }
+  mock_->SetGripperObject(held_ ? width : 0.0);
+  return mock_->CommandGripper(command);
+}
+
+}  // namespace sqgrasp::cli

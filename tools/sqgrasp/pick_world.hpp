@@ -1,0 +1,96 @@
+// The simulated world of `sqgrasp pick --hal mock` and of the PickSequence/Hil tests: the
+// mock HAL's gripper reports what the grasp did on the true shapes. When the sequence
+// closes the gripper, the forward kinematics of the drives' actual joints places the
+// gripper, the ground-truth evaluator (sim/grasp_eval.hpp) closes it on the scene, and the
+// mock's fingers stop at the object's width when it is held or close fully when it is
+// missed, so that a miss in simulation drives the retry path for real. Without ground truth
+// (a real cloud) the fingers close on the perceived objects' superquadrics instead: along
+// the closing line through the TCP, the chord of the first superquadric that contains it.
+#pragma once
+
+#include <vector>
+
+#include "mock/mock_hal.hpp"
+#include "sqgrasp/hal/trajectory.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
+#include "sqgrasp/robot/arm_model.hpp"
+#include "sqgrasp/robot/pick.hpp"
+#include "sqgrasp/sim/grasp_eval.hpp"
+#include "sqgrasp/sim/scene.hpp"
+
+namespace sqgrasp::cli {
+
+// X_FB for a base standing on the support plane (z_B = the plane's up normal) `offset`
+// metres beyond the objects' centre, seen from the camera: x_B points from the objects'
+// centre away from the camera (the arm reaches towards the camera along -x_B, as a UR's
+// front at q1 = 0), so that home behind the base is out of the camera's view.
+RigidTransform BaseOnSupportPlane(const FrameResult& result, double offset);
+
+// The frame's grasps in rank order (by score, best first, over every object), in B, with
+// the objects' superquadrics and the support plane as obstacles. X_BF: the output frame F
+// in the base frame.
+robot::PickRequest MakePickRequest(const FrameResult& result, const RigidTransform& X_BF);
+
+// Brings a freshly made HAL (the mock starts at the middle of its joint ranges) up and
+// moves it to `joints` on a minimum-jerk move within its limits, leaving it active: the arm
+// parked before the camera takes the frame. Advances *now_us by whole SYNC periods.
+Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
+               const robot::JointVector& joints, std::int64_t* now_us);
+
+class PickWorld final : public hal::ArmGripperHal {
+ public:
+  // `truth` (in W, may be null) and `perceived_W` (the frame's superquadrics in W): what the
+  // gripper closes on. X_WB: the robot base in W.
+  PickWorld(hal::MockHal* mock, const robot::ArmModel& arm, const GripperOptions& gripper,
+            const Scene* truth, std::vector<Superquadric> perceived_W);
+
+  // The fingertip offset of the grasp being executed (grasp.hpp Grasp::tip_offset).
+  void SetTipOffset(double tip_offset) { tip_offset_ = tip_offset; }
+
+  Status Configure(std::int64_t now_us) override { return mock_->Configure(now_us); }
+  Status Activate(std::int64_t now_us) override { return mock_->Activate(now_us); }
+  Status Deactivate(std::int64_t now_us) override { return mock_->Deactivate(now_us); }
+  Status QuickStop(std::int64_t now_us) override { return mock_->QuickStop(now_us); }
+  Status ResetFaults(std::int64_t now_us) override { return mock_->ResetFaults(now_us); }
+  Status Shutdown(std::int64_t now_us) override { return mock_->Shutdown(now_us); }
+  Status Update(std::int64_t now_us) override { return mock_->Update(now_us); }
+  Status SetJointMode(hal::JointMode mode, std::int64_t now_us) override {
+    return mock_->SetJointMode(mode, now_us);
+  }
+  Status SetJointTargets(const hal::JointTargets& targets) override {
+    return mock_->SetJointTargets(targets);
+  }
+  Status CommandGripper(const hal::GripperCommand& command) override;
+  hal::HalState state() const override { return mock_->state(); }
+  hal::JointMode joint_mode() const override { return mock_->joint_mode(); }
+  bool transition_pending() const override { return mock_->transition_pending(); }
+  void ReadJointStates(hal::JointStates* out) const override { mock_->ReadJointStates(out); }
+  void ReadGripperState(hal::GripperState* out) const override { mock_->ReadGripperState(out); }
+  int ReadFaults(hal::Fault* out, int capacity) const override {
+    return mock_->ReadFaults(out, capacity);
+  }
+  int joint_count() const override { return mock_->joint_count(); }
+
+  // The last closing: where FK put the gripper (in B, from the commanded joints) and what
+  // the evaluator (or the perceived shapes) said.
+  int closings() const { return closings_; }
+  const RigidTransform& X_BG_at_closing() const { return X_BG_closing_; }
+  bool held() const { return held_; }
+  const eval::EvalResult& evaluation() const { return evaluation_; }
+  bool used_truth() const { return truth_ != nullptr; }
+
+ private:
+  hal::MockHal* mock_;
+  robot::ArmModel arm_;
+  GripperOptions gripper_;
+  const Scene* truth_;
+  std::vector<Superquadric> perceived_W_;
+  double tip_offset_{0.0};
+  double open_width_{0.085};
+  int closings_{0};
+  RigidTransform X_BG_closing_{RigidTransform::Identity()};
+  bool held_{false};
+  eval::EvalResult evaluation_;
+};
+
+}  // namespace sqgrasp::cli
