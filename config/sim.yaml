@@ -11,3 +11,7 @@ hal:
   boot_timeout_ms: 5000      # room for the simulator process to start on a busy machine
   heartbeat_consumer_ms: 1000  # two processes on a shared machine: allow scheduling hiccups
   state_timeout_ms: 3000
+
+arm:
+  # Clouds with an unknown camera pose: the base stands on the detected table.
+  base_on_plane: true

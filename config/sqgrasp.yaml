@@ -234,6 +234,56 @@ hal:
     gripper_force: 40.0      # newtons
     position_tolerance: 0.002  # radians allowed between target and actual at the end
 
+arm:
+  # The 6-axis arm (include/sqgrasp/robot/arm_model.hpp): standard DH parameters, limits,
+  # tool and base. The defaults are UR5e kinematics (Universal Robots' published DH values)
+  # on generic CiA 402 drives; they model no real controller. Frames: W the world of
+  # camera.extrinsics, B the base (DH frame 0), G the gripper frame of the grasp stage.
+  d: [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996]   # metres, along z_{k-1}
+  a: [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0]        # metres, along x_k
+  alpha: [1.5707963267948966, 0.0, 0.0, 1.5707963267948966, -1.5707963267948966, 0.0]  # rad, about x_k
+  theta_offset: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]    # radians added to each joint value
+  position_min: [-6.283185, -6.283185, -3.141593, -6.283185, -6.283185, -6.283185]  # rad, within hal.joints
+  position_max: [6.283185, 6.283185, 3.141593, 6.283185, 6.283185, 6.283185]
+  max_velocity: [3.14, 3.14, 3.14, 3.14, 3.14, 3.14]          # rad/s, at most hal.joints'
+  max_acceleration: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]      # rad/s^2, at most hal.joints'
+  tool: [0.0, 0.0, 0.15, 0.0, 0.0, 0.0]   # X_6G: x y z (m) roll pitch yaw (rad) of G in the flange
+  # X_WB: where the base stands in W (x y z m, roll pitch yaw rad). Hand-eye calibration
+  # gives camera.extrinsics (X_WC); measure the base in the same W, or set W = B by
+  # calibrating the camera against the robot's base (then base stays all zeros).
+  base: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+  base_on_plane: false       # true: ignore `base`; stand the base on the detected support
+  base_offset: 0.45          # plane this far (m) beyond the objects' centre, seen from the camera
+  safety_box_min: [-0.95, -0.95, -0.05]  # m in B: no commanded TCP position leaves this box
+  safety_box_max: [0.95, 0.95, 1.10]
+  link_radius: [0.075, 0.065, 0.055, 0.050, 0.050, 0.045]  # m, collision capsules of the links
+  solver: ur                 # ur (closed form, 8 branches, needs the UR geometry) | dls (any arm)
+
+motion:
+  # Planned moves (include/sqgrasp/robot/motion.hpp), streamed one target per SYNC period.
+  joint_speed_scale: 0.5     # fraction of each joint's velocity/acceleration limit for moves
+  linear_speed: 0.10         # m/s of the TCP on straight lines (approach, lift, retreat)
+  linear_acceleration: 0.5   # m/s^2
+  angular_speed: 0.8         # rad/s of the gripper's rotation on a line
+  max_joint_step: 0.02       # rad: largest joint change between periods on a line
+  collision_margin: 0.01     # m the links keep from the plane and other objects
+  check_step: 0.01           # m (TCP) or rad (joints) between collision checks along a move
+  max_points: 8192           # periods one trajectory may hold (8192 x 4 ms = 32 s)
+
+pick:
+  # The pick-and-place sequence of `sqgrasp pick` (include/sqgrasp/robot/pick.hpp).
+  max_attempts: 3            # grasps tried (closed) before giving up
+  grip_force: 40.0           # N, within hal.gripper.min_force..max_force
+  lift_height: 0.10          # m straight up after closing
+  missed_opening: 0.004      # m: closing below this = missed
+  width_tolerance: 0.010     # m: opening beyond the grasp width + this = not held
+  settle_tolerance: 0.002    # rad: a move has ended when every joint is this close
+  motion_timeout_margin: 1.0 # s allowed beyond a move's planned duration
+  gripper_timeout: 3.0       # s for the gripper to open or close
+  hal_timeout: 10.0          # s for the HAL to configure and activate
+  home_joints: [3.1416, -1.9, 1.9, -1.571, -1.571, 0.0]   # rad: parked behind the base
+  place_joints: [1.5708, -1.9, 1.9, -1.571, -1.571, 0.0]  # rad: where objects are released
+
 scene:
   # The synthetic Kinect of `sqgrasp scene` (include/sqgrasp/scene.hpp); its flags
   # override these. The world frame has z up and the floor at z = 0.

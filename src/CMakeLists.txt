@@ -89,5 +89,5 @@ add_library(sqgrasp_config STATIC
   io/config_reader.cpp
   io/config.cpp
 )
-target_link_libraries(sqgrasp_config PUBLIC sqgrasp_pipeline sqgrasp_sim sqgrasp_hal
+target_link_libraries(sqgrasp_config PUBLIC sqgrasp_pipeline sqgrasp_sim sqgrasp_hal sqgrasp_robot
   PRIVATE yaml-cpp)

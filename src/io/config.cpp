@@ -367,6 +367,86 @@ void ReadHal(ConfigSection s, hal::HalConfig& c) {
   s.Finish();
 }
 
+// The arm, its motion and the pick sequence.
+void ReadArm(ConfigSection s, robot::ArmOptions& o, const hal::HalConfig& hal) {
+  constexpr int n = robot::kArmJoints;
+  s.ReadVector("d", o.d.data(), n, -10.0, 10.0);
+  s.ReadVector("a", o.a.data(), n, -10.0, 10.0);
+  s.ReadVector("alpha", o.alpha.data(), n, -7.0, 7.0);
+  s.ReadVector("theta_offset", o.theta_offset.data(), n, -7.0, 7.0);
+  s.ReadVector("position_min", o.position_min.data(), n, -100.0, 100.0);
+  s.ReadVector("position_max", o.position_max.data(), n, -100.0, 100.0);
+  s.ReadVector("max_velocity", o.max_velocity.data(), n, 1e-3, 100.0);
+  s.ReadVector("max_acceleration", o.max_acceleration.data(), n, 1e-3, 1000.0);
+  s.ReadVector("tool", o.tool_xyz_rpy.data(), 6, -10.0, 10.0);
+  s.ReadVector("base", o.base_xyz_rpy.data(), 6, -100.0, 100.0);
+  s.Read("base_on_plane", o.base_on_plane);
+  s.Read("base_offset", o.base_offset, 0.0, 2.0);
+  s.ReadVector("safety_box_min", o.safety_box_min.data(), 3, -10.0, 10.0);
+  s.ReadVector("safety_box_max", o.safety_box_max.data(), 3, -10.0, 10.0);
+  s.ReadVector("link_radius", o.link_radius.data(), n, 0.0, 1.0);
+  std::string solver = o.solver == robot::ArmOptions::Solver::kUr ? "ur" : "dls";
+  s.ReadChoice("solver", solver, {"ur", "dls"});
+  o.solver = solver == "ur" ? robot::ArmOptions::Solver::kUr : robot::ArmOptions::Solver::kDls;
+  if (const Status st = o.Validate(); !st.ok()) s.Fail("d", st.reason());
+  // The planner must never plan what the HAL would refuse.
+  // (A HAL with another joint count has no arm; `sqgrasp pick` refuses it.)
+  for (int j = 0; j < n && hal.joints.count == n; ++j) {
+    if (o.position_min[j] < hal.joints.position_min[j] ||
+        o.position_max[j] > hal.joints.position_max[j]) {
+      s.Fail("position_min", "joint " + std::to_string(j + 1) +
+                                 ": limits must lie within hal.joints' position limits");
+    }
+    if (o.max_velocity[j] > hal.joints.max_velocity[j] ||
+        o.max_acceleration[j] > hal.joints.max_acceleration[j]) {
+      s.Fail("max_velocity", "joint " + std::to_string(j + 1) +
+                                 ": must not exceed hal.joints' velocity and acceleration limits");
+    }
+  }
+  s.Finish();
+}
+
+void ReadMotion(ConfigSection s, robot::MotionOptions& o) {
+  s.Read("joint_speed_scale", o.joint_speed_scale, 0.01, 1.0);
+  s.Read("linear_speed", o.linear_speed, 1e-3, 2.0);
+  s.Read("linear_acceleration", o.linear_acceleration, 1e-3, 20.0);
+  s.Read("angular_speed", o.angular_speed, 1e-3, 10.0);
+  s.Read("max_joint_step", o.max_joint_step, 1e-4, 0.5);
+  s.Read("collision_margin", o.collision_margin, 0.0, 0.5);
+  s.Read("check_step", o.check_step, 1e-3, 0.5);
+  s.Read("max_points", o.max_points, 16, 1000000);
+  if (const Status st = o.Validate(); !st.ok()) s.Fail("joint_speed_scale", st.reason());
+  s.Finish();
+}
+
+void ReadPick(ConfigSection s, robot::PickOptions& o, const robot::ArmOptions& arm,
+              const hal::HalConfig& hal) {
+  s.Read("max_attempts", o.max_attempts, 1, 100);
+  s.Read("grip_force", o.grip_force, 0.1, 10000.0);
+  s.Read("lift_height", o.lift_height, 0.0, 1.0);
+  s.Read("missed_opening", o.missed_opening, 0.0, 0.5);
+  s.Read("width_tolerance", o.width_tolerance, 0.0, 0.5);
+  s.Read("settle_tolerance", o.settle_tolerance, 1e-5, 0.5);
+  s.Read("motion_timeout_margin", o.motion_timeout_margin, 0.01, 60.0);
+  s.Read("gripper_timeout", o.gripper_timeout, 0.01, 60.0);
+  s.Read("hal_timeout", o.hal_timeout, 0.1, 600.0);
+  s.ReadVector("home_joints", o.home_joints.data(), robot::kArmJoints, -100.0, 100.0);
+  s.ReadVector("place_joints", o.place_joints.data(), robot::kArmJoints, -100.0, 100.0);
+  if (o.grip_force < hal.gripper.min_force || o.grip_force > hal.gripper.max_force) {
+    s.Fail("grip_force", "must be within [hal.gripper.min_force, hal.gripper.max_force]");
+  }
+  for (int j = 0; j < robot::kArmJoints; ++j) {
+    for (const auto* q : {&o.home_joints, &o.place_joints}) {
+      if ((*q)[j] < arm.position_min[j] || (*q)[j] > arm.position_max[j]) {
+        s.Fail(q == &o.home_joints ? "home_joints" : "place_joints",
+               "joint " + std::to_string(j + 1) + " outside arm.position_min/max");
+      }
+    }
+  }
+  if (const Status st = o.Validate(); !st.ok()) s.Fail("max_attempts", st.reason());
+  s.Finish();
+}
+
 void ReadScene(ConfigSection s, SceneOptions& o, CameraPose& camera) {
   s.Read("objects", o.objects, 0, 1000);
   std::string kinds = "all";
@@ -443,6 +523,9 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ReadGripper(s.Child("gripper"), config.pipeline.gripper);
   ReadGrasp(s.Child("grasp"), config.pipeline.grasp);
   ReadHal(s.Child("hal"), config.hal);
+  ReadArm(s.Child("arm"), config.arm, config.hal);
+  ReadMotion(s.Child("motion"), config.motion);
+  ReadPick(s.Child("pick"), config.pick, config.arm, config.hal);
   ReadScene(s.Child("scene"), config.scene, config.scene_camera);
   ReadSensor(s.Child("sensor"), config.sensor);
   s.Finish();

@@ -204,4 +204,31 @@ Status SolveNearest(const ArmModel& arm, const RigidTransform& X_BG, const Joint
   return Status::Ok();
 }
 
+int SolveAllWithinLimits(const ArmModel& arm, const RigidTransform& X_BG,
+                         const JointVector& current, std::array<JointVector, kMaxIkBranches>* out) {
+  if (arm.options.solver == ArmOptions::Solver::kDls) {
+    IkResult r;
+    if (!SolveDls(arm, X_BG, current, DlsOptions{}, &r).ok()) return 0;
+    (*out)[0] = r.q;
+    return 1;
+  }
+  IkBranches branches;
+  SolveUrBranches(arm, X_BG, current, &branches);
+  int n = 0;
+  double dist[kMaxIkBranches];
+  for (int b = 0; b < branches.count; ++b) {
+    JointVector q;
+    if (!NearestEquivalent(arm, branches.q[b], current, &q)) continue;
+    const double d = (q - current).squaredNorm();
+    int i = n++;
+    for (; i > 0 && dist[i - 1] > d; --i) {  // insertion: nearest first
+      dist[i] = dist[i - 1];
+      (*out)[i] = (*out)[i - 1];
+    }
+    dist[i] = d;
+    (*out)[i] = q;
+  }
+  return n;
+}
+
 }  // namespace sqgrasp::robot

@@ -206,15 +206,19 @@ bool PickSequence::ChooseNext(std::int64_t now_us) {
     RigidTransform X_pre = X_grasp;
     X_pre.translation() = g.pregrasp;
     CollisionScene scene = request_.scene;
-    Status s;
-    IkResult pre;
-    s = SolveNearest(planner_.arm(), X_pre, start, &pre);
-    if (s.ok()) {
+    // Every IK branch of the pregrasp, nearest first: the nearest may sweep the arm low.
+    std::array<JointVector, kMaxIkBranches> pre;
+    const int branches = SolveAllWithinLimits(planner_.arm(), X_pre, start, &pre);
+    Status s =
+        Status::Error(StatusCode::kNotFound, "ik: no IK solution of the pregrasp within limits");
+    for (int b = 0; b < branches; ++b) {
       scene.ignore = -1;
-      s = planner_.PlanJointMove(start, pre.q, scene, g.opening, &to_pregrasp_);
+      s = planner_.PlanJointMove(start, pre[b], scene, g.opening, &to_pregrasp_);
+      scene.ignore = pc.object;
+      if (s.ok()) s = planner_.PlanLine(pre[b], X_grasp, scene, g.opening, &approach_);
+      if (s.ok()) break;
     }
     scene.ignore = pc.object;
-    if (s.ok()) s = planner_.PlanLine(pre.q, X_grasp, scene, g.opening, &approach_);
     if (s.ok()) {
       RigidTransform X_lift = X_grasp;
       X_lift.translation() += options_.lift_height * request_.up_B;
@@ -249,7 +253,7 @@ bool PickSequence::ChooseNext(std::int64_t now_us) {
       e.object = pc.object;
       e.grasp = pc.grasp;
       e.joints = start;
-      std::snprintf(e.detail, sizeof(e.detail), "candidate %d rejected: %s", c, s.reason());
+      std::snprintf(e.detail, sizeof(e.detail), "candidate %d rejected: %.160s", c, s.reason());
       observer_->OnState(e);
     }
   }

@@ -166,7 +166,7 @@ TEST(PickSequenceMock, SeveralScenesPlaceOrExplain) {
         << seed << ": " << s.reason;
     placed += s.final_state == PickState::kPlaced;
   }
-  EXPECT_GE(placed, 3);
+  EXPECT_GE(placed, 4);
 }
 
 TEST(PickSequenceSafety, FaultMidMoveEndsInTheSafeState) {

@@ -12,6 +12,8 @@
 // Sections camera, capacities, plane, normals, segment, workspace, outliers, pose, mirror,
 // fit, gripper, grasp.
 #include "sqgrasp/pipeline/pipeline_options.hpp"
+// The arm, its motion and the pick sequence (sections arm, motion, pick).
+#include "sqgrasp/robot/pick.hpp"
 // The synthetic Kinect (sections scene, scene_camera, sensor).
 #include "sqgrasp/sim/scene.hpp"
 
@@ -22,6 +24,11 @@ struct Config {
   PipelineOptions pipeline;
   // The arm and gripper hardware (CAN transport, CANopen nodes, limits).
   hal::HalConfig hal;
+  // The arm's kinematics, limits, tool, base pose and safety box; its motion planning; the
+  // pick-and-place sequence (`sqgrasp pick`).
+  robot::ArmOptions arm;
+  robot::MotionOptions motion;
+  robot::PickOptions pick;
   // The synthetic Kinect of `sqgrasp scene` and `demo`: what is on the table, where the
   // camera is, and the sensor's defects.
   SceneOptions scene;

@@ -44,8 +44,13 @@ struct ArmOptions {
   // X_6G: the gripper frame in the flange frame. Default: a parallel-jaw gripper whose TCP
   // is 0.15 m out along the flange z, closing along the flange x.
   std::array<double, 6> tool_xyz_rpy{0.0, 0.0, 0.15, 0.0, 0.0, 0.0};
-  // X_WB: the base in the world frame.
+  // X_WB: the base in the world frame (camera.extrinsics' W).
   std::array<double, 6> base_xyz_rpy{0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  // For clouds whose camera pose is unknown: the base stands on the detected support plane,
+  // base_offset metres beyond the objects' centre as seen from the camera (x_B pointing
+  // away from the camera), instead of at base_xyz_rpy.
+  bool base_on_plane{false};
+  double base_offset{0.45};
   // The safety box, in B: no commanded tool (TCP) position leaves it (m).
   std::array<double, 3> safety_box_min{-0.95, -0.95, -0.05};
   std::array<double, 3> safety_box_max{0.95, 0.95, 1.10};

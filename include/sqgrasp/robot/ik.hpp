@@ -69,6 +69,12 @@ Status SolveDls(const ArmModel& arm, const RigidTransform& X_BG, const JointVect
 Status SolveNearest(const ArmModel& arm, const RigidTransform& X_BG, const JointVector& current,
                     IkResult* result);
 
+// Every solution within limits, nearest to `current` first (as SolveNearest, each branch at
+// its equivalent nearest `current`): the UR closed form gives up to 8, DLS one. Returns how
+// many were written to out (capacity kMaxIkBranches).
+int SolveAllWithinLimits(const ArmModel& arm, const RigidTransform& X_BG,
+                         const JointVector& current, std::array<JointVector, kMaxIkBranches>* out);
+
 // Wraps an angle to (-pi, pi].
 double WrapAngle(double angle);
 

@@ -57,9 +57,10 @@ struct PickOptions {
   double motion_timeout_margin{1.0};  // s beyond a trajectory's duration
   double gripper_timeout{3.0};        // s for the gripper to open or close
   double hal_timeout{10.0};           // s for the HAL to configure and activate
-  // Joint positions (rad) of home (parked out of the camera's view) and of the place pose.
-  std::array<double, kArmJoints> home_joints{0.0, -1.9, 1.9, -1.571, -1.571, 0.0};
-  std::array<double, kArmJoints> place_joints{1.571, -1.9, 1.9, -1.571, -1.571, 0.0};
+  // Joint positions (rad) of home (parked behind the base, out of the camera's view when the
+  // base stands beyond the objects) and of the place pose (beside the base).
+  std::array<double, kArmJoints> home_joints{3.1416, -1.9, 1.9, -1.571, -1.571, 0.0};
+  std::array<double, kArmJoints> place_joints{1.5708, -1.9, 1.9, -1.571, -1.571, 0.0};
   Status Validate() const;
 };
 
