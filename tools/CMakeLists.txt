@@ -9,9 +9,11 @@ add_executable(sqgrasp
   sqgrasp/cmd_hal.cpp
   sqgrasp/cmd_scene.cpp
   sqgrasp/cmd_demo.cpp
+  sqgrasp/cmd_pick.cpp
+  sqgrasp/pick_world.cpp
 )
 target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_pipeline sqgrasp_io
-  sqgrasp_core sqgrasp_hal_transports sqgrasp_hal)
+  sqgrasp_core sqgrasp_robot sqgrasp_hal_transports sqgrasp_hal_mock sqgrasp_hal)
 
 # The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which
 # starts it for config/sim.yaml.

@@ -20,5 +20,6 @@ int RunFit(Args& args);     // cmd_fit.cpp: superquadric of a segmented cloud (o
 int RunHal(Args& args);     // cmd_hal.cpp: bring the CAN bus and the drives up (selftest)
 int RunDemo(Args& args);    // cmd_demo.cpp: the main job on the built-in demo scene
 int RunScene(Args& args);   // cmd_scene.cpp: synthetic Kinect frame with ground truth
+int RunPick(Args& args);    // cmd_pick.cpp: perceive one frame, run one pick-and-place
 
 }  // namespace sqgrasp::cli

@@ -7,11 +7,13 @@
 namespace sqgrasp::cli {
 
 Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
-               const robot::JointVector& joints, std::int64_t* now_us) {
+               const robot::JointVector& joints, std::int64_t* now_us,
+               const std::function<void(std::int64_t)>& tick) {
   const std::int64_t period = config.sync_period_us;
   auto wait = [&](hal::HalState goal, double seconds) {
     for (std::int64_t t = 0; t < static_cast<std::int64_t>(seconds * 1e6); t += period) {
       *now_us += period;
+      if (tick) tick(*now_us);
       hal->Update(*now_us).IgnoreError();
       if (hal->state() == goal && !hal->transition_pending()) return true;
       if (hal->state() == hal::HalState::kFault) return false;
@@ -51,6 +53,7 @@ Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
     move.Sample(i * period * 1e-6, &targets);
     if (Status s = hal->SetJointTargets(targets); !s.ok()) return s;
     *now_us += period;
+    if (tick) tick(*now_us);
     if (Status s = hal->Update(*now_us); !s.ok()) return s;
   }
   return Status::Ok();

@@ -8,6 +8,7 @@
 // the closing line through the TCP, the chord of the first superquadric that contains it.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include "mock/mock_hal.hpp"
@@ -33,9 +34,11 @@ robot::PickRequest MakePickRequest(const FrameResult& result, const RigidTransfo
 
 // Brings a freshly made HAL (the mock starts at the middle of its joint ranges) up and
 // moves it to `joints` on a minimum-jerk move within its limits, leaving it active: the arm
-// parked before the camera takes the frame. Advances *now_us by whole SYNC periods.
+// parked before the camera takes the frame. Advances *now_us by whole SYNC periods;
+// `tick` (may be empty) steps the bus before each Update.
 Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
-               const robot::JointVector& joints, std::int64_t* now_us);
+               const robot::JointVector& joints, std::int64_t* now_us,
+               const std::function<void(std::int64_t)>& tick = nullptr);
 
 class PickWorld final : public hal::ArmGripperHal {
  public:
