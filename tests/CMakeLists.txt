@@ -69,6 +69,9 @@ sqgrasp_test(robot/motion_test sqgrasp_robot)
 sqgrasp_test(robot/pick_sequence_test sqgrasp_robot sqgrasp_config sqgrasp_hal_mock)
 target_sources(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
 target_include_directories(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp)
+# `sqgrasp pick` as a process: the mock HAL, the shared cloud, the drive simulator.
+sqgrasp_test(robot/pick_cli_test)
+add_dependencies(pick_cli_test sqgrasp)
 
 # the `sqgrasp` command, run as a process
 sqgrasp_test(cli/info_cli_test sqgrasp_io)

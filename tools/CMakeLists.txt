@@ -44,3 +44,7 @@ target_compile_definitions(bench_pcd PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DI
 sqgrasp_bench(bench_scene sqgrasp_sim)
 # HAL: CanopenHal::Update per cycle against the simulator.
 sqgrasp_bench(bench_hal sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
+# Pick-and-place over synthetic clutter scenes on the mock HAL (issue 14).
+sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_robot sqgrasp_hal_mock)
+target_sources(bench_pick PRIVATE sqgrasp/pick_world.cpp)
+target_include_directories(bench_pick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)

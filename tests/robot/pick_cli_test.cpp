@@ -1,0 +1,63 @@
+// `sqgrasp pick` run as a process: a synthetic scene to a placed object on the mock HAL,
+// the shared real cloud with config/sim.yaml, the drive simulator (Hil: the CANopen master
+// against the simulated drives, whose gripper closes on nothing, so every attempt misses
+// and the retry path ends in exit 3), and bad input (one line, exit 2).
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "cli_runner.hpp"
+
+namespace {
+
+using sqgrasp::testing::RunSqgrasp;
+
+std::string LastLine(const std::string& out) {
+  const std::size_t end = out.find_last_not_of('\n');
+  if (end == std::string::npos) return "";
+  const std::size_t start = out.rfind('\n', end);
+  return out.substr(start == std::string::npos ? 0 : start + 1, end - start);
+}
+
+int CountOf(const std::string& out, const std::string& what) {
+  int n = 0;
+  for (std::size_t p = out.find(what); p != std::string::npos; p = out.find(what, p + 1)) ++n;
+  return n;
+}
+
+TEST(PickSequenceCli, SyntheticSceneIsPlacedOnTheMockHal) {
+  const auto r = RunSqgrasp("pick --seed 3 --objects 4");
+  ASSERT_EQ(r.exit_code, 0) << r.err << LastLine(r.out);
+  for (const char* state : {"startup", "perceive", "choose", "to_pregrasp", "approach", "close",
+                            "check", "lift", "to_place", "open", "home", "placed"}) {
+    EXPECT_GE(CountOf(r.out, std::string("\"state\": \"") + state + "\""), 1) << state;
+  }
+  EXPECT_NE(LastLine(r.out).find("\"outcome\": \"placed\""), std::string::npos);
+  EXPECT_NE(LastLine(r.out).find("\"simulated_gripper\": \"ground truth\""), std::string::npos);
+}
+
+TEST(PickSequenceCli, SharedRealCloudWithSimConfig) {
+  const auto r = RunSqgrasp(std::string("pick --input ") + SQGRASP_DATA_DIR +
+                            "/milk_cartoon_all_small_clorox.pcd --config " + SQGRASP_SOURCE_DIR +
+                            "/config/sim.yaml");
+  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 3) << r.err << LastLine(r.out);
+  EXPECT_NE(LastLine(r.out).find("\"simulated_gripper\": \"perceived\""), std::string::npos);
+}
+
+TEST(HilDriveSim, EveryMissRetriesThenExitsThree) {
+  const auto r = RunSqgrasp("pick --seed 3 --objects 4 --hal sim");
+  ASSERT_EQ(r.exit_code, 3) << r.err << LastLine(r.out);
+  EXPECT_NE(LastLine(r.out).find("\"missed\": 3"), std::string::npos) << LastLine(r.out);
+  EXPECT_EQ(CountOf(r.out, "\"state\": \"retreat\""), 3);
+}
+
+TEST(PickSequenceCli, BadInputIsOneLineAndExitTwo) {
+  for (const char* args : {"pick --seed 3 --hal bogus", "pick", "pick --input /nonexistent.pcd",
+                           "pick --seed 3 --input x.pcd"}) {
+    const auto r = RunSqgrasp(args);
+    EXPECT_EQ(r.exit_code, 2) << args;
+    EXPECT_EQ(CountOf(r.err, "\n"), 1) << args << ": " << r.err;
+  }
+}
+
+}  // namespace
