@@ -69,6 +69,12 @@ sqgrasp_test(robot/motion_test sqgrasp_robot)
 sqgrasp_test(robot/pick_sequence_test sqgrasp_robot sqgrasp_config sqgrasp_hal_mock)
 target_sources(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
 target_include_directories(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp)
+# Hardware in the loop: the pick over the CANopen master against the drive simulator.
+sqgrasp_test(robot/hil_drive_sim_test sqgrasp_robot sqgrasp_config sqgrasp_hal_mock
+  sqgrasp_hal_sim sqgrasp_hal_inproc)
+target_sources(hil_drive_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
+target_include_directories(hil_drive_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp
+  ${CMAKE_CURRENT_SOURCE_DIR}/hal)
 # `sqgrasp pick` as a process: the mock HAL, the shared cloud, the drive simulator.
 sqgrasp_test(robot/pick_cli_test)
 add_dependencies(pick_cli_test sqgrasp)

@@ -120,7 +120,15 @@ robot::PickRequest MakePickRequest(const FrameResult& result, const RigidTransfo
 
 PickWorld::PickWorld(hal::MockHal* mock, const robot::ArmModel& arm, const GripperOptions& gripper,
                      const Scene* truth, std::vector<Superquadric> perceived_W)
-    : mock_(mock),
+    : PickWorld(
+          mock, [mock](double width) { mock->SetGripperObject(width); }, arm, gripper, truth,
+          std::move(perceived_W)) {}
+
+PickWorld::PickWorld(hal::ArmGripperHal* inner, std::function<void(double)> set_object_width,
+                     const robot::ArmModel& arm, const GripperOptions& gripper, const Scene* truth,
+                     std::vector<Superquadric> perceived_W)
+    : mock_(inner),
+      set_object_width_(std::move(set_object_width)),
       arm_(arm),
       gripper_(gripper),
       truth_(truth),
@@ -181,7 +189,7 @@ Status PickWorld::CommandGripper(const hal::GripperCommand& command) {
       break;
     }
   }
-  mock_->SetGripperObject(held_ ? width : 0.0);
+  set_object_width_(held_ ? width : 0.0);
   return mock_->CommandGripper(command);
 }
 

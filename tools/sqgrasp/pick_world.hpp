@@ -1,6 +1,6 @@
-// The simulated world of `sqgrasp pick --hal mock` and of the PickSequence/Hil tests: the
-// mock HAL's gripper reports what the grasp did on the true shapes. When the sequence
-// closes the gripper, the forward kinematics of the drives' actual joints places the
+// The simulated world of `sqgrasp pick` and of the PickSequence/Hil tests: the mock HAL's
+// (or the drive simulator's) gripper reports what the grasp did on the true shapes. When the
+// sequence closes the gripper, the forward kinematics of the drives' actual joints places the
 // gripper, the ground-truth evaluator (sim/grasp_eval.hpp) closes it on the scene, and the
 // mock's fingers stop at the object's width when it is held or close fully when it is
 // missed, so that a miss in simulation drives the retry path for real. Without ground truth
@@ -46,6 +46,11 @@ class PickWorld final : public hal::ArmGripperHal {
   // gripper closes on. X_WB: the robot base in W.
   PickWorld(hal::MockHal* mock, const robot::ArmModel& arm, const GripperOptions& gripper,
             const Scene* truth, std::vector<Superquadric> perceived_W);
+  // Any HAL whose gripper can be told the width it will stop at (0: closes fully), such as
+  // the drive simulator's (DriveSim::SetGripperObject).
+  PickWorld(hal::ArmGripperHal* inner, std::function<void(double width_m)> set_object_width,
+            const robot::ArmModel& arm, const GripperOptions& gripper, const Scene* truth,
+            std::vector<Superquadric> perceived_W);
 
   // The fingertip offset of the grasp being executed (grasp.hpp Grasp::tip_offset).
   void SetTipOffset(double tip_offset) { tip_offset_ = tip_offset; }
@@ -83,7 +88,8 @@ class PickWorld final : public hal::ArmGripperHal {
   bool used_truth() const { return truth_ != nullptr; }
 
  private:
-  hal::MockHal* mock_;
+  hal::ArmGripperHal* mock_;
+  std::function<void(double)> set_object_width_;
   robot::ArmModel arm_;
   GripperOptions gripper_;
   const Scene* truth_;
