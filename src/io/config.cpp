@@ -388,7 +388,10 @@ void ReadArm(ConfigSection s, robot::ArmOptions& o, const hal::HalConfig& hal) {
   std::string solver = o.solver == robot::ArmOptions::Solver::kUr ? "ur" : "dls";
   s.ReadChoice("solver", solver, {"ur", "dls"});
   o.solver = solver == "ur" ? robot::ArmOptions::Solver::kUr : robot::ArmOptions::Solver::kDls;
-  if (const Status st = o.Validate(); !st.ok()) s.Fail("d", st.reason());
+  if (const Status st = o.Validate(); !st.ok()) {
+    const bool shape = o.solver == robot::ArmOptions::Solver::kUr && !o.HasUrGeometry();
+    s.Fail(shape ? "solver" : "d", st.reason());
+  }
   // The planner must never plan what the HAL would refuse.
   // (A HAL with another joint count has no arm; `sqgrasp pick` refuses it.)
   for (int j = 0; j < n && hal.joints.count == n; ++j) {

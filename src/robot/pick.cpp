@@ -333,9 +333,9 @@ bool PickSequence::Step(std::int64_t now_us) {
               summary_.attempts, summary_.missed);
         break;
       }
-      hal_->CommandGripper({g == nullptr ? gripper_.max_opening
-                                         : request_.candidates[candidate_].grasp_B.opening,
-                            options_.grip_force, false})
+      // Open to the chosen grasp's opening on the way to its pregrasp.
+      hal_->CommandGripper(
+              {request_.candidates[candidate_].grasp_B.opening, options_.grip_force, false})
           .IgnoreError();
       StartTrajectory(&to_pregrasp_, now_us);
       break;

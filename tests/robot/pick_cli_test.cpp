@@ -60,4 +60,24 @@ TEST(PickSequenceCli, BadInputIsOneLineAndExitTwo) {
   }
 }
 
+TEST(PickSequenceCli, BadConfigurationNamesTheKey) {
+  const struct {
+    const char* yaml;
+    const char* key;
+  } cases[] = {
+      {"pick:\n  max_attempts: 0\n", "pick.max_attempts"},
+      {"arm:\n  a: [0.0, -0.425, -0.3922, 0.0, 0.02, 0.0]\n", "arm.solver"},  // not UR-shaped
+      {"arm:\n  max_velocity: [9.0, 3.14, 3.14, 3.14, 3.14, 3.14]\n", "arm.max_velocity"},
+      {"pick:\n  home_joints: [0.0, 0.0, 4.0, 0.0, 0.0, 0.0]\n", "pick.home_joints"},
+  };
+  for (const auto& c : cases) {
+    const std::string path = sqgrasp::testing::TempDir() + "/bad_pick.yaml";
+    sqgrasp::testing::Spit(path, c.yaml);
+    const auto r = RunSqgrasp("pick --seed 3 --config " + path);
+    EXPECT_EQ(r.exit_code, 2) << c.yaml;
+    EXPECT_EQ(CountOf(r.err, "\n"), 1) << r.err;
+    EXPECT_NE(r.err.find(c.key), std::string::npos) << c.key << ": " << r.err;
+  }
+}
+
 }  // namespace
