@@ -47,6 +47,16 @@ add_library(sqgrasp_pipeline STATIC pipeline/pipeline.cpp)
 target_link_libraries(sqgrasp_pipeline PUBLIC sqgrasp_perception sqgrasp_fit sqgrasp_grasp
   sqgrasp_core)
 
+# robot: the arm's kinematics (DH, FK, IK), motion planning and the pick-and-place sequence
+# over the HAL interface. Eigen and the HAL's interfaces only.
+add_library(sqgrasp_robot STATIC
+  robot/arm_model.cpp
+  robot/ik.cpp
+  robot/motion.cpp
+  robot/pick.cpp
+)
+target_link_libraries(sqgrasp_robot PUBLIC sqgrasp_grasp sqgrasp_fit sqgrasp_core sqgrasp_hal)
+
 # capture: where frames come from: the Kinect v1 raw-disparity model (Burrus), the
 # FrameSource interface, the raw-to-cloud table, the pcd source.
 add_library(sqgrasp_capture STATIC
@@ -95,5 +105,5 @@ add_library(sqgrasp_config STATIC
   io/config_reader.cpp
   io/config.cpp
 )
-target_link_libraries(sqgrasp_config PUBLIC sqgrasp_pipeline sqgrasp_sim sqgrasp_hal
+target_link_libraries(sqgrasp_config PUBLIC sqgrasp_pipeline sqgrasp_sim sqgrasp_hal sqgrasp_robot
   PRIVATE yaml-cpp)

@@ -83,6 +83,23 @@ sqgrasp_test(sim/shapes_test sqgrasp_sim)
 sqgrasp_test(sim/scene_test sqgrasp_sim)
 sqgrasp_test(sim/grasp_eval_test sqgrasp_config)
 
+# robot: kinematics, motion, the pick sequence (mock HAL) and hardware in the loop
+sqgrasp_test(robot/kinematics_test sqgrasp_robot)
+sqgrasp_test(robot/motion_test sqgrasp_robot)
+# The pick sequence over the mock HAL in the simulated world of `sqgrasp pick --hal mock`.
+sqgrasp_test(robot/pick_sequence_test sqgrasp_robot sqgrasp_config sqgrasp_hal_mock)
+target_sources(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
+target_include_directories(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp)
+# Hardware in the loop: the pick over the CANopen master against the drive simulator.
+sqgrasp_test(robot/hil_drive_sim_test sqgrasp_robot sqgrasp_config sqgrasp_hal_mock
+  sqgrasp_hal_sim sqgrasp_hal_inproc)
+target_sources(hil_drive_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
+target_include_directories(hil_drive_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp
+  ${CMAKE_CURRENT_SOURCE_DIR}/hal)
+# `sqgrasp pick` as a process: the mock HAL, the shared cloud, the drive simulator.
+sqgrasp_test(robot/pick_cli_test)
+add_dependencies(pick_cli_test sqgrasp)
+
 # the `sqgrasp` command, run as a process
 sqgrasp_test(cli/info_cli_test sqgrasp_io)
 sqgrasp_test(cli/fit_cli_test sqgrasp_io)

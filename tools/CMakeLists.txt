@@ -11,9 +11,12 @@ add_executable(sqgrasp
   sqgrasp/cmd_demo.cpp
   sqgrasp/cmd_capture.cpp
   sqgrasp/cmd_record.cpp
+  sqgrasp/cmd_pick.cpp
+  sqgrasp/pick_world.cpp
 )
 target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_pipeline sqgrasp_io
-  sqgrasp_core sqgrasp_hal_transports sqgrasp_hal sqgrasp_capture_kinect)
+  sqgrasp_core sqgrasp_robot sqgrasp_hal_transports sqgrasp_hal_mock sqgrasp_hal
+  sqgrasp_capture_kinect)
 
 # The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which
 # starts it for config/sim.yaml.
@@ -46,3 +49,7 @@ sqgrasp_bench(bench_scene sqgrasp_sim)
 sqgrasp_bench(bench_hal sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 # Capture: raw Kinect frame -> organized cloud per 640x480 frame.
 sqgrasp_bench(bench_capture sqgrasp_sim)
+# Pick-and-place over synthetic clutter scenes on the mock HAL (issue 14).
+sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_robot sqgrasp_hal_mock)
+target_sources(bench_pick PRIVATE sqgrasp/pick_world.cpp)
+target_include_directories(bench_pick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)

@@ -20,6 +20,7 @@ int RunFit(Args& args);     // cmd_fit.cpp: superquadric of a segmented cloud (o
 int RunHal(Args& args);     // cmd_hal.cpp: bring the CAN bus and the drives up (selftest)
 int RunDemo(Args& args);    // cmd_demo.cpp: the main job on the built-in demo scene
 int RunScene(Args& args);   // cmd_scene.cpp: synthetic Kinect frame with ground truth
+int RunPick(Args& args);    // cmd_pick.cpp: perceive one frame, run one pick-and-place
 
 // Capture (issue 12).
 int RunCapture(Args& args);  // cmd_capture.cpp: take frames from the configured source
