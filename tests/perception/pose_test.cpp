@@ -15,6 +15,16 @@
 namespace sqgrasp {
 namespace {
 
+// RunPose on all of `points` (standing on `plane`) with a workspace sized for them.
+::testing::AssertionResult RunPoseOn(const PoseOptions& options, const std::vector<Point3f>& points,
+                                     const Plane& plane, PoseResult* result) {
+  PoseWorkspace ws(options, static_cast<int>(points.size()));
+  const Status s = RunPose(
+      options, PoseInput{points.data(), static_cast<int>(points.size()), plane}, ws, result);
+  if (s.ok()) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << s.reason();
+}
+
 // Points on the visible faces of a box (yaw, size) standing on a tilted plane.
 struct BoxCloud {
   std::vector<Point3f> points;
@@ -64,12 +74,8 @@ TEST(PoseTest, BoxOnPlaneGivesYawExtentAndCentres) {
   for (double yaw_deg : {0.0, 25.0, 60.0, 110.0}) {
     const BoxCloud b = MakeBox(yaw_deg * kPi / 180, Eigen::Vector3d(0.12, 0.07, 0.15));
     const PoseOptions options;
-    PoseWorkspace ws(options, static_cast<int>(b.points.size()));
     PoseResult r;
-    ASSERT_TRUE(RunPose(options,
-                        PoseInput{b.points.data(), static_cast<int>(b.points.size()), b.plane}, ws,
-                        &r)
-                    .ok());
+    ASSERT_TRUE(RunPoseOn(options, b.points, b.plane, &r));
     EXPECT_TRUE(IsRotation(r.X_CO.linear(), 1e-9));
     EXPECT_LT(AngleBetween(r.X_CO.linear().col(2), b.plane.n), 1e-9);
     const Eigen::Vector3d long_C = b.X_CB.linear().col(0);
@@ -162,12 +168,8 @@ TEST(PoseTest, PaperCentreIsTheMean) {
   const BoxCloud b = MakeBox(0.3, Eigen::Vector3d(0.1, 0.1, 0.1));
   PoseOptions options;
   options.centre = CentreMethod::kPaper;
-  PoseWorkspace ws(options, static_cast<int>(b.points.size()));
   PoseResult r;
-  ASSERT_TRUE(RunPose(options,
-                      PoseInput{b.points.data(), static_cast<int>(b.points.size()), b.plane}, ws,
-                      &r)
-                  .ok());
+  ASSERT_TRUE(RunPoseOn(options, b.points, b.plane, &r));
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const Point3f& p : b.points) mean += p.cast<double>();
   mean /= static_cast<double>(b.points.size());

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "alloc_counter.hpp"
+#include "perceived_scene.hpp"
 #include "perception_fixtures.hpp"
 #include "shared_data.hpp"
 #include "sqgrasp/io/config_file.hpp"
@@ -31,12 +32,8 @@ Rendered ThreeObjects(double noise = 1.4e-3) {
 
 TEST(PipelineTest, FindsThreeObjectsWithPoses) {
   const Rendered r = ThreeObjects();
-  Config config;
-  config.pipeline.camera.has_extrinsics = true;
-  config.pipeline.camera.X_WC = r.X_WC;
-  Pipeline pipeline(config.pipeline);
-  FrameResult frame = pipeline.MakeResult();
-  ASSERT_TRUE(pipeline.ProcessFrame(r.cloud, &frame).ok()) << frame.status.reason();
+  FrameResult frame;
+  const auto pipeline = PerceiveFromCamera(r.cloud, r.X_WC, &frame);
   ASSERT_TRUE(frame.output_in_world);
   EXPECT_LT(AngleBetween(frame.plane_F.n, Eigen::Vector3d::UnitZ()), 0.005);
   EXPECT_NEAR(frame.plane_F.d, 0.0, 3e-3);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "hal_test_rig.hpp"
+#include "perceived_scene.hpp"
 #include "pick_world.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
 #include "sqgrasp/robot/pick.hpp"
@@ -46,18 +47,7 @@ struct Hil {
 
 std::unique_ptr<Hil> MakeHil(std::uint64_t seed) {
   auto h = std::make_unique<Hil>();
-  SceneOptions so;
-  so.objects = 4;
-  EXPECT_TRUE(MakeScene(so, CameraPose{}, seed, &h->scene).ok());
-  SceneRenderer renderer(static_cast<int>(h->scene.objects.size()));
-  SensorFrame frame(h->scene.intrinsics, static_cast<int>(h->scene.objects.size()));
-  EXPECT_TRUE(renderer.Render(h->scene, SensorOptions{}, seed, &frame).ok());
-  PipelineOptions po;
-  po.camera.has_extrinsics = true;
-  po.camera.X_WC = h->scene.X_WC;
-  Pipeline pipeline(po);
-  h->result = pipeline.MakeResult();
-  EXPECT_TRUE(pipeline.ProcessFrame(frame.cloud, &h->result).ok());
+  testing::PerceiveScene(seed, 4, &h->scene, &h->result);
   h->arm = ArmModel::FromOptions(ArmOptions{});
   h->arm.X_WB = cli::BaseOnSupportPlane(h->result, 0.45);
   h->request = cli::MakePickRequest(h->result, h->arm.X_WB.inverse());
@@ -71,7 +61,7 @@ std::unique_ptr<Hil> MakeHil(std::uint64_t seed) {
         raw->rig->sim_.SetGripperObject(g.node_id,
                                         raw->gripper_on_truth ? width * g.counts_per_m : 0.0);
       },
-      h->arm, po.gripper, &h->scene, std::vector<Superquadric>{});
+      h->arm, GripperOptions{}, &h->scene, std::vector<Superquadric>{});
   h->observer.world = h->world.get();
   h->observer.request = &h->request;
   return h;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "perceived_scene.hpp"
 #include "pick_world.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
 #include "sqgrasp/robot/ik.hpp"
@@ -46,18 +47,7 @@ struct Bench {
 // A synthetic scene perceived with the camera pose as extrinsics, the base on the table.
 std::unique_ptr<Bench> MakeBench(std::uint64_t seed) {
   auto b = std::make_unique<Bench>();
-  SceneOptions so;
-  so.objects = 4;
-  EXPECT_TRUE(MakeScene(so, CameraPose{}, seed, &b->scene).ok());
-  SceneRenderer renderer(static_cast<int>(b->scene.objects.size()));
-  SensorFrame frame(b->scene.intrinsics, static_cast<int>(b->scene.objects.size()));
-  EXPECT_TRUE(renderer.Render(b->scene, SensorOptions{}, seed, &frame).ok());
-  PipelineOptions po;
-  po.camera.has_extrinsics = true;
-  po.camera.X_WC = b->scene.X_WC;
-  b->pipeline = std::make_unique<Pipeline>(po);
-  b->result = b->pipeline->MakeResult();
-  EXPECT_TRUE(b->pipeline->ProcessFrame(frame.cloud, &b->result).ok());
+  b->pipeline = testing::PerceiveScene(seed, 4, &b->scene, &b->result);
   const RigidTransform X_WB = cli::BaseOnSupportPlane(b->result, 0.45);
   ArmOptions ao;
   b->arm = ArmModel::FromOptions(ao);
@@ -65,8 +55,8 @@ std::unique_ptr<Bench> MakeBench(std::uint64_t seed) {
   b->request = cli::MakePickRequest(b->result, X_WB.inverse());
   b->mock = std::make_unique<hal::MockHal>(b->hal_config, false, 400000);
   std::vector<Superquadric> perceived;
-  b->world =
-      std::make_unique<cli::PickWorld>(b->mock.get(), b->arm, po.gripper, &b->scene, perceived);
+  b->world = std::make_unique<cli::PickWorld>(b->mock.get(), b->arm, GripperOptions{}, &b->scene,
+                                              perceived);
   b->recorder.world = b->world.get();
   b->recorder.request = &b->request;
   return b;

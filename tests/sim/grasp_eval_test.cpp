@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "perceived_scene.hpp"
 #include "sqgrasp/io/config.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
 
@@ -138,19 +139,15 @@ TEST(GraspEvalTest, PipelineBestGraspOnARenderedBoxSucceeds) {
   SensorFrame frame(scene.intrinsics, 4);
   ASSERT_TRUE(renderer.Render(scene, SensorOptions::Ideal(), 1, &frame).ok());
 
-  Config config;
-  config.pipeline.camera.has_extrinsics = true;
-  config.pipeline.camera.X_WC = scene.X_WC;
-  Pipeline pipeline(config.pipeline);
-  FrameResult result = pipeline.MakeResult();
-  ASSERT_TRUE(pipeline.ProcessFrame(frame.cloud, &result).ok()) << result.status.reason();
+  FrameResult result;
+  const auto pipeline = testing::PerceiveFromCamera(frame.cloud, scene.X_WC, &result);
   ASSERT_EQ(result.object_count, 1);
   ASSERT_EQ(result.best_object, 0) << result.best_status.reason();
   const GraspSet& set = result.objects[0].grasps;
   ASSERT_GT(set.count, 0);
   const Grasp& g = set.grasps[result.best_grasp];
   EXPECT_LE(g.approach_F.z(), 0.0);  // world frame: never from below
-  const EvalResult r = EvaluateGrasp(scene, 0, config.pipeline.gripper, g);
+  const EvalResult r = EvaluateGrasp(scene, 0, pipeline->options().gripper, g);
   EXPECT_TRUE(r.success) << ToString(r.failure);
   EXPECT_NEAR(r.width, 0.06, 0.003);  // across the 60 mm side
 }

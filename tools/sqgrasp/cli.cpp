@@ -144,6 +144,14 @@ Config LoadConfigOrDefault(const Args& args) {
   }
 }
 
+std::unique_ptr<Pipeline> MakePipeline(const PipelineOptions& options) {
+  try {
+    return std::make_unique<Pipeline>(options);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("configuration: ") + e.what());
+  }
+}
+
 io::PcdData ReadPcd(const std::string& path) {
   try {
     return io::ReadPcdFile(path);

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <initializer_list>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -15,6 +16,7 @@
 #include "sqgrasp/io/config.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/io/ply.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
 
 namespace sqgrasp::cli {
 
@@ -75,6 +77,9 @@ Config LoadConfigOrDefault(const Args& args);
 std::string ReadFile(const std::string& path);
 // Writes a whole file (creating nothing but the file); throws InputError on failure.
 void WriteFile(const std::string& path, const std::string& bytes);
+// The pipeline for these options; invalid options become a UsageError line
+// "configuration: ...".
+std::unique_ptr<Pipeline> MakePipeline(const PipelineOptions& options);
 // Reads a PCD file; throws InputError with the reader's line (file and problem) on failure.
 io::PcdData ReadPcd(const std::string& path);
 // Writes a binary PLY file; throws InputError with the writer's line on failure.

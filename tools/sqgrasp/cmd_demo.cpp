@@ -117,12 +117,7 @@ int RunDemo(Args& args) {
   if (!rendered.ok())
     throw UsageError(std::string("cannot render the scene: ") + rendered.reason());
 
-  std::unique_ptr<Pipeline> pipeline;
-  try {
-    pipeline = std::make_unique<Pipeline>(config.pipeline);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("configuration: ") + e.what());
-  }
+  const std::unique_ptr<Pipeline> pipeline = MakePipeline(config.pipeline);
   FrameResult result = pipeline->MakeResult();
   const Status status = pipeline->ProcessFrame(frame.cloud, &result);
   if (status.code() == StatusCode::kInvalidArgument ||

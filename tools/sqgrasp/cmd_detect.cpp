@@ -55,12 +55,7 @@ int RunDetect(Args& args) {
         "frame_height (" +
         std::to_string(cap.frame_width) + "x" + std::to_string(cap.frame_height) + ")");
   }
-  std::unique_ptr<Pipeline> pipeline;
-  try {
-    pipeline = std::make_unique<Pipeline>(config.pipeline);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("configuration: ") + e.what());
-  }
+  const std::unique_ptr<Pipeline> pipeline = MakePipeline(config.pipeline);
   FrameResult frame = pipeline->MakeResult();
   const Status status = pipeline->ProcessFrame(cloud, &frame);
   if (status.code() == StatusCode::kInvalidArgument ||

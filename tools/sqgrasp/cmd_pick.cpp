@@ -104,18 +104,9 @@ int RunPick(Args& args) {
     cloud = frame.cloud;
   } else {
     const std::string input = args.Require("--input");
-    try {
-      cloud = io::ReadPcdFile(input).cloud;
-    } catch (const io::FormatError& e) {
-      throw InputError(e.what());
-    }
+    cloud = ReadPcd(input).cloud;
   }
-  std::unique_ptr<Pipeline> pipeline;
-  try {
-    pipeline = std::make_unique<Pipeline>(config.pipeline);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("configuration: ") + e.what());
-  }
+  const std::unique_ptr<Pipeline> pipeline = MakePipeline(config.pipeline);
   FrameResult result = pipeline->MakeResult();
   const Status perceived = pipeline->ProcessFrame(cloud, &result);
   if (perceived.code() == StatusCode::kInvalidArgument ||
