@@ -53,3 +53,6 @@ sqgrasp_bench(bench_capture sqgrasp_sim)
 sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_robot sqgrasp_hal_mock)
 target_sources(bench_pick PRIVATE sqgrasp/pick_world.cpp)
 target_include_directories(bench_pick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
+# The whole Pipeline on the real Kinect clouds of ../shared/data (milk, mug, every mOSD scene).
+sqgrasp_bench(bench_real sqgrasp_pipeline sqgrasp_io)
+target_compile_definitions(bench_real PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")
