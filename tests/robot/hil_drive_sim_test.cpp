@@ -36,6 +36,7 @@ struct Observer final : PickObserver {
 
 struct Hil {
   Scene scene;
+  std::unique_ptr<Pipeline> pipeline;  // owns the views in `result`
   FrameResult result;
   ArmModel arm;
   PickRequest request;
@@ -47,7 +48,7 @@ struct Hil {
 
 std::unique_ptr<Hil> MakeHil(std::uint64_t seed) {
   auto h = std::make_unique<Hil>();
-  testing::PerceiveScene(seed, 4, &h->scene, &h->result);
+  h->pipeline = testing::PerceiveScene(seed, 4, &h->scene, &h->result);
   h->arm = ArmModel::FromOptions(ArmOptions{});
   h->arm.X_WB = cli::BaseOnSupportPlane(h->result, 0.45);
   h->request = cli::MakePickRequest(h->result, h->arm.X_WB.inverse());

@@ -15,9 +15,9 @@ namespace sqgrasp::testing {
 
 // Perceives `cloud` seen from X_WC (the camera pose as extrinsics) with the default options;
 // returns the pipeline, which owns the views in `result`. A failed frame is a test failure.
-inline std::unique_ptr<Pipeline> PerceiveFromCamera(const OrganizedCloud& cloud,
-                                                    const RigidTransform& X_WC,
-                                                    FrameResult* result) {
+[[nodiscard]] inline std::unique_ptr<Pipeline> PerceiveFromCamera(const OrganizedCloud& cloud,
+                                                                  const RigidTransform& X_WC,
+                                                                  FrameResult* result) {
   PipelineOptions po;
   po.camera.has_extrinsics = true;
   po.camera.X_WC = X_WC;
@@ -29,8 +29,8 @@ inline std::unique_ptr<Pipeline> PerceiveFromCamera(const OrganizedCloud& cloud,
 
 // Makes and perceives the scene; returns the pipeline, which owns the views (object pixels)
 // in `result`. Failures are test failures.
-inline std::unique_ptr<Pipeline> PerceiveScene(std::uint64_t seed, int objects, Scene* scene,
-                                               FrameResult* result) {
+[[nodiscard]] inline std::unique_ptr<Pipeline> PerceiveScene(std::uint64_t seed, int objects,
+                                                             Scene* scene, FrameResult* result) {
   SceneOptions so;
   so.objects = objects;
   EXPECT_TRUE(MakeScene(so, CameraPose{}, seed, scene).ok());
