@@ -6,6 +6,7 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+include(GNUInstallDirs)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -43,6 +44,11 @@ endif()
 add_subdirectory(src)
 add_subdirectory(hal)
 add_subdirectory(tools)
+
+# Install: the programs, the default configuration under etc, the systemd unit, the
+# pipeline's libraries with their headers, a CMake package (find_package(sqgrasp):
+# sqgrasp::pipeline ...) and sqgrasp.pc. README "Install and run as a service".
+include(cmake/install.cmake)
 if(SQGRASP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -5,7 +5,8 @@ set(SQGRASP_INCLUDE ${PROJECT_SOURCE_DIR}/include)
 
 # base: what the core and the hardware layer share (Status). Standard library only.
 add_library(sqgrasp_base STATIC base/status.cpp)
-target_include_directories(sqgrasp_base PUBLIC ${SQGRASP_INCLUDE})
+target_include_directories(sqgrasp_base PUBLIC $<BUILD_INTERFACE:${SQGRASP_INCLUDE}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 
 # core: clouds, frames and transforms, 2-D geometry, capacities, the seeded generator.
 # Eigen only.

@@ -129,3 +129,14 @@ add_dependencies(hal_selftest_test sqgrasp sqgrasp-drive-sim)
 add_test(NAME hal_selftest_sim
   COMMAND sqgrasp hal --config ${PROJECT_SOURCE_DIR}/config/sim.yaml selftest)
 set_tests_properties(hal_selftest_sim PROPERTIES TIMEOUT 120 PROCESSORS 2)
+
+# install: `cmake --install` into a temporary prefix, a program built against it with
+# find_package(sqgrasp) and with pkg-config; the systemd unit through systemd-analyze
+# verify against a staged install (skipped without systemd-analyze, failed in CI).
+add_test(NAME install_consumer
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_BINARY_DIR}
+    ${PROJECT_SOURCE_DIR} ${CMAKE_CXX_COMPILER})
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 300 PROCESSORS 2)
+add_test(NAME install_unit_verify
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/unit_verify_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(install_unit_verify PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)

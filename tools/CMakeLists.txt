@@ -18,10 +18,11 @@ target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_pipelin
   sqgrasp_core sqgrasp_robot sqgrasp_hal_transports sqgrasp_hal_mock sqgrasp_hal
   sqgrasp_capture_kinect)
 
-# The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which
-# starts it for config/sim.yaml.
+# The CiA 402 drive simulator on the loopback UDP bus (or a SocketCAN interface, vcan0 under
+# tools/vcan-test); built next to sqgrasp, which starts it for config/sim.yaml.
 add_executable(sqgrasp-drive-sim drive_sim/main.cpp)
-target_link_libraries(sqgrasp-drive-sim PRIVATE sqgrasp_hal_sim sqgrasp_hal_udp sqgrasp_config)
+target_link_libraries(sqgrasp-drive-sim PRIVATE sqgrasp_hal_sim sqgrasp_hal_udp
+  sqgrasp_hal_socketcan sqgrasp_config)
 
 # Benchmarks: built with the project, never run by ctest. Run them by hand (the README
 # gives each command and the figures it printed). bench_common.hpp: what every benchmark

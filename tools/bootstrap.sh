@@ -4,9 +4,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# The one list of build dependencies, all from Debian 12's archive.
+# The one list of build dependencies, all from Debian 12's archive. systemd: its
+# systemd-analyze verifies the unit (tests/install); qemu-system-x86 and cpio: tools/vcan-test.
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev liblzf-dev libpng-dev
-          libgtest-dev libgmock-dev libfreenect-dev libfreenect0.5 clang-format)
+          libgtest-dev libgmock-dev libfreenect-dev libfreenect0.5 clang-format
+          systemd qemu-system-x86 cpio)
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -1,9 +1,14 @@
 // sqgrasp-drive-sim: CiA 402 drives and a gripper (hal/sim) on the loopback UDP CAN bus,
-// in real time, so that `sqgrasp hal selftest` and the cross-process tests have a robot
-// to talk to. The nodes come from the same configuration file as sqgrasp's (hal section).
+// or on a SocketCAN interface, in real time, so that `sqgrasp hal selftest` and the
+// cross-process tests have a robot to talk to. The nodes come from the same configuration
+// file as sqgrasp's (hal section).
 //
 //   sqgrasp-drive-sim [--config FILE] --peer-port PORT [--udp-port PORT]
 //                     [--object-width M] [--fault SPEC]... [--max-runtime S]
+//   sqgrasp-drive-sim [--config FILE] --socketcan IFACE [...]
+//
+// The bus: UDP to --peer-port, or with --socketcan (or hal.transport: socketcan in the
+// configuration, on hal.interface) a raw CAN socket on that interface (vcan0 for tests).
 //
 // Faults: overcurrent:NODE[:STATE] (EMCY 0x2310 when NODE enters STATE, default
 // operation_enabled), silent-heartbeat:NODE[:MS] (heartbeats stop MS after NODE became
@@ -23,6 +28,7 @@
 #include <vector>
 
 #include "sim/drive_sim.hpp"
+#include "socketcan/socketcan.hpp"
 #include "sqgrasp/hal/canopen.hpp"
 #include "sqgrasp/io/config_file.hpp"
 #include "udp/udp_can.hpp"
@@ -40,8 +46,9 @@ std::int64_t MonotonicMicros() {
 
 int Usage(const char* why) {
   std::fprintf(stderr,
-               "sqgrasp-drive-sim: %s\nusage: sqgrasp-drive-sim [--config FILE] --peer-port PORT "
-               "[--udp-port PORT] [--object-width M] [--fault SPEC]... [--max-runtime S]\n"
+               "sqgrasp-drive-sim: %s\nusage: sqgrasp-drive-sim [--config FILE] "
+               "(--peer-port PORT [--udp-port PORT] | --socketcan IFACE) [--object-width M] "
+               "[--fault SPEC]... [--max-runtime S]\n"
                "faults: overcurrent:NODE[:STATE] silent-heartbeat:NODE[:MS] no-sdo:NODE "
                "gripper-empty\n",
                why);
@@ -83,6 +90,7 @@ int main(int argc, char** argv) {
   long udp_port = 0;
   double object_width = 0.0;
   double max_runtime_s = 600.0;
+  std::string socketcan_interface;
   std::vector<std::string> faults;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -99,6 +107,8 @@ int main(int argc, char** argv) {
       config_path = value("--config");
     } else if (a == "--peer-port") {
       if (!ParseInt(value("--peer-port"), 1, 65535, &peer_port)) return Usage("bad --peer-port");
+    } else if (a == "--socketcan") {
+      socketcan_interface = value("--socketcan");
     } else if (a == "--udp-port") {
       if (!ParseInt(value("--udp-port"), 0, 65535, &udp_port)) return Usage("bad --udp-port");
     } else if (a == "--object-width") {
@@ -113,8 +123,6 @@ int main(int argc, char** argv) {
       return Usage(("unknown argument '" + a + "'").c_str());
     }
   }
-  if (peer_port == 0) return Usage("--peer-port is required");
-
   Config config;
   if (!config_path.empty()) {
     try {
@@ -124,17 +132,40 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (socketcan_interface.empty() && config.hal.transport == "socketcan") {
+    socketcan_interface = config.hal.interface;
+  }
+  if (peer_port == 0 && socketcan_interface.empty()) {
+    return Usage("--peer-port (UDP) or --socketcan IFACE is required");
+  }
   // Started by sqgrasp: go when it goes, even if it was killed without a word.
   prctl(PR_SET_PDEATHSIG, SIGTERM);
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGINT, OnSignal);
 
-  hal::UdpCanTransport bus;
-  if (Status s = bus.Open(static_cast<int>(udp_port), static_cast<int>(peer_port)); !s.ok()) {
-    std::fprintf(stderr, "sqgrasp-drive-sim: %s\n", s.reason());
-    return 4;
+  hal::UdpCanTransport udp;
+  hal::SocketCanTransport socketcan;
+  hal::CanTransport* bus = &udp;
+  int bus_fd = -1;
+  char bus_text[64];
+  if (!socketcan_interface.empty()) {
+    if (Status s = socketcan.Open(socketcan_interface.c_str()); !s.ok()) {
+      std::fprintf(stderr, "sqgrasp-drive-sim: %s\n", s.reason());
+      return 4;
+    }
+    bus = &socketcan;
+    bus_fd = socketcan.fd();
+    std::snprintf(bus_text, sizeof(bus_text), "socketcan %s", socketcan_interface.c_str());
+  } else {
+    if (Status s = udp.Open(static_cast<int>(udp_port), static_cast<int>(peer_port)); !s.ok()) {
+      std::fprintf(stderr, "sqgrasp-drive-sim: %s\n", s.reason());
+      return 4;
+    }
+    bus_fd = udp.fd();
+    std::snprintf(bus_text, sizeof(bus_text), "udp 127.0.0.1:%d -> %ld", udp.local_port(),
+                  peer_port);
   }
-  hal::DriveSim sim(&bus);
+  hal::DriveSim sim(bus);
   sim.AddNodesFromConfig(config.hal, object_width);
 
   std::vector<SilentHeartbeat> silent;
@@ -169,9 +200,8 @@ int main(int argc, char** argv) {
       return Usage(("unknown fault '" + f + "'").c_str());
     }
   }
-  std::fprintf(stderr, "sqgrasp-drive-sim: %d joints%s on udp 127.0.0.1:%d -> %ld\n",
-               config.hal.joints.count, config.hal.gripper.node_id ? " + gripper" : "",
-               bus.local_port(), peer_port);
+  std::fprintf(stderr, "sqgrasp-drive-sim: %d joints%s on %s\n", config.hal.joints.count,
+               config.hal.gripper.node_id ? " + gripper" : "", bus_text);
 
   const std::int64_t start = MonotonicMicros();
   std::int64_t master_seen_us = -1;
@@ -194,7 +224,7 @@ int main(int argc, char** argv) {
         sim.SetHeartbeatSilent(s.node, true);
       }
     }
-    pollfd p{bus.fd(), POLLIN, 0};
+    pollfd p{bus_fd, POLLIN, 0};
     ::poll(&p, 1, 1);
   }
   return 0;
