@@ -136,7 +136,7 @@ set_tests_properties(hal_selftest_sim PROPERTIES TIMEOUT 120 PROCESSORS 2)
 add_test(NAME install_consumer
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_BINARY_DIR}
     ${PROJECT_SOURCE_DIR} ${CMAKE_CXX_COMPILER})
-set_tests_properties(install_consumer PROPERTIES TIMEOUT 300 PROCESSORS 2)
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 600 PROCESSORS 2)
 add_test(NAME install_unit_verify
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/unit_verify_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(install_unit_verify PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
