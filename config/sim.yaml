@@ -15,3 +15,14 @@ hal:
 arm:
   # Clouds with an unknown camera pose: the base stands on the detected table.
   base_on_plane: true
+
+# `sqgrasp run --config config/sim.yaml`: the synthetic Kinect, and the arm picking
+# whenever it is idle: the CANopen master against the drive simulator on an in-process bus
+# (its gripper closes on nothing, so every grasp ends as a miss and the sequence tries the
+# next); `arm: mock` instead closes the mock HAL's gripper on the perceived superquadrics.
+capture:
+  source: synthetic
+
+loop:
+  arm: sim
+  while_moving: pause

@@ -354,3 +354,26 @@ capture:
     noise: true                 # the sensor section's defects; false = exact depth
     rate_hz: 30                 # 0 = as fast as the caller asks
     repeat: true                # go round the ring again; false = end after `frames`
+
+loop:
+  # The per-frame loop of `sqgrasp run` and `sqgrasp latency` (include/sqgrasp/runtime/):
+  # capture -> pipeline -> decision -> the best grasp to the arm when it is idle.
+  deadline_ms: 33.3             # budget from "frame captured" to "decision made"; 0 = off (deterministic)
+  while_moving: pause           # pause | perceive: while the arm moves, skip perception or perceive without acting
+  arm: none                     # none (perception service) | mock (mock HAL, gripper on the perceived shapes) | sim (CANopen master + in-process drive simulator)
+  warmup_frames: 3              # processed before READY, not reported
+  capture_timeout_ms: 200       # one wait for a frame is at most this
+  no_frame_timeout_ms: 5000     # no frame for this long: the source is lost (exit 4)
+  trace_records: 65536          # the per-stage trace ring, records (about 20 per frame)
+  status_period_s: 5            # the status line's period without --json
+  # Real-time settings, each optional; a refusal (EPERM) is one line naming the setting.
+  mlockall: false               # lock every page in memory (needs LimitMEMLOCK / CAP_IPC_LOCK)
+  sched_fifo_priority: 0        # 1..99: SCHED_FIFO at this priority (needs LimitRTPRIO); 0 = leave
+  cpu: -1                       # pin the process to this CPU; -1 = leave
+  prefault_stack_kb: 0          # touch this much stack at start so that it is resident; 0 = leave
+  realtime_required: false      # true: a refused setting is fatal (exit 2); false: go on
+
+log:
+  # Lines on stderr, with sd-daemon priority prefixes (<3> .. <7>) under systemd
+  # (JOURNAL_STREAM set), plain otherwise.
+  level: info                   # error | warning | notice | info | debug

@@ -99,6 +99,14 @@ add_library(sqgrasp_sim STATIC
 target_link_libraries(sqgrasp_sim PUBLIC sqgrasp_capture sqgrasp_grasp sqgrasp_fit sqgrasp_core
   sqgrasp_io)
 
+# runtime: the per-frame loop (capture -> pipeline -> decision -> arm), its trace ring and
+# latency statistics. Knows no files, signals or service manager.
+add_library(sqgrasp_runtime STATIC
+  runtime/trace.cpp
+  runtime/loop.cpp
+)
+target_link_libraries(sqgrasp_runtime PUBLIC sqgrasp_pipeline sqgrasp_capture sqgrasp_core)
+
 # config: the whole configuration assembled at the edge (YAML), validated by each
 # library's own options.
 add_library(sqgrasp_config STATIC
@@ -106,4 +114,4 @@ add_library(sqgrasp_config STATIC
   io/config.cpp
 )
 target_link_libraries(sqgrasp_config PUBLIC sqgrasp_pipeline sqgrasp_sim sqgrasp_hal sqgrasp_robot
-  PRIVATE yaml-cpp)
+  sqgrasp_runtime PRIVATE yaml-cpp)

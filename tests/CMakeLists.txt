@@ -78,6 +78,10 @@ sqgrasp_test(grasp/planner_test sqgrasp_grasp)
 # pipeline
 sqgrasp_test(pipeline/pipeline_test sqgrasp_config)
 
+# runtime: the per-frame loop
+sqgrasp_test(runtime/trace_test sqgrasp_runtime)
+sqgrasp_test(runtime/loop_test sqgrasp_runtime sqgrasp_sim)
+
 # sim: the synthetic Kinect and the ground-truth grasp evaluator
 sqgrasp_test(sim/shapes_test sqgrasp_sim)
 sqgrasp_test(sim/scene_test sqgrasp_sim)
@@ -105,6 +109,9 @@ sqgrasp_test(cli/info_cli_test sqgrasp_io)
 sqgrasp_test(cli/fit_cli_test sqgrasp_io)
 sqgrasp_test(cli/scene_cli_test sqgrasp_config)
 sqgrasp_test(cli/demo_cli_test)
+# `sqgrasp run` and `sqgrasp latency`, and the service manager's side of Type=notify.
+sqgrasp_test(cli/run_cli_test)
+add_dependencies(run_cli_test sqgrasp)
 foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test)
   add_dependencies(${t} sqgrasp)  # runs the command it tests
 endforeach()

@@ -36,7 +36,7 @@ const std::map<std::string, std::set<std::string>>& Allowed() {
       {"hal", {"base", "hal"}},
       {"config",
        {"base", "core", "io", "capture", "perception", "fit", "grasp", "pipeline", "sim", "hal",
-        "robot", "config"}},
+        "robot", "runtime", "config"}},
   };
   return allowed;
 }

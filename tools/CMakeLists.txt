@@ -13,10 +13,18 @@ add_executable(sqgrasp
   sqgrasp/cmd_record.cpp
   sqgrasp/cmd_pick.cpp
   sqgrasp/pick_world.cpp
+  sqgrasp/cmd_run.cpp
+  sqgrasp/cmd_latency.cpp
+  sqgrasp/run_arm.cpp
+  sqgrasp/loop_source.cpp
+  sqgrasp/service.cpp
 )
+# The service edge (service.cpp) is the only code that links libsystemd (sd_notify).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_pipeline sqgrasp_io
-  sqgrasp_core sqgrasp_robot sqgrasp_hal_transports sqgrasp_hal_mock sqgrasp_hal
-  sqgrasp_capture_kinect)
+  sqgrasp_core sqgrasp_robot sqgrasp_runtime sqgrasp_hal_transports sqgrasp_hal_mock sqgrasp_hal
+  sqgrasp_capture_kinect PkgConfig::SYSTEMD)
 
 # The CiA 402 drive simulator on the loopback UDP bus; built next to sqgrasp, which
 # starts it for config/sim.yaml.

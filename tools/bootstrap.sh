@@ -6,7 +6,8 @@ cd "$(dirname "$0")/.."
 
 # The one list of build dependencies, all from Debian 12's archive.
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev liblzf-dev libpng-dev
-          libgtest-dev libgmock-dev libfreenect-dev libfreenect0.5 clang-format)
+          libgtest-dev libgmock-dev libfreenect-dev libfreenect0.5 clang-format
+          libsystemd-dev)
 
 missing=()
 for p in "${PACKAGES[@]}"; do

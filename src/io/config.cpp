@@ -595,6 +595,43 @@ void ReadCapture(ConfigSection s, capture::CaptureOptions& o) {
   s.Finish();
 }
 
+void ReadLoop(ConfigSection s, runtime::LoopOptions& o) {
+  s.Read("deadline_ms", o.deadline_ms, 0.0, 10000.0);
+  std::string while_moving = o.while_moving == runtime::WhileMoving::kPause ? "pause" : "perceive";
+  s.ReadChoice("while_moving", while_moving, {"pause", "perceive"});
+  o.while_moving =
+      while_moving == "pause" ? runtime::WhileMoving::kPause : runtime::WhileMoving::kPerceive;
+  std::string arm = o.arm == runtime::ArmKind::kNone   ? "none"
+                    : o.arm == runtime::ArmKind::kMock ? "mock"
+                                                       : "sim";
+  s.ReadChoice("arm", arm, {"none", "mock", "sim"});
+  o.arm = arm == "none"   ? runtime::ArmKind::kNone
+          : arm == "mock" ? runtime::ArmKind::kMock
+                          : runtime::ArmKind::kSim;
+  s.Read("warmup_frames", o.warmup_frames, 0, 1000);
+  s.Read("capture_timeout_ms", o.capture_timeout_ms, 1, 60000);
+  s.Read("no_frame_timeout_ms", o.no_frame_timeout_ms, 1, 3600000);
+  s.Read("trace_records", o.trace_records, 64, 1 << 24);
+  s.Read("status_period_s", o.status_period_s, 0.1, 3600.0);
+  s.Read("mlockall", o.mlockall);
+  s.Read("sched_fifo_priority", o.sched_fifo_priority, 0, 99);
+  s.Read("cpu", o.cpu, -1, 1023);
+  s.Read("prefault_stack_kb", o.prefault_stack_kb, 0, 65536);
+  s.Read("realtime_required", o.realtime_required);
+  if (const Status st = o.Validate(); !st.ok()) s.Fail("no_frame_timeout_ms", st.reason());
+  s.Finish();
+}
+
+void ReadLog(ConfigSection s, runtime::LogOptions& o) {
+  const char* names[] = {"error", "warning", "notice", "info", "debug"};
+  std::string level = names[static_cast<int>(o.level) - 3];
+  s.ReadChoice("level", level, {"error", "warning", "notice", "info", "debug"});
+  for (int i = 0; i < 5; ++i) {
+    if (level == names[i]) o.level = static_cast<runtime::LogLevel>(i + 3);
+  }
+  s.Finish();
+}
+
 Config ReadRoot(const YAML::Node& root, const std::string& name) {
   Config config;
   ConfigSection s(root, name, "");
@@ -617,6 +654,8 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ReadScene(s.Child("scene"), config.scene, config.scene_camera);
   ReadSensor(s.Child("sensor"), config.sensor);
   ReadCapture(s.Child("capture"), config.capture);
+  ReadLoop(s.Child("loop"), config.loop);
+  ReadLog(s.Child("log"), config.log);
   s.Finish();
 
   const Intrinsics& k = config.pipeline.camera.intrinsics;

@@ -15,14 +15,53 @@ double MsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
+std::int64_t Ns(Clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
+// Reports [start, now) to the budget's monitor, if any.
+void Report(const FrameBudget& budget, PipelineStage stage, int object, Clock::time_point start) {
+  if (budget.monitor != nullptr)
+    budget.monitor->OnStage(stage, object, Ns(start), Ns(Clock::now()));
+}
+
+bool PastDeadline(const FrameBudget& budget) {
+  return budget.deadline_ns > 0 && Ns(Clock::now()) >= budget.deadline_ns;
+}
+
+const FrameBudget kNoBudget{};
+
 void Check(const Status& s) {
   if (!s.ok()) throw std::invalid_argument(s.reason());
 }
 
 }  // namespace
 
+const char* ToString(PipelineStage stage) {
+  switch (stage) {
+    case PipelineStage::kPlane:
+      return "plane";
+    case PipelineStage::kNormals:
+      return "normals";
+    case PipelineStage::kSegment:
+      return "segment";
+    case PipelineStage::kOutliers:
+      return "outliers";
+    case PipelineStage::kPose:
+      return "pose";
+    case PipelineStage::kMirror:
+      return "mirror";
+    case PipelineStage::kFit:
+      return "fit";
+    case PipelineStage::kGrasp:
+      return "grasp";
+  }
+  return "?";
+}
+
 FrameResult::FrameResult(const Capacities& capacities) {
   objects.resize(static_cast<std::size_t>(capacities.max_objects));
+  object_order.resize(static_cast<std::size_t>(capacities.max_objects));
   for (DetectedObject& o : objects) o.cloud = ObjectCloud(capacities.max_points_per_object);
 }
 
@@ -66,7 +105,42 @@ Pipeline::Pipeline(const PipelineOptions& options)
       unorganized_indices_(static_cast<std::size_t>(options.capacities.frame_width) *
                            options.capacities.frame_height) {}
 
-void Pipeline::RunGrasps(FrameResult* result) {
+void Pipeline::OrderObjects(FrameResult* result, const FrameBudget& budget) const {
+  const int n = result->object_count;
+  int* order = result->object_order.data();
+  for (int k = 0; k < n; ++k) order[k] = k;
+  if (budget.deadline_ns <= 0) return;
+  auto carried = [&](int k) {
+    const DetectedObject& o = result->objects[k];
+    if (!o.has_bbox) return false;
+    for (int i = 0; i < budget.first_count; ++i) {
+      const std::int32_t u = budget.first_px[2 * i];
+      const std::int32_t v = budget.first_px[2 * i + 1];
+      if (u >= o.bbox_px[0] && u <= o.bbox_px[2] && v >= o.bbox_px[1] && v <= o.bbox_px[3]) {
+        return true;
+      }
+    }
+    return false;
+  };
+  // Insertion sort: at most max_objects, no allocation, stable.
+  for (int i = 1; i < n; ++i) {
+    const int k = order[i];
+    const bool ck = carried(k);
+    int j = i;
+    while (j > 0) {
+      const int p = order[j - 1];
+      const bool cp = carried(p);
+      const bool before =
+          ck != cp ? ck : result->objects[k].pixel_count > result->objects[p].pixel_count;
+      if (!before) break;
+      order[j] = p;
+      --j;
+    }
+    order[j] = k;
+  }
+}
+
+void Pipeline::RunGrasps(FrameResult* result, const FrameBudget& budget) {
   const Clock::time_point t = Clock::now();
   const int n = result->object_count;
   for (int k = 0; k < n; ++k) {
@@ -87,10 +161,25 @@ void Pipeline::RunGrasps(FrameResult* result) {
           .IgnoreError();
     }
   }
+  Report(budget, PipelineStage::kGrasp, -1, t);
   // Best: the highest score, objects whose fit explains their points first.
   double best_score = -1.0;
-  for (int k = 0; k < n; ++k) {
+  int planned = 0;
+  for (int i = 0; i < n; ++i) {
+    const int k = result->object_order[i];
     GraspSet& g = result->objects[k].grasps;
+    if (grasp_enabled_[k] && scene.ok() && planned > 0 && PastDeadline(budget)) {
+      DetectedObject& o = result->objects[k];
+      g.count = 0;
+      g.candidates = 0;
+      g.rejected.fill(0);
+      g.status = Status::Error(StatusCode::kTimeout, "deadline: no time left for its grasps");
+      if (!o.deferred) {
+        o.deferred = true;
+        ++result->deferred_count;
+      }
+      continue;
+    }
     if (!scene.ok() || !grasp_enabled_[k]) {
       g.count = 0;
       g.candidates = 0;
@@ -100,7 +189,10 @@ void Pipeline::RunGrasps(FrameResult* result) {
                                              "no grasp: the object has no superquadric");
       continue;
     }
+    ++planned;
+    const Clock::time_point plan_start = Clock::now();
     grasp_planner_.Plan(k, &g).IgnoreError();
+    Report(budget, PipelineStage::kGrasp, k, plan_start);
     const bool trusted = result->objects[k].fit.rms_residual <= options_.grasp.max_fit_rms;
     const double rank = g.count > 0 ? g.grasps[0].score + (trusted ? 1.0 : 0.0) : -1.0;
     if (g.count > 0 && rank > best_score) {
@@ -119,6 +211,12 @@ void Pipeline::RunGrasps(FrameResult* result) {
 }
 
 Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) {
+  return ProcessFrame(cloud, result, kNoBudget);
+}
+
+Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result,
+                              const FrameBudget& budget) {
+  result->deferred_count = 0;
   result->best_object = -1;
   result->best_grasp = -1;
   result->best_status = Status::Error(StatusCode::kNotFound, "no grasp: no objects");
@@ -157,6 +255,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
                             options_.camera.has_extrinsics ? &options_.camera.X_WC : nullptr};
   const Status plane_status = RunPlane(options_.plane, plane_in, plane_ws_, &result->plane);
   result->timing.plane_ms = MsSince(t);
+  Report(budget, PipelineStage::kPlane, -1, t);
   if (!plane_status.ok()) return finish(plane_status);
   const Plane& plane = result->plane.plane;
   result->plane_F.n = result->X_FC.linear() * plane.n;
@@ -173,6 +272,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     if (!s.ok()) return finish(s);
   }
   result->timing.normals_ms = MsSince(t);
+  Report(budget, PipelineStage::kNormals, -1, t);
 
   // 3. Segmentation (organized), or all candidates as one object (unorganized).
   t = Clock::now();
@@ -211,27 +311,44 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     }
   }
   result->timing.segment_ms = MsSince(t);
+  Report(budget, PipelineStage::kSegment, -1, t);
 
-  // 4. Per object: outliers -> pose -> mirror.
-  for (int k = 0; k < object_count; ++k) {
+  // 4. Per object: outliers -> pose -> mirror -> fit, in the budget's order.
+  result->object_count = object_count;
+  OrderObjects(result, budget);
+  for (int i = 0; i < object_count; ++i) {
+    const int k = result->object_order[i];
     DetectedObject& o = result->objects[k];
     o.id = k;
     o.status = Status::Ok();
+    o.deferred = false;
     o.pose = PoseResult{};
     o.mirror = MirrorResult{};
     o.fit = FitResult{};
     o.fit.status = Status::Error(StatusCode::kNotFound, "not fitted: no pose");
+    // The first object in priority order always runs: every frame makes progress.
+    if (i > 0 && PastDeadline(budget)) {
+      o.deferred = true;
+      ++result->deferred_count;
+      o.status = Status::Error(StatusCode::kTimeout, "deadline: left out, first next frame");
+      o.fit.status = o.status;
+      o.cloud.visible = 0;
+      o.cloud.total = 0;
+      continue;
+    }
     t = Clock::now();
     const OutlierInput out_in{&cloud, o.pixels, o.pixel_count, 0};
     const Status os = RunOutliers(options_.outliers, out_in, outlier_ws_, &o.cloud, &o.outliers);
     // An outlier budget overflow keeps the points unfiltered: worth reporting, not fatal.
     if (!os.ok()) o.status = os;
     result->timing.outliers_ms += MsSince(t);
+    Report(budget, PipelineStage::kOutliers, k, t);
 
     t = Clock::now();
     const PoseInput pose_in{o.cloud.points.data(), o.cloud.visible, plane};
     const Status ps = RunPose(options_.pose, pose_in, pose_ws_, &o.pose);
     result->timing.pose_ms += MsSince(t);
+    Report(budget, PipelineStage::kPose, k, t);
     if (!ps.ok()) {
       o.status = ps;
       continue;
@@ -241,6 +358,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     t = Clock::now();
     const Status ms = RunMirror(options_.mirror, MirrorInput{o.pose.X_CO}, &o.cloud, &o.mirror);
     result->timing.mirror_ms += MsSince(t);
+    Report(budget, PipelineStage::kMirror, k, t);
     if (!ms.ok()) o.status = ms;
 
     // The superquadric on the completed cloud, resting on the support plane.
@@ -248,6 +366,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     const Status fs = fitter_.Fit(o.cloud.points.data(), o.cloud.total, o.pose.X_CO, &o.fit, &plane,
                                   o.cloud.visible);
     result->timing.fit_ms += MsSince(t);
+    Report(budget, PipelineStage::kFit, k, t);
     if (fs.ok()) {
       o.sq_F.shape = o.fit.sq.shape;
       o.sq_F.X_FS = result->X_FC * o.fit.sq.X_FS;
@@ -256,8 +375,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     }
     // ---- later stages: grasps, per object, here. ----
   }
-  result->object_count = object_count;
-  RunGrasps(result);
+  RunGrasps(result, budget);
 
   if (object_count == 0) {
     const SegmentResult& sg = result->segment;

@@ -26,4 +26,8 @@ int RunPick(Args& args);    // cmd_pick.cpp: perceive one frame, run one pick-an
 int RunCapture(Args& args);  // cmd_capture.cpp: take frames from the configured source
 int RunRecord(Args& args);   // cmd_record.cpp: write a fakenect recording
 
+// The per-frame loop (issue 13).
+int RunRun(Args& args);      // cmd_run.cpp: the loop as a service
+int RunLatency(Args& args);  // cmd_latency.cpp: per-stage latency of the loop or of a trace
+
 }  // namespace sqgrasp::cli

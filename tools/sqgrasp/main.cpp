@@ -22,6 +22,8 @@ constexpr Command kCommands[] = {
      }},
     {"demo", "the main job: the whole pipeline on the built-in demo scene", RunDemo},
     {"pick", "perceive one frame and run one pick-and-place on the arm", RunPick},
+    {"run", "the per-frame loop as a service: capture, perceive, pick (JSON lines)", RunRun},
+    {"latency", "per-stage latency of the loop, or of a trace of `run`", RunLatency},
     {"info", "describe a PCD file (size, encoding, fields, finite points, bounding box)", RunInfo},
     {"detect", "find the support plane and the objects on it, with poses (JSON)", RunDetect},
     {"fit", "fit a superquadric to a segmented cloud, or to each colour segment (JSON)", RunFit},

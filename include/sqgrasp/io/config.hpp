@@ -16,6 +16,8 @@
 #include "sqgrasp/pipeline/pipeline_options.hpp"
 // The arm, its motion and the pick sequence (sections arm, motion, pick).
 #include "sqgrasp/robot/pick.hpp"
+// The per-frame loop and its logging (sections loop, log).
+#include "sqgrasp/runtime/loop.hpp"
 // The synthetic Kinect (sections scene, scene_camera, sensor).
 #include "sqgrasp/sim/scene.hpp"
 
@@ -38,6 +40,10 @@ struct Config {
   SensorOptions sensor;
   // Where frames come from (`sqgrasp capture`, the per-frame loop).
   capture::CaptureOptions capture;
+  // The per-frame loop of `sqgrasp run` and `sqgrasp latency`: deadline, arm, trace,
+  // real-time settings; and the log level of its lines on stderr.
+  runtime::LoopOptions loop;
+  runtime::LogOptions log;
 };
 
 }  // namespace sqgrasp

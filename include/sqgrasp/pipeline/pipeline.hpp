@@ -66,6 +66,9 @@ struct DetectedObject {
   // The completed cloud, camera frame: points[0, visible) seen, [visible, total) mirrored.
   ObjectCloud cloud;
   Status status;  // the first per-object stage that failed, with its reason
+  // Left out by a FrameBudget's deadline (status and grasps.status say "deadline: ...");
+  // always false without a budget.
+  bool deferred{false};
   // The superquadric fitted to the completed cloud (fit/fitter.hpp): fit.sq is in the camera
   // frame, sq_F in the output frame. Valid when fit.status is OK.
   FitResult fit;
@@ -98,6 +101,52 @@ struct FrameResult {
   int best_grasp{-1};
   Status best_status;
   StageTiming timing;
+  // Objects left out by a FrameBudget's deadline (0 without a budget), and the order the
+  // per-object stages took the objects in (index order without a deadline).
+  int deferred_count{0};
+  std::vector<int> object_order;  // capacity max_objects; [0, object_count) valid
+};
+
+// The stages of a frame, for a FrameMonitor.
+enum class PipelineStage : std::uint8_t {
+  kPlane,
+  kNormals,  // candidate mask + normals
+  kSegment,
+  kOutliers,
+  kPose,
+  kMirror,
+  kFit,
+  kGrasp,  // grasp synthesis: the scene once (object -1), then one span per object planned
+};
+inline constexpr int kPipelineStageCount = 8;
+const char* ToString(PipelineStage stage);
+
+// Sees each stage's span as it ends: steady_clock nanoseconds since its epoch; object is the
+// object's index for per-object stages, -1 for whole-frame ones. Must not allocate.
+class FrameMonitor {
+ public:
+  virtual ~FrameMonitor() = default;
+  virtual void OnStage(PipelineStage stage, int object, std::int64_t start_ns,
+                       std::int64_t end_ns) = 0;
+};
+
+// The hooks of a per-frame loop (runtime/), all off by default; ProcessFrame without one is
+// bounded only by budgets of points and iterations, so its output depends on the frame
+// alone.
+//
+// With deadline_ns > 0 (steady_clock nanoseconds since its epoch) the per-object stages
+// (outliers -> pose -> mirror -> fit) and then grasp planning take the objects in priority
+// order and take no further object once the clock has passed the deadline, so that a frame
+// overruns it by at most one object's fit and one object's grasp planning; the first object
+// of the order is always taken (each frame makes progress, however slow its early stages).
+// Priority: first the objects whose pixel bounding box contains one of `first_px` (u, v pairs:
+// where the objects left out last frame were), then by pixel count, largest first, then by index.
+// Objects left out get deferred = true and the reason "deadline: ...".
+struct FrameBudget {
+  std::int64_t deadline_ns{0};            // 0 = no deadline
+  const std::int32_t* first_px{nullptr};  // first_count (u, v) pairs
+  int first_count{0};
+  FrameMonitor* monitor{nullptr};  // may be null
 };
 
 class Pipeline {
@@ -111,12 +160,16 @@ class Pipeline {
 
   // Runs every stage on `cloud` (camera frame). No allocation.
   Status ProcessFrame(const OrganizedCloud& cloud, FrameResult* result);
+  // The same under a per-frame loop's budget and monitor (FrameBudget). No allocation.
+  Status ProcessFrame(const OrganizedCloud& cloud, FrameResult* result, const FrameBudget& budget);
 
   const PipelineOptions& options() const { return options_; }
 
  private:
   // Grasp synthesis on the fitted objects of `result` (objects [0, object_count)).
-  void RunGrasps(FrameResult* result);
+  void RunGrasps(FrameResult* result, const FrameBudget& budget);
+  // result->object_order for this frame: index order, or the budget's priority order.
+  void OrderObjects(FrameResult* result, const FrameBudget& budget) const;
 
   PipelineOptions options_;  // first member: validated before any workspace is sized
   PlaneWorkspace plane_ws_;

@@ -1,0 +1,229 @@
+// `sqgrasp run` and `sqgrasp latency` as a user and as systemd run them: the per-frame JSON
+// lines and the summary, the arm picking on config/sim.yaml, a trace analysed by `latency`,
+// bad configuration, and a test that plays the service manager (NOTIFY_SOCKET: READY,
+// regular WATCHDOG pings also while the arm moves, STOPPING; SIGTERM -> exit 0 within 5 s).
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cli_runner.hpp"
+
+extern char** environ;
+
+namespace sqgrasp::testing {
+namespace {
+
+const std::string kSource = SQGRASP_SOURCE_DIR;
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  return lines;
+}
+
+TEST(RunCliTest, PerceptionServicePrintsOneLinePerFrameAndASummary) {
+  const CommandResult r =
+      RunSqgrasp("run --config " + kSource + "/config/sim-perception.yaml --frames 12 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<std::string> lines = Lines(r.out);
+  ASSERT_EQ(lines.size(), 13u) << r.out;
+  for (int i = 0; i < 12; ++i) {
+    const std::string& l = lines[i];
+    for (const char* field :
+         {"\"schema\": \"sqgrasp/1\"",
+          "\"frame_index\": ", "\"timestamp\": ", "\"object_count\": ", "\"best\": ",
+          "\"reason\": ", "\"timing_ms\": {\"capture\": ", "\"total\": ", "\"deadline_miss\": "}) {
+      EXPECT_NE(l.find(field), std::string::npos) << field << " in " << l;
+    }
+  }
+  // Five objects per synthetic scene: the service finds a best grasp in most frames.
+  EXPECT_NE(lines[0].find("\"best\": {\"object\": "), std::string::npos) << lines[0];
+  EXPECT_NE(lines[12].find("\"type\": \"summary\", \"frames\": 12"), std::string::npos)
+      << lines[12];
+  EXPECT_NE(lines[12].find("\"stopped_by\": \"frames\""), std::string::npos);
+}
+
+TEST(RunCliTest, SimConfigurationPicksWhenTheArmIsIdle) {
+  const CommandResult r =
+      RunSqgrasp("run --config " + kSource + "/config/sim.yaml --frames 300 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<std::string> lines = Lines(r.out);
+  ASSERT_EQ(lines.size(), 301u);
+  const std::string& summary = lines.back();
+  EXPECT_EQ(summary.find("\"picks_started\": 0"), std::string::npos) << summary;
+  EXPECT_NE(r.out.find("\"handed_over\": true"), std::string::npos);
+  // While the arm moves, perception pauses (loop.while_moving: pause).
+  EXPECT_NE(r.out.find("\"paused\": true"), std::string::npos);
+}
+
+TEST(RunCliTest, TraceIsAnalysedByLatency) {
+  const std::string trace = TempDir() + "/trace.csv";
+  const std::string plot = TempDir() + "/latency.png";
+  const CommandResult r = RunSqgrasp("run --config " + kSource +
+                                     "/config/sim-perception.yaml --frames 10 --trace " + trace);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string text = Slurp(trace);
+  ASSERT_EQ(text.rfind("frame,stage,object,start_us,end_us,capture_us\n", 0), 0u);
+  EXPECT_NE(text.find(",fit,"), std::string::npos);
+  const CommandResult a = RunSqgrasp("latency --trace " + trace + " --json --plot " + plot);
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  // The warm-up frames are in the trace too (loop.warmup_frames 3).
+  EXPECT_NE(a.out.find("{\"schema\": \"sqgrasp/1\", \"frames\": 13, \"deadline_ms\": 33.3,"),
+            std::string::npos)
+      << a.out;
+  for (const char* key : {"\"stages\": {\"capture\": {\"min\": ", "\"fit\": {",
+                          "\"median\": ", "\"p90\": ", "\"p99\": ", "\"max\": ", "\"total\": {"}) {
+    EXPECT_NE(a.out.find(key), std::string::npos) << key;
+  }
+  EXPECT_EQ(Lines(a.out).size(), 1u);
+  EXPECT_EQ(Slurp(plot).substr(1, 3), "PNG");
+  Spit(TempDir() + "/bad.csv", "frame,stage,object,start_us,end_us,capture_us\n1,fit,0,x\n");
+  const CommandResult bad = RunSqgrasp("latency --trace " + TempDir() + "/bad.csv");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("bad.csv:2: malformed trace line"), std::string::npos) << bad.err;
+}
+
+TEST(RunCliTest, LatencyRunsTheLoopAndPrintsOneObject) {
+  const std::string csv = TempDir() + "/latency.csv";
+  const CommandResult r = RunSqgrasp("latency --config " + kSource +
+                                     "/config/sim-perception.yaml --frames 8 --json --csv " + csv);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"frames\": 8,"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"deadline_misses\": "), std::string::npos);
+  const std::vector<std::string> rows = Lines(Slurp(csv));
+  ASSERT_EQ(rows.size(), 9u);
+  EXPECT_EQ(rows[0],
+            "frame,capture,plane,normals,segment,outliers,pose,mirror,fit,grasp,decision,total");
+}
+
+TEST(RunCliTest, BadLoopConfigurationIsOneLineAndExitTwo) {
+  const std::string config = TempDir() + "/bad-loop.yaml";
+  Spit(config, "loop:\n  while_moving: sometimes\n");
+  const CommandResult r = RunSqgrasp("run --config " + config + " --frames 1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("while_moving"), std::string::npos) << r.err;
+  EXPECT_EQ(Lines(r.err).size(), 1u) << r.err;
+  const CommandResult none = RunSqgrasp("run --frames 1");
+  EXPECT_EQ(none.exit_code, 2);
+}
+
+// Plays systemd's side of Type=notify with a watchdog.
+TEST(RunCliTest, ServiceManagerSeesReadyWatchdogAndStoppingAndSigtermExitsZero) {
+  const std::string sock_path = TempDir() + "/notify.sock";
+  const int sock = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(sock, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", sock_path.c_str());
+  unlink(sock_path.c_str());
+  ASSERT_EQ(bind(sock, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+
+  const std::string out_path = TempDir() + "/service-out.jsonl";
+  const std::string config = kSource + "/config/sim.yaml";
+  const std::string env_socket = "NOTIFY_SOCKET=" + sock_path;
+  const std::string env_watchdog = "WATCHDOG_USEC=400000";  // a ping at least every 100 ms
+  std::vector<std::string> argv_s = {SQGRASP_BINARY, "run", "--config", config, "--json"};
+  std::vector<char*> argv;
+  for (std::string& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::vector<std::string> env_s = {env_socket, env_watchdog, "JOURNAL_STREAM=8:1234"};
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string v = *e;
+    if (v.rfind("NOTIFY_SOCKET=", 0) != 0 && v.rfind("WATCHDOG_", 0) != 0) env_s.push_back(v);
+  }
+  std::vector<char*> envp;
+  for (std::string& e : env_s) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  const std::string err_path = TempDir() + "/service-err.txt";
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  ASSERT_EQ(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), envp.data()), 0);
+  posix_spawn_file_actions_destroy(&actions);
+
+  using Clock = std::chrono::steady_clock;
+  auto receive = [&](int timeout_ms, std::string* message) {
+    pollfd p{sock, POLLIN, 0};
+    if (poll(&p, 1, timeout_ms) <= 0) return false;
+    char buf[512];
+    const ssize_t n = recv(sock, buf, sizeof(buf), 0);
+    if (n <= 0) return false;
+    message->assign(buf, static_cast<std::size_t>(n));
+    return true;
+  };
+  // READY within 60 s (start-up renders the synthetic ring and parks the arm).
+  std::string m;
+  bool ready = false;
+  const auto start = Clock::now();
+  while (!ready && Clock::now() - start < std::chrono::seconds(60)) {
+    if (receive(1000, &m)) ready = m.find("READY=1") != std::string::npos;
+  }
+  ASSERT_TRUE(ready) << Slurp(err_path);
+  // Eight seconds of service: pings at least every quarter of the period (allowing a loaded
+  // machine up to half of it), picks among them.
+  int pings = 0;
+  bool status_seen = false;
+  double longest_gap_s = 0.0;
+  auto last = Clock::now();
+  const auto until = Clock::now() + std::chrono::seconds(8);
+  while (Clock::now() < until) {
+    if (!receive(500, &m)) continue;
+    if (m.find("WATCHDOG=1") != std::string::npos) {
+      const auto now = Clock::now();
+      longest_gap_s = std::max(longest_gap_s, std::chrono::duration<double>(now - last).count());
+      last = now;
+      ++pings;
+    }
+    if (m.find("STATUS=frames ") != std::string::npos) status_seen = true;
+  }
+  EXPECT_GE(pings, 40);
+  EXPECT_LT(longest_gap_s, 0.2);
+  EXPECT_TRUE(status_seen);
+
+  const auto term = Clock::now();
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  bool stopping = false;
+  int status = 0;
+  pid_t done = 0;
+  while (Clock::now() - term < std::chrono::seconds(5)) {
+    if (receive(50, &m) && m.find("STOPPING=1") != std::string::npos) stopping = true;
+    done = waitpid(pid, &status, WNOHANG);
+    if (done == pid) break;
+  }
+  if (done != pid) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    FAIL() << "no exit within 5 s of SIGTERM";
+  }
+  while (!stopping && receive(0, &m)) stopping = m.find("STOPPING=1") != std::string::npos;
+  EXPECT_TRUE(stopping);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << Slurp(err_path);
+  const std::string out = Slurp(out_path);
+  EXPECT_NE(out.find("\"paused\": true"), std::string::npos);  // pings went on during a pick
+  EXPECT_NE(out.find("\"stopped_by\": \"signal\""), std::string::npos);
+  // Under systemd (JOURNAL_STREAM), log lines carry sd-daemon priority prefixes.
+  EXPECT_EQ(Slurp(err_path).rfind("<6>", 0), 0u) << Slurp(err_path);
+  close(sock);
+  unlink(sock_path.c_str());
+}
+
+}  // namespace
+}  // namespace sqgrasp::testing

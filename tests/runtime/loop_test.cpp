@@ -1,0 +1,220 @@
+// The per-frame loop: zero heap allocations over the whole process after warm-up (varied
+// synthetic scenes, 0 to 30 objects, empty and all-NaN frames; trace and lines on), the
+// same per-frame lines for the same frames without a deadline, and the deadline's
+// priority order and miss count.
+#include "sqgrasp/runtime/loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "sqgrasp/sim/synthetic_source.hpp"
+
+namespace sqgrasp::runtime {
+namespace {
+
+// A FrameSource cycling a ring of pre-rendered clouds (no pacing, no allocation in Next).
+class RingSource final : public capture::FrameSource {
+ public:
+  explicit RingSource(std::vector<OrganizedCloud> ring) : ring_(std::move(ring)) {}
+  Status Start() override { return Status::Ok(); }
+  capture::FrameStatus Next(OrganizedCloud& cloud, capture::FrameInfo& info, int) override {
+    const std::size_t slot = delivered_ % ring_.size();
+    const OrganizedCloud& from = ring_[slot];
+    if (cloud.width() != from.width() || cloud.height() != from.height()) {
+      if (!cloud.Reset(from.width(), from.height())) return capture::FrameStatus::kEndOfStream;
+    }
+    std::copy_n(from.data(), from.size(), cloud.data());
+    info.frame_index = delivered_++;
+    info.timestamp_s = capture::MonotonicSeconds();
+    info.source_index = slot;
+    capture::CountFinite(cloud, info);
+    return capture::FrameStatus::kFrame;
+  }
+  void Stop() override {}
+  const char* name() const override { return "ring"; }
+
+ private:
+  std::vector<OrganizedCloud> ring_;
+  std::uint64_t delivered_{0};
+};
+
+OrganizedCloud Render(int objects, std::uint64_t seed) {
+  capture::SyntheticSourceOptions o;
+  o.seed = seed;
+  o.objects = objects;
+  SceneOptions base;
+  if (objects > 10) {  // room for a crowd: the whole table top
+    base.clutter_length = 1.0;
+    base.clutter_width = 0.7;
+    base.max_attempts = 4000;
+  }
+  SyntheticFrame frame;
+  const Status s =
+      RenderSyntheticFrame(o, base, SensorOptions{}, Intrinsics::KinectV1Depth(), 0, &frame);
+  EXPECT_TRUE(s.ok()) << objects << " objects, seed " << seed << ": " << s.reason();
+  return frame.frame.cloud;
+}
+
+// Distinct scenes of 0 to 30 objects of every kind, an empty table, an all-NaN frame.
+std::vector<OrganizedCloud> VariedRing(int size) {
+  std::vector<OrganizedCloud> ring;
+  const int counts[] = {0, 1, 2, 3, 5, 8, 12, 20, 30, 4, 6};
+  for (int k = 0; ring.size() + 1 < static_cast<std::size_t>(size); ++k) {
+    ring.push_back(Render(counts[k % 11], 100 + static_cast<std::uint64_t>(k)));
+  }
+  OrganizedCloud nan = ring.front();
+  const float q = std::numeric_limits<float>::quiet_NaN();
+  for (std::size_t i = 0; i < nan.size(); ++i) nan[i] = Eigen::Vector3f(q, q, q);
+  ring.push_back(nan);
+  return ring;
+}
+
+PipelineOptions Options() {
+  PipelineOptions p;
+  p.capacities.max_objects = 40;
+  return p;
+}
+
+TEST(LoopTest, NoHeapAllocationOverAThousandVariedFramesWithTraceAndLines) {
+  constexpr int kRing = 24;
+  RingSource source(VariedRing(kRing));
+  LoopOptions options;  // deadline 33.3 ms: the deferral path runs too
+  options.trace_records = 4096;
+  Loop loop(options, Options(), &source, nullptr);
+  std::FILE* sink = std::fopen("/dev/null", "w");
+  ASSERT_NE(sink, nullptr);
+  static char sink_buffer[1 << 16];
+  std::setvbuf(sink, sink_buffer, _IOFBF, sizeof(sink_buffer));
+  std::uint64_t cursor = 0;
+  TraceRecord records[256];
+  char line[2048];
+  auto frame = [&] {
+    ASSERT_EQ(loop.Step(), capture::FrameStatus::kFrame);
+    const std::size_t n = FormatFrameJson(loop.report(), line, sizeof(line));
+    ASSERT_GT(n, 0u);
+    std::fwrite(line, 1, n, sink);
+    std::size_t got = 0;
+    while ((got = loop.trace().Read(&cursor, records, 256)) > 0) {
+      for (std::size_t i = 0; i < got; ++i) {
+        std::fwrite(line, 1, FormatTraceLine(records[i], line, sizeof(line)), sink);
+      }
+    }
+    const LoopCounters& c = loop.counters();
+    const int len = std::snprintf(line, sizeof(line), "status: %llu frames, %llu misses\n",
+                                  static_cast<unsigned long long>(c.frames),
+                                  static_cast<unsigned long long>(c.deadline_misses));
+    std::fwrite(line, 1, static_cast<std::size_t>(len), sink);
+  };
+  for (int i = 0; i < kRing; ++i) frame();  // warm-up: one round of the ring
+  int max_objects = 0;
+  int empty_frames = 0;
+  const testing::AllocationScope scope;
+  for (int i = 0; i < 1000; ++i) {
+    frame();
+    max_objects = std::max(max_objects, loop.report().object_count);
+    empty_frames += loop.report().object_count == 0 ? 1 : 0;
+  }
+  const std::size_t allocations = scope.count();
+  std::fclose(sink);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(loop.counters().frames, 1000u + kRing);
+  EXPECT_GE(max_objects, 20);  // the crowded scenes were perceived as crowds
+  EXPECT_GT(empty_frames, 0);  // the empty table and the all-NaN frame
+}
+
+// The per-frame lines with the times taken out.
+std::string Untimed(const char* line) {
+  static const std::regex times(
+      R"("timestamp": [^,]*|"timing_ms": \{[^}]*\}|"deadline_miss": \w+)");
+  return std::regex_replace(line, times, "");
+}
+
+std::vector<std::string> RunLines(int frames) {
+  capture::SyntheticSourceOptions o;
+  o.frames = 6;
+  o.rate_hz = 0.0;
+  SyntheticSource source(o, SceneOptions{}, SensorOptions{}, Intrinsics::KinectV1Depth());
+  EXPECT_TRUE(source.Start().ok());
+  LoopOptions options;
+  options.deadline_ms = 0.0;
+  Loop loop(options, Options(), &source, nullptr);
+  std::vector<std::string> lines;
+  char line[2048];
+  for (int i = 0; i < frames; ++i) {
+    EXPECT_EQ(loop.Step(), capture::FrameStatus::kFrame);
+    FormatFrameJson(loop.report(), line, sizeof(line));
+    lines.push_back(Untimed(line));
+  }
+  return lines;
+}
+
+TEST(LoopTest, WithoutADeadlineTheSameFramesGiveTheSameLines) {
+  const std::vector<std::string> a = RunLines(12);
+  const std::vector<std::string> b = RunLines(12);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i], b[i]) << "frame " << i;
+  EXPECT_NE(a[0].find("\"best\": {\"object\": "), std::string::npos) << a[0];
+  EXPECT_EQ(a[0].find("timing_ms"), std::string::npos);
+  // The ring came round: the same frame gives the same line but for its index.
+  const std::regex index(R"("frame_index": \d+)");
+  EXPECT_EQ(std::regex_replace(a[0], index, ""), std::regex_replace(a[6], index, ""));
+}
+
+TEST(LoopTest, DeadlineLeavesObjectsOutTakesThemFirstNextFrameAndCountsMisses) {
+  // One scene of five objects, again and again; a deadline that every frame misses.
+  std::vector<OrganizedCloud> ring;
+  ring.push_back(Render(5, 7));
+  RingSource source(std::move(ring));
+  LoopOptions options;
+  options.deadline_ms = 0.001;
+  Loop loop(options, Options(), &source, nullptr);
+  std::vector<int> first_fitted;
+  for (int f = 0; f < 5; ++f) {
+    ASSERT_EQ(loop.Step(), capture::FrameStatus::kFrame);
+    const FrameResult& r = loop.result();
+    ASSERT_GE(r.object_count, 4);
+    // One object per frame gets the per-object stages (the first in priority order); every
+    // other one is left out with the reason "deadline".
+    int fitted = 0;
+    for (int k = 0; k < r.object_count; ++k) {
+      const DetectedObject& o = r.objects[k];
+      if (o.deferred) {
+        EXPECT_STREQ(o.fit.status.reason(), "deadline: left out, first next frame");
+      } else {
+        ++fitted;
+      }
+    }
+    EXPECT_EQ(fitted, 1);
+    EXPECT_EQ(r.deferred_count, r.object_count - 1);
+    EXPECT_TRUE(loop.report().deadline_miss);
+    EXPECT_FALSE(r.objects[r.object_order[0]].deferred);
+    first_fitted.push_back(r.object_order[0]);
+  }
+  EXPECT_EQ(loop.counters().deadline_misses, 5u);
+  // The objects left out come first next frame: each frame fits one its predecessor left out.
+  for (int f = 1; f < 5; ++f) EXPECT_NE(first_fitted[f], first_fitted[f - 1]) << "frame " << f;
+}
+
+TEST(LoopTest, OptionsAreValidated) {
+  LoopOptions o;
+  EXPECT_TRUE(o.Validate().ok());
+  o.deadline_ms = -1.0;
+  EXPECT_FALSE(o.Validate().ok());
+  o = LoopOptions{};
+  o.sched_fifo_priority = 100;
+  EXPECT_FALSE(o.Validate().ok());
+  o = LoopOptions{};
+  o.trace_records = 1;
+  EXPECT_FALSE(o.Validate().ok());
+}
+
+}  // namespace
+}  // namespace sqgrasp::runtime

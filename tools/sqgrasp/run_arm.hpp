@@ -1,0 +1,64 @@
+// The arm of `sqgrasp run` (loop.arm mock | sim): a runtime::Actuator that hands the best
+// grasps of a frame to the pick sequence (robot/pick.hpp) as `sqgrasp pick` does, over the
+// mock HAL (its gripper closing on the frame's perceived superquadrics, pick_world.hpp) or
+// the CANopen master against the drive simulator on an in-process bus.
+//
+// The HAL runs on its own clock of whole SYNC periods, advanced by Step to follow the
+// steady clock (at most one second of periods per call). Start-up parks the arm at home.
+// Begin allocates (the ranked request, the simulated world of the pick); Step does not.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+
+#include "canopen/canopen_hal.hpp"
+#include "pick_world.hpp"
+#include "service.hpp"
+#include "sqgrasp/hal/transport_factory.hpp"
+#include "sqgrasp/io/config.hpp"
+#include "sqgrasp/robot/pick.hpp"
+#include "sqgrasp/runtime/loop.hpp"
+
+namespace sqgrasp::cli {
+
+class PickActuator final : public runtime::Actuator, private robot::PickObserver {
+ public:
+  // Opens the HAL of `kind` (kMock or kSim) and parks the arm at pick.home_joints; a
+  // UsageError for an unusable configuration, a std::runtime_error when the arm cannot be
+  // brought up. `base_on_plane`: stand the base on each frame's support plane.
+  PickActuator(const Config& config, runtime::ArmKind kind, bool base_on_plane, Logger* log);
+
+  bool idle() const override { return !running_ && !stopping_ && !faulted_; }
+  Status Begin(const FrameResult& result, std::int64_t now_us) override;
+  void Step(std::int64_t now_us) override;
+  void Stop(const char* why) override;
+  bool settled() const override;
+  int picks_started() const override { return started_; }
+  int picks_placed() const override { return placed_; }
+
+ private:
+  void OnState(const robot::PickEvent& event) override;
+  void Advance();  // one SYNC period of the HAL (and the in-process bus)
+
+  Config config_;
+  runtime::ArmKind kind_;
+  bool base_on_plane_;
+  Logger* log_;
+  robot::ArmModel arm_;
+  std::unique_ptr<hal::MockHal> mock_;
+  std::unique_ptr<PickWorld> world_;
+  std::unique_ptr<hal::ConfiguredBus> bus_;
+  std::unique_ptr<hal::CanopenHal> canopen_;
+  hal::ArmGripperHal* hal_{nullptr};
+  std::unique_ptr<robot::PickSequence> sequence_;
+  std::unique_ptr<robot::PickRequest> request_;
+  std::int64_t hal_now_us_{0};
+  std::int64_t last_real_us_{-1};
+  bool running_{false};
+  bool stopping_{false};
+  bool faulted_{false};
+  int started_{0};
+  int placed_{0};
+};
+
+}  // namespace sqgrasp::cli
