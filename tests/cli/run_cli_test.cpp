@@ -120,6 +120,22 @@ TEST(RunCliTest, BadLoopConfigurationIsOneLineAndExitTwo) {
   EXPECT_EQ(none.exit_code, 2);
 }
 
+TEST(RunCliTest, RefusedRealtimeSettingIsOneLineAndFatalOnlyWhenRequired) {
+  // CPU 1000 does not exist here: sched_setaffinity refuses it, as it would refuse an
+  // unprivileged SCHED_FIFO or mlockall.
+  const std::string required = TempDir() + "/rt-required.yaml";
+  Spit(required, "loop:\n  cpu: 1000\n  realtime_required: true\n");
+  const CommandResult r = RunSqgrasp("run --config " + required + " --frames 1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("loop.cpu 1000: sched_setaffinity refused"), std::string::npos) << r.err;
+  const std::string optional = TempDir() + "/rt-optional.yaml";
+  Spit(optional, "loop:\n  cpu: 1000\n");
+  const CommandResult o = RunSqgrasp("run --config " + optional + " --frames 1 --json");
+  EXPECT_EQ(o.exit_code, 0) << o.err;
+  EXPECT_NE(o.err.find("loop.cpu 1000: sched_setaffinity refused"), std::string::npos) << o.err;
+  EXPECT_EQ(Lines(o.out).size(), 2u);
+}
+
 // Plays systemd's side of Type=notify with a watchdog.
 TEST(RunCliTest, ServiceManagerSeesReadyWatchdogAndStoppingAndSigtermExitsZero) {
   const std::string sock_path = TempDir() + "/notify.sock";
