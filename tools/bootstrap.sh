@@ -8,7 +8,8 @@ cd "$(dirname "$0")/.."
 # systemd-analyze verifies the unit (tests/install); qemu-system-x86 and cpio: tools/vcan-test.
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev liblzf-dev libpng-dev
           libgtest-dev libgmock-dev libfreenect-dev libfreenect0.5 clang-format
-          systemd qemu-system-x86 cpio)
+          systemd qemu-system-x86 cpio
+          libsystemd-dev)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
