@@ -11,6 +11,11 @@ hal:
   boot_timeout_ms: 5000      # room for the simulator process to start on a busy machine
   heartbeat_consumer_ms: 1000  # two processes on a shared machine: allow scheduling hiccups
   state_timeout_ms: 3000
+  selftest:
+    # Two processes sharing a loaded 2-core machine miss about a quarter of the 4 ms SYNC
+    # periods (measured with eight builds running); the stop line still reports the share.
+    # Real drives keep the default 0.05.
+    max_missed_sync_share: 0.75
 
 arm:
   # Clouds with an unknown camera pose: the base stands on the detected table.

@@ -233,6 +233,7 @@ hal:
     gripper_close: 0.010     # metres
     gripper_force: 40.0      # newtons
     position_tolerance: 0.002  # radians allowed between target and actual at the end
+    max_missed_sync_share: 0.05  # more SYNC periods missed than this share fails the selftest
 
 arm:
   # The 6-axis arm (include/sqgrasp/robot/arm_model.hpp): standard DH parameters, limits,

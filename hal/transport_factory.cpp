@@ -40,6 +40,8 @@ Status ConfiguredBus::OpenTransport(const HalConfig& c) {
     InprocBus::Endpoint* master = inproc_->Attach();
     sim_ = std::make_unique<DriveSim>(inproc_->Attach());
     sim_->AddNodesFromConfig(c, 0.0);
+    gripper_node_ = c.gripper.node_id;
+    gripper_counts_per_m_ = c.gripper.counts_per_m;
     transport_ = master;
     description_ = "inproc bus with the simulator in this process";
   }
@@ -59,6 +61,12 @@ int ConfiguredBus::udp_local_port() const { return udp_ ? udp_->local_port() : 0
 
 void ConfiguredBus::Tick(std::int64_t now_us) {
   if (sim_) sim_->Update(now_us);
+}
+
+bool ConfiguredBus::SetSimulatedGripperObject(double width_m) {
+  if (!sim_ || gripper_node_ == 0) return false;
+  sim_->SetGripperObject(gripper_node_, width_m * gripper_counts_per_m_);
+  return true;
 }
 
 }  // namespace sqgrasp::hal

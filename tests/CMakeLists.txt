@@ -99,6 +99,9 @@ target_include_directories(hil_drive_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tool
 # `sqgrasp pick` as a process: the mock HAL, the shared cloud, the drive simulator.
 sqgrasp_test(robot/pick_cli_test)
 add_dependencies(pick_cli_test sqgrasp)
+# Hardware in the loop across processes: `sqgrasp pick` against sqgrasp-drive-sim over UDP.
+sqgrasp_test(robot/hil_udp_test)
+add_dependencies(hil_udp_test sqgrasp sqgrasp-drive-sim)
 
 # the `sqgrasp` command, run as a process
 sqgrasp_test(cli/info_cli_test sqgrasp_io)

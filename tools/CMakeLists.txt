@@ -13,6 +13,7 @@ add_executable(sqgrasp
   sqgrasp/cmd_record.cpp
   sqgrasp/cmd_pick.cpp
   sqgrasp/pick_world.cpp
+  sqgrasp/arm_bus.cpp
 )
 target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_pipeline sqgrasp_io
   sqgrasp_core sqgrasp_robot sqgrasp_hal_transports sqgrasp_hal_mock sqgrasp_hal
@@ -49,8 +50,10 @@ sqgrasp_bench(bench_scene sqgrasp_sim)
 sqgrasp_bench(bench_hal sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 # Capture: raw Kinect frame -> organized cloud per 640x480 frame.
 sqgrasp_bench(bench_capture sqgrasp_sim)
-# Pick-and-place over synthetic clutter scenes on the mock HAL (issue 14).
-sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_robot sqgrasp_hal_mock)
+# Pick-and-place over synthetic clutter scenes on the mock HAL or the CANopen master
+# against the in-process drive simulator (issue 14).
+sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_robot sqgrasp_hal_mock sqgrasp_hal_transports
+  sqgrasp_hal)
 target_sources(bench_pick PRIVATE sqgrasp/pick_world.cpp)
 target_include_directories(bench_pick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
 # The whole Pipeline on the real Kinect clouds of ../shared/data (milk, mug, every mOSD scene).

@@ -20,6 +20,10 @@ bool IsPoweredDown(State s) {
          s == State::kNotReadyToSwitchOn;
 }
 bool IsDownOrFault(State s) { return IsPoweredDown(s) || s == State::kFault; }
+// Where a normal shutdown ends: no power stage, the brakes holding.
+bool IsDisabledOrFault(State s) {
+  return s == State::kSwitchOnDisabled || s == State::kNotReadyToSwitchOn || s == State::kFault;
+}
 
 std::int32_t ToCounts(double value, double counts_per_unit) {
   return static_cast<std::int32_t>(std::lround(value * counts_per_unit));
@@ -205,6 +209,8 @@ void CanopenHal::EnterSafeState(Node* node, NodeLoss loss) {
   mode_change_ = false;
   shutting_down_ = false;
   state_ = HalState::kFault;
+  stop_confirmed_ = false;
+  stop_deadline_us_ = now_us_ + config_.state_timeout_ms * 1000LL;
 }
 
 void CanopenHal::TransportFailed(const char* format, ...) {
@@ -282,6 +288,8 @@ void CanopenHal::BuildConfigScript(Node& n) {
           static_cast<std::uint32_t>(config_.heartbeat_producer_ms));
   AddStep(n, canopen::kConsumerHeartbeatTime, 1, 4,
           canopen::ConsumerHeartbeat(config_.master_node_id, config_.heartbeat_consumer_ms));
+  // Losing the master (NMT stop, its heartbeat gone) quick-stops the drive itself.
+  AddStep(n, kAbortConnectionOption, 0, 2, kAbortQuickStop);
   const std::uint32_t id = static_cast<std::uint32_t>(n.id);
   const int r = config_.pdo.command_rpdo - 1;
   const std::uint32_t rpdo[3] = {PdoEntry(kControlword, 0, 16), PdoEntry(kTargetPosition, 0, 32),
@@ -290,13 +298,14 @@ void CanopenHal::BuildConfigScript(Node& n) {
                 rpdo, n.gripper ? 3 : 2);
   const int t = config_.pdo.feedback_tpdo - 1;
   const std::uint32_t tpdo[2] = {PdoEntry(kStatusword, 0, 16), PdoEntry(kPositionActual, 0, 32)};
-  AddPdoMapping(n, canopen::TpdoCommunication(t), canopen::TpdoMapping(t), canopen::kTpdo[t] + id,
-                tpdo, 2);
+  // TPDOs: bit 30 set, no remote request (the master never sends one).
+  AddPdoMapping(n, canopen::TpdoCommunication(t), canopen::TpdoMapping(t),
+                canopen::kPdoNoRtr | (canopen::kTpdo[t] + id), tpdo, 2);
   if (config_.pdo.velocity_torque_tpdo != 0) {
     const int v = config_.pdo.velocity_torque_tpdo - 1;
     const std::uint32_t vt[2] = {PdoEntry(kVelocityActual, 0, 32), PdoEntry(kTorqueActual, 0, 16)};
-    AddPdoMapping(n, canopen::TpdoCommunication(v), canopen::TpdoMapping(v), canopen::kTpdo[v] + id,
-                  vt, 2);
+    AddPdoMapping(n, canopen::TpdoCommunication(v), canopen::TpdoMapping(v),
+                  canopen::kPdoNoRtr | (canopen::kTpdo[v] + id), vt, 2);
   }
   const std::int8_t mode = n.gripper ? kModeProfilePosition : kModeCyclicPosition;
   AddStep(n, kModesOfOperation, 0, 1, static_cast<std::uint8_t>(mode));
@@ -539,6 +548,7 @@ void CanopenHal::Dispatch(const CanFrame& f) {
     n->position = static_cast<std::int32_t>(GetU32(f.data + 2));
     n->feedback_seen = true;
     n->feedback_us = now_us_;
+    n->feedback_sync = sync_count_;
     return;
   }
   if (config_.pdo.velocity_torque_tpdo != 0 &&
@@ -552,7 +562,12 @@ void CanopenHal::SendCommands() {
   const std::uint32_t rpdo = canopen::kRpdo[config_.pdo.command_rpdo - 1];
   for (int i = 0; i < node_count_; ++i) {
     Node& n = nodes_[i];
-    if (n.phase != NodePhase::kReady || n.nmt_state != canopen::kNmtOperational) continue;
+    // A node whose heartbeat was lost may still hear: it gets the quick stop too.
+    const bool lost_stopping = n.phase == NodePhase::kLost && n.goal == cia402::Goal::kQuickStop;
+    if (!lost_stopping &&
+        (n.phase != NodePhase::kReady || n.nmt_state != canopen::kNmtOperational)) {
+      continue;
+    }
     const State s = cia402::DecodeStatusword(n.statusword);
     std::uint16_t cw = cia402::ControlwordToward(s, n.goal);
     if (n.fault_reset > 0) {
@@ -582,19 +597,24 @@ void CanopenHal::SendCommands() {
 bool CanopenHal::AllDrives(bool (*pred)(State)) const {
   for (int i = 0; i < node_count_; ++i) {
     const Node& n = nodes_[i];
-    if (n.phase != NodePhase::kReady || !n.feedback_seen) return false;
+    if (n.phase != NodePhase::kReady || !n.feedback_seen || !Fresh(n)) return false;
     if (!pred(cia402::DecodeStatusword(n.statusword))) return false;
   }
   return true;
 }
 
+void CanopenHal::SetGoal(Node& n, cia402::Goal goal) {
+  if (n.goal != goal) n.goal_sync = sync_count_ + 1;
+  n.goal = goal;
+}
+
 void CanopenHal::SetGoalAll(cia402::Goal goal) {
-  for (int i = 0; i < node_count_; ++i) nodes_[i].goal = goal;
+  for (int i = 0; i < node_count_; ++i) SetGoal(nodes_[i], goal);
 }
 
 bool CanopenHal::transition_pending() const {
   return mode_change_ || state_ == HalState::kConfiguring || state_ == HalState::kActivating ||
-         state_ == HalState::kDeactivating;
+         state_ == HalState::kDeactivating || (state_ == HalState::kFault && !stop_confirmed_);
 }
 
 void CanopenHal::UpdateLifecycle() {
@@ -604,6 +624,21 @@ void CanopenHal::UpdateLifecycle() {
     const State s = cia402::DecodeStatusword(nodes_[i].statusword);
     if (state_ == HalState::kActivating && !IsEnabled(s)) waiting = &nodes_[i];
     if (state_ == HalState::kDeactivating && !IsDownOrFault(s)) waiting = &nodes_[i];
+  }
+  if (state_ == HalState::kFault && !stop_confirmed_) {
+    // Stopped: every drive still reachable shows, in feedback sampled after the quick stop
+    // command, that it is not powering its motor any more.
+    bool stopped = true;
+    for (int i = 0; i < node_count_; ++i) {
+      const Node& n = nodes_[i];
+      if (n.phase != NodePhase::kReady || !n.feedback_seen) continue;
+      const State s = cia402::DecodeStatusword(n.statusword);
+      if (!Fresh(n) || s == State::kOperationEnabled || s == State::kQuickStopActive ||
+          s == State::kFaultReactionActive) {
+        stopped = false;
+      }
+    }
+    if (stopped || now_us_ >= stop_deadline_us_ || !communicating_) stop_confirmed_ = true;
   }
   switch (state_) {
     case HalState::kConfiguring: {
@@ -622,7 +657,7 @@ void CanopenHal::UpdateLifecycle() {
       }
       break;
     case HalState::kDeactivating:
-      if (AllDrives(shutting_down_ ? IsDownOrFault : IsPoweredDown)) {
+      if (AllDrives(shutting_down_ ? IsDisabledOrFault : IsPoweredDown)) {
         if (shutting_down_) {
           // A transfer of a mode change still under way times out on its own.
           DropCommunication(true);
@@ -692,7 +727,7 @@ Status CanopenHal::Configure(std::int64_t now_us) {
     n.nmt_state = 0xFF;
     n.feedback_seen = false;
     n.statusword = 0;
-    n.goal = cia402::Goal::kDisabled;
+    SetGoal(n, cia402::Goal::kDisabled);
     n.faulted = false;
     n.fault_reset = 0;
     n.set_point = SetPoint::kIdle;
@@ -714,7 +749,7 @@ Status CanopenHal::Activate(std::int64_t now_us) {
   if (state_ != HalState::kInactive) return Busy("activate");
   for (int i = 0; i < node_count_; ++i) {
     HoldPosition(nodes_[i]);
-    nodes_[i].goal = cia402::Goal::kEnabled;
+    SetGoal(nodes_[i], cia402::Goal::kEnabled);
   }
   transition_deadline_us_ = now_us + config_.state_timeout_ms * 1000LL;
   state_ = HalState::kActivating;
@@ -767,7 +802,7 @@ Status CanopenHal::ResetFaults(std::int64_t now_us) {
     Node& n = nodes_[i];
     const State s = cia402::DecodeStatusword(n.statusword);
     if (s == State::kFault || s == State::kFaultReactionActive) n.fault_reset = 2;
-    n.goal = cia402::Goal::kDisabled;
+    SetGoal(n, cia402::Goal::kDisabled);
   }
   transition_deadline_us_ = now_us + config_.state_timeout_ms * 1000LL;
   state_ = HalState::kDeactivating;

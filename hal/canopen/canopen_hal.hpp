@@ -16,10 +16,16 @@
 // SYNC k is reported as actual position in the feedback of SYNC k+2 (two periods).
 //
 // Fault reaction: any fault (EMCY, a drive in fault, a silent node, a bus error, a
-// transition that timed out) is recorded with a readable text and every other drive is
-// sent quick stop; the HAL state is kFault until ResetFaults, and a node that fell silent
-// or failed its configuration is sent nothing more until Configure. Every fault path goes
-// through Trip, and every end of communication through DropCommunication.
+// transition that timed out) is recorded with a readable text and every drive is sent
+// quick stop by controlword, a node whose heartbeat was lost included (it may only have
+// lost its heartbeat); the HAL state is kFault until ResetFaults, and transition_pending()
+// holds until feedback sampled after the quick stop command shows every reachable drive
+// stopped (or the state timeout passes). A node that failed its configuration is sent
+// nothing more until Configure. Every fault path goes through Trip, and every end of
+// communication through DropCommunication. Each node's 0x6007 (abort connection option
+// code) is set to quick stop, so that a drive losing the master's heartbeat or told NMT
+// stop stops itself too. Shutdown ends with every drive in Switch on disabled (0x0000
+// sent and confirmed by feedback after it) before NMT stop.
 #pragma once
 
 #include <cstdarg>
@@ -112,6 +118,11 @@ class CanopenHal final : public ArmGripperHal {
     std::int8_t mode_display{0};
     // CiA 402 control and feedback.
     cia402::Goal goal{cia402::Goal::kDisabled};
+    // The first SYNC whose commands carry `goal`, and the SYNC after which the newest
+    // feedback arrived: feedback shows a command two SYNC periods after it was sent, so a
+    // state is judged only from feedback_sync >= goal_sync + 2 (Fresh).
+    std::uint64_t goal_sync{0};
+    std::uint64_t feedback_sync{0};
     int fault_reset{0};  // cycles of the reset edge still to send
     std::int64_t reset_grace_until_us{0};
     std::uint16_t statusword{0};
@@ -146,7 +157,10 @@ class CanopenHal final : public ArmGripperHal {
   void CheckDrive(Node& n);
   void SendCommands();
   void UpdateLifecycle();
+  // True when every configured drive's fresh feedback satisfies `pred`.
   bool AllDrives(bool (*pred)(cia402::State)) const;
+  bool Fresh(const Node& n) const { return n.feedback_sync >= n.goal_sync + 2; }
+  void SetGoal(Node& n, cia402::Goal goal);
   void SetGoalAll(cia402::Goal goal);
   void HoldPosition(Node& n) { n.target = n.position; }
 
@@ -206,6 +220,11 @@ class CanopenHal final : public ArmGripperHal {
   Fault faults_[kMaxFaults];
   int fault_count_{0};
   bool bus_fault_reported_{false};
+  // In kFault: every reachable drive's fresh feedback shows it stopped (not enabled, not
+  // in quick stop active), or the state timeout has passed; until then a transition is
+  // pending.
+  bool stop_confirmed_{true};
+  std::int64_t stop_deadline_us_{0};
 };
 
 }  // namespace sqgrasp::hal

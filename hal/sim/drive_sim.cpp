@@ -68,6 +68,7 @@ class DriveSim::Node {
   void SetHeartbeatSilent(bool v) { heartbeat_silent_ = v; }
   void SetSdoSilent(bool v) { sdo_silent_ = v; }
   void SetObject(double w) { p_.object_width = w; }
+  void SetAbortReaction(int r) { p_.abort_reaction = r; }
   void PowerCycle() { booted_ = false; }
 
   std::uint32_t Read(std::uint16_t index, std::uint8_t sub) const {
@@ -133,7 +134,7 @@ class DriveSim::Node {
         static_cast<std::int64_t>(co::ConsumerHeartbeatMs(consumer)) * 1000;
     if (master_seen_ && !master_lost_ && consumer_us > 0 && now - last_master_us_ > consumer_us) {
       master_lost_ = true;
-      RaiseFault(co::kEmcyHeartbeat, co::kErrorGeneric | co::kErrorCommunication);
+      LoseMaster(co::kEmcyHeartbeat);
     }
     if (overcurrent_armed_ && state_ == overcurrent_state_) {
       overcurrent_armed_ = false;
@@ -204,13 +205,16 @@ class DriveSim::Node {
     const std::uint32_t tpdo_default = co::PdoEntry(kStatusword, 0, 16);
     for (int k = 0; k < kPdos; ++k) {
       AddPdo(co::RpdoCommunication(k), co::RpdoMapping(k), co::kRpdo[k] + n, k == 0, rpdo_default);
-      AddPdo(co::TpdoCommunication(k), co::TpdoMapping(k), co::kTpdo[k] + n, k == 0, tpdo_default);
+      // TPDOs answer no remote request: bit 30 set, as CiA 301 asks of such a device.
+      AddPdo(co::TpdoCommunication(k), co::TpdoMapping(k), co::kPdoNoRtr | (co::kTpdo[k] + n),
+             k == 0, tpdo_default);
     }
     Add(kScratchValue, 0, 4, kRw, 0);
     AddString(kScratchLabel, 0, 32, kRw, "");
     Add(kControlword, 0, 2, kRw, 0, true);
     Add(kStatusword, 0, 2, kRo, 0, true);
     Add(kQuickStopOption, 0, 2, kRw, 2);
+    Add(cia402::kAbortConnectionOption, 0, 2, kRw, cia402::kAbortFault);
     Add(kModesOfOperation, 0, 1, kRw, p_.gripper ? kModeProfilePosition : kModeCyclicPosition,
         true);
     Add(kModesDisplay, 0, 1, kRo, p_.gripper ? kModeProfilePosition : kModeCyclicPosition, true);
@@ -313,6 +317,10 @@ class DriveSim::Node {
           (old & co::kCobIdMask) != (v & co::kCobIdMask)) {
         return co::kAbortRange;
       }
+      // These TPDOs answer no remote request: bit 30 stays set.
+      if (IsPdoParameter(e.index, co::kTpdoCommunication) && !(v & co::kPdoNoRtr)) {
+        return co::kAbortRange;
+      }
     }
     if (pdo_comm && e.sub == co::kPdoTransmissionType && v == 0) return co::kAbortRange;
     if (e.index == cia402::kModesOfOperation) {
@@ -369,7 +377,7 @@ class DriveSim::Node {
         nmt_ = co::kNmtOperational;
         break;
       case co::kNmtStop:
-        LeaveOperational();
+        if (nmt_ == co::kNmtOperational) LoseMaster(co::kEmcyHeartbeat);
         nmt_ = co::kNmtStopped;
         break;
       case co::kNmtPreOperational:
@@ -392,6 +400,32 @@ class DriveSim::Node {
   // Losing PDO communication while powered stops the motor on the quick-stop ramp.
   void LeaveOperational() {
     if (state_ == State::kOperationEnabled) state_ = State::kQuickStopActive;
+  }
+
+  // The master is gone (NMT stop, its heartbeat lost): the abort connection reaction.
+  void LoseMaster(std::uint16_t emcy_code) {
+    const int r = p_.abort_reaction >= 0
+                      ? p_.abort_reaction
+                      : static_cast<int>(Read(cia402::kAbortConnectionOption, 0));
+    const bool powered = state_ == State::kOperationEnabled || state_ == State::kSwitchedOn ||
+                         state_ == State::kReadyToSwitchOn || state_ == State::kQuickStopActive;
+    switch (r) {
+      case cia402::kAbortFault:
+        RaiseFault(emcy_code, co::kErrorGeneric | co::kErrorCommunication);
+        break;
+      case cia402::kAbortDisableVoltage:
+        if (powered) state_ = State::kSwitchOnDisabled;  // the motor coasts onto its brake
+        break;
+      case cia402::kAbortQuickStop:
+        if (state_ == State::kOperationEnabled) {
+          state_ = State::kQuickStopActive;
+        } else if (powered && state_ != State::kQuickStopActive) {
+          state_ = State::kSwitchOnDisabled;
+        }
+        break;
+      default:  // kAbortNone: carries on as it was
+        break;
+    }
   }
 
   // ---- SDO server ----
@@ -675,8 +709,13 @@ class DriveSim::Node {
         if (c == C::kShutdown) state_ = State::kReadyToSwitchOn;  // 2
         break;
       case State::kReadyToSwitchOn:
-        if (c == C::kSwitchOn) state_ = State::kSwitchedOn;         // 3
-        if (c == C::kEnableOperation) state_ = State::kSwitchedOn;  // 3, then 4 next time
+        if (c == C::kSwitchOn) state_ = State::kSwitchedOn;  // 3
+        if (c == C::kEnableOperation) {                      // 3 and then 4 (CiA 402 table)
+          state_ = State::kOperationEnabled;
+          ref_ = pos_;
+          pp_target_ = pos_;
+          pp_active_ = false;
+        }
         if (c == C::kDisableVoltage || c == C::kQuickStop) state_ = State::kSwitchOnDisabled;  // 7
         break;
       case State::kSwitchedOn:
@@ -927,6 +966,11 @@ void DriveSim::SetHeartbeatSilent(int node, bool silent) {
 }
 void DriveSim::SetSdoSilent(int node, bool silent) {
   if (Node* n = Find(node)) n->SetSdoSilent(silent);
+}
+void DriveSim::SetAbortReaction(int node, int reaction) {
+  for (int i = 0; i < node_count_; ++i) {
+    if (node == 0 || nodes_[i]->id() == node) nodes_[i]->SetAbortReaction(reaction);
+  }
 }
 void DriveSim::SetGripperObject(int node, double width_counts) {
   if (Node* n = Find(node)) n->SetObject(width_counts);

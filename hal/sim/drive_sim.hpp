@@ -9,8 +9,9 @@
 // with SYNC-driven or event-driven transmission, the CiA 402 power state machine, profile
 // position (a trapezoid within velocity and acceleration limits), cyclic synchronous
 // position (velocity-limited, with the following-error window 0x6065), quick-stop and
-// fault-reaction ramps, and EMCY. The gripper is a drive whose position is the opening; an object
-// between the fingers stops it, and the torque then rises to 0x6072 max torque (the grip force).
+// fault-reaction ramps, the reaction to losing the master (0x6007, or fixed), and EMCY. The gripper
+// is a drive whose position is the opening; an object between the fingers stops it, and the torque
+// then rises to 0x6072 max torque (the grip force).
 //
 // Faults a test injects: over-current when a drive is in a given state, a node whose
 // heartbeat stops, a node that ignores SDO requests, a gripper that closes on nothing.
@@ -39,6 +40,10 @@ class DriveSim {
     double max_position{2.0e9};
     double initial_position{0.0};
     double object_width{0.0};  // gripper: an object this wide between the fingers; 0 = none
+    // What losing the master (NMT stop, its heartbeat gone) does: -1 = what 0x6007 says
+    // (default 1, fault; the master writes it), or a fixed cia402::kAbort* reaction that
+    // 0x6007 does not change (a drive that does not implement it; kAbortNone = keeps going).
+    int abort_reaction{-1};
   };
 
   explicit DriveSim(CanTransport* bus);
@@ -58,6 +63,9 @@ class DriveSim {
   void SetHeartbeatSilent(int node, bool silent);
   void SetSdoSilent(int node, bool silent);
   void SetGripperObject(int node, double width_counts);
+  // Fixes the reaction to losing the master (NodeParams::abort_reaction) of one node, or of
+  // every node for node 0.
+  void SetAbortReaction(int node, int reaction);
   // Powers a node off and on again: it boots (boot-up message) with its defaults.
   void PowerCycle(int node);
 

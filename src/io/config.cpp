@@ -343,6 +343,7 @@ void ReadHal(ConfigSection s, hal::HalConfig& c) {
     t.Read("gripper_close", l.gripper_close, 0.0, 0.5);
     t.Read("gripper_force", l.gripper_force, 0.0, 10000.0);
     t.Read("position_tolerance", l.position_tolerance, 1e-6, 0.5);
+    t.Read("max_missed_sync_share", l.max_missed_sync_share, 0.0, 1.0);
     if (l.gripper_open > c.gripper.max_opening || l.gripper_close > c.gripper.max_opening) {
       t.Fail("gripper_open", "openings must be within gripper.max_opening");
     }

@@ -34,12 +34,12 @@ TEST(HalCanopenTest, ConfigureBootsAndMapsEveryNode) {
     EXPECT_EQ(rig.sim_.ReadObject(id, 0x1600, 0), gripper ? 3u : 2u);
     EXPECT_EQ(rig.sim_.ReadObject(id, 0x1600, 1), 0x60400010u);
     EXPECT_EQ(rig.sim_.ReadObject(id, 0x1600, 2), 0x607A0020u);
-    // Feedback TPDO1 and velocity/torque TPDO2.
-    EXPECT_EQ(rig.sim_.ReadObject(id, 0x1800, 1), 0x180u + id);
+    // Feedback TPDO1 and velocity/torque TPDO2, bit 30 set: no remote request.
+    EXPECT_EQ(rig.sim_.ReadObject(id, 0x1800, 1), 0x40000180u + id);
     EXPECT_EQ(rig.sim_.ReadObject(id, 0x1A00, 0), 2u);
     EXPECT_EQ(rig.sim_.ReadObject(id, 0x1A00, 1), 0x60410010u);
     EXPECT_EQ(rig.sim_.ReadObject(id, 0x1A00, 2), 0x60640020u);
-    EXPECT_EQ(rig.sim_.ReadObject(id, 0x1801, 1), 0x280u + id);
+    EXPECT_EQ(rig.sim_.ReadObject(id, 0x1801, 1), 0x40000280u + id);
     EXPECT_EQ(rig.sim_.ReadObject(id, 0x1A01, 1), 0x606C0020u);
     EXPECT_EQ(rig.sim_.ReadObject(id, 0x6061, 0), gripper ? 1u : 8u);
     EXPECT_EQ(rig.sim_.ReadObject(id, 0x60C2, 1), 40u);  // 4 ms in 100 us units
@@ -390,20 +390,120 @@ TEST(HalCanopenTest, LostFramesAreRetriedAtBoot) {
 }
 
 TEST(HalCanopenTest, DrivesStopWhenTheMasterDies) {
-  Rig rig;
-  ASSERT_TRUE(rig.ConfigureAndActivate()) << rig.FirstFault();
   // The master stops (no Update): no heartbeat, no SYNC. Each drive's heartbeat consumer
-  // (400 ms) raises EMCY 0x8130 and takes the drive out of operation.
-  for (int i = 0; i < 600; ++i) rig.Step(1000, false);
-  for (int id = 1; id <= 7; ++id) {
-    EXPECT_EQ(rig.sim_.drive_state(id), State::kFault) << id;
+  // (400 ms) finds it gone and reacts as 0x6007 says, which the master set to quick stop.
+  {
+    Rig rig;
+    ASSERT_TRUE(rig.ConfigureAndActivate()) << rig.FirstFault();
+    for (int i = 0; i < 600; ++i) rig.Step(1000, false);
+    for (int id = 1; id <= 7; ++id) {
+      EXPECT_EQ(rig.sim_.ReadObject(id, 0x6007, 0), 3u) << id;
+      EXPECT_EQ(rig.sim_.drive_state(id), State::kSwitchOnDisabled) << id;
+    }
   }
+  // A drive fixed to react with a fault (as 0x6007 = 1) raises EMCY 0x8130.
+  Rig rig;
+  rig.sim_.SetAbortReaction(0, cia402::kAbortFault);
+  ASSERT_TRUE(rig.ConfigureAndActivate()) << rig.FirstFault();
+  for (int i = 0; i < 600; ++i) rig.Step(1000, false);
+  for (int id = 1; id <= 7; ++id) EXPECT_EQ(rig.sim_.drive_state(id), State::kFault) << id;
   int heartbeat_emcy = 0;
   for (const auto& tf : rig.frames_) {
     heartbeat_emcy +=
         (tf.frame.id & 0x780) == 0x080 && tf.frame.id != 0x080 && GetU16(tf.frame.data) == 0x8130;
   }
   EXPECT_EQ(heartbeat_emcy, 7);
+}
+
+TEST(HalCanopenTest, ConfigurationSetsAbortConnectionAndTpdosWithoutRtr) {
+  Rig rig;
+  ASSERT_TRUE(rig.ConfigureAndActivate()) << rig.FirstFault();
+  for (int id = 1; id <= 7; ++id) {
+    EXPECT_EQ(rig.sim_.ReadObject(id, 0x6007, 0), 3u) << id;  // quick stop
+    EXPECT_EQ(rig.sim_.ReadObject(id, 0x1800, 1), 0x40000180u + id) << id;
+    EXPECT_EQ(rig.sim_.ReadObject(id, 0x1801, 1), 0x40000280u + id) << id;
+  }
+}
+
+// The first frame index at or after `from` that is node `id`'s RPDO1 with controlword `cw`.
+std::size_t FindControlword(const Rig& rig, std::size_t from, int id, std::uint16_t cw) {
+  for (std::size_t k = from; k < rig.frames_.size(); ++k) {
+    const CanFrame& f = rig.frames_[k].frame;
+    if (f.id == 0x200u + static_cast<std::uint32_t>(id) && GetU16(f.data) == cw) return k;
+  }
+  return rig.frames_.size();
+}
+
+// Drives that do nothing on losing the master (0x6007 = 0, or no 0x6007 at all): the fault
+// reaction itself must stop them, by controlword, and count them stopped only from
+// feedback sampled after that controlword.
+TEST(HalCanopenTest, FaultQuickStopsEveryDriveByControlwordEvenWithoutAbortReaction) {
+  Rig rig;
+  rig.sim_.SetAbortReaction(0, cia402::kAbortNone);
+  ASSERT_TRUE(rig.ConfigureAndActivate()) << rig.FirstFault();
+  rig.sim_.InjectOverCurrent(2, State::kOperationEnabled);
+  ASSERT_TRUE(rig.RunUntil([&] { return rig.hal_.state() == HalState::kFault; }, 1'000'000));
+  const std::size_t fault_frame = rig.frames_.size();
+  const std::int64_t fault_us = rig.now_;
+  EXPECT_TRUE(rig.hal_.transition_pending());  // the stop is not confirmed yet
+  ASSERT_TRUE(rig.RunUntil([&] { return !rig.hal_.transition_pending(); }, 2'000'000));
+  const std::int64_t confirmed_us = rig.now_;
+  for (int id : {1, 3, 4, 5, 6, 7}) {
+    const std::size_t k = FindControlword(rig, fault_frame, id, 0x02);
+    ASSERT_LT(k, rig.frames_.size()) << "no quick stop to node " << id;
+    // Confirmed no earlier than two SYNC periods after the quick stop went out.
+    EXPECT_GE(confirmed_us, rig.frames_[k].time_us + 2 * rig.config_.sync_period_us) << id;
+    EXPECT_NE(rig.sim_.drive_state(id), State::kOperationEnabled) << id;
+    EXPECT_NE(rig.sim_.drive_state(id), State::kQuickStopActive) << id;
+  }
+  EXPECT_LT(confirmed_us - fault_us, rig.config_.state_timeout_ms * 1000LL);
+  // The safe end the selftest and the pick take: shutdown after the confirmed stop. With
+  // no abort reaction the drives must be in Switch on disabled before NMT stop.
+  ASSERT_TRUE(rig.hal_.Shutdown(rig.now_).ok());
+  rig.RunUntil([&] { return rig.hal_.state() == HalState::kUnconfigured; }, 2'000'000);
+  for (int id : {1, 3, 4, 5, 6, 7}) {
+    EXPECT_EQ(rig.sim_.drive_state(id), State::kSwitchOnDisabled) << id;
+  }
+}
+
+TEST(HalCanopenTest, LostHeartbeatNodeStillGetsAQuickStop) {
+  Rig rig;
+  rig.sim_.SetAbortReaction(0, cia402::kAbortNone);
+  ASSERT_TRUE(rig.ConfigureAndActivate()) << rig.FirstFault();
+  rig.sim_.SetHeartbeatSilent(5, true);  // silent, but still listening
+  ASSERT_TRUE(rig.RunUntil([&] { return rig.hal_.state() == HalState::kFault; }, 1'000'000));
+  const std::size_t fault_frame = rig.frames_.size();
+  rig.RunUntil([] { return false; }, 500'000);
+  EXPECT_LT(FindControlword(rig, fault_frame, 5, 0x02), rig.frames_.size());
+  EXPECT_EQ(rig.sim_.drive_state(5), State::kSwitchOnDisabled);
+}
+
+TEST(HalCanopenTest, NormalStopEndsInSwitchOnDisabledConfirmedBeforeNmtStop) {
+  Rig rig;
+  rig.sim_.SetAbortReaction(0, cia402::kAbortNone);  // NMT stop alone would change nothing
+  ASSERT_TRUE(rig.ConfigureAndActivate()) << rig.FirstFault();
+  ASSERT_TRUE(rig.hal_.Deactivate(rig.now_).ok());
+  ASSERT_TRUE(rig.RunUntil([&] { return rig.hal_.state() == HalState::kInactive; }, 2'000'000));
+  for (int id = 1; id <= 7; ++id) EXPECT_EQ(rig.sim_.drive_state(id), State::kReadyToSwitchOn);
+  const std::size_t from = rig.frames_.size();
+  ASSERT_TRUE(rig.hal_.Shutdown(rig.now_).ok());
+  ASSERT_TRUE(rig.RunUntil([&] { return rig.hal_.state() == HalState::kUnconfigured; }, 2'000'000));
+  std::size_t nmt_stop = rig.frames_.size();
+  for (std::size_t k = from; k < rig.frames_.size(); ++k) {
+    const CanFrame& f = rig.frames_[k].frame;
+    if (f.id == 0 && f.data[0] == canopen::kNmtStop) {
+      nmt_stop = k;
+      break;
+    }
+  }
+  ASSERT_LT(nmt_stop, rig.frames_.size());
+  for (int id = 1; id <= 7; ++id) {
+    const std::size_t k = FindControlword(rig, from, id, 0x00);
+    ASSERT_LT(k, nmt_stop) << "no disable voltage to node " << id << " before NMT stop";
+    EXPECT_GE(rig.frames_[nmt_stop].time_us,
+              rig.frames_[k].time_us + 2 * rig.config_.sync_period_us);
+    EXPECT_EQ(rig.sim_.drive_state(id), State::kSwitchOnDisabled) << id;
+  }
 }
 
 TEST(HalCanopenTest, SendFailureIsABusFault) {
@@ -529,6 +629,9 @@ TEST(HalCanopenTest, EveryFaultPathEndsInTheSameSafeState) {
     }
     ASSERT_TRUE(rig.RunUntil([&] { return rig.hal_.state() == HalState::kFault; }, 1'000'000));
     const std::size_t fault_frame = rig.frames_.size();
+    // The stop is confirmed by fresh feedback, or given up at the state timeout.
+    EXPECT_TRUE(rig.RunUntil([&] { return !rig.hal_.transition_pending(); },
+                             config.state_timeout_ms * 1000LL + 10'000));
     rig.RunUntil([] { return false; }, 500'000);
 
     Fault f[ArmGripperHal::kMaxFaults];
@@ -560,7 +663,14 @@ TEST(HalCanopenTest, EveryFaultPathEndsInTheSameSafeState) {
       const CanFrame& c = rig.frames_[k].frame;
       if (c.id < 0x201 || c.id > 0x27F) continue;  // RPDO1: controlword + target
       ++commands;
-      EXPECT_FALSE(off_bus[c.id - 0x200]) << "command to lost node " << c.id - 0x200;
+      // A node that failed its configuration is sent nothing; a lost one only the stop.
+      bool failed = false;
+      for (int i = 0; i < rig.hal_.node_count(); ++i) {
+        const CanopenHal::NodeView v = rig.hal_.node(i);
+        failed |= v.node_id == static_cast<int>(c.id - 0x200) &&
+                  v.phase == CanopenHal::NodePhase::kFailed;
+      }
+      EXPECT_FALSE(failed) << "command to failed node " << c.id - 0x200;
       const std::uint16_t cw = GetU16(c.data);
       EXPECT_TRUE(cw == 0x02 || cw == 0x00) << std::hex << "node " << c.id - 0x200 << " cw " << cw;
     }

@@ -190,6 +190,79 @@ TEST_F(HalSdoTest, NmtAndHeartbeat) {
   EXPECT_EQ(sim_.ReadObject(5, 0x1017, 0), 0u);  // communication objects back to defaults
 }
 
+// CiA 402's command table: enable operation (0x000F) in Ready to switch on is switch on
+// and then enable operation, in one command.
+TEST_F(HalSdoTest, EnableOperationInReadyToSwitchOnEnables) {
+  using cia402::State;
+  ASSERT_EQ(Write32(cia402::kControlword, 0, 0x06, 2), SdoClient::State::kDone);
+  sim_.Update(now_ += 1000);
+  ASSERT_EQ(sim_.drive_state(5), State::kReadyToSwitchOn);
+  ASSERT_EQ(Write32(cia402::kControlword, 0, 0x0F, 2), SdoClient::State::kDone);
+  sim_.Update(now_ += 1000);
+  EXPECT_EQ(sim_.drive_state(5), State::kOperationEnabled);
+}
+
+// TPDOs answer no remote request: bit 30 of their COB-IDs is set and stays set.
+TEST_F(HalSdoTest, TpdoCobIdsSayNoRtr) {
+  for (std::uint8_t k = 0; k < 4; ++k) {
+    EXPECT_NE(sim_.ReadObject(5, static_cast<std::uint16_t>(0x1800 + k), 1) & 0x40000000u, 0u);
+  }
+  EXPECT_EQ(Write32(0x1801, 1, 0x80000285u), SdoClient::State::kFailed);  // bit 30 clear
+  EXPECT_EQ(sdo_.abort_code(), canopen::kAbortRange);
+  EXPECT_EQ(Write32(0x1801, 1, 0xC0000285u), SdoClient::State::kDone);
+}
+
+// What losing the master does, as 0x6007 says (0 nothing, 1 fault, 2 disable voltage, 3
+// quick stop) or as a fixed reaction: on NMT stop and on the master's heartbeat lost.
+TEST_F(HalSdoTest, AbortConnectionReaction) {
+  using cia402::State;
+  auto enable = [&] {
+    master_->Send(canopen::MakeNmt(canopen::kNmtStart, 5));
+    sim_.Update(now_ += 1000);
+    for (std::uint16_t cw : {0x06, 0x07, 0x0F}) {
+      ASSERT_EQ(Write32(cia402::kControlword, 0, cw, 2), SdoClient::State::kDone);
+      sim_.Update(now_ += 1000);
+    }
+    ASSERT_EQ(sim_.drive_state(5), State::kOperationEnabled);
+  };
+  auto nmt_stop = [&] {
+    master_->Send(canopen::MakeNmt(canopen::kNmtStop, 0));
+    for (int i = 0; i < 500; ++i) sim_.Update(now_ += 1000);
+    const State s = sim_.drive_state(5);
+    // Back to a known state for the next case.
+    master_->Send(canopen::MakeNmt(canopen::kNmtResetNode, 5));
+    sim_.Update(now_ += 1000);
+    sim_.Update(now_ += 1000);
+    return s;
+  };
+  EXPECT_EQ(sim_.ReadObject(5, 0x6007, 0), 1u);  // the default: fault
+  enable();
+  EXPECT_EQ(nmt_stop(), State::kFault);
+  for (const auto& [code, want] : {std::pair<std::uint32_t, State>{0, State::kOperationEnabled},
+                                   {2, State::kSwitchOnDisabled},
+                                   {3, State::kSwitchOnDisabled}}) {
+    SCOPED_TRACE(code);
+    ASSERT_EQ(Write32(0x6007, 0, code, 2), SdoClient::State::kDone);
+    enable();
+    EXPECT_EQ(nmt_stop(), want);
+  }
+  // A fixed "none" ignores 0x6007 = 3.
+  sim_.SetAbortReaction(5, cia402::kAbortNone);
+  ASSERT_EQ(Write32(0x6007, 0, 3, 2), SdoClient::State::kDone);
+  enable();
+  EXPECT_EQ(nmt_stop(), State::kOperationEnabled);
+  // The master's heartbeat lost (consumer 100 ms), with 0x6007 = 3 followed again.
+  sim_.SetAbortReaction(5, -1);
+  ASSERT_EQ(Write32(0x6007, 0, 3, 2), SdoClient::State::kDone);
+  ASSERT_EQ(Write32(0x1016, 1, canopen::ConsumerHeartbeat(127, 100)), SdoClient::State::kDone);
+  enable();
+  master_->Send(canopen::MakeHeartbeat(127, canopen::kNmtOperational));
+  for (int i = 0; i < 50; ++i) sim_.Update(now_ += 1000);
+  EXPECT_EQ(sim_.drive_state(5), State::kOperationEnabled);
+  for (int i = 0; i < 500; ++i) sim_.Update(now_ += 1000);
+  EXPECT_EQ(sim_.drive_state(5), State::kSwitchOnDisabled);  // quick stop, then stopped
+}
+
 // Every transition of the CiA 402 power state machine in the simulator, commanded by SDO
 // writes of the controlword (the figure's numbering in the comments).
 TEST_F(HalSdoTest, EveryCia402Transition) {

@@ -80,6 +80,7 @@ constexpr const char* kQuick = R"(hal:
     move_time: 0.5
     gripper_open: 0.06
     gripper_close: 0.04
+    max_missed_sync_share: 0.9  # two processes on a loaded machine miss many periods
 )";
 
 int Count(const RunResult& r, const std::string& needle) {
@@ -152,6 +153,7 @@ TEST(HalSelftestTest, InprocSimulatorWithFrameLog) {
   selftest:
     joint_step: 0.02
     move_time: 0.1
+    max_missed_sync_share: 0.9
 )");
   const RunResult r = RunSqgrasp("hal --config " + cfg + " selftest");
   EXPECT_EQ(r.exit_code, 0) << r.err;
@@ -171,6 +173,53 @@ TEST(HalSelftestTest, InprocSimulatorWithFrameLog) {
   EXPECT_GT(syncs, 200);
   std::remove(cfg.c_str());
   std::remove(log.c_str());
+}
+
+// A SYNC period this machine cannot keep is reported as a failure, not passed: 500 us
+// with a selftest loop that sleeps 500 us a cycle misses periods on any machine.
+TEST(HalSelftestTest, SyncPeriodTheMachineCannotKeepIsReported) {
+  const std::string cfg = WriteConfig("hal_fast_sync", R"(hal:
+  transport: inproc
+  start_simulator: true
+  sync_period_us: 500
+  sdo_timeout_ms: 2000
+  heartbeat_consumer_ms: 3000
+  selftest:
+    joint_step: 0.02
+    move_time: 0.1
+    max_missed_sync_share: 0.0
+)");
+  const RunResult r = RunSqgrasp("hal --config " + cfg + " selftest");
+  std::remove(cfg.c_str());
+  EXPECT_EQ(r.exit_code, 4) << r.err;
+  ASSERT_FALSE(r.lines.empty());
+  const std::string& last = r.lines.back();
+  EXPECT_NE(last.find("\"step\": \"stop\""), std::string::npos) << last;
+  EXPECT_NE(last.find("\"ok\": false"), std::string::npos) << last;
+  EXPECT_NE(last.find("cannot keep hal.sync_period_us 500 us"), std::string::npos) << last;
+}
+
+// Joint limits narrower than the selftest's step are the configuration's fault: exit 2,
+// one line naming the joint, before anything is commanded.
+TEST(HalSelftestTest, JointLimitsNarrowerThanTheStepAreAConfigurationError) {
+  const std::string cfg = WriteConfig("hal_narrow", R"(hal:
+  transport: inproc
+  start_simulator: true
+  joints:
+    position_min: [-0.01, -6.283185, -3.141593, -6.283185, -6.283185, -6.283185]
+    position_max: [0.01, 6.283185, 3.141593, 6.283185, 6.283185, 6.283185]
+arm:
+  position_min: [-0.01, -6.283185, -3.141593, -6.283185, -6.283185, -6.283185]
+  position_max: [0.01, 6.283185, 3.141593, 6.283185, 6.283185, 6.283185]
+)");
+  const RunResult r = RunSqgrasp("hal --config " + cfg + " selftest");
+  std::remove(cfg.c_str());
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_TRUE(r.lines.empty());
+  EXPECT_NE(r.err.find("joint 1's limits [-0.0100, 0.0100] rad are narrower than "
+                       "hal.selftest.joint_step 0.0500 rad"),
+            std::string::npos)
+      << r.err;
 }
 
 TEST(HalSelftestTest, UsageAndConfigErrorsExitTwo) {

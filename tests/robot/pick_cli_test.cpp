@@ -1,7 +1,7 @@
 // `sqgrasp pick` run as a process: a synthetic scene to a placed object on the mock HAL,
-// the shared real cloud with config/sim.yaml, the drive simulator (Hil: the CANopen master
-// against the simulated drives, whose gripper closes on nothing, so every attempt misses
-// and the retry path ends in exit 3), and bad input (one line, exit 2).
+// the shared real cloud with config/sim.yaml (the drive simulator process over UDP), the
+// in-process drive simulator (Hil: the CANopen master against the simulated drives, whose
+// gripper closes on the scene's true shapes), and bad input (one line, exit 2).
 #include <gtest/gtest.h>
 
 #include <string>
@@ -36,19 +36,26 @@ TEST(PickSequenceCli, SyntheticSceneIsPlacedOnTheMockHal) {
   EXPECT_NE(LastLine(r.out).find("\"simulated_gripper\": \"ground truth\""), std::string::npos);
 }
 
+// The done-when command: config/sim.yaml runs the pick against the drive simulator
+// process over the UDP bus, the simulated gripper closing on the fitted superquadrics.
 TEST(PickSequenceCli, SharedRealCloudWithSimConfig) {
   const auto r = RunSqgrasp(std::string("pick --input ") + SQGRASP_DATA_DIR +
                             "/milk_cartoon_all_small_clorox.pcd --config " + SQGRASP_SOURCE_DIR +
                             "/config/sim.yaml");
   ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 3) << r.err << LastLine(r.out);
+  EXPECT_NE(LastLine(r.out).find("\"hal\": \"drive simulator\""), std::string::npos)
+      << LastLine(r.out);
   EXPECT_NE(LastLine(r.out).find("\"simulated_gripper\": \"perceived\""), std::string::npos);
 }
 
-TEST(HilDriveSim, EveryMissRetriesThenExitsThree) {
+// --hal sim: the CANopen master against the in-process simulator, whose gripper the
+// simulated world tells what it closes on: the synthetic scene is placed.
+TEST(HilDriveSim, InProcessSimulatorPlacesTheSyntheticScene) {
   const auto r = RunSqgrasp("pick --seed 3 --objects 4 --hal sim");
-  ASSERT_EQ(r.exit_code, 3) << r.err << LastLine(r.out);
-  EXPECT_NE(LastLine(r.out).find("\"missed\": 3"), std::string::npos) << LastLine(r.out);
-  EXPECT_EQ(CountOf(r.out, "\"state\": \"retreat\""), 3);
+  ASSERT_EQ(r.exit_code, 0) << r.err << LastLine(r.out);
+  EXPECT_NE(LastLine(r.out).find("\"hal\": \"drive simulator\""), std::string::npos)
+      << LastLine(r.out);
+  EXPECT_NE(LastLine(r.out).find("\"simulated_gripper\": \"ground truth\""), std::string::npos);
 }
 
 TEST(PickSequenceCli, BadInputIsOneLineAndExitTwo) {

@@ -5,11 +5,11 @@
 // and stops. One JSON line per step; exit 0 when everything did as commanded, 4 on a
 // fault (the line names the node and why), 2 on a usage or configuration error.
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <csignal>
+#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -17,13 +17,12 @@
 #include <string>
 #include <vector>
 
+#include "arm_bus.hpp"
 #include "canopen/canopen_hal.hpp"
 #include "commands.hpp"
 #include "sqgrasp/hal/trajectory.hpp"
 #include "sqgrasp/hal/transport_factory.hpp"
 #include "sqgrasp/io/json.hpp"
-
-extern char** environ;
 
 namespace sqgrasp::cli {
 namespace {
@@ -37,11 +36,18 @@ constexpr const char* kUsage =
     "CANopen node, enables the drives, moves each joint by hal.selftest.joint_step and back\n"
     "in cyclic synchronous position mode, opens and closes the gripper, disables and stops.\n"
     "Prints one JSON line per step (see docs/output.md). Exit 0: all as commanded; 4: a\n"
-    "fault (the line names the node and why); 2: usage or configuration error.\n"
+    "fault (the line names the node and why), or a SYNC period the machine cannot keep\n"
+    "(more than hal.selftest.max_missed_sync_share of the periods missed); 2: usage or\n"
+    "configuration error (joint limits narrower than the step); 128 + N on signal N,\n"
+    "after a quick stop through the HAL.\n"
     "\n"
     "  --config FILE     configuration (config/sim.yaml runs against the simulator)\n"
     "  --sim-fault SPEC  passed to the simulator sqgrasp starts: overcurrent:NODE[:STATE],\n"
-    "                    silent-heartbeat:NODE[:MS], no-sdo:NODE, gripper-empty\n";
+    "                    overcurrent-after:NODE:MS, silent-heartbeat:NODE[:MS], no-sdo:NODE,\n"
+    "                    gripper-empty, die:MS\n";
+
+volatile std::sig_atomic_t g_signal = 0;
+void OnSignal(int s) { g_signal = s; }
 
 std::int64_t NowUs() {
   timespec ts{};
@@ -74,119 +80,14 @@ std::string Format(const char* format, ...) {
   return buf;
 }
 
-std::string SimulatorPath(const HalConfig& c) {
-  if (!c.simulator_path.empty()) return c.simulator_path;
-  char self[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", self, sizeof(self) - 1);
-  if (n <= 0) return "sqgrasp-drive-sim";
-  self[n] = '\0';
-  std::string dir(self);
-  dir.erase(dir.find_last_of('/') + 1);
-  return dir + "sqgrasp-drive-sim";
-}
-
-// The bus the master talks on, and the simulator at its other end when there is one.
-class Bench {
- public:
-  ~Bench() { StopSimulator(); }
-
-  // False with `why` when the bus cannot be opened or the simulator started. The
-  // simulator process starts before the frame log opens, so that a simulator that cannot
-  // start leaves no log behind.
-  bool Open(const HalConfig& c, const std::string& config_path,
-            const std::vector<std::string>& sim_faults, std::string* detail, std::string* why) {
-    if (Status s = bus_.OpenTransport(c); !s.ok()) {
-      *why = s.reason();
-      return false;
-    }
-    if (c.transport == "udp" && c.start_simulator && !Spawn(c, config_path, sim_faults, why)) {
-      return false;
-    }
-    if (Status s = bus_.OpenFrameLog(c); !s.ok()) {
-      *why = s.reason();
-      return false;
-    }
-    *detail = bus_.description();
-    return true;
-  }
-
-  CanTransport* transport() const { return bus_.transport(); }
-  pid_t simulator_pid() const { return pid_; }
-  const std::string& simulator_path() const { return sim_path_; }
-
-  void Tick(std::int64_t now_us) { bus_.Tick(now_us); }
-
-  // Empty while the simulator (if any) runs; else why it is gone.
-  std::string SimulatorGone() {
-    if (pid_ <= 0) return "";
-    int status = 0;
-    if (::waitpid(pid_, &status, WNOHANG) != pid_) return "";
-    pid_ = -1;
-    if (WIFEXITED(status)) {
-      return Format("the simulator exited with status %d (see its message above)",
-                    WEXITSTATUS(status));
-    }
-    return Format("the simulator was killed by signal %d", WTERMSIG(status));
-  }
-
-  void StopSimulator() {
-    if (pid_ <= 0) return;
-    ::kill(pid_, SIGTERM);
-    for (int i = 0; i < 200; ++i) {
-      if (::waitpid(pid_, nullptr, WNOHANG) == pid_) {
-        pid_ = -1;
-        return;
-      }
-      ::usleep(10000);
-    }
-    ::kill(pid_, SIGKILL);
-    ::waitpid(pid_, nullptr, 0);
-    pid_ = -1;
-  }
-
- private:
-  bool Spawn(const HalConfig& c, const std::string& config_path,
-             const std::vector<std::string>& faults, std::string* why) {
-    sim_path_ = SimulatorPath(c);
-    if (::access(sim_path_.c_str(), X_OK) != 0) {
-      *why = "cannot start the simulator: " + sim_path_ + ": " + std::strerror(errno) +
-             " (build the sqgrasp-drive-sim target, or set hal.simulator_path)";
-      return false;
-    }
-    std::vector<std::string> args = {sim_path_, "--peer-port",
-                                     std::to_string(bus_.udp_local_port())};
-    if (!config_path.empty()) {
-      args.push_back("--config");
-      args.push_back(config_path);
-    }
-    for (const std::string& f : faults) {
-      args.push_back("--fault");
-      args.push_back(f);
-    }
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const int err = ::posix_spawn(&pid_, sim_path_.c_str(), nullptr, nullptr, argv.data(), environ);
-    if (err != 0) {
-      pid_ = -1;
-      *why = "cannot start the simulator " + sim_path_ + ": " + std::strerror(err);
-      return false;
-    }
-    return true;
-  }
-
-  ConfiguredBus bus_;
-  pid_t pid_{-1};
-  std::string sim_path_;
-};
-
 class Selftest {
  public:
-  Selftest(const HalConfig& c, Bench& bench) : c_(c), bench_(bench), hal_(c, bench.transport()) {}
+  Selftest(const HalConfig& c, ArmBus& bench) : c_(c), bench_(bench), hal_(c, bench.transport()) {}
 
   int Run() {
     if (!Configure() || !Enable() || !MoveJoints() || !Gripper() || !Disable() || !Stop()) {
-      return kExitFault;
+      if (signal_ != 0) return 128 + signal_;
+      return config_error_ ? kExitUsage : kExitFault;
     }
     return kExitOk;
   }
@@ -210,6 +111,11 @@ class Selftest {
       }
       if (done()) return true;
       if (hal_.state() == HalState::kFault) return false;
+      // A signal ends every step but the safe end itself.
+      if (g_signal != 0 && !stopping_) {
+        signal_ = g_signal;
+        return false;
+      }
       if (now >= end) return false;
       ::usleep(500);
     }
@@ -226,8 +132,16 @@ class Selftest {
   // Reports every recorded fault (or `why` when none was), brings the drives down and
   // stops; returns false for the caller to pass on.
   bool Fail(const char* step, const std::string& why) {
+    stopping_ = true;
     Fault faults[ArmGripperHal::kMaxFaults];
     const int n = hal_.ReadFaults(faults, ArmGripperHal::kMaxFaults);
+    if (signal_ != 0) {
+      SafeEnd();
+      Line(step, 0, "stopped", false,
+           Format("signal %d: quick stop, drives disabled, nodes stopped; exit %d", signal_,
+                  128 + signal_));
+      return false;
+    }
     if (!simulator_gone_.empty()) {
       Line(step, 0, "failed", false, simulator_gone_);
     } else if (n == 0) {
@@ -236,13 +150,17 @@ class Selftest {
     for (int i = 0; i < n && i < ArmGripperHal::kMaxFaults; ++i) {
       Line(step, faults[i].node, ToString(faults[i].kind), false, faults[i].text);
     }
-    // Safe end: everything stopped and the nodes told to stop, each wait bounded.
+    SafeEnd();
+    return false;
+  }
+
+  // Safe end: everything stopped and the nodes told to stop, each wait bounded.
+  void SafeEnd() {
     (void)hal_.QuickStop(NowUs());
     RunUntil([&] { return !hal_.transition_pending(); }, c_.state_timeout_ms * 1000LL);
     (void)hal_.Shutdown(NowUs());
     RunUntil([&] { return hal_.state() == HalState::kUnconfigured; }, c_.state_timeout_ms * 1000LL);
     bench_.StopSimulator();
-    return false;
   }
 
   bool Configure() {
@@ -285,9 +203,16 @@ class Selftest {
       start.count = js.count;
       for (int k = 0; k < js.count; ++k) start.position[k] = js.position[k];
       JointTargets out = start;
-      const double step = start.position[j] + t.joint_step <= c_.joints.position_max[j]
-                              ? t.joint_step
-                              : -t.joint_step;
+      const bool up_fits = start.position[j] + t.joint_step <= c_.joints.position_max[j];
+      const bool down_fits = start.position[j] - t.joint_step >= c_.joints.position_min[j];
+      if (!up_fits && !down_fits) {
+        config_error_ = true;
+        return Fail("move", Format("configuration: joint %d at %.4f rad: hal.selftest.joint_step "
+                                   "%.4f rad fits neither way inside its limits [%.4f, %.4f] rad",
+                                   j + 1, start.position[j], t.joint_step,
+                                   c_.joints.position_min[j], c_.joints.position_max[j]));
+      }
+      const double step = up_fits ? t.joint_step : -t.joint_step;
       out.position[j] += step;
       const MinimumJerkMove there(start, out, t.move_time, c_.joints);
       const MinimumJerkMove back(out, start, t.move_time, c_.joints);
@@ -400,16 +325,28 @@ class Selftest {
     const std::uint64_t syncs = hal_.sync_count();
     const std::uint64_t late = hal_.late_syncs();
     bench_.StopSimulator();
-    Line("stop", 0, "stopped", true,
-         Format("NMT stop sent to all nodes; %llu SYNCs sent, %llu periods missed",
-                static_cast<unsigned long long>(syncs), static_cast<unsigned long long>(late)));
-    return true;
+    const double share =
+        static_cast<double>(late) / static_cast<double>(syncs + late + (syncs == 0));
+    const bool kept = share <= c_.selftest.max_missed_sync_share;
+    Line("stop", 0, "stopped", kept,
+         Format("NMT stop sent to all nodes; %llu SYNCs sent, %llu periods missed (%.1f %%)%s",
+                static_cast<unsigned long long>(syncs), static_cast<unsigned long long>(late),
+                100.0 * share,
+                kept ? ""
+                     : Format("; this machine cannot keep hal.sync_period_us %d us (more than "
+                              "%.0f %% of the periods missed)",
+                              c_.sync_period_us, 100.0 * c_.selftest.max_missed_sync_share)
+                           .c_str()));
+    return kept;
   }
 
   const HalConfig& c_;
-  Bench& bench_;
+  ArmBus& bench_;
   CanopenHal hal_;
   std::string simulator_gone_;
+  int signal_{0};             // the signal that ended the selftest
+  bool config_error_{false};  // the configuration does not fit the drives (exit 2)
+  bool stopping_{false};      // in the safe end, which a signal does not interrupt
 };
 
 }  // namespace
@@ -431,6 +368,15 @@ int RunHal(Args& args) {
         "hal.transport inproc needs hal.start_simulator: true (nothing else can join an "
         "in-process bus)");
   }
+  for (int j = 0; j < c.joints.count; ++j) {
+    const double range = c.joints.position_max[j] - c.joints.position_min[j];
+    if (range < c.selftest.joint_step) {
+      throw UsageError(
+          Format("configuration: hal.joints: joint %d's limits [%.4f, %.4f] rad are "
+                 "narrower than hal.selftest.joint_step %.4f rad",
+                 j + 1, c.joints.position_min[j], c.joints.position_max[j], c.selftest.joint_step));
+    }
+  }
   std::vector<std::string> faults;
   if (const auto f = args.Get("--sim-fault")) {
     if (!c.start_simulator) throw UsageError("--sim-fault needs hal.start_simulator: true");
@@ -442,7 +388,9 @@ int RunHal(Args& args) {
   // A simulator that dies must not take us with it through SIGPIPE-like surprises; and a
   // write to a closed stdout is reported, not fatal.
   ::signal(SIGPIPE, SIG_IGN);
-  Bench bench;
+  ::signal(SIGINT, OnSignal);
+  ::signal(SIGTERM, OnSignal);
+  ArmBus bench;
   std::string detail;
   std::string why;
   if (!bench.Open(c, args.Get("--config").value_or(""), faults, &detail, &why)) {

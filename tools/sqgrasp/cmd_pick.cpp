@@ -2,11 +2,13 @@
 // chosen HAL, one JSON line per state change (docs/output.md, "Pick").
 #include <csignal>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "arm_bus.hpp"
 #include "canopen/canopen_hal.hpp"
 #include "commands.hpp"
 #include "pick_world.hpp"
@@ -22,22 +24,78 @@ namespace {
 
 const char kUsage[] =
     "usage: sqgrasp pick (--input FILE.pcd | --seed N [--objects K]) [--config FILE]\n"
-    "                    [--hal mock|sim]\n"
+    "                    [--hal mock|sim|config] [--sim-fault SPEC]\n"
     "\n"
     "Perceives one frame (a PCD file, or a synthetic scene of seed N with its ground truth)\n"
     "and runs one pick-and-place: choose a reachable, collision-free grasp, move, approach,\n"
     "close, check, lift, place, return home. The robot's base stands at arm.base, or on the\n"
     "detected table (arm.base_on_plane, and always for --seed) arm.base_offset beyond the\n"
-    "objects. One JSON line per state change, then a result\n"
-    "line. --hal mock (default): the in-process mock HAL whose gripper closes on the scene's\n"
-    "true shapes (or, for a PCD file, on the fitted superquadrics). --hal sim: the CANopen\n"
-    "master against the drive simulator on an in-process bus (its gripper closes on\n"
-    "nothing: every grasp is a miss).\n"
+    "objects. One JSON line per state change, then a result line.\n"
+    "  --hal mock    the in-process mock HAL on a simulated clock (the default without\n"
+    "                --config; with --config the default is config)\n"
+    "  --hal sim     the CANopen master against the drive simulator on an in-process bus,\n"
+    "                on a simulated clock\n"
+    "  --hal config  the bus of the configuration's hal section in real time: with\n"
+    "                hal.start_simulator (config/sim.yaml) the sqgrasp-drive-sim process on\n"
+    "                the loopback UDP bus, else the real drives\n"
+    "A simulated gripper closes on the scene's true shapes at the FK of the drives' joints\n"
+    "(for a PCD file: on the fitted superquadrics); a real one reports what it holds.\n"
+    "  --sim-fault SPEC  passed to the simulator process (sqgrasp hal --help lists them)\n"
     "Exit 0 placed, 3 nothing placed, 4 hardware fault or timeout, 2 usage or configuration,\n"
     "128 + N on signal N (after the safe state).\n";
 
 volatile std::sig_atomic_t g_signal = 0;
 void OnSignal(int s) { g_signal = s; }
+
+std::int64_t MonotonicUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+
+// Paces a loop that advances its time by whole SYNC periods to the wall clock: each
+// period starts no earlier than its time, and a loop that fell behind by more than a
+// period drops the backlog instead of sending SYNCs back to back (the drives take one
+// target per SYNC and limit their speed in real time).
+class RealTimePacer {
+ public:
+  explicit RealTimePacer(std::int64_t period_us) : period_us_(period_us) {}
+  void WaitFor(std::int64_t now_us) {
+    const std::int64_t wall = MonotonicUs();
+    if (!started_) {
+      offset_us_ = wall - now_us;
+      started_ = true;
+    }
+    const std::int64_t due = offset_us_ + now_us;
+    if (wall < due) {
+      const timespec ts{static_cast<time_t>(due / 1000000),
+                        static_cast<long>(due % 1000000) * 1000};
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR &&
+             g_signal == 0) {
+      }
+    } else if (wall > due + period_us_) {
+      offset_us_ = wall - now_us;
+      ++dropped_;
+    }
+  }
+  long dropped() const { return dropped_; }
+
+ private:
+  std::int64_t period_us_;
+  std::int64_t offset_us_{0};
+  bool started_{false};
+  long dropped_{0};
+};
+
+// A result line for the ends before the sequence ran.
+void PrintResult(const char* outcome, int code, const std::string& detail) {
+  io::JsonWriter w(0);
+  w.BeginObject().Field("schema", io::kSchema).Field("state", "result");
+  w.Field("outcome", outcome).Field("exit", code).Field("detail", detail);
+  w.EndObject();
+  std::printf("%s\n", w.str().c_str());
+  std::fflush(stdout);
+}
 
 struct LineObserver final : robot::PickObserver {
   PickWorld* world{nullptr};
@@ -67,14 +125,28 @@ struct LineObserver final : robot::PickObserver {
 }  // namespace
 
 int RunPick(Args& args) {
-  if (!args.Parse({"--input", "--config", "--hal", "--seed", "--objects"}, {})) {
+  if (!args.Parse({"--input", "--config", "--hal", "--seed", "--objects", "--sim-fault"}, {})) {
     std::fputs(kUsage, stdout);
     return kExitOk;
   }
   Config config = LoadConfigOrDefault(args);
-  const std::string hal_kind = args.Get("--hal").value_or("mock");
-  if (hal_kind != "mock" && hal_kind != "sim") {
-    throw UsageError("--hal: '" + hal_kind + "' is not one of mock, sim");
+  const std::string hal_kind = args.Get("--hal").value_or(args.Has("--config") ? "config" : "mock");
+  if (hal_kind != "mock" && hal_kind != "sim" && hal_kind != "config") {
+    throw UsageError("--hal: '" + hal_kind + "' is not one of mock, sim, config");
+  }
+  std::vector<std::string> sim_faults;
+  if (const auto f = args.Get("--sim-fault")) {
+    if (hal_kind != "config" || config.hal.transport != "udp" || !config.hal.start_simulator) {
+      throw UsageError(
+          "--sim-fault works with the simulator process (--hal config, hal.transport udp, "
+          "hal.start_simulator: true)");
+    }
+    sim_faults.push_back(*f);
+  }
+  if (hal_kind == "config" && config.hal.transport == "inproc" && !config.hal.start_simulator) {
+    throw UsageError(
+        "hal.transport inproc needs hal.start_simulator: true (nothing else can join an "
+        "in-process bus)");
   }
   if (args.Has("--input") == args.Has("--seed")) {
     throw UsageError("give exactly one of --input FILE.pcd and --seed N");
@@ -134,46 +206,97 @@ int RunPick(Args& args) {
   }
   const robot::PickRequest request = MakePickRequest(result, arm.X_WB.inverse());
 
-  // The HAL.
+  // The HAL, and the simulated world around a simulated gripper.
+  std::vector<Superquadric> perceived_F;
+  for (int k = 0; k < result.object_count; ++k) {
+    if (result.objects[k].fit.status.ok()) perceived_F.push_back(result.objects[k].sq_F);
+  }
   std::unique_ptr<hal::MockHal> mock;
   std::unique_ptr<PickWorld> world;
-  std::unique_ptr<hal::ConfiguredBus> bus;
+  std::unique_ptr<ArmBus> bus;
   std::unique_ptr<hal::CanopenHal> canopen;
   hal::ArmGripperHal* hal = nullptr;
+  hal::HalConfig hc = config.hal;
   if (hal_kind == "mock") {
     mock = std::make_unique<hal::MockHal>(config.hal, false, 64);
-    std::vector<Superquadric> perceived_F;
-    for (int k = 0; k < result.object_count; ++k) {
-      if (result.objects[k].fit.status.ok()) perceived_F.push_back(result.objects[k].sq_F);
-    }
     world = std::make_unique<PickWorld>(mock.get(), arm, config.pipeline.gripper, scene.get(),
                                         perceived_F);
     hal = world.get();
   } else {
-    hal::HalConfig hc = config.hal;
-    hc.transport = "inproc";
-    bus = std::make_unique<hal::ConfiguredBus>();
-    if (const Status s = bus->Open(hc); !s.ok()) {
-      throw UsageError(std::string("hal: ") + s.reason());
+    if (hal_kind == "sim") {
+      hc.transport = "inproc";
+      hc.start_simulator = true;
+      hc.frame_log.clear();
+    }
+    ::signal(SIGPIPE, SIG_IGN);
+    bus = std::make_unique<ArmBus>();
+    std::string detail;
+    std::string why;
+    if (!bus->Open(hc, args.Get("--config").value_or(""), sim_faults, &detail, &why)) {
+      PrintResult("safe_stopped", kExitFault, "hal: " + why);
+      std::fprintf(stderr, "sqgrasp pick: hal: %s\n", why.c_str());
+      return kExitFault;
     }
     canopen = std::make_unique<hal::CanopenHal>(hc, bus->transport());
     hal = canopen.get();
+    if (bus->simulated()) {
+      ArmBus* b = bus.get();
+      world = std::make_unique<PickWorld>(
+          canopen.get(), [b](double width) { b->SetSimulatedGripperObject(width); }, arm,
+          config.pipeline.gripper, scene.get(), perceived_F);
+      hal = world.get();
+    }
   }
+  // The in-process bus runs on a simulated clock; a bus to another process or to real
+  // drives in real time.
+  std::unique_ptr<RealTimePacer> pacer;
+  if (bus && hc.transport != "inproc") pacer = std::make_unique<RealTimePacer>(hc.sync_period_us);
   const std::function<void(std::int64_t)> step_bus = [&](std::int64_t t) {
+    if (pacer) pacer->WaitFor(t);
     if (bus) bus->Tick(t);
+  };
+  std::string gone;
+  char signal_text[40] = "";
+  const std::function<const char*()> abort = [&]() -> const char* {
+    if (g_signal != 0) {
+      std::snprintf(signal_text, sizeof(signal_text), "signal %d", static_cast<int>(g_signal));
+      return signal_text;
+    }
+    if (bus && gone.empty()) gone = bus->SimulatorGone();
+    return gone.empty() ? nullptr : gone.c_str();
   };
 
   ::signal(SIGINT, OnSignal);
   ::signal(SIGTERM, OnSignal);
-  const std::int64_t period = config.hal.sync_period_us;
+  const std::int64_t period = hc.sync_period_us;
   std::int64_t now = 0;
+  // Brings the HAL to the safe state after a failed park: quick stop, bounded.
+  auto settle = [&](int periods) {
+    for (int i = 0; i < periods && hal->transition_pending(); ++i) {
+      now += period;
+      step_bus(now);
+      hal->Update(now).IgnoreError();
+    }
+  };
   robot::JointVector home;
   for (int j = 0; j < robot::kArmJoints; ++j) home[j] = config.pick.home_joints[j];
   // The mock and the simulator start mid-range: park at home first, as the arm is before
   // the camera takes the frame.
-  if (const Status s = ParkArm(hal, config.hal, home, &now, step_bus); !s.ok()) {
-    std::fprintf(stderr, "sqgrasp pick: cannot park the arm: %s\n", s.reason());
-    return kExitFault;
+  if (const Status s = ParkArm(hal, hc, home, &now, step_bus, abort); !s.ok()) {
+    hal->QuickStop(now).IgnoreError();
+    settle(static_cast<int>(hc.state_timeout_ms * 1000LL / period));
+    const int code = g_signal != 0 ? 128 + static_cast<int>(g_signal) : kExitFault;
+    hal::Fault faults[hal::ArmGripperHal::kMaxFaults];
+    const int n = hal->ReadFaults(faults, hal::ArmGripperHal::kMaxFaults);
+    std::string why = std::string("cannot park the arm: ") + s.reason();
+    if (n > 0) {
+      why += std::string("; HAL fault ") + hal::ToString(faults[0].kind) + " on node " +
+             std::to_string(faults[0].node) + ": " + faults[0].text;
+    }
+    why += "; quick stop, drives disabled onto their brakes";
+    PrintResult("safe_stopped", code, why);
+    std::fprintf(stderr, "sqgrasp pick: %s\n", why.c_str());
+    return code;
   }
   robot::PickSequence sequence(arm, config.pipeline.gripper, config.motion, config.pick,
                                period * 1e-6);
@@ -195,19 +318,17 @@ int RunPick(Args& args) {
       std::snprintf(why, sizeof(why), "signal %d", signal_number);
       sequence.Stop(why);
     }
+    if (const char* why = abort(); why != nullptr && signal_number == 0) sequence.Stop(why);
     if (!sequence.Step(now)) break;
   }
   // Let the quick stop complete on the HAL before leaving.
-  for (int i = 0; i < 500 && hal->transition_pending(); ++i) {
-    now += period;
-    step_bus(now);
-    hal->Update(now).IgnoreError();
-  }
+  settle(500);
   const robot::PickSummary& s = sequence.summary();
   int code = 4;
   if (s.final_state == robot::PickState::kPlaced) code = 0;
   if (s.final_state == robot::PickState::kNotPlaced) code = 3;
   if (signal_number != 0) code = 128 + signal_number;
+  if (g_signal != 0) code = 128 + static_cast<int>(g_signal);
   io::JsonWriter w(0);
   w.BeginObject().Field("schema", io::kSchema).Field("state", "result");
   w.Field("outcome", robot::ToString(s.final_state)).Field("exit", code);
@@ -215,8 +336,9 @@ int RunPick(Args& args) {
   w.Field("failed_collision", s.failed_collision).Field("failed_limits", s.failed_limits);
   w.Field("attempts", s.attempts).Field("missed", s.missed);
   w.Field("planning_ms_max", s.planning_ms_max);
+  w.Field("hal", hal_kind == "mock" ? "mock" : bus->simulated() ? "drive simulator" : "drives");
   w.Field("simulated_gripper",
-          world ? (world->used_truth() ? "ground truth" : "perceived") : "drive simulator");
+          world ? (world->used_truth() ? "ground truth" : "perceived") : "none (real gripper)");
   w.Field("detail", s.reason);
   w.EndObject();
   std::printf("%s\n", w.str().c_str());

@@ -8,13 +8,16 @@ namespace sqgrasp::cli {
 
 Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
                const robot::JointVector& joints, std::int64_t* now_us,
-               const std::function<void(std::int64_t)>& tick) {
+               const std::function<void(std::int64_t)>& tick,
+               const std::function<const char*()>& abort) {
   const std::int64_t period = config.sync_period_us;
+  const char* aborted = nullptr;
   auto wait = [&](hal::HalState goal, double seconds) {
     for (std::int64_t t = 0; t < static_cast<std::int64_t>(seconds * 1e6); t += period) {
       *now_us += period;
       if (tick) tick(*now_us);
       hal->Update(*now_us).IgnoreError();
+      if (abort && (aborted = abort()) != nullptr) return false;
       if (hal->state() == goal && !hal->transition_pending()) return true;
       if (hal->state() == hal::HalState::kFault) return false;
     }
@@ -23,6 +26,7 @@ Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
   if (hal->state() == hal::HalState::kUnconfigured) {
     if (Status s = hal->Configure(*now_us); !s.ok()) return s;
     if (!wait(hal::HalState::kInactive, 10.0)) {
+      if (aborted) return Status::Error(StatusCode::kFault, "park: %s", aborted);
       return Status::Error(StatusCode::kTimeout, "park: the HAL did not configure");
     }
   }
@@ -30,6 +34,7 @@ Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
     if (Status s = hal->SetJointMode(hal::JointMode::kCyclicPosition, *now_us); !s.ok()) return s;
     if (Status s = hal->Activate(*now_us); !s.ok()) return s;
     if (!wait(hal::HalState::kActive, 10.0)) {
+      if (aborted) return Status::Error(StatusCode::kFault, "park: %s", aborted);
       return Status::Error(StatusCode::kTimeout, "park: the HAL did not activate");
     }
   }
@@ -55,6 +60,9 @@ Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
     *now_us += period;
     if (tick) tick(*now_us);
     if (Status s = hal->Update(*now_us); !s.ok()) return s;
+    if (abort && (aborted = abort()) != nullptr) {
+      return Status::Error(StatusCode::kFault, "park: %s", aborted);
+    }
   }
   return Status::Ok();
 }

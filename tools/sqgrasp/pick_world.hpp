@@ -35,10 +35,13 @@ robot::PickRequest MakePickRequest(const FrameResult& result, const RigidTransfo
 // Brings a freshly made HAL (the mock starts at the middle of its joint ranges) up and
 // moves it to `joints` on a minimum-jerk move within its limits, leaving it active: the arm
 // parked before the camera takes the frame. Advances *now_us by whole SYNC periods;
-// `tick` (may be empty) steps the bus before each Update.
+// `tick` (may be empty) steps the bus before each Update. `abort` (may be empty), asked
+// every period, ends the park at once with a kFault status naming `abort`'s text, leaving
+// the HAL as it is (the caller brings it to the safe state).
 Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
                const robot::JointVector& joints, std::int64_t* now_us,
-               const std::function<void(std::int64_t)>& tick = nullptr);
+               const std::function<void(std::int64_t)>& tick = nullptr,
+               const std::function<const char*()>& abort = nullptr);
 
 class PickWorld final : public hal::ArmGripperHal {
  public:

@@ -74,6 +74,7 @@ inline constexpr std::uint8_t kPdoCount = 0;
 inline constexpr std::uint8_t kPdoCobId = 1;
 inline constexpr std::uint8_t kPdoTransmissionType = 2;
 inline constexpr std::uint32_t kPdoDisabled = 0x80000000u;  // bit 31 of a PDO's COB-ID
+inline constexpr std::uint32_t kPdoNoRtr = 0x40000000u;     // bit 30: no remote request
 inline constexpr int kMaxPdoEntries = 8;
 inline constexpr int kMaxPdoBits = 64;
 
@@ -145,6 +146,13 @@ namespace sqgrasp::hal::cia402 {
 
 // ---- CiA 402 drive objects ----
 
+// 0x6007 abort connection option code: what a drive does when it loses the master (NMT
+// stop, heartbeat loss): 0 nothing, 1 fault, 2 disable voltage, 3 quick stop.
+inline constexpr std::uint16_t kAbortConnectionOption = 0x6007;
+inline constexpr std::uint16_t kAbortNone = 0;
+inline constexpr std::uint16_t kAbortFault = 1;
+inline constexpr std::uint16_t kAbortDisableVoltage = 2;
+inline constexpr std::uint16_t kAbortQuickStop = 3;
 inline constexpr std::uint16_t kControlword = 0x6040;
 inline constexpr std::uint16_t kStatusword = 0x6041;
 inline constexpr std::uint16_t kQuickStopOption = 0x605A;

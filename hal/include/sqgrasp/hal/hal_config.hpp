@@ -52,6 +52,9 @@ struct HalSelftest {
   double gripper_close{0.010};       // metres
   double gripper_force{40.0};        // newtons
   double position_tolerance{0.002};  // radians (joints) allowed at the end of a move
+  // The share of SYNC periods the selftest may miss (called too late to send them) before
+  // it reports that the machine cannot keep hal.sync_period_us.
+  double max_missed_sync_share{0.05};
 };
 
 struct HalConfig {

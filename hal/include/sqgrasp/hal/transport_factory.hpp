@@ -55,6 +55,10 @@ class ConfiguredBus {
   int udp_local_port() const;
   // Steps the in-process simulator to `now_us` (inproc only; nothing otherwise).
   void Tick(std::int64_t now_us);
+  // The in-process simulator's gripper: an object `width_m` metres wide is between the
+  // fingers from now on (0 = nothing: they close fully). False when there is no
+  // in-process simulator or it has no gripper.
+  bool SetSimulatedGripperObject(double width_m);
 
  private:
   std::unique_ptr<SocketCanTransport> socketcan_;
@@ -64,6 +68,8 @@ class ConfiguredBus {
   std::unique_ptr<FrameLogTransport> log_;
   CanTransport* transport_{nullptr};
   std::string description_;
+  int gripper_node_{0};
+  double gripper_counts_per_m_{0.0};
 };
 
 }  // namespace sqgrasp::hal
