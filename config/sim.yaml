@@ -11,6 +11,10 @@ hal:
   boot_timeout_ms: 5000      # room for the simulator process to start on a busy machine
   heartbeat_consumer_ms: 1000  # two processes on a shared machine: allow scheduling hiccups
   state_timeout_ms: 3000
+  # The drives' following-error window (0x6065). The simulator process runs on the wall
+  # clock: descheduled for 50 ms on a loaded machine while a joint moves at 1.5 rad/s, it
+  # lags its target by 0.075 rad when it runs again. Real drives keep the default 0.05.
+  following_tolerance: 0.3
   selftest:
     # Two processes sharing a loaded 2-core machine miss about a quarter of the 4 ms SYNC
     # periods (measured with eight builds running); the stop line still reports the share.

@@ -211,6 +211,9 @@ TEST(HalSelftestTest, JointLimitsNarrowerThanTheStepAreAConfigurationError) {
 arm:
   position_min: [-0.01, -6.283185, -3.141593, -6.283185, -6.283185, -6.283185]
   position_max: [0.01, 6.283185, 3.141593, 6.283185, 6.283185, 6.283185]
+pick:
+  home_joints: [0.0, -1.9, 1.9, -1.571, -1.571, 0.0]
+  place_joints: [0.0, -1.9, 1.9, -1.571, -1.571, 0.0]
 )");
   const RunResult r = RunSqgrasp("hal --config " + cfg + " selftest");
   std::remove(cfg.c_str());
