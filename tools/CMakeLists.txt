@@ -18,6 +18,7 @@ add_executable(sqgrasp
   sqgrasp/run_arm.cpp
   sqgrasp/loop_source.cpp
   sqgrasp/service.cpp
+  sqgrasp/arm_bus.cpp
 )
 # The service edge (service.cpp) is the only code that links libsystemd (sd_notify).
 find_package(PkgConfig REQUIRED)
@@ -58,8 +59,10 @@ sqgrasp_bench(bench_scene sqgrasp_sim)
 sqgrasp_bench(bench_hal sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 # Capture: raw Kinect frame -> organized cloud per 640x480 frame.
 sqgrasp_bench(bench_capture sqgrasp_sim)
-# Pick-and-place over synthetic clutter scenes on the mock HAL (issue 14).
-sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_robot sqgrasp_hal_mock)
+# Pick-and-place over synthetic clutter scenes on the mock HAL or the CANopen master
+# against the in-process drive simulator (issue 14).
+sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_robot sqgrasp_hal_mock sqgrasp_hal_transports
+  sqgrasp_hal)
 target_sources(bench_pick PRIVATE sqgrasp/pick_world.cpp)
 target_include_directories(bench_pick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
 # The whole Pipeline on the real Kinect clouds of ../shared/data (milk, mug, every mOSD scene).
