@@ -27,6 +27,7 @@ capacities:
   max_objects: 32               # objects kept per frame (the rest are dropped, reported)
   max_points_per_object: 40000  # points per object after mirroring (visible + mirrored)
   max_grasp_candidates: 128     # grasp candidates per object before ranking
+  memory_budget_mb: 4096        # capacities needing more memory than this are refused at start
 
 # ---- perception (plane, normals, segment, workspace, outliers, pose, mirror) ----
 
@@ -106,6 +107,8 @@ fit:
   loss_scale: 0.004           # where the robust loss turns, metres (radial, authors); solina: its own units
   init: extents               # a_i from: extents (half the cloud's extent) | covariance (the paper's)
   point_budget: 400           # points per fit after mirroring (deterministic even subsample)
+  # The fit's work per frame, min(point_budget, max_points_per_object) x iterations per object
+  # x capacities.max_objects, must stay within 20,000,000 point-iterations (refused at start).
   max_iterations: 40          # LM iterations per start
   exponent_starts: 1          # (e1, e2) starts: 1 (1,1), 2 + (0.3,0.3), 3 + (0.3,1), 4 + (1,0.3)
   axis_permutations: 1        # 1: S = O; 2, 3: also start with S's z along O's x, y

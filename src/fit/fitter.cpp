@@ -293,6 +293,17 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     return status;
   }
   centre_limit_ = options_.max_centre_shift * a_O.maxCoeff();
+  // No semi-axis longer than the object's largest measured extent (a semi-axis is half a
+  // width, so this leaves a factor of two for what the camera did not see).
+  {
+    Eigen::Vector3d lo = p_O_[0], hi = p_O_[0];
+    for (int i = 1; i < n_used_; ++i) {
+      lo = lo.cwiseMin(p_O_[static_cast<std::size_t>(i)]);
+      hi = hi.cwiseMax(p_O_[static_cast<std::size_t>(i)]);
+    }
+    axis_limit_ = std::clamp((hi - lo).maxCoeff(), options_.min_axis, options_.max_axis);
+    a_O = a_O.cwiseMin(axis_limit_);
+  }
 
   Candidate best = RunStarts(a_O, result);
   if (!best.found) {
@@ -497,7 +508,7 @@ void SuperquadricFitter::TrySwitched(Candidate* best, FitResult* result) const {
   }
   if (SimilarHorizontal(b)) {
     State s = base;
-    TurnCrossSection(options_.min_axis, options_.max_axis, &s.R_OS, &s.shape);
+    TurnCrossSection(options_.min_axis, axis_limit_, &s.R_OS, &s.shape);
     Consider(problem, s, options_.switch_iterations, best, result);
   }
 }
@@ -511,7 +522,7 @@ void SuperquadricFitter::CheckDiamond(Candidate* best, FitResult* result) const 
       !SimilarHorizontal(fit.shape) || !(std::abs(fit.R_OS(2, 2)) > kUprightCos))
     return;
   State s = fit;
-  TurnCrossSection(options_.min_axis, options_.max_axis, &s.R_OS, &s.shape);
+  TurnCrossSection(options_.min_axis, axis_limit_, &s.R_OS, &s.shape);
   Consider(CompletedCloudProblem(FitSolve::kDiamondCheck), s, options_.switch_iterations, best,
            result);
 }
@@ -743,7 +754,7 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
     for (int k = 0; k < P; ++k) {
       const int p = problem.moving[k];
       if (p < kE1) {
-        c.shape.a(p) = std::clamp(s->shape.a(p) + delta(k), options_.min_axis, options_.max_axis);
+        c.shape.a(p) = std::clamp(s->shape.a(p) + delta(k), options_.min_axis, axis_limit_);
         delta(k) = c.shape.a(p) - s->shape.a(p);
       } else if (p == kE1) {
         c.shape.e1 = std::clamp(s->shape.e1 + delta(k), kMinExponent, kMaxExponent);

@@ -1,15 +1,23 @@
 // The configuration schema: one reader per section, mirroring config/sqgrasp.yaml.
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 #include <vector>
 
 #include "sqgrasp/io/config_file.hpp"
+#include "sqgrasp/io/file_bytes.hpp"
+#include "sqgrasp/io/format_error.hpp"
 
 namespace sqgrasp::io {
 namespace {
+
+std::string Number(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
 
 void ReadCamera(ConfigSection s, CameraConfig& c) {
   Intrinsics& k = c.intrinsics;
@@ -46,6 +54,7 @@ void ReadCapacities(ConfigSection s, Capacities& c) {
   s.Read("max_objects", c.max_objects, 1, 1024);
   s.Read("max_points_per_object", c.max_points_per_object, 16, 1 << 22);
   s.Read("max_grasp_candidates", c.max_grasp_candidates, 1, 1 << 16);
+  s.Read("memory_budget_mb", c.memory_budget_mb, 16, 1 << 20);
   s.Finish();
 }
 
@@ -343,6 +352,10 @@ void ReadHal(ConfigSection s, hal::HalConfig& c) {
     t.Read("gripper_close", l.gripper_close, 0.0, 0.5);
     t.Read("gripper_force", l.gripper_force, 0.0, 10000.0);
     t.Read("position_tolerance", l.position_tolerance, 1e-6, 0.5);
+    if (!(l.gripper_open > 0.0)) t.Fail("gripper_open", "must be a positive opening, got 0");
+    if (!(l.gripper_open > l.gripper_close)) {
+      t.Fail("gripper_open", "must be wider than gripper_close (" + Number(l.gripper_close) + ")");
+    }
     if (l.gripper_open > c.gripper.max_opening || l.gripper_close > c.gripper.max_opening) {
       t.Fail("gripper_open", "openings must be within gripper.max_opening");
     }
@@ -595,6 +608,21 @@ void ReadCapture(ConfigSection s, capture::CaptureOptions& o) {
   s.Finish();
 }
 
+// Keys of different sections that contradict each other.
+void CheckAcrossSections(ConfigSection& root, const Config& c) {
+  const double planner_opening = c.pipeline.gripper.max_opening;
+  if (c.hal.gripper.node_id != 0 && planner_opening > c.hal.gripper.max_opening) {
+    root.Child("gripper").Fail("max_opening", Number(planner_opening) +
+                                                  " m is wider than the hardware opens "
+                                                  "(hal.gripper.max_opening " +
+                                                  Number(c.hal.gripper.max_opening) + " m)");
+  }
+  if (c.pick.missed_opening >= planner_opening) {
+    root.Child("pick").Fail(
+        "missed_opening", "must be below gripper.max_opening (" + Number(planner_opening) + " m)");
+  }
+}
+
 Config ReadRoot(const YAML::Node& root, const std::string& name) {
   Config config;
   ConfigSection s(root, name, "");
@@ -619,6 +647,8 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ReadCapture(s.Child("capture"), config.capture);
   s.Finish();
 
+  CheckAcrossSections(s, config);
+
   const Intrinsics& k = config.pipeline.camera.intrinsics;
   const Capacities& cap = config.pipeline.capacities;
   if (static_cast<long>(k.width) * k.height >
@@ -629,12 +659,208 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
                                  " is smaller than the camera's " + std::to_string(k.width) + "x" +
                                  std::to_string(k.height));
   }
+  const std::uint64_t need = EstimateMemoryBytes(config.pipeline);
+  const std::uint64_t budget = static_cast<std::uint64_t>(cap.memory_budget_mb) << 20;
+  if (need > budget) {
+    s.Child("capacities")
+        .Fail("memory_budget_mb",
+              "these capacities need about " + std::to_string((need + (1 << 20) - 1) >> 20) +
+                  " MiB (frame " + std::to_string(cap.frame_width) + "x" +
+                  std::to_string(cap.frame_height) + ", " + std::to_string(cap.max_objects) +
+                  " objects of " + std::to_string(cap.max_points_per_object) +
+                  " points), more than the budget of " + std::to_string(cap.memory_budget_mb) +
+                  " MiB");
+  }
+  const std::uint64_t work = FitWorkPerFrame(config.pipeline);
+  if (work > kMaxFitWorkPerFrame) {
+    s.Child("fit").Fail(
+        "point_budget",
+        "the fit's work per frame, min(point_budget, capacities.max_points_per_object) x "
+        "iterations per object (starts, continuation, switching, refinement) x "
+        "capacities.max_objects = " +
+            std::to_string(work) + " point-iterations, exceeds the limit of " +
+            std::to_string(kMaxFitWorkPerFrame) +
+            " (lower point_budget, the iterations or "
+            "max_objects)");
+  }
   return config;
+}
+
+// What yaml-cpp lets through but a configuration must not be: a quoted scalar that is never
+// closed (yaml-cpp ends it silently at the end of the file). A lexical scan: a quote opens
+// a quoted scalar only where a scalar may start (a line's first token, after "key: ",
+// "- ", "? ", "[", "{" or ","); comments and block scalars (| and >) are skipped.
+void CheckQuotes(const std::string& text, const std::string& name) {
+  const std::size_t n = text.size();
+  int line = 1;
+  bool at_start = true;
+  int indent = 0;
+  bool in_indent = true;
+  auto spaced = [&](std::size_t i) {
+    return i >= n || text[i] == ' ' || text[i] == '\t' || text[i] == '\n' || text[i] == '\r';
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      at_start = true;
+      indent = 0;
+      in_indent = true;
+      continue;
+    }
+    if (c == ' ' || c == '\t' || c == '\r') {
+      if (in_indent && c == ' ') ++indent;
+      continue;
+    }
+    in_indent = false;
+    if (c == '#' && (i == 0 || spaced(i - 1))) {
+      while (i + 1 < n && text[i + 1] != '\n') ++i;
+      continue;
+    }
+    if (at_start && (c == '"' || c == '\'')) {
+      const int start_line = line;
+      std::size_t j = i + 1;
+      for (; j < n; ++j) {
+        if (text[j] == '\n') ++line;
+        if (c == '"' && text[j] == '\\') {
+          if (j + 1 < n && text[j + 1] == '\n') ++line;
+          ++j;
+        } else if (text[j] == c) {
+          if (c == '\'' && j + 1 < n && text[j + 1] == '\'') {
+            ++j;
+          } else {
+            break;
+          }
+        }
+      }
+      if (j >= n) {
+        throw ConfigError(name + ":" + std::to_string(start_line) + ": unclosed " +
+                          (c == '"' ? "double" : "single") + " quote (the string never ends)");
+      }
+      i = j;
+      at_start = false;
+      continue;
+    }
+    if (at_start && (c == '|' || c == '>')) {
+      // A block scalar: its lines are the blank ones and those indented deeper than the
+      // line it starts on.
+      std::size_t eol = text.find('\n', i);
+      while (eol != std::string::npos) {
+        std::size_t k = eol + 1;
+        int deeper = 0;
+        while (k < n && text[k] == ' ') ++k, ++deeper;
+        const bool blank = k >= n || text[k] == '\n' || text[k] == '\r';
+        if (!blank && deeper <= indent) break;
+        if (k >= n) return;
+        ++line;
+        eol = text.find('\n', k);
+      }
+      if (eol == std::string::npos) return;  // the block runs to the end of the file
+      i = eol - 1;                           // the next turn counts the newline
+      at_start = false;
+      continue;
+    }
+    if (c == '[' || c == '{' || c == ',') {
+      at_start = true;
+      continue;
+    }
+    if ((c == ':' || c == '-' || c == '?') && spaced(i + 1)) {
+      at_start = true;
+      continue;
+    }
+    at_start = false;
+  }
+}
+
+const char* KindOfNode(const YAML::Node& n) {
+  if (n.IsSequence()) return "a list";
+  if (n.IsMap()) return "a mapping";
+  return "nothing";
+}
+
+// Every mapping's keys are scalars, each given once: yaml-cpp keeps both copies of a
+// duplicate and finds the first, so a key repeated further down would be silently ignored.
+void CheckKeys(const YAML::Node& node, const std::string& name, const std::string& path,
+               int depth) {
+  auto line_of = [](const YAML::Node& n) { return n.Mark().line >= 0 ? n.Mark().line + 1 : 0; };
+  if (depth > 64) {
+    throw ConfigError(name + ":" + std::to_string(line_of(node)) + ": " +
+                      (path.empty() ? "(top)" : path) + ": nested more than 64 levels deep");
+  }
+  if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      CheckKeys(node[i], name, path + "[" + std::to_string(i) + "]", depth + 1);
+    }
+    return;
+  }
+  if (!node.IsMap()) return;
+  std::vector<std::pair<std::string, int>> seen;
+  for (const auto& kv : node) {
+    const int line = line_of(kv.first);
+    if (!kv.first.IsScalar()) {
+      throw ConfigError(name + ":" + std::to_string(line) + ": " + (path.empty() ? "(top)" : path) +
+                        ": " + KindOfNode(kv.first) + " cannot be a key");
+    }
+    const std::string key = kv.first.Scalar();
+    const std::string key_path = path.empty() ? key : path + "." + key;
+    for (const auto& [k, first_line] : seen) {
+      if (k == key) {
+        throw ConfigError(name + ":" + std::to_string(line) + ": " + key_path +
+                          ": given twice (first on line " + std::to_string(first_line) + ")");
+      }
+    }
+    seen.emplace_back(key, line);
+    CheckKeys(kv.second, name, key_path, depth + 1);
+  }
 }
 
 }  // namespace
 
+std::uint64_t FitWorkPerFrame(const PipelineOptions& o) {
+  const FitOptions& f = o.fit;
+  const std::uint64_t points = static_cast<std::uint64_t>(
+      std::max(1, std::min(f.point_budget, o.capacities.max_points_per_object)));
+  const std::uint64_t starts = static_cast<std::uint64_t>(f.exponent_starts) * f.axis_permutations;
+  const std::uint64_t iterations =
+      starts * static_cast<std::uint64_t>(std::min(f.start_iterations, f.max_iterations)) +
+      static_cast<std::uint64_t>(f.max_iterations) +
+      3 * static_cast<std::uint64_t>(f.switch_iterations) +
+      2 * static_cast<std::uint64_t>(f.refine_iterations);
+  return points * iterations * static_cast<std::uint64_t>(o.capacities.max_objects);
+}
+
+std::uint64_t EstimateMemoryBytes(const PipelineOptions& o) {
+  const Capacities& c = o.capacities;
+  const std::uint64_t pixels = static_cast<std::uint64_t>(c.frame_width) * c.frame_height;
+  const std::uint64_t objects = static_cast<std::uint64_t>(c.max_objects);
+  const std::uint64_t object_points = static_cast<std::uint64_t>(c.max_points_per_object);
+  // Per pixel: the candidate mask, normals and their summed-area tables, segmentation's
+  // labels, queues and per-region arrays (as many regions as pixels at worst).
+  const std::uint64_t per_pixel = 192;
+  // Per object point: the result's completed cloud; per point of one object: the outlier,
+  // pose and fit workspaces.
+  const std::uint64_t per_object_point = 16;
+  const std::uint64_t per_point = 96;
+  // Per object: the grasp planner's surface samples and obstacle cloud.
+  const std::uint64_t per_object = static_cast<std::uint64_t>(o.grasp.max_samples_per_object) * 96 +
+                                   static_cast<std::uint64_t>(o.grasp.max_cloud_points) * 48 + 4096;
+  const std::uint64_t fixed = (std::uint64_t{8} << 20) +
+                              static_cast<std::uint64_t>(o.outliers.max_voxels) * 48 +
+                              static_cast<std::uint64_t>(c.max_grasp_candidates) * 512;
+  return fixed + pixels * per_pixel + objects * object_points * per_object_point +
+         object_points * per_point + objects * per_object;
+}
+
 Config LoadConfigText(const std::string& text, const std::string& name) {
+  if (text.size() > kMaxConfigBytes) {
+    throw ConfigError(name + ": " + std::to_string(text.size()) +
+                      " bytes, more than the limit of " + std::to_string(kMaxConfigBytes) +
+                      " for a configuration");
+  }
+  if (text.find('\0') != std::string::npos) {
+    throw ConfigError(name + ": contains a NUL byte (not a YAML text file)");
+  }
+  CheckQuotes(text, name);
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -642,16 +868,18 @@ Config LoadConfigText(const std::string& text, const std::string& name) {
     throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) +
                       ": YAML syntax error: " + e.msg);
   }
+  CheckKeys(root, name, "", 0);
   return ReadRoot(root, name);
 }
 
 Config LoadConfigFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot open configuration file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw ConfigError(path + ": cannot read configuration file");
-  return LoadConfigText(text.str(), path);
+  std::string text;
+  try {
+    text = internal::ReadFileBytes(path, kMaxConfigBytes, "configuration file");
+  } catch (const FormatError& e) {
+    throw ConfigError(e.what());
+  }
+  return LoadConfigText(text, ShownPath(path));
 }
 
 }  // namespace sqgrasp::io

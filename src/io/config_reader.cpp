@@ -221,9 +221,14 @@ void ConfigSection::ReadRotation(const char* key, Eigen::Matrix3d& R) {
 void ConfigSection::Finish() const {
   if (!node_->IsMap()) return;
   for (const auto& kv : *node_) {
-    const std::string key = kv.first.as<std::string>();
+    const int line = kv.first.Mark().line >= 0 ? kv.first.Mark().line + 1 : 0;
+    if (!kv.first.IsScalar()) {
+      throw ConfigError(file_ + ":" + std::to_string(line) + ": " +
+                        (path_.empty() ? "(top)" : path_) + ": " + Shown(kv.first) +
+                        " cannot be a key");
+    }
+    const std::string key = kv.first.Scalar();
     if (read_.count(key) == 0) {
-      const int line = kv.first.Mark().line >= 0 ? kv.first.Mark().line + 1 : 0;
       throw ConfigError(file_ + ":" + std::to_string(line) + ": " + KeyPath(key.c_str()) +
                         ": unknown key");
     }

@@ -1,14 +1,53 @@
 // Whole-file reads and writes with one-line errors, for the format readers and writers.
 #include "sqgrasp/io/file_bytes.hpp"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <memory>
 
 #include "sqgrasp/io/format_error.hpp"
+
+namespace sqgrasp::io {
+
+std::string ShownPath(std::string_view path) {
+  bool plain = !path.empty();
+  for (const char ch : path) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c <= 0x20 || c >= 0x7f || c == '\'' || c == '"' || c == '\\') plain = false;
+  }
+  if (plain) return std::string(path);
+  std::string out = "'";
+  for (const char ch : path) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else if (c == '\'' || c == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c < 0x20 || c >= 0x7f) {
+      static constexpr char kHex[] = "0123456789abcdef";
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 0xf];
+    } else {
+      out += ch;
+    }
+  }
+  out += "'";
+  return out;
+}
+
+}  // namespace sqgrasp::io
 
 namespace sqgrasp::io::internal {
 namespace {
@@ -19,24 +58,82 @@ struct FileCloser {
 using File = std::unique_ptr<std::FILE, FileCloser>;
 
 [[noreturn]] void Fail(const std::string& path, const char* what, int err) {
-  throw FormatError(path + ": " + what + " (" + std::strerror(err) + ")");
+  throw FormatError(ShownPath(path) + ": " + what + " (" + std::strerror(err) + ")");
+}
+
+class Descriptor {
+ public:
+  explicit Descriptor(int fd) : fd_(fd) {}
+  ~Descriptor() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  Descriptor(const Descriptor&) = delete;
+  Descriptor& operator=(const Descriptor&) = delete;
+  int get() const { return fd_; }
+
+ private:
+  int fd_;
+};
+
+const char* KindOf(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+// Opens without blocking (a FIFO opened for reading would wait for a writer) and checks
+// that what was opened is a regular file; returns its size.
+std::size_t OpenRegular(const std::string& path, Descriptor& fd) {
+  if (fd.get() < 0) Fail(path, "cannot open", errno);
+  struct stat st {};
+  if (::fstat(fd.get(), &st) != 0) Fail(path, "cannot open", errno);
+  if (!S_ISREG(st.st_mode)) {
+    throw FormatError(ShownPath(path) + ": " + KindOf(st.st_mode) + ", not a regular file");
+  }
+  return static_cast<std::size_t>(st.st_size);
+}
+
+// Reads up to `limit` bytes (and one more, to tell whether there is more).
+std::string ReadUpTo(const std::string& path, int fd, std::size_t hint, std::size_t limit) {
+  std::string bytes;
+  bytes.reserve(std::min(hint, limit));
+  char buf[1 << 16];
+  while (bytes.size() <= limit) {
+    const std::size_t want = std::min(sizeof(buf), limit + 1 - bytes.size());
+    const ssize_t n = ::read(fd, buf, want);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      Fail(path, "read error", errno);
+    }
+    if (n == 0) break;
+    bytes.append(buf, static_cast<std::size_t>(n));
+  }
+  return bytes;
 }
 
 }  // namespace
 
-std::string ReadFileBytes(const std::string& path) {
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) Fail(path, "cannot open", errno);
-  if (!S_ISREG(st.st_mode)) throw FormatError(path + ": not a regular file");
-  File f(std::fopen(path.c_str(), "rb"));
-  if (!f) Fail(path, "cannot open", errno);
-  std::string bytes;
-  // The size from stat is a hint only (the file may change under us): read to the end.
-  bytes.reserve(static_cast<std::size_t>(st.st_size));
-  char buf[1 << 16];
-  std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof(buf), f.get())) > 0) bytes.append(buf, n);
-  if (std::ferror(f.get())) Fail(path, "read error", errno);
+std::string ReadFileBytes(const std::string& path, std::size_t max_bytes, const char* what) {
+  Descriptor fd(::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY));
+  const std::size_t size = OpenRegular(path, fd);
+  auto too_large = [&](const std::string& size_text) {
+    throw FormatError(ShownPath(path) + ": " + what + " of " + size_text +
+                      " bytes, more than the limit of " + std::to_string(max_bytes));
+  };
+  if (size > max_bytes) too_large(std::to_string(size));
+  std::string bytes = ReadUpTo(path, fd.get(), size, max_bytes);
+  if (bytes.size() > max_bytes) too_large("over " + std::to_string(max_bytes));
+  return bytes;
+}
+
+std::string ReadFilePrefix(const std::string& path, std::size_t max_bytes) {
+  Descriptor fd(::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY));
+  const std::size_t size = OpenRegular(path, fd);
+  std::string bytes = ReadUpTo(path, fd.get(), size, max_bytes);
+  if (bytes.size() > max_bytes) bytes.resize(max_bytes);
   return bytes;
 }
 

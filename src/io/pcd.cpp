@@ -83,6 +83,12 @@ class HeaderParser {
       }
       const std::size_t nl = bytes_.find('\n', pos);
       const std::size_t end = nl == std::string_view::npos ? bytes_.size() : nl;
+      // The same answer whether the whole file or only its first kMaxPcdHeaderBytes + 1
+      // bytes are parsed (ReadPcdFile reads the header alone first).
+      if (end > kMaxPcdHeaderBytes) {
+        Fail("no DATA line in the first " + std::to_string(kMaxPcdHeaderBytes) +
+             " bytes (not a PCD file?)");
+      }
       const std::string_view line = bytes_.substr(pos, end - pos);
       pos = nl == std::string_view::npos ? bytes_.size() : nl + 1;
       ++line_no;
@@ -100,6 +106,11 @@ class HeaderParser {
       if (key == "VERSION") {
         Once(seen_version_, key);
         if (values.size() != 1) FailLine("VERSION needs one value");
+        // PCL writes "0.7" or ".7"; older files say 0.5 or 0.6.
+        const auto version = ParseReal<double>(values[0]);
+        if (!version || !(*version >= 0.5 && *version <= 0.7)) {
+          FailLine("VERSION " + Quote(values[0]) + " is not a PCD version (0.5 to 0.7)");
+        }
       } else if (key == "FIELDS") {
         Once(seen_fields_, key);
         if (values.empty()) FailLine("FIELDS lists no field");
@@ -287,6 +298,13 @@ class HeaderParser {
   std::size_t points_{0};
 };
 
+// What may follow the declared data, in every encoding: nothing, or padding (NUL bytes,
+// as PCL's binary_compressed writer leaves, and whitespace). Anything else is refused.
+bool IsPadding(std::string_view rest) {
+  return std::all_of(rest.begin(), rest.end(),
+                     [](char c) { return c == '\0' || c == '\n' || IsSpace(c); });
+}
+
 Rgb UnpackRgb(std::uint32_t v) {
   return Rgb{static_cast<std::uint8_t>((v >> 16) & 0xffu),
              static_cast<std::uint8_t>((v >> 8) & 0xffu), static_cast<std::uint8_t>(v & 0xffu)};
@@ -392,10 +410,8 @@ class AsciiDecoder {
         }
       }
     }
-    for (; pos < data_.size(); ++pos) {
-      if (!IsSpace(data_[pos]) && data_[pos] != '\n') {
-        Fail("ascii data has more than POINTS = " + std::to_string(h_.header.points) + " lines");
-      }
+    if (!IsPadding(data_.substr(std::min(pos, data_.size())))) {
+      Fail("ascii data has more than POINTS = " + std::to_string(h_.header.points) + " lines");
     }
   }
 
@@ -438,6 +454,23 @@ class AsciiDecoder {
   int line_{0};
 };
 
+// Refuses a header that declares more than `max_points` points, or more decoded data than
+// kMaxPcdDataBytes, before anything is allocated or decoded.
+void CheckCapacity(const ParsedHeader& h, std::size_t max_points, const std::string& name) {
+  const std::size_t points = h.header.points;
+  if (points > max_points) {
+    throw FormatError(name + ": the header declares " + std::to_string(points) + " points (" +
+                      std::to_string(h.header.width) + "x" + std::to_string(h.header.height) +
+                      "), more than the capacity of " + std::to_string(max_points));
+  }
+  const std::uint64_t need = static_cast<std::uint64_t>(points) * h.layout.point_bytes;
+  if (need > kMaxPcdDataBytes) {
+    throw FormatError(name + ": the header declares " + std::to_string(need) +
+                      " bytes of point data, more than the limit of " +
+                      std::to_string(kMaxPcdDataBytes));
+  }
+}
+
 // Checks that the bytes after the header can hold the points, before anything is allocated,
 // and for binary_compressed inflates the LZF block into `inflated`. Returns the bytes to decode.
 std::string_view CheckData(const ParsedHeader& h, std::string_view bytes, const std::string& name,
@@ -446,6 +479,13 @@ std::string_view CheckData(const ParsedHeader& h, std::string_view bytes, const 
   const std::string_view data = bytes.substr(std::min(h.data_offset, bytes.size()));
   const std::size_t points = h.header.points;
   const std::uint64_t need = static_cast<std::uint64_t>(points) * h.layout.point_bytes;
+  auto check_trailing = [&](std::string_view rest) {
+    if (!IsPadding(rest)) {
+      fail(std::string(ToString(h.header.encoding)) + " data: " + std::to_string(rest.size()) +
+           " bytes after the " + std::to_string(points) +
+           " points the header declares (only NUL or whitespace padding may follow)");
+    }
+  };
   switch (h.header.encoding) {
     case PcdEncoding::kAscii: {
       // Each value takes at least one character and one separator.
@@ -463,6 +503,7 @@ std::string_view CheckData(const ParsedHeader& h, std::string_view bytes, const 
         fail("truncated binary data: " + std::to_string(points) + " points need " +
              std::to_string(need) + " bytes, " + std::to_string(data.size()) + " after the header");
       }
+      check_trailing(data.substr(need));
       return data;
     case PcdEncoding::kBinaryCompressed: {
       if (data.size() < 8) {
@@ -482,6 +523,7 @@ std::string_view CheckData(const ParsedHeader& h, std::string_view bytes, const 
         fail("truncated binary_compressed data: LZF block of " + std::to_string(compressed) +
              " bytes, " + std::to_string(data.size() - 8) + " present");
       }
+      check_trailing(data.substr(8 + compressed));
       if (need == 0) return {};
       if (need > kMaxLzfRatio * compressed) {
         fail("binary_compressed block of " + std::to_string(compressed) + " bytes cannot hold " +
@@ -535,8 +577,9 @@ const char* ToString(PcdEncoding encoding) {
   return "unknown";
 }
 
-PcdData ReadPcdBuffer(std::string_view bytes, const std::string& name) {
+PcdData ReadPcdBuffer(std::string_view bytes, const std::string& name, std::size_t max_points) {
   const ParsedHeader h = HeaderParser(bytes, name).Parse();
+  CheckCapacity(h, max_points, name);
   std::string inflated;
   const std::string_view data = CheckData(h, bytes, name, inflated);
   PcdData out{h.header,
@@ -545,25 +588,35 @@ PcdData ReadPcdBuffer(std::string_view bytes, const std::string& name) {
   return out;
 }
 
-PcdData ReadPcdFile(const std::string& path) {
-  return ReadPcdBuffer(internal::ReadFileBytes(path), path);
+PcdHeader ReadPcdHeaderFile(const std::string& path) {
+  const std::string name = ShownPath(path);
+  return HeaderParser(internal::ReadFilePrefix(path, kMaxPcdHeaderBytes + 1), name).Parse().header;
+}
+
+PcdData ReadPcdFile(const std::string& path, std::size_t max_points) {
+  const std::string name = ShownPath(path);
+  // The header alone first: a file that declares more than it may hold is refused before
+  // its bytes are read.
+  CheckCapacity(HeaderParser(internal::ReadFilePrefix(path, kMaxPcdHeaderBytes + 1), name).Parse(),
+                max_points, name);
+  return ReadPcdBuffer(internal::ReadFileBytes(path, kMaxPcdFileBytes, "PCD file"), name,
+                       max_points);
 }
 
 PcdHeader ReadPcdFileInto(const std::string& path, OrganizedCloud& cloud) {
-  const std::string bytes = internal::ReadFileBytes(path);
-  const ParsedHeader h = HeaderParser(bytes, path).Parse();
-  if (h.header.points > cloud.capacity()) {
-    throw FormatError(path + ": " + std::to_string(h.header.points) +
-                      " points do not fit the cloud's capacity of " +
-                      std::to_string(cloud.capacity()));
-  }
+  const std::string name = ShownPath(path);
+  CheckCapacity(HeaderParser(internal::ReadFilePrefix(path, kMaxPcdHeaderBytes + 1), name).Parse(),
+                cloud.capacity(), name);
+  const std::string bytes = internal::ReadFileBytes(path, kMaxPcdFileBytes, "PCD file");
+  const ParsedHeader h = HeaderParser(bytes, name).Parse();
+  CheckCapacity(h, cloud.capacity(), name);
   std::string inflated;
-  const std::string_view data = CheckData(h, bytes, path, inflated);
+  const std::string_view data = CheckData(h, bytes, name, inflated);
   if (!cloud.Reset(h.header.width, h.header.height)) {
-    throw FormatError(path + ": cannot shape the cloud as " + std::to_string(h.header.width) + "x" +
+    throw FormatError(name + ": cannot shape the cloud as " + std::to_string(h.header.width) + "x" +
                       std::to_string(h.header.height));
   }
-  DecodeData(h, data, path, h.header.has_rgb && cloud.has_rgb(), cloud);
+  DecodeData(h, data, name, h.header.has_rgb && cloud.has_rgb(), cloud);
   return h.header;
 }
 
@@ -643,7 +696,7 @@ void WritePcdFile(const std::string& path, const OrganizedCloud& cloud, PcdEncod
   try {
     bytes = WritePcdBuffer(cloud, encoding);
   } catch (const FormatError& e) {
-    throw FormatError(path + ": " + e.what());
+    throw FormatError(ShownPath(path) + ": " + e.what());
   }
   internal::WriteFileBytes(path, bytes);
 }

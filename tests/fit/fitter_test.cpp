@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -539,6 +540,35 @@ void ExpectFailure(SuperquadricFitter& fitter, const std::vector<Point3f>& cloud
               std::isfinite(result.cost));
   EXPECT_EQ(result.final_solve.solve, FitSolve::kNone);
   EXPECT_EQ(result.final_solve.termination, FitTermination::kNone);
+}
+
+// A shallow cap of a 1 m sphere, 9 cm across: the points alone would take a metre-sized
+// superquadric. No semi-axis may exceed the points' largest extent (issue 18's probe saw
+// a 1.75 m semi-axis on a 9 cm object).
+TEST(FitTest, SemiAxesAreBoundedByTheObjectsExtent) {
+  FitOptions options;
+  SuperquadricFitter fitter(options, 20000);
+  const RigidTransform X_FO = X_FW();
+  std::vector<Point3f> cloud;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+  for (double x = -0.045; x <= 0.045; x += 0.003) {
+    for (double y = -0.045; y <= 0.045; y += 0.003) {
+      if (x * x + y * y > 0.045 * 0.045) continue;
+      const Eigen::Vector3d p_O(x, y, 0.02 + std::sqrt(1.0 - x * x - y * y) - 1.0 + 0.001);
+      lo = lo.cwiseMin(p_O);
+      hi = hi.cwiseMax(p_O);
+      cloud.push_back((X_FO * p_O).cast<float>());
+    }
+  }
+  const double extent = (hi - lo).maxCoeff();
+  ASSERT_LT(extent, 0.1);
+  FitResult result;
+  const Status s = fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result);
+  if (s.ok()) {
+    EXPECT_LE(result.sq.shape.a.maxCoeff(), extent + 1e-9) << result.sq.shape.a.transpose();
+  } else {
+    EXPECT_FALSE(std::string(s.reason()).empty());
+  }
 }
 
 TEST(FitTest, DegenerateInputsFailWithAReason) {

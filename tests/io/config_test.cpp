@@ -1,9 +1,19 @@
 // Configuration loading: defaults, the shipped file, and every kind of bad value.
 #include <gtest/gtest.h>
+#include <malloc.h>
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/allocator_interface.h>
+#endif
+#include <sys/stat.h>
+#include <unistd.h>
 
+#include <chrono>
+#include <cstdio>
+#include <fstream>
 #include <string>
 
 #include "sqgrasp/io/config_file.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
 
 namespace sqgrasp::io {
 namespace {
@@ -147,6 +157,182 @@ TEST(ConfigTest, SyntaxErrorHasLine) {
   const std::string e = ErrorOf("camera:\n  fx: [1, 2\n");
   EXPECT_NE(e.find("test.yaml:"), std::string::npos);
   EXPECT_NE(e.find("YAML syntax error"), std::string::npos);
+}
+
+// --- issue 18: what an outside probe found ---------------------------------------------
+
+std::string FileErrorOf(const std::string& path) {
+  try {
+    LoadConfigFile(path);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string TempDir() {
+  static const std::string dir = [] {
+    char tmpl[] = "/tmp/sqgrasp_config_test.XXXXXX";
+    const char* d = mkdtemp(tmpl);
+    return std::string(d ? d : "/tmp");
+  }();
+  return dir;
+}
+
+TEST(ConfigTest, KeyOrSectionGivenTwiceIsRefused) {
+  EXPECT_EQ(ErrorOf("camera:\n  fx: 500\n  fx: 600\n"),
+            "test.yaml:3: camera.fx: given twice (first on line 2)");
+  // An override appended to a file is refused, not silently ignored.
+  EXPECT_EQ(ErrorOf("capacities:\n  max_objects: 8\ncamera:\n  fx: 1\ncapacities:\n  bogus: 1\n"),
+            "test.yaml:5: capacities: given twice (first on line 1)");
+  EXPECT_EQ(ErrorOf("hal:\n  joints:\n    count: 6\n    count: 6\n"),
+            "test.yaml:4: hal.joints.count: given twice (first on line 3)");
+  EXPECT_EQ(ErrorOf("camera: {fx: 1, fx: 2}\n"),
+            "test.yaml:1: camera.fx: given twice (first on line 1)");
+}
+
+TEST(ConfigTest, ListOrMappingAsAKeyIsOneLine) {
+  EXPECT_EQ(ErrorOf("[x]: 1\n"), "test.yaml:1: (top): a list cannot be a key");
+  EXPECT_EQ(ErrorOf("camera:\n  {a: 1}: 2\n"), "test.yaml:2: camera: a mapping cannot be a key");
+  EXPECT_EQ(ErrorOf("? [a, b]\n: 1\n"), "test.yaml:1: (top): a list cannot be a key");
+}
+
+TEST(ConfigTest, UnclosedQuoteIsRefused) {
+  EXPECT_EQ(ErrorOf("hal:\n  interface: \"can0\n  udp_port: 1\n"),
+            "test.yaml:2: unclosed double quote (the string never ends)");
+  EXPECT_EQ(ErrorOf("hal:\n  interface: 'can0\n"),
+            "test.yaml:2: unclosed single quote (the string never ends)");
+  EXPECT_EQ(ErrorOf("scene:\n  kinds: [\"box\n"),
+            "test.yaml:2: unclosed double quote (the string never ends)");
+  // Closed quotes, escapes, apostrophes in plain text, comments and block scalars are fine.
+  EXPECT_EQ(LoadConfigText("hal:\n  interface: \"ca\\\"n0\"\n", "q.yaml").hal.interface, "ca\"n0");
+  EXPECT_EQ(LoadConfigText("hal:\n  interface: 'it''s'\n", "q.yaml").hal.interface, "it's");
+  EXPECT_EQ(LoadConfigText("hal:\n  interface: can's # it's \"x\n", "q.yaml").hal.interface,
+            "can's");
+  EXPECT_EQ(
+      LoadConfigText("# don't \"\nhal:\n  interface: \"two\n    lines\"\n", "q.yaml").hal.interface,
+      "two lines");
+  EXPECT_EQ(LoadConfigText("hal:\n  interface: |\n    'x\n  udp_port: 7\n", "q.yaml").hal.udp_port,
+            7);
+}
+
+TEST(ConfigTest, OnlyARegularFileOfBoundedSizeIsRead) {
+  EXPECT_NE(FileErrorOf(TempDir()).find(": a directory, not a regular file"), std::string::npos);
+  EXPECT_NE(FileErrorOf("/dev/zero").find("/dev/zero: a character device, not a regular file"),
+            std::string::npos);
+  EXPECT_NE(FileErrorOf("/proc/self/mem").find("/proc/self/mem: read error"), std::string::npos)
+      << FileErrorOf("/proc/self/mem");
+  const std::string fifo = TempDir() + "/fifo.yaml";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(FileErrorOf(fifo).find("a FIFO, not a regular file"), std::string::npos);
+
+  // The probe's 48 MB file: refused from its size, before a byte is parsed.
+  const std::string big = TempDir() + "/big.yaml";
+  {
+    std::ofstream out(big, std::ios::binary);
+    const std::string line = "# comment line of a large configuration file\n";
+    for (std::size_t n = 0; n < (48u << 20); n += line.size()) out << line;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const std::string e = FileErrorOf(big);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_NE(e.find("big.yaml: configuration file of 50331"), std::string::npos) << e;
+  EXPECT_NE(e.find("more than the limit of 1048576"), std::string::npos) << e;
+  EXPECT_LT(s, 1.0) << "seconds to refuse a 48 MB file";
+  EXPECT_NE(ErrorOf(std::string("camera:\n  fx: 5\0", 16)).find("NUL byte"), std::string::npos);
+}
+
+TEST(ConfigTest, NestingIsBounded) {
+  std::string deep = "camera:\n  fx: ";
+  for (int i = 0; i < 100; ++i) deep += "[";
+  for (int i = 0; i < 100; ++i) deep += "]";
+  EXPECT_NE(ErrorOf(deep + "\n").find("nested more than 64 levels deep"), std::string::npos);
+}
+
+TEST(ConfigTest, PathsWithNewlinesStayOneLine) {
+  const std::string e = FileErrorOf(TempDir() + "/a\nb.yaml");
+  EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  EXPECT_NE(e.find("a\\nb.yaml': cannot open"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, CapacitiesBeyondTheMemoryBudgetAreRefusedSayingWhatTheyNeed) {
+  const std::string e =
+      ErrorOf("capacities:\n  max_objects: 1024\n  max_points_per_object: 4194304\n");
+  EXPECT_NE(e.find("test.yaml:"), std::string::npos) << e;
+  EXPECT_NE(e.find("capacities.memory_budget_mb: these capacities need about"), std::string::npos)
+      << e;
+  EXPECT_NE(e.find("1024 objects of 4194304 points), more than the budget of 4096 MiB"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(ErrorOf("capacities:\n  frame_width: 8192\n  frame_height: 8192\n")
+                .find("(frame 8192x8192, 32 objects of 40000 points), more than the budget"),
+            std::string::npos);
+  // The shipped capacities fit the default budget; a smaller budget refuses them.
+  EXPECT_EQ(ErrorOf(""), "");
+  EXPECT_NE(ErrorOf("capacities:\n  memory_budget_mb: 16\n").find("more than the budget of 16"),
+            std::string::npos);
+}
+
+// Bytes the heap holds now (the sanitizers' allocator keeps its own count).
+std::size_t HeapBytes() {
+#if defined(__SANITIZE_ADDRESS__)
+  return __sanitizer_get_current_allocated_bytes();
+#else
+  const struct mallinfo2 m = mallinfo2();
+  return m.uordblks + m.hblkhd;
+#endif
+}
+
+// The estimate is an upper bound of what the pipeline really allocates, and not a wild one.
+TEST(ConfigTest, MemoryEstimateBoundsThePipelinesAllocation) {
+  for (const char* yaml : {"", "capacities:\n  max_objects: 64\n  max_points_per_object: 100000\n",
+                           "capacities:\n  frame_width: 1280\n  frame_height: 960\n"
+                           "camera:\n  width: 1280\n  height: 960\n"}) {
+    const Config c = LoadConfigText(yaml, "m.yaml");
+    const std::size_t before = HeapBytes();
+    std::size_t used = 0;
+    {
+      const Pipeline pipeline(c.pipeline);
+      const FrameResult result = pipeline.MakeResult();
+      used = HeapBytes() - before;
+    }
+    const std::uint64_t estimate = EstimateMemoryBytes(c.pipeline);
+    std::printf("memory: estimate %llu, allocated %zu\n", static_cast<unsigned long long>(estimate),
+                used);
+    EXPECT_GE(estimate, used) << yaml;
+    EXPECT_LE(estimate, 3 * used + (16u << 20)) << yaml;
+  }
+}
+
+TEST(ConfigTest, FitWorkPerFrameIsBounded) {
+  // The probe's settings at their limits: 350 s for one frame. Refused at start now.
+  const std::string e = ErrorOf(
+      "fit:\n  point_budget: 1048576\n  max_iterations: 10000\n  step_tolerance: 0\n"
+      "  cost_tolerance: 0\n  gradient_tolerance: 0\ncapacities:\n  max_points_per_object: "
+      "4194304\n  max_objects: 1\n");
+  EXPECT_NE(e.find("fit.point_budget: the fit's work per frame"), std::string::npos) << e;
+  EXPECT_NE(e.find("exceeds the limit of 20000000"), std::string::npos) << e;
+  EXPECT_NE(ErrorOf("fit:\n  max_iterations: 10000\n").find("exceeds the limit"),
+            std::string::npos);
+  EXPECT_EQ(ErrorOf("fit:\n  step_tolerance: 0\n  cost_tolerance: 0\n"), "");
+  EXPECT_LE(FitWorkPerFrame(Config{}.pipeline), kMaxFitWorkPerFrame / 4);
+}
+
+TEST(ConfigTest, GripperOpeningsAndContradictoryKeysAreRefused) {
+  EXPECT_EQ(ErrorOf("hal:\n  selftest:\n    gripper_open: 0\n    gripper_close: 0\n"),
+            "test.yaml:3: hal.selftest.gripper_open: must be a positive opening, got 0");
+  EXPECT_NE(ErrorOf("hal:\n  selftest:\n    gripper_open: -0.01\n").find("must be in [0, 0.5]"),
+            std::string::npos);
+  EXPECT_EQ(ErrorOf("hal:\n  selftest:\n    gripper_open: 0.01\n    gripper_close: 0.02\n"),
+            "test.yaml:3: hal.selftest.gripper_open: must be wider than gripper_close (0.02)");
+  EXPECT_NE(ErrorOf("gripper:\n  max_opening: -0.1\n").find("must be in"), std::string::npos);
+  EXPECT_NE(ErrorOf("gripper:\n  max_opening: 0\n").find("must be in"), std::string::npos);
+  EXPECT_EQ(ErrorOf("gripper:\n  max_opening: 0.1\n"),
+            "test.yaml:2: gripper.max_opening: 0.1 m is wider than the hardware opens "
+            "(hal.gripper.max_opening 0.085 m)");
+  EXPECT_NE(ErrorOf("pick:\n  missed_opening: 0.09\n")
+                .find("pick.missed_opening: must be below gripper.max_opening (0.085 m)"),
+            std::string::npos);
 }
 
 }  // namespace

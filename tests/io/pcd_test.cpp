@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <lzf.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <bit>
@@ -23,6 +24,7 @@
 
 #include "shared_data.hpp"
 #include "sqgrasp/core/random.hpp"
+#include "sqgrasp/io/file_bytes.hpp"
 
 namespace sqgrasp::io {
 namespace {
@@ -246,7 +248,8 @@ TEST(PcdTest, FilesAndPreallocatedStorage) {
     ADD_FAILURE() << "no capacity error";
   } catch (const FormatError& e) {
     EXPECT_NE(
-        std::string(e.what()).find(path + ": 768 points do not fit the cloud's capacity of 100"),
+        std::string(e.what()).find(path + ": the header declares 768 points (32x24), more than " +
+                                   "the capacity of 100"),
         std::string::npos)
         << e.what();
   }
@@ -265,6 +268,119 @@ TEST(PcdTest, MissingFileAndUnwritablePathNameTheFile) {
   EXPECT_THROW(WritePcdFile(TempDir() + "/no/such/dir.pcd", OrganizedCloud(1, 1, false),
                             PcdEncoding::kBinary),
                FormatError);
+}
+
+// --- issue 18: what an outside probe found ---------------------------------------------
+
+// The message of the FormatError that reading `path` with `max_points` throws ("" if none).
+std::string FileErrorOf(const std::string& path, std::size_t max_points = kMaxPcdPoints) {
+  try {
+    ReadPcdFile(path, max_points);
+  } catch (const FormatError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+long PeakRssKb() {
+  rusage r{};
+  getrusage(RUSAGE_SELF, &r);
+  return r.ru_maxrss;
+}
+
+TEST(PcdTest, HeaderIsCheckedAgainstTheCapacityBeforeTheDataAreRead) {
+  // The probe's file: 50 M points in a 6.8 MB binary_compressed file (the LZF ratio allows
+  // it), which detect and fit used to inflate to 600 MB before their capacity check.
+  const std::string path = TempDir() + "/fifty_million.pcd";
+  std::string block;
+  Put(block, std::uint32_t{6'900'000});
+  Put(block, std::uint32_t{600'000'000});
+  internal::WriteFileBytes(
+      path, Header("x y z", "4 4 4", "F F F", "", 50'000'000, 1, "binary_compressed") + block +
+                std::string(6'900'000, 'a'));
+  const long before = PeakRssKb();
+  const std::string e = FileErrorOf(path, 640 * 480);
+  EXPECT_NE(e.find(path + ": the header declares 50000000 points (50000000x1), more than the "
+                          "capacity of 307200"),
+            std::string::npos)
+      << e;
+  // Neither the 6.9 MB of the file nor the 600 MB it declares were read or allocated.
+  EXPECT_LT(PeakRssKb() - before, 4 * 1024) << "kB of peak memory grew";
+  OrganizedCloud storage(640, 480, true);
+  EXPECT_THROW(ReadPcdFileInto(path, storage), FormatError);
+  EXPECT_EQ(ReadPcdHeaderFile(path).points, 50'000'000u);
+}
+
+TEST(PcdTest, DeclaredDataAboveTheLimitAreRefusedWhateverTheCapacity) {
+  // The probe's 4.26 GB block: 1 M points of 4260 bytes (x y z and 4248 pad bytes).
+  std::string block;
+  Put(block, std::uint32_t{60'000'000});
+  Put(block, std::uint32_t{4'260'000'000u});
+  ExpectFormatError(
+      Header("x y z pad", "4 4 4 1", "F F F U", "1 1 1 4248", 1'000'000, 1, "binary_compressed") +
+          block,
+      "the header declares 4260000000 bytes of point data, more than the limit of "
+      "1073741824");
+}
+
+TEST(PcdTest, VersionMustBeAPcdVersion) {
+  const std::string rest =
+      "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3\n";
+  ExpectFormatError("VERSION banana\n" + rest,
+                    "header line 1: VERSION 'banana' is not a PCD version (0.5 to 0.7)");
+  ExpectFormatError("VERSION 7\n" + rest, "is not a PCD version");
+  ExpectFormatError("VERSION nan\n" + rest, "is not a PCD version");
+  for (const char* v : {"0.7", ".7", "0.6", "0.5"}) {
+    EXPECT_EQ(ReadPcdBuffer(std::string("VERSION ") + v + "\n" + rest, "v.pcd").header.points, 1u)
+        << v;
+  }
+}
+
+TEST(PcdTest, OneRuleForBytesAfterTheDataInEveryEncoding) {
+  OrganizedCloud cloud(3, 2, false);
+  for (std::size_t i = 0; i < cloud.size(); ++i) cloud[i] = Point3f(1.0f * i, 2.0f, 3.0f);
+  for (const PcdEncoding enc : kEncodings) {
+    const std::string bytes = WritePcdBuffer(cloud, enc);
+    SCOPED_TRACE(ToString(enc));
+    // Padding (NUL bytes, as PCL leaves after binary_compressed blocks, and whitespace) is
+    // accepted after every encoding...
+    ExpectSameCloud(cloud, ReadPcdBuffer(bytes + std::string(4096, '\0'), "pad.pcd").cloud);
+    ExpectSameCloud(cloud, ReadPcdBuffer(bytes + "\n \t\r\n", "pad.pcd").cloud);
+    // ...and anything else is refused by every encoding.
+    try {
+      ReadPcdBuffer(bytes + "junk", "junk.pcd");
+      ADD_FAILURE() << "trailing data accepted";
+    } catch (const FormatError& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(msg.rfind("junk.pcd: ", 0), 0u) << msg;
+      EXPECT_TRUE(msg.find("after the 6 points the header declares") != std::string::npos ||
+                  msg.find("ascii data has more than POINTS = 6 lines") != std::string::npos)
+          << msg;
+    }
+  }
+}
+
+TEST(PcdTest, OnlyRegularFilesAreRead) {
+  EXPECT_NE(FileErrorOf(TempDir()).find(": a directory, not a regular file"), std::string::npos);
+  EXPECT_NE(FileErrorOf("/dev/zero").find("/dev/zero: a character device, not a regular file"),
+            std::string::npos);
+  const std::string fifo = TempDir() + "/fifo.pcd";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  // Refused without waiting for a writer.
+  EXPECT_NE(FileErrorOf(fifo).find("a FIFO, not a regular file"), std::string::npos);
+  EXPECT_NE(FileErrorOf("/proc/self/mem").find("/proc/self/mem: "), std::string::npos);
+}
+
+TEST(PcdTest, PathsAreQuotedSoThatEveryErrorIsOneLine) {
+  const std::string e = FileErrorOf(TempDir() + "/two\nlines 'x'.pcd");
+  EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  EXPECT_NE(e.find("/two\\nlines \\'x\\'.pcd': cannot open (No such file or directory)"),
+            std::string::npos)
+      << e;
+  EXPECT_EQ(ShownPath("plain/path.pcd"), "plain/path.pcd");
+  EXPECT_EQ(ShownPath("a b"), "'a b'");
+  EXPECT_EQ(ShownPath(std::string("\x01\xff", 2)), "'\\x01\\xff'");
+  EXPECT_EQ(ShownPath(""), "''");
 }
 
 // --- the real clouds ------------------------------------------------------------------

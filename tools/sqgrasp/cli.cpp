@@ -5,10 +5,12 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <sstream>
 
+#include "sqgrasp/hal/canopen_objects.hpp"
+#include "sqgrasp/hal/cia402.hpp"
 #include "sqgrasp/io/config_file.hpp"
+#include "sqgrasp/io/file_bytes.hpp"
 
 namespace sqgrasp::cli {
 namespace {
@@ -19,6 +21,11 @@ bool Contains(std::initializer_list<const char*> list, const std::string& name) 
 
 }  // namespace
 
+std::string Quoted(std::string_view text) {
+  const std::string shown = io::ShownPath(text);
+  return shown.front() == '\'' ? shown : "'" + shown + "'";
+}
+
 bool Args::Parse(std::initializer_list<const char*> value_flags,
                  std::initializer_list<const char*> bool_flags, int max_positional) {
   for (std::size_t i = 0; i < argv_.size(); ++i) {
@@ -26,7 +33,8 @@ bool Args::Parse(std::initializer_list<const char*> value_flags,
     if (a == "--help" || a == "-h") return false;
     if (a.rfind("--", 0) != 0 || a.size() == 2) {
       if (static_cast<int>(positional_.size()) >= max_positional) {
-        throw UsageError("unexpected argument '" + a + "' (see sqgrasp " + command_ + " --help)");
+        throw UsageError("unexpected argument " + Quoted(a) + " (see sqgrasp " + command_ +
+                         " --help)");
       }
       positional_.push_back(a);
       continue;
@@ -47,7 +55,7 @@ bool Args::Parse(std::initializer_list<const char*> value_flags,
       if (value) throw UsageError(name + " takes no value");
       values_.emplace_back(name, "");
     } else {
-      throw UsageError("unknown flag '" + name + "' (see sqgrasp " + command_ + " --help)");
+      throw UsageError("unknown flag " + Quoted(name) + " (see sqgrasp " + command_ + " --help)");
     }
   }
   return true;
@@ -79,11 +87,11 @@ double Args::GetDouble(const std::string& flag, double fallback, double lo, doub
   errno = 0;
   const double d = std::strtod(v->c_str(), &end);
   if (v->empty() || *end != '\0' || errno != 0 || !std::isfinite(d)) {
-    throw UsageError(flag + ": expected a number, got '" + *v + "'");
+    throw UsageError(flag + ": expected a number, got " + Quoted(*v));
   }
   if (d < lo || d > hi) {
     std::ostringstream s;
-    s << flag << ": must be in [" << lo << ", " << hi << "], got " << *v;
+    s << flag << ": must be in [" << lo << ", " << hi << "], got " << Quoted(*v);
     throw UsageError(s.str());
   }
   return d;
@@ -96,11 +104,11 @@ long Args::GetInt(const std::string& flag, long fallback, long lo, long hi) cons
   errno = 0;
   const long n = std::strtol(v->c_str(), &end, 10);
   if (v->empty() || *end != '\0' || errno != 0) {
-    throw UsageError(flag + ": expected a whole number, got '" + *v + "'");
+    throw UsageError(flag + ": expected a whole number, got " + Quoted(*v));
   }
   if (n < lo || n > hi) {
     throw UsageError(flag + ": must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                     "], got " + *v);
+                     "], got " + Quoted(*v));
   }
   return n;
 }
@@ -110,28 +118,82 @@ bool Args::GetOnOff(const std::string& flag, bool fallback) const {
   if (!v) return fallback;
   if (*v == "on" || *v == "true" || *v == "1") return true;
   if (*v == "off" || *v == "false" || *v == "0") return false;
-  throw UsageError(flag + ": expected on or off, got '" + *v + "'");
+  throw UsageError(flag + ": expected on or off, got " + Quoted(*v));
 }
 
-std::vector<double> Args::GetList(const std::string& flag, int count) const {
+std::vector<double> Args::GetList(const std::string& flag, int count, double lo, double hi) const {
   const std::string v = Require(flag);
+  auto bad = [&] {
+    return UsageError(flag + ": expected " + std::to_string(count) +
+                      " comma-separated numbers, got " + Quoted(v));
+  };
   std::vector<double> out;
   std::stringstream ss(v);
   std::string item;
   while (std::getline(ss, item, ',')) {
     char* end = nullptr;
+    errno = 0;
     const double d = std::strtod(item.c_str(), &end);
-    if (item.empty() || *end != '\0' || !std::isfinite(d)) {
-      throw UsageError(flag + ": expected " + std::to_string(count) +
-                       " comma-separated numbers, got '" + v + "'");
+    if (item.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(d)) throw bad();
+    if (d < lo || d > hi) {
+      std::ostringstream s;
+      s << flag << ": each number must be in [" << lo << ", " << hi << "], got " << Quoted(v);
+      throw UsageError(s.str());
     }
     out.push_back(d);
   }
-  if (static_cast<int>(out.size()) != count) {
-    throw UsageError(flag + ": expected " + std::to_string(count) +
-                     " comma-separated numbers, got '" + v + "'");
-  }
+  if (!v.empty() && v.back() == ',') throw bad();
+  if (static_cast<int>(out.size()) != count) throw bad();
   return out;
+}
+
+void CheckSimFaultSpec(const std::string& spec) {
+  const auto bad = [&](const std::string& why) {
+    return UsageError("--sim-fault " + Quoted(spec) + ": " + why +
+                      " (overcurrent:NODE[:STATE], silent-heartbeat:NODE[:MS], no-sdo:NODE, "
+                      "gripper-empty)");
+  };
+  auto whole = [](const std::string& text, long lo, long hi) {
+    if (text.empty() || text.size() > 9 ||
+        text.find_first_not_of("0123456789") != std::string::npos) {
+      return false;
+    }
+    const long n = std::stol(text);
+    return n >= lo && n <= hi;
+  };
+  std::vector<std::string> parts;
+  std::stringstream ss(spec);
+  std::string part;
+  while (std::getline(ss, part, ':')) parts.push_back(part);
+  if (!spec.empty() && spec.back() == ':') parts.emplace_back();
+  if (parts.empty()) throw bad("empty");
+  const std::string& kind = parts[0];
+  if (kind == "gripper-empty") {
+    if (parts.size() != 1) throw bad("gripper-empty takes no node");
+    return;
+  }
+  if (kind != "overcurrent" && kind != "silent-heartbeat" && kind != "no-sdo") {
+    throw bad("unknown fault " + Quoted(kind));
+  }
+  if (parts.size() < 2 || !whole(parts[1], 1, hal::canopen::kMaxNodeId)) {
+    throw bad("the node must be a whole number 1 to " + std::to_string(hal::canopen::kMaxNodeId));
+  }
+  const std::size_t max_parts = kind == "no-sdo" ? 2 : 3;
+  if (parts.size() > max_parts) throw bad("too many fields");
+  if (parts.size() == 3) {
+    if (kind == "silent-heartbeat" && !whole(parts[2], 0, 3600000)) {
+      throw bad("MS must be a whole number of milliseconds, 0 to 3600000");
+    }
+    if (kind == "overcurrent") {
+      using hal::cia402::State;
+      bool known = false;
+      for (State st : {State::kSwitchOnDisabled, State::kReadyToSwitchOn, State::kSwitchedOn,
+                       State::kOperationEnabled, State::kQuickStopActive}) {
+        known = known || parts[2] == hal::cia402::ToString(st);
+      }
+      if (!known) throw bad("unknown state " + Quoted(parts[2]));
+    }
+  }
 }
 
 Config LoadConfigOrDefault(const Args& args) {
@@ -152,12 +214,26 @@ std::unique_ptr<Pipeline> MakePipeline(const PipelineOptions& options) {
   }
 }
 
-io::PcdData ReadPcd(const std::string& path) {
+io::PcdData ReadPcd(const std::string& path, std::size_t max_points, const char* capacity) {
   try {
-    return io::ReadPcdFile(path);
+    if (capacity != nullptr) {
+      const io::PcdHeader h = io::ReadPcdHeaderFile(path);
+      if (h.points > max_points) {
+        throw InputError(io::ShownPath(path) + ": " + std::to_string(h.points) + " points (" +
+                         std::to_string(h.width) + "x" + std::to_string(h.height) +
+                         ") exceed the capacity of " + std::to_string(max_points) + " (" +
+                         capacity + ")");
+      }
+    }
+    return io::ReadPcdFile(path, max_points);
   } catch (const io::FormatError& e) {
     throw InputError(e.what());
   }
+}
+
+std::size_t FramePoints(const Capacities& capacities) {
+  return static_cast<std::size_t>(capacities.frame_width) *
+         static_cast<std::size_t>(capacities.frame_height);
 }
 
 void WritePly(const std::string& path, const io::PlyData& ply) {
@@ -169,19 +245,19 @@ void WritePly(const std::string& path, const io::PlyData& ply) {
 }
 
 std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open (" + std::strerror(errno) + ")");
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) throw InputError(path + ": read error");
-  return s.str();
+  try {
+    return io::internal::ReadFileBytes(path);
+  } catch (const io::FormatError& e) {
+    throw InputError(e.what());
+  }
 }
 
 void WriteFile(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw InputError(path + ": cannot open for writing (" + std::strerror(errno) + ")");
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) throw InputError(path + ": write error");
+  try {
+    io::internal::WriteFileBytes(path, bytes);
+  } catch (const io::FormatError& e) {
+    throw InputError(e.what());
+  }
 }
 
 }  // namespace sqgrasp::cli

@@ -11,6 +11,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "sqgrasp/io/config.hpp"
@@ -59,8 +60,8 @@ class Args {
   long GetInt(const std::string& flag, long fallback, long lo, long hi) const;
   // "on" | "off" (also true/false, 1/0).
   bool GetOnOff(const std::string& flag, bool fallback) const;
-  // Comma-separated numbers, exactly `count` of them.
-  std::vector<double> GetList(const std::string& flag, int count) const;
+  // Comma-separated numbers, exactly `count` of them, each finite and in [lo, hi].
+  std::vector<double> GetList(const std::string& flag, int count, double lo, double hi) const;
 
  private:
   std::string command_;
@@ -68,6 +69,14 @@ class Args {
   std::vector<std::pair<std::string, std::string>> values_;
   std::vector<std::string> positional_;
 };
+
+// Text for a one-line message, always single-quoted, control bytes escaped (io::ShownPath).
+std::string Quoted(std::string_view text);
+
+// Refuses a malformed `--sim-fault` SPEC (the simulator's --fault syntax) as a UsageError
+// before anything is started: overcurrent:NODE[:STATE], silent-heartbeat:NODE[:MS],
+// no-sdo:NODE, gripper-empty; NODE 1..127, STATE a CiA 402 state name, MS 0..3600000.
+void CheckSimFaultSpec(const std::string& spec);
 
 // Loads --config FILE when given, else the built-in defaults (equal to
 // config/sqgrasp.yaml). Configuration errors become a UsageError line.
@@ -81,7 +90,12 @@ void WriteFile(const std::string& path, const std::string& bytes);
 // "configuration: ...".
 std::unique_ptr<Pipeline> MakePipeline(const PipelineOptions& options);
 // Reads a PCD file; throws InputError with the reader's line (file and problem) on failure.
-io::PcdData ReadPcd(const std::string& path);
+// The header is read first: more than `max_points` points is refused before the data are
+// read, naming `capacity` (the configuration keys that set max_points) when given.
+io::PcdData ReadPcd(const std::string& path, std::size_t max_points = io::kMaxPcdPoints,
+                    const char* capacity = nullptr);
+// The points a frame may have: capacities.frame_width x frame_height.
+std::size_t FramePoints(const Capacities& capacities);
 // Writes a binary PLY file; throws InputError with the writer's line on failure.
 void WritePly(const std::string& path, const io::PlyData& ply);
 

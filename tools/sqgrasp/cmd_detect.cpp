@@ -43,7 +43,8 @@ int RunDetect(Args& args) {
   }
   const std::string input = args.Require("--input");
   const Config config = LoadConfigOrDefault(args);
-  const io::PcdData pcd = ReadPcd(input);
+  const io::PcdData pcd = ReadPcd(input, FramePoints(config.pipeline.capacities),
+                                  "capacities.frame_width x frame_height");
   const OrganizedCloud& cloud = pcd.cloud;
   const Capacities& cap = config.pipeline.capacities;
   if (cloud.organized()
@@ -110,6 +111,17 @@ int RunDetect(Args& args) {
     w.EndObject();
   }
   w.EndArray();
+  // Objects the segmentation found but could not keep: never dropped silently.
+  const int over_cap = frame.segment.dropped_over_cap;
+  w.Key("dropped_objects").BeginObject().Field("count", over_cap);
+  if (over_cap > 0) {
+    w.Field("reason", std::to_string(over_cap) + " more object" + (over_cap == 1 ? "" : "s") +
+                          " than capacities.max_objects = " + std::to_string(cap.max_objects) +
+                          " (the largest are kept)");
+  } else {
+    w.NullField("reason");
+  }
+  w.EndObject();
   WriteBestJson(w, frame);
   if (status.ok()) {
     w.NullField("reason");

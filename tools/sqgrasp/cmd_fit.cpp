@@ -63,7 +63,7 @@ int RunFit(Args& args) {
   const Config config = LoadConfigOrDefault(args);
   Eigen::Vector3d up(0.0, -1.0, 0.0);
   if (args.Has("--up")) {
-    const std::vector<double> u = args.GetList("--up", 3);
+    const std::vector<double> u = args.GetList("--up", 3, -1e6, 1e6);
     up = Eigen::Vector3d(u[0], u[1], u[2]);
     if (!(up.norm() > 1e-9)) throw UsageError("--up: the direction must not be zero");
     up.normalize();
@@ -74,7 +74,8 @@ int RunFit(Args& args) {
   if (Status v = config.pipeline.pose.Validate(); !v.ok())
     throw UsageError(std::string("configuration: ") + v.reason());
 
-  const io::PcdData pcd = ReadPcd(input);
+  const io::PcdData pcd = ReadPcd(input, FramePoints(config.pipeline.capacities),
+                                  "capacities.frame_width x frame_height");
   const OrganizedCloud& cloud = pcd.cloud;
   if (split && !cloud.has_rgb())
     throw InputError(input + ": --split-by-rgb needs an rgb or rgba field");

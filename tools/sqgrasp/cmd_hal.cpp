@@ -424,6 +424,7 @@ int RunHal(Args& args) {
                                                : "unknown action '" + args.positional()[0] +
                                                      "' (selftest; see sqgrasp hal --help)");
   }
+  if (const auto f = args.Get("--sim-fault")) CheckSimFaultSpec(*f);
   const Config config = LoadConfigOrDefault(args);
   const HalConfig& c = config.hal;
   if (c.transport == "inproc" && !c.start_simulator) {

@@ -104,7 +104,9 @@ int RunPick(Args& args) {
     cloud = frame.cloud;
   } else {
     const std::string input = args.Require("--input");
-    cloud = ReadPcd(input).cloud;
+    cloud = ReadPcd(input, FramePoints(config.pipeline.capacities),
+                    "capacities.frame_width x frame_height")
+                .cloud;
   }
   const std::unique_ptr<Pipeline> pipeline = MakePipeline(config.pipeline);
   FrameResult result = pipeline->MakeResult();

@@ -22,6 +22,9 @@ struct Capacities {
   int max_objects{32};
   int max_points_per_object{40000};
   int max_grasp_candidates{128};
+  // The memory the storage above may take, MiB: a configuration whose capacities need more
+  // is refused at start (io/config_file.hpp estimates the need).
+  int memory_budget_mb{4096};
 };
 
 }  // namespace sqgrasp

@@ -146,7 +146,7 @@ struct FitOptions {
   double initial_damping{1e-3};      // lambda, relative to diag(J^T J), at the start of a solve
 
   double min_axis{0.002};  // metres
-  double max_axis{2.0};    // metres
+  double max_axis{2.0};    // metres; a fit's semi-axes are also at most the points' largest extent
   // A fit whose pose moved the centre by more than this times the largest initial axis
   // is treated as a run-away start and scored as failed.
   double max_centre_shift{1.0};
@@ -399,6 +399,8 @@ class SuperquadricFitter {
   int n_used_{0};
   int n_visible_used_{0};  // the first n_visible_used_ of p_O_ were seen (not mirrored)
   double centre_limit_{0.0};
+  // This fit's largest semi-axis: max_axis, or the points' largest extent in O if smaller.
+  double axis_limit_{2.0};
   bool has_support_{false};
   Eigen::Vector3d support_n_O_{Eigen::Vector3d::UnitZ()};  // the support plane in O
   double support_d_O_{0.0};

@@ -27,6 +27,12 @@ namespace sqgrasp::io {
 // Larger than any depth camera frame by two orders of magnitude; a header claiming more is
 // garbage, not a cloud.
 inline constexpr std::size_t kMaxPcdPoints = 50'000'000;
+// The header must end (its DATA line) within this many bytes.
+inline constexpr std::size_t kMaxPcdHeaderBytes = 64 * 1024;
+// Decoded point data (POINTS x the bytes of one point) and whole files are refused above
+// these, whatever the capacity: 1 GiB holds 200 Kinect frames.
+inline constexpr std::size_t kMaxPcdDataBytes = std::size_t{1} << 30;
+inline constexpr std::size_t kMaxPcdFileBytes = std::size_t{1} << 30;
 
 enum class PcdEncoding { kAscii, kBinary, kBinaryCompressed };
 
@@ -50,17 +56,28 @@ struct PcdData {
   OrganizedCloud cloud;  // width x height, capacity == points, colours when has_rgb
 };
 
-// Reads a file; throws FormatError "PATH: problem" (also when it cannot be opened).
-PcdData ReadPcdFile(const std::string& path);
-// Parses PCD bytes; `name` is used in error messages.
-PcdData ReadPcdBuffer(std::string_view bytes, const std::string& name);
+// Reads a file; throws FormatError "PATH: problem" (also when it cannot be opened; PATH as
+// ShownPath() shows it). The header is read and checked first: a file that declares more
+// than `max_points` points (the caller's capacity) or kMaxPcdDataBytes of data is refused
+// before the rest is read or anything is allocated for it. Only a regular file is read.
+//
+// After the data the header declares, nothing may follow but padding (NUL bytes and
+// whitespace, as PCL's writer leaves at the end of binary_compressed files); other bytes
+// are refused in all three encodings.
+PcdData ReadPcdFile(const std::string& path, std::size_t max_points = kMaxPcdPoints);
+// Parses PCD bytes the same way; `name` is used in error messages as it is.
+PcdData ReadPcdBuffer(std::string_view bytes, const std::string& name,
+                      std::size_t max_points = kMaxPcdPoints);
+// The header of a file only (its first kMaxPcdHeaderBytes are read).
+PcdHeader ReadPcdHeaderFile(const std::string& path);
 
 // Reads a file into storage sized beforehand (a replay capture loop reuses one cloud):
 // the cloud is reshaped with Reset() and never reallocated. Throws FormatError when the
 // file has more points than cloud.capacity(). Colours are filled only when both the file
 // and the cloud have them (otherwise the cloud's colours stay black). On any FormatError
 // the cloud's contents are unspecified. The file bytes themselves are read into a
-// temporary buffer, so this is a start-up/replay call, not a per-frame one.
+// temporary buffer, so this is a start-up/replay call, not a per-frame one. The header is
+// checked against the capacity before the file is read whole.
 PcdHeader ReadPcdFileInto(const std::string& path, OrganizedCloud& cloud);
 
 // Writes x y z (float32) and, when cloud.has_rgb(), rgb: WIDTH x HEIGHT as the cloud is
