@@ -31,6 +31,10 @@ target_include_directories(sqgrasp_bench_common INTERFACE ${CMAKE_CURRENT_SOURCE
 function(sqgrasp_bench name)
   add_executable(${name} bench/${name}.cpp)
   target_link_libraries(${name} PRIVATE sqgrasp_bench_common ${ARGN})
+  # A sanitizer build times nothing worth printing: its benchmarks are built only on demand.
+  if(SQGRASP_SANITIZE OR SQGRASP_FUZZ)
+    set_target_properties(${name} PROPERTIES EXCLUDE_FROM_ALL ON)
+  endif()
 endfunction()
 # Perception: plane, segmentation IoU, pose errors and stage timing on synthetic scenes.
 sqgrasp_bench(bench_perception sqgrasp_config)

@@ -6,7 +6,8 @@ cd "$(dirname "$0")/.."
 
 # The one list of build dependencies, all from Debian 12's archive.
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev liblzf-dev libpng-dev
-          libgtest-dev libgmock-dev libfreenect-dev libfreenect0.5 clang-format)
+          libgtest-dev libgmock-dev libfreenect-dev libfreenect0.5 clang-format
+          clang-14 libclang-rt-14-dev)  # clang-14: the sanitizer build and libFuzzer (tools/test)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
