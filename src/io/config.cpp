@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <sstream>
 #include <vector>
 
@@ -780,21 +781,29 @@ const char* KindOfNode(const YAML::Node& n) {
 
 // Every mapping's keys are scalars, each given once: yaml-cpp keeps both copies of a
 // duplicate and finds the first, so a key repeated further down would be silently ignored.
-void CheckKeys(const YAML::Node& node, const std::string& name, const std::string& path,
-               int depth) {
+// Aliases make a tree of shared nodes that can expand exponentially ("billion laughs"):
+// the walk gives up after kMaxConfigNodes.
+constexpr long kMaxConfigNodes = 100000;
+
+void CheckKeys(const YAML::Node& node, const std::string& name, const std::string& path, int depth,
+               long& visited) {
   auto line_of = [](const YAML::Node& n) { return n.Mark().line >= 0 ? n.Mark().line + 1 : 0; };
+  if (++visited > kMaxConfigNodes) {
+    throw ConfigError(name + ": more than " + std::to_string(kMaxConfigNodes) +
+                      " YAML nodes (aliases included): not a configuration");
+  }
   if (depth > 64) {
     throw ConfigError(name + ":" + std::to_string(line_of(node)) + ": " +
                       (path.empty() ? "(top)" : path) + ": nested more than 64 levels deep");
   }
   if (node.IsSequence()) {
     for (std::size_t i = 0; i < node.size(); ++i) {
-      CheckKeys(node[i], name, path + "[" + std::to_string(i) + "]", depth + 1);
+      CheckKeys(node[i], name, path + "[" + std::to_string(i) + "]", depth + 1, visited);
     }
     return;
   }
   if (!node.IsMap()) return;
-  std::vector<std::pair<std::string, int>> seen;
+  std::map<std::string, int> seen;  // key -> its line
   for (const auto& kv : node) {
     const int line = line_of(kv.first);
     if (!kv.first.IsScalar()) {
@@ -803,14 +812,12 @@ void CheckKeys(const YAML::Node& node, const std::string& name, const std::strin
     }
     const std::string key = kv.first.Scalar();
     const std::string key_path = path.empty() ? key : path + "." + key;
-    for (const auto& [k, first_line] : seen) {
-      if (k == key) {
-        throw ConfigError(name + ":" + std::to_string(line) + ": " + key_path +
-                          ": given twice (first on line " + std::to_string(first_line) + ")");
-      }
+    const auto [first, inserted] = seen.emplace(key, line);
+    if (!inserted) {
+      throw ConfigError(name + ":" + std::to_string(line) + ": " + key_path +
+                        ": given twice (first on line " + std::to_string(first->second) + ")");
     }
-    seen.emplace_back(key, line);
-    CheckKeys(kv.second, name, key_path, depth + 1);
+    CheckKeys(kv.second, name, key_path, depth + 1, visited);
   }
 }
 
@@ -868,7 +875,8 @@ Config LoadConfigText(const std::string& text, const std::string& name) {
     throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) +
                       ": YAML syntax error: " + e.msg);
   }
-  CheckKeys(root, name, "", 0);
+  long visited = 0;
+  CheckKeys(root, name, "", 0, visited);
   return ReadRoot(root, name);
 }
 

@@ -249,6 +249,24 @@ TEST(ConfigTest, NestingIsBounded) {
   EXPECT_NE(ErrorOf(deep + "\n").find("nested more than 64 levels deep"), std::string::npos);
 }
 
+TEST(ConfigTest, AliasesCannotExpandWithoutBound) {
+  // "Billion laughs": nine levels of nine aliases each would be 387 million nodes.
+  std::string yaml = "l0: &l0 [x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i < 9; ++i) {
+    const std::string p = "*l" + std::to_string(i - 1);
+    yaml += "l" + std::to_string(i) + ": &l" + std::to_string(i) + " [" + p + ", " + p + ", " + p +
+            ", " + p + ", " + p + ", " + p + ", " + p + ", " + p + ", " + p + "]\n";
+  }
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_EQ(ErrorOf(yaml),
+            "test.yaml: more than 100000 YAML nodes (aliases included): not a configuration");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 2.0);
+  // Thousands of keys in one mapping are checked for duplicates quickly.
+  std::string many = "camera:\n";
+  for (int i = 0; i < 20000; ++i) many += "  k" + std::to_string(i) + ": 1\n";
+  EXPECT_NE(ErrorOf(many).find("camera.k0: unknown key"), std::string::npos);
+}
+
 TEST(ConfigTest, PathsWithNewlinesStayOneLine) {
   const std::string e = FileErrorOf(TempDir() + "/a\nb.yaml");
   EXPECT_EQ(e.find('\n'), std::string::npos) << e;
