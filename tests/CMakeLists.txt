@@ -115,7 +115,8 @@ sqgrasp_test(cli/demo_cli_test)
 # `sqgrasp run` and `sqgrasp latency`, and the service manager's side of Type=notify.
 sqgrasp_test(cli/run_cli_test)
 add_dependencies(run_cli_test sqgrasp)
-foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test)
+sqgrasp_test(cli/bad_input_cli_test)
+foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test bad_input_cli_test)
   add_dependencies(${t} sqgrasp)  # runs the command it tests
 endforeach()
 

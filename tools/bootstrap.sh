@@ -8,8 +8,8 @@ cd "$(dirname "$0")/.."
 # systemd-analyze verifies the unit (tests/install); qemu-system-x86 and cpio: tools/vcan-test.
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev liblzf-dev libpng-dev
           libgtest-dev libgmock-dev libfreenect-dev libfreenect0.5 clang-format
-          systemd qemu-system-x86 cpio
-          libsystemd-dev)
+          systemd qemu-system-x86 cpio libsystemd-dev
+          clang-14 libclang-rt-14-dev)  # clang-14: the sanitizer build and libFuzzer (tools/test)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
