@@ -47,6 +47,14 @@ add_library(sqgrasp_pipeline STATIC pipeline/pipeline.cpp)
 target_link_libraries(sqgrasp_pipeline PUBLIC sqgrasp_perception sqgrasp_fit sqgrasp_grasp
   sqgrasp_core)
 
+# draw: pictures of a frame: image, lines, circles, polygons, the bitmap font, projection, and
+# the overlay of a frame's result (plane, objects, superquadric outlines, grippers).
+add_library(sqgrasp_draw STATIC
+  draw/image.cpp
+  draw/overlay.cpp
+)
+target_link_libraries(sqgrasp_draw PUBLIC sqgrasp_pipeline sqgrasp_grasp sqgrasp_fit sqgrasp_core)
+
 # robot: the arm's kinematics (DH, FK, IK), motion planning and the pick-and-place sequence
 # over the HAL interface. Eigen and the HAL's interfaces only.
 add_library(sqgrasp_robot STATIC

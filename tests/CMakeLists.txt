@@ -78,6 +78,10 @@ sqgrasp_test(grasp/planner_test sqgrasp_grasp)
 # pipeline
 sqgrasp_test(pipeline/pipeline_test sqgrasp_config)
 
+# draw: the primitives, and the overlay of a frame (with io's allocation-free PNG writer)
+sqgrasp_test(draw/image_test sqgrasp_draw)
+sqgrasp_test(draw/overlay_test sqgrasp_draw sqgrasp_io sqgrasp_config sqgrasp_sim)
+
 # sim: the synthetic Kinect and the ground-truth grasp evaluator
 sqgrasp_test(sim/shapes_test sqgrasp_sim)
 sqgrasp_test(sim/scene_test sqgrasp_sim)

@@ -13,8 +13,9 @@ add_executable(sqgrasp
   sqgrasp/cmd_record.cpp
   sqgrasp/cmd_pick.cpp
   sqgrasp/pick_world.cpp
+  sqgrasp/picture_output.cpp
 )
-target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_pipeline sqgrasp_io
+target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_draw sqgrasp_pipeline sqgrasp_io
   sqgrasp_core sqgrasp_robot sqgrasp_hal_transports sqgrasp_hal_mock sqgrasp_hal
   sqgrasp_capture_kinect)
 

@@ -10,8 +10,13 @@
 
 #include <csetjmp>
 #include <cstdio>
+#include <algorithm>
 #include <cstdlib>
+#include <new>
 #include <cstring>
+#include <fcntl.h>
+#include <unistd.h>
+#include <cerrno>
 
 #include "sqgrasp/io/file_bytes.hpp"
 
@@ -215,6 +220,113 @@ void WritePngGray16(const std::string& path, int width, int height,
     throw FormatError(path + ": " + e.what());
   }
   internal::WriteFileBytes(path, bytes);
+}
+
+namespace {
+
+png_voidp ArenaMalloc(png_structp png, png_alloc_size_t n) {
+  return static_cast<PngWriter*>(png_get_mem_ptr(png))->ArenaAlloc(n);
+}
+void ArenaFree(png_structp, png_voidp) {}  // the arena is reset by the next Encode
+
+void WriteToBuffer(png_structp png, png_bytep data, png_size_t length) {
+  if (!static_cast<PngWriter*>(png_get_io_ptr(png))->Append(data, length))
+    png_error(png, "output buffer full");
+}
+
+// The bytes one RGB image may need beyond its rows (zlib's state and window, libpng's
+// structures and row buffers) and the encoded size's bound over the raw rows.
+constexpr std::size_t kArenaBase = 1u << 20;
+
+}  // namespace
+
+PngWriter::PngWriter(int max_width, int max_height)
+    : max_width_(std::max(max_width, 1)), max_height_(std::max(max_height, 1)) {
+  const std::size_t row = static_cast<std::size_t>(max_width_) * 3 + 1;
+  arena_capacity_ = kArenaBase + 8 * (row + 64);
+  out_capacity_ = row * max_height_ + row * max_height_ / 64 + 65536;
+  arena_ = static_cast<unsigned char*>(std::malloc(arena_capacity_));
+  out_ = static_cast<unsigned char*>(std::malloc(out_capacity_));
+  if (arena_ == nullptr || out_ == nullptr) throw std::bad_alloc();
+}
+
+PngWriter::~PngWriter() {
+  std::free(arena_);
+  std::free(out_);
+}
+
+void* PngWriter::ArenaAlloc(std::size_t n) {
+  const std::size_t at = (arena_used_ + 15) & ~static_cast<std::size_t>(15);
+  if (n > arena_capacity_ || at > arena_capacity_ - n) return nullptr;
+  arena_used_ = at + n;
+  arena_high_water_ = std::max(arena_high_water_, arena_used_);
+  return arena_ + at;
+}
+
+bool PngWriter::Append(const unsigned char* data, std::size_t n) {
+  if (n > out_capacity_ - out_size_) return false;
+  std::memcpy(out_ + out_size_, data, n);
+  out_size_ += n;
+  return true;
+}
+
+Status PngWriter::Encode(int width, int height, const Rgb* pixels) {
+  static_assert(sizeof(Rgb) == 3, "Rgb rows are passed to libpng as they are");
+  out_size_ = 0;
+  arena_used_ = 0;
+  if (width <= 0 || height <= 0 || width > max_width_ || height > max_height_) {
+    return Status::Error(StatusCode::kInvalidArgument, "PNG: %dx%d outside the writer's %dx%d",
+                         width, height, max_width_, max_height_);
+  }
+  error_[0] = '\0';
+  png_structp png = png_create_write_struct_2(PNG_LIBPNG_VER_STRING, error_, OnPngError,
+                                              OnPngWarning, this, ArenaMalloc, ArenaFree);
+  if (png == nullptr) return Status::Error(StatusCode::kCapacityExceeded, "PNG: no write structure");
+  png_infop info = png_create_info_struct(png);
+  if (info == nullptr) {
+    png_destroy_write_struct(&png, nullptr);
+    return Status::Error(StatusCode::kCapacityExceeded, "PNG: no info structure");
+  }
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    out_size_ = 0;
+    return Status::Error(StatusCode::kCapacityExceeded, "PNG: %s", error_);
+  }
+  png_set_write_fn(png, this, WriteToBuffer, FlushNothing);
+  // The same fixed choices as EncodeRows, so the bytes are EncodePngRgb's.
+  png_set_compression_level(png, 6);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB | PNG_FILTER_UP | PNG_FILTER_PAETH);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
+               PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_BASE,
+               PNG_FILTER_TYPE_BASE);
+  png_write_info(png, info);
+  const auto* bytes = reinterpret_cast<const unsigned char*>(pixels);
+  for (int v = 0; v < height; ++v) {
+    png_write_row(png, const_cast<png_bytep>(bytes + static_cast<std::size_t>(v) * width * 3));
+  }
+  png_write_end(png, info);
+  png_destroy_write_struct(&png, &info);
+  return Status::Ok();
+}
+
+Status PngWriter::WriteFile(const char* path, int width, int height, const Rgb* pixels) {
+  const Status encoded = Encode(width, height, pixels);
+  if (!encoded.ok()) return Status::Error(encoded.code(), "%s: %s", path, encoded.reason());
+  const int fd = ::open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return Status::Error(StatusCode::kNotFound, "%s: %s", path, std::strerror(errno));
+  std::size_t written = 0;
+  while (written < out_size_) {
+    const ssize_t n = ::write(fd, out_ + written, out_size_ - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int e = errno;
+      ::close(fd);
+      return Status::Error(StatusCode::kNotFound, "%s: %s", path, std::strerror(e));
+    }
+    written += static_cast<std::size_t>(n);
+  }
+  if (::close(fd) != 0) return Status::Error(StatusCode::kNotFound, "%s: %s", path, std::strerror(errno));
+  return Status::Ok();
 }
 
 PngImage DecodePng(std::string_view bytes, const std::string& name) {

@@ -10,6 +10,7 @@
 
 #include "commands.hpp"
 #include "frame_output.hpp"
+#include "picture_output.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
 #include "sqgrasp/sim/grasp_eval.hpp"
@@ -21,6 +22,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: sqgrasp demo [--seed N] [--objects K] [--config FILE.yaml] [--camera-frame]\n"
+    "                 [--png FILE [--png-rejected] [--png-timing]]\n"
     "\n"
     "Renders a cluttered table with the synthetic Kinect (the built-in demo scene unless\n"
     "--seed or --objects is given), runs the whole per-frame pipeline on the frame and\n"
@@ -88,8 +90,10 @@ void WriteBestGrasp(io::JsonWriter& w, const Scene& scene, const Config& config,
 }  // namespace
 
 int RunDemo(Args& args) {
-  if (!args.Parse({"--seed", "--objects", "--config"}, {"--camera-frame"})) {
+  if (!args.Parse({"--seed", "--objects", "--config", "--png"},
+                  {"--camera-frame", "--png-rejected", "--png-timing"})) {
     std::fputs(kUsage, stdout);
+    std::fputs(kPictureUsage, stdout);
     return kExitOk;
   }
   Config config = LoadConfigOrDefault(args);
@@ -125,6 +129,7 @@ int RunDemo(Args& args) {
     throw UsageError(std::string("the frame does not fit the configuration: ") + status.reason());
   }
 
+  WritePictureIfAsked(args, frame.cloud, result, config.pipeline, &scene.intrinsics);
   const RigidTransform X_FW =
       result.output_in_world ? RigidTransform::Identity() : scene.X_WC.inverse();
   io::JsonWriter w(2);

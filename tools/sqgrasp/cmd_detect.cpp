@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "frame_output.hpp"
 #include "grasp_output.hpp"
+#include "picture_output.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
@@ -20,6 +21,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: sqgrasp detect --input FILE.pcd [--config FILE.yaml] [--json] [--ply FILE]\n"
+    "                      [--png FILE [--png-rejected] [--png-timing]]\n"
     "\n"
     "Finds the support plane and the objects standing on it in one point cloud (camera\n"
     "frame, metres; organized clouds are segmented, an unorganized one is taken as one\n"
@@ -32,13 +34,16 @@ constexpr const char* kUsage =
     "its fitted superquadric (semi-axes, exponents, its own pose, cost, iterations).\n"
     "\n"
     "  --ply FILE  write the scene points (their colour, else grey), the mirrored points\n"
-    "              (magenta) and each fitted superquadric as a mesh, in the output frame\n";
+    "              (magenta), each fitted superquadric as a mesh, and the grippers: the best\n"
+    "              grasp at the grasp and its pre-grasp, the approach, the other grasps thin\n";
 
 }  // namespace
 
 int RunDetect(Args& args) {
-  if (!args.Parse({"--input", "--config", "--ply"}, {"--json"})) {
+  if (!args.Parse({"--input", "--config", "--ply", "--png"},
+                  {"--json", "--png-rejected", "--png-timing"})) {
     std::fputs(kUsage, stdout);
+    std::fputs(kPictureUsage, stdout);
     return kExitOk;
   }
   const std::string input = args.Require("--input");
@@ -133,8 +138,10 @@ int RunDetect(Args& args) {
       }
       if (o.fit.status.ok()) AppendSuperquadricMesh(o.sq_F, MeshColor(k), 0.003, &ply);
     }
+    AppendGraspMeshes(frame, config.pipeline.gripper, &ply);
     WritePly(*path, ply);
   }
+  WritePictureIfAsked(args, cloud, frame, config.pipeline);
   std::puts(w.str().c_str());
   return kExitOk;
 }

@@ -10,6 +10,7 @@
 #include "canopen/canopen_hal.hpp"
 #include "commands.hpp"
 #include "pick_world.hpp"
+#include "picture_output.hpp"
 #include "sqgrasp/hal/transport_factory.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
@@ -22,7 +23,7 @@ namespace {
 
 const char kUsage[] =
     "usage: sqgrasp pick (--input FILE.pcd | --seed N [--objects K]) [--config FILE]\n"
-    "                    [--hal mock|sim]\n"
+    "                    [--hal mock|sim] [--png FILE [--png-rejected] [--png-timing]]\n"
     "\n"
     "Perceives one frame (a PCD file, or a synthetic scene of seed N with its ground truth)\n"
     "and runs one pick-and-place: choose a reachable, collision-free grasp, move, approach,\n"
@@ -67,8 +68,10 @@ struct LineObserver final : robot::PickObserver {
 }  // namespace
 
 int RunPick(Args& args) {
-  if (!args.Parse({"--input", "--config", "--hal", "--seed", "--objects"}, {})) {
+  if (!args.Parse({"--input", "--config", "--hal", "--seed", "--objects", "--png"},
+                  {"--png-rejected", "--png-timing"})) {
     std::fputs(kUsage, stdout);
+    std::fputs(kPictureUsage, stdout);
     return kExitOk;
   }
   Config config = LoadConfigOrDefault(args);
@@ -114,6 +117,8 @@ int RunPick(Args& args) {
     throw InputError(std::string("the frame does not fit the configuration: ") +
                      perceived.reason());
   }
+
+  WritePictureIfAsked(args, cloud, result, config.pipeline, scene ? &scene->intrinsics : nullptr);
 
   // Where the robot stands, in the output frame F.
   robot::ArmModel arm = robot::ArmModel::FromOptions(config.arm);

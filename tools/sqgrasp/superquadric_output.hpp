@@ -7,6 +7,7 @@
 #include <string>
 
 #include "sqgrasp/base/status.hpp"
+#include "sqgrasp/draw/overlay.hpp"
 #include "sqgrasp/fit/fitter.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/ply.hpp"
@@ -66,12 +67,8 @@ inline void AppendSuperquadricMesh(const Superquadric& sq, Rgb color, double spa
   }
 }
 
-// Distinct mesh colours per object index.
-inline Rgb MeshColor(int k) {
-  static constexpr Rgb kColors[] = {{230, 159, 0}, {86, 180, 233}, {0, 158, 115},  {240, 228, 66},
-                                    {0, 114, 178}, {213, 94, 0},   {204, 121, 167}};
-  return kColors[static_cast<std::size_t>(k) % (sizeof(kColors) / sizeof(kColors[0]))];
-}
+// Distinct mesh colours per object index: the object's colour in the PNG overlay.
+inline Rgb MeshColor(int k) { return draw::ObjectColor(k); }
 
 inline constexpr Rgb kMirroredColor{255, 0, 255};  // magenta: points made by mirroring
 inline constexpr Rgb kSceneColor{160, 160, 160};   // scene points without their own colour

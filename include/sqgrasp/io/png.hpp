@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "sqgrasp/base/status.hpp"
 #include "sqgrasp/core/cloud.hpp"
 #include "sqgrasp/io/format_error.hpp"
 
@@ -25,6 +26,49 @@ std::string EncodePngGray16(int width, int height, const std::vector<std::uint16
 void WritePngRgb(const std::string& path, int width, int height, const std::vector<Rgb>& pixels);
 void WritePngGray16(const std::string& path, int width, int height,
                     const std::vector<std::uint16_t>& pixels);
+
+// An 8-bit RGB PNG encoder that allocates nothing after construction, for snapshots from a
+// frame loop: libpng and zlib get a preallocated arena (png_create_write_struct_2 with this
+// writer's own malloc/free), the encoded bytes go into a preallocated buffer, and the file
+// is written with open/write/close. The bytes are those of EncodePngRgb for the same pixels.
+class PngWriter {
+ public:
+  // Sized for images up to max_width x max_height.
+  PngWriter(int max_width, int max_height);
+  ~PngWriter();
+  PngWriter(const PngWriter&) = delete;
+  PngWriter& operator=(const PngWriter&) = delete;
+
+  // Encodes width x height row-major pixels into bytes(). kInvalidArgument for a size
+  // outside the capacity, kCapacityExceeded when the arena or the buffer runs out, with
+  // libpng's reason.
+  Status Encode(int width, int height, const Rgb* pixels);
+  // Encode, then write the bytes to `path` (created or truncated); kNotFound with the
+  // system's reason when the file cannot be written.
+  Status WriteFile(const char* path, int width, int height, const Rgb* pixels);
+
+  // The last Encode's bytes (valid until the next Encode).
+  std::string_view bytes() const { return {reinterpret_cast<const char*>(out_), out_size_}; }
+  // The most arena bytes one Encode has used, and the arena's size.
+  std::size_t arena_high_water() const { return arena_high_water_; }
+  std::size_t arena_capacity() const { return arena_capacity_; }
+
+  // libpng's hooks (public for the C callbacks only).
+  void* ArenaAlloc(std::size_t n);
+  bool Append(const unsigned char* data, std::size_t n);
+
+ private:
+  int max_width_;
+  int max_height_;
+  unsigned char* arena_{nullptr};
+  std::size_t arena_capacity_{0};
+  std::size_t arena_used_{0};
+  std::size_t arena_high_water_{0};
+  unsigned char* out_{nullptr};
+  std::size_t out_capacity_{0};
+  std::size_t out_size_{0};
+  char error_[160]{};
+};
 
 // A decoded image: `channels` samples per pixel (1 grey, 2 grey+alpha, 3 RGB, 4 RGBA;
 // palettes are expanded to RGB), each 8 or 16 bits as in the file, row-major.
