@@ -124,8 +124,13 @@ void OverlayRenderer::DrawBackground(const OrganizedCloud& cloud) {
   const int w = cloud.width();
   const int h = cloud.height();
   if (cloud.has_rgb()) {
+    // Colour, darkened where there is no depth reading.
     for (int v = 0; v < h; ++v) {
-      for (int u = 0; u < w; ++u) image_.at(u, v) = cloud.rgb(cloud.Index(u, v));
+      for (int u = 0; u < w; ++u) {
+        const std::size_t i = cloud.Index(u, v);
+        image_.at(u, v) = cloud.rgb(i);
+        if (!IsFinite(cloud[i])) Blend(&image_, u, v, {}, 0.7);
+      }
     }
     return;
   }
@@ -317,18 +322,28 @@ Status OverlayRenderer::Render(const OrganizedCloud& cloud, const FrameResult& f
     if (o.fit.status.ok()) DrawOutline(cloud, o.fit.sq, ObjectColor(k), options);
   }
   if (options.rejected && rejected != nullptr) {
+    // Each rejected candidate: its approach as a 4 cm line ending at the object's centre and,
+    // when it got as far as its contacts (the reasons after kContactNormal in the planner's
+    // order), the closing line between them.
+    const Stroke red{kRejectedColor, 1, 0, 0, 0.7};
     for (int i = 0; i < rejected_count; ++i) {
-      const Grasp& g = rejected[i].candidate.grasp;
+      const RejectedGrasp& r = rejected[i];
+      if (r.object < 0 || r.object >= frame.object_count) continue;
+      const Grasp& g = r.candidate.grasp;
+      const Eigen::Vector3d centre_F = frame.objects[r.object].sq_F.X_FS.translation();
       Eigen::Vector2d a;
       Eigen::Vector2d b;
-      Eigen::Vector2d c;
-      if (!Project(intrinsics_, X_CF_ * g.contacts_F[0], &a) ||
-          !Project(intrinsics_, X_CF_ * g.contacts_F[1], &b))
-        continue;
-      const Stroke red{kRejectedColor, 1, 0, 0, 0.7};
-      DrawLine(&image_, a, b, red);
-      const Eigen::Vector3d back_F = g.position_F - 0.03 * g.approach_F;
-      if (Project(intrinsics_, X_CF_ * back_F, &c)) DrawLine(&image_, 0.5 * (a + b), c, red);
+      if (Project(intrinsics_, X_CF_ * (centre_F - 0.04 * g.approach_F), &a) &&
+          Project(intrinsics_, X_CF_ * centre_F, &b)) {
+        DrawLine(&image_, a, b, red);
+      }
+      const bool has_contacts = r.candidate.rejection.has_value() &&
+                                *r.candidate.rejection >= RejectReason::kContactNormal &&
+                                *r.candidate.rejection != RejectReason::kCapacity;
+      if (has_contacts && Project(intrinsics_, X_CF_ * g.contacts_F[0], &a) &&
+          Project(intrinsics_, X_CF_ * g.contacts_F[1], &b)) {
+        DrawLine(&image_, a, b, red);
+      }
     }
   }
   for (int k = 0; k < frame.object_count; ++k) {
@@ -336,7 +351,7 @@ Status OverlayRenderer::Render(const OrganizedCloud& cloud, const FrameResult& f
     int drawn = 0;
     for (int i = 0; i < set.count && drawn < options.max_accepted_drawn; ++i) {
       if (k == frame.best_object && i == frame.best_grasp) continue;
-      DrawGripper(set.grasps[i], kGraspColor, 1, 0.8, false);
+      DrawGripper(set.grasps[i], kGraspColor, 1, 0.5, false);
       ++drawn;
     }
   }

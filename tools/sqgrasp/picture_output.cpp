@@ -1,6 +1,7 @@
 // Pictures of a processed frame (see picture_output.hpp).
 #include "picture_output.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -97,7 +98,11 @@ void WritePictureIfAsked(const Args& args, const OrganizedCloud& cloud, const Fr
   const std::vector<Rgb> pixels(image.data(),
                                 image.data() + static_cast<std::size_t>(image.width()) *
                                                    image.height());
-  io::WritePngRgb(*path, image.width(), image.height(), pixels);
+  try {
+    io::WritePngRgb(*path, image.width(), image.height(), pixels);
+  } catch (const io::FormatError& e) {
+    throw InputError(std::string("--png: ") + e.what());
+  }
 }
 
 void AppendGraspMeshes(const FrameResult& frame, const GripperOptions& gripper, io::PlyData* ply) {

@@ -1,10 +1,12 @@
-// A picture of what one frame saw and decided, drawn over the camera image: the support
+// A picture of what one frame saw and decided, drawn over the camera image (colour darkened
+// where there is no depth reading, or shaded depth): the support
 // plane's pixels tinted, each segmented object in its own colour with its id, the fitted
 // superquadric's silhouette outline (solid where it is in front of what the camera
 // measured, lighter and dashed where the measured scene is nearer: the hidden part), the
 // frame's best grasp as a two-finger gripper (fingers, palm, approach arrow from the
 // pre-grasp, a ring at the TCP), the other accepted grasps lighter, optionally the rejected
-// candidates in red with a legend of reasons, a label under each object without a grasp
+// candidates in red (approach towards the object's centre, and the contacts when the
+// candidate got that far) with a legend of reasons, a label under each object without a grasp
 // saying why, and a caption naming the chosen object.
 //
 // Colours: object k ObjectColor(k) (the same as its mesh in the PLY scene), the best grasp
