@@ -301,6 +301,18 @@ Status OverlayRenderer::Render(const OrganizedCloud& cloud, const FrameResult& f
   DrawBackground(cloud);
   const int w = cloud.width();
   const int h = cloud.height();
+  if (options.background_levels >= 2 && options.background_levels < 256) {
+    const int steps = options.background_levels - 1;
+    auto level = [steps](std::uint8_t c) {
+      return static_cast<std::uint8_t>((c * steps + 127) / 255 * 255 / steps);
+    };
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        Rgb& p = image_.at(u, v);
+        p = {level(p.r), level(p.g), level(p.b)};
+      }
+    }
+  }
 
   if (frame.plane.found) {
     const Plane& plane = frame.plane.plane;
@@ -409,8 +421,7 @@ Status OverlayRenderer::Render(const OrganizedCloud& cloud, const FrameResult& f
   for (int v = 0; v < kGlyphHeight + 5 && v < h; ++v) {
     for (int u = 0; u < w; ++u) Blend(&image_, u, v, kDark, 0.8);
   }
-  DrawText(&image_, 4, 3, cut,
-           frame.best_object >= 0 ? kBestGraspColor : Rgb{255, 120, 120});
+  DrawText(&image_, 4, 3, cut, frame.best_object >= 0 ? kBestGraspColor : Rgb{255, 120, 120});
   if (options.rejected) {
     int counts[kRejectReasonCount] = {};
     int total = 0;
@@ -436,7 +447,8 @@ Status OverlayRenderer::Render(const OrganizedCloud& cloud, const FrameResult& f
   return Status::Ok();
 }
 
-std::vector<RejectedGrasp> ReplanRejected(const PipelineOptions& options, const FrameResult& frame) {
+std::vector<RejectedGrasp> ReplanRejected(const PipelineOptions& options,
+                                          const FrameResult& frame) {
   std::vector<RejectedGrasp> out;
   const int n = frame.object_count;
   if (n == 0 || !frame.plane.found) return out;

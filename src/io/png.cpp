@@ -6,17 +6,17 @@
 // a thread-local buffer); the C++ wrappers throw.
 #include "sqgrasp/io/png.hpp"
 
+#include <fcntl.h>
 #include <png.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <csetjmp>
 #include <cstdio>
-#include <algorithm>
 #include <cstdlib>
-#include <new>
 #include <cstring>
-#include <fcntl.h>
-#include <unistd.h>
-#include <cerrno>
+#include <new>
 
 #include "sqgrasp/io/file_bytes.hpp"
 
@@ -281,7 +281,8 @@ Status PngWriter::Encode(int width, int height, const Rgb* pixels) {
   error_[0] = '\0';
   png_structp png = png_create_write_struct_2(PNG_LIBPNG_VER_STRING, error_, OnPngError,
                                               OnPngWarning, this, ArenaMalloc, ArenaFree);
-  if (png == nullptr) return Status::Error(StatusCode::kCapacityExceeded, "PNG: no write structure");
+  if (png == nullptr)
+    return Status::Error(StatusCode::kCapacityExceeded, "PNG: no write structure");
   png_infop info = png_create_info_struct(png);
   if (info == nullptr) {
     png_destroy_write_struct(&png, nullptr);
@@ -325,7 +326,8 @@ Status PngWriter::WriteFile(const char* path, int width, int height, const Rgb* 
     }
     written += static_cast<std::size_t>(n);
   }
-  if (::close(fd) != 0) return Status::Error(StatusCode::kNotFound, "%s: %s", path, std::strerror(errno));
+  if (::close(fd) != 0)
+    return Status::Error(StatusCode::kNotFound, "%s: %s", path, std::strerror(errno));
   return Status::Ok();
 }
 

@@ -18,9 +18,9 @@ using testing::SharedData;
 using testing::Slurp;
 using testing::TempDir;
 
-constexpr Rgb kBest{40, 230, 40};        // draw::kBestGraspColor
+constexpr Rgb kBest{40, 230, 40};         // draw::kBestGraspColor
 constexpr Rgb kBestLight{147, 242, 147};  // its lighter pre-grasp
-constexpr Rgb kOther{250, 215, 30};      // draw::kGraspColor
+constexpr Rgb kOther{250, 215, 30};       // draw::kGraspColor
 
 int Count(const io::PlyData& ply, Rgb colour) {
   int n = 0;
@@ -60,7 +60,9 @@ TEST(PictureCliTest, DetectDrawsTheMilkCloudTheSameEveryTime) {
   // The JSON does not change with --png.
   const testing::CommandResult plain = RunSqgrasp("detect --input " + input);
   ASSERT_EQ(plain.exit_code, 0);
-  const auto no_timing = [](const std::string& out) { return out.substr(0, out.find("\"timing_ms\"")); };
+  const auto no_timing = [](const std::string& out) {
+    return out.substr(0, out.find("\"timing_ms\""));
+  };
   EXPECT_EQ(no_timing(plain.out), no_timing(ra.out));
 }
 
@@ -120,9 +122,9 @@ TEST(PictureCliTest, CloudWithoutAnImageIsOneLineAndExitTwo) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--png"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  const testing::CommandResult unwritable = RunSqgrasp(
-      "detect --input " + SharedData("milk_cartoon_all_small_clorox.pcd") +
-      " --png /nonexistent/dir/x.png");
+  const testing::CommandResult unwritable =
+      RunSqgrasp("detect --input " + SharedData("milk_cartoon_all_small_clorox.pcd") +
+                 " --png /nonexistent/dir/x.png");
   EXPECT_EQ(unwritable.exit_code, 2) << unwritable.err;
   EXPECT_EQ(std::count(unwritable.err.begin(), unwritable.err.end(), '\n'), 1) << unwritable.err;
 }

@@ -5,12 +5,12 @@
 #include "sqgrasp/draw/overlay.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <memory>
 #include <string>
-#include <unistd.h>
 
 #include "alloc_counter.hpp"
 #include "shared_data.hpp"
@@ -33,8 +33,7 @@ struct KnownScene {
   double radius{0.05};
   double centre_z{0.8};
 
-  explicit KnownScene(double wall_z)
-      : cloud(640, 480, /*with_rgb=*/false), frame(capacities) {
+  explicit KnownScene(double wall_z) : cloud(640, 480, /*with_rgb=*/false), frame(capacities) {
     intrinsics.fx = 580.0;
     intrinsics.fy = 560.0;
     intrinsics.cx = 330.0;
@@ -251,10 +250,9 @@ TEST(OverlayTest, SnapshotOfAPipelineFrameAllocatesNothing) {
 
   draw::OverlayRenderer renderer(po.capacities, po.gripper);
   io::PngWriter writer(po.capacities.frame_width, po.capacities.frame_height);
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("sqgrasp_snapshot_" + std::to_string(::getpid()) +
-                                                 ".png"))
-          .string();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("sqgrasp_snapshot_" + std::to_string(::getpid()) + ".png"))
+                               .string();
   draw::OverlayOptions options;
   options.rejected = true;
   options.timing = true;
@@ -266,8 +264,8 @@ TEST(OverlayTest, SnapshotOfAPipelineFrameAllocatesNothing) {
                     .Render(sensor.cloud, frame, scene.intrinsics, options, rejected.data(),
                             static_cast<int>(rejected.size()))
                     .ok());
-    const Status written = writer.WriteFile(path.c_str(), image.width(), image.height(),
-                                            image.data());
+    const Status written =
+        writer.WriteFile(path.c_str(), image.width(), image.height(), image.data());
     EXPECT_EQ(scope.count(), 0u) << "round " << round;
     ASSERT_TRUE(written.ok()) << written.reason();
   }

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <utility>
@@ -149,6 +150,29 @@ TEST(SuperquadricTest, MeshIsClosedOutwardAndEnclosesTheVolume) {
     }
     EXPECT_NEAR(volume / Volume(s), 1.0, 0.03) << s.e1 << "," << s.e2;  // positive: outward
   }
+}
+
+// The PLY scene's meshes: e2 shapes the x-y cross-section, e1 the vertical profile. A
+// cylinder-like shape (e1 0.1: flat top and bottom, e2 1: round section) has its mesh on
+// F = 1, its mid-height ring round, and its top flat out to the rim.
+TEST(SuperquadricTest, MeshFollowsTheExponentConvention) {
+  const SuperquadricShape cylinder{{0.04, 0.04, 0.06}, 0.1, 1.0};
+  const SurfaceMesh mesh = MeshSurface(cylinder, 0.003);
+  double worst = 0.0;
+  int mid_ring = 0;
+  int rim_top = 0;
+  for (const Eigen::Vector3d& v : mesh.vertices) {
+    worst = std::max(worst, std::abs(InsideOutside(cylinder, v) - 1.0));
+    const double radius = std::hypot(v.x(), v.y());
+    if (std::abs(v.z()) < 0.005) {
+      ++mid_ring;
+      EXPECT_NEAR(radius, 0.04, 1e-3);  // round: e2 = 1
+    }
+    if (v.z() > 0.055 && radius > 0.035) ++rim_top;  // flat top reaching the rim: e1 = 0.1
+  }
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_GT(mid_ring, 10);
+  EXPECT_GT(rim_top, 10);
 }
 
 TEST(SuperquadricTest, RadialErrorRatioIsZeroForTheSameShapeAndScalesWithSize) {

@@ -22,7 +22,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: sqgrasp demo [--seed N] [--objects K] [--config FILE.yaml] [--camera-frame]\n"
-    "                 [--png FILE [--png-rejected] [--png-timing]]\n"
+    "                 [--png FILE [--png-rejected] [--png-timing] [--png-small]]\n"
     "\n"
     "Renders a cluttered table with the synthetic Kinect (the built-in demo scene unless\n"
     "--seed or --objects is given), runs the whole per-frame pipeline on the frame and\n"
@@ -91,7 +91,7 @@ void WriteBestGrasp(io::JsonWriter& w, const Scene& scene, const Config& config,
 
 int RunDemo(Args& args) {
   if (!args.Parse({"--seed", "--objects", "--config", "--png"},
-                  {"--camera-frame", "--png-rejected", "--png-timing"})) {
+                  {"--camera-frame", "--png-rejected", "--png-timing", "--png-small"})) {
     std::fputs(kUsage, stdout);
     std::fputs(kPictureUsage, stdout);
     return kExitOk;

@@ -21,7 +21,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: sqgrasp detect --input FILE.pcd [--config FILE.yaml] [--json] [--ply FILE]\n"
-    "                      [--png FILE [--png-rejected] [--png-timing]]\n"
+    "                      [--png FILE [--png-rejected] [--png-timing] [--png-small]]\n"
     "\n"
     "Finds the support plane and the objects standing on it in one point cloud (camera\n"
     "frame, metres; organized clouds are segmented, an unorganized one is taken as one\n"
@@ -41,7 +41,7 @@ constexpr const char* kUsage =
 
 int RunDetect(Args& args) {
   if (!args.Parse({"--input", "--config", "--ply", "--png"},
-                  {"--json", "--png-rejected", "--png-timing"})) {
+                  {"--json", "--png-rejected", "--png-timing", "--png-small"})) {
     std::fputs(kUsage, stdout);
     std::fputs(kPictureUsage, stdout);
     return kExitOk;

@@ -23,7 +23,8 @@ namespace {
 
 const char kUsage[] =
     "usage: sqgrasp pick (--input FILE.pcd | --seed N [--objects K]) [--config FILE]\n"
-    "                    [--hal mock|sim] [--png FILE [--png-rejected] [--png-timing]]\n"
+    "                    [--hal mock|sim]\n"
+    "                    [--png FILE [--png-rejected] [--png-timing] [--png-small]]\n"
     "\n"
     "Perceives one frame (a PCD file, or a synthetic scene of seed N with its ground truth)\n"
     "and runs one pick-and-place: choose a reachable, collision-free grasp, move, approach,\n"
@@ -69,7 +70,7 @@ struct LineObserver final : robot::PickObserver {
 
 int RunPick(Args& args) {
   if (!args.Parse({"--input", "--config", "--hal", "--seed", "--objects", "--png"},
-                  {"--png-rejected", "--png-timing"})) {
+                  {"--png-rejected", "--png-timing", "--png-small"})) {
     std::fputs(kUsage, stdout);
     std::fputs(kPictureUsage, stdout);
     return kExitOk;

@@ -61,7 +61,9 @@ void AppendBar(const Eigen::Vector3d& a, const Eigen::Vector3d& b, Rgb color, io
   bar.center = 0.5 * (a + b);
   const Eigen::Vector3d z = d.normalized();
   const Eigen::Vector3d x =
-      (std::abs(z.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY()).cross(z).normalized();
+      (std::abs(z.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY())
+          .cross(z)
+          .normalized();
   bar.R.col(0) = x;
   bar.R.col(1) = z.cross(x);
   bar.R.col(2) = z;
@@ -85,6 +87,7 @@ void WritePictureIfAsked(const Args& args, const OrganizedCloud& cloud, const Fr
   draw::OverlayOptions overlay;
   overlay.rejected = args.Has("--png-rejected");
   overlay.timing = args.Has("--png-timing");
+  if (args.Has("--png-small")) overlay.background_levels = 4;
   std::vector<draw::RejectedGrasp> rejected;
   if (overlay.rejected) rejected = draw::ReplanRejected(options, frame);
   Capacities capacities = options.capacities;
@@ -95,9 +98,8 @@ void WritePictureIfAsked(const Args& args, const OrganizedCloud& cloud, const Fr
                                        static_cast<int>(rejected.size()));
   if (!drawn.ok()) throw InputError(std::string("--png: ") + drawn.reason());
   const draw::Image& image = renderer.image();
-  const std::vector<Rgb> pixels(image.data(),
-                                image.data() + static_cast<std::size_t>(image.width()) *
-                                                   image.height());
+  const std::vector<Rgb> pixels(
+      image.data(), image.data() + static_cast<std::size_t>(image.width()) * image.height());
   try {
     io::WritePngRgb(*path, image.width(), image.height(), pixels);
   } catch (const io::FormatError& e) {

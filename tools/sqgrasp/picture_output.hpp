@@ -13,14 +13,15 @@ namespace sqgrasp::cli {
 
 // The flags, for Args::Parse and the usage texts.
 inline constexpr const char* kPictureValueFlag = "--png";
-inline constexpr const char* kPictureSwitches[] = {"--png-rejected", "--png-timing"};
 inline constexpr const char* kPictureUsage =
     "  --png FILE      write a picture of what the frame saw and decided: the camera image\n"
     "                  (RGB, else shaded depth), plane tinted, objects coloured with their\n"
     "                  ids, superquadric outlines (dashed where hidden), the best grasp's\n"
     "                  gripper (green) and the other grasps (yellow); same input, same bytes\n"
     "  --png-rejected  also the rejected grasp candidates (red) and a legend of reasons\n"
-    "  --png-timing    the frame's time in the caption (the bytes then vary)\n";
+    "  --png-timing    the frame's time in the caption (the bytes then vary)\n"
+    "  --png-small     the background's colours rounded to 4 levels a channel: files about\n"
+    "                  a quarter the size, for documentation\n";
 
 // With --png: renders `frame` (made from `cloud` with `options`) and writes the PNG.
 // `stated` are the intrinsics the frame was made with when known (a synthetic camera);

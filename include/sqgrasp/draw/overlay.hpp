@@ -51,13 +51,16 @@ Rgb ObjectColor(int k);
 Status RecoverIntrinsics(const OrganizedCloud& cloud, Intrinsics* out);
 
 struct OverlayOptions {
-  bool rejected{false};      // draw rejected candidates and the legend of reasons
-  bool timing{false};        // the frame's total time in the caption (bytes then vary)
-  double plane_band{0.012};  // pixels within this distance of the support plane are tinted, m
+  bool rejected{false};         // draw rejected candidates and the legend of reasons
+  bool timing{false};           // the frame's total time in the caption (bytes then vary)
+  double plane_band{0.012};     // pixels within this distance of the support plane are tinted, m
   double hidden_margin{0.015};  // outline hidden where the measured depth is nearer by this, m
   int outline_rings{48};        // superquadric surface samples: rings of constant eta
   int outline_segments{96};     // ... and points per ring
   int max_accepted_drawn{4};    // accepted grasps drawn per object besides the best
+  // 0: the background as it is; else each of its channels rounded to this many levels
+  // (2..255), which makes much smaller PNG files of real colour images.
+  int background_levels{0};
 };
 
 // Candidates to draw in red (Render with options.rejected); `object` is their object index.
@@ -88,8 +91,8 @@ class OverlayRenderer {
 
   GripperOptions gripper_;
   Image image_;
-  std::vector<float> depth_;       // superquadric depth per pixel (one object at a time)
-  std::vector<std::uint8_t> mask_;  // 1 where the superquadric covers the pixel
+  std::vector<float> depth_;           // superquadric depth per pixel (one object at a time)
+  std::vector<std::uint8_t> mask_;     // 1 where the superquadric covers the pixel
   std::vector<Eigen::Vector3d> ring_;  // one ring of surface points, camera frame
   Intrinsics intrinsics_;
   RigidTransform X_CF_{RigidTransform::Identity()};
