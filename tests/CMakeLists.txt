@@ -82,6 +82,10 @@ sqgrasp_test(pipeline/pipeline_test sqgrasp_config)
 sqgrasp_test(runtime/trace_test sqgrasp_runtime)
 sqgrasp_test(runtime/loop_test sqgrasp_runtime sqgrasp_sim)
 
+# draw: the primitives, and the overlay of a frame (with io's allocation-free PNG writer)
+sqgrasp_test(draw/image_test sqgrasp_draw)
+sqgrasp_test(draw/overlay_test sqgrasp_draw sqgrasp_io sqgrasp_config sqgrasp_sim)
+
 # sim: the synthetic Kinect and the ground-truth grasp evaluator
 sqgrasp_test(sim/shapes_test sqgrasp_sim)
 sqgrasp_test(sim/scene_test sqgrasp_sim)
@@ -116,7 +120,9 @@ sqgrasp_test(cli/demo_cli_test)
 sqgrasp_test(cli/run_cli_test)
 add_dependencies(run_cli_test sqgrasp)
 sqgrasp_test(cli/bad_input_cli_test)
-foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test bad_input_cli_test)
+sqgrasp_test(cli/picture_cli_test sqgrasp_io)
+foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test bad_input_cli_test
+    picture_cli_test)
   add_dependencies(${t} sqgrasp)  # runs the command it tests
 endforeach()
 

@@ -19,13 +19,14 @@ add_executable(sqgrasp
   sqgrasp/loop_source.cpp
   sqgrasp/service.cpp
   sqgrasp/arm_bus.cpp
+  sqgrasp/picture_output.cpp
 )
 # The service edge (service.cpp) is the only code that links libsystemd (sd_notify).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
-target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_pipeline sqgrasp_io
-  sqgrasp_core sqgrasp_robot sqgrasp_runtime sqgrasp_hal_transports sqgrasp_hal_mock sqgrasp_hal
-  sqgrasp_capture_kinect PkgConfig::SYSTEMD)
+target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_draw sqgrasp_pipeline
+  sqgrasp_io sqgrasp_core sqgrasp_robot sqgrasp_runtime sqgrasp_hal_transports sqgrasp_hal_mock
+  sqgrasp_hal sqgrasp_capture_kinect PkgConfig::SYSTEMD)
 
 # The CiA 402 drive simulator on the loopback UDP bus (or a SocketCAN interface, vcan0 under
 # tools/vcan-test); built next to sqgrasp, which starts it for config/sim.yaml.
