@@ -33,6 +33,9 @@ add_library(sqgrasp_fit STATIC
   fit/fitter.cpp
 )
 target_link_libraries(sqgrasp_fit PUBLIC sqgrasp_core)
+# The fitter's log/exp loops vectorise through glibc's libmvec (fitter.cpp, ComputeLogs):
+# `omp simd` pragmas only (no OpenMP runtime), and no errno from the math functions.
+set_source_files_properties(fit/fitter.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")
 
 # grasp: the gripper model, Table I contacts, the planner (Algorithm 1, collisions, ranking).
 add_library(sqgrasp_grasp STATIC

@@ -178,19 +178,99 @@ Status FitOptions::Validate() const {
   return Status::Ok();
 }
 
-double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eigen::Vector3d& p,
-                        FitJacobianRow* J) {
+namespace {
+
+// The logarithms and powers of the inside-outside function at one point (fitter.cpp's
+// header comment): lx = log|x/a1| (clamped), X = (|x|/a1)^(2/e2), ..., lF = log F, and the
+// residual kind's power of F (Radial: F^(-e1/2); Solina: F^e1; Authors: F^(e1/2)).
+struct PointLogs {
+  double lx, ly, lz, X, Y, Z, lS, W, lF, power;
+};
+
+// The exponent of F in `power`, per residual kind.
+double PowerExponent(FitResidual kind, double e1) {
+  switch (kind) {
+    case FitResidual::kRadial:
+      return -0.5 * e1;
+    case FitResidual::kSolina:
+      return e1;
+    case FitResidual::kAuthors:
+      break;
+  }
+  return 0.5 * e1;
+}
+
+}  // namespace
+
+// The batch of PointLogs over n points in structure-of-arrays form: the transcendental
+// functions, which are most of a point's cost, in loops the compiler vectorises through
+// glibc's vector math library (libmvec). target_clones builds the loops twice, for AVX2
+// and for the baseline, and the dynamic loader picks one for the CPU at start.
+namespace fit_internal {
+
+struct LogBatch {
+  static constexpr int kSize = 64;
+  alignas(32) double x[kSize], y[kSize], z[kSize];  // |p_S| components in, then lx, ly, lz
+  alignas(32) double X[kSize], Y[kSize], Z[kSize], lS[kSize], W[kSize], lF[kSize], power[kSize];
+};
+
+}  // namespace fit_internal
+
+}  // namespace sqgrasp
+
+// The vector variants of log and exp in glibc's libmvec (what <math.h> declares under
+// -ffast-math, which the fitter does not use: it needs NaN and infinity semantics).
+extern "C" {
+__attribute__((simd("notinbranch"))) double log(double) noexcept;
+__attribute__((simd("notinbranch"))) double exp(double) noexcept;
+}
+
+namespace sqgrasp {
+namespace fit_internal {
+
+__attribute__((target_clones("avx2", "default"))) void ComputeLogs(LogBatch* b, int n, double a1,
+                                                                   double a2, double a3, double p2,
+                                                                   double q2, double r21,
+                                                                   double power_exponent) {
+#pragma omp simd
+  for (int i = 0; i < n; ++i) {
+    const double lx = log(std::max(std::abs(b->x[i]) / a1, kTiny));
+    const double ly = log(std::max(std::abs(b->y[i]) / a2, kTiny));
+    const double lz = log(std::max(std::abs(b->z[i]) / a3, kTiny));
+    const double X = exp(p2 * lx), Y = exp(p2 * ly), Z = exp(q2 * lz);
+    const double S = X + Y;
+    const double lS = log(std::max(S, kTiny));
+    const double W = exp(r21 * lS);
+    const double lF = log(std::max(W + Z, kTiny));
+    b->x[i] = lx;
+    b->y[i] = ly;
+    b->z[i] = lz;
+    b->X[i] = X;
+    b->Y[i] = Y;
+    b->Z[i] = Z;
+    b->lS[i] = lS;
+    b->W[i] = W;
+    b->lF[i] = lF;
+    b->power[i] = exp(std::min(power_exponent * lF, kMaxExp));
+  }
+}
+
+}  // namespace fit_internal
+
+namespace {
+
+// The residual of one point and its Jacobian row (FitPointResidual) from its PointLogs;
+// `unit` = MetreInResidualUnits(kind, s), the same for every point.
+double ResidualFromLogs(FitResidual kind, const SuperquadricShape& s, double unit,
+                        const Eigen::Vector3d& p, const PointLogs& L, FitJacobianRow* J) {
   const double a1 = s.a.x(), a2 = s.a.y(), a3 = s.a.z(), e1 = s.e1, e2 = s.e2;
   const double p2 = 2.0 / e2, q2 = 2.0 / e1, r21 = e2 / e1;
-  const double lx = std::log(std::max(std::abs(p.x()) / a1, kTiny));
-  const double ly = std::log(std::max(std::abs(p.y()) / a2, kTiny));
-  const double lz = std::log(std::max(std::abs(p.z()) / a3, kTiny));
-  const double X = std::exp(p2 * lx), Y = std::exp(p2 * ly), Z = std::exp(q2 * lz);
+  const double lx = L.lx, ly = L.ly, lz = L.lz, X = L.X, Y = L.Y, Z = L.Z;
   const double S = X + Y;
-  const double lS = std::log(std::max(S, kTiny));
-  const double W = std::exp(r21 * lS);
+  const double lS = L.lS;
+  const double W = L.W;
   const double F = W + Z;
-  const double lF = std::log(std::max(F, kTiny));
+  const double lF = L.lF;
   const double Fs = std::max(F, kTiny), Ss = std::max(S, kTiny);
   const double wF = W / Fs, zF = Z / Fs, xS = X / Ss, yS = Y / Ss;
   const double rn = p.norm();
@@ -199,7 +279,7 @@ double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eige
   double h = 0.0, cF = 0.0, he1 = 0.0, ha = 0.0, hp = 0.0;  // ha: dh/da_i = ha / a_i
   switch (kind) {
     case FitResidual::kRadial: {
-      const double G = ClampedExp(-0.5 * e1 * lF);  // 1 / t, t = radial scale of p
+      const double G = L.power;  // F^(-e1/2) = 1 / t, t = radial scale of p
       h = rn * (1.0 - G);
       cF = 0.5 * e1 * rn * G;
       he1 = 0.5 * lF * rn * G;
@@ -208,7 +288,7 @@ double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eige
     }
     case FitResidual::kSolina: {
       const double V = std::sqrt(a1 * a2 * a3);
-      const double T2 = ClampedExp(e1 * lF);
+      const double T2 = L.power;  // F^e1
       h = V * (T2 - 1.0);
       cF = V * e1 * T2;
       he1 = V * T2 * lF;
@@ -216,8 +296,8 @@ double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eige
       break;
     }
     case FitResidual::kAuthors: {
-      const double K = MetreInResidualUnits(FitResidual::kAuthors, s);
-      const double t = ClampedExp(0.5 * e1 * lF);
+      const double K = unit;
+      const double t = L.power;  // F^(e1/2)
       h = rn * (t - 1.0) * K;
       cF = 0.5 * e1 * rn * t * K;
       he1 = 0.5 * lF * rn * t * K;
@@ -265,6 +345,25 @@ double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eige
   J->segment<3>(kT) = -d;
   J->segment<3>(kW) = d.cross(p);
   return h;
+}
+
+}  // namespace
+
+double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eigen::Vector3d& p,
+                        FitJacobianRow* J) {
+  const double p2 = 2.0 / s.e2, q2 = 2.0 / s.e1, r21 = s.e2 / s.e1;
+  PointLogs L;
+  L.lx = std::log(std::max(std::abs(p.x()) / s.a.x(), kTiny));
+  L.ly = std::log(std::max(std::abs(p.y()) / s.a.y(), kTiny));
+  L.lz = std::log(std::max(std::abs(p.z()) / s.a.z(), kTiny));
+  L.X = std::exp(p2 * L.lx);
+  L.Y = std::exp(p2 * L.ly);
+  L.Z = std::exp(q2 * L.lz);
+  L.lS = std::log(std::max(L.X + L.Y, kTiny));
+  L.W = std::exp(r21 * L.lS);
+  L.lF = std::log(std::max(L.W + L.Z, kTiny));
+  L.power = ClampedExp(PowerExponent(kind, s.e1) * L.lF);
+  return ResidualFromLogs(kind, s, MetreInResidualUnits(kind, s), p, L, J);
 }
 
 SuperquadricFitter::SuperquadricFitter(const FitOptions& options, int max_points)
@@ -625,23 +724,49 @@ bool SuperquadricFitter::Evaluate(const Problem& problem, double loss_scale, con
   }
   const Eigen::Matrix3d R_SO = s.R_OS.transpose();
   const double unit = MetreInResidualUnits(options_.residual, s.shape);
+  const SuperquadricShape& shape = s.shape;
+  const double power_exponent = PowerExponent(options_.residual, shape.e1);
   FitJacobianRow j;
-  for (int i = 0; i < problem.num_points; ++i) {
-    const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
-    if (p_S.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
-    const double r =
-        FitPointResidual(options_.residual, s.shape, p_S, with_jacobian ? &j : nullptr);
-    double c = 0.0, w = 1.0;
-    LossOf(options_.loss, loss_scale, r, &c, &w);
-    if (problem.round_tie && with_jacobian) FoldRound(&j);
-    if (i >= problem.num_visible && problem.mirrored_weight != 1.0) {
-      c *= problem.mirrored_weight;
-      w *= problem.mirrored_weight;
+  // The points in blocks: their p_S, then the block's logarithms and powers at once
+  // (ComputeLogs), then each point's residual, Jacobian row and accumulation.
+  fit_internal::LogBatch batch;
+  std::array<Eigen::Vector3d, fit_internal::LogBatch::kSize> p_S;
+  std::array<int, fit_internal::LogBatch::kSize> index;
+  for (int first = 0; first < problem.num_points; first += fit_internal::LogBatch::kSize) {
+    const int last = std::min(problem.num_points, first + fit_internal::LogBatch::kSize);
+    int m = 0;
+    for (int i = first; i < last; ++i) {
+      const Eigen::Vector3d q = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
+      if (q.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
+      p_S[m] = q;
+      index[m] = i;
+      batch.x[m] = q.x();
+      batch.y[m] = q.y();
+      batch.z[m] = q.z();
+      ++m;
     }
-    equations->cost += c;
-    if (with_jacobian) {
-      equations->JtJ.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
-      equations->Jtr.noalias() += (w * r) * j;
+    fit_internal::ComputeLogs(&batch, m, shape.a.x(), shape.a.y(), shape.a.z(), 2.0 / shape.e2,
+                              2.0 / shape.e1, shape.e2 / shape.e1, power_exponent);
+    for (int b = 0; b < m; ++b) {
+      const PointLogs logs{batch.x[b], batch.y[b],  batch.z[b], batch.X[b],  batch.Y[b],
+                           batch.Z[b], batch.lS[b], batch.W[b], batch.lF[b], batch.power[b]};
+      const double r = ResidualFromLogs(options_.residual, shape, unit, p_S[b], logs,
+                                        with_jacobian ? &j : nullptr);
+      double c = 0.0, w = 1.0;
+      LossOf(options_.loss, loss_scale, r, &c, &w);
+      if (problem.round_tie && with_jacobian) FoldRound(&j);
+      if (index[b] >= problem.num_visible && problem.mirrored_weight != 1.0) {
+        c *= problem.mirrored_weight;
+        w *= problem.mirrored_weight;
+      }
+      equations->cost += c;
+      if (with_jacobian) {
+        // The full outer product, column by column: fixed-size and vectorised (Eigen's
+        // symmetric rank update and outer product are each a call per point).
+        const FitJacobianRow wj = w * j;
+        for (int c = 0; c < kFitParameterCount; ++c) equations->JtJ.col(c) += j(c) * wj;
+        equations->Jtr += r * wj;
+      }
     }
   }
   if (problem.support_contact) {
@@ -665,12 +790,11 @@ bool SuperquadricFitter::Evaluate(const Problem& problem, double loss_scale, con
       j(kA1 + k) -= unit;
       j.segment<3>(kT) = unit * n_S;
       if (problem.round_tie) FoldRound(&j);
-      equations->JtJ.selfadjointView<Eigen::Lower>().rankUpdate(j, w);
-      equations->Jtr.noalias() += (w * r) * j;
+      const FitJacobianRow wj = w * j;
+      for (int c = 0; c < kFitParameterCount; ++c) equations->JtJ.col(c) += j(c) * wj;
+      equations->Jtr += r * wj;
     }
   }
-  if (with_jacobian)
-    equations->JtJ.triangularView<Eigen::StrictlyUpper>() = equations->JtJ.transpose();
   if (!std::isfinite(equations->cost)) return false;
   if (with_jacobian && (!equations->JtJ.allFinite() || !equations->Jtr.allFinite())) return false;
   return true;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace sqgrasp {
 
@@ -34,6 +35,57 @@ NormalsWorkspace::NormalsWorkspace(const NormalsOptions& /*options*/, int max_wi
   normals_.assign(pixels, NanPoint());
 }
 
+namespace {
+
+// Inclusive bounds of the nonzero bytes of a W x H mask (u1 < u0 when there are none),
+// eight bytes at a time.
+void MaskBounds(const std::uint8_t* mask, int W, int H, int* u0, int* v0, int* u1, int* v1) {
+  *u0 = W;
+  *v0 = H;
+  *u1 = -1;
+  *v1 = -1;
+  for (int v = 0; v < H; ++v) {
+    const std::uint8_t* row = mask + static_cast<std::size_t>(v) * W;
+    int first = -1, last = -1;
+    int u = 0;
+    for (; u + 8 <= W; u += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, row + u, sizeof(word));
+      if (word == 0) continue;
+      for (int k = 0; k < 8; ++k) {
+        if (row[u + k] == 0) continue;
+        if (first < 0) first = u + k;
+        last = u + k;
+      }
+    }
+    for (; u < W; ++u) {
+      if (row[u] == 0) continue;
+      if (first < 0) first = u;
+      last = u;
+    }
+    if (first < 0) continue;
+    *u0 = std::min(*u0, first);
+    *u1 = std::max(*u1, last);
+    if (*v1 < 0) *v0 = v;
+    *v1 = v;
+  }
+}
+
+}  // namespace
+
+void NormalsWorkspace::ResetOutside(int W, int u0, int v0, int u1, int v1) {
+  if (written_u1_ < written_u0_ || written_v1_ < written_v0_) return;
+  const int ww = written_width_;
+  for (int v = written_v0_; v <= written_v1_; ++v) {
+    for (int u = written_u0_; u <= written_u1_; ++u) {
+      if (ww == W && v >= v0 && v <= v1 && u >= u0 && u <= u1) continue;
+      const std::size_t i = static_cast<std::size_t>(v) * ww + u;
+      smoothed_[i] = NanPoint();
+      normals_[i] = NanPoint();
+    }
+  }
+}
+
 Status RunNormals(const NormalsOptions& options, const NormalsInput& input, NormalsWorkspace& ws,
                   NormalsResult* result) {
   *result = NormalsResult{};
@@ -59,21 +111,44 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   const std::uint8_t* mask = input.mask;
   auto used = [&](int i) { return (mask == nullptr || mask[i] != 0) && IsFinite(cloud[i]); };
 
-  // Summed-area tables: S[(v+1)*stride + u+1] = sum over [0..u] x [0..v].
-  const int stride = W + 1;
-  for (int u = 0; u <= W; ++u) {
+  // The box of the work: the mask's bounding box (the whole frame without a mask).
+  int bu0 = 0, bv0 = 0, bu1 = W - 1, bv1 = H - 1;
+  if (mask != nullptr) MaskBounds(mask, W, H, &bu0, &bv0, &bu1, &bv1);
+  // Back to NaN what the last run wrote outside this run's box (this run rewrites its box).
+  ws.ResetOutside(W, bu0, bv0, bu1, bv1);
+  ws.written_u0_ = bu0;
+  ws.written_v0_ = bv0;
+  ws.written_u1_ = bu1;
+  ws.written_v1_ = bv1;
+  ws.written_width_ = W;
+  int computed = 0;
+  if (bu1 < bu0 || bv1 < bv0) {
+    result->normals = ws.normals_.data();
+    result->width = W;
+    result->height = H;
+    result->computed = 0;
+    result->status = Status::Ok();
+    return result->status;
+  }
+  const int BW = bu1 - bu0 + 1, BH = bv1 - bv0 + 1;
+
+  // Summed-area tables over the box: S[(v+1)*stride + u+1] = sum over [0..u] x [0..v] in
+  // box coordinates (pixel (bu0 + u, bv0 + v)).
+  const int stride = BW + 1;
+  for (int u = 0; u <= BW; ++u) {
     ws.sx_[u] = ws.sy_[u] = ws.sz_[u] = 0.0;
     ws.sn_[u] = 0;
   }
-  for (int v = 0; v < H; ++v) {
+  for (int v = 0; v < BH; ++v) {
     double rx = 0.0, ry = 0.0, rz = 0.0;
     std::int32_t rn = 0;
     const std::size_t up = static_cast<std::size_t>(v) * stride;
     const std::size_t row = up + stride;
     ws.sx_[row] = ws.sy_[row] = ws.sz_[row] = 0.0;
     ws.sn_[row] = 0;
-    for (int u = 0; u < W; ++u) {
-      const int i = v * W + u;
+    const int i0 = (bv0 + v) * W + bu0;
+    for (int u = 0; u < BW; ++u) {
+      const int i = i0 + u;
       if (used(i)) {
         const Point3f& p = cloud[i];
         rx += p.x();
@@ -87,10 +162,11 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
       ws.sn_[row + u + 1] = ws.sn_[up + u + 1] + rn;
     }
   }
-  // Mean of the used points in the box of half-size r around (u, v), clamped to the image.
+  // Mean of the used points in the box of half-size r around (u, v) (box coordinates),
+  // clamped to the work box: no pixel outside it is used.
   auto box_mean = [&](int u, int v, int r, Point3f* out) {
-    const int u0 = std::max(0, u - r), u1 = std::min(W - 1, u + r);
-    const int v0 = std::max(0, v - r), v1 = std::min(H - 1, v + r);
+    const int u0 = std::max(0, u - r), u1 = std::min(BW - 1, u + r);
+    const int v0 = std::max(0, v - r), v1 = std::min(BH - 1, v + r);
     const std::size_t a = static_cast<std::size_t>(v0) * stride + u0;
     const std::size_t b = static_cast<std::size_t>(v0) * stride + u1 + 1;
     const std::size_t c = static_cast<std::size_t>(v1 + 1) * stride + u0;
@@ -106,9 +182,9 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
 
   const float step = static_cast<float>(options.max_depth_step);
   const int R = options.smoothing_radius;
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
-      const int i = v * W + u;
+  for (int v = 0; v < BH; ++v) {
+    for (int u = 0; u < BW; ++u) {
+      const int i = (bv0 + v) * W + bu0 + u;
       ws.smoothed_[i] = NanPoint();
       ws.normals_[i] = NanPoint();
       if (!used(i)) continue;
@@ -127,7 +203,8 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   }
 
   const int T = options.tangent_offset;
-  // Tangent along (du, dv) at pixel (u, v) from smoothed points on the same surface.
+  // Tangent along (du, dv) at pixel (u, v) (image coordinates) from smoothed points on the
+  // same surface; smoothed_ is NaN outside the work box.
   auto tangent = [&](int u, int v, int du, int dv, Eigen::Vector3f* t) {
     const int i = v * W + u;
     const Point3f& s0 = ws.smoothed_[i];
@@ -160,9 +237,8 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
     return false;
   };
 
-  int computed = 0;
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
+  for (int v = bv0; v <= bv1; ++v) {
+    for (int u = bu0; u <= bu1; ++u) {
       const int i = v * W + u;
       if (std::isnan(ws.smoothed_[i].z())) continue;
       Eigen::Vector3f tu, tv;

@@ -81,8 +81,11 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
   const int m = std::min(n, budget);
   result->considered = m;
   const OrganizedCloud& cloud = *input.cloud;
+  // The k-th point of the evenly spaced subset (every point when within the budget: no
+  // division per access).
+  const bool whole = m == n;
   auto point = [&](int k) -> const Point3f& {
-    const long idx = static_cast<long>(k) * n / std::max(m, 1);
+    const long idx = whole ? k : static_cast<long>(k) * n / std::max(m, 1);
     return cloud[static_cast<std::size_t>(input.indices[idx])];
   };
   auto copy_all = [&]() {

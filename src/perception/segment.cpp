@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "segment_parts.hpp"
@@ -183,8 +184,9 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   const std::size_t pixels = static_cast<std::size_t>(max_pixels_);
   const std::size_t regions = pixels + 1;
   const std::size_t polygon = 2 * kHullCap + 1;  // the vertices of two footprint hulls
-  labels_.assign(pixels, kNotCandidate);
+  labels_.assign(pixels, kNoObject);
   queue_.assign(pixels, 0);
+  candidates_.assign(pixels, 0);
   region_size_.assign(regions, 0);
   original_size_.assign(regions, 0);
   region_high_.assign(regions, 0);
@@ -219,10 +221,10 @@ namespace {
 class GrowthRule {
  public:
   GrowthRule(const SegmentOptions& options, const OrganizedCloud& cloud, const Point3f* normals,
-             const std::int32_t* labels)
+             const std::uint8_t* mask)
       : cloud_(cloud),
         normals_(normals),
-        labels_(labels),
+        mask_(mask),
         width_(cloud.width()),
         height_(cloud.height()),
         step_(static_cast<float>(options.max_depth_step)),
@@ -264,7 +266,7 @@ class GrowthRule {
       const int uu = u + s * du, vv = v + s * dv;
       if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
       const int o = vv * width_ + uu;
-      if (labels_[o] == kNotCandidate || !HasNormal(o)) continue;
+      if (mask_[o] == 0 || !HasNormal(o)) continue;
       if (std::abs(cloud_[o].z() - z) > step_ * z * s) continue;
       return o;
     }
@@ -273,7 +275,7 @@ class GrowthRule {
 
   const OrganizedCloud& cloud_;
   const Point3f* normals_;
-  const std::int32_t* labels_;
+  const std::uint8_t* mask_;  // the candidates
   const int width_;
   const int height_;
   const float step_;         // max_depth_step
@@ -334,14 +336,16 @@ class SegmentRun {
 // reach; the base-band pixels left then form "low" regions, which survive only by joining
 // an object as a contained part (the floor inside a mug) in step 2c.
 int SegmentRun::FloodFill() {
-  const int pixels = pixels_;
   const std::uint8_t* mask = input_.candidates->data();
   std::int32_t* labels = ws_.labels_.data();
-  for (int i = 0; i < pixels; ++i) labels[i] = mask[i] ? kUnlabelled : kNotCandidate;
+  const int n = ws_.candidate_count_;
+  const std::int32_t* candidates = ws_.candidates_.data();
+  for (int k = 0; k < n; ++k) labels[candidates[k]] = kUnlabelled;
   result_->candidate_pixels = input_.candidates->count();
-  const GrowthRule rule(options_, cloud_, input_.normals->normals, labels);
+  const GrowthRule rule(options_, cloud_, input_.normals->normals, mask);
   for (const bool from_above : {true, false}) {
-    for (int seed = 0; seed < pixels; ++seed) {
+    for (int k = 0; k < n; ++k) {
+      const int seed = candidates[k];
       if (labels[seed] != kUnlabelled || (from_above && mask[seed] != kSeedCandidate)) continue;
       const int id = regions_++;
       ws_.region_high_[id] = from_above;
@@ -360,6 +364,7 @@ int SegmentRun::FloodFill() {
 // survives as a contained part.
 int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& rule) {
   const int width = width_, height = height_;
+  const std::uint8_t* mask = input_.candidates->data();
   std::int32_t* labels = ws_.labels_.data();
   std::int32_t* queue = ws_.queue_.data();
   int head = 0, tail = 0;
@@ -372,7 +377,7 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
       const int uu = u + kNeighbourDu[k], vv = v + kNeighbourDv[k];
       if (uu < 0 || uu >= width || vv < 0 || vv >= height) continue;
       const int q = vv * width + uu;
-      if (labels[q] != kUnlabelled) continue;
+      if (mask[q] == 0 || labels[q] != kUnlabelled) continue;
       const bool joins = from_above ? rule.Connected(u, v, kNeighbourDu[k], kNeighbourDv[k])
                                     : rule.WithinDepthStep(p, q);
       if (!joins) continue;
@@ -422,24 +427,25 @@ bool SegmentRun::CountBorders() {
   const int gap_px = options_.merge_gap_px;
   const float gap2 = static_cast<float>(options_.merge_gap * options_.merge_gap);
   bool complete = true;
-  for (int v = 0; v < height; ++v) {
-    for (int u = 0; u < width; ++u) {
-      const int p = v * width + u;
-      if (labels[p] < 0) continue;
-      const int rp = FindRoot(labels[p]);
-      for (int g = 1; g <= gap_px; ++g) {
-        const int right = p + g, below = p + g * width;
-        if (u + g < width && labels[right] >= 0) {
-          const int rq = FindRoot(labels[right]);
-          if (rq != rp && (cloud_[p] - cloud_[right]).squaredNorm() <= gap2) {
-            complete = AddBorder(rp, rq) && complete;
-          }
+  const int n = ws_.candidate_count_;
+  const std::int32_t* candidates = ws_.candidates_.data();
+  for (int k = 0; k < n; ++k) {
+    const int p = candidates[k];
+    if (labels[p] < 0) continue;
+    const int u = p % width, v = p / width;
+    const int rp = FindRoot(labels[p]);
+    for (int g = 1; g <= gap_px; ++g) {
+      const int right = p + g, below = p + g * width;
+      if (u + g < width && labels[right] >= 0) {
+        const int rq = FindRoot(labels[right]);
+        if (rq != rp && (cloud_[p] - cloud_[right]).squaredNorm() <= gap2) {
+          complete = AddBorder(rp, rq) && complete;
         }
-        if (v + g < height && labels[below] >= 0) {
-          const int rq = FindRoot(labels[below]);
-          if (rq != rp && (cloud_[p] - cloud_[below]).squaredNorm() <= gap2) {
-            complete = AddBorder(rp, rq) && complete;
-          }
+      }
+      if (v + g < height && labels[below] >= 0) {
+        const int rq = FindRoot(labels[below]);
+        if (rq != rp && (cloud_[p] - cloud_[below]).squaredNorm() <= gap2) {
+          complete = AddBorder(rp, rq) && complete;
         }
       }
     }
@@ -563,7 +569,6 @@ int SegmentRun::FilterRegions() {
 // Per root region, the sum of its points and its pixels within kCeilingBand of the
 // ceiling (given the plane; otherwise both stay 0).
 void SegmentRun::SumRegions() {
-  const int pixels = pixels_;
   for (int r = 0; r < regions_; ++r) {
     ws_.ceiling_pixels_[r] = 0;
     ws_.region_sum_[r] = Eigen::Vector3f::Zero();
@@ -574,7 +579,10 @@ void SegmentRun::SumRegions() {
                                                static_cast<float>(input_.plane->d)
                                          : std::numeric_limits<float>::infinity();
   const std::int32_t* labels = ws_.labels_.data();
-  for (int i = 0; i < pixels; ++i) {
+  const int n = ws_.candidate_count_;
+  const std::int32_t* candidates = ws_.candidates_.data();
+  for (int k = 0; k < n; ++k) {
+    const int i = candidates[k];
     if (labels[i] < 0) continue;
     const int r = ws_.remap_[labels[i]];
     if (nf.dot(cloud_[i]) > top) ++ws_.ceiling_pixels_[r];
@@ -599,13 +607,16 @@ bool SegmentRun::OverSupport(int r) const {
 // The label image (object index or kNoObject), every object's pixels in raster order and
 // its pixel bounds.
 void SegmentRun::WriteObjects(int kept) {
-  const int width = width_, height = height_, pixels = pixels_;
+  const int width = width_, height = height_;
   for (int k = 0; k < kept; ++k) {
     ws_.objects_[k] = ObjectSpan{};
     ws_.objects_[k].bbox_px = {width, height, -1, -1};
   }
   std::int32_t* labels = ws_.labels_.data();
-  for (int i = 0; i < pixels; ++i) {
+  const int n = ws_.candidate_count_;
+  const std::int32_t* candidates = ws_.candidates_.data();
+  for (int c = 0; c < n; ++c) {
+    const int i = candidates[c];
     if (labels[i] < 0) {
       labels[i] = kNoObject;
       continue;
@@ -620,7 +631,8 @@ void SegmentRun::WriteObjects(int kept) {
     offset += ws_.objects_[k].count;
     ws_.objects_[k].count = 0;
   }
-  for (int i = 0; i < pixels; ++i) {
+  for (int c = 0; c < n; ++c) {
+    const int i = candidates[c];
     const int obj = labels[i];
     if (obj < 0) continue;
     ObjectSpan& o = ws_.objects_[obj];
@@ -672,6 +684,28 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
   *result = SegmentResult{};
   result->status = CheckSegmentInput(input, ws.max_pixels_);
   if (!result->status.ok()) return result->status;
+  // The labels of the last run's candidates back to -1, then this run's candidates listed
+  // in raster order (the mask read eight pixels at a time).
+  {
+    std::int32_t* labels = ws.labels_.data();
+    std::int32_t* list = ws.candidates_.data();
+    for (int k = 0; k < ws.candidate_count_; ++k) labels[list[k]] = kNoObject;
+    const std::uint8_t* m = input.candidates->data();
+    const int pixels = input.cloud->width() * input.cloud->height();
+    int n = 0, i = 0;
+    for (; i + 8 <= pixels; i += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, m + i, sizeof(word));
+      if (word == 0) continue;
+      for (int k = 0; k < 8; ++k) {
+        if (m[i + k] != 0) list[n++] = i + k;
+      }
+    }
+    for (; i < pixels; ++i) {
+      if (m[i] != 0) list[n++] = i;
+    }
+    ws.candidate_count_ = n;
+  }
   SegmentRun run(options, input, ws, result);
   const int regions = run.FloodFill();  // 2a
   run.MergeBorders();                   // 2b

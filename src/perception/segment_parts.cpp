@@ -155,9 +155,10 @@ void ContainedPartMerge::GroupPixels() {
     if (labels[i] < 0) return -1;
     return ws_.slot_of_root_[ws_.remap_[labels[i]]];
   };
-  const int pixels = width * height;
-  for (int i = 0; i < pixels; ++i) {
-    const int k = slot_of(i);
+  const int n = ws_.candidate_count_;
+  const std::int32_t* candidates = ws_.candidates_.data();
+  for (int c = 0; c < n; ++c) {
+    const int k = slot_of(candidates[c]);
     if (k >= 0) ++ws_.part_count_[k];
   }
   int offset = 0;
@@ -166,7 +167,8 @@ void ContainedPartMerge::GroupPixels() {
     offset += ws_.part_count_[k];
     ws_.part_count_[k] = 0;
   }
-  for (int i = 0; i < pixels; ++i) {
+  for (int c = 0; c < n; ++c) {
+    const int i = candidates[c];
     const int k = slot_of(i);
     if (k < 0) continue;
     ws_.part_pixels_[ws_.part_offset_[k] + ws_.part_count_[k]++] = i;
@@ -493,8 +495,10 @@ void ContainedPartMerge::FlattenRemap() {
 // foot does not. Within the work bound.
 void ContainedPartMerge::TrimLowPixels() {
   std::int32_t* labels = ws_.labels_.data();
-  const int pixels = width_ * height_;
-  for (int i = 0; i < pixels && work_ <= kMergeWork; ++i) {
+  const int n = ws_.candidate_count_;
+  const std::int32_t* candidates = ws_.candidates_.data();
+  for (int c = 0; c < n && work_ <= kMergeWork; ++c) {
+    const int i = candidates[c];
     const int r = labels[i];
     if (r < 0 || ws_.region_high_[r]) continue;
     const int root = ws_.remap_[r];

@@ -98,6 +98,51 @@ TEST(NormalsTest, MaskLimitsTheOutput) {
   EXPECT_TRUE(std::isnan(result.normals[50 * 640 + 50].x()));
 }
 
+// The work covers the mask's bounding box only: the normals inside equal those of a run
+// that looks at the whole frame (same mask applied after), and a second run with another
+// mask leaves none of the first run's normals behind.
+TEST(NormalsTest, MaskBoxMatchesTheWholeFrameAndLeavesNothingStale) {
+  TestScene scene;
+  scene.AddTable(1.0, 1.0);
+  scene.AddBox(0.0, 0.0, 0.05, Eigen::Vector3d(0.1, 0.1, 0.1), 1);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 50.0), 1.4e-3);
+  auto box_mask = [](int u0, int v0, int u1, int v1) {
+    std::vector<std::uint8_t> mask(640 * 480, 0);
+    for (int v = v0; v <= v1; ++v)
+      for (int u = u0; u <= u1; ++u) mask[v * 640 + u] = 1;
+    return mask;
+  };
+  const std::vector<std::uint8_t> first = box_mask(100, 80, 260, 200);
+  const std::vector<std::uint8_t> second = box_mask(300, 250, 420, 400);
+  // The reference: the same masked smoothing, computed over the whole frame (a mask that
+  // also has its two corner pixels set, where the cloud is NaN-free table or not: only
+  // its bounding box changes) -- compared only inside `second`.
+  std::vector<std::uint8_t> wide = second;
+  wide[0] = 1;
+  wide[640 * 480 - 1] = 1;
+  const NormalsOptions options;
+  NormalsWorkspace ws(options, 640, 480), ws_wide(options, 640, 480);
+  NormalsResult a, b, ref;
+  ASSERT_TRUE(RunNormals(options, NormalsInput{&r.cloud, first.data()}, ws, &a).ok());
+  EXPECT_GT(a.computed, 10000);
+  ASSERT_TRUE(RunNormals(options, NormalsInput{&r.cloud, second.data()}, ws, &b).ok());
+  ASSERT_TRUE(RunNormals(options, NormalsInput{&r.cloud, wide.data()}, ws_wide, &ref).ok());
+  int compared = 0;
+  for (int i = 0; i < 640 * 480; ++i) {
+    if (!second[i]) {
+      EXPECT_TRUE(std::isnan(b.normals[i].x())) << "stale normal at pixel " << i;
+      continue;
+    }
+    if (std::isnan(ref.normals[i].x())) {
+      EXPECT_TRUE(std::isnan(b.normals[i].x()));
+      continue;
+    }
+    ++compared;
+    EXPECT_NEAR(b.normals[i].dot(ref.normals[i]), 1.0f, 1e-5f) << "pixel " << i;
+  }
+  EXPECT_GT(compared, 10000);
+}
+
 TEST(NormalsTest, UnorganizedAndAllNan) {
   OrganizedCloud flat(1000, 1, false);
   const NormalsOptions options;

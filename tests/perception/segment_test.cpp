@@ -173,6 +173,31 @@ TEST(SegmentTest, DeterministicAndAllocationFree) {
   EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
 }
 
+// The passes visit the candidates alone and reset the last frame's labels: one workspace
+// after another scene gives the label image a fresh workspace gives (-1 off the objects).
+TEST(SegmentTest, WorkspaceReuseLeavesNoStaleLabels) {
+  TestScene a;
+  a.AddTable(0.6, 0.4);
+  a.AddBox(-0.15, 0.0, 0.2, Eigen::Vector3d(0.08, 0.08, 0.1), 1);
+  a.AddSphere(0.12, 0.0, 0.05, 2);
+  TestScene b;
+  b.AddTable(0.6, 0.4);
+  b.AddCylinder(0.1, 0.1, 0.03, 0.1, 1);
+  const Rendered ra = Render(a, 0.9, 50.0), rb = Render(b, 0.8, 40.0);
+  Stages reused, fresh;
+  ASSERT_TRUE(reused.Run(ra.cloud).ok());
+  ASSERT_TRUE(reused.Run(rb.cloud).ok());
+  ASSERT_TRUE(fresh.Run(rb.cloud).ok());
+  ASSERT_EQ(reused.segment.object_count, fresh.segment.object_count);
+  ASSERT_GE(fresh.segment.object_count, 1);
+  int off_objects = 0;
+  for (int i = 0; i < 640 * 480; ++i) {
+    ASSERT_EQ(reused.segment.labels[i], fresh.segment.labels[i]) << "pixel " << i;
+    off_objects += fresh.segment.labels[i] == -1;
+  }
+  EXPECT_GT(off_objects, 200000);
+}
+
 // A table with the given objects (kind, shape, x, y, yaw on the table top), seen by the
 // synthetic Kinect with every defect on, and the frame's ground truth.
 struct KinectScene {

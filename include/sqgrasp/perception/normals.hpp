@@ -11,7 +11,9 @@
 // support and the pixels that get a normal (the pipeline passes "above the support
 // plane", so the table does not bend the objects' lower edges).
 //
-// Needs an organized cloud (height > 1). Pixels without a normal hold NaN. No allocation
+// Needs an organized cloud (height > 1). Pixels without a normal hold NaN. With a mask,
+// the work covers only the mask's bounding box (the tables, the smoothing and the
+// normals), so pixels that can never be objects cost one look at the mask. No allocation
 // in Run().
 #pragma once
 
@@ -52,9 +54,17 @@ class NormalsWorkspace {
  private:
   friend Status RunNormals(const NormalsOptions&, const NormalsInput&, NormalsWorkspace&,
                            NormalsResult*);
+  // Sets smoothed_ and normals_ back to NaN where the last run wrote them, except in the
+  // inclusive box [u0, u1] x [v0, v1] of a frame W wide, which the next run rewrites.
+  void ResetOutside(int W, int u0, int v0, int u1, int v1);
   int max_width_{0};
   int max_height_{0};
-  // (W+1)*(H+1) summed-area tables; doubles keep 300k summed metres exact enough.
+  // The pixels the last run wrote (inclusive bounds, in a frame `written_width_` wide);
+  // smoothed_ and normals_ are NaN everywhere else.
+  int written_u0_{0}, written_v0_{0}, written_u1_{-1}, written_v1_{-1};
+  int written_width_{0};
+  // Summed-area tables over the mask's bounding box (at most (W+1)*(H+1)); doubles keep
+  // 300k summed metres exact enough.
   std::vector<double> sx_, sy_, sz_;
   std::vector<std::int32_t> sn_;
   std::vector<Point3f> smoothed_;

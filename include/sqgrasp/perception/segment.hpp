@@ -251,8 +251,14 @@ class SegmentWorkspace {
 
   // Per pixel. labels_ holds two things, so that the label image needs no copy: in steps
   // 2a-2d the region a pixel grew into (negative: none), in step 2e its object index or -1.
+  // Pixels that are not candidates hold -1 throughout (the passes of steps 2a-2e visit the
+  // candidates alone, listed in candidates_).
   std::vector<std::int32_t> labels_;
   std::vector<std::int32_t> queue_;  // 2a: pixels the flood fill has yet to expand
+  // The candidate pixels of the last run, in raster order (their labels are reset to -1
+  // before the next run lists its own).
+  std::vector<std::int32_t> candidates_;
+  int candidate_count_{0};
 
   // Per region (a frame has at most one region per pixel).
   std::vector<std::int32_t> region_size_;       // pixels of a region while a root (2c3 drop: 0)

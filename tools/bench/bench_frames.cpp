@@ -1,0 +1,257 @@
+// bench_frames: every stage's time over the real Kinect clouds of ../shared/data (the milk
+// and mug scenes, every mOSD scene) and over synthetic clutter scenes (bench_grasp's
+// generator and camera: 3 to 10 objects of every kind), in one run, with the speed
+// targets of issue 15 checked at the end.
+//
+// Each frame runs --reps times through one Pipeline (default configuration; the synthetic
+// scenes with bench_grasp's calibrated camera). The machine is shared, so times are CPU
+// times: "frame" is the thread's CPU time (CLOCK_THREAD_CPUTIME_ID) around ProcessFrame,
+// each stage the Pipeline's own wall-clock StageTiming scaled by the frame's CPU time over
+// its wall time (what other processes took of the core, spread over the stages in
+// proportion), and of each the minimum over the frame's runs. "frame (wall)" is the
+// Pipeline's wall-clock total_ms as `sqgrasp detect` reports it (minimum over the runs),
+// which on a loaded machine includes the other processes' time. The table gives, per
+// stage, the median and the max over the frames of each set and of all frames.
+// "fit/object" is a frame's fit time over its fitted objects.
+//
+//   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [DATA_DIR]
+#include <time.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "bench_common.hpp"
+#include "sqgrasp/io/format_error.hpp"
+#include "sqgrasp/io/pcd.hpp"
+#include "sqgrasp/pipeline/pipeline.hpp"
+#include "sqgrasp/sim/scene.hpp"
+
+namespace sqgrasp {
+namespace {
+
+using bench::Median;
+using bench::ParseWhole;
+
+enum Stage : int {
+  kPlane,
+  kNormals,
+  kSegment,
+  kOutliers,
+  kPose,
+  kMirror,
+  kPerception,  // the six above
+  kFit,
+  kFitPerObject,
+  kGrasp,
+  kFrame,
+  kFrameWall,
+  kStageCount,
+};
+constexpr const char* kStageNames[kStageCount] = {
+    "plane",      "normals+mask", "segment",    "outliers", "pose",  "mirror",
+    "perception", "fit",          "fit/object", "grasp",    "frame", "frame (wall)"};
+
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+// One frame's figures: per stage the minimum over its runs.
+struct FrameFigures {
+  std::array<double, kStageCount> ms{};
+  int objects{0};
+  int fitted{0};
+};
+
+FrameFigures Measure(Pipeline& pipeline, FrameResult& result, const OrganizedCloud& cloud,
+                     long reps) {
+  FrameFigures f;
+  f.ms.fill(std::numeric_limits<double>::infinity());
+  for (long r = 0; r < reps; ++r) {
+    const double c0 = ThreadCpuMs();
+    pipeline.ProcessFrame(cloud, &result).IgnoreError();
+    const double cpu = ThreadCpuMs() - c0;
+    StageTiming t = result.timing;
+    // The stages' wall-clock times scaled to the frame's CPU time: the time other
+    // processes held the core, spread over the stages in proportion to their length.
+    const double wall = t.total_ms;
+    const double scale = wall > 0.0 ? std::min(1.0, cpu / wall) : 1.0;
+    for (double* ms : {&t.plane_ms, &t.normals_ms, &t.segment_ms, &t.outliers_ms, &t.pose_ms,
+                       &t.mirror_ms, &t.fit_ms, &t.grasp_ms})
+      *ms *= scale;
+    int fitted = 0;
+    for (int k = 0; k < result.object_count; ++k) fitted += result.objects[k].fit.status.ok();
+    const double stage[kStageCount] = {
+        t.plane_ms,
+        t.normals_ms,
+        t.segment_ms,
+        t.outliers_ms,
+        t.pose_ms,
+        t.mirror_ms,
+        t.plane_ms + t.normals_ms + t.segment_ms + t.outliers_ms + t.pose_ms + t.mirror_ms,
+        t.fit_ms,
+        fitted > 0 ? t.fit_ms / fitted : std::numeric_limits<double>::quiet_NaN(),
+        t.grasp_ms,
+        std::min(cpu, wall),
+        wall};
+    for (int s = 0; s < kStageCount; ++s) {
+      if (stage[s] == stage[s]) f.ms[s] = std::min(f.ms[s], stage[s]);
+    }
+    f.objects = result.object_count;
+    f.fitted = fitted;
+  }
+  for (double& ms : f.ms) {
+    if (ms == std::numeric_limits<double>::infinity())
+      ms = std::numeric_limits<double>::quiet_NaN();
+  }
+  return f;
+}
+
+struct Column {
+  const char* name;
+  std::vector<FrameFigures> frames;
+  // Median and max of stage s over the frames (frames without a value skipped).
+  double Median(int s) const {
+    std::vector<double> v;
+    for (const FrameFigures& f : frames)
+      if (f.ms[s] == f.ms[s]) v.push_back(f.ms[s]);
+    return bench::Median(v);
+  }
+  double Max(int s) const {
+    double m = 0.0;
+    for (const FrameFigures& f : frames)
+      if (f.ms[s] == f.ms[s]) m = std::max(m, f.ms[s]);
+    return m;
+  }
+};
+
+int Usage() {
+  std::fprintf(stderr,
+               "usage: bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [DATA_DIR]\n");
+  return 2;
+}
+
+int Run(int argc, char** argv) {
+  long reps = 5, scenes = 30, seed = 1;
+  bool verbose = false;
+  std::string dir = SQGRASP_DATA_DIR;
+  for (int i = 1; i < argc; ++i) {
+    long* flag = !std::strcmp(argv[i], "--reps")     ? &reps
+                 : !std::strcmp(argv[i], "--scenes") ? &scenes
+                 : !std::strcmp(argv[i], "--seed")   ? &seed
+                                                     : nullptr;
+    if (flag != nullptr && i + 1 < argc) {
+      *flag = ParseWhole(argv[++i], flag == &reps ? 1 : 0);
+      if (*flag < 0) return Usage();
+    } else if (!std::strcmp(argv[i], "--verbose")) {
+      verbose = true;
+    } else if (argv[i][0] == '-') {
+      return Usage();
+    } else {
+      dir = argv[i];
+    }
+  }
+
+  // The real clouds.
+  std::vector<std::string> files = {dir + "/milk_cartoon_all_small_clorox.pcd",
+                                    dir + "/table_scene_mug_stereo_textured.pcd"};
+  std::vector<std::string> mosd;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/mosd", ec)) {
+    if (e.path().extension() == ".pcd") mosd.push_back(e.path().string());
+  }
+  std::sort(mosd.begin(), mosd.end());
+  files.insert(files.end(), mosd.begin(), mosd.end());
+  Column real{"real", {}};
+  {
+    Pipeline pipeline{PipelineOptions{}};
+    FrameResult result = pipeline.MakeResult();
+    for (const std::string& path : files) {
+      io::PcdData pcd;
+      try {
+        pcd = io::ReadPcdFile(path);
+      } catch (const io::FormatError& e) {
+        std::fprintf(stderr, "bench_frames: %s\n", e.what());
+        return 2;
+      }
+      real.frames.push_back(Measure(pipeline, result, pcd.cloud, reps));
+      if (verbose) {
+        const FrameFigures& f = real.frames.back();
+        std::printf("%-36s %2d objects %6.2f ms (perception %.2f, fit %.2f, grasp %.2f)\n",
+                    std::filesystem::path(path).filename().string().c_str(), f.objects,
+                    f.ms[kFrame], f.ms[kPerception], f.ms[kFit], f.ms[kGrasp]);
+      }
+    }
+  }
+
+  // Synthetic clutter, as bench_grasp makes it (the same table, camera and generator).
+  Column synthetic{"synthetic", {}};
+  {
+    const Table table;
+    const CameraPose camera{0.9, 50.0, 0.0};
+    PipelineOptions options;  // the defaults, with bench_grasp's calibrated camera
+    options.camera.has_extrinsics = true;
+    options.camera.X_WC = CameraLookingAt(table.TopCenter(), camera);
+    Pipeline pipeline{options};
+    FrameResult result = pipeline.MakeResult();
+    SceneRenderer renderer(options.capacities.max_objects);
+    SensorFrame frame(Intrinsics::KinectV1Depth(), options.capacities.max_objects);
+    SplitMix64 rng(static_cast<std::uint64_t>(seed));
+    std::uint64_t scene_seed = static_cast<std::uint64_t>(seed) * 1000003ull;
+    while (static_cast<long>(synthetic.frames.size()) < scenes) {
+      SceneOptions scene_options;
+      scene_options.table = table;
+      scene_options.objects = 3 + static_cast<int>(rng.UniformInt(8));
+      Scene scene;
+      if (!PlaceObjects(scene_options, scene_seed++, &scene).ok()) continue;
+      scene.X_WC = options.camera.X_WC;
+      if (!renderer.Render(scene, SensorOptions{}, rng.Next(), &frame).ok()) continue;
+      synthetic.frames.push_back(Measure(pipeline, result, frame.cloud, reps));
+    }
+  }
+
+  Column all{"all", real.frames};
+  all.frames.insert(all.frames.end(), synthetic.frames.begin(), synthetic.frames.end());
+  std::printf(
+      "bench_frames: %zu real clouds and %zu synthetic clutter scenes (3-10 objects, seed "
+      "%ld), %ld runs each; CPU ms, a frame's minimum over its runs (see the header)\n\n",
+      real.frames.size(), synthetic.frames.size(), seed, reps);
+  std::printf("%-13s", "stage");
+  for (const Column* c : {&real, &synthetic, &all}) {
+    std::printf(" %9s %-7s %9s %-7s", c->name, "median", c->name, "max");
+  }
+  std::printf("\n");
+  for (int s = 0; s < kStageCount; ++s) {
+    std::printf("%-13s", kStageNames[s]);
+    for (const Column* c : {&real, &synthetic, &all}) {
+      std::printf(" %17.3f %17.3f", c->Median(s), c->Max(s));
+    }
+    std::printf("\n");
+  }
+  int objects_real = 0, objects_synthetic = 0;
+  for (const FrameFigures& f : real.frames) objects_real += f.fitted;
+  for (const FrameFigures& f : synthetic.frames) objects_synthetic += f.fitted;
+  std::printf("\nfitted objects: %d real, %d synthetic\n", objects_real, objects_synthetic);
+
+  const auto verdict = [](bool ok) { return ok ? "met" : "NOT met"; };
+  std::printf(
+      "\ntargets (issue 15, all frames): frame median %.2f <= 10 ms: %s; frame max %.2f <= 20 "
+      "ms: %s; perception median %.2f <= 5 ms: %s; fit per object median %.3f <= 0.5 ms: %s\n",
+      all.Median(kFrame), verdict(all.Median(kFrame) <= 10.0), all.Max(kFrame),
+      verdict(all.Max(kFrame) <= 20.0), all.Median(kPerception),
+      verdict(all.Median(kPerception) <= 5.0), all.Median(kFitPerObject),
+      verdict(all.Median(kFitPerObject) <= 0.5));
+  return 0;
+}
+
+}  // namespace
+}  // namespace sqgrasp
+
+int main(int argc, char** argv) { return sqgrasp::Run(argc, argv); }
