@@ -394,7 +394,7 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
 // shares the longest border with when it is under min_region_pixels, or when it is at
 // most merge_part_fraction of that neighbour's size and the border is at least
 // merge_min_border_px long (a mug's handle, the inside of a mug seen through its opening).
-// Borders are counted over the whole image in each round; a few rounds let chains of
+// Borders are counted over all candidate pixels in each round; a few rounds let chains of
 // parts reach their object. Leaves remap_ mapping every region to its root.
 void SegmentRun::MergeBorders() {
   for (int r = 0; r < regions_; ++r) ws_.remap_[r] = r;
