@@ -56,3 +56,9 @@ target_include_directories(bench_pick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgras
 # The whole Pipeline on the real Kinect clouds of ../shared/data (milk, mug, every mOSD scene).
 sqgrasp_bench(bench_real sqgrasp_pipeline sqgrasp_io)
 target_compile_definitions(bench_real PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")
+
+# sqgrasp against the usual PCL pipeline (issue 15), opt-in: needs Debian's libpcl-dev.
+option(SQGRASP_BASELINE "Build tools/baseline/bench_baseline (needs libpcl-dev)" OFF)
+if(SQGRASP_BASELINE)
+  add_subdirectory(baseline)
+endif()
