@@ -26,7 +26,9 @@
 // Usage: bench_baseline [--synthetic N] [--full-every K] [--reps R] [--seed S] [--jobs J]
 //                       [--png PATH] [--only NAME,NAME] [DATA_DIR]
 // --jobs: baseline processes run at once (after sqgrasp, which runs alone); the CPU-time
-// ratios do not depend on it, the wall-clock ones do on a busy machine.
+// ratios do not depend on it, the wall-clock ones do on a busy machine. With the environment
+// variable BASELINE_DEBUG set, a baseline variant prints each frame's plane, segments and
+// fits (and the true objects of a synthetic frame) to stderr.
 //        bench_baseline --variant NAME [same options]   (one variant; the driver runs these)
 #include <sys/resource.h>
 #include <unistd.h>
