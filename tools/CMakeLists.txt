@@ -76,3 +76,9 @@ target_compile_definitions(bench_real PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_D
 # Every stage's median and max over the real clouds and synthetic clutter, the issue 15 targets.
 sqgrasp_bench(bench_frames sqgrasp_pipeline sqgrasp_sim sqgrasp_io)
 target_compile_definitions(bench_frames PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")
+
+# sqgrasp against the usual PCL pipeline (issue 15), opt-in: needs Debian's libpcl-dev.
+option(SQGRASP_BASELINE "Build tools/baseline/bench_baseline (needs libpcl-dev)" OFF)
+if(SQGRASP_BASELINE)
+  add_subdirectory(baseline)
+endif()
