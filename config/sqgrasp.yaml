@@ -81,6 +81,14 @@ workspace:
   max_range: 2.0              # metres
   require_footprint: true     # only points over the support's inlier hull...
   footprint_margin: 0.03      # ... grown by this margin, metres
+  # Where the arm can act, in the world frame of camera.extrinsics (the camera frame when
+  # there are none). Objects whose centre lies outside get no grasp (reason out_of_reach);
+  # points more than `margin` beyond it are cropped before segmentation. Off by default.
+  reach:
+    # box_min: [-0.6, -0.6, -0.1]   # an axis-aligned box, metres (give both or neither)
+    # box_max: [0.6, 0.6, 0.8]
+    radius: 0.0               # metres from the arm's base (arm.base; needs camera.extrinsics), 0 = off
+    margin: 0.1               # metres
 
 outliers:
   enabled: true

@@ -105,7 +105,8 @@ sqgrasp_test(cli/info_cli_test sqgrasp_io)
 sqgrasp_test(cli/fit_cli_test sqgrasp_io)
 sqgrasp_test(cli/scene_cli_test sqgrasp_config)
 sqgrasp_test(cli/demo_cli_test)
-foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test)
+sqgrasp_test(cli/detect_cli_test sqgrasp_io)
+foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test detect_cli_test)
   add_dependencies(${t} sqgrasp)  # runs the command it tests
 endforeach()
 

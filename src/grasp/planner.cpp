@@ -280,6 +280,21 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
   return false;
 }
 
+double GraspPlanner::PointSupport(int target, const Eigen::Vector3d& u_F,
+                                  const Eigen::Vector3d& closing_F) const {
+  const Eigen::Vector3d centre = objects_[target].X_FS.translation();
+  const Eigen::Vector3d across = u_F.cross(closing_F);
+  const double half_along = 0.5 * gripper_.palm_length, half_across = 0.5 * gripper_.palm_width;
+  const Eigen::Vector3d* q = &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+  double support = -kInf;
+  for (int i = 0; i < cloud_count_[target]; ++i) {
+    const Eigen::Vector3d d = q[i] - centre;
+    if (std::abs(d.dot(closing_F)) > half_along || std::abs(d.dot(across)) > half_across) continue;
+    support = std::max(support, d.dot(u_F));
+  }
+  return support;
+}
+
 void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const ContactPair& pair,
                             double rho, GraspCandidate* c) const {
   const Superquadric& sq = objects_[target];
@@ -301,9 +316,13 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   if (g.width > gripper_.max_opening) return reject(RejectReason::kTooWide);
 
   // Finger reach. u points from the centre towards the gripper; h_u is how far the first
-  // surface met along the approach (the support plane in that direction) is from the centre.
+  // surface met along the approach (the support plane in that direction) is from the centre:
+  // the superquadric's, or the measured points' under the palm where they reach farther (a
+  // bottle's neck and cap above its fitted body, a side the fit cut short). The palm is
+  // placed by it, as the target check tests it against the points.
   const Eigen::Vector3d u_S = -s_S;
-  const double h_u = SupportDistance(shape, u_S);
+  const double h_u =
+      std::max(SupportDistance(shape, u_S), PointSupport(target, R_FS * u_S, g.closing_F));
   const double depth_max =
       gripper_.finger_depth - options_.fingertip_margin - options_.palm_clearance;
   double shift = 0.0;

@@ -114,6 +114,23 @@ void ReadWorkspace(ConfigSection s, WorkspaceOptions& o) {
   s.Read("footprint_margin", o.footprint_margin, 0.0, 1.0);
   if (o.max_height <= o.min_height) s.Fail("max_height", "must be > min_height");
   if (o.max_range <= o.min_range) s.Fail("max_range", "must be > min_range");
+  ConfigSection r = s.Child("reach");
+  ReachOptions& reach = o.reach;
+  if (r.Has("box_min") != r.Has("box_max")) {
+    r.Fail(r.Has("box_min") ? "box_max" : "box_min", "give both box_min and box_max");
+  }
+  if (r.Has("box_min")) {
+    reach.box = true;
+    r.ReadVector("box_min", reach.box_min_F.data(), 3, -100.0, 100.0);
+    r.ReadVector("box_max", reach.box_max_F.data(), 3, -100.0, 100.0);
+    for (int i = 0; i < 3; ++i) {
+      if (reach.box_min_F[i] >= reach.box_max_F[i])
+        r.Fail("box_max", "must exceed box_min in x, y and z");
+    }
+  }
+  r.Read("radius", reach.radius, 0.0, 100.0);
+  r.Read("margin", reach.margin, 0.0, 10.0);
+  r.Finish();
   s.Finish();
 }
 
@@ -618,6 +635,21 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ReadSensor(s.Child("sensor"), config.sensor);
   ReadCapture(s.Child("capture"), config.capture);
   s.Finish();
+
+  // The reach's ball is around the arm's base, which arm.base gives in the world frame of
+  // camera.extrinsics.
+  WorkspaceOptions& workspace = config.pipeline.workspace;
+  if (workspace.reach.radius > 0.0) {
+    ConfigSection reach = s.Child("workspace").Child("reach");
+    if (!config.pipeline.camera.has_extrinsics) {
+      reach.Fail("radius", "needs camera.extrinsics (arm.base is given in their world frame)");
+    }
+    if (config.arm.base_on_plane) {
+      reach.Fail("radius", "needs arm.base; arm.base_on_plane places the base per frame");
+    }
+    workspace.reach.centre_F = Eigen::Vector3d(
+        config.arm.base_xyz_rpy[0], config.arm.base_xyz_rpy[1], config.arm.base_xyz_rpy[2]);
+  }
 
   const Intrinsics& k = config.pipeline.camera.intrinsics;
   const Capacities& cap = config.pipeline.capacities;

@@ -58,7 +58,8 @@ struct Layout {
   int x{-1};
   int y{-1};
   int z{-1};
-  int rgb{-1};  // rgb or rgba, whichever comes first
+  int rgb{-1};    // rgb or rgba, whichever comes first
+  int label{-1};  // label (TYPE U or I, COUNT 1)
 };
 
 struct ParsedHeader {
@@ -248,12 +249,19 @@ class HeaderParser {
                std::to_string(f.size) + " COUNT " + std::to_string(f.count));
         }
         L.rgb = static_cast<int>(i);
+      } else if (f.name == "label" && L.label < 0) {
+        if (f.type == 'F' || f.count != 1) {
+          Fail(what + " must be TYPE U or I COUNT 1 (an integer per point), got TYPE " + f.type +
+               " COUNT " + std::to_string(f.count));
+        }
+        L.label = static_cast<int>(i);
       }
     }
     if (L.x < 0) Fail("missing field 'x'");
     if (L.y < 0) Fail("missing field 'y'");
     if (L.z < 0) Fail("missing field 'z'");
     h.has_rgb = L.rgb >= 0;
+    h.has_label = L.label >= 0;
 
     const std::uint64_t wh = static_cast<std::uint64_t>(width_) * height_;
     if (wh > kMaxPcdPoints) {
@@ -307,11 +315,25 @@ float LoadCoordinate(const char* p, int size) {
   return static_cast<float>(d);
 }
 
+// An integer label of 1, 2, 4 or 8 bytes, signed (I) or not (U); negative and larger
+// values than 32 bits hold are clamped to 0 and 2^32 - 1.
+std::uint32_t LoadLabel(const char* p, const Field& fd) {
+  std::uint64_t u = 0;
+  std::memcpy(&u, p, static_cast<std::size_t>(fd.size));  // little-endian host
+  if (fd.type == 'I') {
+    const int shift = 64 - 8 * fd.size;
+    const std::int64_t v = static_cast<std::int64_t>(u << shift) >> shift;
+    if (v < 0) return 0;
+    u = static_cast<std::uint64_t>(v);
+  }
+  return u > 0xffffffffu ? 0xffffffffu : static_cast<std::uint32_t>(u);
+}
+
 // Binary and binary_compressed: field f of point i is at base(f) + i * stride(f); row-wise
 // data have base = offset, stride = point size; column-wise data (the LZF block) have
 // base = points * offset, stride = the field's own size.
 void DecodeBinary(const char* data, std::size_t points, const Layout& L, bool column_wise,
-                  bool fill_rgb, OrganizedCloud& cloud) {
+                  bool fill_rgb, OrganizedCloud& cloud, std::uint32_t* labels) {
   auto base = [&](int f) {
     const Field& fd = L.fields[static_cast<std::size_t>(f)];
     return data + (column_wise ? points * fd.offset : fd.offset);
@@ -335,6 +357,12 @@ void DecodeBinary(const char* data, std::size_t points, const Layout& L, bool co
       cloud.rgb(i) = UnpackRgb(v);
     }
   }
+  if (labels != nullptr) {
+    const char* p = base(L.label);
+    const std::size_t s = stride(L.label);
+    const Field& fd = L.fields[static_cast<std::size_t>(L.label)];
+    for (std::size_t i = 0; i < points; ++i, p += s) labels[i] = LoadLabel(p, fd);
+  }
 }
 
 class AsciiDecoder {
@@ -342,7 +370,7 @@ class AsciiDecoder {
   AsciiDecoder(const ParsedHeader& h, std::string_view data, const std::string& name)
       : h_(h), data_(data), name_(name) {}
 
-  void Decode(bool fill_rgb, OrganizedCloud& cloud) {
+  void Decode(bool fill_rgb, OrganizedCloud& cloud, std::uint32_t* labels) {
     const Layout& L = h_.layout;
     std::vector<std::string_view> tokens;
     tokens.reserve(L.values_per_point);
@@ -384,6 +412,14 @@ class AsciiDecoder {
           const std::optional<std::uint32_t> bits = ParseColour(fd, tokens[t]);
           if (!bits) NotANumber(i, fd, tokens[t]);
           if (fill_rgb) cloud.rgb(i) = UnpackRgb(*bits);
+          ++t;
+        } else if (fi == L.label) {
+          const std::optional<std::int64_t> v = ParseInteger<std::int64_t>(tokens[t]);
+          if (!v) NotANumber(i, fd, tokens[t]);
+          if (labels != nullptr) {
+            labels[i] =
+                *v < 0 ? 0u : static_cast<std::uint32_t>(std::min<std::int64_t>(*v, 0xffffffff));
+          }
           ++t;
         } else {
           for (int c = 0; c < fd.count; ++c, ++t) {
@@ -507,16 +543,16 @@ std::string_view CheckData(const ParsedHeader& h, std::string_view bytes, const 
 }
 
 void DecodeData(const ParsedHeader& h, std::string_view data, const std::string& name,
-                bool fill_rgb, OrganizedCloud& cloud) {
+                bool fill_rgb, OrganizedCloud& cloud, std::uint32_t* labels = nullptr) {
   switch (h.header.encoding) {
     case PcdEncoding::kAscii:
-      AsciiDecoder(h, data, name).Decode(fill_rgb, cloud);
+      AsciiDecoder(h, data, name).Decode(fill_rgb, cloud, labels);
       return;
     case PcdEncoding::kBinary:
-      DecodeBinary(data.data(), h.header.points, h.layout, false, fill_rgb, cloud);
+      DecodeBinary(data.data(), h.header.points, h.layout, false, fill_rgb, cloud, labels);
       return;
     case PcdEncoding::kBinaryCompressed:
-      DecodeBinary(data.data(), h.header.points, h.layout, true, fill_rgb, cloud);
+      DecodeBinary(data.data(), h.header.points, h.layout, true, fill_rgb, cloud, labels);
       return;
   }
 }
@@ -540,8 +576,11 @@ PcdData ReadPcdBuffer(std::string_view bytes, const std::string& name) {
   std::string inflated;
   const std::string_view data = CheckData(h, bytes, name, inflated);
   PcdData out{h.header,
-              OrganizedCloud(h.header.width, h.header.height, h.header.has_rgb, h.header.points)};
-  DecodeData(h, data, name, h.header.has_rgb, out.cloud);
+              OrganizedCloud(h.header.width, h.header.height, h.header.has_rgb, h.header.points),
+              {}};
+  if (h.header.has_label) out.labels.assign(h.header.points, 0);
+  DecodeData(h, data, name, h.header.has_rgb, out.cloud,
+             h.header.has_label ? out.labels.data() : nullptr);
   return out;
 }
 

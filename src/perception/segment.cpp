@@ -81,6 +81,73 @@ struct FootprintRows {
 
 }  // namespace
 
+// The organized cloud's pinhole (CandidateMask::OutOfView): least squares of u against x/z
+// and of v against y/z over every kProjectionStride-th finite point, accepted when every
+// sample lies within kProjectionTolerance pixels of it.
+constexpr int kProjectionStride = 97;
+constexpr int kProjectionMinSamples = 32;
+constexpr double kProjectionTolerance = 0.5;
+
+struct PinholeFit {
+  bool ok{false};
+  double fx{0.0}, cx{0.0}, fy{0.0}, cy{0.0};
+};
+
+PinholeFit FitPinhole(const OrganizedCloud& cloud) {
+  PinholeFit f;
+  const int W = cloud.width();
+  if (!cloud.organized()) return f;
+  double n = 0, sa = 0, saa = 0, su = 0, sau = 0, sb = 0, sbb = 0, sv = 0, sbv = 0;
+  const std::size_t size = cloud.size();
+  for (std::size_t i = 0; i < size; i += kProjectionStride) {
+    const Point3f& p = cloud[i];
+    if (!IsFinite(p) || !(p.z() > 0.0f)) continue;
+    const double a = p.x() / p.z(), b = p.y() / p.z();
+    const double u = static_cast<double>(i % W), v = static_cast<double>(i / W);
+    n += 1;
+    sa += a, saa += a * a, su += u, sau += a * u;
+    sb += b, sbb += b * b, sv += v, sbv += b * v;
+  }
+  const double da = n * saa - sa * sa, db = n * sbb - sb * sb;
+  if (n < kProjectionMinSamples || !(da > 0.0) || !(db > 0.0)) return f;
+  f.fx = (n * sau - sa * su) / da;
+  f.cx = (su - f.fx * sa) / n;
+  f.fy = (n * sbv - sb * sv) / db;
+  f.cy = (sv - f.fy * sb) / n;
+  for (std::size_t i = 0; i < size; i += kProjectionStride) {
+    const Point3f& p = cloud[i];
+    if (!IsFinite(p) || !(p.z() > 0.0f)) continue;
+    const double du = f.fx * p.x() / p.z() + f.cx - static_cast<double>(i % W);
+    const double dv = f.fy * p.y() / p.z() + f.cy - static_cast<double>(i / W);
+    if (std::abs(du) > kProjectionTolerance || std::abs(dv) > kProjectionTolerance) return f;
+  }
+  f.ok = std::isfinite(f.fx) && std::isfinite(f.fy) && std::isfinite(f.cx) && std::isfinite(f.cy);
+  return f;
+}
+
+bool ReachOptions::Contains(const Eigen::Vector3d& p_F, double grow) const {
+  if (box) {
+    const Eigen::Vector3d g = Eigen::Vector3d::Constant(grow);
+    if ((p_F.array() < (box_min_F - g).array()).any() ||
+        (p_F.array() > (box_max_F + g).array()).any()) {
+      return false;
+    }
+  }
+  return radius <= 0.0 || (p_F - centre_F).norm() <= radius + grow;
+}
+
+Status ReachOptions::Validate() const {
+  if (box && !(box_min_F.array() < box_max_F.array()).all()) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "workspace.reach: need box_min < box_max in x, y and z");
+  }
+  if (!(radius >= 0.0) || !(margin >= 0.0) || !centre_F.allFinite()) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "workspace.reach: need radius >= 0, margin >= 0, a finite centre");
+  }
+  return Status::Ok();
+}
+
 Status WorkspaceOptions::Validate() const {
   if (!(min_height >= 0.0 && max_height > min_height)) {
     return Status::Error(StatusCode::kInvalidArgument,
@@ -95,7 +162,7 @@ Status WorkspaceOptions::Validate() const {
   if (!(footprint_margin >= 0.0)) {
     return Status::Error(StatusCode::kInvalidArgument, "workspace.footprint_margin must be >= 0");
   }
-  return Status::Ok();
+  return reach.Validate();
 }
 
 Status SegmentOptions::Validate() const {
@@ -131,7 +198,7 @@ Status SegmentOptions::Validate() const {
 }
 
 Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& cloud,
-                      const PlaneResult& plane, CandidateMask* mask) {
+                      const PlaneResult& plane, CandidateMask* mask, const RigidTransform* X_FC) {
   const int W = cloud.width();
   const int H = cloud.height();
   const std::size_t n = cloud.size();
@@ -150,6 +217,14 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
   const bool footprint = options.require_footprint && plane.footprint_size >= kMinPolygonVertices;
   FootprintRows rows;
   if (footprint) rows.Build(plane, options.footprint_margin);
+  const PinholeFit pinhole = footprint ? FitPinhole(cloud) : PinholeFit{};
+  mask->has_projection_ = pinhole.ok;
+  mask->fx_ = pinhole.fx, mask->cx_ = pinhole.cx, mask->fy_ = pinhole.fy, mask->cy_ = pinhole.cy;
+  const Eigen::Vector3d n_C = plane.plane.n;
+  // Over a part of the plane the camera does not see: the foot p - h n is Unobserved.
+  auto foot_out_of_view = [&](const Point3f& p, float h) {
+    return pinhole.ok && mask->Unobserved(cloud, p.cast<double>() - static_cast<double>(h) * n_C);
+  };
   const Eigen::Vector3f nf = plane.plane.n.cast<float>();
   const float d = static_cast<float>(plane.plane.d);
   const Eigen::Vector3f e1 = plane.e1.cast<float>();
@@ -159,6 +234,23 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
   const float h_hi = static_cast<float>(options.max_height);
   const float r_lo2 = static_cast<float>(options.min_range * options.min_range);
   const float r_hi2 = static_cast<float>(options.max_range * options.max_range);
+  // The reach grown by its margin, in the camera frame: a box in F is a rotated box in C.
+  const ReachOptions& reach = options.reach;
+  const RigidTransform X = X_FC != nullptr ? *X_FC : RigidTransform::Identity();
+  const Eigen::Matrix3f R_FC = X.linear().cast<float>();
+  const Eigen::Vector3f t_FC = X.translation().cast<float>();
+  const float grow = static_cast<float>(reach.margin);
+  const Eigen::Array3f box_lo = reach.box_min_F.cast<float>().array() - grow;
+  const Eigen::Array3f box_hi = reach.box_max_F.cast<float>().array() + grow;
+  const Eigen::Vector3f ball_c = reach.centre_F.cast<float>();
+  const float ball_r2 =
+      static_cast<float>((reach.radius + reach.margin) * (reach.radius + reach.margin));
+  auto in_reach = [&](const Point3f& p_C) {
+    const Eigen::Vector3f p = R_FC * p_C + t_FC;
+    if (reach.box && ((p.array() < box_lo).any() || (p.array() > box_hi).any())) return false;
+    return reach.radius <= 0.0 || (p - ball_c).squaredNorm() <= ball_r2;
+  };
+  const bool use_reach = reach.enabled();
   int count = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Point3f& p = cloud[i];
@@ -167,7 +259,8 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
       const float h = nf.dot(p) + d;
       const float r2 = p.squaredNorm();
       if (h > h_base && h <= h_hi && r2 >= r_lo2 && r2 <= r_hi2 &&
-          (!footprint || rows.Inside(e1.dot(p), e2.dot(p)))) {
+          (!footprint || rows.Inside(e1.dot(p), e2.dot(p)) || foot_out_of_view(p, h)) &&
+          (!use_reach || in_reach(p))) {
         keep = h > h_lo ? kSeedCandidate : kBaseCandidate;
       }
     }
@@ -176,6 +269,18 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
   }
   mask->count_ = count;
   return Status::Ok();
+}
+
+bool CandidateMask::Unobserved(const OrganizedCloud& cloud, const Eigen::Vector3d& p_C) const {
+  if (!has_projection_ || cloud.width() != width_ || cloud.height() != height_) return false;
+  if (!(p_C.z() > 0.0)) return true;
+  const double u = fx_ * p_C.x() / p_C.z() + cx_, v = fy_ * p_C.y() / p_C.z() + cy_;
+  if (!(u >= -0.5 && v >= -0.5 && u < width_ - 0.5 && v < height_ - 0.5)) return true;
+  const Point3f& seen =
+      cloud.at(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)));
+  if (!IsFinite(seen)) return true;
+  const double range = p_C.norm();
+  return seen.cast<double>().norm() < range - std::max(kHiddenDepth, kHiddenDepth * range);
 }
 
 SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_objects)
@@ -590,8 +695,12 @@ bool SegmentRun::OverSupport(int r) const {
   const double pixels = std::max(1, ws_.region_size_[r]);
   const Eigen::Vector3d c = ws_.region_sum_[r].cast<double>() / pixels;
   const Eigen::Vector2d q(support->e1.dot(c), support->e2.dot(c));
-  // At least kFootInside inside: the hull shrunk by that margin.
-  return InsideConvexPolygon(support->footprint.data(), support->footprint_size, q, -kFootInside);
+  // At least kFootInside inside: the hull shrunk by that margin; or over the plane out of
+  // view (step 1).
+  const Plane& plane = support->plane;
+  return InsideConvexPolygon(support->footprint.data(), support->footprint_size, q, -kFootInside) ||
+         (input_.candidates != nullptr &&
+          input_.candidates->Unobserved(*input_.cloud, c - (plane.n.dot(c) + plane.d) * plane.n));
 }
 
 // ---- 2e: output ----

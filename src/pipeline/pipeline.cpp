@@ -100,6 +100,16 @@ void Pipeline::RunGrasps(FrameResult* result) {
                                              "no grasp: the object has no superquadric");
       continue;
     }
+    if (!result->objects[k].in_reach) {
+      const Eigen::Vector3d c = result->objects[k].X_FO.translation();
+      g.count = 0;
+      g.candidates = 0;
+      g.rejected.fill(0);
+      g.status = Status::Error(StatusCode::kNotFound,
+                               "out_of_reach: centre (%.3f, %.3f, %.3f) m outside workspace.reach",
+                               c.x(), c.y(), c.z());
+      continue;
+    }
     grasp_planner_.Plan(k, &g).IgnoreError();
     const bool trusted = result->objects[k].fit.rms_residual <= options_.grasp.max_fit_rms;
     const double rank = g.count > 0 ? g.grasps[0].score + (trusted ? 1.0 : 0.0) : -1.0;
@@ -164,7 +174,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
 
   // 2. Candidates over the plane, and normals over them.
   t = Clock::now();
-  Status s = MarkCandidates(options_.workspace, cloud, result->plane, &candidates_);
+  Status s = MarkCandidates(options_.workspace, cloud, result->plane, &candidates_, &result->X_FC);
   if (!s.ok()) return finish(s);
   NormalsResult normals;
   if (cloud.organized()) {
@@ -217,6 +227,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
     DetectedObject& o = result->objects[k];
     o.id = k;
     o.status = Status::Ok();
+    o.in_reach = true;
     o.pose = PoseResult{};
     o.mirror = MirrorResult{};
     o.fit = FitResult{};
@@ -237,6 +248,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result) 
       continue;
     }
     o.X_FO = result->X_FC * o.pose.X_CO;
+    o.in_reach = options_.workspace.reach.Contains(o.X_FO.translation(), 0.0);
 
     t = Clock::now();
     const Status ms = RunMirror(options_.mirror, MirrorInput{o.pose.X_CO}, &o.cloud, &o.mirror);

@@ -377,6 +377,49 @@ TEST(GraspTest, MeasuredPointsMustLieBetweenThePads) {
   EXPECT_NE(std::string(set.status.reason()).find("empty"), std::string::npos);
 }
 
+TEST(GraspTest, PalmClearsMeasuredPointsAboveAFitThatIsTooShort) {
+  // A real bottle's fit is shorter than its points (the neck and cap above the body): the
+  // points of a 100 x 50 x 60 mm box, 18 mm more of them on top (a 30 x 30 mm cap), and a
+  // superquadric fitted to the body only. The palm goes palm_clearance above the measured
+  // top, not the fit's, so the top grasp no longer drives the palm into the cap.
+  GripperOptions g;
+  GraspPlanner planner(g, GraspOptions{}, Caps());
+  const Superquadric body = OnTable({{0.05, 0.025, 0.03}, 0.1, 0.1}, 0.0, 0.0);
+  ASSERT_TRUE(planner.SetScene(&body, 1, kTable, kUp).ok());
+  std::vector<Point3f> points;
+  for (int i = 0; i < planner.sample_count(0); ++i)
+    points.push_back(planner.sample(0, i).cast<float>());
+  for (double x = -0.015; x <= 0.015 + 1e-9; x += 0.003) {
+    for (double y = -0.015; y <= 0.015 + 1e-9; y += 0.003) {
+      for (double z = 0.060; z <= 0.078 + 1e-9; z += 0.006) {
+        if (std::abs(x) > 0.0149 || std::abs(y) > 0.0149 || z > 0.0779) {
+          points.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
+        }
+      }
+    }
+  }
+  ASSERT_TRUE(planner
+                  .SetObjectPoints(0, points.data(), static_cast<int>(points.size()),
+                                   RigidTransform::Identity())
+                  .ok());
+  GraspSet set;
+  ASSERT_TRUE(planner.Plan(0, &set).ok()) << set.status.reason();
+  bool top = false;
+  for (int i = 0; i < set.count; ++i) {
+    const Grasp& grasp = set.grasps[i];
+    if (grasp.approach_F.dot(-kUp) < 0.99) continue;
+    top = true;
+    OrientedBox boxes[kGripperPartCount];
+    GripperBoxes(g, GraspFrame(grasp.position_F, grasp.approach_F, grasp.closing_F), grasp.opening,
+                 grasp.tip_offset, 0.0, boxes);
+    // The palm stays palm_clearance (10 mm) above the cap's top at 78 mm.
+    EXPECT_GE(boxes[kPalm].LowestAbove(kTable), 0.078 + 0.01 - 1e-6);
+    // And the pads close on the cap: contacts within the finger depth of its top.
+    EXPECT_GT(grasp.position_F.z(), 0.078 - g.finger_depth);
+  }
+  EXPECT_TRUE(top) << "no top grasp";
+}
+
 TEST(GraspTest, SetSceneAndPlanDoNotAllocate) {
   GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
   Superquadric objects[4] = {OnTable(kBox, 0.0, 0.0), OnTable(kBall, 0.09, 0.0),

@@ -124,6 +124,46 @@ TEST(ConfigTest, OutOfRange) {
   EXPECT_EQ(e, "test.yaml:2: capacities.max_objects: must be in [1, 1024], got 0");
 }
 
+TEST(ConfigTest, ReachBoxAndBallAroundTheArmBase) {
+  const Config off = LoadConfigText("", "t.yaml");
+  EXPECT_FALSE(off.pipeline.workspace.reach.enabled());
+  const Config c = LoadConfigText(R"(
+camera:
+  extrinsics: {translation: [0, -0.6, 0.9], rotation: [[1,0,0],[0,0,1],[0,-1,0]]}
+workspace:
+  reach: {box_min: [-0.5, -0.4, -0.1], box_max: [0.5, 0.4, 0.6], radius: 0.85, margin: 0.05}
+arm:
+  base: [0.1, 0.45, 0.0, 0.0, 0.0, 0.0]
+)",
+                                  "t.yaml");
+  const ReachOptions& r = c.pipeline.workspace.reach;
+  EXPECT_TRUE(r.box);
+  EXPECT_EQ(r.box_min_F, Eigen::Vector3d(-0.5, -0.4, -0.1));
+  EXPECT_EQ(r.box_max_F, Eigen::Vector3d(0.5, 0.4, 0.6));
+  EXPECT_EQ(r.radius, 0.85);
+  EXPECT_EQ(r.margin, 0.05);
+  EXPECT_EQ(r.centre_F, Eigen::Vector3d(0.1, 0.45, 0.0));  // arm.base
+  EXPECT_TRUE(r.Contains(Eigen::Vector3d(0.1, 0.0, 0.1), 0.0));
+  EXPECT_FALSE(r.Contains(Eigen::Vector3d(0.45, -0.35, 0.1), 0.0));  // in the box, 0.91 m off
+  EXPECT_TRUE(r.Contains(Eigen::Vector3d(0.45, -0.35, 0.1), 0.1));   // within the margin given
+  EXPECT_FALSE(r.Contains(Eigen::Vector3d(0.0, 0.0, 0.7), 0.05));    // above the box
+  EXPECT_EQ(ErrorOf("workspace:\n  reach:\n    box_min: [0, 0, 0]\n"),
+            "test.yaml:3: workspace.reach.box_max: give both box_min and box_max");
+  EXPECT_NE(ErrorOf("workspace:\n  reach:\n    box_min: [0, 0, 0]\n    box_max: [1, 0, 1]\n")
+                .find("workspace.reach.box_max: must exceed box_min"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("workspace:\n  reach:\n    radius: 0.8\n")
+                .find("workspace.reach.radius: needs camera.extrinsics"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("camera:\n  extrinsics: {translation: [0, 0, 1], rotation: "
+                    "[[1,0,0],[0,1,0],[0,0,1]]}\nworkspace:\n  reach: {radius: 0.8}\n"
+                    "arm:\n  base_on_plane: true\n")
+                .find("arm.base_on_plane places the base per frame"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("workspace:\n  reach:\n    margin: -1\n").find("workspace.reach.margin"),
+            std::string::npos);
+}
+
 TEST(ConfigTest, BadExtrinsics) {
   EXPECT_NE(ErrorOf("camera:\n  extrinsics:\n    translation: [0, 0]\n    rotation: "
                     "[[1,0,0],[0,1,0],[0,0,1]]\n")

@@ -405,7 +405,72 @@ TEST(PcdTest, SkipsExtraFieldsAndPaddingInEveryEncoding) {
                      static_cast<std::uint8_t>(c)}))
           << i;
     }
+    ASSERT_TRUE(d.header.has_label);
+    EXPECT_EQ(d.labels, std::vector<std::uint32_t>(n, 77u));
   }
+}
+
+TEST(PcdTest, KeepsLabelFieldsOfEveryIntegerTypeAndRefusesFloatLabels) {
+  // label as int16 (negative reads 0) in row-wise binary and ascii; a uint8 label column
+  // in binary_compressed.
+  std::string bin;
+  for (int i = 0; i < 3; ++i) {
+    Put(bin, std::int16_t(i == 1 ? -5 : 300 + i));
+    Put(bin, 1.0f * i);
+    Put(bin, 0.0f);
+    Put(bin, 1.0f);
+  }
+  const PcdData b =
+      ReadPcdBuffer(Header("label x y z", "2 4 4 4", "I F F F", "", 3, 1, "binary") + bin, "l.pcd");
+  EXPECT_EQ(b.labels, (std::vector<std::uint32_t>{300u, 0u, 302u}));
+  const PcdData a = ReadPcdBuffer(
+      Header("x y z label", "4 4 4 2", "F F F I", "", 2, 1, "ascii") + "0 0 1 -2\n1 0 1 7\n",
+      "l.pcd");
+  EXPECT_EQ(a.labels, (std::vector<std::uint32_t>{0u, 7u}));
+  std::string cols;
+  for (int i = 0; i < 2; ++i) Put(cols, 0.5f * i);
+  for (int i = 0; i < 2; ++i) Put(cols, 0.0f);
+  for (int i = 0; i < 2; ++i) Put(cols, 2.0f);
+  cols.push_back('\x05');
+  cols.push_back('\xff');
+  const PcdData c =
+      ReadPcdBuffer(Header("x y z label", "4 4 4 1", "F F F U", "", 2, 1, "binary_compressed") +
+                        CompressedBlock(cols),
+                    "l.pcd");
+  EXPECT_EQ(c.labels, (std::vector<std::uint32_t>{5u, 255u}));
+  // Without a label field there are none.
+  EXPECT_TRUE(
+      ReadPcdBuffer(Header("x y z", "4 4 4", "F F F", "", 1, 1, "ascii") + "0 0 1\n", "n.pcd")
+          .labels.empty());
+  try {
+    ReadPcdBuffer(Header("x y z label", "4 4 4 4", "F F F F", "", 1, 1, "ascii") + "0 0 1 2\n",
+                  "f.pcd");
+    FAIL() << "a float label was accepted";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("f.pcd: field 'label' must be TYPE U or I"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(PcdTest, ReadsTheLabelsOfARealMosdScene) {
+  // mOSD learn0: label 0 = none, 1-9 = the table, 10k + j = object k - 1 (data README).
+  const PcdData d = ReadPcdFile(testing::SharedData("mosd/learn0.pcd"));
+  ASSERT_TRUE(d.header.has_label);
+  ASSERT_EQ(d.labels.size(), 640u * 480u);
+  std::map<std::uint32_t, int> objects;
+  int table = 0;
+  for (std::size_t i = 0; i < d.labels.size(); ++i) {
+    const std::uint32_t l = d.labels[i];
+    if (l >= 1 && l <= 9) ++table;
+    if (l >= 20) ++objects[l / 10];
+    if (l != 0) {
+      EXPECT_TRUE(IsFinite(d.cloud[i])) << i;
+    }
+  }
+  EXPECT_GT(table, 50000);
+  EXPECT_EQ(objects.size(), 2u);
+  for (const auto& [object, pixels] : objects) EXPECT_GT(pixels, 1000) << object;
 }
 
 TEST(PcdTest, AcceptsDoublesRgbaNoCountAndComments) {

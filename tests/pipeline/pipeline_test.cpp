@@ -183,6 +183,67 @@ TEST(PipelineTest, ShippedConfigHasThePerceptionDefaults) {
   }
 }
 
+TEST(PipelineTest, ReachCropsFarPointsAndLeavesObjectsOutsideUngrasped) {
+  const Rendered r = ThreeObjects();
+  // World frame: box at x = -0.15 (its footprint spans x -0.2 to -0.1), cylinder at 0.05,
+  // sphere at 0.2. The reach starts at x = -0.05.
+  PipelineOptions po;
+  po.camera.has_extrinsics = true;
+  po.camera.X_WC = r.X_WC;
+  po.workspace.reach.box = true;
+  po.workspace.reach.box_min_F = Eigen::Vector3d(-0.05, -0.5, -0.1);
+  po.workspace.reach.box_max_F = Eigen::Vector3d(0.5, 0.5, 0.5);
+  // A small margin crops the box's points before segmentation: two objects.
+  po.workspace.reach.margin = 0.02;
+  {
+    Pipeline pipeline(po);
+    FrameResult frame = pipeline.MakeResult();
+    ASSERT_TRUE(pipeline.ProcessFrame(r.cloud, &frame).ok()) << frame.status.reason();
+    ASSERT_EQ(frame.object_count, 2);
+    for (int k = 0; k < 2; ++k) {
+      EXPECT_TRUE(frame.objects[k].in_reach);
+      EXPECT_GT(frame.objects[k].X_FO.translation().x(), 0.0);
+    }
+    EXPECT_GE(frame.best_object, 0);
+  }
+  // A margin beyond the box keeps it: segmented, fitted, reported out of reach, no grasp.
+  po.workspace.reach.margin = 0.3;
+  Pipeline pipeline(po);
+  FrameResult frame = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(r.cloud, &frame).ok()) << frame.status.reason();
+  ASSERT_EQ(frame.object_count, 3);
+  int outside = 0;
+  for (int k = 0; k < frame.object_count; ++k) {
+    const DetectedObject& o = frame.objects[k];
+    const bool is_box = o.X_FO.translation().x() < -0.1;
+    EXPECT_EQ(o.in_reach, !is_box) << k;
+    if (is_box) {
+      ++outside;
+      EXPECT_TRUE(o.fit.status.ok());
+      EXPECT_EQ(o.grasps.count, 0);
+      EXPECT_EQ(std::string(o.grasps.status.reason()).rfind("out_of_reach: centre (", 0), 0u)
+          << o.grasps.status.reason();
+      EXPECT_NE(frame.best_object, k);
+    }
+  }
+  EXPECT_EQ(outside, 1);
+  ASSERT_GE(frame.best_object, 0);
+  EXPECT_TRUE(frame.objects[frame.best_object].in_reach);
+  // And a ball around a base beside the sphere: only the sphere (at 0.2, -0.05) is in reach.
+  po.workspace.reach.box = false;
+  po.workspace.reach.radius = 0.1;
+  po.workspace.reach.centre_F = Eigen::Vector3d(0.25, -0.05, 0.0);
+  po.workspace.reach.margin = 0.5;
+  Pipeline ball(po);
+  frame = ball.MakeResult();
+  ASSERT_TRUE(ball.ProcessFrame(r.cloud, &frame).ok());
+  ASSERT_EQ(frame.object_count, 3);
+  for (int k = 0; k < frame.object_count; ++k) {
+    const DetectedObject& o = frame.objects[k];
+    EXPECT_EQ(o.in_reach, o.X_FO.translation().x() > 0.15) << k;
+  }
+}
+
 // ---- real clouds ----
 
 io::PcdData ReadData(const char* name) { return io::ReadPcdFile(testing::SharedData(name)); }
@@ -230,6 +291,53 @@ TEST(PipelineRealData, MugSceneTableNotWallAndOneMug) {
   EXPECT_LT(mug.pixel_count, 17000);
   EXPECT_NEAR(mug.pose.extent.z(), 0.11, 0.015);
   EXPECT_NEAR(mug.pose.extent.x(), 0.12, 0.02);
+}
+
+TEST(PipelineRealData, ShippedReachCountsEveryLabelledMosdObjectInReach) {
+  const Config config = io::LoadConfigFile(SQGRASP_SOURCE_DIR "/config/sqgrasp.yaml");
+  Pipeline pipeline(config.pipeline);
+  FrameResult frame = pipeline.MakeResult();
+  for (const char* scene : {"mosd/learn0.pcd", "mosd/test57.pcd"}) {
+    const io::PcdData pcd = ReadData(scene);
+    ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok()) << scene;
+    int labelled = 0;
+    for (int k = 0; k < frame.object_count; ++k) {
+      const DetectedObject& o = frame.objects[k];
+      int on_object = 0;
+      for (int i = 0; i < o.pixel_count; ++i) on_object += pcd.labels[o.pixels[i]] >= 20;
+      if (2 * on_object < o.pixel_count) continue;
+      ++labelled;
+      EXPECT_TRUE(o.in_reach) << scene << " object " << k;
+    }
+    EXPECT_GE(labelled, 2) << scene;
+  }
+}
+
+TEST(PipelineRealData, ReachInTheCameraFrameKeepsTheMilkSceneBestGraspNear) {
+  // Without extrinsics the reach is in the camera frame: a box up to 1.3 m ahead crops the
+  // floor clutter beyond 1.5 m (margin 0.2), reports what is left of it out of reach and
+  // keeps the three objects at 0.7-0.8 m.
+  const io::PcdData pcd = ReadData("milk_cartoon_all_small_clorox.pcd");
+  PipelineOptions po;
+  po.workspace.reach.box = true;
+  po.workspace.reach.box_min_F = Eigen::Vector3d(-1.0, -1.0, 0.0);
+  po.workspace.reach.box_max_F = Eigen::Vector3d(1.0, 1.0, 1.3);
+  po.workspace.reach.margin = 0.2;
+  Pipeline pipeline(po);
+  FrameResult frame = pipeline.MakeResult();
+  ASSERT_TRUE(pipeline.ProcessFrame(pcd.cloud, &frame).ok());
+  int large = 0;
+  for (int k = 0; k < frame.object_count; ++k) {
+    const DetectedObject& o = frame.objects[k];
+    const double z = o.pose.X_CO.translation().z();
+    EXPECT_LT(z, 1.5) << k;  // nothing beyond the margin
+    EXPECT_EQ(o.in_reach, z <= 1.3) << k;
+    large += o.pixel_count >= 5000;
+  }
+  EXPECT_EQ(large, 3);
+  // The best grasp is on one of the three (the "all" bottle), not on the floor clutter.
+  ASSERT_GE(frame.best_object, 0);
+  EXPECT_GE(frame.objects[frame.best_object].pixel_count, 5000);
 }
 
 TEST(PipelineRealData, RealFrameDoesNotAllocate) {

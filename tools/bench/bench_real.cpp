@@ -1,17 +1,34 @@
 // bench_real: the whole per-frame Pipeline (default configuration, no extrinsics) on the
 // real Kinect clouds of ../shared/data: the milk and mug scenes and every mOSD scene. Per
 // cloud: the support plane, the objects found and fitted, whether the frame has a grasp,
-// and the medians over repeated runs of each stage's time and of the whole frame.
+// and the medians over repeated runs of each stage's time and of the whole frame. Then:
+//  - per object of the milk and mug scenes: where it is, its size, its grasps or why none;
+//  - every mOSD scene scored against its per-pixel labels (data README: 1-9 the table,
+//    10k + j object k - 1, part j): per labelled object and per labelled part the pixel IoU
+//    with the segment that overlaps it best; over-segmented objects (two or more segments
+//    lying mostly inside one object, each with at least 10 % of it), under-segmenting
+//    segments (holding at least half of each of two or more objects), missed objects
+//    (under 20 % of their pixels in any segment); the support plane against the table's
+//    labelled pixels (share within plane.distance_threshold, angle to their least-squares
+//    plane); whether the frame's best grasp is on a labelled object (at least half of its
+//    pixels on one), and whether the frame has an object the gripper can hold (a labelled
+//    object whose seen footprint on the table is narrower than the maximum opening);
+//    per category (mOSD README: boxes, stacked, occluded, cylinders, mixed, complex) and
+//    overall, for objects of at least 400 pixels and smaller ones apart.
 //
 //   build/tools/bench_real [--reps N] [DATA_DIR]
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "bench_common.hpp"
+#include "sqgrasp/core/geometry2d.hpp"
 #include "sqgrasp/io/format_error.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
@@ -25,6 +42,289 @@ using bench::ParseWhole;
 int Usage() {
   std::fprintf(stderr, "usage: bench_real [--reps N] [DATA_DIR]  (N >= 1, default 5)\n");
   return 2;
+}
+
+constexpr int kLargeObjectPixels = 400;
+constexpr double kIouTarget = 0.8;
+constexpr double kDegPerRad = 57.29577951308232;
+
+// The mOSD category of a scene file (learn0..44, test0..65), by its README.
+const char* Category(const std::string& name) {
+  const bool learn = name.rfind("learn", 0) == 0;
+  const int n = std::atoi(name.c_str() + (learn ? 5 : 4));
+  if (learn) return n <= 16 ? "boxes" : n <= 24 ? "stacked" : n <= 32 ? "occluded" : "cylinders";
+  return n <= 15   ? "boxes"
+         : n <= 23 ? "stacked"
+         : n <= 30 ? "occluded"
+         : n <= 42 ? "cylinders"
+         : n <= 54 ? "mixed"
+                   : "complex";
+}
+
+struct Labelled {
+  int pixels{0};
+  double best_iou{0.0};
+  bool over{false};
+  bool missed{false};
+};
+
+struct SceneScore {
+  std::string name;
+  std::string category;
+  std::vector<Labelled> objects;  // every labelled object
+  std::vector<Labelled> parts;    // every labelled part
+  int under{0};                   // segments holding half of two or more objects
+  int segments{0};
+  double plane_share{0.0};  // labelled table pixels within the inlier band
+  double plane_angle_deg{0.0};
+  bool holdable{false};    // an object the gripper can hold is labelled
+  int best_on_object{-1};  // -1 no best grasp, 0 on none, 1 on a labelled object
+};
+
+// Pixel IoU of every labelled group (key(label) > 0) against the segmentation `seg` (object
+// index or -1): the best segment's IoU, over-segmentation and missed, as the header says.
+std::vector<Labelled> ScoreGroups(const std::vector<std::uint32_t>& labels,
+                                  const std::vector<int>& seg, int segments,
+                                  std::uint32_t (*key)(std::uint32_t)) {
+  std::map<std::uint32_t, int> index;
+  for (std::uint32_t l : labels) {
+    const std::uint32_t k = key(l);
+    if (k != 0 && !index.count(k)) index.emplace(k, static_cast<int>(index.size()));
+  }
+  const int g = static_cast<int>(index.size());
+  std::vector<int> size(g, 0), seg_size(segments, 0);
+  std::vector<int> inter(static_cast<std::size_t>(g) * segments, 0);
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    const std::uint32_t k = key(labels[i]);
+    const int gi = k != 0 ? index[k] : -1;
+    if (gi >= 0) ++size[gi];
+    if (seg[i] >= 0) {
+      ++seg_size[seg[i]];
+      if (gi >= 0) ++inter[static_cast<std::size_t>(gi) * segments + seg[i]];
+    }
+  }
+  std::vector<Labelled> out(g);
+  for (int a = 0; a < g; ++a) {
+    Labelled& L = out[a];
+    L.pixels = size[a];
+    int covered = 0, mostly_inside = 0;
+    for (int b = 0; b < segments; ++b) {
+      const int in = inter[static_cast<std::size_t>(a) * segments + b];
+      covered += in;
+      if (in > 0) {
+        L.best_iou = std::max(L.best_iou, static_cast<double>(in) / (size[a] + seg_size[b] - in));
+      }
+      if (2 * in >= seg_size[b] && in > 0 && 10 * in >= size[a]) ++mostly_inside;
+    }
+    L.over = mostly_inside >= 2;
+    L.missed = 5 * covered < size[a];
+  }
+  return out;
+}
+
+std::uint32_t ObjectKey(std::uint32_t l) { return l >= 20 ? l / 10 : 0; }
+std::uint32_t PartKey(std::uint32_t l) { return l >= 20 ? l : 0; }
+
+SceneScore ScoreScene(const std::string& name, const io::PcdData& pcd, const FrameResult& r,
+                      const PipelineOptions& options) {
+  SceneScore sc;
+  sc.name = name;
+  sc.category = Category(name);
+  const std::vector<std::uint32_t>& labels = pcd.labels;
+  const std::size_t n = labels.size();
+  std::vector<int> seg(n, -1);
+  for (int k = 0; k < r.object_count; ++k) {
+    for (int i = 0; i < r.objects[k].pixel_count; ++i) seg[r.objects[k].pixels[i]] = k;
+  }
+  sc.segments = r.object_count;
+  sc.objects = ScoreGroups(labels, seg, r.object_count, ObjectKey);
+  sc.parts = ScoreGroups(labels, seg, r.object_count, PartKey);
+  // Under-segmentation: a segment holding at least half of each of two or more objects.
+  std::map<std::uint32_t, int> object_size;
+  std::map<std::pair<int, std::uint32_t>, int> in_segment;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t o = ObjectKey(labels[i]);
+    if (o == 0) continue;
+    ++object_size[o];
+    if (seg[i] >= 0) ++in_segment[{seg[i], o}];
+  }
+  std::vector<int> halves(r.object_count, 0);
+  for (const auto& [key, count] : in_segment) {
+    if (2 * count >= object_size[key.second]) ++halves[key.first];
+  }
+  for (int h : halves) sc.under += h >= 2;
+  // The support plane against the labelled table pixels.
+  std::vector<Eigen::Vector3d> table;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (labels[i] >= 1 && labels[i] <= 9 && IsFinite(pcd.cloud[i])) {
+      table.push_back(pcd.cloud[i].cast<double>());
+    }
+  }
+  if (r.plane.found && table.size() >= 3) {
+    const Plane& p = r.plane.plane;
+    int within = 0;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& q : table) {
+      within += std::abs(p.n.dot(q) + p.d) <= options.plane.distance_threshold;
+      mean += q;
+    }
+    mean /= static_cast<double>(table.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const Eigen::Vector3d& q : table) cov += (q - mean) * (q - mean).transpose();
+    const Eigen::Vector3d normal =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
+    sc.plane_share = static_cast<double>(within) / static_cast<double>(table.size());
+    sc.plane_angle_deg = std::acos(std::min(1.0, std::abs(normal.dot(p.n)))) * kDegPerRad;
+  }
+  // An object the gripper can hold: its seen footprint on the table narrower than the opening.
+  if (r.plane.found) {
+    std::map<std::uint32_t, std::vector<Eigen::Vector2d>> footprints;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t o = ObjectKey(labels[i]);
+      if (o != 0 && IsFinite(pcd.cloud[i])) {
+        const Eigen::Vector3d q = pcd.cloud[i].cast<double>();
+        footprints[o].emplace_back(r.plane.e1.dot(q), r.plane.e2.dot(q));
+      }
+    }
+    for (auto& [o, pts] : footprints) {
+      if (pts.size() < static_cast<std::size_t>(kLargeObjectPixels)) continue;
+      std::vector<Eigen::Vector2d> hull(pts.size() + 1);
+      const int h = ConvexHull2d(pts.data(), static_cast<int>(pts.size()), hull.data());
+      if (h >= 3 && MinAreaRectangle(hull.data(), h).width < options.gripper.max_opening) {
+        sc.holdable = true;
+      }
+    }
+  }
+  // The best grasp on a labelled object: at least half of its pixels on one.
+  if (r.best_object >= 0) {
+    const DetectedObject& o = r.objects[r.best_object];
+    std::map<std::uint32_t, int> votes;
+    for (int i = 0; i < o.pixel_count; ++i) ++votes[ObjectKey(labels[o.pixels[i]])];
+    int most = 0;
+    for (const auto& [key, count] : votes) {
+      if (key != 0) most = std::max(most, count);
+    }
+    sc.best_on_object = 2 * most >= o.pixel_count ? 1 : 0;
+  }
+  return sc;
+}
+
+struct Tally {
+  int large{0}, large_ok{0}, small{0}, small_ok{0}, parts{0}, parts_ok{0};
+  int over{0}, under{0}, missed{0}, frames{0}, holdable{0}, best_on{0}, best_off{0};
+  std::vector<double> ious, plane_share;
+  double max_angle{0.0};
+
+  void Add(const SceneScore& s) {
+    ++frames;
+    for (const Labelled& L : s.objects) {
+      const bool ok = L.best_iou >= kIouTarget;
+      if (L.pixels >= kLargeObjectPixels) {
+        ++large;
+        large_ok += ok;
+        ious.push_back(L.best_iou);
+        over += L.over;
+        missed += L.missed;
+      } else {
+        ++small;
+        small_ok += ok;
+      }
+    }
+    for (const Labelled& L : s.parts) {
+      if (L.pixels < kLargeObjectPixels) continue;
+      ++parts;
+      parts_ok += L.best_iou >= kIouTarget;
+    }
+    under += s.under;
+    plane_share.push_back(s.plane_share);
+    max_angle = std::max(max_angle, s.plane_angle_deg);
+    if (s.holdable) {
+      ++holdable;
+      best_on += s.best_on_object == 1;
+    }
+    best_off += s.best_on_object == 0;
+  }
+  double Share() const { return large > 0 ? 100.0 * large_ok / large : 0.0; }
+};
+
+void PrintScores(const std::vector<SceneScore>& scores) {
+  std::printf(
+      "\nmOSD scored per pixel against its labels (objects of >= %d px; IoU with the best "
+      "segment)\n\n",
+      kLargeObjectPixels);
+  std::printf("%-12s %-10s %8s %9s %7s %5s %5s %6s %7s %7s %5s\n", "scene", "category", "objects",
+              "IoU>=0.8", "medIoU", "over", "under", "missed", "table", "angle", "best");
+  for (const SceneScore& s : scores) {
+    Tally t;
+    t.Add(s);
+    std::printf("%-12s %-10s %8d %9d %7.3f %5d %5d %6d %6.1f%% %6.2fd %5s\n", s.name.c_str(),
+                s.category.c_str(), t.large, t.large_ok, bench::Median(t.ious), t.over, t.under,
+                t.missed, 100.0 * s.plane_share, s.plane_angle_deg,
+                s.best_on_object < 0    ? (s.holdable ? "NONE" : "none")
+                : s.best_on_object == 1 ? "obj"
+                                        : "OFF");
+  }
+  std::printf("\n%-10s %6s %16s %7s %14s %14s %5s %5s %6s %7s %7s %14s\n", "category", "scenes",
+              "IoU>=0.8 (>=400)", "medIoU", "parts >=400", "small (<400)", "over", "under",
+              "missed", "table", "angle", "best on object");
+  const char* cats[] = {"boxes", "stacked", "occluded", "cylinders", "mixed", "complex", "overall"};
+  Tally overall, complex;
+  for (const char* c : cats) {
+    Tally t;
+    for (const SceneScore& s : scores) {
+      if (std::strcmp(c, "overall") == 0 || s.category == c) t.Add(s);
+    }
+    if (t.frames == 0) continue;
+    if (std::strcmp(c, "overall") == 0) overall = t;
+    if (std::strcmp(c, "complex") == 0) complex = t;
+    std::printf(
+        "%-10s %6d %7d/%-3d %5.1f%% %7.3f %6d/%-3d %3.0f%% %6d/%-3d %3.0f%% %5d %5d %6d "
+        "%6.1f%% %6.2fd %6d/%-3d off %d\n",
+        c, t.frames, t.large_ok, t.large, t.Share(), bench::Median(t.ious), t.parts_ok, t.parts,
+        t.parts ? 100.0 * t.parts_ok / t.parts : 0.0, t.small_ok, t.small,
+        t.small ? 100.0 * t.small_ok / t.small : 0.0, t.over, t.under, t.missed,
+        100.0 * bench::Median(t.plane_share), t.max_angle, t.best_on, t.holdable, t.best_off);
+  }
+  std::printf(
+      "\n(table: median share of the labelled table pixels within plane.distance_threshold; "
+      "angle: largest angle to their least-squares plane; best: obj = the frame's best grasp "
+      "is on a labelled object, OFF = it is not, NONE = no grasp though an object is holdable; "
+      "best on object counts frames with a holdable object)\n");
+  std::printf(
+      "targets: IoU >= 0.8 for >= 90%% of objects >= %d px overall: %s (%.1f%%); >= 85%% in "
+      "the complex scenes: %s (%.1f%%); a best grasp on an object in every frame with a "
+      "holdable object: %s (%d/%d)\n",
+      kLargeObjectPixels, overall.Share() >= 90.0 ? "met" : "NOT met", overall.Share(),
+      complex.Share() >= 85.0 ? "met" : "NOT met", complex.Share(),
+      overall.best_on == overall.holdable ? "met" : "NOT met", overall.best_on, overall.holdable);
+}
+
+// Per object of a scene without labels (milk, mug): where it is, its size, its grasps.
+void PrintObjects(const std::string& name, const FrameResult& r) {
+  std::printf("\n%s: %d objects; best grasp: %s\n", name.c_str(), r.object_count,
+              r.best_object >= 0 ? ("object " + std::to_string(r.best_object)).c_str()
+                                 : r.best_status.reason());
+  std::printf("  %3s %7s %7s %7s %18s %7s  %s\n", "id", "pixels", "range", "height", "extent (mm)",
+              "grasps", "rejections / reason");
+  for (int k = 0; k < r.object_count; ++k) {
+    const DetectedObject& o = r.objects[k];
+    const Eigen::Vector3d c_C = (r.X_FC.inverse() * o.X_FO).translation();
+    std::string why;
+    if (!o.status.ok()) {
+      why = o.status.reason();
+    } else if (o.grasps.count == 0 && o.grasps.candidates == 0) {
+      why = o.grasps.status.reason();
+    } else {
+      for (int q = 0; q < kRejectReasonCount; ++q) {
+        if (o.grasps.rejected[q] == 0) continue;
+        why += std::string(ToString(static_cast<RejectReason>(q))) + " " +
+               std::to_string(o.grasps.rejected[q]) + " ";
+      }
+    }
+    std::printf("  %3d %7d %6.2fm %6.3fm %5.0f x%4.0f x%4.0f %7d  %s\n", k, o.pixel_count,
+                c_C.norm(), o.pose.extent.z(), 1e3 * o.pose.extent.x(), 1e3 * o.pose.extent.y(),
+                1e3 * o.pose.extent.z(), o.grasps.count, why.c_str());
+  }
 }
 
 int Run(int argc, char** argv) {
@@ -59,6 +359,8 @@ int Run(int argc, char** argv) {
   std::printf("%-36s %6s %7s %6s %5s %8s %8s %7s %7s %7s %7s\n", "cloud", "plane", "objects",
               "fitted", "grasp", "median", "max", "normal", "segm", "fit", "grasp");
   std::vector<double> all_median, all_max, perception, fit_per_object;
+  std::vector<SceneScore> scores;
+  std::vector<std::string> unlabelled;
   for (const std::string& path : files) {
     io::PcdData pcd;
     try {
@@ -87,14 +389,20 @@ int Run(int argc, char** argv) {
       plane = result.plane.found;
       has_grasp = result.best_object >= 0;
     }
+    const std::string name = std::filesystem::path(path).filename().string();
+    if (pcd.header.has_label) {
+      scores.push_back(
+          ScoreScene(name.substr(0, name.size() - 4), pcd, result, pipeline.options()));
+    } else {
+      unlabelled.push_back(path);
+    }
     double max = 0.0;
     for (double v : total) max = std::max(max, v);
     all_median.push_back(Median(total));
     all_max.push_back(max);
-    std::printf("%-36s %6s %7d %6d %5s %6.1fms %6.1fms %7.2f %7.2f %7.2f %7.2f\n",
-                std::filesystem::path(path).filename().string().c_str(), plane ? "yes" : "no",
-                objects, fitted, has_grasp ? "yes" : "no", Median(total), max, Median(normals),
-                Median(segment), Median(fit), Median(grasp));
+    std::printf("%-36s %6s %7d %6d %5s %6.1fms %6.1fms %7.2f %7.2f %7.2f %7.2f\n", name.c_str(),
+                plane ? "yes" : "no", objects, fitted, has_grasp ? "yes" : "no", Median(total), max,
+                Median(normals), Median(segment), Median(fit), Median(grasp));
   }
   double worst = 0.0;
   for (double v : all_max) worst = std::max(worst, v);
@@ -102,6 +410,12 @@ int Run(int argc, char** argv) {
       "\n(stage columns: medians in ms)\nover all %zu clouds: frame median of medians %.1f ms, "
       "worst frame %.1f ms; perception median %.2f ms; fit per fitted object median %.2f ms\n",
       files.size(), Median(all_median), worst, Median(perception), Median(fit_per_object));
+  for (const std::string& path : unlabelled) {
+    const io::PcdData pcd = io::ReadPcdFile(path);
+    pipeline.ProcessFrame(pcd.cloud, &result).IgnoreError();
+    PrintObjects(std::filesystem::path(path).filename().string(), result);
+  }
+  PrintScores(scores);
   return 0;
 }
 

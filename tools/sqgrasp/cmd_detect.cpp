@@ -2,16 +2,19 @@
 // segmentation, outliers, pose, mirroring) on one recorded frame and prints one JSON object
 // with the plane, the objects and per-stage timing. Fields are documented in
 // docs/output.md ("sqgrasp detect").
+#include <cstdint>
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "commands.hpp"
 #include "frame_output.hpp"
 #include "grasp_output.hpp"
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
+#include "sqgrasp/io/png.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
 #include "superquadric_output.hpp"
 
@@ -20,6 +23,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: sqgrasp detect --input FILE.pcd [--config FILE.yaml] [--json] [--ply FILE]\n"
+    "                      [--labels FILE.png]\n"
     "\n"
     "Finds the support plane and the objects standing on it in one point cloud (camera\n"
     "frame, metres; organized clouds are segmented, an unorganized one is taken as one\n"
@@ -32,12 +36,14 @@ constexpr const char* kUsage =
     "its fitted superquadric (semi-axes, exponents, its own pose, cost, iterations).\n"
     "\n"
     "  --ply FILE  write the scene points (their colour, else grey), the mirrored points\n"
-    "              (magenta) and each fitted superquadric as a mesh, in the output frame\n";
+    "              (magenta) and each fitted superquadric as a mesh, in the output frame\n"
+    "  --labels FILE.png  write the segmentation as a 16-bit grey image of the cloud's\n"
+    "              width x height: 0 = no object, k+1 = object k (as `sqgrasp scene`)\n";
 
 }  // namespace
 
 int RunDetect(Args& args) {
-  if (!args.Parse({"--input", "--config", "--ply"}, {"--json"})) {
+  if (!args.Parse({"--input", "--config", "--ply", "--labels"}, {"--json"})) {
     std::fputs(kUsage, stdout);
     return kExitOk;
   }
@@ -102,7 +108,10 @@ int RunDetect(Args& args) {
     w.Field("mirror", ToString(config.pipeline.mirror.method));
     WriteSuperquadricJson(w, o.fit, o.sq_F);
     WriteGraspsJson(w, o.grasps);
-    if (o.status.ok()) {
+    w.Field("in_reach", o.in_reach);
+    if (o.status.ok() && !o.in_reach) {
+      w.Field("reason", o.grasps.status.reason());
+    } else if (o.status.ok()) {
       w.NullField("reason");
     } else {
       w.Field("reason", o.status.reason());
@@ -134,6 +143,21 @@ int RunDetect(Args& args) {
       if (o.fit.status.ok()) AppendSuperquadricMesh(o.sq_F, MeshColor(k), 0.003, &ply);
     }
     WritePly(*path, ply);
+  }
+  if (const auto path = args.Get("--labels")) {
+    // Object k's pixels (the segmentation, before the outlier filter) get k + 1.
+    std::vector<std::uint16_t> labels(cloud.size(), 0);
+    for (int k = 0; k < frame.object_count && k < 65535; ++k) {
+      const DetectedObject& o = frame.objects[k];
+      for (int i = 0; i < o.pixel_count; ++i) {
+        labels[static_cast<std::size_t>(o.pixels[i])] = static_cast<std::uint16_t>(k + 1);
+      }
+    }
+    try {
+      io::WritePngGray16(*path, cloud.width(), cloud.height(), labels);
+    } catch (const io::FormatError& e) {
+      throw InputError(e.what());
+    }
   }
   std::puts(w.str().c_str());
   return kExitOk;

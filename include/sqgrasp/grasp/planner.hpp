@@ -22,7 +22,8 @@
 // Filters, each recording its reason: approach more than alpha from -up; contact width
 // above the maximum opening; finger reach (kSurface, the default: the contact line is moved
 // towards the gripper until the contacts lie within the finger depth of the first surface
-// met along the approach, the support plane of the superquadric in that direction; kPaper:
+// met along the approach, the support plane of the superquadric in that direction or, with
+// measured points (SetObjectPoints), of the points under the palm when farther; kPaper:
 // the extent along the approach must not exceed the finger depth, contacts at the centre);
 // contact normals more than max_contact_normal from the closing line (on the superquadric
 // only moved contact lines can fail it: the centred Table I pairs are antipodal); no
@@ -214,6 +215,11 @@ class GraspPlanner {
  private:
   void Evaluate(int target, const Eigen::Vector3d& s_S, const ContactPair& pair, double rho,
                 GraspCandidate* c) const;
+  // How far the target's measured points under the palm (within half the palm's length
+  // along closing_F and half its width across) reach along u_F from its centre, m; -inf
+  // without points.
+  double PointSupport(int target, const Eigen::Vector3d& u_F,
+                      const Eigen::Vector3d& closing_F) const;
   bool HitsObject(int object, const OrientedBox* boxes, int box_count, double margin,
                   double* clearance) const;
 

@@ -4,7 +4,9 @@
 // uint32 uncompressed size, then one LZF block holding the fields column-wise: every x,
 // then every y, ...). Keeps x y z (TYPE F, SIZE 4, or SIZE 8 converted to float) and,
 // when present, rgb or rgba as PCL packs them (the 32 bits are 0x00RRGGBB or 0xAARRGGBB,
-// whether TYPE is F, U or I); every other field is skipped by its SIZE and COUNT.
+// whether TYPE is F, U or I) and label (TYPE U or I, COUNT 1: a per-point integer such as
+// a ground-truth segment id; ReadPcdFile/ReadPcdBuffer keep it in PcdData::labels, negative
+// values read as 0); every other field is skipped by its SIZE and COUNT.
 // Organized clouds (HEIGHT > 1) keep their grid; unorganized ones have height 1.
 //
 // Input is untrusted: every size is checked against the bytes actually present before
@@ -15,6 +17,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -39,7 +42,8 @@ struct PcdHeader {
   int height{0};
   std::size_t points{0};  // == width * height
   PcdEncoding encoding{PcdEncoding::kBinary};
-  bool has_rgb{false};  // the file has an rgb or rgba field
+  bool has_rgb{false};    // the file has an rgb or rgba field
+  bool has_label{false};  // the file has a label field
   // VIEWPOINT: translation tx ty tz, then quaternion qw qx qy qz. Kept for information only;
   // the x y z data are never transformed by it.
   double viewpoint[7]{0, 0, 0, 1, 0, 0, 0};
@@ -48,6 +52,8 @@ struct PcdHeader {
 struct PcdData {
   PcdHeader header;
   OrganizedCloud cloud;  // width x height, capacity == points, colours when has_rgb
+  // The label field per point (same order as the cloud), when header.has_label; else empty.
+  std::vector<std::uint32_t> labels;
 };
 
 // Reads a file; throws FormatError "PATH: problem" (also when it cannot be opened).

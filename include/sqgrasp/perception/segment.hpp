@@ -4,7 +4,12 @@
 // Two steps, both allocation-free after construction:
 //  1. MarkCandidates: the pixels that may belong to objects -- finite, within the
 //     workspace's range from the camera, between min_height and max_height above the
-//     support plane, and over the support's footprint (its inlier hull plus a margin).
+//     support plane, over the support's footprint (its inlier hull plus a margin) or over
+//     a part of the plane the camera does not see (the point's foot on the plane is
+//     Unobserved: out of the image, or hidden behind the object itself; the table under an
+//     object at the near edge of the view has no inliers to make a hull of, so their
+//     absence says nothing), and within the arm's reach grown by its margin (when a reach
+//     is configured).
 //     Pixels from base_height to min_height (the objects' lowest centimetre, where the
 //     table's noise also reaches) are marked as base band.
 //  2. RunSegment, in five steps:
@@ -78,7 +83,8 @@
 //     2d. Region filter: regions still under min_region_pixels, low regions that joined
 //        nothing, regions over max_region_pixels, reaching the workspace ceiling
 //        (max_height), or whose centroid is not 1 cm inside the support's
-//        footprint (a wall rising from the table's edge) are dropped; at most max_objects
+//        footprint (a wall rising from the table's edge) nor over a part of the plane out
+//        of view (step 1) are dropped; at most max_objects
 //        are kept, the largest.
 //     2e. Output: a label image (object index, -1 = none) and, per object, its pixel
 //        indices in raster order and inclusive pixel bounds, ordered by decreasing size.
@@ -99,6 +105,25 @@
 
 namespace sqgrasp {
 
+// Where the arm can act, in the output frame F (the world W of camera.extrinsics; the
+// camera frame when there are none): a box (axis-aligned in F) and/or a ball around the
+// arm's base, both when both are on. Config section "workspace.reach"; off by default.
+struct ReachOptions {
+  bool box{false};  // the box is on
+  Eigen::Vector3d box_min_F{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d box_max_F{Eigen::Vector3d::Zero()};
+  double radius{0.0};                                 // the ball around centre_F, m; 0 = off
+  Eigen::Vector3d centre_F{Eigen::Vector3d::Zero()};  // the arm's base (arm.base), F
+  // Points farther than this beyond the reach are cropped before segmentation (m): an
+  // object standing at the reach's edge keeps its points; only far clutter goes.
+  double margin{0.1};
+
+  bool enabled() const { return box || radius > 0.0; }
+  // Whether p_F lies inside the reach grown by `grow` metres (true when it is off).
+  bool Contains(const Eigen::Vector3d& p_F, double grow) const;
+  Status Validate() const;
+};
+
 // Where objects may be: config section "workspace".
 struct WorkspaceOptions {
   double min_height{0.012};  // above the support plane, m (below: the plane's own noise)
@@ -111,6 +136,9 @@ struct WorkspaceOptions {
   double max_range{2.0};          // m
   bool require_footprint{true};   // only points over the support's inlier hull
   double footprint_margin{0.03};  // m added around that hull
+  // The arm's reach: candidates are only points within it grown by reach.margin; objects
+  // whose centre lies outside it get no grasp (pipeline.hpp: out_of_reach).
+  ReachOptions reach;
 
   Status Validate() const;
 };
@@ -171,19 +199,31 @@ class CandidateMask {
   int count() const { return count_; }
   int width() const { return width_; }
   int height() const { return height_; }
+  // Whether the camera cannot see the point p_C (camera frame) of `cloud`, the frame the
+  // mask was made for: it lies behind the camera, projects outside the image, or its pixel
+  // has no reading or one nearer by more than kHiddenDepth (m) or that share of its
+  // distance (something in front hides it). The projection is the organized cloud's own
+  // pinhole, fitted by MarkCandidates to its points and pixels (false when it has none:
+  // unorganized input, too few points, or points that no pinhole explains within 0.5 px).
+  bool Unobserved(const OrganizedCloud& cloud, const Eigen::Vector3d& p_C) const;
+  static constexpr double kHiddenDepth = 0.02;
 
  private:
   friend Status MarkCandidates(const WorkspaceOptions&, const OrganizedCloud&, const PlaneResult&,
-                               CandidateMask*);
+                               CandidateMask*, const RigidTransform*);
   std::vector<std::uint8_t> mask_;
   int count_{0};
   int width_{0};
   int height_{0};
+  bool has_projection_{false};  // u = fx x / z + cx, v = fy y / z + cy
+  double fx_{0.0}, cx_{0.0}, fy_{0.0}, cy_{0.0};
 };
 
-// Fills `mask` for `cloud` over the found support plane `plane`.
+// Fills `mask` for `cloud` over the found support plane `plane`. X_FC: the output frame
+// the reach is given in (null: the camera frame).
 Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& cloud,
-                      const PlaneResult& plane, CandidateMask* mask);
+                      const PlaneResult& plane, CandidateMask* mask,
+                      const RigidTransform* X_FC = nullptr);
 
 struct ObjectSpan {
   int offset{0};  // into SegmentResult::pixel_indices

@@ -66,6 +66,10 @@ struct DetectedObject {
   // The completed cloud, camera frame: points[0, visible) seen, [visible, total) mirrored.
   ObjectCloud cloud;
   Status status;  // the first per-object stage that failed, with its reason
+  // The pose's centre (X_FO) lies inside workspace.reach (always true without a reach). An
+  // object out of reach is fitted (an obstacle for its neighbours' grasps) but gets no
+  // grasp: grasps.status is kNotFound, "out_of_reach: ...".
+  bool in_reach{true};
   // The superquadric fitted to the completed cloud (fit/fitter.hpp): fit.sq is in the camera
   // frame, sq_F in the output frame. Valid when fit.status is OK.
   FitResult fit;
