@@ -121,8 +121,9 @@ sqgrasp_test(cli/run_cli_test)
 add_dependencies(run_cli_test sqgrasp)
 sqgrasp_test(cli/bad_input_cli_test)
 sqgrasp_test(cli/picture_cli_test sqgrasp_io)
+sqgrasp_test(cli/detect_cli_test sqgrasp_io)
 foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test bad_input_cli_test
-    picture_cli_test)
+    picture_cli_test detect_cli_test)
   add_dependencies(${t} sqgrasp)  # runs the command it tests
 endforeach()
 

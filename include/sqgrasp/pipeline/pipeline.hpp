@@ -69,6 +69,10 @@ struct DetectedObject {
   // Left out by a FrameBudget's deadline (status and grasps.status say "deadline: ...");
   // always false without a budget.
   bool deferred{false};
+  // The pose's centre (X_FO) lies inside workspace.reach (always true without a reach). An
+  // object out of reach is fitted (an obstacle for its neighbours' grasps) but gets no
+  // grasp: grasps.status is kNotFound, "out_of_reach: ...".
+  bool in_reach{true};
   // The superquadric fitted to the completed cloud (fit/fitter.hpp): fit.sq is in the camera
   // frame, sq_F in the output frame. Valid when fit.status is OK.
   FitResult fit;
