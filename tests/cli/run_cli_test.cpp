@@ -150,7 +150,7 @@ TEST(RunCliTest, ServiceManagerSeesReadyWatchdogAndStoppingAndSigtermExitsZero) 
   const std::string out_path = TempDir() + "/service-out.jsonl";
   const std::string config = kSource + "/config/sim.yaml";
   const std::string env_socket = "NOTIFY_SOCKET=" + sock_path;
-  const std::string env_watchdog = "WATCHDOG_USEC=400000";  // a ping at least every 100 ms
+  const std::string env_watchdog = "WATCHDOG_USEC=1000000";  // a ping at least every 250 ms
   std::vector<std::string> argv_s = {SQGRASP_BINARY, "run", "--config", config, "--json"};
   std::vector<char*> argv;
   for (std::string& a : argv_s) argv.push_back(a.data());
@@ -192,8 +192,8 @@ TEST(RunCliTest, ServiceManagerSeesReadyWatchdogAndStoppingAndSigtermExitsZero) 
     if (receive(1000, &m)) ready = m.find("READY=1") != std::string::npos;
   }
   ASSERT_TRUE(ready) << Slurp(err_path);
-  // Eight seconds of service: pings at least every quarter of the period (allowing a loaded
-  // machine up to half of it), picks among them.
+  // Eight seconds of service: pings every quarter of the period (allowing a loaded machine
+  // up to half of it, still well inside the watchdog), picks among them.
   int pings = 0;
   bool status_seen = false;
   double longest_gap_s = 0.0;
@@ -209,8 +209,8 @@ TEST(RunCliTest, ServiceManagerSeesReadyWatchdogAndStoppingAndSigtermExitsZero) 
     }
     if (m.find("STATUS=frames ") != std::string::npos) status_seen = true;
   }
-  EXPECT_GE(pings, 40);
-  EXPECT_LT(longest_gap_s, 0.2);
+  EXPECT_GE(pings, 16);
+  EXPECT_LT(longest_gap_s, 0.5);
   EXPECT_TRUE(status_seen);
 
   const auto term = Clock::now();

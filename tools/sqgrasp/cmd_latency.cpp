@@ -27,8 +27,8 @@ constexpr const char* kUsage =
     "usage: sqgrasp latency --config FILE --frames N [--json] [--csv FILE] [--plot FILE.png]\n"
     "       sqgrasp latency --trace FILE [--config FILE] [--json] [--csv FILE] [--plot FILE.png]\n"
     "\n"
-    "Runs the per-frame loop of the configuration for N frames after its warm-up (as\n"
-    "`sqgrasp run`), or reads a trace written by `sqgrasp run --trace FILE`, and reports per\n"
+    "Runs the per-frame loop of the configuration for N perceived frames after its warm-up\n"
+    "(as `sqgrasp run`), or reads a trace written by `sqgrasp run --trace FILE`, and reports per\n"
     "stage and for the frame's total (end of capture to end of decision): min, median, p90,\n"
     "p99, max in ms (nearest rank) and the frames over loop.deadline_ms.\n"
     "\n"
@@ -101,7 +101,8 @@ Series FromLoop(const Config& config, long frames) {
     const capture::FrameStatus status = loop->Step();
     if (status == capture::FrameStatus::kEndOfStream) break;
     if (status == capture::FrameStatus::kDeviceLost ||
-        capture::MonotonicSeconds() - waiting_since > 1e-3 * config.loop.no_frame_timeout_ms) {
+        (status == capture::FrameStatus::kNoFrameYet &&
+         capture::MonotonicSeconds() - waiting_since > 1e-3 * config.loop.no_frame_timeout_ms)) {
       throw HardwareError(std::string(source->name()) + ": no frame");
     }
     if (status != capture::FrameStatus::kFrame) continue;
@@ -110,6 +111,7 @@ Series FromLoop(const Config& config, long frames) {
       ++warm;
       continue;
     }
+    if (loop->report().paused) continue;  // the arm moving: no perception to time
     out.frame.push_back(loop->report().frame_index);
     out.ms.push_back(loop->report().stage_ms);
   }
