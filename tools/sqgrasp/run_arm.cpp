@@ -55,16 +55,21 @@ Status PickActuator::Begin(const FrameResult& result, std::int64_t /*now_us*/) {
   }
   *request_ = MakePickRequest(result, arm.X_WB.inverse());
   if (request_->count == 0) return Status::Error(StatusCode::kNotFound, "no grasp candidates");
-  hal::ArmGripperHal* target = hal_;
+  // The simulated gripper (mock or drive simulator) closes on what perception found.
+  std::vector<Superquadric> perceived_F;
+  for (int k = 0; k < result.object_count; ++k) {
+    if (result.objects[k].fit.status.ok()) perceived_F.push_back(result.objects[k].sq_F);
+  }
   if (mock_) {
-    std::vector<Superquadric> perceived_F;
-    for (int k = 0; k < result.object_count; ++k) {
-      if (result.objects[k].fit.status.ok()) perceived_F.push_back(result.objects[k].sq_F);
-    }
     world_ = std::make_unique<PickWorld>(mock_.get(), arm, config_.pipeline.gripper, nullptr,
                                          perceived_F);
-    target = world_.get();
+  } else {
+    hal::ConfiguredBus* bus = bus_.get();
+    world_ = std::make_unique<PickWorld>(
+        canopen_.get(), [bus](double width) { bus->SetSimulatedGripperObject(width); }, arm,
+        config_.pipeline.gripper, nullptr, perceived_F);
   }
+  hal::ArmGripperHal* target = world_.get();
   const Status s = sequence_->Start(*request_, target, this, hal_now_us_);
   if (!s.ok()) return s;
   running_ = true;
