@@ -9,6 +9,7 @@
 namespace sqgrasp {
 namespace {
 
+using testing::CountOf;
 using testing::RunSqgrasp;
 
 // The output without its timing_ms object (the only part that varies between runs).
@@ -24,12 +25,6 @@ double NumberAfter(const std::string& out, const std::string& key) {
   return std::stod(out.substr(at + key.size() + 4));
 }
 
-int Count(const std::string& s, const std::string& what) {
-  int n = 0;
-  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
-  return n;
-}
-
 TEST(DemoCliTest, FindsTheTableAndEveryObjectDeterministically) {
   const testing::CommandResult a = RunSqgrasp("demo");
   ASSERT_EQ(a.exit_code, 0) << a.err;
@@ -40,9 +35,9 @@ TEST(DemoCliTest, FindsTheTableAndEveryObjectDeterministically) {
   EXPECT_GE(plane_error, 0.0);
   EXPECT_LT(plane_error, 1.0);
   // Five objects in the demo scene, each with a detection and a fitted superquadric.
-  EXPECT_EQ(Count(a.out, "\"truth\": "), 5 + 1);  // + the best grasp's
-  EXPECT_EQ(Count(a.out, "\"detection\": null"), 0);
-  EXPECT_EQ(Count(a.out, "\"superquadric\": {"), 5);
+  EXPECT_EQ(CountOf(a.out, "\"truth\": "), 5 + 1);  // + the best grasp's
+  EXPECT_EQ(CountOf(a.out, "\"detection\": null"), 0);
+  EXPECT_EQ(CountOf(a.out, "\"superquadric\": {"), 5);
   EXPECT_NE(a.out.find("\"executed_on_truth\""), std::string::npos);
 
   const testing::CommandResult b = RunSqgrasp("demo");
@@ -54,10 +49,10 @@ TEST(DemoCliTest, OtherSeedsAndBadFlags) {
   const testing::CommandResult r = RunSqgrasp("demo --seed 3 --objects 8 --camera-frame");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("\"frame\": \"camera\""), std::string::npos);
-  EXPECT_EQ(Count(r.out, "\"kind\": "), 8 + 1);
+  EXPECT_EQ(CountOf(r.out, "\"kind\": "), 8 + 1);
   const testing::CommandResult bad = RunSqgrasp("demo --objects 0");
   EXPECT_EQ(bad.exit_code, 2);
-  EXPECT_EQ(Count(bad.err, "\n"), 1) << bad.err;
+  EXPECT_EQ(CountOf(bad.err, "\n"), 1) << bad.err;
   EXPECT_NE(bad.err.find("--objects"), std::string::npos);
   EXPECT_EQ(RunSqgrasp("demo --frobnicate").exit_code, 2);
 }

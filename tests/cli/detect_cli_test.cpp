@@ -15,12 +15,6 @@
 namespace sqgrasp::testing {
 namespace {
 
-int Count(const std::string& s, const std::string& what) {
-  int n = 0;
-  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
-  return n;
-}
-
 TEST(DetectCliTest, LabelsImageHoldsTheSegmentation) {
   const std::string pcd = testing::SharedData("mosd/learn0.pcd");
   const std::string png = TempDir() + "/detect_labels.png";
@@ -33,10 +27,10 @@ TEST(DetectCliTest, LabelsImageHoldsTheSegmentation) {
   EXPECT_EQ(image.bit_depth, 16);
   std::map<int, int> pixels;
   for (std::uint16_t l : image.samples) ++pixels[l];
-  const int objects = Count(r.out, "\"bbox_px\": ");
+  const int objects = CountOf(r.out, "\"bbox_px\": ");
   ASSERT_GE(objects, 2);
   EXPECT_EQ(static_cast<int>(pixels.size()), objects + 1);  // and 0 for the rest
-  EXPECT_EQ(Count(r.out, "\"in_reach\": true"), objects);
+  EXPECT_EQ(CountOf(r.out, "\"in_reach\": true"), objects);
   for (int k = 1; k <= objects; ++k) {
     EXPECT_NE(r.out.find("\"pixels\": " + std::to_string(pixels[k]) + ","), std::string::npos)
         << "object " << k - 1 << " has " << pixels[k] << " pixels in the image";
@@ -56,7 +50,7 @@ TEST(DetectCliTest, UnwritableLabelsIsOneLineAndExitTwo) {
   const CommandResult r = RunSqgrasp("detect --input '" + testing::SharedData("mosd/learn0.pcd") +
                                      "' --labels /nonexistent/dir/l.png");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(Count(r.err, "\n"), 1) << r.err;
+  EXPECT_EQ(CountOf(r.err, "\n"), 1) << r.err;
   EXPECT_NE(r.err.find("/nonexistent/dir/l.png"), std::string::npos) << r.err;
 }
 

@@ -16,12 +16,6 @@
 namespace sqgrasp::testing {
 namespace {
 
-int Count(const std::string& s, const std::string& what) {
-  int n = 0;
-  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
-  return n;
-}
-
 TEST(FitCliTest, FitsEachSegmentOfTheAuthorsCloud) {
   const std::string ply = "/tmp/sqgrasp_fit_cli_test.ply";
   const CommandResult r =
@@ -32,14 +26,14 @@ TEST(FitCliTest, FitsEachSegmentOfTheAuthorsCloud) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(r.err.empty()) << r.err;
   EXPECT_NE(r.out.find("\"schema\": \"sqgrasp/1\""), std::string::npos);
-  EXPECT_EQ(Count(r.out, "\"superquadric\": "), 7);  // the README's seven segments
-  EXPECT_EQ(Count(r.out, "\"status\": \"ok\""), 7);
+  EXPECT_EQ(CountOf(r.out, "\"superquadric\": "), 7);  // the README's seven segments
+  EXPECT_EQ(CountOf(r.out, "\"status\": \"ok\""), 7);
   EXPECT_NE(r.out.find("\"fitted\": 7"), std::string::npos);
   EXPECT_NE(r.out.find("\"color\": \"#d664c7\", \"points\": 8644"), std::string::npos);
   EXPECT_EQ(r.out.find("\"a\": null"), std::string::npos);  // no object without a shape
   // Each says how its final solve ended.
-  EXPECT_EQ(Count(r.out, "\"termination\": \""), 7);
-  EXPECT_EQ(Count(r.out, "\"initial_cost\": "), 7);
+  EXPECT_EQ(CountOf(r.out, "\"termination\": \""), 7);
+  EXPECT_EQ(CountOf(r.out, "\"initial_cost\": "), 7);
   // The PLY holds the points, their mirrors and seven meshes.
   const io::PlyData data = io::ReadPlyBuffer(Slurp(ply), ply);
   EXPECT_GT(data.vertices.size(), 2u * 18884u);
@@ -55,7 +49,7 @@ TEST(FitCliTest, WholeCloudIsOneObject) {
   const CommandResult r =
       RunSqgrasp("fit --input '" + testing::SharedData("segmented_objects.pcd") + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(Count(r.out, "\"superquadric\": "), 1);
+  EXPECT_EQ(CountOf(r.out, "\"superquadric\": "), 1);
   EXPECT_NE(r.out.find("\"color\": null"), std::string::npos);
 }
 
@@ -67,7 +61,7 @@ TEST(FitCliTest, BadInputIsOneLineAndExitTwo) {
         "fit --input '" + testing::SharedData("segmented_objects.pcd") + "' --bogus"}) {
     const CommandResult r = RunSqgrasp(args);
     EXPECT_EQ(r.exit_code, 2) << args;
-    EXPECT_EQ(Count(r.err, "\n"), 1) << args << ": " << r.err;
+    EXPECT_EQ(CountOf(r.err, "\n"), 1) << args << ": " << r.err;
     EXPECT_TRUE(r.out.empty()) << args;
   }
 }

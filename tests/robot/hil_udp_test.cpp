@@ -28,6 +28,9 @@ extern char** environ;
 
 namespace {
 
+using sqgrasp::testing::CountOf;
+using sqgrasp::testing::LastLine;
+
 struct LiveRun {
   int exit_code{-1};
   bool signalled{false};
@@ -97,19 +100,6 @@ LiveRun RunLive(const std::string& args, double limit_s,
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   r.err = sqgrasp::testing::Slurp(err_path);
   return r;
-}
-
-std::string LastLine(const std::string& out) {
-  const std::size_t end = out.find_last_not_of('\n');
-  if (end == std::string::npos) return "";
-  const std::size_t start = out.rfind('\n', end);
-  return out.substr(start == std::string::npos ? 0 : start + 1, end - start);
-}
-
-int CountOf(const std::string& out, const std::string& what) {
-  int n = 0;
-  for (std::size_t p = out.find(what); p != std::string::npos; p = out.find(what, p + 1)) ++n;
-  return n;
 }
 
 bool Has(const std::string& text, const std::string& what) {

@@ -10,20 +10,9 @@
 
 namespace {
 
+using sqgrasp::testing::CountOf;
+using sqgrasp::testing::LastLine;
 using sqgrasp::testing::RunSqgrasp;
-
-std::string LastLine(const std::string& out) {
-  const std::size_t end = out.find_last_not_of('\n');
-  if (end == std::string::npos) return "";
-  const std::size_t start = out.rfind('\n', end);
-  return out.substr(start == std::string::npos ? 0 : start + 1, end - start);
-}
-
-int CountOf(const std::string& out, const std::string& what) {
-  int n = 0;
-  for (std::size_t p = out.find(what); p != std::string::npos; p = out.find(what, p + 1)) ++n;
-  return n;
-}
 
 TEST(PickSequenceCli, SyntheticSceneIsPlacedOnTheMockHal) {
   const auto r = RunSqgrasp("pick --seed 3 --objects 4");

@@ -43,6 +43,21 @@ inline void Spit(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary) << bytes;
 }
 
+// How often `what` occurs in `text` (overlapping occurrences counted).
+inline int CountOf(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (std::size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
+// The last non-empty line of a command's output, without its newline.
+inline std::string LastLine(const std::string& out) {
+  const std::size_t end = out.find_last_not_of('\n');
+  if (end == std::string::npos) return "";
+  const std::size_t start = out.rfind('\n', end);
+  return out.substr(start == std::string::npos ? 0 : start + 1, end - start);
+}
+
 // Runs `sqgrasp ARGS` (ARGS as a shell would split them); `env`, when given, is a list of
 // NAME=value assignments the command runs with (`env ENV sqgrasp ARGS`).
 inline CommandResult RunSqgrasp(const std::string& args, const std::string& env = "") {
