@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "loop_source.hpp"
 #include "sqgrasp/capture/kinect.hpp"
 #include "sqgrasp/capture/pcd_source.hpp"
 #include "sqgrasp/io/json.hpp"
@@ -91,21 +92,8 @@ int RunCapture(Args& args) {
   dup2(STDERR_FILENO, STDOUT_FILENO);
 
   const Intrinsics& intrinsics = config.pipeline.camera.intrinsics;
-  std::unique_ptr<capture::FrameSource> source;
-  bool with_rgb = true;
-  switch (options.source) {
-    case capture::SourceKind::kKinect:
-      source = std::make_unique<capture::KinectSource>(options.kinect, intrinsics);
-      with_rgb = options.kinect.rgb;
-      break;
-    case capture::SourceKind::kPcd:
-      source = std::make_unique<capture::PcdSource>(options.pcd);
-      break;
-    case capture::SourceKind::kSynthetic:
-      source = std::make_unique<SyntheticSource>(options.synthetic, config.scene, config.sensor,
-                                                 intrinsics);
-      break;
-  }
+  std::unique_ptr<capture::FrameSource> source = MakeFrameSource(config);
+  const bool with_rgb = options.source != capture::SourceKind::kKinect || options.kinect.rgb;
   if (const Status s = source->Start(); !s.ok()) {
     std::fprintf(stderr, "%s\n", s.reason());
     // Only a camera that is missing or failing is a hardware fault; a source that cannot

@@ -10,11 +10,8 @@
 
 namespace sqgrasp::cli {
 
-std::unique_ptr<capture::FrameSource> StartFrameSource(const Config& config, Logger& log) {
+std::unique_ptr<capture::FrameSource> MakeFrameSource(const Config& config) {
   const capture::CaptureOptions& options = config.capture;
-  if (const Status s = options.Validate(); !s.ok()) {
-    throw UsageError(std::string("configuration: capture.") + s.reason());
-  }
   const Intrinsics& intrinsics = config.pipeline.camera.intrinsics;
   std::unique_ptr<capture::FrameSource> source;
   switch (options.source) {
@@ -29,6 +26,15 @@ std::unique_ptr<capture::FrameSource> StartFrameSource(const Config& config, Log
                                                  intrinsics);
       break;
   }
+  return source;
+}
+
+std::unique_ptr<capture::FrameSource> StartFrameSource(const Config& config, Logger& log) {
+  const capture::CaptureOptions& options = config.capture;
+  if (const Status s = options.Validate(); !s.ok()) {
+    throw UsageError(std::string("configuration: capture.") + s.reason());
+  }
+  std::unique_ptr<capture::FrameSource> source = MakeFrameSource(config);
   if (const Status s = source->Start(); !s.ok()) {
     const bool hardware =
         options.source == capture::SourceKind::kKinect && s.code() != StatusCode::kInvalidArgument;

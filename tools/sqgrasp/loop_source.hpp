@@ -10,6 +10,9 @@
 
 namespace sqgrasp::cli {
 
+// The source the capture section names, not started (`sqgrasp capture` and the loop).
+std::unique_ptr<capture::FrameSource> MakeFrameSource(const Config& config);
+
 // Opens and starts the configured source. A source that cannot start from its files or
 // options is a UsageError; a missing or failing camera a HardwareError (exit 4).
 std::unique_ptr<capture::FrameSource> StartFrameSource(const Config& config, Logger& log);
