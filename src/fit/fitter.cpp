@@ -220,10 +220,13 @@ struct LogBatch {
 
 // The vector variants of log and exp in glibc's libmvec (what <math.h> declares under
 // -ffast-math, which the fitter does not use: it needs NaN and infinity semantics).
+// GCC's attribute; clang (the sanitizer and fuzz builds) keeps the scalar calls.
+#if defined(__GNUC__) && !defined(__clang__)
 extern "C" {
 __attribute__((simd("notinbranch"))) double log(double) noexcept;
 __attribute__((simd("notinbranch"))) double exp(double) noexcept;
 }
+#endif
 
 namespace sqgrasp {
 namespace fit_internal {

@@ -405,8 +405,7 @@ class SegmentRun {
         ws_(ws),
         result_(result),
         width_(input.cloud->width()),
-        height_(input.cloud->height()),
-        pixels_(width_ * height_) {}
+        height_(input.cloud->height()) {}
 
   int FloodFill();              // 2a: returns the number of regions grown
   void MergeBorders();          // 2b
@@ -431,7 +430,6 @@ class SegmentRun {
   SegmentResult* result_;
   const int width_;
   const int height_;
-  const int pixels_;
   int regions_{0};
 };
 
