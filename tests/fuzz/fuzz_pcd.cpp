@@ -3,10 +3,12 @@
 // FormatError line; anything else (a crash, another exception, a leak, a hang, an
 // allocation above libFuzzer's -malloc_limit_mb) is a finding. A parsed cloud written
 // back and read again must give the same points.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <string>
 #include <string_view>
 
@@ -30,6 +32,29 @@ bool SameBits(const sqgrasp::OrganizedCloud& a, const sqgrasp::OrganizedCloud& b
 }
 
 }  // namespace
+
+// The seed corpus is made here, by the project's own writer, never committed: with
+// SQGRASP_FUZZ_SEEDS=DIR (tools/fuzz/run_fuzz sets it) a small organized cloud with NaN
+// pixels and colour is written into DIR in every encoding, and once more with padding.
+extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
+  const char* dir = std::getenv("SQGRASP_FUZZ_SEEDS");
+  if (dir == nullptr) return 0;
+  using namespace sqgrasp::io;
+  sqgrasp::OrganizedCloud cloud(4, 3, true);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const float nan = std::nanf("");
+    cloud[i] = i % 5 == 4 ? sqgrasp::Point3f(nan, nan, nan)
+                          : sqgrasp::Point3f(0.01f * i, -0.02f * i, 0.8f + 0.001f * i);
+  }
+  for (PcdEncoding e :
+       {PcdEncoding::kAscii, PcdEncoding::kBinary, PcdEncoding::kBinaryCompressed}) {
+    std::ofstream(std::string(dir) + "/seed_" + ToString(e) + ".pcd", std::ios::binary)
+        << WritePcdBuffer(cloud, e);
+  }
+  std::ofstream(std::string(dir) + "/seed_binary_padding.pcd", std::ios::binary)
+      << WritePcdBuffer(cloud, PcdEncoding::kBinary) << std::string(4, '\0');
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace sqgrasp::io;
