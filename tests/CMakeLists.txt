@@ -104,6 +104,17 @@ sqgrasp_test(robot/hil_drive_sim_test sqgrasp_robot sqgrasp_config sqgrasp_hal_m
 target_sources(hil_drive_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
 target_include_directories(hil_drive_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp
   ${CMAKE_CURRENT_SOURCE_DIR}/hal)
+# The fault matrix (issue 18): one test per row of tools/bench/fault_matrix.cpp, which
+# bench_faults prints; the last row runs sqgrasp-drive-sim as a process.
+sqgrasp_test(robot/fault_matrix_test sqgrasp_config sqgrasp_robot sqgrasp_runtime sqgrasp_sim
+  sqgrasp_hal_mock sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal_udp sqgrasp_hal)
+target_sources(fault_matrix_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/bench/fault_matrix.cpp
+  ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
+target_include_directories(fault_matrix_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/bench
+  ${PROJECT_SOURCE_DIR}/tools/sqgrasp)
+target_compile_definitions(fault_matrix_test PRIVATE
+  SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
+add_dependencies(fault_matrix_test sqgrasp-drive-sim)
 # `sqgrasp pick` as a process: the mock HAL, the shared cloud, the drive simulator.
 sqgrasp_test(robot/pick_cli_test)
 add_dependencies(pick_cli_test sqgrasp)

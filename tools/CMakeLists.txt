@@ -70,6 +70,13 @@ sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_robot sqgrasp_hal_mock sqgrasp_h
   sqgrasp_hal)
 target_sources(bench_pick PRIVATE sqgrasp/pick_world.cpp)
 target_include_directories(bench_pick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
+# The fault matrix (issue 18): each row's outcome, time to the safe state and targets
+# outside the limits (bench/fault_matrix.cpp, shared with tests/robot/fault_matrix_test).
+sqgrasp_bench(bench_faults sqgrasp_config sqgrasp_robot sqgrasp_runtime sqgrasp_sim
+  sqgrasp_hal_mock sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal_udp sqgrasp_hal)
+target_sources(bench_faults PRIVATE bench/fault_matrix.cpp sqgrasp/pick_world.cpp)
+target_include_directories(bench_faults PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
+add_dependencies(bench_faults sqgrasp-drive-sim)
 # The whole Pipeline on the real Kinect clouds of ../shared/data (milk, mug, every mOSD scene).
 sqgrasp_bench(bench_real sqgrasp_pipeline sqgrasp_io)
 target_compile_definitions(bench_real PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")

@@ -562,8 +562,9 @@ void CanopenHal::SendCommands() {
   const std::uint32_t rpdo = canopen::kRpdo[config_.pdo.command_rpdo - 1];
   for (int i = 0; i < node_count_; ++i) {
     Node& n = nodes_[i];
-    // A node whose heartbeat was lost may still hear: it gets the quick stop too.
-    const bool lost_stopping = n.phase == NodePhase::kLost && n.goal == cia402::Goal::kQuickStop;
+    // A node whose heartbeat was lost may still hear, and one that failed a transfer after
+    // its drive had been running (a mode change) still is: both get the quick stop too.
+    const bool lost_stopping = CutOffButMayHear(n) && n.goal == cia402::Goal::kQuickStop;
     if (!lost_stopping &&
         (n.phase != NodePhase::kReady || n.nmt_state != canopen::kNmtOperational)) {
       continue;
@@ -631,7 +632,11 @@ void CanopenHal::UpdateLifecycle() {
     bool stopped = true;
     for (int i = 0; i < node_count_; ++i) {
       const Node& n = nodes_[i];
-      if (n.phase != NodePhase::kReady || !n.feedback_seen) continue;
+      // A node cut off (lost, failed) is judged while its feedback still comes.
+      const bool heard =
+          n.phase == NodePhase::kReady ||
+          (CutOffButMayHear(n) && now_us_ - n.feedback_us <= 4LL * config_.sync_period_us);
+      if (!heard || !n.feedback_seen) continue;
       const State s = cia402::DecodeStatusword(n.statusword);
       if (!Fresh(n) || s == State::kOperationEnabled || s == State::kQuickStopActive ||
           s == State::kFaultReactionActive) {

@@ -20,8 +20,11 @@
 // quick stop by controlword, a node whose heartbeat was lost included (it may only have
 // lost its heartbeat); the HAL state is kFault until ResetFaults, and transition_pending()
 // holds until feedback sampled after the quick stop command shows every reachable drive
-// stopped (or the state timeout passes). A node that failed its configuration is sent
-// nothing more until Configure. Every fault path goes through Trip, and every end of
+// stopped (or the state timeout passes); a node cut off (heartbeat lost, or a transfer
+// failed after its drive had run) is judged too while its feedback still comes. A node that
+// failed its configuration before its drive ever reported is sent nothing more until
+// Configure; one that fails a later transfer (a mode change) gets the quick stop like the
+// rest. Every fault path goes through Trip, and every end of
 // communication through DropCommunication. Each node's 0x6007 (abort connection option
 // code) is set to quick stop, so that a drive losing the master's heartbeat or told NMT
 // stop stops itself too. Shutdown ends with every drive in Switch on disabled (0x0000
@@ -160,6 +163,12 @@ class CanopenHal final : public ArmGripperHal {
   // True when every configured drive's fresh feedback satisfies `pred`.
   bool AllDrives(bool (*pred)(cia402::State)) const;
   bool Fresh(const Node& n) const { return n.feedback_sync >= n.goal_sync + 2; }
+  // Out of the cyclic exchange but perhaps still listening: its heartbeat was lost, or it
+  // failed a transfer after its drive had reported feedback (not one that never finished
+  // its configuration, which is sent nothing).
+  static bool CutOffButMayHear(const Node& n) {
+    return n.phase == NodePhase::kLost || (n.phase == NodePhase::kFailed && n.feedback_seen);
+  }
   void SetGoal(Node& n, cia402::Goal goal);
   void SetGoalAll(cia402::Goal goal);
   void HoldPosition(Node& n) { n.target = n.position; }

@@ -68,6 +68,7 @@ class DriveSim::Node {
   void SetHeartbeatSilent(bool v) { heartbeat_silent_ = v; }
   void SetSdoSilent(bool v) { sdo_silent_ = v; }
   void SetObject(double w) { p_.object_width = w; }
+  void SetStalled(bool v) { stalled_ = v; }
   void SetAbortReaction(int r) { p_.abort_reaction = r; }
   void PowerCycle() { booted_ = false; }
 
@@ -798,7 +799,7 @@ class DriveSim::Node {
         return;
     }
     if (Mode() == cia402::kModeCyclicPosition) {
-      const double step = std::clamp(ref_ - pos_, -vmax * dt, vmax * dt);
+      const double step = stalled_ ? 0.0 : std::clamp(ref_ - pos_, -vmax * dt, vmax * dt);
       pos_ += step;
       vel_ = step / dt;
       torque_ = static_cast<int>(std::min(300.0, std::abs(vel_) / vmax * 300.0));
@@ -816,6 +817,7 @@ class DriveSim::Node {
     double v_want = std::copysign(std::min(v_prof, std::sqrt(2.0 * a * std::abs(dist))), dist);
     if (!pp_active_) v_want = 0.0;
     vel_ += std::clamp(v_want - vel_, -a * dt, a * dt);
+    if (stalled_) vel_ = 0.0;
     double next = pos_ + vel_ * dt;
     if (pp_active_ && ((dist > 0 && next >= pp_target_) || (dist < 0 && next <= pp_target_) ||
                        std::abs(dist) < 1.0)) {
@@ -896,6 +898,7 @@ class DriveSim::Node {
   State overcurrent_state_{State::kOperationEnabled};
   bool heartbeat_silent_{false};
   bool sdo_silent_{false};
+  bool stalled_{false};
 };
 
 DriveSim::DriveSim(CanTransport* bus) : bus_(bus) {}
@@ -966,6 +969,9 @@ void DriveSim::SetHeartbeatSilent(int node, bool silent) {
 }
 void DriveSim::SetSdoSilent(int node, bool silent) {
   if (Node* n = Find(node)) n->SetSdoSilent(silent);
+}
+void DriveSim::SetStalled(int node, bool stalled) {
+  if (Node* n = Find(node)) n->SetStalled(stalled);
 }
 void DriveSim::SetAbortReaction(int node, int reaction) {
   for (int i = 0; i < node_count_; ++i) {

@@ -14,7 +14,8 @@
 // then rises to 0x6072 max torque (the grip force).
 //
 // Faults a test injects: over-current when a drive is in a given state, a node whose
-// heartbeat stops, a node that ignores SDO requests, a gripper that closes on nothing.
+// heartbeat stops, a node that ignores SDO requests, a gripper that closes on nothing, a
+// motor that no longer moves (a blocked joint: the following error grows).
 // Driven by Update(now) like the master; the sqgrasp-drive-sim program runs it over UDP.
 #pragma once
 
@@ -63,6 +64,9 @@ class DriveSim {
   void SetHeartbeatSilent(int node, bool silent);
   void SetSdoSilent(int node, bool silent);
   void SetGripperObject(int node, double width_counts);
+  // The node's motor stops moving whatever it is commanded (blocked, or its power stage
+  // lost): its position stays where it is, so a following error grows in CSP.
+  void SetStalled(int node, bool stalled);
   // Fixes the reaction to losing the master (NodeParams::abort_reaction) of one node, or of
   // every node for node 0.
   void SetAbortReaction(int node, int reaction);
