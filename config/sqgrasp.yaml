@@ -202,7 +202,8 @@ hal:
   udp_port: 0                # local UDP port of the loopback bus; 0 = ephemeral
   udp_peer_port: 0           # the other end's UDP port; 0 = learn it from the first frame
   master_node_id: 127        # node id of sqgrasp's own heartbeat (0x700 + id)
-  sync_period_us: 4000       # SYNC period: one CSP target per joint per period, microseconds
+  sync_period_us: 4000       # SYNC period: one CSP target per joint per period, microseconds (100 us steps)
+  min_sync_period_us: 1000   # a shorter sync_period_us is refused at start; `hal selftest` measures what is kept
   heartbeat_producer_ms: 100 # sqgrasp's heartbeat period, and each node's (0x1017)
   heartbeat_consumer_ms: 400 # silence that counts as a lost node, both ways (0x1016)
   sdo_timeout_ms: 200        # per SDO request/response exchange

@@ -115,7 +115,7 @@ bool ParseCandumpLine(const char* line, CanFrame* frame, std::int64_t* time_us) 
 }
 
 FrameLogTransport::FrameLogTransport(CanTransport* inner, const std::string& path, Clock clock)
-    : inner_(inner), clock_(clock) {
+    : inner_(inner), clock_(clock), path_(path) {
   file_ = std::fopen(path.c_str(), "w");
   if (file_ == nullptr) {
     std::snprintf(error_, sizeof(error_), "frame log %s: cannot create (%s)", path.c_str(),
@@ -135,17 +135,25 @@ void FrameLogTransport::Log(const CanFrame& frame) {
   const int n = FormatCandumpLine(frame, clock_(), inner_->name(), line, sizeof(line) - 1);
   if (n <= 0) return;
   line[n] = '\n';
-  std::fwrite(line, 1, static_cast<std::size_t>(n) + 1, file_);
+  errno = 0;
+  const std::size_t written = std::fwrite(line, 1, static_cast<std::size_t>(n) + 1, file_);
+  if (written != static_cast<std::size_t>(n) + 1 || std::ferror(file_)) {
+    write_failed_ = true;
+    std::snprintf(error_, sizeof(error_), "frame log %s: write failed (%s)", path_.c_str(),
+                  errno != 0 ? std::strerror(errno) : "short write");
+    return;
+  }
   ++lines_;
 }
 
 CanResult FrameLogTransport::Send(const CanFrame& frame) {
   const CanResult r = inner_->Send(frame);
-  if (r == CanResult::kOk) Log(frame);
-  return r;
+  if (r == CanResult::kOk && !write_failed_) Log(frame);
+  return write_failed_ ? CanResult::kError : r;
 }
 
 CanResult FrameLogTransport::Receive(CanFrame* frame) {
+  if (write_failed_) return CanResult::kError;
   const CanResult r = inner_->Receive(frame);
   if (r == CanResult::kOk) Log(*frame);
   return r;

@@ -299,7 +299,22 @@ void ReadHal(ConfigSection s, hal::HalConfig& c) {
   s.Read("udp_port", c.udp_port, 0, 65535);
   s.Read("udp_peer_port", c.udp_peer_port, 0, 65535);
   s.Read("master_node_id", c.master_node_id, 1, 127);
+  s.Read("min_sync_period_us", c.min_sync_period_us, 500, 100000);
   s.Read("sync_period_us", c.sync_period_us, 500, 100000);
+  if (c.sync_period_us < c.min_sync_period_us) {
+    s.Fail("sync_period_us", std::to_string(c.sync_period_us) +
+                                 " us is below hal.min_sync_period_us (" +
+                                 std::to_string(c.min_sync_period_us) +
+                                 " us), the shortest period this machine is taken to keep");
+  }
+  // The drives' interpolation period (0x60C2) is set in 100 us steps up to 25.5 ms, in
+  // whole milliseconds above.
+  if (c.sync_period_us % 100 != 0 || (c.sync_period_us > 25500 && c.sync_period_us % 1000 != 0)) {
+    s.Fail("sync_period_us",
+           "must be a whole multiple of 100 us (of 1000 us above 25500 us): "
+           "the drives' interpolation period cannot say " +
+               std::to_string(c.sync_period_us) + " us");
+  }
   s.Read("heartbeat_producer_ms", c.heartbeat_producer_ms, 10, 10000);
   s.Read("heartbeat_consumer_ms", c.heartbeat_consumer_ms, 20, 30000);
   if (c.heartbeat_consumer_ms <= c.heartbeat_producer_ms) {
@@ -476,6 +491,19 @@ void ReadPick(ConfigSection s, robot::PickOptions& o, const robot::ArmOptions& a
         s.Fail(q == &o.home_joints ? "home_joints" : "place_joints",
                "joint " + std::to_string(j + 1) + " outside arm.position_min/max");
       }
+    }
+  }
+  // The gripper at home and at the place pose must be inside the arm's safety box (the
+  // workspace every planned path keeps to).
+  const robot::ArmModel model = robot::ArmModel::FromOptions(arm);
+  for (const auto* q : {&o.home_joints, &o.place_joints}) {
+    robot::JointVector joints;
+    for (int j = 0; j < robot::kArmJoints; ++j) joints[j] = (*q)[j];
+    const Eigen::Vector3d p_B = robot::GripperPose(model, joints).translation();
+    if (!model.InSafetyBox(p_B)) {
+      s.Fail(q == &o.home_joints ? "home_joints" : "place_joints",
+             "the gripper there is at (" + Number(p_B.x()) + ", " + Number(p_B.y()) + ", " +
+                 Number(p_B.z()) + ") m in the base frame, outside arm.safety_box_min/max");
     }
   }
   if (const Status st = o.Validate(); !st.ok()) s.Fail("max_attempts", st.reason());
@@ -676,6 +704,38 @@ void CheckAcrossSections(ConfigSection& root, const Config& c) {
   if (c.pick.missed_opening >= planner_opening) {
     root.Child("pick").Fail(
         "missed_opening", "must be below gripper.max_opening (" + Number(planner_opening) + " m)");
+  }
+  // Offsets longer than the safety box is wide would take every grasp's pregrasp or lift
+  // out of the workspace.
+  double box = 1e9;
+  for (int i = 0; i < 3; ++i) {
+    box = std::min(box, c.arm.safety_box_max[i] - c.arm.safety_box_min[i]);
+  }
+  if (c.pipeline.gripper.pregrasp_distance >= box) {
+    root.Child("gripper").Fail("pregrasp_distance",
+                               Number(c.pipeline.gripper.pregrasp_distance) +
+                                   " m is not shorter than the arm's safety box is wide (" +
+                                   Number(box) + " m)");
+  }
+  const double box_height = c.arm.safety_box_max[2] - c.arm.safety_box_min[2];
+  if (c.pick.lift_height >= box_height) {
+    root.Child("pick").Fail("lift_height", Number(c.pick.lift_height) +
+                                               " m is not shorter than the arm's safety box is "
+                                               "high (" +
+                                               Number(box_height) + " m)");
+  }
+  // A frame deadline longer than the paced source's frame period: the loop cannot take
+  // every frame it is given.
+  const capture::CaptureOptions& cap = c.capture;
+  const double rate_hz = cap.source == capture::SourceKind::kKinect ? 30.0
+                         : cap.source == capture::SourceKind::kPcd  ? cap.pcd.rate_hz
+                                                                    : cap.synthetic.rate_hz;
+  if (rate_hz > 0.0 && c.loop.deadline_ms > 1000.0 / rate_hz + 1e-6) {
+    root.Child("loop").Fail(
+        "deadline_ms", Number(c.loop.deadline_ms) + " ms is longer than a frame period of " +
+                           capture::ToString(cap.source) + " capture (" + Number(1000.0 / rate_hz) +
+                           " ms at " + Number(rate_hz) +
+                           " Hz): the loop could not take every frame");
   }
 }
 

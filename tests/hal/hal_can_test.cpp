@@ -152,6 +152,25 @@ TEST(HalCanTest, FrameLogWritesEveryFrameBothWays) {
   EXPECT_NE(std::string(bad.last_error()).find("/nonexistent-dir/x.log"), std::string::npos);
 }
 
+// A log that cannot be written fails the transport from then on, saying why; the frame
+// itself still goes out.
+TEST(HalCanTest, FrameLogThatCannotBeWrittenFailsTheTransport) {
+  InprocBus bus;
+  InprocBus::Endpoint* a = bus.Attach();
+  InprocBus::Endpoint* b = bus.Attach();
+  FrameLogTransport log(a, "/dev/full");
+  ASSERT_TRUE(log.ok());
+  CanFrame f;
+  f.id = 0x181;
+  f.dlc = 2;
+  EXPECT_EQ(log.Send(f), CanResult::kError);
+  EXPECT_STREQ(log.last_error(), "frame log /dev/full: write failed (No space left on device)");
+  CanFrame got;
+  EXPECT_EQ(b->Receive(&got), CanResult::kOk);
+  EXPECT_EQ(log.Send(f), CanResult::kError);
+  EXPECT_EQ(log.Receive(&got), CanResult::kError);
+}
+
 TEST(HalCanTest, UdpCarriesFramesBetweenEphemeralPorts) {
   UdpCanTransport master;
   ASSERT_TRUE(master.Open(0, 0).ok());

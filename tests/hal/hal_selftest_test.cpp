@@ -175,6 +175,24 @@ TEST(HalSelftestTest, InprocSimulatorWithFrameLog) {
   std::remove(log.c_str());
 }
 
+// A frame log that cannot be written (/dev/full) is not lost silently: the master sees
+// its transport fail, stops the arm and the selftest fails naming the log.
+TEST(HalSelftestTest, FrameLogThatCannotBeWrittenStopsAndSaysSo) {
+  const std::string cfg = WriteConfig("hal_full_log", R"(hal:
+  transport: inproc
+  start_simulator: true
+  frame_log: /dev/full
+)");
+  const RunResult r = RunSqgrasp("hal --config " + cfg + " selftest");
+  std::remove(cfg.c_str());
+  EXPECT_EQ(r.exit_code, 4) << r.err;
+  std::string all = r.err;
+  for (const std::string& line : r.lines) all += line + "\n";
+  EXPECT_NE(all.find("frame log /dev/full: write failed (No space left on device)"),
+            std::string::npos)
+      << all;
+}
+
 // A SYNC period this machine cannot keep is reported as a failure, not passed: 500 us
 // with a selftest loop that sleeps 500 us a cycle misses periods on any machine.
 TEST(HalSelftestTest, SyncPeriodTheMachineCannotKeepIsReported) {
@@ -182,6 +200,7 @@ TEST(HalSelftestTest, SyncPeriodTheMachineCannotKeepIsReported) {
   transport: inproc
   start_simulator: true
   sync_period_us: 500
+  min_sync_period_us: 500
   sdo_timeout_ms: 2000
   heartbeat_consumer_ms: 3000
   selftest:
@@ -235,6 +254,15 @@ TEST(HalSelftestTest, UsageAndConfigErrorsExitTwo) {
   EXPECT_NE(r.err.find("hal.sync_period_us: must be in [500, 100000], got 5"), std::string::npos)
       << r.err;
   std::remove(cfg.c_str());
+  // A period below the configured minimum is refused before anything starts.
+  const std::string fast = WriteConfig("hal_fast", "hal:\n  sync_period_us: 800\n");
+  r = RunSqgrasp("hal --config " + fast + " selftest");
+  std::remove(fast.c_str());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(r.lines.empty());
+  EXPECT_NE(r.err.find("hal.sync_period_us: 800 us is below hal.min_sync_period_us (1000 us)"),
+            std::string::npos)
+      << r.err;
   r = RunSqgrasp("hal --help");
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_FALSE(r.lines.empty());

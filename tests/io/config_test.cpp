@@ -393,5 +393,66 @@ TEST(ConfigTest, GripperOpeningsAndContradictoryKeysAreRefused) {
             std::string::npos);
 }
 
+// Configuration safety (issue 18): targets outside the workspace, a SYNC period below the
+// configured minimum or not expressible to the drives, a frame deadline the capture rate
+// contradicts, offsets longer than the workspace, inverted ranges.
+TEST(ConfigTest, UnsafeTargetsPeriodsAndDeadlinesAreRefused) {
+  // The arm stretched out at zero: the gripper at x = -0.82 m, beyond a box from -0.8 m.
+  const std::string box = "arm:\n  safety_box_min: [-0.8, -0.95, -0.05]\n";
+  EXPECT_NE(ErrorOf(box + "pick:\n  home_joints: [0, 0, 0, 0, 0, 0]\n")
+                .find("test.yaml:4: pick.home_joints: the gripper there is at (-0.8172, "),
+            std::string::npos)
+      << ErrorOf(box + "pick:\n  home_joints: [0, 0, 0, 0, 0, 0]\n");
+  EXPECT_NE(ErrorOf(box + "pick:\n  place_joints: [0, 0, 0, 0, 0, 0]\n")
+                .find("m in the base frame, outside arm.safety_box_min/max"),
+            std::string::npos);
+  EXPECT_EQ(ErrorOf(box), "");
+  EXPECT_NE(ErrorOf("pick:\n  home_joints: [7, -1.9, 1.9, -1.571, -1.571, 0]\n")
+                .find("joint 1 outside arm.position_min/max"),
+            std::string::npos);
+  EXPECT_EQ(ErrorOf("hal:\n  sync_period_us: 800\n"),
+            "test.yaml:2: hal.sync_period_us: 800 us is below hal.min_sync_period_us (1000 us), "
+            "the shortest period this machine is taken to keep");
+  EXPECT_EQ(ErrorOf("hal:\n  sync_period_us: 800\n  min_sync_period_us: 500\n"), "");
+  EXPECT_NE(ErrorOf("hal:\n  sync_period_us: 1550\n")
+                .find("hal.sync_period_us: must be a whole multiple of 100 us"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("hal:\n  sync_period_us: 30500\n").find("of 1000 us above 25500 us"),
+            std::string::npos);
+  EXPECT_EQ(ErrorOf("loop:\n  deadline_ms: 50\n"),
+            "test.yaml:2: loop.deadline_ms: 50 ms is longer than a frame period of synthetic "
+            "capture (33.3333 ms at 30 Hz): the loop could not take every frame");
+  EXPECT_EQ(ErrorOf("loop:\n  deadline_ms: 50\ncapture:\n  synthetic:\n    rate_hz: 0\n"), "");
+  EXPECT_NE(ErrorOf("capture:\n  source: kinect\nloop:\n  deadline_ms: 40\n")
+                .find("kinect capture (33.3333 ms at 30 Hz)"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("gripper:\n  pregrasp_distance: 0.99\narm:\n  safety_box_max: [0.95, 0.95, "
+                    "0.9]\n")
+                .find("gripper.pregrasp_distance: 0.99 m is not shorter than the arm's safety box"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("pick:\n  lift_height: 0.9\narm:\n  safety_box_max: [0.95, 0.95, 0.5]\n"
+                    "  safety_box_min: [-0.95, -0.95, -0.05]\n")
+                .find("is not shorter than the arm's safety box is high"),
+            std::string::npos);
+  // min > max anywhere it can be given.
+  for (const char* yaml : {
+           "hal:\n  joints:\n    position_min: [1, -6, -3, -6, -6, -6]\n    position_max: [0, 6, "
+           "3, 6, 6, 6]\n",
+           "hal:\n  gripper:\n    min_force: 100\n    max_force: 50\n",
+           "arm:\n  safety_box_min: [0.5, -0.95, -0.05]\n  safety_box_max: [0.4, 0.95, 1.1]\n",
+           "arm:\n  position_min: [1, -6, -3, -6, -6, -6]\n  position_max: [0, 6, 3, 6, 6, 6]\n",
+           "workspace:\n  max_height: 0.01\n  min_height: 0.02\n",
+           "fit:\n  min_axis: 0.5\n  max_axis: 0.1\n",
+           "capture:\n  synthetic:\n    distance: [1.0, 0.8]\n",
+           "hal:\n  heartbeat_producer_ms: 500\n  heartbeat_consumer_ms: 400\n",
+       }) {
+    EXPECT_NE(ErrorOf(yaml), "") << yaml;
+  }
+  // The shipped files pass.
+  for (const char* f : {"sqgrasp.yaml", "sim.yaml", "sim-perception.yaml", "replay-real.yaml"}) {
+    EXPECT_NO_THROW(LoadConfigFile(std::string(SQGRASP_SOURCE_DIR "/config/") + f)) << f;
+  }
+}
+
 }  // namespace
 }  // namespace sqgrasp::io

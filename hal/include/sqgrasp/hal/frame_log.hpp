@@ -6,7 +6,10 @@
 // Standard identifiers are 3 hex digits, extended ones 8, remote frames end in "R", error
 // frames carry SocketCAN's error flag (0x20000000) and their class bits in the id. Lines
 // are formatted into a fixed buffer and written through a line-buffered FILE opened at
-// construction, so logging allocates nothing per frame.
+// construction, so logging allocates nothing per frame. A log that cannot be written (a
+// full disk, /dev/full) is not lost silently: from the failed write on, every Send and
+// Receive returns kError with last_error() saying so (the frame itself still goes out), so
+// that the master stops the arm and reports the log's failure.
 #pragma once
 
 #include <cstdint>
@@ -53,6 +56,8 @@ class FrameLogTransport final : public CanTransport {
   char buffer_[4096]{};
   char error_[160]{};
   std::uint64_t lines_{0};
+  bool write_failed_{false};
+  std::string path_;
 };
 
 }  // namespace sqgrasp::hal

@@ -64,6 +64,10 @@ struct HalConfig {
   int udp_peer_port{0};              // where the other end listens; 0 = learn from its frames
   int master_node_id{127};           // node id of sqgrasp's own heartbeat
   int sync_period_us{4000};
+  // The shortest SYNC period this machine is taken to keep: a shorter sync_period_us is
+  // refused at start. What it really keeps is measured by `sqgrasp hal selftest`, which
+  // fails when more than selftest.max_missed_sync_share of the periods are missed.
+  int min_sync_period_us{1000};
   int heartbeat_producer_ms{100};  // sqgrasp's heartbeat, and each node's (0x1017)
   int heartbeat_consumer_ms{400};  // a node silent this long is a fault (both ways, 0x1016)
   int sdo_timeout_ms{200};
