@@ -724,18 +724,14 @@ void CheckAcrossSections(ConfigSection& root, const Config& c) {
                                                "high (" +
                                                Number(box_height) + " m)");
   }
-  // A frame deadline longer than the paced source's frame period: the loop cannot take
-  // every frame it is given.
-  const capture::CaptureOptions& cap = c.capture;
-  const double rate_hz = cap.source == capture::SourceKind::kKinect ? 30.0
-                         : cap.source == capture::SourceKind::kPcd  ? cap.pcd.rate_hz
-                                                                    : cap.synthetic.rate_hz;
-  if (rate_hz > 0.0 && c.loop.deadline_ms > 1000.0 / rate_hz + 1e-6) {
-    root.Child("loop").Fail(
-        "deadline_ms", Number(c.loop.deadline_ms) + " ms is longer than a frame period of " +
-                           capture::ToString(cap.source) + " capture (" + Number(1000.0 / rate_hz) +
-                           " ms at " + Number(rate_hz) +
-                           " Hz): the loop could not take every frame");
+  // A frame deadline longer than the camera's frame period: the loop could not take every
+  // frame and the camera drops the rest (recorded and synthetic sources wait for the loop
+  // instead, so any deadline suits them).
+  if (c.capture.source == capture::SourceKind::kKinect && c.loop.deadline_ms > 1000.0 / 30.0) {
+    root.Child("loop").Fail("deadline_ms",
+                            Number(c.loop.deadline_ms) +
+                                " ms is longer than the Kinect's frame period (33.3333 ms at 30 "
+                                "Hz): the loop could not take every frame");
   }
 }
 

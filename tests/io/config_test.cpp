@@ -419,13 +419,12 @@ TEST(ConfigTest, UnsafeTargetsPeriodsAndDeadlinesAreRefused) {
             std::string::npos);
   EXPECT_NE(ErrorOf("hal:\n  sync_period_us: 30500\n").find("of 1000 us above 25500 us"),
             std::string::npos);
-  EXPECT_EQ(ErrorOf("loop:\n  deadline_ms: 50\n"),
-            "test.yaml:2: loop.deadline_ms: 50 ms is longer than a frame period of synthetic "
-            "capture (33.3333 ms at 30 Hz): the loop could not take every frame");
-  EXPECT_EQ(ErrorOf("loop:\n  deadline_ms: 50\ncapture:\n  synthetic:\n    rate_hz: 0\n"), "");
-  EXPECT_NE(ErrorOf("capture:\n  source: kinect\nloop:\n  deadline_ms: 40\n")
-                .find("kinect capture (33.3333 ms at 30 Hz)"),
-            std::string::npos);
+  EXPECT_EQ(ErrorOf("capture:\n  source: kinect\nloop:\n  deadline_ms: 40\n"),
+            "test.yaml:4: loop.deadline_ms: 40 ms is longer than the Kinect's frame period "
+            "(33.3333 ms at 30 Hz): the loop could not take every frame");
+  EXPECT_EQ(ErrorOf("capture:\n  source: kinect\nloop:\n  deadline_ms: 33.3\n"), "");
+  // Recorded and synthetic frames wait for the loop: any deadline suits them.
+  EXPECT_EQ(ErrorOf("loop:\n  deadline_ms: 50\ncapture:\n  pcd:\n    rate_hz: 100\n"), "");
   EXPECT_NE(ErrorOf("gripper:\n  pregrasp_distance: 0.99\narm:\n  safety_box_max: [0.95, 0.95, "
                     "0.9]\n")
                 .find("gripper.pregrasp_distance: 0.99 m is not shorter than the arm's safety box"),

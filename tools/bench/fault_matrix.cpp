@@ -1050,8 +1050,9 @@ RowResult SimulatorKilledMidMove(const RunContext& context) {
   RowResult out;
   hal::HalConfig config = MatrixConfig();
   config.transport = "udp";
-  // Timeouts far above what a descheduled process on a loaded machine can cause.
-  config.heartbeat_consumer_ms = 1500;
+  // Timeouts far above what a descheduled process on a loaded machine can cause (ten times
+  // a 300 ms stall, as in hal_udp_sim_test).
+  config.heartbeat_consumer_ms = 3000;
   config.sdo_timeout_ms = 2000;
   config.state_timeout_ms = 5000;
   config.boot_timeout_ms = 10000;
