@@ -107,6 +107,7 @@ void ReadSegment(ConfigSection s, SegmentOptions& o) {
   s.Read("round_min_arc_deg", o.round_min_arc_deg, 0.0, 360.0);
   s.Read("round_min_on_fraction", o.round_min_on_fraction, 0.0, 1.0);
   s.Read("low_part_margin", o.low_part_margin, 0.0, 1.0);
+  s.Read("occluder_join", o.occluder_join);
   if (o.max_region_pixels < o.min_region_pixels) {
     s.Fail("max_region_pixels", "must be >= min_region_pixels");
   }

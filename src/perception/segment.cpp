@@ -31,8 +31,19 @@ constexpr int kCeilingPixels = 20;
 constexpr double kCeilingBand = 0.01;
 // A region's centroid must lie this far inside the support's footprint hull, m.
 constexpr double kFootInside = 0.01;
-constexpr std::int32_t kNoObject = -1;  // in the label image and object_of_region_
-constexpr std::int32_t kNoTarget = -1;  // merge_target_ of a region that stays
+// Occluder join (step 2c5): pieces of one surface seen on both sides of something in front.
+constexpr int kOccluderMaxGapPx = 80;      // pixels between the pieces along a row or column
+constexpr float kOccluderMaxGap = 0.15f;   // m between the pieces' end points
+constexpr float kOccluderInFront = 0.02f;  // m the occluder is nearer than both pieces
+constexpr int kOccluderInwardPx = 8;       // normals taken this far inside each piece
+constexpr float kOccluderCosMaxBend =
+    0.5f;  // cos 60 deg: normals of the two ends at most this apart
+constexpr float kOccluderTolerance = 0.008f;      // m, off the common arc (flat: plane)...
+constexpr float kOccluderToleranceSlope = 0.05f;  // ...plus this share of the gap
+constexpr int kOccluderMinLines = 6;              // rows and columns bridged, at least
+constexpr double kOccluderMinAgree = 0.7;         // share of them that continue the surface
+constexpr std::int32_t kNoObject = -1;            // in the label image and object_of_region_
+constexpr std::int32_t kNoTarget = -1;            // merge_target_ of a region that stays
 
 struct FootprintRows {
   double y0{0.0};
@@ -304,6 +315,8 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   object_of_region_.assign(regions, 0);
   pair_keys_.assign(kPairSlots, 0);
   pair_counts_.assign(kPairSlots, 0);
+  pair_support_.assign(kPairSlots, 0);
+  bridge_columns_.assign(static_cast<std::size_t>(std::max(max_width, 1)), BridgeLine{});
   part_candidates_.assign(regions, 0);
   slot_of_root_.assign(regions, 0);
   part_pixels_.assign(pixels, 0);
@@ -409,6 +422,7 @@ class SegmentRun {
 
   int FloodFill();              // 2a: returns the number of regions grown
   void MergeBorders();          // 2b
+  void JoinAcrossOccluders();   // 2c5
   int FilterRegions();          // 2d: returns the number of regions kept
   void WriteObjects(int kept);  // 2e
 
@@ -420,6 +434,10 @@ class SegmentRun {
   void ChooseBorderTargets();
   bool ApplyBorderTargets();
   void SumRootSizes();
+  void BridgeStep(BridgeLine& line, int i, int root, int step);
+  bool ContinuesSurface(int a, int b, int step) const;
+  int Inward(int i, int step) const;
+  bool AddBridge(int a, int b, bool agrees);
   void SumRegions();
   bool OverSupport(int r) const;
 
@@ -534,18 +552,20 @@ bool SegmentRun::CountBorders() {
   const std::int32_t* candidates = ws_.candidates_.data();
   for (int k = 0; k < n; ++k) {
     const int p = candidates[k];
-    if (labels[p] < 0) continue;
+    const std::int32_t lp = labels[p];
+    if (lp < 0) continue;
     const int u = p % width, v = p / width;
-    const int rp = FindRoot(labels[p]);
+    const int rp = FindRoot(lp);
+    // Pixels of p's own region (most of them) share its root: no lookup.
     for (int g = 1; g <= gap_px; ++g) {
       const int right = p + g, below = p + g * width;
-      if (u + g < width && labels[right] >= 0) {
+      if (u + g < width && labels[right] >= 0 && labels[right] != lp) {
         const int rq = FindRoot(labels[right]);
         if (rq != rp && (cloud_[p] - cloud_[right]).squaredNorm() <= gap2) {
           complete = AddBorder(rp, rq) && complete;
         }
       }
-      if (v + g < height && labels[below] >= 0) {
+      if (v + g < height && labels[below] >= 0 && labels[below] != lp) {
         const int rq = FindRoot(labels[below]);
         if (rq != rp && (cloud_[p] - cloud_[below]).squaredNorm() <= gap2) {
           complete = AddBorder(rp, rq) && complete;
@@ -628,6 +648,161 @@ bool SegmentRun::ApplyBorderTargets() {
 void SegmentRun::SumRootSizes() {
   for (int r = 0; r < regions_; ++r) ws_.region_size_[r] = 0;
   for (int r = 0; r < regions_; ++r) ws_.region_size_[FindRoot(r)] += ws_.original_size_[r];
+}
+
+// ---- 2c5: occluder join ----
+
+// Pieces of one object that an occluder in front splits apart (segment.hpp, 2c5): along
+// every row and column, two regions grown from above whose pixels are parted only by
+// pixels nearer than both (or without depth), are bridged; the pair joins when enough
+// lines bridge it and most of them continue one surface across the gap.
+void SegmentRun::JoinAcrossOccluders() {
+  // A frame wider than the workspace's columns (same pixels, other shape) is not joined.
+  if (!options_.occluder_join || width_ > static_cast<int>(ws_.bridge_columns_.size())) return;
+  for (int k = 0; k < kPairSlots; ++k) ws_.pair_keys_[k] = kEmptyPair;
+  const int width = width_;
+  const int n = ws_.candidate_count_;
+  if (n == 0) return;
+  const int v0 = ws_.candidates_[0] / width, v1 = ws_.candidates_[n - 1] / width;
+  int u0 = width, u1 = -1;
+  for (int k = 0; k < n; ++k) {
+    const int u = ws_.candidates_[k] % width;
+    u0 = std::min(u0, u);
+    u1 = std::max(u1, u);
+  }
+  // Rows and columns of the candidates' bounds in one raster pass, a state per column.
+  const std::int32_t* labels = ws_.labels_.data();
+  BridgeLine* columns = ws_.bridge_columns_.data();
+  for (int u = u0; u <= u1; ++u) columns[u] = BridgeLine{};
+  for (int v = v0; v <= v1; ++v) {
+    BridgeLine row;
+    for (int u = u0; u <= u1; ++u) {
+      const int i = v * width + u;
+      const std::int32_t l = labels[i];
+      int root = -1;
+      if (l >= 0) {
+        root = ws_.remap_[l];
+        if (!ws_.region_high_[root] || ws_.region_size_[root] <= 0) root = -1;
+      }
+      // Nothing to do far from every region: no line is open and this pixel opens none.
+      if (root < 0 && row.last < 0 && columns[u].last < 0) continue;
+      BridgeStep(row, i, root, 1);
+      BridgeStep(columns[u], i, root, width);
+    }
+  }
+  // Pairs with the evidence join, the smaller root into the larger one's root.
+  bool joined = false;
+  for (int k = 0; k < kPairSlots; ++k) {
+    if (ws_.pair_keys_[k] == kEmptyPair) continue;
+    const int lines = ws_.pair_counts_[k], agree = ws_.pair_support_[k];
+    if (lines < kOccluderMinLines || agree < kOccluderMinAgree * lines) continue;
+    int a = FindRoot(static_cast<int>(ws_.pair_keys_[k] >> 32));
+    int b = FindRoot(static_cast<int>(ws_.pair_keys_[k] & 0xFFFFFFFFu));
+    if (a == b) continue;
+    if (ws_.region_size_[a] < ws_.region_size_[b] ||
+        (ws_.region_size_[a] == ws_.region_size_[b] && a > b)) {
+      std::swap(a, b);
+    }
+    ws_.remap_[b] = a;
+    ws_.region_size_[a] += ws_.region_size_[b];
+    ++result_->joined_occluded;
+    joined = true;
+  }
+  if (joined) {
+    for (int r = 0; r < regions_; ++r) ws_.remap_[r] = FindRoot(r);
+  }
+}
+
+// One more pixel i (of root `root`, -1 for none) along a row (step 1) or column (step
+// width) with its state `line`: every run of pixels between two regions' pixels that is
+// nearer than both by kOccluderInFront (or has no depth, but is at least half nearer
+// pixels) is a bridge between the two.
+void SegmentRun::BridgeStep(BridgeLine& line, int i, int root, int step) {
+  const Point3f& p = cloud_[i];
+  if (line.last >= 0) {
+    if (root == line.last_root) {
+      line = BridgeLine{i, root};
+      return;
+    }
+    // A pixel in front of the last piece is part of the gap (the occluder, even when it is
+    // a region itself); anything else ends the gap.
+    const bool finite = IsFinite(p);
+    if (!finite || p.z() < cloud_[line.last].z() - kOccluderInFront) {
+      if (++line.gap > kOccluderMaxGapPx) line.last = -1;
+      if (finite) {
+        ++line.gap_finite;
+        line.gap_far = std::max(line.gap_far, p.z());
+      }
+      return;
+    }
+    if (root >= 0 && line.gap > 0 && 2 * line.gap_finite >= line.gap &&
+        line.gap_far < p.z() - kOccluderInFront &&
+        (cloud_[line.last] - p).squaredNorm() <= kOccluderMaxGap * kOccluderMaxGap) {
+      const bool agrees = ContinuesSurface(line.last, i, step);
+      result_->merge_overflow = !AddBridge(line.last_root, root, agrees) || result_->merge_overflow;
+    }
+  }
+  line = root >= 0 ? BridgeLine{i, root} : BridgeLine{};
+}
+
+// Pixel `step` * kOccluderInwardPx (or fewer) back from i into its own region along the line
+// (i itself when none has a normal).
+int SegmentRun::Inward(int i, int step) const {
+  const std::int32_t* labels = ws_.labels_.data();
+  const Point3f* normals = input_.normals->normals;
+  const int root = ws_.remap_[labels[i]];
+  const int pixels = width_ * height_;
+  for (int s = kOccluderInwardPx; s >= 1; --s) {
+    const int o = i + s * step;
+    if (o < 0 || o >= pixels || (std::abs(step) == 1 && o / width_ != i / width_)) continue;
+    if (labels[o] < 0 || ws_.remap_[labels[o]] != root || std::isnan(normals[o].x())) continue;
+    return o;
+  }
+  return i;
+}
+
+// Whether pixels a (before the gap) and b (after it, `step` along the line) lie on one
+// surface continued behind the occluder: their normals (taken a little inside each piece)
+// bend by at most 60 degrees, and each end lies where a circular arc through both with
+// those normals puts it (a plane when the normals agree), within a tolerance growing with
+// the gap. Two faces at different depths, or meeting in a valley, are not one.
+bool SegmentRun::ContinuesSurface(int a, int b, int step) const {
+  const Point3f* normals = input_.normals->normals;
+  const int ia = Inward(a, -step), ib = Inward(b, step);
+  const Eigen::Vector3f na = normals[ia], nb = normals[ib];
+  if (std::isnan(na.x()) || std::isnan(nb.x())) return false;
+  const float cos_bend = na.dot(nb);
+  if (cos_bend < kOccluderCosMaxBend) return false;
+  const Eigen::Vector3f d = cloud_[ib] - cloud_[ia];
+  const float c = d.norm();
+  // On a convex arc of chord c whose normals bend by theta, each end lies c sin(theta / 2)
+  // behind the other's tangent plane.
+  const float sin_half = std::sqrt(std::max(0.0f, 0.5f * (1.0f - cos_bend)));
+  const float tol = kOccluderTolerance + kOccluderToleranceSlope * c;
+  return std::abs(na.dot(d) + c * sin_half) <= tol && std::abs(-nb.dot(d) + c * sin_half) <= tol;
+}
+
+// One more bridged line between roots a and b (agreeing or not); false when the pair table
+// has no slot for it.
+bool SegmentRun::AddBridge(int a, int b, bool agrees) {
+  if (a > b) std::swap(a, b);
+  const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
+  const std::uint64_t hash = key * kFibonacciMultiplier;
+  int slot = static_cast<int>(hash >> kPairHashShift) & (kPairSlots - 1);
+  for (int probe = 0; probe < kMaxPairProbes; ++probe) {
+    if (ws_.pair_keys_[slot] == kEmptyPair) {
+      ws_.pair_keys_[slot] = key;
+      ws_.pair_counts_[slot] = 0;
+      ws_.pair_support_[slot] = 0;
+    }
+    if (ws_.pair_keys_[slot] == key) {
+      ++ws_.pair_counts_[slot];
+      ws_.pair_support_[slot] += agrees;
+      return true;
+    }
+    slot = (slot + 1) & (kPairSlots - 1);
+  }
+  return false;
 }
 
 // ---- 2d: region filter ----
@@ -817,8 +992,9 @@ Status RunSegment(const SegmentOptions& options, const SegmentInput& input, Segm
   const int regions = run.FloodFill();  // 2a
   run.MergeBorders();                   // 2b
   if (input.plane != nullptr) {
-    ContainedPartMerge(options, input, regions, ws, result).Run();  // 2c
+    ContainedPartMerge(options, input, regions, ws, result).Run();  // 2c1-2c4
   }
+  run.JoinAcrossOccluders();             // 2c5
   const int kept = run.FilterRegions();  // 2d
   run.WriteObjects(kept);                // 2e
   result->status = Status::Ok();

@@ -2,7 +2,8 @@
 // stays whole, the wall beside a table is not an object, the candidate band, determinism,
 // unorganized input, no allocation; the contained-part rules on the synthetic Kinect's mug
 // (its inside, floor, rim arcs and handle are one object from above and from the side) and
-// screwdriver (the thin shaft joins the handle it touches, a block beside it stays apart).
+// screwdriver (the thin shaft joins the handle it touches, a block beside it stays apart);
+// the occluder join (an object split by a pole in front is one, two behind it stay two).
 #include "sqgrasp/perception/segment.hpp"
 
 #include <gtest/gtest.h>
@@ -391,6 +392,47 @@ OrganizedCloud TableFrame(Height height) {
     }
   }
   return cloud;
+}
+
+// An object behind a pole standing in front of it, split into two pieces that do not
+// touch (step 2c5): a box (flat front) and a cylinder (curved side) are one object each;
+// without the occluder join they are two.
+TEST(SegmentTest, ObjectSplitByAnOccluderInFrontJoins) {
+  for (const bool cylinder : {false, true}) {
+    TestScene scene;
+    scene.AddTable(0.6, 0.4);
+    if (cylinder) {
+      scene.AddCylinder(0.0, 0.10, 0.08, 0.14, 1);
+    } else {
+      scene.AddBox(0.0, 0.06, 0.0, Eigen::Vector3d(0.20, 0.06, 0.12), 1);
+    }
+    scene.AddCylinder(0.0, -0.10, 0.01, 0.30, 2);  // the pole, nearer the camera
+    const Rendered r = Render(scene, 0.9, 30.0);
+    Stages joined;
+    ASSERT_TRUE(joined.Run(r.cloud).ok()) << joined.segment.status.reason();
+    EXPECT_GT(BestIoU(joined.segment, r.labels, 1), 0.9) << cylinder;
+    EXPECT_GT(BestIoU(joined.segment, r.labels, 2), 0.8) << cylinder;
+    EXPECT_GE(joined.segment.joined_occluded, 1) << cylinder;
+    Stages apart;
+    apart.segment_options.occluder_join = false;
+    ASSERT_TRUE(apart.Run(r.cloud).ok());
+    EXPECT_LT(BestIoU(apart.segment, r.labels, 1), 0.8) << cylinder;
+  }
+}
+
+// Two boxes behind the pole, one to each side of it at different depths: two objects.
+TEST(SegmentTest, ObjectsAtDifferentDepthsBehindAnOccluderStayApart) {
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddBox(-0.065, 0.04, 0.0, Eigen::Vector3d(0.12, 0.06, 0.12), 1);
+  scene.AddBox(0.065, 0.12, 0.0, Eigen::Vector3d(0.12, 0.06, 0.12), 2);
+  scene.AddCylinder(0.0, -0.10, 0.02, 0.22, 3);
+  const Rendered r = Render(scene, 0.9, 35.0);
+  Stages st;
+  ASSERT_TRUE(st.Run(r.cloud).ok()) << st.segment.status.reason();
+  EXPECT_GT(BestIoU(st.segment, r.labels, 1), 0.85);
+  EXPECT_GT(BestIoU(st.segment, r.labels, 2), 0.85);
+  EXPECT_EQ(st.segment.joined_occluded, 0);
 }
 
 TEST(SegmentTest, AdversarialFramesHitTheBoundsAndSaySo) {

@@ -14,9 +14,20 @@
 //    pixels on one), and whether the frame has an object the gripper can hold (a labelled
 //    object whose seen footprint on the table is narrower than the maximum opening);
 //    per category (mOSD README: boxes, stacked, occluded, cylinders, mixed, complex) and
-//    overall, for objects of at least 400 pixels and smaller ones apart.
+//    overall, for objects of at least 400 pixels and smaller ones apart. Labelled pixels
+//    without depth are not scored (no segmentation of the cloud can place them);
+//  - the occluder join (segment.occluder_join) on and off: pairs joined, and per labelled
+//    object whether the join moved it across IoU 0.8 (helped) or back (hurt).
+// The segm column is wall-clock, as the pipeline times it; segmCPU is the segmentation's
+// thread CPU time (a FrameMonitor reads CLOCK_THREAD_CPUTIME_ID as the stages end).
 //
-//   build/tools/bench_real [--reps N] [DATA_DIR]
+// With --detail, every labelled object of >= 400 px under IoU 0.8 is listed with the
+// segments that overlap it (their index, pixels inside the object, size) and its pixels
+// with no depth or in no segment: what to look at first.
+//
+//   build/tools/bench_real [--reps N] [--detail] [DATA_DIR]
+#include <time.h>
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -40,9 +51,32 @@ using bench::Median;
 using bench::ParseWhole;
 
 int Usage() {
-  std::fprintf(stderr, "usage: bench_real [--reps N] [DATA_DIR]  (N >= 1, default 5)\n");
+  std::fprintf(stderr, "usage: bench_real [--reps N] [--detail] [DATA_DIR]  (N >= 1, default 5)\n");
   return 2;
 }
+
+// The thread's CPU time at the end of each whole-frame stage (FrameMonitor): the machine
+// may be shared, so the segm column is the segmentation's CPU time, not wall-clock.
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
+class CpuMonitor final : public FrameMonitor {
+ public:
+  void OnStage(PipelineStage stage, int object, std::int64_t, std::int64_t) override {
+    if (object >= 0) return;
+    const double now = ThreadCpuMs();
+    if (stage == PipelineStage::kNormals) normals_end_ = now;
+    if (stage == PipelineStage::kSegment) segment_ms_ = now - normals_end_;
+  }
+  double segment_ms() const { return segment_ms_; }
+
+ private:
+  double normals_end_{0.0};
+  double segment_ms_{0.0};
+};
 
 constexpr int kLargeObjectPixels = 400;
 constexpr double kIouTarget = 0.8;
@@ -125,18 +159,64 @@ std::vector<Labelled> ScoreGroups(const std::vector<std::uint32_t>& labels,
 std::uint32_t ObjectKey(std::uint32_t l) { return l >= 20 ? l / 10 : 0; }
 std::uint32_t PartKey(std::uint32_t l) { return l >= 20 ? l : 0; }
 
+// The --detail listing of one scene (see the header).
+void PrintFailures(const std::string& name, const io::PcdData& pcd,
+                   const std::vector<std::uint32_t>& labels, const std::vector<int>& seg,
+                   int segments) {
+  std::map<std::uint32_t, int> size, no_depth, no_segment;
+  std::map<std::uint32_t, std::map<int, int>> inter;
+  std::vector<int> seg_size(segments, 0);
+  for (std::size_t i = 0; i < pcd.labels.size(); ++i) {
+    if (seg[i] >= 0) ++seg_size[seg[i]];
+    const std::uint32_t o = ObjectKey(pcd.labels[i]);
+    if (o != 0 && ObjectKey(labels[i]) == 0) {
+      ++no_depth[o];
+      continue;
+    }
+    if (o == 0) continue;
+    ++size[o];
+    if (seg[i] < 0) {
+      ++no_segment[o];
+    } else {
+      ++inter[o][seg[i]];
+    }
+  }
+  for (const auto& [o, px] : size) {
+    if (px < kLargeObjectPixels) continue;
+    double best = 0.0;
+    for (const auto& [b, in] : inter[o]) {
+      best = std::max(best, static_cast<double>(in) / (px + seg_size[b] - in));
+    }
+    if (best >= kIouTarget) continue;
+    std::printf(
+        "  %-8s object %3u: %6d px with depth, IoU %.3f, no depth %d, in no segment %d; "
+        "segments",
+        name.c_str(), o, px, best, no_depth[o], no_segment[o]);
+    for (const auto& [b, in] : inter[o]) {
+      if (in * 50 >= px) std::printf(" #%d %d/%d", b, in, seg_size[b]);
+    }
+    std::printf("\n");
+  }
+}
+
 SceneScore ScoreScene(const std::string& name, const io::PcdData& pcd, const FrameResult& r,
-                      const PipelineOptions& options) {
+                      const PipelineOptions& options, bool detail) {
   SceneScore sc;
   sc.name = name;
   sc.category = Category(name);
-  const std::vector<std::uint32_t>& labels = pcd.labels;
+  // Labelled pixels without depth are not scored: no segmentation of the cloud can place
+  // them (test63 labels a 130,000-pixel object of which 96 % has no depth).
+  std::vector<std::uint32_t> labels = pcd.labels;
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (!IsFinite(pcd.cloud[i]) && labels[i] >= 20) labels[i] = 0;
+  }
   const std::size_t n = labels.size();
   std::vector<int> seg(n, -1);
   for (int k = 0; k < r.object_count; ++k) {
     for (int i = 0; i < r.objects[k].pixel_count; ++i) seg[r.objects[k].pixels[i]] = k;
   }
   sc.segments = r.object_count;
+  if (detail) PrintFailures(name, pcd, labels, seg, r.object_count);
   sc.objects = ScoreGroups(labels, seg, r.object_count, ObjectKey);
   sc.parts = ScoreGroups(labels, seg, r.object_count, PartKey);
   // Under-segmentation: a segment holding at least half of each of two or more objects.
@@ -329,11 +409,14 @@ void PrintObjects(const std::string& name, const FrameResult& r) {
 
 int Run(int argc, char** argv) {
   long reps = 5;
+  bool detail = false;
   std::string dir = SQGRASP_DATA_DIR;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--reps") == 0 && i + 1 < argc) {
       reps = ParseWhole(argv[++i], 1);
       if (reps < 0) return Usage();
+    } else if (std::strcmp(argv[i], "--detail") == 0) {
+      detail = true;
     } else if (argv[i][0] == '-') {
       return Usage();
     } else {
@@ -356,9 +439,9 @@ int Run(int argc, char** argv) {
       "bench_real: the whole Pipeline (default configuration) on %zu real clouds, %ld runs "
       "each\n\n",
       files.size(), reps);
-  std::printf("%-36s %6s %7s %6s %5s %8s %8s %7s %7s %7s %7s\n", "cloud", "plane", "objects",
-              "fitted", "grasp", "median", "max", "normal", "segm", "fit", "grasp");
-  std::vector<double> all_median, all_max, perception, fit_per_object;
+  std::printf("%-36s %6s %7s %6s %5s %8s %8s %7s %7s %8s %7s %7s\n", "cloud", "plane", "objects",
+              "fitted", "grasp", "median", "max", "normal", "segm", "segmCPU", "fit", "grasp");
+  std::vector<double> all_median, all_max, perception, fit_per_object, all_segment_cpu;
   std::vector<SceneScore> scores;
   std::vector<std::string> unlabelled;
   for (const std::string& path : files) {
@@ -369,11 +452,16 @@ int Run(int argc, char** argv) {
       std::fprintf(stderr, "bench_real: %s\n", e.what());
       return 2;
     }
-    std::vector<double> total, normals, segment, fit, grasp;
+    std::vector<double> total, normals, segment, segment_cpu, fit, grasp;
     int objects = 0, fitted = 0;
     bool plane = false, has_grasp = false;
     for (long r = 0; r < reps; ++r) {
-      pipeline.ProcessFrame(pcd.cloud, &result).IgnoreError();
+      CpuMonitor monitor;
+      FrameBudget budget;
+      budget.monitor = &monitor;
+      pipeline.ProcessFrame(pcd.cloud, &result, budget).IgnoreError();
+      segment_cpu.push_back(monitor.segment_ms());
+      all_segment_cpu.push_back(monitor.segment_ms());
       const StageTiming& t = result.timing;
       total.push_back(t.total_ms);
       normals.push_back(t.normals_ms);
@@ -392,7 +480,7 @@ int Run(int argc, char** argv) {
     const std::string name = std::filesystem::path(path).filename().string();
     if (pcd.header.has_label) {
       scores.push_back(
-          ScoreScene(name.substr(0, name.size() - 4), pcd, result, pipeline.options()));
+          ScoreScene(name.substr(0, name.size() - 4), pcd, result, pipeline.options(), detail));
     } else {
       unlabelled.push_back(path);
     }
@@ -400,9 +488,10 @@ int Run(int argc, char** argv) {
     for (double v : total) max = std::max(max, v);
     all_median.push_back(Median(total));
     all_max.push_back(max);
-    std::printf("%-36s %6s %7d %6d %5s %6.1fms %6.1fms %7.2f %7.2f %7.2f %7.2f\n", name.c_str(),
-                plane ? "yes" : "no", objects, fitted, has_grasp ? "yes" : "no", Median(total), max,
-                Median(normals), Median(segment), Median(fit), Median(grasp));
+    std::printf("%-36s %6s %7d %6d %5s %6.1fms %6.1fms %7.2f %7.2f %8.2f %7.2f %7.2f\n",
+                name.c_str(), plane ? "yes" : "no", objects, fitted, has_grasp ? "yes" : "no",
+                Median(total), max, Median(normals), Median(segment), Median(segment_cpu),
+                Median(fit), Median(grasp));
   }
   double worst = 0.0;
   for (double v : all_max) worst = std::max(worst, v);
@@ -410,12 +499,49 @@ int Run(int argc, char** argv) {
       "\n(stage columns: medians in ms)\nover all %zu clouds: frame median of medians %.1f ms, "
       "worst frame %.1f ms; perception median %.2f ms; fit per fitted object median %.2f ms\n",
       files.size(), Median(all_median), worst, Median(perception), Median(fit_per_object));
+  double segment_cpu_worst = 0.0;
+  for (double v : all_segment_cpu) segment_cpu_worst = std::max(segment_cpu_worst, v);
+  std::printf("segmentation CPU time (thread): median %.2f ms, max %.2f ms over all runs\n",
+              Median(all_segment_cpu), segment_cpu_worst);
   for (const std::string& path : unlabelled) {
     const io::PcdData pcd = io::ReadPcdFile(path);
     pipeline.ProcessFrame(pcd.cloud, &result).IgnoreError();
     PrintObjects(std::filesystem::path(path).filename().string(), result);
   }
   PrintScores(scores);
+  // The occluder join (segment.hpp, 2c5) on and off, per labelled object.
+  PipelineOptions no_join_options;
+  no_join_options.segment.occluder_join = false;
+  Pipeline no_join{no_join_options};
+  FrameResult no_join_result = no_join.MakeResult();
+  int joins = 0, join_frames = 0, helped = 0, hurt = 0, ok_on = 0, ok_off = 0, large = 0;
+  std::string moved;
+  for (const std::string& path : mosd) {
+    const io::PcdData pcd = io::ReadPcdFile(path);
+    const std::string name = std::filesystem::path(path).stem().string();
+    pipeline.ProcessFrame(pcd.cloud, &result).IgnoreError();
+    no_join.ProcessFrame(pcd.cloud, &no_join_result).IgnoreError();
+    joins += result.segment.joined_occluded;
+    join_frames += result.segment.joined_occluded > 0;
+    const SceneScore on = ScoreScene(name, pcd, result, pipeline.options(), false);
+    const SceneScore off = ScoreScene(name, pcd, no_join_result, no_join.options(), false);
+    for (std::size_t k = 0; k < on.objects.size() && k < off.objects.size(); ++k) {
+      if (on.objects[k].pixels < kLargeObjectPixels) continue;
+      ++large;
+      const bool a = on.objects[k].best_iou >= kIouTarget,
+                 b = off.objects[k].best_iou >= kIouTarget;
+      ok_on += a;
+      ok_off += b;
+      helped += a && !b;
+      hurt += b && !a;
+      if (a != b) moved += " " + name + (a ? "+" : "-");
+    }
+  }
+  std::printf(
+      "\noccluder join (segment.occluder_join): %d pairs joined in %d of %zu mOSD frames; objects "
+      ">= %d px with IoU >= 0.8: %d/%d with it, %d/%d without; helped %d, hurt %d:%s\n",
+      joins, join_frames, mosd.size(), kLargeObjectPixels, ok_on, large, ok_off, large, helped,
+      hurt, moved.c_str());
   return 0;
 }
 

@@ -80,6 +80,16 @@
 //          its foot).
 //        The step's work is bounded (adversarial frames); at the bound it stops, the
 //        merges so far stand, and merge_overflow says so.
+//        2c5. Occluder join (occluder_join): two regions grown from above that one row or
+//          column meets on both sides of a run of pixels all nearer than both by 2 cm
+//          (or without depth, at most half of them; at most 80 pixels and 15 cm apart)
+//          are bridged there; the bridge continues one surface when the normals a few
+//          pixels inside each end bend by at most 60 degrees and each end lies on the
+//          convex arc (a plane when the normals agree) through both that those normals
+//          make, within 8 mm plus 5 % of the gap. A pair bridged by at least 6 lines,
+//          70 % of them continuing one surface, is one object (an occluder in front
+//          splits it into pieces that do not touch). Two objects side by side behind
+//          the occluder show two faces at different depths or a valley between them.
 //     2d. Region filter: regions still under min_region_pixels, low regions that joined
 //        nothing, regions over max_region_pixels, reaching the workspace ceiling
 //        (max_height), or whose centroid is not 1 cm inside the support's
@@ -182,6 +192,8 @@ struct SegmentOptions {
   double thin_part_width{0.015};
   int thin_min_border_px{2};
   int max_region_pixels{150000};  // larger regions are dropped (walls, clutter)
+  // Pieces of one object split by an occluder in front join (step 2c5).
+  bool occluder_join{true};
 
   Status Validate() const;
 };
@@ -257,6 +269,7 @@ struct SegmentResult {
   int dropped_over_cap{0};   // regions beyond max_objects
   int dropped_fragments{0};  // small floating pieces beside an object
   int dropped_tall{0};       // walls: regions reaching the ceiling or off the footprint
+  int joined_occluded{0};    // pairs of pieces joined across an occluder (2c5)
   // A merge step hit a bound: more touching pairs than the adjacency table holds, more
   // parts than the contained-part merge has slots (the largest got them), or that merge's
   // work bound (adversarial frames; tools/bench/bench_worst.cpp). The segmentation stands, with
@@ -264,7 +277,17 @@ struct SegmentResult {
   bool merge_overflow{false};
 };
 
-class SegmentRun;          // steps 2a, 2b, 2d and 2e (src/perception/segment.cpp)
+class SegmentRun;  // steps 2a, 2b, 2c5, 2d and 2e (src/perception/segment.cpp)
+
+// Step 2c5's state along one row or column: the last pixel of a region from above (-1:
+// none), its root, and the gap after it (pixels, those with depth, the farthest depth, m).
+struct BridgeLine {
+  int last{-1};
+  int last_root{-1};
+  int gap{0};
+  int gap_finite{0};
+  float gap_far{0.0f};
+};
 class ContainedPartMerge;  // step 2c (src/perception/segment_parts.hpp)
 
 // Every buffer RunSegment uses, sized once for frames of up to max_width x max_height
@@ -313,8 +336,10 @@ class SegmentWorkspace {
   std::vector<std::int32_t> object_of_region_;  // 2d-2e: object index of a kept root, or -1
 
   // 2b: the region adjacency table, open addressing over pairs of touching regions.
-  std::vector<std::uint64_t> pair_keys_;   // the two regions of a pair (empty: ~0)
-  std::vector<std::int32_t> pair_counts_;  // border length of each pair, pixels
+  std::vector<std::uint64_t> pair_keys_;    // the two regions of a pair (empty: ~0)
+  std::vector<std::int32_t> pair_counts_;   // border length of each pair, pixels (2c5: lines)
+  std::vector<std::int32_t> pair_support_;  // 2c5: lines of a pair that continue one surface
+  std::vector<BridgeLine> bridge_columns_;  // 2c5: the state of each column
 
   // 2c: the part table, one slot per region considered (at most kMaxParts). A group is
   // the slots whose regions merged, named by its root region.

@@ -72,6 +72,7 @@ segment:
   round_min_arc_deg: 200.0    # a part joins when both footprints make one circle (it inside) over
   round_min_on_fraction: 0.6  # ... this arc and this share of the perimeter; arc 0 = off
   low_part_margin: 0.005      # base-band pixels farther outside the object's footprint are dropped, m
+  occluder_join: true         # pieces of one surface split by an occluder in front join
 
 workspace:
   # Where objects may be; points elsewhere are never segmented.
