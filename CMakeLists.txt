@@ -27,6 +27,9 @@ if(SQGRASP_WERROR)
 endif()
 # Any undefined behaviour or memory error ends the process (a test then fails).
 if(SQGRASP_SANITIZE OR SQGRASP_FUZZ)
+  # -O1: the usual level for ASan (readable reports, about half the build time of -O2).
+  set(CMAKE_CXX_FLAGS_RELEASE "-O1 -g1")
+  set(CMAKE_C_FLAGS_RELEASE "-O1 -g1")
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
                       -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
