@@ -81,6 +81,8 @@ sqgrasp_test(pipeline/pipeline_test sqgrasp_config)
 # runtime: the per-frame loop
 sqgrasp_test(runtime/trace_test sqgrasp_runtime)
 sqgrasp_test(runtime/loop_test sqgrasp_runtime sqgrasp_sim)
+# Bad scenes (issue 18) through the pipeline and the loop.
+sqgrasp_test(runtime/bad_scene_test sqgrasp_runtime sqgrasp_sim)
 
 # draw: the primitives, and the overlay of a frame (with io's allocation-free PNG writer)
 sqgrasp_test(draw/image_test sqgrasp_draw)

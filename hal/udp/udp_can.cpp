@@ -104,6 +104,14 @@ CanResult UdpCanTransport::Receive(CanFrame* frame) {
       std::snprintf(error_, sizeof(error_), "udp bus: recvfrom failed: %s", std::strerror(errno));
       return CanResult::kError;
     }
+    // Only the peer (or, before there is one, a sender on 127.0.0.1) is heard.
+    const bool from_peer = peer_count_ > 0 ? from.sin_addr.s_addr == peers_[0].sin_addr.s_addr &&
+                                                 from.sin_port == peers_[0].sin_port
+                                           : from.sin_addr.s_addr == htonl(INADDR_LOOPBACK);
+    if (len != sizeof(from) || from.sin_family != AF_INET || !from_peer) {
+      ++foreign_;
+      continue;
+    }
     if (n != kDatagramSize || d[0] != kMagic0 || d[1] != kMagic1 || d[2] != kVersion || d[8] > 8) {
       ++malformed_;
       continue;

@@ -6,6 +6,8 @@
 
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
+#include <map>
 #include <string>
 
 #include "cli_runner.hpp"
@@ -76,6 +78,68 @@ TEST(BadInputCliTest, BadFlagValuesAreUsageErrors) {
   EXPECT_NE(ExpectUsageError("fit --input x.pcd --up \"$(printf '1\\n2')\"").find("'1\\n2'"),
             std::string::npos);
   ExpectUsageError("detect \"$(printf -- '--in\\nput')\" x");
+}
+
+// Every file and link under `root` (not following links) with its size and change time.
+std::map<std::string, std::string> Tree(const std::string& root) {
+  namespace fs = std::filesystem;
+  std::map<std::string, std::string> tree;
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    struct stat st {};
+    if (::lstat(e.path().c_str(), &st) != 0) continue;
+    tree[fs::relative(e.path(), root).string()] =
+        std::to_string(st.st_mode) + " " + std::to_string(st.st_size) + " " +
+        std::to_string(st.st_mtim.tv_sec) + "." + std::to_string(st.st_mtim.tv_nsec);
+  }
+  return tree;
+}
+
+// Input files with hostile names and a link out of their folder change nothing but the
+// configured output folder, whose files are named by frame number alone; a command without
+// an output folder writes nothing.
+TEST(BadInputCliTest, InputFilesWriteNothingOutsideTheOutputFolder) {
+  namespace fs = std::filesystem;
+  const std::string box = TempDir() + "/confined_" + std::to_string(::getpid());
+  fs::remove_all(box);
+  fs::create_directories(box + "/in");
+  fs::create_directories(box + "/secret");
+  const std::string cloud = PcdHeader(4, "ascii") + "0 0 1\n0.1 0 1\n0 0.1 1\n0.1 0.1 1\n";
+  for (const char* name : {"a\nb.pcd", "..pcd", "-o.pcd", " spaced .pcd", "%s%n.pcd"}) {
+    Spit(box + "/in/" + name, cloud);
+  }
+  Spit(box + "/secret/victim.pcd", cloud);
+  fs::create_symlink("../secret/victim.pcd", box + "/in/link.pcd");
+  Spit(box + "/capture.yaml", "capture:\n  source: pcd\n  pcd:\n    folder: '" + box + "/in'\n");
+  const std::map<std::string, std::string> before = Tree(box);
+
+  const CommandResult r =
+      RunSqgrasp("capture --config '" + box + "/capture.yaml' --frames 6 --out '" + box + "/out'");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  std::map<std::string, std::string> after = Tree(box);
+  int written = 0;
+  for (auto it = after.begin(); it != after.end();) {
+    if (it->first == "out") {
+      it = after.erase(it);
+    } else if (it->first.rfind("out/", 0) == 0) {
+      ++written;
+      EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(box + "/" + it->first))) << it->first;
+      EXPECT_EQ(it->first.size(), std::string("out/000000.pcd").size()) << it->first;
+      it = after.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  EXPECT_EQ(written, 6);
+  EXPECT_EQ(after, before) << "a file outside out/ was written";
+
+  // detect and info read the same files and write nothing at all.
+  const std::map<std::string, std::string> again = Tree(box);
+  for (const char* name : {"a\nb.pcd", "link.pcd", "%s%n.pcd"}) {
+    RunSqgrasp(std::string("detect --input '") + box + "/in/" + name + "'");
+    RunSqgrasp(std::string("info '") + box + "/in/" + name + "'");
+  }
+  EXPECT_EQ(Tree(box), again);
+  fs::remove_all(box);
 }
 
 TEST(BadInputCliTest, PathsWithNewlinesGiveOneLine) {

@@ -182,6 +182,8 @@ void FuzzUdp(const std::uint8_t* data, std::size_t size) {
     Check(f.dlc <= 8);
   }
   Check(bus->peer_count() <= UdpCanTransport::kMaxPeers);
+  // Every datagram comes from the one sender, which the bus took as its peer.
+  Check(bus->foreign() == 0);
 }
 
 void FuzzEmcy(const std::uint8_t* data, std::size_t size) {

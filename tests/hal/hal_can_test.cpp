@@ -1,7 +1,10 @@
 // CAN transports and the frame log: the ring buffer, the in-process bus and its fault
-// injection, candump's log format, CAN over loopback UDP, and SocketCAN's report on a
+// injection, candump's log format, CAN over loopback UDP (bound to 127.0.0.1, hearing its
+// one peer alone), and SocketCAN's report on a
 // kernel without CAN support (with a vcan test where a kernel has vcan).
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <fstream>
@@ -182,6 +185,93 @@ TEST(HalCanTest, UdpCarriesFramesBetweenEphemeralPorts) {
   EXPECT_EQ(f.flags, CanFrame::kExtended);
   EXPECT_EQ(f.dlc, 8);
   EXPECT_EQ(f.data[7], 8);
+}
+
+// A datagram of the bus's format carrying `id`, sent from a socket bound to `from_addr`
+// (port 0: ephemeral) to 127.0.0.1:to_port; returns the sender's port.
+int SendDatagram(const char* from_addr, int from_port, int to_port, std::uint32_t id) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  EXPECT_GE(fd, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(from_port));
+  EXPECT_EQ(inet_pton(AF_INET, from_addr, &a.sin_addr), 1);
+  int one = 1;
+  ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
+  EXPECT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0) << from_addr;
+  socklen_t len = sizeof(a);
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  std::uint8_t d[UdpCanTransport::kDatagramSize] = {'S', 'C', 1, 0};
+  PutU32(d + 4, id);
+  d[8] = 1;
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(static_cast<std::uint16_t>(to_port));
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  EXPECT_EQ(::sendto(fd, d, sizeof(d), 0, reinterpret_cast<sockaddr*>(&to), sizeof(to)),
+            static_cast<ssize_t>(sizeof(d)));
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+// Receives until a frame or 100 ms without one.
+CanResult ReceiveWithin(UdpCanTransport& bus, CanFrame* f) {
+  CanResult r = CanResult::kEmpty;
+  for (int i = 0; i < 1000 && r == CanResult::kEmpty; ++i) {
+    r = bus.Receive(f);
+    if (r == CanResult::kEmpty) usleep(100);
+  }
+  return r;
+}
+
+TEST(HalCanTest, UdpBindsLoopbackOnlyAndHearsItsPeerAlone) {
+  UdpCanTransport bus;
+  ASSERT_TRUE(bus.Open(0, 0).ok());
+  sockaddr_in bound{};
+  socklen_t len = sizeof(bound);
+  ASSERT_EQ(::getsockname(bus.fd(), reinterpret_cast<sockaddr*>(&bound), &len), 0);
+  EXPECT_EQ(bound.sin_addr.s_addr, htonl(INADDR_LOOPBACK)) << "bound to another address";
+  // Before there is a peer, a sender on another loopback address is not one.
+  SendDatagram("127.0.0.2", 0, bus.local_port(), 0x702);
+  CanFrame f;
+  EXPECT_EQ(ReceiveWithin(bus, &f), CanResult::kEmpty);
+  EXPECT_EQ(bus.foreign(), 1u);
+  EXPECT_EQ(bus.peer_count(), 0);
+  // The first valid datagram from 127.0.0.1 makes its sender the peer.
+  const int peer = SendDatagram("127.0.0.1", 0, bus.local_port(), 0x701);
+  ASSERT_EQ(ReceiveWithin(bus, &f), CanResult::kOk);
+  EXPECT_EQ(f.id, 0x701u);
+  EXPECT_EQ(bus.peer_count(), 1);
+  // Another port on 127.0.0.1, another loopback address: dropped and counted, never decoded.
+  SendDatagram("127.0.0.1", 0, bus.local_port(), 0x181);
+  SendDatagram("127.0.0.3", peer, bus.local_port(), 0x182);
+  EXPECT_EQ(ReceiveWithin(bus, &f), CanResult::kEmpty);
+  EXPECT_EQ(bus.foreign(), 3u);
+  EXPECT_EQ(bus.malformed(), 0u);
+  EXPECT_EQ(bus.peer_count(), 1);
+  // The peer itself is still heard.
+  SendDatagram("127.0.0.1", peer, bus.local_port(), 0x183);
+  ASSERT_EQ(ReceiveWithin(bus, &f), CanResult::kOk);
+  EXPECT_EQ(f.id, 0x183u);
+}
+
+TEST(HalCanTest, UdpWithAConfiguredPeerHearsNoOtherPort) {
+  UdpCanTransport node;
+  ASSERT_TRUE(node.Open(0, 0).ok());
+  UdpCanTransport master;
+  ASSERT_TRUE(master.Open(0, node.local_port()).ok());
+  EXPECT_EQ(master.peer_count(), 1);
+  SendDatagram("127.0.0.1", 0, master.local_port(), 0x701);
+  CanFrame f;
+  EXPECT_EQ(ReceiveWithin(master, &f), CanResult::kEmpty);
+  EXPECT_EQ(master.foreign(), 1u);
+  // The configured peer is heard once it sends.
+  ASSERT_EQ(master.Send(Frame(0x000, {0x01, 0x00})), CanResult::kOk);
+  ASSERT_EQ(ReceiveWithin(node, &f), CanResult::kOk);  // the node learns the master
+  ASSERT_EQ(node.Send(Frame(0x705, {0x05})), CanResult::kOk);
+  ASSERT_EQ(ReceiveWithin(master, &f), CanResult::kOk);
+  EXPECT_EQ(f.id, 0x705u);
+  EXPECT_EQ(master.foreign(), 1u);
 }
 
 TEST(HalCanTest, SocketCanReportsAKernelWithoutCan) {
