@@ -32,6 +32,11 @@ if(SQGRASP_SANITIZE OR SQGRASP_FUZZ)
   set(CMAKE_C_FLAGS_RELEASE "-O1 -g1")
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
                       -fno-omit-frame-pointer)
+  # Instrumented code at -O1 is not vectorized where `#pragma omp simd` asks for it (the
+  # fitter): clang's note of that is no finding.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    add_compile_options(-Wno-pass-failed)
+  endif()
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
 endif()
 if(SQGRASP_FUZZ)

@@ -8,16 +8,20 @@
 // result is the same as if no bad frame had come before it.
 #include <gtest/gtest.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "sqgrasp/capture/pcd_source.hpp"
+#include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
 #include "sqgrasp/runtime/loop.hpp"
 #include "sqgrasp/sim/scene.hpp"
@@ -123,7 +127,7 @@ OrganizedCloud GoodFrame() {
   return cloud;
 }
 
-std::vector<BadScene> BadScenes() {
+std::vector<BadScene> MakeBadScenes() {
   std::vector<BadScene> scenes;
   scenes.push_back({"all NaN", FromDepth([](int, int) { return double{kNan}; }), Expect::kNoGrasp});
   scenes.push_back(
@@ -155,8 +159,8 @@ std::vector<BadScene> BadScenes() {
     const Eigen::Vector2d at[] = {t.OnTable(0.0, 240.0), t.OnTable(639.0, 200.0),
                                   t.OnTable(330.0, 479.0)};
     for (const Eigen::Vector2d& p : at) {
-      EXPECT_LT(std::abs(p.x()), t.scene.table.length / 2 - 0.05);
-      EXPECT_LT(std::abs(p.y()), t.scene.table.width / 2 - 0.05);
+      EXPECT_LT(std::abs(p.x()), t.scene.table.length / 2 - kCan.a.x());  // on the table
+      EXPECT_LT(std::abs(p.y()), t.scene.table.width / 2 - kCan.a.x());
       t.Add(ObjectKind::kCylinder, kCan, p.x(), p.y());
     }
     t.Add(ObjectKind::kSphere, kBall, 0.0, 0.0);
@@ -203,6 +207,15 @@ std::vector<BadScene> BadScenes() {
     one.at(0, 0) = good.at(320, 240);
     scenes.push_back({"a 1x1 frame", std::move(one), Expect::kNoGrasp});
   }
+  {
+    // Wider than the configured 640 pixels, with fewer points than a 640x480 frame.
+    OrganizedCloud wide(1000, 100, false);
+    const OrganizedCloud& good = GoodFrame();
+    for (int v = 0; v < 100; ++v) {
+      for (int u = 0; u < 1000; ++u) wide.at(u, v) = good.at(u % 640, 200 + v);
+    }
+    scenes.push_back({"a 1000x100 frame", std::move(wide), Expect::kNoGrasp});
+  }
   // Every pixel a depth step: 1 m and 1.25 m alternating pixel by pixel.
   scenes.push_back({"every pixel an edge",
                     FromDepth([](int u, int v) { return (u + v) % 2 ? 1.0 : 1.25; }),
@@ -210,11 +223,20 @@ std::vector<BadScene> BadScenes() {
   return scenes;
 }
 
-// The best grasp of a frame is valid, or there is none and the reason says why.
+// Rendered once for every test here.
+const std::vector<BadScene>& BadScenes() {
+  static const std::vector<BadScene> scenes = MakeBadScenes();
+  return scenes;
+}
+
+// The best grasp of a frame is valid, or there is none and the reason says why: kNotFound
+// (nothing there) or kDegenerate (too little to estimate a support plane from).
 void ExpectDefined(const std::string& name, const FrameResult& r, Expect expect,
                    const PipelineOptions& options) {
   SCOPED_TRACE(name);
-  EXPECT_TRUE(r.status.ok() || r.status.code() == StatusCode::kNotFound)
+  EXPECT_TRUE(r.status.ok() || r.status.code() == StatusCode::kNotFound ||
+              r.status.code() == StatusCode::kDegenerate ||
+              r.status.code() == StatusCode::kCapacityExceeded)
       << ToString(r.status.code()) << ": " << r.status.reason();
   EXPECT_GE(r.object_count, 0);
   EXPECT_LE(r.object_count, options.capacities.max_objects);
@@ -251,7 +273,7 @@ TEST(BadSceneTest, EveryBadSceneThroughThePipelineGivesADefinedResultWithoutAllo
   // Warm-up: the first frame may touch lazily-initialized library state.
   ASSERT_TRUE(pipeline.ProcessFrame(GoodFrame(), &result).ok()) << result.status.reason();
   ASSERT_GE(result.best_object, 0) << result.best_status.reason();
-  for (BadScene& s : BadScenes()) {
+  for (const BadScene& s : BadScenes()) {
     const double t0 = ThreadCpuSeconds();
     const testing::AllocationScope scope;
     pipeline.ProcessFrame(s.cloud, &result).IgnoreError();
@@ -271,9 +293,8 @@ TEST(BadSceneTest, EveryBadSceneThroughThePipelineGivesADefinedResultWithoutAllo
 TEST(BadSceneTest, ReasonsNameWhatIsMissing) {
   Pipeline pipeline(Options());
   FrameResult r = pipeline.MakeResult();
-  std::vector<BadScene> scenes = BadScenes();
   auto run = [&](const char* name) -> const FrameResult& {
-    for (BadScene& s : scenes) {
+    for (const BadScene& s : BadScenes()) {
       if (s.name == name) {
         pipeline.ProcessFrame(s.cloud, &r).IgnoreError();
         return r;
@@ -288,6 +309,14 @@ TEST(BadSceneTest, ReasonsNameWhatIsMissing) {
   EXPECT_TRUE(run("the table only").plane.found);
   EXPECT_EQ(r.object_count, 0);
   EXPECT_EQ(r.status.code(), StatusCode::kNotFound);
+  // Objects without their table: no support plane to stand on, so nothing to pick.
+  EXPECT_NE(std::string(run("objects and no table").status.reason()).find("no support plane"),
+            std::string::npos)
+      << r.status.reason();
+  // A thousand clusters, each too small to be an object: all grown, all dropped.
+  run("a thousand tiny clusters");
+  EXPECT_EQ(r.object_count, 0);
+  EXPECT_EQ(r.segment.regions, 1000) << r.status.reason();
   // The box is seen and fitted, but the gripper cannot close on it.
   run("an object larger than the gripper");
   ASSERT_GE(r.object_count, 1) << r.status.reason();
@@ -316,6 +345,19 @@ TEST(BadSceneTest, FramesLargerThanTheCapacitiesAreRefusedByThePipeline) {
   pipeline.ProcessFrame(empty, &r).IgnoreError();
   EXPECT_EQ(r.best_object, -1);
   EXPECT_GT(std::strlen(r.status.reason()), 0u);
+}
+
+TEST(BadSceneTest, AFrameWiderThanConfiguredIsRefusedBeforeAnyStage) {
+  Pipeline pipeline(Options());
+  FrameResult r = pipeline.MakeResult();
+  for (const BadScene& s : BadScenes()) {
+    if (s.name != "a 1000x100 frame") continue;
+    EXPECT_EQ(pipeline.ProcessFrame(s.cloud, &r).code(), StatusCode::kCapacityExceeded);
+    EXPECT_STREQ(r.status.reason(), "frame 1000x100 exceeds the configured 640x480");
+    EXPECT_FALSE(r.plane.found);
+    return;
+  }
+  ADD_FAILURE() << "no 1000x100 scene";
 }
 
 // Plays its frames in order (each into the loop's cloud, reshaped to the frame's size).
@@ -414,10 +456,10 @@ LoopRun RunLoop(std::vector<OrganizedCloud> frames, double deadline_ms) {
 
 TEST(BadSceneTest, TheLoopGoesOnAfterEveryBadSceneAndItsNextFrameIsUnchanged) {
   // Each bad scene followed by the good frame, without a deadline (deterministic).
-  std::vector<BadScene> scenes = BadScenes();
+  const std::vector<BadScene>& scenes = BadScenes();
   std::vector<OrganizedCloud> frames;
   frames.push_back(GoodFrame());
-  for (BadScene& s : scenes) {
+  for (const BadScene& s : scenes) {
     frames.push_back(s.cloud);
     frames.push_back(GoodFrame());
   }
@@ -448,7 +490,7 @@ TEST(BadSceneTest, TheLoopGoesOnAfterEveryBadSceneAndItsNextFrameIsUnchanged) {
 
 TEST(BadSceneTest, UnderTheFrameDeadlineEveryBadSceneEndsAndIsCounted) {
   std::vector<OrganizedCloud> frames;
-  for (BadScene& s : BadScenes()) frames.push_back(std::move(s.cloud));
+  for (const BadScene& s : BadScenes()) frames.push_back(s.cloud);
   frames.push_back(GoodFrame());
   const std::size_t n = frames.size();
   const LoopRun run = RunLoop(std::move(frames), 33.3);
@@ -458,6 +500,33 @@ TEST(BadSceneTest, UnderTheFrameDeadlineEveryBadSceneEndsAndIsCounted) {
   EXPECT_LT(run.max_cpu_s, kMaxFrameCpuS);
   // The last, good frame is perceived: objects found, a grasp or the deadline's reason.
   EXPECT_GE(run.object_count.back(), 1) << run.reasons.back();
+}
+
+// Through the pcd source (preloaded and read per frame): a file of more points than the
+// frame holds is skipped with a note, the next file is delivered, the loop goes on.
+TEST(BadSceneTest, ThePcdSourceSkipsAFrameLargerThanConfiguredAndTheLoopGoesOn) {
+  const std::string folder = ::testing::TempDir() + "/bad_scene_pcd_" + std::to_string(::getpid());
+  std::filesystem::create_directories(folder);
+  io::WritePcdFile(folder + "/000_big.pcd", OrganizedCloud(641, 480, false),
+                   io::PcdEncoding::kBinary);
+  io::WritePcdFile(folder + "/001_good.pcd", GoodFrame(), io::PcdEncoding::kBinary);
+  for (const int budget_mb : {512, 0}) {
+    SCOPED_TRACE(budget_mb ? "preloaded" : "read per frame");
+    capture::PcdSourceOptions o;
+    o.folder = folder;
+    o.memory_budget_mb = budget_mb;
+    capture::PcdSource source(o);
+    ASSERT_TRUE(source.Start().ok());
+    LoopOptions options;
+    options.deadline_ms = 0.0;
+    Loop loop(options, Options(), &source, nullptr);
+    ASSERT_EQ(loop.Step(), capture::FrameStatus::kFrame);
+    EXPECT_EQ(loop.report().source_index, 1u);
+    EXPECT_STREQ(loop.report().reason, "ok");
+    EXPECT_EQ(loop.Step(), capture::FrameStatus::kEndOfStream);
+    EXPECT_EQ(loop.counters().frames, 1u);
+  }
+  std::filesystem::remove_all(folder);
 }
 
 }  // namespace
