@@ -99,15 +99,20 @@ TEST(PcdSource, RateIsKeptAndWaitsAreBounded) {
   o.rate_hz = 5.0;  // 200 ms apart
   o.repeat = true;
   PcdSource source(o);
+  // The pacing starts with Start(): frame 0 is due at once, frame 1 200 ms later, however
+  // long delivering frame 0 took (a slow machine, a sanitizer build).
+  const double started = MonotonicSeconds();
   ASSERT_TRUE(source.Start().ok());
   OrganizedCloud cloud(640, 480, false);
   FrameInfo info;
   ASSERT_EQ(source.Next(cloud, info, 10), FrameStatus::kFrame);
   const double t0 = MonotonicSeconds();
-  EXPECT_EQ(source.Next(cloud, info, 10), FrameStatus::kNoFrameYet);
-  EXPECT_LT(MonotonicSeconds() - t0, 0.15);
+  if (t0 - started < 0.15) {  // frame 1 is not due yet: a short wait times out
+    EXPECT_EQ(source.Next(cloud, info, 10), FrameStatus::kNoFrameYet);
+    EXPECT_LT(MonotonicSeconds() - t0, 0.15);
+  }
   ASSERT_EQ(source.Next(cloud, info, 1000), FrameStatus::kFrame);
-  EXPECT_GT(MonotonicSeconds() - t0, 0.15);
+  EXPECT_GT(MonotonicSeconds() - started, 0.19);
 }
 
 TEST(PcdSource, NothingToPlayIsAnError) {
