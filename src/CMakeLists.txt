@@ -27,6 +27,13 @@ add_library(sqgrasp_perception STATIC
   perception/mirror.cpp
 )
 target_link_libraries(sqgrasp_perception PUBLIC sqgrasp_core)
+# The plane's band tests and the normals' per-pixel loops vectorise under GCC's dynamic cost
+# model (-O2 alone takes only the "very cheap" loops); element-wise only, no reassociation,
+# so the same results.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(perception/plane.cpp perception/normals.cpp PROPERTIES
+    COMPILE_OPTIONS "-fvect-cost-model=dynamic")
+endif()
 
 # fit: the superquadric model and the Levenberg-Marquardt fitter.
 add_library(sqgrasp_fit STATIC

@@ -33,13 +33,19 @@ NormalsWorkspace::NormalsWorkspace(const NormalsOptions& /*options*/, int max_wi
   sn_.assign(table, 0);
   smoothed_.assign(pixels, NanPoint());
   normals_.assign(pixels, NanPoint());
+  span_u0_.assign(static_cast<std::size_t>(max_height), 0);
+  span_u1_.assign(static_cast<std::size_t>(max_height), -1);
+  written_u0_.assign(static_cast<std::size_t>(max_height), 0);
+  written_u1_.assign(static_cast<std::size_t>(max_height), -1);
 }
 
 namespace {
 
-// Inclusive bounds of the nonzero bytes of a W x H mask (u1 < u0 when there are none),
+// Inclusive bounds of the nonzero bytes of a W x H mask (u1 < u0 when there are none), and
+// per row v the span [row_u0[v], row_u1[v]] of its nonzero bytes (row_u1 < row_u0: none),
 // eight bytes at a time.
-void MaskBounds(const std::uint8_t* mask, int W, int H, int* u0, int* v0, int* u1, int* v1) {
+void MaskBounds(const std::uint8_t* mask, int W, int H, int* u0, int* v0, int* u1, int* v1,
+                std::int32_t* row_u0, std::int32_t* row_u1) {
   *u0 = W;
   *v0 = H;
   *u1 = -1;
@@ -63,6 +69,8 @@ void MaskBounds(const std::uint8_t* mask, int W, int H, int* u0, int* v0, int* u
       if (first < 0) first = u;
       last = u;
     }
+    row_u0[v] = first < 0 ? 0 : first;
+    row_u1[v] = first < 0 ? -1 : last;
     if (first < 0) continue;
     *u0 = std::min(*u0, first);
     *u1 = std::max(*u1, last);
@@ -73,17 +81,26 @@ void MaskBounds(const std::uint8_t* mask, int W, int H, int* u0, int* v0, int* u
 
 }  // namespace
 
-void NormalsWorkspace::ResetOutside(int W, int u0, int v0, int u1, int v1) {
-  if (written_u1_ < written_u0_ || written_v1_ < written_v0_) return;
+void NormalsWorkspace::ResetOutside(int W, int H) {
   const int ww = written_width_;
-  for (int v = written_v0_; v <= written_v1_; ++v) {
-    for (int u = written_u0_; u <= written_u1_; ++u) {
-      if (ww == W && v >= v0 && v <= v1 && u >= u0 && u <= u1) continue;
-      const std::size_t i = static_cast<std::size_t>(v) * ww + u;
-      smoothed_[i] = NanPoint();
-      normals_[i] = NanPoint();
+  for (int v = 0; v < written_height_; ++v) {
+    const int w0 = written_u0_[v], w1 = written_u1_[v];
+    // What stays written: the new span of the same row, in a frame of the same shape.
+    const bool same = ww == W && v < H;
+    const int keep0 = same ? span_u0_[v] : 0, keep1 = same ? span_u1_[v] : -1;
+    const std::size_t row = static_cast<std::size_t>(v) * ww;
+    for (int u = w0; u <= w1; ++u) {
+      if (u >= keep0 && u <= keep1) continue;
+      smoothed_[row + u] = NanPoint();
+      normals_[row + u] = NanPoint();
     }
   }
+  for (int v = 0; v < H; ++v) {
+    written_u0_[v] = span_u0_[v];
+    written_u1_[v] = span_u1_[v];
+  }
+  written_width_ = W;
+  written_height_ = H;
 }
 
 Status RunNormals(const NormalsOptions& options, const NormalsInput& input, NormalsWorkspace& ws,
@@ -111,16 +128,18 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   const std::uint8_t* mask = input.mask;
   auto used = [&](int i) { return (mask == nullptr || mask[i] != 0) && IsFinite(cloud[i]); };
 
-  // The box of the work: the mask's bounding box (the whole frame without a mask).
+  // The box of the work: the mask's bounding box (the whole frame without a mask), and per
+  // row the span of the mask's pixels: only those are smoothed and get normals.
   int bu0 = 0, bv0 = 0, bu1 = W - 1, bv1 = H - 1;
-  if (mask != nullptr) MaskBounds(mask, W, H, &bu0, &bv0, &bu1, &bv1);
-  // Back to NaN what the last run wrote outside this run's box (this run rewrites its box).
-  ws.ResetOutside(W, bu0, bv0, bu1, bv1);
-  ws.written_u0_ = bu0;
-  ws.written_v0_ = bv0;
-  ws.written_u1_ = bu1;
-  ws.written_v1_ = bv1;
-  ws.written_width_ = W;
+  std::int32_t* const span_u0 = ws.span_u0_.data();
+  std::int32_t* const span_u1 = ws.span_u1_.data();
+  if (mask != nullptr) {
+    MaskBounds(mask, W, H, &bu0, &bv0, &bu1, &bv1, span_u0, span_u1);
+  } else {
+    for (int v = 0; v < H; ++v) span_u0[v] = 0, span_u1[v] = W - 1;
+  }
+  // Back to NaN what the last run wrote outside this run's spans (this run rewrites them).
+  ws.ResetOutside(W, H);
   int computed = 0;
   if (bu1 < bu0 || bv1 < bv0) {
     result->normals = ws.normals_.data();
@@ -183,7 +202,7 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   const float step = static_cast<float>(options.max_depth_step);
   const int R = options.smoothing_radius;
   for (int v = 0; v < BH; ++v) {
-    for (int u = 0; u < BW; ++u) {
+    for (int u = span_u0[bv0 + v] - bu0; u <= span_u1[bv0 + v] - bu0; ++u) {
       const int i = (bv0 + v) * W + bu0 + u;
       ws.smoothed_[i] = NanPoint();
       ws.normals_[i] = NanPoint();
@@ -204,7 +223,7 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
 
   const int T = options.tangent_offset;
   // Tangent along (du, dv) at pixel (u, v) (image coordinates) from smoothed points on the
-  // same surface; smoothed_ is NaN outside the work box.
+  // same surface; smoothed_ is NaN outside the row spans.
   auto tangent = [&](int u, int v, int du, int dv, Eigen::Vector3f* t) {
     const int i = v * W + u;
     const Point3f& s0 = ws.smoothed_[i];
@@ -238,7 +257,7 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   };
 
   for (int v = bv0; v <= bv1; ++v) {
-    for (int u = bu0; u <= bu1; ++u) {
+    for (int u = span_u0[v]; u <= span_u1[v]; ++u) {
       const int i = v * W + u;
       if (std::isnan(ws.smoothed_[i].z())) continue;
       Eigen::Vector3f tu, tv;

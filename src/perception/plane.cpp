@@ -18,21 +18,26 @@ constexpr double kParallelDeg = 5.0;
 // Subsample points standing on a plane for it to carry objects (a few: objects are small).
 constexpr int kMinObjectSamples = 3;
 
-// Accumulates first and second moments for a least-squares plane.
+// Accumulates first and second moments for a least-squares plane. The second moments are
+// the six distinct entries of the sum of p p^T, each summed in point order.
 struct Moments {
-  Eigen::Vector3d sum{Eigen::Vector3d::Zero()};
-  Eigen::Matrix3d outer{Eigen::Matrix3d::Zero()};
+  double sx{0.0}, sy{0.0}, sz{0.0};
+  double xx{0.0}, xy{0.0}, xz{0.0}, yy{0.0}, yz{0.0}, zz{0.0};
   long count{0};
 
-  void Add(const Eigen::Vector3d& p) {
-    sum += p;
-    outer.noalias() += p * p.transpose();
+  void Add(double x, double y, double z) {
+    sx += x, sy += y, sz += z;
+    xx += x * x, xy += x * y, xz += x * z;
+    yy += y * y, yz += y * z, zz += z * z;
     ++count;
   }
   // The total-least-squares plane (normal = smallest eigenvector of the covariance),
   // oriented like `reference`. False when too few points.
   bool Fit(const Eigen::Vector3d& reference, Plane* plane) const {
     if (count < 3) return false;
+    const Eigen::Vector3d sum(sx, sy, sz);
+    Eigen::Matrix3d outer;
+    outer << xx, xy, xz, xy, yy, yz, xz, yz, zz;
     const Eigen::Vector3d mean = sum / static_cast<double>(count);
     const Eigen::Matrix3d cov = outer / static_cast<double>(count) - mean * mean.transpose();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
@@ -45,6 +50,15 @@ struct Moments {
     return true;
   }
 };
+
+// Points per block of the inlier scans: the distance tests of a block run in one loop,
+// then its inliers are summed in order.
+constexpr int kScanBlock = 256;
+
+// n.p + d as Plane::SignedDistance computes it: ((n_x x + n_y y) + n_z z) + d.
+inline double Distance(const Plane& h, double x, double y, double z) {
+  return h.n.x() * x + h.n.y() * y + h.n.z() * z + h.d;
+}
 
 bool PlaneFrom3(const Point3f& a, const Point3f& b, const Point3f& c, Plane* plane) {
   const Eigen::Vector3d pa = a.cast<double>();
@@ -87,6 +101,9 @@ Eigen::Vector3d UpInCamera(const PlaneOptions& options, const RigidTransform* X_
 PlaneWorkspace::PlaneWorkspace(const PlaneOptions& options)
     : sample_(static_cast<std::size_t>(options.sample_size)),
       remaining_(static_cast<std::size_t>(options.sample_size)),
+      remaining_x_(static_cast<std::size_t>(options.sample_size)),
+      remaining_y_(static_cast<std::size_t>(options.sample_size)),
+      remaining_z_(static_cast<std::size_t>(options.sample_size)),
       taken_(static_cast<std::size_t>(options.sample_size)),
       candidates_(static_cast<std::size_t>(options.max_planes)),
       projected_(static_cast<std::size_t>(options.sample_size)),
@@ -157,6 +174,13 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
       if (!ws.taken_[i]) ws.remaining_[r++] = i;
     }
     if (r < std::max(3, min_sub)) break;
+    double* const rx = ws.remaining_x_.data();
+    double* const ry = ws.remaining_y_.data();
+    double* const rz = ws.remaining_z_.data();
+    for (int q = 0; q < r; ++q) {
+      const Point3f& p = ws.sample_[ws.remaining_[q]];
+      rx[q] = p.x(), ry[q] = p.y(), rz[q] = p.z();
+    }
     Plane best;
     int best_count = 0;
     // Adaptive stop: enough hypotheses to draw one all-inlier triple with 99 % odds.
@@ -171,9 +195,14 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
           !PlaneFrom3(ws.sample_[a], ws.sample_[b], ws.sample_[cc], &h)) {
         continue;
       }
+      // Blocks of points; stop once the hypothesis can no longer beat the best one.
       int count = 0;
-      for (int q = 0; q < r; ++q) {
-        if (std::abs(h.SignedDistance(ws.sample_[ws.remaining_[q]].cast<double>())) < thr) ++count;
+      for (int q0 = 0; q0 < r; q0 += kScanBlock) {
+        const int q1 = std::min(r, q0 + kScanBlock);
+        int block = 0;
+        for (int q = q0; q < q1; ++q) block += std::abs(Distance(h, rx[q], ry[q], rz[q])) < thr;
+        count += block;
+        if (count + (r - q1) <= best_count) break;
       }
       if (count > best_count) {
         best_count = count;
@@ -188,8 +217,7 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
     for (int pass = 0; pass < 2; ++pass) {
       Moments mom;
       for (int q = 0; q < r; ++q) {
-        const Eigen::Vector3d p = ws.sample_[ws.remaining_[q]].cast<double>();
-        if (std::abs(best.SignedDistance(p)) < thr) mom.Add(p);
+        if (std::abs(Distance(best, rx[q], ry[q], rz[q])) < thr) mom.Add(rx[q], ry[q], rz[q]);
       }
       Plane refined;
       if (mom.Fit(best.n, &refined)) best = refined;
@@ -197,9 +225,8 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
     best.OrientTowardsOrigin();
     int count = 0;
     for (int q = 0; q < r; ++q) {
-      const int i = ws.remaining_[q];
-      if (std::abs(best.SignedDistance(ws.sample_[i].cast<double>())) < thr) {
-        ws.taken_[i] = 1;
+      if (std::abs(Distance(best, rx[q], ry[q], rz[q])) < thr) {
+        ws.taken_[ws.remaining_[q]] = 1;
         ++count;
       }
     }
@@ -293,13 +320,27 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
   long inliers = 0;
   int finite_points = 0;
   {
+    // Per block: the finite test and the band test of every point in one loop (a point is
+    // finite exactly when the double sum of its coordinates is), then the band's points
+    // summed in order.
     Moments mom;
-    for (std::size_t i = 0; i < total; ++i) {
-      const Point3f& pf = cloud[i];
-      if (!IsFinite(pf)) continue;
-      ++finite_points;
-      const Eigen::Vector3d p = pf.cast<double>();
-      if (std::abs(plane.SignedDistance(p)) < thr) mom.Add(p);
+    std::uint8_t in_band[kScanBlock];
+    const Point3f* points = cloud.data();
+    for (std::size_t b0 = 0; b0 < total; b0 += kScanBlock) {
+      const int len = static_cast<int>(std::min<std::size_t>(kScanBlock, total - b0));
+      const Point3f* block = points + b0;
+      int band = 0;
+      for (int k = 0; k < len; ++k) {
+        const double x = block[k].x(), y = block[k].y(), z = block[k].z();
+        finite_points += std::isfinite(x + y + z);
+        const bool inside = std::abs(Distance(plane, x, y, z)) < thr;
+        in_band[k] = inside;
+        band += inside;
+      }
+      if (band == 0) continue;
+      for (int k = 0; k < len; ++k) {
+        if (in_band[k]) mom.Add(block[k].x(), block[k].y(), block[k].z());
+      }
     }
     inliers = mom.count;
     Plane refined;

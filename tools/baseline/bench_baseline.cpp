@@ -24,9 +24,11 @@
 // shapes.
 //
 // Usage: bench_baseline [--synthetic N] [--full-every K] [--reps R] [--seed S] [--jobs J]
-//                       [--png PATH] [--only NAME,NAME] [DATA_DIR]
+//                       [--png PATH] [--only NAME,NAME] [--store DIR] [DATA_DIR]
 // --jobs: baseline processes run at once (after sqgrasp, which runs alone); the CPU-time
-// ratios do not depend on it, the wall-clock ones do on a busy machine. With the environment
+// ratios do not depend on it, the wall-clock ones do on a busy machine. --store: each
+// baseline's run is kept in DIR (one file per variant and set of frames) and read from
+// there by later runs instead of run again; sqgrasp always runs. With the environment
 // variable BASELINE_DEBUG set, a baseline variant prints each frame's plane, segments and
 // fits (and the true objects of a synthetic frame) to stderr.
 //        bench_baseline --variant NAME [same options]   (one variant; the driver runs these)
@@ -108,6 +110,7 @@ struct Options {
   std::string png;
   std::string only;
   std::string variant;
+  std::string store;  // directory of stored baseline runs (--store), empty for none
   std::string data_dir{SQGRASP_DATA_DIR};
 };
 
@@ -462,10 +465,11 @@ FILE* StartChild(const std::string& exe, const Options& o, const char* variant) 
   return popen(cmd.c_str(), "r");
 }
 
-bool FinishChild(FILE* pipe, VariantResult* out) {
-  if (pipe == nullptr) return false;
+// Reads a variant's lines (T, Q, R) from `pipe`, copying each to `copy` when not null.
+bool ReadVariant(FILE* pipe, VariantResult* out, FILE* copy) {
   char line[1024];
   while (std::fgets(line, sizeof line, pipe) != nullptr) {
+    if (copy != nullptr) std::fputs(line, copy);
     std::istringstream in(line);
     std::string tag;
     in >> tag;
@@ -486,8 +490,22 @@ bool FinishChild(FILE* pipe, VariantResult* out) {
       in >> out->rss_kb;
     }
   }
+  return true;
+}
+
+bool FinishChild(FILE* pipe, VariantResult* out, FILE* copy) {
+  if (pipe == nullptr) return false;
+  ReadVariant(pipe, out, copy);
   out->ran = pclose(pipe) == 0;
   return out->ran;
+}
+
+// The stored run of a baseline variant (--store):
+// DIR/NAME-s<synthetic>-f<full_every>-seed<seed>.txt, so that a store holds runs of the same frames
+// only.
+std::string StorePath(const Options& o, const char* variant) {
+  return o.store + "/" + variant + "-s" + std::to_string(o.synthetic) + "-f" +
+         std::to_string(o.full_every) + "-seed" + std::to_string(o.seed) + ".txt";
 }
 
 // Nearest-rank quantile.
@@ -540,14 +558,49 @@ int Drive(const Options& o, const std::string& exe) {
       continue;
     todo.push_back(&v);
   }
+  // A stored baseline run (--store) is read instead of run again: the baselines do not
+  // change with sqgrasp's code, sqgrasp always runs.
+  if (!o.store.empty()) {
+    std::vector<const VariantSpec*> run;
+    for (const VariantSpec* v : todo) {
+      FILE* stored = v->pcl ? std::fopen(StorePath(o, v->name).c_str(), "r") : nullptr;
+      if (stored == nullptr) {
+        run.push_back(v);
+        continue;
+      }
+      VariantResult& r = results[v->name];
+      ReadVariant(stored, &r, nullptr);
+      std::fclose(stored);
+      r.ran = r.rss_kb > 0;
+      if (!r.ran) {
+        std::fprintf(stderr, "bench_baseline: %s: incomplete stored run\n",
+                     StorePath(o, v->name).c_str());
+        return 2;
+      }
+      std::fprintf(stderr, "bench_baseline: %s read from %s\n", v->name,
+                   StorePath(o, v->name).c_str());
+    }
+    todo = run;
+  }
   for (std::size_t first = 0; first < todo.size();) {
-    const std::size_t batch = first == 0 ? 1 : static_cast<std::size_t>(o.jobs);
+    const std::size_t batch = todo[first]->pcl ? static_cast<std::size_t>(o.jobs) : 1;
     const std::size_t last = std::min(todo.size(), first + batch);
     const Clock::time_point t0 = Clock::now();
-    std::vector<FILE*> pipes;
-    for (std::size_t k = first; k < last; ++k) pipes.push_back(StartChild(exe, o, todo[k]->name));
+    std::vector<FILE*> pipes, copies;
     for (std::size_t k = first; k < last; ++k) {
-      if (!FinishChild(pipes[k - first], &results[todo[k]->name])) {
+      pipes.push_back(StartChild(exe, o, todo[k]->name));
+      const std::string tmp = o.store.empty() ? "" : StorePath(o, todo[k]->name) + ".part";
+      copies.push_back(todo[k]->pcl && !tmp.empty() ? std::fopen(tmp.c_str(), "w") : nullptr);
+    }
+    for (std::size_t k = first; k < last; ++k) {
+      FILE* copy = copies[k - first];
+      const bool ok = FinishChild(pipes[k - first], &results[todo[k]->name], copy);
+      if (copy != nullptr) {
+        std::fclose(copy);
+        const std::string path = StorePath(o, todo[k]->name);
+        if (ok) std::filesystem::rename(path + ".part", path);
+      }
+      if (!ok) {
         std::fprintf(stderr, "bench_baseline: variant %s failed\n", todo[k]->name);
         return 2;
       }
@@ -688,7 +741,8 @@ int Drive(const Options& o, const std::string& exe) {
 int Usage() {
   std::fprintf(stderr,
                "usage: bench_baseline [--synthetic N] [--full-every K] [--reps R] [--seed S] "
-               "[--jobs J] [--png PATH] [--only NAME,...] [--variant NAME] [DATA_DIR]\n");
+               "[--jobs J] [--png PATH] [--only NAME,...] [--store DIR] [--variant NAME] "
+               "[DATA_DIR]\n");
   return 2;
 }
 
@@ -716,6 +770,14 @@ int Main(int argc, char** argv) {
       o.seed = static_cast<std::uint64_t>(s);
     } else if (!std::strcmp(argv[i], "--png") && i + 1 < argc) {
       o.png = argv[++i];
+    } else if (!std::strcmp(argv[i], "--store") && i + 1 < argc) {
+      o.store = argv[++i];
+      std::error_code ec;
+      std::filesystem::create_directories(o.store, ec);
+      if (!std::filesystem::is_directory(o.store)) {
+        std::fprintf(stderr, "bench_baseline: --store %s: not a directory\n", o.store.c_str());
+        return 2;
+      }
     } else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) {
       o.only = argv[++i];
     } else if (!std::strcmp(argv[i], "--variant") && i + 1 < argc) {

@@ -4,15 +4,17 @@
 // targets of issue 15 checked at the end.
 //
 // Each frame runs --reps times through one Pipeline (default configuration; the synthetic
-// scenes with bench_grasp's calibrated camera). The machine is shared, so times are CPU
-// times: "frame" is the thread's CPU time (CLOCK_THREAD_CPUTIME_ID) around ProcessFrame,
-// each stage the Pipeline's own wall-clock StageTiming scaled by the frame's CPU time over
-// its wall time (what other processes took of the core, spread over the stages in
-// proportion), and of each the minimum over the frame's runs. "frame (wall)" is the
-// Pipeline's wall-clock total_ms as `sqgrasp detect` reports it (minimum over the runs),
-// which on a loaded machine includes the other processes' time. The table gives, per
-// stage, the median and the max over the frames of each set and of all frames.
-// "fit/object" is a frame's fit time over its fitted objects.
+// scenes with bench_grasp's calibrated camera). The machine is shared, so times are the
+// thread's CPU time (CLOCK_THREAD_CPUTIME_ID): "frame" around ProcessFrame, each stage
+// through a FrameMonitor that reads the CPU clock at the end of every stage span and gives
+// the time since the previous span's end to the stage just ended (stage_cpu.hpp: what the
+// Pipeline does between stages counts in the next stage, so the stages add up to the frame
+// but for its last few microseconds); of each the minimum over the frame's runs.
+// "perception" is plane to mirror; "frame (wall)" is the Pipeline's wall-clock total_ms as
+// `sqgrasp detect` reports it (minimum over the runs), which on a loaded machine includes
+// the other processes' time. The table gives, per stage, the median and the max over the
+// frames of each set and of all frames. "fit/object" is a frame's fit time over its fitted
+// objects. --verbose prints each frame's figures.
 //
 //   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [DATA_DIR]
 #include <time.h>
@@ -31,6 +33,7 @@
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
 #include "sqgrasp/sim/scene.hpp"
+#include "stage_cpu.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -57,12 +60,6 @@ constexpr const char* kStageNames[kStageCount] = {
     "plane",      "normals+mask", "segment",    "outliers", "pose",  "mirror",
     "perception", "fit",          "fit/object", "grasp",    "frame", "frame (wall)"};
 
-double ThreadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 // One frame's figures: per stage the minimum over its runs.
 struct FrameFigures {
   std::array<double, kStageCount> ms{};
@@ -74,33 +71,33 @@ FrameFigures Measure(Pipeline& pipeline, FrameResult& result, const OrganizedClo
                      long reps) {
   FrameFigures f;
   f.ms.fill(std::numeric_limits<double>::infinity());
+  bench::StageCpuMonitor monitor;
+  FrameBudget budget;  // no deadline: the same frame as without a budget
+  budget.monitor = &monitor;
   for (long r = 0; r < reps; ++r) {
-    const double c0 = ThreadCpuMs();
-    pipeline.ProcessFrame(cloud, &result).IgnoreError();
-    const double cpu = ThreadCpuMs() - c0;
-    StageTiming t = result.timing;
-    // The stages' wall-clock times scaled to the frame's CPU time: the time other
-    // processes held the core, spread over the stages in proportion to their length.
-    const double wall = t.total_ms;
-    const double scale = wall > 0.0 ? std::min(1.0, cpu / wall) : 1.0;
-    for (double* ms : {&t.plane_ms, &t.normals_ms, &t.segment_ms, &t.outliers_ms, &t.pose_ms,
-                       &t.mirror_ms, &t.fit_ms, &t.grasp_ms})
-      *ms *= scale;
+    monitor.Start();
+    const double c0 = bench::ThreadCpuMs();
+    pipeline.ProcessFrame(cloud, &result, budget).IgnoreError();
+    const double cpu = bench::ThreadCpuMs() - c0;
+    auto ms = [&](PipelineStage s) { return monitor.ms(s); };
     int fitted = 0;
     for (int k = 0; k < result.object_count; ++k) fitted += result.objects[k].fit.status.ok();
+    const double perception = ms(PipelineStage::kPlane) + ms(PipelineStage::kNormals) +
+                              ms(PipelineStage::kSegment) + ms(PipelineStage::kOutliers) +
+                              ms(PipelineStage::kPose) + ms(PipelineStage::kMirror);
     const double stage[kStageCount] = {
-        t.plane_ms,
-        t.normals_ms,
-        t.segment_ms,
-        t.outliers_ms,
-        t.pose_ms,
-        t.mirror_ms,
-        t.plane_ms + t.normals_ms + t.segment_ms + t.outliers_ms + t.pose_ms + t.mirror_ms,
-        t.fit_ms,
-        fitted > 0 ? t.fit_ms / fitted : std::numeric_limits<double>::quiet_NaN(),
-        t.grasp_ms,
-        std::min(cpu, wall),
-        wall};
+        ms(PipelineStage::kPlane),
+        ms(PipelineStage::kNormals),
+        ms(PipelineStage::kSegment),
+        ms(PipelineStage::kOutliers),
+        ms(PipelineStage::kPose),
+        ms(PipelineStage::kMirror),
+        perception,
+        ms(PipelineStage::kFit),
+        fitted > 0 ? ms(PipelineStage::kFit) / fitted : std::numeric_limits<double>::quiet_NaN(),
+        ms(PipelineStage::kGrasp),
+        cpu,
+        result.timing.total_ms};
     for (int s = 0; s < kStageCount; ++s) {
       if (stage[s] == stage[s]) f.ms[s] = std::min(f.ms[s], stage[s]);
     }
@@ -184,9 +181,12 @@ int Run(int argc, char** argv) {
       real.frames.push_back(Measure(pipeline, result, pcd.cloud, reps));
       if (verbose) {
         const FrameFigures& f = real.frames.back();
-        std::printf("%-36s %2d objects %6.2f ms (perception %.2f, fit %.2f, grasp %.2f)\n",
-                    std::filesystem::path(path).filename().string().c_str(), f.objects,
-                    f.ms[kFrame], f.ms[kPerception], f.ms[kFit], f.ms[kGrasp]);
+        std::printf(
+            "%-36s %2d objects %6.2f ms (perception %.2f: plane %.2f, normals %.2f, segment "
+            "%.2f, outliers %.2f, pose %.2f; fit %.2f, grasp %.2f)\n",
+            std::filesystem::path(path).filename().string().c_str(), f.objects, f.ms[kFrame],
+            f.ms[kPerception], f.ms[kPlane], f.ms[kNormals], f.ms[kSegment], f.ms[kOutliers],
+            f.ms[kPose], f.ms[kFit], f.ms[kGrasp]);
       }
     }
   }

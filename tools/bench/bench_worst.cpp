@@ -11,8 +11,10 @@
 //   checkerboard  16 px tiles alternating 20 / 36 mm: about 800 regions side by side
 //   speckle       every pixel above the table at a random height up to 5 cm: no region grows
 //   all NaN       no reading at all
-// Each frame runs `--reps` times (default 5); the median and maximum wall time and the
-// median of each stage are printed. Deterministic inputs; times from one run.
+// Each frame runs `--reps` times (default 5); the median and maximum of the frame's thread
+// CPU time (CLOCK_THREAD_CPUTIME_ID, so that other processes on a shared machine do not
+// count) and the median of each stage's CPU time (stage_cpu.hpp) are printed, and the wall
+// time's median. Deterministic inputs; times from one run.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -27,6 +29,7 @@
 #include "bench_common.hpp"
 #include "sqgrasp/io/config.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
+#include "stage_cpu.hpp"
 
 namespace sqgrasp {
 namespace {
@@ -94,8 +97,12 @@ int main(int argc, char** argv) {
       "bench_worst: the whole Pipeline (default configuration) on adversarial %dx%d "
       "frames, %d runs each\n\n",
       kW, kH, reps);
-  std::printf("%-13s %8s %8s   %6s %6s %6s %6s %6s %6s  %7s %6s %s\n", "frame", "median", "max",
-              "plane", "normal", "segm", "outl", "fit", "grasp", "objects", "merge", "status");
+  std::printf("%-13s %8s %8s %8s   %6s %6s %6s %6s %6s %6s  %7s %6s %s\n", "frame", "median", "max",
+              "wall", "plane", "normal", "segm", "outl", "fit", "grasp", "objects", "merge",
+              "status");
+  bench::StageCpuMonitor monitor;
+  FrameBudget budget;  // no deadline: the same frame as without a budget
+  budget.monitor = &monitor;
   for (const Frame& f : frames) {
     for (int v = 0; v < kH; ++v) {
       for (int u = 0; u < kW; ++u) {
@@ -105,28 +112,32 @@ int main(int argc, char** argv) {
                             static_cast<float>((v - kCy) / kF * z), static_cast<float>(z));
       }
     }
-    std::vector<double> total, plane, normals, segment, outliers, fit, grasp;
+    std::vector<double> total, wall, plane, normals, segment, outliers, fit, grasp;
     Status status;
     for (int r = 0; r < reps; ++r) {
+      monitor.Start();
+      const double c0 = bench::ThreadCpuMs();
       const auto t0 = std::chrono::steady_clock::now();
-      status = pipeline.ProcessFrame(cloud, &result);
-      total.push_back(
+      status = pipeline.ProcessFrame(cloud, &result, budget);
+      wall.push_back(
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-      plane.push_back(result.timing.plane_ms);
-      normals.push_back(result.timing.normals_ms);
-      segment.push_back(result.timing.segment_ms);
-      outliers.push_back(result.timing.outliers_ms);
-      fit.push_back(result.timing.fit_ms);
-      grasp.push_back(result.timing.grasp_ms);
+      total.push_back(bench::ThreadCpuMs() - c0);
+      plane.push_back(monitor.ms(PipelineStage::kPlane));
+      normals.push_back(monitor.ms(PipelineStage::kNormals));
+      segment.push_back(monitor.ms(PipelineStage::kSegment));
+      outliers.push_back(monitor.ms(PipelineStage::kOutliers));
+      fit.push_back(monitor.ms(PipelineStage::kFit));
+      grasp.push_back(monitor.ms(PipelineStage::kGrasp));
     }
-    std::printf("%-13s %6.1fms %6.1fms   %6.1f %6.1f %6.1f %6.1f %6.1f %6.1f  %7d %6s %s\n", f.name,
-                Median(total), *std::max_element(total.begin(), total.end()), Median(plane),
-                Median(normals), Median(segment), Median(outliers), Median(fit), Median(grasp),
-                result.object_count, result.segment.merge_overflow ? "cut" : "-",
+    std::printf("%-13s %6.1fms %6.1fms %6.0fms   %6.1f %6.1f %6.1f %6.1f %6.1f %6.1f  %7d %6s %s\n",
+                f.name, Median(total), *std::max_element(total.begin(), total.end()), Median(wall),
+                Median(plane), Median(normals), Median(segment), Median(outliers), Median(fit),
+                Median(grasp), result.object_count, result.segment.merge_overflow ? "cut" : "-",
                 status.ok() ? "ok" : status.reason());
   }
   std::printf(
-      "\n(stage columns: medians in ms; merge \"cut\": the segmentation's merge steps hit "
-      "their work bound)\n");
+      "\n(CPU ms: median and max are the frame's thread CPU time, the stage columns their "
+      "medians; wall: the median wall-clock time; merge \"cut\": the segmentation's merge "
+      "steps hit their work bound)\n");
   return 0;
 }

@@ -55,14 +55,18 @@ class NormalsWorkspace {
   friend Status RunNormals(const NormalsOptions&, const NormalsInput&, NormalsWorkspace&,
                            NormalsResult*);
   // Sets smoothed_ and normals_ back to NaN where the last run wrote them, except in the
-  // inclusive box [u0, u1] x [v0, v1] of a frame W wide, which the next run rewrites.
-  void ResetOutside(int W, int u0, int v0, int u1, int v1);
+  // row spans [span_u0_[v], span_u1_[v]] of a frame W wide and H high, which the next run
+  // rewrites; then records those spans as written.
+  void ResetOutside(int W, int H);
   int max_width_{0};
   int max_height_{0};
-  // The pixels the last run wrote (inclusive bounds, in a frame `written_width_` wide);
+  // Per row, the inclusive span of the mask's pixels in this run (u1 < u0: none), and the
+  // spans the last run wrote in a frame `written_width_` wide and `written_height_` high;
   // smoothed_ and normals_ are NaN everywhere else.
-  int written_u0_{0}, written_v0_{0}, written_u1_{-1}, written_v1_{-1};
+  std::vector<std::int32_t> span_u0_, span_u1_;
+  std::vector<std::int32_t> written_u0_, written_u1_;
   int written_width_{0};
+  int written_height_{0};
   // Summed-area tables over the mask's bounding box (at most (W+1)*(H+1)); doubles keep
   // 300k summed metres exact enough.
   std::vector<double> sx_, sy_, sz_;

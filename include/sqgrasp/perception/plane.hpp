@@ -89,6 +89,7 @@ class PlaneWorkspace {
   };
   std::vector<Point3f> sample_;          // subsample, capacity sample_size
   std::vector<std::int32_t> remaining_;  // indices into sample_ not yet explained
+  std::vector<double> remaining_x_, remaining_y_, remaining_z_;  // their coordinates
   std::vector<std::uint8_t> taken_;
   std::vector<Candidate> candidates_;
   std::vector<Eigen::Vector2d> projected_;  // for the footprint hull
