@@ -134,8 +134,8 @@ fit:
   max_centre_shift: 1.0       # a start whose centre moves more than this x its largest axis is discarded
   support_weight: 1.0         # the object rests on the support plane: weight in point counts (0 = off)
   refine_visible: true        # refine on the seen points alone (modes shape_yaw, full)
-  refine_max_shift: 0.35      # ... kept if the centre moves <= this x the smaller horizontal axis
-  refine_max_axis_change: 0.2 # ... and no axis changes by more than this fraction
+  refine_max_shift: 2.0       # ... kept if the centre moves <= this x the smaller horizontal axis
+  refine_max_axis_change: 1.0 # ... and no axis changes by more than this fraction
   refine_iterations: 15       # iteration cap of the refinement
   refine_mirrored_weight: 0.0 # weight of the mirrored points in it (0: the seen points alone)
   refine_round: true          # a round cross-section (upright, a1 ~ a2, e2 ~ 1) is refined as one

@@ -568,31 +568,46 @@ SuperquadricFitter::Candidate SuperquadricFitter::RunStarts(const Eigen::Vector3
   const bool multi = options_.exponent_starts * options_.axis_permutations > 1 &&
                      options_.start_iterations < options_.max_iterations;
   const int start_iterations = multi ? options_.start_iterations : options_.max_iterations;
+  auto start_state = [&](int perm, double e1, double e2) {
+    State s;
+    s.R_OS = Permutation(perm);
+    s.t_OS.setZero();
+    for (int c = 0; c < 3; ++c) s.shape.a(c) = a_O((c + perm) % 3);
+    s.shape.e1 = e1;
+    s.shape.e2 = e2;
+    return s;
+  };
   Candidate best;
   for (int perm = 0; perm < options_.axis_permutations; ++perm) {
-    const Eigen::Matrix3d R = Permutation(perm);
     for (int k = 0; k < options_.exponent_starts; ++k) {
-      State s;
-      s.R_OS = R;
-      s.t_OS.setZero();
-      for (int c = 0; c < 3; ++c) s.shape.a(c) = a_O((c + perm) % 3);
-      s.shape.e1 = FitOptions::kStartExponents[static_cast<std::size_t>(k)][0];
-      s.shape.e2 = FitOptions::kStartExponents[static_cast<std::size_t>(k)][1];
-      Consider(problem, s, start_iterations, &best, result);
+      const auto& e = FitOptions::kStartExponents[static_cast<std::size_t>(k)];
+      Consider(problem, start_state(perm, e[0], e[1]), start_iterations, &best, result);
     }
   }
   // With several starts, each ran a short budget; the best one continues to convergence.
-  if (multi && best.found) {
-    State s = best.state;
+  auto continue_best = [&](Candidate* c) {
+    State s = c->state;
     const FitSolveSummary more =
         Solve(problem, options_.max_iterations - options_.start_iterations, &s);
     result->iterations += more.iterations;
-    if (Sane(s, more.final_cost) && more.final_cost <= best.summary.final_cost) {
-      best.state = s;
-      best.summary = Continued(best.summary, more);
+    if (Sane(s, more.final_cost) && more.final_cost <= c->summary.final_cost) {
+      c->state = s;
+      c->summary = Continued(c->summary, more);
     }
-  }
+  };
+  if (multi && best.found) continue_best(&best);
   return best;
+}
+
+double SuperquadricFitter::RmsRadial(const State& state, int num_points) const {
+  const Eigen::Matrix3d R_SO = state.R_OS.transpose();
+  double sum_sq = 0.0;
+  for (int i = 0; i < num_points; ++i) {
+    const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - state.t_OS);
+    const double d = FitPointResidual(FitResidual::kRadial, state.shape, p_S, nullptr);
+    sum_sq += d * d;
+  }
+  return num_points > 0 ? std::sqrt(sum_sq / num_points) : 0.0;
 }
 
 void SuperquadricFitter::TrySwitched(Candidate* best, FitResult* result) const {
@@ -716,14 +731,7 @@ void SuperquadricFitter::WriteResult(const Candidate& best, const RigidTransform
   result->sq.X_FS = X_FO * X_OS;
   result->cost = best.summary.final_cost;
   // The radial distance whatever residual was minimised, so that it reads in metres.
-  const Eigen::Matrix3d R_SO = best.state.R_OS.transpose();
-  double sum_sq = 0.0;
-  for (int i = 0; i < best.num_points; ++i) {
-    const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - best.state.t_OS);
-    const double d = FitPointResidual(FitResidual::kRadial, best.state.shape, p_S, nullptr);
-    sum_sq += d * d;
-  }
-  result->rms_residual = std::sqrt(sum_sq / best.num_points);
+  result->rms_residual = RmsRadial(best.state, best.num_points);
   result->points_used = best.num_points;
   result->final_solve = best.summary;
   result->status = Status::Ok();
@@ -822,6 +830,16 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
   FitSolveSummary summary;
   summary.solve = problem.solve;
   const int P = problem.num_moving;
+  // Mode b's rotation is the yaw about the support normal: about the S axis closest to O's
+  // z (S's z for an upright start, x or y for one lying on its side).
+  std::array<int, kFitParameterCount> moving = problem.moving;
+  {
+    Eigen::Index vertical = 2;
+    s->R_OS.row(2).cwiseAbs().maxCoeff(&vertical);
+    for (int k = 0; k < P; ++k)
+      if (moving[k] == kYaw && options_.mode == FitMode::kShapeYaw)
+        moving[k] = kW + static_cast<int>(vertical);
+  }
   if (problem.round_tie) {  // the tie holds from the start
     s->shape.a.y() = s->shape.a.x();
     s->shape.e2 = 1.0;
@@ -855,8 +873,8 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
   while (it < max_iterations) {
     ++it;
     for (int r = 0; r < P; ++r) {
-      Jtr(r) = current->Jtr(problem.moving[r]);
-      for (int c = 0; c < P; ++c) JtJ(r, c) = current->JtJ(problem.moving[r], problem.moving[c]);
+      Jtr(r) = current->Jtr(moving[r]);
+      for (int c = 0; c < P; ++c) JtJ(r, c) = current->JtJ(moving[r], moving[c]);
     }
     if (Jtr.lpNorm<Eigen::Infinity>() <= options_.gradient_tolerance) {
       summary.termination = FitTermination::kGradientTooSmall;
@@ -879,7 +897,7 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
     State c = *s;
     Eigen::Vector3d dt = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
     for (int k = 0; k < P; ++k) {
-      const int p = problem.moving[k];
+      const int p = moving[k];
       if (p < kE1) {
         c.shape.a(p) = std::clamp(s->shape.a(p) + delta(k), options_.min_axis, axis_limit_);
         delta(k) = c.shape.a(p) - s->shape.a(p);
@@ -900,7 +918,7 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
     c.R_OS = s->R_OS * RotationFromVector(w);
 
     for (int k = 0; k < P; ++k) {
-      const int p = problem.moving[k];
+      const int p = moving[k];
       x(k) = p < kE1 ? s->shape.a(p) : (p == kE1 ? s->shape.e1 : (p == kE2 ? s->shape.e2 : 0.0));
     }
     const double x_norm = x.norm() + s->t_OS.norm();

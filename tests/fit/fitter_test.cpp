@@ -323,6 +323,10 @@ TEST(FitTest, RoundRefinementFindsAHalfSeenCylindersCentre) {
   FitResult result[3];
   for (int k = 0; k < 3; ++k) {
     FitOptions options;
+    // Tight plausibility limits, under which the free refinement that stretches behind the
+    // seen half is rejected.
+    options.refine_max_shift = 0.35;
+    options.refine_max_axis_change = 0.2;
     options.refine_round = k >= 1;
     // 2: the round refinement may not change any axis, so it fails its plausibility test
     // and the free refinement is tried instead.

@@ -18,11 +18,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <string>
 #include <vector>
 
 #include "bench_common.hpp"
+#include "sqgrasp/core/random.hpp"
 #include "sqgrasp/fit/fitter.hpp"
 #include "sqgrasp/io/config.hpp"
 #include "sqgrasp/perception/mirror.hpp"
@@ -55,11 +57,24 @@ constexpr int kPoses = 5;
 const double kDistances[] = {0.6, 0.9, 1.2};
 constexpr int kDistanceCount = 3;
 
+// The exponent range (issue 17): e1 and e2 each drawn within one of these classes, every
+// pair of classes, kRangeShapes shapes per pair, each upright and lying, at every distance.
+const double kExponentClasses[][2] = {{0.1, 0.5}, {0.5, 1.0}, {1.0, 1.5}, {1.5, 1.9}};
+constexpr int kExponentClassCount = 4;
+constexpr int kRangeShapes = 2;
+constexpr double kRangeMinAxis = 0.015;  // semi-axes drawn in [15, 120] mm
+constexpr double kRangeMaxAxis = 0.120;
+
 // One rendered view after outlier removal: the visible points, the plane, the truth.
 struct View {
-  int kind{0};
+  int kind{0};  // index into kKinds; -1 for a view of the exponent range
   int pose{0};
   int distance{0};
+  // Exponent-range views: the class of e1 and of e2 (kExponentClasses), and whether the
+  // object lies on its side (a horizontal S axis z) or stands (S's z up).
+  int e1_class{-1};
+  int e2_class{-1};
+  bool lying{false};
   std::vector<Point3f> visible_C;
   Plane plane_C;
   Superquadric truth_C;
@@ -120,62 +135,141 @@ std::vector<Eigen::Vector3d> SurfaceIn(const Superquadric& sq, double spacing) {
   return out;
 }
 
+// Renders one object placed by X_WO (resting on the table) from `distance` and runs the
+// outlier stage, as the pipeline does (at most half the pipeline's object capacity seen).
+class ViewRenderer {
+ public:
+  explicit ViewRenderer(const SensorOptions& sensor)
+      : sensor_(sensor),
+        renderer_(4),
+        frame_(Intrinsics::KinectV1Depth(), 4),
+        outlier_ws_(outlier_options_, 640 * 480),
+        object_(640 * 480) {}
+
+  View Render(const SuperquadricShape& shape, const RigidTransform& X_WO, double distance,
+              std::uint64_t seed) {
+    Scene scene;
+    SceneObject obj;
+    obj.kind = ObjectKind::kSuperellipsoid;
+    obj.shape = Shape::Superellipsoid(shape);
+    obj.X_WO = X_WO;
+    obj.X_WO.translation() += scene.table.TopCenter();
+    scene.objects.push_back(obj);
+    CameraPose cam;
+    cam.distance = distance;
+    // Look at the object so that every view sees it whole.
+    scene.X_WC = CameraLookingAt(obj.X_WO.translation(), cam);
+    if (Status st = renderer_.Render(scene, sensor_, seed, &frame_); !st.ok()) {
+      std::fprintf(stderr, "render failed: %s\n", st.reason());
+      std::exit(1);
+    }
+    indices_.clear();
+    for (int i = 0; i < 640 * 480; ++i)
+      if (frame_.labels[static_cast<std::size_t>(i)] == 1 &&
+          IsFinite(frame_.cloud[static_cast<std::size_t>(i)]))
+        indices_.push_back(i);
+    OutlierInput in;
+    in.cloud = &frame_.cloud;
+    in.indices = indices_.data();
+    in.count = static_cast<int>(indices_.size());
+    in.max_visible = kMaxPointsPerObject / 2;
+    OutlierResult out;
+    if (Status st = RunOutliers(outlier_options_, in, outlier_ws_, &object_, &out); !st.ok()) {
+      std::fprintf(stderr, "outliers failed: %s\n", st.reason());
+      std::exit(1);
+    }
+    View v;
+    v.visible_C.assign(object_.points.begin(), object_.points.begin() + object_.visible);
+    v.plane_C = scene.TablePlaneInCamera();
+    v.truth_C.shape = shape;
+    v.truth_C.X_FS = scene.X_CO(0);
+    return v;
+  }
+
+  // The pipeline's per-object capacity (visible + mirrored), as shipped.
+  static constexpr int kMaxPointsPerObject = 40000;
+
+ private:
+  SensorOptions sensor_;
+  SceneRenderer renderer_;
+  SensorFrame frame_;
+  OutlierOptions outlier_options_;
+  OutlierWorkspace outlier_ws_;
+  ObjectCloud object_;
+  std::vector<std::int32_t> indices_;
+};
+
+RigidTransform Yawed(double yaw_rad, const Eigen::Vector3d& position) {
+  RigidTransform X = RigidTransform::Identity();
+  X.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  X.translation() = position;
+  return X;
+}
+
 std::vector<View> RenderViews(const SensorOptions& sensor) {
   std::vector<View> views;
-  SceneRenderer renderer(4);
-  SensorFrame frame(Intrinsics::KinectV1Depth(), 4);
-  OutlierOptions outlier_options;
-  OutlierWorkspace outlier_ws(outlier_options, 640 * 480);
-  ObjectCloud object(640 * 480);
-  std::vector<std::int32_t> indices;
+  ViewRenderer renderer(sensor);
   const double yaws_deg[kPoses] = {0.0, 25.0, 50.0, 80.0, 125.0};
   const double dx[kPoses] = {0.0, 0.06, -0.05, 0.03, -0.08};
   const double dy[kPoses] = {0.0, -0.04, 0.05, 0.08, -0.02};
   for (int k = 0; k < kKindCount; ++k) {
     for (int p = 0; p < kPoses; ++p) {
       for (int d = 0; d < kDistanceCount; ++d) {
-        Scene scene;
-        SceneObject obj;
-        obj.kind = ObjectKind::kSuperellipsoid;
-        obj.shape = Shape::Superellipsoid(kKinds[k].shape);
-        const Eigen::Vector3d top = scene.table.TopCenter();
-        obj.X_WO.linear() = Eigen::AngleAxisd(yaws_deg[p] * kPi / 180.0, Eigen::Vector3d::UnitZ())
-                                .toRotationMatrix();
-        obj.X_WO.translation() = top + Eigen::Vector3d(dx[p], dy[p], kKinds[k].shape.a.z());
-        scene.objects.push_back(obj);
-        CameraPose cam;
-        cam.distance = kDistances[d];
-        // Look at the object so that every view sees it whole.
-        scene.X_WC = CameraLookingAt(obj.X_WO.translation(), cam);
         const std::uint64_t seed = 1000u + static_cast<std::uint64_t>(100 * k + 10 * p + d);
-        if (Status st = renderer.Render(scene, sensor, seed, &frame); !st.ok()) {
-          std::fprintf(stderr, "render failed: %s\n", st.reason());
-          std::exit(1);
-        }
-        indices.clear();
-        for (int i = 0; i < 640 * 480; ++i)
-          if (frame.labels[static_cast<std::size_t>(i)] == 1 &&
-              IsFinite(frame.cloud[static_cast<std::size_t>(i)]))
-            indices.push_back(i);
-        OutlierInput in;
-        in.cloud = &frame.cloud;
-        in.indices = indices.data();
-        in.count = static_cast<int>(indices.size());
-        in.max_visible = object.capacity() / 2;
-        OutlierResult out;
-        if (Status st = RunOutliers(outlier_options, in, outlier_ws, &object, &out); !st.ok()) {
-          std::fprintf(stderr, "outliers failed: %s\n", st.reason());
-          std::exit(1);
-        }
-        View v;
+        const RigidTransform X_WO =
+            Yawed(yaws_deg[p] * kPi / 180.0, Eigen::Vector3d(dx[p], dy[p], kKinds[k].shape.a.z()));
+        View v = renderer.Render(kKinds[k].shape, X_WO, kDistances[d], seed);
         v.kind = k;
         v.pose = p;
         v.distance = d;
-        v.visible_C.assign(object.points.begin(), object.points.begin() + object.visible);
-        v.plane_C = scene.TablePlaneInCamera();
-        v.truth_C.shape = kKinds[k].shape;
-        v.truth_C.X_FS = scene.X_CO(0);
         views.push_back(std::move(v));
+      }
+    }
+  }
+  return views;
+}
+
+// The exponent range: for every (e1 class, e2 class) kRangeShapes shapes with seeded
+// semi-axes and exponents, each upright and lying (S's x or y vertical, alternately, and
+// its z horizontal), at a seeded yaw, from every distance (to the object's nearest side:
+// the camera stays clear of the sensor's minimum range for the large ones).
+std::vector<View> RenderRangeViews(const SensorOptions& sensor) {
+  std::vector<View> views;
+  ViewRenderer renderer(sensor);
+  SplitMix64 rng(17);
+  int shape_index = 0;
+  for (int c1 = 0; c1 < kExponentClassCount; ++c1) {
+    for (int c2 = 0; c2 < kExponentClassCount; ++c2) {
+      for (int r = 0; r < kRangeShapes; ++r, ++shape_index) {
+        SuperquadricShape shape;
+        for (int c = 0; c < 3; ++c) shape.a(c) = rng.Uniform(kRangeMinAxis, kRangeMaxAxis);
+        shape.e1 = rng.Uniform(kExponentClasses[c1][0], kExponentClasses[c1][1]);
+        shape.e2 = rng.Uniform(kExponentClasses[c2][0], kExponentClasses[c2][1]);
+        const double yaw = rng.Uniform(0.0, kPi);
+        const Eigen::Vector2d offset(rng.Uniform(-0.06, 0.06), rng.Uniform(-0.05, 0.05));
+        for (int lying = 0; lying < 2; ++lying) {
+          RigidTransform X_WO = Yawed(yaw, Eigen::Vector3d(offset.x(), offset.y(), shape.a.z()));
+          if (lying == 1) {
+            // On its side: S's y (even shapes) or x (odd) turned to vertical.
+            const int up = shape_index % 2 == 0 ? 1 : 0;
+            const Eigen::Vector3d axis =
+                up == 1 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+            X_WO.linear() = X_WO.linear() * Eigen::AngleAxisd(kPi / 2, axis).toRotationMatrix();
+            X_WO.translation().z() = shape.a(up);
+          }
+          for (int d = 0; d < kDistanceCount; ++d) {
+            const std::uint64_t seed =
+                50000u + static_cast<std::uint64_t>(10 * (2 * shape_index + lying) + d);
+            View v = renderer.Render(shape, X_WO, kDistances[d] + shape.a.maxCoeff(), seed);
+            v.kind = -1;
+            v.pose = shape_index;
+            v.distance = d;
+            v.e1_class = c1;
+            v.e2_class = c2;
+            v.lying = lying == 1;
+            views.push_back(std::move(v));
+          }
+        }
       }
     }
   }
@@ -184,7 +278,7 @@ std::vector<View> RenderViews(const SensorOptions& sensor) {
 
 std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, bool chamfer) {
   std::vector<Sample> samples;
-  const int capacity = 40000;
+  const int capacity = ViewRenderer::kMaxPointsPerObject;
   ObjectCloud object(capacity);
   PoseOptions pose_options;
   pose_options.centre = c.centre;
@@ -272,6 +366,84 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
   return samples;
 }
 
+// The exponent-range table of one configuration: per (e1 class, e2 class) and orientation
+// the median and the largest radial error over its views; returns whether the targets
+// (median <= 3 % in every cell, no view above 10 %) hold. With `verbose`, every view.
+bool ReportRange(const char* name, const std::vector<View>& views,
+                 const std::vector<Sample>& samples, bool verbose) {
+  std::printf(
+      "\nExponent range, %s: radial error median / max %% per class (rows e1, columns e2)\n", name);
+  bool met = true;
+  double worst = 0.0;
+  int fail = 0;
+  std::vector<double> all, cpu;
+  for (int lying = 0; lying < 2; ++lying) {
+    std::printf("%-8s %-11s", lying ? "lying" : "upright", "e1 \\ e2");
+    for (int c2 = 0; c2 < kExponentClassCount; ++c2)
+      std::printf("    [%.1f, %.1f%c", kExponentClasses[c2][0], kExponentClasses[c2][1],
+                  c2 + 1 == kExponentClassCount ? ']' : ')');
+    std::printf("\n");
+    for (int c1 = 0; c1 < kExponentClassCount; ++c1) {
+      std::printf("%-8s [%.1f, %.1f%c  ", "", kExponentClasses[c1][0], kExponentClasses[c1][1],
+                  c1 + 1 == kExponentClassCount ? ']' : ')');
+      for (int c2 = 0; c2 < kExponentClassCount; ++c2) {
+        std::vector<double> e;
+        for (std::size_t i = 0; i < views.size(); ++i) {
+          const View& v = views[i];
+          if (v.e1_class != c1 || v.e2_class != c2 || v.lying != (lying == 1)) continue;
+          const Sample& s = samples[i];
+          const double r = s.ok && s.finite ? s.radial : 1.0;  // a failed fit counts as 100 %
+          if (!(s.ok && s.finite)) ++fail;
+          e.push_back(r);
+          all.push_back(r);
+          cpu.push_back(s.cpu_ms);
+          worst = std::max(worst, r);
+        }
+        const double med = Median(e), mx = *std::max_element(e.begin(), e.end());
+        if (!(med <= 0.03) || !(mx <= 0.10)) met = false;
+        std::printf("  %5.2f / %5.1f", 100 * med, 100 * mx);
+      }
+      std::printf("\n");
+    }
+  }
+  // Marginals: per class of one exponent, over every class of the other and both orientations.
+  for (int which = 0; which < 2; ++which) {
+    std::printf("per %s class:", which == 0 ? "e1" : "e2");
+    for (int c = 0; c < kExponentClassCount; ++c) {
+      std::vector<double> e;
+      for (std::size_t i = 0; i < views.size(); ++i) {
+        const View& v = views[i];
+        if ((which == 0 ? v.e1_class : v.e2_class) != c) continue;
+        const Sample& s = samples[i];
+        e.push_back(s.ok && s.finite ? s.radial : 1.0);
+      }
+      std::printf("  [%.1f, %.1f%c %.2f / %.1f %%", kExponentClasses[c][0], kExponentClasses[c][1],
+                  c + 1 == kExponentClassCount ? ']' : ')', 100 * Median(e),
+                  100 * *std::max_element(e.begin(), e.end()));
+    }
+    std::printf("\n");
+  }
+  std::printf(
+      "all %zu views: median %.2f %%, worst %.1f %%, %d failed; thread CPU per fit median %.3f "
+      "ms, max %.3f ms; targets (median <= 3 %% per class, no view > 10 %%): %s\n",
+      all.size(), 100 * Median(all), 100 * worst, fail, Median(cpu),
+      *std::max_element(cpu.begin(), cpu.end()), met ? "MET" : "NOT MET");
+  if (verbose) {
+    for (std::size_t i = 0; i < views.size(); ++i) {
+      const View& v = views[i];
+      const Sample& s = samples[i];
+      const SuperquadricShape& g = v.truth_C.shape;
+      std::printf(
+          "  view %3zu %s d%d truth a %5.1f %5.1f %5.1f e %.2f %.2f | fit a %5.1f %5.1f %5.1f e "
+          "%.2f %.2f | err %5.2f %% it %d starts %d cpu %.2f ms\n",
+          i, v.lying ? "lying  " : "upright", v.distance, 1e3 * g.a.x(), 1e3 * g.a.y(),
+          1e3 * g.a.z(), g.e1, g.e2, 1e3 * s.shape.a.x(), 1e3 * s.shape.a.y(), 1e3 * s.shape.a.z(),
+          s.shape.e1, s.shape.e2, 100 * s.radial, s.iterations, s.starts, s.cpu_ms);
+    }
+  }
+  return met;
+}
+
 // Clutter: the whole pipeline on seeded scenes; returns {objects fitted, failures, non-finite}.
 void RunClutter(const FitOptions& fit_options, int scenes) {
   const sqgrasp::Config config;
@@ -323,6 +495,8 @@ void RunClutter(const FitOptions& fit_options, int scenes) {
 int main(int argc, char** argv) {
   using namespace sqgrasp;
   int clutter_scenes = 20;
+  bool verbose = false;  // --verbose: every exponent-range view
+  bool quick = false;    // --quick: the default and the before row only, no clutter
   // --without DEFECT renders the views without one of the synthetic Kinect's defects: what
   // each costs the fit (the clutter scenes keep them all).
   SensorOptions sensor;
@@ -330,7 +504,11 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const std::string next = i + 1 < argc ? argv[i + 1] : "";
-    if (a == "--clutter-scenes" && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
+    if (a == "--verbose") {
+      verbose = true;
+    } else if (a == "--quick") {
+      quick = true;
+    } else if (a == "--clutter-scenes" && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
       clutter_scenes = static_cast<int>(ParseWhole(argv[++i], 0));
     } else if (a == "--without" && (next == "lateral" || next == "noise" || next == "quantize" ||
                                     next == "grazing" || next == "shadow")) {
@@ -343,12 +521,13 @@ int main(int argc, char** argv) {
       if (next == "shadow") sensor.projector_shadow = false;
     } else {
       std::fprintf(stderr,
-                   "usage: bench_fit [--clutter-scenes N] "
+                   "usage: bench_fit [--clutter-scenes N] [--verbose] [--quick] "
                    "[--without lateral|noise|quantize|grazing|shadow]...\n");
       return 2;
     }
   }
   const std::vector<View> views = RenderViews(sensor);
+  const std::vector<View> range_views = RenderRangeViews(sensor);
 
   // The default row is the shipped configuration (config/sqgrasp.yaml = Config{}).
   const sqgrasp::Config shipped;
@@ -361,6 +540,12 @@ int main(int argc, char** argv) {
       mirror == MirrorMethod::kHalfTurn ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;
   std::vector<Variant> configs;
   configs.push_back({"default", base, centre, mirror});
+  // The refinement's plausibility limits before the exponent range (issue 5's 0.35, 0.2):
+  // the comparison the exponent range is reported against, in the same run.
+  FitOptions issue5 = base;
+  issue5.refine_max_shift = 0.35;
+  issue5.refine_max_axis_change = 0.2;
+  configs.push_back({"refine limits 0.35 / 0.2 (before)", issue5, centre, mirror});
   configs.push_back(
       {other_centre == CentreMethod::kPaper ? "paper centre (mean of visible)" : "footprint centre",
        base, other_centre, mirror});
@@ -472,6 +657,20 @@ int main(int argc, char** argv) {
                        MirrorMethod::kPointReflection});
   }
 
+  // Configurations also run on the exponent range (summary lines), by name.
+  std::vector<Variant> range_configs{configs[1]};
+  if (const char* names = std::getenv("BENCH_FIT_RANGE")) {
+    for (const Variant& c : configs)
+      if (std::strstr(names, c.name) != nullptr) range_configs.push_back(c);
+  }
+  if (quick) configs.resize(2);
+  // BENCH_FIT_ONLY="name;name": the default and the named configurations only.
+  if (const char* names = std::getenv("BENCH_FIT_ONLY")) {
+    std::vector<Variant> kept{configs[0], configs[1]};
+    for (std::size_t c = 2; c < configs.size(); ++c)
+      if (std::strstr(names, configs[c].name) != nullptr) kept.push_back(configs[c]);
+    configs = kept;
+  }
   std::printf(
       "bench_fit: %d kinds x %d poses x %d distances = %zu views, synthetic Kinect v1%s%s\n",
       kKindCount, kPoses, kDistanceCount, views.size(), without.empty() ? "" : " without",
@@ -583,10 +782,15 @@ int main(int argc, char** argv) {
     if (!(Mean(e) <= 0.03)) met = false;
   }
   if (!(Median(t) <= 1.0) || nonfinite > 0) met = false;
-  RunClutter(base, clutter_scenes);
+  const std::vector<Sample> range_default = RunConfig(configs[0], range_views, false);
+  const bool range_met = ReportRange("default", range_views, range_default, verbose);
+  for (const Variant& c : range_configs)
+    ReportRange(c.name, range_views, RunConfig(c, range_views, false), false);
+  if (!quick) RunClutter(base, clutter_scenes);
   std::printf(
       "\nTargets (default configuration): radial error <= 3 %% for every kind at 0.9 m, "
       "median fit <= 1 ms, no NaN: %s\n",
       met ? "MET" : "NOT MET");
+  std::printf("Targets (exponent range): %s\n", range_met ? "MET" : "NOT MET");
   return 0;
 }

@@ -164,8 +164,8 @@ struct FitOptions {
   // grows behind the visible surface (a known failure of partial-view fitting) fails that
   // test and the completed-cloud fit stands.
   bool refine_visible{true};
-  double refine_max_shift{0.35};
-  double refine_max_axis_change{0.2};
+  double refine_max_shift{2.0};
+  double refine_max_axis_change{1.0};
   int refine_iterations{15};
   // Weight of the mirrored points during the refinement (0 = the visible points alone): a
   // little of the completed cloud holds the fit back from growing behind the visible side.
@@ -369,6 +369,8 @@ class SuperquadricFitter {
   void CheckDiamond(Candidate* best, FitResult* result) const;
   void RefineOnVisible(Candidate* best, FitResult* result) const;
   void WriteResult(const Candidate& best, const RigidTransform& X_FO, FitResult* result) const;
+  // sqrt(mean d_i^2) over p_O_[0, num_points), d_i the radial distance to `state`'s surface.
+  double RmsRadial(const State& state, int num_points) const;
 
   // The problem of the completed cloud: the mode's parameters, every point, the support.
   Problem CompletedCloudProblem(FitSolve solve) const;
