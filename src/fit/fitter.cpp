@@ -214,6 +214,26 @@ struct LogBatch {
   alignas(32) double X[kSize], Y[kSize], Z[kSize], lS[kSize], W[kSize], lF[kSize], power[kSize];
 };
 
+// The residuals and Jacobian rows of a LogBatch's points, also structure-of-arrays: p_S
+// in, r and the 11 columns out (ComputeRows), then J^T W J and J^T W r over the batch
+// (Accumulate). `near_axis` marks the points the vector formulas do not cover (a
+// coordinate within kNearAxis of its semi-axis from an axis, or the centre): their rows
+// are recomputed through the log domain (ResidualFromLogs).
+struct RowBatch {
+  static constexpr int kSize = LogBatch::kSize;
+  alignas(32) double px[kSize], py[kSize], pz[kSize];
+  alignas(32) double r[kSize], w[kSize], near_axis[kSize];
+  alignas(32) double j[kFitParameterCount][kSize];
+  alignas(32) double wj[kFitParameterCount][kSize];
+};
+
+// The residual kind as coefficients of one form: with m = |p| (or 1 without the ray term),
+// h = sign m K (P - 1), dh/d(ln F) = c e1 m K P, dh/de1 = c ln F m K P, dh/da_i = ha h / a_i,
+// and along p the ray term sign K (P - 1) p / |p|; P = F^(power exponent).
+struct ResidualForm {
+  double sign, unit, c, ha, ray;
+};
+
 }  // namespace fit_internal
 
 }  // namespace sqgrasp
@@ -258,9 +278,93 @@ __attribute__((target_clones("avx2", "default"))) void ComputeLogs(LogBatch* b, 
   }
 }
 
+__attribute__((target_clones("avx2", "default"))) void ComputeRows(const LogBatch* L, RowBatch* R,
+                                                                   int n,
+                                                                   const SuperquadricShape& s,
+                                                                   const ResidualForm& form) {
+  const double a1 = s.a.x(), a2 = s.a.y(), a3 = s.a.z(), e1 = s.e1, e2 = s.e2;
+  const double p2 = 2.0 / e2, q2 = 2.0 / e1, r21 = e2 / e1;
+  const double ia1 = 1.0 / a1, ia2 = 1.0 / a2, ia3 = 1.0 / a3, ie1 = 1.0 / e1;
+  const double near1 = kNearAxis * a1, near2 = kNearAxis * a2, near3 = kNearAxis * a3;
+#pragma omp simd
+  for (int i = 0; i < n; ++i) {
+    const double x = R->px[i], y = R->py[i], z = R->pz[i];
+    const double rn = std::sqrt(x * x + y * y + z * z);
+    const double lx = L->x[i], ly = L->y[i], lz = L->z[i];
+    const double X = L->X[i], Y = L->Y[i], Z = L->Z[i], lS = L->lS[i], W = L->W[i];
+    const double lF = L->lF[i], P = L->power[i];
+    const double iF = 1.0 / std::max(W + Z, kTiny), iS = 1.0 / std::max(X + Y, kTiny);
+    const double wF = W * iF, zF = Z * iF, xS = X * iS, yS = Y * iS;
+    const double m = form.ray * rn + (1.0 - form.ray);
+    const double base = m * form.unit;
+    const double h = form.sign * base * (P - 1.0);
+    const double cF = form.c * e1 * base * P;
+    const double he1 = form.c * lF * base * P;
+    const double ha = form.ha * h;
+    const double hp = form.ray * form.sign * form.unit * (P - 1.0);
+    const double ax = std::abs(x), ay = std::abs(y), az = std::abs(z);
+    R->near_axis[i] =
+        (ax < near1) || (ay < near2) || (az < near3) || (rn < kMinPointRadius) ? 1.0 : 0.0;
+    // d(ln F)/dp away from the axes: (2/e1) (W/F) (X/S) / x and (2/e1) (Z/F) / z.
+    const double gx = std::copysign(q2 * wF * xS / std::max(ax, kTiny), x);
+    const double gy = std::copysign(q2 * wF * yS / std::max(ay, kTiny), y);
+    const double gz = std::copysign(q2 * zF / std::max(az, kTiny), z);
+    const double ray = hp / std::max(rn, kMinPointRadius);
+    const double dx = cF * gx + ray * x, dy = cF * gy + ray * y, dz = cF * gz + ray * z;
+    R->r[i] = h;
+    R->j[kA1][i] = -cF * q2 * wF * xS * ia1 + ha * ia1;
+    R->j[kA2][i] = -cF * q2 * wF * yS * ia2 + ha * ia2;
+    R->j[kA1 + 2][i] = -cF * q2 * zF * ia3 + ha * ia3;
+    R->j[kE1][i] = -cF * (r21 * wF * lS + q2 * zF * lz) * ie1 + he1;
+    R->j[kE2][i] = cF * wF * (lS - p2 * (xS * lx + yS * ly)) * ie1;
+    R->j[kT][i] = -dx;
+    R->j[kT + 1][i] = -dy;
+    R->j[kT + 2][i] = -dz;
+    // dh/dw = d x p.
+    R->j[kW][i] = dy * z - dz * y;
+    R->j[kW + 1][i] = dz * x - dx * z;
+    R->j[kW + 2][i] = dx * y - dy * x;
+  }
+}
+
+// J^T W J (upper triangle, row-major c <= d) and J^T W r of the batch, added to JtJ, Jtr.
+__attribute__((target_clones("avx2", "default"))) void Accumulate(RowBatch* R, int n,
+                                                                  double* JtJ_upper, double* Jtr) {
+  for (int c = 0; c < kFitParameterCount; ++c) {
+#pragma omp simd
+    for (int i = 0; i < n; ++i) R->wj[c][i] = R->w[i] * R->j[c][i];
+  }
+  int k = 0;
+  for (int c = 0; c < kFitParameterCount; ++c) {
+    for (int d = c; d < kFitParameterCount; ++d, ++k) {
+      double sum = 0.0;
+#pragma omp simd reduction(+ : sum)
+      for (int i = 0; i < n; ++i) sum += R->wj[c][i] * R->j[d][i];
+      JtJ_upper[k] += sum;
+    }
+    double sum = 0.0;
+#pragma omp simd reduction(+ : sum)
+    for (int i = 0; i < n; ++i) sum += R->wj[c][i] * R->r[i];
+    Jtr[c] += sum;
+  }
+}
+
 }  // namespace fit_internal
 
 namespace {
+
+// The residual kind as ComputeRows' coefficients; `unit` = MetreInResidualUnits(kind, s).
+fit_internal::ResidualForm FormOf(FitResidual kind, const SuperquadricShape& s, double unit) {
+  switch (kind) {
+    case FitResidual::kRadial:
+      return {-1.0, 1.0, 0.5, 0.0, 1.0};
+    case FitResidual::kSolina:
+      return {1.0, std::sqrt(s.a.x() * s.a.y() * s.a.z()), 1.0, 0.5, 0.0};
+    case FitResidual::kAuthors:
+      break;
+  }
+  return {1.0, unit, 0.5, 0.25, 1.0};
+}
 
 // The residual of one point and its Jacobian row (FitPointResidual) from its PointLogs;
 // `unit` = MetreInResidualUnits(kind, s), the same for every point.
@@ -354,19 +458,23 @@ double ResidualFromLogs(FitResidual kind, const SuperquadricShape& s, double uni
 
 double FitPointResidual(FitResidual kind, const SuperquadricShape& s, const Eigen::Vector3d& p,
                         FitJacobianRow* J) {
-  const double p2 = 2.0 / s.e2, q2 = 2.0 / s.e1, r21 = s.e2 / s.e1;
-  PointLogs L;
-  L.lx = std::log(std::max(std::abs(p.x()) / s.a.x(), kTiny));
-  L.ly = std::log(std::max(std::abs(p.y()) / s.a.y(), kTiny));
-  L.lz = std::log(std::max(std::abs(p.z()) / s.a.z(), kTiny));
-  L.X = std::exp(p2 * L.lx);
-  L.Y = std::exp(p2 * L.ly);
-  L.Z = std::exp(q2 * L.lz);
-  L.lS = std::log(std::max(L.X + L.Y, kTiny));
-  L.W = std::exp(r21 * L.lS);
-  L.lF = std::log(std::max(L.W + L.Z, kTiny));
-  L.power = ClampedExp(PowerExponent(kind, s.e1) * L.lF);
-  return ResidualFromLogs(kind, s, MetreInResidualUnits(kind, s), p, L, J);
+  // The fitter's own path: the batched logarithms and rows (a batch of one point), and the
+  // log-domain form for the points near an axis.
+  fit_internal::LogBatch batch;
+  fit_internal::RowBatch rows;
+  batch.x[0] = rows.px[0] = p.x();
+  batch.y[0] = rows.py[0] = p.y();
+  batch.z[0] = rows.pz[0] = p.z();
+  const double unit = MetreInResidualUnits(kind, s);
+  fit_internal::ComputeLogs(&batch, 1, s.a.x(), s.a.y(), s.a.z(), 2.0 / s.e2, 2.0 / s.e1,
+                            s.e2 / s.e1, PowerExponent(kind, s.e1));
+  const PointLogs L{batch.x[0], batch.y[0],  batch.z[0], batch.X[0],  batch.Y[0],
+                    batch.Z[0], batch.lS[0], batch.W[0], batch.lF[0], batch.power[0]};
+  if (J == nullptr) return ResidualFromLogs(kind, s, unit, p, L, nullptr);
+  fit_internal::ComputeRows(&batch, &rows, 1, s, FormOf(kind, s, unit));
+  if (rows.near_axis[0] != 0.0) return ResidualFromLogs(kind, s, unit, p, L, J);
+  for (int c = 0; c < kFitParameterCount; ++c) (*J)(c) = rows.j[c][0];
+  return rows.r[0];
 }
 
 SuperquadricFitter::SuperquadricFitter(const FitOptions& options, int max_points)
@@ -750,46 +858,63 @@ bool SuperquadricFitter::Evaluate(const Problem& problem, double loss_scale, con
   const double power_exponent = PowerExponent(options_.residual, shape.e1);
   FitJacobianRow j;
   // The points in blocks: their p_S, then the block's logarithms and powers at once
-  // (ComputeLogs), then each point's residual, Jacobian row and accumulation.
+  // (ComputeLogs), then its residuals, with the Jacobian: its rows (ComputeRows; the
+  // near-axis points through ResidualFromLogs) and their sums (Accumulate).
   fit_internal::LogBatch batch;
-  std::array<Eigen::Vector3d, fit_internal::LogBatch::kSize> p_S;
+  fit_internal::RowBatch rows;
+  const fit_internal::ResidualForm form = FormOf(options_.residual, shape, unit);
   std::array<int, fit_internal::LogBatch::kSize> index;
+  std::array<double, (kFitParameterCount * (kFitParameterCount + 1)) / 2> JtJ_upper{};
   for (int first = 0; first < problem.num_points; first += fit_internal::LogBatch::kSize) {
     const int last = std::min(problem.num_points, first + fit_internal::LogBatch::kSize);
     int m = 0;
     for (int i = first; i < last; ++i) {
       const Eigen::Vector3d q = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
       if (q.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
-      p_S[m] = q;
       index[m] = i;
-      batch.x[m] = q.x();
-      batch.y[m] = q.y();
-      batch.z[m] = q.z();
+      batch.x[m] = rows.px[m] = q.x();
+      batch.y[m] = rows.py[m] = q.y();
+      batch.z[m] = rows.pz[m] = q.z();
       ++m;
     }
     fit_internal::ComputeLogs(&batch, m, shape.a.x(), shape.a.y(), shape.a.z(), 2.0 / shape.e2,
                               2.0 / shape.e1, shape.e2 / shape.e1, power_exponent);
+    if (with_jacobian) fit_internal::ComputeRows(&batch, &rows, m, shape, form);
     for (int b = 0; b < m; ++b) {
-      const PointLogs logs{batch.x[b], batch.y[b],  batch.z[b], batch.X[b],  batch.Y[b],
-                           batch.Z[b], batch.lS[b], batch.W[b], batch.lF[b], batch.power[b]};
-      const double r = ResidualFromLogs(options_.residual, shape, unit, p_S[b], logs,
-                                        with_jacobian ? &j : nullptr);
+      double r = 0.0;
+      if (!with_jacobian || rows.near_axis[b] != 0.0) {
+        const PointLogs logs{batch.x[b], batch.y[b],  batch.z[b], batch.X[b],  batch.Y[b],
+                             batch.Z[b], batch.lS[b], batch.W[b], batch.lF[b], batch.power[b]};
+        r = ResidualFromLogs(options_.residual, shape, unit,
+                             Eigen::Vector3d(rows.px[b], rows.py[b], rows.pz[b]), logs,
+                             with_jacobian ? &j : nullptr);
+        if (with_jacobian) {
+          rows.r[b] = r;
+          for (int c = 0; c < kFitParameterCount; ++c) rows.j[c][b] = j(c);
+        }
+      } else {
+        r = rows.r[b];
+      }
       double c = 0.0, w = 1.0;
       LossOf(options_.loss, loss_scale, r, &c, &w);
-      if (problem.round_tie && with_jacobian) FoldRound(&j);
       if (index[b] >= problem.num_visible && problem.mirrored_weight != 1.0) {
         c *= problem.mirrored_weight;
         w *= problem.mirrored_weight;
       }
       equations->cost += c;
-      if (with_jacobian) {
-        // The full outer product, column by column: fixed-size and vectorised (Eigen's
-        // symmetric rank update and outer product are each a call per point).
-        const FitJacobianRow wj = w * j;
-        for (int c = 0; c < kFitParameterCount; ++c) equations->JtJ.col(c) += j(c) * wj;
-        equations->Jtr += r * wj;
+      rows.w[b] = w;
+      if (with_jacobian && problem.round_tie) {
+        rows.j[kA1][b] += rows.j[kA2][b];
+        rows.j[kA2][b] = 0.0;
       }
     }
+    if (with_jacobian) fit_internal::Accumulate(&rows, m, JtJ_upper.data(), equations->Jtr.data());
+  }
+  if (with_jacobian) {
+    int k = 0;
+    for (int c = 0; c < kFitParameterCount; ++c)
+      for (int d = c; d < kFitParameterCount; ++d, ++k)
+        equations->JtJ(c, d) = equations->JtJ(d, c) = JtJ_upper[static_cast<std::size_t>(k)];
   }
   if (problem.support_contact) {
     // Contact with the support: the vertical S axis k (the one closest to the plane
