@@ -327,20 +327,25 @@ __attribute__((target_clones("avx2", "default"))) void ComputeRows(const LogBatc
   }
 }
 
-// J^T W J (upper triangle, row-major c <= d) and J^T W r of the batch, added to JtJ, Jtr.
+// J^T W J and J^T W r of the batch over the parameters moving[0, P) only (the others a
+// solve does not read), added to JtJ (11 x 11, row-major, entries (c, d) with c listed
+// before or with d) and Jtr.
 __attribute__((target_clones("avx2", "default"))) void Accumulate(RowBatch* R, int n,
-                                                                  double* JtJ_upper, double* Jtr) {
-  for (int c = 0; c < kFitParameterCount; ++c) {
+                                                                  const int* moving, int P,
+                                                                  double* JtJ, double* Jtr) {
+  for (int a = 0; a < P; ++a) {
+    const int c = moving[a];
 #pragma omp simd
     for (int i = 0; i < n; ++i) R->wj[c][i] = R->w[i] * R->j[c][i];
   }
-  int k = 0;
-  for (int c = 0; c < kFitParameterCount; ++c) {
-    for (int d = c; d < kFitParameterCount; ++d, ++k) {
+  for (int a = 0; a < P; ++a) {
+    const int c = moving[a];
+    for (int b = a; b < P; ++b) {
+      const int d = moving[b];
       double sum = 0.0;
 #pragma omp simd reduction(+ : sum)
       for (int i = 0; i < n; ++i) sum += R->wj[c][i] * R->j[d][i];
-      JtJ_upper[k] += sum;
+      JtJ[c * kFitParameterCount + d] += sum;
     }
     double sum = 0.0;
 #pragma omp simd reduction(+ : sum)
@@ -864,7 +869,7 @@ bool SuperquadricFitter::Evaluate(const Problem& problem, double loss_scale, con
   fit_internal::RowBatch rows;
   const fit_internal::ResidualForm form = FormOf(options_.residual, shape, unit);
   std::array<int, fit_internal::LogBatch::kSize> index;
-  std::array<double, (kFitParameterCount * (kFitParameterCount + 1)) / 2> JtJ_upper{};
+  std::array<double, kFitParameterCount * kFitParameterCount> JtJ_rows{};
   for (int first = 0; first < problem.num_points; first += fit_internal::LogBatch::kSize) {
     const int last = std::min(problem.num_points, first + fit_internal::LogBatch::kSize);
     int m = 0;
@@ -908,13 +913,18 @@ bool SuperquadricFitter::Evaluate(const Problem& problem, double loss_scale, con
         rows.j[kA2][b] = 0.0;
       }
     }
-    if (with_jacobian) fit_internal::Accumulate(&rows, m, JtJ_upper.data(), equations->Jtr.data());
+    if (with_jacobian)
+      fit_internal::Accumulate(&rows, m, problem.moving.data(), problem.num_moving, JtJ_rows.data(),
+                               equations->Jtr.data());
   }
   if (with_jacobian) {
-    int k = 0;
-    for (int c = 0; c < kFitParameterCount; ++c)
-      for (int d = c; d < kFitParameterCount; ++d, ++k)
-        equations->JtJ(c, d) = equations->JtJ(d, c) = JtJ_upper[static_cast<std::size_t>(k)];
+    for (int a = 0; a < problem.num_moving; ++a) {
+      for (int b = a; b < problem.num_moving; ++b) {
+        const int c = problem.moving[a], d = problem.moving[b];
+        equations->JtJ(c, d) = equations->JtJ(d, c) =
+            JtJ_rows[static_cast<std::size_t>(c * kFitParameterCount + d)];
+      }
+    }
   }
   if (problem.support_contact) {
     // Contact with the support: the vertical S axis k (the one closest to the plane
@@ -965,6 +975,9 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
       if (moving[k] == kYaw && options_.mode == FitMode::kShapeYaw)
         moving[k] = kW + static_cast<int>(vertical);
   }
+  // The problem as evaluated: its normal equations over the parameters that move.
+  Problem moving_problem = problem;
+  moving_problem.moving = moving;
   if (problem.round_tie) {  // the tie holds from the start
     s->shape.a.y() = s->shape.a.x();
     s->shape.e2 = 1.0;
@@ -976,7 +989,7 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
   NormalEquations equations[2];
   NormalEquations* current = &equations[0];  // at *s
   NormalEquations* trial = &equations[1];    // at the candidate step
-  if (!Evaluate(problem, loss_scale, *s, current, true)) {
+  if (!Evaluate(moving_problem, loss_scale, *s, current, true)) {
     summary.termination = FitTermination::kEvaluationFailed;
     summary.initial_cost = summary.final_cost = std::numeric_limits<double>::infinity();
     return summary;
@@ -1053,7 +1066,7 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
     }
 
     const double predicted = -(Jtr.dot(delta) + 0.5 * delta.dot(JtJ * delta));
-    const bool finite = Evaluate(problem, loss_scale, c, trial, true);
+    const bool finite = Evaluate(moving_problem, loss_scale, c, trial, true);
     const double actual = current->cost - trial->cost;
     if (finite && predicted > 0.0 && actual > 0.0) {
       const double rho = actual / predicted;

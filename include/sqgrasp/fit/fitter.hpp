@@ -386,8 +386,9 @@ class SuperquadricFitter {
   bool Refine(const Problem& problem, State s, const State& completed, Candidate* best,
               FitResult* result) const;
 
-  // Cost (and the normal equations when `with_jacobian`) of `problem` at `s`, the robust
-  // loss turning at `loss_scale` residual units. False if non-finite.
+  // Cost (and the normal equations when `with_jacobian`: their entries of the problem's
+  // moving parameters, the others unspecified) of `problem` at `s`, the robust loss
+  // turning at `loss_scale` residual units. False if non-finite.
   bool Evaluate(const Problem& problem, double loss_scale, const State& s,
                 NormalEquations* equations, bool with_jacobian) const;
   // Runs LM on `problem` from `s` (in place) for at most `max_iterations`.
