@@ -104,11 +104,26 @@ double Perturbed(FitResidual kind, SuperquadricShape s, Eigen::Vector3d p, int k
 }
 
 TEST(FitTest, AnalyticJacobianMatchesCentralDifferences) {
-  const SuperquadricShape shapes[] = {kBox,     kCylinder, kSphere,
-                                      kPinched, kMixed,    {{0.05, 0.04, 0.03}, 0.15, 1.85}};
-  const Eigen::Vector3d points[] = {{0.021, -0.013, 0.034}, {-0.06, 0.02, -0.01},
-                                    {0.01, 0.0, 0.05},      {0.0, 0.0, -0.04},
-                                    {0.08, 0.05, 0.06},     {0.0, -0.03, 0.0}};
+  // The whole exponent range: both exponents at the bounds, in each class of bench_fit
+  // ([0.1, 0.5), [0.5, 1), [1, 1.5), [1.5, 1.9]) and mixed across them.
+  const SuperquadricShape shapes[] = {kBox,
+                                      kCylinder,
+                                      kSphere,
+                                      kPinched,
+                                      kMixed,
+                                      {{0.05, 0.04, 0.03}, 0.15, 1.85},
+                                      {{0.015, 0.12, 0.06}, 1.85, 0.15},
+                                      {{0.03, 0.05, 0.02}, 1.7, 0.3},
+                                      {{0.09, 0.02, 0.1}, 1.2, 1.4},
+                                      {{0.06, 0.06, 0.06}, 0.7, 1.6},
+                                      {{0.02, 0.08, 0.04}, 1.9, 0.1},
+                                      {{0.04, 0.03, 0.11}, 1.3, 0.6}};
+  // Points inside, on and outside, on the axes (the log-domain path) and just off them
+  // (the batched path next to its limit).
+  const Eigen::Vector3d points[] = {
+      {0.021, -0.013, 0.034}, {-0.06, 0.02, -0.01}, {0.01, 0.0, 0.05},   {0.0, 0.0, -0.04},
+      {0.08, 0.05, 0.06},     {0.0, -0.03, 0.0},    {1e-4, 0.02, -0.03}, {0.012, -2e-4, 3e-4},
+      {0.005, 0.004, 0.003},  {-0.11, 0.09, 0.13}};
   // Every mode's Jacobian is a column subset of these 11 (mode a: 0-4; b: + 5-7, 10; c: all).
   for (FitResidual kind : {FitResidual::kRadial, FitResidual::kSolina, FitResidual::kAuthors}) {
     for (const SuperquadricShape& s : shapes) {
@@ -219,6 +234,29 @@ TEST(FitTest, FullModeRecoversATiltedObject) {
           .ok());
   ExpectShapeNear(result.sq.shape, kMixed, 5e-4, 0.03);
   EXPECT_LT(AngleBetween(result.sq.X_FS.linear().col(2), truth.X_FS.linear().col(2)), 0.01);
+}
+
+TEST(FitTest, ModeBTurnsALyingObjectAboutTheVertical) {
+  // A cylinder on its side (S's z horizontal), its initial pose 8 degrees off in yaw about
+  // the support normal: from the start with S's z along O's x, mode b's rotation is the yaw
+  // about the vertical (the S axis closest to O's z), so the fit turns into the object.
+  const SuperquadricShape shape{{0.03, 0.03, 0.07}, 0.1, 1.0};
+  Superquadric truth;
+  truth.shape = shape;
+  truth.X_FS = X_FW() * Pose(0.5, Eigen::Vector3d(0.0, 0.0, shape.a.x())) *
+               RigidTransform(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitY()));
+  const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
+  // O: z up, x along the cylinder's axis but 8 degrees off.
+  const RigidTransform X_FO = X_FW() * Pose(0.5 + 0.14, Eigen::Vector3d(0.0, 0.0, shape.a.x()));
+  FitOptions options;
+  options.axis_permutations = 2;  // S = O, and S's z along O's x
+  options.point_budget = 1000;
+  options.max_iterations = 60;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result).ok());
+  EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 0.01);
+  EXPECT_LT(AngleBetween(result.sq.X_FS.linear().col(2), truth.X_FS.linear().col(2)), 0.02);
 }
 
 TEST(FitTest, RobustLossResistsOutliers) {
