@@ -8,11 +8,19 @@
 // to the fitted surface over their distance from its centre, averaged; reference.md
 // section 1), the symmetric Chamfer distance between the two surfaces, the fit time,
 // iterations and starts. Ablations change one thing of the default configuration each.
+// Then the exponent range (issue 17): seeded superellipsoids for every pair of exponent
+// classes (kExponentClasses, for e1 and e2), upright and lying, through the same stages,
+// reported per class for the default and for the refinement limits before it (same run).
 // Then the clutter scenes: the whole Pipeline on seeded cluttered tables, every object
 // fitted, counting non-finite results.
 //
-// Times are wall-clock (steady_clock) medians of one run on this machine; everything else
-// is deterministic.
+//   bench_fit [--clutter-scenes N] [--verbose] [--quick] [--without DEFECT]...
+// --quick: the default and the before row only, no clutter; --verbose: every range view.
+// BENCH_FIT_ONLY / BENCH_FIT_RANGE (environment): more configurations by name, for the
+// ablation table / also on the exponent range.
+//
+// Times are wall-clock (steady_clock) and thread CPU medians of one run on this machine;
+// everything else is deterministic.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
