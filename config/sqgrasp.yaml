@@ -319,15 +319,22 @@ sensor:
   # (`sqgrasp scene --noise off` switches all off).
   disparity: true               # depth through the 11-bit raw disparity (Burrus); needed by the next two
   disparity_noise: true         # Gaussian disparity noise
-  depth_sigma_coefficient: 1.425e-3  # total random depth error sigma_z = this * z^2 (noise and rounding), 1/m
+  # Defaults as measured on the real Kinect frames of ../shared/data (tools/bench/bench_sensor).
+  depth_sigma_coefficient: 0.9e-3  # white (per pixel) depth error sigma_z = this * z^2 (noise and rounding), 1/m
+  correlated_noise: true        # a spatially correlated depth error on top (block matching, depth pattern)
+  correlated_sigma_floor: 0.0014     # its sigma_z = floor + coefficient * z^2, m
+  correlated_sigma_coefficient: 0.0009  # 1/m
+  correlated_cell_px: 16        # grid of the interpolated noise field, px
   quantize: true                # round to whole raw disparity steps (about 2.5 mm at 0.9 m)
   lateral_noise: true           # jitter the depth ray by a Gaussian of lateral_sigma_px
   lateral_sigma_px: 0.5
   grazing_dropout: true         # no reading at grazing incidence: probability 0 at start, 1 at full
-  grazing_start_deg: 75
-  grazing_full_deg: 80
+  grazing_start_deg: 82
+  grazing_full_deg: 88
   projector_shadow: true        # no reading where the projector cannot see the surface
-  projector_baseline: 0.075     # projector position along camera +x, m
+  projector_baseline: 0.017     # projector position along camera +x, m (fits real shadows)
+  camera_occlusion: true        # no reading where a second viewpoint cannot see the surface
+  occlusion_baseline: -0.017    # that viewpoint along camera +x, m (IR camera of a registered image)
   min_range: 0.5                # no reading nearer (z) than this, m; 0 = no limit
   max_range: 4.0                # no reading farther than this, m; 0 = no limit
 

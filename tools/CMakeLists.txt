@@ -73,6 +73,9 @@ target_include_directories(bench_pick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgras
 # The whole Pipeline on the real Kinect clouds of ../shared/data (milk, mug, every mOSD scene).
 sqgrasp_bench(bench_real sqgrasp_pipeline sqgrasp_io)
 target_compile_definitions(bench_real PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")
+# The real clouds' sensor statistics against SceneRenderer at the same pose (issue 17).
+sqgrasp_bench(bench_sensor sqgrasp_pipeline sqgrasp_sim sqgrasp_io)
+target_compile_definitions(bench_sensor PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")
 # Every stage's median and max over the real clouds and synthetic clutter, the issue 15 targets.
 sqgrasp_bench(bench_frames sqgrasp_pipeline sqgrasp_sim sqgrasp_io)
 target_compile_definitions(bench_frames PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")

@@ -530,6 +530,12 @@ void ReadSensor(ConfigSection s, SensorOptions& o) {
   s.Read("grazing_full_deg", o.grazing_full_deg, 1.0, 90.0);
   s.Read("projector_shadow", o.projector_shadow);
   s.Read("projector_baseline", o.projector_baseline, -1.0, 1.0);
+  s.Read("camera_occlusion", o.camera_occlusion);
+  s.Read("occlusion_baseline", o.occlusion_baseline, -1.0, 1.0);
+  s.Read("correlated_noise", o.correlated_noise);
+  s.Read("correlated_sigma_floor", o.correlated_sigma_floor, 0.0, 0.05);
+  s.Read("correlated_sigma_coefficient", o.correlated_sigma_coefficient, 0.0, 0.05);
+  s.Read("correlated_cell_px", o.correlated_cell_px, 1.0, 1000.0);
   s.Read("min_range", o.min_range, 0.0, 10.0);
   s.Read("max_range", o.max_range, 0.0, 20.0);
   if ((o.disparity_noise || o.quantize) && !o.disparity)

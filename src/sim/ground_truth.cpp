@@ -100,6 +100,12 @@ std::string GroundTruthJson(const Scene& scene, const SensorFrame& frame,
       .Field("grazing_full_deg", sensor.grazing_full_deg)
       .Field("projector_shadow", sensor.projector_shadow)
       .Field("projector_baseline", sensor.projector_baseline)
+      .Field("camera_occlusion", sensor.camera_occlusion)
+      .Field("occlusion_baseline", sensor.occlusion_baseline)
+      .Field("correlated_noise", sensor.correlated_noise)
+      .Field("correlated_sigma_floor", sensor.correlated_sigma_floor)
+      .Field("correlated_sigma_coefficient", sensor.correlated_sigma_coefficient)
+      .Field("correlated_cell_px", sensor.correlated_cell_px)
       .Field("min_range", sensor.min_range)
       .Field("max_range", sensor.max_range);
   w.EndObject();

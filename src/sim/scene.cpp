@@ -121,6 +121,30 @@ SplitMix64 PixelRandom(std::uint64_t seed, std::size_t index) {
   return SplitMix64(Mix64(seed ^ Mix64(0x5851f42d4c957f2dULL * (index + 1))));
 }
 
+// The correlated noise field at pixel (u, v): unit Gaussians at the nodes of a grid of
+// `cell` pixels (each node its own stream of `seed`), interpolated bilinearly and divided
+// by the interpolation weights' norm, so its spread is 1 at every pixel.
+double CorrelatedField(std::uint64_t seed, int u, int v, double cell) {
+  const double gu = u / cell, gv = v / cell;
+  const double fu = std::floor(gu), fv = std::floor(gv);
+  const double wu = gu - fu, wv = gv - fv;
+  const std::uint64_t base = Mix64(seed ^ 0x9e3779b97f4a7c15ULL);
+  double sum = 0.0, norm = 0.0;
+  for (int j = 0; j < 2; ++j) {
+    for (int i = 0; i < 2; ++i) {
+      const double w = (i ? wu : 1.0 - wu) * (j ? wv : 1.0 - wv);
+      if (w == 0.0) continue;
+      const auto node =
+          static_cast<std::uint64_t>(static_cast<std::int64_t>(fu) + i + 4096) |
+          (static_cast<std::uint64_t>(static_cast<std::int64_t>(fv) + j + 4096) << 20);
+      SplitMix64 rng(Mix64(base + node));
+      sum += w * rng.Gaussian();
+      norm += w * w;
+    }
+  }
+  return norm > 0.0 ? sum / std::sqrt(norm) : 0.0;
+}
+
 Rgb Shade(const Rgb& base, double cos_incidence) {
   const double k = 0.3 + 0.7 * std::clamp(cos_incidence, 0.0, 1.0);
   auto ch = [k](std::uint8_t c) {
@@ -335,6 +359,17 @@ Scene DemoScene() {
 
 // ---- the sensor ----
 
+SensorOptions SensorOptions::KinectV1Uncalibrated() {
+  SensorOptions o;
+  o.depth_sigma_coefficient = kinect::kDepthSigmaCoefficient;
+  o.correlated_noise = false;
+  o.grazing_start_deg = 75.0;
+  o.grazing_full_deg = 80.0;
+  o.projector_baseline = 0.075;
+  o.camera_occlusion = false;
+  return o;
+}
+
 SensorOptions SensorOptions::Ideal() {
   SensorOptions o;
   o.disparity = false;
@@ -343,6 +378,8 @@ SensorOptions SensorOptions::Ideal() {
   o.lateral_noise = false;
   o.grazing_dropout = false;
   o.projector_shadow = false;
+  o.camera_occlusion = false;
+  o.correlated_noise = false;
   o.min_range = 0.0;
   o.max_range = 0.0;
   return o;
@@ -357,6 +394,19 @@ Status SensorOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument,
                          "depth_sigma_coefficient must be in [0, 0.1) (got %g)",
                          depth_sigma_coefficient);
+  if (!(correlated_sigma_floor >= 0.0 && correlated_sigma_floor < 0.05 &&
+        correlated_sigma_coefficient >= 0.0 && correlated_sigma_coefficient < 0.1))
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "correlated noise needs 0 <= floor (%g) < 0.05 m and 0 <= coefficient "
+                         "(%g) < 0.1",
+                         correlated_sigma_floor, correlated_sigma_coefficient);
+  if (!(correlated_cell_px >= 1.0 && correlated_cell_px <= 1000.0))
+    return Status::Error(StatusCode::kInvalidArgument, "correlated_cell_px must be in [1, 1000]");
+  if (correlated_noise && !disparity)
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "correlated noise acts on the raw disparity: switch `disparity` on");
+  if (!(std::abs(occlusion_baseline) <= 1.0))
+    return Status::Error(StatusCode::kInvalidArgument, "occlusion_baseline must be within 1 m");
   if (!(lateral_sigma_px >= 0.0 && lateral_sigma_px <= 10.0))
     return Status::Error(StatusCode::kInvalidArgument, "lateral_sigma_px must be in [0, 10]");
   if (!(grazing_start_deg > 0.0 && grazing_start_deg <= grazing_full_deg &&
@@ -487,6 +537,9 @@ Status SceneRenderer::Render(const Scene& scene, const SensorOptions& options,
   const double cos_start = std::cos(options.grazing_start_deg * kDeg);
   const double cos_full = std::cos(options.grazing_full_deg * kDeg);
   const Eigen::Vector3d projector_C(options.projector_baseline, 0.0, 0.0);
+  const Eigen::Vector3d viewpoint_C(options.occlusion_baseline, 0.0, 0.0);
+  const bool correlated = options.correlated_noise && (options.correlated_sigma_floor > 0.0 ||
+                                                       options.correlated_sigma_coefficient > 0.0);
   constexpr double kFar = 100.0;
   constexpr double kShadowSlack = 1e-4;  // m short of the point: its own surface is not a blocker
   const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -535,12 +588,25 @@ Status SceneRenderer::Render(const Scene& scene, const SensorOptions& options,
         const Hit blocker = Cast(scene, projector_C, w / length, 0.0, length - kShadowSlack, false);
         if (blocker.object != kHitNothing) continue;
       }
+      if (options.camera_occlusion) {
+        const Eigen::Vector3d w = p_C - viewpoint_C;
+        const double length = w.norm();
+        if (hit.normal_C.dot(-w) <= 0.0) continue;
+        const Hit blocker = Cast(scene, viewpoint_C, w / length, 0.0, length - kShadowSlack, false);
+        if (blocker.object != kHitNothing) continue;
+      }
 
       double z_out = z;
       std::uint16_t raw = kinect::kNoReading;
       if (options.disparity) {
         double raw_c = kinect::RawFromDepthContinuous(z);
         if (raw_sigma > 0.0) raw_c += raw_sigma * rng.Gaussian();
+        if (correlated) {
+          const double sigma_c =
+              options.correlated_sigma_floor + options.correlated_sigma_coefficient * z * z;
+          raw_c += sigma_c / kinect::RawStepAtDepth(z) *
+                   CorrelatedField(noise_seed, u, v, options.correlated_cell_px);
+        }
         if (options.quantize) raw_c = std::nearbyint(raw_c);
         if (!(raw_c >= 0.0 && raw_c <= kinect::kMaxValidRaw)) continue;
         z_out = kinect::DepthFromRawContinuous(raw_c);

@@ -134,7 +134,8 @@ TEST(SceneCli, ConfigSectionsSetTheDefaults) {
   std::ofstream(cfg) << "scene:\n  objects: 4\n  camera:\n    distance: 1.0\n"
                         "sensor:\n  disparity: false\n  disparity_noise: false\n"
                         "  quantize: false\n  lateral_noise: false\n  grazing_dropout: false\n"
-                        "  projector_shadow: false\n  min_range: 0\n  max_range: 0\n";
+                        "  projector_shadow: false\n  camera_occlusion: false\n"
+                        "  correlated_noise: false\n  min_range: 0\n  max_range: 0\n";
   const std::string a = TempDir() + "/cfg_a", b = TempDir() + "/cfg_b";
   const CommandResult ra = RunSqgrasp("scene --out " + a + " --config " + cfg);
   ASSERT_EQ(ra.exit_code, 0) << ra.err;
@@ -143,7 +144,7 @@ TEST(SceneCli, ConfigSectionsSetTheDefaults) {
   ASSERT_EQ(rb.exit_code, 0) << rb.err;
   EXPECT_EQ(Slurp(a + "/scene.pcd"), Slurp(b + "/scene.pcd"));
   EXPECT_EQ(Slurp(a + "/labels.png"), Slurp(b + "/labels.png"));
-  std::ofstream(cfg) << "sensor:\n  grazing_start_deg: 85\n";
+  std::ofstream(cfg) << "sensor:\n  grazing_start_deg: 89\n";  // beyond grazing_full_deg
   const CommandResult bad = RunSqgrasp("scene --out " + a + " --config " + cfg);
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("sensor.grazing_start_deg"), std::string::npos) << bad.err;

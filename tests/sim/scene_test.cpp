@@ -259,7 +259,10 @@ TEST(SceneNoise, DepthSpreadMatchesTheModelAt08_12_16m) {
   for (double distance : {0.8, 1.2, 1.6}) {
     SCOPED_TRACE(distance);
     const Scene scene = EmptyTableFromAbove(distance);
-    const SensorFrame frame = RenderFrame(scene, SensorOptions{}, 42);
+    SensorOptions white = SensorOptions{};
+    white.correlated_noise = false;
+    white.depth_sigma_coefficient = kinect::kDepthSigmaCoefficient;
+    const SensorFrame frame = RenderFrame(scene, white, 42);
     double sum = 0.0, sum2 = 0.0;
     int n = 0;
     for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
@@ -275,6 +278,48 @@ TEST(SceneNoise, DepthSpreadMatchesTheModelAt08_12_16m) {
     const double model = kinect::kDepthSigmaCoefficient * distance * distance;
     EXPECT_NEAR(sigma / model, 1.0, 0.2) << "sigma " << sigma << " model " << model;
     EXPECT_LT(std::abs(mean), 0.2 * model);
+  }
+}
+
+// The default model: white noise of depth_sigma_coefficient z^2 from pixel to pixel, and
+// in all the correlated error of sigma floor + coefficient z^2 on top (in quadrature).
+TEST(SceneNoise, CorrelatedNoiseAddsSpreadButNotPixelToPixel) {
+  const SensorOptions options;
+  ASSERT_TRUE(options.correlated_noise);
+  for (double distance : {0.8, 1.2}) {
+    SCOPED_TRACE(distance);
+    const Scene scene = EmptyTableFromAbove(distance);
+    const SensorFrame frame = RenderFrame(scene, options, 43);
+    double sum = 0.0, sum2 = 0.0, diff2 = 0.0;
+    int n = 0, pairs = 0;
+    for (int v = 0; v < 480; ++v) {
+      for (int u = 0; u + 1 < 640; ++u) {
+        const std::size_t i = frame.cloud.Index(u, v), j = frame.cloud.Index(u + 1, v);
+        if (std::abs(frame.true_depth[i] - distance) > 1e-4 || !IsFinite(frame.cloud[i])) continue;
+        const double e = frame.cloud[i].z() - distance;
+        sum += e;
+        sum2 += e * e;
+        ++n;
+        if (std::abs(frame.true_depth[j] - distance) > 1e-4 || !IsFinite(frame.cloud[j])) continue;
+        const double d = frame.cloud[j].z() - frame.cloud[i].z();
+        diff2 += d * d;
+        ++pairs;
+      }
+    }
+    ASSERT_GT(pairs, 50000);
+    const double mean = sum / n;
+    const double sigma = std::sqrt(sum2 / n - mean * mean);
+    const double white = options.depth_sigma_coefficient * distance * distance;
+    const double correlated =
+        options.correlated_sigma_floor + options.correlated_sigma_coefficient * distance * distance;
+    // One frame holds only (640 / 16) x (480 / 16) independent field nodes: 30 %.
+    EXPECT_NEAR(sigma / std::hypot(white, correlated), 1.0, 0.3)
+        << "sigma " << sigma << " white " << white << " correlated " << correlated;
+    // Neighbours share the field: their difference holds the white part only (at most its
+    // sqrt(2) white; less here, where rounding a flat, level table errs alike nearby).
+    const double neighbour = std::sqrt(diff2 / pairs / 2.0);
+    EXPECT_LT(neighbour, 1.3 * white) << "neighbour " << neighbour;
+    EXPECT_LT(neighbour, 0.7 * sigma) << "neighbour " << neighbour;
   }
 }
 
@@ -332,6 +377,7 @@ TEST(SceneNoise, ShadowsLieOnTheSideAwayFromTheProjector) {
                         ObjectKind::kBox, 0.3, {0.9, 35.0, 0.0});
   SensorOptions options = SensorOptions::Ideal();
   options.projector_shadow = true;
+  options.projector_baseline = 0.075;
   int shadowed = 0, right = 0, left = 0;
   CountShadowSides(scene, RenderFrame(scene, options), &shadowed, &right, &left);
   // The projector is at +x (image right): the band left of the box gets no pattern.
@@ -339,14 +385,29 @@ TEST(SceneNoise, ShadowsLieOnTheSideAwayFromTheProjector) {
   EXPECT_GE(right, shadowed * 95 / 100);
   EXPECT_LE(left, shadowed / 100);
 
-  // The same with the full sensor model, and mirrored with the projector at -x.
-  CountShadowSides(scene, RenderFrame(scene, SensorOptions{}), &shadowed, &right, &left);
+  // The same with the whole uncalibrated model, and mirrored with the projector at -x.
+  CountShadowSides(scene, RenderFrame(scene, SensorOptions::KinectV1Uncalibrated()), &shadowed,
+                   &right, &left);
   EXPECT_GT(shadowed, 150);
   EXPECT_GE(right, shadowed * 9 / 10);
   options.projector_baseline = -0.075;
   CountShadowSides(scene, RenderFrame(scene, options), &shadowed, &right, &left);
   EXPECT_GT(shadowed, 150);
   EXPECT_GE(left, shadowed * 95 / 100);
+
+  // A second viewpoint at -x (camera occlusion) alone leaves its band on the right side.
+  options = SensorOptions::Ideal();
+  options.camera_occlusion = true;
+  options.occlusion_baseline = -0.075;
+  CountShadowSides(scene, RenderFrame(scene, options), &shadowed, &right, &left);
+  EXPECT_GT(shadowed, 150);
+  EXPECT_GE(left, shadowed * 95 / 100);
+
+  // The default (fitted to real frames): bands on both sides, each narrower.
+  int shadowed_default = 0;
+  CountShadowSides(scene, RenderFrame(scene, SensorOptions{}), &shadowed_default, &right, &left);
+  EXPECT_GT(right, shadowed_default / 4);
+  EXPECT_GT(left, shadowed_default / 4);
 }
 
 TEST(SceneNoise, GrazingDropoutFollowsTheIncidenceAngle) {
@@ -355,6 +416,8 @@ TEST(SceneNoise, GrazingDropoutFollowsTheIncidenceAngle) {
                                         ObjectKind::kSphere, 0.0, {0.9, 50.0, 0.0});
   SensorOptions options = SensorOptions::Ideal();
   options.grazing_dropout = true;
+  options.grazing_start_deg = 75.0;
+  options.grazing_full_deg = 80.0;
   const SensorFrame frame = RenderFrame(scene, options);
   const Eigen::Vector3d c = (scene.X_WC.inverse() * scene.objects[0].X_WO).translation();
   int dropped = 0, kept_beyond = 0, dropped_below = 0, grazing = 0;
@@ -396,13 +459,20 @@ TEST(SceneNoise, OptionsAreValidated) {
   options.disparity = false;
   EXPECT_FALSE(options.Validate().ok());  // noise needs the disparity path
   options = SensorOptions{};
-  options.grazing_start_deg = 85.0;
+  options.grazing_start_deg = options.grazing_full_deg + 1.0;
+  EXPECT_FALSE(options.Validate().ok());
+  options = SensorOptions{};
+  options.correlated_sigma_floor = -0.001;
+  EXPECT_FALSE(options.Validate().ok());
+  options = SensorOptions{};
+  options.correlated_cell_px = 0.5;
   EXPECT_FALSE(options.Validate().ok());
   options = SensorOptions{};
   options.max_range = 0.4;
   EXPECT_FALSE(options.Validate().ok());
   EXPECT_TRUE(SensorOptions{}.Validate().ok());
   EXPECT_TRUE(SensorOptions::Ideal().Validate().ok());
+  EXPECT_TRUE(SensorOptions::KinectV1Uncalibrated().Validate().ok());
 }
 
 // ---- placement ----

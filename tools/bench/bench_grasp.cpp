@@ -19,7 +19,7 @@
 // object count, wall clock (steady_clock), median and max over the frames of the run. Everything
 // else is deterministic (seeded scenes, noise and placement).
 //
-// Usage: bench_grasp [--scenes N] [--seed S] [--verbose]
+// Usage: bench_grasp [--scenes N] [--seed S] [--verbose] [--sensor calibrated|uncalibrated]
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -74,8 +74,9 @@ struct Stats {
 
 class Bench {
  public:
-  explicit Bench(const Config& config)
+  Bench(const Config& config, const SensorOptions& sensor)
       : config_(config),
+        sensor_(sensor),
         pipeline_(config.pipeline),
         result_(pipeline_.MakeResult()),
         renderer_(config.pipeline.capacities.max_objects),
@@ -83,7 +84,7 @@ class Bench {
 
   // Runs one scene; returns the outcome (kSuccess or why not).
   int Run(const Scene& scene, std::uint64_t noise_seed, bool verbose) {
-    if (!renderer_.Render(scene, SensorOptions{}, noise_seed, &frame_).ok()) return kNoObject;
+    if (!renderer_.Render(scene, sensor_, noise_seed, &frame_).ok()) return kNoObject;
     const Clock::time_point t0 = Clock::now();
     pipeline_.ProcessFrame(frame_.cloud, &result_).IgnoreError();
     const int n = result_.object_count;
@@ -142,6 +143,7 @@ class Bench {
 
  private:
   Config config_;
+  SensorOptions sensor_;
   Pipeline pipeline_;
   FrameResult result_;
   SceneRenderer renderer_;
@@ -180,6 +182,7 @@ int main(int argc, char** argv) {
   // fit.residual and mirror.method other than the shipped ones, for comparison.
   const char* residual = nullptr;
   const char* mirror = nullptr;
+  bool uncalibrated = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
       scenes = static_cast<int>(ParseWhole(argv[++i], 0));
@@ -194,10 +197,15 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--mirror") && i + 1 < argc &&
                (!std::strcmp(argv[i + 1], "point") || !std::strcmp(argv[i + 1], "half_turn"))) {
       mirror = argv[++i];
+    } else if (!std::strcmp(argv[i], "--sensor") && i + 1 < argc &&
+               (!std::strcmp(argv[i + 1], "calibrated") ||
+                !std::strcmp(argv[i + 1], "uncalibrated"))) {
+      uncalibrated = !std::strcmp(argv[++i], "uncalibrated");
     } else {
       std::fprintf(stderr,
                    "usage: bench_grasp [--scenes N] [--seed S] [--verbose] "
-                   "[--fit-residual radial|authors|solina] [--mirror point|half_turn]\n");
+                   "[--fit-residual radial|authors|solina] [--mirror point|half_turn] "
+                   "[--sensor calibrated|uncalibrated]\n");
       return 2;
     }
   }
@@ -218,7 +226,9 @@ int main(int argc, char** argv) {
     config.pipeline.mirror.method =
         !std::strcmp(mirror, "point") ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;
   }
-  Bench bench(config);
+  Bench bench(config, uncalibrated ? SensorOptions::KinectV1Uncalibrated() : SensorOptions{});
+  std::printf("sensor: %s\n", uncalibrated ? "uncalibrated (before bench_sensor)"
+                                           : "calibrated against real frames (default)");
   SplitMix64 rng(seed);
 
   std::printf(

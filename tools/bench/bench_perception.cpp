@@ -9,7 +9,8 @@
 // Objects that touch another with a flush, coplanar face (no depth or normal cue at all)
 // are reported separately and left out of the IoU target. Not a test: run it by hand.
 //
-//   bench_perception [--scenes N] [--seed S] [--extrinsics] [--set KEY VALUE]...
+//   bench_perception [--scenes N] [--seed S] [--extrinsics] [--sensor calibrated|uncalibrated]
+//                    [--set KEY VALUE]...
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -121,6 +122,7 @@ int Run(int argc, char** argv) {
   int scenes = 200;
   std::uint64_t seed = 1;
   bool extrinsics = false;
+  bool uncalibrated = false;
   std::vector<std::pair<std::string, double>> overrides;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -130,14 +132,18 @@ int Run(int argc, char** argv) {
       seed = std::strtoull(argv[++i], nullptr, 10);
     } else if (a == "--extrinsics") {
       extrinsics = true;
+    } else if (a == "--sensor" && i + 1 < argc &&
+               (std::strcmp(argv[i + 1], "calibrated") == 0 ||
+                std::strcmp(argv[i + 1], "uncalibrated") == 0)) {
+      uncalibrated = std::strcmp(argv[++i], "uncalibrated") == 0;
     } else if (a == "--set" && i + 2 < argc) {
       // Experiments: --set segment.concavity_tolerance_deg 20 (a few numeric options).
       overrides.emplace_back(argv[i + 1], std::atof(argv[i + 2]));
       i += 2;
     } else {
-      std::fprintf(
-          stderr,
-          "usage: bench_perception [--scenes N] [--seed S] [--extrinsics] [--set KEY VALUE]...\n");
+      std::fprintf(stderr,
+                   "usage: bench_perception [--scenes N] [--seed S] [--extrinsics] "
+                   "[--sensor calibrated|uncalibrated] [--set KEY VALUE]...\n");
       return a == "--help" ? 0 : 2;
     }
   }
@@ -193,7 +199,10 @@ int Run(int argc, char** argv) {
   FrameResult frame = pipeline.MakeResult();
   SceneRenderer renderer(32);
   SensorFrame sensor(Intrinsics::KinectV1Depth(), 32);
-  const SensorOptions sensor_options;
+  const SensorOptions sensor_options =
+      uncalibrated ? SensorOptions::KinectV1Uncalibrated() : SensorOptions{};
+  std::printf("sensor: %s\n", uncalibrated ? "uncalibrated (before bench_sensor)"
+                                           : "calibrated against real frames (default)");
 
   std::vector<double> plane_err_deg;
   std::vector<double> t_plane, t_normals, t_segment, t_outliers, t_pose, t_mirror, t_fit, t_total;

@@ -124,15 +124,29 @@ Status MakeScene(const SceneOptions& options, const CameraPose& pose, std::uint6
 inline constexpr std::uint64_t kDemoSeed = 7;
 Scene DemoScene();
 
-// The sensor defects; each can be switched off. Defaults model a Kinect v1.
+// The sensor defects; each can be switched off. Defaults model a Kinect v1 as measured on
+// the real frames of ../shared/data by tools/bench/bench_sensor (README, "The synthetic
+// Kinect test bed").
 struct SensorOptions {
   // Depth passes through the 11-bit raw disparity (capture/kinect_depth.hpp, Burrus); depths whose
   // disparity leaves 0..2046 have no reading. Noise and quantisation act on the raw
   // disparity and need this on.
   bool disparity{true};
   bool disparity_noise{true};
-  // Total random depth error spread sigma_z = coefficient z^2 (noise plus rounding).
-  double depth_sigma_coefficient{kinect::kDepthSigmaCoefficient};
+  // Total white (per pixel) depth error spread sigma_z = coefficient z^2 (noise plus
+  // rounding; rounding alone gives about 0.89e-3 z^2). The default is what the real frames'
+  // pixel-to-pixel spread allows (bench_sensor); Khoshelham's 1.425e-3 is the spread that
+  // real frames show against a plane, which here comes with the correlated noise below.
+  double depth_sigma_coefficient{0.9e-3};
+  // A spatially correlated depth error on top (a real Kinect's block matching and its
+  // fixed depth pattern): per frame, a Gaussian of unit spread at the nodes of a grid of
+  // correlated_cell_px pixels, interpolated bilinearly (normalised to unit spread at every
+  // pixel), times sigma_c = correlated_sigma_floor + correlated_sigma_coefficient z^2 (m);
+  // applied to the raw disparity like the noise above (needs disparity_noise).
+  bool correlated_noise{true};
+  double correlated_sigma_floor{0.0014};
+  double correlated_sigma_coefficient{0.0009};
+  double correlated_cell_px{16.0};
   bool quantize{true};  // round to whole raw disparity steps
   // Depth is sampled through a ray jittered by a Gaussian of this many pixels.
   bool lateral_noise{true};
@@ -141,18 +155,29 @@ struct SensorOptions {
   // from its normal; between grazing_start_deg and that the reading drops out with a
   // probability rising linearly from 0 to 1.
   bool grazing_dropout{true};
-  double grazing_start_deg{75.0};
-  double grazing_full_deg{80.0};
+  double grazing_start_deg{82.0};
+  double grazing_full_deg{88.0};
   // No reading where the projector (at +projector_baseline along camera x) cannot see
   // the surface point.
   bool projector_shadow{true};
-  double projector_baseline{0.075};
+  // The default fits the real frames' shadow widths (bench_sensor), not the device's 7.5 cm.
+  double projector_baseline{0.017};
+  // No reading where a second viewpoint at +occlusion_baseline along camera x cannot see
+  // the surface point: the infrared camera when the depth image is registered to the
+  // colour camera (occlusion on the other side of a foreground edge than the shadow).
+  bool camera_occlusion{true};
+  double occlusion_baseline{-0.017};
   // Depth (z) limits; no reading outside them.
   double min_range{0.5};
   double max_range{4.0};
 
   // Every defect off: exact depth of the ray through each pixel centre.
   static SensorOptions Ideal();
+  // The model before it was checked against real frames (tools/bench/bench_sensor):
+  // white noise of 1.425e-3 z^2, no correlated noise, grazing dropout 75-80 degrees, the
+  // projector's shadow at 7.5 cm and no camera occlusion. Kept so that older figures can
+  // be reproduced.
+  static SensorOptions KinectV1Uncalibrated();
   Status Validate() const;
 };
 
