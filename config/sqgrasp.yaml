@@ -384,6 +384,13 @@ loop:
   cpu: -1                       # pin the process to this CPU; -1 = leave
   prefault_stack_kb: 0          # touch this much stack at start so that it is resident; 0 = leave
   realtime_required: false      # true: a refused setting is fatal (exit 2); false: go on
+  # Snapshots (docs/output.md, "The loop"): the frame's overlay picture as a PNG in
+  # snapshot_dir, every snapshot_every perceived frames and on SIGUSR1; after the frame's
+  # deadline, timed in the trace as the stage `snapshot`. The oldest is deleted beyond
+  # snapshot_max_files, so that the folder stays bounded.
+  snapshot_every: 0             # frames between snapshots; 0 = only on SIGUSR1
+  snapshot_dir: ""              # the folder (must exist); "" = no snapshots, SIGUSR1 ignored
+  snapshot_max_files: 100       # at most this many snapshot files are kept
 
 log:
   # Lines on stderr, with sd-daemon priority prefixes (<3> .. <7>) under systemd

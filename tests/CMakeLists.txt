@@ -81,6 +81,14 @@ sqgrasp_test(pipeline/pipeline_test sqgrasp_config)
 # runtime: the per-frame loop
 sqgrasp_test(runtime/trace_test sqgrasp_runtime)
 sqgrasp_test(runtime/loop_test sqgrasp_runtime sqgrasp_sim)
+# The whole process of `sqgrasp run` in one (tools/sqgrasp/run_service.hpp and its arm).
+sqgrasp_test(runtime/service_test sqgrasp_service)
+target_include_directories(service_test PRIVATE ${PROJECT_SOURCE_DIR}/hal
+  ${CMAKE_CURRENT_SOURCE_DIR}/support)
+# The soak's short version (issue 18; the long one by hand: README "Soak"): 3000 frames of the
+# whole process, no heap allocation after warm-up and flat resident memory, else exit 1.
+add_test(NAME soak_short COMMAND bench_soak --frames 3000)
+set_tests_properties(soak_short PROPERTIES TIMEOUT 600)
 
 # draw: the primitives, and the overlay of a frame (with io's allocation-free PNG writer)
 sqgrasp_test(draw/image_test sqgrasp_draw)

@@ -1,8 +1,28 @@
 # Programs people run: the `sqgrasp` command (sqgrasp/), the benchmarks (bench/), the
 # drive simulator (drive_sim/).
+# The process of `sqgrasp run` (the loop with its arm, the service edge, snapshots) and the
+# command-line helpers it uses, shared by the command, bench_soak and the tests that run the
+# whole process in one (tests/runtime/service_test.cpp). service.cpp is the only code that
+# links libsystemd (sd_notify).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+add_library(sqgrasp_service STATIC
+  sqgrasp/cli.cpp
+  sqgrasp/pick_world.cpp
+  sqgrasp/run_arm.cpp
+  sqgrasp/run_service.cpp
+  sqgrasp/snapshot.cpp
+  sqgrasp/varied_ring.cpp
+  sqgrasp/loop_source.cpp
+  sqgrasp/service.cpp
+)
+target_include_directories(sqgrasp_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
+target_link_libraries(sqgrasp_service PUBLIC sqgrasp_config sqgrasp_sim sqgrasp_draw
+  sqgrasp_pipeline sqgrasp_io sqgrasp_core sqgrasp_robot sqgrasp_runtime sqgrasp_hal_transports
+  sqgrasp_hal_mock sqgrasp_hal sqgrasp_capture_kinect PkgConfig::SYSTEMD)
+
 add_executable(sqgrasp
   sqgrasp/main.cpp
-  sqgrasp/cli.cpp
   sqgrasp/cmd_info.cpp
   sqgrasp/cmd_detect.cpp
   sqgrasp/cmd_fit.cpp
@@ -12,19 +32,12 @@ add_executable(sqgrasp
   sqgrasp/cmd_capture.cpp
   sqgrasp/cmd_record.cpp
   sqgrasp/cmd_pick.cpp
-  sqgrasp/pick_world.cpp
   sqgrasp/cmd_run.cpp
   sqgrasp/cmd_latency.cpp
-  sqgrasp/run_arm.cpp
-  sqgrasp/loop_source.cpp
-  sqgrasp/service.cpp
   sqgrasp/arm_bus.cpp
   sqgrasp/picture_output.cpp
 )
-# The service edge (service.cpp) is the only code that links libsystemd (sd_notify).
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
-target_link_libraries(sqgrasp PRIVATE sqgrasp_config sqgrasp_sim sqgrasp_draw sqgrasp_pipeline
+target_link_libraries(sqgrasp PRIVATE sqgrasp_service sqgrasp_config sqgrasp_sim sqgrasp_draw sqgrasp_pipeline
   sqgrasp_io sqgrasp_core sqgrasp_robot sqgrasp_runtime sqgrasp_hal_transports sqgrasp_hal_mock
   sqgrasp_hal sqgrasp_capture_kinect PkgConfig::SYSTEMD)
 
@@ -76,6 +89,10 @@ target_compile_definitions(bench_real PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_D
 # Every stage's median and max over the real clouds and synthetic clutter, the issue 15 targets.
 sqgrasp_bench(bench_frames sqgrasp_pipeline sqgrasp_sim sqgrasp_io)
 target_compile_definitions(bench_frames PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}")
+# Soak (issue 18): the whole process of `sqgrasp run` over >= 100,000 varied synthetic frames,
+# the arm picking on a simulated clock: heap allocations after warm-up, RSS, misses, picks.
+sqgrasp_bench(bench_soak sqgrasp_service)
+target_compile_definitions(bench_soak PRIVATE SQGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # sqgrasp against the usual PCL pipeline (issue 15), opt-in: needs Debian's libpcl-dev.
 option(SQGRASP_BASELINE "Build tools/baseline/bench_baseline (needs libpcl-dev)" OFF)

@@ -650,6 +650,9 @@ void ReadLoop(ConfigSection s, runtime::LoopOptions& o) {
   s.Read("cpu", o.cpu, -1, 1023);
   s.Read("prefault_stack_kb", o.prefault_stack_kb, 0, 65536);
   s.Read("realtime_required", o.realtime_required);
+  s.Read("snapshot_every", o.snapshot_every, 0, 1000000000);
+  s.Read("snapshot_dir", o.snapshot_dir);
+  s.Read("snapshot_max_files", o.snapshot_max_files, 1, 100000);
   if (const Status st = o.Validate(); !st.ok()) s.Fail("no_frame_timeout_ms", st.reason());
   s.Finish();
 }

@@ -29,6 +29,15 @@ Status LoopOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "trace_records: %d is below 64",
                          trace_records);
   }
+  if (snapshot_every < 0 || snapshot_max_files < 1) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "snapshot_every must be >= 0 and snapshot_max_files >= 1");
+  }
+  if (snapshot_every > 0 && snapshot_dir.empty()) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "snapshot_every %d needs snapshot_dir (the folder to write them into)",
+                         snapshot_every);
+  }
   if (capture_timeout_ms < 1 || no_frame_timeout_ms < capture_timeout_ms) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "capture_timeout_ms must be >= 1 and <= no_frame_timeout_ms");
@@ -67,13 +76,18 @@ void Loop::OnStage(PipelineStage stage, int object, std::int64_t start_ns, std::
   if (heartbeat_ != nullptr) heartbeat_->Beat();
 }
 
+std::int64_t Loop::arm_now_us() const {
+  return arm_period_us_ > 0 ? arm_sim_us_ : MonotonicNs() / 1000;
+}
+
 capture::FrameStatus Loop::Step() {
+  if (arm_period_us_ > 0) arm_sim_us_ += arm_period_us_;
   const std::int64_t capture_start = MonotonicNs();
   const capture::FrameStatus status = source_->Next(cloud_, info_, options_.capture_timeout_ms);
   const std::int64_t capture_end = MonotonicNs();
   if (heartbeat_ != nullptr) heartbeat_->Beat();
   if (status != capture::FrameStatus::kFrame) {
-    if (arm_ != nullptr) arm_->Step(capture_end / 1000);
+    if (arm_ != nullptr) arm_->Step(arm_now_us());
     return status;
   }
   Push(TraceStage::kCapture, -1, capture_start, capture_end);
@@ -124,7 +138,7 @@ capture::FrameStatus Loop::Step() {
       r.reason = "ok";
       const bool warming_up = counters_.frames < static_cast<std::uint64_t>(options_.warmup_frames);
       if (arm_ != nullptr && !arm_busy && !warming_up) {
-        r.handed_over = arm_->Begin(f, decision_start / 1000).ok();
+        r.handed_over = arm_->Begin(f, arm_now_us()).ok();
         if (r.handed_over) ++counters_.handed_over;
       }
     } else if (f.deferred_count > 0) {
@@ -135,7 +149,7 @@ capture::FrameStatus Loop::Step() {
       r.reason = reason_;
     }
   }
-  if (arm_ != nullptr) arm_->Step(MonotonicNs() / 1000);
+  if (arm_ != nullptr) arm_->Step(arm_now_us());
   const std::int64_t frame_end = MonotonicNs();
   Push(TraceStage::kDecision, -1, decision_start, frame_end);
   Push(TraceStage::kFrame, -1, capture_end, frame_end);
@@ -162,13 +176,15 @@ capture::FrameStatus Loop::Step() {
 bool Loop::StopArm(const char* why, double timeout_s) {
   if (arm_ == nullptr) return true;
   arm_->Stop(why);
-  const std::int64_t until = MonotonicNs() + std::llround(timeout_s * 1e9);
+  const bool simulated = arm_period_us_ > 0;
+  const std::int64_t until_us = arm_now_us() + std::llround(timeout_s * 1e6);
   while (true) {
-    arm_->Step(MonotonicNs() / 1000);
+    if (simulated) arm_sim_us_ += 1000;
+    arm_->Step(arm_now_us());
     if (heartbeat_ != nullptr) heartbeat_->Beat();
     if (arm_->settled()) return true;
-    if (MonotonicNs() > until) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (arm_now_us() > until_us) return false;
+    if (!simulated) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
 }
 
@@ -244,7 +260,7 @@ std::size_t FormatFrameJson(const FrameReport& r, char* out, std::size_t capacit
   o.Add(", \"handed_over\": %s, \"reason\": ", r.handed_over ? "true" : "false");
   o.String(r.reason);
   o.Add(", \"timing_ms\": {");
-  for (int i = 0; i < kTraceStageCount; ++i) {
+  for (int i = 0; i < kFrameStageCount; ++i) {
     const auto stage = static_cast<TraceStage>(i);
     if (i > 0) o.Add(", ");
     o.Add("\"%s\": ", stage == TraceStage::kFrame ? "total" : ToString(stage));

@@ -11,9 +11,9 @@
 namespace sqgrasp::runtime {
 namespace {
 
-constexpr const char* kStageNames[kTraceStageCount] = {"capture",  "plane",    "normals", "segment",
-                                                       "outliers", "pose",     "mirror",  "fit",
-                                                       "grasp",    "decision", "frame"};
+constexpr const char* kStageNames[kTraceStageCount] = {
+    "capture", "plane", "normals", "segment",  "outliers", "pose",
+    "mirror",  "fit",   "grasp",   "decision", "frame",    "snapshot"};
 
 }  // namespace
 

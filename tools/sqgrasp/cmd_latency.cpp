@@ -37,7 +37,7 @@ constexpr const char* kUsage =
     "  --plot FILE     PNG: a histogram of the total (top; the deadline in red, a tick every\n"
     "                  10 ms) and each frame's stages stacked (bottom; colours: README)\n";
 
-constexpr int kStages = runtime::kTraceStageCount;
+constexpr int kStages = runtime::kFrameStageCount;  // a snapshot's span is not the frame's
 constexpr int kTotal = static_cast<int>(runtime::TraceStage::kFrame);
 
 struct Series {
@@ -64,6 +64,7 @@ Series FromTrace(const std::string& path) {
     if (!runtime::ParseTraceLine(text.c_str(), &r)) {
       throw InputError(path + ":" + std::to_string(line_number) + ": malformed trace line");
     }
+    if (static_cast<int>(r.stage) >= kStages) continue;  // after the frame (a snapshot)
     runtime::StageMs& s = frames[r.frame];
     s[static_cast<int>(r.stage)] += (r.end_ns - r.start_ns) * 1e-6;
     if (r.stage == runtime::TraceStage::kFrame) complete[r.frame] = true;

@@ -2,6 +2,7 @@
 #include "pick_world.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace sqgrasp::cli {
@@ -88,23 +89,36 @@ RigidTransform BaseOnSupportPlane(const FrameResult& result, double offset) {
   return X_FB;
 }
 
-robot::PickRequest MakePickRequest(const FrameResult& result, const RigidTransform& X_BF) {
-  robot::PickRequest request;
+void MakePickRequest(const FrameResult& result, const RigidTransform& X_BF,
+                     robot::PickRequest* out) {
+  robot::PickRequest& request = *out;
+  request.count = 0;
+  // The best kMaxPickCandidates grasps by score, kept sorted by insertion: a grasp goes
+  // after every kept one of at least its score, so equal scores keep their visiting order
+  // (as a stable sort would).
   struct Ranked {
     int object;
     int grasp;
     double score;
   };
-  std::vector<Ranked> ranked;
+  std::array<Ranked, robot::kMaxPickCandidates> ranked;
+  int kept = 0;
   for (int k = 0; k < result.object_count; ++k) {
     const DetectedObject& o = result.objects[k];
     if (!o.fit.status.ok()) continue;
-    for (int i = 0; i < o.grasps.count; ++i) ranked.push_back({k, i, o.grasps.grasps[i].score});
+    for (int i = 0; i < o.grasps.count; ++i) {
+      const double score = o.grasps.grasps[i].score;
+      int at = kept;
+      while (at > 0 && !(ranked[at - 1].score >= score)) --at;
+      if (at >= robot::kMaxPickCandidates) continue;
+      const int last = std::min(kept, robot::kMaxPickCandidates - 1);
+      for (int m = last; m > at; --m) ranked[m] = ranked[m - 1];
+      ranked[at] = {k, i, score};
+      kept = std::min(kept + 1, robot::kMaxPickCandidates);
+    }
   }
-  std::stable_sort(ranked.begin(), ranked.end(),
-                   [](const Ranked& a, const Ranked& b) { return a.score > b.score; });
-  for (const Ranked& r : ranked) {
-    if (request.count == robot::kMaxPickCandidates) break;
+  for (int n = 0; n < kept; ++n) {
+    const Ranked& r = ranked[n];
     robot::PickCandidate& c = request.candidates[request.count++];
     c.object = r.object;
     c.grasp = r.grasp;
@@ -123,6 +137,11 @@ robot::PickRequest MakePickRequest(const FrameResult& result, const RigidTransfo
   const Eigen::Vector3d up_F =
       result.output_in_world ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d(result.plane_F.n);
   request.up_B = X_BF.linear() * up_F;
+}
+
+robot::PickRequest MakePickRequest(const FrameResult& result, const RigidTransform& X_BF) {
+  robot::PickRequest request;
+  MakePickRequest(result, X_BF, &request);
   return request;
 }
 
@@ -142,6 +161,20 @@ PickWorld::PickWorld(hal::ArmGripperHal* inner, std::function<void(double)> set_
       truth_(truth),
       perceived_W_(std::move(perceived_W)),
       open_width_(gripper.max_opening) {}
+
+void PickWorld::ResetPerceived(const robot::ArmModel& arm, const FrameResult& result) {
+  arm_ = arm;
+  truth_ = nullptr;
+  perceived_W_.clear();
+  for (int k = 0; k < result.object_count; ++k) {
+    if (result.objects[k].fit.status.ok()) perceived_W_.push_back(result.objects[k].sq_F);
+  }
+  tip_offset_ = 0.0;
+  open_width_ = gripper_.max_opening;
+  closings_ = 0;
+  held_ = false;
+  evaluation_ = eval::EvalResult{};
+}
 
 Status PickWorld::CommandGripper(const hal::GripperCommand& command) {
   if (!command.expect_contact) {

@@ -27,9 +27,13 @@ namespace sqgrasp::cli {
 // front at q1 = 0), so that home behind the base is out of the camera's view.
 RigidTransform BaseOnSupportPlane(const FrameResult& result, double offset);
 
-// The frame's grasps in rank order (by score, best first, over every object), in B, with
-// the objects' superquadrics and the support plane as obstacles. X_BF: the output frame F
-// in the base frame.
+// The frame's grasps in rank order (by score, best first, over every object; equal scores
+// in object and grasp order), at most robot::kMaxPickCandidates of them, in B, with the
+// objects' superquadrics and the support plane as obstacles. X_BF: the output frame F in
+// the base frame. The first form fills *out in place and allocates nothing (the loop's
+// arm); the second returns a new request.
+void MakePickRequest(const FrameResult& result, const RigidTransform& X_BF,
+                     robot::PickRequest* out);
 robot::PickRequest MakePickRequest(const FrameResult& result, const RigidTransform& X_BF);
 
 // Brings a freshly made HAL (the mock starts at the middle of its joint ranges) up and
@@ -54,6 +58,13 @@ class PickWorld final : public hal::ArmGripperHal {
   PickWorld(hal::ArmGripperHal* inner, std::function<void(double width_m)> set_object_width,
             const robot::ArmModel& arm, const GripperOptions& gripper, const Scene* truth,
             std::vector<Superquadric> perceived_W);
+
+  // A new pick in the same world object (the loop's arm, one PickWorld for the whole run):
+  // the base X_WB of `arm` and the gripper closing on the frame's fitted superquadrics (in
+  // F = W of the pick), no ground truth. Allocates nothing while the frame has at most as
+  // many fitted objects as the capacity given by Reserve.
+  void Reserve(int max_objects) { perceived_W_.reserve(static_cast<std::size_t>(max_objects)); }
+  void ResetPerceived(const robot::ArmModel& arm, const FrameResult& result);
 
   // The fingertip offset of the grasp being executed (grasp.hpp Grasp::tip_offset).
   void SetTipOffset(double tip_offset) { tip_offset_ = tip_offset; }

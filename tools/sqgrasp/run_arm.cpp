@@ -1,11 +1,13 @@
 // The pick sequence behind the per-frame loop.
 #include "run_arm.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "cli.hpp"
+#include "sqgrasp/fit/superquadric.hpp"
 
 namespace sqgrasp::cli {
 
@@ -44,6 +46,17 @@ PickActuator::PickActuator(const Config& config, runtime::ArmKind kind, bool bas
     throw std::runtime_error(std::string("cannot park the arm: ") + parked.reason());
   sequence_ = std::make_unique<robot::PickSequence>(arm_, config.pipeline.gripper, config.motion,
                                                     config.pick, config.hal.sync_period_us * 1e-6);
+  // The simulated world of every pick, made once: Begin only refills it.
+  if (mock_) {
+    world_ = std::make_unique<PickWorld>(mock_.get(), arm_, config_.pipeline.gripper, nullptr,
+                                         std::vector<Superquadric>{});
+  } else {
+    hal::ConfiguredBus* bus = bus_.get();
+    world_ = std::make_unique<PickWorld>(
+        canopen_.get(), [bus](double width) { bus->SetSimulatedGripperObject(width); }, arm_,
+        config_.pipeline.gripper, nullptr, std::vector<Superquadric>{});
+  }
+  world_->Reserve(config.pipeline.capacities.max_objects);
 }
 
 Status PickActuator::Begin(const FrameResult& result, std::int64_t /*now_us*/) {
@@ -53,22 +66,10 @@ Status PickActuator::Begin(const FrameResult& result, std::int64_t /*now_us*/) {
     if (!result.plane.found) return Status::Error(StatusCode::kNotFound, "no support plane");
     arm.X_WB = BaseOnSupportPlane(result, config_.arm.base_offset);
   }
-  *request_ = MakePickRequest(result, arm.X_WB.inverse());
+  MakePickRequest(result, arm.X_WB.inverse(), request_.get());
   if (request_->count == 0) return Status::Error(StatusCode::kNotFound, "no grasp candidates");
   // The simulated gripper (mock or drive simulator) closes on what perception found.
-  std::vector<Superquadric> perceived_F;
-  for (int k = 0; k < result.object_count; ++k) {
-    if (result.objects[k].fit.status.ok()) perceived_F.push_back(result.objects[k].sq_F);
-  }
-  if (mock_) {
-    world_ = std::make_unique<PickWorld>(mock_.get(), arm, config_.pipeline.gripper, nullptr,
-                                         perceived_F);
-  } else {
-    hal::ConfiguredBus* bus = bus_.get();
-    world_ = std::make_unique<PickWorld>(
-        canopen_.get(), [bus](double width) { bus->SetSimulatedGripperObject(width); }, arm,
-        config_.pipeline.gripper, nullptr, perceived_F);
-  }
+  world_->ResetPerceived(arm, result);
   hal::ArmGripperHal* target = world_.get();
   const Status s = sequence_->Start(*request_, target, this, hal_now_us_);
   if (!s.ok()) return s;
@@ -109,10 +110,32 @@ void PickActuator::Step(std::int64_t now_us) {
 
 void PickActuator::Stop(const char* why) {
   stopping_ = true;
-  if (running_) sequence_->Stop(why);
+  if (running_) {
+    // A moving arm: the sequence's safe stop (quick stop, the gripper left as it is).
+    sequence_->Stop(why);
+  } else if (hal_->state() == hal::HalState::kActive && !hal_->transition_pending()) {
+    // An arm standing at home: powered down normally (the drives close their brakes at
+    // standstill before they disable the power stage).
+    hal_->Deactivate(hal_now_us_).IgnoreError();
+  }
 }
 
-bool PickActuator::settled() const { return !running_ && !hal_->transition_pending(); }
+bool PickActuator::settled() const {
+  if (running_ || hal_->transition_pending()) return false;
+  if (!stopping_) return true;
+  // After Stop: nothing powered any more, and every joint at standstill.
+  const hal::HalState s = hal_->state();
+  if (s == hal::HalState::kActive || s == hal::HalState::kActivating ||
+      s == hal::HalState::kDeactivating) {
+    return false;
+  }
+  hal::JointStates js;
+  hal_->ReadJointStates(&js);
+  for (int j = 0; j < js.count; ++j) {
+    if (js.enabled[j] || std::abs(js.velocity[j]) > 1e-6) return false;
+  }
+  return true;
+}
 
 void PickActuator::OnState(const robot::PickEvent& e) {
   if (e.state == robot::PickState::kClose && world_ && e.candidate >= 0) {

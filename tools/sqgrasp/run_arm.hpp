@@ -5,7 +5,14 @@
 //
 // The HAL runs on its own clock of whole SYNC periods, advanced by Step to follow the
 // steady clock (at most one second of periods per call). Start-up parks the arm at home.
-// Begin allocates (the ranked request, the simulated world of the pick); Step does not.
+// Everything a pick needs (the request, the simulated world, the sequence's motion
+// buffers) is made at start: neither Begin nor Step allocates.
+//
+// Stop: a running pick is ended by the sequence's safe stop (quick stop by controlword, the
+// gripper left as it is, so a held object stays held; the drives close their holding
+// brakes at standstill and then disable); an arm standing idle is powered down normally.
+// settled() then holds once no transition is pending, no drive is enabled and every joint
+// stands still.
 #pragma once
 
 #include <cstdint>
@@ -35,6 +42,12 @@ class PickActuator final : public runtime::Actuator, private robot::PickObserver
   bool settled() const override;
   int picks_started() const override { return started_; }
   int picks_placed() const override { return placed_; }
+
+  // The mock HAL (loop.arm: mock; else null), for tests that read its command log.
+  const hal::MockHal* mock() const { return mock_.get(); }
+  hal::HalState hal_state() const { return hal_->state(); }
+  // The sequence's state (kIdle before the first pick).
+  robot::PickState pick_state() const { return sequence_->state(); }
 
  private:
   void OnState(const robot::PickEvent& event) override;

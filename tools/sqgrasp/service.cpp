@@ -18,6 +18,8 @@ namespace {
 
 volatile std::sig_atomic_t g_stop_signal = 0;
 void OnStopSignal(int s) { g_stop_signal = s; }
+volatile std::sig_atomic_t g_snapshot_signal = 0;
+void OnSnapshotSignal(int) { g_snapshot_signal = 1; }
 
 // Touches `kb` KiB of stack so that its pages are resident (with mlockall: locked).
 __attribute__((noinline)) void PrefaultStack(int kb) {
@@ -131,9 +133,19 @@ void InstallStopSignals() {
   sigemptyset(&a.sa_mask);
   sigaction(SIGTERM, &a, nullptr);
   sigaction(SIGINT, &a, nullptr);
+  struct sigaction u {};
+  u.sa_handler = OnSnapshotSignal;
+  sigemptyset(&u.sa_mask);
+  sigaction(SIGUSR1, &u, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
 }
 
 int StopSignal() { return g_stop_signal; }
+
+bool TakeSnapshotSignal() {
+  if (g_snapshot_signal == 0) return false;
+  g_snapshot_signal = 0;
+  return true;
+}
 
 }  // namespace sqgrasp::cli

@@ -56,5 +56,7 @@ class ServiceNotifier final : public runtime::Heartbeat {
 // the trace must not kill the service).
 void InstallStopSignals();
 int StopSignal();
+// SIGUSR1 (installed by InstallStopSignals) asks for a snapshot: true once per signal.
+bool TakeSnapshotSignal();
 
 }  // namespace sqgrasp::cli

@@ -27,6 +27,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "sqgrasp/base/status.hpp"
 #include "sqgrasp/capture/frame_source.hpp"
@@ -56,6 +57,10 @@ struct LoopOptions {
   int cpu{-1};                    // pin to this CPU; -1 = leave
   int prefault_stack_kb{0};       // touch this much stack at start; 0 = leave
   bool realtime_required{false};  // a refused setting is fatal (exit 2), else one line
+  // Snapshots, taken by the service edge after a frame (outside its deadline).
+  int snapshot_every{0};        // perceived frames between snapshots; 0 = on request only
+  std::string snapshot_dir;     // "" = no snapshots
+  int snapshot_max_files{100};  // the oldest snapshot file is deleted beyond this count
   Status Validate() const;
 };
 
@@ -96,7 +101,7 @@ class Heartbeat {
 
 // Stage durations of one frame, ms, in TraceStage order (per-object stages summed over
 // the objects); kFrame holds the total the deadline bounds.
-using StageMs = std::array<double, kTraceStageCount>;
+using StageMs = std::array<double, kFrameStageCount>;
 
 // What one frame gave: the per-frame line of `sqgrasp run --json` (docs/output.md).
 struct FrameReport {
@@ -149,6 +154,20 @@ class Loop final : private FrameMonitor {
   // The heartbeat to call between stages (may be null; not owned).
   void set_heartbeat(Heartbeat* heartbeat) { heartbeat_ = heartbeat; }
 
+  // The arm's clock: by default the steady clock (the arm moves at wall-clock speed). With
+  // period_us > 0 a simulated clock instead, advanced by period_us at every Step (and at
+  // every step of StopArm, which then does not sleep and counts its timeout on this
+  // clock): motion then takes period_us of arm time per frame, however long a frame takes.
+  void SimulateArmClock(std::int64_t period_us) { arm_period_us_ = period_us; }
+  std::int64_t arm_now_us() const;
+
+  // A span of the service edge (a snapshot) into the trace ring, for the last frame.
+  void RecordSpan(TraceStage stage, std::int64_t start_ns, std::int64_t end_ns) {
+    Push(stage, -1, start_ns, end_ns);
+  }
+  // The last frame's cloud (valid until the next Step).
+  const OrganizedCloud& cloud() const { return cloud_; }
+
   const FrameReport& report() const { return report_; }
   const FrameResult& result() const { return result_; }
   const LoopCounters& counters() const { return counters_; }
@@ -166,6 +185,8 @@ class Loop final : private FrameMonitor {
   capture::FrameSource* source_;
   Actuator* arm_;
   Heartbeat* heartbeat_{nullptr};
+  std::int64_t arm_period_us_{0};
+  std::int64_t arm_sim_us_{0};
   OrganizedCloud cloud_;
   FrameResult result_;
   capture::FrameInfo info_;

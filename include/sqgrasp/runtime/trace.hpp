@@ -13,7 +13,7 @@
 namespace sqgrasp::runtime {
 
 // The stages of one frame of the loop: capture, the pipeline's stages, the decision (best
-// grasp, the hand-over to the arm), and the whole frame.
+// grasp, the hand-over to the arm), the whole frame, and a snapshot taken after it.
 enum class TraceStage : std::uint8_t {
   kCapture,  // waiting for and copying the frame (FrameSource::Next)
   kPlane,
@@ -26,8 +26,12 @@ enum class TraceStage : std::uint8_t {
   kGrasp,
   kDecision,  // choosing and handing the best grasp to the arm, stepping the arm
   kFrame,     // end of capture to end of decision: what the deadline bounds
+  kSnapshot,  // a picture of the frame written by the service edge, after kFrame (outside it)
 };
-inline constexpr int kTraceStageCount = 11;
+inline constexpr int kTraceStageCount = 12;
+// The stages of the frame itself (kCapture .. kFrame): what the per-frame report and the
+// latency statistics hold.
+inline constexpr int kFrameStageCount = 11;
 const char* ToString(TraceStage stage);
 // The stage of a name written by ToString; false when there is none.
 bool ParseTraceStage(const char* name, TraceStage* stage);
