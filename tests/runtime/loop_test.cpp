@@ -203,6 +203,133 @@ TEST(LoopTest, DeadlineLeavesObjectsOutTakesThemFirstNextFrameAndCountsMisses) {
   for (int f = 1; f < 5; ++f) EXPECT_NE(first_fitted[f], first_fitted[f - 1]) << "frame " << f;
 }
 
+// bench_worst's adversarial frames (tools/bench/bench_worst.cpp): a flat table 1 m away seen
+// straight down, and heights above it per pixel (NaN: no reading).
+OrganizedCloud Adversarial(double (*height)(int, int)) {
+  constexpr int kW = 640, kH = 480;
+  constexpr double kF = 525.0, kCx = 319.5, kCy = 239.5;
+  OrganizedCloud cloud(kW, kH, false);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) {
+      const double z = 1.0 - height(u, v);
+      cloud.at(u, v) =
+          Eigen::Vector3f(static_cast<float>((u - kCx) / kF * z),
+                          static_cast<float>((v - kCy) / kF * z), static_cast<float>(z));
+    }
+  }
+  return cloud;
+}
+double Flat(int, int) { return 0.0; }
+double Rings(int u, int v) {
+  const int r = std::max(std::abs(u - 320), std::abs(v - 240));
+  if (r < 14 || r >= 238) return 0.0;
+  return ((r - 14) / 2) % 2 ? 0.036 : 0.02;
+}
+double Steps(int u, int v) {
+  const int r = std::max(std::abs(u - 320), std::abs(v - 240));
+  if (r < 14 || r >= 238) return 0.0;
+  return 0.02 + 0.0145 * (((r - 14) / 2) % 3);
+}
+double Checkerboard(int u, int v) {
+  if (u <= 60 || u >= 580 || v <= 40 || v >= 440) return 0.0;
+  return (u / 16 + v / 16) % 2 ? 0.02 : 0.036;
+}
+double Speckle(int u, int v) {
+  if (u <= 60 || u >= 580 || v <= 40 || v >= 440) return 0.0;
+  std::uint64_t z = static_cast<std::uint64_t>(v) * 640 + static_cast<std::uint64_t>(u);
+  z = (z + 0x9e3779b97f4a7c15ull) * 0xbf58476d1ce4e5b9ull;
+  z ^= z >> 31;
+  return 0.05 * static_cast<double>(z >> 11) * 0x1.0p-53;
+}
+double AllNan(int, int) { return std::numeric_limits<double>::quiet_NaN(); }
+
+// What one frame's trace says about the deadline: per-object spans (outliers, pose, mirror,
+// fit; and grasp planning) of objects whose work started at or after the deadline.
+struct AfterDeadline {
+  int objects_started = 0;  // objects whose first per-object span started after it
+  int grasps_started = 0;   // objects whose grasp planning started after it
+};
+
+AfterDeadline ReadFrame(const TraceRing& ring, std::uint64_t* cursor, std::uint64_t frame,
+                        double deadline_ms, bool* complete) {
+  std::vector<TraceRecord> spans;
+  TraceRecord r[256];
+  std::size_t n = 0;
+  while ((n = ring.Read(cursor, r, 256)) > 0) spans.insert(spans.end(), r, r + n);
+  std::int64_t deadline_ns = 0;
+  *complete = false;
+  for (const TraceRecord& t : spans) {
+    if (t.frame == frame && t.stage == TraceStage::kFrame) {
+      deadline_ns = t.start_ns + std::llround(deadline_ms * 1e6);
+      *complete = true;
+    }
+  }
+  AfterDeadline a;
+  for (const TraceRecord& t : spans) {
+    if (t.frame != frame || t.object < 0) continue;
+    if (t.stage == TraceStage::kOutliers && t.start_ns >= deadline_ns) ++a.objects_started;
+    if (t.stage == TraceStage::kGrasp && t.start_ns >= deadline_ns) ++a.grasps_started;
+  }
+  return a;
+}
+
+TEST(LoopTest, AdversarialFramesWithTheDeadlineOnCountEveryMissAndOverrunByOneObjectAtMost) {
+  std::vector<OrganizedCloud> ring;
+  for (double (*h)(int, int) : {Flat, Rings, Steps, Checkerboard, Speckle, AllNan}) {
+    ring.push_back(Adversarial(h));
+  }
+  constexpr int kFrames = 12;  // each frame twice
+  for (const double deadline_ms : {33.3, 2.0}) {
+    RingSource source(ring);
+    LoopOptions options;
+    options.deadline_ms = deadline_ms;  // 2 ms: even the plain table's early stages miss it
+    options.trace_records = 1 << 16;
+    Loop loop(options, Options(), &source, nullptr);
+    std::uint64_t cursor = 0;
+    std::uint64_t misses = 0;
+    int frames_with_objects = 0;
+    for (int f = 0; f < kFrames; ++f) {
+      ASSERT_EQ(loop.Step(), capture::FrameStatus::kFrame);
+      const FrameReport& rep = loop.report();
+      const FrameResult& res = loop.result();
+      // A miss is what the report says: the frame's total over the deadline, and counted.
+      EXPECT_EQ(rep.deadline_miss, rep.stage_ms[static_cast<int>(TraceStage::kFrame)] > deadline_ms)
+          << "frame " << f;
+      misses += rep.deadline_miss ? 1 : 0;
+      EXPECT_EQ(loop.counters().deadline_misses, misses) << "frame " << f;
+      bool complete = false;
+      const AfterDeadline a =
+          ReadFrame(loop.trace(), &cursor, rep.frame_index, deadline_ms, &complete);
+      ASSERT_TRUE(complete) << "frame " << f << ": no frame span in the trace";
+      // Once the budget is spent, at most one more object's fit chain and one object's grasp
+      // planning start (the first of the order always runs).
+      EXPECT_LE(a.objects_started, 1) << "frame " << f << " (deadline " << deadline_ms << " ms)";
+      EXPECT_LE(a.grasps_started, 1) << "frame " << f << " (deadline " << deadline_ms << " ms)";
+      // Every object is either processed or left out with the reason "deadline".
+      int processed = 0;
+      for (int k = 0; k < res.object_count; ++k) {
+        if (res.objects[k].deferred) {
+          EXPECT_STREQ(res.objects[k].fit.status.reason(), "deadline: left out, first next frame");
+        } else {
+          ++processed;
+        }
+      }
+      EXPECT_EQ(res.deferred_count, res.object_count - processed);
+      if (res.object_count > 0) ++frames_with_objects;
+      if (deadline_ms == 2.0 && res.object_count > 0) {
+        // The budget was spent before the per-object stages began: exactly one object.
+        EXPECT_EQ(processed, 1) << "frame " << f;
+        EXPECT_TRUE(rep.deadline_miss);
+      }
+    }
+    EXPECT_GT(frames_with_objects, 0);
+    // Every frame that missed is counted (the all-NaN frame, with no work, may not miss).
+    if (deadline_ms == 2.0) {
+      EXPECT_GE(loop.counters().deadline_misses, static_cast<std::uint64_t>(frames_with_objects));
+    }
+  }
+}
+
 TEST(LoopTest, OptionsAreValidated) {
   LoopOptions o;
   EXPECT_TRUE(o.Validate().ok());
