@@ -2,12 +2,14 @@
 // lines and the summary, the arm picking on config/sim.yaml, a trace analysed by `latency`,
 // bad configuration, and a test that plays the service manager (NOTIFY_SOCKET: READY,
 // regular WATCHDOG pings also while the arm moves, STOPPING; SIGTERM -> exit 0 within 5 s).
+#include <dirent.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -134,6 +136,148 @@ TEST(RunCliTest, RefusedRealtimeSettingIsOneLineAndFatalOnlyWhenRequired) {
   EXPECT_EQ(o.exit_code, 0) << o.err;
   EXPECT_NE(o.err.find("loop.cpu 1000: sched_setaffinity refused"), std::string::npos) << o.err;
   EXPECT_EQ(Lines(o.out).size(), 2u);
+}
+
+// `sqgrasp run ARGS` as a separate process, stdout and stderr into files.
+struct Spawned {
+  pid_t pid{0};
+  std::string out_path;
+  std::string err_path;
+};
+
+Spawned SpawnRun(const std::vector<std::string>& args, const std::string& name) {
+  Spawned s;
+  s.out_path = TempDir() + "/" + name + "-out.txt";
+  s.err_path = TempDir() + "/" + name + "-err.txt";
+  std::vector<std::string> argv_s = {SQGRASP_BINARY, "run"};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, s.out_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, s.err_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (posix_spawn(&s.pid, argv[0], &actions, nullptr, argv.data(), environ) != 0) s.pid = 0;
+  posix_spawn_file_actions_destroy(&actions);
+  return s;
+}
+
+// Waits until `path` contains `text` (polling), at most timeout_s; false on time out or
+// when the process ended.
+bool WaitFor(const Spawned& s, const std::string& path, const std::string& text, double timeout_s) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < until) {
+    if (Slurp(path).find(text) != std::string::npos) return true;
+    int status = 0;
+    if (waitpid(s.pid, &status, WNOHANG) == s.pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
+}
+
+// Waits at most timeout_s for the exit; its code, or -1 (then killed).
+int WaitExit(const Spawned& s, double timeout_s) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  int status = 0;
+  while (std::chrono::steady_clock::now() < until) {
+    if (waitpid(s.pid, &status, WNOHANG) == s.pid) {
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(s.pid, SIGKILL);
+  waitpid(s.pid, &status, 0);
+  return -1;
+}
+
+TEST(RunCliTest, SigtermWhileTheArmMovesQuickStopsKeepsTheGripperAndExitsZeroWithinFiveSeconds) {
+  const std::string config = TempDir() + "/sim-debug.yaml";
+  Spit(config, Slurp(kSource + "/config/sim.yaml") + "\nlog:\n  level: debug\n");
+  const std::string trace = TempDir() + "/sigterm-trace.csv";
+  const Spawned s = SpawnRun({"--config", config, "--json", "--trace", trace}, "sigterm");
+  ASSERT_GT(s.pid, 0);
+  // The arm on its way to the first pregrasp: moving.
+  ASSERT_TRUE(WaitFor(s, s.err_path, "pick 1: to_pregrasp", 120.0)) << Slurp(s.err_path);
+  const auto term = std::chrono::steady_clock::now();
+  ASSERT_EQ(kill(s.pid, SIGTERM), 0);
+  const int code = WaitExit(s, 5.0);
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - term).count();
+  EXPECT_EQ(code, 0) << Slurp(s.err_path);
+  EXPECT_LT(took, 5.0);
+  const std::string err = Slurp(s.err_path);
+  const std::size_t signal_at = err.find("signal 15: stopping");
+  ASSERT_NE(signal_at, std::string::npos) << err;
+  // After the signal: the sequence's safe stop (a quick stop), no further state of the pick
+  // (the gripper is not opened, nothing moves on).
+  const std::string after = err.substr(signal_at);
+  const std::size_t stop_at = after.find("pick 1: safe_stopped (stop: signal; quick stop");
+  EXPECT_NE(stop_at, std::string::npos) << after;
+  for (const char* state : {"pick 1: open", "pick 1: approach", "pick 1: home", "pick 1: lift"}) {
+    EXPECT_EQ(after.find(state), std::string::npos) << state << " after the signal: " << after;
+  }
+  const std::vector<std::string> out = Lines(Slurp(s.out_path));
+  ASSERT_GE(out.size(), 2u);
+  const std::string& summary = out.back();
+  EXPECT_NE(summary.find("\"arm_settled\": true"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"stopped_by\": \"signal\""), std::string::npos) << summary;
+  // The trace holds the last reported frame (flushed at the stop).
+  const std::string& last = out[out.size() - 2];
+  const std::size_t at = last.find("\"frame_index\": ");
+  ASSERT_NE(at, std::string::npos) << last;
+  const std::string index = last.substr(at + 15, last.find(',', at) - at - 15);
+  EXPECT_NE(Slurp(trace).find("\n" + index + ",frame,"), std::string::npos) << index;
+}
+
+TEST(RunCliTest, SigusrOneWritesOneSnapshot) {
+  const std::string dir = TempDir() + "/usr1-snapshots";
+  mkdir(dir.c_str(), 0755);
+  const std::string config = TempDir() + "/usr1.yaml";
+  Spit(config,
+       "capture:\n  source: synthetic\n  synthetic:\n    frames: 2\n    objects: 3\n"
+       "    rate_hz: 30\nloop:\n  arm: none\n  snapshot_dir: \"" +
+           dir + "\"\n");
+  const Spawned s = SpawnRun({"--config", config, "--json"}, "usr1");
+  ASSERT_GT(s.pid, 0);
+  ASSERT_TRUE(WaitFor(s, s.out_path, "\"frame_index\": ", 120.0)) << Slurp(s.err_path);
+  ASSERT_EQ(kill(s.pid, SIGUSR1), 0);
+  const std::string png_prefix = dir + "/snapshot-";
+  std::string found;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (found.empty() && std::chrono::steady_clock::now() < until) {
+    if (DIR* d = opendir(dir.c_str())) {
+      while (dirent* e = readdir(d)) {
+        if (std::string(e->d_name).rfind("snapshot-", 0) == 0) found = dir + "/" + e->d_name;
+      }
+      closedir(d);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_FALSE(found.empty()) << "no snapshot after SIGUSR1: " << Slurp(s.err_path);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(kill(s.pid, SIGTERM), 0);
+  EXPECT_EQ(WaitExit(s, 5.0), 0) << Slurp(s.err_path);
+  int files = 0;
+  if (DIR* d = opendir(dir.c_str())) {
+    while (dirent* e = readdir(d)) files += std::string(e->d_name).rfind("snapshot-", 0) == 0;
+    closedir(d);
+  }
+  EXPECT_EQ(files, 1);  // one signal, one picture (snapshot_every is 0)
+  // A PNG of the frame's size: the signature, then IHDR's width and height (big-endian).
+  const std::string png = Slurp(found);
+  ASSERT_GT(png.size(), 24u);
+  EXPECT_EQ(png.substr(1, 3), "PNG");
+  auto be32 = [&](std::size_t i) {
+    return (static_cast<unsigned char>(png[i]) << 24) |
+           (static_cast<unsigned char>(png[i + 1]) << 16) |
+           (static_cast<unsigned char>(png[i + 2]) << 8) | static_cast<unsigned char>(png[i + 3]);
+  };
+  EXPECT_EQ(be32(16), 640u);
+  EXPECT_EQ(be32(20), 480u);
+  EXPECT_NE(Slurp(s.out_path).find("\"snapshots\": 1"), std::string::npos);
 }
 
 // Plays systemd's side of Type=notify with a watchdog.
