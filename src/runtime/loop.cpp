@@ -98,7 +98,7 @@ capture::FrameStatus Loop::Step() {
   r.timestamp_s = info_.timestamp_s;
   r.source_index = info_.source_index;
   const bool arm_busy = arm_ != nullptr && !arm_->idle();
-  r.paused = arm_busy && options_.while_moving == WhileMoving::kPause;
+  r.paused = arm_ != nullptr && arm_->moving() && options_.while_moving == WhileMoving::kPause;
   if (!r.paused) {
     FrameBudget budget;
     budget.monitor = this;

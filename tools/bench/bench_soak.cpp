@@ -204,6 +204,7 @@ int main(int argc, char** argv) {
   }
   const int picks0 = a->picks_started();
   const int placed0 = a->picks_placed();
+  const int safe0 = a->safe_stops();
   const std::uint64_t frames0 = service->reported();
   const std::uint64_t misses0 = service->misses();
   const std::uint64_t perceived0 = service->loop().counters().perceived;
@@ -239,6 +240,7 @@ int main(int argc, char** argv) {
   const std::uint64_t perceived = service->loop().counters().perceived - perceived0;
   const int picks = a->picks_started() - picks0;
   const int placed = a->picks_placed() - placed0;
+  const int safe_stops = a->safe_stops() - safe0;
   service->Finish("frames", 0);
 
   std::printf("frames %llu (perceived %llu), warm-up %ld frames\n",
@@ -250,7 +252,8 @@ int main(int argc, char** argv) {
   std::printf("deadline misses: %llu, %.1f per 10,000 frames (%.1f per 10,000 perceived)\n",
               static_cast<unsigned long long>(misses), 1e4 * static_cast<double>(misses) / measured,
               perceived > 0 ? 1e4 * static_cast<double>(misses) / perceived : 0.0);
-  std::printf("picks attempted %d, placed %d\n", picks, placed);
+  std::printf("picks attempted %d, placed %d, ended in a safe stop %d%s\n", picks, placed,
+              safe_stops, a->faulted() ? " (a HAL fault stopped the arm for good)" : "");
   std::printf("snapshots %d\n", service->snapshots().written());
   std::printf("speed: %.1f frames/s wall, %.2f ms CPU per frame (process CPU time)\n",
               measured / wall, 1e3 * cpu / static_cast<double>(measured));

@@ -88,10 +88,14 @@ void PickActuator::Advance() {
     running_ = false;
     const robot::PickSummary& s = sequence_->summary();
     if (s.final_state == robot::PickState::kPlaced) ++placed_;
-    if (s.final_state == robot::PickState::kSafeStopped) faulted_ = true;
+    if (s.final_state == robot::PickState::kSafeStopped) {
+      ++safe_stops_;
+      faulted_ = s.faulted;
+    }
     log_->Log(s.final_state == robot::PickState::kSafeStopped ? runtime::LogLevel::kWarning
                                                               : runtime::LogLevel::kInfo,
-              "pick %d: %s (%s)", started_, robot::ToString(s.final_state), s.reason);
+              "pick %d: %s (%s)%s", started_, robot::ToString(s.final_state), s.reason,
+              faulted_ ? "; HAL fault: no further pick until the service is restarted" : "");
   }
 }
 

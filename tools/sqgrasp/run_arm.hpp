@@ -13,6 +13,11 @@
 // brakes at standstill and then disable); an arm standing idle is powered down normally.
 // settled() then holds once no transition is pending, no drive is enabled and every joint
 // stands still.
+//
+// A pick that ends in a safe stop without a HAL fault (no reachable path, a state timeout)
+// leaves the drives disabled; the next pick's start-up enables them again. A HAL fault
+// (a drive fault, a lost node, the bus) leaves the arm stopped for good: no further pick
+// until the service is restarted (perception goes on).
 #pragma once
 
 #include <cstdint>
@@ -36,12 +41,15 @@ class PickActuator final : public runtime::Actuator, private robot::PickObserver
   PickActuator(const Config& config, runtime::ArmKind kind, bool base_on_plane, Logger* log);
 
   bool idle() const override { return !running_ && !stopping_ && !faulted_; }
+  bool moving() const override { return running_ || (stopping_ && !settled()); }
   Status Begin(const FrameResult& result, std::int64_t now_us) override;
   void Step(std::int64_t now_us) override;
   void Stop(const char* why) override;
   bool settled() const override;
   int picks_started() const override { return started_; }
   int picks_placed() const override { return placed_; }
+  int safe_stops() const { return safe_stops_; }
+  bool faulted() const { return faulted_; }
 
   // The mock HAL (loop.arm: mock; else null), for tests that read its command log.
   const hal::MockHal* mock() const { return mock_.get(); }
@@ -72,6 +80,7 @@ class PickActuator final : public runtime::Actuator, private robot::PickObserver
   bool faulted_{false};
   int started_{0};
   int placed_{0};
+  int safe_stops_{0};
 };
 
 }  // namespace sqgrasp::cli

@@ -91,7 +91,7 @@ RunEvent RunService::Step() {
     log_->Log(runtime::LogLevel::kInfo, "ready after %d warm-up frames", warm_);
   }
   const capture::FrameStatus status = loop_->Step();
-  notifier_.Tick(loop_->counters(), arm_ != nullptr && !arm_->idle());
+  notifier_.Tick(loop_->counters(), arm_ != nullptr && arm_->moving());
   if (status == capture::FrameStatus::kFrame) snapshots_.AfterFrame(*loop_);
   DrainTrace();
   if (status == capture::FrameStatus::kEndOfStream) return RunEvent::kEndOfStream;

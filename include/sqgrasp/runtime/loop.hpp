@@ -13,7 +13,7 @@
 // frames and the configuration alone.
 //
 // Nothing is handed to the arm during the first warmup_frames frames. While the arm moves
-// (Actuator::idle() false), while_moving = pause skips perception (the
+// (Actuator::moving()), while_moving = pause skips perception (the
 // frame is still taken from the source, which paces the loop, and reported as paused);
 // perceive runs the pipeline without handing anything over.
 //
@@ -76,6 +76,9 @@ class Actuator {
   virtual ~Actuator() = default;
   // Ready for a new pick (no sequence running, no fault).
   virtual bool idle() const = 0;
+  // A pick under way or a stop being carried out (while_moving applies). An arm stopped by
+  // a fault is neither idle nor moving: perception goes on, nothing is handed over.
+  virtual bool moving() const = 0;
   // Hands the frame's grasps over (result->best_object >= 0); kOk when a pick started.
   virtual Status Begin(const FrameResult& result, std::int64_t now_us) = 0;
   // Advances the HAL and the pick sequence to now_us (steady_clock microseconds).
