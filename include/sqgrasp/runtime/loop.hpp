@@ -70,7 +70,8 @@ struct LogOptions {
 };
 
 // The arm side of the loop, implemented at the edge over the HAL and the pick sequence.
-// None of these may allocate once the loop runs, but Begin, which starts a pick.
+// None of these may allocate once the loop runs (Begin included: what a pick needs is
+// made at start).
 class Actuator {
  public:
   virtual ~Actuator() = default;
