@@ -213,8 +213,12 @@ int main(int argc, char** argv) {
   const auto wall0 = std::chrono::steady_clock::now();
   const std::size_t allocations0 = g_allocations.load();
   double rss_max = rss_start;
+  std::uint64_t paused_misses = 0;  // frames paused for the arm over the deadline (wall clock)
   while (service->reported() < frames0 + static_cast<std::uint64_t>(frames)) {
-    service->Step();
+    if (service->Step() == cli::RunEvent::kFrame) {
+      const runtime::FrameReport& r = service->loop().report();
+      paused_misses += r.paused && r.deadline_miss ? 1 : 0;
+    }
     const std::uint64_t done = service->reported() - frames0;
     if (done % 1000 == 0 && done > 0) {
       const double rss = RssMiB();
@@ -249,9 +253,14 @@ int main(int argc, char** argv) {
   std::printf("heap allocations after warm-up: %zu\n", allocations);
   std::printf("RSS: start %.1f MiB, end %.1f MiB, max %.1f MiB (peak of the process %.1f MiB)\n",
               rss_start, rss_end, rss_max, MaxRssMiB());
-  std::printf("deadline misses: %llu, %.1f per 10,000 frames (%.1f per 10,000 perceived)\n",
-              static_cast<unsigned long long>(misses), 1e4 * static_cast<double>(misses) / measured,
-              perceived > 0 ? 1e4 * static_cast<double>(misses) / perceived : 0.0);
+  const std::uint64_t perceived_misses = misses - paused_misses;
+  std::printf(
+      "deadline misses: %llu, %.1f per 10,000 frames; of the perceived frames %llu "
+      "(%.1f per 10,000 perceived), of the frames paused for the arm %llu\n",
+      static_cast<unsigned long long>(misses), 1e4 * static_cast<double>(misses) / measured,
+      static_cast<unsigned long long>(perceived_misses),
+      perceived > 0 ? 1e4 * static_cast<double>(perceived_misses) / perceived : 0.0,
+      static_cast<unsigned long long>(paused_misses));
   std::printf("picks attempted %d, placed %d, ended in a safe stop %d%s\n", picks, placed,
               safe_stops, a->faulted() ? " (a HAL fault stopped the arm for good)" : "");
   std::printf("snapshots %d\n", service->snapshots().written());
