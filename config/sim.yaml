@@ -27,8 +27,8 @@ arm:
 
 # `sqgrasp run --config config/sim.yaml`: the synthetic Kinect, and the arm picking
 # whenever it is idle: the CANopen master against the drive simulator on an in-process bus
-# (its gripper closes on nothing, so every grasp ends as a miss and the sequence tries the
-# next); `arm: mock` instead closes the mock HAL's gripper on the perceived superquadrics.
+# (its gripper closes on the frame's perceived superquadrics); `arm: mock` does the same
+# with the mock HAL.
 capture:
   source: synthetic
 

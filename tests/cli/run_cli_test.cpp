@@ -199,8 +199,8 @@ TEST(RunCliTest, SigtermWhileTheArmMovesQuickStopsKeepsTheGripperAndExitsZeroWit
   const std::string trace = TempDir() + "/sigterm-trace.csv";
   const Spawned s = SpawnRun({"--config", config, "--json", "--trace", trace}, "sigterm");
   ASSERT_GT(s.pid, 0);
-  // The arm on its way to the first pregrasp: moving.
-  ASSERT_TRUE(WaitFor(s, s.err_path, "pick 1: to_pregrasp", 120.0)) << Slurp(s.err_path);
+  // The arm on its way to a pregrasp: moving (the first pick whose candidate was planned).
+  ASSERT_TRUE(WaitFor(s, s.err_path, ": to_pregrasp candidate", 120.0)) << Slurp(s.err_path);
   const auto term = std::chrono::steady_clock::now();
   ASSERT_EQ(kill(s.pid, SIGTERM), 0);
   const int code = WaitExit(s, 5.0);
@@ -209,15 +209,22 @@ TEST(RunCliTest, SigtermWhileTheArmMovesQuickStopsKeepsTheGripperAndExitsZeroWit
   EXPECT_EQ(code, 0) << Slurp(s.err_path);
   EXPECT_LT(took, 5.0);
   const std::string err = Slurp(s.err_path);
+  // "sqgrasp: pick N: to_pregrasp candidate ...": the pick that was moving.
+  const std::size_t moving_at = err.find(": to_pregrasp candidate");
+  ASSERT_NE(moving_at, std::string::npos);
+  const std::size_t pick_at = err.rfind("pick ", moving_at);
+  ASSERT_NE(pick_at, std::string::npos);
+  const std::string pick = err.substr(pick_at, moving_at - pick_at);  // "pick N"
   const std::size_t signal_at = err.find("signal 15: stopping");
   ASSERT_NE(signal_at, std::string::npos) << err;
   // After the signal: the sequence's safe stop (a quick stop), no further state of the pick
   // (the gripper is not opened, nothing moves on).
   const std::string after = err.substr(signal_at);
-  const std::size_t stop_at = after.find("pick 1: safe_stopped (stop: signal; quick stop");
-  EXPECT_NE(stop_at, std::string::npos) << after;
-  for (const char* state : {"pick 1: open", "pick 1: approach", "pick 1: home", "pick 1: lift"}) {
-    EXPECT_EQ(after.find(state), std::string::npos) << state << " after the signal: " << after;
+  EXPECT_NE(after.find(pick + ": safe_stopped (stop: signal; quick stop"), std::string::npos)
+      << pick << ": " << after;
+  for (const char* state : {": open", ": approach", ": home", ": lift"}) {
+    EXPECT_EQ(after.find(pick + state), std::string::npos)
+        << state << " after the signal: " << after;
   }
   const std::vector<std::string> out = Lines(Slurp(s.out_path));
   ASSERT_GE(out.size(), 2u);
