@@ -308,8 +308,13 @@ TEST(LoopTest, AdversarialFramesWithTheDeadlineOnCountEveryMissAndOverrunByOneOb
       // Every object is either processed or left out with the reason "deadline".
       int processed = 0;
       for (int k = 0; k < res.object_count; ++k) {
-        if (res.objects[k].deferred) {
-          EXPECT_STREQ(res.objects[k].fit.status.reason(), "deadline: left out, first next frame");
+        const DetectedObject& o = res.objects[k];
+        if (o.deferred) {
+          // Left out before its fit, or fitted and left out of grasp planning.
+          const std::string why =
+              o.fit.status.ok() ? o.grasps.status.reason() : o.fit.status.reason();
+          EXPECT_EQ(why.rfind("deadline", 0), 0u)
+              << "frame " << f << ", object " << k << ": " << why;
         } else {
           ++processed;
         }
