@@ -389,6 +389,7 @@ class CheckingArm final : public Actuator {
  public:
   explicit CheckingArm(double max_opening) : max_opening_(max_opening) {}
   bool idle() const override { return true; }
+  bool moving() const override { return false; }
   Status Begin(const FrameResult& r, std::int64_t) override {
     ++begun_;
     const Grasp& g = r.objects[r.best_object].grasps.grasps[r.best_grasp];

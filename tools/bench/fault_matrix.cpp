@@ -891,6 +891,7 @@ class MockArm final : public runtime::Actuator, private robot::PickObserver {
                                               robot::PickOptions{}, config_.sync_period_us * 1e-6);
   }
   bool idle() const override { return !running_; }
+  bool moving() const override { return running_; }
   Status Begin(const FrameResult& result, std::int64_t) override {
     if (running_) return Status::Error(StatusCode::kInvalidArgument, "busy");
     if (!result.plane.found) return Status::Error(StatusCode::kNotFound, "no plane");
