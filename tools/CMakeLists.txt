@@ -102,6 +102,9 @@ target_compile_definitions(bench_frames PRIVATE SQGRASP_DATA_DIR="${SQGRASP_DATA
 # Soak (issue 18): the whole process of `sqgrasp run` over >= 100,000 varied synthetic frames,
 # the arm picking on a simulated clock: heap allocations after warm-up, RSS, misses, picks.
 sqgrasp_bench(bench_soak sqgrasp_service)
+# The tests' counting allocator (malloc, calloc, realloc, every operator new of the process).
+target_sources(bench_soak PRIVATE ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
+target_include_directories(bench_soak PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 target_compile_definitions(bench_soak PRIVATE SQGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # sqgrasp against the usual PCL pipeline (issue 15), opt-in: needs Debian's libpcl-dev.

@@ -16,6 +16,7 @@
 
 #include "alloc_counter.hpp"
 #include "sqgrasp/sim/synthetic_source.hpp"
+#include "worst_frames.hpp"
 
 namespace sqgrasp::runtime {
 namespace {
@@ -203,45 +204,12 @@ TEST(LoopTest, DeadlineLeavesObjectsOutTakesThemFirstNextFrameAndCountsMisses) {
   for (int f = 1; f < 5; ++f) EXPECT_NE(first_fitted[f], first_fitted[f - 1]) << "frame " << f;
 }
 
-// bench_worst's adversarial frames (tools/bench/bench_worst.cpp): a flat table 1 m away seen
-// straight down, and heights above it per pixel (NaN: no reading).
-OrganizedCloud Adversarial(double (*height)(int, int)) {
-  constexpr int kW = 640, kH = 480;
-  constexpr double kF = 525.0, kCx = 319.5, kCy = 239.5;
-  OrganizedCloud cloud(kW, kH, false);
-  for (int v = 0; v < kH; ++v) {
-    for (int u = 0; u < kW; ++u) {
-      const double z = 1.0 - height(u, v);
-      cloud.at(u, v) =
-          Eigen::Vector3f(static_cast<float>((u - kCx) / kF * z),
-                          static_cast<float>((v - kCy) / kF * z), static_cast<float>(z));
-    }
-  }
+// bench_worst's adversarial frames (tools/bench/worst_frames.hpp).
+OrganizedCloud Adversarial(bench::HeightFn height) {
+  OrganizedCloud cloud(bench::kWorstWidth, bench::kWorstHeight, false);
+  bench::FillWorstFrame(height, &cloud);
   return cloud;
 }
-double Flat(int, int) { return 0.0; }
-double Rings(int u, int v) {
-  const int r = std::max(std::abs(u - 320), std::abs(v - 240));
-  if (r < 14 || r >= 238) return 0.0;
-  return ((r - 14) / 2) % 2 ? 0.036 : 0.02;
-}
-double Steps(int u, int v) {
-  const int r = std::max(std::abs(u - 320), std::abs(v - 240));
-  if (r < 14 || r >= 238) return 0.0;
-  return 0.02 + 0.0145 * (((r - 14) / 2) % 3);
-}
-double Checkerboard(int u, int v) {
-  if (u <= 60 || u >= 580 || v <= 40 || v >= 440) return 0.0;
-  return (u / 16 + v / 16) % 2 ? 0.02 : 0.036;
-}
-double Speckle(int u, int v) {
-  if (u <= 60 || u >= 580 || v <= 40 || v >= 440) return 0.0;
-  std::uint64_t z = static_cast<std::uint64_t>(v) * 640 + static_cast<std::uint64_t>(u);
-  z = (z + 0x9e3779b97f4a7c15ull) * 0xbf58476d1ce4e5b9ull;
-  z ^= z >> 31;
-  return 0.05 * static_cast<double>(z >> 11) * 0x1.0p-53;
-}
-double AllNan(int, int) { return std::numeric_limits<double>::quiet_NaN(); }
 
 // What one frame's trace says about the deadline: per-object spans (outliers, pose, mirror,
 // fit; and grasp planning) of objects whose work started at or after the deadline.
@@ -275,9 +243,7 @@ AfterDeadline ReadFrame(const TraceRing& ring, std::uint64_t* cursor, std::uint6
 
 TEST(LoopTest, AdversarialFramesWithTheDeadlineOnCountEveryMissAndOverrunByOneObjectAtMost) {
   std::vector<OrganizedCloud> ring;
-  for (double (*h)(int, int) : {Flat, Rings, Steps, Checkerboard, Speckle, AllNan}) {
-    ring.push_back(Adversarial(h));
-  }
+  for (const bench::WorstFrame& f : bench::kWorstFrames) ring.push_back(Adversarial(f.height));
   constexpr int kFrames = 12;  // each frame twice
   for (const double deadline_ms : {33.3, 2.0}) {
     RingSource source(ring);

@@ -5,10 +5,10 @@
 // period of arm time per frame, so that motion does not run at wall-clock speed).
 //
 // Prints the frames, the heap allocations after warm-up (malloc, calloc, realloc and every
-// operator new of the process, counted here), the resident memory at the start of the
-// measured frames, at the end and its maximum, the deadline misses per 10,000 frames, the
-// picks attempted and placed, and the frames per second. Exits 1 when anything allocated
-// after warm-up or the resident memory grew by more than --max-rss-growth-mb.
+// operator new of the process, counted by tests/support/alloc_counter), the resident memory at the
+// start of the measured frames, at the end and its maximum, the deadline misses per 10,000 frames,
+// the picks attempted and placed, and the frames per second. Exits 1 when anything allocated after
+// warm-up or the resident memory grew by more than --max-rss-growth-mb.
 //
 //   bench_soak [--frames N] [--ring K] [--config FILE] [--arm sim|mock] [--perceive]
 //              [--snapshot-dir DIR] [--max-rss-growth-mb M]
@@ -24,56 +24,11 @@
 #include <new>
 #include <string>
 
+#include "alloc_counter.hpp"
 #include "bench_common.hpp"
 #include "run_service.hpp"
 #include "sqgrasp/io/config_file.hpp"
 #include "varied_ring.hpp"
-
-// Counting allocator: every allocation of the process goes through these.
-extern "C" void* __libc_malloc(std::size_t);
-extern "C" void* __libc_calloc(std::size_t, std::size_t);
-extern "C" void* __libc_realloc(void*, std::size_t);
-namespace {
-std::atomic<std::size_t> g_allocations{0};
-}
-extern "C" void* malloc(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(std::size_t n, std::size_t m) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_calloc(n, m);
-}
-extern "C" void* realloc(void* p, std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_realloc(p, n);
-}
-void* operator new(std::size_t n) {
-  void* p = std::malloc(n ? n : 1);
-  if (!p) throw std::bad_alloc();
-  return p;
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return std::malloc(n ? n : 1); }
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  return std::malloc(n ? n : 1);
-}
-void* operator new(std::size_t n, std::align_val_t a) {
-  const auto al = static_cast<std::size_t>(a);
-  void* p = std::aligned_alloc(al, (n + al - 1) & ~(al - 1));
-  if (!p) throw std::bad_alloc();
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return p;
-}
-void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace {
 
@@ -211,7 +166,7 @@ int main(int argc, char** argv) {
   const double rss_start = RssMiB();
   const double cpu0 = CpuSeconds();
   const auto wall0 = std::chrono::steady_clock::now();
-  const std::size_t allocations0 = g_allocations.load();
+  const std::size_t allocations0 = testing::AllocationCount();
   double rss_max = rss_start;
   std::uint64_t paused_misses = 0;  // frames paused for the arm over the deadline (wall clock)
   while (service->reported() < frames0 + static_cast<std::uint64_t>(frames)) {
@@ -233,7 +188,7 @@ int main(int argc, char** argv) {
       }
     }
   }
-  const std::size_t allocations = g_allocations.load() - allocations0;
+  const std::size_t allocations = testing::AllocationCount() - allocations0;
   const double rss_end = RssMiB();
   if (rss_end > rss_max) rss_max = rss_end;
   const double wall =

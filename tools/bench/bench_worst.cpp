@@ -30,47 +30,13 @@
 #include "sqgrasp/io/config.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
 #include "stage_cpu.hpp"
+#include "worst_frames.hpp"
 
 namespace sqgrasp {
 namespace {
 
 using bench::Median;
 using bench::ParseWhole;
-
-constexpr int kW = 640, kH = 480;
-constexpr double kF = 525.0, kCx = 319.5, kCy = 239.5, kTable = 1.0;
-
-// Height above the table of pixel (u, v), NaN for no reading.
-using HeightFn = double (*)(int u, int v);
-
-double Flat(int, int) { return 0.0; }
-double Rings(int u, int v) {
-  const int r = std::max(std::abs(u - 320), std::abs(v - 240));
-  if (r < 14 || r >= 238) return 0.0;
-  return ((r - 14) / 2) % 2 ? 0.036 : 0.02;
-}
-double Steps(int u, int v) {
-  const int r = std::max(std::abs(u - 320), std::abs(v - 240));
-  if (r < 14 || r >= 238) return 0.0;
-  return 0.02 + 0.0145 * (((r - 14) / 2) % 3);
-}
-double Checkerboard(int u, int v) {
-  if (u <= 60 || u >= 580 || v <= 40 || v >= 440) return 0.0;
-  return (u / 16 + v / 16) % 2 ? 0.02 : 0.036;
-}
-double Speckle(int u, int v) {
-  if (u <= 60 || u >= 580 || v <= 40 || v >= 440) return 0.0;
-  std::uint64_t z = static_cast<std::uint64_t>(v) * kW + static_cast<std::uint64_t>(u);
-  z = (z + 0x9e3779b97f4a7c15ull) * 0xbf58476d1ce4e5b9ull;
-  z ^= z >> 31;
-  return 0.05 * static_cast<double>(z >> 11) * 0x1.0p-53;
-}
-double AllNan(int, int) { return std::numeric_limits<double>::quiet_NaN(); }
-
-struct Frame {
-  const char* name;
-  HeightFn height;
-};
 
 }  // namespace
 }  // namespace sqgrasp
@@ -86,32 +52,22 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const Frame frames[] = {{"table", Flat},      {"rings", Rings},
-                          {"steps", Steps},     {"checkerboard", Checkerboard},
-                          {"speckle", Speckle}, {"all NaN", AllNan}};
   const Config config;
   Pipeline pipeline(config.pipeline);
   FrameResult result = pipeline.MakeResult();
-  OrganizedCloud cloud(kW, kH, false);
+  OrganizedCloud cloud(bench::kWorstWidth, bench::kWorstHeight, false);
   std::printf(
       "bench_worst: the whole Pipeline (default configuration) on adversarial %dx%d "
       "frames, %d runs each\n\n",
-      kW, kH, reps);
+      bench::kWorstWidth, bench::kWorstHeight, reps);
   std::printf("%-13s %8s %8s %8s   %6s %6s %6s %6s %6s %6s  %7s %6s %s\n", "frame", "median", "max",
               "wall", "plane", "normal", "segm", "outl", "fit", "grasp", "objects", "merge",
               "status");
   bench::StageCpuMonitor monitor;
   FrameBudget budget;  // no deadline: the same frame as without a budget
   budget.monitor = &monitor;
-  for (const Frame& f : frames) {
-    for (int v = 0; v < kH; ++v) {
-      for (int u = 0; u < kW; ++u) {
-        const double z = kTable - f.height(u, v);
-        cloud.at(u, v) =
-            Eigen::Vector3f(static_cast<float>((u - kCx) / kF * z),
-                            static_cast<float>((v - kCy) / kF * z), static_cast<float>(z));
-      }
-    }
+  for (const bench::WorstFrame& f : bench::kWorstFrames) {
+    bench::FillWorstFrame(f.height, &cloud);
     std::vector<double> total, wall, plane, normals, segment, outliers, fit, grasp;
     Status status;
     for (int r = 0; r < reps; ++r) {
