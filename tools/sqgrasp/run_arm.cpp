@@ -14,7 +14,6 @@ namespace sqgrasp::cli {
 PickActuator::PickActuator(const Config& config, runtime::ArmKind kind, bool base_on_plane,
                            Logger* log)
     : config_(config),
-      kind_(kind),
       base_on_plane_(base_on_plane),
       log_(log),
       arm_(robot::ArmModel::FromOptions(config.arm)),

@@ -62,7 +62,6 @@ class PickActuator final : public runtime::Actuator, private robot::PickObserver
   void Advance();  // one SYNC period of the HAL (and the in-process bus)
 
   Config config_;
-  runtime::ArmKind kind_;
   bool base_on_plane_;
   Logger* log_;
   robot::ArmModel arm_;
