@@ -1,7 +1,15 @@
 // Configuration loading: defaults, the shipped file, and every kind of bad value.
 #include <gtest/gtest.h>
 #include <malloc.h>
+// AddressSanitizer: GCC says so by __SANITIZE_ADDRESS__, clang by __has_feature.
 #if defined(__SANITIZE_ADDRESS__)
+#define SQGRASP_CONFIG_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SQGRASP_CONFIG_TEST_ASAN 1
+#endif
+#endif
+#ifdef SQGRASP_CONFIG_TEST_ASAN
 #include <sanitizer/allocator_interface.h>
 #endif
 #include <sys/stat.h>
@@ -333,7 +341,7 @@ TEST(ConfigTest, CapacitiesBeyondTheMemoryBudgetAreRefusedSayingWhatTheyNeed) {
 
 // Bytes the heap holds now (the sanitizers' allocator keeps its own count).
 std::size_t HeapBytes() {
-#if defined(__SANITIZE_ADDRESS__)
+#ifdef SQGRASP_CONFIG_TEST_ASAN
   return __sanitizer_get_current_allocated_bytes();
 #else
   const struct mallinfo2 m = mallinfo2();
