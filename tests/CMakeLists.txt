@@ -80,8 +80,9 @@ sqgrasp_test(pipeline/pipeline_test sqgrasp_config)
 
 # runtime: the per-frame loop
 sqgrasp_test(runtime/trace_test sqgrasp_runtime)
-sqgrasp_test(runtime/loop_test sqgrasp_runtime sqgrasp_sim)
-# bench_worst's adversarial frames (tools/bench/worst_frames.hpp).
+sqgrasp_test(runtime/loop_test sqgrasp_runtime sqgrasp_sim sqgrasp_service)
+# bench_worst's adversarial frames (tools/bench/worst_frames.hpp); the varied ring comes from
+# tools/sqgrasp/varied_ring.hpp (sqgrasp_service), as the soak's and the service's.
 target_include_directories(loop_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/bench)
 # Bad scenes (issue 18) through the pipeline and the loop.
 sqgrasp_test(runtime/bad_scene_test sqgrasp_runtime sqgrasp_sim)

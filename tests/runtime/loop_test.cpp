@@ -16,66 +16,19 @@
 
 #include "alloc_counter.hpp"
 #include "sqgrasp/sim/synthetic_source.hpp"
+#include "varied_ring.hpp"
 #include "worst_frames.hpp"
 
 namespace sqgrasp::runtime {
 namespace {
 
-// A FrameSource cycling a ring of pre-rendered clouds (no pacing, no allocation in Next).
-class RingSource final : public capture::FrameSource {
- public:
-  explicit RingSource(std::vector<OrganizedCloud> ring) : ring_(std::move(ring)) {}
-  Status Start() override { return Status::Ok(); }
-  capture::FrameStatus Next(OrganizedCloud& cloud, capture::FrameInfo& info, int) override {
-    const std::size_t slot = delivered_ % ring_.size();
-    const OrganizedCloud& from = ring_[slot];
-    if (cloud.width() != from.width() || cloud.height() != from.height()) {
-      if (!cloud.Reset(from.width(), from.height())) return capture::FrameStatus::kEndOfStream;
-    }
-    std::copy_n(from.data(), from.size(), cloud.data());
-    info.frame_index = delivered_++;
-    info.timestamp_s = capture::MonotonicSeconds();
-    info.source_index = slot;
-    capture::CountFinite(cloud, info);
-    return capture::FrameStatus::kFrame;
-  }
-  void Stop() override {}
-  const char* name() const override { return "ring"; }
-
- private:
-  std::vector<OrganizedCloud> ring_;
-  std::uint64_t delivered_{0};
-};
+using RingSource = cli::VariedRingSource;
 
 OrganizedCloud Render(int objects, std::uint64_t seed) {
-  capture::SyntheticSourceOptions o;
-  o.seed = seed;
-  o.objects = objects;
-  SceneOptions base;
-  if (objects > 10) {  // room for a crowd: the whole table top
-    base.clutter_length = 1.0;
-    base.clutter_width = 0.7;
-    base.max_attempts = 4000;
-  }
-  SyntheticFrame frame;
-  const Status s =
-      RenderSyntheticFrame(o, base, SensorOptions{}, Intrinsics::KinectV1Depth(), 0, &frame);
+  OrganizedCloud cloud;
+  const Status s = cli::RenderVariedScene(objects, seed, &cloud);
   EXPECT_TRUE(s.ok()) << objects << " objects, seed " << seed << ": " << s.reason();
-  return frame.frame.cloud;
-}
-
-// Distinct scenes of 0 to 30 objects of every kind, an empty table, an all-NaN frame.
-std::vector<OrganizedCloud> VariedRing(int size) {
-  std::vector<OrganizedCloud> ring;
-  const int counts[] = {0, 1, 2, 3, 5, 8, 12, 20, 30, 4, 6};
-  for (int k = 0; ring.size() + 1 < static_cast<std::size_t>(size); ++k) {
-    ring.push_back(Render(counts[k % 11], 100 + static_cast<std::uint64_t>(k)));
-  }
-  OrganizedCloud nan = ring.front();
-  const float q = std::numeric_limits<float>::quiet_NaN();
-  for (std::size_t i = 0; i < nan.size(); ++i) nan[i] = Eigen::Vector3f(q, q, q);
-  ring.push_back(nan);
-  return ring;
+  return cloud;
 }
 
 PipelineOptions Options() {
@@ -86,7 +39,8 @@ PipelineOptions Options() {
 
 TEST(LoopTest, NoHeapAllocationOverAThousandVariedFramesWithTraceAndLines) {
   constexpr int kRing = 24;
-  RingSource source(VariedRing(kRing));
+  RingSource source(kRing, 100);  // distinct scenes of 0 to 30 objects, an all-NaN frame
+  ASSERT_TRUE(source.Start().ok());
   LoopOptions options;  // deadline 33.3 ms: the deferral path runs too
   options.trace_records = 4096;
   Loop loop(options, Options(), &source, nullptr);

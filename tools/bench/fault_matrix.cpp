@@ -130,39 +130,20 @@ class CheckingTransport final : public hal::CanTransport {
 };
 
 // Any HAL, seen: every joint and gripper target the layers above give it is checked.
-class CheckingHal final : public hal::ArmGripperHal {
+class CheckingHal final : public hal::ForwardingHal {
  public:
-  CheckingHal(hal::ArmGripperHal* inner, LimitChecker* limits) : inner_(inner), limits_(limits) {}
-  Status Configure(std::int64_t t) override { return inner_->Configure(t); }
-  Status Activate(std::int64_t t) override { return inner_->Activate(t); }
-  Status Deactivate(std::int64_t t) override { return inner_->Deactivate(t); }
-  Status QuickStop(std::int64_t t) override { return inner_->QuickStop(t); }
-  Status ResetFaults(std::int64_t t) override { return inner_->ResetFaults(t); }
-  Status Shutdown(std::int64_t t) override { return inner_->Shutdown(t); }
-  Status Update(std::int64_t t) override { return inner_->Update(t); }
-  Status SetJointMode(hal::JointMode m, std::int64_t t) override {
-    return inner_->SetJointMode(m, t);
-  }
+  CheckingHal(hal::ArmGripperHal* inner, LimitChecker* limits)
+      : ForwardingHal(inner), limits_(limits) {}
   Status SetJointTargets(const hal::JointTargets& targets) override {
     for (int j = 0; j < targets.count; ++j) limits_->Joint(j, targets.position[j]);
-    return inner_->SetJointTargets(targets);
+    return ForwardingHal::SetJointTargets(targets);
   }
   Status CommandGripper(const hal::GripperCommand& c) override {
     limits_->Gripper(c.opening);
-    return inner_->CommandGripper(c);
+    return ForwardingHal::CommandGripper(c);
   }
-  HalState state() const override { return inner_->state(); }
-  hal::JointMode joint_mode() const override { return inner_->joint_mode(); }
-  bool transition_pending() const override { return inner_->transition_pending(); }
-  void ReadJointStates(hal::JointStates* out) const override { inner_->ReadJointStates(out); }
-  void ReadGripperState(hal::GripperState* out) const override { inner_->ReadGripperState(out); }
-  int ReadFaults(hal::Fault* out, int capacity) const override {
-    return inner_->ReadFaults(out, capacity);
-  }
-  int joint_count() const override { return inner_->joint_count(); }
 
  private:
-  hal::ArmGripperHal* inner_;
   LimitChecker* limits_;
 };
 

@@ -154,7 +154,7 @@ PickWorld::PickWorld(hal::MockHal* mock, const robot::ArmModel& arm, const Gripp
 PickWorld::PickWorld(hal::ArmGripperHal* inner, std::function<void(double)> set_object_width,
                      const robot::ArmModel& arm, const GripperOptions& gripper, const Scene* truth,
                      std::vector<Superquadric> perceived_W)
-    : mock_(inner),
+    : ForwardingHal(inner),
       set_object_width_(std::move(set_object_width)),
       arm_(arm),
       gripper_(gripper),
@@ -179,11 +179,11 @@ void PickWorld::ResetPerceived(const robot::ArmModel& arm, const FrameResult& re
 Status PickWorld::CommandGripper(const hal::GripperCommand& command) {
   if (!command.expect_contact) {
     open_width_ = command.opening;
-    return mock_->CommandGripper(command);
+    return ForwardingHal::CommandGripper(command);
   }
   ++closings_;
   hal::JointStates js;
-  mock_->ReadJointStates(&js);
+  ReadJointStates(&js);
   robot::JointVector q;
   for (int j = 0; j < robot::kArmJoints; ++j) q[j] = js.position[j];
   X_BG_closing_ = robot::GripperPose(arm_, q);
@@ -231,7 +231,7 @@ Status PickWorld::CommandGripper(const hal::GripperCommand& command) {
     }
   }
   set_object_width_(held_ ? width : 0.0);
-  return mock_->CommandGripper(command);
+  return ForwardingHal::CommandGripper(command);
 }
 
 }  // namespace sqgrasp::cli

@@ -47,7 +47,7 @@ Status ParkArm(hal::ArmGripperHal* hal, const hal::HalConfig& config,
                const std::function<void(std::int64_t)>& tick = nullptr,
                const std::function<const char*()>& abort = nullptr);
 
-class PickWorld final : public hal::ArmGripperHal {
+class PickWorld final : public hal::ForwardingHal {
  public:
   // `truth` (in W, may be null) and `perceived_W` (the frame's superquadrics in W): what the
   // gripper closes on. X_WB: the robot base in W.
@@ -69,29 +69,7 @@ class PickWorld final : public hal::ArmGripperHal {
   // The fingertip offset of the grasp being executed (grasp.hpp Grasp::tip_offset).
   void SetTipOffset(double tip_offset) { tip_offset_ = tip_offset; }
 
-  Status Configure(std::int64_t now_us) override { return mock_->Configure(now_us); }
-  Status Activate(std::int64_t now_us) override { return mock_->Activate(now_us); }
-  Status Deactivate(std::int64_t now_us) override { return mock_->Deactivate(now_us); }
-  Status QuickStop(std::int64_t now_us) override { return mock_->QuickStop(now_us); }
-  Status ResetFaults(std::int64_t now_us) override { return mock_->ResetFaults(now_us); }
-  Status Shutdown(std::int64_t now_us) override { return mock_->Shutdown(now_us); }
-  Status Update(std::int64_t now_us) override { return mock_->Update(now_us); }
-  Status SetJointMode(hal::JointMode mode, std::int64_t now_us) override {
-    return mock_->SetJointMode(mode, now_us);
-  }
-  Status SetJointTargets(const hal::JointTargets& targets) override {
-    return mock_->SetJointTargets(targets);
-  }
   Status CommandGripper(const hal::GripperCommand& command) override;
-  hal::HalState state() const override { return mock_->state(); }
-  hal::JointMode joint_mode() const override { return mock_->joint_mode(); }
-  bool transition_pending() const override { return mock_->transition_pending(); }
-  void ReadJointStates(hal::JointStates* out) const override { mock_->ReadJointStates(out); }
-  void ReadGripperState(hal::GripperState* out) const override { mock_->ReadGripperState(out); }
-  int ReadFaults(hal::Fault* out, int capacity) const override {
-    return mock_->ReadFaults(out, capacity);
-  }
-  int joint_count() const override { return mock_->joint_count(); }
 
   // The last closing: where FK put the gripper (in B, from the commanded joints) and what
   // the evaluator (or the perceived shapes) said.
@@ -102,7 +80,6 @@ class PickWorld final : public hal::ArmGripperHal {
   bool used_truth() const { return truth_ != nullptr; }
 
  private:
-  hal::ArmGripperHal* mock_;
   std::function<void(double)> set_object_width_;
   robot::ArmModel arm_;
   GripperOptions gripper_;

@@ -3,33 +3,41 @@
 
 #include <algorithm>
 #include <limits>
+#include <utility>
 
 #include "sqgrasp/sim/synthetic_source.hpp"
 
 namespace sqgrasp::cli {
 
+Status RenderVariedScene(int objects, std::uint64_t seed, OrganizedCloud* cloud) {
+  capture::SyntheticSourceOptions o;
+  o.seed = seed;
+  o.objects = objects;
+  SceneOptions base;
+  if (objects > 10) {  // room for a crowd: the whole table top
+    base.clutter_length = 1.0;
+    base.clutter_width = 0.7;
+    base.max_attempts = 4000;
+  }
+  SyntheticFrame frame;
+  const Status s =
+      RenderSyntheticFrame(o, base, SensorOptions{}, Intrinsics::KinectV1Depth(), 0, &frame);
+  if (s.ok()) *cloud = std::move(frame.frame.cloud);
+  return s;
+}
+
 VariedRingSource::VariedRingSource(int size, std::uint64_t seed) {
   size = std::max(size, 2);
   for (int k = 0; k + 1 < size; ++k) {
     const int objects = kVariedCounts[k % 11];
-    capture::SyntheticSourceOptions o;
-    o.seed = seed + static_cast<std::uint64_t>(k);
-    o.objects = objects;
-    SceneOptions base;
-    if (objects > 10) {  // room for a crowd: the whole table top
-      base.clutter_length = 1.0;
-      base.clutter_width = 0.7;
-      base.max_attempts = 4000;
-    }
-    SyntheticFrame frame;
-    const Status s =
-        RenderSyntheticFrame(o, base, SensorOptions{}, Intrinsics::KinectV1Depth(), 0, &frame);
+    OrganizedCloud cloud;
+    const Status s = RenderVariedScene(objects, seed + static_cast<std::uint64_t>(k), &cloud);
     if (!s.ok()) {
       status_ = Status::Error(StatusCode::kInvalidArgument, "scene %d (%d objects): %s", k, objects,
                               s.reason());
       return;
     }
-    ring_.push_back(frame.frame.cloud);
+    ring_.push_back(std::move(cloud));
     objects_.push_back(objects);
   }
   OrganizedCloud nan = ring_.front();
@@ -38,6 +46,9 @@ VariedRingSource::VariedRingSource(int size, std::uint64_t seed) {
   ring_.push_back(nan);
   objects_.push_back(0);
 }
+
+VariedRingSource::VariedRingSource(std::vector<OrganizedCloud> ring)
+    : ring_(std::move(ring)), objects_(ring_.size(), -1) {}
 
 capture::FrameStatus VariedRingSource::Next(OrganizedCloud& cloud, capture::FrameInfo& info,
                                             int /*timeout_ms*/) {

@@ -19,6 +19,8 @@ class VariedRingSource final : public capture::FrameSource {
   // kVariedCounts[k % 11], the last one all NaN. kInvalidArgument from Start when a scene
   // could not be rendered.
   VariedRingSource(int size, std::uint64_t seed);
+  // A ring of the caller's frames, cycled the same way (objects(k) is -1: not known).
+  explicit VariedRingSource(std::vector<OrganizedCloud> ring);
 
   Status Start() override { return status_; }
   capture::FrameStatus Next(OrganizedCloud& cloud, capture::FrameInfo& info,
@@ -38,5 +40,9 @@ class VariedRingSource final : public capture::FrameSource {
 };
 
 inline constexpr int kVariedCounts[11] = {0, 1, 2, 3, 5, 8, 12, 20, 30, 4, 6};
+
+// One scene of the ring: `objects` objects of every kind (more than 10: on the whole table
+// top) from `seed`, through the synthetic Kinect with every sensor defect on.
+Status RenderVariedScene(int objects, std::uint64_t seed, OrganizedCloud* cloud);
 
 }  // namespace sqgrasp::cli

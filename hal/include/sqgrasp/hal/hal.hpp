@@ -126,4 +126,44 @@ class ArmGripperHal {
   virtual int joint_count() const = 0;
 };
 
+// A HAL in front of another: forwards every call to `inner` unchanged. Decorators (a limit
+// checker, a simulated world that decides what the gripper closes on) derive from it and
+// override only the calls they look at or change.
+class ForwardingHal : public ArmGripperHal {
+ public:
+  explicit ForwardingHal(ArmGripperHal* inner) : inner_(inner) {}
+
+  Status Configure(std::int64_t now_us) override { return inner_->Configure(now_us); }
+  Status Activate(std::int64_t now_us) override { return inner_->Activate(now_us); }
+  Status Deactivate(std::int64_t now_us) override { return inner_->Deactivate(now_us); }
+  Status QuickStop(std::int64_t now_us) override { return inner_->QuickStop(now_us); }
+  Status ResetFaults(std::int64_t now_us) override { return inner_->ResetFaults(now_us); }
+  Status Shutdown(std::int64_t now_us) override { return inner_->Shutdown(now_us); }
+  Status Update(std::int64_t now_us) override { return inner_->Update(now_us); }
+  Status SetJointMode(JointMode mode, std::int64_t now_us) override {
+    return inner_->SetJointMode(mode, now_us);
+  }
+  Status SetJointTargets(const JointTargets& targets) override {
+    return inner_->SetJointTargets(targets);
+  }
+  Status CommandGripper(const GripperCommand& command) override {
+    return inner_->CommandGripper(command);
+  }
+  HalState state() const override { return inner_->state(); }
+  JointMode joint_mode() const override { return inner_->joint_mode(); }
+  bool transition_pending() const override { return inner_->transition_pending(); }
+  void ReadJointStates(JointStates* out) const override { inner_->ReadJointStates(out); }
+  void ReadGripperState(GripperState* out) const override { inner_->ReadGripperState(out); }
+  int ReadFaults(Fault* out, int capacity) const override {
+    return inner_->ReadFaults(out, capacity);
+  }
+  int joint_count() const override { return inner_->joint_count(); }
+
+ protected:
+  ArmGripperHal* inner() const { return inner_; }
+
+ private:
+  ArmGripperHal* inner_;
+};
+
 }  // namespace sqgrasp::hal
