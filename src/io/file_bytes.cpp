@@ -7,9 +7,7 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cstdio>
 #include <cstring>
-#include <memory>
 
 #include "sqgrasp/io/format_error.hpp"
 
@@ -52,11 +50,6 @@ std::string ShownPath(std::string_view path) {
 namespace sqgrasp::io::internal {
 namespace {
 
-struct FileCloser {
-  void operator()(std::FILE* f) const { std::fclose(f); }
-};
-using File = std::unique_ptr<std::FILE, FileCloser>;
-
 [[noreturn]] void Fail(const std::string& path, const char* what, int err) {
   throw FormatError(ShownPath(path) + ": " + what + " (" + std::strerror(err) + ")");
 }
@@ -70,6 +63,7 @@ class Descriptor {
   Descriptor(const Descriptor&) = delete;
   Descriptor& operator=(const Descriptor&) = delete;
   int get() const { return fd_; }
+  void release() { fd_ = -1; }
 
  private:
   int fd_;
@@ -138,12 +132,22 @@ std::string ReadFilePrefix(const std::string& path, std::size_t max_bytes) {
 }
 
 void WriteFileBytes(const std::string& path, std::string_view bytes) {
-  File f(std::fopen(path.c_str(), "wb"));
-  if (!f) Fail(path, "cannot open for writing", errno);
-  if (std::fwrite(bytes.data(), 1, bytes.size(), f.get()) != bytes.size()) {
-    Fail(path, "write error", errno);
+  Descriptor fd(
+      ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOCTTY | O_NOFOLLOW, 0644));
+  if (fd.get() < 0 && errno == ELOOP) {
+    throw FormatError(ShownPath(path) + ": a symbolic link, not written through");
   }
-  if (std::fclose(f.release()) != 0) Fail(path, "write error", errno);
+  if (fd.get() < 0) Fail(path, "cannot open for writing", errno);
+  std::size_t written = 0;
+  while (written < bytes.size()) {
+    const ssize_t n = ::write(fd.get(), bytes.data() + written, bytes.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) Fail(path, "write error", n < 0 ? errno : EIO);
+    written += static_cast<std::size_t>(n);
+  }
+  const int descriptor = fd.get();
+  fd.release();
+  if (::close(descriptor) != 0) Fail(path, "write error", errno);
 }
 
 }  // namespace sqgrasp::io::internal

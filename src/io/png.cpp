@@ -313,7 +313,11 @@ Status PngWriter::Encode(int width, int height, const Rgb* pixels) {
 Status PngWriter::WriteFile(const char* path, int width, int height, const Rgb* pixels) {
   const Status encoded = Encode(width, height, pixels);
   if (!encoded.ok()) return Status::Error(encoded.code(), "%s: %s", path, encoded.reason());
-  const int fd = ::open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  const int fd =
+      ::open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOCTTY | O_NOFOLLOW, 0644);
+  if (fd < 0 && errno == ELOOP) {
+    return Status::Error(StatusCode::kNotFound, "%s: a symbolic link, not written through", path);
+  }
   if (fd < 0) return Status::Error(StatusCode::kNotFound, "%s: %s", path, std::strerror(errno));
   std::size_t written = 0;
   while (written < out_size_) {

@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <string>
 
@@ -139,6 +141,31 @@ TEST(BadInputCliTest, InputFilesWriteNothingOutsideTheOutputFolder) {
     RunSqgrasp(std::string("info '") + box + "/in/" + name + "'");
   }
   EXPECT_EQ(Tree(box), again);
+  fs::remove_all(box);
+}
+
+// A symbolic link planted in the output folder under the name of a file the command writes
+// is refused in one line (exit 2), never followed: the file it points to stays as it was.
+TEST(BadInputCliTest, SymlinkPlantedInTheOutputFolderIsRefused) {
+  namespace fs = std::filesystem;
+  const std::string box = TempDir() + "/planted_" + std::to_string(::getpid());
+  fs::remove_all(box);
+  fs::create_directories(box + "/in");
+  fs::create_directories(box + "/out");
+  fs::create_directories(box + "/secret");
+  const std::string cloud = PcdHeader(4, "ascii") + "0 0 1\n0.1 0 1\n0 0.1 1\n0.1 0.1 1\n";
+  Spit(box + "/in/a.pcd", cloud);
+  Spit(box + "/secret/victim.txt", "untouched\n");
+  fs::create_symlink("../secret/victim.txt", box + "/out/000000.pcd");
+  Spit(box + "/capture.yaml", "capture:\n  source: pcd\n  pcd:\n    folder: '" + box + "/in'\n");
+  const std::string e = ExpectUsageError("capture --config '" + box +
+                                         "/capture.yaml' --frames 1 --out '" + box + "/out'");
+  EXPECT_NE(e.find("000000.pcd: a symbolic link, not written through"), std::string::npos) << e;
+  std::ifstream victim(box + "/secret/victim.txt");
+  const std::string kept((std::istreambuf_iterator<char>(victim)),
+                         std::istreambuf_iterator<char>());
+  EXPECT_EQ(kept, "untouched\n");
+  EXPECT_TRUE(fs::is_symlink(box + "/out/000000.pcd"));
   fs::remove_all(box);
 }
 

@@ -76,6 +76,39 @@ TEST(Png, FileWriteAndRead) {
   EXPECT_EQ(image.samples, labels);
 }
 
+// Both writers refuse a symbolic link at the path they are given (a link planted in an
+// output folder), in one line naming the path, and leave the link's target as it was.
+TEST(Png, WritersRefuseASymbolicLinkAndLeaveItsTarget) {
+  namespace fs = std::filesystem;
+  const fs::path dir =
+      fs::temp_directory_path() / ("sqgrasp_png_link_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string target = (dir / "target.txt").string();
+  const std::string link = (dir / "picture.png").string();
+  {
+    std::FILE* f = std::fopen(target.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("untouched", f);
+    std::fclose(f);
+  }
+  fs::create_symlink("target.txt", link);
+  try {
+    WritePngRgb(link, 4, 4, Gradient(4, 4));
+    ADD_FAILURE() << "wrote through the link";
+  } catch (const FormatError& e) {
+    EXPECT_EQ(std::string(e.what()), link + ": a symbolic link, not written through");
+  }
+  PngWriter writer(4, 4);
+  const std::vector<Rgb> pixels = Gradient(4, 4);
+  const Status s = writer.WriteFile(link.c_str(), 4, 4, pixels.data());
+  EXPECT_FALSE(s.ok());
+  EXPECT_EQ(std::string(s.reason()), link + ": a symbolic link, not written through");
+  EXPECT_EQ(fs::file_size(target), 9u);
+  EXPECT_TRUE(fs::is_symlink(link));
+  fs::remove_all(dir);
+}
+
 TEST(Png, ErrorsAreOneLineWithTheName) {
   EXPECT_THROW(EncodePngRgb(10, 10, std::vector<Rgb>(99)), FormatError);
   EXPECT_THROW(EncodePngGray16(0, 10, {}), FormatError);

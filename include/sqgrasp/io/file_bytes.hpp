@@ -31,7 +31,9 @@ std::string ReadFileBytes(const std::string& path, std::size_t max_bytes = kMaxF
 // Reads at most the first max_bytes of a regular file (the same checks as above, except
 // that a longer file is not an error).
 std::string ReadFilePrefix(const std::string& path, std::size_t max_bytes);
-// Creates or truncates the file and writes the bytes.
+// Creates or truncates the file and writes the bytes. A symbolic link at `path` is refused
+// ("PATH: a symbolic link, not written through"), never followed: a link planted in an
+// output folder cannot redirect the write elsewhere.
 void WriteFileBytes(const std::string& path, std::string_view bytes);
 
 }  // namespace sqgrasp::io::internal

@@ -44,7 +44,8 @@ class PngWriter {
   // libpng's reason.
   Status Encode(int width, int height, const Rgb* pixels);
   // Encode, then write the bytes to `path` (created or truncated); kNotFound with the
-  // system's reason when the file cannot be written.
+  // system's reason when the file cannot be written, and for a symbolic link at `path`
+  // (refused, never followed).
   Status WriteFile(const char* path, int width, int height, const Rgb* pixels);
 
   // The last Encode's bytes (valid until the next Encode).
