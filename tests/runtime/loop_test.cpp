@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "sanitizer.hpp"
 #include "sqgrasp/sim/synthetic_source.hpp"
 #include "worst_frames.hpp"
 
@@ -117,8 +118,11 @@ TEST(LoopTest, NoHeapAllocationOverAThousandVariedFramesWithTraceAndLines) {
   for (int i = 0; i < kRing; ++i) frame();  // warm-up: one round of the ring
   int max_objects = 0;
   int empty_frames = 0;
+  // Under ASan (several times the CPU per frame) two rounds of the ring: every scene kind
+  // twice after warm-up; the Release suite runs the thousand.
+  const int frames = testing::UnderSanitizer() ? 2 * kRing : 1000;
   const testing::AllocationScope scope;
-  for (int i = 0; i < 1000; ++i) {
+  for (int i = 0; i < frames; ++i) {
     frame();
     max_objects = std::max(max_objects, loop.report().object_count);
     empty_frames += loop.report().object_count == 0 ? 1 : 0;
@@ -126,7 +130,7 @@ TEST(LoopTest, NoHeapAllocationOverAThousandVariedFramesWithTraceAndLines) {
   const std::size_t allocations = scope.count();
   std::fclose(sink);
   EXPECT_EQ(allocations, 0u);
-  EXPECT_EQ(loop.counters().frames, 1000u + kRing);
+  EXPECT_EQ(loop.counters().frames, static_cast<std::uint64_t>(frames + kRing));
   EXPECT_GE(max_objects, 20);  // the crowded scenes were perceived as crowds
   EXPECT_GT(empty_frames, 0);  // the empty table and the all-NaN frame
 }
