@@ -38,12 +38,14 @@ if(SQGRASP_SANITIZE OR SQGRASP_FUZZ)
     add_compile_options(-Wno-pass-failed)
   endif()
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
-endif()
-if(SQGRASP_FUZZ)
-  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-    message(FATAL_ERROR "SQGRASP_FUZZ needs clang (Debian clang-14): -DCMAKE_CXX_COMPILER=clang++-14")
+  # LLVM's linker (Debian lld-14): the sanitized executables link in a fraction of the CPU
+  # time of GNU ld. The Release build keeps the default toolchain.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    add_link_options(-fuse-ld=lld-14)
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(SQGRASP_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "SQGRASP_FUZZ needs clang (Debian clang-14): -DCMAKE_CXX_COMPILER=clang++-14")
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -67,6 +69,16 @@ endif()
 add_subdirectory(src)
 add_subdirectory(hal)
 add_subdirectory(tools)
+# The fuzzers' coverage instrumentation on the libraries they exercise (src/, hal/) only:
+# the programs and the test executables need none.
+if(SQGRASP_FUZZ)
+  foreach(_dir src hal)
+    get_property(_targets DIRECTORY ${_dir} PROPERTY BUILDSYSTEM_TARGETS)
+    foreach(_target IN LISTS _targets)
+      target_compile_options(${_target} PRIVATE -fsanitize=fuzzer-no-link)
+    endforeach()
+  endforeach()
+endif()
 
 # Install: the programs, the default configuration under etc, the systemd unit, the
 # pipeline's libraries with their headers, a CMake package (find_package(sqgrasp):

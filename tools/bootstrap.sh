@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev liblzf-dev libpng-dev
           libgtest-dev libgmock-dev libfreenect-dev libfreenect0.5 clang-format
           systemd qemu-system-x86 cpio libsystemd-dev
-          clang-14 libclang-rt-14-dev)  # clang-14: the sanitizer build and libFuzzer (tools/test)
+          clang-14 libclang-rt-14-dev lld-14)  # the sanitizer build, libFuzzer (tools/test)
 
 missing=()
 for p in "${PACKAGES[@]}"; do

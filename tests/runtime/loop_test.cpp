@@ -86,7 +86,9 @@ PipelineOptions Options() {
 }
 
 TEST(LoopTest, NoHeapAllocationOverAThousandVariedFramesWithTraceAndLines) {
-  constexpr int kRing = 24;
+  // Under ASan (rendering a scene costs seconds of CPU there) a ring of 12: the 11 object
+  // counts and the all-NaN frame, each kind once per round; Release renders 24.
+  const int kRing = testing::UnderSanitizer() ? 12 : 24;
   RingSource source(VariedRing(kRing));
   LoopOptions options;  // deadline 33.3 ms: the deferral path runs too
   options.trace_records = 4096;
