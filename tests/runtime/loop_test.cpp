@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "sanitizer.hpp"
 #include "sqgrasp/sim/synthetic_source.hpp"
 #include "varied_ring.hpp"
 #include "worst_frames.hpp"
@@ -38,7 +39,9 @@ PipelineOptions Options() {
 }
 
 TEST(LoopTest, NoHeapAllocationOverAThousandVariedFramesWithTraceAndLines) {
-  constexpr int kRing = 24;
+  // Under ASan (rendering a scene costs seconds of CPU there) a ring of 12: the 11 object
+  // counts and the all-NaN frame, each kind once per round; Release renders 24.
+  const int kRing = testing::UnderSanitizer() ? 12 : 24;
   RingSource source(kRing, 100);  // distinct scenes of 0 to 30 objects, an all-NaN frame
   ASSERT_TRUE(source.Start().ok());
   LoopOptions options;  // deadline 33.3 ms: the deferral path runs too
@@ -71,8 +74,11 @@ TEST(LoopTest, NoHeapAllocationOverAThousandVariedFramesWithTraceAndLines) {
   for (int i = 0; i < kRing; ++i) frame();  // warm-up: one round of the ring
   int max_objects = 0;
   int empty_frames = 0;
+  // Under ASan (several times the CPU per frame) two rounds of the ring: every scene kind
+  // twice after warm-up; the Release suite runs the thousand.
+  const int frames = testing::UnderSanitizer() ? 2 * kRing : 1000;
   const testing::AllocationScope scope;
-  for (int i = 0; i < 1000; ++i) {
+  for (int i = 0; i < frames; ++i) {
     frame();
     max_objects = std::max(max_objects, loop.report().object_count);
     empty_frames += loop.report().object_count == 0 ? 1 : 0;
@@ -80,7 +86,7 @@ TEST(LoopTest, NoHeapAllocationOverAThousandVariedFramesWithTraceAndLines) {
   const std::size_t allocations = scope.count();
   std::fclose(sink);
   EXPECT_EQ(allocations, 0u);
-  EXPECT_EQ(loop.counters().frames, 1000u + kRing);
+  EXPECT_EQ(loop.counters().frames, static_cast<std::uint64_t>(frames + kRing));
   EXPECT_GE(max_objects, 20);  // the crowded scenes were perceived as crowds
   EXPECT_GT(empty_frames, 0);  // the empty table and the all-NaN frame
 }
