@@ -119,6 +119,8 @@ GraspPlanner::GraspPlanner(const GripperOptions& gripper, const GraspOptions& op
   bound_radius_.assign(max_objects_, 0.0);
   samples_.resize(static_cast<std::size_t>(max_objects_) * options_.max_samples_per_object);
   sample_count_.assign(max_objects_, 0);
+  sampled_.assign(max_objects_, 0);
+  line_terms_.resize(options_.max_samples_per_object);
   options_.max_cloud_points = std::max(0, options_.max_cloud_points);
   cloud_.resize(static_cast<std::size_t>(max_objects_) * options_.max_cloud_points);
   cloud_count_.assign(max_objects_, 0);
@@ -148,50 +150,82 @@ Status GraspPlanner::SetScene(const Superquadric* objects, int count, const Plan
   }
   support_ = support_F;
   up_ = up_F.normalized();
-  const int cap = options_.max_samples_per_object;
   for (int k = 0; k < count; ++k) {
     objects_[k] = objects[k];
     enabled_[k] = (enabled == nullptr || enabled[k]) && Finite(objects[k].shape) ? 1 : 0;
     sample_count_[k] = 0;
     cloud_count_[k] = 0;
     cloud_visible_[k] = 0;
+    sampled_[k] = 0;
     if (!enabled_[k]) continue;
-    const SuperquadricShape& s = objects[k].shape;
-    bound_radius_[k] = s.a.norm();
-    // Surface samples: a grid on each face of the bounding box [-a, a], projected
-    // radially onto the surface (p F(p)^(-e1/2)). Unlike an (eta, omega) grid, this keeps
-    // box-like shapes (e near 0.1) evenly covered instead of crowding the edges.
-    const Eigen::Vector3d& a = s.a;
-    const double area = 8.0 * (a.x() * a.y() + a.y() * a.z() + a.x() * a.z());
-    double spacing = options_.sample_spacing;
-    // Each face gets at least 2 x 2 points, so leave room for the +1 per grid line.
-    spacing = std::max(spacing, std::sqrt(area / (0.5 * cap)));
-    int n = 0;
-    for (int axis = 0; axis < 3; ++axis) {
-      const int i = (axis + 1) % 3, j = (axis + 2) % 3;
-      const int ni = std::max(2, static_cast<int>(std::ceil(2.0 * a[i] / spacing)) + 1);
-      const int nj = std::max(2, static_cast<int>(std::ceil(2.0 * a[j] / spacing)) + 1);
-      for (int side = -1; side <= 1; side += 2) {
-        for (int u = 0; u < ni; ++u) {
-          for (int v = 0; v < nj; ++v) {
-            if (n >= cap) break;
-            Eigen::Vector3d q;
-            q[axis] = side * a[axis];
-            q[i] = a[i] * (-1.0 + 2.0 * u / (ni - 1));
-            q[j] = a[j] * (-1.0 + 2.0 * v / (nj - 1));
-            const double F = InsideOutside(s, q);
-            samples_[static_cast<std::size_t>(k) * cap + n++] =
-                objects[k].X_FS * (q * std::pow(F, -s.e1 / 2.0));
-          }
-        }
-      }
-    }
-    sample_count_[k] = n;
-    MakeBlocks(&samples_[static_cast<std::size_t>(k) * cap], n, kBlock,
-               &sample_blocks_[static_cast<std::size_t>(k) * ((cap + kBlock - 1) / kBlock)]);
+    bound_radius_[k] = objects[k].shape.a.norm();
   }
   object_count_ = count;
   return Status::Ok();
+}
+
+void GraspPlanner::EnsureSamples(int k) const {
+  if (k < 0 || k >= object_count_ || !enabled_[k] || sampled_[k]) return;
+  sampled_[k] = 1;
+  const SuperquadricShape& s = objects_[k].shape;
+  const int cap = options_.max_samples_per_object;
+  // Surface samples: a grid on each face of the bounding box [-a, a], projected radially
+  // onto the surface (p F(p)^(-e1/2)). Unlike an (eta, omega) grid, this keeps box-like
+  // shapes (e near 0.1) evenly covered instead of crowding the edges.
+  const Eigen::Vector3d& a = s.a;
+  const double area = 8.0 * (a.x() * a.y() + a.y() * a.z() + a.x() * a.z());
+  double spacing = options_.sample_spacing;
+  // Each face gets at least 2 x 2 points, so leave room for the +1 per grid line.
+  spacing = std::max(spacing, std::sqrt(area / (0.5 * cap)));
+  // F(q) = (X + Y)^(e2/e1) + Z with X, Y, Z each a power of one coordinate, so on a face
+  // (one coordinate fixed) every term but the outer power is one grid line's: computed once
+  // per line, with the same operations as InsideOutside, so F is the same to the bit.
+  auto term = [&s](int c, double value) {
+    return std::pow(std::abs(value) / s.a[c], 2.0 / (c == 2 ? s.e1 : s.e2));
+  };
+  const double outer = s.e2 / s.e1;
+  double* const v_terms = line_terms_.data();
+  Eigen::Vector3d* const out = &samples_[static_cast<std::size_t>(k) * cap];
+  int n = 0;
+  for (int axis = 0; axis < 3 && n < cap; ++axis) {
+    const int i = (axis + 1) % 3, j = (axis + 2) % 3;
+    const int ni = std::max(2, static_cast<int>(std::ceil(2.0 * a[i] / spacing)) + 1);
+    const int nj = std::max(2, static_cast<int>(std::ceil(2.0 * a[j] / spacing)) + 1);
+    // Grid lines beyond the capacity are never reached (the first row stops there).
+    const int nv = std::min(nj, cap);
+    for (int side = -1; side <= 1 && n < cap; side += 2) {
+      const double fixed = term(axis, side * a[axis]);
+      // axis 2: X(u) + Y(v) under the outer power, Z fixed; axis 0: X fixed, Y(u), Z(v);
+      // axis 1: Y fixed, Z(u), X(v).
+      for (int v = 0; v < nv; ++v) {
+        const double t = term(j, a[j] * (-1.0 + 2.0 * v / (nj - 1)));
+        v_terms[v] = axis == 1 ? std::pow(t + fixed, outer) : t;
+      }
+      for (int u = 0; u < ni && n < cap; ++u) {
+        const double qi = a[i] * (-1.0 + 2.0 * u / (ni - 1));
+        const double tu = term(i, qi);
+        const double inner = axis == 0 ? std::pow(fixed + tu, outer) : 0.0;
+        for (int v = 0; v < nj && n < cap; ++v) {
+          Eigen::Vector3d q;
+          q[axis] = side * a[axis];
+          q[i] = qi;
+          q[j] = a[j] * (-1.0 + 2.0 * v / (nj - 1));
+          double F;
+          if (axis == 2) {
+            F = std::pow(tu + v_terms[v], outer) + fixed;
+          } else if (axis == 0) {
+            F = inner + v_terms[v];
+          } else {
+            F = v_terms[v] + tu;
+          }
+          out[n++] = objects_[k].X_FS * (q * std::pow(F, -s.e1 / 2.0));
+        }
+      }
+    }
+  }
+  sample_count_[k] = n;
+  MakeBlocks(out, n, kBlock,
+             &sample_blocks_[static_cast<std::size_t>(k) * ((cap + kBlock - 1) / kBlock)]);
 }
 
 Status GraspPlanner::SetObjectPoints(int object, const Point3f* points, int n,
@@ -249,17 +283,25 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
     hi[b] = c + boxes[b].half;
   }
   double best = kInf;
+  // Per run of kBlock points: the boxes its bounding sphere (grown by what is measured) can
+  // meet; each point of a run any box can meet is rotated once and tested against those.
   auto test = [&](const Eigen::Vector3d* p, int n, const Eigen::Vector4d* blocks) {
+    int near[kGripperPartCount];
     for (int k = 0; k * kBlock < n; ++k) {
       const Eigen::Vector3d c = Rt * (blocks[k].head<3>() - origin);
       const double r = blocks[k].w() + extra;
-      const int end = std::min(n, (k + 1) * kBlock);
+      int near_count = 0;
       for (int b = 0; b < box_count; ++b) {
-        // The block's sphere against this box (grown by what is measured).
         if ((c.array() + r < lo[b].array()).any() || (c.array() - r > hi[b].array()).any())
           continue;
-        for (int i = k * kBlock; i < end; ++i) {
-          const Eigen::Vector3d q = Rt * (p[i] - origin);
+        near[near_count++] = b;
+      }
+      if (near_count == 0) continue;
+      const int end = std::min(n, (k + 1) * kBlock);
+      for (int i = k * kBlock; i < end; ++i) {
+        const Eigen::Vector3d q = Rt * (p[i] - origin);
+        for (int nb = 0; nb < near_count; ++nb) {
+          const int b = near[nb];
           const double d = (lo[b] - q).cwiseMax(q - hi[b]).cwiseMax(0.0).norm();
           if (d <= margin) return true;
           best = std::min(best, d);
@@ -268,6 +310,7 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
     }
     return false;
   };
+  EnsureSamples(object);
   const int scap = options_.max_samples_per_object, ccap = options_.max_cloud_points;
   if (test(&samples_[static_cast<std::size_t>(object) * scap], sample_count_[object],
            &sample_blocks_[static_cast<std::size_t>(object) * ((scap + kBlock - 1) / kBlock)]) ||

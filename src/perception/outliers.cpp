@@ -8,7 +8,9 @@ namespace sqgrasp {
 namespace {
 
 constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
-constexpr int kBias = 1 << 20;  // voxel coordinates are stored as 21-bit unsigned fields
+constexpr int kBias = 1 << 20;
+constexpr int kNeighbourhood =
+    27;  // a voxel and its 26 neighbours  // voxel coordinates are stored as 21-bit unsigned fields
 
 std::uint64_t Pack(int x, int y, int z) {
   return (static_cast<std::uint64_t>(x + kBias) << 42) |
@@ -54,6 +56,8 @@ OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points
   component_points_.assign(static_cast<std::size_t>(slots), 0);
   used_slots_.assign(static_cast<std::size_t>(options.max_voxels), 0);
   point_slot_.assign(static_cast<std::size_t>(std::max(max_points, 1)), 0);
+  neighbour_slots_.assign(static_cast<std::size_t>(options.max_voxels) * kNeighbourhood, 0);
+  neighbour_count_.assign(static_cast<std::size_t>(options.max_voxels), 0);
 }
 
 int OutlierWorkspace::Find(int s) {
@@ -124,17 +128,22 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
     return s;
   };
 
-  // Pass 1: voxel counts.
+  // Pass 1: voxel counts. Consecutive points (neighbouring pixels) often share a voxel:
+  // the last key's slot is reused without a hash lookup.
+  std::uint64_t last_key = kEmpty;
+  int last_slot = -1;
   for (int k = 0; k < m && !overflow; ++k) {
     const Point3f& p = point(k);
     if (!IsFinite(p)) {
       ws.point_slot_[k] = -1;
       continue;
     }
-    const int s = lookup(
+    const std::uint64_t key =
         Pack(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
-             static_cast<int>(std::floor(p.z() * inv))),
-        true);
+             static_cast<int>(std::floor(p.z() * inv)));
+    const int s = key == last_key ? last_slot : lookup(key, true);
+    last_key = key;
+    last_slot = s;
     ws.point_slot_[k] = s;
     if (s >= 0) ++ws.counts_[s];
   }
@@ -145,40 +154,47 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
                            max_used, options.voxel_size);
     copy_all();
   } else {
-    // Pass 2: neighbourhood counts per voxel, then join dense voxels 26-connected.
+    // Pass 2: neighbourhood counts per voxel (keeping each one's occupied neighbours), then
+    // join dense voxels 26-connected.
     for (int u = 0; u < used; ++u) {
       const int s = ws.used_slots_[u];
       int x, y, z;
       Unpack(ws.keys_[s], &x, &y, &z);
+      std::int32_t* const list = &ws.neighbour_slots_[static_cast<std::size_t>(u) * kNeighbourhood];
+      int listed = 0;
       int sum = 0;
       for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy)
           for (int dz = -1; dz <= 1; ++dz) {
             const int t = lookup(Pack(x + dx, y + dy, z + dz), false);
-            if (t >= 0) sum += ws.counts_[t];
+            if (t < 0) continue;
+            sum += ws.counts_[t];
+            list[listed++] = t;
           }
       ws.neighbours_[s] = sum;
+      ws.neighbour_count_[u] = static_cast<std::int8_t>(listed);
     }
     for (int u = 0; u < used; ++u) {
       const int s = ws.used_slots_[u];
       if (ws.neighbours_[s] < options.min_neighbors) continue;
-      int x, y, z;
-      Unpack(ws.keys_[s], &x, &y, &z);
-      for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dz = -1; dz <= 1; ++dz) {
-            const int t = lookup(Pack(x + dx, y + dy, z + dz), false);
-            if (t < 0 || ws.neighbours_[t] < options.min_neighbors) continue;
-            const int a = ws.Find(s), b = ws.Find(t);
-            if (a != b) ws.parent_[std::max(a, b)] = std::min(a, b);
-          }
+      const std::int32_t* const list =
+          &ws.neighbour_slots_[static_cast<std::size_t>(u) * kNeighbourhood];
+      for (int l = 0; l < ws.neighbour_count_[u]; ++l) {
+        const int t = list[l];
+        if (ws.neighbours_[t] < options.min_neighbors) continue;
+        const int a = ws.Find(s), b = ws.Find(t);
+        if (a != b) ws.parent_[std::max(a, b)] = std::min(a, b);
+      }
+    }
+    // Points per component, summed per dense voxel (each point of the subset has its voxel).
+    for (int u = 0; u < used; ++u) {
+      const int s = ws.used_slots_[u];
+      if (ws.neighbours_[s] < options.min_neighbors) continue;
+      ws.component_points_[ws.Find(s)] += ws.counts_[s];
     }
     int largest = 0;
-    for (int k = 0; k < m; ++k) {
-      const int s = ws.point_slot_[k];
-      if (s < 0 || ws.neighbours_[s] < options.min_neighbors) continue;
-      const int c = ws.Find(s);
-      largest = std::max(largest, ++ws.component_points_[c]);
+    for (int u = 0; u < used; ++u) {
+      largest = std::max(largest, ws.component_points_[ws.used_slots_[u]]);
     }
     const double min_component = options.keep_fraction * largest;
     int kept = 0;

@@ -51,8 +51,9 @@
 //              mirrored guess (beyond the paper)
 // Grasps are returned best first; ties keep the candidate order.
 //
-// Per frame: SetScene() samples each object's surface once (for the neighbour checks),
-// Plan(target) synthesises one object's grasps. Neither allocates: storage is sized by the
+// Per frame: SetScene() sets the objects, whose surfaces are sampled once each (for the
+// collision checks) when a gripper box first comes near them; Plan(target) synthesises one
+// object's grasps. Neither allocates: storage is sized by the
 // constructor from the capacities.
 #pragma once
 
@@ -205,8 +206,13 @@ class GraspPlanner {
 
   int candidate_count() const { return candidate_count_; }
   const GraspCandidate& candidate(int i) const { return candidates_[i]; }
-  int sample_count(int object) const { return sample_count_[object]; }
+  // The surface samples of an enabled object of the scene (taken on first use).
+  int sample_count(int object) const {
+    EnsureSamples(object);
+    return sample_count_[object];
+  }
   const Eigen::Vector3d& sample(int object, int i) const {
+    EnsureSamples(object);
     return samples_[static_cast<std::size_t>(object) * options_.max_samples_per_object + i];
   }
   const GripperOptions& gripper() const { return gripper_; }
@@ -222,6 +228,9 @@ class GraspPlanner {
                       const Eigen::Vector3d& closing_F) const;
   bool HitsObject(int object, const OrientedBox* boxes, int box_count, double margin,
                   double* clearance) const;
+  // Samples object k's surface if this frame has not yet: an object no gripper box comes
+  // near is never sampled. The samples are a function of the scene only, whenever taken.
+  void EnsureSamples(int object) const;
 
   GripperOptions gripper_;
   GraspOptions options_;
@@ -236,15 +245,20 @@ class GraspPlanner {
   Eigen::Vector3d up_{Eigen::Vector3d::UnitZ()};
   Eigen::Vector3d camera_F_{Eigen::Vector3d::Zero()};
   bool has_viewpoint_{false};
-  std::vector<Eigen::Vector3d> samples_;  // max_objects x max_samples_per_object
-  std::vector<int> sample_count_;
+  // Surface samples, max_objects x max_samples_per_object, filled on first use (a cache of
+  // the scene, hence mutable); sampled_[k] says whether object k's are there.
+  mutable std::vector<Eigen::Vector3d> samples_;
+  mutable std::vector<int> sample_count_;
+  mutable std::vector<char> sampled_;
+  // One face's per-grid-line terms of the inside-outside function, max_samples_per_object.
+  mutable std::vector<double> line_terms_;
   std::vector<Eigen::Vector3d> cloud_;  // max_objects x max_cloud_points
   std::vector<int> cloud_count_;
   std::vector<int> cloud_visible_;  // the first cloud_visible_[k] stored points were seen
   // Bounding spheres (centre, radius) of consecutive runs of kBlock samples / points, so a
   // collision check skips whole runs far from the gripper.
   static constexpr int kBlock = 16;
-  std::vector<Eigen::Vector4d> sample_blocks_;
+  mutable std::vector<Eigen::Vector4d> sample_blocks_;
   std::vector<Eigen::Vector4d> cloud_blocks_;
   std::vector<GraspCandidate> candidates_;
   int candidate_count_{0};

@@ -64,6 +64,9 @@ class OutlierWorkspace {
   std::vector<std::int32_t> used_slots_;
   std::vector<std::int32_t> point_slot_;
   std::vector<std::int32_t> component_points_;
+  // Per used voxel (used_slots_ order): the slots of its occupied 27-neighbourhood.
+  std::vector<std::int32_t> neighbour_slots_;  // max_voxels x 27
+  std::vector<std::int8_t> neighbour_count_;   // max_voxels
   int mask_{0};
   int max_points_{0};
 };
