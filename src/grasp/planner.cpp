@@ -25,6 +25,12 @@ constexpr double kPadPatchMinSpread = 1e-6;
 // The evidence test's boxes: each half of the region between the pads (half of the
 // opening, centred a quarter of it from the middle).
 constexpr double kHalfBetweenPads = 0.25;
+// Relative slack on a squared margin, far above its rounding: a distance at the margin
+// always reaches the exact test.
+constexpr double kSquareSlack = 1e-9;
+// Slack on the bounding-sphere cull (m), far above the rounding of the spheres and the
+// rotation: a run is skipped only when all its points are surely beyond the distance.
+constexpr double kCullSlack = 1e-9;
 
 // Bounding spheres of consecutive runs of `block` points.
 void MakeBlocks(const Eigen::Vector3d* p, int n, int block, Eigen::Vector4d* out) {
@@ -282,18 +288,22 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
     lo[b] = c - boxes[b].half;
     hi[b] = c + boxes[b].half;
   }
-  double best = kInf;
-  // Per run of kBlock points: the boxes its bounding sphere (grown by what is measured) can
-  // meet; each point of a run any box can meet is rotated once and tested against those.
+  // Squared distances: a point hits when its distance is at most the margin (the square
+  // root is taken only near the margin, so the test is the one on the distance), and the
+  // closest distance is the root of the smallest square (the root is monotonic).
+  const double margin_sq = margin * margin * (1.0 + kSquareSlack);
+  double best_sq = kInf;
+  // Per run of kBlock points: the boxes its bounding sphere comes within the measured
+  // distance of (a run farther away can neither hit nor be the closest within it); each
+  // point of a run near any box is rotated once and tested against those.
   auto test = [&](const Eigen::Vector3d* p, int n, const Eigen::Vector4d* blocks) {
     int near[kGripperPartCount];
     for (int k = 0; k * kBlock < n; ++k) {
       const Eigen::Vector3d c = Rt * (blocks[k].head<3>() - origin);
-      const double r = blocks[k].w() + extra;
+      const double r = blocks[k].w() + extra + kCullSlack;
       int near_count = 0;
       for (int b = 0; b < box_count; ++b) {
-        if ((c.array() + r < lo[b].array()).any() || (c.array() - r > hi[b].array()).any())
-          continue;
+        if ((lo[b] - c).cwiseMax(c - hi[b]).cwiseMax(0.0).squaredNorm() > r * r) continue;
         near[near_count++] = b;
       }
       if (near_count == 0) continue;
@@ -302,9 +312,9 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
         const Eigen::Vector3d q = Rt * (p[i] - origin);
         for (int nb = 0; nb < near_count; ++nb) {
           const int b = near[nb];
-          const double d = (lo[b] - q).cwiseMax(q - hi[b]).cwiseMax(0.0).norm();
-          if (d <= margin) return true;
-          best = std::min(best, d);
+          const double d_sq = (lo[b] - q).cwiseMax(q - hi[b]).cwiseMax(0.0).squaredNorm();
+          if (d_sq <= margin_sq && std::sqrt(d_sq) <= margin) return true;
+          best_sq = std::min(best_sq, d_sq);
         }
       }
     }
@@ -319,7 +329,7 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
                           std::max(1, (ccap + kBlock - 1) / kBlock)])) {
     return true;
   }
-  if (clearance != nullptr) *clearance = std::min(*clearance, best);
+  if (clearance != nullptr) *clearance = std::min(*clearance, std::sqrt(best_sq));
   return false;
 }
 
