@@ -347,6 +347,60 @@ std::vector<Point3f> SurfacePoints(const Superquadric& q, const Eigen::Vector3d&
   return points;
 }
 
+// The surface samples, as the planner's contract defines them: a grid on each face of
+// the bounding box [-a, a] (the spacing grown so that at most `cap` samples are taken),
+// each grid point q projected radially, q F(q)^(-e1/2), computed here directly.
+std::vector<Eigen::Vector3d> ReferenceSamples(const Superquadric& sq, const GraspOptions& o) {
+  const SuperquadricShape& s = sq.shape;
+  const Eigen::Vector3d& a = s.a;
+  const int cap = o.max_samples_per_object;
+  const double area = 8.0 * (a.x() * a.y() + a.y() * a.z() + a.x() * a.z());
+  const double spacing = std::max(o.sample_spacing, std::sqrt(area / (0.5 * cap)));
+  std::vector<Eigen::Vector3d> out;
+  for (int axis = 0; axis < 3; ++axis) {
+    const int i = (axis + 1) % 3, j = (axis + 2) % 3;
+    const int ni = std::max(2, static_cast<int>(std::ceil(2.0 * a[i] / spacing)) + 1);
+    const int nj = std::max(2, static_cast<int>(std::ceil(2.0 * a[j] / spacing)) + 1);
+    for (int side = -1; side <= 1; side += 2) {
+      for (int u = 0; u < ni; ++u) {
+        for (int v = 0; v < nj; ++v) {
+          if (static_cast<int>(out.size()) >= cap) break;
+          Eigen::Vector3d q;
+          q[axis] = side * a[axis];
+          q[i] = a[i] * (-1.0 + 2.0 * u / (ni - 1));
+          q[j] = a[j] * (-1.0 + 2.0 * v / (nj - 1));
+          out.push_back(sq.X_FS * (q * std::pow(InsideOutside(s, q), -s.e1 / 2.0)));
+        }
+      }
+    }
+  }
+  return out;
+}
+
+TEST(GraspTest, SurfaceSamplesAreTheProjectedFaceGridToTheBit) {
+  // Box-like, round, a cylinder, and a long bar whose samples hit the cap mid-face.
+  const SuperquadricShape bar{{0.30, 0.02, 0.015}, 0.3, 0.7};
+  const Superquadric scene[] = {OnTable(kBox, 0.0, 0.0, 0.3), OnTable(kBall, 0.4, 0.0),
+                                OnTable(kCan, 0.0, 0.5, -1.0), OnTable(bar, 2.0, 2.0, 0.7)};
+  for (int cap : {3000, 64}) {
+    GraspOptions options;
+    options.max_samples_per_object = cap;
+    GraspPlanner planner(GripperOptions{}, options, Caps());
+    ASSERT_TRUE(planner.SetScene(scene, 4, kTable, kUp).ok());
+    // Plan the box first: the far bar is then sampled only when asked for.
+    GraspSet set;
+    planner.Plan(0, &set).IgnoreError();
+    for (int k = 0; k < 4; ++k) {
+      const std::vector<Eigen::Vector3d> want = ReferenceSamples(scene[k], options);
+      ASSERT_EQ(planner.sample_count(k), static_cast<int>(want.size())) << "object " << k;
+      for (int i = 0; i < planner.sample_count(k); ++i) {
+        ASSERT_EQ(planner.sample(k, i), want[i]) << "object " << k << " sample " << i;
+        EXPECT_NEAR(InsideOutside(scene[k].shape, scene[k].X_FS.inverse() * want[i]), 1.0, 1e-9);
+      }
+    }
+  }
+}
+
 TEST(GraspTest, MeasuredPointsMustLieBetweenThePads) {
   GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
   const Superquadric box = OnTable({{0.04, 0.025, 0.025}, 0.1, 0.1}, 0.0, 0.0);

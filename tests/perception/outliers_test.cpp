@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -46,6 +48,36 @@ TEST(OutliersTest, StraysAndDetachedClumpRemoved) {
   EXPECT_EQ(object.visible, r.kept);
   EXPECT_EQ(object.total, object.visible);
   for (int i = 0; i < object.visible; ++i) ASSERT_LE(object.points[i].x(), 0.1f + 1e-6f);
+}
+
+TEST(OutliersTest, OrderOfThePointsDoesNotChangeWhatIsKept) {
+  // Raster order (runs of points in one voxel) and a scattered order (no two consecutive
+  // points in one voxel) keep the same points and remove the same counts.
+  std::vector<std::int32_t> raster;
+  const OrganizedCloud cloud = Patch(&raster);
+  std::vector<std::int32_t> scattered;
+  const int n = static_cast<int>(raster.size());
+  for (int start = 0; start < 7; ++start)
+    for (int i = start; i < n; i += 7) scattered.push_back(raster[i]);
+  const OutlierOptions options;
+  OutlierWorkspace ws(options, 4000);
+  auto run = [&](const std::vector<std::int32_t>& idx, OutlierResult* r) {
+    ObjectCloud object(8000);
+    EXPECT_TRUE(RunOutliers(options, OutlierInput{&cloud, idx.data(), n, 0}, ws, &object, r).ok());
+    std::vector<std::array<float, 3>> kept;
+    for (int i = 0; i < object.visible; ++i)
+      kept.push_back({object.points[i].x(), object.points[i].y(), object.points[i].z()});
+    std::sort(kept.begin(), kept.end());
+    return kept;
+  };
+  OutlierResult a, b;
+  const auto kept_raster = run(raster, &a);
+  const auto kept_scattered = run(scattered, &b);
+  EXPECT_EQ(a.removed_sparse, 8);
+  EXPECT_EQ(a.removed_detached, 16);
+  EXPECT_EQ(b.removed_sparse, a.removed_sparse);
+  EXPECT_EQ(b.removed_detached, a.removed_detached);
+  EXPECT_EQ(kept_scattered, kept_raster);
 }
 
 TEST(OutliersTest, BudgetTakesAnEvenSubset) {
