@@ -240,14 +240,35 @@ int Run(int argc, char** argv) {
   for (const FrameFigures& f : synthetic.frames) objects_synthetic += f.fitted;
   std::printf("\nfitted objects: %d real, %d synthetic\n", objects_real, objects_synthetic);
 
+  // Issue 15's targets hold over the real clouds and over the synthetic clutter: each set
+  // is checked on its own (the median of all frames could pass with one set failing).
   const auto verdict = [](bool ok) { return ok ? "met" : "NOT met"; };
-  std::printf(
-      "\ntargets (issue 15, all frames): frame median %.2f <= 10 ms: %s; frame max %.2f <= 20 "
-      "ms: %s; perception median %.2f <= 5 ms: %s; fit per object median %.3f <= 0.5 ms: %s\n",
-      all.Median(kFrame), verdict(all.Median(kFrame) <= 10.0), all.Max(kFrame),
-      verdict(all.Max(kFrame) <= 20.0), all.Median(kPerception),
-      verdict(all.Median(kPerception) <= 5.0), all.Median(kFitPerObject),
-      verdict(all.Median(kFitPerObject) <= 0.5));
+  std::printf("\ntargets (issue 15; thread CPU ms, each set on its own):\n");
+  bool all_met = true;
+  for (const Column* c : {&real, &synthetic}) {
+    const double med = c->Median(kFrame), max = c->Max(kFrame), per = c->Median(kPerception);
+    all_met = all_met && med <= 10.0 && max <= 20.0 && per <= 5.0;
+    std::printf(
+        "  %-9s frame median %6.2f <= 10 ms: %s; frame max %6.2f <= 20 ms: %s; "
+        "perception median %5.2f <= 5 ms: %s\n",
+        c->name, med, verdict(med <= 10.0), max, verdict(max <= 20.0), per, verdict(per <= 5.0));
+  }
+  const double fit_med = all.Median(kFitPerObject);
+  all_met = all_met && fit_med <= 0.5;
+  std::printf("  all       fit per object median %.3f <= 0.5 ms: %s\n", fit_med,
+              verdict(fit_med <= 0.5));
+  // Where a frame's time goes, by owner: segmentation and the fit, and the rest (plane,
+  // normals with the candidate mask, outliers, pose, mirror, grasps); medians per frame.
+  for (const Column* c : {&real, &synthetic}) {
+    std::vector<double> seg_fit, rest;
+    for (const FrameFigures& f : c->frames) {
+      seg_fit.push_back(f.ms[kSegment] + f.ms[kFit]);
+      rest.push_back(f.ms[kFrame] - f.ms[kSegment] - f.ms[kFit]);
+    }
+    std::printf("  %-9s per frame, median: segmentation + fit %.2f ms, the other stages %.2f ms\n",
+                c->name, Median(seg_fit), Median(rest));
+  }
+  std::printf("  %s\n", all_met ? "all targets met" : "not every target met");
   return 0;
 }
 

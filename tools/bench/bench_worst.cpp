@@ -63,6 +63,9 @@ int main(int argc, char** argv) {
   std::printf("%-13s %8s %8s %8s   %6s %6s %6s %6s %6s %6s  %7s %6s %s\n", "frame", "median", "max",
               "wall", "plane", "normal", "segm", "outl", "fit", "grasp", "objects", "merge",
               "status");
+  constexpr double kTargetMs = 33.0;  // issue 15: every adversarial frame within a Kinect period
+  int over = 0;
+  std::string over_names;
   bench::StageCpuMonitor monitor;
   FrameBudget budget;  // no deadline: the same frame as without a budget
   budget.monitor = &monitor;
@@ -90,10 +93,17 @@ int main(int argc, char** argv) {
                 Median(plane), Median(normals), Median(segment), Median(outliers), Median(fit),
                 Median(grasp), result.object_count, result.segment.merge_overflow ? "cut" : "-",
                 status.ok() ? "ok" : status.reason());
+    const double worst = *std::max_element(total.begin(), total.end());
+    if (worst > kTargetMs) {
+      ++over;
+      over_names += std::string(over_names.empty() ? "" : ", ") + f.name;
+    }
   }
   std::printf(
       "\n(CPU ms: median and max are the frame's thread CPU time, the stage columns their "
       "medians; wall: the median wall-clock time; merge \"cut\": the segmentation's merge "
       "steps hit their work bound)\n");
+  std::printf("\ntarget (issue 15): every frame's max CPU time <= %.0f ms: %s%s%s\n", kTargetMs,
+              over == 0 ? "met" : "NOT met (", over_names.c_str(), over == 0 ? "" : ")");
   return 0;
 }
