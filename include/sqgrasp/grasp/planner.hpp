@@ -53,8 +53,9 @@
 //
 // Per frame: SetScene() sets the objects, whose surfaces are sampled once each (for the
 // collision checks) when a gripper box first comes near them; Plan(target) synthesises one
-// object's grasps. Neither allocates: storage is sized by the
-// constructor from the capacities.
+// object's grasps. Neither allocates: storage is sized by the constructor from the
+// capacities. The samples are a cache filled by const calls too (sample_count, sample):
+// one planner serves one thread.
 #pragma once
 
 #include <Eigen/Core>
