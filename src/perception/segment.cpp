@@ -206,6 +206,12 @@ Status SegmentOptions::Validate() const {
                          "thin_part_width, fragment_base_height >= 0, min_low_part_pixels and "
                          "thin_min_border_px >= 1");
   }
+  if (!(colour_edge >= 0.0) || !(colour_weak_step >= 0.0) ||
+      !(colour_weak_bend_deg >= 0.0 && colour_weak_bend_deg <= 180.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "segment: need colour_edge, colour_weak_step >= 0 and "
+                         "colour_weak_bend_deg in [0, 180]");
+  }
   return Status::Ok();
 }
 
@@ -335,7 +341,7 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
 namespace {
 
 // Step 2a's test whether neighbours p, q of a region grown from above join: the depth step,
-// then LCCP's convexity over the normals beyond the edge (segment.hpp).
+// then LCCP's convexity over the normals beyond the edge, then the colour edge (segment.hpp).
 class GrowthRule {
  public:
   GrowthRule(const SegmentOptions& options, const OrganizedCloud& cloud, const Point3f* normals,
@@ -343,12 +349,16 @@ class GrowthRule {
       : cloud_(cloud),
         normals_(normals),
         mask_(mask),
+        colour_(options.colour_edge > 0.0 && cloud.has_rgb() ? &cloud.rgb(0) : nullptr),
         width_(cloud.width()),
         height_(cloud.height()),
         step_(static_cast<float>(options.max_depth_step)),
         cos_normal_(static_cast<float>(std::cos(DegToRad(options.max_normal_angle_deg)))),
         cos_concave_(static_cast<float>(std::cos(DegToRad(options.concavity_tolerance_deg)))),
-        offset_px_(options.convexity_offset_px) {}
+        offset_px_(options.convexity_offset_px),
+        colour_edge2_(static_cast<float>(options.colour_edge * options.colour_edge)),
+        weak_step_(static_cast<float>(options.colour_weak_step)),
+        cos_weak_bend_(static_cast<float>(std::cos(DegToRad(options.colour_weak_bend_deg)))) {}
 
   // Depths of pixels p and q within max_depth_step * z of each other.
   bool WithinDepthStep(int p, int q) const {
@@ -366,15 +376,86 @@ class GrowthRule {
     const int b = Beyond(up + du, vp + dv, du, dv, q);
     const Eigen::Vector3f& na = normals_[a];
     const Eigen::Vector3f& nb = normals_[b];
-    // Convex connections always pass (LCCP), even folds as sharp as a mug's rim.
-    if ((na - nb).dot(cloud_[a] - cloud_[b]) > 0.0f) return true;
-    // Concave (or flat): cut when the faces clearly bend, or when neighbours disagree.
-    if (na.dot(nb) < cos_concave_) return false;
-    return normals_[p].dot(normals_[q]) >= cos_normal_;
+    // Convex connections pass (LCCP), even folds as sharp as a mug's rim; concave (or
+    // flat) ones are cut when the faces clearly bend, or when neighbours disagree.
+    const bool convex = (na - nb).dot(cloud_[a] - cloud_[b]) > 0.0f;
+    const float cos_bend = na.dot(nb);
+    if (!convex) {
+      if (cos_bend < cos_concave_) return false;
+      if (normals_[p].dot(normals_[q]) < cos_normal_) return false;
+    }
+    if (colour_ == nullptr) return true;
+    // A colour edge cuts where a weak geometric cue agrees: a small step in depth beyond
+    // what the slopes on both sides explain, or a shallow valley.
+    const bool bend = !convex && cos_bend < cos_weak_bend_;
+    return !((bend || StepExcess(a, p, q, b)) && ColoursDiffer(a, b));
   }
 
  private:
   bool HasNormal(int i) const { return !std::isnan(normals_[i].x()); }
+
+  // Whether the depth jumps from p to q by more than colour_weak_step * z beyond the slope
+  // that a (before p) and b (after q) continue along the line.
+  bool StepExcess(int a, int p, int q, int b) const {
+    const float zp = cloud_[p].z(), zq = cloud_[q].z();
+    const float jump = zq - zp;
+    const int sa = PixelDistance(a, p), sb = PixelDistance(q, b);
+    const float slope_a = sa > 0 ? (zp - cloud_[a].z()) / static_cast<float>(sa) : 0.0f;
+    const float slope_b = sb > 0 ? (cloud_[b].z() - zq) / static_cast<float>(sb) : 0.0f;
+    const float expected = sa > 0 && sb > 0 ? 0.5f * (slope_a + slope_b)
+                           : sa > 0         ? slope_a
+                                            : slope_b;
+    return std::abs(jump - expected) > weak_step_ * std::min(zp, zq);
+  }
+  int PixelDistance(int i, int j) const {
+    return std::abs(i % width_ - j % width_) + std::abs(i / width_ - j / width_);
+  }
+
+  // Chromaticity (r, g over r + g + b: the same under any shading) of the candidate pixels
+  // bright enough to have one in the 3 x 3 window around i; false when none is.
+  bool Chroma(int i, Eigen::Vector2f* chroma) const {
+    const int u = i % width_, v = i / width_;
+    float sr = 0.0f, sg = 0.0f, sum = 0.0f;
+    for (int dv = -1; dv <= 1; ++dv) {
+      for (int du = -1; du <= 1; ++du) {
+        const int uu = u + du, vv = v + dv;
+        if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
+        const int o = vv * width_ + uu;
+        if (mask_[o] == 0) continue;
+        const Rgb& c = colour_[o];
+        const int total = c.r + c.g + c.b;
+        if (total < kMinBrightness) continue;
+        sr += static_cast<float>(c.r) / static_cast<float>(total);
+        sg += static_cast<float>(c.g) / static_cast<float>(total);
+        sum += 1.0f;
+      }
+    }
+    if (sum == 0.0f) return false;
+    *chroma = Eigen::Vector2f(sr / sum, sg / sum);
+    return true;
+  }
+  bool ColoursDiffer(int a, int b) const {
+    Eigen::Vector2f ca, cb;
+    if (!Chroma(a, &ca) || !Chroma(b, &cb)) return false;
+    return (ca - cb).squaredNorm() > colour_edge2_;
+  }
+
+  // r + g + b below this: too dark for a chromaticity (and black: no colour at all).
+  static constexpr int kMinBrightness = 60;
+
+  const OrganizedCloud& cloud_;
+  const Point3f* normals_;
+  const std::uint8_t* mask_;  // the candidates
+  const Rgb* colour_;         // the cloud's colours, null: depth alone
+  const int width_;
+  const int height_;
+  const float step_;           // max_depth_step
+  const float cos_normal_;     // of max_normal_angle_deg
+  const float cos_concave_;    // of concavity_tolerance_deg
+  const int offset_px_;        // convexity_offset_px
+  const float colour_edge2_;   // colour_edge squared
+  const float weak_step_;      // colour_weak_step
+  const float cos_weak_bend_;  // of colour_weak_bend_deg
 
   // The pixel convexity_offset_px steps (or half, a quarter, ... of them) beyond (u, v) along
   // (du, dv) that is a candidate with a normal on i_ref's surface; i_ref if there is none.
@@ -390,16 +471,6 @@ class GrowthRule {
     }
     return i_ref;
   }
-
-  const OrganizedCloud& cloud_;
-  const Point3f* normals_;
-  const std::uint8_t* mask_;  // the candidates
-  const int width_;
-  const int height_;
-  const float step_;         // max_depth_step
-  const float cos_normal_;   // of max_normal_angle_deg
-  const float cos_concave_;  // of concavity_tolerance_deg
-  const int offset_px_;      // convexity_offset_px
 };
 
 }  // namespace

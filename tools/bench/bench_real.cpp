@@ -16,16 +16,23 @@
 //    per category (mOSD README: boxes, stacked, occluded, cylinders, mixed, complex) and
 //    overall, for objects of at least 400 pixels and smaller ones apart. Labelled pixels
 //    without depth are not scored (no segmentation of the cloud can place them);
-//  - the occluder join (segment.occluder_join) on and off: pairs joined, and per labelled
-//    object whether the join moved it across IoU 0.8 (helped) or back (hurt).
+//  - the occluder join (segment.occluder_join) and the colour edges (segment.colour_edge)
+//    each on and off: per labelled object whether the feature moved it across IoU 0.8
+//    (helped) or back (hurt).
 // The segm column is wall-clock, as the pipeline times it; segmCPU is the segmentation's
 // thread CPU time (a FrameMonitor reads CLOCK_THREAD_CPUTIME_ID as the stages end).
+//
+// With --pictures DIR, each mOSD scene is written as DIR/NAME.png: its colour, the
+// segmentation and the labelled objects side by side (one colour per segment or object).
 //
 // With --detail, every labelled object of >= 400 px under IoU 0.8 is listed with the
 // segments that overlap it (their index, pixels inside the object, size) and its pixels
 // with no depth or in no segment: what to look at first.
 //
-//   build/tools/bench_real [--reps N] [--detail] [DATA_DIR]
+// --set KEY VALUE sets a colour-edge option (segment.colour_edge, colour_weak_step,
+// colour_weak_bend_deg) for experiments.
+//
+//   build/tools/bench_real [--reps N] [--detail] [--pictures DIR] [--set KEY VALUE]... [DATA_DIR]
 #include <time.h>
 
 #include <Eigen/Eigenvalues>
@@ -42,6 +49,7 @@
 #include "sqgrasp/core/geometry2d.hpp"
 #include "sqgrasp/io/format_error.hpp"
 #include "sqgrasp/io/pcd.hpp"
+#include "sqgrasp/io/png.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
 
 namespace sqgrasp {
@@ -51,7 +59,10 @@ using bench::Median;
 using bench::ParseWhole;
 
 int Usage() {
-  std::fprintf(stderr, "usage: bench_real [--reps N] [--detail] [DATA_DIR]  (N >= 1, default 5)\n");
+  std::fprintf(stderr,
+               "usage: bench_real [--reps N] [--detail] [--pictures DIR] [--set KEY VALUE]... "
+               "[DATA_DIR]  (N >= 1, "
+               "default 5)\n");
   return 2;
 }
 
@@ -159,6 +170,33 @@ std::vector<Labelled> ScoreGroups(const std::vector<std::uint32_t>& labels,
 std::uint32_t ObjectKey(std::uint32_t l) { return l >= 20 ? l / 10 : 0; }
 std::uint32_t PartKey(std::uint32_t l) { return l >= 20 ? l : 0; }
 
+// A colour for index k (-1: black).
+Rgb IndexColour(int k) {
+  if (k < 0) return Rgb{};
+  const std::uint32_t h = static_cast<std::uint32_t>(k + 1) * 2654435761u;
+  return Rgb{static_cast<std::uint8_t>(64 + (h >> 24) % 192),
+             static_cast<std::uint8_t>(64 + (h >> 16) % 192),
+             static_cast<std::uint8_t>(64 + (h >> 8) % 192)};
+}
+
+// The --pictures image of one scene (see the header).
+void WritePicture(const std::string& path, const io::PcdData& pcd, const std::vector<int>& seg) {
+  const int W = pcd.cloud.width(), H = pcd.cloud.height();
+  std::vector<Rgb> image(static_cast<std::size_t>(3 * W) * H);
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * W + u;
+      const std::size_t o = static_cast<std::size_t>(v) * 3 * W + u;
+      image[o] = pcd.cloud.has_rgb() ? pcd.cloud.rgb(i) : Rgb{};
+      image[o + W] = IndexColour(seg[i]);
+      const std::uint32_t key = ObjectKey(pcd.labels[i]);
+      image[o + 2 * W] =
+          IsFinite(pcd.cloud[i]) ? IndexColour(key != 0 ? 100 + key : -1) : Rgb{40, 0, 0};
+    }
+  }
+  io::WritePngRgb(path, 3 * W, H, image);
+}
+
 // The --detail listing of one scene (see the header).
 void PrintFailures(const std::string& name, const io::PcdData& pcd,
                    const std::vector<std::uint32_t>& labels, const std::vector<int>& seg,
@@ -200,7 +238,8 @@ void PrintFailures(const std::string& name, const io::PcdData& pcd,
 }
 
 SceneScore ScoreScene(const std::string& name, const io::PcdData& pcd, const FrameResult& r,
-                      const PipelineOptions& options, bool detail) {
+                      const PipelineOptions& options, bool detail,
+                      const std::string& pictures = "") {
   SceneScore sc;
   sc.name = name;
   sc.category = Category(name);
@@ -217,6 +256,7 @@ SceneScore ScoreScene(const std::string& name, const io::PcdData& pcd, const Fra
   }
   sc.segments = r.object_count;
   if (detail) PrintFailures(name, pcd, labels, seg, r.object_count);
+  if (!pictures.empty()) WritePicture(pictures + "/" + name + ".png", pcd, seg);
   sc.objects = ScoreGroups(labels, seg, r.object_count, ObjectKey);
   sc.parts = ScoreGroups(labels, seg, r.object_count, PartKey);
   // Under-segmentation: a segment holding at least half of each of two or more objects.
@@ -407,9 +447,50 @@ void PrintObjects(const std::string& name, const FrameResult& r) {
   }
 }
 
+// Every mOSD scene through `pipeline` and through a pipeline of `without` (one feature
+// off): per labelled object of >= 400 px whether the feature moved it across IoU 0.8
+// (helped) or back (hurt), and how many segments it changed.
+void CompareWithout(const char* feature, const std::vector<std::string>& mosd, Pipeline& pipeline,
+                    FrameResult& result, const PipelineOptions& without) {
+  Pipeline off{without};
+  FrameResult off_result = off.MakeResult();
+  int joins = 0, join_frames = 0, helped = 0, hurt = 0, ok_on = 0, ok_off = 0, large = 0;
+  int segments_on = 0, segments_off = 0;
+  std::string moved;
+  for (const std::string& path : mosd) {
+    const io::PcdData pcd = io::ReadPcdFile(path);
+    const std::string name = std::filesystem::path(path).stem().string();
+    pipeline.ProcessFrame(pcd.cloud, &result).IgnoreError();
+    off.ProcessFrame(pcd.cloud, &off_result).IgnoreError();
+    joins += result.segment.joined_occluded - off_result.segment.joined_occluded;
+    join_frames += result.object_count != off_result.object_count;
+    segments_on += result.object_count;
+    segments_off += off_result.object_count;
+    const SceneScore on = ScoreScene(name, pcd, result, pipeline.options(), false);
+    const SceneScore no = ScoreScene(name, pcd, off_result, off.options(), false);
+    for (std::size_t k = 0; k < on.objects.size() && k < no.objects.size(); ++k) {
+      if (on.objects[k].pixels < kLargeObjectPixels) continue;
+      ++large;
+      const bool a = on.objects[k].best_iou >= kIouTarget, b = no.objects[k].best_iou >= kIouTarget;
+      ok_on += a;
+      ok_off += b;
+      helped += a && !b;
+      hurt += b && !a;
+      if (a != b) moved += " " + name + (a ? "+" : "-");
+    }
+  }
+  std::printf(
+      "\n%s: segments %d with it, %d without (%d frames differ; occluder pairs joined %+d); "
+      "objects >= %d px with IoU >= 0.8: %d/%d with it, %d/%d without; helped %d, hurt %d:%s\n",
+      feature, segments_on, segments_off, join_frames, joins, kLargeObjectPixels, ok_on, large,
+      ok_off, large, helped, hurt, moved.c_str());
+}
+
 int Run(int argc, char** argv) {
   long reps = 5;
   bool detail = false;
+  std::string pictures;
+  PipelineOptions options;
   std::string dir = SQGRASP_DATA_DIR;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--reps") == 0 && i + 1 < argc) {
@@ -417,6 +498,22 @@ int Run(int argc, char** argv) {
       if (reps < 0) return Usage();
     } else if (std::strcmp(argv[i], "--detail") == 0) {
       detail = true;
+    } else if (std::strcmp(argv[i], "--pictures") == 0 && i + 1 < argc) {
+      pictures = argv[++i];
+    } else if (std::strcmp(argv[i], "--set") == 0 && i + 2 < argc) {
+      // Experiments: --set segment.colour_edge 0.06 (the colour-edge options).
+      const std::string key = argv[++i];
+      const double value = std::atof(argv[++i]);
+      if (key == "segment.colour_edge") {
+        options.segment.colour_edge = value;
+      } else if (key == "segment.colour_weak_step") {
+        options.segment.colour_weak_step = value;
+      } else if (key == "segment.colour_weak_bend_deg") {
+        options.segment.colour_weak_bend_deg = value;
+      } else {
+        std::fprintf(stderr, "bench_real: --set does not know %s\n", key.c_str());
+        return 2;
+      }
     } else if (argv[i][0] == '-') {
       return Usage();
     } else {
@@ -433,7 +530,7 @@ int Run(int argc, char** argv) {
   std::sort(mosd.begin(), mosd.end());
   files.insert(files.end(), mosd.begin(), mosd.end());
 
-  Pipeline pipeline{PipelineOptions{}};
+  Pipeline pipeline{options};
   FrameResult result = pipeline.MakeResult();
   std::printf(
       "bench_real: the whole Pipeline (default configuration) on %zu real clouds, %ld runs "
@@ -479,8 +576,8 @@ int Run(int argc, char** argv) {
     }
     const std::string name = std::filesystem::path(path).filename().string();
     if (pcd.header.has_label) {
-      scores.push_back(
-          ScoreScene(name.substr(0, name.size() - 4), pcd, result, pipeline.options(), detail));
+      scores.push_back(ScoreScene(name.substr(0, name.size() - 4), pcd, result, pipeline.options(),
+                                  detail, pictures));
     } else {
       unlabelled.push_back(path);
     }
@@ -509,39 +606,14 @@ int Run(int argc, char** argv) {
     PrintObjects(std::filesystem::path(path).filename().string(), result);
   }
   PrintScores(scores);
-  // The occluder join (segment.hpp, 2c5) on and off, per labelled object.
-  PipelineOptions no_join_options;
-  no_join_options.segment.occluder_join = false;
-  Pipeline no_join{no_join_options};
-  FrameResult no_join_result = no_join.MakeResult();
-  int joins = 0, join_frames = 0, helped = 0, hurt = 0, ok_on = 0, ok_off = 0, large = 0;
-  std::string moved;
-  for (const std::string& path : mosd) {
-    const io::PcdData pcd = io::ReadPcdFile(path);
-    const std::string name = std::filesystem::path(path).stem().string();
-    pipeline.ProcessFrame(pcd.cloud, &result).IgnoreError();
-    no_join.ProcessFrame(pcd.cloud, &no_join_result).IgnoreError();
-    joins += result.segment.joined_occluded;
-    join_frames += result.segment.joined_occluded > 0;
-    const SceneScore on = ScoreScene(name, pcd, result, pipeline.options(), false);
-    const SceneScore off = ScoreScene(name, pcd, no_join_result, no_join.options(), false);
-    for (std::size_t k = 0; k < on.objects.size() && k < off.objects.size(); ++k) {
-      if (on.objects[k].pixels < kLargeObjectPixels) continue;
-      ++large;
-      const bool a = on.objects[k].best_iou >= kIouTarget,
-                 b = off.objects[k].best_iou >= kIouTarget;
-      ok_on += a;
-      ok_off += b;
-      helped += a && !b;
-      hurt += b && !a;
-      if (a != b) moved += " " + name + (a ? "+" : "-");
-    }
-  }
-  std::printf(
-      "\noccluder join (segment.occluder_join): %d pairs joined in %d of %zu mOSD frames; objects "
-      ">= %d px with IoU >= 0.8: %d/%d with it, %d/%d without; helped %d, hurt %d:%s\n",
-      joins, join_frames, mosd.size(), kLargeObjectPixels, ok_on, large, ok_off, large, helped,
-      hurt, moved.c_str());
+  // The occluder join (segment.hpp, 2c5) and the colour edges (2a) on and off, per
+  // labelled object.
+  PipelineOptions no_join = options;
+  no_join.segment.occluder_join = false;
+  CompareWithout("occluder join (segment.occluder_join)", mosd, pipeline, result, no_join);
+  PipelineOptions no_colour = options;
+  no_colour.segment.colour_edge = 0.0;
+  CompareWithout("colour edges (segment.colour_edge)", mosd, pipeline, result, no_colour);
   return 0;
 }
 

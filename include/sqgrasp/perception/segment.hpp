@@ -194,6 +194,14 @@ struct SegmentOptions {
   int max_region_pixels{150000};  // larger regions are dropped (walls, clutter)
   // Pieces of one object split by an occluder in front join (step 2c5).
   bool occluder_join{true};
+  // Colour edges (step 2a, clouds with colour): neighbours whose colours differ by more
+  // than colour_edge in chromaticity (r and g over r + g + b, the same under any shading;
+  // the 3 x 3 means a convexity_offset_px beyond each) are cut where a weak geometric cue
+  // agrees: a depth step of more than colour_weak_step * z beyond the surfaces' slope, or a
+  // valley bending more than colour_weak_bend_deg. 0 = off.
+  double colour_edge{0.05};
+  double colour_weak_step{0.004};
+  double colour_weak_bend_deg{6.0};
 
   Status Validate() const;
 };
