@@ -4,6 +4,7 @@
 #include "sqgrasp/perception/segment.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -19,8 +20,13 @@ namespace {
 constexpr int kFootprintRows = 256;
 constexpr double kMinFootprintRowHeight = 1e-9;  // m, for a footprint of no extent
 // Region adjacency table (step 2b): distinct pairs of touching regions per merge round.
-constexpr int kPairSlots = 1 << 14;
+constexpr int kPairSlots = 1 << 17;
 constexpr int kMaxPairProbes = 64;  // linear probes per lookup in the pair table
+// Pairs the table takes at most: at half load, a lookup of a pair not in it ends after a
+// few probes (complex real frames have about 40,000 pairs in the first round; a frame of
+// speckle has hundreds of thousands, and a full table would cost kMaxPairProbes for each
+// of its pixels).
+constexpr int kPairLoadLimit = kPairSlots / 2;
 constexpr std::uint64_t kEmptyPair = ~std::uint64_t{0};
 // Fibonacci hashing of a pair's key: the key times 2^64 / golden ratio, whose bits from
 // kPairHashShift up index the table.
@@ -319,7 +325,8 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   region_sum_.assign(regions, Eigen::Vector3f::Zero());
   kept_regions_.assign(regions, 0);
   object_of_region_.assign(regions, 0);
-  pair_keys_.assign(kPairSlots, 0);
+  pair_keys_.assign(kPairSlots, kEmptyPair);
+  pair_used_.assign(kPairLoadLimit, 0);
   pair_counts_.assign(kPairSlots, 0);
   pair_support_.assign(kPairSlots, 0);
   bridge_columns_.assign(static_cast<std::size_t>(std::max(max_width, 1)), BridgeLine{});
@@ -358,7 +365,10 @@ class GrowthRule {
         offset_px_(options.convexity_offset_px),
         colour_edge2_(static_cast<float>(options.colour_edge * options.colour_edge)),
         weak_step_(static_cast<float>(options.colour_weak_step)),
-        cos_weak_bend_(static_cast<float>(std::cos(DegToRad(options.colour_weak_bend_deg)))) {}
+        cos_weak_bend_(static_cast<float>(std::cos(DegToRad(options.colour_weak_bend_deg)))) {
+    if (colour_ == nullptr) return;
+    for (int t = 1; t <= kMaxSum; ++t) inverse_[t] = 1.0f / static_cast<float>(t);
+  }
 
   // Depths of pixels p and q within max_depth_step * z of each other.
   bool WithinDepthStep(int p, int q) const {
@@ -372,8 +382,9 @@ class GrowthRule {
     const int q = p + dv * width_ + du;
     if (!WithinDepthStep(p, q)) return false;
     if (!HasNormal(p) || !HasNormal(q)) return true;  // depth alone decides
-    const int a = Beyond(up, vp, -du, -dv, p);
-    const int b = Beyond(up + du, vp + dv, du, dv, q);
+    int sa = 0, sb = 0;
+    const int a = Beyond(up, vp, -du, -dv, p, &sa);
+    const int b = Beyond(up + du, vp + dv, du, dv, q, &sb);
     const Eigen::Vector3f& na = normals_[a];
     const Eigen::Vector3f& nb = normals_[b];
     // Convex connections pass (LCCP), even folds as sharp as a mug's rim; concave (or
@@ -388,18 +399,17 @@ class GrowthRule {
     // A colour edge cuts where a weak geometric cue agrees: a small step in depth beyond
     // what the slopes on both sides explain, or a shallow valley.
     const bool bend = !convex && cos_bend < cos_weak_bend_;
-    return !((bend || StepExcess(a, p, q, b)) && ColoursDiffer(a, b));
+    return !((bend || StepExcess(a, sa, p, q, b, sb)) && ColoursDiffer(a, b));
   }
 
  private:
   bool HasNormal(int i) const { return !std::isnan(normals_[i].x()); }
 
   // Whether the depth jumps from p to q by more than colour_weak_step * z beyond the slope
-  // that a (before p) and b (after q) continue along the line.
-  bool StepExcess(int a, int p, int q, int b) const {
+  // that a (sa steps before p) and b (sb steps after q) continue along the line.
+  bool StepExcess(int a, int sa, int p, int q, int b, int sb) const {
     const float zp = cloud_[p].z(), zq = cloud_[q].z();
     const float jump = zq - zp;
-    const int sa = PixelDistance(a, p), sb = PixelDistance(q, b);
     const float slope_a = sa > 0 ? (zp - cloud_[a].z()) / static_cast<float>(sa) : 0.0f;
     const float slope_b = sb > 0 ? (cloud_[b].z() - zq) / static_cast<float>(sb) : 0.0f;
     const float expected = sa > 0 && sb > 0 ? 0.5f * (slope_a + slope_b)
@@ -407,15 +417,12 @@ class GrowthRule {
                                             : slope_b;
     return std::abs(jump - expected) > weak_step_ * std::min(zp, zq);
   }
-  int PixelDistance(int i, int j) const {
-    return std::abs(i % width_ - j % width_) + std::abs(i / width_ - j / width_);
-  }
-
-  // Chromaticity (r, g over r + g + b: the same under any shading) of the candidate pixels
-  // bright enough to have one in the 3 x 3 window around i; false when none is.
+  // Mean chromaticity (r, g over r + g + b: the same under any shading) of the candidate
+  // pixels bright enough to have one in the 3 x 3 window around i; false when none is.
   bool Chroma(int i, Eigen::Vector2f* chroma) const {
     const int u = i % width_, v = i / width_;
-    float sr = 0.0f, sg = 0.0f, sum = 0.0f;
+    float sr = 0.0f, sg = 0.0f;
+    int sum = 0;
     for (int dv = -1; dv <= 1; ++dv) {
       for (int du = -1; du <= 1; ++du) {
         const int uu = u + du, vv = v + dv;
@@ -425,13 +432,15 @@ class GrowthRule {
         const Rgb& c = colour_[o];
         const int total = c.r + c.g + c.b;
         if (total < kMinBrightness) continue;
-        sr += static_cast<float>(c.r) / static_cast<float>(total);
-        sg += static_cast<float>(c.g) / static_cast<float>(total);
-        sum += 1.0f;
+        const float inv = inverse_[total];
+        sr += static_cast<float>(c.r) * inv;
+        sg += static_cast<float>(c.g) * inv;
+        ++sum;
       }
     }
-    if (sum == 0.0f) return false;
-    *chroma = Eigen::Vector2f(sr / sum, sg / sum);
+    if (sum == 0) return false;
+    const float inv = 1.0f / static_cast<float>(sum);
+    *chroma = Eigen::Vector2f(sr * inv, sg * inv);
     return true;
   }
   bool ColoursDiffer(int a, int b) const {
@@ -442,6 +451,8 @@ class GrowthRule {
 
   // r + g + b below this: too dark for a chromaticity (and black: no colour at all).
   static constexpr int kMinBrightness = 60;
+  static constexpr int kMaxSum = 3 * 255;
+  std::array<float, kMaxSum + 1> inverse_{};  // 1 / (r + g + b)
 
   const OrganizedCloud& cloud_;
   const Point3f* normals_;
@@ -459,7 +470,8 @@ class GrowthRule {
 
   // The pixel convexity_offset_px steps (or half, a quarter, ... of them) beyond (u, v) along
   // (du, dv) that is a candidate with a normal on i_ref's surface; i_ref if there is none.
-  int Beyond(int u, int v, int du, int dv, int i_ref) const {
+  // *steps: how many steps beyond it is (0 for i_ref).
+  int Beyond(int u, int v, int du, int dv, int i_ref, int* steps) const {
     const float z = cloud_[i_ref].z();
     for (int s = offset_px_; s >= 1; s /= 2) {
       const int uu = u + s * du, vv = v + s * dv;
@@ -467,8 +479,10 @@ class GrowthRule {
       const int o = vv * width_ + uu;
       if (mask_[o] == 0 || !HasNormal(o)) continue;
       if (std::abs(cloud_[o].z() - z) > step_ * z * s) continue;
+      *steps = s;
       return o;
     }
+    *steps = 0;
     return i_ref;
   }
 };
@@ -500,6 +514,7 @@ class SegmentRun {
  private:
   int GrowRegion(int seed, int id, bool from_above, const GrowthRule& rule);
   int FindRoot(int r);
+  void ClearPairs();
   bool CountBorders();  // false: the pair table overflowed
   bool AddBorder(int a, int b);
   void ChooseBorderTargets();
@@ -596,8 +611,18 @@ void SegmentRun::MergeBorders() {
     ChooseBorderTargets();
     if (!ApplyBorderTargets()) break;
     SumRootSizes();
+    // A frame with more touching pairs than the table holds (speckle) gets one round: each
+    // more would cost a pass over every pixel for merges the bound cuts short anyway.
+    if (!complete) break;
   }
   for (int r = 0; r < regions_; ++r) ws_.remap_[r] = FindRoot(r);
+}
+
+// Empties the pair table (the slots the last use filled).
+void SegmentRun::ClearPairs() {
+  for (int used = 0; used < ws_.pair_fill_; ++used)
+    ws_.pair_keys_[ws_.pair_used_[used]] = kEmptyPair;
+  ws_.pair_fill_ = 0;
 }
 
 // The root of region r, halving the path to it.
@@ -614,7 +639,7 @@ int SegmentRun::FindRoot(int r) {
 // sliver of missing or noisy depth: stereo holes along a handle), by pair of roots.
 bool SegmentRun::CountBorders() {
   const int width = width_, height = height_;
-  for (int k = 0; k < kPairSlots; ++k) ws_.pair_keys_[k] = kEmptyPair;
+  ClearPairs();
   const std::int32_t* labels = ws_.labels_.data();
   const int gap_px = options_.merge_gap_px;
   const float gap2 = static_cast<float>(options_.merge_gap * options_.merge_gap);
@@ -661,6 +686,8 @@ bool SegmentRun::AddBorder(int a, int b) {
       return true;
     }
     if (ws_.pair_keys_[slot] == kEmptyPair) {
+      if (ws_.pair_fill_ >= kPairLoadLimit) return false;
+      ws_.pair_used_[ws_.pair_fill_++] = slot;
       ws_.pair_keys_[slot] = key;
       ws_.pair_counts_[slot] = 1;
       return true;
@@ -682,8 +709,8 @@ void SegmentRun::ChooseBorderTargets() {
     return ws_.region_size_[a] < ws_.region_size_[b] ||
            (ws_.region_size_[a] == ws_.region_size_[b] && a < b);
   };
-  for (int k = 0; k < kPairSlots; ++k) {
-    if (ws_.pair_keys_[k] == kEmptyPair) continue;
+  for (int used = 0; used < ws_.pair_fill_; ++used) {
+    const int k = ws_.pair_used_[used];
     const int a = static_cast<int>(ws_.pair_keys_[k] >> 32);
     const int b = static_cast<int>(ws_.pair_keys_[k] & 0xFFFFFFFFu);
     const int border = ws_.pair_counts_[k];
@@ -730,7 +757,7 @@ void SegmentRun::SumRootSizes() {
 void SegmentRun::JoinAcrossOccluders() {
   // A frame wider than the workspace's columns (same pixels, other shape) is not joined.
   if (!options_.occluder_join || width_ > static_cast<int>(ws_.bridge_columns_.size())) return;
-  for (int k = 0; k < kPairSlots; ++k) ws_.pair_keys_[k] = kEmptyPair;
+  ClearPairs();
   const int width = width_;
   const int n = ws_.candidate_count_;
   if (n == 0) return;
@@ -763,8 +790,8 @@ void SegmentRun::JoinAcrossOccluders() {
   }
   // Pairs with the evidence join, the smaller root into the larger one's root.
   bool joined = false;
-  for (int k = 0; k < kPairSlots; ++k) {
-    if (ws_.pair_keys_[k] == kEmptyPair) continue;
+  for (int used = 0; used < ws_.pair_fill_; ++used) {
+    const int k = ws_.pair_used_[used];
     const int lines = ws_.pair_counts_[k], agree = ws_.pair_support_[k];
     if (lines < kOccluderMinLines || agree < kOccluderMinAgree * lines) continue;
     int a = FindRoot(static_cast<int>(ws_.pair_keys_[k] >> 32));
@@ -862,6 +889,8 @@ bool SegmentRun::AddBridge(int a, int b, bool agrees) {
   int slot = static_cast<int>(hash >> kPairHashShift) & (kPairSlots - 1);
   for (int probe = 0; probe < kMaxPairProbes; ++probe) {
     if (ws_.pair_keys_[slot] == kEmptyPair) {
+      if (ws_.pair_fill_ >= kPairLoadLimit) return false;
+      ws_.pair_used_[ws_.pair_fill_++] = slot;
       ws_.pair_keys_[slot] = key;
       ws_.pair_counts_[slot] = 0;
       ws_.pair_support_[slot] = 0;

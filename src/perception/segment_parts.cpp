@@ -200,6 +200,8 @@ void ContainedPartMerge::BuildFootprints() {
     ws_.part_top_[k] = top;
     ws_.part_base_[k] = base;
     ws_.part_group_[k] = ws_.part_root_[k];
+    ws_.group_first_[k] = k;
+    ws_.part_next_[k] = -1;
     SetBounds(k);
   }
 }
@@ -416,6 +418,28 @@ void ContainedPartMerge::Merge(int k, int t) {
   for (int j = 0; j < slots_; ++j) {
     if (ws_.part_group_[j] == s) ws_.part_group_[j] = l;
   }
+  // The two groups' slot lists merged, in slot order.
+  int a = ws_.group_first_[t], b = ws_.group_first_[k];
+  int head = -1, tail = -1;
+  while (a >= 0 || b >= 0) {
+    int next;
+    if (b < 0 || (a >= 0 && a < b)) {
+      next = a;
+      a = ws_.part_next_[a];
+    } else {
+      next = b;
+      b = ws_.part_next_[b];
+    }
+    if (tail < 0) {
+      head = next;
+    } else {
+      ws_.part_next_[tail] = next;
+    }
+    tail = next;
+  }
+  ws_.part_next_[tail] = -1;
+  ws_.group_first_[t] = head;
+  ws_.group_first_[k] = -1;
   ws_.part_top_[t] = std::max(ws_.part_top_[t], ws_.part_top_[k]);
   std::array<int, 4>& bl = ws_.part_box_[t];
   const std::array<int, 4>& bs = ws_.part_box_[k];
@@ -550,11 +574,12 @@ bool ContainedPartMerge::InHull(const Vec2* hull, int h, const Vec2& q, double m
 // its shaft), of parts grown from above only if `high_only`. Within m of every edge's
 // line and of the hull's bounds (so not far out beyond a sharp corner).
 bool ContainedPartMerge::InGroup(int root, const Vec2& q, double m, bool high_only) {
-  work_ += slots_;
-  for (int j = 0; j < slots_; ++j) {
-    if (ws_.part_group_[j] != root || (high_only && !ws_.region_high_[ws_.part_root_[j]])) {
-      continue;
-    }
+  ++work_;
+  const int head = ws_.slot_of_root_[root];
+  if (head < 0) return false;
+  for (int j = ws_.group_first_[head]; j >= 0; j = ws_.part_next_[j]) {
+    ++work_;
+    if (high_only && !ws_.region_high_[ws_.part_root_[j]]) continue;
     const std::array<double, 4>& b = ws_.part_bounds_[j];
     if (q.x() < b[0] - m || q.x() > b[2] + m || q.y() < b[1] - m || q.y() > b[3] + m) continue;
     if (InHull(OwnHull(j), ws_.part_hull_size_[j], q, m)) return true;

@@ -347,6 +347,8 @@ class SegmentWorkspace {
   std::vector<std::uint64_t> pair_keys_;    // the two regions of a pair (empty: ~0)
   std::vector<std::int32_t> pair_counts_;   // border length of each pair, pixels (2c5: lines)
   std::vector<std::int32_t> pair_support_;  // 2c5: lines of a pair that continue one surface
+  std::vector<std::int32_t> pair_used_;     // the slots in use, in the order they were filled
+  int pair_fill_{0};                        // how many
   std::vector<BridgeLine> bridge_columns_;  // 2c5: the state of each column
 
   // 2c: the part table, one slot per region considered (at most kMaxParts). A group is
@@ -362,6 +364,8 @@ class SegmentWorkspace {
   std::array<float, kMaxParts> part_base_{};              // lowest
   std::array<int, kMaxParts> part_order_{};               // slots by increasing size
   std::array<int, kMaxParts> part_group_{};               // root region of the group a slot is in
+  std::array<int, kMaxParts> group_first_{};     // first slot of the group a slot heads (-1: none)
+  std::array<int, kMaxParts> part_next_{};       // next slot of the same group, by slot (-1: last)
   std::vector<Eigen::Vector2d> part_hulls_;      // own footprints, kHullCap vertices a slot, m
   std::array<int, kMaxParts> part_hull_size_{};  // vertices of each
   std::array<std::array<double, 4>, kMaxParts> part_bounds_{};  // own hull's x0, y0, x1, y1
