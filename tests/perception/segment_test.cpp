@@ -1,4 +1,5 @@
-// Segmentation: touching boxes split at their concave seam, a cylinder seen from one side
+// Segmentation: touching boxes split at their concave seam, or of different colours at a
+// weak step (the same colour, or no geometric cue, stays one), a cylinder seen from one side
 // stays whole, the wall beside a table is not an object, the candidate band, determinism,
 // unorganized input, no allocation; the contained-part rules on the synthetic Kinect's mug
 // (its inside, floor, rim arcs and handle are one object from above and from the side) and
@@ -105,6 +106,80 @@ TEST(SegmentTest, FlushCoplanarBoxesHaveNoCue) {
   EXPECT_EQ(st.segment.object_count, 1);
 }
 
+// The rendered cloud with colour: label l's colour (the table's for labels without one),
+// each pixel darkened by a shading that varies over the image and from pixel to pixel by
+// up to half (chromaticity, which the colour edges compare, stays).
+OrganizedCloud WithColour(const Rendered& r, const std::vector<Rgb>& colour_of_label) {
+  OrganizedCloud c(r.cloud.width(), r.cloud.height(), /*with_rgb=*/true);
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) {
+    c[i] = r.cloud[i];
+    const int l = r.labels[i];
+    const Rgb base = l >= 1 && l < static_cast<int>(colour_of_label.size()) ? colour_of_label[l]
+                                                                            : Rgb{170, 140, 100};
+    const double u = static_cast<double>(i % r.cloud.width()) / r.cloud.width();
+    const double jitter = static_cast<double>((i * 2654435761u) % 1000) / 1000.0;
+    const double shade = 0.5 + 0.3 * u + 0.2 * jitter;
+    auto ch = [shade](std::uint8_t v) { return static_cast<std::uint8_t>(v * shade + 0.5); };
+    c.rgb(i) = Rgb{ch(base.r), ch(base.g), ch(base.b)};
+  }
+  return c;
+}
+
+// Two boxes touching face to face, the second 6 mm lower and 3 mm farther back: steps
+// smaller than max_depth_step, so depth alone sees one object from 30 and 60 degrees up.
+TestScene SteppedTouchingBoxes() {
+  TestScene scene;
+  scene.AddTable(0.6, 0.4);
+  scene.AddBox(-0.05, 0.0, 0.0, Eigen::Vector3d(0.10, 0.10, 0.10), 1);
+  scene.AddBox(0.05, 0.003, 0.0, Eigen::Vector3d(0.10, 0.10, 0.094), 2);
+  return scene;
+}
+constexpr double kSteppedElevations[] = {30.0, 60.0};
+
+TEST(SegmentTest, TouchingBoxesOfDifferentColourSplitAtAWeakStep) {
+  for (double elevation : kSteppedElevations) {
+    const Rendered r = Render(SteppedTouchingBoxes(), 0.9, elevation);
+    Stages depth_only;
+    ASSERT_TRUE(depth_only.Run(r.cloud).ok());
+    EXPECT_EQ(depth_only.segment.object_count, 1) << elevation;  // the limit of depth alone
+    const OrganizedCloud coloured = WithColour(r, {Rgb{}, Rgb{200, 40, 40}, Rgb{40, 80, 200}});
+    Stages st;
+    ASSERT_TRUE(st.Run(coloured).ok()) << st.segment.status.reason();
+    EXPECT_EQ(st.segment.object_count, 2) << elevation;
+    EXPECT_GT(BestIoU(st.segment, r.labels, 1), 0.85) << elevation;
+    EXPECT_GT(BestIoU(st.segment, r.labels, 2), 0.85) << elevation;
+    // Off: the colour is ignored.
+    Stages off;
+    off.segment_options.colour_edge = 0.0;
+    ASSERT_TRUE(off.Run(coloured).ok());
+    EXPECT_EQ(off.segment.object_count, 1) << elevation;
+  }
+}
+
+TEST(SegmentTest, SameColourOrNoGeometricCueStaysOne) {
+  // The same stepped pair in one colour (shaded unevenly) stays one, as without colour.
+  for (double elevation : kSteppedElevations) {
+    const Rendered stepped = Render(SteppedTouchingBoxes(), 0.9, elevation);
+    Stages same;
+    ASSERT_TRUE(same.Run(WithColour(stepped, {Rgb{}, Rgb{200, 40, 40}, Rgb{200, 40, 40}})).ok());
+    EXPECT_EQ(same.segment.object_count, 1) << elevation;
+    // A black colour plane (a source without colour) is depth alone.
+    Stages black;
+    ASSERT_TRUE(black.Run(WithColour(stepped, {Rgb{}, Rgb{}, Rgb{}})).ok());
+    EXPECT_EQ(black.segment.object_count, 1) << elevation;
+  }
+  // Flush coplanar boxes of different colours: no geometric cue at all, and a colour edge
+  // alone (print on a box) cuts nothing.
+  TestScene flush;
+  flush.AddTable(0.6, 0.4);
+  flush.AddBox(-0.05, 0.0, 0.0, Eigen::Vector3d(0.10, 0.10, 0.10), 1);
+  flush.AddBox(0.05, 0.0, 0.0, Eigen::Vector3d(0.10, 0.10, 0.10), 2);
+  const Rendered r = Render(flush, 0.9, 45.0);
+  Stages st;
+  ASSERT_TRUE(st.Run(WithColour(r, {Rgb{}, Rgb{200, 40, 40}, Rgb{40, 80, 200}})).ok());
+  EXPECT_EQ(st.segment.object_count, 1);
+}
+
 TEST(SegmentTest, CylinderSeenFromOneSideIsOneObject) {
   TestScene scene;
   scene.AddTable(0.6, 0.4);
@@ -171,6 +246,21 @@ TEST(SegmentTest, DeterministicAndAllocationFree) {
   EXPECT_EQ(scope.count(), 0u);
   EXPECT_TRUE(s.ok());
   EXPECT_TRUE(m.ok());
+  EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
+}
+
+TEST(SegmentTest, ColourEdgesAreDeterministicAndAllocationFree) {
+  const Rendered r = Render(SteppedTouchingBoxes(), 0.9, kSteppedElevations[0]);
+  const OrganizedCloud coloured = WithColour(r, {Rgb{}, Rgb{200, 40, 40}, Rgb{40, 80, 200}});
+  Stages st;
+  ASSERT_TRUE(st.Run(coloured).ok());
+  ASSERT_EQ(st.segment.object_count, 2);
+  std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
+  const SegmentInput in{&coloured, &st.mask, &st.normals, &st.plane.plane};
+  testing::AllocationScope scope;
+  const Status s = RunSegment(st.segment_options, in, st.segment_ws, &st.segment);
+  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_TRUE(s.ok());
   EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
 }
 
