@@ -199,9 +199,9 @@ struct SegmentOptions {
   // the 3 x 3 means a convexity_offset_px beyond each) are cut where a weak geometric cue
   // agrees: a depth step of more than colour_weak_step * z beyond the surfaces' slope, or a
   // valley bending more than colour_weak_bend_deg. 0 = off.
-  double colour_edge{0.05};
+  double colour_edge{0.06};
   double colour_weak_step{0.004};
-  double colour_weak_bend_deg{6.0};
+  double colour_weak_bend_deg{10.0};
 
   Status Validate() const;
 };
