@@ -574,11 +574,10 @@ bool ContainedPartMerge::InHull(const Vec2* hull, int h, const Vec2& q, double m
 // its shaft), of parts grown from above only if `high_only`. Within m of every edge's
 // line and of the hull's bounds (so not far out beyond a sharp corner).
 bool ContainedPartMerge::InGroup(int root, const Vec2& q, double m, bool high_only) {
-  ++work_;
+  work_ += slots_;  // as for a scan of every slot (the bound's units, see kMergeWork)
   const int head = ws_.slot_of_root_[root];
   if (head < 0) return false;
   for (int j = ws_.group_first_[head]; j >= 0; j = ws_.part_next_[j]) {
-    ++work_;
     if (high_only && !ws_.region_high_[ws_.part_root_[j]]) continue;
     const std::array<double, 4>& b = ws_.part_bounds_[j];
     if (q.x() < b[0] - m || q.x() > b[2] + m || q.y() < b[1] - m || q.y() > b[3] + m) continue;

@@ -185,6 +185,8 @@ int Run(int argc, char** argv) {
       config.pipeline.segment.contained_share = value;
     } else if (key == "segment.merge_gap") {
       config.pipeline.segment.merge_gap = value;
+    } else if (key == "segment.colour_edge") {
+      config.pipeline.segment.colour_edge = value;
     } else if (key == "normals.smoothing_radius") {
       config.pipeline.normals.smoothing_radius = static_cast<int>(value);
     } else if (key == "normals.tangent_offset") {
