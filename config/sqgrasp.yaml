@@ -73,6 +73,9 @@ segment:
   round_min_on_fraction: 0.6  # ... this arc and this share of the perimeter; arc 0 = off
   low_part_margin: 0.005      # base-band pixels farther outside the object's footprint are dropped, m
   occluder_join: true         # pieces of one surface split by an occluder in front join
+  colour_edge: 0.06           # clouds with colour: a chromaticity step above this cuts...
+  colour_weak_step: 0.004     # ... where a depth step above this * z (beyond the slope)...
+  colour_weak_bend_deg: 10.0  # ... or a valley bending more than this agrees; colour_edge 0 = off
 
 workspace:
   # Where objects may be; points elsewhere are never segmented.

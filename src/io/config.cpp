@@ -108,6 +108,9 @@ void ReadSegment(ConfigSection s, SegmentOptions& o) {
   s.Read("round_min_on_fraction", o.round_min_on_fraction, 0.0, 1.0);
   s.Read("low_part_margin", o.low_part_margin, 0.0, 1.0);
   s.Read("occluder_join", o.occluder_join);
+  s.Read("colour_edge", o.colour_edge, 0.0, 1.0);
+  s.Read("colour_weak_step", o.colour_weak_step, 0.0, 0.5);
+  s.Read("colour_weak_bend_deg", o.colour_weak_bend_deg, 0.0, 180.0);
   if (o.max_region_pixels < o.min_region_pixels) {
     s.Fail("max_region_pixels", "must be >= min_region_pixels");
   }

@@ -25,8 +25,16 @@
 //        at the crease), a convex connection ((n_a - n_b).(x_a - x_b) > 0) always passes
 //        (an object's own edges, even the fold of a mug's rim); otherwise it is cut when
 //        angle(n_a, n_b) > concavity_tolerance (touching objects meet in such a valley)
-//        or when the normals of p and q differ by more than max_normal_angle.
-//     2b. Border merging, merge_passes rounds: a region joins the larger neighbour it
+//        or when the normals of p and q differ by more than max_normal_angle. When the
+//        cloud has colour (has_rgb(); a source without colour leaves it black, and too dark
+//        pixels have none), a connection is also cut where the mean chromaticities of the
+//        3 x 3 candidates around those two pixels beyond the edge differ by more than
+//        colour_edge and a weak geometric cue agrees: the depth jumps from p to q by more
+//        than colour_weak_step * z beyond the slope on both sides, or the connection is a
+//        valley bending more than colour_weak_bend_deg. Colour alone (print on a box, a
+//        flush coplanar pair) cuts nothing; shading changes brightness, not chromaticity.
+//     2b. Border merging, merge_passes rounds (one when the pairs of touching regions
+//        overflow the adjacency table: a frame of speckle): a region joins the larger neighbour it
 //        shares the longest border with (pixels up to merge_gap_px apart whose points
 //        are within merge_gap) when it is under min_region_pixels (LCCP's small-segment
 //        merge) or at most merge_part_fraction of that neighbour with a border of at
