@@ -25,8 +25,16 @@
 //        at the crease), a convex connection ((n_a - n_b).(x_a - x_b) > 0) always passes
 //        (an object's own edges, even the fold of a mug's rim); otherwise it is cut when
 //        angle(n_a, n_b) > concavity_tolerance (touching objects meet in such a valley)
-//        or when the normals of p and q differ by more than max_normal_angle.
-//     2b. Border merging, merge_passes rounds: a region joins the larger neighbour it
+//        or when the normals of p and q differ by more than max_normal_angle. When the
+//        cloud has colour (has_rgb(); a source without colour leaves it black, and too dark
+//        pixels have none), a connection is also cut where the mean chromaticities of the
+//        3 x 3 candidates around those two pixels beyond the edge differ by more than
+//        colour_edge and a weak geometric cue agrees: the depth jumps from p to q by more
+//        than colour_weak_step * z beyond the slope on both sides, or the connection is a
+//        valley bending more than colour_weak_bend_deg. Colour alone (print on a box, a
+//        flush coplanar pair) cuts nothing; shading changes brightness, not chromaticity.
+//     2b. Border merging, merge_passes rounds (one when the pairs of touching regions
+//        overflow the adjacency table: a frame of speckle): a region joins the larger neighbour it
 //        shares the longest border with (pixels up to merge_gap_px apart whose points
 //        are within merge_gap) when it is under min_region_pixels (LCCP's small-segment
 //        merge) or at most merge_part_fraction of that neighbour with a border of at
@@ -194,6 +202,14 @@ struct SegmentOptions {
   int max_region_pixels{150000};  // larger regions are dropped (walls, clutter)
   // Pieces of one object split by an occluder in front join (step 2c5).
   bool occluder_join{true};
+  // Colour edges (step 2a, clouds with colour): neighbours whose colours differ by more
+  // than colour_edge in chromaticity (r and g over r + g + b, the same under any shading;
+  // the 3 x 3 means a convexity_offset_px beyond each) are cut where a weak geometric cue
+  // agrees: a depth step of more than colour_weak_step * z beyond the surfaces' slope, or a
+  // valley bending more than colour_weak_bend_deg. 0 = off.
+  double colour_edge{0.06};
+  double colour_weak_step{0.004};
+  double colour_weak_bend_deg{10.0};
 
   Status Validate() const;
 };
@@ -339,6 +355,8 @@ class SegmentWorkspace {
   std::vector<std::uint64_t> pair_keys_;    // the two regions of a pair (empty: ~0)
   std::vector<std::int32_t> pair_counts_;   // border length of each pair, pixels (2c5: lines)
   std::vector<std::int32_t> pair_support_;  // 2c5: lines of a pair that continue one surface
+  std::vector<std::int32_t> pair_used_;     // the slots in use, in the order they were filled
+  int pair_fill_{0};                        // how many
   std::vector<BridgeLine> bridge_columns_;  // 2c5: the state of each column
 
   // 2c: the part table, one slot per region considered (at most kMaxParts). A group is
@@ -354,6 +372,8 @@ class SegmentWorkspace {
   std::array<float, kMaxParts> part_base_{};              // lowest
   std::array<int, kMaxParts> part_order_{};               // slots by increasing size
   std::array<int, kMaxParts> part_group_{};               // root region of the group a slot is in
+  std::array<int, kMaxParts> group_first_{};     // first slot of the group a slot heads (-1: none)
+  std::array<int, kMaxParts> part_next_{};       // next slot of the same group, by slot (-1: last)
   std::vector<Eigen::Vector2d> part_hulls_;      // own footprints, kHullCap vertices a slot, m
   std::array<int, kMaxParts> part_hull_size_{};  // vertices of each
   std::array<std::array<double, 4>, kMaxParts> part_bounds_{};  // own hull's x0, y0, x1, y1
