@@ -156,6 +156,183 @@ Rgb Shade(const Rgb& base, double cos_incidence) {
 constexpr Rgb kTableColor{170, 140, 100};
 constexpr Rgb kFloorColor{95, 95, 105};
 
+// ---- 3-D overlap of rotated solids ----
+
+constexpr double kContactSlack = 1e-9;  // m: exact resting contact counts as separated
+
+struct WorldPiece {
+  HullPiece piece;
+  RigidTransform X_WP{RigidTransform::Identity()};
+  double radius{0.0};
+};
+
+int WorldPieces(const SceneObject& o, WorldPiece* out) {
+  const Hull hull = ShapeHull(o.shape);
+  for (int i = 0; i < hull.count; ++i) {
+    out[i].piece = hull.pieces[i];
+    out[i].X_WP = o.X_WO * hull.pieces[i].X_OP;
+    out[i].radius = hull.pieces[i].BoundingRadius();
+  }
+  return hull.count;
+}
+
+double SupportW(const WorldPiece& p, const Eigen::Vector3d& u_W) {
+  return u_W.dot(p.X_WP.translation()) + p.piece.Support(p.X_WP.linear().transpose() * u_W);
+}
+
+// How far q lies beyond p along the unit u (> 0: separated by a plane normal to u).
+double SeparationAlong(const WorldPiece& p, const WorldPiece& q, const Eigen::Vector3d& u_W) {
+  return -(SupportW(p, u_W) + SupportW(q, -u_W));
+}
+
+// Directions spread evenly over the sphere (Fibonacci lattice).
+const std::vector<Eigen::Vector3d>& SphereDirections() {
+  static const std::vector<Eigen::Vector3d> dirs = [] {
+    constexpr int kCount = 96;
+    std::vector<Eigen::Vector3d> d;
+    d.reserve(kCount);
+    const double golden = kPi * (3.0 - std::sqrt(5.0));
+    for (int i = 0; i < kCount; ++i) {
+      const double z = 1.0 - (2.0 * i + 1.0) / kCount;
+      const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+      d.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
+    }
+    return d;
+  }();
+  return dirs;
+}
+
+// The largest separation of q beyond p over the axes tried: the centre line, both
+// pieces' axes and their cross products, world z, a sphere of directions, then a pattern
+// search on the sphere from the best. Returns early once `enough` is reached.
+double BestSeparation(const WorldPiece& p, const WorldPiece& q, double enough,
+                      Eigen::Vector3d* axis_W) {
+  double best = -std::numeric_limits<double>::infinity();
+  Eigen::Vector3d best_u = Eigen::Vector3d::UnitZ();
+  auto consider = [&](const Eigen::Vector3d& v) {
+    const double n = v.norm();
+    if (!(n > 1e-12)) return false;
+    const Eigen::Vector3d u = v / n;
+    const double sep = SeparationAlong(p, q, u);
+    if (sep > best) best = sep, best_u = u;
+    return best >= enough;
+  };
+  auto finish = [&]() {
+    if (axis_W != nullptr) *axis_W = best_u;
+    return best;
+  };
+  const Eigen::Matrix3d& Rp = p.X_WP.linear();
+  const Eigen::Matrix3d& Rq = q.X_WP.linear();
+  if (consider(q.X_WP.translation() - p.X_WP.translation())) return finish();
+  for (int sign = -1; sign <= 1; sign += 2) {
+    if (consider(sign * Eigen::Vector3d::UnitZ())) return finish();
+    for (int k = 0; k < 3; ++k) {
+      if (consider(sign * Rp.col(k)) || consider(sign * Rq.col(k))) return finish();
+      for (int j = 0; j < 3; ++j) {
+        if (consider(sign * Rp.col(k).cross(Rq.col(j)))) return finish();
+      }
+    }
+  }
+  for (const Eigen::Vector3d& d : SphereDirections()) {
+    if (consider(d)) return finish();
+  }
+  double step = 0.2;
+  for (int it = 0; it < 400 && step > 1e-6; ++it) {
+    const Eigen::Vector3d u = best_u;
+    Eigen::Vector3d t1 = u.unitOrthogonal();
+    Eigen::Vector3d t2 = u.cross(t1);
+    const double before = best;
+    for (const Eigen::Vector3d& t : {t1, Eigen::Vector3d(-t1), t2, Eigen::Vector3d(-t2)}) {
+      if (consider(u + step * t)) return finish();
+    }
+    if (!(best > before)) step *= 0.5;
+  }
+  return finish();
+}
+
+bool PiecesSeparated3d(const WorldPiece& p, const WorldPiece& q) {
+  if ((q.X_WP.translation() - p.X_WP.translation()).norm() > p.radius + q.radius) return true;
+  return BestSeparation(p, q, -kContactSlack, nullptr) >= -kContactSlack;
+}
+
+bool HullOnTable(const SceneObject& object, const Table& table, double margin) {
+  WorldPiece pieces[Hull::kMaxPieces];
+  const int n = WorldPieces(object, pieces);
+  const Eigen::Vector3d dirs[4] = {Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitX(),
+                                   Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitY()};
+  const double limits[4] = {table.center_W.x() + table.length / 2.0 - margin,
+                            -(table.center_W.x() - table.length / 2.0 + margin),
+                            table.center_W.y() + table.width / 2.0 - margin,
+                            -(table.center_W.y() - table.width / 2.0 + margin)};
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 4; ++k) {
+      if (SupportW(pieces[i], dirs[k]) > limits[k]) return false;
+    }
+  }
+  return true;
+}
+
+Eigen::Matrix3d RotX(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix();
+}
+Eigen::Matrix3d RotY(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix();
+}
+Eigen::Matrix3d RotZ(double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+// The resting rotation (before the yaw) of an object lying down (Placement::kLying).
+Eigen::Matrix3d LyingTilt(const SceneObject& o, SplitMix64& rng) {
+  switch (o.kind) {
+    case ObjectKind::kBox:
+    case ObjectKind::kSuperellipsoid:
+      switch (rng.UniformInt(6)) {  // any face down
+        case 0:
+          return Eigen::Matrix3d::Identity();
+        case 1:
+          return RotX(kPi);
+        case 2:
+          return RotX(kPi / 2.0);
+        case 3:
+          return RotX(-kPi / 2.0);
+        case 4:
+          return RotY(kPi / 2.0);
+        default:
+          return RotY(-kPi / 2.0);
+      }
+    case ObjectKind::kCylinder:
+      return RotX(kPi / 2.0);  // on its side
+    case ObjectKind::kCone: {
+      // On a generator line: the axis tilts down towards the apex by the half-angle, so
+      // the apex and the lowest point of the base rim are at one height.
+      const double beta = std::atan2(o.shape.cone.radius, o.shape.cone.height);
+      const Eigen::Vector3d axis(0.0, std::cos(beta), -std::sin(beta));
+      return Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis).toRotationMatrix();
+    }
+    case ObjectKind::kMug: {
+      // On its side (axis along world x), rolled until the handle's outer point touches
+      // the table too: (radius + handle_radius) cos(roll) + tube = radius.
+      const MugShape& m = o.shape.mug;
+      const double c =
+          std::clamp((m.radius - m.handle_tube) / (m.radius + m.handle_radius), 0.0, 1.0);
+      const double s = std::sqrt(1.0 - c * c);
+      Eigen::Matrix3d R;
+      R.col(0) = Eigen::Vector3d(0.0, s, -c);
+      R.col(1) = Eigen::Vector3d(0.0, c, s);
+      R.col(2) = Eigen::Vector3d::UnitX();
+      return R;
+    }
+    case ObjectKind::kSphere:
+    case ObjectKind::kBanana:
+    case ObjectKind::kScrewdriver:
+      break;  // bananas and screwdrivers lie in their own frame already
+  }
+  return Eigen::Matrix3d::Identity();
+}
+
+constexpr const char* kPlacementNames[kPlacementCount] = {"upright", "lying", "stacked", "touching",
+                                                          "occluded"};
 }  // namespace
 
 // ---- kinds ----
@@ -251,6 +428,13 @@ Status SceneOptions::Validate() const {
                          clutter_length, clutter_width, table.length, table.width);
   if (max_attempts < 1)
     return Status::Error(StatusCode::kInvalidArgument, "max_attempts must be >= 1");
+  if (static_cast<int>(placement) >= kPlacementCount)
+    return Status::Error(StatusCode::kInvalidArgument, "unknown placement family");
+  if (!(touching_share >= 0.0 && touching_share <= 1.0 && occluded_share >= 0.0 &&
+        occluded_share <= 1.0))
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "touching_share (%g) and occluded_share (%g) must be in [0, 1]",
+                         touching_share, occluded_share);
   return Status::Ok();
 }
 
@@ -265,11 +449,296 @@ bool FootprintsSeparated(const SceneObject& a, const SceneObject& b) {
   return true;
 }
 
+const char* ToString(Placement placement) { return kPlacementNames[static_cast<int>(placement)]; }
+
+bool ParsePlacement(std::string_view name, Placement* placement) {
+  for (int i = 0; i < kPlacementCount; ++i) {
+    if (name == kPlacementNames[i]) {
+      *placement = static_cast<Placement>(i);
+      return true;
+    }
+  }
+  return false;
+}
+
+bool SolidsSeparated(const SceneObject& a, const SceneObject& b) {
+  if ((a.X_WO.translation() - b.X_WO.translation()).norm() >
+      BoundingRadius(a.shape) + BoundingRadius(b.shape))
+    return true;
+  WorldPiece pa[Hull::kMaxPieces], pb[Hull::kMaxPieces];
+  const int na = WorldPieces(a, pa);
+  const int nb = WorldPieces(b, pb);
+  for (int i = 0; i < na; ++i) {
+    for (int j = 0; j < nb; ++j) {
+      if (!PiecesSeparated3d(pa[i], pb[j])) return false;
+    }
+  }
+  return true;
+}
+
+namespace {
+
+// The first hit of the ray origin_W + t dir_W with the object's true surface, or NaN.
+double HitAlong(const SceneObject& o, const Eigen::Vector3d& origin_W, const Eigen::Vector3d& dir_W,
+                double t_max) {
+  const RigidTransform X_OW = o.X_WO.inverse();
+  double t = 0.0;
+  if (!IntersectRay(o.shape, X_OW * origin_W, X_OW.linear() * dir_W, 0.0, t_max, &t))
+    return std::numeric_limits<double>::quiet_NaN();
+  return t;
+}
+
+// Shortest |b_min - a_max| over a grid of lines along u through the square of half side
+// `half` about `centre` (normal to u), refined twice about the best line.
+double UpperGapAlong(const SceneObject& a, const SceneObject& b, const Eigen::Vector3d& u,
+                     const Eigen::Vector3d& centre, double half, double far) {
+  const Eigen::Vector3d t1 = u.unitOrthogonal();
+  const Eigen::Vector3d t2 = u.cross(t1);
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Vector2d best_st(0.0, 0.0);
+  Eigen::Vector2d mid(0.0, 0.0);
+  for (int round = 0; round < 3; ++round) {
+    constexpr int kGrid = 16;
+    const double spacing = half / kGrid;
+    for (int i = -kGrid; i <= kGrid; ++i) {
+      for (int j = -kGrid; j <= kGrid; ++j) {
+        const Eigen::Vector2d st = mid + spacing * Eigen::Vector2d(i, j);
+        const Eigen::Vector3d line = centre + st.x() * t1 + st.y() * t2;
+        const double ta = HitAlong(a, line + far * u, -u, 2.0 * far);
+        if (!std::isfinite(ta)) continue;
+        const double tb = HitAlong(b, line - far * u, u, 2.0 * far);
+        if (!std::isfinite(tb)) continue;
+        const double gap = std::abs((tb - far) - (far - ta));
+        if (gap < best) best = gap, best_st = st;
+      }
+    }
+    if (!std::isfinite(best)) break;
+    mid = best_st;
+    half /= 6.0;
+  }
+  return best;
+}
+
+ObjectGap Gap(const SceneObject& a, const SceneObject& b, double upper_below) {
+  ObjectGap gap;
+  gap.lower = std::numeric_limits<double>::infinity();
+  gap.upper = std::numeric_limits<double>::infinity();
+  WorldPiece pa[Hull::kMaxPieces], pb[Hull::kMaxPieces];
+  const int na = WorldPieces(a, pa);
+  const int nb = WorldPieces(b, pb);
+  int best_i = 0, best_j = 0;
+  Eigen::Vector3d best_axis = Eigen::Vector3d::UnitZ();
+  for (int i = 0; i < na; ++i) {
+    for (int j = 0; j < nb; ++j) {
+      const double spheres = (pb[j].X_WP.translation() - pa[i].X_WP.translation()).norm() -
+                             pa[i].radius - pb[j].radius;
+      double lower = spheres;
+      Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+      if (spheres <= gap.lower) {
+        lower = std::max(
+            spheres, BestSeparation(pa[i], pb[j], std::numeric_limits<double>::infinity(), &axis));
+      }
+      if (lower < gap.lower) gap.lower = lower, best_i = i, best_j = j, best_axis = axis;
+    }
+  }
+  if (gap.lower > upper_below) return gap;
+  const double far = (a.X_WO.translation() - b.X_WO.translation()).norm() +
+                     BoundingRadius(a.shape) + BoundingRadius(b.shape) + 0.01;
+  const Eigen::Vector3d centre =
+      0.5 * (pa[best_i].X_WP.translation() + pb[best_j].X_WP.translation());
+  const double half = std::min(pa[best_i].radius, pb[best_j].radius);
+  gap.upper = UpperGapAlong(a, b, best_axis, centre, half, far);
+  return gap;
+}
+
+}  // namespace
+
+ObjectGap MeasureGap(const SceneObject& a, const SceneObject& b) {
+  return Gap(a, b, std::numeric_limits<double>::infinity());
+}
+
+int TouchingObjects(const Scene& scene, double tolerance, std::vector<char>* touching) {
+  const int n = static_cast<int>(scene.objects.size());
+  touching->assign(static_cast<std::size_t>(n), 0);
+  for (int a = 0; a < n; ++a) {
+    for (int b = a + 1; b < n; ++b) {
+      const SceneObject& A = scene.objects[a];
+      const SceneObject& B = scene.objects[b];
+      if ((A.X_WO.translation() - B.X_WO.translation()).norm() >
+          BoundingRadius(A.shape) + BoundingRadius(B.shape) + tolerance)
+        continue;
+      if ((*touching)[a] && (*touching)[b]) continue;
+      if (Gap(A, B, tolerance).upper <= tolerance) (*touching)[a] = (*touching)[b] = 1;
+    }
+  }
+  return static_cast<int>(std::count(touching->begin(), touching->end(), 1));
+}
+
+void VisibleFractions(const Scene& scene, int stride, std::vector<double>* fraction) {
+  const int n = static_cast<int>(scene.objects.size());
+  std::vector<int> hit(static_cast<std::size_t>(n), 0), nearest(hit.size(), 0);
+  std::vector<RigidTransform> X_OC(hit.size());
+  std::vector<Eigen::Vector3d> centre_C(hit.size());
+  std::vector<double> radius(hit.size());
+  for (int k = 0; k < n; ++k) {
+    X_OC[k] = scene.objects[k].X_WO.inverse() * scene.X_WC;
+    centre_C[k] = X_OC[k].inverse().translation();
+    radius[k] = BoundingRadius(scene.objects[k].shape);
+  }
+  const Intrinsics& in = scene.intrinsics;
+  stride = std::max(1, stride);
+  for (int v = 0; v < in.height; v += stride) {
+    for (int u = 0; u < in.width; u += stride) {
+      const Eigen::Vector3d d =
+          Eigen::Vector3d((u - in.cx) / in.fx, (v - in.cy) / in.fy, 1.0).normalized();
+      int best_k = -1;
+      double best_t = std::numeric_limits<double>::infinity();
+      for (int k = 0; k < n; ++k) {
+        const double b = centre_C[k].dot(d);
+        if (b * b - (centre_C[k].squaredNorm() - radius[k] * radius[k]) < 0.0) continue;
+        double t = 0.0;
+        if (!IntersectRay(scene.objects[k].shape, X_OC[k].translation(), X_OC[k].linear() * d, 0.0,
+                          100.0, &t))
+          continue;
+        ++hit[k];
+        if (t < best_t) best_t = t, best_k = k;
+      }
+      if (best_k >= 0) ++nearest[best_k];
+    }
+  }
+  fraction->assign(hit.size(), std::numeric_limits<double>::quiet_NaN());
+  for (int k = 0; k < n; ++k) {
+    if (hit[k] > 0) (*fraction)[k] = static_cast<double>(nearest[k]) / hit[k];
+  }
+}
+
+namespace {
+
+// Every family but kUpright (see Placement).
+Status PlaceFamily(const SceneOptions& options, std::uint64_t seed, Scene* scene) {
+  ObjectKind kinds[kObjectKindCount];
+  int kind_count = 0;
+  for (int i = 0; i < kObjectKindCount; ++i) {
+    if (options.kinds & (1u << i)) kinds[kind_count++] = static_cast<ObjectKind>(i);
+  }
+  const Placement family = options.placement;
+  SplitMix64 rng(Mix64(seed ^ (0x2545f4914f6cdd1dULL * static_cast<std::uint64_t>(family))));
+  const Table& table = options.table;
+  constexpr double kTableMargin = 0.01;
+  const int pairs =
+      family == Placement::kStacked && options.objects >= 2 ? std::max(1, options.objects / 3) : 0;
+  std::vector<double> yaws;  // of the objects placed so far
+  std::vector<char> boxed;   // the object's axes are world-aligned up to its yaw (boxes)
+  yaws.reserve(static_cast<std::size_t>(options.objects));
+  boxed.reserve(yaws.capacity());
+  enum class Role { kFree, kLower, kUpper, kAgainst, kInFront };
+  for (int i = 0; i < options.objects; ++i) {
+    Role role = Role::kFree;
+    if (i < 2 * pairs) role = i % 2 == 0 ? Role::kLower : Role::kUpper;
+    SceneObject object;
+    object.kind = role == Role::kFree ? kinds[rng.UniformInt(kind_count)] : ObjectKind::kBox;
+    object.shape = RandomShape(object.kind, rng);
+    if (role == Role::kFree && i > 0) {
+      if (family == Placement::kTouching && rng.Uniform() < options.touching_share)
+        role = Role::kAgainst;
+      if (family == Placement::kOccluded && options.has_viewpoint &&
+          rng.Uniform() < options.occluded_share)
+        role = Role::kInFront;
+    }
+    // Occluders stand (a lying object hides little from a camera above the table).
+    const bool lying = family == Placement::kLying || role == Role::kLower ||
+                       role == Role::kUpper ||
+                       ((family == Placement::kTouching ||
+                         (family == Placement::kOccluded && role != Role::kInFront)) &&
+                        rng.Uniform() < 0.5);
+    const Eigen::Matrix3d tilt = lying ? LyingTilt(object, rng) : Eigen::Matrix3d::Identity();
+    const double lowest = LowestPoint(object.shape, tilt);  // a yaw keeps it
+    const double r_object = BoundingRadius(object.shape);
+    bool placed = false;
+    double yaw = 0.0;
+    for (int attempt = 0; attempt < options.max_attempts && !placed; ++attempt) {
+      yaw = rng.Uniform(-kPi, kPi);
+      Eigen::Vector3d p(table.center_W.x() + rng.Uniform(-0.5, 0.5) * options.clutter_length,
+                        table.center_W.y() + rng.Uniform(-0.5, 0.5) * options.clutter_width,
+                        table.height - lowest);
+      const int other = i > 0 ? rng.UniformInt(i) : 0;
+      if (role == Role::kUpper) {
+        // On the box below: its centre within 0.35 of the lower's horizontal half sides.
+        const SceneObject& lower = scene->objects[static_cast<std::size_t>(i - 1)];
+        const Eigen::Matrix3d& R = lower.X_WO.linear();
+        p = lower.X_WO.translation();
+        for (int k = 0; k < 3; ++k) {
+          if (std::abs(R(2, k)) > 0.5) continue;  // the vertical axis
+          p += rng.Uniform(-0.35, 0.35) * lower.shape.superquadric.a[k] * R.col(k);
+        }
+        p.z() = lower.X_WO.translation().z() + HighestPoint(lower.shape, R) - lowest;
+      }
+      Eigen::Vector3d slide_dir = Eigen::Vector3d::Zero();
+      Eigen::Vector3d slide_from = Eigen::Vector3d::Zero();
+      double extra = 0.0;
+      if (role == Role::kAgainst || role == Role::kInFront) {
+        const SceneObject& A = scene->objects[static_cast<std::size_t>(other)];
+        const double angle = rng.Uniform(-kPi, kPi);
+        slide_dir = Eigen::Vector3d(std::cos(angle), std::sin(angle), 0.0);
+        slide_from = Eigen::Vector3d(A.X_WO.translation().x(), A.X_WO.translation().y(), p.z());
+        if (role == Role::kAgainst && boxed[other] && object.kind == ObjectKind::kBox &&
+            rng.Uniform() < 0.5) {
+          // Flush: the same yaw, slid along one of A's horizontal face normals.
+          yaw = yaws[other];
+          slide_dir =
+              RotZ(yaw) * (rng.UniformInt(2) ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY());
+          if (rng.UniformInt(2)) slide_dir = -slide_dir;
+        }
+        if (role == Role::kInFront) {
+          Eigen::Vector3d towards = options.viewpoint_W - A.X_WO.translation();
+          towards.z() = 0.0;
+          if (towards.norm() < 1e-9) continue;
+          slide_dir = towards.normalized();
+          const Eigen::Vector3d side(-slide_dir.y(), slide_dir.x(), 0.0);
+          slide_from += rng.Uniform(-0.5, 0.5) * (BoundingRadius(A.shape) + r_object) * side;
+          extra = rng.Uniform(0.0, 0.02);
+        }
+      }
+      object.X_WO = RigidTransform::Identity();
+      object.X_WO.linear() = RotZ(yaw) * tilt;
+      object.X_WO.translation() = p;
+      if (role == Role::kAgainst || role == Role::kInFront) {
+        // Slide from far out towards A until the solids touch (bisection on the 3-D test).
+        const SceneObject& A = scene->objects[static_cast<std::size_t>(other)];
+        double lo = 0.0, hi = BoundingRadius(A.shape) + r_object + 0.001;
+        for (int it = 0; it < 30; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          object.X_WO.translation() = slide_from + mid * slide_dir;
+          (SolidsSeparated(A, object) ? hi : lo) = mid;
+        }
+        object.X_WO.translation() = slide_from + (hi + extra) * slide_dir;
+      }
+      if (!HullOnTable(object, table, kTableMargin)) continue;
+      placed = std::all_of(scene->objects.begin(), scene->objects.end(),
+                           [&](const SceneObject& o) { return SolidsSeparated(object, o); });
+    }
+    if (!placed)
+      return Status::Error(StatusCode::kNotFound,
+                           "could not place object %d of %d (a %s, %s scene) without "
+                           "interpenetration in %d attempts; use fewer objects or a larger "
+                           "clutter area",
+                           i + 1, options.objects, ToString(object.kind), ToString(family),
+                           options.max_attempts);
+    scene->objects.push_back(object);
+    yaws.push_back(yaw);
+    boxed.push_back(object.kind == ObjectKind::kBox);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status PlaceObjects(const SceneOptions& options, std::uint64_t seed, Scene* scene) {
   if (Status s = options.Validate(); !s.ok()) return s;
   scene->table = options.table;
   scene->objects.clear();
   scene->objects.reserve(static_cast<std::size_t>(options.objects));
+  if (options.placement != Placement::kUpright) return PlaceFamily(options, seed, scene);
   ObjectKind kinds[kObjectKindCount];
   int kind_count = 0;
   for (int i = 0; i < kObjectKindCount; ++i) {
@@ -341,8 +810,13 @@ Status MakeScene(const SceneOptions& options, const CameraPose& pose, std::uint6
                          "camera distance must be > 0 and elevation in (0, 90] degrees (got %g m, "
                          "%g deg)",
                          pose.distance, pose.elevation_deg);
-  if (Status s = PlaceObjects(options, seed, scene); !s.ok()) return s;
   scene->X_WC = CameraLookingAt(options.table.TopCenter(), pose);
+  SceneOptions placing = options;
+  if (!placing.has_viewpoint) {
+    placing.has_viewpoint = true;
+    placing.viewpoint_W = scene->X_WC.translation();
+  }
+  if (Status s = PlaceObjects(placing, seed, scene); !s.ok()) return s;
   if (scene->X_WC.translation().z() <= options.table.height)
     return Status::Error(StatusCode::kInvalidArgument, "camera below the table top");
   return Status::Ok();

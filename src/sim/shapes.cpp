@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace sqgrasp {
@@ -541,6 +542,209 @@ Footprint ShapeFootprint(const Shape& shape) {
     }
   }
   return f;
+}
+
+}  // namespace sqgrasp
+
+namespace sqgrasp {
+namespace {
+
+// The q-norm of (x, y), scaled against overflow.
+double NormQ(double x, double y, double q) {
+  x = std::abs(x);
+  y = std::abs(y);
+  const double m = std::max(x, y);
+  if (m == 0.0) return 0.0;
+  return m * std::pow(std::pow(x / m, q) + std::pow(y / m, q), 1.0 / q);
+}
+
+// min over |t| <= half of B cos t + C sin t (half in [0, pi]).
+double MinSinusoidOnArc(double B, double C, double half) {
+  const double t_star = std::atan2(-C, -B);  // where the unconstrained minimum lies
+  if (std::abs(t_star) <= half) return -Length2(B, C);
+  return B * std::cos(half) - std::abs(C) * std::sin(half);
+}
+
+// min over the piece of w . p_O: -h(-w) in the piece's frame.
+double PieceLowest(const HullPiece& piece, const Eigen::Vector3d& w_O) {
+  const Eigen::Matrix3d& R = piece.X_OP.linear();
+  return w_O.dot(piece.X_OP.translation()) - piece.Support(-(R.transpose() * w_O));
+}
+
+}  // namespace
+
+double HullPiece::Support(const Eigen::Vector3d& u) const {
+  const double radial = Length2(u.x(), u.y());
+  switch (type) {
+    case Type::kSuperellipsoid: {
+      // The dual of the nested gauge ||(||(x/a1, y/a2)||_p2, z/a3)||_p1 (p = 2/e) is the
+      // nested norm with the conjugate exponents q = p / (p - 1) = 2 / (2 - e).
+      const double q1 = 2.0 / (2.0 - e1);
+      const double q2 = 2.0 / (2.0 - e2);
+      return NormQ(NormQ(half.x() * u.x(), half.y() * u.y(), q2), half.z() * u.z(), q1);
+    }
+    case Type::kCylinder:
+      return half_length * std::abs(u.z()) + radius * radial;
+    case Type::kCone:
+      return std::max(half_length * u.z(), -half_length * u.z() + radius * radial);
+    case Type::kCapsule:
+      return half_length * std::abs(u.z()) + radius;
+    case Type::kBox:
+      return half.x() * std::abs(u.x()) + half.y() * std::abs(u.y()) + half.z() * std::abs(u.z());
+  }
+  return 0.0;
+}
+
+double HullPiece::BoundingRadius() const {
+  switch (type) {
+    case Type::kSuperellipsoid:
+      return e1 >= 1.0 && e2 >= 1.0 ? half.maxCoeff() : half.norm();
+    case Type::kCylinder:
+    case Type::kCone:
+      return Length2(half_length, radius);
+    case Type::kCapsule:
+      return half_length + radius;
+    case Type::kBox:
+      return half.norm();
+  }
+  return 0.0;
+}
+
+Hull ShapeHull(const Shape& shape) {
+  Hull hull;
+  auto add = [&hull](const HullPiece& piece) {
+    if (hull.count < Hull::kMaxPieces) hull.pieces[hull.count++] = piece;
+  };
+  // P's z axis along O's x (screwdriver parts).
+  Eigen::Matrix3d z_along_x;
+  z_along_x.col(0) = Eigen::Vector3d::UnitY();
+  z_along_x.col(1) = Eigen::Vector3d::UnitZ();
+  z_along_x.col(2) = Eigen::Vector3d::UnitX();
+  switch (shape.kind) {
+    case ShapeKind::kSuperellipsoid: {
+      HullPiece p;
+      p.type = HullPiece::Type::kSuperellipsoid;
+      p.half = shape.superquadric.a;
+      p.e1 = shape.superquadric.e1;
+      p.e2 = shape.superquadric.e2;
+      add(p);
+      break;
+    }
+    case ShapeKind::kCone: {
+      HullPiece p;
+      p.type = HullPiece::Type::kCone;
+      p.radius = shape.cone.radius;
+      p.half_length = shape.cone.height / 2.0;
+      add(p);
+      break;
+    }
+    case ShapeKind::kMug: {
+      const MugShape& m = shape.mug;
+      HullPiece body;
+      body.type = HullPiece::Type::kCylinder;
+      body.radius = m.radius;
+      body.half_length = m.height / 2.0;
+      add(body);
+      const double x0 = m.radius - 0.5 * m.wall;
+      const double x1 = m.radius + m.handle_radius + m.handle_tube;
+      HullPiece handle;
+      handle.type = HullPiece::Type::kBox;
+      handle.X_OP.translation() = Eigen::Vector3d(0.5 * (x0 + x1), 0.0, 0.0);
+      handle.half = {0.5 * (x1 - x0), m.handle_tube, m.handle_radius + m.handle_tube};
+      add(handle);
+      break;
+    }
+    case ShapeKind::kBanana: {
+      const BananaShape& b = shape.banana;
+      const BananaFrame g = BananaGeometry(b);
+      const double step = b.arc_angle / kHullArcPieces;
+      const double sagitta = b.bend_radius * (1.0 - std::cos(step / 2.0));
+      for (int i = 0; i < kHullArcPieces; ++i) {
+        const double ta = -g.half_angle + i * step;
+        const double tb = ta + step;
+        const Eigen::Vector2d pa =
+            g.c0 + b.bend_radius * Eigen::Vector2d(std::sin(ta), std::cos(ta));
+        const Eigen::Vector2d pb =
+            g.c0 + b.bend_radius * Eigen::Vector2d(std::sin(tb), std::cos(tb));
+        const Eigen::Vector2d d = (pb - pa).normalized();
+        HullPiece p;
+        p.type = HullPiece::Type::kCapsule;
+        p.X_OP.translation() =
+            Eigen::Vector3d(0.5 * (pa.x() + pb.x()), 0.5 * (pa.y() + pb.y()), 0.0);
+        const Eigen::Vector3d z_P(d.x(), d.y(), 0.0);
+        const Eigen::Vector3d x_P = Eigen::Vector3d::UnitZ();
+        p.X_OP.linear().col(0) = x_P;
+        p.X_OP.linear().col(1) = z_P.cross(x_P);
+        p.X_OP.linear().col(2) = z_P;
+        p.half_length = 0.5 * (pb - pa).norm();
+        p.radius = b.tube_radius + sagitta;
+        add(p);
+      }
+      break;
+    }
+    case ShapeKind::kScrewdriver: {
+      const ScrewdriverShape& s = shape.screwdriver;
+      const ScrewdriverLayout l = ScrewdriverGeometry(s);
+      for (int part = 0; part < 2; ++part) {
+        HullPiece p;
+        p.type = HullPiece::Type::kCylinder;
+        p.X_OP.linear() = z_along_x;
+        p.X_OP.translation() =
+            Eigen::Vector3d(part == 0 ? l.handle_center_x : l.shaft_center_x, 0.0, 0.0);
+        p.radius = part == 0 ? s.handle_radius : s.shaft_radius;
+        p.half_length = (part == 0 ? s.handle_length : s.shaft_length) / 2.0;
+        add(p);
+      }
+      break;
+    }
+  }
+  return hull;
+}
+
+double LowestPoint(const Shape& shape, const Eigen::Matrix3d& R) {
+  // World up in O: (R p).z = w . p.
+  const Eigen::Vector3d w = R.transpose() * Eigen::Vector3d::UnitZ();
+  const Hull hull = ShapeHull(shape);
+  switch (shape.kind) {
+    case ShapeKind::kSuperellipsoid:
+    case ShapeKind::kCone:
+    case ShapeKind::kScrewdriver: {
+      // Exact pieces: the lowest of them.
+      double lowest = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < hull.count; ++i)
+        lowest = std::min(lowest, PieceLowest(hull.pieces[i], w));
+      return lowest;
+    }
+    case ShapeKind::kMug: {
+      // The cup reaches as low as its body cylinder (its rims are solid). The handle is
+      // the torus about (radius, 0, 0) in the x-z plane cut at x = radius - wall/2; the
+      // sweep of its tube over the centre-line angles whose ball can reach that cut
+      // contains it, and the rest of that sweep lies inside the body cylinder.
+      const MugShape& m = shape.mug;
+      const double body = PieceLowest(hull.pieces[0], w);
+      const double reach_back = (0.5 * m.wall + m.handle_tube) / m.handle_radius;
+      const double half = reach_back >= 1.0 ? kPi : std::acos(-reach_back);
+      const double handle =
+          m.radius * w.x() +
+          MinSinusoidOnArc(m.handle_radius * w.x(), m.handle_radius * w.z(), half) - m.handle_tube;
+      return std::min(body, handle);
+    }
+    case ShapeKind::kBanana: {
+      // The sweep of a ball along the arc c0 + R (sin t, cos t, 0).
+      const BananaShape& b = shape.banana;
+      const BananaFrame g = BananaGeometry(b);
+      return w.x() * g.c0.x() + w.y() * g.c0.y() +
+             MinSinusoidOnArc(b.bend_radius * w.y(), b.bend_radius * w.x(), g.half_angle) -
+             b.tube_radius;
+    }
+  }
+  return 0.0;
+}
+
+double HighestPoint(const Shape& shape, const Eigen::Matrix3d& R) {
+  // A half turn about x negates z.
+  const Eigen::Matrix3d flip = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
+  return -LowestPoint(shape, flip * R);
 }
 
 }  // namespace sqgrasp

@@ -637,5 +637,252 @@ TEST(SceneDemo, HasFiveMixedVisibleObjects) {
   EXPECT_NEAR((scene.X_WC.translation() - scene.table.TopCenter()).norm(), 0.9, 1e-12);
 }
 
+// ---- the clutter families (Placement) ----
+
+// The lowest surface point of an object under a vertical line through (x, y), by an exact
+// ray cast from above; NaN when the line misses it.
+double SurfaceBelow(const SceneObject& o, double x, double y, bool from_below) {
+  const RigidTransform X_OW = o.X_WO.inverse();
+  const Eigen::Vector3d origin_W(
+      x, y, from_below ? o.X_WO.translation().z() - 1.0 : o.X_WO.translation().z() + 1.0);
+  const Eigen::Vector3d dir_W(0.0, 0.0, from_below ? 1.0 : -1.0);
+  double t = 0.0;
+  if (!IntersectRay(o.shape, X_OW * origin_W, X_OW.linear() * dir_W, 0.0, 2.0, &t))
+    return std::nan("");
+  return origin_W.z() + t * dir_W.z();
+}
+
+// min (or max) z of the object's surface over a grid of vertical rays across its world box,
+// refined twice about the best ray.
+double ExtremeZ(const SceneObject& o, bool lowest) {
+  Eigen::Vector3d lo, hi;
+  WorldBox(o, &lo, &hi);
+  Eigen::Vector2d centre = 0.5 * (lo + hi).head<2>();
+  Eigen::Vector2d half = 0.5 * (hi - lo).head<2>();
+  double best = lowest ? 1e9 : -1e9;
+  for (int round = 0; round < 5; ++round) {
+    constexpr int kGrid = 20;
+    Eigen::Vector2d best_xy = centre;
+    for (int i = -kGrid; i <= kGrid; ++i) {
+      for (int j = -kGrid; j <= kGrid; ++j) {
+        const double x = centre.x() + half.x() * i / kGrid;
+        const double y = centre.y() + half.y() * j / kGrid;
+        const double z = SurfaceBelow(o, x, y, lowest);
+        if (!std::isfinite(z)) continue;
+        if (lowest ? z < best : z > best) best = z, best_xy = {x, y};
+      }
+    }
+    centre = best_xy;
+    half /= 8.0;
+  }
+  return best;
+}
+
+// Points of a grid over the overlap of the two world boxes inside both solids.
+long SharedPoints(const SceneObject& A, const SceneObject& B, long* checked) {
+  Eigen::Vector3d lo_a, hi_a, lo_b, hi_b;
+  WorldBox(A, &lo_a, &hi_a);
+  WorldBox(B, &lo_b, &hi_b);
+  const Eigen::Vector3d lo = lo_a.cwiseMax(lo_b), hi = hi_a.cwiseMin(hi_b);
+  if ((hi - lo).minCoeff() <= 0.0) return 0;
+  const Eigen::Vector3d step = ((hi - lo) / 20.0).cwiseMax(Eigen::Vector3d::Constant(5e-4));
+  const RigidTransform X_AW = A.X_WO.inverse(), X_BW = B.X_WO.inverse();
+  long shared = 0;
+  for (double x = lo.x() + step.x() / 2; x < hi.x(); x += step.x())
+    for (double y = lo.y() + step.y() / 2; y < hi.y(); y += step.y())
+      for (double z = lo.z() + step.z() / 2; z < hi.z(); z += step.z()) {
+        const Eigen::Vector3d p(x, y, z);
+        ++*checked;
+        shared += Inside(A.shape, X_AW * p) && Inside(B.shape, X_BW * p);
+      }
+  return shared;
+}
+
+Scene FamilyScene(Placement family, std::uint64_t seed, int objects) {
+  SceneOptions options;
+  options.placement = family;
+  options.objects = objects;
+  Scene scene;
+  const Status s = MakeScene(options, {0.9, 50.0, 0.0}, seed, &scene);
+  EXPECT_TRUE(s.ok()) << ToString(family) << " seed " << seed << ": " << s.reason();
+  return scene;
+}
+
+TEST(ScenePlacementFamilies, NoInterpenetrationAndEveryObjectRests) {
+  constexpr double kRestTolerance = 2e-4;  // m, the grid of vertical rays' own error
+  for (int f = 1; f < kPlacementCount; ++f) {
+    const Placement family = static_cast<Placement>(f);
+    long checked = 0;
+    int stacked = 0, tilted = 0, objects = 0;
+    for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+      const Scene scene = FamilyScene(family, seed, 4 + static_cast<int>(seed % 4));
+      for (std::size_t a = 0; a < scene.objects.size(); ++a) {
+        const SceneObject& A = scene.objects[a];
+        ++objects;
+        ASSERT_TRUE(ValidateShape(A.shape).ok());
+        tilted += std::abs(A.X_WO.linear()(2, 2)) < 0.9;
+        for (std::size_t b = a + 1; b < scene.objects.size(); ++b) {
+          ASSERT_EQ(SharedPoints(A, scene.objects[b], &checked), 0)
+              << ToString(family) << " seed " << seed << ": objects " << a << " and " << b;
+        }
+        // Resting: the lowest surface point is on the table or on the top of the object
+        // below it (stacked), never below it.
+        const double bottom = ExtremeZ(A, true);
+        if (bottom > scene.table.height + 0.005) {
+          ++stacked;
+          bool on_one = false;
+          for (std::size_t b = 0; b < scene.objects.size(); ++b) {
+            if (b == a) continue;
+            on_one |= std::abs(ExtremeZ(scene.objects[b], false) - bottom) < kRestTolerance;
+          }
+          EXPECT_TRUE(on_one) << ToString(family) << " seed " << seed << ": object " << a
+                              << " floats at " << bottom - scene.table.height;
+        } else {
+          EXPECT_NEAR(bottom, scene.table.height, kRestTolerance)
+              << ToString(family) << " seed " << seed << ": object " << a << " ("
+              << ToString(A.kind) << ")";
+          EXPECT_GE(bottom, scene.table.height - 1e-6);
+        }
+      }
+    }
+    EXPECT_GT(checked, 10000) << ToString(family);
+    if (family == Placement::kStacked) {
+      EXPECT_GE(stacked, 12) << "a box on a box in every scene";
+    } else {
+      EXPECT_EQ(stacked, 0) << ToString(family);
+    }
+    if (family == Placement::kLying) {
+      EXPECT_GT(tilted, objects / 2);
+    }
+  }
+}
+
+TEST(ScenePlacementFamilies, LowestPointMatchesRayCastsForEveryKindAndPose) {
+  SplitMix64 rng(11);
+  for (int k = 0; k < kObjectKindCount; ++k) {
+    for (int trial = 0; trial < 6; ++trial) {
+      SceneObject o;
+      o.kind = static_cast<ObjectKind>(k);
+      o.shape = RandomShape(o.kind, rng);
+      const Eigen::Vector3d axis = Eigen::Vector3d(rng.Gaussian(), rng.Gaussian(), rng.Gaussian());
+      o.X_WO.linear() =
+          Eigen::AngleAxisd(rng.Uniform(0.0, kPi), axis.normalized()).toRotationMatrix();
+      o.X_WO.translation() = Eigen::Vector3d(0.1, -0.2, 1.0);
+      const double predicted = 1.0 + LowestPoint(o.shape, o.X_WO.linear());
+      // Rays that pass close by a cone's apex give up before they reach it (sphere
+      // tracing's step cap), so the rays see a cone's apex up to 0.5 mm too high.
+      const double tolerance = o.kind == ObjectKind::kCone ? 5e-4 : 2e-4;
+      EXPECT_NEAR(ExtremeZ(o, true), predicted, tolerance)
+          << ToString(o.kind) << " trial " << trial;
+      EXPECT_NEAR(ExtremeZ(o, false), 1.0 + HighestPoint(o.shape, o.X_WO.linear()), tolerance)
+          << ToString(o.kind) << " trial " << trial;
+      EXPECT_GE(ExtremeZ(o, true), predicted - 1e-6);
+    }
+  }
+}
+
+TEST(ScenePlacementFamilies, TouchingRateAndFlushPairs) {
+  int touching = 0, objects = 0, upright_touching = 0, upright_objects = 0;
+  for (std::uint64_t seed = 1; seed <= 30; ++seed) {
+    const Scene scene = FamilyScene(Placement::kTouching, seed, 6);
+    std::vector<char> t;
+    touching += TouchingObjects(scene, 1e-3, &t);
+    objects += static_cast<int>(scene.objects.size());
+    SceneOptions options;
+    options.objects = 6;
+    Scene upright;
+    ASSERT_TRUE(PlaceObjects(options, seed, &upright).ok());
+    upright_touching += TouchingObjects(upright, 1e-3, &t);
+    upright_objects += 6;
+  }
+  // The family's rate comes from the exact geometry (gaps of at most 1 mm).
+  EXPECT_GE(touching, objects / 5) << touching << " of " << objects;
+  EXPECT_LT(upright_touching, touching / 2) << upright_touching << " of " << upright_objects;
+
+  // A flush pair: two boxes of one yaw slid together face to face.
+  SceneObject a, b;
+  a.kind = b.kind = ObjectKind::kBox;
+  a.shape = Shape::Superellipsoid({{0.04, 0.03, 0.05}, 0.1, 0.1});
+  b.shape = Shape::Superellipsoid({{0.03, 0.03, 0.04}, 0.1, 0.1});
+  a.X_WO.translation() = Eigen::Vector3d(0.0, 0.0, 0.8);
+  b.X_WO.translation() = Eigen::Vector3d(0.0701, 0.0, 0.79);
+  const ObjectGap gap = MeasureGap(a, b);
+  EXPECT_NEAR(gap.upper, 1e-4, 2e-5);
+  EXPECT_NEAR(gap.lower, 1e-4, 2e-5);
+  EXPECT_TRUE(SolidsSeparated(a, b));
+  b.X_WO.translation().x() = 0.0699;  // 0.1 mm into a
+  EXPECT_FALSE(SolidsSeparated(a, b));
+}
+
+TEST(ScenePlacementFamilies, OccludersHideParts) {
+  std::vector<double> hidden;
+  int partly = 0, objects = 0;
+  for (std::uint64_t seed = 1; seed <= 15; ++seed) {
+    const Scene scene = FamilyScene(Placement::kOccluded, seed, 5);
+    std::vector<double> visible;
+    VisibleFractions(scene, 2, &visible);
+    for (double v : visible) {
+      ++objects;
+      partly += v > 0.1 && v < 0.9;
+    }
+  }
+  EXPECT_GE(partly, objects / 8) << partly << " of " << objects << " partly hidden";
+  // Nothing hides anything in a scene of one object.
+  SceneOptions one;
+  one.objects = 1;
+  one.placement = Placement::kOccluded;
+  Scene scene;
+  ASSERT_TRUE(MakeScene(one, {0.9, 50.0, 0.0}, 3, &scene).ok());
+  std::vector<double> visible;
+  VisibleFractions(scene, 2, &visible);
+  EXPECT_DOUBLE_EQ(visible[0], 1.0);
+}
+
+TEST(ScenePlacementFamilies, GroundTruthMatchesTheRenderedPixels) {
+  // Without sensor defects every labelled pixel's point lies on the surface of the
+  // object of its label, in the ground-truth pose; and each object's visible pixel count
+  // agrees with its exact visible fraction.
+  for (int f = 1; f < kPlacementCount; ++f) {
+    const Placement family = static_cast<Placement>(f);
+    const Scene scene = FamilyScene(family, 5, 6);
+    const SensorFrame frame = RenderFrame(scene, SensorOptions::Ideal());
+    int checked = 0;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < frame.labels.size(); ++i) {
+      const int label = frame.labels[i];
+      if (label == 0 || !IsFinite(frame.cloud[i])) continue;
+      const SceneObject& o = scene.objects[static_cast<std::size_t>(label - 1)];
+      const Eigen::Vector3d p_O = scene.X_CO(label - 1).inverse() * frame.cloud[i].cast<double>();
+      worst = std::max(worst, std::abs(SignedDistanceBound(o.shape, p_O)));
+      ++checked;
+    }
+    EXPECT_GT(checked, 2000) << ToString(family);
+    EXPECT_LT(worst, 2e-5) << ToString(family);
+    std::vector<double> visible;
+    VisibleFractions(scene, 1, &visible);
+    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+      if (std::isfinite(visible[k]) && visible[k] > 0.05) {
+        EXPECT_GT(frame.visible_pixels[k], 0) << ToString(family) << " object " << k;
+      }
+      if (!(visible[k] > 0.0)) {
+        EXPECT_EQ(frame.visible_pixels[k], 0);
+      }
+    }
+  }
+}
+
+TEST(ScenePlacementFamilies, NamesRoundTripAndBadSharesFail) {
+  for (int f = 0; f < kPlacementCount; ++f) {
+    Placement p{};
+    ASSERT_TRUE(ParsePlacement(ToString(static_cast<Placement>(f)), &p));
+    EXPECT_EQ(static_cast<int>(p), f);
+  }
+  Placement p{};
+  EXPECT_FALSE(ParsePlacement("leaning", &p));
+  SceneOptions options;
+  options.touching_share = 1.5;
+  EXPECT_FALSE(options.Validate().ok());
+}
+
 }  // namespace
 }  // namespace sqgrasp

@@ -69,8 +69,41 @@ struct SceneObject {
   RigidTransform X_WO{RigidTransform::Identity()};
 };
 
+// How objects are placed. kUpright is the original generator (objects standing with a
+// random yaw, footprints apart) and draws exactly as it always did; the others are the
+// clutter families of real tables:
+//   kLying    every object in a resting pose that is a rotation, not only a yaw: boxes
+//             and superellipsoids on any face, cylinders on their side, cones on a
+//             generator line, mugs on their side with the handle touching the table
+//             (bananas and screwdrivers lie in their own frames already), then a yaw;
+//             the lowest point of the solid is on the table.
+//   kStacked  objects / 3 (at least 1) pairs of a box on a box: the upper box rests on the
+//             lower's top (its lowest point at the lower's highest), its centre within
+//             0.35 of the lower's half sides from the lower's axis; the rest stand free.
+//   kTouching touching_share of the objects are slid against an earlier one until they
+//             touch (boxes against boxes face to face with the same yaw half of the time:
+//             flush pairs), the rest free; each object upright or lying (even odds).
+//   kOccluded occluded_share of the objects stand in front of an earlier one as seen
+//             from viewpoint_W (touching it or up to 2 cm away), shifted sideways by up
+//             to half the sum of their bounding radii, so that they partly hide it; the
+//             others upright or lying (even odds).
+// Leaning objects are not generated (no static equilibrium check with friction exists).
+// Every family but kUpright checks overlap on the rotated solids in 3-D (ShapeHull pieces
+// separated along some axis), which is sufficient for any orientation.
+enum class Placement : std::uint8_t { kUpright, kLying, kStacked, kTouching, kOccluded };
+inline constexpr int kPlacementCount = 5;
+const char* ToString(Placement placement);
+bool ParsePlacement(std::string_view name, Placement* placement);
+
 struct SceneOptions {
   int objects{5};
+  Placement placement{Placement::kUpright};
+  double touching_share{0.35};  // kTouching
+  double occluded_share{0.6};   // kOccluded
+  // kOccluded: the camera centre the occluders hide objects from (MakeScene sets it from
+  // the camera pose when has_viewpoint is false).
+  bool has_viewpoint{false};
+  Eigen::Vector3d viewpoint_W{Eigen::Vector3d::Zero()};
   std::uint32_t kinds{kAllObjectKinds};  // bit set of KindBit(kind) to draw from
   Table table;
   // Objects are placed (fully) inside this rectangle centred on the table's top.
@@ -110,8 +143,37 @@ struct Scene {
 // report an overlap for two objects that only come close.
 bool FootprintsSeparated(const SceneObject& a, const SceneObject& b);
 
+// True when the rotated solids of the two placed objects cannot interpenetrate: every
+// pair of their ShapeHull pieces is separated along some axis
+// (within 1e-9 m, so that exact resting contact counts as separated). Conservative: it
+// may report an overlap for objects that only come close (mug handles, bananas: their
+// hulls are wider than the solids).
+bool SolidsSeparated(const SceneObject& a, const SceneObject& b);
+
+// The gap between two placed objects that do not interpenetrate, bracketed on the exact
+// geometry: `lower` from the best separating axis found between their hull pieces (a
+// lower bound of the true distance up to the search's accuracy), `upper` the shortest
+// distance found between a surface point of a and one of b on common lines along that
+// axis (exact ray intersections; an upper bound of the true distance). upper is
+// +infinity when no line meets both within `search` (m) of the closest pieces.
+struct ObjectGap {
+  double lower{0.0};
+  double upper{0.0};
+};
+ObjectGap MeasureGap(const SceneObject& a, const SceneObject& b);
+
+// Per object: whether it touches another (ObjectGap upper <= tolerance), and the pairs.
+// Returns the number of objects that touch another.
+int TouchingObjects(const Scene& scene, double tolerance, std::vector<char>* touching);
+
+// Per object: the share of its pixels (every stride-th pixel of the scene's camera, exact
+// ray casts, no sensor defects) where it is the nearest object of all that the ray meets
+// (1 = not hidden by any other object; NaN when the ray of no sampled pixel meets it).
+void VisibleFractions(const Scene& scene, int stride, std::vector<double>* fraction);
+
 // Fills scene->table and scene->objects with options.objects objects resting upright on
-// the table (lying kinds on their side), drawn with `seed`. Leaves camera fields alone.
+// the table (lying kinds on their side), drawn with `seed`, placed as options.placement
+// says. Leaves camera fields alone.
 // Fails (kNotFound) when an object finds no free place within max_attempts draws.
 Status PlaceObjects(const SceneOptions& options, std::uint64_t seed, Scene* scene);
 

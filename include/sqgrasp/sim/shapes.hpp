@@ -157,4 +157,43 @@ struct Footprint {
 
 Footprint ShapeFootprint(const Shape& shape);
 
+// The solid as the union of a few convex pieces in 3-D (each contains its part of the
+// solid), for overlap tests of objects in any orientation. Exact for superellipsoids,
+// cones and screwdrivers (two cylinders); a mug is its body cylinder plus a box about the
+// handle; a banana is kHullArcPieces capsules about chords of its arc, each widened by the
+// chord's sagitta (at most about 0.4 mm for the generator's sizes).
+struct HullPiece {
+  enum class Type : std::uint8_t { kSuperellipsoid, kCylinder, kCone, kCapsule, kBox };
+  Type type{Type::kBox};
+  RigidTransform X_OP{RigidTransform::Identity()};  // the piece's frame P in O
+  Eigen::Vector3d half{Eigen::Vector3d::Zero()};    // box half sides / superellipsoid a
+  double e1{1.0}, e2{1.0};                          // superellipsoid exponents
+  // Cylinder, cone and capsule: about P's z axis; half_length is half the cylinder's
+  // length, half the cone's height (base at z = -half_length, apex at +half_length) or
+  // half the capsule's segment.
+  double radius{0.0};
+  double half_length{0.0};
+
+  // h(u) = max over the piece of u . p_P, for a unit direction u_P in P.
+  double Support(const Eigen::Vector3d& u_P) const;
+  // Radius of a ball about P's origin that contains the piece.
+  double BoundingRadius() const;
+};
+
+inline constexpr int kHullArcPieces = 10;
+
+struct Hull {
+  static constexpr int kMaxPieces = kHullArcPieces + 2;
+  HullPiece pieces[kMaxPieces];
+  int count{0};
+};
+
+Hull ShapeHull(const Shape& shape);
+
+// The lowest point of the solid turned by R (a rotation of O): min over the solid of
+// (R p_O).z, exact for every kind (<= 0; the object rests on a plane z = c when its
+// origin is at c - LowestPoint). HighestPoint is max (R p_O).z.
+double LowestPoint(const Shape& shape, const Eigen::Matrix3d& R);
+double HighestPoint(const Shape& shape, const Eigen::Matrix3d& R);
+
 }  // namespace sqgrasp
