@@ -19,7 +19,15 @@
 // object count, wall clock (steady_clock), median and max over the frames of the run. Everything
 // else is deterministic (seeded scenes, noise and placement).
 //
-// Usage: bench_grasp [--scenes N] [--seed S] [--verbose] [--sensor calibrated|uncalibrated]
+//  - The clutter families (sim/scene.hpp, Placement: lying, stacked, touching, occluded),
+//    --family-scenes scenes each (default --scenes) on their own seeds after the upright
+//    clutter above (which draws as it always did), printed one by one and together, with
+//    the outcomes by what the chosen object is (lying, on a box, under a box, touching
+//    another, hidden by >= 10 %) and which object a failed approach or finger met.
+//    The chosen object is the ground-truth label of most of its segment's pixels.
+//
+// Usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] [--seed S]
+//                    [--verbose] [--sensor calibrated|uncalibrated]
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -84,6 +92,8 @@ class Bench {
 
   // Runs one scene; returns the outcome (kSuccess or why not).
   int Run(const Scene& scene, std::uint64_t noise_seed, bool verbose) {
+    target_ = -1;
+    hit_object_ = -1;
     if (!renderer_.Render(scene, sensor_, noise_seed, &frame_).ok()) return kNoObject;
     const Clock::time_point t0 = Clock::now();
     pipeline_.ProcessFrame(frame_.cloud, &result_).IgnoreError();
@@ -106,16 +116,34 @@ class Bench {
       if (verbose) std::printf("  no grasp on %d objects: %s\n", n, result_.best_status.reason());
       return kNoGrasp;
     }
-    // The true object the chosen one is: nearest centre in the table plane.
+    // The true object the chosen one is: the ground-truth label of most of its segment's
+    // pixels (a stacked pair shares its centre in the table plane). The nearest centre in
+    // the table plane, the rule before, is counted where it differs.
     const Eigen::Vector3d c = result_.objects[best_object].sq_F.X_FS.translation();
-    int target = 0;
+    int nearest = 0;
     double best_d = 1e300;
     for (int k = 0; k < static_cast<int>(scene.objects.size()); ++k) {
       const double d = (scene.objects[k].X_WO.translation() - c).head<2>().norm();
-      if (d < best_d) best_d = d, target = k;
+      if (d < best_d) best_d = d, nearest = k;
     }
+    std::vector<int> votes(scene.objects.size() + 1, 0);
+    if (result_.segment.labels != nullptr) {
+      for (std::size_t i = 0; i < frame_.labels.size(); ++i) {
+        if (result_.segment.labels[i] == best_object) ++votes[frame_.labels[i]];
+      }
+    }
+    int target = nearest;
+    int most = 0;
+    for (std::size_t k = 1; k < votes.size(); ++k) {
+      if (votes[k] > most) most = votes[k], target = static_cast<int>(k) - 1;
+    }
+    target_ = target;
+    target_differs_ += target != nearest;
     const Grasp& g = result_.objects[best_object].grasps.grasps[result_.best_grasp];
     const eval::EvalResult r = eval::EvaluateGrasp(scene, target, config_.pipeline.gripper, g);
+    hit_object_ = r.failure == eval::Failure::kTouchesOther
+                      ? (r.touched[0] != target ? r.touched[0] : r.touched[1])
+                      : r.hit_object;
     if (verbose) {
       const SuperquadricShape& s = result_.objects[best_object].sq_F.shape;
       std::printf(
@@ -140,6 +168,9 @@ class Bench {
   std::vector<double> grasp_ms_;
   std::vector<double> frame_ms_;
   std::array<long, kRejectReasonCount> rejected_{};
+  int target_{-1};      // the true object of the last scene's chosen grasp, -1 none
+  int hit_object_{-1};  // the object an approach hit or a finger touched instead, -1 none
+  int target_differs_{0};
 
  private:
   Config config_;
@@ -179,6 +210,9 @@ int main(int argc, char** argv) {
   int scenes = 200;
   std::uint64_t seed = 1;
   bool verbose = false;
+  int family_scenes = -1;  // default: --scenes
+  std::vector<Placement> families = {Placement::kLying, Placement::kStacked, Placement::kTouching,
+                                     Placement::kOccluded};
   // fit.residual and mirror.method other than the shipped ones, for comparison.
   const char* residual = nullptr;
   const char* mirror = nullptr;
@@ -188,6 +222,29 @@ int main(int argc, char** argv) {
       scenes = static_cast<int>(ParseWhole(argv[++i], 0));
     } else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
       seed = static_cast<std::uint64_t>(ParseWhole(argv[++i], 0));
+    } else if (!std::strcmp(argv[i], "--family-scenes") && i + 1 < argc &&
+               ParseWhole(argv[i + 1], 0) >= 0) {
+      family_scenes = static_cast<int>(ParseWhole(argv[++i], 0));
+    } else if (!std::strcmp(argv[i], "--families") && i + 1 < argc) {
+      families.clear();
+      const std::string list = argv[++i];
+      std::size_t from = 0;
+      while (from <= list.size()) {
+        const std::size_t comma = std::min(list.find(',', from), list.size());
+        const std::string name = list.substr(from, comma - from);
+        Placement p{};
+        if (name == "none") {
+        } else if (ParsePlacement(name, &p) && p != Placement::kUpright) {
+          families.push_back(p);
+        } else {
+          std::fprintf(stderr,
+                       "bench_grasp: unknown family '%s' (lying, stacked, touching, occluded, "
+                       "none)\n",
+                       name.c_str());
+          return 2;
+        }
+        from = comma + 1;
+      }
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--fit-residual") && i + 1 < argc &&
@@ -203,13 +260,15 @@ int main(int argc, char** argv) {
       uncalibrated = !std::strcmp(argv[++i], "uncalibrated");
     } else {
       std::fprintf(stderr,
-                   "usage: bench_grasp [--scenes N] [--seed S] [--verbose] "
+                   "usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] "
+                   "[--seed S] [--verbose] "
                    "[--fit-residual radial|authors|solina] [--mirror point|half_turn] "
                    "[--sensor calibrated|uncalibrated]\n");
       return 2;
     }
   }
 
+  if (family_scenes < 0) family_scenes = scenes;
   // One camera for every scene, looking at the table centre; the output frame is the
   // world (extrinsics configured), as on a calibrated robot.
   const Table table;
@@ -309,7 +368,154 @@ int main(int argc, char** argv) {
   for (int o = 0; o < kOutcomeCount; ++o) {
     if (clutter.outcomes[o] > 0) std::printf(" %s %d", OutcomeName(o), clutter.outcomes[o]);
   }
-  std::printf("\ncandidates rejected by synthesis (all objects):");
+  const int upright_differs = bench.target_differs_;
+  std::printf("candidates rejected by synthesis (isolation and upright clutter):");
+  for (int r = 0; r < kRejectReasonCount; ++r) {
+    std::printf(" %s %ld", ToString(static_cast<RejectReason>(r)), bench.rejected_[r]);
+  }
+  std::printf(
+      "\nchosen object by pixel majority differs from the nearest centre in the table "
+      "plane in %d of these scenes\n",
+      upright_differs);
+
+  // The clutter families (sim/scene.hpp, Placement), each on its own seeds.
+  const double clutter_rate = clutter.Rate();
+  Stats pooled;
+  enum What { kLying, kUpper, kLower, kTouching, kHidden, kPlain, kWhatCount };
+  const char* what_names[kWhatCount] = {"lying",    "stacked upper", "stacked lower",
+                                        "touching", "hidden >= 10%", "none of these"};
+  std::array<Stats, kWhatCount> pooled_what{};
+  std::vector<std::pair<Placement, Stats>> family_stats;
+  int pooled_placed = 0, pooled_touching = 0;
+  int hit_lower = 0, hit_toucher = 0, hit_other_failures = 0;
+  for (Placement family : families) {
+    Stats st;
+    std::array<Stats, kWhatCount> st_what{};
+    SplitMix64 frng(Mix64(seed ^ (0x51afd7ed558ccd1dULL * static_cast<std::uint64_t>(family))));
+    std::uint64_t family_seed = Mix64(seed * 1000003ull + static_cast<std::uint64_t>(family));
+    int placed = 0, touching_count = 0, family_skipped = 0;
+    while (st.trials < family_scenes) {
+      SceneOptions options;
+      options.table = table;
+      options.placement = family;
+      options.has_viewpoint = true;
+      options.viewpoint_W = config.pipeline.camera.X_WC.translation();
+      options.objects = 3 + static_cast<int>(frng.UniformInt(8));
+      Scene scene;
+      if (!PlaceObjects(options, family_seed++, &scene).ok()) {
+        ++family_skipped;
+        continue;
+      }
+      scene.X_WC = config.pipeline.camera.X_WC;
+      const int n_placed = static_cast<int>(scene.objects.size());
+      std::vector<char> touching;
+      touching_count += TouchingObjects(scene, 1e-3, &touching);
+      placed += n_placed;
+      std::vector<double> visible;
+      VisibleFractions(scene, 2, &visible);
+      if (verbose)
+        std::printf("%s scene %d: %d objects\n", ToString(family), st.trials, options.objects);
+      const int outcome = bench.Run(scene, frng.Next(), verbose);
+      st.Add(outcome);
+      const int t = bench.target_;
+      if (t >= 0) {
+        const SceneObject& o = scene.objects[t];
+        const Eigen::Matrix3d& R = o.X_WO.linear();
+        const double bottom = o.X_WO.translation().z() + LowestPoint(o.shape, R);
+        const double top = o.X_WO.translation().z() + HighestPoint(o.shape, R);
+        bool lower = false;
+        for (int j = 0; j < n_placed; ++j) {
+          const SceneObject& q = scene.objects[j];
+          lower |= j != t && std::abs(q.X_WO.translation().z() +
+                                      LowestPoint(q.shape, q.X_WO.linear()) - top) < 1e-6;
+        }
+        const bool what[kWhatCount] = {std::abs(R(2, 2)) < 0.99,
+                                       bottom > table.height + 1e-4,
+                                       lower,
+                                       touching[t] != 0,
+                                       std::isfinite(visible[t]) && visible[t] < 0.9,
+                                       false};
+        bool any = false;
+        for (int a = 0; a < kPlain; ++a) {
+          if (!what[a]) continue;
+          any = true;
+          st_what[a].Add(outcome);
+        }
+        if (!any) st_what[kPlain].Add(outcome);
+        const int h = bench.hit_object_;
+        if (outcome != kSuccess && h >= 0) {
+          const SceneObject& q = scene.objects[h];
+          const bool below = std::abs(q.X_WO.translation().z() +
+                                      HighestPoint(q.shape, q.X_WO.linear()) - bottom) < 1e-6;
+          if (below) {
+            ++hit_lower;
+          } else if (MeasureGap(o, q).upper <= 1e-3) {
+            ++hit_toucher;
+          } else {
+            ++hit_other_failures;
+          }
+        }
+      }
+    }
+    std::printf(
+        "\n%s clutter: %d scenes of 3-10 objects (%d placements skipped), first-ranked "
+        "grasp success %.1f%%; objects touching another (exact, gap <= 1 mm) %d of %d = "
+        "%.1f%%\n",
+        ToString(family), st.trials, family_skipped, st.Rate(), touching_count, placed,
+        placed > 0 ? 100.0 * touching_count / placed : 0.0);
+    std::printf("%s outcomes:", ToString(family));
+    for (int o = 0; o < kOutcomeCount; ++o) {
+      if (st.outcomes[o] > 0) std::printf(" %s %d", OutcomeName(o), st.outcomes[o]);
+    }
+    std::printf("\n  by what the chosen object is:");
+    for (int a = 0; a < kWhatCount; ++a) {
+      if (st_what[a].trials == 0) continue;
+      std::printf(" %s %d/%d;", what_names[a], st_what[a].successes, st_what[a].trials);
+    }
+    std::printf("\n");
+    for (int a = 0; a < kWhatCount; ++a) {
+      for (int o = 0; o < kOutcomeCount; ++o) {
+        for (int r = 0; r < st_what[a].outcomes[o]; ++r) pooled_what[a].Add(o);
+      }
+    }
+    for (int o = 0; o < kOutcomeCount; ++o) {
+      for (int r = 0; r < st.outcomes[o]; ++r) pooled.Add(o);
+    }
+    pooled_placed += placed;
+    pooled_touching += touching_count;
+    family_stats.emplace_back(family, st);
+  }
+  if (!families.empty()) {
+    std::printf(
+        "\nnew families together: %d scenes, first-ranked grasp success %.1f%% (target "
+        "90%%: %s); objects touching another %.1f%%\n",
+        pooled.trials, pooled.Rate(), pooled.Rate() >= 90.0 ? "met" : "NOT met",
+        pooled_placed > 0 ? 100.0 * pooled_touching / pooled_placed : 0.0);
+    std::printf("together outcomes:");
+    for (int o = 0; o < kOutcomeCount; ++o) {
+      if (pooled.outcomes[o] > 0) std::printf(" %s %d", OutcomeName(o), pooled.outcomes[o]);
+    }
+    std::printf("\n  by what the chosen object is:");
+    for (int a = 0; a < kWhatCount; ++a) {
+      if (pooled_what[a].trials == 0) continue;
+      std::printf(" %s %d/%d;", what_names[a], pooled_what[a].successes, pooled_what[a].trials);
+    }
+    std::printf(
+        "\n  failed grasps whose approach or finger met another object: the box below "
+        "the target %d, an object touching it %d, another %d\n",
+        hit_lower, hit_toucher, hit_other_failures);
+    std::printf(
+        "  chosen object by pixel majority differs from the nearest centre in the table "
+        "plane in %d scenes\n",
+        bench.target_differs_ - upright_differs);
+    std::printf("\n%-10s %7s %9s\n", "family", "scenes", "success");
+    std::printf("%-10s %7d %8.1f%%\n", "upright", clutter.trials, clutter_rate);
+    for (const auto& [family, st] : family_stats)
+      std::printf("%-10s %7d %8.1f%%\n", ToString(family), st.trials, st.Rate());
+    std::printf("%-10s %7d %8.1f%%\n", "new, all", pooled.trials, pooled.Rate());
+  }
+
+  std::printf("\ncandidates rejected by synthesis (all objects, every family):");
   for (int r = 0; r < kRejectReasonCount; ++r) {
     std::printf(" %s %ld", ToString(static_cast<RejectReason>(r)), bench.rejected_[r]);
   }
@@ -324,7 +530,7 @@ int main(int argc, char** argv) {
   std::printf(
       "\ntargets: isolation >= 90%% per kind: %s; clutter >= 85%%: %s; synthesis <= 1 ms "
       "per object (median): %s\n",
-      iso_ok ? "met" : "NOT met", clutter.Rate() >= 85.0 ? "met" : "NOT met",
+      iso_ok ? "met" : "NOT met", clutter_rate >= 85.0 ? "met" : "NOT met",
       time_ok ? "met" : "NOT met");
   return 0;
 }
