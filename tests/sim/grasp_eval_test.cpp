@@ -152,5 +152,68 @@ TEST(GraspEvalTest, PipelineBestGraspOnARenderedBoxSucceeds) {
   EXPECT_NEAR(r.width, 0.06, 0.003);  // across the 60 mm side
 }
 
+// A box on a box, as Placement::kStacked makes them: the lower box is an obstacle.
+Scene StackedBoxes() {
+  Scene scene;
+  scene.table.height = kTableZ;
+  scene.objects.push_back(Upright({{0.04, 0.03, 0.03}, 0.1, 0.1}, 0.0, 0.0));
+  SceneObject upper = Upright({{0.035, 0.02, 0.012}, 0.1, 0.1}, 0.0, 0.0);
+  upper.X_WO.translation().z() = kTableZ + 0.06 + 0.012;  // on the lower's top
+  scene.objects.push_back(upper);
+  return scene;
+}
+
+TEST(GraspEvalTest, StackedBoxIsGraspedAboveTheBoxBelow) {
+  const Scene scene = StackedBoxes();
+  // Across the upper box's 40 mm, fingertips 6 mm below its centre: 6 mm above the lower.
+  Grasp g = TopGrasp(0.0, 0.072, 0.04, 0.006);
+  g.opening = 0.06;
+  const EvalResult ok = EvaluateGrasp(scene, 1, GripperOptions{}, g);
+  ASSERT_TRUE(ok.success) << ToString(ok.failure);
+  EXPECT_EQ(ok.touched[0], 1);
+  EXPECT_NEAR(ok.width, 0.04, 2e-3);
+}
+
+TEST(GraspEvalTest, StackedBoxGraspReachingIntoTheBoxBelowFails) {
+  const Scene scene = StackedBoxes();
+  // Fingertips 20 mm below the upper's centre: 8 mm into the lower box's height (the palm
+  // stays above the upper). Opened to 50 mm, the fingers come down onto the lower's top
+  // (60 mm wide in y).
+  Grasp g = TopGrasp(0.0, 0.072, 0.04, 0.02);
+  g.opening = 0.05;
+  const EvalResult into = EvaluateGrasp(scene, 1, GripperOptions{}, g);
+  EXPECT_EQ(into.failure, Failure::kApproachObject);
+  EXPECT_EQ(into.hit_object, 0);
+  // Opened wide enough to pass beside the lower box, the fingers close on it first.
+  g.opening = 0.085;
+  const EvalResult wide = EvaluateGrasp(scene, 1, GripperOptions{}, g);
+  EXPECT_EQ(wide.failure, Failure::kTouchesOther);
+  EXPECT_TRUE(wide.touched[0] == 0 || wide.touched[1] == 0);
+}
+
+TEST(GraspEvalTest, LyingCylinderIsJudgedOnItsRotatedShape) {
+  // A cylinder of radius 20 mm and length 120 mm on its side, its axis along world y.
+  Scene scene;
+  scene.table.height = kTableZ;
+  SceneObject o = Upright({{0.02, 0.02, 0.06}, 0.1, 1.0}, 0.0, 0.0);
+  o.X_WO.linear() = Eigen::AngleAxisd(kPi / 2.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  o.X_WO.translation().z() = kTableZ + 0.02;
+  scene.objects.push_back(o);
+  // From the top across the diameter (closing along x): succeeds at 40 mm.
+  Grasp across = TopGrasp(0.0, 0.02, 0.04, 0.008);
+  across.closing_F = Eigen::Vector3d::UnitX();
+  across.opening = 0.06;
+  const EvalResult r = EvaluateGrasp(scene, 0, GripperOptions{}, across);
+  ASSERT_TRUE(r.success) << ToString(r.failure);
+  EXPECT_NEAR(r.width, 0.04, 2e-3);
+  EXPECT_LT(std::abs(r.normals_W[0].z()), 0.3);
+  // Along the axis (closing along y): 120 mm is beyond the gripper's opening; the open
+  // fingers come down on the cylinder.
+  const EvalResult along =
+      EvaluateGrasp(scene, 0, GripperOptions{}, TopGrasp(0.0, 0.02, 0.12, 0.008));
+  EXPECT_FALSE(along.success);
+  EXPECT_EQ(along.failure, Failure::kApproachObject);
+}
+
 }  // namespace
 }  // namespace sqgrasp::eval

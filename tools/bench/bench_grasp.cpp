@@ -27,7 +27,7 @@
 //    The chosen object is the ground-truth label of most of its segment's pixels.
 //
 // Usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] [--seed S]
-//                    [--verbose] [--sensor calibrated|uncalibrated]
+//                    [--verbose] [--fit-mode shape_yaw|full] [--sensor calibrated|uncalibrated]
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -211,6 +211,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool verbose = false;
   int family_scenes = -1;  // default: --scenes
+  bool fit_full = false;   // fit.mode full (roll and pitch free) instead of the default
   std::vector<Placement> families = {Placement::kLying, Placement::kStacked, Placement::kTouching,
                                      Placement::kOccluded};
   // fit.residual and mirror.method other than the shipped ones, for comparison.
@@ -245,6 +246,9 @@ int main(int argc, char** argv) {
         }
         from = comma + 1;
       }
+    } else if (!std::strcmp(argv[i], "--fit-mode") && i + 1 < argc &&
+               (!std::strcmp(argv[i + 1], "shape_yaw") || !std::strcmp(argv[i + 1], "full"))) {
+      fit_full = !std::strcmp(argv[++i], "full");
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--fit-residual") && i + 1 < argc &&
@@ -261,7 +265,7 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] "
-                   "[--seed S] [--verbose] "
+                   "[--seed S] [--verbose] [--fit-mode shape_yaw|full] "
                    "[--fit-residual radial|authors|solina] [--mirror point|half_turn] "
                    "[--sensor calibrated|uncalibrated]\n");
       return 2;
@@ -281,6 +285,7 @@ int main(int argc, char** argv) {
                                    : !std::strcmp(residual, "authors") ? FitResidual::kAuthors
                                                                        : FitResidual::kSolina;
   }
+  if (fit_full) config.pipeline.fit.mode = FitMode::kFull;
   if (mirror != nullptr) {
     config.pipeline.mirror.method =
         !std::strcmp(mirror, "point") ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;
@@ -292,9 +297,9 @@ int main(int argc, char** argv) {
 
   std::printf(
       "bench_grasp: first-ranked grasp executed on the true shapes (seed %llu, fit "
-      "residual %s, mirror %s)\n",
-      static_cast<unsigned long long>(seed), ToString(config.pipeline.fit.residual),
-      ToString(config.pipeline.mirror.method));
+      "mode %s, residual %s, mirror %s)\n",
+      static_cast<unsigned long long>(seed), ToString(config.pipeline.fit.mode),
+      ToString(config.pipeline.fit.residual), ToString(config.pipeline.mirror.method));
   std::printf(
       "gripper: opening %.0f mm, finger depth %.0f mm, friction mu %.2f; camera %.1f m at "
       "%.0f deg elevation\n\n",
