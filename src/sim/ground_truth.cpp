@@ -75,6 +75,7 @@ std::string GroundTruthJson(const Scene& scene, const SensorFrame& frame,
     if (provenance.kinds & (1u << k)) w.Value(ToString(static_cast<ObjectKind>(k)));
   }
   w.EndArray();
+  w.Field("placement", ToString(provenance.placement));
   w.Field("distance", provenance.camera.distance)
       .Field("elevation_deg", provenance.camera.elevation_deg)
       .Field("yaw_deg", provenance.camera.yaw_deg)

@@ -21,8 +21,9 @@ namespace sqgrasp::cli {
 namespace {
 
 constexpr const char* kUsage =
-    "usage: sqgrasp scene --out DIR [--seed N] [--objects K] [--kinds LIST] [--distance M]\n"
-    "                     [--elevation DEG] [--yaw DEG] [--noise on|off] [--noise-seed N]\n"
+    "usage: sqgrasp scene --out DIR [--seed N] [--objects K] [--kinds LIST] [--placement P]\n"
+    "                     [--distance M] [--elevation DEG] [--yaw DEG] [--noise on|off]\n"
+    "                     [--noise-seed N]\n"
     "                     [--preview] [--config FILE]\n"
     "\n"
     "Renders a 640x480 synthetic Kinect v1 frame of K objects resting in clutter on a table\n"
@@ -40,6 +41,9 @@ constexpr const char* kUsage =
     "  --objects K       objects on the table, 0..30 (default 5)\n"
     "  --kinds LIST      comma-separated from sphere, box, cylinder, superellipsoid, cone,\n"
     "                    mug, banana, screwdriver, or all (default all)\n"
+    "  --placement P     upright (standing, random yaw; the default), lying (on a side or\n"
+    "                    face), stacked (boxes on boxes), touching (slid against each\n"
+    "                    other), occluded (in front of each other as the camera sees them)\n"
     "  --distance M      camera centre to the table centre, metres (default 0.9)\n"
     "  --elevation DEG   above the table plane, 90 = straight down (default 50)\n"
     "  --yaw DEG         azimuth about world z; 0 looks along world +y (default 0)\n"
@@ -94,8 +98,8 @@ std::vector<Rgb> DepthPreview(const SensorFrame& frame) {
 }  // namespace
 
 int RunScene(Args& args) {
-  if (!args.Parse({"--out", "--seed", "--objects", "--kinds", "--distance", "--elevation", "--yaw",
-                   "--noise", "--noise-seed", "--config"},
+  if (!args.Parse({"--out", "--seed", "--objects", "--kinds", "--placement", "--distance",
+                   "--elevation", "--yaw", "--noise", "--noise-seed", "--config"},
                   {"--preview"})) {
     std::fputs(kUsage, stdout);
     return kExitOk;
@@ -109,6 +113,13 @@ int RunScene(Args& args) {
   options.objects = static_cast<int>(args.GetInt("--objects", options.objects, 0, 30));
   if (const auto kinds = args.Get("--kinds")) options.kinds = ParseKinds(*kinds);
   provenance.kinds = options.kinds;
+  if (const auto placement = args.Get("--placement")) {
+    if (!ParsePlacement(*placement, &options.placement)) {
+      throw UsageError("--placement: unknown placement '" + *placement +
+                       "' (upright, lying, stacked, touching, occluded)");
+    }
+  }
+  provenance.placement = options.placement;
   CameraPose& pose = provenance.camera;
   pose = config.scene_camera;
   pose.distance = args.GetDouble("--distance", pose.distance, 0.3, 5.0);

@@ -14,6 +14,7 @@ namespace sqgrasp::io {
 struct SceneProvenance {
   std::uint64_t seed{0};
   std::uint32_t kinds{kAllObjectKinds};
+  Placement placement{Placement::kUpright};
   CameraPose camera;
   bool noise{true};
   std::uint64_t noise_seed{0};
