@@ -43,6 +43,8 @@ constexpr double kAbsoluteDampingFloor = 1e-30;
 
 // |R_OS(2, 2)| above this: S's z within 26 degrees of O's z, the fit stands upright.
 constexpr double kUprightCos = 0.9;
+// |R_OS(2, 2)| below this: S's z within 17 degrees of O's x-y plane, the fit lies.
+constexpr double kLyingCos = 0.3;
 // |R_OS(2, c)| below this: S's axis c is within 44 degrees of O's x-y plane (horizontal).
 constexpr double kHorizontalCos = 0.7;
 // A cross-section with e2 above this is diamond-like (see FitOptions::diamond_check).
@@ -486,6 +488,7 @@ SuperquadricFitter::SuperquadricFitter(const FitOptions& options, int max_points
     : options_(options), max_points_(std::max(max_points, 0)) {
   const int n = std::max(1, std::min(options_.point_budget, std::max(max_points_, 1)));
   p_O_.resize(static_cast<std::size_t>(n));
+  p_coarse_.resize(static_cast<std::size_t>(std::clamp(options_.coarse_points, 1, n)));
   for (int k = 0; k < kFitShapeParameterCount; ++k) mode_parameters_[num_mode_parameters_++] = k;
   if (options_.mode == FitMode::kShapeYaw) {
     for (int k = kT; k < kT + 3; ++k) mode_parameters_[num_mode_parameters_++] = k;
@@ -519,6 +522,7 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     axis_limit_ = std::clamp((hi - lo).maxCoeff(), options_.min_axis, options_.max_axis);
     a_O = a_O.cwiseMin(axis_limit_);
   }
+  a_initial_O_ = a_O;
 
   Candidate best = RunStarts(a_O, result);
   if (!best.found) {
@@ -532,6 +536,7 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
   } else {
     CheckDiamond(&best, result);
   }
+  TryHypotheses(&best, result);
   RefineOnVisible(&best, result);
   WriteResult(best, X_FO, result);
   return result->status;
@@ -589,6 +594,18 @@ Status SuperquadricFitter::PreparePoints(const Point3f* points_F, int n, const R
       next = static_cast<long>(k) * finite / n_used_;
     }
     ++j;
+  }
+  // The coarse subsample: every k-th of p_O_, so that its seen points come first too.
+  n_coarse_ = options_.coarse_points > kFitParameterCount
+                  ? std::min(n_used_, static_cast<int>(p_coarse_.size()))
+                  : n_used_;
+  n_coarse_visible_ = 0;
+  if (n_coarse_ < n_used_) {
+    for (int c = 0; c < n_coarse_; ++c) {
+      const int i = static_cast<int>(static_cast<long>(c) * n_used_ / n_coarse_);
+      p_coarse_[static_cast<std::size_t>(c)] = p_O_[static_cast<std::size_t>(i)];
+      if (i < n_visible_used_) ++n_coarse_visible_;
+    }
   }
   return Status::Ok();
 }
@@ -651,8 +668,19 @@ SuperquadricFitter::Problem SuperquadricFitter::CompletedCloudProblem(FitSolve s
   problem.moving = mode_parameters_;
   problem.num_moving = num_mode_parameters_;
   problem.support_contact = has_support_;
+  problem.points = p_O_.data();
   problem.num_points = n_used_;
   problem.num_visible = n_visible_used_;
+  return problem;
+}
+
+SuperquadricFitter::Problem SuperquadricFitter::CoarseProblem(FitSolve solve) const {
+  Problem problem = CompletedCloudProblem(solve);
+  if (n_coarse_ < n_used_) {
+    problem.points = p_coarse_.data();
+    problem.num_points = n_coarse_;
+    problem.num_visible = n_coarse_visible_;
+  }
   return problem;
 }
 
@@ -712,13 +740,31 @@ SuperquadricFitter::Candidate SuperquadricFitter::RunStarts(const Eigen::Vector3
   return best;
 }
 
-double SuperquadricFitter::RmsRadial(const State& state, int num_points) const {
+double SuperquadricFitter::RmsRadial(const State& state, const Eigen::Vector3d* points,
+                                     int num_points) const {
+  // FitPointResidual's radial distance |p| (1 - F^(-e1/2)), the logarithms and powers of
+  // a block of points at once (ComputeLogs).
   const Eigen::Matrix3d R_SO = state.R_OS.transpose();
+  const SuperquadricShape& shape = state.shape;
+  fit_internal::LogBatch batch;
+  std::array<double, fit_internal::LogBatch::kSize> norm;
   double sum_sq = 0.0;
-  for (int i = 0; i < num_points; ++i) {
-    const Eigen::Vector3d p_S = R_SO * (p_O_[static_cast<std::size_t>(i)] - state.t_OS);
-    const double d = FitPointResidual(FitResidual::kRadial, state.shape, p_S, nullptr);
-    sum_sq += d * d;
+  for (int first = 0; first < num_points; first += fit_internal::LogBatch::kSize) {
+    const int m = std::min(num_points - first, fit_internal::LogBatch::kSize);
+    for (int b = 0; b < m; ++b) {
+      const Eigen::Vector3d p_S = R_SO * (points[first + b] - state.t_OS);
+      batch.x[b] = p_S.x();
+      batch.y[b] = p_S.y();
+      batch.z[b] = p_S.z();
+      norm[static_cast<std::size_t>(b)] = p_S.norm();
+    }
+    fit_internal::ComputeLogs(&batch, m, shape.a.x(), shape.a.y(), shape.a.z(), 2.0 / shape.e2,
+                              2.0 / shape.e1, shape.e2 / shape.e1,
+                              PowerExponent(FitResidual::kRadial, shape.e1));
+    for (int b = 0; b < m; ++b) {
+      const double d = norm[static_cast<std::size_t>(b)] * (1.0 - batch.power[b]);
+      sum_sq += d * d;
+    }
   }
   return num_points > 0 ? std::sqrt(sum_sq / num_points) : 0.0;
 }
@@ -757,6 +803,94 @@ void SuperquadricFitter::CheckDiamond(Candidate* best, FitResult* result) const 
            result);
 }
 
+Eigen::Matrix3d SuperquadricFitter::FootprintPrincipalAxes() const {
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (int i = 0; i < n_used_; ++i) mean += p_O_[static_cast<std::size_t>(i)].head<2>();
+  mean /= n_used_;
+  double cxx = 0.0, cxy = 0.0, cyy = 0.0;
+  for (int i = 0; i < n_used_; ++i) {
+    const Eigen::Vector2d d = p_O_[static_cast<std::size_t>(i)].head<2>() - mean;
+    cxx += d.x() * d.x();
+    cxy += d.x() * d.y();
+    cyy += d.y() * d.y();
+  }
+  const double yaw = 0.5 * std::atan2(2.0 * cxy, cxx - cyy);
+  return Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+Eigen::Vector3d SuperquadricFitter::HalfExtents(const Eigen::Matrix3d& R_OS,
+                                                const Eigen::Vector3d& t_OS) const {
+  Eigen::Vector3d half = Eigen::Vector3d::Zero();
+  for (int i = 0; i < n_used_; ++i)
+    half =
+        half.cwiseMax((R_OS.transpose() * (p_O_[static_cast<std::size_t>(i)] - t_OS)).cwiseAbs());
+  return half.cwiseMax(options_.min_axis).cwiseMin(axis_limit_);
+}
+
+void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const {
+  if (!options_.orientation_hypotheses || options_.mode == FitMode::kShape) return;
+  const State base = best->state;
+  const double base_rms = RmsRadial(base, p_O_.data(), n_used_);
+  if (!(base_rms > options_.hypothesis_misfit * base.shape.a.mean())) return;
+  // A completed cloud that the best fit explains badly is itself suspect (mirrored about a
+  // wrong centre or axis): with enough seen points, the hypotheses fit those alone.
+  const bool on_visible = n_visible_used_ < n_used_ && n_coarse_visible_ > num_mode_parameters_ + 1;
+  // The hypotheses, each from the ellipsoid with the points' half extents along its axes:
+  // lying with S's z along O's x, along O's y (the starts' cyclic axis assignments), and
+  // standing with S's x-y along the principal axes of the points' footprint (the
+  // diagonals of a diamond, whose footprint rectangle follows an edge); the best fit's
+  // cross-section turned 45 degrees about its vertical axis; on the seen points, the best
+  // fit itself.
+  const Eigen::Matrix3d R_OP = FootprintPrincipalAxes();
+  std::array<State, 5> hypotheses;
+  for (int h = 0; h < 3; ++h) {
+    State& s = hypotheses[static_cast<std::size_t>(h)];
+    s.R_OS = h < 2 ? Permutation(h + 1) : R_OP;
+    s.t_OS = base.t_OS;
+    s.shape.a = HalfExtents(s.R_OS, base.t_OS);
+    s.shape.e1 = s.shape.e2 = 1.0;
+  }
+  hypotheses[3] = base;
+  TurnCrossSection(options_.min_axis, axis_limit_, &hypotheses[3].R_OS, &hypotheses[3].shape);
+  hypotheses[4] = base;
+  const std::size_t count = on_visible ? 5 : 4;
+  // Each on the coarse subsample; the lowest rms radial residual there is the winner.
+  Problem coarse = CoarseProblem(FitSolve::kHypothesis);
+  Problem fine = CompletedCloudProblem(FitSolve::kHypothesis);
+  if (on_visible) {
+    coarse.num_points = coarse.num_visible;
+    fine.num_points = fine.num_visible;
+  }
+  double winner_rms = on_visible ? std::numeric_limits<double>::infinity()
+                                 : RmsRadial(base, coarse.points, coarse.num_points);
+  int winner = -1;
+  FitSolveSummary winner_summary;
+  for (std::size_t h = 0; h < count; ++h) {
+    State& s = hypotheses[h];
+    const FitSolveSummary summary = Solve(coarse, options_.max_iterations, &s);
+    result->iterations += summary.iterations;
+    result->starts += 1;
+    if (!Sane(s, summary.final_cost)) continue;
+    const double rms = RmsRadial(s, coarse.points, coarse.num_points);
+    if (rms < winner_rms) {
+      winner_rms = rms;
+      winner = static_cast<int>(h);
+      winner_summary = summary;
+    }
+  }
+  if (winner < 0) return;
+  // The winner on all the seen points (it stands), or on the whole completed cloud (it
+  // stands if it explains that better than the best fit).
+  State s = hypotheses[static_cast<std::size_t>(winner)];
+  const FitSolveSummary more = Solve(fine, options_.max_iterations, &s);
+  result->iterations += more.iterations;
+  if (!Sane(s, more.final_cost)) return;
+  if (!on_visible && !(RmsRadial(s, fine.points, fine.num_points) < base_rms)) return;
+  best->state = s;
+  best->summary = Continued(winner_summary, more);
+  best->num_points = fine.num_points;
+}
+
 void SuperquadricFitter::RefineOnVisible(Candidate* best, FitResult* result) const {
   if (!options_.refine_visible || options_.mode == FitMode::kShape ||
       n_visible_used_ < num_mode_parameters_ + 1 || n_visible_used_ >= n_used_)
@@ -771,21 +905,25 @@ void SuperquadricFitter::RefineOnVisible(Candidate* best, FitResult* result) con
   // A round cross-section (upright, a1 ~ a2, e2 ~ 1: cans, cylinders, balls) is refined
   // as one: a2 = a1, e2 = 1. The front arc then fixes the centre and the radius, where a
   // free fit on the visible half can stretch an axis behind it.
+  // Lying (S's z horizontal: a can on its side) the same holds about its horizontal axis.
   const SuperquadricShape& b = completed.shape;
+  const bool upright = std::abs(completed.R_OS(2, 2)) > kUprightCos;
+  const bool lying = std::abs(completed.R_OS(2, 2)) < kLyingCos;
   const bool round =
-      options_.refine_round && std::abs(completed.R_OS(2, 2)) > kUprightCos &&
+      options_.refine_round && (upright || lying) &&
       std::min(b.a.x(), b.a.y()) >= options_.round_axis_ratio * std::max(b.a.x(), b.a.y()) &&
       std::abs(b.e2 - 1.0) <= options_.round_max_e2_deviation;
   if (round) {
-    // a2 follows a1 (Evaluate folds its column into a1's), e2 stays 1 and the yaw about
-    // S's z is not observable, so those three do not move.
+    // a2 follows a1 (Evaluate folds its column into a1's) and e2 stays 1, so those do not
+    // move; upright, the yaw about S's z is not observable either (lying, the yaw about
+    // the vertical turns the axis and moves).
     Problem tied = free;
     tied.solve = FitSolve::kRoundRefinement;
     tied.round_tie = true;
     tied.num_moving = 0;
     for (int k = 0; k < free.num_moving; ++k) {
       const int p = free.moving[k];
-      if (p == kA2 || p == kE2 || p == kYaw) continue;
+      if (p == kA2 || p == kE2 || (upright && p == kYaw)) continue;
       tied.moving[tied.num_moving++] = p;
     }
     State s = completed;
@@ -844,7 +982,7 @@ void SuperquadricFitter::WriteResult(const Candidate& best, const RigidTransform
   result->sq.X_FS = X_FO * X_OS;
   result->cost = best.summary.final_cost;
   // The radial distance whatever residual was minimised, so that it reads in metres.
-  result->rms_residual = RmsRadial(best.state, best.num_points);
+  result->rms_residual = RmsRadial(best.state, p_O_.data(), best.num_points);
   result->points_used = best.num_points;
   result->final_solve = best.summary;
   result->status = Status::Ok();
@@ -874,7 +1012,7 @@ bool SuperquadricFitter::Evaluate(const Problem& problem, double loss_scale, con
     const int last = std::min(problem.num_points, first + fit_internal::LogBatch::kSize);
     int m = 0;
     for (int i = first; i < last; ++i) {
-      const Eigen::Vector3d q = R_SO * (p_O_[static_cast<std::size_t>(i)] - s.t_OS);
+      const Eigen::Vector3d q = R_SO * (problem.points[i] - s.t_OS);
       if (q.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
       index[m] = i;
       batch.x[m] = rows.px[m] = q.x();

@@ -259,6 +259,93 @@ TEST(FitTest, ModeBTurnsALyingObjectAboutTheVertical) {
   EXPECT_LT(AngleBetween(result.sq.X_FS.linear().col(2), truth.X_FS.linear().col(2)), 0.02);
 }
 
+// --- The whole exponent range (issue 17): orientation hypotheses ------------------------
+
+// A superquadric resting on the table of X_FW(): `up` names the S axis that is vertical
+// (2: upright; 0 or 1: lying on its side, S's z horizontal), turned `yaw` about the vertical.
+Superquadric Resting(const SuperquadricShape& shape, double yaw, int up) {
+  Superquadric sq;
+  sq.shape = shape;
+  RigidTransform X_OS = Pose(yaw, Eigen::Vector3d(0.0, 0.0, shape.a(up)));
+  if (up == 0) X_OS = X_OS * RigidTransform(Eigen::AngleAxisd(-kPi / 2, Eigen::Vector3d::UnitY()));
+  if (up == 1) X_OS = X_OS * RigidTransform(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()));
+  sq.X_FS = X_FW() * X_OS;
+  return sq;
+}
+
+TEST(FitTest, PinchedShapeIsFittedWithinTolerance) {
+  // Both exponents 1.8 (a pinched, octahedron-like shape), the initial pose 10 degrees off
+  // in yaw: the default options recover it to a few percent.
+  const SuperquadricShape pinched{{0.045, 0.03, 0.05}, 1.8, 1.8};
+  const Superquadric truth = Resting(pinched, 0.3, 2);
+  const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.002);
+  const RigidTransform X_FO = truth.X_FS * Pose(10.0 * kPi / 180.0, Eigen::Vector3d::Zero());
+  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result).ok());
+  EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.002), 0.02);
+  EXPECT_GT(result.sq.shape.e1, 1.5);
+  EXPECT_GT(result.sq.shape.e2, 1.5);
+}
+
+TEST(FitTest, PinchedShapeStartedFortyFiveDegreesOffIsRecovered) {
+  // Pinched cross-section and profile (e1, e2 > 1), the initial yaw 45 degrees off (what a
+  // footprint rectangle can give for a diamond), a noisy seen half and its mirror image:
+  // the fit recovers the surface, as the shape or as its 45-degree-turned description
+  // (e2 -> 2 - e2), whichever explains the points better.
+  const SuperquadricShape shape{{0.04, 0.04, 0.05}, 1.6, 1.7};
+  const Superquadric truth = Resting(shape, 0.2, 2);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.002, 0.001, truth.X_FS.translation(), 45);
+  const RigidTransform X_FO = truth.X_FS * Pose(kPi / 4, Eigen::Vector3d::Zero());
+  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result).ok());
+  EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.002), 0.03);
+  EXPECT_GT(result.sq.shape.e1, 1.3);
+}
+
+TEST(FitTest, LyingCylindersAxisIsRecovered) {
+  // A cylinder on its side, O as the pose stage gives it (z up, the cylinder's axis 5
+  // degrees off O's y, then off O's x): the default's one upright start cannot describe
+  // it (rms radial residual 7 % of its mean semi-axis), a lying hypothesis does, and the
+  // fit's axis is the cylinder's. The default trigger (12 %) is set by the benchmark's
+  // noisy completed clouds, which a good fit explains to 2-13 %; here, noise-free, 5 %.
+  const SuperquadricShape cylinder{{0.03, 0.03, 0.08}, 0.1, 1.0};
+  for (int up : {0, 1}) {
+    const Superquadric truth = Resting(cylinder, 0.5, up);
+    const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.002);
+    const RigidTransform X_FO =
+        X_FW() * Pose(0.5 + 5.0 * kPi / 180.0 + kPi / 2, Eigen::Vector3d(0.0, 0.0, cylinder.a.x()));
+    FitOptions options;
+    options.hypothesis_misfit = 0.05;
+    SuperquadricFitter fitter(options, 20000);
+    FitResult result;
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result).ok());
+    SCOPED_TRACE(::testing::Message() << "up " << up);
+    EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.002), 0.02);
+    const double cos_axis =
+        std::abs(result.sq.X_FS.linear().col(2).dot(truth.X_FS.linear().col(2)));
+    EXPECT_GT(cos_axis, std::cos(0.03));  // the axis, whichever its sign
+    EXPECT_EQ(result.final_solve.solve, FitSolve::kHypothesis);
+  }
+}
+
+TEST(FitTest, AWellExplainedFitTriesNoHypothesis) {
+  // The hypotheses are decided by the residual: a box that the upright fit explains runs
+  // one start only.
+  const Superquadric truth = Placed(kBox, 0.4);
+  const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
+  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter
+                  .Fit(cloud.data(), static_cast<int>(cloud.size()),
+                       truth.X_FS * Pose(0.05, Eigen::Vector3d::Zero()), &result)
+                  .ok());
+  EXPECT_EQ(result.starts, 1);
+  EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 0.01);
+}
+
 TEST(FitTest, RobustLossResistsOutliers) {
   const Superquadric truth = Placed(kCylinder, 0.2);
   std::vector<Point3f> cloud = SurfaceCloud(truth, 0.004);
@@ -391,7 +478,9 @@ TEST(FitTest, RoundRefinementFindsAHalfSeenCylindersCentre) {
 TEST(FitTest, DiamondCheckTurnsADiamondFitBackIntoTheSquare) {
   // A cube started 40 degrees off its true yaw: from the round first guess (e2 = 1) the
   // cross-section settles as the 45-degree-turned diamond (e2 near 1.9), a local minimum
-  // that describes it worse; the check tries the square and keeps it.
+  // that describes it worse; the check tries the square and keeps it. (Started on the
+  // coarse subsample the fit finds the square itself: the check is the safety net of
+  // the fine-only fitter, coarse_points 0.)
   const SuperquadricShape cube{{0.025, 0.025, 0.025}, 0.1, 0.1};
   const Superquadric truth = Placed(cube, 0.2);
   const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.002);
@@ -401,6 +490,7 @@ TEST(FitTest, DiamondCheckTurnsADiamondFitBackIntoTheSquare) {
     FitOptions options;
     options.diamond_check = k == 1;
     options.point_budget = 1000;
+    options.coarse_points = 0;
     SuperquadricFitter fitter(options, 20000);
     ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result[k]).ok());
   }
@@ -466,6 +556,14 @@ TEST(FitTest, SummaryReportsTheIterationLimit) {
   ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
   EXPECT_EQ(result.final_solve.termination, FitTermination::kMaxIterations);
   EXPECT_FALSE(Converged(result.final_solve.termination));
+  // One on the coarse subsample, one on the whole budget (FitOptions::coarse_points).
+  EXPECT_EQ(result.final_solve.iterations, 2);
+  options.coarse_points = 0;
+  options.orientation_hypotheses = false;  // its misfit after one iteration would start them
+  SuperquadricFitter fine_only(options, 20000);
+  ASSERT_TRUE(
+      fine_only.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+  EXPECT_EQ(result.final_solve.termination, FitTermination::kMaxIterations);
   EXPECT_EQ(result.final_solve.iterations, 1);
 }
 
@@ -515,6 +613,7 @@ TEST(FitTest, SummaryNamesTheRefinementAndTheDiamondCheck) {
   const std::vector<Point3f> box_cloud = SurfaceCloud(box, 0.002);
   FitOptions options;
   options.point_budget = 1000;
+  options.coarse_points = 0;  // see DiamondCheckTurnsADiamondFitBackIntoTheSquare
   SuperquadricFitter box_fitter(options, 20000);
   FitResult square;
   ASSERT_TRUE(box_fitter

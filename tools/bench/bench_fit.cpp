@@ -104,6 +104,8 @@ struct Sample {
   double cpu_ms{0.0};  // thread CPU time: what the fit costs whatever else the machine runs
   int iterations{0};
   int starts{0};
+  double misfit{0.0};     // the fit's rms radial residual over its mean semi-axis
+  const char* solve{""};  // the solve that produced it (FitSolve)
   bool finite{true};
   bool ok{true};
   double centre_error{0.0};  // pose stage centre vs true centre, m
@@ -349,6 +351,8 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
       s.ok = st.ok();
       s.iterations = fit.iterations;
       s.starts = fit.starts;
+      s.misfit = fit.rms_residual / std::max(fit.sq.shape.a.mean(), 1e-9);
+      s.solve = ToString(fit.final_solve.solve);
       s.finite = fit.sq.shape.a.allFinite() && std::isfinite(fit.sq.shape.e1) &&
                  std::isfinite(fit.sq.shape.e2) && fit.sq.X_FS.matrix().allFinite() &&
                  std::isfinite(fit.cost);
@@ -443,10 +447,11 @@ bool ReportRange(const char* name, const std::vector<View>& views,
       const SuperquadricShape& g = v.truth_C.shape;
       std::printf(
           "  view %3zu %s d%d truth a %5.1f %5.1f %5.1f e %.2f %.2f | fit a %5.1f %5.1f %5.1f e "
-          "%.2f %.2f | err %5.2f %% it %d starts %d cpu %.2f ms\n",
+          "%.2f %.2f | err %5.2f %% misfit %.3f %s it %d starts %d cpu %.2f ms\n",
           i, v.lying ? "lying  " : "upright", v.distance, 1e3 * g.a.x(), 1e3 * g.a.y(),
           1e3 * g.a.z(), g.e1, g.e2, 1e3 * s.shape.a.x(), 1e3 * s.shape.a.y(), 1e3 * s.shape.a.z(),
-          s.shape.e1, s.shape.e2, 100 * s.radial, s.iterations, s.starts, s.cpu_ms);
+          s.shape.e1, s.shape.e2, 100 * s.radial, s.misfit, s.solve, s.iterations, s.starts,
+          s.cpu_ms);
     }
   }
   return met;
@@ -650,6 +655,38 @@ int main(int argc, char** argv) {
     o.max_iterations = 100;
     configs.push_back({"tight stopping (1e-9, 100 it)", o, centre, mirror});
     o = base;
+    o.coarse_points = 0;
+    configs.push_back({"fine only (coarse_points 0)", o, centre, mirror});
+    o = base;
+    o.cost_tolerance = 1e-4;
+    configs.push_back({"cost tolerance 1e-4", o, centre, mirror});
+    o = base;
+    o.cost_tolerance = 1e-3;
+    configs.push_back({"cost tolerance 1e-3", o, centre, mirror});
+    o = base;
+    o.max_iterations = 20;
+    configs.push_back({"20 iterations", o, centre, mirror});
+    o = base;
+    o.refine_iterations = 8;
+    configs.push_back({"8 refinement iterations", o, centre, mirror});
+    o = base;
+    o.point_budget = 300;
+    configs.push_back({"300 points", o, centre, mirror});
+    o = base;
+    o.coarse_points = 50;
+    configs.push_back({"coarse 50 points", o, centre, mirror});
+    o = base;
+    o.orientation_hypotheses = !base.orientation_hypotheses;
+    configs.push_back(
+        {base.orientation_hypotheses ? "no orientation hypotheses" : "orientation hypotheses", o,
+         centre, mirror});
+    o = base;
+    o.hypothesis_misfit = 0.5 * base.hypothesis_misfit;
+    configs.push_back({"hypothesis misfit / 2", o, centre, mirror});
+    o = base;
+    o.hypothesis_misfit = 2.0 * base.hypothesis_misfit;
+    configs.push_back({"hypothesis misfit x 2", o, centre, mirror});
+    o = base;
     o.point_budget = 200;
     configs.push_back({"200 points", o, centre, mirror});
     o = base;
@@ -740,7 +777,8 @@ int main(int argc, char** argv) {
   std::printf("Ablations: mean radial error %% at 0.9 m per object, all distances, fit time\n");
   std::printf("%-34s", "configuration");
   for (const Kind& k : kKinds) std::printf(" %9.9s", k.name);
-  std::printf(" %8s %8s %8s %8s %5s %7s\n", "all", "worst", "t med", "t max", "fail", "c.err");
+  std::printf(" %8s %8s %8s %8s %8s %5s %7s\n", "all", "worst", "t med", "t max", "cpu med", "fail",
+              "c.err");
   for (std::size_t c = 0; c < configs.size(); ++c) {
     std::printf("%-34s", configs[c].name);
     for (int k = 0; k < kKindCount; ++k) {
@@ -750,7 +788,7 @@ int main(int argc, char** argv) {
           e.push_back(all[c][i].radial);
       std::printf(" %8.2f%%", 100 * Mean(e));
     }
-    std::vector<double> e, t;
+    std::vector<double> e, t, cpu;
     double worst = 0.0;
     int fail = 0;
     std::vector<double> ce;
@@ -763,10 +801,11 @@ int main(int argc, char** argv) {
       e.push_back(s.radial);
       worst = std::max(worst, s.radial);
       t.push_back(s.time_ms);
+      cpu.push_back(s.cpu_ms);
     }
-    std::printf(" %7.2f%% %7.2f%% %6.3fms %6.3fms %5d %5.1fmm\n", 100 * Mean(e), 100 * worst,
-                Median(t), t.empty() ? 0.0 : *std::max_element(t.begin(), t.end()), fail,
-                1e3 * Mean(ce));
+    std::printf(" %7.2f%% %7.2f%% %6.3fms %6.3fms %6.3fms %5d %5.1fmm\n", 100 * Mean(e),
+                100 * worst, Median(t), t.empty() ? 0.0 : *std::max_element(t.begin(), t.end()),
+                Median(cpu), fail, 1e3 * Mean(ce));
   }
 
   // Targets at the default configuration.

@@ -119,7 +119,11 @@ struct FitOptions {
   double loss_scale{0.004};
   FitInit init{FitInit::kExtents};
 
-  int point_budget{400};   // points used per fit, after mirroring (evenly strided subsample)
+  int point_budget{400};  // points used per fit, after mirroring (evenly strided subsample)
+  // The orientation hypotheses (below) are screened on an evenly strided subsample of
+  // this many of the budget's points (its seen ones first, as in the budget); the winner
+  // continues on the whole budget. 0, or a value >= point_budget: on the whole budget.
+  int coarse_points{100};
   int max_iterations{40};  // per start
   // Starts: every (e1, e2) pair of the list below times the first `axis_permutations`
   // cyclic axis assignments (1: S = O; 2: + S's z along O's x; 3: + along O's y).
@@ -139,6 +143,19 @@ struct FitOptions {
   // cost stands. A die from a round first guess otherwise often settles as the diamond,
   // a local minimum.
   bool diamond_check{true};
+  // Orientation hypotheses (modes b and c): when the best fit explains the completed cloud
+  // badly (rms radial residual above hypothesis_misfit times its mean semi-axis), the
+  // other descriptions a resting object can have are tried: lying on its side (S's z
+  // along O's x, along O's y), standing with its axes along the footprint's principal
+  // axes, the best fit's cross-section turned 45 degrees about the vertical (e2 -> 2 - e2,
+  // a local minimum of pinched shapes), and the best fit itself. A badly explained
+  // completed cloud is itself suspect (mirrored about a wrong centre or axis), so when
+  // enough points were seen (`visible` given to Fit()) they are fitted to the seen points
+  // alone: each on the coarse subsample's seen points, the lowest rms radial residual
+  // there continues on all the seen points and stands. Without seen points marked, on the
+  // completed cloud, and the winner stands only if its residual there is lower.
+  bool orientation_hypotheses{true};
+  double hypothesis_misfit{0.12};
 
   double step_tolerance{1e-5};       // stop when |dx| <= tol (|x| + tol)
   double cost_tolerance{1e-5};       // stop when the relative cost decrease is below this
@@ -211,6 +228,7 @@ enum class FitSolve {
   kStart,              // a start (with its continuation when several starts ran)
   kSwitched,           // a switched candidate (FitOptions::switching)
   kDiamondCheck,       // the square tried for a diamond-like fit (FitOptions::diamond_check)
+  kHypothesis,         // an orientation hypothesis (FitOptions::orientation_hypotheses)
   kRoundRefinement,    // the visible refinement with the cross-section kept round
   kVisibleRefinement,  // the free visible refinement
 };
@@ -245,6 +263,8 @@ inline const char* ToString(FitSolve solve) {
       return "switched";
     case FitSolve::kDiamondCheck:
       return "diamond_check";
+    case FitSolve::kHypothesis:
+      return "hypothesis";
     case FitSolve::kRoundRefinement:
       return "round_refinement";
     case FitSolve::kVisibleRefinement:
@@ -340,8 +360,10 @@ class SuperquadricFitter {
     // cross-section. The tie is imposed on the state when the solve begins.
     bool round_tie{false};
     bool support_contact{false};  // the contact residual with support_n_O_, support_d_O_
-    int num_points{0};            // p_O_[0, num_points) enter the cost
-    int num_visible{0};           // p_O_[0, num_visible) were seen, the rest mirrored
+    // points[0, num_points) enter the cost (p_O_ or the coarse subsample p_coarse_).
+    const Eigen::Vector3d* points{nullptr};
+    int num_points{0};
+    int num_visible{0};           // points[0, num_visible) were seen, the rest mirrored
     double mirrored_weight{1.0};  // weight of the mirrored points' residuals
   };
   // The best state found so far and the solve that found it.
@@ -367,13 +389,21 @@ class SuperquadricFitter {
   Candidate RunStarts(const Eigen::Vector3d& a_O, FitResult* result) const;
   void TrySwitched(Candidate* best, FitResult* result) const;
   void CheckDiamond(Candidate* best, FitResult* result) const;
+  void TryHypotheses(Candidate* best, FitResult* result) const;
+  // The principal axes of the points' horizontal spread (O's x-y): a rotation about O's z.
+  Eigen::Matrix3d FootprintPrincipalAxes() const;
+  // The largest |coordinate| of the points along each axis of the frame (R_OS, t_OS),
+  // within the semi-axis bounds.
+  Eigen::Vector3d HalfExtents(const Eigen::Matrix3d& R_OS, const Eigen::Vector3d& t_OS) const;
   void RefineOnVisible(Candidate* best, FitResult* result) const;
   void WriteResult(const Candidate& best, const RigidTransform& X_FO, FitResult* result) const;
-  // sqrt(mean d_i^2) over p_O_[0, num_points), d_i the radial distance to `state`'s surface.
-  double RmsRadial(const State& state, int num_points) const;
+  // sqrt(mean d_i^2) over points[0, num_points), d_i the radial distance to `state`'s surface.
+  double RmsRadial(const State& state, const Eigen::Vector3d* points, int num_points) const;
 
   // The problem of the completed cloud: the mode's parameters, every point, the support.
   Problem CompletedCloudProblem(FitSolve solve) const;
+  // The same on the coarse subsample (the whole budget when there is none).
+  Problem CoarseProblem(FitSolve solve) const;
   // A state a solve may end with: finite, and its centre within centre_limit_ of O's.
   bool Sane(const State& s, double cost) const;
   // Solves `problem` from `s` and keeps the result in `best` when it is sane and cheaper.
@@ -400,8 +430,13 @@ class SuperquadricFitter {
   int num_mode_parameters_{0};
   std::vector<Eigen::Vector3d> p_O_;  // the subsample in O, capacity point_budget
   int n_used_{0};
+  // Every k-th of p_O_ (capacity coarse_points), its first n_coarse_visible_ seen.
+  std::vector<Eigen::Vector3d> p_coarse_;
+  int n_coarse_{0};
+  int n_coarse_visible_{0};
   int n_visible_used_{0};  // the first n_visible_used_ of p_O_ were seen (not mirrored)
   double centre_limit_{0.0};
+  Eigen::Vector3d a_initial_O_{Eigen::Vector3d::Zero()};  // the starts' semi-axes in O
   // This fit's largest semi-axis: max_axis, or the points' largest extent in O if smaller.
   double axis_limit_{2.0};
   bool has_support_{false};
