@@ -661,8 +661,8 @@ int main(int argc, char** argv) {
     o.cost_tolerance = 1e-4;
     configs.push_back({"cost tolerance 1e-4", o, centre, mirror});
     o = base;
-    o.cost_tolerance = 1e-3;
-    configs.push_back({"cost tolerance 1e-3", o, centre, mirror});
+    o.cost_tolerance = 1e-5;
+    configs.push_back({"cost tolerance 1e-5 (before)", o, centre, mirror});
     o = base;
     o.max_iterations = 20;
     configs.push_back({"20 iterations", o, centre, mirror});
