@@ -298,7 +298,9 @@ TEST(FitTest, PinchedShapeStartedFortyFiveDegreesOffIsRecovered) {
   const std::vector<Point3f> cloud =
       MirroredCloud(truth, 0.002, 0.001, truth.X_FS.translation(), 45);
   const RigidTransform X_FO = truth.X_FS * Pose(kPi / 4, Eigen::Vector3d::Zero());
-  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitOptions options;
+  options.orientation_hypotheses = true;
+  SuperquadricFitter fitter(options, 20000);
   FitResult result;
   ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result).ok());
   EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.002), 0.03);
@@ -318,6 +320,7 @@ TEST(FitTest, LyingCylindersAxisIsRecovered) {
     const RigidTransform X_FO =
         X_FW() * Pose(0.5 + 5.0 * kPi / 180.0 + kPi / 2, Eigen::Vector3d(0.0, 0.0, cylinder.a.x()));
     FitOptions options;
+    options.orientation_hypotheses = true;
     options.hypothesis_misfit = 0.05;
     SuperquadricFitter fitter(options, 20000);
     FitResult result;
@@ -336,7 +339,9 @@ TEST(FitTest, AWellExplainedFitTriesNoHypothesis) {
   // one start only.
   const Superquadric truth = Placed(kBox, 0.4);
   const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
-  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitOptions options;
+  options.orientation_hypotheses = true;
+  SuperquadricFitter fitter(options, 20000);
   FitResult result;
   ASSERT_TRUE(fitter
                   .Fit(cloud.data(), static_cast<int>(cloud.size()),
@@ -556,14 +561,6 @@ TEST(FitTest, SummaryReportsTheIterationLimit) {
   ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
   EXPECT_EQ(result.final_solve.termination, FitTermination::kMaxIterations);
   EXPECT_FALSE(Converged(result.final_solve.termination));
-  // One on the coarse subsample, one on the whole budget (FitOptions::coarse_points).
-  EXPECT_EQ(result.final_solve.iterations, 2);
-  options.coarse_points = 0;
-  options.orientation_hypotheses = false;  // its misfit after one iteration would start them
-  SuperquadricFitter fine_only(options, 20000);
-  ASSERT_TRUE(
-      fine_only.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
-  EXPECT_EQ(result.final_solve.termination, FitTermination::kMaxIterations);
   EXPECT_EQ(result.final_solve.iterations, 1);
 }
 

@@ -154,7 +154,9 @@ struct FitOptions {
   // alone: each on the coarse subsample's seen points, the lowest rms radial residual
   // there continues on all the seen points and stands. Without seen points marked, on the
   // completed cloud, and the winner stands only if its residual there is lower.
-  bool orientation_hypotheses{true};
+  // Off by default: on bench_grasp's screwdrivers (not a superquadric, so always badly
+  // explained) the seen-points fit it chooses loses grasps (README, issue 17 section).
+  bool orientation_hypotheses{false};
   double hypothesis_misfit{0.12};
 
   double step_tolerance{1e-5};       // stop when |dx| <= tol (|x| + tol)
