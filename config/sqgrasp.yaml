@@ -130,7 +130,7 @@ fit:
   diamond_check: true         # without switching: a diamond-like fit (e2 > 1.3, similar horizontal
                               # axes) is also tried as the square turned 45 deg; the lower cost stands
   step_tolerance: 1.0e-5      # stop when the step is this small relative to the parameters
-  cost_tolerance: 1.0e-3      # stop when the cost decreases by less than this fraction
+  cost_tolerance: 1.0e-5      # stop when the cost decreases by less than this fraction
   gradient_tolerance: 1.0e-12 # stop when the largest gradient entry is this small
   initial_damping: 0.001      # LM lambda at the start, relative to diag(J^T J)
   min_axis: 0.002             # semi-axis bounds, metres

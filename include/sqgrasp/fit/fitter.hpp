@@ -160,7 +160,7 @@ struct FitOptions {
   double hypothesis_misfit{0.12};
 
   double step_tolerance{1e-5};       // stop when |dx| <= tol (|x| + tol)
-  double cost_tolerance{1e-3};       // stop when the relative cost decrease is below this
+  double cost_tolerance{1e-5};       // stop when the relative cost decrease is below this
   double gradient_tolerance{1e-12};  // stop when max |J^T r| over the moving parameters <= this
   double initial_damping{1e-3};      // lambda, relative to diag(J^T J), at the start of a solve
 
