@@ -1,10 +1,11 @@
 // Small pieces every benchmark under tools/ uses: the median they report and the parsing
-// of their whole-number flags. Header-only (target sqgrasp_bench_common).
+// of their whole-number and list flags. Header-only (target sqgrasp_bench_common).
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <string>
 #include <vector>
 
 namespace sqgrasp::bench {
@@ -22,6 +23,20 @@ inline long ParseWhole(const char* s, long lo) {
   char* end = nullptr;
   const long v = std::strtol(s, &end, 10);
   return end != s && *end == '\0' && v >= lo ? v : -1;
+}
+
+// Calls `take` on each item of a comma-separated list ("lying,stacked"; an empty item is
+// passed as ""); stops at the first item `take` refuses and returns it, else "" (all taken).
+template <typename Take>
+std::string ForEachListItem(const std::string& list, Take take) {
+  std::size_t from = 0;
+  while (from <= list.size()) {
+    const std::size_t comma = std::min(list.find(',', from), list.size());
+    std::string item = list.substr(from, comma - from);
+    if (!take(item)) return item.empty() ? std::string("(empty)") : item;
+    from = comma + 1;
+  }
+  return "";
 }
 
 }  // namespace sqgrasp::bench

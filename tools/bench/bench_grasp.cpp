@@ -48,6 +48,7 @@
 namespace sqgrasp {
 namespace {
 
+using bench::ForEachListItem;
 using bench::Median;
 using bench::ParseWhole;
 
@@ -228,23 +229,19 @@ int main(int argc, char** argv) {
       family_scenes = static_cast<int>(ParseWhole(argv[++i], 0));
     } else if (!std::strcmp(argv[i], "--families") && i + 1 < argc) {
       families.clear();
-      const std::string list = argv[++i];
-      std::size_t from = 0;
-      while (from <= list.size()) {
-        const std::size_t comma = std::min(list.find(',', from), list.size());
-        const std::string name = list.substr(from, comma - from);
+      const std::string bad = ForEachListItem(argv[++i], [&](const std::string& name) {
         Placement p{};
-        if (name == "none") {
-        } else if (ParsePlacement(name, &p) && p != Placement::kUpright) {
-          families.push_back(p);
-        } else {
-          std::fprintf(stderr,
-                       "bench_grasp: unknown family '%s' (lying, stacked, touching, occluded, "
-                       "none)\n",
-                       name.c_str());
-          return 2;
-        }
-        from = comma + 1;
+        if (name == "none") return true;
+        if (!ParsePlacement(name, &p) || p == Placement::kUpright) return false;
+        families.push_back(p);
+        return true;
+      });
+      if (!bad.empty()) {
+        std::fprintf(stderr,
+                     "bench_grasp: unknown family '%s' (lying, stacked, touching, occluded, "
+                     "none)\n",
+                     bad.c_str());
+        return 2;
       }
     } else if (!std::strcmp(argv[i], "--fit-mode") && i + 1 < argc &&
                (!std::strcmp(argv[i + 1], "shape_yaw") || !std::strcmp(argv[i + 1], "full"))) {

@@ -39,6 +39,7 @@
 namespace sqgrasp {
 namespace {
 
+using bench::ForEachListItem;
 using bench::Median;
 
 constexpr int kMinVisible = 200;
@@ -477,24 +478,22 @@ int Run(int argc, char** argv) {
     } else if (a == "--family-scenes" && i + 1 < argc) {
       family_scenes = std::atoi(argv[++i]);
     } else if (a == "--families" && i + 1 < argc) {
-      const std::string list = argv[++i];
-      std::size_t from = 0;
-      while (from <= list.size()) {
-        const std::size_t comma = std::min(list.find(',', from), list.size());
-        const std::string name = list.substr(from, comma - from);
+      const std::string bad = ForEachListItem(argv[++i], [&](const std::string& name) {
         Placement p{};
         if (name == "all") {
           for (int f = 0; f < kPlacementCount; ++f) families.push_back(static_cast<Placement>(f));
-        } else if (ParsePlacement(name, &p)) {
-          families.push_back(p);
-        } else {
-          std::fprintf(stderr,
-                       "bench_perception: unknown family '%s' (upright, lying, stacked, "
-                       "touching, occluded, all)\n",
-                       name.c_str());
-          return 2;
+          return true;
         }
-        from = comma + 1;
+        if (!ParsePlacement(name, &p)) return false;
+        families.push_back(p);
+        return true;
+      });
+      if (!bad.empty()) {
+        std::fprintf(stderr,
+                     "bench_perception: unknown family '%s' (upright, lying, stacked, "
+                     "touching, occluded, all)\n",
+                     bad.c_str());
+        return 2;
       }
     } else if (a == "--seed" && i + 1 < argc) {
       seed = std::strtoull(argv[++i], nullptr, 10);
