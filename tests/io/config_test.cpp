@@ -83,6 +83,19 @@ TEST(ConfigTest, ShippedFitSectionEqualsBuiltInDefaults) {
   EXPECT_EQ(file.round_max_axis_change, def.round_max_axis_change);
 }
 
+// Found by fuzz_config: a plain scalar folded over lines ("box,mug" then "ects:24") put a
+// newline into the quoted value of the error, which then took two lines.
+TEST(ConfigTest, ErrorQuotingAValueWithANewlineStaysOneLine) {
+  const std::string e = ErrorOf("scene:\n  kinds: box,mug\n \n   ects:24\n");
+  EXPECT_NE(e.find("test.yaml:"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown kind 'mug\\nects:24'"), std::string::npos) << e;
+  EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  EXPECT_EQ(ConfigError(std::string("a\x01"
+                                    "b\tc"))
+                .what(),
+            std::string("a\\x01b\\tc"));
+}
+
 TEST(ConfigTest, EmptyTextGivesDefaults) {
   const Config c = LoadConfigText("", "empty.yaml");
   EXPECT_EQ(c.pipeline.camera.intrinsics.fx, Intrinsics{}.fx);
