@@ -8,8 +8,29 @@
 #include <sstream>
 
 #include "sqgrasp/core/geometry.hpp"
+#include "sqgrasp/io/file_bytes.hpp"
 
 namespace sqgrasp::io {
+
+namespace {
+
+std::string OneLine(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f) {
+      AppendEscapedByte(&out, c);
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+ConfigError::ConfigError(const std::string& what) : std::runtime_error(OneLine(what)) {}
 namespace {
 
 std::string Shown(const YAML::Node& n) {

@@ -23,26 +23,32 @@ std::string ShownPath(std::string_view path) {
   std::string out = "'";
   for (const char ch : path) {
     const auto c = static_cast<unsigned char>(ch);
-    if (c == '\n') {
-      out += "\\n";
-    } else if (c == '\t') {
-      out += "\\t";
-    } else if (c == '\r') {
-      out += "\\r";
-    } else if (c == '\'' || c == '\\') {
+    if (c == '\'' || c == '\\') {
       out += '\\';
       out += ch;
     } else if (c < 0x20 || c >= 0x7f) {
-      static constexpr char kHex[] = "0123456789abcdef";
-      out += "\\x";
-      out += kHex[c >> 4];
-      out += kHex[c & 0xf];
+      AppendEscapedByte(&out, c);
     } else {
       out += ch;
     }
   }
   out += "'";
   return out;
+}
+
+void AppendEscapedByte(std::string* out, unsigned char c) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  if (c == '\n') {
+    *out += "\\n";
+  } else if (c == '\t') {
+    *out += "\\t";
+  } else if (c == '\r') {
+    *out += "\\r";
+  } else {
+    *out += "\\x";
+    *out += kHex[c >> 4];
+    *out += kHex[c & 0xf];
+  }
 }
 
 }  // namespace sqgrasp::io

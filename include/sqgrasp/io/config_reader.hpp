@@ -26,31 +26,7 @@ namespace sqgrasp::io {
 // folded over lines, a key with a newline) are written as \n, \r, \t or \xHH.
 class ConfigError : public std::runtime_error {
  public:
-  explicit ConfigError(const std::string& what) : std::runtime_error(OneLine(what)) {}
-
- private:
-  static std::string OneLine(const std::string& text) {
-    static const char kHex[] = "0123456789abcdef";
-    std::string out;
-    out.reserve(text.size());
-    for (const char c : text) {
-      const auto u = static_cast<unsigned char>(c);
-      if (c == '\n') {
-        out += "\\n";
-      } else if (c == '\r') {
-        out += "\\r";
-      } else if (c == '\t') {
-        out += "\\t";
-      } else if (u < 0x20 || u == 0x7f) {
-        out += "\\x";
-        out += kHex[u >> 4];
-        out += kHex[u & 15];
-      } else {
-        out += c;
-      }
-    }
-    return out;
-  }
+  explicit ConfigError(const std::string& what);
 };
 
 class ConfigSection {

@@ -14,6 +14,9 @@ namespace sqgrasp::io {
 // backslash escaped (\n, \t, \', \\, \xNN), so that no path can break a message in two.
 std::string ShownPath(std::string_view path);
 
+// Appends byte `c` escaped for a one-line message: \n, \t, \r, else \xNN.
+void AppendEscapedByte(std::string* out, unsigned char c);
+
 }  // namespace sqgrasp::io
 
 namespace sqgrasp::io::internal {
