@@ -415,6 +415,7 @@ void ContainedPartMerge::Merge(int k, int t) {
     UniteGroupHull(t, OwnHull(k), ws_.part_hull_size_[k]);
   }
   ws_.remap_[s] = l;  // after the trimming: s is not yet part of l's footprint there
+  ++merges_;          // the groups changed: CountTouching's and CountFramed's counts are stale
   for (int j = 0; j < slots_; ++j) {
     if (ws_.part_group_[j] == s) ws_.part_group_[j] = l;
   }
@@ -620,44 +621,79 @@ int ContainedPartMerge::GroupOf(int pixel) const {
 }
 
 // Pixels of slot k with a pixel of group l within merge_gap_px along a row or column whose
-// point is within merge_gap (touching in 3-D, not just in the image).
+// point is within merge_gap (touching in 3-D, not just in the image). l: a slot's root.
 int ContainedPartMerge::TouchingPixels(int k, int l) {
+  work_ += static_cast<long>(kNeighbours) * ws_.part_count_[k];  // as for a scan per target
+  if (touching_of_ != k || touching_at_ != merges_) CountTouching(k);
+  const int t = ws_.slot_of_root_[l];
+  return t >= 0 ? touching_px_[t] : 0;
+}
+
+// FramedShare(k, l) for every l at once: the outline of slot k and, per slot, how many of
+// its outline pixels that slot's group frames.
+double ContainedPartMerge::FramedShare(int k, int l) {
+  work_ += static_cast<long>(kNeighbours) * ws_.part_count_[k];  // as for a scan per target
+  if (framed_of_ != k || framed_at_ != merges_) CountFramed(k);
+  const int t = ws_.slot_of_root_[l];
+  const int framed = t >= 0 ? framed_px_[t] : 0;
+  return outline_px_ > 0 ? static_cast<double>(framed) / outline_px_ : 0.0;
+}
+
+// TouchingPixels of slot k for every slot's group: per pixel of k, the slots whose group
+// has a pixel within merge_gap_px along a row or column with its point within merge_gap.
+void ContainedPartMerge::SlotSet::Add(int k) {
+  for (int j = 0; j < n; ++j)
+    if (slot[j] == k) return;
+  slot[n++] = k;
+}
+
+void ContainedPartMerge::CountTouching(int k) {
+  touching_of_ = k;
+  touching_at_ = merges_;
+  touching_px_.fill(0);
   const int n = ws_.part_count_[k];
-  work_ += static_cast<long>(kNeighbours) * n;
-  int count = 0;
+  const int s = ws_.part_root_[k];
+  const int gap_px = options_.merge_gap_px;
+  SlotSet seen;
   for (int j = 0; j < n; ++j) {
     const int i = ws_.part_pixels_[ws_.part_offset_[k] + j];
     const int u = i % width_, v = i / width_;
-    bool near = false;
-    for (int dir = 0; dir < kNeighbours && !near; ++dir) {
-      for (int g = 1; g <= options_.merge_gap_px; ++g) {
+    seen.n = 0;
+    for (int dir = 0; dir < kNeighbours; ++dir) {
+      for (int g = 1; g <= gap_px; ++g) {
         const int uu = u + g * kNeighbourDu[dir], vv = v + g * kNeighbourDv[dir];
         if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) break;
         const int q = vv * width_ + uu;
-        if (GroupOf(q) == l && (cloud_[q] - cloud_[i]).squaredNorm() <= gap2_) {
-          near = true;
-          break;
-        }
+        const int rq = GroupOf(q);
+        if (rq < 0 || rq == s) continue;
+        const int t = ws_.slot_of_root_[rq];
+        if (t >= 0 && (cloud_[q] - cloud_[i]).squaredNorm() <= gap2_) seen.Add(t);
       }
     }
-    count += near;
+    for (int e = 0; e < seen.n; ++e) ++touching_px_[seen.slot[e]];
   }
-  return count;
 }
 
-// Share of slot k's outline (pixels with a 4-neighbour outside it) that has a pixel of
-// group l within merge_gap_px + 1 along a row or column, in front of it or level with it.
-double ContainedPartMerge::FramedShare(int k, int l) {
+// FramedShare's counts for slot k: its outline (pixels with a 4-neighbour outside its
+// group), and per slot the outline pixels with a pixel of that slot's group within
+// merge_gap_px + 1 along a row or column, in front of it or level with it.
+void ContainedPartMerge::CountFramed(int k) {
+  framed_of_ = k;
+  framed_at_ = merges_;
+  framed_px_.fill(0);
+  outline_px_ = 0;
   const int n = ws_.part_count_[k];
-  work_ += static_cast<long>(kNeighbours) * n;
   const int s = ws_.part_root_[k];
-  int outline = 0, framed = 0;
+  const int reach = options_.merge_gap_px + 1;
+  SlotSet seen;
   for (int j = 0; j < n; ++j) {
     const int i = ws_.part_pixels_[ws_.part_offset_[k] + j];
     const int u = i % width_, v = i / width_;
-    bool edge = false, near_l = false;
+    const float z = cloud_[i].z() + kFrameDepthTolerance;
+    bool edge = false;
+    seen.n = 0;
     for (int dir = 0; dir < kNeighbours; ++dir) {
-      for (int g = 1; g <= options_.merge_gap_px + 1; ++g) {
+      for (int g = 1; g <= reach; ++g) {
         const int uu = u + g * kNeighbourDu[dir], vv = v + g * kNeighbourDv[dir];
         if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) break;
         const int q = vv * width_ + uu;
@@ -667,13 +703,15 @@ double ContainedPartMerge::FramedShare(int k, int l) {
           continue;
         }
         if (g == 1) edge = true;
-        if (rq == l && cloud_[q].z() < cloud_[i].z() + kFrameDepthTolerance) near_l = true;
+        if (rq < 0 || !(cloud_[q].z() < z)) continue;
+        const int t = ws_.slot_of_root_[rq];
+        if (t >= 0) seen.Add(t);
       }
     }
-    outline += edge;
-    framed += edge && near_l;
+    if (!edge) continue;
+    ++outline_px_;
+    for (int e = 0; e < seen.n; ++e) ++framed_px_[seen.slot[e]];
   }
-  return outline > 0 ? static_cast<double>(framed) / outline : 0.0;
 }
 
 // Whether slot k still heads a group that has not been dropped.

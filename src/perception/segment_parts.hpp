@@ -85,6 +85,16 @@ class ContainedPartMerge {
   int GroupOf(int pixel) const;
   int TouchingPixels(int k, int l);
   double FramedShare(int k, int l);
+  // What part k's pixels see of every slot's group at once (TouchingPixels, FramedShare
+  // for each target l), counted on first use: valid until the next merge changes a group.
+  void CountTouching(int k);
+  void CountFramed(int k);
+  // The distinct slots seen from one pixel.
+  struct SlotSet {
+    std::array<int, SegmentWorkspace::kMaxParts> slot;
+    int n{0};
+    void Add(int k);
+  };
   bool Alive(int k) const;
   bool NearBoxes(int k, int t) const;
 
@@ -104,6 +114,18 @@ class ContainedPartMerge {
   int slots_{0};      // slots of the part table in use
   long work_{0};      // see kMergeWork (segment_parts.cpp)
   bool cut_{false};   // the work bound was reached: the merges so far stand, no more
+  int merges_{0};     // merges of this step so far
+  // CountTouching's counts: of slot touching_of_ after touching_at_ merges (-1: none yet),
+  // per slot the pixels of that part touching the slot's group.
+  int touching_of_{-1};
+  int touching_at_{-1};
+  std::array<int, SegmentWorkspace::kMaxParts> touching_px_{};
+  // CountFramed's: of slot framed_of_ after framed_at_ merges, its outline pixels and per
+  // slot those framed by the slot's group.
+  int framed_of_{-1};
+  int framed_at_{-1};
+  int outline_px_{0};
+  std::array<int, SegmentWorkspace::kMaxParts> framed_px_{};
 };
 
 }  // namespace sqgrasp
