@@ -327,12 +327,16 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   object_of_region_.assign(regions, 0);
   pair_keys_.assign(kPairSlots, kEmptyPair);
   pair_used_.assign(kPairLoadLimit, 0);
+  border_first_.assign(kPairLoadLimit, 0);
+  border_second_.assign(kPairLoadLimit, 0);
+  border_pixels_.assign(kPairLoadLimit, 0);
   pair_counts_.assign(kPairSlots, 0);
   pair_support_.assign(kPairSlots, 0);
   bridge_columns_.assign(static_cast<std::size_t>(std::max(max_width, 1)), BridgeLine{});
   part_candidates_.assign(regions, 0);
   slot_of_root_.assign(regions, 0);
   part_pixels_.assign(pixels, 0);
+  part_rim_pixels_.assign(pixels, 0);
   part_hulls_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, Eigen::Vector2d::Zero());
   group_hulls_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, Eigen::Vector2d::Zero());
   part_projected_.assign(kPartSamples, Eigen::Vector2d::Zero());
@@ -516,7 +520,9 @@ class SegmentRun {
   int FindRoot(int r);
   void ClearPairs();
   bool CountBorders();  // false: the pair table overflowed
-  bool AddBorder(int a, int b);
+  bool AddBorder(int a, int b, int pixels = 1);
+  void KeepRegionPairs();
+  bool SumBordersByRoot();  // false: the pair table overflowed
   void ChooseBorderTargets();
   bool ApplyBorderTargets();
   void SumRootSizes();
@@ -606,7 +612,10 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
 void SegmentRun::MergeBorders() {
   for (int r = 0; r < regions_; ++r) ws_.remap_[r] = r;
   for (int pass = 0; pass < options_.merge_passes; ++pass) {
-    const bool complete = CountBorders();
+    // The first round counts the border pixels; the later ones (only after a complete
+    // first round) sum its counts by pair of roots, which is the same count.
+    const bool complete = pass == 0 ? CountBorders() : SumBordersByRoot();
+    if (pass == 0 && complete) KeepRegionPairs();
     result_->merge_overflow = result_->merge_overflow || !complete;
     ChooseBorderTargets();
     if (!ApplyBorderTargets()) break;
@@ -672,24 +681,47 @@ bool SegmentRun::CountBorders() {
   return complete;
 }
 
-// One more pixel of border between regions a and b; false when the pair has no slot within
+// The first round's pairs of regions (roots then: nothing has merged) and their borders.
+void SegmentRun::KeepRegionPairs() {
+  ws_.border_pairs_ = ws_.pair_fill_;
+  for (int used = 0; used < ws_.pair_fill_; ++used) {
+    const int k = ws_.pair_used_[used];
+    ws_.border_first_[used] = static_cast<int>(ws_.pair_keys_[k] >> 32);
+    ws_.border_second_[used] = static_cast<int>(ws_.pair_keys_[k] & 0xFFFFFFFFu);
+    ws_.border_pixels_[used] = ws_.pair_counts_[k];
+  }
+}
+
+// The pair table of a later round: the first round's borders summed by pair of roots (the
+// pixels CountBorders would count are those of pairs of regions with different roots).
+bool SegmentRun::SumBordersByRoot() {
+  ClearPairs();
+  bool complete = true;
+  for (int e = 0; e < ws_.border_pairs_; ++e) {
+    const int ra = FindRoot(ws_.border_first_[e]), rb = FindRoot(ws_.border_second_[e]);
+    if (ra != rb) complete = AddBorder(ra, rb, ws_.border_pixels_[e]) && complete;
+  }
+  return complete;
+}
+
+// `pixels` more of border between regions a and b; false when the pair has no slot within
 // kMaxPairProbes (a frame of speckle, thousands of tiny regions, would otherwise cost a
 // whole-table scan per pixel pair).
-bool SegmentRun::AddBorder(int a, int b) {
+bool SegmentRun::AddBorder(int a, int b, int pixels) {
   if (a > b) std::swap(a, b);
   const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
   const std::uint64_t hash = key * kFibonacciMultiplier;
   int slot = static_cast<int>(hash >> kPairHashShift) & (kPairSlots - 1);
   for (int probe = 0; probe < kMaxPairProbes; ++probe) {
     if (ws_.pair_keys_[slot] == key) {
-      ++ws_.pair_counts_[slot];
+      ws_.pair_counts_[slot] += pixels;
       return true;
     }
     if (ws_.pair_keys_[slot] == kEmptyPair) {
       if (ws_.pair_fill_ >= kPairLoadLimit) return false;
       ws_.pair_used_[ws_.pair_fill_++] = slot;
       ws_.pair_keys_[slot] = key;
-      ws_.pair_counts_[slot] = 1;
+      ws_.pair_counts_[slot] = pixels;
       return true;
     }
     slot = (slot + 1) & (kPairSlots - 1);

@@ -149,6 +149,7 @@ void ContainedPartMerge::GroupPixels() {
     ws_.part_box_[k] = {width, height, -1, -1};
     ws_.part_count_[k] = 0;
     ws_.slot_of_root_[ws_.part_root_[k]] = k;
+    ws_.part_rim_offset_[k] = -1;
   }
   const std::int32_t* labels = ws_.labels_.data();
   auto slot_of = [&](int i) {
@@ -641,6 +642,37 @@ double ContainedPartMerge::FramedShare(int k, int l) {
 
 // TouchingPixels of slot k for every slot's group: per pixel of k, the slots whose group
 // has a pixel within merge_gap_px along a row or column with its point within merge_gap.
+// The pixels of slot k with a pixel of another group (or none) within max(merge_gap_px, 1)
+// along a row or column, in the image: the only ones CountTouching and CountFramed can count
+// (a pixel surrounded by its own group is, for the rest of this step).
+void ContainedPartMerge::ListRim(int k) {
+  if (ws_.part_rim_offset_[k] >= 0) return;
+  const int n = ws_.part_count_[k];
+  const int s = ws_.part_root_[k];
+  const int reach = std::max(options_.merge_gap_px, 1);
+  std::int32_t* rim = ws_.part_rim_pixels_.data() + rim_fill_;
+  int count = 0;
+  for (int j = 0; j < n; ++j) {
+    const int i = ws_.part_pixels_[ws_.part_offset_[k] + j];
+    const int u = i % width_, v = i / width_;
+    bool inner = true;
+    for (int dir = 0; dir < kNeighbours && inner; ++dir) {
+      for (int g = 1; g <= reach; ++g) {
+        const int uu = u + g * kNeighbourDu[dir], vv = v + g * kNeighbourDv[dir];
+        if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) break;
+        if (GroupOf(vv * width_ + uu) != s) {
+          inner = false;
+          break;
+        }
+      }
+    }
+    if (!inner) rim[count++] = i;
+  }
+  ws_.part_rim_offset_[k] = rim_fill_;
+  ws_.part_rim_count_[k] = count;
+  rim_fill_ += count;
+}
+
 void ContainedPartMerge::SlotSet::Add(int k) {
   for (int j = 0; j < n; ++j)
     if (slot[j] == k) return;
@@ -651,12 +683,13 @@ void ContainedPartMerge::CountTouching(int k) {
   touching_of_ = k;
   touching_at_ = merges_;
   touching_px_.fill(0);
-  const int n = ws_.part_count_[k];
+  ListRim(k);
+  const int n = ws_.part_rim_count_[k];
   const int s = ws_.part_root_[k];
   const int gap_px = options_.merge_gap_px;
   SlotSet seen;
   for (int j = 0; j < n; ++j) {
-    const int i = ws_.part_pixels_[ws_.part_offset_[k] + j];
+    const int i = ws_.part_rim_pixels_[ws_.part_rim_offset_[k] + j];
     const int u = i % width_, v = i / width_;
     seen.n = 0;
     for (int dir = 0; dir < kNeighbours; ++dir) {
@@ -682,12 +715,13 @@ void ContainedPartMerge::CountFramed(int k) {
   framed_at_ = merges_;
   framed_px_.fill(0);
   outline_px_ = 0;
-  const int n = ws_.part_count_[k];
+  ListRim(k);
+  const int n = ws_.part_rim_count_[k];
   const int s = ws_.part_root_[k];
   const int reach = options_.merge_gap_px + 1;
   SlotSet seen;
   for (int j = 0; j < n; ++j) {
-    const int i = ws_.part_pixels_[ws_.part_offset_[k] + j];
+    const int i = ws_.part_rim_pixels_[ws_.part_rim_offset_[k] + j];
     const int u = i % width_, v = i / width_;
     const float z = cloud_[i].z() + kFrameDepthTolerance;
     bool edge = false;

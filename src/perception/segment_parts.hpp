@@ -89,6 +89,7 @@ class ContainedPartMerge {
   // for each target l), counted on first use: valid until the next merge changes a group.
   void CountTouching(int k);
   void CountFramed(int k);
+  void ListRim(int k);  // part_rim_* of slot k, if not listed yet
   // The distinct slots seen from one pixel.
   struct SlotSet {
     std::array<int, SegmentWorkspace::kMaxParts> slot;
@@ -115,6 +116,7 @@ class ContainedPartMerge {
   long work_{0};      // see kMergeWork (segment_parts.cpp)
   bool cut_{false};   // the work bound was reached: the merges so far stand, no more
   int merges_{0};     // merges of this step so far
+  int rim_fill_{0};   // pixels in part_rim_pixels_
   // CountTouching's counts: of slot touching_of_ after touching_at_ merges (-1: none yet),
   // per slot the pixels of that part touching the slot's group.
   int touching_of_{-1};

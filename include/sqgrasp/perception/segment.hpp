@@ -357,6 +357,12 @@ class SegmentWorkspace {
   std::vector<std::int32_t> pair_support_;  // 2c5: lines of a pair that continue one surface
   std::vector<std::int32_t> pair_used_;     // the slots in use, in the order they were filled
   int pair_fill_{0};                        // how many
+  // 2b: the pairs of touching regions of the first round and their border pixels; the
+  // later rounds sum them by pair of roots instead of counting the pixels again.
+  std::vector<std::int32_t> border_first_;
+  std::vector<std::int32_t> border_second_;
+  std::vector<std::int32_t> border_pixels_;
+  int border_pairs_{0};
   std::vector<BridgeLine> bridge_columns_;  // 2c5: the state of each column
 
   // 2c: the part table, one slot per region considered (at most kMaxParts). A group is
@@ -364,9 +370,15 @@ class SegmentWorkspace {
   std::vector<std::int32_t> part_candidates_;  // 2c1: root regions of a tier (per region)
   std::vector<std::int32_t> slot_of_root_;     // 2c1: slot of a root region, or -1 (per region)
   std::vector<std::int32_t> part_pixels_;      // every slot's pixels, slot after slot
-  std::array<int, kMaxParts> part_root_{};     // the root region a slot holds
-  std::array<int, kMaxParts> part_offset_{};   // its first pixel in part_pixels_
-  std::array<int, kMaxParts> part_count_{};    // and how many
+  // 2c2: per slot, listed when first needed, its pixels with a pixel of another group within
+  // max(merge_gap_px, 1) along a row or column (groups only grow: the others never touch
+  // anything else).
+  std::vector<std::int32_t> part_rim_pixels_;
+  std::array<int, kMaxParts> part_rim_offset_{};  // -1: not listed yet
+  std::array<int, kMaxParts> part_rim_count_{};
+  std::array<int, kMaxParts> part_root_{};                // the root region a slot holds
+  std::array<int, kMaxParts> part_offset_{};              // its first pixel in part_pixels_
+  std::array<int, kMaxParts> part_count_{};               // and how many
   std::array<std::array<int, 4>, kMaxParts> part_box_{};  // pixel bounds: u0, v0, u1, v1
   std::array<float, kMaxParts> part_top_{};               // highest point above the plane, m
   std::array<float, kMaxParts> part_base_{};              // lowest
