@@ -340,6 +340,8 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   part_hulls_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, Eigen::Vector2d::Zero());
   group_hulls_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, Eigen::Vector2d::Zero());
   part_projected_.assign(kPartSamples, Eigen::Vector2d::Zero());
+  part_sampled_.assign(kPartSamples, Eigen::Vector2d::Zero());
+  part_edge_norms_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, 0.0);
   part_extremes_.assign(2 * kPartHullBins + 2, Eigen::Vector2d::Zero());  // ColumnExtremes2d's
   hull_points_.assign(polygon, Eigen::Vector2d::Zero());
   joint_hull_.assign(polygon, Eigen::Vector2d::Zero());

@@ -391,15 +391,57 @@ bool ContainedPartMerge::MostlyInsideCircle(int k, const Circle2d& circle) {
 // Whether the points of part k outside group t's footprint (plus merge_gap) make a
 // footprint narrower than thin_part_width (and are at least a few, and not all of it).
 bool ContainedPartMerge::ThinOutside(int k, int t) {
-  const int root = ws_.part_root_[t];
   const int m = std::min(ws_.part_count_[k], SegmentWorkspace::kPartSamples);
+  const Vec2* points = SampledFootprint(k);
+  // The parts of group t whose bounds (plus merge_gap) reach the points' bounds, in group
+  // order: InGroup over them alone is InGroup (the others' bounds test fails for every point).
+  const double g = options_.merge_gap;
+  std::array<int, SegmentWorkspace::kMaxParts> near;
+  int n_near = 0;
+  for (int j = ws_.group_first_[ws_.slot_of_root_[ws_.part_root_[t]]]; j >= 0;
+       j = ws_.part_next_[j]) {
+    const std::array<double, 4>& b = ws_.part_bounds_[j];
+    if (sampled_box_[2] < b[0] - g || sampled_box_[0] > b[2] + g || sampled_box_[3] < b[1] - g ||
+        sampled_box_[1] > b[3] + g) {
+      continue;
+    }
+    near[n_near++] = j;
+  }
+  work_ += static_cast<long>(slots_) * m;  // InGroup's, per point
+  if (n_near == 0) return false;           // every point outside
   int outside = 0;
-  for (int j = 0; j < m; ++j) {
-    const Vec2 q = Project(Sample(k, j, m));
-    if (!InGroup(root, q, options_.merge_gap, false)) ws_.part_projected_[outside++] = q;
+  for (int i = 0; i < m; ++i) {
+    const Vec2& q = points[i];
+    bool in = false;
+    for (int e = 0; e < n_near && !in; ++e) {
+      const int j = near[e];
+      const std::array<double, 4>& b = ws_.part_bounds_[j];
+      if (q.x() < b[0] - g || q.x() > b[2] + g || q.y() < b[1] - g || q.y() > b[3] + g) continue;
+      in = InHull(j, q, g);
+    }
+    if (!in) ws_.part_projected_[outside++] = q;
   }
   if (outside < kMinPolygonVertices || outside == m) return false;
   return ThinFootprint(outside);
+}
+
+// The projections of Sample(k, j, m) for j < m = min(pixels, kPartSamples), and their
+// bounds in sampled_box_ (x0, y0, x1, y1); kept for the next call on the same slot (a
+// slot's pixels do not change in this step).
+const Eigen::Vector2d* ContainedPartMerge::SampledFootprint(int k) {
+  if (sampled_of_ != k) {
+    sampled_of_ = k;
+    const int m = std::min(ws_.part_count_[k], SegmentWorkspace::kPartSamples);
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    sampled_box_ = {kInf, kInf, -kInf, -kInf};
+    for (int j = 0; j < m; ++j) {
+      const Vec2 q = Project(Sample(k, j, m));
+      ws_.part_sampled_[j] = q;
+      sampled_box_ = {std::min(sampled_box_[0], q.x()), std::min(sampled_box_[1], q.y()),
+                      std::max(sampled_box_[2], q.x()), std::max(sampled_box_[3], q.y())};
+    }
+  }
+  return ws_.part_sampled_.data();
 }
 
 // Part k joins group t: sizes, the lowest and highest point, the group's convex hull (for
@@ -552,23 +594,36 @@ Eigen::Vector2d* ContainedPartMerge::GroupHull(int k) {
   return ws_.group_hulls_.data() + static_cast<long>(k) * SegmentWorkspace::kHullCap;
 }
 
-// Bounds of slot k's own hull: most points are far from most hulls.
+// Bounds of slot k's own hull (most points are far from most hulls) and its edges' lengths.
 void ContainedPartMerge::SetBounds(int k) {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   std::array<double, 4>& b = ws_.part_bounds_[k];
   b = {kInf, kInf, -kInf, -kInf};
   const Vec2* hull = OwnHull(k);
-  for (int i = 0; i < ws_.part_hull_size_[k]; ++i) {
+  const int h = ws_.part_hull_size_[k];
+  double* norms = ws_.part_edge_norms_.data() + static_cast<long>(k) * SegmentWorkspace::kHullCap;
+  for (int i = 0; i < h; ++i) {
     b = {std::min(b[0], hull[i].x()), std::min(b[1], hull[i].y()), std::max(b[2], hull[i].x()),
          std::max(b[3], hull[i].y())};
+    norms[i] = (hull[(i + 1) % h] - hull[i]).norm();
   }
 }
 
-// Whether q lies within m of every edge's line of the counter-clockwise hull[0..h).
-bool ContainedPartMerge::InHull(const Vec2* hull, int h, const Vec2& q, double m) {
+// Whether q lies within m of every edge's line of slot k's own (counter-clockwise) hull:
+// InsideConvexPolygon with the edges' lengths of SetBounds, the same arithmetic.
+bool ContainedPartMerge::InHull(int k, const Vec2& q, double m) {
+  const int h = ws_.part_hull_size_[k];
   if (h < kMinPolygonVertices) return false;
   work_ += h;
-  return InsideConvexPolygon(hull, h, q, m);
+  const Vec2* hull = OwnHull(k);
+  const double* norms =
+      ws_.part_edge_norms_.data() + static_cast<long>(k) * SegmentWorkspace::kHullCap;
+  for (int e = 0; e < h; ++e) {
+    const Vec2& a = hull[e];
+    const Vec2 ab = hull[e + 1 < h ? e + 1 : 0] - a;
+    if ((ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / norms[e] < -m) return false;
+  }
+  return true;
 }
 
 // Whether q lies within margin m of the footprint of group `root`: of one of its parts'
@@ -583,7 +638,7 @@ bool ContainedPartMerge::InGroup(int root, const Vec2& q, double m, bool high_on
     if (high_only && !ws_.region_high_[ws_.part_root_[j]]) continue;
     const std::array<double, 4>& b = ws_.part_bounds_[j];
     if (q.x() < b[0] - m || q.x() > b[2] + m || q.y() < b[1] - m || q.y() > b[3] + m) continue;
-    if (InHull(OwnHull(j), ws_.part_hull_size_[j], q, m)) return true;
+    if (InHull(j, q, m)) return true;
   }
   return false;
 }

@@ -76,7 +76,8 @@ class ContainedPartMerge {
   Vec2* OwnHull(int k);
   Vec2* GroupHull(int k);
   void SetBounds(int k);
-  bool InHull(const Vec2* hull, int h, const Vec2& q, double m);
+  bool InHull(int k, const Vec2& q, double m);  // slot k's own hull
+  const Vec2* SampledFootprint(int k);
   bool InGroup(int root, const Vec2& q, double m, bool high_only);
   double Overlap(int ka, int kb, double m);
   bool ThinFootprint(int n);  // of part_projected_[0..n)
@@ -111,12 +112,14 @@ class ContainedPartMerge {
   Eigen::Vector3f e2_;
   Eigen::Vector3f nf_;
   float d_{0.0f};
-  float gap2_{0.0f};  // merge_gap squared, m^2
-  int slots_{0};      // slots of the part table in use
-  long work_{0};      // see kMergeWork (segment_parts.cpp)
-  bool cut_{false};   // the work bound was reached: the merges so far stand, no more
-  int merges_{0};     // merges of this step so far
-  int rim_fill_{0};   // pixels in part_rim_pixels_
+  float gap2_{0.0f};    // merge_gap squared, m^2
+  int slots_{0};        // slots of the part table in use
+  long work_{0};        // see kMergeWork (segment_parts.cpp)
+  bool cut_{false};     // the work bound was reached: the merges so far stand, no more
+  int merges_{0};       // merges of this step so far
+  int rim_fill_{0};     // pixels in part_rim_pixels_
+  int sampled_of_{-1};  // the slot part_sampled_ holds (-1: none)
+  std::array<double, 4> sampled_box_{};  // its points' bounds
   // CountTouching's counts: of slot touching_of_ after touching_at_ merges (-1: none yet),
   // per slot the pixels of that part touching the slot's group.
   int touching_of_{-1};

@@ -389,10 +389,12 @@ class SegmentWorkspace {
   std::vector<Eigen::Vector2d> part_hulls_;      // own footprints, kHullCap vertices a slot, m
   std::array<int, kMaxParts> part_hull_size_{};  // vertices of each
   std::array<std::array<double, 4>, kMaxParts> part_bounds_{};  // own hull's x0, y0, x1, y1
+  std::vector<double> part_edge_norms_;       // length of each own hull edge (vertex i to i + 1), m
   std::vector<Eigen::Vector2d> group_hulls_;  // convex hull of the group a slot heads, m
   std::array<int, kMaxParts> group_hull_size_{};
   // Scratch of the footprint geometry, on the plane (m).
   std::vector<Eigen::Vector2d> part_projected_;   // points of one part (kPartSamples)
+  std::vector<Eigen::Vector2d> part_sampled_;     // the same points of the part last sampled
   std::vector<Eigen::Vector2d> part_extremes_;    // column extremes of points (ColumnExtremes2d)
   std::vector<Eigen::Vector2d> hull_points_;      // two hulls' vertices, to unite
   std::vector<Eigen::Vector2d> joint_hull_;       // the convex hull of both
