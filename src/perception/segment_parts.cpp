@@ -705,17 +705,36 @@ void ContainedPartMerge::ListRim(int k) {
   const int n = ws_.part_count_[k];
   const int s = ws_.part_root_[k];
   const int reach = std::max(options_.merge_gap_px, 1);
+  const int width = width_, height = height_;  // locals: see SegmentRun (segment.cpp)
+  const std::int32_t* labels = ws_.labels_.data();
+  const std::int32_t* pixels = ws_.part_pixels_.data() + ws_.part_offset_[k];
   std::int32_t* rim = ws_.part_rim_pixels_.data() + rim_fill_;
   int count = 0;
   for (int j = 0; j < n; ++j) {
-    const int i = ws_.part_pixels_[ws_.part_offset_[k] + j];
-    const int u = i % width_, v = i / width_;
+    const int i = pixels[j];
+    const int u = i % width, v = i / width;
+    const std::int32_t own = labels[i];
     bool inner = true;
+    if (u >= reach && u + reach < width && v >= reach && v + reach < height) {
+      // Away from the image's edges: the neighbours by their offsets.
+      for (int g = 1; g <= reach && inner; ++g) {
+        for (const int q : {i + g, i - g, i + g * width, i - g * width}) {
+          if (labels[q] != own && GroupOf(q) != s) {
+            inner = false;
+            break;
+          }
+        }
+      }
+      if (!inner) rim[count++] = i;
+      continue;
+    }
     for (int dir = 0; dir < kNeighbours && inner; ++dir) {
       for (int g = 1; g <= reach; ++g) {
         const int uu = u + g * kNeighbourDu[dir], vv = v + g * kNeighbourDv[dir];
-        if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) break;
-        if (GroupOf(vv * width_ + uu) != s) {
+        if (uu < 0 || uu >= width || vv < 0 || vv >= height) break;
+        const int q = vv * width + uu;
+        // The same region: the same group, without following the merges.
+        if (labels[q] != own && GroupOf(q) != s) {
           inner = false;
           break;
         }
