@@ -10,10 +10,14 @@
 namespace sqgrasp {
 namespace {
 
-// Work bound of the step, in its own units (hull edge tests, slots scanned, pixels
-// examined: about 1 ns each on the 2-core machine of the README). 200 synthetic clutter
-// scenes need at most 6 million (tools/bench_perception); adversarial frames
-// (tools/bench/bench_worst.cpp: hundreds of nested rings) would need 200 million.
+// Work bound of the step, in its own units: hull edge tests, slots scanned, and pixels
+// examined as the rules would examine them for each target on its own (4 per pixel of the
+// part for the touching and framed tests, and a slot scan per point for the thin-part
+// test, though those are counted once per part and over the nearby parts only: the units
+// do not depend on how the rules are computed, so neither does where the bound cuts).
+// 200 synthetic clutter scenes need at most 6 million (tools/bench_perception), the real
+// clouds of ../shared/data up to 12 million; adversarial frames (tools/bench/bench_worst.cpp:
+// hundreds of nested rings) would need 200 million.
 constexpr long kMergeWork = 16'000'000;
 // Only slots whose pixel bounds are this close (pixels) are compared.
 constexpr int kNearBoxPx = 10;
