@@ -521,7 +521,7 @@ class SegmentRun {
   int GrowRegion(int seed, int id, bool from_above, const GrowthRule& rule);
   int FindRoot(int r);
   void ClearPairs();
-  bool CountBorders();  // false: the pair table overflowed
+  bool CountBorders();  // the first round's; false: the pair table overflowed
   bool AddBorder(int a, int b, int pixels = 1);
   void KeepRegionPairs();
   bool SumBordersByRoot();  // false: the pair table overflowed
@@ -645,9 +645,10 @@ int SegmentRun::FindRoot(int r) {
   return r;
 }
 
-// The pair table of this round: pairs of labelled pixels up to merge_gap_px apart along a
-// row or a column whose points are within merge_gap in 3-D (touching, or parted by a
-// sliver of missing or noisy depth: stereo holes along a handle), by pair of roots.
+// The pair table of the first round (every region its own root): pairs of labelled pixels
+// up to merge_gap_px apart along a row or a column whose points are within merge_gap in 3-D
+// (touching, or parted by a sliver of missing or noisy depth: stereo holes along a handle),
+// by pair of regions.
 bool SegmentRun::CountBorders() {
   const int width = width_, height = height_;
   ClearPairs();
@@ -662,21 +663,16 @@ bool SegmentRun::CountBorders() {
     const std::int32_t lp = labels[p];
     if (lp < 0) continue;
     const int u = p % width, v = p / width;
-    const int rp = FindRoot(lp);
-    // Pixels of p's own region (most of them) share its root: no lookup.
+    // Nothing has merged yet: every region is its own root.
     for (int g = 1; g <= gap_px; ++g) {
       const int right = p + g, below = p + g * width;
-      if (u + g < width && labels[right] >= 0 && labels[right] != lp) {
-        const int rq = FindRoot(labels[right]);
-        if (rq != rp && (cloud_[p] - cloud_[right]).squaredNorm() <= gap2) {
-          complete = AddBorder(rp, rq) && complete;
-        }
+      if (u + g < width && labels[right] >= 0 && labels[right] != lp &&
+          (cloud_[p] - cloud_[right]).squaredNorm() <= gap2) {
+        complete = AddBorder(lp, labels[right]) && complete;
       }
-      if (v + g < height && labels[below] >= 0 && labels[below] != lp) {
-        const int rq = FindRoot(labels[below]);
-        if (rq != rp && (cloud_[p] - cloud_[below]).squaredNorm() <= gap2) {
-          complete = AddBorder(rp, rq) && complete;
-        }
+      if (v + g < height && labels[below] >= 0 && labels[below] != lp &&
+          (cloud_[p] - cloud_[below]).squaredNorm() <= gap2) {
+        complete = AddBorder(lp, labels[below]) && complete;
       }
     }
   }
