@@ -77,6 +77,18 @@ segment:
   colour_weak_step: 0.004     # ... where a depth step above this * z (beyond the slope)...
   colour_weak_bend_deg: 10.0  # ... or a valley bending more than this agrees; colour_edge 0 = off
 
+regions:
+  # After segmentation: an object holding one object standing on or beside another splits.
+  enabled: true
+  min_step: 0.02              # two up-facing tops at least this far apart in height, metres
+  top_angle_deg: 15.0         # normals within this of the support normal face up
+  min_top_pixels: 60          # each top at least this many up-facing pixels
+  min_top_width: 0.008        # the lower top's footprint at least this wide (no handle), metres
+  outside_share: 0.5          # share of the lower top beside the upper's footprint (a mug's floor is inside)
+  margin: 0.006               # band around the upper object's footprint edge, metres
+  min_object_pixels: 200      # each side of a split at least this many pixels
+  max_splits: 2               # splits per segmented object
+
 workspace:
   # Where objects may be; points elsewhere are never segmented.
   min_height: 0.012           # above the support plane, metres (below: the plane's noise)

@@ -22,6 +22,7 @@ add_library(sqgrasp_perception STATIC
   perception/normals.cpp
   perception/segment.cpp
   perception/segment_parts.cpp
+  perception/regions.cpp
   perception/outliers.cpp
   perception/pose.cpp
   perception/mirror.cpp

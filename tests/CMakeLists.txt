@@ -63,6 +63,7 @@ gtest_discover_tests(kinect_source_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 
 sqgrasp_test(perception/plane_test sqgrasp_perception)
 sqgrasp_test(perception/normals_test sqgrasp_perception)
 sqgrasp_test(perception/segment_test sqgrasp_perception sqgrasp_sim)
+sqgrasp_test(perception/regions_test sqgrasp_perception sqgrasp_sim)
 sqgrasp_test(perception/outliers_test sqgrasp_perception)
 sqgrasp_test(perception/pose_test sqgrasp_perception)
 sqgrasp_test(perception/mirror_test sqgrasp_perception)

@@ -59,7 +59,8 @@ void ReadCapacities(ConfigSection s, Capacities& c) {
   s.Finish();
 }
 
-// ---- perception sections (plane, normals, segment, workspace, outliers, pose, mirror) ----
+// ---- perception sections (plane, normals, segment, regions, workspace, outliers, pose, mirror)
+// ----
 
 void ReadPlane(ConfigSection s, PlaneOptions& o) {
   s.Read("distance_threshold", o.distance_threshold, 0.001, 0.2);
@@ -115,6 +116,19 @@ void ReadSegment(ConfigSection s, SegmentOptions& o) {
     s.Fail("max_region_pixels", "must be >= min_region_pixels");
   }
   if (o.touching_share > o.contained_share) s.Fail("touching_share", "must be <= contained_share");
+  s.Finish();
+}
+
+void ReadRegions(ConfigSection s, RegionOptions& o) {
+  s.Read("enabled", o.enabled);
+  s.Read("min_step", o.min_step, 0.001, 0.5);
+  s.Read("top_angle_deg", o.top_angle_deg, 1.0, 89.0);
+  s.Read("min_top_pixels", o.min_top_pixels, 1, 1 << 24);
+  s.Read("min_top_width", o.min_top_width, 0.0, 1.0);
+  s.Read("outside_share", o.outside_share, 0.0, 1.0);
+  s.Read("margin", o.margin, 0.0, 0.1);
+  s.Read("min_object_pixels", o.min_object_pixels, 1, 1 << 24);
+  s.Read("max_splits", o.max_splits, 0, 8);
   s.Finish();
 }
 
@@ -756,6 +770,7 @@ Config ReadRoot(const YAML::Node& root, const std::string& name) {
   ReadPlane(s.Child("plane"), config.pipeline.plane);
   ReadNormals(s.Child("normals"), config.pipeline.normals);
   ReadSegment(s.Child("segment"), config.pipeline.segment);
+  ReadRegions(s.Child("regions"), config.pipeline.regions);
   ReadWorkspace(s.Child("workspace"), config.pipeline.workspace);
   ReadOutliers(s.Child("outliers"), config.pipeline.outliers);
   ReadPose(s.Child("pose"), config.pipeline.pose);
@@ -982,8 +997,9 @@ std::uint64_t EstimateMemoryBytes(const PipelineOptions& o) {
   const std::uint64_t objects = static_cast<std::uint64_t>(c.max_objects);
   const std::uint64_t object_points = static_cast<std::uint64_t>(c.max_points_per_object);
   // Per pixel: the candidate mask, normals and their summed-area tables, segmentation's
-  // labels, queues and per-region arrays (as many regions as pixels at worst).
-  const std::uint64_t per_pixel = 192;
+  // labels, queues and per-region arrays (as many regions as pixels at worst), and the
+  // region pass's label image, pixel lists, heights and flags.
+  const std::uint64_t per_pixel = 214;
   // Per object point: the result's completed cloud; per point of one object: the outlier,
   // pose and fit workspaces.
   const std::uint64_t per_object_point = 16;

@@ -66,9 +66,10 @@ FrameResult::FrameResult(const Capacities& capacities) {
 }
 
 Status PipelineOptions::Validate() const {
-  const Status checks[] = {plane.Validate(),     normals.Validate(),  segment.Validate(),
-                           workspace.Validate(), outliers.Validate(), pose.Validate(),
-                           fit.Validate(),       gripper.Validate(),  grasp.Validate()};
+  const Status checks[] = {plane.Validate(),   normals.Validate(),   segment.Validate(),
+                           regions.Validate(), workspace.Validate(), outliers.Validate(),
+                           pose.Validate(),    fit.Validate(),       gripper.Validate(),
+                           grasp.Validate()};
   for (const Status& s : checks) {
     if (!s.ok()) return s;
   }
@@ -95,6 +96,8 @@ Pipeline::Pipeline(const PipelineOptions& options)
       candidates_(options.capacities.frame_width * options.capacities.frame_height),
       normals_ws_(options.normals, options.capacities.frame_width, options.capacities.frame_height),
       segment_ws_(options.capacities.frame_width, options.capacities.frame_height,
+                  options.capacities.max_objects),
+      regions_ws_(options.capacities.frame_width, options.capacities.frame_height,
                   options.capacities.max_objects),
       outlier_ws_(options.outliers, options.capacities.max_points_per_object),
       pose_ws_(options.pose, options.capacities.max_points_per_object),
@@ -240,6 +243,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result,
   result->output_in_world = options_.camera.has_extrinsics;
   result->X_FC = options_.camera.has_extrinsics ? options_.camera.X_WC : RigidTransform::Identity();
   result->segment = SegmentResult{};
+  result->regions = RegionResult{};
   auto finish = [&](Status s) {
     result->status = s;
     result->timing.total_ms = MsSince(frame_start);
@@ -292,6 +296,11 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result,
         &cloud, &candidates_, &normals, &plane, options_.workspace.max_height, &result->plane};
     s = RunSegment(options_.segment, segment_in, segment_ws_, &result->segment);
     if (!s.ok()) return finish(s);
+    // ---- region pass (regions.hpp): objects standing on or beside another split ----
+    s = RunRegions(options_.regions, RegionInput{&cloud, &normals, &plane}, regions_ws_,
+                   &result->segment, &result->regions);
+    if (!s.ok()) return finish(s);
+    // ---- end of the region pass ----
     object_count = result->segment.object_count;
     for (int k = 0; k < object_count; ++k) {
       const ObjectSpan& span = result->segment.objects[k];

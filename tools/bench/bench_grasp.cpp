@@ -28,6 +28,7 @@
 //
 // Usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] [--seed S]
 //                    [--verbose] [--fit-mode shape_yaw|full] [--sensor calibrated|uncalibrated]
+//                    [--no-regions] (the region pass off: regions.enabled false)
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -211,8 +212,9 @@ int main(int argc, char** argv) {
   int scenes = 200;
   std::uint64_t seed = 1;
   bool verbose = false;
-  int family_scenes = -1;  // default: --scenes
-  bool fit_full = false;   // fit.mode full (roll and pitch free) instead of the default
+  int family_scenes = -1;   // default: --scenes
+  bool no_regions = false;  // the region pass off (regions.enabled: false)
+  bool fit_full = false;    // fit.mode full (roll and pitch free) instead of the default
   std::vector<Placement> families = {Placement::kLying, Placement::kStacked, Placement::kTouching,
                                      Placement::kOccluded};
   // fit.residual and mirror.method other than the shipped ones, for comparison.
@@ -246,6 +248,8 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--fit-mode") && i + 1 < argc &&
                (!std::strcmp(argv[i + 1], "shape_yaw") || !std::strcmp(argv[i + 1], "full"))) {
       fit_full = !std::strcmp(argv[++i], "full");
+    } else if (!std::strcmp(argv[i], "--no-regions")) {
+      no_regions = true;
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--fit-residual") && i + 1 < argc &&
@@ -264,7 +268,7 @@ int main(int argc, char** argv) {
                    "usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] "
                    "[--seed S] [--verbose] [--fit-mode shape_yaw|full] "
                    "[--fit-residual radial|authors|solina] [--mirror point|half_turn] "
-                   "[--sensor calibrated|uncalibrated]\n");
+                   "[--sensor calibrated|uncalibrated] [--no-regions]\n");
       return 2;
     }
   }
@@ -283,6 +287,7 @@ int main(int argc, char** argv) {
                                                                        : FitResidual::kSolina;
   }
   if (fit_full) config.pipeline.fit.mode = FitMode::kFull;
+  config.pipeline.regions.enabled = !no_regions;
   if (mirror != nullptr) {
     config.pipeline.mirror.method =
         !std::strcmp(mirror, "point") ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;

@@ -558,6 +558,16 @@ int Run(int argc, char** argv) {
       config.pipeline.segment.contained_share = value;
     } else if (key == "segment.merge_gap") {
       config.pipeline.segment.merge_gap = value;
+    } else if (key == "regions.enabled") {
+      config.pipeline.regions.enabled = value != 0.0;
+    } else if (key == "regions.min_step") {
+      config.pipeline.regions.min_step = value;
+    } else if (key == "regions.min_top_pixels") {
+      config.pipeline.regions.min_top_pixels = static_cast<int>(value);
+    } else if (key == "regions.outside_share") {
+      config.pipeline.regions.outside_share = value;
+    } else if (key == "regions.margin") {
+      config.pipeline.regions.margin = value;
     } else if (key == "segment.colour_edge") {
       config.pipeline.segment.colour_edge = value;
     } else if (key == "normals.smoothing_radius") {

@@ -16,9 +16,9 @@
 //    per category (mOSD README: boxes, stacked, occluded, cylinders, mixed, complex) and
 //    overall, for objects of at least 400 pixels and smaller ones apart. Labelled pixels
 //    without depth are not scored (no segmentation of the cloud can place them);
-//  - the occluder join (segment.occluder_join) and the colour edges (segment.colour_edge)
-//    each on and off: per labelled object whether the feature moved it across IoU 0.8
-//    (helped) or back (hurt).
+//  - the occluder join (segment.occluder_join), the colour edges (segment.colour_edge) and
+//    the region pass (regions.enabled) each on and off: per labelled object whether the feature
+//    moved it across IoU 0.8 (helped) or back (hurt).
 // The segm column is wall-clock, as the pipeline times it; segmCPU is the segmentation's
 // thread CPU time (a FrameMonitor reads CLOCK_THREAD_CPUTIME_ID as the stages end).
 //
@@ -30,7 +30,8 @@
 // with no depth or in no segment: what to look at first.
 //
 // --set KEY VALUE sets a colour-edge option (segment.colour_edge, colour_weak_step,
-// colour_weak_bend_deg) for experiments.
+// colour_weak_bend_deg) or a region-pass option (regions.enabled, min_step, min_top_pixels,
+// outside_share) for experiments.
 //
 //   build/tools/bench_real [--reps N] [--detail] [--pictures DIR] [--set KEY VALUE]... [DATA_DIR]
 #include <time.h>
@@ -510,6 +511,14 @@ int Run(int argc, char** argv) {
         options.segment.colour_weak_step = value;
       } else if (key == "segment.colour_weak_bend_deg") {
         options.segment.colour_weak_bend_deg = value;
+      } else if (key == "regions.enabled") {
+        options.regions.enabled = value != 0.0;
+      } else if (key == "regions.min_step") {
+        options.regions.min_step = value;
+      } else if (key == "regions.min_top_pixels") {
+        options.regions.min_top_pixels = static_cast<int>(value);
+      } else if (key == "regions.outside_share") {
+        options.regions.outside_share = value;
       } else {
         std::fprintf(stderr, "bench_real: --set does not know %s\n", key.c_str());
         return 2;
@@ -614,6 +623,9 @@ int Run(int argc, char** argv) {
   PipelineOptions no_colour = options;
   no_colour.segment.colour_edge = 0.0;
   CompareWithout("colour edges (segment.colour_edge)", mosd, pipeline, result, no_colour);
+  PipelineOptions no_regions = options;
+  no_regions.regions.enabled = false;
+  CompareWithout("region pass (regions.enabled)", mosd, pipeline, result, no_regions);
   return 0;
 }
 

@@ -32,6 +32,7 @@
 #include "sqgrasp/perception/outliers.hpp"
 #include "sqgrasp/perception/plane.hpp"
 #include "sqgrasp/perception/pose.hpp"
+#include "sqgrasp/perception/regions.hpp"
 #include "sqgrasp/perception/segment.hpp"
 #include "sqgrasp/pipeline/pipeline_options.hpp"
 
@@ -93,9 +94,10 @@ struct FrameResult {
   bool organized{false};
   bool output_in_world{false};  // F = W (extrinsics configured) or F = C
   RigidTransform X_FC{RigidTransform::Identity()};
-  PlaneResult plane;  // camera frame
-  Plane plane_F;      // the support plane in the output frame (valid when plane.found)
-  SegmentResult segment;
+  PlaneResult plane;      // camera frame
+  Plane plane_F;          // the support plane in the output frame (valid when plane.found)
+  SegmentResult segment;  // after the region pass (regions.hpp) when it split objects
+  RegionResult regions;
   std::vector<DetectedObject> objects;  // capacity max_objects; [0, object_count) valid
   int object_count{0};
   // The best grasp of the frame: objects[best_object].grasps.grasps[best_grasp], the
@@ -180,6 +182,7 @@ class Pipeline {
   CandidateMask candidates_;
   NormalsWorkspace normals_ws_;
   SegmentWorkspace segment_ws_;
+  RegionWorkspace regions_ws_;
   OutlierWorkspace outlier_ws_;
   PoseWorkspace pose_ws_;
   SuperquadricFitter fitter_;

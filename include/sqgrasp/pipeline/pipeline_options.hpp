@@ -13,6 +13,7 @@
 #include "sqgrasp/perception/outliers.hpp"
 #include "sqgrasp/perception/plane.hpp"
 #include "sqgrasp/perception/pose.hpp"
+#include "sqgrasp/perception/regions.hpp"
 #include "sqgrasp/perception/segment.hpp"
 
 namespace sqgrasp {
@@ -24,6 +25,7 @@ struct PipelineOptions {
   PlaneOptions plane;
   NormalsOptions normals;
   SegmentOptions segment;
+  RegionOptions regions;  // the region pass after segmentation
   WorkspaceOptions workspace;
   OutlierOptions outliers;
   PoseOptions pose;

@@ -1,0 +1,113 @@
+// Region pass after segmentation (segment.hpp): splits a segmented object that holds two
+// objects, one standing on or beside the other, where region growing crossed a convex
+// crease without a depth step (a box on a box; a tall box touching a lower one).
+//
+// Per object of the segmentation, allocation-free after construction:
+//  1. Tops: the object's pixels whose normal is within top_angle_deg of the support
+//     normal face up; their heights above the support plane are binned (4 mm) and
+//     smoothed over three bins. The upper top is the highest peak of at least
+//     min_top_pixels; the lower top the largest peak at least min_step below it (and
+//     min_step above the plane), with a
+//     valley between the two under a fifth of the smaller peak (one slanted or curved
+//     surface, a cone's side, has no valley). Each top is its up-facing pixels within
+//     min_step / 2 of its peak.
+//  2. Evidence that they are two objects: the upper object is the pixels higher than the
+//     lower top by min_step / 2 (its top and sides), its footprint the hull of their points
+//     on the plane. The lower top lies beside it, not under it (at least outside_share of
+//     its pixels outside that footprint grown by margin: a mug's floor inside its walls
+//     does not split), and it is no strip (the min-area rectangle of its footprint at
+//     least min_top_width wide: the top of a handle or a screwdriver's shaft).
+//  3. Split: the upper object is those pixels and, below them, the pixels within margin of
+//     its footprint's edge (its vertical sides down to the table, when it stands beside
+//     the lower one; the lower object's sides under an overhang lie farther inside), but
+//     not the lower top's own pixels; the rest stay the lower object. Both need
+//     min_object_pixels, else nothing changes. The lower object is examined again (a third
+//     object beside it), at most max_splits times per object.
+//  4. Output: the objects (at most the segmentation's max_objects, the largest kept),
+//     ordered by decreasing size, their pixels in raster order, and the label image, in
+//     the SegmentResult form. A frame without a split leaves the segmentation's result as
+//     it was.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "sqgrasp/base/status.hpp"
+#include "sqgrasp/core/cloud.hpp"
+#include "sqgrasp/perception/normals.hpp"
+#include "sqgrasp/perception/plane.hpp"
+#include "sqgrasp/perception/segment.hpp"
+
+namespace sqgrasp {
+
+// Config section "regions".
+struct RegionOptions {
+  bool enabled{true};
+  double min_step{0.02};        // two tops at least this far apart in height, m
+  double top_angle_deg{15.0};   // normals within this of the support normal face up
+  int min_top_pixels{60};       // each top at least this many up-facing pixels
+  double min_top_width{0.008};  // the lower top's footprint at least this wide, m
+  double outside_share{0.5};    // share of the lower top outside the upper's footprint
+  double margin{0.006};         // around the upper object's footprint edge, m
+  int min_object_pixels{200};   // each side of a split at least this many pixels
+  int max_splits{2};            // splits per segmented object
+
+  Status Validate() const;
+};
+
+struct RegionInput {
+  const OrganizedCloud* cloud{nullptr};
+  const NormalsResult* normals{nullptr};
+  const Plane* plane{nullptr};  // the support plane
+};
+
+struct RegionResult {
+  Status status;
+  int splits{0};        // objects split in two
+  int dropped_cap{0};   // objects beyond max_objects after the splits (the smallest)
+  bool changed{false};  // the segmentation was rewritten (splits > 0)
+};
+
+// Every buffer RunRegions uses, sized once for frames of up to max_width x max_height
+// pixels and max_objects objects.
+class RegionWorkspace {
+ public:
+  RegionWorkspace() = default;
+  RegionWorkspace(int max_width, int max_height, int max_objects);
+
+ private:
+  friend Status RunRegions(const RegionOptions&, const RegionInput&, RegionWorkspace&,
+                           SegmentResult*, RegionResult*);
+  friend class RegionPass;
+
+  static constexpr int kBins = 256;          // 4 mm height bins, 0 to 1.024 m
+  static constexpr int kHullSamples = 2048;  // points of a top its footprint is taken from
+  static constexpr int kHullBins = 64;       // columns a footprint hull is thinned to
+
+  int max_pixels_{0};
+  int max_objects_{0};
+  std::vector<std::int32_t> labels_;         // the label image written when changed
+  std::vector<std::int32_t> pixel_indices_;  // the objects' pixels, object after object
+  std::vector<std::int32_t> scratch_;        // pixels of the piece being split
+  std::vector<std::uint8_t> side_;           // per pixel: 1 = upper object
+  std::vector<float> height_;                // per pixel of an object: height above the plane
+  std::vector<std::uint8_t> up_;             // per pixel of an object: faces up
+  std::vector<ObjectSpan> pieces_;           // spans into pixel_indices_ (2 max_objects)
+  std::vector<ObjectSpan> objects_;          // the output spans, by decreasing size
+  std::vector<std::int32_t> written_;        // the pixels labelled last time (to reset)
+  int written_count_{0};
+  std::array<int, kBins> histogram_{};
+  std::array<int, kBins> smoothed_{};
+  std::vector<Eigen::Vector2d> samples_;  // footprint points (kHullSamples)
+  std::vector<Eigen::Vector2d> extremes_;
+  std::vector<Eigen::Vector2d> hull_;
+};
+
+// Splits the objects of `segment` (RunSegment's result for input.cloud) in place: when an
+// object splits, `segment`'s labels, pixel_indices, objects and object_count are replaced
+// by views into `workspace` (valid until its next run); its counters stay the segmentation's.
+Status RunRegions(const RegionOptions& options, const RegionInput& input,
+                  RegionWorkspace& workspace, SegmentResult* segment, RegionResult* result);
+
+}  // namespace sqgrasp

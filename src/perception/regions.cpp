@@ -1,0 +1,353 @@
+// The region pass after segmentation (regions.hpp): splits objects that hold one object
+// standing on or beside another.
+#include "sqgrasp/perception/regions.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "sqgrasp/core/geometry2d.hpp"
+
+namespace sqgrasp {
+namespace {
+
+constexpr double kBin = 0.004;        // height bin, m
+constexpr double kValleyShare = 0.2;  // the valley between two tops, of the smaller peak
+constexpr int kMaxSplitsLimit = 8;    // max_splits' upper bound (sizes the piece table)
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+double DegToRad(double deg) { return deg * 3.14159265358979323846 / 180.0; }
+
+}  // namespace
+
+Status RegionOptions::Validate() const {
+  if (!(min_step > 0.0 && min_step <= 0.5)) {
+    return Status::Error(StatusCode::kInvalidArgument, "regions.min_step must be in (0, 0.5] m");
+  }
+  if (!(top_angle_deg > 0.0 && top_angle_deg < 90.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "regions.top_angle_deg must be in (0, 90) deg");
+  }
+  if (min_top_pixels < 1 || min_object_pixels < 1) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "regions: need min_top_pixels >= 1 and min_object_pixels >= 1");
+  }
+  if (!(min_top_width >= 0.0 && min_top_width <= 1.0) || !(margin >= 0.0 && margin <= 0.1)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "regions: need min_top_width in [0, 1] m and margin in [0, 0.1] m");
+  }
+  if (!(outside_share >= 0.0 && outside_share <= 1.0)) {
+    return Status::Error(StatusCode::kInvalidArgument, "regions.outside_share must be in [0, 1]");
+  }
+  if (max_splits < 0 || max_splits > kMaxSplitsLimit) {
+    return Status::Error(StatusCode::kInvalidArgument, "regions.max_splits must be in [0, %d]",
+                         kMaxSplitsLimit);
+  }
+  return Status::Ok();
+}
+
+RegionWorkspace::RegionWorkspace(int max_width, int max_height, int max_objects)
+    : max_pixels_(max_width * max_height),
+      max_objects_(max_objects),
+      labels_(static_cast<std::size_t>(max_width) * max_height, -1),
+      pixel_indices_(static_cast<std::size_t>(max_width) * max_height),
+      scratch_(static_cast<std::size_t>(max_width) * max_height),
+      side_(static_cast<std::size_t>(max_width) * max_height, 0),
+      height_(static_cast<std::size_t>(max_width) * max_height, kNaN),
+      up_(static_cast<std::size_t>(max_width) * max_height, 0),
+      pieces_(static_cast<std::size_t>(max_objects) * (kMaxSplitsLimit + 1)),
+      objects_(static_cast<std::size_t>(max_objects)),
+      written_(static_cast<std::size_t>(max_width) * max_height),
+      samples_(kHullSamples),
+      extremes_(2 * kHullBins + 2),
+      hull_(2 * (2 * kHullBins + 3)) {}
+
+// One run over a frame's objects (regions.hpp, steps 1-3).
+class RegionPass {
+ public:
+  RegionPass(const RegionOptions& o, const RegionInput& in, RegionWorkspace& ws)
+      : o_(o),
+        cloud_(*in.cloud),
+        normals_(in.normals->normals),
+        ws_(ws),
+        cos_top_(static_cast<float>(std::cos(DegToRad(o.top_angle_deg)))) {
+    n_ = in.plane->n.cast<float>();
+    d_ = static_cast<float>(in.plane->d);
+    // Any orthonormal pair spanning the plane.
+    const Eigen::Vector3d n = in.plane->n.normalized();
+    const Eigen::Vector3d a =
+        std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    e1_ = n.cross(a).normalized();
+    e2_ = n.cross(e1_);
+  }
+
+  // Splits pixels[0, n) (raster order, in ws_.pixel_indices_) when they hold two objects:
+  // the lower object's pixels stay first (lower_count), the upper object's follow.
+  bool Split(std::int32_t* pixels, int n, int* lower_count) {
+    if (!Tops(pixels, n)) return false;
+    // The upper object's footprint: its points above the lower top (its top and sides).
+    int core = 0;
+    for (int j = 0; j < n; ++j) core += IsAbove(pixels[j]);
+    int m = 0;
+    const int stride_u = std::max(1, core / RegionWorkspace::kHullSamples + 1);
+    int seen = 0;
+    for (int j = 0; j < n; ++j) {
+      const int i = pixels[j];
+      if (!IsAbove(i)) continue;
+      if (seen++ % stride_u == 0 && m < RegionWorkspace::kHullSamples) {
+        ws_.samples_[m++] = Project(i);
+      }
+    }
+    upper_hull_ = Hull(m, ws_.hull_.data());
+    if (upper_hull_ < 3) return false;
+    const Eigen::Vector2d* uh = ws_.hull_.data();
+    // The lower top beside the upper, and no strip.
+    int outside = 0;
+    m = 0;
+    const int stride_l = std::max(1, lower_count_ / RegionWorkspace::kHullSamples + 1);
+    seen = 0;
+    for (int j = 0; j < n; ++j) {
+      const int i = pixels[j];
+      if (!IsLower(i)) continue;
+      const Eigen::Vector2d q = Project(i);
+      if (!InsideConvexPolygon(uh, upper_hull_, q, o_.margin)) ++outside;
+      if (seen++ % stride_l == 0 && m < RegionWorkspace::kHullSamples) ws_.samples_[m++] = q;
+    }
+    if (outside < o_.outside_share * lower_count_) return false;
+    Eigen::Vector2d* lh = ws_.hull_.data() + (2 * RegionWorkspace::kHullBins + 3);
+    const int lower_hull = Hull(m, lh);
+    if (lower_hull < 3 || MinAreaRectangle(lh, lower_hull).width < o_.min_top_width) return false;
+    // The split: above the lower top, and below it along the footprint's edge (the upper
+    // object's sides down to the table; the lower's sides under an overhang lie inside).
+    int upper = 0;
+    for (int j = 0; j < n; ++j) {
+      const int i = pixels[j];
+      bool is_upper = IsAbove(i);
+      if (!is_upper && std::isfinite(ws_.height_[i]) && !IsLower(i)) {
+        const Eigen::Vector2d q = Project(i);
+        is_upper = InsideConvexPolygon(uh, upper_hull_, q, o_.margin) &&
+                   !InsideConvexPolygon(uh, upper_hull_, q, -o_.margin);
+      }
+      ws_.side_[i] = is_upper ? 1 : 0;
+      upper += is_upper;
+    }
+    if (upper < o_.min_object_pixels || n - upper < o_.min_object_pixels) return false;
+    // Stable partition: lower first, then upper, each in raster order.
+    int lower = 0, k = 0;
+    for (int j = 0; j < n; ++j) {
+      const int i = pixels[j];
+      if (ws_.side_[i]) {
+        ws_.scratch_[k++] = i;
+      } else {
+        pixels[lower++] = i;
+      }
+    }
+    std::copy(ws_.scratch_.begin(), ws_.scratch_.begin() + k, pixels + lower);
+    *lower_count = lower;
+    return true;
+  }
+
+ private:
+  // Step 1: heights and up-facing pixels, the two tops (upper_h_, lower_h_).
+  bool Tops(const std::int32_t* pixels, int n) {
+    std::array<int, RegionWorkspace::kBins>& hist = ws_.histogram_;
+    hist.fill(0);
+    for (int j = 0; j < n; ++j) {
+      const int i = pixels[j];
+      const Point3f& p = cloud_[static_cast<std::size_t>(i)];
+      ws_.up_[i] = 0;
+      if (!IsFinite(p)) {
+        ws_.height_[i] = kNaN;
+        continue;
+      }
+      const float h = n_.dot(p) + d_;
+      ws_.height_[i] = h;
+      const Point3f& nm = normals_[i];
+      if (!std::isfinite(nm.x())) continue;
+      const float c = std::abs(n_.dot(nm));
+      if (c < cos_top_) continue;
+      ws_.up_[i] = 1;
+      const int b = static_cast<int>(h / kBin);
+      if (b >= 0 && b < RegionWorkspace::kBins) ++hist[b];
+    }
+    std::array<int, RegionWorkspace::kBins>& s = ws_.smoothed_;
+    for (int b = 0; b < RegionWorkspace::kBins; ++b) {
+      s[b] =
+          hist[b] + (b > 0 ? hist[b - 1] : 0) + (b + 1 < RegionWorkspace::kBins ? hist[b + 1] : 0);
+    }
+    int bu = RegionWorkspace::kBins - 1;
+    while (bu >= 0 && s[bu] < o_.min_top_pixels) --bu;
+    if (bu < 0) return false;
+    while (bu > 0 && s[bu - 1] > s[bu]) --bu;
+    const int step_bins = static_cast<int>(std::ceil(o_.min_step / kBin));
+    int bl = -1;
+    const int lowest = std::max(0, step_bins);
+    for (int b = bu - step_bins; b >= lowest; --b) {
+      if (bl < 0 || s[b] > s[bl]) bl = b;
+    }
+    if (bl < 0 || s[bl] < o_.min_top_pixels) return false;
+    int valley = s[bu];
+    for (int b = bl + 1; b < bu; ++b) valley = std::min(valley, s[b]);
+    if (valley > kValleyShare * std::min(s[bu], s[bl])) return false;
+    upper_h_ = MeanHeight(pixels, n, bu);
+    lower_h_ = MeanHeight(pixels, n, bl);
+    tolerance_ = static_cast<float>(0.5 * o_.min_step);
+    upper_count_ = 0;
+    lower_count_ = 0;
+    for (int j = 0; j < n; ++j) {
+      upper_count_ += IsUpper(pixels[j]);
+      lower_count_ += IsLower(pixels[j]);
+    }
+    return upper_count_ >= o_.min_top_pixels && lower_count_ >= o_.min_top_pixels;
+  }
+
+  // The mean height of the up-facing pixels in bins [b - 1, b + 1].
+  float MeanHeight(const std::int32_t* pixels, int n, int b) const {
+    const float lo = static_cast<float>((b - 1) * kBin), hi = static_cast<float>((b + 2) * kBin);
+    double sum = 0.0;
+    int count = 0;
+    for (int j = 0; j < n; ++j) {
+      const int i = pixels[j];
+      if (!ws_.up_[i] || ws_.height_[i] < lo || ws_.height_[i] >= hi) continue;
+      sum += ws_.height_[i];
+      ++count;
+    }
+    return count > 0 ? static_cast<float>(sum / count) : 0.5f * (lo + hi);
+  }
+
+  bool IsUpper(int i) const {
+    return ws_.up_[i] && std::abs(ws_.height_[i] - upper_h_) <= tolerance_;
+  }
+  bool IsAbove(int i) const { return ws_.height_[i] > lower_h_ + tolerance_; }
+  bool IsLower(int i) const {
+    return ws_.up_[i] && std::abs(ws_.height_[i] - lower_h_) <= tolerance_;
+  }
+  Eigen::Vector2d Project(int i) const {
+    const Point3f& p = cloud_[static_cast<std::size_t>(i)];
+    const Eigen::Vector3d v = p.cast<double>();
+    return Eigen::Vector2d(e1_.dot(v), e2_.dot(v));
+  }
+  // The convex hull of samples_[0, m), thinned to column extremes, into `hull`.
+  int Hull(int m, Eigen::Vector2d* hull) {
+    if (m < 3) return 0;
+    const int e =
+        ColumnExtremes2d(ws_.samples_.data(), m, RegionWorkspace::kHullBins, ws_.extremes_.data());
+    return ConvexHull2d(ws_.extremes_.data(), e, hull);
+  }
+
+  const RegionOptions& o_;
+  const OrganizedCloud& cloud_;
+  const Point3f* normals_;
+  RegionWorkspace& ws_;
+  const float cos_top_;
+  Eigen::Vector3f n_;
+  float d_{0.0f};
+  Eigen::Vector3d e1_, e2_;
+  float upper_h_{0.0f}, lower_h_{0.0f}, tolerance_{0.0f};
+  int upper_count_{0}, lower_count_{0};
+  int upper_hull_{0};
+};
+
+Status RunRegions(const RegionOptions& options, const RegionInput& input,
+                  RegionWorkspace& workspace, SegmentResult* segment, RegionResult* result) {
+  *result = RegionResult{};
+  auto fail = [&](Status s) {
+    result->status = s;
+    return s;
+  };
+  if (segment == nullptr || input.cloud == nullptr || input.normals == nullptr ||
+      input.plane == nullptr) {
+    return fail(Status::Error(StatusCode::kInvalidArgument,
+                              "regions: null segmentation, cloud, normals or plane"));
+  }
+  if (!options.enabled || segment->object_count == 0 || options.max_splits == 0) {
+    return fail(Status::Ok());
+  }
+  const OrganizedCloud& cloud = *input.cloud;
+  const int W = cloud.width(), H = cloud.height();
+  if (!cloud.organized() || input.normals->normals == nullptr || input.normals->width != W ||
+      input.normals->height != H) {
+    return fail(Status::Error(StatusCode::kInvalidArgument,
+                              "regions: needs an organized cloud and its normals"));
+  }
+  if (W * H > workspace.max_pixels_ || segment->object_count > workspace.max_objects_) {
+    return fail(Status::Error(StatusCode::kCapacityExceeded,
+                              "regions: frame %dx%d or %d objects exceed the workspace", W, H,
+                              segment->object_count));
+  }
+  RegionPass pass(options, input, workspace);
+  // Pieces: spans into workspace.pixel_indices_ (their pixels copied there); first the
+  // segmentation's objects, then the upper halves of splits.
+  std::int32_t* work = workspace.pixel_indices_.data();
+  ObjectSpan* pieces = workspace.pieces_.data();
+  const int max_pieces = static_cast<int>(workspace.pieces_.size());
+  int piece_count = 0, used = 0;
+  for (int k = 0; k < segment->object_count; ++k) {
+    const ObjectSpan& span = segment->objects[k];
+    std::copy(segment->pixel_indices + span.offset,
+              segment->pixel_indices + span.offset + span.count, work + used);
+    pieces[piece_count++] = ObjectSpan{used, span.count, span.bbox_px};
+    used += span.count;
+  }
+  const int originals = piece_count;
+  for (int k = 0; k < originals; ++k) {
+    for (int s = 0; s < options.max_splits && piece_count < max_pieces; ++s) {
+      ObjectSpan& piece = pieces[k];
+      int lower = 0;
+      if (!pass.Split(work + piece.offset, piece.count, &lower)) break;
+      pieces[piece_count++] = ObjectSpan{piece.offset + lower, piece.count - lower, {}};
+      piece.count = lower;
+      ++result->splits;
+    }
+  }
+  if (result->splits == 0) return fail(Status::Ok());
+
+  // Output: by decreasing size (insertion sort, stable), at most max_objects.
+  std::vector<ObjectSpan>& out = workspace.objects_;
+  for (int a = 1; a < piece_count; ++a) {
+    const ObjectSpan p = pieces[a];
+    int b = a;
+    while (b > 0 && pieces[b - 1].count < p.count) {
+      pieces[b] = pieces[b - 1];
+      --b;
+    }
+    pieces[b] = p;
+  }
+  const int kept = std::min(piece_count, workspace.max_objects_);
+  result->dropped_cap = piece_count - kept;
+  std::int32_t* labels = workspace.labels_.data();
+  for (int j = 0; j < workspace.written_count_; ++j) labels[workspace.written_[j]] = -1;
+  std::int32_t* written = workspace.written_.data();
+  std::int32_t* scratch = workspace.scratch_.data();
+  int total = 0;
+  for (int k = 0; k < kept; ++k) {
+    const ObjectSpan& p = pieces[k];
+    ObjectSpan& o = out[static_cast<std::size_t>(k)];
+    o.offset = total;
+    o.count = p.count;
+    int u0 = W, v0 = H, u1 = -1, v1 = -1;
+    for (int j = 0; j < p.count; ++j) {
+      const int i = work[p.offset + j];
+      scratch[total + j] = i;
+      labels[i] = k;
+      const int u = i % W, v = i / W;
+      u0 = std::min(u0, u);
+      u1 = std::max(u1, u);
+      v0 = std::min(v0, v);
+      v1 = std::max(v1, v);
+    }
+    o.bbox_px = {u0, v0, u1, v1};
+    total += p.count;
+  }
+  // The output pixels live in scratch_; written_ remembers them for the next reset.
+  std::copy(scratch, scratch + total, written);
+  workspace.written_count_ = total;
+  segment->labels = labels;
+  segment->pixel_indices = written;
+  segment->objects = out.data();
+  segment->object_count = kept;
+  result->changed = true;
+  return fail(Status::Ok());
+}
+
+}  // namespace sqgrasp

@@ -1,0 +1,304 @@
+// The region pass after segmentation, on the synthetic Kinect: a box on a box splits into
+// two (it is one segment without the pass), a tall box touching a lower one splits, while
+// one box (in two colours), a mug seen from above, a cylinder and a lying cylinder stay
+// one; pieces of a cylinder split by a box in front are one object after the pass, two
+// objects behind one occluder stay two; disabled, nothing changes; no allocation, the
+// same output every run; bad options are refused.
+#include "sqgrasp/perception/regions.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "sqgrasp/perception/normals.hpp"
+#include "sqgrasp/perception/plane.hpp"
+#include "sqgrasp/perception/segment.hpp"
+#include "sqgrasp/sim/scene.hpp"
+
+namespace sqgrasp {
+namespace {
+
+// Plane -> candidates -> normals -> segment -> regions, each workspace built once.
+struct Stages {
+  PlaneOptions plane_options;
+  WorkspaceOptions workspace_options;
+  NormalsOptions normals_options;
+  SegmentOptions segment_options;
+  RegionOptions region_options;
+  PlaneWorkspace plane_ws{plane_options};
+  CandidateMask mask{640 * 480};
+  NormalsWorkspace normals_ws{normals_options, 640, 480};
+  SegmentWorkspace segment_ws{640, 480, 32};
+  RegionWorkspace region_ws{640, 480, 32};
+  PlaneResult plane;
+  NormalsResult normals;
+  SegmentResult segment;
+  int segmented{0};  // objects before the region pass
+  RegionResult regions;
+
+  Status Run(const OrganizedCloud& cloud) {
+    Status s = RunPlane(plane_options, PlaneInput{&cloud, nullptr}, plane_ws, &plane);
+    if (!s.ok()) return s;
+    s = MarkCandidates(workspace_options, cloud, plane, &mask);
+    if (!s.ok()) return s;
+    s = RunNormals(normals_options, NormalsInput{&cloud, mask.data()}, normals_ws, &normals);
+    if (!s.ok()) return s;
+    s = RunSegment(
+        segment_options,
+        SegmentInput{&cloud, &mask, &normals, &plane.plane, workspace_options.max_height, &plane},
+        segment_ws, &segment);
+    if (!s.ok()) return s;
+    segmented = segment.object_count;
+    return RunRegions(region_options, RegionInput{&cloud, &normals, &plane.plane}, region_ws,
+                      &segment, &regions);
+  }
+};
+
+// A table with objects seen by the synthetic Kinect (calibrated defaults), ground truth.
+struct KinectScene {
+  Scene scene;
+  SensorFrame frame{Intrinsics::KinectV1Depth(), 8};
+
+  // A shape with its lowest point `base` above the table top, at (x, y), yawed.
+  void Add(ObjectKind kind, const Shape& shape, double x, double y, double yaw, double base = 0.0) {
+    SceneObject o;
+    o.kind = kind;
+    o.shape = shape;
+    o.X_WO = RigidTransform::Identity();
+    o.X_WO.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    o.X_WO.translation() =
+        Eigen::Vector3d(x, y, scene.table.height + base + BoundingBox(shape).half_extents.z());
+    scene.objects.push_back(o);
+  }
+  void AddBox(const Eigen::Vector3d& half, double x, double y, double yaw, double base = 0.0) {
+    Add(ObjectKind::kBox, Shape::Superellipsoid({half, 0.1, 0.1}), x, y, yaw, base);
+  }
+  Status Render(double distance, double elevation_deg, double yaw_deg, std::uint64_t seed = 1) {
+    scene.X_WC =
+        CameraLookingAt(scene.table.TopCenter(), CameraPose{distance, elevation_deg, yaw_deg});
+    SceneRenderer renderer(8);
+    return renderer.Render(scene, SensorOptions{}, seed, &frame);
+  }
+  // Every object's pixels in the first object's colour (shading kept as the chromaticity
+  // of that colour): the region pass must decide from the geometry.
+  void OneColour() {
+    OrganizedCloud& c = frame.cloud;
+    const Rgb to{180, 150, 90};
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      if (frame.labels[i] < 1) continue;
+      const Rgb& was = c.rgb(i);
+      const double shade = (was.r + was.g + was.b) / (3.0 * 255.0);
+      c.rgb(i) =
+          Rgb{static_cast<std::uint8_t>(to.r * shade), static_cast<std::uint8_t>(to.g * shade),
+              static_cast<std::uint8_t>(to.b * shade)};
+    }
+  }
+  // IoU of the best object for truth object k (labels k + 1), over pixels with depth.
+  double BestIoU(const SegmentResult& s, int k) const {
+    double best = 0.0;
+    for (int o = 0; o < s.object_count; ++o) {
+      int inter = 0, uni = 0;
+      for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
+        if (!IsFinite(frame.cloud[i])) continue;
+        const bool a = frame.labels[i] == k + 1, b = s.labels[i] == o;
+        inter += a && b;
+        uni += a || b;
+      }
+      if (uni > 0) best = std::max(best, static_cast<double>(inter) / uni);
+    }
+    return best;
+  }
+};
+
+// A 10 x 10 x 8 cm box with an 11.6 x 6 x 5 cm box on it: the upper overhangs the lower's
+// left and right faces by 8 mm (no depth step, parallel normals: region growing crosses).
+KinectScene StackedBoxes() {
+  KinectScene ks;
+  ks.AddBox(Eigen::Vector3d(0.05, 0.05, 0.04), 0.0, 0.0, 0.3);
+  ks.AddBox(Eigen::Vector3d(0.058, 0.03, 0.025), 0.0, 0.0, 0.3, 0.08);
+  return ks;
+}
+
+TEST(RegionsTest, BoxOnABoxSplits) {
+  int merged = 0;  // views where segmentation alone gives one object
+  for (const double elevation : {40.0, 55.0, 70.0}) {
+    for (const double yaw : {-20.0, 30.0}) {
+      KinectScene ks = StackedBoxes();
+      ASSERT_TRUE(ks.Render(0.8, elevation, yaw).ok());
+      ks.OneColour();
+      Stages st;
+      ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+      merged += st.segmented == 1;
+      EXPECT_EQ(st.segment.object_count, 2) << elevation << " " << yaw;
+      EXPECT_EQ(st.regions.splits, st.segmented == 1 ? 1 : 0) << elevation << " " << yaw;
+      EXPECT_GT(ks.BestIoU(st.segment, 0), 0.8) << elevation << " " << yaw;
+      EXPECT_GT(ks.BestIoU(st.segment, 1), 0.8) << elevation << " " << yaw;
+      // Off: the segmentation as it was.
+      Stages off;
+      off.region_options.enabled = false;
+      ASSERT_TRUE(off.Run(ks.frame.cloud).ok());
+      EXPECT_EQ(off.segment.object_count, st.segmented);
+      EXPECT_FALSE(off.regions.changed);
+    }
+  }
+  EXPECT_GE(merged, 4);
+}
+
+TEST(RegionsTest, TallBoxTouchingALowerOneSplits) {
+  // Face to face, fronts flush: no depth step and no concave seam seen from the front.
+  KinectScene ks;
+  ks.AddBox(Eigen::Vector3d(0.04, 0.04, 0.07), -0.04, 0.0, 0.0);
+  ks.AddBox(Eigen::Vector3d(0.04, 0.04, 0.035), 0.04, 0.0, 0.0);
+  ASSERT_TRUE(ks.Render(0.8, 50.0, 0.0).ok());
+  ks.OneColour();
+  Stages st;
+  ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+  EXPECT_EQ(st.segmented, 1);
+  EXPECT_EQ(st.segment.object_count, 2);
+  EXPECT_GT(ks.BestIoU(st.segment, 0), 0.8);
+  EXPECT_GT(ks.BestIoU(st.segment, 1), 0.8);
+}
+
+TEST(RegionsTest, OneBoxInTwoColoursStaysOne) {
+  KinectScene ks;
+  ks.AddBox(Eigen::Vector3d(0.06, 0.04, 0.05), 0.0, 0.0, 0.4);
+  ASSERT_TRUE(ks.Render(0.8, 50.0, 10.0).ok());
+  OrganizedCloud& c = ks.frame.cloud;
+  ASSERT_TRUE(c.has_rgb());
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (ks.frame.labels[i] != 1) continue;
+    const bool left = static_cast<int>(i % c.width()) < 320;
+    c.rgb(i) = left ? Rgb{200, 40, 40} : Rgb{40, 80, 200};
+  }
+  Stages st;
+  ASSERT_TRUE(st.Run(c).ok()) << st.segment.status.reason();
+  EXPECT_EQ(st.segment.object_count, 1);
+  EXPECT_EQ(st.regions.splits, 0);
+  EXPECT_GT(ks.BestIoU(st.segment, 0), 0.9);
+}
+
+TEST(RegionsTest, SingleObjectsStayOne) {
+  MugShape mug;
+  mug.radius = 0.04;
+  mug.height = 0.095;
+  mug.wall = 0.005;
+  mug.bottom = 0.008;
+  mug.handle_tube = 0.006;
+  mug.handle_radius = 0.03;
+  struct Case {
+    ObjectKind kind;
+    Shape shape;
+    double elevation;
+  };
+  const Case cases[] = {
+      {ObjectKind::kMug, Shape::Mug(mug), 85.0},
+      {ObjectKind::kMug, Shape::Mug(mug), 60.0},
+      {ObjectKind::kCylinder,
+       Shape::Superellipsoid({Eigen::Vector3d(0.035, 0.035, 0.06), 0.1, 1.0}), 60.0},
+      {ObjectKind::kCone, Shape::Cone(ConeShape{}), 50.0},
+  };
+  for (const Case& c : cases) {
+    KinectScene ks;
+    ks.Add(c.kind, c.shape, 0.0, 0.0, 0.4);
+    ASSERT_TRUE(ks.Render(0.8, c.elevation, 0.0).ok());
+    Stages st;
+    ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+    EXPECT_EQ(st.regions.splits, 0) << static_cast<int>(c.kind) << " " << c.elevation;
+    EXPECT_EQ(st.segment.object_count, st.segmented);
+  }
+}
+
+TEST(RegionsTest, CylinderOccludedByABoxInFrontIsOne) {
+  KinectScene ks;
+  ks.Add(ObjectKind::kCylinder,
+         Shape::Superellipsoid({Eigen::Vector3d(0.08, 0.08, 0.07), 0.1, 1.0}), 0.0, 0.12, 0.0);
+  ks.AddBox(Eigen::Vector3d(0.015, 0.015, 0.15), 0.0, -0.08, 0.0);  // a post in front
+  ASSERT_TRUE(ks.Render(0.9, 30.0, 0.0).ok());
+  Stages st;
+  ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+  EXPECT_GT(ks.BestIoU(st.segment, 0), 0.9);
+  EXPECT_GT(ks.BestIoU(st.segment, 1), 0.8);
+  EXPECT_EQ(st.regions.splits, 0);
+}
+
+TEST(RegionsTest, TwoObjectsBehindOneOccluderStayTwo) {
+  KinectScene ks;
+  ks.AddBox(Eigen::Vector3d(0.06, 0.03, 0.06), -0.07, 0.04, 0.0);
+  ks.AddBox(Eigen::Vector3d(0.06, 0.03, 0.06), 0.07, 0.12, 0.0);
+  ks.AddBox(Eigen::Vector3d(0.015, 0.015, 0.15), 0.0, -0.1, 0.0);
+  ASSERT_TRUE(ks.Render(0.9, 35.0, 0.0).ok());
+  Stages st;
+  ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+  EXPECT_GT(ks.BestIoU(st.segment, 0), 0.85);
+  EXPECT_GT(ks.BestIoU(st.segment, 1), 0.85);
+}
+
+TEST(RegionsTest, DeterministicAndAllocationFree) {
+  KinectScene ks = StackedBoxes();
+  ks.Add(ObjectKind::kCylinder,
+         Shape::Superellipsoid({Eigen::Vector3d(0.03, 0.03, 0.05), 0.1, 1.0}), -0.15, 0.05, 0.0);
+  ASSERT_TRUE(ks.Render(0.8, 55.0, 30.0).ok());
+  ks.OneColour();
+  Stages st;
+  ASSERT_TRUE(st.Run(ks.frame.cloud).ok());
+  ASSERT_TRUE(st.regions.changed);
+  const int objects = st.segment.object_count;
+  std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
+  // Again from the segmentation, counting allocations around the pass alone.
+  const SegmentInput in{
+      &ks.frame.cloud, &st.mask, &st.normals, &st.plane.plane, st.workspace_options.max_height,
+      &st.plane};
+  ASSERT_TRUE(RunSegment(st.segment_options, in, st.segment_ws, &st.segment).ok());
+  Status s;
+  {
+    testing::AllocationScope scope;
+    s = RunRegions(st.region_options, RegionInput{&ks.frame.cloud, &st.normals, &st.plane.plane},
+                   st.region_ws, &st.segment, &st.regions);
+    EXPECT_EQ(scope.count(), 0u);
+  }
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(st.segment.object_count, objects);
+  EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
+  // Spans: decreasing size, pixels labelled with their object, bounds around them.
+  for (int k = 0; k < st.segment.object_count; ++k) {
+    const ObjectSpan& o = st.segment.objects[k];
+    if (k > 0) {
+      EXPECT_LE(o.count, st.segment.objects[k - 1].count);
+    }
+    for (int j = 0; j < o.count; ++j) {
+      const int i = st.segment.pixel_indices[o.offset + j];
+      EXPECT_EQ(st.segment.labels[i], k);
+      if (j > 0) {
+        EXPECT_LT(st.segment.pixel_indices[o.offset + j - 1], i);
+      }
+      const int u = i % 640, v = i / 640;
+      EXPECT_TRUE(u >= o.bbox_px[0] && u <= o.bbox_px[2] && v >= o.bbox_px[1] && v <= o.bbox_px[3]);
+    }
+  }
+}
+
+TEST(RegionsTest, BadOptionsAreRefused) {
+  RegionOptions o;
+  EXPECT_TRUE(o.Validate().ok());
+  o.min_step = 0.0;
+  EXPECT_FALSE(o.Validate().ok());
+  o = RegionOptions{};
+  o.top_angle_deg = 95.0;
+  EXPECT_FALSE(o.Validate().ok());
+  o = RegionOptions{};
+  o.max_splits = 9;
+  EXPECT_FALSE(o.Validate().ok());
+  o = RegionOptions{};
+  o.outside_share = 1.5;
+  EXPECT_FALSE(o.Validate().ok());
+  RegionWorkspace ws(640, 480, 32);
+  SegmentResult seg;
+  RegionResult r;
+  EXPECT_FALSE(RunRegions(RegionOptions{}, RegionInput{}, ws, &seg, &r).ok());
+}
+
+}  // namespace
+}  // namespace sqgrasp
