@@ -155,6 +155,30 @@ TEST(ConfigTest, OutOfRange) {
   EXPECT_EQ(e, "test.yaml:2: capacities.max_objects: must be in [1, 1024], got 0");
 }
 
+// The region pass (perception/regions.hpp): the shipped keys are the defaults, values are
+// read and range-checked.
+TEST(ConfigTest, RegionsSectionIsReadAndChecked) {
+  const RegionOptions file =
+      LoadConfigFile(SQGRASP_SOURCE_DIR "/config/sqgrasp.yaml").pipeline.regions;
+  const RegionOptions def;
+  EXPECT_EQ(file.enabled, def.enabled);
+  EXPECT_EQ(file.min_step, def.min_step);
+  EXPECT_EQ(file.top_angle_deg, def.top_angle_deg);
+  EXPECT_EQ(file.min_top_pixels, def.min_top_pixels);
+  EXPECT_EQ(file.min_top_width, def.min_top_width);
+  EXPECT_EQ(file.outside_share, def.outside_share);
+  EXPECT_EQ(file.margin, def.margin);
+  EXPECT_EQ(file.min_object_pixels, def.min_object_pixels);
+  EXPECT_EQ(file.max_splits, def.max_splits);
+  const Config c = LoadConfigText("regions:\n  enabled: false\n  min_step: 0.03\n", "r.yaml");
+  EXPECT_FALSE(c.pipeline.regions.enabled);
+  EXPECT_EQ(c.pipeline.regions.min_step, 0.03);
+  EXPECT_EQ(ErrorOf("regions:\n  max_splits: 9\n"),
+            "test.yaml:2: regions.max_splits: must be in [0, 8], got 9");
+  EXPECT_NE(ErrorOf("regions:\n  margin: -0.1\n"), "");
+  EXPECT_NE(ErrorOf("regions:\n  split: true\n"), "");
+}
+
 TEST(ConfigTest, ReachBoxAndBallAroundTheArmBase) {
   const Config off = LoadConfigText("", "t.yaml");
   EXPECT_FALSE(off.pipeline.workspace.reach.enabled());

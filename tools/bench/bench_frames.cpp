@@ -16,7 +16,11 @@
 // frames of each set and of all frames. "fit/object" is a frame's fit time over its fitted
 // objects. --verbose prints each frame's figures.
 //
-//   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [DATA_DIR]
+// --no-regions turns the region pass (perception/regions.hpp) off; it runs inside the
+// "segment" stage, so the two runs' segment columns give its cost.
+//
+//   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions]
+//   [DATA_DIR]
 #include <time.h>
 
 #include <algorithm>
@@ -131,13 +135,15 @@ struct Column {
 
 int Usage() {
   std::fprintf(stderr,
-               "usage: bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [DATA_DIR]\n");
+               "usage: bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions] "
+               "[DATA_DIR]\n");
   return 2;
 }
 
 int Run(int argc, char** argv) {
   long reps = 5, scenes = 30, seed = 1;
   bool verbose = false;
+  bool regions = true;  // --no-regions: the region pass off (its cost is in "segment")
   std::string dir = SQGRASP_DATA_DIR;
   for (int i = 1; i < argc; ++i) {
     long* flag = !std::strcmp(argv[i], "--reps")     ? &reps
@@ -149,6 +155,8 @@ int Run(int argc, char** argv) {
       if (*flag < 0) return Usage();
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
+    } else if (!std::strcmp(argv[i], "--no-regions")) {
+      regions = false;
     } else if (argv[i][0] == '-') {
       return Usage();
     } else {
@@ -168,7 +176,9 @@ int Run(int argc, char** argv) {
   files.insert(files.end(), mosd.begin(), mosd.end());
   Column real{"real", {}};
   {
-    Pipeline pipeline{PipelineOptions{}};
+    PipelineOptions options;
+    options.regions.enabled = regions;
+    Pipeline pipeline{options};
     FrameResult result = pipeline.MakeResult();
     for (const std::string& path : files) {
       io::PcdData pcd;
@@ -197,6 +207,7 @@ int Run(int argc, char** argv) {
     const Table table;
     const CameraPose camera{0.9, 50.0, 0.0};
     PipelineOptions options;  // the defaults, with bench_grasp's calibrated camera
+    options.regions.enabled = regions;
     options.camera.has_extrinsics = true;
     options.camera.X_WC = CameraLookingAt(table.TopCenter(), camera);
     Pipeline pipeline{options};
