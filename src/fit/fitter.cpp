@@ -204,17 +204,12 @@ double PowerExponent(FitResidual kind, double e1) {
 
 }  // namespace
 
-// The batch of PointLogs over n points in structure-of-arrays form: the transcendental
+// The batch of PointLogs over n points in structure-of-arrays form (LogBatch, in the
+// header beside CostBlock, which keeps them between a cost and its Jacobian): the transcendental
 // functions, which are most of a point's cost, in loops the compiler vectorises through
 // glibc's vector math library (libmvec). target_clones builds the loops twice, for AVX2
 // and for the baseline, and the dynamic loader picks one for the CPU at start.
 namespace fit_internal {
-
-struct LogBatch {
-  static constexpr int kSize = 64;
-  alignas(32) double x[kSize], y[kSize], z[kSize];  // |p_S| components in, then lx, ly, lz
-  alignas(32) double X[kSize], Y[kSize], Z[kSize], lS[kSize], W[kSize], lF[kSize], power[kSize];
-};
 
 // The residuals and Jacobian rows of a LogBatch's points, also structure-of-arrays: p_S
 // in, r and the 11 columns out (ComputeRows), then J^T W J and J^T W r over the batch
@@ -277,6 +272,29 @@ __attribute__((target_clones("avx2", "default"))) void ComputeLogs(LogBatch* b, 
     b->W[i] = W;
     b->lF[i] = lF;
     b->power[i] = exp(std::min(power_exponent * lF, kMaxExp));
+  }
+}
+
+// The residuals of a block's points and which are near an axis (the ones ComputeRows'
+// formulas do not cover), with the same operations as ComputeRows, so that a cost
+// evaluated here is the cost of the rows ComputeRows gives at the same points.
+__attribute__((target_clones("avx2", "default"))) void ComputeResiduals(CostBlock* B, int n,
+                                                                        const SuperquadricShape& s,
+                                                                        const ResidualForm& form) {
+  const double near1 = kNearAxis * s.a.x(), near2 = kNearAxis * s.a.y(),
+               near3 = kNearAxis * s.a.z();
+#pragma omp simd
+  for (int i = 0; i < n; ++i) {
+    const double x = B->px[i], y = B->py[i], z = B->pz[i];
+    const double rn = std::sqrt(x * x + y * y + z * z);
+    const double P = B->logs.power[i];
+    const double m = form.ray * rn + (1.0 - form.ray);
+    const double base = m * form.unit;
+    const double h = form.sign * base * (P - 1.0);
+    const double ax = std::abs(x), ay = std::abs(y), az = std::abs(z);
+    B->near_axis[i] =
+        (ax < near1) || (ay < near2) || (az < near3) || (rn < kMinPointRadius) ? 1.0 : 0.0;
+    B->r[i] = h;
   }
 }
 
@@ -488,6 +506,8 @@ SuperquadricFitter::SuperquadricFitter(const FitOptions& options, int max_points
     : options_(options), max_points_(std::max(max_points, 0)) {
   const int n = std::max(1, std::min(options_.point_budget, std::max(max_points_, 1)));
   p_O_.resize(static_cast<std::size_t>(n));
+  cost_blocks_.resize(static_cast<std::size_t>((n + fit_internal::LogBatch::kSize - 1) /
+                                               fit_internal::LogBatch::kSize));
   p_coarse_.resize(static_cast<std::size_t>(std::clamp(options_.coarse_points, 1, n)));
   for (int k = 0; k < kFitShapeParameterCount; ++k) mode_parameters_[num_mode_parameters_++] = k;
   if (options_.mode == FitMode::kShapeYaw) {
@@ -957,13 +977,17 @@ bool SuperquadricFitter::Refine(const Problem& problem, State s, const State& co
   bool ok = true;
   for (int done = 0; done < options_.refine_iterations && ok;) {
     const int chunk = std::min(kRefineChunk, options_.refine_iterations - done);
-    const FitSolveSummary part = Solve(problem, chunk, &s);
+    int accepted = 0;
+    const FitSolveSummary part = Solve(problem, chunk, &s, &accepted);
     summary = done == 0 ? part : Continued(summary, part);
     result->iterations += part.iterations;
     done += chunk;
     ok = std::isfinite(part.final_cost) && plausible(s);
     // Stopped before its budget (converged, or gave up at the damping limit): no more chunks.
     if (part.iterations < chunk) break;
+    // Every step of the chunk was rejected (no parameter moved): the next chunk would start
+    // from the same state with the same damping and reject the same steps.
+    if (accepted == 0) break;
   }
   if (!ok) return false;
   best->state = s;
@@ -988,115 +1012,140 @@ void SuperquadricFitter::WriteResult(const Candidate& best, const RigidTransform
   result->status = Status::Ok();
 }
 
-bool SuperquadricFitter::Evaluate(const Problem& problem, double loss_scale, const State& s,
-                                  NormalEquations* equations, bool with_jacobian) const {
+bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale, const State& s,
+                                      NormalEquations* equations) const {
   equations->cost = 0.0;
-  if (with_jacobian) {
-    equations->JtJ.setZero();
-    equations->Jtr.setZero();
-  }
   const Eigen::Matrix3d R_SO = s.R_OS.transpose();
   const double unit = MetreInResidualUnits(options_.residual, s.shape);
   const SuperquadricShape& shape = s.shape;
   const double power_exponent = PowerExponent(options_.residual, shape.e1);
-  FitJacobianRow j;
-  // The points in blocks: their p_S, then the block's logarithms and powers at once
-  // (ComputeLogs), then its residuals, with the Jacobian: its rows (ComputeRows; the
-  // near-axis points through ResidualFromLogs) and their sums (Accumulate).
-  fit_internal::LogBatch batch;
-  fit_internal::RowBatch rows;
   const fit_internal::ResidualForm form = FormOf(options_.residual, shape, unit);
-  std::array<int, fit_internal::LogBatch::kSize> index;
-  std::array<double, kFitParameterCount * kFitParameterCount> JtJ_rows{};
-  for (int first = 0; first < problem.num_points; first += fit_internal::LogBatch::kSize) {
+  // The points in blocks: their p_S, then the block's logarithms and powers at once
+  // (ComputeLogs), then its residuals (ComputeResiduals; the near-axis points through
+  // ResidualFromLogs) and their loss. The blocks stay for EvaluateJacobian.
+  std::size_t block = 0;
+  for (int first = 0; first < problem.num_points; first += fit_internal::LogBatch::kSize, ++block) {
+    fit_internal::CostBlock& B = cost_blocks_[block];
     const int last = std::min(problem.num_points, first + fit_internal::LogBatch::kSize);
     int m = 0;
     for (int i = first; i < last; ++i) {
       const Eigen::Vector3d q = R_SO * (problem.points[i] - s.t_OS);
       if (q.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
-      index[m] = i;
-      batch.x[m] = rows.px[m] = q.x();
-      batch.y[m] = rows.py[m] = q.y();
-      batch.z[m] = rows.pz[m] = q.z();
+      B.index[m] = i;
+      B.logs.x[m] = B.px[m] = q.x();
+      B.logs.y[m] = B.py[m] = q.y();
+      B.logs.z[m] = B.pz[m] = q.z();
       ++m;
     }
-    fit_internal::ComputeLogs(&batch, m, shape.a.x(), shape.a.y(), shape.a.z(), 2.0 / shape.e2,
+    B.count = m;
+    fit_internal::ComputeLogs(&B.logs, m, shape.a.x(), shape.a.y(), shape.a.z(), 2.0 / shape.e2,
                               2.0 / shape.e1, shape.e2 / shape.e1, power_exponent);
-    if (with_jacobian) fit_internal::ComputeRows(&batch, &rows, m, shape, form);
+    fit_internal::ComputeResiduals(&B, m, shape, form);
     for (int b = 0; b < m; ++b) {
-      double r = 0.0;
-      if (!with_jacobian || rows.near_axis[b] != 0.0) {
-        const PointLogs logs{batch.x[b], batch.y[b],  batch.z[b], batch.X[b],  batch.Y[b],
-                             batch.Z[b], batch.lS[b], batch.W[b], batch.lF[b], batch.power[b]};
-        r = ResidualFromLogs(options_.residual, shape, unit,
-                             Eigen::Vector3d(rows.px[b], rows.py[b], rows.pz[b]), logs,
-                             with_jacobian ? &j : nullptr);
-        if (with_jacobian) {
-          rows.r[b] = r;
-          for (int c = 0; c < kFitParameterCount; ++c) rows.j[c][b] = j(c);
-        }
-      } else {
-        r = rows.r[b];
+      if (B.near_axis[b] != 0.0) {
+        const fit_internal::LogBatch& L = B.logs;
+        const PointLogs logs{L.x[b], L.y[b],  L.z[b], L.X[b],  L.Y[b],
+                             L.Z[b], L.lS[b], L.W[b], L.lF[b], L.power[b]};
+        B.r[b] = ResidualFromLogs(options_.residual, shape, unit,
+                                  Eigen::Vector3d(B.px[b], B.py[b], B.pz[b]), logs, nullptr);
       }
       double c = 0.0, w = 1.0;
-      LossOf(options_.loss, loss_scale, r, &c, &w);
-      if (index[b] >= problem.num_visible && problem.mirrored_weight != 1.0) {
+      LossOf(options_.loss, loss_scale, B.r[b], &c, &w);
+      if (B.index[b] >= problem.num_visible && problem.mirrored_weight != 1.0) {
         c *= problem.mirrored_weight;
         w *= problem.mirrored_weight;
       }
       equations->cost += c;
-      rows.w[b] = w;
-      if (with_jacobian && problem.round_tie) {
-        rows.j[kA1][b] += rows.j[kA2][b];
-        rows.j[kA2][b] = 0.0;
-      }
-    }
-    if (with_jacobian)
-      fit_internal::Accumulate(&rows, m, problem.moving.data(), problem.num_moving, JtJ_rows.data(),
-                               equations->Jtr.data());
-  }
-  if (with_jacobian) {
-    for (int a = 0; a < problem.num_moving; ++a) {
-      for (int b = a; b < problem.num_moving; ++b) {
-        const int c = problem.moving[a], d = problem.moving[b];
-        equations->JtJ(c, d) = equations->JtJ(d, c) =
-            JtJ_rows[static_cast<std::size_t>(c * kFitParameterCount + d)];
-      }
+      B.w[b] = w;
     }
   }
   if (problem.support_contact) {
     // Contact with the support: the vertical S axis k (the one closest to the plane
-    // normal) reaches a_k below the centre. Rotation leaves it unchanged to first order
-    // for an upright superquadric, so only a_k and the translation enter its Jacobian.
+    // normal) reaches a_k below the centre (EvaluateJacobian has its derivatives).
+    // In metres, times `unit` so that its weight means the same for the radial and the
+    // authors' residual (Solina's has no fixed scale to metres; there it is in metres).
     const Eigen::Vector3d n_S = R_SO * support_n_O_;
     Eigen::Index k = 0;
     n_S.cwiseAbs().maxCoeff(&k);
-    // In metres, times `unit` so that its weight means the same for the radial and the
-    // authors' residual (Solina's has no fixed scale to metres; there it is in metres).
     const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
     const double r = unit * gap;
     const double w = options_.support_weight * problem.num_points;
     equations->cost += 0.5 * w * r * r;
-    if (with_jacobian) {
-      j.setZero();
-      if (options_.residual == FitResidual::kAuthors) {
-        for (int c = 0; c < 3; ++c) j(kA1 + c) = 0.25 * r / s.shape.a(c);  // d unit / d a_c
-      }
-      j(kA1 + k) -= unit;
-      j.segment<3>(kT) = unit * n_S;
-      if (problem.round_tie) FoldRound(&j);
-      const FitJacobianRow wj = w * j;
-      for (int c = 0; c < kFitParameterCount; ++c) equations->JtJ.col(c) += j(c) * wj;
-      equations->Jtr += r * wj;
-    }
   }
-  if (!std::isfinite(equations->cost)) return false;
-  if (with_jacobian && (!equations->JtJ.allFinite() || !equations->Jtr.allFinite())) return false;
-  return true;
+  return std::isfinite(equations->cost);
 }
 
-FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterations,
-                                          State* s) const {
+bool SuperquadricFitter::EvaluateJacobian(const Problem& problem, const State& s,
+                                          NormalEquations* equations) const {
+  equations->JtJ.setZero();
+  equations->Jtr.setZero();
+  const Eigen::Matrix3d R_SO = s.R_OS.transpose();
+  const double unit = MetreInResidualUnits(options_.residual, s.shape);
+  const SuperquadricShape& shape = s.shape;
+  const fit_internal::ResidualForm form = FormOf(options_.residual, shape, unit);
+  FitJacobianRow j;
+  // Per block of the last EvaluateCost: the Jacobian rows (ComputeRows; the near-axis
+  // points through ResidualFromLogs) and their sums (Accumulate).
+  fit_internal::RowBatch rows;
+  std::array<double, kFitParameterCount * kFitParameterCount> JtJ_rows{};
+  std::size_t block = 0;
+  for (int first = 0; first < problem.num_points; first += fit_internal::LogBatch::kSize, ++block) {
+    const fit_internal::CostBlock& B = cost_blocks_[block];
+    const int m = B.count;
+    std::copy(B.px, B.px + m, rows.px);
+    std::copy(B.py, B.py + m, rows.py);
+    std::copy(B.pz, B.pz + m, rows.pz);
+    std::copy(B.w, B.w + m, rows.w);
+    fit_internal::ComputeRows(&B.logs, &rows, m, shape, form);
+    for (int b = 0; b < m; ++b) {
+      if (rows.near_axis[b] != 0.0) {
+        const fit_internal::LogBatch& L = B.logs;
+        const PointLogs logs{L.x[b], L.y[b],  L.z[b], L.X[b],  L.Y[b],
+                             L.Z[b], L.lS[b], L.W[b], L.lF[b], L.power[b]};
+        rows.r[b] = ResidualFromLogs(options_.residual, shape, unit,
+                                     Eigen::Vector3d(rows.px[b], rows.py[b], rows.pz[b]), logs, &j);
+        for (int c = 0; c < kFitParameterCount; ++c) rows.j[c][b] = j(c);
+      }
+      if (problem.round_tie) {
+        rows.j[kA1][b] += rows.j[kA2][b];
+        rows.j[kA2][b] = 0.0;
+      }
+    }
+    fit_internal::Accumulate(&rows, m, problem.moving.data(), problem.num_moving, JtJ_rows.data(),
+                             equations->Jtr.data());
+  }
+  for (int a = 0; a < problem.num_moving; ++a) {
+    for (int b = a; b < problem.num_moving; ++b) {
+      const int c = problem.moving[a], d = problem.moving[b];
+      equations->JtJ(c, d) = equations->JtJ(d, c) =
+          JtJ_rows[static_cast<std::size_t>(c * kFitParameterCount + d)];
+    }
+  }
+  if (problem.support_contact) {
+    // The contact residual of EvaluateCost. Rotation leaves it unchanged to first order
+    // for an upright superquadric, so only a_k and the translation enter its Jacobian.
+    const Eigen::Vector3d n_S = R_SO * support_n_O_;
+    Eigen::Index k = 0;
+    n_S.cwiseAbs().maxCoeff(&k);
+    const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
+    const double r = unit * gap;
+    const double w = options_.support_weight * problem.num_points;
+    j.setZero();
+    if (options_.residual == FitResidual::kAuthors) {
+      for (int c = 0; c < 3; ++c) j(kA1 + c) = 0.25 * r / s.shape.a(c);  // d unit / d a_c
+    }
+    j(kA1 + k) -= unit;
+    j.segment<3>(kT) = unit * n_S;
+    if (problem.round_tie) FoldRound(&j);
+    const FitJacobianRow wj = w * j;
+    for (int c = 0; c < kFitParameterCount; ++c) equations->JtJ.col(c) += j(c) * wj;
+    equations->Jtr += r * wj;
+  }
+  return equations->JtJ.allFinite() && equations->Jtr.allFinite();
+}
+
+FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterations, State* s,
+                                          int* accepted_steps) const {
   using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kFitParameterCount,
                             kFitParameterCount>;
   using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kFitParameterCount, 1>;
@@ -1127,7 +1176,8 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
   NormalEquations equations[2];
   NormalEquations* current = &equations[0];  // at *s
   NormalEquations* trial = &equations[1];    // at the candidate step
-  if (!Evaluate(moving_problem, loss_scale, *s, current, true)) {
+  if (!EvaluateCost(moving_problem, loss_scale, *s, current) ||
+      !EvaluateJacobian(moving_problem, *s, current)) {
     summary.termination = FitTermination::kEvaluationFailed;
     summary.initial_cost = summary.final_cost = std::numeric_limits<double>::infinity();
     return summary;
@@ -1204,13 +1254,15 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
     }
 
     const double predicted = -(Jtr.dot(delta) + 0.5 * delta.dot(JtJ * delta));
-    const bool finite = Evaluate(moving_problem, loss_scale, c, trial, true);
+    // The Jacobian only for a step that is taken (a rejected step needs only its cost).
+    const bool finite = EvaluateCost(moving_problem, loss_scale, c, trial);
     const double actual = current->cost - trial->cost;
-    if (finite && predicted > 0.0 && actual > 0.0) {
+    if (finite && predicted > 0.0 && actual > 0.0 && EvaluateJacobian(moving_problem, c, trial)) {
       const double rho = actual / predicted;
       const double old_cost = current->cost;
       *s = c;
       std::swap(current, trial);
+      if (accepted_steps != nullptr) ++*accepted_steps;
       const double t = 2.0 * rho - 1.0;
       lambda *= std::max(kMinDampingFactor, 1.0 - t * t * t);
       nu = kDampingGrowth;

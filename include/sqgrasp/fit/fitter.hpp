@@ -321,6 +321,30 @@ using FitJacobianRow = Eigen::Matrix<double, kFitParameterCount, 1>;
 double FitPointResidual(FitResidual kind, const SuperquadricShape& shape,
                         const Eigen::Vector3d& p_S, FitJacobianRow* jacobian);
 
+// Internal: the fitter's per-point work in blocks, structure-of-arrays (fitter.cpp).
+namespace fit_internal {
+
+// The logarithms and powers of the inside-outside function of a block of points.
+struct LogBatch {
+  static constexpr int kSize = 64;
+  alignas(32) double x[kSize], y[kSize], z[kSize];  // |p_S| components in, then lx, ly, lz
+  alignas(32) double X[kSize], Y[kSize], Z[kSize], lS[kSize], W[kSize], lF[kSize], power[kSize];
+};
+
+// One block of a cost evaluation, kept so that the Jacobian at the same state can follow
+// without computing the logarithms again: the points in S, their logarithms, residuals and
+// loss weights, and which point of the problem each is.
+struct CostBlock {
+  static constexpr int kSize = LogBatch::kSize;
+  LogBatch logs;
+  alignas(32) double px[kSize], py[kSize], pz[kSize];
+  alignas(32) double r[kSize], w[kSize], near_axis[kSize];
+  int index[kSize];
+  int count{0};
+};
+
+}  // namespace fit_internal
+
 class SuperquadricFitter {
  public:
   // Sizes all storage for clouds of at most `max_points` points (after mirroring).
@@ -418,19 +442,27 @@ class SuperquadricFitter {
   bool Refine(const Problem& problem, State s, const State& completed, Candidate* best,
               FitResult* result) const;
 
-  // Cost (and the normal equations when `with_jacobian`: their entries of the problem's
-  // moving parameters, the others unspecified) of `problem` at `s`, the robust loss
-  // turning at `loss_scale` residual units. False if non-finite.
-  bool Evaluate(const Problem& problem, double loss_scale, const State& s,
-                NormalEquations* equations, bool with_jacobian) const;
-  // Runs LM on `problem` from `s` (in place) for at most `max_iterations`.
-  FitSolveSummary Solve(const Problem& problem, int max_iterations, State* s) const;
+  // Cost of `problem` at `s` (equations->cost), the robust loss turning at `loss_scale`
+  // residual units; keeps the blocks (cost_blocks_) for EvaluateJacobian. False if not finite.
+  bool EvaluateCost(const Problem& problem, double loss_scale, const State& s,
+                    NormalEquations* equations) const;
+  // The normal equations at the state of the last EvaluateCost (the same problem and `s`):
+  // their entries of the problem's moving parameters, the others unspecified. False if not
+  // finite.
+  bool EvaluateJacobian(const Problem& problem, const State& s, NormalEquations* equations) const;
+  // Runs LM on `problem` from `s` (in place) for at most `max_iterations`; counts the
+  // steps it took (accepted) in `accepted_steps` when given.
+  FitSolveSummary Solve(const Problem& problem, int max_iterations, State* s,
+                        int* accepted_steps = nullptr) const;
 
   FitOptions options_;
   int max_points_{0};
   std::array<int, kFitParameterCount> mode_parameters_{};  // the parameters the mode estimates
   int num_mode_parameters_{0};
   std::vector<Eigen::Vector3d> p_O_;  // the subsample in O, capacity point_budget
+  // The last cost evaluation's blocks (EvaluateCost, read by EvaluateJacobian): scratch,
+  // sized for point_budget points.
+  mutable std::vector<fit_internal::CostBlock> cost_blocks_;
   int n_used_{0};
   // Every k-th of p_O_ (capacity coarse_points), its first n_coarse_visible_ seen.
   std::vector<Eigen::Vector3d> p_coarse_;
