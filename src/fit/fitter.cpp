@@ -175,6 +175,8 @@ Status FitOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "fit: tolerances must be >= 0");
   if (!(initial_damping > 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit.initial_damping must be > 0");
+  if (work_budget < 1)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.work_budget must be >= 1");
   if (!(max_centre_shift > 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit.max_centre_shift must be > 0");
   return Status::Ok();
@@ -522,6 +524,7 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
                                FitResult* result, const Plane* support_F, int visible) {
   if (result == nullptr) return Status::Error(StatusCode::kInvalidArgument, "fit: result is null");
   *result = FitResult{};
+  work_used_ = 0;
   Eigen::Vector3d a_O;
   Status status = CheckInput(points_F, n, X_FO, support_F);
   if (status.ok()) status = PreparePoints(points_F, n, X_FO, support_F, visible);
@@ -1008,6 +1011,7 @@ void SuperquadricFitter::WriteResult(const Candidate& best, const RigidTransform
   // The radial distance whatever residual was minimised, so that it reads in metres.
   result->rms_residual = RmsRadial(best.state, p_O_.data(), best.num_points);
   result->points_used = best.num_points;
+  result->point_evaluations = work_used_;
   result->final_solve = best.summary;
   result->status = Status::Ok();
 }
@@ -1015,6 +1019,7 @@ void SuperquadricFitter::WriteResult(const Candidate& best, const RigidTransform
 bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale, const State& s,
                                       NormalEquations* equations) const {
   equations->cost = 0.0;
+  work_used_ += problem.num_points;
   const Eigen::Matrix3d R_SO = s.R_OS.transpose();
   const double unit = MetreInResidualUnits(options_.residual, s.shape);
   const SuperquadricShape& shape = s.shape;
@@ -1188,6 +1193,7 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
   Vec Jtr(P), delta(P), x(P);
   Mat A(P, P);
   Eigen::LDLT<Mat> ldlt(P);
+  std::array<int, kFitParameterCount> free{};  // indices into moving of the unheld parameters
   // Nielsen's damping: a rejected step multiplies lambda by nu, which doubles each time.
   double lambda = options_.initial_damping;
   double nu = kDampingGrowth;
@@ -1196,26 +1202,59 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
     nu *= 2.0;
   };
   int it = 0;
-  while (it < max_iterations) {
+  while (it < max_iterations && work_used_ < options_.work_budget) {
     ++it;
     for (int r = 0; r < P; ++r) {
       Jtr(r) = current->Jtr(moving[r]);
       for (int c = 0; c < P; ++c) JtJ(r, c) = current->JtJ(moving[r], moving[c]);
     }
-    if (Jtr.lpNorm<Eigen::Infinity>() <= options_.gradient_tolerance) {
+    // The bounds' active set: a parameter at its bound whose descent direction (-J^T r)
+    // points out of the box is held there for this step, and the step is solved for the
+    // others. Projecting a step computed as if it could move would leave the others'
+    // share of it wrong for the clamped one (steps rejected, the damping growing: a crawl
+    // along the bound).
+    int num_free = 0;
+    for (int k = 0; k < P; ++k) {
+      const int p = moving[k];
+      const double value = p < kE1 ? s->shape.a(p) : p == kE1 ? s->shape.e1 : s->shape.e2;
+      const double lo = p < kE1 ? options_.min_axis : kMinExponent;
+      const double hi = p < kE1 ? axis_limit_ : kMaxExponent;
+      const bool held =
+          p <= kE2 && ((value <= lo && Jtr(k) > 0.0) || (value >= hi && Jtr(k) < 0.0));
+      if (!held) free[num_free++] = k;
+    }
+    double gradient = 0.0;  // the largest entry of the projected gradient
+    for (int f = 0; f < num_free; ++f) gradient = std::max(gradient, std::abs(Jtr(free[f])));
+    if (gradient <= options_.gradient_tolerance) {
       summary.termination = FitTermination::kGradientTooSmall;
       break;
     }
     // Marquardt's scaling by diag(J^T J), floored so that a parameter the points do not
     // see (a flat direction) is still damped.
     const double diag_max = JtJ.diagonal().maxCoeff();
-    A = JtJ;
-    for (int k = 0; k < P; ++k)
-      A(k, k) +=
-          lambda * std::max(JtJ(k, k), kRelativeDampingFloor * diag_max + kAbsoluteDampingFloor);
-    ldlt.compute(A);
-    delta = ldlt.solve(-Jtr);
-    if (ldlt.info() != Eigen::Success || !delta.allFinite()) {
+    const double floor = kRelativeDampingFloor * diag_max + kAbsoluteDampingFloor;
+    bool solved = false;
+    if (num_free == P) {
+      A = JtJ;
+      for (int k = 0; k < P; ++k) A(k, k) += lambda * std::max(JtJ(k, k), floor);
+      ldlt.compute(A);
+      delta = ldlt.solve(-Jtr);
+      solved = ldlt.info() == Eigen::Success;
+    } else {
+      Mat A_free(num_free, num_free);
+      Vec g_free(num_free);
+      for (int f = 0; f < num_free; ++f) {
+        g_free(f) = Jtr(free[f]);
+        for (int h = 0; h < num_free; ++h) A_free(f, h) = JtJ(free[f], free[h]);
+        A_free(f, f) += lambda * std::max(JtJ(free[f], free[f]), floor);
+      }
+      Eigen::LDLT<Mat> ldlt_free(A_free);
+      const Vec step_free = ldlt_free.solve(-g_free);
+      delta.setZero();
+      for (int f = 0; f < num_free; ++f) delta(free[f]) = step_free(f);
+      solved = ldlt_free.info() == Eigen::Success;
+    }
+    if (!solved || !delta.allFinite()) {
       reject();
       continue;
     }

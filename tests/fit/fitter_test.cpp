@@ -564,6 +564,78 @@ TEST(FitTest, SummaryReportsTheIterationLimit) {
   EXPECT_EQ(result.final_solve.iterations, 1);
 }
 
+TEST(FitTest, WorkBudgetBoundsTheFitWhateverTheSettings) {
+  // Every solve at its most: 12 starts, switching, the hypotheses, no convergence test,
+  // 10,000 iterations each. The budget stops them all; the fit is still a fit.
+  const Superquadric truth = Placed(kMixed, 0.5);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(), 7);
+  FitOptions options;
+  options.max_iterations = options.switch_iterations = options.refine_iterations = 10000;
+  options.start_iterations = 10000;
+  options.exponent_starts = FitOptions::kMaxExponentStarts;
+  options.axis_permutations = FitOptions::kMaxAxisPermutations;
+  options.switching = true;
+  options.orientation_hypotheses = true;
+  options.hypothesis_misfit = 0.0;  // always tried
+  options.step_tolerance = options.cost_tolerance = options.gradient_tolerance = 0.0;
+  options.work_budget = 20000;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter
+                  .Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result, nullptr,
+                       static_cast<int>(cloud.size()) / 2)
+                  .ok());
+  EXPECT_GE(result.point_evaluations, options.work_budget);
+  EXPECT_LE(result.point_evaluations, options.work_budget + 30L * options.point_budget);
+  EXPECT_TRUE(result.sq.shape.a.allFinite());
+  EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 0.05);
+}
+
+TEST(FitTest, WorkBudgetDoesNotBindOnAnOrdinaryFit) {
+  const Superquadric truth = Placed(kBox, 0.3);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(), 3);
+  FitOptions options;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter
+                  .Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result, nullptr,
+                       static_cast<int>(cloud.size()) / 2)
+                  .ok());
+  EXPECT_LT(4 * result.point_evaluations, options.work_budget);
+  options.work_budget = 1L << 40;
+  SuperquadricFitter unbounded(options, 20000);
+  FitResult same;
+  ASSERT_TRUE(unbounded
+                  .Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &same, nullptr,
+                       static_cast<int>(cloud.size()) / 2)
+                  .ok());
+  EXPECT_EQ(same.sq.shape.a, result.sq.shape.a);
+  EXPECT_EQ(same.sq.X_FS.matrix(), result.sq.X_FS.matrix());
+}
+
+TEST(FitTest, AnExponentAtItsBoundIsHeldNotCrawledAlong) {
+  // A box's exponents sit at their lower bound 0.1 and its gradient pushes them below:
+  // held there (the active set), the other parameters converge in a few steps instead of
+  // a crawl of rejected, projected steps.
+  const Superquadric truth = Placed(kBox, 0.3);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(), 5);
+  FitOptions options;
+  options.refine_visible = false;
+  options.diamond_check = false;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+  EXPECT_TRUE(Converged(result.final_solve.termination))
+      << ToString(result.final_solve.termination);
+  // (Projected without the active set, this start took 37 iterations.)
+  EXPECT_LE(result.final_solve.iterations, 15);
+  EXPECT_EQ(result.sq.shape.e2, kMinExponent);
+  EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 0.02);
+}
+
 TEST(FitTest, SummaryReportsGivingUpAtTheDampingLimitAsNotConverged) {
   // With every tolerance 0 the solve runs on past the minimum, where no step lowers the
   // cost any more: it is rejected until the damping passes its limit.

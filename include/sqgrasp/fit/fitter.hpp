@@ -159,6 +159,16 @@ struct FitOptions {
   bool orientation_hypotheses{false};
   double hypothesis_misfit{0.12};
 
+  // The work of one Fit(), whatever the settings above (starts, switching, hypotheses,
+  // refinement): once its solves have evaluated this many point residuals in all (a cost
+  // over n points counts n), every solve stops at its next iteration (termination
+  // kMaxIterations), and each solve still to come runs only its first evaluation. So a
+  // fit's work is at most work_budget + (its solves, fewer than 30) x point_budget point
+  // evaluations, and a frame's at most capacities.max_objects times that. The default is
+  // over four times the most a fit of bench_frames' frames uses (55 iterations on 400
+  // points), and above what bench_fit's ablations (12 starts, switching) need.
+  long work_budget{100000};
+
   double step_tolerance{1e-5};       // stop when |dx| <= tol (|x| + tol)
   double cost_tolerance{1e-5};       // stop when the relative cost decrease is below this
   double gradient_tolerance{1e-12};  // stop when max |J^T r| over the moving parameters <= this
@@ -305,6 +315,7 @@ struct FitResult {
   int starts{0};        // starts (and switched or diamond-check candidates) run
   bool refined{false};  // the visible refinement was run and kept
   int points_used{0};
+  long point_evaluations{0};  // point residuals evaluated by all solves (FitOptions::work_budget)
   // The solve that produced `sq` (kNone in every field when `status` is not OK).
   FitSolveSummary final_solve;
   Status status;  // OK, or why no fit was produced
@@ -476,6 +487,8 @@ class SuperquadricFitter {
   bool has_support_{false};
   Eigen::Vector3d support_n_O_{Eigen::Vector3d::UnitZ()};  // the support plane in O
   double support_d_O_{0.0};
+  // Point residuals evaluated by this Fit() so far (against options_.work_budget).
+  mutable long work_used_{0};
 };
 
 }  // namespace sqgrasp
