@@ -352,26 +352,32 @@ __attribute__((target_clones("avx2", "default"))) void ComputeRows(const LogBatc
 // J^T W J and J^T W r of the batch over the parameters moving[0, P) only (the others a
 // solve does not read), added to JtJ (11 x 11, row-major, entries (c, d) with c listed
 // before or with d) and Jtr.
+// With `unit_weights` (every w is 1, so w j = j exactly) the rows are their own weighted rows.
 __attribute__((target_clones("avx2", "default"))) void Accumulate(RowBatch* R, int n,
                                                                   const int* moving, int P,
-                                                                  double* JtJ, double* Jtr) {
-  for (int a = 0; a < P; ++a) {
-    const int c = moving[a];
+                                                                  bool unit_weights, double* JtJ,
+                                                                  double* Jtr) {
+  if (!unit_weights) {
+    for (int a = 0; a < P; ++a) {
+      const int c = moving[a];
 #pragma omp simd
-    for (int i = 0; i < n; ++i) R->wj[c][i] = R->w[i] * R->j[c][i];
+      for (int i = 0; i < n; ++i) R->wj[c][i] = R->w[i] * R->j[c][i];
+    }
   }
   for (int a = 0; a < P; ++a) {
     const int c = moving[a];
+    const double* wj = unit_weights ? R->j[c] : R->wj[c];
     for (int b = a; b < P; ++b) {
       const int d = moving[b];
+      const double* jd = R->j[d];
       double sum = 0.0;
 #pragma omp simd reduction(+ : sum)
-      for (int i = 0; i < n; ++i) sum += R->wj[c][i] * R->j[d][i];
+      for (int i = 0; i < n; ++i) sum += wj[i] * jd[i];
       JtJ[c * kFitParameterCount + d] += sum;
     }
     double sum = 0.0;
 #pragma omp simd reduction(+ : sum)
-    for (int i = 0; i < n; ++i) sum += R->wj[c][i] * R->r[i];
+    for (int i = 0; i < n; ++i) sum += wj[i] * R->r[i];
     Jtr[c] += sum;
   }
 }
@@ -1025,6 +1031,7 @@ bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale,
   const SuperquadricShape& shape = s.shape;
   const double power_exponent = PowerExponent(options_.residual, shape.e1);
   const fit_internal::ResidualForm form = FormOf(options_.residual, shape, unit);
+  const bool unit_weights = options_.loss == FitLoss::kNone && problem.mirrored_weight == 1.0;
   // The points in blocks: their p_S, then the block's logarithms and powers at once
   // (ComputeLogs), then its residuals (ComputeResiduals; the near-axis points through
   // ResidualFromLogs) and their loss. The blocks stay for EvaluateJacobian.
@@ -1054,6 +1061,15 @@ bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale,
         B.r[b] = ResidualFromLogs(options_.residual, shape, unit,
                                   Eigen::Vector3d(B.px[b], B.py[b], B.pz[b]), logs, nullptr);
       }
+    }
+    if (unit_weights) {  // least squares, every point weighted 1: LossOf's kNone, in order
+      for (int b = 0; b < m; ++b) {
+        equations->cost += 0.5 * (B.r[b] * B.r[b]);
+        B.w[b] = 1.0;
+      }
+      continue;
+    }
+    for (int b = 0; b < m; ++b) {
       double c = 0.0, w = 1.0;
       LossOf(options_.loss, loss_scale, B.r[b], &c, &w);
       if (B.index[b] >= problem.num_visible && problem.mirrored_weight != 1.0) {
@@ -1089,6 +1105,7 @@ bool SuperquadricFitter::EvaluateJacobian(const Problem& problem, const State& s
   const SuperquadricShape& shape = s.shape;
   const fit_internal::ResidualForm form = FormOf(options_.residual, shape, unit);
   FitJacobianRow j;
+  const bool unit_weights = options_.loss == FitLoss::kNone && problem.mirrored_weight == 1.0;
   // Per block of the last EvaluateCost: the Jacobian rows (ComputeRows; the near-axis
   // points through ResidualFromLogs) and their sums (Accumulate).
   fit_internal::RowBatch rows;
@@ -1116,8 +1133,8 @@ bool SuperquadricFitter::EvaluateJacobian(const Problem& problem, const State& s
         rows.j[kA2][b] = 0.0;
       }
     }
-    fit_internal::Accumulate(&rows, m, problem.moving.data(), problem.num_moving, JtJ_rows.data(),
-                             equations->Jtr.data());
+    fit_internal::Accumulate(&rows, m, problem.moving.data(), problem.num_moving, unit_weights,
+                             JtJ_rows.data(), equations->Jtr.data());
   }
   for (int a = 0; a < problem.num_moving; ++a) {
     for (int b = a; b < problem.num_moving; ++b) {
@@ -1219,8 +1236,8 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
       const double value = p < kE1 ? s->shape.a(p) : p == kE1 ? s->shape.e1 : s->shape.e2;
       const double lo = p < kE1 ? options_.min_axis : kMinExponent;
       const double hi = p < kE1 ? axis_limit_ : kMaxExponent;
-      const bool held =
-          p <= kE2 && ((value <= lo && Jtr(k) > 0.0) || (value >= hi && Jtr(k) < 0.0));
+      const bool held = options_.hold_at_bounds && p <= kE2 &&
+                        ((value <= lo && Jtr(k) > 0.0) || (value >= hi && Jtr(k) < 0.0));
       if (!held) free[num_free++] = k;
     }
     double gradient = 0.0;  // the largest entry of the projected gradient

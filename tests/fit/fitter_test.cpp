@@ -625,12 +625,13 @@ TEST(FitTest, AnExponentAtItsBoundIsHeldNotCrawledAlong) {
   FitOptions options;
   options.refine_visible = false;
   options.diamond_check = false;
+  options.hold_at_bounds = true;
   SuperquadricFitter fitter(options, 20000);
   FitResult result;
   ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
   EXPECT_TRUE(Converged(result.final_solve.termination))
       << ToString(result.final_solve.termination);
-  // (Projected without the active set, this start took 37 iterations.)
+  // (Projected without the active set, the default, this start takes 37 iterations.)
   EXPECT_LE(result.final_solve.iterations, 15);
   EXPECT_EQ(result.sq.shape.e2, kMinExponent);
   EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 0.02);

@@ -16,7 +16,9 @@
 // is a rotation vector about S's axes, applied as X_OS <- X_OS * (Exp(w), dt) and re-
 // anchored after every accepted step. Mode kShapeYaw rotates about S's z only, which stays
 // O's z (the support normal). Bounds: a_i in [min_axis, max_axis], e1, e2 in [0.1, 1.9], by
-// projecting every step onto the box (the gain ratio uses the projected step).
+// projecting every step onto the box (the gain ratio uses the projected step); with
+// FitOptions::hold_at_bounds, a parameter at its bound whose descent direction points out
+// of the box is first held for the step (the active set; the step is solved for the others).
 //
 // One Fit() runs, in order: the starts (the best continues to max_iterations), then either
 // the switched candidates or the diamond check, then the visible refinement; each is
@@ -26,6 +28,8 @@
 // Memory: everything is sized in the constructor from (options, max_points). Fit() copies
 // a deterministic, evenly strided subsample of at most `point_budget` points into that
 // storage and accumulates J^T J (11x11) and J^T r (11) point by point: no N-row Jacobian.
+// A trial step's cost is evaluated first, its logarithms kept; the Jacobian is computed
+// from them only when the step is taken.
 #pragma once
 
 #include <Eigen/Core>
@@ -168,6 +172,14 @@ struct FitOptions {
   // over four times the most a fit of bench_frames' frames uses (55 iterations on 400
   // points), and above what bench_fit's ablations (12 starts, switching) need.
   long work_budget{100000};
+  // The bounds' active set: a parameter at its bound whose descent direction points out of
+  // the box is held there for the step, and the step is solved for the others (instead of
+  // a step computed as if it could move, then projected: its share of the step is wrong
+  // for the others, the gain ratio rejects it, the damping grows, and the solve crawls
+  // along the bound). Fewer iterations for boxes and cylinders (exponents at 0.1) and
+  // Table II's figures the same or better, but off by default: bench_grasp's clutter lost
+  // 4 of 200 scenes with it (README, "The fourth round").
+  bool hold_at_bounds{false};
 
   double step_tolerance{1e-5};       // stop when |dx| <= tol (|x| + tol)
   double cost_tolerance{1e-5};       // stop when the relative cost decrease is below this
