@@ -16,7 +16,9 @@
 // is a rotation vector about S's axes, applied as X_OS <- X_OS * (Exp(w), dt) and re-
 // anchored after every accepted step. Mode kShapeYaw rotates about S's z only, which stays
 // O's z (the support normal). Bounds: a_i in [min_axis, max_axis], e1, e2 in [0.1, 1.9], by
-// projecting every step onto the box (the gain ratio uses the projected step).
+// projecting every step onto the box (the gain ratio uses the projected step); with
+// FitOptions::hold_at_bounds, a parameter at its bound whose descent direction points out
+// of the box is first held for the step (the active set; the step is solved for the others).
 //
 // One Fit() runs, in order: the starts (the best continues to max_iterations), then either
 // the switched candidates or the diamond check, then the visible refinement; each is
@@ -26,6 +28,8 @@
 // Memory: everything is sized in the constructor from (options, max_points). Fit() copies
 // a deterministic, evenly strided subsample of at most `point_budget` points into that
 // storage and accumulates J^T J (11x11) and J^T r (11) point by point: no N-row Jacobian.
+// A trial step's cost is evaluated first, its logarithms kept; the Jacobian is computed
+// from them only when the step is taken.
 #pragma once
 
 #include <Eigen/Core>
@@ -158,6 +162,24 @@ struct FitOptions {
   // explained) the seen-points fit it chooses loses grasps (README, issue 17 section).
   bool orientation_hypotheses{false};
   double hypothesis_misfit{0.12};
+
+  // The work of one Fit(), whatever the settings above (starts, switching, hypotheses,
+  // refinement): once its solves have evaluated this many point residuals in all (a cost
+  // over n points counts n), every solve stops at its next iteration (termination
+  // kMaxIterations), and each solve still to come runs only its first evaluation. So a
+  // fit's work is at most work_budget + (its solves, fewer than 30) x point_budget point
+  // evaluations, and a frame's at most capacities.max_objects times that. The default is
+  // over four times the most a fit of bench_frames' frames uses (55 iterations on 400
+  // points), and above what bench_fit's ablations (12 starts, switching) need.
+  long work_budget{100000};
+  // The bounds' active set: a parameter at its bound whose descent direction points out of
+  // the box is held there for the step, and the step is solved for the others (instead of
+  // a step computed as if it could move, then projected: its share of the step is wrong
+  // for the others, the gain ratio rejects it, the damping grows, and the solve crawls
+  // along the bound). Fewer iterations for boxes and cylinders (exponents at 0.1) and
+  // Table II's figures the same or better, but off by default: bench_grasp's clutter lost
+  // 4 of 200 scenes with it (README, "The fourth round").
+  bool hold_at_bounds{false};
 
   double step_tolerance{1e-5};       // stop when |dx| <= tol (|x| + tol)
   double cost_tolerance{1e-5};       // stop when the relative cost decrease is below this
@@ -305,6 +327,7 @@ struct FitResult {
   int starts{0};        // starts (and switched or diamond-check candidates) run
   bool refined{false};  // the visible refinement was run and kept
   int points_used{0};
+  long point_evaluations{0};  // point residuals evaluated by all solves (FitOptions::work_budget)
   // The solve that produced `sq` (kNone in every field when `status` is not OK).
   FitSolveSummary final_solve;
   Status status;  // OK, or why no fit was produced
@@ -320,6 +343,30 @@ inline constexpr int kFitShapeParameterCount = 5;
 using FitJacobianRow = Eigen::Matrix<double, kFitParameterCount, 1>;
 double FitPointResidual(FitResidual kind, const SuperquadricShape& shape,
                         const Eigen::Vector3d& p_S, FitJacobianRow* jacobian);
+
+// Internal: the fitter's per-point work in blocks, structure-of-arrays (fitter.cpp).
+namespace fit_internal {
+
+// The logarithms and powers of the inside-outside function of a block of points.
+struct LogBatch {
+  static constexpr int kSize = 64;
+  alignas(32) double x[kSize], y[kSize], z[kSize];  // |p_S| components in, then lx, ly, lz
+  alignas(32) double X[kSize], Y[kSize], Z[kSize], lS[kSize], W[kSize], lF[kSize], power[kSize];
+};
+
+// One block of a cost evaluation, kept so that the Jacobian at the same state can follow
+// without computing the logarithms again: the points in S, their logarithms, residuals and
+// loss weights, and which point of the problem each is.
+struct CostBlock {
+  static constexpr int kSize = LogBatch::kSize;
+  LogBatch logs;
+  alignas(32) double px[kSize], py[kSize], pz[kSize];
+  alignas(32) double r[kSize], w[kSize], near_axis[kSize];
+  int index[kSize];
+  int count{0};
+};
+
+}  // namespace fit_internal
 
 class SuperquadricFitter {
  public:
@@ -418,19 +465,27 @@ class SuperquadricFitter {
   bool Refine(const Problem& problem, State s, const State& completed, Candidate* best,
               FitResult* result) const;
 
-  // Cost (and the normal equations when `with_jacobian`: their entries of the problem's
-  // moving parameters, the others unspecified) of `problem` at `s`, the robust loss
-  // turning at `loss_scale` residual units. False if non-finite.
-  bool Evaluate(const Problem& problem, double loss_scale, const State& s,
-                NormalEquations* equations, bool with_jacobian) const;
-  // Runs LM on `problem` from `s` (in place) for at most `max_iterations`.
-  FitSolveSummary Solve(const Problem& problem, int max_iterations, State* s) const;
+  // Cost of `problem` at `s` (equations->cost), the robust loss turning at `loss_scale`
+  // residual units; keeps the blocks (cost_blocks_) for EvaluateJacobian. False if not finite.
+  bool EvaluateCost(const Problem& problem, double loss_scale, const State& s,
+                    NormalEquations* equations) const;
+  // The normal equations at the state of the last EvaluateCost (the same problem and `s`):
+  // their entries of the problem's moving parameters, the others unspecified. False if not
+  // finite.
+  bool EvaluateJacobian(const Problem& problem, const State& s, NormalEquations* equations) const;
+  // Runs LM on `problem` from `s` (in place) for at most `max_iterations`; counts the
+  // steps it took (accepted) in `accepted_steps` when given.
+  FitSolveSummary Solve(const Problem& problem, int max_iterations, State* s,
+                        int* accepted_steps = nullptr) const;
 
   FitOptions options_;
   int max_points_{0};
   std::array<int, kFitParameterCount> mode_parameters_{};  // the parameters the mode estimates
   int num_mode_parameters_{0};
   std::vector<Eigen::Vector3d> p_O_;  // the subsample in O, capacity point_budget
+  // The last cost evaluation's blocks (EvaluateCost, read by EvaluateJacobian): scratch,
+  // sized for point_budget points.
+  mutable std::vector<fit_internal::CostBlock> cost_blocks_;
   int n_used_{0};
   // Every k-th of p_O_ (capacity coarse_points), its first n_coarse_visible_ seen.
   std::vector<Eigen::Vector3d> p_coarse_;
@@ -444,6 +499,8 @@ class SuperquadricFitter {
   bool has_support_{false};
   Eigen::Vector3d support_n_O_{Eigen::Vector3d::UnitZ()};  // the support plane in O
   double support_d_O_{0.0};
+  // Point residuals evaluated by this Fit() so far (against options_.work_budget).
+  mutable long work_used_{0};
 };
 
 }  // namespace sqgrasp
