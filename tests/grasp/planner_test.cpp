@@ -474,6 +474,69 @@ TEST(GraspTest, PalmClearsMeasuredPointsAboveAFitThatIsTooShort) {
   EXPECT_TRUE(top) << "no top grasp";
 }
 
+// A round body lying along F x on the table: its superquadric (a cylinder, S z along F x)
+// and seen points of its surface (radius r(x) = r0 + x tan(slant), a cone for slant > 0)
+// on a grid of `spacing` along x and along the arc, only where z is at least `z_min` above
+// the axis (the camera sees it from above).
+struct LyingBody {
+  Superquadric sq;
+  std::vector<Point3f> points;
+};
+LyingBody Lying(double r0, double half_length, double slant_rad, double z_min, double spacing) {
+  LyingBody b;
+  b.sq.shape = {{r0, r0, half_length}, 0.1, 1.0};
+  b.sq.X_FS = RigidTransform::Identity();
+  b.sq.X_FS.linear() =
+      Eigen::AngleAxisd(kPi / 2.0, Eigen::Vector3d::UnitY()).toRotationMatrix();  // S z = F x
+  b.sq.X_FS.translation() = Eigen::Vector3d(0.0, 0.0, r0);
+  for (double x = -half_length; x <= half_length + 1e-9; x += spacing) {
+    const double r = r0 + x * std::tan(slant_rad);
+    for (double t = 0.0; t < 2.0 * kPi; t += spacing / r) {
+      const double y = r * std::cos(t), z = r * std::sin(t);
+      if (z < z_min) continue;
+      b.points.emplace_back(static_cast<float>(x), static_cast<float>(y),
+                            static_cast<float>(r0 + z));
+    }
+  }
+  return b;
+}
+
+// Whether the planner keeps a top grasp closing across the body (along F y).
+bool HasTopGraspAcross(const LyingBody& b) {
+  GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
+  EXPECT_TRUE(planner.SetScene(&b.sq, 1, kTable, kUp).ok());
+  EXPECT_TRUE(planner
+                  .SetObjectPoints(0, b.points.data(), static_cast<int>(b.points.size()),
+                                   RigidTransform::Identity())
+                  .ok());
+  GraspSet set;
+  planner.Plan(0, &set).IgnoreError();
+  for (int i = 0; i < set.count; ++i) {
+    const Grasp& g = set.grasps[i];
+    if (g.approach_F.dot(-kUp) > 0.99 && std::abs(g.closing_F.y()) > 0.99) return true;
+  }
+  return false;
+}
+
+TEST(GraspTest, AConesSlantedSideUnderThePadIsRejected) {
+  // A cone lying on its side: under a pad closing across it the surface slants along the
+  // pad's width by the half-angle, and the pad meets it at its edge. With 35 degrees (more
+  // than max_contact_normal), seen from above (8 mm apart), the measured surface rejects
+  // the grasp the cylinder-shaped superquadric allows; the same body without the slant (a
+  // cylinder) keeps it.
+  const double slant = 35.0 * kPi / 180.0;
+  EXPECT_FALSE(HasTopGraspAcross(Lying(0.022, 0.03, slant, 0.0, 0.008)));
+  EXPECT_TRUE(HasTopGraspAcross(Lying(0.022, 0.03, 0.0, 0.0, 0.008)));
+}
+
+TEST(GraspTest, ARoundHandleSeenOnlyAboveItsEquatorKeepsItsGraspAcross) {
+  // A 15 mm handle lying on the table, seen only from 3 mm above its axis up (its lower
+  // half hidden): the seen band under each pad is an arc above the line the pad meets,
+  // whose plane tilts by half the arc (about 28 degrees). The pad meets the crest, so the
+  // grasp across it stands.
+  EXPECT_TRUE(HasTopGraspAcross(Lying(0.015, 0.05, 0.0, 0.003, 0.003)));
+}
+
 TEST(GraspTest, SetSceneAndPlanDoNotAllocate) {
   GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
   Superquadric objects[4] = {OnTable(kBox, 0.0, 0.0), OnTable(kBall, 0.09, 0.0),
