@@ -560,14 +560,7 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
         sum_sq += p * p.transpose();
         ++count;
       }
-      if (count < options_.min_normal_points) {
-        double tilt = 0.0;
-        if (deep.count < options_.min_normal_points ||
-            !deep.WidthTilt(0.5 * gripper_.finger_width, &tilt))
-          continue;
-        if (tilt > options_.max_contact_normal_rad) return reject(RejectReason::kContactNormal);
-        continue;
-      }
+      if (count < options_.min_normal_points) continue;
       const Eigen::Vector3d mean = sum / count;
       const Eigen::Matrix3d cov = sum_sq / count - mean * mean.transpose();
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
