@@ -2,7 +2,6 @@
 // grasp/planner.hpp for the candidate order, the filters and the score).
 #include "sqgrasp/grasp/planner.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -19,22 +18,13 @@ constexpr double kLimitSlack = 1e-9;
 // Shortest line of sight (m) that has a direction for the view term.
 constexpr double kMinSightLength = 1e-9;
 // The pad's surface patch: points within this depth (m) of the outermost point along the
-// closing line, or within the deeper depth when the first holds too few (the surface
-// falls away from the pad); a plane patch whose second covariance eigenvalue (m^2)
+// closing line; a plane patch whose second covariance eigenvalue (m^2)
 // exceeds the floor spreads over both pad directions and has a normal.
 constexpr double kPadPatchDepth = 0.004;
 constexpr double kPadPatchMinSpread = 1e-6;
-constexpr double kPadPatchDeepDepth = 0.012;
-// The deeper band's slope fit: its linear terms need points spread over this much (m)
-// along their coordinate, its quadratic term over this much.
-constexpr double kPadFitMinSpan = 0.003;
-constexpr double kPadFitMinCurveSpan = 0.008;
 // A shallow patch whose points end this far (m) short of the contact line does not cover
 // it.
 constexpr double kPadContactLineGap = 0.001;
-// Points within this distance (m) of the pad's edge reach it (about a point spacing of the
-// stored object points).
-constexpr double kPadEdgeGap = 0.004;
 // The evidence test's boxes: each half of the region between the pads (half of the
 // opening, centred a quarter of it from the middle).
 constexpr double kHalfBetweenPads = 0.25;
@@ -67,52 +57,6 @@ Eigen::Vector3d Rotate(const Eigen::Vector3d& v, const Eigen::Vector3d& k, doubl
   return v * c + k.cross(v) * s + k * k.dot(v) * (1.0 - c);
 }
 
-// Least squares of u = c0 + c1 y + c2 z + c3 z^2 over a pad's points (G frame): the slope
-// c1 along the pad's width, the z terms taking the curvature across it.
-struct PadSlopeFit {
-  Eigen::Matrix4d ata{Eigen::Matrix4d::Zero()};
-  Eigen::Vector4d atu{Eigen::Vector4d::Zero()};
-  double y_lo{kInf}, y_hi{-kInf}, z_lo{kInf}, z_hi{-kInf};
-  int count{0};
-
-  void Add(double y, double z, double u) {
-    const Eigen::Vector4d row(1.0, y, z, z * z);
-    ata += row * row.transpose();
-    atu += row * u;
-    y_lo = std::min(y_lo, y), y_hi = std::max(y_hi, y);
-    z_lo = std::min(z_lo, z), z_hi = std::max(z_hi, z);
-    ++count;
-  }
-  // The angle (rad) of the slope along y; false when the points do not spread along y
-  // (kPadFitMinSpan) or rise towards an end of the pad (|y| <= half_width) that they do
-  // not reach. A coordinate z the points do not spread along has no terms.
-  bool WidthTilt(double half_width, double* tilt) const {
-    if (!(y_hi - y_lo > kPadFitMinSpan)) return false;
-    Eigen::Matrix4d m = ata;
-    Eigen::Vector4d r = atu;
-    const bool use[4] = {true, true, z_hi - z_lo > kPadFitMinSpan,
-                         z_hi - z_lo > kPadFitMinCurveSpan};
-    for (int k = 0; k < 4; ++k) {
-      if (use[k]) continue;
-      m.row(k).setZero();
-      m.col(k).setZero();
-      m(k, k) = 1.0;
-      r(k) = 0.0;
-    }
-    const Eigen::Vector4d c = m.ldlt().solve(r);
-    if (!c.allFinite()) return false;
-    // Rising towards an end of the pad the points do not reach: a crest (a ridge seen on
-    // one side) may lie between them and the pad's edge, where the pad meets it, so the
-    // slope is no evidence; rising to the pad's edge (a cone's side), the pad meets it
-    // there.
-    if ((c(1) > 0.0 && y_hi < half_width - kPadEdgeGap) ||
-        (c(1) < 0.0 && y_lo > -half_width + kPadEdgeGap)) {
-      return false;
-    }
-    *tilt = std::atan(std::abs(c(1)));
-    return true;
-  }
-};
 }  // namespace
 
 const char* ToString(RejectReason reason) {
@@ -521,8 +465,7 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   }
   // The measured surface under each pad: the seen points inside the pad's footprint (y, z
   // of G) on that contact's side, the outermost along the closing line (within 4 mm of the
-  // outermost) fitted with a plane, or, where those are too few, the slope along the pad's
-  // width of those within 12 mm.
+  // outermost) fitted with a plane.
   if (options_.min_normal_points > 0 && cloud_visible_[target] >= options_.min_normal_points) {
     const Eigen::Vector3d* q =
         &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
@@ -537,22 +480,15 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
       }
       if (!(outer > 0.0)) continue;
       // The shallow band: the points within kPadPatchDepth of the outermost, fitted with a
-      // plane. Where it holds too few (the surface falls away from the pad: curved across
-      // the pad, or slanted along its width as a cone's side, which the pad meets at its
-      // edge), the slope along the pad's width of the deeper band instead: a surface
-      // curved across the pad (a cylinder closed across its axis) has none, a cone's side
-      // its generator's.
+      // plane.
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
       Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
       int count = 0;
-      PadSlopeFit deep;
       double patch_z_lo = kInf, patch_z_hi = -kInf;  // the shallow band's extent along z
       for (int i = 0; i < cloud_visible_[target]; ++i) {
         const Eigen::Vector3d p = X_GF * q[i];
         if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi) continue;
         const double below = outer - side * p.x();
-        if (below > kPadPatchDeepDepth) continue;
-        deep.Add(p.y(), p.z(), side * p.x());
         if (below > kPadPatchDepth) continue;
         patch_z_lo = std::min(patch_z_lo, p.z());
         patch_z_hi = std::max(patch_z_hi, p.z());
