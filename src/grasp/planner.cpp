@@ -18,10 +18,13 @@ constexpr double kLimitSlack = 1e-9;
 // Shortest line of sight (m) that has a direction for the view term.
 constexpr double kMinSightLength = 1e-9;
 // The pad's surface patch: points within this depth (m) of the outermost point along the
-// closing line, and a patch whose second covariance eigenvalue (m^2) exceeds the floor,
-// so it spreads over both pad directions and has a normal.
+// closing line; a plane patch whose second covariance eigenvalue (m^2)
+// exceeds the floor spreads over both pad directions and has a normal.
 constexpr double kPadPatchDepth = 0.004;
 constexpr double kPadPatchMinSpread = 1e-6;
+// A shallow patch whose points end this far (m) short of the contact line does not cover
+// it.
+constexpr double kPadContactLineGap = 0.001;
 // The evidence test's boxes: each half of the region between the pads (half of the
 // opening, centred a quarter of it from the middle).
 constexpr double kHalfBetweenPads = 0.25;
@@ -462,7 +465,7 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   }
   // The measured surface under each pad: the seen points inside the pad's footprint (y, z
   // of G) on that contact's side, the outermost along the closing line (within 4 mm of the
-  // outermost), fitted with a plane.
+  // outermost) fitted with a plane.
   if (options_.min_normal_points > 0 && cloud_visible_[target] >= options_.min_normal_points) {
     const Eigen::Vector3d* q =
         &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
@@ -476,15 +479,19 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
         outer = std::max(outer, side * p.x());
       }
       if (!(outer > 0.0)) continue;
+      // The shallow band: the points within kPadPatchDepth of the outermost, fitted with a
+      // plane.
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
       Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
       int count = 0;
+      double patch_z_lo = kInf, patch_z_hi = -kInf;  // the shallow band's extent along z
       for (int i = 0; i < cloud_visible_[target]; ++i) {
         const Eigen::Vector3d p = X_GF * q[i];
-        if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi ||
-            side * p.x() < outer - kPadPatchDepth) {
-          continue;
-        }
+        if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi) continue;
+        const double below = outer - side * p.x();
+        if (below > kPadPatchDepth) continue;
+        patch_z_lo = std::min(patch_z_lo, p.z());
+        patch_z_hi = std::max(patch_z_hi, p.z());
         sum += p;
         sum_sq += p * p.transpose();
         ++count;
@@ -496,10 +503,20 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
       // A patch spread over both pad directions (not a line of points) has a normal.
       if (!(eig.eigenvalues()(1) > kPadPatchMinSpread)) continue;
       const Eigen::Vector3d n = eig.eigenvectors().col(0);  // smallest: the plane normal
-      if (std::atan2(n.cross(Eigen::Vector3d::UnitX()).norm(), std::abs(n.x())) >
-          options_.max_contact_normal_rad) {
-        return reject(RejectReason::kContactNormal);
-      }
+      // n points outward (u up); the surface's slopes along the pad's width and length.
+      const double n_u = side * n.x();
+      const double slope_y = -n.y() / n_u, slope_z = -n.z() / n_u;
+      // A round body seen on one side of the line the pad meets (from above, its lower
+      // half hidden): the seen patch ends short of the contact line (z = 0) and rises
+      // towards it, so its slope along the pad's length is the slope of the arc beyond the
+      // crest the pad meets, not at it; there the superquadric's normal (checked above)
+      // stands, and only the slope along the width is evidence.
+      const bool short_of_contact = (slope_z > 0.0 && patch_z_hi < -kPadContactLineGap) ||
+                                    (slope_z < 0.0 && patch_z_lo > kPadContactLineGap);
+      const double tilt =
+          short_of_contact ? std::atan(std::abs(slope_y)) : std::atan(std::hypot(slope_y, slope_z));
+      if (tilt <= options_.max_contact_normal_rad) continue;
+      return reject(RejectReason::kContactNormal);
     }
   }
   // Neighbours: at the grasp (also measuring clearance), then along the approach.
