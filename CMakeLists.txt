@@ -69,14 +69,17 @@ endif()
 add_subdirectory(src)
 add_subdirectory(hal)
 add_subdirectory(tools)
-# The fuzzers' coverage instrumentation on the libraries they exercise (src/, hal/) only:
-# the programs and the test executables need none.
+# The fuzzers' coverage instrumentation on the libraries whose code they exist to explore:
+# the readers of untrusted input (io: PCD, PLY, PNG; config: the YAML loader and its
+# checks; capture: recordings; hal, hal_udp, hal_sim: the CAN/CANopen decoders and the UDP
+# bus) and what those call (base, core). Not on the perception, fit, grasp, pipeline,
+# robot, runtime, draw and sim libraries: the fuzz targets reach them only through the
+# options' range checks, and the edge and comparison counters doubled the run time of the
+# sanitized test suite in them (README "Sanitizers"); nor on the programs and tests.
 if(SQGRASP_FUZZ)
-  foreach(_dir src hal)
-    get_property(_targets DIRECTORY ${_dir} PROPERTY BUILDSYSTEM_TARGETS)
-    foreach(_target IN LISTS _targets)
-      target_compile_options(${_target} PRIVATE -fsanitize=fuzzer-no-link)
-    endforeach()
+  foreach(_target sqgrasp_base sqgrasp_core sqgrasp_io sqgrasp_config sqgrasp_capture
+                  sqgrasp_hal sqgrasp_hal_udp sqgrasp_hal_sim)
+    target_compile_options(${_target} PRIVATE -fsanitize=fuzzer-no-link)
   endforeach()
 endif()
 

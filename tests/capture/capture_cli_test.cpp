@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "cli_runner.hpp"
+#include "sanitizer.hpp"
 #include "sqgrasp/io/config_file.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/sim/synthetic_source.hpp"
@@ -105,7 +106,7 @@ TEST(CaptureCli, ReplaysARecordingThroughFakenect) {
   ASSERT_FALSE(std::string(SQGRASP_FAKENECT_DIR).empty())
       << "no fakenect library: install libfreenect0.5 (tools/bootstrap.sh)";
   const std::string rec = TempDir() + "/rec_replay";
-  const int frames = 5;
+  const int frames = testing::UnderSanitizer() ? 2 : 5;  // a frame costs seconds under ASan
   const CommandResult r =
       RunSqgrasp("record --out " + rec + " --frames " + std::to_string(frames) + " --seed 11");
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -123,7 +124,8 @@ TEST(CaptureCli, ReplaysARecordingThroughFakenect) {
   EXPECT_EQ(CountFrameLines(lines), frames);
   ASSERT_FALSE(lines.empty());
   EXPECT_NE(lines.back().find("\"end_of_stream\": true"), std::string::npos) << lines.back();
-  EXPECT_NE(lines.back().find("\"frames\": 5"), std::string::npos) << lines.back();
+  EXPECT_NE(lines.back().find("\"frames\": " + std::to_string(frames)), std::string::npos)
+      << lines.back();
   EXPECT_NE(lines.back().find("fakenect replay"), std::string::npos) << lines.back();
   EXPECT_NE(lines[0].find("\"rgb\": true"), std::string::npos) << lines[0];
 

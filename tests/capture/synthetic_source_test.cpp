@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
+#include "sanitizer.hpp"
 #include "sqgrasp/io/config_file.hpp"
 
 namespace sqgrasp {
@@ -44,7 +45,7 @@ TEST(SyntheticSource, DeliversTheRingWithGroundTruth) {
 
 TEST(SyntheticSource, SameOptionsSameFramesAndRangesAreKept) {
   capture::SyntheticSourceOptions o;
-  o.frames = 4;
+  o.frames = testing::UnderSanitizer() ? 2 : 4;  // a frame costs seconds of CPU under ASan
   o.objects = 2;
   o.distance_min = 0.7;
   o.distance_max = 0.9;

@@ -98,9 +98,10 @@ std::string Untimed(const char* line) {
   return std::regex_replace(line, times, "");
 }
 
-std::vector<std::string> RunLines(int frames) {
+// A synthetic source of `distinct` frames, round and round.
+std::vector<std::string> RunLines(int distinct, int frames) {
   capture::SyntheticSourceOptions o;
-  o.frames = 6;
+  o.frames = distinct;
   o.rate_hz = 0.0;
   SyntheticSource source(o, SceneOptions{}, SensorOptions{}, Intrinsics::KinectV1Depth());
   EXPECT_TRUE(source.Start().ok());
@@ -118,15 +119,19 @@ std::vector<std::string> RunLines(int frames) {
 }
 
 TEST(LoopTest, WithoutADeadlineTheSameFramesGiveTheSameLines) {
-  const std::vector<std::string> a = RunLines(12);
-  const std::vector<std::string> b = RunLines(12);
+  // Six distinct frames twice round (three, once and a frame, under ASan, where rendering a
+  // frame costs seconds of CPU).
+  const int distinct = testing::UnderSanitizer() ? 3 : 6;
+  const int frames = testing::UnderSanitizer() ? distinct + 1 : 2 * distinct;
+  const std::vector<std::string> a = RunLines(distinct, frames);
+  const std::vector<std::string> b = RunLines(distinct, frames);
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i], b[i]) << "frame " << i;
   EXPECT_NE(a[0].find("\"best\": {\"object\": "), std::string::npos) << a[0];
   EXPECT_EQ(a[0].find("timing_ms"), std::string::npos);
   // The ring came round: the same frame gives the same line but for its index.
   const std::regex index(R"("frame_index": \d+)");
-  EXPECT_EQ(std::regex_replace(a[0], index, ""), std::regex_replace(a[6], index, ""));
+  EXPECT_EQ(std::regex_replace(a[0], index, ""), std::regex_replace(a[distinct], index, ""));
 }
 
 TEST(LoopTest, DeadlineLeavesObjectsOutTakesThemFirstNextFrameAndCountsMisses) {

@@ -21,6 +21,7 @@
 #include "cli_runner.hpp"
 #include "mock/mock_hal.hpp"
 #include "run_service.hpp"
+#include "sanitizer.hpp"
 #include "sqgrasp/io/config_file.hpp"
 #include "sqgrasp/io/png.hpp"
 #include "sqgrasp/sim/synthetic_source.hpp"
@@ -117,7 +118,12 @@ TEST(ServiceTest, WholeRunProcessAllocatesNothingWithTheArmPickingAndTheServiceM
   setenv("WATCHDOG_USEC", "50000", 1);  // a ping every 10 ms: sd_notify runs often
   const StderrTo log_file(testing::TempDir() + "/alloc-log.txt");
 
-  VariedRingSource source(24, 100);
+  // Under ASan (rendering a scene of the ring costs seconds of CPU there) a ring of 12,
+  // the arm three Kinect periods per frame and 300 counted frames: still several picks,
+  // snapshots and watchdog pings while counting; Release runs 24 scenes and 1000 frames.
+  const int ring = testing::UnderSanitizer() ? 12 : 24;
+  const std::uint64_t counted_frames = testing::UnderSanitizer() ? 300 : 1000;
+  VariedRingSource source(ring, 100);
   ASSERT_TRUE(source.Start().ok()) << source.Start().reason();
   Logger log(runtime::LogLevel::kDebug);  // every log line of the arm, too
   std::FILE* report = NullFile();
@@ -129,14 +135,15 @@ TEST(ServiceTest, WholeRunProcessAllocatesNothingWithTheArmPickingAndTheServiceM
   outputs.json = true;
   outputs.trace = trace;
   outputs.window = 4096;
-  outputs.simulated_arm_period_us = 33333;  // the arm moves a Kinect period per frame
+  // The arm moves a Kinect period per frame (three under ASan).
+  outputs.simulated_arm_period_us = testing::UnderSanitizer() ? 100000 : 33333;
   RunService service(config, &source, &log, outputs);
   ASSERT_NE(service.arm(), nullptr);
 
   // Warm-up: the ring once round and one whole pick.
   int steps = 0;
-  while (steps < 20000 && (service.reported() < 48 || service.arm()->picks_started() < 1 ||
-                           !service.arm()->idle())) {
+  while (steps < 20000 && (service.reported() < static_cast<std::uint64_t>(2 * ring) ||
+                           service.arm()->picks_started() < 1 || !service.arm()->idle())) {
     service.Step();
     systemd.Drain();
     ++steps;
@@ -148,7 +155,7 @@ TEST(ServiceTest, WholeRunProcessAllocatesNothingWithTheArmPickingAndTheServiceM
   const std::uint64_t frames_before = service.reported();
 
   const testing::AllocationScope scope;
-  while (service.reported() < frames_before + 1000) {
+  while (service.reported() < frames_before + counted_frames) {
     service.Step();
     systemd.Drain();
   }
