@@ -183,17 +183,3 @@ set_tests_properties(install_consumer PROPERTIES TIMEOUT 600 PROCESSORS 2)
 add_test(NAME install_unit_verify
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/unit_verify_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(install_unit_verify PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
-
-# The sanitizer build compiles the test files themselves at -O0: the code under test (the
-# libraries of src/ and hal/, the programs the tests run) stays at -O1 with its
-# instrumentation, and a test file's own code (GoogleTest's macros, the checks) costs half
-# the compile time at -O0 for no finding less (README "Sanitizers").
-if(SQGRASP_SANITIZE OR SQGRASP_FUZZ)
-  get_property(_test_targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)
-  foreach(_target IN LISTS _test_targets)
-    get_target_property(_type ${_target} TYPE)
-    if(_type STREQUAL "EXECUTABLE")
-      target_compile_options(${_target} PRIVATE -O0)
-    endif()
-  endforeach()
-endif()
