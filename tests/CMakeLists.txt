@@ -1,11 +1,15 @@
 # The GoogleTest suite, one folder per layer (as include/sqgrasp/ and src/), one
 # executable per test file; benchmarks are not here. support/: what the tests share (the
-# heap-allocation counter, the command runner).
+# heap-allocation counter, the command runner, the segmentation tests' scenes).
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_library(sqgrasp_alloc_counter STATIC support/alloc_counter.cpp)
 target_include_directories(sqgrasp_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+# The segmentation tests' stages and synthetic-Kinect scenes (segment_test, regions_test).
+add_library(sqgrasp_kinect_scene STATIC support/kinect_scene.cpp)
+target_include_directories(sqgrasp_kinect_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(sqgrasp_kinect_scene PUBLIC sqgrasp_perception sqgrasp_sim)
 
 # sqgrasp_test(<folder/name> <libraries...>): tests/<folder>/<name>.cpp -> executable <name>.
 function(sqgrasp_test path)
@@ -62,8 +66,8 @@ gtest_discover_tests(kinect_source_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 
 # perception
 sqgrasp_test(perception/plane_test sqgrasp_perception)
 sqgrasp_test(perception/normals_test sqgrasp_perception)
-sqgrasp_test(perception/segment_test sqgrasp_perception sqgrasp_sim)
-sqgrasp_test(perception/regions_test sqgrasp_perception sqgrasp_sim)
+sqgrasp_test(perception/segment_test sqgrasp_kinect_scene)
+sqgrasp_test(perception/regions_test sqgrasp_kinect_scene)
 sqgrasp_test(perception/outliers_test sqgrasp_perception)
 sqgrasp_test(perception/pose_test sqgrasp_perception)
 sqgrasp_test(perception/mirror_test sqgrasp_perception)

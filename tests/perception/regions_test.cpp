@@ -13,43 +13,20 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "sqgrasp/perception/normals.hpp"
-#include "sqgrasp/perception/plane.hpp"
-#include "sqgrasp/perception/segment.hpp"
-#include "sqgrasp/sim/scene.hpp"
+#include "kinect_scene.hpp"
 
 namespace sqgrasp {
 namespace {
 
-// Plane -> candidates -> normals -> segment -> regions, each workspace built once.
-struct Stages {
-  PlaneOptions plane_options;
-  WorkspaceOptions workspace_options;
-  NormalsOptions normals_options;
-  SegmentOptions segment_options;
+// The stages up to segmentation, then the region pass, each workspace built once.
+struct Stages : testing::SegmentStages {
   RegionOptions region_options;
-  PlaneWorkspace plane_ws{plane_options};
-  CandidateMask mask{640 * 480};
-  NormalsWorkspace normals_ws{normals_options, 640, 480};
-  SegmentWorkspace segment_ws{640, 480, 32};
   RegionWorkspace region_ws{640, 480, 32};
-  PlaneResult plane;
-  NormalsResult normals;
-  SegmentResult segment;
   int segmented{0};  // objects before the region pass
   RegionResult regions;
 
   Status Run(const OrganizedCloud& cloud) {
-    Status s = RunPlane(plane_options, PlaneInput{&cloud, nullptr}, plane_ws, &plane);
-    if (!s.ok()) return s;
-    s = MarkCandidates(workspace_options, cloud, plane, &mask);
-    if (!s.ok()) return s;
-    s = RunNormals(normals_options, NormalsInput{&cloud, mask.data()}, normals_ws, &normals);
-    if (!s.ok()) return s;
-    s = RunSegment(
-        segment_options,
-        SegmentInput{&cloud, &mask, &normals, &plane.plane, workspace_options.max_height, &plane},
-        segment_ws, &segment);
+    const Status s = SegmentStages::Run(cloud);
     if (!s.ok()) return s;
     segmented = segment.object_count;
     return RunRegions(region_options, RegionInput{&cloud, &normals, &plane.plane}, region_ws,
@@ -58,29 +35,9 @@ struct Stages {
 };
 
 // A table with objects seen by the synthetic Kinect (calibrated defaults), ground truth.
-struct KinectScene {
-  Scene scene;
-  SensorFrame frame{Intrinsics::KinectV1Depth(), 8};
-
-  // A shape with its lowest point `base` above the table top, at (x, y), yawed.
-  void Add(ObjectKind kind, const Shape& shape, double x, double y, double yaw, double base = 0.0) {
-    SceneObject o;
-    o.kind = kind;
-    o.shape = shape;
-    o.X_WO = RigidTransform::Identity();
-    o.X_WO.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    o.X_WO.translation() =
-        Eigen::Vector3d(x, y, scene.table.height + base + BoundingBox(shape).half_extents.z());
-    scene.objects.push_back(o);
-  }
-  void AddBox(const Eigen::Vector3d& half, double x, double y, double yaw, double base = 0.0) {
-    Add(ObjectKind::kBox, Shape::Superellipsoid({half, 0.1, 0.1}), x, y, yaw, base);
-  }
+struct KinectScene : testing::KinectScene {
   Status Render(double distance, double elevation_deg, double yaw_deg, std::uint64_t seed = 1) {
-    scene.X_WC =
-        CameraLookingAt(scene.table.TopCenter(), CameraPose{distance, elevation_deg, yaw_deg});
-    SceneRenderer renderer(8);
-    return renderer.Render(scene, SensorOptions{}, seed, &frame);
+    return testing::KinectScene::Render(distance, elevation_deg, yaw_deg, SensorOptions{}, seed);
   }
   // Every object's pixels in the first object's colour (shading kept as the chromaticity
   // of that colour): the region pass must decide from the geometry.
@@ -95,21 +52,6 @@ struct KinectScene {
           Rgb{static_cast<std::uint8_t>(to.r * shade), static_cast<std::uint8_t>(to.g * shade),
               static_cast<std::uint8_t>(to.b * shade)};
     }
-  }
-  // IoU of the best object for truth object k (labels k + 1), over pixels with depth.
-  double BestIoU(const SegmentResult& s, int k) const {
-    double best = 0.0;
-    for (int o = 0; o < s.object_count; ++o) {
-      int inter = 0, uni = 0;
-      for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
-        if (!IsFinite(frame.cloud[i])) continue;
-        const bool a = frame.labels[i] == k + 1, b = s.labels[i] == o;
-        inter += a && b;
-        uni += a || b;
-      }
-      if (uni > 0) best = std::max(best, static_cast<double>(inter) / uni);
-    }
-    return best;
   }
 };
 
@@ -248,10 +190,8 @@ TEST(RegionsTest, DeterministicAndAllocationFree) {
   const int objects = st.segment.object_count;
   std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
   // Again from the segmentation, counting allocations around the pass alone.
-  const SegmentInput in{
-      &ks.frame.cloud, &st.mask, &st.normals, &st.plane.plane, st.workspace_options.max_height,
-      &st.plane};
-  ASSERT_TRUE(RunSegment(st.segment_options, in, st.segment_ws, &st.segment).ok());
+  ASSERT_TRUE(
+      RunSegment(st.segment_options, st.Input(ks.frame.cloud), st.segment_ws, &st.segment).ok());
   Status s;
   {
     testing::AllocationScope scope;

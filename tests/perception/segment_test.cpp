@@ -16,6 +16,7 @@
 #include <utility>
 
 #include "alloc_counter.hpp"
+#include "kinect_scene.hpp"
 #include "perception_fixtures.hpp"
 #include "sqgrasp/perception/normals.hpp"
 #include "sqgrasp/perception/plane.hpp"
@@ -24,36 +25,11 @@
 namespace sqgrasp {
 namespace {
 
+using testing::KinectScene;
 using testing::Orbit;
 using testing::TestScene;
 
-// Plane -> candidates -> normals -> segment, each workspace built once.
-struct Stages {
-  PlaneOptions plane_options;
-  WorkspaceOptions workspace_options;
-  NormalsOptions normals_options;
-  SegmentOptions segment_options;
-  PlaneWorkspace plane_ws{plane_options};
-  CandidateMask mask{640 * 480};
-  NormalsWorkspace normals_ws{normals_options, 640, 480};
-  SegmentWorkspace segment_ws{640, 480, 32};
-  PlaneResult plane;
-  NormalsResult normals;
-  SegmentResult segment;
-
-  Status Run(const OrganizedCloud& cloud) {
-    Status s = RunPlane(plane_options, PlaneInput{&cloud, nullptr}, plane_ws, &plane);
-    if (!s.ok()) return s;
-    s = MarkCandidates(workspace_options, cloud, plane, &mask);
-    if (!s.ok()) return s;
-    s = RunNormals(normals_options, NormalsInput{&cloud, mask.data()}, normals_ws, &normals);
-    if (!s.ok()) return s;
-    return RunSegment(
-        segment_options,
-        SegmentInput{&cloud, &mask, &normals, &plane.plane, workspace_options.max_height, &plane},
-        segment_ws, &segment);
-  }
-};
+using Stages = testing::SegmentStages;
 
 struct Rendered {
   OrganizedCloud cloud;
@@ -289,46 +265,10 @@ TEST(SegmentTest, WorkspaceReuseLeavesNoStaleLabels) {
   EXPECT_GT(off_objects, 200000);
 }
 
-// A table with the given objects (kind, shape, x, y, yaw on the table top), seen by the
-// synthetic Kinect with every defect on, and the frame's ground truth.
-struct KinectScene {
-  Scene scene;
-  SensorFrame frame{Intrinsics::KinectV1Depth(), 8};
-
-  void Add(ObjectKind kind, const Shape& shape, double x, double y, double yaw) {
-    SceneObject o;
-    o.kind = kind;
-    o.shape = shape;
-    o.X_WO = RigidTransform::Identity();
-    o.X_WO.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    o.X_WO.translation() =
-        Eigen::Vector3d(x, y, scene.table.height + BoundingBox(shape).half_extents.z());
-    scene.objects.push_back(o);
-  }
-  Status Render(double distance, double elevation_deg, double yaw_deg, std::uint64_t seed) {
-    scene.X_WC =
-        CameraLookingAt(scene.table.TopCenter(), CameraPose{distance, elevation_deg, yaw_deg});
-    SceneRenderer renderer(8);
-    // The sensor model these cases were tuned on; the calibrated default (issue 17) loses
-    // mug rims and insides (bench_perception), which is the segmentation's to handle.
-    return renderer.Render(scene, SensorOptions::KinectV1Uncalibrated(), seed, &frame);
-  }
-  // IoU of the best object for truth object k (labels k + 1), over pixels with depth.
-  double BestIoU(const SegmentResult& s, int k) const {
-    double best = 0.0;
-    for (int o = 0; o < s.object_count; ++o) {
-      int inter = 0, uni = 0;
-      for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
-        if (!IsFinite(frame.cloud[i])) continue;
-        const bool a = frame.labels[i] == k + 1, b = s.labels[i] == o;
-        inter += a && b;
-        uni += a || b;
-      }
-      if (uni > 0) best = std::max(best, static_cast<double>(inter) / uni);
-    }
-    return best;
-  }
-};
+// The sensor model the synthetic-Kinect cases here were tuned on (every defect on); the
+// calibrated default (issue 17) loses mug rims and insides (bench_perception), which is the
+// segmentation's to handle.
+SensorOptions TunedSensor() { return SensorOptions::KinectV1Uncalibrated(); }
 
 MugShape TestMug() {
   MugShape m;
@@ -347,7 +287,7 @@ std::pair<int, double> SegmentMug(const SegmentOptions& options, double elevatio
                                   std::uint64_t seed) {
   KinectScene ks;
   ks.Add(ObjectKind::kMug, Shape::Mug(TestMug()), 0.0, 0.0, 0.4);
-  EXPECT_TRUE(ks.Render(0.95, elevation, yaw, seed).ok());
+  EXPECT_TRUE(ks.Render(0.95, elevation, yaw, TunedSensor(), seed).ok());
   Stages st;
   st.segment_options = options;
   EXPECT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
@@ -402,14 +342,12 @@ TEST(SegmentTest, ContainedPartMergeIsDeterministicAndAllocationFree) {
   KinectScene ks;
   ks.Add(ObjectKind::kMug, Shape::Mug(TestMug()), 0.0, 0.0, 0.4);
   ks.Add(ObjectKind::kScrewdriver, Shape::Screwdriver(sd), 0.02, 0.1, 0.3);
-  ASSERT_TRUE(ks.Render(0.95, 80.0, 30.0, 3).ok());
+  ASSERT_TRUE(ks.Render(0.95, 80.0, 30.0, TunedSensor(), 3).ok());
   Stages st;
   ASSERT_TRUE(st.Run(ks.frame.cloud).ok());
   EXPECT_GT(st.segment.merged_small, 0);
   std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
-  const SegmentInput in{
-      &ks.frame.cloud, &st.mask, &st.normals, &st.plane.plane, st.workspace_options.max_height,
-      &st.plane};
+  const SegmentInput in = st.Input(ks.frame.cloud);
   testing::AllocationScope scope;
   const Status s = RunSegment(st.segment_options, in, st.segment_ws, &st.segment);
   EXPECT_EQ(scope.count(), 0u);
@@ -458,7 +396,7 @@ TEST(SegmentTest, ThinShaftJoinsItsHandleNotTheBlockBesideIt) {
   ks.Add(ObjectKind::kScrewdriver, Shape::Screwdriver(sd), 0.0, 0.0, 0.0);
   ks.Add(ObjectKind::kBox, Shape::Superellipsoid({Eigen::Vector3d(0.03, 0.03, 0.04), 0.1, 0.1}),
          -0.05, 0.06, 0.0);
-  ASSERT_TRUE(ks.Render(0.8, 60.0, 10.0, 9).ok());
+  ASSERT_TRUE(ks.Render(0.8, 60.0, 10.0, TunedSensor(), 9).ok());
   Stages st;
   ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
   EXPECT_EQ(st.segment.object_count, 2);
