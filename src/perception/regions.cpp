@@ -11,9 +11,11 @@
 namespace sqgrasp {
 namespace {
 
-constexpr double kBin = 0.004;        // height bin, m
-constexpr double kValleyShare = 0.2;  // the valley between two tops, of the smaller peak
-constexpr int kMaxSplitsLimit = 8;    // max_splits' upper bound (sizes the piece table)
+constexpr double kBin = 0.004;         // height bin, m
+constexpr double kValleyShare = 0.2;   // the valley between two tops, of the smaller peak
+constexpr double kSideTiltDeg = 20.0;  // a side pixel's normal within this of horizontal
+constexpr double kSideTurnDeg = 25.0;  // and of the footprint edge's normal beside it
+constexpr int kMaxSplitsLimit = 8;     // max_splits' upper bound (sizes the piece table)
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 double DegToRad(double deg) { return deg * 3.14159265358979323846 / 180.0; }
@@ -70,7 +72,9 @@ class RegionPass {
         cloud_(*in.cloud),
         normals_(in.normals->normals),
         ws_(ws),
-        cos_top_(static_cast<float>(std::cos(DegToRad(o.top_angle_deg)))) {
+        cos_top_(static_cast<float>(std::cos(DegToRad(o.top_angle_deg)))),
+        sin_side_tilt_(static_cast<float>(std::sin(DegToRad(kSideTiltDeg)))),
+        cos_side_turn_(std::cos(DegToRad(kSideTurnDeg))) {
     n_ = in.plane->n.cast<float>();
     d_ = static_cast<float>(in.plane->d);
     // Any orthonormal pair spanning the plane.
@@ -117,16 +121,17 @@ class RegionPass {
     Eigen::Vector2d* lh = ws_.hull_.data() + (2 * RegionWorkspace::kHullBins + 3);
     const int lower_hull = Hull(m, lh);
     if (lower_hull < 3 || MinAreaRectangle(lh, lower_hull).width < o_.min_top_width) return false;
-    // The split: above the lower top, and below it along the footprint's edge (the upper
-    // object's sides down to the table; the lower's sides under an overhang lie inside).
+    // The split: above the lower top and, below it, the sides that continue the upper
+    // object's faces: along its footprint's edge, facing out of it (a vertical face down
+    // to the support when it stands beside the lower object). The lower object's sides
+    // under an overhang lie farther inside; those that the edge crosses (the upper object
+    // turned on the lower one) face another way; its top's rim faces up.
     int upper = 0;
     for (int j = 0; j < n; ++j) {
       const int i = pixels[j];
       bool is_upper = IsAbove(i);
       if (!is_upper && std::isfinite(ws_.height_[i]) && !IsLower(i)) {
-        const Eigen::Vector2d q = Project(i);
-        is_upper = InsideConvexPolygon(uh, upper_hull_, q, o_.margin) &&
-                   !InsideConvexPolygon(uh, upper_hull_, q, -o_.margin);
+        is_upper = ContinuesSide(uh, i);
       }
       ws_.side_[i] = is_upper ? 1 : 0;
       upper += is_upper;
@@ -222,6 +227,37 @@ class RegionPass {
   bool IsLower(int i) const {
     return ws_.up_[i] && std::abs(ws_.height_[i] - lower_h_) <= tolerance_;
   }
+  // Pixel i projects within margin of the upper footprint's edge (hull uh, counter-
+  // clockwise) and its normal is near horizontal and near the outward normal of the
+  // nearest edge.
+  bool ContinuesSide(const Eigen::Vector2d* uh, int i) const {
+    const Point3f& nm = normals_[i];
+    if (!std::isfinite(nm.x()) || std::abs(n_.dot(nm)) > sin_side_tilt_) return false;
+    const Eigen::Vector2d q = Project(i);
+    if (!InsideConvexPolygon(uh, upper_hull_, q, o_.margin) ||
+        InsideConvexPolygon(uh, upper_hull_, q, -o_.margin)) {
+      return false;
+    }
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Vector2d out = Eigen::Vector2d::Zero();
+    for (int a = 0; a < upper_hull_; ++a) {
+      const Eigen::Vector2d& p0 = uh[a];
+      const Eigen::Vector2d& p1 = uh[(a + 1) % upper_hull_];
+      const Eigen::Vector2d e = p1 - p0;
+      const double len2 = e.squaredNorm();
+      if (len2 <= 0.0) continue;
+      const double t = std::clamp((q - p0).dot(e) / len2, 0.0, 1.0);
+      const double d2 = (p0 + t * e - q).squaredNorm();
+      if (d2 < best) {
+        best = d2;
+        out = Eigen::Vector2d(e.y(), -e.x());  // outward for a counter-clockwise hull
+      }
+    }
+    const Eigen::Vector3d n = nm.cast<double>();
+    const Eigen::Vector2d h(e1_.dot(n), e2_.dot(n));
+    const double norms = h.norm() * out.norm();
+    return norms > 0.0 && std::abs(h.dot(out)) >= cos_side_turn_ * norms;
+  }
   Eigen::Vector2d Project(int i) const {
     const Point3f& p = cloud_[static_cast<std::size_t>(i)];
     const Eigen::Vector3d v = p.cast<double>();
@@ -240,6 +276,8 @@ class RegionPass {
   const Point3f* normals_;
   RegionWorkspace& ws_;
   const float cos_top_;
+  const float sin_side_tilt_;  // |n . up| of a side pixel at most this
+  const double cos_side_turn_;
   Eigen::Vector3f n_;
   float d_{0.0f};
   Eigen::Vector3d e1_, e2_;

@@ -1,7 +1,8 @@
 // The region pass after segmentation, on the synthetic Kinect: a box on a box splits into
-// two (it is one segment without the pass), a tall box touching a lower one splits, while
-// one box (in two colours), a mug seen from above, a cylinder and a lying cylinder stay
-// one; pieces of a cylinder split by a box in front are one object after the pass, two
+// two (it is one segment without the pass), also yawed against the lower box with the
+// lower box whole; a tall box touching a lower one splits, also behind it; one box (in
+// two colours), a mug seen from above, a cylinder and a lying cylinder beside a low box
+// stay whole; pieces of a cylinder split by a box in front are one object after the pass, two
 // objects behind one occluder stay two; disabled, nothing changes; no allocation, the
 // same output every run; bad options are refused.
 #include "sqgrasp/perception/regions.hpp"
@@ -89,6 +90,29 @@ TEST(RegionsTest, BoxOnABoxSplits) {
   EXPECT_GE(merged, 4);
 }
 
+TEST(RegionsTest, BoxOnARotatedBoxLeavesTheLowerWhole) {
+  // The upper box yawed against the lower one and off its centre: its footprint's edge
+  // crosses the lower box's sides, which stay the lower box's, as does the rim of its top.
+  int merged = 0;
+  for (const double elevation : {40.0, 55.0, 70.0}) {
+    for (const double yaw : {-20.0, 30.0, 150.0}) {
+      KinectScene ks;
+      ks.AddBox(Eigen::Vector3d(0.06, 0.05, 0.04), 0.0, 0.0, 0.0);
+      ks.AddBox(Eigen::Vector3d(0.05, 0.035, 0.03), 0.02, 0.01, 0.7, 0.08);
+      ASSERT_TRUE(ks.Render(0.8, elevation, yaw).ok());
+      ks.OneColour();
+      Stages st;
+      ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+      if (st.segmented != 1) continue;
+      ++merged;
+      EXPECT_EQ(st.segment.object_count, 2) << elevation << " " << yaw;
+      EXPECT_GT(ks.BestIoU(st.segment, 0), 0.8) << elevation << " " << yaw;
+      EXPECT_GT(ks.BestIoU(st.segment, 1), 0.8) << elevation << " " << yaw;
+    }
+  }
+  EXPECT_GE(merged, 4);
+}
+
 TEST(RegionsTest, TallBoxTouchingALowerOneSplits) {
   // Face to face, fronts flush: no depth step and no concave seam seen from the front.
   KinectScene ks;
@@ -102,6 +126,23 @@ TEST(RegionsTest, TallBoxTouchingALowerOneSplits) {
   EXPECT_EQ(st.segment.object_count, 2);
   EXPECT_GT(ks.BestIoU(st.segment, 0), 0.8);
   EXPECT_GT(ks.BestIoU(st.segment, 1), 0.8);
+}
+
+TEST(RegionsTest, TallBoxBehindALowerOneSplits) {
+  // The lower box in front hides the tall one's lower sides: what shows of them, along
+  // its footprint's edge, is still the tall box's.
+  for (const double yaw : {-30.0, 0.0, 30.0}) {
+    KinectScene ks;
+    ks.AddBox(Eigen::Vector3d(0.05, 0.04, 0.07), 0.0, 0.04, 0.0);
+    ks.AddBox(Eigen::Vector3d(0.05, 0.04, 0.035), 0.0, -0.04, 0.0);
+    ASSERT_TRUE(ks.Render(0.8, 45.0, yaw).ok());
+    ks.OneColour();
+    Stages st;
+    ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+    EXPECT_EQ(st.segment.object_count, 2) << yaw;
+    EXPECT_GT(ks.BestIoU(st.segment, 0), 0.8) << yaw;
+    EXPECT_GT(ks.BestIoU(st.segment, 1), 0.8) << yaw;
+  }
 }
 
 TEST(RegionsTest, OneBoxInTwoColoursStaysOne) {
@@ -150,6 +191,26 @@ TEST(RegionsTest, SingleObjectsStayOne) {
     ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
     EXPECT_EQ(st.regions.splits, 0) << static_cast<int>(c.kind) << " " << c.elevation;
     EXPECT_EQ(st.segment.object_count, st.segmented);
+  }
+}
+
+TEST(RegionsTest, LyingCylinderBesideALowBoxStaysWhole) {
+  // A cylinder on its side (its top a curved strip) touching a flat box lower than it.
+  for (const double elevation : {35.0, 55.0, 75.0}) {
+    KinectScene ks;
+    ks.Add(ObjectKind::kCylinder,
+           Shape::Superellipsoid({Eigen::Vector3d(0.04, 0.04, 0.08), 0.1, 1.0}), 0.0, 0.0, 0.0);
+    SceneObject& lying = ks.scene.objects.back();
+    lying.X_WO.linear() = Eigen::AngleAxisd(0.5 * kPi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    lying.X_WO.translation().z() = ks.scene.table.height + 0.04;
+    ks.AddBox(Eigen::Vector3d(0.05, 0.04, 0.015), 0.0, 0.08, 0.0);
+    ASSERT_TRUE(ks.Render(0.8, elevation, 20.0).ok());
+    ks.OneColour();
+    Stages st;
+    ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+    EXPECT_GT(ks.BestIoU(st.segment, 0), 0.8) << elevation;
+    EXPECT_GT(ks.BestIoU(st.segment, 1), 0.8) << elevation;
+    EXPECT_EQ(st.segment.object_count, 2) << elevation;
   }
 }
 

@@ -17,12 +17,16 @@
 //     its pixels outside that footprint grown by margin: a mug's floor inside its walls
 //     does not split), and it is no strip (the min-area rectangle of its footprint at
 //     least min_top_width wide: the top of a handle or a screwdriver's shaft).
-//  3. Split: the upper object is those pixels and, below them, the pixels within margin of
-//     its footprint's edge (its vertical sides down to the table, when it stands beside
-//     the lower one; the lower object's sides under an overhang lie farther inside), but
-//     not the lower top's own pixels; the rest stay the lower object. Both need
-//     min_object_pixels, else nothing changes. The lower object is examined again (a third
-//     object beside it), at most max_splits times per object.
+//  3. Split: the upper object is those pixels and, below them, the sides that continue
+//     its faces: pixels within margin of its footprint's edge whose normal is within 20 deg
+//     of horizontal and within 25 deg of the outward normal of the nearest footprint edge
+//     (its vertical faces down to the support when it stands beside the lower one), but
+//     not the lower top's own pixels. The lower object's sides under an overhang lie
+//     farther inside; those that the footprint's edge crosses (the upper object turned on
+//     the lower one) face another way; the rim of its top faces up: they stay the lower
+//     object, with the rest. Both need min_object_pixels, else nothing changes. The lower
+//     object is examined again (a third object beside it), at most max_splits times per
+//     object.
 //  4. Output: the objects (at most the segmentation's max_objects, the largest kept),
 //     ordered by decreasing size, their pixels in raster order, and the label image, in
 //     the SegmentResult form. A frame without a split leaves the segmentation's result as
