@@ -159,6 +159,10 @@ fit:
   round_axis_ratio: 0.85      # ... round: smaller horizontal axis >= this x the larger
   round_max_e2_deviation: 0.2 # ... and |e2 - 1| <= this
   round_max_axis_change: 0.5  # refine_max_axis_change of the round refinement
+  work_budget: 100000         # point residuals per fit over all its solves; once spent, every
+                              # solve stops at its next iteration (bounds a fit's work)
+  hold_at_bounds: false       # a parameter at its bound whose descent points out of the box is
+                              # held for the step (fewer iterations; moves the fits)
 
 gripper:
   # A two-finger parallel-jaw gripper; defaults: a Robotiq 2F-85 class gripper. Gripper

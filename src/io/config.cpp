@@ -230,6 +230,10 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Read("round_max_e2_deviation", o.round_max_e2_deviation, 0.0, 1.8);
   s.Read("round_max_axis_change", o.round_max_axis_change, 0.0, 10.0);
   s.Read("diamond_check", o.diamond_check);
+  int work_budget = static_cast<int>(std::min<long>(o.work_budget, 1 << 30));
+  s.Read("work_budget", work_budget, 1, 1 << 30);
+  o.work_budget = work_budget;
+  s.Read("hold_at_bounds", o.hold_at_bounds);
   if (!(o.min_axis < o.max_axis)) s.Fail("max_axis", "must be larger than min_axis");
   s.Finish();
 }

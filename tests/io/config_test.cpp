@@ -81,6 +81,25 @@ TEST(ConfigTest, ShippedFitSectionEqualsBuiltInDefaults) {
   EXPECT_EQ(file.round_axis_ratio, def.round_axis_ratio);
   EXPECT_EQ(file.round_max_e2_deviation, def.round_max_e2_deviation);
   EXPECT_EQ(file.round_max_axis_change, def.round_max_axis_change);
+  EXPECT_EQ(file.work_budget, def.work_budget);
+  EXPECT_EQ(file.hold_at_bounds, def.hold_at_bounds);
+}
+
+// The fit's work bound and the bounds' active set are read from the fit section and
+// range-checked like the other keys.
+TEST(ConfigTest, FitWorkBudgetAndHoldAtBoundsAreReadAndChecked) {
+  const FitOptions fit =
+      LoadConfigText("fit:\n  work_budget: 25000\n  hold_at_bounds: true\n", "t.yaml").pipeline.fit;
+  EXPECT_EQ(fit.work_budget, 25000);
+  EXPECT_TRUE(fit.hold_at_bounds);
+  const FitOptions def = LoadConfigText("fit:\n  mode: full\n", "t.yaml").pipeline.fit;
+  EXPECT_EQ(def.work_budget, FitOptions{}.work_budget);
+  EXPECT_EQ(def.hold_at_bounds, FitOptions{}.hold_at_bounds);
+  EXPECT_EQ(ErrorOf("fit:\n  work_budget: 0\n"),
+            "test.yaml:2: fit.work_budget: must be in [1, 1073741824], got 0");
+  EXPECT_NE(ErrorOf("fit:\n  work_budget: 2000000000\n").find("must be in"), std::string::npos);
+  EXPECT_NE(ErrorOf("fit:\n  work_budget: 1.5\n").find("whole number"), std::string::npos);
+  EXPECT_NE(ErrorOf("fit:\n  hold_at_bounds: 2\n").find("fit.hold_at_bounds"), std::string::npos);
 }
 
 // Found by fuzz_config: a plain scalar folded over lines ("box,mug" then "ects:24") put a
