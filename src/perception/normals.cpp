@@ -27,10 +27,7 @@ NormalsWorkspace::NormalsWorkspace(const NormalsOptions& /*options*/, int max_wi
     : max_width_(max_width), max_height_(max_height) {
   const std::size_t table = static_cast<std::size_t>(max_width + 1) * (max_height + 1);
   const std::size_t pixels = static_cast<std::size_t>(max_width) * max_height;
-  sx_.assign(table, 0.0);
-  sy_.assign(table, 0.0);
-  sz_.assign(table, 0.0);
-  sn_.assign(table, 0);
+  sums_.assign(table, SumCell{0.0, 0.0, 0.0, 0});
   smoothed_.assign(pixels, NanPoint());
   normals_.assign(pixels, NanPoint());
   span_u0_.assign(static_cast<std::size_t>(max_height), 0);
@@ -77,6 +74,48 @@ void MaskBounds(const std::uint8_t* mask, int W, int H, int* u0, int* v0, int* u
     if (*v1 < 0) *v0 = v;
     *v1 = v;
   }
+}
+
+// Tangent along (DU, DV) (one of them 1, the other 0) at pixel (u, v) of a W x H frame from
+// the smoothed points `s` (NaN: none) on the same surface as s[v W + u]: for the offsets o
+// from T down to 1, the central difference when both ends lie within step z o in depth of
+// it, else the one-sided difference to the end that does; false when no offset has one.
+// Pixels whose every offset lies inside the frame skip the bounds tests.
+template <int DU, int DV>
+inline bool Tangent(const Point3f* s, int W, int H, int u, int v, int T, float step,
+                    Eigen::Vector3f* t) {
+  const int i = v * W + u;
+  const Point3f& s0 = s[i];
+  const float z = s0.z();
+  const int at = DU ? u : v;
+  const int size = DU ? W : H;
+  const int stride = DU + DV * W;
+  const bool inside = at - T >= 0 && at + T < size;
+  for (int o = T; o >= 1; --o) {
+    const Point3f* plus = nullptr;
+    const Point3f* minus = nullptr;
+    if (inside || at + o < size) {
+      const Point3f& q = s[i + o * stride];
+      if (!std::isnan(q.z()) && std::abs(q.z() - z) <= step * z * o) plus = &q;
+    }
+    if (inside || at - o >= 0) {
+      const Point3f& q = s[i - o * stride];
+      if (!std::isnan(q.z()) && std::abs(q.z() - z) <= step * z * o) minus = &q;
+    }
+    if (plus != nullptr && minus != nullptr) {
+      *t = *plus - *minus;
+      return true;
+    }
+    if (plus != nullptr) {
+      *t = *plus - s0;
+      return true;
+    }
+    if (minus != nullptr) {
+      *t = s0 - *minus;
+      return true;
+    }
+  }
+  return false;
 }
 
 }  // namespace
@@ -154,17 +193,14 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   // Summed-area tables over the box: S[(v+1)*stride + u+1] = sum over [0..u] x [0..v] in
   // box coordinates (pixel (bu0 + u, bv0 + v)).
   const int stride = BW + 1;
-  for (int u = 0; u <= BW; ++u) {
-    ws.sx_[u] = ws.sy_[u] = ws.sz_[u] = 0.0;
-    ws.sn_[u] = 0;
-  }
+  NormalsWorkspace::SumCell* const sums = ws.sums_.data();
+  for (int u = 0; u <= BW; ++u) sums[u] = NormalsWorkspace::SumCell{0.0, 0.0, 0.0, 0};
   for (int v = 0; v < BH; ++v) {
     double rx = 0.0, ry = 0.0, rz = 0.0;
     std::int32_t rn = 0;
-    const std::size_t up = static_cast<std::size_t>(v) * stride;
-    const std::size_t row = up + stride;
-    ws.sx_[row] = ws.sy_[row] = ws.sz_[row] = 0.0;
-    ws.sn_[row] = 0;
+    const NormalsWorkspace::SumCell* const up = sums + static_cast<std::size_t>(v) * stride;
+    NormalsWorkspace::SumCell* const row = sums + static_cast<std::size_t>(v + 1) * stride;
+    row[0] = NormalsWorkspace::SumCell{0.0, 0.0, 0.0, 0};
     const int i0 = (bv0 + v) * W + bu0;
     for (int u = 0; u < BW; ++u) {
       const int i = i0 + u;
@@ -175,10 +211,8 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
         rz += p.z();
         ++rn;
       }
-      ws.sx_[row + u + 1] = ws.sx_[up + u + 1] + rx;
-      ws.sy_[row + u + 1] = ws.sy_[up + u + 1] + ry;
-      ws.sz_[row + u + 1] = ws.sz_[up + u + 1] + rz;
-      ws.sn_[row + u + 1] = ws.sn_[up + u + 1] + rn;
+      row[u + 1] = NormalsWorkspace::SumCell{up[u + 1].x + rx, up[u + 1].y + ry, up[u + 1].z + rz,
+                                             up[u + 1].n + rn};
     }
   }
   // Mean of the used points in the box of half-size r around (u, v) (box coordinates),
@@ -186,16 +220,16 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   auto box_mean = [&](int u, int v, int r, Point3f* out) {
     const int u0 = std::max(0, u - r), u1 = std::min(BW - 1, u + r);
     const int v0 = std::max(0, v - r), v1 = std::min(BH - 1, v + r);
-    const std::size_t a = static_cast<std::size_t>(v0) * stride + u0;
-    const std::size_t b = static_cast<std::size_t>(v0) * stride + u1 + 1;
-    const std::size_t c = static_cast<std::size_t>(v1 + 1) * stride + u0;
-    const std::size_t d = static_cast<std::size_t>(v1 + 1) * stride + u1 + 1;
-    const int n = ws.sn_[d] - ws.sn_[b] - ws.sn_[c] + ws.sn_[a];
+    const NormalsWorkspace::SumCell& a = sums[static_cast<std::size_t>(v0) * stride + u0];
+    const NormalsWorkspace::SumCell& b = sums[static_cast<std::size_t>(v0) * stride + u1 + 1];
+    const NormalsWorkspace::SumCell& c = sums[static_cast<std::size_t>(v1 + 1) * stride + u0];
+    const NormalsWorkspace::SumCell& d = sums[static_cast<std::size_t>(v1 + 1) * stride + u1 + 1];
+    const int n = d.n - b.n - c.n + a.n;
     if (n <= 0) return false;
     const double inv = 1.0 / n;
-    *out = Point3f(static_cast<float>((ws.sx_[d] - ws.sx_[b] - ws.sx_[c] + ws.sx_[a]) * inv),
-                   static_cast<float>((ws.sy_[d] - ws.sy_[b] - ws.sy_[c] + ws.sy_[a]) * inv),
-                   static_cast<float>((ws.sz_[d] - ws.sz_[b] - ws.sz_[c] + ws.sz_[a]) * inv));
+    *out = Point3f(static_cast<float>((d.x - b.x - c.x + a.x) * inv),
+                   static_cast<float>((d.y - b.y - c.y + a.y) * inv),
+                   static_cast<float>((d.z - b.z - c.z + a.z) * inv));
     return true;
   };
 
@@ -222,46 +256,16 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   }
 
   const int T = options.tangent_offset;
-  // Tangent along (du, dv) at pixel (u, v) (image coordinates) from smoothed points on the
-  // same surface; smoothed_ is NaN outside the row spans.
-  auto tangent = [&](int u, int v, int du, int dv, Eigen::Vector3f* t) {
-    const int i = v * W + u;
-    const Point3f& s0 = ws.smoothed_[i];
-    const float z = s0.z();
-    for (int o = T; o >= 1; --o) {
-      const int up = u + o * du, vp = v + o * dv, um = u - o * du, vm = v - o * dv;
-      const Point3f* plus = nullptr;
-      const Point3f* minus = nullptr;
-      if (up >= 0 && up < W && vp >= 0 && vp < H) {
-        const Point3f& q = ws.smoothed_[vp * W + up];
-        if (!std::isnan(q.z()) && std::abs(q.z() - z) <= step * z * o) plus = &q;
-      }
-      if (um >= 0 && um < W && vm >= 0 && vm < H) {
-        const Point3f& q = ws.smoothed_[vm * W + um];
-        if (!std::isnan(q.z()) && std::abs(q.z() - z) <= step * z * o) minus = &q;
-      }
-      if (plus != nullptr && minus != nullptr) {
-        *t = *plus - *minus;
-        return true;
-      }
-      if (plus != nullptr) {
-        *t = *plus - s0;
-        return true;
-      }
-      if (minus != nullptr) {
-        *t = s0 - *minus;
-        return true;
-      }
-    }
-    return false;
-  };
-
+  const Point3f* const smoothed = ws.smoothed_.data();
   for (int v = bv0; v <= bv1; ++v) {
     for (int u = span_u0[v]; u <= span_u1[v]; ++u) {
       const int i = v * W + u;
-      if (std::isnan(ws.smoothed_[i].z())) continue;
+      if (std::isnan(smoothed[i].z())) continue;
       Eigen::Vector3f tu, tv;
-      if (!tangent(u, v, 1, 0, &tu) || !tangent(u, v, 0, 1, &tv)) continue;
+      if (!Tangent<1, 0>(smoothed, W, H, u, v, T, step, &tu) ||
+          !Tangent<0, 1>(smoothed, W, H, u, v, T, step, &tv)) {
+        continue;
+      }
       Eigen::Vector3f n = tu.cross(tv);
       const float len = n.norm();
       if (!(len > 1e-12f)) continue;

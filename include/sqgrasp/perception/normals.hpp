@@ -67,10 +67,14 @@ class NormalsWorkspace {
   std::vector<std::int32_t> written_u0_, written_u1_;
   int written_width_{0};
   int written_height_{0};
-  // Summed-area tables over the mask's bounding box (at most (W+1)*(H+1)); doubles keep
-  // 300k summed metres exact enough.
-  std::vector<double> sx_, sy_, sz_;
-  std::vector<std::int32_t> sn_;
+  // Summed-area tables of x, y, z and the point count over the mask's bounding box (at
+  // most (W+1)*(H+1) cells), one cell per entry so that a box's four corners are four
+  // loads; doubles keep 300k summed metres exact enough.
+  struct SumCell {
+    double x, y, z;
+    std::int32_t n;
+  };
+  std::vector<SumCell> sums_;
   std::vector<Point3f> smoothed_;
   std::vector<Point3f> normals_;
 };
