@@ -382,15 +382,17 @@ class GrowthRule {
     return !(std::abs(zp - zq) > step_ * std::min(zp, zq));
   }
 
-  // Pixel (up, vp) and its neighbour (up + du, vp + dv).
+  // Pixel (up, vp) and its neighbour (up + du, vp + dv). kInner: (up, vp) has at least
+  // convexity_offset_px + 1 pixels of the frame on every side (every pixel looked at is in it).
+  template <bool kInner = false>
   bool Connected(int up, int vp, int du, int dv) const {
     const int p = vp * width_ + up;
     const int q = p + dv * width_ + du;
     if (!WithinDepthStep(p, q)) return false;
     if (!HasNormal(p) || !HasNormal(q)) return true;  // depth alone decides
     int sa = 0, sb = 0;
-    const int a = Beyond(up, vp, -du, -dv, p, &sa);
-    const int b = Beyond(up + du, vp + dv, du, dv, q, &sb);
+    const int a = Beyond<kInner>(up, vp, -du, -dv, p, &sa);
+    const int b = Beyond<kInner>(up + du, vp + dv, du, dv, q, &sb);
     const Eigen::Vector3f& na = normals_[a];
     const Eigen::Vector3f& nb = normals_[b];
     // Convex connections pass (LCCP), even folds as sharp as a mug's rim; concave (or
@@ -411,6 +413,10 @@ class GrowthRule {
  private:
   bool HasNormal(int i) const { return !std::isnan(normals_[i].x()); }
 
+ public:
+  int offset_px() const { return offset_px_; }
+
+ private:
   // Whether the depth jumps from p to q by more than colour_weak_step * z beyond the slope
   // that a (sa steps before p) and b (sb steps after q) continue along the line.
   bool StepExcess(int a, int sa, int p, int q, int b, int sb) const {
@@ -477,11 +483,13 @@ class GrowthRule {
   // The pixel convexity_offset_px steps (or half, a quarter, ... of them) beyond (u, v) along
   // (du, dv) that is a candidate with a normal on i_ref's surface; i_ref if there is none.
   // *steps: how many steps beyond it is (0 for i_ref).
+  // kInner: every pixel looked at lies in the frame (no bounds tests).
+  template <bool kInner>
   int Beyond(int u, int v, int du, int dv, int i_ref, int* steps) const {
     const float z = cloud_[i_ref].z();
     for (int s = offset_px_; s >= 1; s /= 2) {
       const int uu = u + s * du, vv = v + s * dv;
-      if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
+      if (!kInner && (uu < 0 || uu >= width_ || vv < 0 || vv >= height_)) continue;
       const int o = vv * width_ + uu;
       if (mask_[o] == 0 || !HasNormal(o)) continue;
       if (std::abs(cloud_[o].z() - z) > step_ * z * s) continue;
@@ -585,9 +593,24 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
   int head = 0, tail = 0;
   queue[tail++] = seed;
   labels[seed] = id;
+  // Pixels with at least this many pixels of the frame on every side: their neighbours and
+  // the pixels the growth rule looks at beyond them are all in it (no bounds tests).
+  const int margin = rule.offset_px() + 1;
   while (head < tail) {
     const int p = queue[head++];
     const int u = p % width, v = p / width;
+    if (u >= margin && u < width - margin && v >= margin && v < height - margin) {
+      for (int k = 0; k < kNeighbours; ++k) {
+        const int q = p + kNeighbourDv[k] * width + kNeighbourDu[k];
+        if (mask[q] == 0 || labels[q] != kUnlabelled) continue;
+        const bool joins = from_above ? rule.Connected<true>(u, v, kNeighbourDu[k], kNeighbourDv[k])
+                                      : rule.WithinDepthStep(p, q);
+        if (!joins) continue;
+        labels[q] = id;
+        queue[tail++] = q;
+      }
+      continue;
+    }
     for (int k = 0; k < kNeighbours; ++k) {
       const int uu = u + kNeighbourDu[k], vv = v + kNeighbourDv[k];
       if (uu < 0 || uu >= width || vv < 0 || vv >= height) continue;
