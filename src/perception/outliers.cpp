@@ -22,6 +22,12 @@ void Unpack(std::uint64_t key, int* x, int* y, int* z) {
   *y = static_cast<int>((key >> 21) & kField) - kBias;
   *z = static_cast<int>(key & kField) - kBias;
 }
+// floor(x) as an int, for a finite x within the int range: the truncation, one less for a
+// negative x with a fraction (std::floor without SSE4.1 is a longer sequence).
+int FloorToInt(float x) {
+  const int t = static_cast<int>(x);
+  return t - (x < static_cast<float>(t) ? 1 : 0);
+}
 std::uint64_t Mix(std::uint64_t k) {
   k ^= k >> 33;
   k *= 0xFF51AFD7ED558CCDull;
@@ -139,8 +145,7 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       continue;
     }
     const std::uint64_t key =
-        Pack(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
-             static_cast<int>(std::floor(p.z() * inv)));
+        Pack(FloorToInt(p.x() * inv), FloorToInt(p.y() * inv), FloorToInt(p.z() * inv));
     const int s = key == last_key ? last_slot : lookup(key, true);
     last_key = key;
     last_slot = s;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include "segment_parts.hpp"
 #include "sqgrasp/core/geometry2d.hpp"
@@ -54,6 +55,7 @@ constexpr std::int32_t kNoTarget = -1;            // merge_target_ of a region t
 struct FootprintRows {
   double y0{0.0};
   double dy{1.0};
+  double inv_dy{1.0};
   std::array<float, kFootprintRows> lo{};
   std::array<float, kFootprintRows> hi{};
 
@@ -66,6 +68,7 @@ struct FootprintRows {
     }
     y0 = ymin - margin;
     dy = std::max((ymax - ymin + 2.0 * margin) / kFootprintRows, kMinFootprintRowHeight);
+    inv_dy = 1.0 / dy;
     for (int r = 0; r < kFootprintRows; ++r) {
       // The row's centre, clamped into the polygon's span so the margin rows above and
       // below take the nearest interval.
@@ -89,10 +92,20 @@ struct FootprintRows {
       hi[r] = static_cast<float>(xr + margin);
     }
   }
+  // Whether (x, y) lies in the row floor((y - y0) / dy) of the footprint. The row comes
+  // from a product with 1 / dy, which is within 1e-13 rows of the quotient; within kEdge of
+  // a row boundary the quotient decides, so the row is the quotient's.
   bool Inside(double x, double y) const {
-    const double r = std::floor((y - y0) / dy);
-    if (r < 0.0 || r >= kFootprintRows) return false;
-    const int ri = static_cast<int>(r);
+    constexpr double kEdge = 1e-9;  // rows
+    const double t = (y - y0) * inv_dy;
+    if (!(t >= -kEdge && t < kFootprintRows + kEdge)) return false;
+    int ri = static_cast<int>(t);
+    const double fraction = t - ri;
+    if (fraction < kEdge || fraction > 1.0 - kEdge) {
+      const double r = std::floor((y - y0) / dy);
+      if (r < 0.0 || r >= kFootprintRows) return false;
+      ri = static_cast<int>(r);
+    }
     return x >= lo[ri] && x <= hi[ri];
   }
 };
@@ -600,15 +613,23 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
     const int p = queue[head++];
     const int u = p % width, v = p / width;
     if (u >= margin && u < width - margin && v >= margin && v < height - margin) {
-      for (int k = 0; k < kNeighbours; ++k) {
-        const int q = p + kNeighbourDv[k] * width + kNeighbourDu[k];
-        if (mask[q] == 0 || labels[q] != kUnlabelled) continue;
-        const bool joins = from_above ? rule.Connected<true>(u, v, kNeighbourDu[k], kNeighbourDv[k])
-                                      : rule.WithinDepthStep(p, q);
-        if (!joins) continue;
+      // The four neighbours in kNeighbourDu / kNeighbourDv's order, each with its direction
+      // a constant.
+      const auto visit = [&](auto du_constant, auto dv_constant) {
+        constexpr int du = decltype(du_constant)::value, dv = decltype(dv_constant)::value;
+        const int q = p + dv * width + du;
+        if (mask[q] == 0 || labels[q] != kUnlabelled) return;
+        if (from_above ? !rule.Connected<true>(u, v, du, dv) : !rule.WithinDepthStep(p, q)) return;
         labels[q] = id;
         queue[tail++] = q;
-      }
+      };
+      static_assert(kNeighbourDu[0] == 1 && kNeighbourDv[0] == 0 && kNeighbourDu[1] == -1 &&
+                    kNeighbourDv[1] == 0 && kNeighbourDu[2] == 0 && kNeighbourDv[2] == 1 &&
+                    kNeighbourDu[3] == 0 && kNeighbourDv[3] == -1);
+      visit(std::integral_constant<int, 1>{}, std::integral_constant<int, 0>{});
+      visit(std::integral_constant<int, -1>{}, std::integral_constant<int, 0>{});
+      visit(std::integral_constant<int, 0>{}, std::integral_constant<int, 1>{});
+      visit(std::integral_constant<int, 0>{}, std::integral_constant<int, -1>{});
       continue;
     }
     for (int k = 0; k < kNeighbours; ++k) {
