@@ -34,6 +34,11 @@ std::uint64_t Mix(std::uint64_t k) {
   k ^= k >> 33;
   return k;
 }
+// The first slot probed for a voxel's key (before the table's mask): the hash of its (x, y)
+// column plus its z, so that the voxels of one column above one another start in
+// neighbouring slots (a 27-neighbourhood is 9 hashes and 9 short runs of slots). Which slot
+// a voxel takes changes no result: only the keys, counts and links are used.
+std::uint64_t ColumnSlot(std::uint64_t key) { return Mix(key >> 21) + key; }
 
 }  // namespace
 
@@ -115,8 +120,9 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
   const int max_used = static_cast<int>(ws.used_slots_.size());
   int used = 0;
   bool overflow = false;
-  auto lookup = [&](std::uint64_t key, bool insert) -> int {
-    int s = static_cast<int>(Mix(key) & static_cast<std::uint64_t>(ws.mask_));
+  // The slot of `key` whose probing starts at `start` (ColumnSlot, before the mask).
+  auto lookup = [&](std::uint64_t key, std::uint64_t start, bool insert) -> int {
+    int s = static_cast<int>(start & static_cast<std::uint64_t>(ws.mask_));
     while (ws.keys_[s] != kEmpty) {
       if (ws.keys_[s] == key) return s;
       s = (s + 1) & ws.mask_;
@@ -146,7 +152,7 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
     }
     const std::uint64_t key =
         Pack(FloorToInt(p.x() * inv), FloorToInt(p.y() * inv), FloorToInt(p.z() * inv));
-    const int s = key == last_key ? last_slot : lookup(key, true);
+    const int s = key == last_key ? last_slot : lookup(key, ColumnSlot(key), true);
     last_key = key;
     last_slot = s;
     ws.point_slot_[k] = s;
@@ -169,13 +175,20 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       int listed = 0;
       int sum = 0;
       for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy)
+        for (int dy = -1; dy <= 1; ++dy) {
+          const std::uint64_t column = Pack(x + dx, y + dy, z);
+          const std::uint64_t column_hash = Mix(column >> 21);
           for (int dz = -1; dz <= 1; ++dz) {
-            const int t = lookup(Pack(x + dx, y + dy, z + dz), false);
+            const std::uint64_t key = Pack(x + dx, y + dy, z + dz);
+            // (A z at the end of its field would reach into the y field.)
+            const std::uint64_t start =
+                (key >> 21) == (column >> 21) ? column_hash + key : ColumnSlot(key);
+            const int t = lookup(key, start, false);
             if (t < 0) continue;
             sum += ws.counts_[t];
             list[listed++] = t;
           }
+        }
       ws.neighbours_[s] = sum;
       ws.neighbour_count_[u] = static_cast<std::int8_t>(listed);
     }

@@ -100,6 +100,7 @@ Eigen::Vector3d UpInCamera(const PlaneOptions& options, const RigidTransform* X_
 
 PlaneWorkspace::PlaneWorkspace(const PlaneOptions& options)
     : sample_(static_cast<std::size_t>(options.sample_size)),
+      offsets_(static_cast<std::size_t>(options.sample_size)),
       remaining_(static_cast<std::size_t>(options.sample_size)),
       remaining_x_(static_cast<std::size_t>(options.sample_size)),
       remaining_y_(static_cast<std::size_t>(options.sample_size)),
@@ -135,18 +136,32 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
   SplitMix64 rng(options.seed);
   const std::size_t blocks = std::min<std::size_t>(options.sample_size, total);
   const std::size_t step = std::max<std::size_t>(1, total / std::max<std::size_t>(blocks, 1));
-  int m = 0;
-  for (std::size_t b = 0; b < blocks && m < options.sample_size; ++b) {
+  // The blocks' offsets are drawn first, in block order (the same draws as one per block
+  // while sampling), so that each block's first point is fetched a few blocks ahead of its
+  // test: the blocks lie about a kilobyte apart, one random point each, a cache miss each.
+  std::int32_t* const offsets = ws.offsets_.data();
+  std::size_t block_count = 0;
+  for (std::size_t b = 0; b < blocks; ++b) {
     const std::size_t begin = b * step;
     if (begin >= total) break;
-    const std::size_t len = std::min(step, total - begin);
-    const std::size_t offset = rng.Below(len);
-    for (std::size_t t = 0; t < len; ++t) {
-      const std::size_t i = begin + (offset + t) % len;
+    offsets[b] = static_cast<std::int32_t>(rng.Below(std::min(step, total - begin)));
+    block_count = b + 1;
+  }
+  constexpr std::size_t kFetchAhead = 8;  // blocks
+  int m = 0;
+  for (std::size_t b = 0; b < block_count; ++b) {
+    if (b + kFetchAhead < block_count) {
+      __builtin_prefetch(&cloud[(b + kFetchAhead) * step + offsets[b + kFetchAhead]]);
+    }
+    const std::size_t begin = b * step;
+    const std::size_t end = begin + std::min(step, total - begin);
+    std::size_t i = begin + static_cast<std::size_t>(offsets[b]);
+    for (std::size_t t = begin; t < end; ++t) {  // from the offset on, wrapping around
       if (IsFinite(cloud[i])) {
         ws.sample_[m++] = cloud[i];
         break;
       }
+      if (++i == end) i = begin;
     }
   }
   if (m < 3) {

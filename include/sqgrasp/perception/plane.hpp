@@ -88,6 +88,7 @@ class PlaneWorkspace {
     int above{0};    // subsample points standing on it (within above_band over its extent)
   };
   std::vector<Point3f> sample_;          // subsample, capacity sample_size
+  std::vector<std::int32_t> offsets_;    // per subsample block, its random first pixel
   std::vector<std::int32_t> remaining_;  // indices into sample_ not yet explained
   std::vector<double> remaining_x_, remaining_y_, remaining_z_;  // their coordinates
   std::vector<std::uint8_t> taken_;
