@@ -120,12 +120,18 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
   const int max_used = static_cast<int>(ws.used_slots_.size());
   int used = 0;
   bool overflow = false;
+  // The part of the table this call uses: at least twice the voxels it can make (one per
+  // point at most), so a small object's voxels lie in a few cache lines (the slots a voxel
+  // takes change no result). Every slot is empty between calls.
+  int slots = 64;
+  while (slots < 2 * std::min(m, max_used)) slots *= 2;
+  const int mask = std::min(slots - 1, ws.mask_);
   // The slot of `key` whose probing starts at `start` (ColumnSlot, before the mask).
   auto lookup = [&](std::uint64_t key, std::uint64_t start, bool insert) -> int {
-    int s = static_cast<int>(start & static_cast<std::uint64_t>(ws.mask_));
+    int s = static_cast<int>(start & static_cast<std::uint64_t>(mask));
     while (ws.keys_[s] != kEmpty) {
       if (ws.keys_[s] == key) return s;
-      s = (s + 1) & ws.mask_;
+      s = (s + 1) & mask;
     }
     if (!insert) return -1;
     if (used == max_used) {
