@@ -60,6 +60,43 @@ inline double Distance(const Plane& h, double x, double y, double z) {
   return h.n.x() * x + h.n.y() * y + h.n.z() * z + h.d;
 }
 
+// The two scans below are built twice, for AVX2 and for the baseline x86-64 (the dynamic
+// loader picks by CPU at start): the same operations per point (AVX2 without FMA, so no
+// contraction), four points at a time; the counts are integer sums.
+
+// How many of the points (rx, ry, rz)[q0, q1) lie within thr of h.
+__attribute__((target_clones("avx2", "default"))) std::int64_t CountWithin(const Plane& h,
+                                                                           const double* rx,
+                                                                           const double* ry,
+                                                                           const double* rz, int q0,
+                                                                           int q1, double thr) {
+  const double nx = h.n.x(), ny = h.n.y(), nz = h.n.z(), d = h.d;
+  std::int64_t count = 0;
+  for (int q = q0; q < q1; ++q) count += std::abs(nx * rx[q] + ny * ry[q] + nz * rz[q] + d) < thr;
+  return count;
+}
+
+// Per point of block[0, len): in_band[k] = 1 when it lies within thr of h, else 0; adds the
+// finite points (those whose double sum of coordinates is finite) to *finite; returns the
+// points in the band.
+__attribute__((target_clones("avx2", "default"))) std::int64_t ScanBand(const Plane& h,
+                                                                        const Point3f* block,
+                                                                        int len, double thr,
+                                                                        std::int64_t* in_band,
+                                                                        std::int64_t* finite) {
+  const double nx = h.n.x(), ny = h.n.y(), nz = h.n.z(), d = h.d;
+  std::int64_t band = 0, seen = 0;
+  for (int k = 0; k < len; ++k) {
+    const double x = block[k].x(), y = block[k].y(), z = block[k].z();
+    seen += std::isfinite(x + y + z);
+    const std::int64_t inside = std::abs(nx * x + ny * y + nz * z + d) < thr;
+    in_band[k] = inside;
+    band += inside;
+  }
+  *finite += seen;
+  return band;
+}
+
 bool PlaneFrom3(const Point3f& a, const Point3f& b, const Point3f& c, Plane* plane) {
   const Eigen::Vector3d pa = a.cast<double>();
   const Eigen::Vector3d n = (b.cast<double>() - pa).cross(c.cast<double>() - pa);
@@ -214,9 +251,7 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
       int count = 0;
       for (int q0 = 0; q0 < r; q0 += kScanBlock) {
         const int q1 = std::min(r, q0 + kScanBlock);
-        int block = 0;
-        for (int q = q0; q < q1; ++q) block += std::abs(Distance(h, rx[q], ry[q], rz[q])) < thr;
-        count += block;
+        count += static_cast<int>(CountWithin(h, rx, ry, rz, q0, q1, thr));
         if (count + (r - q1) <= best_count) break;
       }
       if (count > best_count) {
@@ -333,26 +368,18 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
   // of the subsample's plane (which is already within noise of the final one).
   Plane plane = ws.candidates_[chosen].plane;
   long inliers = 0;
-  int finite_points = 0;
+  std::int64_t finite_points = 0;
   {
     // Per block: the finite test and the band test of every point in one loop (a point is
     // finite exactly when the double sum of its coordinates is), then the band's points
     // summed in order.
     Moments mom;
-    std::uint8_t in_band[kScanBlock];
+    std::int64_t in_band[kScanBlock];
     const Point3f* points = cloud.data();
     for (std::size_t b0 = 0; b0 < total; b0 += kScanBlock) {
       const int len = static_cast<int>(std::min<std::size_t>(kScanBlock, total - b0));
       const Point3f* block = points + b0;
-      int band = 0;
-      for (int k = 0; k < len; ++k) {
-        const double x = block[k].x(), y = block[k].y(), z = block[k].z();
-        finite_points += std::isfinite(x + y + z);
-        const bool inside = std::abs(Distance(plane, x, y, z)) < thr;
-        in_band[k] = inside;
-        band += inside;
-      }
-      if (band == 0) continue;
+      if (ScanBand(plane, block, len, thr, in_band, &finite_points) == 0) continue;
       for (int k = 0; k < len; ++k) {
         if (in_band[k]) mom.Add(block[k].x(), block[k].y(), block[k].z());
       }
@@ -361,7 +388,7 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
     Plane refined;
     if (mom.Fit(plane.n, &refined)) plane = refined;
   }
-  result->finite_points = finite_points;
+  result->finite_points = static_cast<int>(finite_points);
   plane.OrientTowardsOrigin();
   result->plane = plane;
   result->inliers = static_cast<int>(inliers);
