@@ -707,6 +707,15 @@ bool SegmentRun::CountBorders() {
     const std::int32_t lp = labels[p];
     if (lp < 0) continue;
     const int u = p % width, v = p / width;
+    // Inside a region (the usual case): every pixel within the gap to the right and below
+    // is in the frame and of the same region, so there is nothing to count.
+    if (u + gap_px < width && v + gap_px < height) {
+      bool inside = true;
+      for (int g = 1; g <= gap_px && inside; ++g) {
+        inside = labels[p + g] == lp && labels[p + g * width] == lp;
+      }
+      if (inside) continue;
+    }
     // Nothing has merged yet: every region is its own root.
     for (int g = 1; g <= gap_px; ++g) {
       const int right = p + g, below = p + g * width;
