@@ -28,11 +28,11 @@ add_library(sqgrasp_perception STATIC
   perception/mirror.cpp
 )
 target_link_libraries(sqgrasp_perception PUBLIC sqgrasp_core)
-# The plane's band tests and the normals' per-pixel loops vectorise under GCC's dynamic cost
-# model (-O2 alone takes only the "very cheap" loops); element-wise only, no reassociation,
-# so the same results.
+# The plane's band tests, the normals' per-pixel loops and the candidate mask's band test
+# vectorise under GCC's dynamic cost model (-O2 alone takes only the "very cheap" loops);
+# element-wise only, no reassociation, so the same results.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(perception/plane.cpp perception/normals.cpp PROPERTIES
+  set_source_files_properties(perception/plane.cpp perception/normals.cpp perception/segment.cpp PROPERTIES
     COMPILE_OPTIONS "-fvect-cost-model=dynamic")
 endif()
 

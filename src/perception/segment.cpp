@@ -110,6 +110,30 @@ struct FootprintRows {
   }
 };
 
+// Pixels per block of the candidate mask's first loop.
+constexpr int kMaskBlock = 256;
+
+// Per point of points[0, len): height[k] = n.p + d (in Eigen's order for a 3-vector dot:
+// n_x x + (n_y y + n_z z), then + d), and within[k] = 1 when the point is finite, its height
+// in (h_base, h_hi] and its squared range x x + (y y + z z) in [r_lo2, r_hi2], else 0. Built
+// for AVX2 and for the baseline x86-64 (the dynamic loader picks by CPU; AVX2 without FMA:
+// the same float operations), eight points at a time.
+__attribute__((target_clones("avx2", "default"))) void BandAndRange(
+    const Point3f* points, int len, const Eigen::Vector3f& n, float d, float h_base, float h_hi,
+    float r_lo2, float r_hi2, float* height, std::int32_t* within) {
+  const float nx = n.x(), ny = n.y(), nz = n.z();
+  constexpr float kMax = std::numeric_limits<float>::max();
+  for (int k = 0; k < len; ++k) {
+    const float x = points[k].x(), y = points[k].y(), z = points[k].z();
+    const float h = (nx * x + (ny * y + nz * z)) + d;
+    const float r2 = x * x + (y * y + z * z);
+    height[k] = h;
+    // Without branches (so the loop vectorises); |c| <= max is std::isfinite(c).
+    within[k] = (std::abs(x) <= kMax) & (std::abs(y) <= kMax) & (std::abs(z) <= kMax) &
+                (h > h_base) & (h <= h_hi) & (r2 >= r_lo2) & (r2 <= r_hi2);
+  }
+}
+
 }  // namespace
 
 // The organized cloud's pinhole (CandidateMask::OutOfView): least squares of u against x/z
@@ -289,20 +313,26 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
   };
   const bool use_reach = reach.enabled();
   int count = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Point3f& p = cloud[i];
-    std::uint8_t keep = 0;
-    if (IsFinite(p)) {
-      const float h = nf.dot(p) + d;
-      const float r2 = p.squaredNorm();
-      if (h > h_base && h <= h_hi && r2 >= r_lo2 && r2 <= r_hi2 &&
-          (!footprint || rows.Inside(e1.dot(p), e2.dot(p)) || foot_out_of_view(p, h)) &&
-          (!use_reach || in_reach(p))) {
-        keep = h > h_lo ? kSeedCandidate : kBaseCandidate;
+  // Per block: the height band and the range of every pixel in one loop, then the
+  // footprint and the reach of those within both.
+  float height[kMaskBlock];
+  std::int32_t within[kMaskBlock];
+  for (std::size_t b0 = 0; b0 < n; b0 += kMaskBlock) {
+    const int len = static_cast<int>(std::min<std::size_t>(kMaskBlock, n - b0));
+    BandAndRange(cloud.data() + b0, len, nf, d, h_base, h_hi, r_lo2, r_hi2, height, within);
+    for (int k = 0; k < len; ++k) {
+      std::uint8_t keep = 0;
+      if (within[k]) {
+        const Point3f& p = cloud[b0 + k];
+        const float h = height[k];
+        if ((!footprint || rows.Inside(e1.dot(p), e2.dot(p)) || foot_out_of_view(p, h)) &&
+            (!use_reach || in_reach(p))) {
+          keep = h > h_lo ? kSeedCandidate : kBaseCandidate;
+        }
       }
+      mask->mask_[b0 + k] = keep;
+      count += keep != 0;
     }
-    mask->mask_[i] = keep;
-    count += keep != 0;
   }
   mask->count_ = count;
   return Status::Ok();
