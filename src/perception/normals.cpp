@@ -23,9 +23,11 @@ Status NormalsOptions::Validate() const {
   return Status::Ok();
 }
 
-NormalsWorkspace::NormalsWorkspace(const NormalsOptions& /*options*/, int max_width, int max_height)
-    : max_width_(max_width), max_height_(max_height) {
-  const std::size_t table = static_cast<std::size_t>(max_width + 1) * (max_height + 1);
+NormalsWorkspace::NormalsWorkspace(const NormalsOptions& options, int max_width, int max_height)
+    : max_width_(max_width),
+      max_height_(max_height),
+      sum_rows_(2 * std::max(options.smoothing_radius, 1) + 2) {
+  const std::size_t table = static_cast<std::size_t>(max_width + 1) * sum_rows_;
   const std::size_t pixels = static_cast<std::size_t>(max_width) * max_height;
   sums_.assign(table, SumCell{0.0, 0.0, 0.0, 0});
   smoothed_.assign(pixels, NanPoint());
@@ -164,6 +166,11 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
                               "normals: frame %dx%d exceeds the workspace's %dx%d", W, H,
                               ws.max_width_, ws.max_height_));
   }
+  if (2 * std::max(options.smoothing_radius, 1) + 2 > ws.sum_rows_) {
+    return fail(Status::Error(StatusCode::kInvalidArgument,
+                              "normals: workspace sized for a smoothing radius below %d",
+                              options.smoothing_radius));
+  }
   const std::uint8_t* mask = input.mask;
   auto used = [&](int i) { return (mask == nullptr || mask[i] != 0) && IsFinite(cloud[i]); };
 
@@ -190,18 +197,24 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   }
   const int BW = bu1 - bu0 + 1, BH = bv1 - bv0 + 1;
 
-  // Summed-area tables over the box: S[(v+1)*stride + u+1] = sum over [0..u] x [0..v] in
-  // box coordinates (pixel (bu0 + u, bv0 + v)).
+  // Summed-area tables over the box: row j, cell u + 1 holds the sums over the pixels
+  // [0..u] x [0..j-1] in box coordinates (pixel (bu0 + u, bv0 + v)); row 0 and cell 0 are
+  // zero. The smoothing of box row v reads rows v - R to v + R + 1 only, so the rows are
+  // built as the smoothing goes and kept in a ring of sum_rows_ (2 R + 2) rows.
   const int stride = BW + 1;
+  const int ring = ws.sum_rows_;
   NormalsWorkspace::SumCell* const sums = ws.sums_.data();
+  auto sum_row = [&](int j) { return sums + static_cast<std::size_t>(j % ring) * stride; };
   for (int u = 0; u <= BW; ++u) sums[u] = NormalsWorkspace::SumCell{0.0, 0.0, 0.0, 0};
-  for (int v = 0; v < BH; ++v) {
+  int built = 0;  // rows [0, built] are (or were) in the ring
+  // Builds row j + 1 from row j.
+  auto build_row = [&](int j) {
     double rx = 0.0, ry = 0.0, rz = 0.0;
     std::int32_t rn = 0;
-    const NormalsWorkspace::SumCell* const up = sums + static_cast<std::size_t>(v) * stride;
-    NormalsWorkspace::SumCell* const row = sums + static_cast<std::size_t>(v + 1) * stride;
+    const NormalsWorkspace::SumCell* const up = sum_row(j);
+    NormalsWorkspace::SumCell* const row = sum_row(j + 1);
     row[0] = NormalsWorkspace::SumCell{0.0, 0.0, 0.0, 0};
-    const int i0 = (bv0 + v) * W + bu0;
+    const int i0 = (bv0 + j) * W + bu0;
     for (int u = 0; u < BW; ++u) {
       const int i = i0 + u;
       if (used(i)) {
@@ -214,16 +227,18 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
       row[u + 1] = NormalsWorkspace::SumCell{up[u + 1].x + rx, up[u + 1].y + ry, up[u + 1].z + rz,
                                              up[u + 1].n + rn};
     }
-  }
+  };
   // Mean of the used points in the box of half-size r around (u, v) (box coordinates),
   // clamped to the work box: no pixel outside it is used.
   auto box_mean = [&](int u, int v, int r, Point3f* out) {
     const int u0 = std::max(0, u - r), u1 = std::min(BW - 1, u + r);
     const int v0 = std::max(0, v - r), v1 = std::min(BH - 1, v + r);
-    const NormalsWorkspace::SumCell& a = sums[static_cast<std::size_t>(v0) * stride + u0];
-    const NormalsWorkspace::SumCell& b = sums[static_cast<std::size_t>(v0) * stride + u1 + 1];
-    const NormalsWorkspace::SumCell& c = sums[static_cast<std::size_t>(v1 + 1) * stride + u0];
-    const NormalsWorkspace::SumCell& d = sums[static_cast<std::size_t>(v1 + 1) * stride + u1 + 1];
+    const NormalsWorkspace::SumCell* const top = sum_row(v0);
+    const NormalsWorkspace::SumCell* const bottom = sum_row(v1 + 1);
+    const NormalsWorkspace::SumCell& a = top[u0];
+    const NormalsWorkspace::SumCell& b = top[u1 + 1];
+    const NormalsWorkspace::SumCell& c = bottom[u0];
+    const NormalsWorkspace::SumCell& d = bottom[u1 + 1];
     const int n = d.n - b.n - c.n + a.n;
     if (n <= 0) return false;
     const double inv = 1.0 / n;
@@ -235,7 +250,9 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
 
   const float step = static_cast<float>(options.max_depth_step);
   const int R = options.smoothing_radius;
+  const int reach = std::max(R, 1);  // the largest box the smoothing takes
   for (int v = 0; v < BH; ++v) {
+    for (const int last = std::min(BH, v + reach + 1); built < last; ++built) build_row(built);
     for (int u = span_u0[bv0 + v] - bu0; u <= span_u1[bv0 + v] - bu0; ++u) {
       const int i = (bv0 + v) * W + bu0 + u;
       ws.smoothed_[i] = NanPoint();

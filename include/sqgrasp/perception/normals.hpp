@@ -67,13 +67,15 @@ class NormalsWorkspace {
   std::vector<std::int32_t> written_u0_, written_u1_;
   int written_width_{0};
   int written_height_{0};
-  // Summed-area tables of x, y, z and the point count over the mask's bounding box (at
-  // most (W+1)*(H+1) cells), one cell per entry so that a box's four corners are four
-  // loads; doubles keep 300k summed metres exact enough.
+  // Summed-area tables of x, y, z and the point count over the mask's bounding box, a ring
+  // of sum_rows_ rows of at most W+1 cells (the rows the smoothing of one row reads), one
+  // cell per entry so that a box's four corners are four loads; doubles keep 300k summed
+  // metres exact enough.
   struct SumCell {
     double x, y, z;
     std::int32_t n;
   };
+  int sum_rows_{0};
   std::vector<SumCell> sums_;
   std::vector<Point3f> smoothed_;
   std::vector<Point3f> normals_;
