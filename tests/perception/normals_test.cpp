@@ -1,5 +1,5 @@
 // Grid normals: a plane, a cylinder seen from one side, a box in front of a wall (depth
-// edge), the mask, unorganized input, no allocation.
+// edge), the mask, the workspace's radius, unorganized input, no allocation.
 #include "sqgrasp/perception/normals.hpp"
 
 #include <gtest/gtest.h>
@@ -141,6 +141,28 @@ TEST(NormalsTest, MaskBoxMatchesTheWholeFrameAndLeavesNothingStale) {
     EXPECT_NEAR(b.normals[i].dot(ref.normals[i]), 1.0f, 1e-5f) << "pixel " << i;
   }
   EXPECT_GT(compared, 10000);
+}
+
+// The summed-area rows live in a ring sized for the workspace's smoothing radius: a larger
+// radius is refused, the radius it was made for (and a smaller one) runs.
+TEST(NormalsTest, WorkspaceSizedForASmallerRadiusRefusesALargerOne) {
+  TestScene scene;
+  scene.AddTable(1.0, 1.0);
+  Rendered r = RenderFrom(scene, Orbit(Eigen::Vector3d::Zero(), 0.9, 50.0), 1.4e-3);
+  NormalsOptions small;
+  small.smoothing_radius = 2;
+  NormalsOptions large;
+  large.smoothing_radius = 6;
+  NormalsOptions smaller;
+  smaller.smoothing_radius = 1;
+  NormalsWorkspace ws(small, 640, 480);
+  NormalsResult result;
+  EXPECT_EQ(RunNormals(large, NormalsInput{&r.cloud, nullptr}, ws, &result).code(),
+            StatusCode::kInvalidArgument);
+  ASSERT_TRUE(RunNormals(small, NormalsInput{&r.cloud, nullptr}, ws, &result).ok());
+  EXPECT_GT(result.computed, 100000);
+  ASSERT_TRUE(RunNormals(smaller, NormalsInput{&r.cloud, nullptr}, ws, &result).ok());
+  EXPECT_GT(result.computed, 100000);
 }
 
 TEST(NormalsTest, UnorganizedAndAllNan) {
