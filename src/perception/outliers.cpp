@@ -22,12 +22,23 @@ void Unpack(std::uint64_t key, int* x, int* y, int* z) {
   *y = static_cast<int>((key >> 21) & kField) - kBias;
   *z = static_cast<int>(key & kField) - kBias;
 }
+// floor(x) as an int, for a finite x within the int range: the truncation, one less for a
+// negative x with a fraction (std::floor without SSE4.1 is a longer sequence).
+int FloorToInt(float x) {
+  const int t = static_cast<int>(x);
+  return t - (x < static_cast<float>(t) ? 1 : 0);
+}
 std::uint64_t Mix(std::uint64_t k) {
   k ^= k >> 33;
   k *= 0xFF51AFD7ED558CCDull;
   k ^= k >> 33;
   return k;
 }
+// The first slot probed for a voxel's key (before the table's mask): the hash of its (x, y)
+// column plus its z, so that the voxels of one column above one another start in
+// neighbouring slots (a 27-neighbourhood is 9 hashes and 9 short runs of slots). Which slot
+// a voxel takes changes no result: only the keys, counts and links are used.
+std::uint64_t ColumnSlot(std::uint64_t key) { return Mix(key >> 21) + key; }
 
 }  // namespace
 
@@ -109,11 +120,18 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
   const int max_used = static_cast<int>(ws.used_slots_.size());
   int used = 0;
   bool overflow = false;
-  auto lookup = [&](std::uint64_t key, bool insert) -> int {
-    int s = static_cast<int>(Mix(key) & static_cast<std::uint64_t>(ws.mask_));
+  // The part of the table this call uses: at least twice the voxels it can make (one per
+  // point at most), so a small object's voxels lie in a few cache lines (the slots a voxel
+  // takes change no result). Every slot is empty between calls.
+  int slots = 64;
+  while (slots < 2 * std::min(m, max_used)) slots *= 2;
+  const int mask = std::min(slots - 1, ws.mask_);
+  // The slot of `key` whose probing starts at `start` (ColumnSlot, before the mask).
+  auto lookup = [&](std::uint64_t key, std::uint64_t start, bool insert) -> int {
+    int s = static_cast<int>(start & static_cast<std::uint64_t>(mask));
     while (ws.keys_[s] != kEmpty) {
       if (ws.keys_[s] == key) return s;
-      s = (s + 1) & ws.mask_;
+      s = (s + 1) & mask;
     }
     if (!insert) return -1;
     if (used == max_used) {
@@ -139,9 +157,8 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       continue;
     }
     const std::uint64_t key =
-        Pack(static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)),
-             static_cast<int>(std::floor(p.z() * inv)));
-    const int s = key == last_key ? last_slot : lookup(key, true);
+        Pack(FloorToInt(p.x() * inv), FloorToInt(p.y() * inv), FloorToInt(p.z() * inv));
+    const int s = key == last_key ? last_slot : lookup(key, ColumnSlot(key), true);
     last_key = key;
     last_slot = s;
     ws.point_slot_[k] = s;
@@ -164,13 +181,20 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       int listed = 0;
       int sum = 0;
       for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy)
+        for (int dy = -1; dy <= 1; ++dy) {
+          const std::uint64_t column = Pack(x + dx, y + dy, z);
+          const std::uint64_t column_hash = Mix(column >> 21);
           for (int dz = -1; dz <= 1; ++dz) {
-            const int t = lookup(Pack(x + dx, y + dy, z + dz), false);
+            const std::uint64_t key = Pack(x + dx, y + dy, z + dz);
+            // (A z at the end of its field would reach into the y field.)
+            const std::uint64_t start =
+                (key >> 21) == (column >> 21) ? column_hash + key : ColumnSlot(key);
+            const int t = lookup(key, start, false);
             if (t < 0) continue;
             sum += ws.counts_[t];
             list[listed++] = t;
           }
+        }
       ws.neighbours_[s] = sum;
       ws.neighbour_count_[u] = static_cast<std::int8_t>(listed);
     }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include "segment_parts.hpp"
 #include "sqgrasp/core/geometry2d.hpp"
@@ -54,6 +55,7 @@ constexpr std::int32_t kNoTarget = -1;            // merge_target_ of a region t
 struct FootprintRows {
   double y0{0.0};
   double dy{1.0};
+  double inv_dy{1.0};
   std::array<float, kFootprintRows> lo{};
   std::array<float, kFootprintRows> hi{};
 
@@ -66,6 +68,7 @@ struct FootprintRows {
     }
     y0 = ymin - margin;
     dy = std::max((ymax - ymin + 2.0 * margin) / kFootprintRows, kMinFootprintRowHeight);
+    inv_dy = 1.0 / dy;
     for (int r = 0; r < kFootprintRows; ++r) {
       // The row's centre, clamped into the polygon's span so the margin rows above and
       // below take the nearest interval.
@@ -89,13 +92,47 @@ struct FootprintRows {
       hi[r] = static_cast<float>(xr + margin);
     }
   }
+  // Whether (x, y) lies in the row floor((y - y0) / dy) of the footprint. The row comes
+  // from a product with 1 / dy, which is within 1e-13 rows of the quotient; within kEdge of
+  // a row boundary the quotient decides, so the row is the quotient's.
   bool Inside(double x, double y) const {
-    const double r = std::floor((y - y0) / dy);
-    if (r < 0.0 || r >= kFootprintRows) return false;
-    const int ri = static_cast<int>(r);
+    constexpr double kEdge = 1e-9;  // rows
+    const double t = (y - y0) * inv_dy;
+    if (!(t >= -kEdge && t < kFootprintRows + kEdge)) return false;
+    int ri = static_cast<int>(t);
+    const double fraction = t - ri;
+    if (fraction < kEdge || fraction > 1.0 - kEdge) {
+      const double r = std::floor((y - y0) / dy);
+      if (r < 0.0 || r >= kFootprintRows) return false;
+      ri = static_cast<int>(r);
+    }
     return x >= lo[ri] && x <= hi[ri];
   }
 };
+
+// Pixels per block of the candidate mask's first loop.
+constexpr int kMaskBlock = 256;
+
+// Per point of points[0, len): height[k] = n.p + d (in Eigen's order for a 3-vector dot:
+// n_x x + (n_y y + n_z z), then + d), and within[k] = 1 when the point is finite, its height
+// in (h_base, h_hi] and its squared range x x + (y y + z z) in [r_lo2, r_hi2], else 0. Built
+// for AVX2 and for the baseline x86-64 (the dynamic loader picks by CPU; AVX2 without FMA:
+// the same float operations), eight points at a time.
+__attribute__((target_clones("avx2", "default"))) void BandAndRange(
+    const Point3f* points, int len, const Eigen::Vector3f& n, float d, float h_base, float h_hi,
+    float r_lo2, float r_hi2, float* height, std::int32_t* within) {
+  const float nx = n.x(), ny = n.y(), nz = n.z();
+  constexpr float kMax = std::numeric_limits<float>::max();
+  for (int k = 0; k < len; ++k) {
+    const float x = points[k].x(), y = points[k].y(), z = points[k].z();
+    const float h = (nx * x + (ny * y + nz * z)) + d;
+    const float r2 = x * x + (y * y + z * z);
+    height[k] = h;
+    // Without branches (so the loop vectorises); |c| <= max is std::isfinite(c).
+    within[k] = (std::abs(x) <= kMax) & (std::abs(y) <= kMax) & (std::abs(z) <= kMax) &
+                (h > h_base) & (h <= h_hi) & (r2 >= r_lo2) & (r2 <= r_hi2);
+  }
+}
 
 }  // namespace
 
@@ -276,20 +313,26 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
   };
   const bool use_reach = reach.enabled();
   int count = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Point3f& p = cloud[i];
-    std::uint8_t keep = 0;
-    if (IsFinite(p)) {
-      const float h = nf.dot(p) + d;
-      const float r2 = p.squaredNorm();
-      if (h > h_base && h <= h_hi && r2 >= r_lo2 && r2 <= r_hi2 &&
-          (!footprint || rows.Inside(e1.dot(p), e2.dot(p)) || foot_out_of_view(p, h)) &&
-          (!use_reach || in_reach(p))) {
-        keep = h > h_lo ? kSeedCandidate : kBaseCandidate;
+  // Per block: the height band and the range of every pixel in one loop, then the
+  // footprint and the reach of those within both.
+  float height[kMaskBlock];
+  std::int32_t within[kMaskBlock];
+  for (std::size_t b0 = 0; b0 < n; b0 += kMaskBlock) {
+    const int len = static_cast<int>(std::min<std::size_t>(kMaskBlock, n - b0));
+    BandAndRange(cloud.data() + b0, len, nf, d, h_base, h_hi, r_lo2, r_hi2, height, within);
+    for (int k = 0; k < len; ++k) {
+      std::uint8_t keep = 0;
+      if (within[k]) {
+        const Point3f& p = cloud[b0 + k];
+        const float h = height[k];
+        if ((!footprint || rows.Inside(e1.dot(p), e2.dot(p)) || foot_out_of_view(p, h)) &&
+            (!use_reach || in_reach(p))) {
+          keep = h > h_lo ? kSeedCandidate : kBaseCandidate;
+        }
       }
+      mask->mask_[b0 + k] = keep;
+      count += keep != 0;
     }
-    mask->mask_[i] = keep;
-    count += keep != 0;
   }
   mask->count_ = count;
   return Status::Ok();
@@ -382,15 +425,17 @@ class GrowthRule {
     return !(std::abs(zp - zq) > step_ * std::min(zp, zq));
   }
 
-  // Pixel (up, vp) and its neighbour (up + du, vp + dv).
+  // Pixel (up, vp) and its neighbour (up + du, vp + dv). kInner: (up, vp) has at least
+  // convexity_offset_px + 1 pixels of the frame on every side (every pixel looked at is in it).
+  template <bool kInner = false>
   bool Connected(int up, int vp, int du, int dv) const {
     const int p = vp * width_ + up;
     const int q = p + dv * width_ + du;
     if (!WithinDepthStep(p, q)) return false;
     if (!HasNormal(p) || !HasNormal(q)) return true;  // depth alone decides
     int sa = 0, sb = 0;
-    const int a = Beyond(up, vp, -du, -dv, p, &sa);
-    const int b = Beyond(up + du, vp + dv, du, dv, q, &sb);
+    const int a = Beyond<kInner>(up, vp, -du, -dv, p, &sa);
+    const int b = Beyond<kInner>(up + du, vp + dv, du, dv, q, &sb);
     const Eigen::Vector3f& na = normals_[a];
     const Eigen::Vector3f& nb = normals_[b];
     // Convex connections pass (LCCP), even folds as sharp as a mug's rim; concave (or
@@ -411,6 +456,10 @@ class GrowthRule {
  private:
   bool HasNormal(int i) const { return !std::isnan(normals_[i].x()); }
 
+ public:
+  int offset_px() const { return offset_px_; }
+
+ private:
   // Whether the depth jumps from p to q by more than colour_weak_step * z beyond the slope
   // that a (sa steps before p) and b (sb steps after q) continue along the line.
   bool StepExcess(int a, int sa, int p, int q, int b, int sb) const {
@@ -477,11 +526,13 @@ class GrowthRule {
   // The pixel convexity_offset_px steps (or half, a quarter, ... of them) beyond (u, v) along
   // (du, dv) that is a candidate with a normal on i_ref's surface; i_ref if there is none.
   // *steps: how many steps beyond it is (0 for i_ref).
+  // kInner: every pixel looked at lies in the frame (no bounds tests).
+  template <bool kInner>
   int Beyond(int u, int v, int du, int dv, int i_ref, int* steps) const {
     const float z = cloud_[i_ref].z();
     for (int s = offset_px_; s >= 1; s /= 2) {
       const int uu = u + s * du, vv = v + s * dv;
-      if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
+      if (!kInner && (uu < 0 || uu >= width_ || vv < 0 || vv >= height_)) continue;
       const int o = vv * width_ + uu;
       if (mask_[o] == 0 || !HasNormal(o)) continue;
       if (std::abs(cloud_[o].z() - z) > step_ * z * s) continue;
@@ -585,9 +636,32 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
   int head = 0, tail = 0;
   queue[tail++] = seed;
   labels[seed] = id;
+  // Pixels with at least this many pixels of the frame on every side: their neighbours and
+  // the pixels the growth rule looks at beyond them are all in it (no bounds tests).
+  const int margin = rule.offset_px() + 1;
   while (head < tail) {
     const int p = queue[head++];
     const int u = p % width, v = p / width;
+    if (u >= margin && u < width - margin && v >= margin && v < height - margin) {
+      // The four neighbours in kNeighbourDu / kNeighbourDv's order, each with its direction
+      // a constant.
+      const auto visit = [&](auto du_constant, auto dv_constant) {
+        constexpr int du = decltype(du_constant)::value, dv = decltype(dv_constant)::value;
+        const int q = p + dv * width + du;
+        if (mask[q] == 0 || labels[q] != kUnlabelled) return;
+        if (from_above ? !rule.Connected<true>(u, v, du, dv) : !rule.WithinDepthStep(p, q)) return;
+        labels[q] = id;
+        queue[tail++] = q;
+      };
+      static_assert(kNeighbourDu[0] == 1 && kNeighbourDv[0] == 0 && kNeighbourDu[1] == -1 &&
+                    kNeighbourDv[1] == 0 && kNeighbourDu[2] == 0 && kNeighbourDv[2] == 1 &&
+                    kNeighbourDu[3] == 0 && kNeighbourDv[3] == -1);
+      visit(std::integral_constant<int, 1>{}, std::integral_constant<int, 0>{});
+      visit(std::integral_constant<int, -1>{}, std::integral_constant<int, 0>{});
+      visit(std::integral_constant<int, 0>{}, std::integral_constant<int, 1>{});
+      visit(std::integral_constant<int, 0>{}, std::integral_constant<int, -1>{});
+      continue;
+    }
     for (int k = 0; k < kNeighbours; ++k) {
       const int uu = u + kNeighbourDu[k], vv = v + kNeighbourDv[k];
       if (uu < 0 || uu >= width || vv < 0 || vv >= height) continue;
@@ -663,6 +737,15 @@ bool SegmentRun::CountBorders() {
     const std::int32_t lp = labels[p];
     if (lp < 0) continue;
     const int u = p % width, v = p / width;
+    // Inside a region (the usual case): every pixel within the gap to the right and below
+    // is in the frame and of the same region, so there is nothing to count.
+    if (u + gap_px < width && v + gap_px < height) {
+      bool inside = true;
+      for (int g = 1; g <= gap_px && inside; ++g) {
+        inside = labels[p + g] == lp && labels[p + g * width] == lp;
+      }
+      if (inside) continue;
+    }
     // Nothing has merged yet: every region is its own root.
     for (int g = 1; g <= gap_px; ++g) {
       const int right = p + g, below = p + g * width;
