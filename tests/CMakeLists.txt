@@ -7,6 +7,20 @@ include(GoogleTest)
 add_library(sqgrasp_alloc_counter STATIC support/alloc_counter.cpp)
 target_include_directories(sqgrasp_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
+# The headers most test files include (GoogleTest, Eigen, the standard library), compiled
+# once into a precompiled header that every test executable reuses: parsing them was about a
+# fifth of compiling a test file (README "Sanitizers"). Only headers from outside the project,
+# so that editing one of its headers rebuilds only the tests that include it.
+option(SQGRASP_TEST_PCH "Compile the tests with one shared precompiled header" ON)
+if(SQGRASP_TEST_PCH)
+  add_library(sqgrasp_test_pch OBJECT support/test_pch.cpp)
+  target_link_libraries(sqgrasp_test_pch PRIVATE GTest::gtest Eigen3::Eigen)
+  target_precompile_headers(sqgrasp_test_pch PRIVATE
+    <gtest/gtest.h> <Eigen/Core> <Eigen/Geometry>
+    <algorithm> <cmath> <cstdint> <cstdio> <cstdlib> <cstring> <filesystem> <fstream>
+    <map> <memory> <sstream> <string> <vector>)
+endif()
+
 # sqgrasp_test(<folder/name> <libraries...>): tests/<folder>/<name>.cpp -> executable <name>.
 function(sqgrasp_test path)
   get_filename_component(name ${path} NAME)
@@ -14,6 +28,17 @@ function(sqgrasp_test path)
   add_executable(${name} ${path}.cpp)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
   target_link_libraries(${name} PRIVATE ${ARGN} sqgrasp_alloc_counter GTest::gtest GTest::gtest_main)
+  if(SQGRASP_TEST_PCH)
+    target_link_libraries(${name} PRIVATE Eigen3::Eigen)
+    target_precompile_headers(${name} REUSE_FROM sqgrasp_test_pch)
+    # With libstdc++ from the precompiled header, GCC 12 reports libstdc++'s own std::string
+    # concatenation (`std::string(DIR) + "/x"` inlined into a test) as -Warray-bounds and
+    # -Wstringop-overflow: false positives it does not report without the header (clang
+    # reports neither).
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      target_compile_options(${name} PRIVATE -Wno-array-bounds -Wno-stringop-overflow)
+    endif()
+  endif()
   target_compile_definitions(${name} PRIVATE
     SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}"
     SQGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -1022,11 +1022,7 @@ RowResult CameraStallsAndComesBack(const RunContext&) {
 
 // ---- the simulator process killed mid-move (bus time) ----
 
-std::int64_t WallUs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
+std::int64_t WallUs() { return runtime::MonotonicNs() / 1000; }
 
 RowResult SimulatorKilledMidMove(const RunContext& context) {
   RowResult out;

@@ -23,6 +23,7 @@
 #include "sqgrasp/hal/trajectory.hpp"
 #include "sqgrasp/hal/transport_factory.hpp"
 #include "sqgrasp/io/json.hpp"
+#include "sqgrasp/runtime/loop.hpp"
 
 namespace sqgrasp::cli {
 namespace {
@@ -49,11 +50,7 @@ constexpr const char* kUsage =
 volatile std::sig_atomic_t g_signal = 0;
 void OnSignal(int s) { g_signal = s; }
 
-std::int64_t NowUs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
+std::int64_t NowUs() { return runtime::MonotonicNs() / 1000; }
 
 void Line(const char* step, int node, const char* state, bool ok, const std::string& detail) {
   io::JsonWriter w;

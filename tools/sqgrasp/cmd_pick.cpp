@@ -17,6 +17,7 @@
 #include "sqgrasp/io/json.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
+#include "sqgrasp/runtime/loop.hpp"
 #include "sqgrasp/sim/scene.hpp"
 
 namespace sqgrasp::cli {
@@ -49,11 +50,7 @@ const char kUsage[] =
 volatile std::sig_atomic_t g_signal = 0;
 void OnSignal(int s) { g_signal = s; }
 
-std::int64_t MonotonicUs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
+std::int64_t MonotonicUs() { return runtime::MonotonicNs() / 1000; }
 
 // Paces a loop that advances its time by whole SYNC periods to the wall clock: each
 // period starts no earlier than its time, and a loop that fell behind by more than a
