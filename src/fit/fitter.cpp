@@ -1022,6 +1022,21 @@ void SuperquadricFitter::WriteResult(const Candidate& best, const RigidTransform
   result->status = Status::Ok();
 }
 
+SuperquadricFitter::SupportContact SuperquadricFitter::SupportContactAt(const Problem& problem,
+                                                                        const State& s,
+                                                                        double unit) const {
+  SupportContact contact;
+  const Eigen::Matrix3d R_SO = s.R_OS.transpose();
+  contact.n_S = R_SO * support_n_O_;
+  Eigen::Index k = 0;
+  contact.n_S.cwiseAbs().maxCoeff(&k);
+  contact.axis = static_cast<int>(k);
+  const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
+  contact.residual = unit * gap;
+  contact.weight = options_.support_weight * problem.num_points;
+  return contact;
+}
+
 bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale, const State& s,
                                       NormalEquations* equations) const {
   equations->cost = 0.0;
@@ -1081,17 +1096,10 @@ bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale,
     }
   }
   if (problem.support_contact) {
-    // Contact with the support: the vertical S axis k (the one closest to the plane
-    // normal) reaches a_k below the centre (EvaluateJacobian has its derivatives).
-    // In metres, times `unit` so that its weight means the same for the radial and the
-    // authors' residual (Solina's has no fixed scale to metres; there it is in metres).
-    const Eigen::Vector3d n_S = R_SO * support_n_O_;
-    Eigen::Index k = 0;
-    n_S.cwiseAbs().maxCoeff(&k);
-    const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
-    const double r = unit * gap;
-    const double w = options_.support_weight * problem.num_points;
-    equations->cost += 0.5 * w * r * r;
+    // Contact with the support (SupportContactAt; EvaluateJacobian has its derivatives).
+    const SupportContact contact = SupportContactAt(problem, s, unit);
+    const double r = contact.residual;
+    equations->cost += 0.5 * contact.weight * r * r;
   }
   return std::isfinite(equations->cost);
 }
@@ -1100,7 +1108,6 @@ bool SuperquadricFitter::EvaluateJacobian(const Problem& problem, const State& s
                                           NormalEquations* equations) const {
   equations->JtJ.setZero();
   equations->Jtr.setZero();
-  const Eigen::Matrix3d R_SO = s.R_OS.transpose();
   const double unit = MetreInResidualUnits(options_.residual, s.shape);
   const SuperquadricShape& shape = s.shape;
   const fit_internal::ResidualForm form = FormOf(options_.residual, shape, unit);
@@ -1146,18 +1153,16 @@ bool SuperquadricFitter::EvaluateJacobian(const Problem& problem, const State& s
   if (problem.support_contact) {
     // The contact residual of EvaluateCost. Rotation leaves it unchanged to first order
     // for an upright superquadric, so only a_k and the translation enter its Jacobian.
-    const Eigen::Vector3d n_S = R_SO * support_n_O_;
-    Eigen::Index k = 0;
-    n_S.cwiseAbs().maxCoeff(&k);
-    const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
-    const double r = unit * gap;
-    const double w = options_.support_weight * problem.num_points;
+    const SupportContact contact = SupportContactAt(problem, s, unit);
+    const int k = contact.axis;
+    const double r = contact.residual;
+    const double w = contact.weight;
     j.setZero();
     if (options_.residual == FitResidual::kAuthors) {
       for (int c = 0; c < 3; ++c) j(kA1 + c) = 0.25 * r / s.shape.a(c);  // d unit / d a_c
     }
     j(kA1 + k) -= unit;
-    j.segment<3>(kT) = unit * n_S;
+    j.segment<3>(kT) = unit * contact.n_S;
     if (problem.round_tie) FoldRound(&j);
     const FitJacobianRow wj = w * j;
     for (int c = 0; c < kFitParameterCount; ++c) equations->JtJ.col(c) += j(c) * wj;

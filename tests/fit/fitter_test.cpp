@@ -564,12 +564,22 @@ TEST(FitTest, SummaryReportsTheIterationLimit) {
   EXPECT_EQ(result.final_solve.iterations, 1);
 }
 
+// Fits the noisy seen half of `truth` and its mirror image about the true centre
+// (MirroredCloud: 3 mm spacing, 1.5 mm noise), the first half marked seen, from the true
+// pose, without a support plane.
+Status FitMirroredHalf(const FitOptions& options, const Superquadric& truth, std::uint64_t seed,
+                       FitResult* result) {
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(), seed);
+  SuperquadricFitter fitter(options, 20000);
+  return fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, result, nullptr,
+                    static_cast<int>(cloud.size()) / 2);
+}
+
 TEST(FitTest, WorkBudgetBoundsTheFitWhateverTheSettings) {
   // Every solve at its most: 12 starts, switching, the hypotheses, no convergence test,
   // 10,000 iterations each. The budget stops them all; the fit is still a fit.
   const Superquadric truth = Placed(kMixed, 0.5);
-  const std::vector<Point3f> cloud =
-      MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(), 7);
   FitOptions options;
   options.max_iterations = options.switch_iterations = options.refine_iterations = 10000;
   options.start_iterations = 10000;
@@ -580,12 +590,8 @@ TEST(FitTest, WorkBudgetBoundsTheFitWhateverTheSettings) {
   options.hypothesis_misfit = 0.0;  // always tried
   options.step_tolerance = options.cost_tolerance = options.gradient_tolerance = 0.0;
   options.work_budget = 20000;
-  SuperquadricFitter fitter(options, 20000);
   FitResult result;
-  ASSERT_TRUE(fitter
-                  .Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result, nullptr,
-                       static_cast<int>(cloud.size()) / 2)
-                  .ok());
+  ASSERT_TRUE(FitMirroredHalf(options, truth, 7, &result).ok());
   EXPECT_GE(result.point_evaluations, options.work_budget);
   EXPECT_LE(result.point_evaluations, options.work_budget + 30L * options.point_budget);
   EXPECT_TRUE(result.sq.shape.a.allFinite());
@@ -594,47 +600,73 @@ TEST(FitTest, WorkBudgetBoundsTheFitWhateverTheSettings) {
 
 TEST(FitTest, WorkBudgetDoesNotBindOnAnOrdinaryFit) {
   const Superquadric truth = Placed(kBox, 0.3);
-  const std::vector<Point3f> cloud =
-      MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(), 3);
   FitOptions options;
-  SuperquadricFitter fitter(options, 20000);
   FitResult result;
-  ASSERT_TRUE(fitter
-                  .Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result, nullptr,
-                       static_cast<int>(cloud.size()) / 2)
-                  .ok());
+  ASSERT_TRUE(FitMirroredHalf(options, truth, 3, &result).ok());
   EXPECT_LT(4 * result.point_evaluations, options.work_budget);
   options.work_budget = 1L << 40;
-  SuperquadricFitter unbounded(options, 20000);
   FitResult same;
-  ASSERT_TRUE(unbounded
-                  .Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &same, nullptr,
-                       static_cast<int>(cloud.size()) / 2)
-                  .ok());
+  ASSERT_TRUE(FitMirroredHalf(options, truth, 3, &same).ok());
   EXPECT_EQ(same.sq.shape.a, result.sq.shape.a);
   EXPECT_EQ(same.sq.X_FS.matrix(), result.sq.X_FS.matrix());
 }
 
+// Points on the six faces of a cuboid of half sides `half` (sharp edges, which no
+// superquadric has: its best description has both exponents at their lower bound), every
+// `spacing` metres, with Gaussian noise `sigma` (m), placed by X_FS.
+std::vector<Point3f> CuboidCloud(const Eigen::Vector3d& half, const RigidTransform& X_FS,
+                                 double spacing, double sigma, std::uint64_t seed) {
+  Rng rng(seed);
+  std::vector<Point3f> cloud;
+  for (int axis = 0; axis < 3; ++axis) {
+    const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+    const int nu = static_cast<int>(std::ceil(2.0 * half(u) / spacing));
+    const int nv = static_cast<int>(std::ceil(2.0 * half(v) / spacing));
+    for (int side = -1; side <= 1; side += 2) {
+      for (int i = 0; i <= nu; ++i) {
+        for (int k = 0; k <= nv; ++k) {
+          Eigen::Vector3d p;
+          p(axis) = side * half(axis);
+          p(u) = -half(u) + 2.0 * half(u) * i / nu;
+          p(v) = -half(v) + 2.0 * half(v) * k / nv;
+          p += sigma * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal());
+          cloud.push_back((X_FS * p).cast<float>());
+        }
+      }
+    }
+  }
+  return cloud;
+}
+
 TEST(FitTest, AnExponentAtItsBoundIsHeldNotCrawledAlong) {
-  // A box's exponents sit at their lower bound 0.1 and its gradient pushes them below:
-  // held there (the active set), the other parameters converge in a few steps instead of
-  // a crawl of rejected, projected steps.
+  // A noisy cuboid's sharp edges pull both exponents below their lower bound 0.1: the fit
+  // ends with them at the bound. Projected (hold_at_bounds off), each step computed as if they
+  // could move on is cut at the bound, its share for the other parameters is wrong, the
+  // gain ratio rejects it, the damping grows: a crawl along the bound. Held there (the
+  // active set) while the gradient points out of the box, the exponents stay exactly at
+  // the bound and the other parameters converge in a few steps (here 5 against the
+  // projected solve's whole budget of 40, with GCC's and clang's rounding alike).
   const Superquadric truth = Placed(kBox, 0.3);
-  const std::vector<Point3f> cloud =
-      MirroredCloud(truth, 0.003, 0.0015, truth.X_FS.translation(), 5);
+  const std::vector<Point3f> cloud = CuboidCloud(kBox.a, truth.X_FS, 0.003, 0.0015, 5);
   FitOptions options;
   options.refine_visible = false;
   options.diamond_check = false;
+  SuperquadricFitter projected_fitter(options, 20000);
+  FitResult projected;
+  ASSERT_TRUE(
+      projected_fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &projected)
+          .ok());
   options.hold_at_bounds = true;
-  SuperquadricFitter fitter(options, 20000);
-  FitResult result;
-  ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
-  EXPECT_TRUE(Converged(result.final_solve.termination))
-      << ToString(result.final_solve.termination);
-  // (Projected without the active set, the default, this start takes 37 iterations.)
-  EXPECT_LE(result.final_solve.iterations, 15);
-  EXPECT_EQ(result.sq.shape.e2, kMinExponent);
-  EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 0.02);
+  SuperquadricFitter held_fitter(options, 20000);
+  FitResult held;
+  ASSERT_TRUE(
+      held_fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &held).ok());
+  EXPECT_TRUE(Converged(held.final_solve.termination)) << ToString(held.final_solve.termination);
+  EXPECT_EQ(held.sq.shape.e1, kMinExponent);
+  EXPECT_EQ(held.sq.shape.e2, kMinExponent);
+  EXPECT_LE(held.final_solve.iterations, 15);
+  EXPECT_LE(2 * held.final_solve.iterations, projected.final_solve.iterations);
+  EXPECT_LT(MeanRadialErrorRatio(truth, held.sq, 0.003), 0.02);
 }
 
 TEST(FitTest, SummaryReportsGivingUpAtTheDampingLimitAsNotConverged) {

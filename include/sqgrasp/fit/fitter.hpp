@@ -465,6 +465,19 @@ class SuperquadricFitter {
   bool Refine(const Problem& problem, State s, const State& completed, Candidate* best,
               FitResult* result) const;
 
+  // The support-contact residual of `problem` at `s`: the vertical S axis (the one closest
+  // to the plane normal) reaches a_axis below the centre; its residual is that lowest
+  // point's signed distance to the plane (metres, positive above it) times `unit`, so
+  // that support_weight means the same for the radial and the authors' residual
+  // (Solina's has no fixed scale to metres; there it is in metres).
+  struct SupportContact {
+    Eigen::Vector3d n_S{Eigen::Vector3d::UnitZ()};  // the plane normal in S
+    int axis{2};                                    // the vertical S axis
+    double residual{0.0};                           // residual units
+    double weight{0.0};                             // support_weight x the problem's points
+  };
+  SupportContact SupportContactAt(const Problem& problem, const State& s, double unit) const;
+
   // Cost of `problem` at `s` (equations->cost), the robust loss turning at `loss_scale`
   // residual units; keeps the blocks (cost_blocks_) for EvaluateJacobian. False if not finite.
   bool EvaluateCost(const Problem& problem, double loss_scale, const State& s,
