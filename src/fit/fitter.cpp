@@ -167,6 +167,8 @@ Status FitOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "fit.start_iterations must be >= 1");
   if (switch_iterations < 1)
     return Status::Error(StatusCode::kInvalidArgument, "fit.switch_iterations must be >= 1");
+  if (hypothesis_iterations < 1)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.hypothesis_iterations must be >= 1");
   if (!(loss_scale > 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit.loss_scale must be > 0");
   if (!(min_axis > 0.0) || !(max_axis > min_axis))
@@ -175,6 +177,9 @@ Status FitOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "fit: tolerances must be >= 0");
   if (!(initial_damping > 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit.initial_damping must be > 0");
+  if (!(hypothesis_misfit >= 0.0) || !(hypothesis_completed_misfit >= 0.0) ||
+      !(hypothesis_noise_floor >= 0.0))
+    return Status::Error(StatusCode::kInvalidArgument, "fit: hypothesis misfits must be >= 0");
   if (work_budget < 1)
     return Status::Error(StatusCode::kInvalidArgument, "fit.work_budget must be >= 1");
   if (!(max_centre_shift > 0.0))
@@ -860,10 +865,18 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   if (!options_.orientation_hypotheses || options_.mode == FitMode::kShape) return;
   const State base = best->state;
   const double base_rms = RmsRadial(base, p_O_.data(), n_used_);
-  if (!(base_rms > options_.hypothesis_misfit * base.shape.a.mean())) return;
-  // A completed cloud that the best fit explains badly is itself suspect (mirrored about a
-  // wrong centre or axis): with enough seen points, the hypotheses fit those alone.
-  const bool on_visible = n_visible_used_ < n_used_ && n_coarse_visible_ > num_mode_parameters_ + 1;
+  // Explained to within hypothesis_completed_misfit (or the noise floor): no hypothesis.
+  // Up to hypothesis_misfit
+  // the completed cloud is trusted and the hypotheses are fitted to it; above, it is
+  // itself suspect (mirrored about a wrong centre or axis): with enough seen points, the
+  // hypotheses fit those alone.
+  const double mean_axis = base.shape.a.mean();
+  const bool badly_explained = base_rms > options_.hypothesis_misfit * mean_axis;
+  if (!badly_explained && !(base_rms > std::max(options_.hypothesis_noise_floor,
+                                                options_.hypothesis_completed_misfit * mean_axis)))
+    return;
+  const bool on_visible =
+      badly_explained && n_visible_used_ < n_used_ && n_coarse_visible_ > num_mode_parameters_ + 1;
   // The hypotheses, each from the ellipsoid with the points' half extents along its axes:
   // lying with S's z along O's x, along O's y (the starts' cyclic axis assignments), and
   // standing with S's x-y along the principal axes of the points' footprint (the
@@ -896,7 +909,7 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   FitSolveSummary winner_summary;
   for (std::size_t h = 0; h < count; ++h) {
     State& s = hypotheses[h];
-    const FitSolveSummary summary = Solve(coarse, options_.max_iterations, &s);
+    const FitSolveSummary summary = Solve(coarse, options_.hypothesis_iterations, &s);
     result->iterations += summary.iterations;
     result->starts += 1;
     if (!Sane(s, summary.final_cost)) continue;
@@ -908,13 +921,17 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
     }
   }
   if (winner < 0) return;
-  // The winner on all the seen points (it stands), or on the whole completed cloud (it
-  // stands if it explains that better than the best fit).
+  // The winner continues on all the seen points, or on the whole completed cloud.
   State s = hypotheses[static_cast<std::size_t>(winner)];
   const FitSolveSummary more = Solve(fine, options_.max_iterations, &s);
   result->iterations += more.iterations;
   if (!Sane(s, more.final_cost)) return;
-  if (!on_visible && !(RmsRadial(s, fine.points, fine.num_points) < base_rms)) return;
+  // On the completed cloud the winner stands if it explains it better than the best fit; on
+  // the seen points, if it explains them well (to hypothesis_completed_misfit: a shape that
+  // no superquadric describes, such as a screwdriver, keeps the completed-cloud fit).
+  const double fine_rms = RmsRadial(s, fine.points, fine.num_points);
+  if (!on_visible && !(fine_rms < base_rms)) return;
+  if (on_visible && !(fine_rms <= options_.hypothesis_completed_misfit * s.shape.a.mean())) return;
   best->state = s;
   best->summary = Continued(winner_summary, more);
   best->num_points = fine.num_points;

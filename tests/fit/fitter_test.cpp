@@ -334,6 +334,77 @@ TEST(FitTest, LyingCylindersAxisIsRecovered) {
   }
 }
 
+TEST(FitTest, AModeratelyExplainedLyingCylinderIsTurnedOnTheCompletedCloud) {
+  // A cylinder on its side, its noisy seen half mirrored about the true centre, O as the
+  // pose stage gives it (z up, the axis 5 degrees off O's y): the upright start explains
+  // the completed cloud only moderately (between hypothesis_completed_misfit and
+  // hypothesis_misfit), so the hypotheses are fitted to that cloud, and the lying one,
+  // which explains it better, stands. Default options.
+  const SuperquadricShape cylinder{{0.03, 0.03, 0.08}, 0.1, 1.0};
+  const Superquadric truth = Resting(cylinder, 0.5, 1);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(truth, 0.002, 0.001, truth.X_FS.translation(), 11);
+  const RigidTransform X_FO =
+      X_FW() * Pose(0.5 + 5.0 * kPi / 180.0 + kPi / 2, Eigen::Vector3d(0.0, 0.0, cylinder.a.x()));
+  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter
+                  .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, nullptr,
+                       static_cast<int>(cloud.size()) / 2)
+                  .ok());
+  FitOptions options;
+  options.orientation_hypotheses = false;
+  SuperquadricFitter upright(options, 20000);
+  FitResult upright_fit;
+  ASSERT_TRUE(upright
+                  .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &upright_fit, nullptr,
+                       static_cast<int>(cloud.size()) / 2)
+                  .ok());
+  EXPECT_GT(result.starts, 1);
+  EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.002), 0.02);
+  EXPECT_GT(MeanRadialErrorRatio(truth, upright_fit.sq, 0.002), 0.05);  // upright it cannot
+  const double cos_axis = std::abs(result.sq.X_FS.linear().col(2).dot(truth.X_FS.linear().col(2)));
+  EXPECT_GT(cos_axis, std::cos(0.05));
+}
+
+TEST(FitTest, ASeenShapeNoHypothesisExplainsKeepsTheCompletedFit) {
+  // A screwdriver-like object lying on the table (a thick handle and a thin shaft on one
+  // axis: no superquadric describes it), seen from the camera side, mirrored: the
+  // completed-cloud fit explains it badly, the hypotheses are fitted to the seen points,
+  // none explains them well, and the completed-cloud fit stands.
+  const Superquadric handle = Resting(SuperquadricShape{{0.016, 0.016, 0.05}, 0.1, 1.0}, 0.4, 1);
+  Superquadric shaft = Resting(SuperquadricShape{{0.004, 0.004, 0.06}, 0.1, 1.0}, 0.4, 1);
+  shaft.X_FS.translation() += handle.X_FS.linear().col(2) * 0.11;
+  std::vector<Point3f> seen;
+  for (const Superquadric* part : {&handle, static_cast<const Superquadric*>(&shaft)}) {
+    const std::vector<Point3f> half =
+        MirroredCloud(*part, 0.002, 0.0005, part->X_FS.translation(), 13);
+    seen.insert(seen.end(), half.begin(), half.begin() + static_cast<long>(half.size() / 2));
+  }
+  const Eigen::Vector3d centre = handle.X_FS.translation() + handle.X_FS.linear().col(2) * 0.055;
+  std::vector<Point3f> cloud = seen;
+  for (const Point3f& p : seen) cloud.push_back((2.0 * centre - p.cast<double>()).cast<float>());
+  RigidTransform X_FO = X_FW() * Pose(0.4, Eigen::Vector3d::Zero());
+  X_FO.translation() = centre;
+  FitOptions options;
+  SuperquadricFitter fitter(options, 20000);
+  FitResult result;
+  ASSERT_TRUE(fitter
+                  .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, nullptr,
+                       static_cast<int>(seen.size()))
+                  .ok());
+  options.orientation_hypotheses = false;
+  SuperquadricFitter without(options, 20000);
+  FitResult completed;
+  ASSERT_TRUE(without
+                  .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &completed, nullptr,
+                       static_cast<int>(seen.size()))
+                  .ok());
+  EXPECT_GT(result.starts, completed.starts);  // tried
+  EXPECT_NE(result.final_solve.solve, FitSolve::kHypothesis);
+  EXPECT_EQ(result.sq.shape.a, completed.sq.shape.a);
+}
+
 TEST(FitTest, AWellExplainedFitTriesNoHypothesis) {
   // The hypotheses are decided by the residual: a box that the upright fit explains runs
   // one start only.
@@ -556,6 +627,7 @@ TEST(FitTest, SummaryReportsTheIterationLimit) {
   const std::vector<Point3f> cloud = SurfaceCloud(truth, 0.003);
   FitOptions options;
   options.max_iterations = 1;
+  options.orientation_hypotheses = false;  // a fit cut off after one step explains badly
   SuperquadricFitter fitter(options, 20000);
   FitResult result;
   ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
@@ -603,7 +675,8 @@ TEST(FitTest, WorkBudgetDoesNotBindOnAnOrdinaryFit) {
   FitOptions options;
   FitResult result;
   ASSERT_TRUE(FitMirroredHalf(options, truth, 3, &result).ok());
-  EXPECT_LT(4 * result.point_evaluations, options.work_budget);
+  // Well under the budget, the hypotheses included (this noisy box tries them).
+  EXPECT_LT(2 * result.point_evaluations, options.work_budget);
   options.work_budget = 1L << 40;
   FitResult same;
   ASSERT_TRUE(FitMirroredHalf(options, truth, 3, &same).ok());

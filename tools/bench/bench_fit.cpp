@@ -10,12 +10,13 @@
 // iterations and starts. Ablations change one thing of the default configuration each.
 // Then the exponent range (issue 17): seeded superellipsoids for every pair of exponent
 // classes (kExponentClasses, for e1 and e2), upright and lying, through the same stages,
-// reported per class for the default and for the refinement limits before it (same run).
+// reported per class for the default, for the fitter without the orientation hypotheses
+// and for the refinement limits before the range (same run).
 // Then the clutter scenes: the whole Pipeline on seeded cluttered tables, every object
 // fitted, counting non-finite results.
 //
 //   bench_fit [--clutter-scenes N] [--verbose] [--quick] [--without DEFECT]...
-// --quick: the default and the before row only, no clutter; --verbose: every range view.
+// --quick: the default and the two before rows only, no clutter; --verbose: every range view.
 // BENCH_FIT_ONLY / BENCH_FIT_RANGE (environment): more configurations by name, for the
 // ablation table / also on the exponent range.
 //
@@ -509,7 +510,7 @@ int main(int argc, char** argv) {
   using namespace sqgrasp;
   int clutter_scenes = 20;
   bool verbose = false;  // --verbose: every exponent-range view
-  bool quick = false;    // --quick: the default and the before row only, no clutter
+  bool quick = false;    // --quick: the default and the before rows only, no clutter
   // --without DEFECT renders the views without one of the synthetic Kinect's defects: what
   // each costs the fit (the clutter scenes keep them all).
   SensorOptions sensor;
@@ -559,6 +560,11 @@ int main(int argc, char** argv) {
   issue5.refine_max_shift = 0.35;
   issue5.refine_max_axis_change = 0.2;
   configs.push_back({"refine limits 0.35 / 0.2 (before)", issue5, centre, mirror});
+  // The fitter without the orientation hypotheses: its default before they were on and
+  // tried for moderate misfits too (issue 17), the exponent range's comparison, same run.
+  FitOptions no_hypotheses = base;
+  no_hypotheses.orientation_hypotheses = false;
+  configs.push_back({"no orientation hypotheses (before)", no_hypotheses, centre, mirror});
   configs.push_back(
       {other_centre == CentreMethod::kPaper ? "paper centre (mean of visible)" : "footprint centre",
        base, other_centre, mirror});
@@ -676,10 +682,11 @@ int main(int argc, char** argv) {
     o.coarse_points = 50;
     configs.push_back({"coarse 50 points", o, centre, mirror});
     o = base;
-    o.orientation_hypotheses = !base.orientation_hypotheses;
-    configs.push_back(
-        {base.orientation_hypotheses ? "no orientation hypotheses" : "orientation hypotheses", o,
-         centre, mirror});
+    o.hypothesis_completed_misfit = base.hypothesis_misfit;
+    configs.push_back({"hypotheses only above misfit 0.12", o, centre, mirror});
+    o = base;
+    o.hypothesis_iterations = base.max_iterations;
+    configs.push_back({"hypotheses to max_iterations", o, centre, mirror});
     o = base;
     o.hypothesis_misfit = 0.5 * base.hypothesis_misfit;
     configs.push_back({"hypothesis misfit / 2", o, centre, mirror});
@@ -703,16 +710,16 @@ int main(int argc, char** argv) {
   }
 
   // Configurations also run on the exponent range (summary lines), by name.
-  std::vector<Variant> range_configs{configs[1]};
+  std::vector<Variant> range_configs{configs[2], configs[1]};
   if (const char* names = std::getenv("BENCH_FIT_RANGE")) {
     for (const Variant& c : configs)
       if (std::strstr(names, c.name) != nullptr) range_configs.push_back(c);
   }
-  if (quick) configs.resize(2);
-  // BENCH_FIT_ONLY="name;name": the default and the named configurations only.
+  if (quick) configs.resize(3);
+  // BENCH_FIT_ONLY="name;name": the default, the before rows and the named configurations.
   if (const char* names = std::getenv("BENCH_FIT_ONLY")) {
-    std::vector<Variant> kept{configs[0], configs[1]};
-    for (std::size_t c = 2; c < configs.size(); ++c)
+    std::vector<Variant> kept{configs[0], configs[1], configs[2]};
+    for (std::size_t c = 3; c < configs.size(); ++c)
       if (std::strstr(names, configs[c].name) != nullptr) kept.push_back(configs[c]);
     configs = kept;
   }

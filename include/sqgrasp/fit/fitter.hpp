@@ -148,20 +148,26 @@ struct FitOptions {
   // a local minimum.
   bool diamond_check{true};
   // Orientation hypotheses (modes b and c): when the best fit explains the completed cloud
-  // badly (rms radial residual above hypothesis_misfit times its mean semi-axis), the
-  // other descriptions a resting object can have are tried: lying on its side (S's z
-  // along O's x, along O's y), standing with its axes along the footprint's principal
-  // axes, the best fit's cross-section turned 45 degrees about the vertical (e2 -> 2 - e2,
-  // a local minimum of pinched shapes), and the best fit itself. A badly explained
-  // completed cloud is itself suspect (mirrored about a wrong centre or axis), so when
-  // enough points were seen (`visible` given to Fit()) they are fitted to the seen points
-  // alone: each on the coarse subsample's seen points, the lowest rms radial residual
-  // there continues on all the seen points and stands. Without seen points marked, on the
-  // completed cloud, and the winner stands only if its residual there is lower.
-  // Off by default: on bench_grasp's screwdrivers (not a superquadric, so always badly
-  // explained) the seen-points fit it chooses loses grasps (README, issue 17 section).
-  bool orientation_hypotheses{false};
+  // poorly (rms radial residual above hypothesis_completed_misfit times its mean semi-axis
+  // and above hypothesis_noise_floor, metres: a residual at the sensor's noise at working
+  // range says nothing about the model), the other descriptions a resting object can have
+  // are tried: lying on its side (S's z along O's x, along O's y), standing with its axes
+  // along the footprint's principal axes, the best fit's cross-section turned 45 degrees
+  // about the vertical (e2 -> 2 - e2, a local minimum of pinched shapes). Each runs
+  // hypothesis_iterations on the coarse subsample; the lowest rms radial residual there
+  // continues on the whole budget. Up to hypothesis_misfit the completed cloud is trusted:
+  // the hypotheses are fitted to it and the winner stands only if it explains it better than
+  // the best fit. Above, the cloud is explained badly and is itself suspect (mirrored about
+  // a wrong centre or axis), so when enough points were seen (`visible` given to Fit()) the
+  // hypotheses and the best fit itself are fitted to the seen points alone, and the winner
+  // stands only if it explains them well (rms radial residual there <=
+  // hypothesis_completed_misfit times its mean semi-axis): a shape that no superquadric
+  // describes (a screwdriver) keeps the completed-cloud fit.
+  bool orientation_hypotheses{true};
   double hypothesis_misfit{0.12};
+  double hypothesis_completed_misfit{0.06};
+  double hypothesis_noise_floor{0.003};
+  int hypothesis_iterations{15};
 
   // The work of one Fit(), whatever the settings above (starts, switching, hypotheses,
   // refinement): once its solves have evaluated this many point residuals in all (a cost
@@ -169,8 +175,9 @@ struct FitOptions {
   // kMaxIterations), and each solve still to come runs only its first evaluation. So a
   // fit's work is at most work_budget + (its solves, fewer than 30) x point_budget point
   // evaluations, and a frame's at most capacities.max_objects times that. The default is
-  // over four times the most a fit of bench_frames' frames uses (55 iterations on 400
-  // points), and above what bench_fit's ablations (12 starts, switching) need.
+  // above the most the default settings can use (about 62,000: the start, the diamond
+  // check, the hypotheses, both refinements, each to its iteration cap), and above what
+  // bench_fit's ablations (12 starts, switching) need.
   long work_budget{100000};
   // The bounds' active set: a parameter at its bound whose descent direction points out of
   // the box is held there for the step, and the step is solved for the others (instead of
