@@ -866,10 +866,9 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   const State base = best->state;
   const double base_rms = RmsRadial(base, p_O_.data(), n_used_);
   // Explained to within hypothesis_completed_misfit (or the noise floor): no hypothesis.
-  // Up to hypothesis_misfit
-  // the completed cloud is trusted and the hypotheses are fitted to it; above, it is
-  // itself suspect (mirrored about a wrong centre or axis): with enough seen points, the
-  // hypotheses fit those alone.
+  // Up to hypothesis_misfit the completed cloud is trusted and the hypotheses are fitted
+  // to it; above, it is itself suspect (mirrored about a wrong centre or axis): with
+  // enough seen points, the hypotheses fit those alone.
   const double mean_axis = base.shape.a.mean();
   const bool badly_explained = base_rms > options_.hypothesis_misfit * mean_axis;
   if (!badly_explained && !(base_rms > std::max(options_.hypothesis_noise_floor,
