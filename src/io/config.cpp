@@ -212,6 +212,11 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Read("start_iterations", o.start_iterations, 1, 10000);
   s.Read("switching", o.switching);
   s.Read("switch_iterations", o.switch_iterations, 1, 10000);
+  s.Read("orientation_hypotheses", o.orientation_hypotheses);
+  s.Read("hypothesis_misfit", o.hypothesis_misfit, 0.0, 10.0);
+  s.Read("hypothesis_completed_misfit", o.hypothesis_completed_misfit, 0.0, 10.0);
+  s.Read("hypothesis_noise_floor", o.hypothesis_noise_floor, 0.0, 1.0);
+  s.Read("hypothesis_iterations", o.hypothesis_iterations, 1, 10000);
   s.Read("step_tolerance", o.step_tolerance, 0.0, 1.0);
   s.Read("cost_tolerance", o.cost_tolerance, 0.0, 1.0);
   s.Read("gradient_tolerance", o.gradient_tolerance, 0.0, 1.0);

@@ -339,14 +339,16 @@ TEST(FitTest, AModeratelyExplainedLyingCylinderIsTurnedOnTheCompletedCloud) {
   // pose stage gives it (z up, the axis 5 degrees off O's y): the upright start explains
   // the completed cloud only moderately (between hypothesis_completed_misfit and
   // hypothesis_misfit), so the hypotheses are fitted to that cloud, and the lying one,
-  // which explains it better, stands. Default options.
+  // which explains it better, stands. Default options with the hypotheses on.
   const SuperquadricShape cylinder{{0.03, 0.03, 0.08}, 0.1, 1.0};
   const Superquadric truth = Resting(cylinder, 0.5, 1);
   const std::vector<Point3f> cloud =
       MirroredCloud(truth, 0.002, 0.001, truth.X_FS.translation(), 11);
   const RigidTransform X_FO =
       X_FW() * Pose(0.5 + 5.0 * kPi / 180.0 + kPi / 2, Eigen::Vector3d(0.0, 0.0, cylinder.a.x()));
-  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitOptions with_hypotheses;
+  with_hypotheses.orientation_hypotheses = true;
+  SuperquadricFitter fitter(with_hypotheses, 20000);
   FitResult result;
   ASSERT_TRUE(fitter
                   .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, nullptr,
@@ -387,6 +389,7 @@ TEST(FitTest, ASeenShapeNoHypothesisExplainsKeepsTheCompletedFit) {
   RigidTransform X_FO = X_FW() * Pose(0.4, Eigen::Vector3d::Zero());
   X_FO.translation() = centre;
   FitOptions options;
+  options.orientation_hypotheses = true;
   SuperquadricFitter fitter(options, 20000);
   FitResult result;
   ASSERT_TRUE(fitter

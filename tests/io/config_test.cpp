@@ -64,6 +64,11 @@ TEST(ConfigTest, ShippedFitSectionEqualsBuiltInDefaults) {
   EXPECT_EQ(file.switching, def.switching);
   EXPECT_EQ(file.switch_iterations, def.switch_iterations);
   EXPECT_EQ(file.diamond_check, def.diamond_check);
+  EXPECT_EQ(file.orientation_hypotheses, def.orientation_hypotheses);
+  EXPECT_EQ(file.hypothesis_misfit, def.hypothesis_misfit);
+  EXPECT_EQ(file.hypothesis_completed_misfit, def.hypothesis_completed_misfit);
+  EXPECT_EQ(file.hypothesis_noise_floor, def.hypothesis_noise_floor);
+  EXPECT_EQ(file.hypothesis_iterations, def.hypothesis_iterations);
   EXPECT_EQ(file.step_tolerance, def.step_tolerance);
   EXPECT_EQ(file.cost_tolerance, def.cost_tolerance);
   EXPECT_EQ(file.gradient_tolerance, def.gradient_tolerance);
@@ -81,6 +86,37 @@ TEST(ConfigTest, ShippedFitSectionEqualsBuiltInDefaults) {
   EXPECT_EQ(file.round_axis_ratio, def.round_axis_ratio);
   EXPECT_EQ(file.round_max_e2_deviation, def.round_max_e2_deviation);
   EXPECT_EQ(file.round_max_axis_change, def.round_max_axis_change);
+}
+
+// The orientation hypotheses (off by default) and their thresholds are read from the fit
+// section and range-checked like the other keys.
+TEST(ConfigTest, FitOrientationHypothesesAreReadAndChecked) {
+  const FitOptions fit =
+      LoadConfigText(
+          "fit:\n  orientation_hypotheses: true\n  hypothesis_misfit: 0.2\n"
+          "  hypothesis_completed_misfit: 0.05\n  hypothesis_noise_floor: 0.002\n"
+          "  hypothesis_iterations: 20\n",
+          "t.yaml")
+          .pipeline.fit;
+  EXPECT_TRUE(fit.orientation_hypotheses);
+  EXPECT_EQ(fit.hypothesis_misfit, 0.2);
+  EXPECT_EQ(fit.hypothesis_completed_misfit, 0.05);
+  EXPECT_EQ(fit.hypothesis_noise_floor, 0.002);
+  EXPECT_EQ(fit.hypothesis_iterations, 20);
+  EXPECT_FALSE(FitOptions{}.orientation_hypotheses);
+  const FitOptions def = LoadConfigText("fit:\n  mode: full\n", "t.yaml").pipeline.fit;
+  EXPECT_EQ(def.orientation_hypotheses, FitOptions{}.orientation_hypotheses);
+  EXPECT_EQ(def.hypothesis_iterations, FitOptions{}.hypothesis_iterations);
+  EXPECT_EQ(ErrorOf("fit:\n  hypothesis_iterations: 0\n"),
+            "test.yaml:2: fit.hypothesis_iterations: must be in [1, 10000], got 0");
+  EXPECT_NE(ErrorOf("fit:\n  hypothesis_misfit: -0.1\n").find("fit.hypothesis_misfit: must be in"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("fit:\n  hypothesis_noise_floor: 2\n").find("must be in"), std::string::npos);
+  EXPECT_NE(ErrorOf("fit:\n  orientation_hypotheses: 2\n").find("fit.orientation_hypotheses"),
+            std::string::npos);
+  const std::string e = ErrorOf("fit:\n  hypothesis_completed_misfit: x\n");
+  EXPECT_NE(e.find("fit.hypothesis_completed_misfit"), std::string::npos) << e;
+  EXPECT_EQ(e.find('\n'), std::string::npos) << e;
 }
 
 // Found by fuzz_config: a plain scalar folded over lines ("box,mug" then "ects:24") put a

@@ -10,13 +10,15 @@
 // iterations and starts. Ablations change one thing of the default configuration each.
 // Then the exponent range (issue 17): seeded superellipsoids for every pair of exponent
 // classes (kExponentClasses, for e1 and e2), upright and lying, through the same stages,
-// reported per class for the default, for the fitter without the orientation hypotheses
-// and for the refinement limits before the range (same run).
+// reported per class for the default, for the fitter with the orientation hypotheses on
+// (fit.orientation_hypotheses: true) and for the refinement limits before the range (same
+// run).
 // Then the clutter scenes: the whole Pipeline on seeded cluttered tables, every object
 // fitted, counting non-finite results.
 //
 //   bench_fit [--clutter-scenes N] [--verbose] [--quick] [--without DEFECT]...
-// --quick: the default and the two before rows only, no clutter; --verbose: every range view.
+// --quick: the default, the refine-limits and the hypotheses rows only, no clutter;
+// --verbose: every range view.
 // BENCH_FIT_ONLY / BENCH_FIT_RANGE (environment): more configurations by name, for the
 // ablation table / also on the exponent range.
 //
@@ -510,7 +512,7 @@ int main(int argc, char** argv) {
   using namespace sqgrasp;
   int clutter_scenes = 20;
   bool verbose = false;  // --verbose: every exponent-range view
-  bool quick = false;    // --quick: the default and the before rows only, no clutter
+  bool quick = false;    // --quick: the default and the two comparison rows only, no clutter
   // --without DEFECT renders the views without one of the synthetic Kinect's defects: what
   // each costs the fit (the clutter scenes keep them all).
   SensorOptions sensor;
@@ -560,11 +562,12 @@ int main(int argc, char** argv) {
   issue5.refine_max_shift = 0.35;
   issue5.refine_max_axis_change = 0.2;
   configs.push_back({"refine limits 0.35 / 0.2 (before)", issue5, centre, mirror});
-  // The fitter without the orientation hypotheses: its default before they were on and
-  // tried for moderate misfits too (issue 17), the exponent range's comparison, same run.
-  FitOptions no_hypotheses = base;
-  no_hypotheses.orientation_hypotheses = false;
-  configs.push_back({"no orientation hypotheses (before)", no_hypotheses, centre, mirror});
+  // The fitter with the orientation hypotheses on (off by default: fit time), the exponent
+  // range's comparison, same run.
+  FitOptions with_hypotheses = base;
+  with_hypotheses.orientation_hypotheses = true;
+  configs.push_back({"orientation hypotheses (fit.orientation_hypotheses: true)", with_hypotheses,
+                     centre, mirror});
   configs.push_back(
       {other_centre == CentreMethod::kPaper ? "paper centre (mean of visible)" : "footprint centre",
        base, other_centre, mirror});
@@ -681,16 +684,16 @@ int main(int argc, char** argv) {
     o = base;
     o.coarse_points = 50;
     configs.push_back({"coarse 50 points", o, centre, mirror});
-    o = base;
+    o = with_hypotheses;
     o.hypothesis_completed_misfit = base.hypothesis_misfit;
     configs.push_back({"hypotheses only above misfit 0.12", o, centre, mirror});
-    o = base;
+    o = with_hypotheses;
     o.hypothesis_iterations = base.max_iterations;
     configs.push_back({"hypotheses to max_iterations", o, centre, mirror});
-    o = base;
+    o = with_hypotheses;
     o.hypothesis_misfit = 0.5 * base.hypothesis_misfit;
     configs.push_back({"hypothesis misfit / 2", o, centre, mirror});
-    o = base;
+    o = with_hypotheses;
     o.hypothesis_misfit = 2.0 * base.hypothesis_misfit;
     configs.push_back({"hypothesis misfit x 2", o, centre, mirror});
     o = base;
@@ -716,7 +719,7 @@ int main(int argc, char** argv) {
       if (std::strstr(names, c.name) != nullptr) range_configs.push_back(c);
   }
   if (quick) configs.resize(3);
-  // BENCH_FIT_ONLY="name;name": the default, the before rows and the named configurations.
+  // BENCH_FIT_ONLY="name;name": the default, the two comparison rows and the named ones.
   if (const char* names = std::getenv("BENCH_FIT_ONLY")) {
     std::vector<Variant> kept{configs[0], configs[1], configs[2]};
     for (std::size_t c = 3; c < configs.size(); ++c)
@@ -782,12 +785,15 @@ int main(int argc, char** argv) {
   std::printf("(paper, Table II: 5.23 to 9.2 %% radial error, 0.535 to 0.95 s per object)\n\n");
 
   std::printf("Ablations: mean radial error %% at 0.9 m per object, all distances, fit time\n");
-  std::printf("%-34s", "configuration");
+  int name_width = 34;  // the longest configuration name
+  for (const Variant& c : configs)
+    name_width = std::max(name_width, static_cast<int>(std::strlen(c.name)));
+  std::printf("%-*s", name_width, "configuration");
   for (const Kind& k : kKinds) std::printf(" %9.9s", k.name);
   std::printf(" %8s %8s %8s %8s %8s %5s %7s\n", "all", "worst", "t med", "t max", "cpu med", "fail",
               "c.err");
   for (std::size_t c = 0; c < configs.size(); ++c) {
-    std::printf("%-34s", configs[c].name);
+    std::printf("%-*s", name_width, configs[c].name);
     for (int k = 0; k < kKindCount; ++k) {
       std::vector<double> e;
       for (std::size_t i = 0; i < views.size(); ++i)

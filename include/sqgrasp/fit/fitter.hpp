@@ -163,7 +163,12 @@ struct FitOptions {
   // stands only if it explains them well (rms radial residual there <=
   // hypothesis_completed_misfit times its mean semi-axis): a shape that no superquadric
   // describes (a screwdriver) keeps the completed-cloud fit.
-  bool orientation_hypotheses{true};
+  // Off by default: the hypotheses cost fit time (up to five more coarse solves and one on
+  // the whole budget for each fit that explains its cloud poorly), against the per-object
+  // fit time target. Turn them on (fit.orientation_hypotheses in the configuration) for
+  // objects that may rest lying on their side or turned in their footprint, where the upright
+  // start settles in a wrong orientation.
+  bool orientation_hypotheses{false};
   double hypothesis_misfit{0.12};
   double hypothesis_completed_misfit{0.06};
   double hypothesis_noise_floor{0.003};
