@@ -167,6 +167,8 @@ Status FitOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "fit.start_iterations must be >= 1");
   if (switch_iterations < 1)
     return Status::Error(StatusCode::kInvalidArgument, "fit.switch_iterations must be >= 1");
+  if (hypothesis_iterations < 1)
+    return Status::Error(StatusCode::kInvalidArgument, "fit.hypothesis_iterations must be >= 1");
   if (!(loss_scale > 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit.loss_scale must be > 0");
   if (!(min_axis > 0.0) || !(max_axis > min_axis))
@@ -175,6 +177,9 @@ Status FitOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "fit: tolerances must be >= 0");
   if (!(initial_damping > 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit.initial_damping must be > 0");
+  if (!(hypothesis_misfit >= 0.0) || !(hypothesis_completed_misfit >= 0.0) ||
+      !(hypothesis_noise_floor >= 0.0))
+    return Status::Error(StatusCode::kInvalidArgument, "fit: hypothesis misfits must be >= 0");
   if (work_budget < 1)
     return Status::Error(StatusCode::kInvalidArgument, "fit.work_budget must be >= 1");
   if (!(max_centre_shift > 0.0))
@@ -860,10 +865,17 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   if (!options_.orientation_hypotheses || options_.mode == FitMode::kShape) return;
   const State base = best->state;
   const double base_rms = RmsRadial(base, p_O_.data(), n_used_);
-  if (!(base_rms > options_.hypothesis_misfit * base.shape.a.mean())) return;
-  // A completed cloud that the best fit explains badly is itself suspect (mirrored about a
-  // wrong centre or axis): with enough seen points, the hypotheses fit those alone.
-  const bool on_visible = n_visible_used_ < n_used_ && n_coarse_visible_ > num_mode_parameters_ + 1;
+  // Explained to within hypothesis_completed_misfit (or the noise floor): no hypothesis.
+  // Up to hypothesis_misfit the completed cloud is trusted and the hypotheses are fitted
+  // to it; above, it is itself suspect (mirrored about a wrong centre or axis): with
+  // enough seen points, the hypotheses fit those alone.
+  const double mean_axis = base.shape.a.mean();
+  const bool badly_explained = base_rms > options_.hypothesis_misfit * mean_axis;
+  if (!badly_explained && !(base_rms > std::max(options_.hypothesis_noise_floor,
+                                                options_.hypothesis_completed_misfit * mean_axis)))
+    return;
+  const bool on_visible =
+      badly_explained && n_visible_used_ < n_used_ && n_coarse_visible_ > num_mode_parameters_ + 1;
   // The hypotheses, each from the ellipsoid with the points' half extents along its axes:
   // lying with S's z along O's x, along O's y (the starts' cyclic axis assignments), and
   // standing with S's x-y along the principal axes of the points' footprint (the
@@ -896,7 +908,7 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   FitSolveSummary winner_summary;
   for (std::size_t h = 0; h < count; ++h) {
     State& s = hypotheses[h];
-    const FitSolveSummary summary = Solve(coarse, options_.max_iterations, &s);
+    const FitSolveSummary summary = Solve(coarse, options_.hypothesis_iterations, &s);
     result->iterations += summary.iterations;
     result->starts += 1;
     if (!Sane(s, summary.final_cost)) continue;
@@ -908,13 +920,17 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
     }
   }
   if (winner < 0) return;
-  // The winner on all the seen points (it stands), or on the whole completed cloud (it
-  // stands if it explains that better than the best fit).
+  // The winner continues on all the seen points, or on the whole completed cloud.
   State s = hypotheses[static_cast<std::size_t>(winner)];
   const FitSolveSummary more = Solve(fine, options_.max_iterations, &s);
   result->iterations += more.iterations;
   if (!Sane(s, more.final_cost)) return;
-  if (!on_visible && !(RmsRadial(s, fine.points, fine.num_points) < base_rms)) return;
+  // On the completed cloud the winner stands if it explains it better than the best fit; on
+  // the seen points, if it explains them well (to hypothesis_completed_misfit: a shape that
+  // no superquadric describes, such as a screwdriver, keeps the completed-cloud fit).
+  const double fine_rms = RmsRadial(s, fine.points, fine.num_points);
+  if (!on_visible && !(fine_rms < base_rms)) return;
+  if (on_visible && !(fine_rms <= options_.hypothesis_completed_misfit * s.shape.a.mean())) return;
   best->state = s;
   best->summary = Continued(winner_summary, more);
   best->num_points = fine.num_points;
@@ -1022,6 +1038,21 @@ void SuperquadricFitter::WriteResult(const Candidate& best, const RigidTransform
   result->status = Status::Ok();
 }
 
+SuperquadricFitter::SupportContact SuperquadricFitter::SupportContactAt(const Problem& problem,
+                                                                        const State& s,
+                                                                        double unit) const {
+  SupportContact contact;
+  const Eigen::Matrix3d R_SO = s.R_OS.transpose();
+  contact.n_S = R_SO * support_n_O_;
+  Eigen::Index k = 0;
+  contact.n_S.cwiseAbs().maxCoeff(&k);
+  contact.axis = static_cast<int>(k);
+  const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
+  contact.residual = unit * gap;
+  contact.weight = options_.support_weight * problem.num_points;
+  return contact;
+}
+
 bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale, const State& s,
                                       NormalEquations* equations) const {
   equations->cost = 0.0;
@@ -1081,17 +1112,10 @@ bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale,
     }
   }
   if (problem.support_contact) {
-    // Contact with the support: the vertical S axis k (the one closest to the plane
-    // normal) reaches a_k below the centre (EvaluateJacobian has its derivatives).
-    // In metres, times `unit` so that its weight means the same for the radial and the
-    // authors' residual (Solina's has no fixed scale to metres; there it is in metres).
-    const Eigen::Vector3d n_S = R_SO * support_n_O_;
-    Eigen::Index k = 0;
-    n_S.cwiseAbs().maxCoeff(&k);
-    const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
-    const double r = unit * gap;
-    const double w = options_.support_weight * problem.num_points;
-    equations->cost += 0.5 * w * r * r;
+    // Contact with the support (SupportContactAt; EvaluateJacobian has its derivatives).
+    const SupportContact contact = SupportContactAt(problem, s, unit);
+    const double r = contact.residual;
+    equations->cost += 0.5 * contact.weight * r * r;
   }
   return std::isfinite(equations->cost);
 }
@@ -1100,7 +1124,6 @@ bool SuperquadricFitter::EvaluateJacobian(const Problem& problem, const State& s
                                           NormalEquations* equations) const {
   equations->JtJ.setZero();
   equations->Jtr.setZero();
-  const Eigen::Matrix3d R_SO = s.R_OS.transpose();
   const double unit = MetreInResidualUnits(options_.residual, s.shape);
   const SuperquadricShape& shape = s.shape;
   const fit_internal::ResidualForm form = FormOf(options_.residual, shape, unit);
@@ -1146,18 +1169,16 @@ bool SuperquadricFitter::EvaluateJacobian(const Problem& problem, const State& s
   if (problem.support_contact) {
     // The contact residual of EvaluateCost. Rotation leaves it unchanged to first order
     // for an upright superquadric, so only a_k and the translation enter its Jacobian.
-    const Eigen::Vector3d n_S = R_SO * support_n_O_;
-    Eigen::Index k = 0;
-    n_S.cwiseAbs().maxCoeff(&k);
-    const double gap = support_n_O_.dot(s.t_OS) + support_d_O_ - s.shape.a(k);
-    const double r = unit * gap;
-    const double w = options_.support_weight * problem.num_points;
+    const SupportContact contact = SupportContactAt(problem, s, unit);
+    const int k = contact.axis;
+    const double r = contact.residual;
+    const double w = contact.weight;
     j.setZero();
     if (options_.residual == FitResidual::kAuthors) {
       for (int c = 0; c < 3; ++c) j(kA1 + c) = 0.25 * r / s.shape.a(c);  // d unit / d a_c
     }
     j(kA1 + k) -= unit;
-    j.segment<3>(kT) = unit * n_S;
+    j.segment<3>(kT) = unit * contact.n_S;
     if (problem.round_tie) FoldRound(&j);
     const FitJacobianRow wj = w * j;
     for (int c = 0; c < kFitParameterCount; ++c) equations->JtJ.col(c) += j(c) * wj;
