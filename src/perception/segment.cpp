@@ -128,9 +128,10 @@ __attribute__((target_clones("avx2", "default"))) void BandAndRange(
     const float h = (nx * x + (ny * y + nz * z)) + d;
     const float r2 = x * x + (y * y + z * z);
     height[k] = h;
-    // Without branches (so the loop vectorises); |c| <= max is std::isfinite(c).
-    within[k] = (std::abs(x) <= kMax) & (std::abs(y) <= kMax) & (std::abs(z) <= kMax) &
-                (h > h_base) & (h <= h_hi) & (r2 >= r_lo2) & (r2 <= r_hi2);
+    // Without branches (so the loop vectorises); |c| <= max is std::isfinite(c). The first
+    // test as an int: the rest are `&`-ed into it as 0 or 1 (bitwise on purpose).
+    within[k] = static_cast<std::int32_t>(std::abs(x) <= kMax) & (std::abs(y) <= kMax) &
+                (std::abs(z) <= kMax) & (h > h_base) & (h <= h_hi) & (r2 >= r_lo2) & (r2 <= r_hi2);
   }
 }
 
