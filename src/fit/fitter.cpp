@@ -196,6 +196,11 @@ struct PointLogs {
   double lx, ly, lz, X, Y, Z, lS, W, lF, power;
 };
 
+// Point b's logs as the batched kernels left them in L.
+PointLogs LogsAt(const fit_internal::LogBatch& L, int b) {
+  return {L.x[b], L.y[b], L.z[b], L.X[b], L.Y[b], L.Z[b], L.lS[b], L.W[b], L.lF[b], L.power[b]};
+}
+
 // The exponent of F in `power`, per residual kind.
 double PowerExponent(FitResidual kind, double e1) {
   switch (kind) {
@@ -1086,9 +1091,7 @@ bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale,
     fit_internal::ComputeResiduals(&B, m, shape, form);
     for (int b = 0; b < m; ++b) {
       if (B.near_axis[b] != 0.0) {
-        const fit_internal::LogBatch& L = B.logs;
-        const PointLogs logs{L.x[b], L.y[b],  L.z[b], L.X[b],  L.Y[b],
-                             L.Z[b], L.lS[b], L.W[b], L.lF[b], L.power[b]};
+        const PointLogs logs = LogsAt(B.logs, b);
         B.r[b] = ResidualFromLogs(options_.residual, shape, unit,
                                   Eigen::Vector3d(B.px[b], B.py[b], B.pz[b]), logs, nullptr);
       }
@@ -1144,9 +1147,7 @@ bool SuperquadricFitter::EvaluateJacobian(const Problem& problem, const State& s
     fit_internal::ComputeRows(&B.logs, &rows, m, shape, form);
     for (int b = 0; b < m; ++b) {
       if (rows.near_axis[b] != 0.0) {
-        const fit_internal::LogBatch& L = B.logs;
-        const PointLogs logs{L.x[b], L.y[b],  L.z[b], L.X[b],  L.Y[b],
-                             L.Z[b], L.lS[b], L.W[b], L.lF[b], L.power[b]};
+        const PointLogs logs = LogsAt(B.logs, b);
         rows.r[b] = ResidualFromLogs(options_.residual, shape, unit,
                                      Eigen::Vector3d(rows.px[b], rows.py[b], rows.pz[b]), logs, &j);
         for (int c = 0; c < kFitParameterCount; ++c) rows.j[c][b] = j(c);

@@ -164,13 +164,7 @@ TEST(RegionsTest, OneBoxInTwoColoursStaysOne) {
 }
 
 TEST(RegionsTest, SingleObjectsStayOne) {
-  MugShape mug;
-  mug.radius = 0.04;
-  mug.height = 0.095;
-  mug.wall = 0.005;
-  mug.bottom = 0.008;
-  mug.handle_tube = 0.006;
-  mug.handle_radius = 0.03;
+  const MugShape mug = testing::TestMug();
   struct Case {
     ObjectKind kind;
     Shape shape;

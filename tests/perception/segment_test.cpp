@@ -27,6 +27,7 @@ namespace {
 
 using testing::KinectScene;
 using testing::Orbit;
+using testing::TestMug;
 using testing::TestScene;
 
 using Stages = testing::SegmentStages;
@@ -269,17 +270,6 @@ TEST(SegmentTest, WorkspaceReuseLeavesNoStaleLabels) {
 // calibrated default (issue 17) loses mug rims and insides (bench_perception), which is the
 // segmentation's to handle.
 SensorOptions TunedSensor() { return SensorOptions::KinectV1Uncalibrated(); }
-
-MugShape TestMug() {
-  MugShape m;
-  m.radius = 0.04;
-  m.height = 0.095;
-  m.wall = 0.005;
-  m.bottom = 0.008;
-  m.handle_tube = 0.006;
-  m.handle_radius = 0.03;
-  return m;
-}
 
 // Segments a mug on a table seen from 0.95 m with `options`; the object count and the
 // best IoU with the mug.

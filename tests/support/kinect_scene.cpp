@@ -58,4 +58,15 @@ double KinectScene::BestIoU(const SegmentResult& s, int k) const {
   return best;
 }
 
+MugShape TestMug() {
+  MugShape m;
+  m.radius = 0.04;
+  m.height = 0.095;
+  m.wall = 0.005;
+  m.bottom = 0.008;
+  m.handle_tube = 0.006;
+  m.handle_radius = 0.03;
+  return m;
+}
+
 }  // namespace sqgrasp::testing

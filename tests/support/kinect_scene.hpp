@@ -52,4 +52,7 @@ struct KinectScene {
   double BestIoU(const SegmentResult& s, int k) const;
 };
 
+// The mug the segmentation and region tests place (4 cm radius, 9.5 cm tall, a handle).
+MugShape TestMug();
+
 }  // namespace sqgrasp::testing
