@@ -12,8 +12,17 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 # Release keeps assertions: a robot should stop on a broken invariant, not run on.
-set(CMAKE_CXX_FLAGS_RELEASE "-O2 -g1")
-set(CMAKE_C_FLAGS_RELEASE "-O2 -g1")
+# -g1: line tables, for backtraces and profiles of the shipped build. CI builds without them
+# (tools/bootstrap.sh): GCC generates the same code with or without -g, and the tables cost
+# a sixth of the Release build's CPU time (README "Sanitizers").
+option(SQGRASP_DEBUG_INFO "Release builds carry line tables (-g1)" ON)
+if(SQGRASP_DEBUG_INFO)
+  set(CMAKE_CXX_FLAGS_RELEASE "-O2 -g1")
+  set(CMAKE_C_FLAGS_RELEASE "-O2 -g1")
+else()
+  set(CMAKE_CXX_FLAGS_RELEASE "-O2")
+  set(CMAKE_C_FLAGS_RELEASE "-O2")
+endif()
 
 option(SQGRASP_WERROR "Treat warnings as errors (CI)" OFF)
 option(SQGRASP_BUILD_TESTS "Build the GoogleTest suite" ON)
@@ -27,7 +36,8 @@ if(SQGRASP_WERROR)
 endif()
 # Any undefined behaviour or memory error ends the process (a test then fails).
 if(SQGRASP_SANITIZE OR SQGRASP_FUZZ)
-  # -O1: the usual level for ASan (readable reports, about half the build time of -O2).
+  # -O1: the usual level for ASan (readable reports, about half the build time of -O2);
+  # -g1 always here: the reports name file and line.
   set(CMAKE_CXX_FLAGS_RELEASE "-O1 -g1")
   set(CMAKE_C_FLAGS_RELEASE "-O1 -g1")
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all

@@ -1,5 +1,5 @@
-# The GoogleTest suite, one folder per layer (as include/sqgrasp/ and src/), one
-# executable per test file; benchmarks are not here. support/: what the tests share (the
+# The GoogleTest suite, one folder per layer (as include/sqgrasp/ and src/), one test file
+# per stage and one executable per folder; benchmarks are not here. support/: what the tests share (the
 # heap-allocation counter, the command runner, the segmentation tests' scenes).
 find_package(GTest REQUIRED)
 include(GoogleTest)
@@ -25,13 +25,30 @@ if(SQGRASP_TEST_PCH)
     <map> <memory> <sstream> <string> <vector>)
 endif()
 
-# sqgrasp_test(<folder/name> <libraries...>): tests/<folder>/<name>.cpp -> executable <name>.
-function(sqgrasp_test path)
-  get_filename_component(name ${path} NAME)
-  get_filename_component(dir ${path} DIRECTORY)
-  add_executable(${name} ${path}.cpp)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
-  target_link_libraries(${name} PRIVATE ${ARGN} sqgrasp_alloc_counter GTest::gtest GTest::gtest_main)
+# sqgrasp_tests(<executable> DIR <folder> FILES <names...> LIBS <libraries...>): one
+# executable per room (tests/<folder>/<name>.cpp for each name), compiled as one unity
+# source (SQGRASP_TEST_UNITY): the rooms' test files share most of their headers and
+# template instantiations, which a unity source compiles once (about a third of the suite's
+# compile time, README "Sanitizers"), and GoogleTest's main is linked 14 times instead of 57.
+# ctest still runs every test case as its own process (gtest_discover_tests).
+option(SQGRASP_TEST_UNITY "Compile each room's test files as one unity source" ON)
+# SEPARATE <names...>: files of FILES compiled on their own, outside the unity source (their
+# file-local helpers have the names of another file's).
+function(sqgrasp_tests name)
+  cmake_parse_arguments(T "" "DIR" "FILES;LIBS;SEPARATE" ${ARGN})
+  set(sources)
+  foreach(f ${T_FILES})
+    list(APPEND sources ${T_DIR}/${f}.cpp)
+  endforeach()
+  add_executable(${name} ${sources})
+  foreach(f ${T_SEPARATE})
+    set_source_files_properties(${T_DIR}/${f}.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+  endforeach()
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/${T_DIR})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} sqgrasp_alloc_counter GTest::gtest GTest::gtest_main)
+  if(SQGRASP_TEST_UNITY)
+    set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+  endif()
   if(SQGRASP_TEST_PCH)
     target_link_libraries(${name} PRIVATE Eigen3::Eigen)
     target_precompile_headers(${name} REUSE_FROM sqgrasp_test_pch)
@@ -46,41 +63,37 @@ function(sqgrasp_test path)
   target_compile_definitions(${name} PRIVATE
     SQGRASP_DATA_DIR="${SQGRASP_DATA_DIR}"
     SQGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    SQGRASP_BINARY="$<TARGET_FILE:sqgrasp>")
+    SQGRASP_BINARY="$<TARGET_FILE:sqgrasp>"
+    SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
 # The layering: every #include follows the README's "who may use whom".
-sqgrasp_test(layout_test)
+sqgrasp_tests(layout_test DIR . FILES layout_test)
 
-# core
-sqgrasp_test(core/cloud_test sqgrasp_core)
-sqgrasp_test(core/geometry2d_test sqgrasp_core)
+sqgrasp_tests(core_tests DIR core FILES cloud_test geometry2d_test LIBS sqgrasp_core)
 
 # io: files and the configuration
-sqgrasp_test(io/config_test sqgrasp_config)
-sqgrasp_test(io/json_test sqgrasp_io)
-sqgrasp_test(io/pcd_test sqgrasp_io liblzf::liblzf)
-sqgrasp_test(io/ply_test sqgrasp_io)
-sqgrasp_test(io/png_test sqgrasp_io)
+sqgrasp_tests(io_tests DIR io FILES config_test json_test pcd_test ply_test png_test
+  LIBS sqgrasp_config sqgrasp_io liblzf::liblzf SEPARATE pcd_test)
 
-# capture
-sqgrasp_test(capture/kinect_depth_test sqgrasp_capture)
-sqgrasp_test(capture/raw_to_cloud_test sqgrasp_capture)
-sqgrasp_test(capture/pcd_source_test sqgrasp_capture)
-sqgrasp_test(capture/synthetic_source_test sqgrasp_config)
-# Through Debian's fakenect (libfreenect0.5) in place of libfreenect: its folder from dpkg.
+# capture: the Kinect model, raw frames to clouds, the pcd and synthetic sources, and
+# `sqgrasp record` -> `sqgrasp capture` over fakenect, the pcd and synthetic sources, the
+# missing device with the real libfreenect (capture_cli_test).
+# Debian's fakenect (libfreenect0.5) in place of libfreenect: its folder from dpkg.
 execute_process(COMMAND dpkg -L libfreenect0.5 OUTPUT_VARIABLE _libfreenect_files
   ERROR_QUIET OUTPUT_STRIP_TRAILING_WHITESPACE)
 string(REGEX MATCH "[^\n]*/fakenect/libfreenect\\.so\\.0\\.5" _fakenect_lib
   "${_libfreenect_files}")
 get_filename_component(SQGRASP_FAKENECT_DIR "${_fakenect_lib}" DIRECTORY)
-# `sqgrasp record` -> `sqgrasp capture` over fakenect, the pcd and synthetic sources, the
-# missing device with the real libfreenect.
-sqgrasp_test(capture/capture_cli_test sqgrasp_config)
-target_compile_definitions(capture_cli_test PRIVATE SQGRASP_FAKENECT_DIR="${SQGRASP_FAKENECT_DIR}")
-add_dependencies(capture_cli_test sqgrasp)
-# The kinect source in process, over fakenect (the test writes its own recordings).
+sqgrasp_tests(capture_tests DIR capture
+  FILES kinect_depth_test raw_to_cloud_test pcd_source_test synthetic_source_test
+    capture_cli_test
+  LIBS sqgrasp_capture sqgrasp_config)
+target_compile_definitions(capture_tests PRIVATE SQGRASP_FAKENECT_DIR="${SQGRASP_FAKENECT_DIR}")
+add_dependencies(capture_tests sqgrasp)
+# The kinect source in process, over fakenect (the test writes its own recordings): its own
+# executable, because the whole process runs with fakenect in place of libfreenect.
 add_executable(kinect_source_test capture/kinect_source_test.cpp)
 target_include_directories(kinect_source_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/capture)
 target_link_libraries(kinect_source_test PRIVATE sqgrasp_capture_kinect sqgrasp_alloc_counter
@@ -88,115 +101,69 @@ target_link_libraries(kinect_source_test PRIVATE sqgrasp_capture_kinect sqgrasp_
 gtest_discover_tests(kinect_source_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60
   ENVIRONMENT "LD_LIBRARY_PATH=${SQGRASP_FAKENECT_DIR}")
 
-# perception
-sqgrasp_test(perception/plane_test sqgrasp_perception)
-sqgrasp_test(perception/normals_test sqgrasp_perception)
-sqgrasp_test(perception/segment_test sqgrasp_kinect_scene)
-sqgrasp_test(perception/regions_test sqgrasp_kinect_scene)
-sqgrasp_test(perception/outliers_test sqgrasp_perception)
-sqgrasp_test(perception/pose_test sqgrasp_perception)
-sqgrasp_test(perception/mirror_test sqgrasp_perception)
+# perception (segment_test and regions_test build their scenes with support/kinect_scene)
+sqgrasp_tests(perception_tests DIR perception
+  FILES plane_test normals_test segment_test regions_test outliers_test pose_test mirror_test
+  LIBS sqgrasp_kinect_scene sqgrasp_perception SEPARATE regions_test)
 
-# fit
-sqgrasp_test(fit/superquadric_test sqgrasp_fit)
-sqgrasp_test(fit/fitter_test sqgrasp_fit)
+sqgrasp_tests(fit_tests DIR fit FILES superquadric_test fitter_test LIBS sqgrasp_fit)
 
-# grasp
-sqgrasp_test(grasp/contacts_test sqgrasp_grasp)
-sqgrasp_test(grasp/planner_test sqgrasp_grasp)
+sqgrasp_tests(grasp_tests DIR grasp FILES contacts_test planner_test LIBS sqgrasp_grasp)
 
-# pipeline
-sqgrasp_test(pipeline/pipeline_test sqgrasp_config)
+sqgrasp_tests(pipeline_tests DIR pipeline FILES pipeline_test LIBS sqgrasp_config)
 
-# runtime: the per-frame loop
-sqgrasp_test(runtime/trace_test sqgrasp_runtime)
-sqgrasp_test(runtime/loop_test sqgrasp_runtime sqgrasp_sim sqgrasp_service)
-# bench_worst's adversarial frames (tools/bench/worst_frames.hpp); the varied ring comes from
-# tools/sqgrasp/varied_ring.hpp (sqgrasp_service), as the soak's and the service's.
-target_include_directories(loop_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/bench)
-# Bad scenes (issue 18) through the pipeline and the loop.
-sqgrasp_test(runtime/bad_scene_test sqgrasp_runtime sqgrasp_sim)
-# The whole process of `sqgrasp run` in one (tools/sqgrasp/run_service.hpp and its arm).
-sqgrasp_test(runtime/service_test sqgrasp_service)
-target_include_directories(service_test PRIVATE ${PROJECT_SOURCE_DIR}/hal
-  ${CMAKE_CURRENT_SOURCE_DIR}/support)
+# runtime: the per-frame loop, its trace, bad scenes (issue 18) through the pipeline and the
+# loop, and the whole process of `sqgrasp run` in one (tools/sqgrasp/run_service.hpp and its
+# arm). bench_worst's adversarial frames come from tools/bench/worst_frames.hpp; the varied
+# ring from tools/sqgrasp/varied_ring.hpp (sqgrasp_service), as the soak's and the service's.
+sqgrasp_tests(runtime_tests DIR runtime FILES trace_test loop_test bad_scene_test service_test
+  LIBS sqgrasp_runtime sqgrasp_sim sqgrasp_service SEPARATE bad_scene_test)
+target_include_directories(runtime_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools/bench
+  ${PROJECT_SOURCE_DIR}/hal ${CMAKE_CURRENT_SOURCE_DIR}/support)
 # The soak's short version (issue 18; the long one by hand: README "Soak"): 3000 frames of the
 # whole process, no heap allocation after warm-up and flat resident memory, else exit 1.
 add_test(NAME soak_short COMMAND bench_soak --frames 3000)
 set_tests_properties(soak_short PROPERTIES TIMEOUT 600)
 
 # draw: the primitives, and the overlay of a frame (with io's allocation-free PNG writer)
-sqgrasp_test(draw/image_test sqgrasp_draw)
-sqgrasp_test(draw/overlay_test sqgrasp_draw sqgrasp_io sqgrasp_config sqgrasp_sim)
+sqgrasp_tests(draw_tests DIR draw FILES image_test overlay_test
+  LIBS sqgrasp_draw sqgrasp_io sqgrasp_config sqgrasp_sim)
 
 # sim: the synthetic Kinect and the ground-truth grasp evaluator
-sqgrasp_test(sim/shapes_test sqgrasp_sim)
-sqgrasp_test(sim/scene_test sqgrasp_sim)
-sqgrasp_test(sim/grasp_eval_test sqgrasp_config)
+sqgrasp_tests(sim_tests DIR sim FILES shapes_test scene_test grasp_eval_test
+  LIBS sqgrasp_sim sqgrasp_config)
 
-# robot: kinematics, motion, the pick sequence (mock HAL) and hardware in the loop
-sqgrasp_test(robot/kinematics_test sqgrasp_robot)
-sqgrasp_test(robot/motion_test sqgrasp_robot)
-# The pick sequence over the mock HAL in the simulated world of `sqgrasp pick --hal mock`.
-sqgrasp_test(robot/pick_sequence_test sqgrasp_robot sqgrasp_config sqgrasp_hal_mock)
-target_sources(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
-target_include_directories(pick_sequence_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp)
-# Hardware in the loop: the pick over the CANopen master against the drive simulator.
-sqgrasp_test(robot/hil_drive_sim_test sqgrasp_robot sqgrasp_config sqgrasp_hal_mock
-  sqgrasp_hal_sim sqgrasp_hal_inproc)
-target_sources(hil_drive_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
-target_include_directories(hil_drive_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/sqgrasp
-  ${CMAKE_CURRENT_SOURCE_DIR}/hal)
-# The fault matrix (issue 18): one test per row of tools/bench/fault_matrix.cpp, which
-# bench_faults prints; the last row runs sqgrasp-drive-sim as a process.
-sqgrasp_test(robot/fault_matrix_test sqgrasp_config sqgrasp_robot sqgrasp_runtime sqgrasp_sim
-  sqgrasp_hal_mock sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal_udp sqgrasp_hal)
-target_sources(fault_matrix_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/bench/fault_matrix.cpp
-  ${PROJECT_SOURCE_DIR}/tools/sqgrasp/pick_world.cpp)
-target_include_directories(fault_matrix_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/bench
-  ${PROJECT_SOURCE_DIR}/tools/sqgrasp)
-target_compile_definitions(fault_matrix_test PRIVATE
-  SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
-add_dependencies(fault_matrix_test sqgrasp-drive-sim)
-# `sqgrasp pick` as a process: the mock HAL, the shared cloud, the drive simulator.
-sqgrasp_test(robot/pick_cli_test)
-add_dependencies(pick_cli_test sqgrasp)
-# Hardware in the loop across processes: `sqgrasp pick` against sqgrasp-drive-sim over UDP.
-sqgrasp_test(robot/hil_udp_test)
-add_dependencies(hil_udp_test sqgrasp sqgrasp-drive-sim)
+# robot: kinematics, motion, the pick sequence over the mock HAL in the simulated world of
+# `sqgrasp pick --hal mock`, hardware in the loop (the pick over the CANopen master against
+# the drive simulator, in process and across processes over UDP), the fault matrix (issue 18:
+# one test per row of tools/bench/fault_matrix.cpp, which bench_faults prints; the last row
+# runs sqgrasp-drive-sim as a process), and `sqgrasp pick` as a process.
+sqgrasp_tests(robot_tests DIR robot
+  FILES kinematics_test motion_test pick_sequence_test hil_drive_sim_test fault_matrix_test
+    pick_cli_test hil_udp_test
+  LIBS sqgrasp_robot sqgrasp_config sqgrasp_pick_world sqgrasp_fault_matrix sqgrasp_hal_sim
+    sqgrasp_hal_inproc
+  SEPARATE hil_drive_sim_test)
+target_include_directories(robot_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hal)
+add_dependencies(robot_tests sqgrasp sqgrasp-drive-sim)
 
-# the `sqgrasp` command, run as a process
-sqgrasp_test(cli/info_cli_test sqgrasp_io)
-sqgrasp_test(cli/fit_cli_test sqgrasp_io)
-sqgrasp_test(cli/scene_cli_test sqgrasp_config)
-sqgrasp_test(cli/demo_cli_test)
-# `sqgrasp run` and `sqgrasp latency`, and the service manager's side of Type=notify.
-sqgrasp_test(cli/run_cli_test)
-add_dependencies(run_cli_test sqgrasp)
-sqgrasp_test(cli/bad_input_cli_test)
-sqgrasp_test(cli/picture_cli_test sqgrasp_io)
-sqgrasp_test(cli/detect_cli_test sqgrasp_io)
-foreach(t info_cli_test fit_cli_test scene_cli_test demo_cli_test bad_input_cli_test
-    picture_cli_test detect_cli_test)
-  add_dependencies(${t} sqgrasp)  # runs the command it tests
-endforeach()
+# cli: the `sqgrasp` command, run as a process (`sqgrasp run` and `sqgrasp latency`, and the
+# service manager's side of Type=notify, in run_cli_test)
+sqgrasp_tests(cli_tests DIR cli
+  FILES info_cli_test fit_cli_test scene_cli_test demo_cli_test run_cli_test bad_input_cli_test
+    picture_cli_test detect_cli_test
+  LIBS sqgrasp_io sqgrasp_config SEPARATE bad_input_cli_test)
+add_dependencies(cli_tests sqgrasp)
 
-# hal: transports, CANopen, the master against the simulator
-sqgrasp_test(hal/hal_can_test sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal)
-sqgrasp_test(hal/hal_sdo_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
-sqgrasp_test(hal/hal_canopen_test sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
-sqgrasp_test(hal/hal_mock_test sqgrasp_hal_mock sqgrasp_hal)
-sqgrasp_test(hal/hal_config_test sqgrasp_config)
-sqgrasp_test(hal/hal_transports_test sqgrasp_hal_transports sqgrasp_hal)
-# Across processes: the master here, sqgrasp-drive-sim (and sqgrasp) as separate programs.
-sqgrasp_test(hal/hal_udp_sim_test sqgrasp_hal_udp sqgrasp_hal)
-target_compile_definitions(hal_udp_sim_test PRIVATE
-  SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
-add_dependencies(hal_udp_sim_test sqgrasp-drive-sim)
-sqgrasp_test(hal/hal_selftest_test sqgrasp_hal)
-target_compile_definitions(hal_selftest_test PRIVATE
-  SQGRASP_DRIVE_SIM="$<TARGET_FILE:sqgrasp-drive-sim>")
-add_dependencies(hal_selftest_test sqgrasp sqgrasp-drive-sim)
+# hal: transports, CANopen, the master against the simulator, and across processes: the
+# master here, sqgrasp-drive-sim (and sqgrasp) as separate programs. tools/vcan-test runs
+# its SocketCAN and transport tests (HalCanTest, HalTransportsTest) on vcan0 under qemu.
+sqgrasp_tests(hal_tests DIR hal
+  FILES hal_can_test hal_sdo_test hal_canopen_test hal_mock_test hal_config_test
+    hal_transports_test hal_udp_sim_test hal_selftest_test
+  LIBS sqgrasp_hal_socketcan sqgrasp_hal_udp sqgrasp_hal_inproc sqgrasp_hal_sim
+    sqgrasp_hal_mock sqgrasp_hal_transports sqgrasp_config sqgrasp_hal)
+add_dependencies(hal_tests sqgrasp sqgrasp-drive-sim)
 # The selftest as the README runs it, against the simulator (config/sim.yaml).
 add_test(NAME hal_selftest_sim
   COMMAND sqgrasp hal --config ${PROJECT_SOURCE_DIR}/config/sim.yaml selftest)

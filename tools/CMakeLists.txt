@@ -4,11 +4,38 @@
 # command-line helpers it uses, shared by the command, bench_soak and the tests that run the
 # whole process in one (tests/runtime/service_test.cpp). service.cpp is the only code that
 # links libsystemd (sd_notify).
+# The headers from outside the project that most of these files include (Eigen's Core and
+# Geometry, the standard library), compiled once into a precompiled header that every target
+# here reuses: parsing them was about 40 % of compiling a command's file. Only headers from
+# outside the project, so that editing one of its headers rebuilds only its includers.
+option(SQGRASP_TOOLS_PCH "Compile the programs and benchmarks with one shared precompiled header" ON)
+if(SQGRASP_TOOLS_PCH)
+  add_library(sqgrasp_tools_pch OBJECT sqgrasp/tools_pch.cpp)
+  target_link_libraries(sqgrasp_tools_pch PRIVATE Eigen3::Eigen)
+  target_precompile_headers(sqgrasp_tools_pch PRIVATE
+    <Eigen/Core> <Eigen/Geometry>
+    <algorithm> <array> <chrono> <cmath> <cstdint> <cstdio> <cstdlib> <cstring> <filesystem>
+    <functional> <limits> <map> <memory> <sstream> <stdexcept> <string> <vector>)
+endif()
+# sqgrasp_tools_target(<target>): the target compiles with that header.
+function(sqgrasp_tools_target name)
+  if(SQGRASP_TOOLS_PCH)
+    target_link_libraries(${name} PRIVATE Eigen3::Eigen)
+    target_precompile_headers(${name} REUSE_FROM sqgrasp_tools_pch)
+  endif()
+endfunction()
+
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+# The simulated world of `sqgrasp pick --hal mock` (the mock HAL's arm, gripper and the true
+# scene), compiled once for the command, bench_pick, bench_faults and the pick tests.
+add_library(sqgrasp_pick_world STATIC sqgrasp/pick_world.cpp)
+target_include_directories(sqgrasp_pick_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
+target_link_libraries(sqgrasp_pick_world PUBLIC sqgrasp_pipeline sqgrasp_robot sqgrasp_sim
+  sqgrasp_hal_mock sqgrasp_hal)
+sqgrasp_tools_target(sqgrasp_pick_world)
 add_library(sqgrasp_service STATIC
   sqgrasp/cli.cpp
-  sqgrasp/pick_world.cpp
   sqgrasp/run_arm.cpp
   sqgrasp/run_service.cpp
   sqgrasp/snapshot.cpp
@@ -17,9 +44,10 @@ add_library(sqgrasp_service STATIC
   sqgrasp/service.cpp
 )
 target_include_directories(sqgrasp_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
-target_link_libraries(sqgrasp_service PUBLIC sqgrasp_config sqgrasp_sim sqgrasp_draw
+target_link_libraries(sqgrasp_service PUBLIC sqgrasp_pick_world sqgrasp_config sqgrasp_sim sqgrasp_draw
   sqgrasp_pipeline sqgrasp_io sqgrasp_core sqgrasp_robot sqgrasp_runtime sqgrasp_hal_transports
   sqgrasp_hal_mock sqgrasp_hal sqgrasp_capture_kinect PkgConfig::SYSTEMD)
+sqgrasp_tools_target(sqgrasp_service)
 
 add_executable(sqgrasp
   sqgrasp/main.cpp
@@ -40,12 +68,14 @@ add_executable(sqgrasp
 target_link_libraries(sqgrasp PRIVATE sqgrasp_service sqgrasp_config sqgrasp_sim sqgrasp_draw sqgrasp_pipeline
   sqgrasp_io sqgrasp_core sqgrasp_robot sqgrasp_runtime sqgrasp_hal_transports sqgrasp_hal_mock
   sqgrasp_hal sqgrasp_capture_kinect PkgConfig::SYSTEMD)
+sqgrasp_tools_target(sqgrasp)
 
 # The CiA 402 drive simulator on the loopback UDP bus (or a SocketCAN interface, vcan0 under
 # tools/vcan-test); built next to sqgrasp, which starts it for config/sim.yaml.
 add_executable(sqgrasp-drive-sim drive_sim/main.cpp)
 target_link_libraries(sqgrasp-drive-sim PRIVATE sqgrasp_hal_sim sqgrasp_hal_udp
   sqgrasp_hal_socketcan sqgrasp_config)
+sqgrasp_tools_target(sqgrasp-drive-sim)
 
 # Benchmarks: built with the project, never run by ctest. Run them by hand (the README
 # gives each command and the figures it printed). bench_common.hpp: what every benchmark
@@ -55,6 +85,7 @@ target_include_directories(sqgrasp_bench_common INTERFACE ${CMAKE_CURRENT_SOURCE
 function(sqgrasp_bench name)
   add_executable(${name} bench/${name}.cpp)
   target_link_libraries(${name} PRIVATE sqgrasp_bench_common ${ARGN})
+  sqgrasp_tools_target(${name})
   # A sanitizer build times nothing worth printing: its benchmarks are built only on demand.
   if(SQGRASP_SANITIZE OR SQGRASP_FUZZ)
     set_target_properties(${name} PROPERTIES EXCLUDE_FROM_ALL ON)
@@ -79,16 +110,16 @@ sqgrasp_bench(bench_hal sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal)
 sqgrasp_bench(bench_capture sqgrasp_sim)
 # Pick-and-place over synthetic clutter scenes on the mock HAL or the CANopen master
 # against the in-process drive simulator (issue 14).
-sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_robot sqgrasp_hal_mock sqgrasp_hal_transports
-  sqgrasp_hal)
-target_sources(bench_pick PRIVATE sqgrasp/pick_world.cpp)
-target_include_directories(bench_pick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
+sqgrasp_bench(bench_pick sqgrasp_config sqgrasp_pick_world sqgrasp_hal_transports)
 # The fault matrix (issue 18): each row's outcome, time to the safe state and targets
-# outside the limits (bench/fault_matrix.cpp, shared with tests/robot/fault_matrix_test).
-sqgrasp_bench(bench_faults sqgrasp_config sqgrasp_robot sqgrasp_runtime sqgrasp_sim
-  sqgrasp_hal_mock sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal_udp sqgrasp_hal)
-target_sources(bench_faults PRIVATE bench/fault_matrix.cpp sqgrasp/pick_world.cpp)
-target_include_directories(bench_faults PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sqgrasp)
+# outside the limits (bench/fault_matrix.cpp, compiled once for bench_faults and
+# tests/robot/fault_matrix_test).
+add_library(sqgrasp_fault_matrix STATIC bench/fault_matrix.cpp)
+target_include_directories(sqgrasp_fault_matrix PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
+target_link_libraries(sqgrasp_fault_matrix PUBLIC sqgrasp_config sqgrasp_pick_world
+  sqgrasp_runtime sqgrasp_hal_sim sqgrasp_hal_inproc sqgrasp_hal_udp)
+sqgrasp_tools_target(sqgrasp_fault_matrix)
+sqgrasp_bench(bench_faults sqgrasp_fault_matrix)
 add_dependencies(bench_faults sqgrasp-drive-sim)
 # The whole Pipeline on the real Kinect clouds of ../shared/data (milk, mug, every mOSD scene).
 sqgrasp_bench(bench_real sqgrasp_pipeline sqgrasp_io)

@@ -1,8 +1,18 @@
 #!/usr/bin/env bash
 # Installs the Debian packages sqgrasp needs (only those missing) and builds it into
 # build/. Used by tools/run and tools/test; safe to run again (incremental).
+#
+#   tools/bootstrap.sh             the packages, then the Release build
+#   tools/bootstrap.sh packages    the packages only (tools/test starts the sanitizer build
+#                                  before the Release one)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+phase=${1:-all}
+case "$phase" in all | packages) ;; *)
+  echo "bootstrap: unknown phase '$phase' (packages, or none for packages and build)" >&2
+  exit 2
+  ;;
+esac
 
 # The one list of build dependencies, all from Debian 12's archive. systemd: its
 # systemd-analyze verifies the unit (tests/install); qemu-system-x86 and cpio: tools/vcan-test.
@@ -23,8 +33,13 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >&2
 fi
 
+[ "$phase" = packages ] && exit 0
+
 BUILD_DIR=${SQGRASP_BUILD_DIR:-build}
+# CI: warnings are errors, and no line tables (the same code, a sixth less compile time).
 WERROR=OFF
-[ "${CI:-}" = "true" ] && WERROR=ON
-cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DSQGRASP_WERROR="$WERROR" >&2
+DEBUG_INFO=ON
+[ "${CI:-}" = "true" ] && WERROR=ON && DEBUG_INFO=OFF
+cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DSQGRASP_WERROR="$WERROR" \
+  -DSQGRASP_DEBUG_INFO="$DEBUG_INFO" >&2
 cmake --build "$BUILD_DIR" -j"$(nproc)" >&2

@@ -203,7 +203,9 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     auto value = [&](const char* flag) -> const char* {
       if (i + 1 >= argc) {
-        std::exit(Usage((std::string(flag) + " needs a value").c_str()));
+        char what[96];
+        std::snprintf(what, sizeof(what), "%s needs a value", flag);
+        std::exit(Usage(what));
       }
       return argv[++i];
     };

@@ -150,7 +150,9 @@ int RunScene(Args& args) {
   const std::string dir = out + "/";
   const int w = scene.intrinsics.width;
   const int h = scene.intrinsics.height;
-  std::vector<std::string> files = {"scene.pcd", "rgb.png", "labels.png", "ground_truth.json"};
+  std::vector<std::string> files;
+  for (const char* f : {"scene.pcd", "rgb.png", "labels.png", "ground_truth.json"})
+    files.emplace_back(f);
   try {
     io::WritePcdFile(dir + "scene.pcd", frame.cloud, io::PcdEncoding::kBinary);
     io::WritePngRgb(dir + "rgb.png", w, h, frame.rgb);
@@ -158,7 +160,7 @@ int RunScene(Args& args) {
     io::WriteGroundTruthFile(dir + "ground_truth.json", scene, frame, sensor, provenance);
     if (args.Has("--preview")) {
       io::WritePngRgb(dir + "depth_preview.png", w, h, DepthPreview(frame));
-      files.push_back("depth_preview.png");
+      files.emplace_back("depth_preview.png");
     }
   } catch (const io::FormatError& e) {
     throw InputError(e.what());
