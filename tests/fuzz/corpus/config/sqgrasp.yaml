@@ -73,6 +73,21 @@ segment:
   round_min_on_fraction: 0.6  # ... this arc and this share of the perimeter; arc 0 = off
   low_part_margin: 0.005      # base-band pixels farther outside the object's footprint are dropped, m
   occluder_join: true         # pieces of one surface split by an occluder in front join
+  colour_edge: 0.06           # clouds with colour: a chromaticity step above this cuts...
+  colour_weak_step: 0.004     # ... where a depth step above this * z (beyond the slope)...
+  colour_weak_bend_deg: 10.0  # ... or a valley bending more than this agrees; colour_edge 0 = off
+
+regions:
+  # After segmentation: an object holding one object standing on or beside another splits.
+  enabled: true
+  min_step: 0.02              # two up-facing tops at least this far apart in height, metres
+  top_angle_deg: 15.0         # normals within this of the support normal face up
+  min_top_pixels: 60          # each top at least this many up-facing pixels
+  min_top_width: 0.008        # the lower top's footprint at least this wide (no handle), metres
+  outside_share: 0.5          # share of the lower top beside the upper's footprint (a mug's floor is inside)
+  margin: 0.006               # band around the upper object's footprint edge, metres
+  min_object_pixels: 200      # each side of a split at least this many pixels
+  max_splits: 2               # splits per segmented object
 
 workspace:
   # Where objects may be; points elsewhere are never segmented.
@@ -83,6 +98,14 @@ workspace:
   max_range: 2.0              # metres
   require_footprint: true     # only points over the support's inlier hull...
   footprint_margin: 0.03      # ... grown by this margin, metres
+  # Where the arm can act, in the world frame of camera.extrinsics (the camera frame when
+  # there are none). Objects whose centre lies outside get no grasp (reason out_of_reach);
+  # points more than `margin` beyond it are cropped before segmentation. Off by default.
+  reach:
+    # box_min: [-0.6, -0.6, -0.1]   # an axis-aligned box, metres (give both or neither)
+    # box_max: [0.6, 0.6, 0.8]
+    radius: 0.0               # metres from the arm's base (arm.base; needs camera.extrinsics), 0 = off
+    margin: 0.1               # metres
 
 outliers:
   enabled: true
@@ -118,6 +141,11 @@ fit:
   switch_iterations: 15       # iteration cap of each switched candidate
   diamond_check: true         # without switching: a diamond-like fit (e2 > 1.3, similar horizontal
                               # axes) is also tried as the square turned 45 deg; the lower cost stands
+  orientation_hypotheses: false # a poorly explained fit also tries lying/turned starts (fit time)
+  hypothesis_misfit: 0.12     # ... above this rms radial residual x mean axis: on the seen points
+  hypothesis_completed_misfit: 0.06 # ... tried above this x mean axis (winner on seen points: below)
+  hypothesis_noise_floor: 0.003 # ... and above this rms radial residual, metres (sensor noise)
+  hypothesis_iterations: 15   # iteration cap of each hypothesis on the coarse subsample
   step_tolerance: 1.0e-5      # stop when the step is this small relative to the parameters
   cost_tolerance: 1.0e-5      # stop when the cost decreases by less than this fraction
   gradient_tolerance: 1.0e-12 # stop when the largest gradient entry is this small
@@ -127,8 +155,8 @@ fit:
   max_centre_shift: 1.0       # a start whose centre moves more than this x its largest axis is discarded
   support_weight: 1.0         # the object rests on the support plane: weight in point counts (0 = off)
   refine_visible: true        # refine on the seen points alone (modes shape_yaw, full)
-  refine_max_shift: 0.35      # ... kept if the centre moves <= this x the smaller horizontal axis
-  refine_max_axis_change: 0.2 # ... and no axis changes by more than this fraction
+  refine_max_shift: 2.0       # ... kept if the centre moves <= this x the smaller horizontal axis
+  refine_max_axis_change: 1.0 # ... and no axis changes by more than this fraction
   refine_iterations: 15       # iteration cap of the refinement
   refine_mirrored_weight: 0.0 # weight of the mirrored points in it (0: the seen points alone)
   refine_round: true          # a round cross-section (upright, a1 ~ a2, e2 ~ 1) is refined as one
@@ -136,6 +164,10 @@ fit:
   round_axis_ratio: 0.85      # ... round: smaller horizontal axis >= this x the larger
   round_max_e2_deviation: 0.2 # ... and |e2 - 1| <= this
   round_max_axis_change: 0.5  # refine_max_axis_change of the round refinement
+  work_budget: 100000         # point residuals per fit over all its solves; once spent, every
+                              # solve stops at its next iteration (bounds a fit's work)
+  hold_at_bounds: false       # a parameter at its bound whose descent points out of the box is
+                              # held for the step (fewer iterations; moves the fits)
 
 gripper:
   # A two-finger parallel-jaw gripper; defaults: a Robotiq 2F-85 class gripper. Gripper
@@ -195,7 +227,8 @@ hal:
   udp_port: 0                # local UDP port of the loopback bus; 0 = ephemeral
   udp_peer_port: 0           # the other end's UDP port; 0 = learn it from the first frame
   master_node_id: 127        # node id of sqgrasp's own heartbeat (0x700 + id)
-  sync_period_us: 4000       # SYNC period: one CSP target per joint per period, microseconds
+  sync_period_us: 4000       # SYNC period: one CSP target per joint per period, microseconds (100 us steps)
+  min_sync_period_us: 1000   # a shorter sync_period_us is refused at start; `hal selftest` measures what is kept
   heartbeat_producer_ms: 100 # sqgrasp's heartbeat period, and each node's (0x1017)
   heartbeat_consumer_ms: 400 # silence that counts as a lost node, both ways (0x1016)
   sdo_timeout_ms: 200        # per SDO request/response exchange
@@ -237,6 +270,7 @@ hal:
     gripper_close: 0.010     # metres
     gripper_force: 40.0      # newtons
     position_tolerance: 0.002  # radians allowed between target and actual at the end
+    max_missed_sync_share: 0.05  # more SYNC periods missed than this share fails the selftest
 
 arm:
   # The 6-axis arm (include/sqgrasp/robot/arm_model.hpp): standard DH parameters, limits,
@@ -311,15 +345,22 @@ sensor:
   # (`sqgrasp scene --noise off` switches all off).
   disparity: true               # depth through the 11-bit raw disparity (Burrus); needed by the next two
   disparity_noise: true         # Gaussian disparity noise
-  depth_sigma_coefficient: 1.425e-3  # total random depth error sigma_z = this * z^2 (noise and rounding), 1/m
+  # Defaults as measured on the real Kinect frames of ../shared/data (tools/bench/bench_sensor).
+  depth_sigma_coefficient: 0.9e-3  # white (per pixel) depth error sigma_z = this * z^2 (noise and rounding), 1/m
+  correlated_noise: true        # a spatially correlated depth error on top (block matching, depth pattern)
+  correlated_sigma_floor: 0.0014     # its sigma_z = floor + coefficient * z^2, m
+  correlated_sigma_coefficient: 0.0009  # 1/m
+  correlated_cell_px: 16        # grid of the interpolated noise field, px
   quantize: true                # round to whole raw disparity steps (about 2.5 mm at 0.9 m)
   lateral_noise: true           # jitter the depth ray by a Gaussian of lateral_sigma_px
   lateral_sigma_px: 0.5
   grazing_dropout: true         # no reading at grazing incidence: probability 0 at start, 1 at full
-  grazing_start_deg: 75
-  grazing_full_deg: 80
+  grazing_start_deg: 82
+  grazing_full_deg: 88
   projector_shadow: true        # no reading where the projector cannot see the surface
-  projector_baseline: 0.075     # projector position along camera +x, m
+  projector_baseline: 0.017     # projector position along camera +x, m (fits real shadows)
+  camera_occlusion: true        # no reading where a second viewpoint cannot see the surface
+  occlusion_baseline: -0.017    # that viewpoint along camera +x, m (IR camera of a registered image)
   min_range: 0.5                # no reading nearer (z) than this, m; 0 = no limit
   max_range: 4.0                # no reading farther than this, m; 0 = no limit
 
@@ -358,3 +399,33 @@ capture:
     noise: true                 # the sensor section's defects; false = exact depth
     rate_hz: 30                 # 0 = as fast as the caller asks
     repeat: true                # go round the ring again; false = end after `frames`
+
+loop:
+  # The per-frame loop of `sqgrasp run` and `sqgrasp latency` (include/sqgrasp/runtime/):
+  # capture -> pipeline -> decision -> the best grasp to the arm when it is idle.
+  deadline_ms: 33.3             # budget from "frame captured" to "decision made"; 0 = off (deterministic)
+  while_moving: pause           # pause | perceive: while the arm moves, skip perception or perceive without acting
+  arm: none                     # none (perception service) | mock (mock HAL, gripper on the perceived shapes) | sim (CANopen master + in-process drive simulator)
+  warmup_frames: 3              # processed before READY, not reported
+  capture_timeout_ms: 200       # one wait for a frame is at most this
+  no_frame_timeout_ms: 5000     # no frame for this long: the source is lost (exit 4)
+  trace_records: 65536          # the per-stage trace ring, records (about 20 per frame)
+  status_period_s: 5            # the status line's period without --json
+  # Real-time settings, each optional; a refusal (EPERM) is one line naming the setting.
+  mlockall: false               # lock every page in memory (needs LimitMEMLOCK / CAP_IPC_LOCK)
+  sched_fifo_priority: 0        # 1..99: SCHED_FIFO at this priority (needs LimitRTPRIO); 0 = leave
+  cpu: -1                       # pin the process to this CPU; -1 = leave
+  prefault_stack_kb: 0          # touch this much stack at start so that it is resident; 0 = leave
+  realtime_required: false      # true: a refused setting is fatal (exit 2); false: go on
+  # Snapshots (docs/output.md, "The loop"): the frame's overlay picture as a PNG in
+  # snapshot_dir, every snapshot_every perceived frames and on SIGUSR1; after the frame's
+  # deadline, timed in the trace as the stage `snapshot`. The oldest is deleted beyond
+  # snapshot_max_files, so that the folder stays bounded.
+  snapshot_every: 0             # frames between snapshots; 0 = only on SIGUSR1
+  snapshot_dir: ""              # the folder (must exist); "" = no snapshots, SIGUSR1 ignored
+  snapshot_max_files: 100       # at most this many snapshot files are kept
+
+log:
+  # Lines on stderr, with sd-daemon priority prefixes (<3> .. <7>) under systemd
+  # (JOURNAL_STREAM set), plain otherwise.
+  level: info                   # error | warning | notice | info | debug
