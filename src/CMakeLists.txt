@@ -44,7 +44,11 @@ add_library(sqgrasp_fit STATIC
 target_link_libraries(sqgrasp_fit PUBLIC sqgrasp_core)
 # The fitter's log/exp loops vectorise through glibc's libmvec (fitter.cpp, ComputeLogs):
 # `omp simd` pragmas only (no OpenMP runtime), and no errno from the math functions.
-set_source_files_properties(fit/fitter.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")
+# -fno-trapping-math: the guarded divisions of ComputeRows (x / max(|x|, tiny)) may be
+# evaluated in both arms; without it GCC splits them into branches and leaves the loop
+# scalar. The fitter reads no floating-point exception flags: the same results.
+set_source_files_properties(fit/fitter.cpp PROPERTIES COMPILE_OPTIONS
+  "-fopenmp-simd;-fno-math-errno;-fno-trapping-math")
 
 # grasp: the gripper model, Table I contacts, the planner (Algorithm 1, collisions, ranking).
 add_library(sqgrasp_grasp STATIC

@@ -260,6 +260,43 @@ __attribute__((simd("notinbranch"))) double exp(double) noexcept;
 namespace sqgrasp {
 namespace fit_internal {
 
+// True when the `count` floats are all finite (a cloud's coordinates, read as one array).
+static_assert(sizeof(Point3f) == 3 * sizeof(float), "Point3f is three packed floats");
+__attribute__((target_clones("avx2", "default"))) bool AllFinite(const float* f, int count) {
+  int bad = 0;
+#pragma omp simd reduction(| : bad)
+  for (int i = 0; i < count; ++i)
+    bad |= std::abs(f[i]) <= std::numeric_limits<float>::max() ? 0 : 1;
+  return bad == 0;
+}
+
+// The points x, y, z [0, n) in S (p_S = R_SO (p_O - t_OS)) into the block's px, py, pz and
+// its logarithms' inputs, with Eigen's operations in Eigen's order for Matrix3d *
+// Vector3d (rows 0 and 1 summed left to right, row 2 as c0 + (c1 + c2)), so that the
+// points are those of the per-point product. Returns how many lie within kMinPointRadius
+// of the centre (they carry no ray: EvaluateCost drops them).
+__attribute__((target_clones("avx2", "default"))) int TransformBlock(
+    const double* x, const double* y, const double* z, int n, const double* R_SO,
+    const double* t_OS, CostBlock* B) {
+  const double r00 = R_SO[0], r10 = R_SO[1], r20 = R_SO[2];  // column-major
+  const double r01 = R_SO[3], r11 = R_SO[4], r21 = R_SO[5];
+  const double r02 = R_SO[6], r12 = R_SO[7], r22 = R_SO[8];
+  const double tx = t_OS[0], ty = t_OS[1], tz = t_OS[2];
+  int near_centre = 0;
+#pragma omp simd reduction(+ : near_centre)
+  for (int i = 0; i < n; ++i) {
+    const double dx = x[i] - tx, dy = y[i] - ty, dz = z[i] - tz;
+    const double qx = (r00 * dx + r01 * dy) + r02 * dz;
+    const double qy = (r10 * dx + r11 * dy) + r12 * dz;
+    const double qz = r20 * dx + (r21 * dy + r22 * dz);
+    B->logs.x[i] = B->px[i] = qx;
+    B->logs.y[i] = B->py[i] = qy;
+    B->logs.z[i] = B->pz[i] = qz;
+    near_centre += (qx * qx + qy * qy) + qz * qz < kMinPointRadius * kMinPointRadius ? 1 : 0;
+  }
+  return near_centre;
+}
+
 __attribute__((target_clones("avx2", "default"))) void ComputeLogs(LogBatch* b, int n, double a1,
                                                                    double a2, double a3, double p2,
                                                                    double q2, double r21,
@@ -359,37 +396,104 @@ __attribute__((target_clones("avx2", "default"))) void ComputeRows(const LogBatc
   }
 }
 
+// Dot products of `a` with the K columns b[0, K) over [0, n), each added to *out[k], as
+// GCC's `omp simd reduction(+)` loop computes one with L lanes (the code this replaces,
+// so the same sums to the bit): lane l sums the products of the elements i = l mod L of
+// the vector part in order, lane 0 then the remainder in order, and the lanes are added
+// to 0 from the first. The K dot products share each load of `a` (a register block).
+typedef double Lanes2 __attribute__((vector_size(2 * sizeof(double))));
+typedef double Lanes4 __attribute__((vector_size(4 * sizeof(double))));
+template <int L>
+struct LanesOf {
+  using Type = Lanes2;
+};
+template <>
+struct LanesOf<4> {
+  using Type = Lanes4;
+};
+
+template <int L, int K>
+__attribute__((always_inline)) inline void LaneDots(const double* a, const double* const* b, int n,
+                                                    double* const* out) {
+  using Lanes = typename LanesOf<L>::Type;
+  static_assert(sizeof(Lanes) == L * sizeof(double));
+  Lanes acc[K];
+#pragma GCC unroll 4
+  for (int k = 0; k < K; ++k) acc[k] = Lanes{};
+  const int vector_end = n - n % L;
+  for (int i = 0; i < vector_end; i += L) {
+    Lanes va;
+    __builtin_memcpy(&va, a + i, sizeof va);
+#pragma GCC unroll 4
+    for (int k = 0; k < K; ++k) {
+      Lanes vb;
+      __builtin_memcpy(&vb, b[k] + i, sizeof vb);
+      acc[k] += va * vb;
+    }
+  }
+  for (int k = 0; k < K; ++k) {
+    double lane0 = acc[k][0];
+    for (int i = vector_end; i < n; ++i) lane0 += a[i] * b[k][i];
+    double sum = 0.0 + lane0;
+    for (int l = 1; l < L; ++l) sum += acc[k][l];
+    *out[k] += sum;
+  }
+}
+
 // J^T W J and J^T W r of the batch over the parameters moving[0, P) only (the others a
 // solve does not read), added to JtJ (11 x 11, row-major, entries (c, d) with c listed
-// before or with d) and Jtr.
+// before or with d) and Jtr, L lanes per dot product (LaneDots).
 // With `unit_weights` (every w is 1, so w j = j exactly) the rows are their own weighted rows.
-__attribute__((target_clones("avx2", "default"))) void Accumulate(RowBatch* R, int n,
-                                                                  const int* moving, int P,
-                                                                  bool unit_weights, double* JtJ,
-                                                                  double* Jtr) {
+template <int L>
+__attribute__((always_inline)) inline void AccumulateLanes(RowBatch* R, int n, const int* moving,
+                                                           int P, bool unit_weights, double* JtJ,
+                                                           double* Jtr) {
   if (!unit_weights) {
     for (int a = 0; a < P; ++a) {
       const int c = moving[a];
-#pragma omp simd
       for (int i = 0; i < n; ++i) R->wj[c][i] = R->w[i] * R->j[c][i];
     }
   }
   for (int a = 0; a < P; ++a) {
     const int c = moving[a];
     const double* wj = unit_weights ? R->j[c] : R->wj[c];
+    // Row c's columns d = moving[a, P), then J^T r's entry: P - a + 1 dot products.
+    const double* columns[kFitParameterCount + 1];
+    double* out[kFitParameterCount + 1];
+    int count = 0;
     for (int b = a; b < P; ++b) {
-      const int d = moving[b];
-      const double* jd = R->j[d];
-      double sum = 0.0;
-#pragma omp simd reduction(+ : sum)
-      for (int i = 0; i < n; ++i) sum += wj[i] * jd[i];
-      JtJ[c * kFitParameterCount + d] += sum;
+      columns[count] = R->j[moving[b]];
+      out[count++] = &JtJ[c * kFitParameterCount + moving[b]];
     }
-    double sum = 0.0;
-#pragma omp simd reduction(+ : sum)
-    for (int i = 0; i < n; ++i) sum += wj[i] * R->r[i];
-    Jtr[c] += sum;
+    columns[count] = R->r;
+    out[count++] = &Jtr[c];
+    int k = 0;
+    for (; k + 4 <= count; k += 4) LaneDots<L, 4>(wj, columns + k, n, out + k);
+    switch (count - k) {
+      case 3:
+        LaneDots<L, 3>(wj, columns + k, n, out + k);
+        break;
+      case 2:
+        LaneDots<L, 2>(wj, columns + k, n, out + k);
+        break;
+      case 1:
+        LaneDots<L, 1>(wj, columns + k, n, out + k);
+        break;
+      default:
+        break;
+    }
   }
+}
+
+// The baseline and the AVX2 build of AccumulateLanes (function multiversioning: the
+// dynamic loader picks one for the CPU), with the lane counts of their vectors.
+__attribute__((target("default"))) void Accumulate(RowBatch* R, int n, const int* moving, int P,
+                                                   bool unit_weights, double* JtJ, double* Jtr) {
+  AccumulateLanes<2>(R, n, moving, P, unit_weights, JtJ, Jtr);
+}
+__attribute__((target("avx2"))) void Accumulate(RowBatch* R, int n, const int* moving, int P,
+                                                bool unit_weights, double* JtJ, double* Jtr) {
+  AccumulateLanes<4>(R, n, moving, P, unit_weights, JtJ, Jtr);
 }
 
 }  // namespace fit_internal
@@ -527,6 +631,8 @@ SuperquadricFitter::SuperquadricFitter(const FitOptions& options, int max_points
   cost_blocks_.resize(static_cast<std::size_t>((n + fit_internal::LogBatch::kSize - 1) /
                                                fit_internal::LogBatch::kSize));
   p_coarse_.resize(static_cast<std::size_t>(std::clamp(options_.coarse_points, 1, n)));
+  soa_O_.resize(3 * p_O_.size());
+  soa_coarse_.resize(3 * p_coarse_.size());
   for (int k = 0; k < kFitShapeParameterCount; ++k) mode_parameters_[num_mode_parameters_++] = k;
   if (options_.mode == FitMode::kShapeYaw) {
     for (int k = kT; k < kT + 3; ++k) mode_parameters_[num_mode_parameters_++] = k;
@@ -609,8 +715,11 @@ Status SuperquadricFitter::PreparePoints(const Point3f* points_F, int n, const R
     support_d_O_ = support_F->n.dot(X_FO.translation()) + support_F->d;
   }
 
-  int finite = 0;
-  for (int i = 0; i < n; ++i) finite += IsFinite(points_F[i]) ? 1 : 0;
+  int finite = n;
+  if (n > 0 && !fit_internal::AllFinite(points_F[0].data(), 3 * n)) {
+    finite = 0;
+    for (int i = 0; i < n; ++i) finite += IsFinite(points_F[i]) ? 1 : 0;
+  }
   const int need = num_mode_parameters_ + 1;
   if (finite < need)
     return Status::Error(StatusCode::kDegenerate, "fit: %d finite points, need at least %d", finite,
@@ -622,17 +731,27 @@ Status SuperquadricFitter::PreparePoints(const Point3f* points_F, int n, const R
   n_used_ = std::min(finite, budget);
   const RigidTransform X_OF = X_FO.inverse();
   n_visible_used_ = 0;
-  int j = 0, k = 0;
-  long next = 0;
-  for (int i = 0; i < n && k < n_used_; ++i) {
-    if (!IsFinite(points_F[i])) continue;
-    if (j == next) {
+  if (finite == n) {
+    // Every point finite (the usual cloud): the k-th pick is point k n / n_used_ itself,
+    // without walking the whole cloud.
+    for (int k = 0; k < n_used_; ++k) {
+      const int i = static_cast<int>(static_cast<long>(k) * n / n_used_);
       p_O_[static_cast<std::size_t>(k)] = X_OF * points_F[i].cast<double>();
       if (i < visible) ++n_visible_used_;
-      ++k;
-      next = static_cast<long>(k) * finite / n_used_;
     }
-    ++j;
+  } else {
+    int j = 0, k = 0;
+    long next = 0;
+    for (int i = 0; i < n && k < n_used_; ++i) {
+      if (!IsFinite(points_F[i])) continue;
+      if (j == next) {
+        p_O_[static_cast<std::size_t>(k)] = X_OF * points_F[i].cast<double>();
+        if (i < visible) ++n_visible_used_;
+        ++k;
+        next = static_cast<long>(k) * finite / n_used_;
+      }
+      ++j;
+    }
   }
   // The coarse subsample: every k-th of p_O_, so that its seen points come first too.
   n_coarse_ = options_.coarse_points > kFitParameterCount
@@ -646,6 +765,18 @@ Status SuperquadricFitter::PreparePoints(const Point3f* points_F, int n, const R
       if (i < n_visible_used_) ++n_coarse_visible_;
     }
   }
+  // The same points as coordinate arrays, for the cost's vector loops (TransformBlock).
+  auto to_arrays = [](const std::vector<Eigen::Vector3d>& p, int count, std::vector<double>* soa) {
+    const std::size_t stride = p.size();
+    for (int i = 0; i < count; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i);
+      (*soa)[k] = p[k].x();
+      (*soa)[stride + k] = p[k].y();
+      (*soa)[2 * stride + k] = p[k].z();
+    }
+  };
+  to_arrays(p_O_, n_used_, &soa_O_);
+  if (n_coarse_ < n_used_) to_arrays(p_coarse_, n_coarse_, &soa_coarse_);
   return Status::Ok();
 }
 
@@ -708,6 +839,9 @@ SuperquadricFitter::Problem SuperquadricFitter::CompletedCloudProblem(FitSolve s
   problem.num_moving = num_mode_parameters_;
   problem.support_contact = has_support_;
   problem.points = p_O_.data();
+  problem.x = soa_O_.data();
+  problem.y = problem.x + p_O_.size();
+  problem.z = problem.y + p_O_.size();
   problem.num_points = n_used_;
   problem.num_visible = n_visible_used_;
   return problem;
@@ -717,6 +851,9 @@ SuperquadricFitter::Problem SuperquadricFitter::CoarseProblem(FitSolve solve) co
   Problem problem = CompletedCloudProblem(solve);
   if (n_coarse_ < n_used_) {
     problem.points = p_coarse_.data();
+    problem.x = soa_coarse_.data();
+    problem.y = problem.x + p_coarse_.size();
+    problem.z = problem.y + p_coarse_.size();
     problem.num_points = n_coarse_;
     problem.num_visible = n_coarse_visible_;
   }
@@ -1059,9 +1196,8 @@ SuperquadricFitter::SupportContact SuperquadricFitter::SupportContactAt(const Pr
 }
 
 bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale, const State& s,
-                                      NormalEquations* equations) const {
+                                      NormalEquations* equations, double reject_at) const {
   equations->cost = 0.0;
-  work_used_ += problem.num_points;
   const Eigen::Matrix3d R_SO = s.R_OS.transpose();
   const double unit = MetreInResidualUnits(options_.residual, s.shape);
   const SuperquadricShape& shape = s.shape;
@@ -1073,17 +1209,28 @@ bool SuperquadricFitter::EvaluateCost(const Problem& problem, double loss_scale,
   // ResidualFromLogs) and their loss. The blocks stay for EvaluateJacobian.
   std::size_t block = 0;
   for (int first = 0; first < problem.num_points; first += fit_internal::LogBatch::kSize, ++block) {
+    // Every term of the cost is >= 0, so a partial sum at or above reject_at already
+    // decides that the whole is too (the rest of the points cannot lower it).
+    if (equations->cost >= reject_at) return false;
     fit_internal::CostBlock& B = cost_blocks_[block];
     const int last = std::min(problem.num_points, first + fit_internal::LogBatch::kSize);
-    int m = 0;
-    for (int i = first; i < last; ++i) {
-      const Eigen::Vector3d q = R_SO * (problem.points[i] - s.t_OS);
-      if (q.squaredNorm() < kMinPointRadius * kMinPointRadius) continue;
-      B.index[m] = i;
-      B.logs.x[m] = B.px[m] = q.x();
-      B.logs.y[m] = B.py[m] = q.y();
-      B.logs.z[m] = B.pz[m] = q.z();
-      ++m;
+    work_used_ += last - first;
+    int m = last - first;
+    const int near_centre = fit_internal::TransformBlock(
+        problem.x + first, problem.y + first, problem.z + first, m, R_SO.data(), s.t_OS.data(), &B);
+    for (int b = 0; b < m; ++b) B.index[b] = first + b;
+    if (near_centre > 0) {  // rare: drop the points at the centre, keeping the order
+      int kept = 0;
+      for (int b = 0; b < m; ++b) {
+        const double qx = B.px[b], qy = B.py[b], qz = B.pz[b];
+        if ((qx * qx + qy * qy) + qz * qz < kMinPointRadius * kMinPointRadius) continue;
+        B.index[kept] = B.index[b];
+        B.logs.x[kept] = B.px[kept] = qx;
+        B.logs.y[kept] = B.py[kept] = qy;
+        B.logs.z[kept] = B.pz[kept] = qz;
+        ++kept;
+      }
+      m = kept;
     }
     B.count = m;
     fit_internal::ComputeLogs(&B.logs, m, shape.a.x(), shape.a.y(), shape.a.z(), 2.0 / shape.e2,
@@ -1333,7 +1480,9 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
 
     const double predicted = -(Jtr.dot(delta) + 0.5 * delta.dot(JtJ * delta));
     // The Jacobian only for a step that is taken (a rejected step needs only its cost).
-    const bool finite = EvaluateCost(moving_problem, loss_scale, c, trial);
+    // A trial whose cost reaches the current one is rejected whatever the rest of its
+    // points add: its evaluation stops there (the same decision, less work).
+    const bool finite = EvaluateCost(moving_problem, loss_scale, c, trial, current->cost);
     const double actual = current->cost - trial->cost;
     if (finite && predicted > 0.0 && actual > 0.0 && EvaluateJacobian(moving_problem, c, trial)) {
       const double rho = actual / predicted;

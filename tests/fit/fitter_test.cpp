@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -921,6 +922,72 @@ TEST(FitTest, NaNPointsAreSkippedNotFitted) {
   FitResult result;
   ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
   EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.003), 1e-3);
+}
+
+// A cloud with non-finite points (NaN, infinite) in both halves takes the walk over the
+// finite points; the same cloud without them, the direct pick of every k-th point. Both
+// pick the same points, so the fits are the same to the bit.
+TEST(FitTest, NonFinitePointsLeaveTheSameSubsampleAsTheirAbsence) {
+  const Superquadric truth = Placed(kMixed, 0.3);
+  const std::vector<Point3f> clean =
+      MirroredCloud(truth, 0.002, 0.0015, truth.X_FS.translation(), 11);
+  const int clean_visible = static_cast<int>(clean.size()) / 2;
+  ASSERT_GT(clean.size(), 2u * 400u);  // more than the point budget: a strided subsample
+  std::vector<Point3f> dirty;
+  int dirty_visible = 0;
+  for (std::size_t i = 0; i < clean.size(); ++i) {
+    if (i % 7 == 3) dirty.push_back(NanPoint());
+    if (i % 11 == 5) dirty.push_back(Point3f(std::numeric_limits<float>::infinity(), 0.0f, 0.0f));
+    if (static_cast<int>(i) == clean_visible) dirty_visible = static_cast<int>(dirty.size());
+    dirty.push_back(clean[i]);
+  }
+  SuperquadricFitter fitter(FitOptions{}, 20000);
+  FitResult a, b;
+  ASSERT_TRUE(
+      fitter
+          .Fit(clean.data(), static_cast<int>(clean.size()), truth.X_FS, &a, nullptr, clean_visible)
+          .ok());
+  ASSERT_TRUE(
+      fitter
+          .Fit(dirty.data(), static_cast<int>(dirty.size()), truth.X_FS, &b, nullptr, dirty_visible)
+          .ok());
+  EXPECT_EQ(a.points_used, b.points_used);
+  EXPECT_EQ(a.sq.shape.a, b.sq.shape.a);
+  EXPECT_EQ(a.sq.shape.e1, b.sq.shape.e1);
+  EXPECT_EQ(a.sq.shape.e2, b.sq.shape.e2);
+  EXPECT_EQ(a.sq.X_FS.matrix(), b.sq.X_FS.matrix());
+  EXPECT_EQ(a.cost, b.cost);
+  EXPECT_EQ(a.iterations, b.iterations);
+}
+
+// The reported cost is the cost of the reported superquadric: 0.5 sum r_i^2 of the
+// per-point residual (FitPointResidual) over the points, which the fitter evaluates in
+// blocks (the points moved into S by a vector loop, their logarithms at once, a trial
+// step's sum cut short once it passes the current cost).
+TEST(FitTest, ReportedCostIsTheSumOfThePointResiduals) {
+  for (const SuperquadricShape& shape : {kBox, kCylinder, kPinched}) {
+    const Superquadric truth = Placed(shape, 0.4);
+    const std::vector<Point3f> cloud =
+        MirroredCloud(truth, 0.006, 0.002, truth.X_FS.translation(), 17);
+    FitOptions options;
+    options.point_budget = static_cast<int>(cloud.size());  // every point: no subsample
+    options.refine_visible = false;
+    options.diamond_check = false;
+    SuperquadricFitter fitter(options, 20000);
+    FitResult result;
+    ASSERT_TRUE(fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), truth.X_FS, &result).ok());
+    ASSERT_EQ(result.points_used, static_cast<int>(cloud.size()));
+    ASSERT_EQ(result.final_solve.solve, FitSolve::kStart);
+    const RigidTransform X_SF = result.sq.X_FS.inverse();
+    double cost = 0.0;
+    for (const Point3f& p : cloud) {
+      const double r = FitPointResidual(FitResidual::kAuthors, result.sq.shape,
+                                        X_SF * p.cast<double>(), nullptr);
+      cost += 0.5 * r * r;
+    }
+    EXPECT_NEAR(result.cost, cost, 1e-9 * cost + 1e-15);
+    EXPECT_GT(result.iterations, 1);
+  }
 }
 
 TEST(FitTest, InvalidOptionsAreRejected) {

@@ -28,12 +28,14 @@
 // Memory: everything is sized in the constructor from (options, max_points). Fit() copies
 // a deterministic, evenly strided subsample of at most `point_budget` points into that
 // storage and accumulates J^T J (11x11) and J^T r (11) point by point: no N-row Jacobian.
-// A trial step's cost is evaluated first, its logarithms kept; the Jacobian is computed
-// from them only when the step is taken.
+// A trial step's cost is evaluated first, its logarithms kept, and given up at the first
+// block whose partial sum reaches the current cost; the Jacobian is computed from them
+// only when the step is taken.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
+#include <limits>
 #include <vector>
 
 #include "sqgrasp/base/status.hpp"
@@ -423,6 +425,7 @@ class SuperquadricFitter {
     bool support_contact{false};  // the contact residual with support_n_O_, support_d_O_
     // points[0, num_points) enter the cost (p_O_ or the coarse subsample p_coarse_).
     const Eigen::Vector3d* points{nullptr};
+    const double *x{nullptr}, *y{nullptr}, *z{nullptr};  // the same points' coordinates
     int num_points{0};
     int num_visible{0};           // points[0, num_visible) were seen, the rest mirrored
     double mirrored_weight{1.0};  // weight of the mirrored points' residuals
@@ -491,9 +494,12 @@ class SuperquadricFitter {
   SupportContact SupportContactAt(const Problem& problem, const State& s, double unit) const;
 
   // Cost of `problem` at `s` (equations->cost), the robust loss turning at `loss_scale`
-  // residual units; keeps the blocks (cost_blocks_) for EvaluateJacobian. False if not finite.
+  // residual units; keeps the blocks (cost_blocks_) for EvaluateJacobian. False if not
+  // finite, or as soon as the sum of the blocks so far reaches `reject_at` (then the cost
+  // is partial: a trial step that cannot lower the cost is not evaluated to the end).
   bool EvaluateCost(const Problem& problem, double loss_scale, const State& s,
-                    NormalEquations* equations) const;
+                    NormalEquations* equations,
+                    double reject_at = std::numeric_limits<double>::infinity()) const;
   // The normal equations at the state of the last EvaluateCost (the same problem and `s`):
   // their entries of the problem's moving parameters, the others unspecified. False if not
   // finite.
@@ -508,6 +514,9 @@ class SuperquadricFitter {
   std::array<int, kFitParameterCount> mode_parameters_{};  // the parameters the mode estimates
   int num_mode_parameters_{0};
   std::vector<Eigen::Vector3d> p_O_;  // the subsample in O, capacity point_budget
+  // p_O_'s and p_coarse_'s coordinates as arrays: all x, then all y, then all z (each
+  // of the capacity's length), for the cost's vector loops.
+  std::vector<double> soa_O_, soa_coarse_;
   // The last cost evaluation's blocks (EvaluateCost, read by EvaluateJacobian): scratch,
   // sized for point_budget points.
   mutable std::vector<fit_internal::CostBlock> cost_blocks_;
