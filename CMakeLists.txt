@@ -14,7 +14,8 @@ endif()
 # Release keeps assertions: a robot should stop on a broken invariant, not run on.
 # -g1: line tables, for backtraces and profiles of the shipped build. CI builds without them
 # (tools/bootstrap.sh): GCC generates the same code with or without -g, and the tables cost
-# a sixth of the Release build's CPU time (README "Sanitizers").
+# up to 30 % of a file's compile time (fitter.cpp: 17.4 against 12.2 CPU-s; README
+# "Sanitizers").
 option(SQGRASP_DEBUG_INFO "Release builds carry line tables (-g1)" ON)
 if(SQGRASP_DEBUG_INFO)
   set(CMAKE_CXX_FLAGS_RELEASE "-O2 -g1")

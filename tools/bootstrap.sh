@@ -36,7 +36,8 @@ fi
 [ "$phase" = packages ] && exit 0
 
 BUILD_DIR=${SQGRASP_BUILD_DIR:-build}
-# CI: warnings are errors, and no line tables (the same code, a sixth less compile time).
+# CI: warnings are errors, and no line tables (GCC generates the same code without them;
+# they cost up to 30 % of a file's compile time: CMakeLists.txt, SQGRASP_DEBUG_INFO).
 WERROR=OFF
 DEBUG_INFO=ON
 [ "${CI:-}" = "true" ] && WERROR=ON && DEBUG_INFO=OFF
