@@ -347,22 +347,18 @@ TEST(FitTest, AModeratelyExplainedLyingCylinderIsTurnedOnTheCompletedCloud) {
       MirroredCloud(truth, 0.002, 0.001, truth.X_FS.translation(), 11);
   const RigidTransform X_FO =
       X_FW() * Pose(0.5 + 5.0 * kPi / 180.0 + kPi / 2, Eigen::Vector3d(0.0, 0.0, cylinder.a.x()));
-  FitOptions with_hypotheses;
-  with_hypotheses.orientation_hypotheses = true;
-  SuperquadricFitter fitter(with_hypotheses, 20000);
+  // The first half of the cloud is the seen one (visible), the rest its mirror.
+  auto fit = [&](bool hypotheses, FitResult* out) {
+    FitOptions options;
+    options.orientation_hypotheses = hypotheses;
+    SuperquadricFitter fitter(options, 20000);
+    return fitter.Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, out, nullptr,
+                      static_cast<int>(cloud.size()) / 2);
+  };
   FitResult result;
-  ASSERT_TRUE(fitter
-                  .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, nullptr,
-                       static_cast<int>(cloud.size()) / 2)
-                  .ok());
-  FitOptions options;
-  options.orientation_hypotheses = false;
-  SuperquadricFitter upright(options, 20000);
+  ASSERT_TRUE(fit(true, &result).ok());
   FitResult upright_fit;
-  ASSERT_TRUE(upright
-                  .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &upright_fit, nullptr,
-                       static_cast<int>(cloud.size()) / 2)
-                  .ok());
+  ASSERT_TRUE(fit(false, &upright_fit).ok());
   EXPECT_GT(result.starts, 1);
   EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.002), 0.02);
   EXPECT_GT(MeanRadialErrorRatio(truth, upright_fit.sq, 0.002), 0.05);  // upright it cannot
