@@ -60,6 +60,11 @@ constexpr std::array<double, 7> kDepthEdges = {0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 3
 constexpr int kDepthBins = static_cast<int>(kDepthEdges.size()) - 1;
 constexpr std::array<double, 7> kAngleEdges = {0, 45, 60, 70, 75, 80, 90};
 constexpr int kAngleBins = static_cast<int>(kAngleEdges.size()) - 1;
+// Step heights for the flying-pixel share: on a small step, a curved or sloped foreground
+// surface (a cylinder near its silhouette) already lies a quarter of the step behind its
+// near side, so the share there measures the scene's shapes as much as the sensor.
+constexpr std::array<double, 4> kHeightEdges = {0.03, 0.06, 0.15, 10.0};
+constexpr int kHeightBins = static_cast<int>(kHeightEdges.size()) - 1;
 
 template <std::size_t N>
 int Bin(const std::array<double, N>& edges, double x) {
@@ -79,6 +84,7 @@ struct Stats {
   std::vector<double> width_px;
   double near_nan{0}, near_total{0};
   double flying{0}, window_valid{0};
+  std::array<double, kHeightBins> flying_by_height{}, valid_by_height{};
   std::vector<double> shadow_fore_right, shadow_fore_left;  // NaN px on the background side
   std::array<double, kAngleBins> step_nan{}, step_total{};
   std::array<double, kAngleBins> pix_nan{}, pix_total{};
@@ -95,6 +101,10 @@ struct Stats {
     near_total += o.near_total;
     flying += o.flying;
     window_valid += o.window_valid;
+    for (int h = 0; h < kHeightBins; ++h) {
+      flying_by_height[h] += o.flying_by_height[h];
+      valid_by_height[h] += o.valid_by_height[h];
+    }
     shadow_fore_right.insert(shadow_fore_right.end(), o.shadow_fore_right.begin(),
                              o.shadow_fore_right.end());
     shadow_fore_left.insert(shadow_fore_left.end(), o.shadow_fore_left.begin(),
@@ -305,10 +315,16 @@ Stats Measure(const OrganizedCloud& cloud, const Plane& plane) {
       }
       s.near_nan += near_nan;
       s.near_total += near_total;
+      const int hb = Bin(kHeightEdges, delta);
       for (int x = lo; x <= hi; ++x) {
         if (!std::isfinite(row[x])) continue;
+        const bool between = row[x] > zf + tol && row[x] < zb - tol;
         s.window_valid += 1;
-        s.flying += row[x] > zf + tol && row[x] < zb - tol;
+        s.flying += between;
+        if (hb >= 0) {
+          s.valid_by_height[hb] += 1;
+          s.flying_by_height[hb] += between;
+        }
       }
       // Incidence of the foreground surface 1-4 px inside its edge.
       const double ang = Incidence(cloud, a - 4 * step, a, v, 2);
@@ -402,6 +418,14 @@ void PrintComparison(const Stats& r, const Stats& y) {
            y.near_nan / y.near_total, "share");
   PrintRow("flying (between the sides) / valid", r.flying / r.window_valid,
            y.flying / y.window_valid, "share");
+  for (int h = 0; h < kHeightBins; ++h) {
+    char name[64];
+    std::snprintf(name, sizeof name, "  steps of %.0f-%.0f cm [valid px %.0f / %.0f]",
+                  100 * kHeightEdges[h], h + 1 < kHeightBins ? 100 * kHeightEdges[h + 1] : 999.0,
+                  r.valid_by_height[h], y.valid_by_height[h]);
+    PrintRow(name, r.flying_by_height[h] / r.valid_by_height[h],
+             y.flying_by_height[h] / y.valid_by_height[h], "share");
+  }
   PrintRow("NaN px in transition, fore on the right", Mean(r.shadow_fore_right),
            Mean(y.shadow_fore_right), "px");
   PrintRow("NaN px in transition, fore on the left", Mean(r.shadow_fore_left),
