@@ -15,6 +15,10 @@
 // CPU time (CLOCK_THREAD_CPUTIME_ID, so that other processes on a shared machine do not
 // count) and the median of each stage's CPU time (stage_cpu.hpp) are printed, and the wall
 // time's median. Deterministic inputs; times from one run.
+// Then each frame again under the loop's frame deadline (loop.deadline_ms of the default
+// configuration, counted here from the call: the loop counts it from the end of capture),
+// as `sqgrasp run` processes it: objects the deadline leaves out are deferred to the next
+// frame; the wall time, the CPU time and how many objects were deferred are printed.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -99,11 +103,49 @@ int main(int argc, char** argv) {
       over_names += std::string(over_names.empty() ? "" : ", ") + f.name;
     }
   }
+  std::printf("\nUnder the loop's deadline (loop.deadline_ms %.1f from the call):\n\n",
+              config.loop.deadline_ms);
+  std::printf("%-13s %8s %8s %8s %8s  %8s %8s %8s\n", "frame", "median", "max", "wall", "max wall",
+              "objects", "fitted", "deferred");
+  double worst_wall = 0.0;
+  for (const bench::WorstFrame& f : bench::kWorstFrames) {
+    bench::FillWorstFrame(f.height, &cloud);
+    std::vector<double> total, wall;
+    int deferred = 0, fitted = 0;
+    for (int r = 0; r < reps; ++r) {
+      monitor.Start();
+      const double c0 = bench::ThreadCpuMs();
+      const auto t0 = std::chrono::steady_clock::now();
+      FrameBudget timed = budget;
+      timed.deadline_ns =
+          std::chrono::duration_cast<std::chrono::nanoseconds>(t0.time_since_epoch()).count() +
+          std::llround(config.loop.deadline_ms * 1e6);
+      pipeline.ProcessFrame(cloud, &result, timed).IgnoreError();
+      wall.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      total.push_back(bench::ThreadCpuMs() - c0);
+      if (result.deferred_count >= deferred) {
+        deferred = result.deferred_count;
+        fitted = 0;
+        for (int k = 0; k < result.object_count; ++k) fitted += result.objects[k].fit.status.ok();
+      }
+    }
+    const double max_wall = *std::max_element(wall.begin(), wall.end());
+    worst_wall = std::max(worst_wall, max_wall);
+    std::printf("%-13s %6.1fms %6.1fms %6.1fms %6.1fms  %8d %8d %8d\n", f.name, Median(total),
+                *std::max_element(total.begin(), total.end()), Median(wall), max_wall,
+                result.object_count, fitted, deferred);
+  }
   std::printf(
       "\n(CPU ms: median and max are the frame's thread CPU time, the stage columns their "
       "medians; wall: the median wall-clock time; merge \"cut\": the segmentation's merge "
       "steps hit their work bound)\n");
   std::printf("\ntarget (issue 15): every frame's max CPU time <= %.0f ms: %s%s%s\n", kTargetMs,
               over == 0 ? "met" : "NOT met (", over_names.c_str(), over == 0 ? "" : ")");
+  std::printf(
+      "under the loop's deadline: every frame within %.1f ms of wall time (fitted, deferred: "
+      "the run that deferred most; deferred = left out, or fitted without time left for its "
+      "grasps: first in the next frame; wall time, so a loaded machine moves them)\n",
+      worst_wall);
   return 0;
 }
