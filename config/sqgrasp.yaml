@@ -159,6 +159,8 @@ fit:
   refine_max_axis_change: 1.0 # ... and no axis changes by more than this fraction
   refine_iterations: 15       # iteration cap of the refinement
   refine_mirrored_weight: 0.0 # weight of the mirrored points in it (0: the seen points alone)
+  refine_coverage: true       # ... not kept if more of its camera-facing surface lies where no
+  refine_coverage_margin: 0.1 # point was seen than the completed fit's (by this share): free space
   refine_round: true          # a round cross-section (upright, a1 ~ a2, e2 ~ 1) is refined as one
                               # (a2 = a1, e2 = 1, no yaw) before a free refinement is tried
   round_axis_ratio: 0.85      # ... round: smaller horizontal axis >= this x the larger

@@ -154,6 +154,10 @@ Status FitOptions::Validate() const {
                          kMaxAxisPermutations);
   if (refine_iterations < 1)
     return Status::Error(StatusCode::kInvalidArgument, "fit.refine_iterations must be >= 1");
+  if (!(refine_coverage_margin >= 0.0 && refine_coverage_margin <= 1.0))
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "fit.refine_coverage_margin must be in [0, 1] (got %g)",
+                         refine_coverage_margin);
   if (!(refine_max_shift >= 0.0) || !(refine_max_axis_change >= 0.0) ||
       !(round_max_axis_change >= 0.0))
     return Status::Error(StatusCode::kInvalidArgument, "fit: refine limits must be >= 0");
@@ -668,6 +672,9 @@ Status SuperquadricFitter::Fit(const Point3f* points_F, int n, const RigidTransf
     a_O = a_O.cwiseMin(axis_limit_);
   }
   a_initial_O_ = a_O;
+  cover_ready_ = false;
+  completed_uncovered_ = -1.0;
+  if (has_viewpoint_) viewpoint_O_ = X_FO.inverse() * viewpoint_F_;
 
   Candidate best = RunStarts(a_O, result);
   if (!best.found) {
@@ -1157,10 +1164,125 @@ bool SuperquadricFitter::Refine(const Problem& problem, State s, const State& co
     if (accepted == 0) break;
   }
   if (!ok) return false;
+  if (has_viewpoint_ && options_.refine_coverage) {
+    // The completed-cloud fit's share once per fit: the round and the free refinement
+    // start from the same one.
+    if (completed_uncovered_ < 0.0) completed_uncovered_ = UncoveredShare(completed);
+    if (UncoveredShare(s) > completed_uncovered_ + options_.refine_coverage_margin) return false;
+  }
   best->state = s;
   best->summary = summary;
   best->num_points = problem.num_points;
   result->refined = true;
+  return true;
+}
+
+double SuperquadricFitter::UncoveredShare(const State& state) const {
+  // The seen points' viewing directions, on the plane tangent to the unit sphere at their
+  // mean direction, mark the cells of a grid whose cell is about a point spacing (their
+  // footprint's area over their count, at least kMinCell); a surface sample is covered
+  // when its direction falls in a marked cell or one next to it.
+  constexpr double kMinCell = 0.002;      // rad, about a Kinect pixel at 525 px per rad
+  constexpr double kAboveSupport = 0.01;  // m: lower samples the support hides or crops
+  if (!cover_ready_) {
+    cover_ready_ = true;
+    cover_empty_ = true;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int i = 0; i < n_visible_used_; ++i) {
+      const Eigen::Vector3d d = p_O_[static_cast<std::size_t>(i)] - viewpoint_O_;
+      const double len = d.norm();
+      if (len > 0.0) mean += d / len;
+    }
+    if (!(mean.norm() > 0.0)) return 0.0;
+    cover_axis_ = mean.normalized();
+    cover_u_ = cover_axis_.unitOrthogonal();
+    cover_w_ = cover_axis_.cross(cover_u_);
+    double lo_u = std::numeric_limits<double>::infinity(), hi_u = -lo_u, lo_w = lo_u, hi_w = -lo_u;
+    int n = 0;
+    for (int i = 0; i < n_visible_used_; ++i) {
+      Eigen::Vector2d t;
+      if (!Tangent(p_O_[static_cast<std::size_t>(i)], &t)) continue;
+      lo_u = std::min(lo_u, t.x());
+      hi_u = std::max(hi_u, t.x());
+      lo_w = std::min(lo_w, t.y());
+      hi_w = std::max(hi_w, t.y());
+      ++n;
+    }
+    if (n == 0) return 0.0;
+    double cell = std::max(kMinCell, std::sqrt((hi_u - lo_u) * (hi_w - lo_w) / n));
+    // A margin of two cells around the footprint; coarser cells if it would not fit.
+    cell = std::max({cell, (hi_u - lo_u) / (kCoverGrid - 4), (hi_w - lo_w) / (kCoverGrid - 4)});
+    cover_cell_ = cell;
+    cover_origin_ = Eigen::Vector2d(lo_u - 2.0 * cell, lo_w - 2.0 * cell);
+    cover_grid_.fill(0);
+    for (int i = 0; i < n_visible_used_; ++i) {
+      Eigen::Vector2d t;
+      int cu = 0, cw = 0;
+      if (!Tangent(p_O_[static_cast<std::size_t>(i)], &t) || !Cell(t, &cu, &cw)) continue;
+      for (int du = -1; du <= 1; ++du)
+        for (int dw = -1; dw <= 1; ++dw)
+          cover_grid_[static_cast<std::size_t>((cw + dw) * kCoverGrid + cu + du)] = 1;
+    }
+    cover_empty_ = false;
+  }
+  if (cover_empty_) return 0.0;
+  // Samples over the parameter grid (eta, omega), away from the poles' singular rows: the
+  // surface point and normal of SurfacePoint and ParametricNormal, their powers taken once
+  // per row and per column.
+  constexpr int kEta = 9, kOmega = 16;
+  const SuperquadricShape& sh = state.shape;
+  std::array<double, kEta> ce{}, se{}, ne{}, nz{};
+  for (int i = 0; i < kEta; ++i) {
+    const double eta = -0.5 * kPi + kPi * (i + 0.5) / kEta;
+    ce[i] = SignedPow(std::cos(eta), sh.e1);
+    se[i] = SignedPow(std::sin(eta), sh.e1);
+    ne[i] = SignedPow(std::cos(eta), 2.0 - sh.e1);
+    nz[i] = SignedPow(std::sin(eta), 2.0 - sh.e1);
+  }
+  std::array<double, kOmega> co{}, so{}, nx{}, ny{};
+  for (int j = 0; j < kOmega; ++j) {
+    const double omega = -kPi + 2.0 * kPi * (j + 0.5) / kOmega;
+    co[j] = SignedPow(std::cos(omega), sh.e2);
+    so[j] = SignedPow(std::sin(omega), sh.e2);
+    nx[j] = SignedPow(std::cos(omega), 2.0 - sh.e2);
+    ny[j] = SignedPow(std::sin(omega), 2.0 - sh.e2);
+  }
+  int facing = 0, uncovered = 0;
+  for (int i = 0; i < kEta; ++i) {
+    for (int j = 0; j < kOmega; ++j) {
+      const Eigen::Vector3d p_S(sh.a.x() * ce[i] * co[j], sh.a.y() * ce[i] * so[j],
+                                sh.a.z() * se[i]);
+      const Eigen::Vector3d n_S(ne[i] * nx[j] / sh.a.x(), ne[i] * ny[j] / sh.a.y(),
+                                nz[i] / sh.a.z());
+      const Eigen::Vector3d p = state.R_OS * p_S + state.t_OS;
+      if (!((state.R_OS * n_S).dot(p - viewpoint_O_) < 0.0)) continue;  // faces away: hidden
+      if (has_support_ && support_n_O_.dot(p) + support_d_O_ < kAboveSupport) continue;
+      ++facing;
+      Eigen::Vector2d t;
+      int cu = 0, cw = 0;
+      const bool covered = Tangent(p, &t) && Cell(t, &cu, &cw) &&
+                           cover_grid_[static_cast<std::size_t>(cw * kCoverGrid + cu)] != 0;
+      uncovered += !covered;
+    }
+  }
+  return facing > 0 ? static_cast<double>(uncovered) / facing : 0.0;
+}
+
+bool SuperquadricFitter::Tangent(const Eigen::Vector3d& p_O, Eigen::Vector2d* t) const {
+  const Eigen::Vector3d d = p_O - viewpoint_O_;
+  const double along = d.dot(cover_axis_);
+  if (!(along > 0.0)) return false;  // behind the camera
+  *t = Eigen::Vector2d(d.dot(cover_u_), d.dot(cover_w_)) / along;
+  return true;
+}
+
+bool SuperquadricFitter::Cell(const Eigen::Vector2d& t, int* cu, int* cw) const {
+  const Eigen::Vector2d c = (t - cover_origin_) / cover_cell_;
+  // Inside with a cell to spare on every side, so that the 3 x 3 marks stay in the grid.
+  if (!(c.x() >= 1.0 && c.x() < kCoverGrid - 1 && c.y() >= 1.0 && c.y() < kCoverGrid - 1))
+    return false;
+  *cu = static_cast<int>(c.x());
+  *cw = static_cast<int>(c.y());
   return true;
 }
 

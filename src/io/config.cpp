@@ -230,6 +230,8 @@ void ReadFit(ConfigSection s, FitOptions& o) {
   s.Read("refine_max_axis_change", o.refine_max_axis_change, 0.0, 10.0);
   s.Read("refine_iterations", o.refine_iterations, 1, 10000);
   s.Read("refine_mirrored_weight", o.refine_mirrored_weight, 0.0, 1.0);
+  s.Read("refine_coverage", o.refine_coverage);
+  s.Read("refine_coverage_margin", o.refine_coverage_margin, 0.0, 1.0);
   s.Read("refine_round", o.refine_round);
   s.Read("round_axis_ratio", o.round_axis_ratio, 0.0, 1.0);
   s.Read("round_max_e2_deviation", o.round_max_e2_deviation, 0.0, 1.8);

@@ -106,7 +106,10 @@ Pipeline::Pipeline(const PipelineOptions& options)
       grasp_objects_(static_cast<std::size_t>(options.capacities.max_objects)),
       grasp_enabled_(new bool[static_cast<std::size_t>(options.capacities.max_objects)]()),
       unorganized_indices_(static_cast<std::size_t>(options.capacities.frame_width) *
-                           options.capacities.frame_height) {}
+                           options.capacities.frame_height) {
+  // The objects' clouds are in the camera frame: the camera is at its origin.
+  fitter_.SetViewpoint(Eigen::Vector3d::Zero());
+}
 
 void Pipeline::OrderObjects(FrameResult* result, const FrameBudget& budget) const {
   const int n = result->object_count;

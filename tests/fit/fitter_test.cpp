@@ -551,6 +551,58 @@ TEST(FitTest, RoundRefinementFindsAHalfSeenCylindersCentre) {
   EXPECT_EQ(centre_error[2], centre_error[0]);
 }
 
+// The free-space evidence (FitOptions::refine_coverage, SetViewpoint): the fits of a
+// half-seen cylinder (its seen half mirrored about its centre), with the camera at F's
+// origin (where MirroredCloud saw it from), without a viewpoint, and with the check off.
+struct CoverageFits {
+  Superquadric truth;
+  FitResult with_viewpoint, without_viewpoint, check_off;
+};
+CoverageFits FitHalfSeenCylinder(bool refine_round) {
+  CoverageFits f;
+  f.truth = Placed(kCylinder, 0.0);
+  const std::vector<Point3f> cloud =
+      MirroredCloud(f.truth, 0.002, 0.001, f.truth.X_FS.translation(), 7);
+  const Plane table = TableUnder(f.truth);
+  FitOptions options;
+  options.refine_round = refine_round;
+  FitOptions off = options;
+  off.refine_coverage = false;
+  SuperquadricFitter fitter(options, 20000), plain(options, 20000), unchecked(off, 20000);
+  fitter.SetViewpoint(Eigen::Vector3d::Zero());
+  unchecked.SetViewpoint(Eigen::Vector3d::Zero());
+  const int n = static_cast<int>(cloud.size());
+  const RigidTransform& X_FO = f.truth.X_FS;
+  EXPECT_TRUE(fitter.Fit(cloud.data(), n, X_FO, &f.with_viewpoint, &table, n / 2).ok());
+  EXPECT_TRUE(plain.Fit(cloud.data(), n, X_FO, &f.without_viewpoint, &table, n / 2).ok());
+  EXPECT_TRUE(unchecked.Fit(cloud.data(), n, X_FO, &f.check_off, &table, n / 2).ok());
+  return f;
+}
+
+TEST(FitTest, ARefinementGrownWhereTheCameraSawPastTheObjectIsNotKept) {
+  // Free on the seen half (no round refinement), the refinement stretches the cylinder's
+  // cross-section (a1 23 -> 29 mm); the camera, looking down on it, would have seen the
+  // stretched top where it saw past the object.
+  const CoverageFits f = FitHalfSeenCylinder(false);
+  const double stretched = MeanRadialErrorRatio(f.truth, f.without_viewpoint.sq, 0.003);
+  const double checked = MeanRadialErrorRatio(f.truth, f.with_viewpoint.sq, 0.003);
+  EXPECT_TRUE(f.without_viewpoint.refined);
+  EXPECT_GT(stretched, 0.05);
+  EXPECT_FALSE(f.with_viewpoint.refined);
+  EXPECT_LT(checked, 0.5 * stretched);
+  // Without a viewpoint, or with the check off, the fitter is the one before the check.
+  EXPECT_EQ(f.check_off.sq.shape.a, f.without_viewpoint.sq.shape.a);
+  EXPECT_EQ(f.check_off.sq.X_FS.matrix(), f.without_viewpoint.sq.X_FS.matrix());
+}
+
+TEST(FitTest, ARefinementTheCameraSawWhollyIsKept) {
+  // The round refinement of the same cylinder stays within what the camera saw: kept.
+  const CoverageFits f = FitHalfSeenCylinder(true);
+  EXPECT_TRUE(f.with_viewpoint.refined);
+  EXPECT_EQ(f.with_viewpoint.sq.shape.a, f.without_viewpoint.sq.shape.a);
+  EXPECT_LT(MeanRadialErrorRatio(f.truth, f.with_viewpoint.sq, 0.003), 0.015);
+}
+
 TEST(FitTest, DiamondCheckTurnsADiamondFitBackIntoTheSquare) {
   // A cube started 40 degrees off its true yaw: from the round first guess (e2 = 1) the
   // cross-section settles as the 45-degree-turned diamond (e2 near 1.9), a local minimum
@@ -996,6 +1048,9 @@ TEST(FitTest, InvalidOptionsAreRejected) {
   EXPECT_FALSE(o.Validate().ok());
   o = FitOptions{};
   o.min_axis = 0.0;
+  EXPECT_FALSE(o.Validate().ok());
+  o = FitOptions{};
+  o.refine_coverage_margin = -0.1;
   EXPECT_FALSE(o.Validate().ok());
   o = FitOptions{};
   o.round_axis_ratio = 1.5;

@@ -297,6 +297,7 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
   pose_options.centre = c.centre;
   PoseWorkspace pose_ws(pose_options, capacity);
   SuperquadricFitter fitter(c.fit, capacity);
+  fitter.SetViewpoint(Eigen::Vector3d::Zero());  // the views' points are in the camera frame
   for (const View& v : views) {
     Sample s;
     const int n = std::min(static_cast<int>(v.visible_C.size()), capacity / 2);
@@ -390,7 +391,7 @@ bool ReportRange(const char* name, const std::vector<View>& views,
       "\nExponent range, %s: radial error median / max %% per class (rows e1, columns e2)\n", name);
   bool met = true;
   double worst = 0.0;
-  int fail = 0;
+  int fail = 0, cells_met = 0;
   std::vector<double> all, cpu;
   for (int lying = 0; lying < 2; ++lying) {
     std::printf("%-8s %-11s", lying ? "lying" : "upright", "e1 \\ e2");
@@ -415,7 +416,11 @@ bool ReportRange(const char* name, const std::vector<View>& views,
           worst = std::max(worst, r);
         }
         const double med = Median(e), mx = *std::max_element(e.begin(), e.end());
-        if (!(med <= 0.03) || !(mx <= 0.10)) met = false;
+        if (!(med <= 0.03) || !(mx <= 0.10)) {
+          met = false;
+        } else {
+          ++cells_met;
+        }
         std::printf("  %5.2f / %5.1f", 100 * med, 100 * mx);
       }
       std::printf("\n");
@@ -438,10 +443,13 @@ bool ReportRange(const char* name, const std::vector<View>& views,
     }
     std::printf("\n");
   }
+  const auto over = std::count_if(all.begin(), all.end(), [](double r) { return r > 0.10; });
   std::printf(
-      "all %zu views: median %.2f %%, worst %.1f %%, %d failed; thread CPU per fit median %.3f "
-      "ms, max %.3f ms; targets (median <= 3 %% per class, no view > 10 %%): %s\n",
-      all.size(), 100 * Median(all), 100 * worst, fail, Median(cpu),
+      "all %zu views: median %.2f %%, worst %.1f %%, %ld over 10 %%, %d failed; cells meeting "
+      "both targets %d of %d; thread CPU per fit median %.3f ms, max %.3f ms; targets (median "
+      "<= 3 %% per class, no view > 10 %%): %s\n",
+      all.size(), 100 * Median(all), 100 * worst, static_cast<long>(over), fail, cells_met,
+      2 * kExponentClassCount * kExponentClassCount, Median(cpu),
       *std::max_element(cpu.begin(), cpu.end()), met ? "MET" : "NOT MET");
   if (verbose) {
     for (std::size_t i = 0; i < views.size(); ++i) {
@@ -468,6 +476,7 @@ void RunClutter(const FitOptions& fit_options, int scenes) {
   SceneRenderer renderer(8);
   SensorFrame frame(config.pipeline.camera.intrinsics, 8);
   SuperquadricFitter fitter(fit_options, config.pipeline.capacities.max_points_per_object);
+  fitter.SetViewpoint(Eigen::Vector3d::Zero());  // the pipeline's clouds are in the camera frame
   int objects = 0, failed = 0, nonfinite = 0;
   std::vector<double> times, radial;
   for (int k = 0; k < scenes; ++k) {
@@ -568,6 +577,11 @@ int main(int argc, char** argv) {
   with_hypotheses.orientation_hypotheses = true;
   configs.push_back({"orientation hypotheses (fit.orientation_hypotheses: true)", with_hypotheses,
                      centre, mirror});
+  // The free-space evidence off (fit.refine_coverage: false): the fitter before it.
+  FitOptions no_coverage = base;
+  no_coverage.refine_coverage = false;
+  configs.push_back(
+      {"no coverage check (fit.refine_coverage: false)", no_coverage, centre, mirror});
   configs.push_back(
       {other_centre == CentreMethod::kPaper ? "paper centre (mean of visible)" : "footprint centre",
        base, other_centre, mirror});
@@ -713,16 +727,16 @@ int main(int argc, char** argv) {
   }
 
   // Configurations also run on the exponent range (summary lines), by name.
-  std::vector<Variant> range_configs{configs[2], configs[1]};
+  std::vector<Variant> range_configs{configs[2], configs[1], configs[3]};
   if (const char* names = std::getenv("BENCH_FIT_RANGE")) {
     for (const Variant& c : configs)
       if (std::strstr(names, c.name) != nullptr) range_configs.push_back(c);
   }
-  if (quick) configs.resize(3);
+  if (quick) configs.resize(4);
   // BENCH_FIT_ONLY="name;name": the default, the two comparison rows and the named ones.
   if (const char* names = std::getenv("BENCH_FIT_ONLY")) {
-    std::vector<Variant> kept{configs[0], configs[1], configs[2]};
-    for (std::size_t c = 3; c < configs.size(); ++c)
+    std::vector<Variant> kept{configs[0], configs[1], configs[2], configs[3]};
+    for (std::size_t c = 4; c < configs.size(); ++c)
       if (std::strstr(names, configs[c].name) != nullptr) kept.push_back(configs[c]);
     configs = kept;
   }

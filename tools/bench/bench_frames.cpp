@@ -17,10 +17,11 @@
 // objects. --verbose prints each frame's figures.
 //
 // --no-regions turns the region pass (perception/regions.hpp) off; it runs inside the
-// "segment" stage, so the two runs' segment columns give its cost.
+// "segment" stage, so the two runs' segment columns give its cost. --no-coverage turns the
+// fit's free-space check off (fit.refine_coverage: false): the fit column without it.
 //
 //   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions]
-//   [DATA_DIR]
+//   [--no-coverage] [DATA_DIR]
 #include <time.h>
 
 #include <algorithm>
@@ -136,14 +137,15 @@ struct Column {
 int Usage() {
   std::fprintf(stderr,
                "usage: bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions] "
-               "[DATA_DIR]\n");
+               "[--no-coverage] [DATA_DIR]\n");
   return 2;
 }
 
 int Run(int argc, char** argv) {
   long reps = 5, scenes = 30, seed = 1;
   bool verbose = false;
-  bool regions = true;  // --no-regions: the region pass off (its cost is in "segment")
+  bool regions = true;   // --no-regions: the region pass off (its cost is in "segment")
+  bool coverage = true;  // --no-coverage: fit.refine_coverage off
   std::string dir = SQGRASP_DATA_DIR;
   for (int i = 1; i < argc; ++i) {
     long* flag = !std::strcmp(argv[i], "--reps")     ? &reps
@@ -157,6 +159,8 @@ int Run(int argc, char** argv) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--no-regions")) {
       regions = false;
+    } else if (!std::strcmp(argv[i], "--no-coverage")) {
+      coverage = false;
     } else if (argv[i][0] == '-') {
       return Usage();
     } else {
@@ -178,6 +182,7 @@ int Run(int argc, char** argv) {
   {
     PipelineOptions options;
     options.regions.enabled = regions;
+    options.fit.refine_coverage = coverage;
     Pipeline pipeline{options};
     FrameResult result = pipeline.MakeResult();
     for (const std::string& path : files) {
@@ -208,6 +213,7 @@ int Run(int argc, char** argv) {
     const CameraPose camera{0.9, 50.0, 0.0};
     PipelineOptions options;  // the defaults, with bench_grasp's calibrated camera
     options.regions.enabled = regions;
+    options.fit.refine_coverage = coverage;
     options.camera.has_extrinsics = true;
     options.camera.X_WC = CameraLookingAt(table.TopCenter(), camera);
     Pipeline pipeline{options};

@@ -29,6 +29,7 @@
 // Usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] [--seed S]
 //                    [--verbose] [--fit-mode shape_yaw|full] [--sensor calibrated|uncalibrated]
 //                    [--no-regions] (the region pass off: regions.enabled false)
+//                    [--no-coverage] (the fit's free-space check off: fit.refine_coverage false)
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -212,9 +213,10 @@ int main(int argc, char** argv) {
   int scenes = 200;
   std::uint64_t seed = 1;
   bool verbose = false;
-  int family_scenes = -1;   // default: --scenes
-  bool no_regions = false;  // the region pass off (regions.enabled: false)
-  bool fit_full = false;    // fit.mode full (roll and pitch free) instead of the default
+  int family_scenes = -1;    // default: --scenes
+  bool no_regions = false;   // the region pass off (regions.enabled: false)
+  bool no_coverage = false;  // the fit's free-space check off (fit.refine_coverage: false)
+  bool fit_full = false;     // fit.mode full (roll and pitch free) instead of the default
   std::vector<Placement> families = {Placement::kLying, Placement::kStacked, Placement::kTouching,
                                      Placement::kOccluded};
   // fit.residual and mirror.method other than the shipped ones, for comparison.
@@ -250,6 +252,8 @@ int main(int argc, char** argv) {
       fit_full = !std::strcmp(argv[++i], "full");
     } else if (!std::strcmp(argv[i], "--no-regions")) {
       no_regions = true;
+    } else if (!std::strcmp(argv[i], "--no-coverage")) {
+      no_coverage = true;
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--fit-residual") && i + 1 < argc &&
@@ -268,7 +272,7 @@ int main(int argc, char** argv) {
                    "usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] "
                    "[--seed S] [--verbose] [--fit-mode shape_yaw|full] "
                    "[--fit-residual radial|authors|solina] [--mirror point|half_turn] "
-                   "[--sensor calibrated|uncalibrated] [--no-regions]\n");
+                   "[--sensor calibrated|uncalibrated] [--no-regions] [--no-coverage]\n");
       return 2;
     }
   }
@@ -288,6 +292,7 @@ int main(int argc, char** argv) {
   }
   if (fit_full) config.pipeline.fit.mode = FitMode::kFull;
   config.pipeline.regions.enabled = !no_regions;
+  if (no_coverage) config.pipeline.fit.refine_coverage = false;
   if (mirror != nullptr) {
     config.pipeline.mirror.method =
         !std::strcmp(mirror, "point") ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;

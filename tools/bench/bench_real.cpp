@@ -511,6 +511,8 @@ int Run(int argc, char** argv) {
         options.segment.colour_weak_step = value;
       } else if (key == "segment.colour_weak_bend_deg") {
         options.segment.colour_weak_bend_deg = value;
+      } else if (key == "fit.refine_coverage") {
+        options.fit.refine_coverage = value != 0.0;
       } else if (key == "regions.enabled") {
         options.regions.enabled = value != 0.0;
       } else if (key == "regions.min_step") {

@@ -35,6 +35,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -222,6 +223,14 @@ struct FitOptions {
   double refine_max_shift{2.0};
   double refine_max_axis_change{1.0};
   int refine_iterations{15};
+  // Free-space evidence (needs SuperquadricFitter::SetViewpoint): the part of a fit's
+  // surface that faces the camera above the support, seen from the camera, should be
+  // covered by the seen points, since the camera would have measured it. A refinement whose
+  // camera-facing surface is uncovered (no seen point within a few point spacings of its
+  // viewing direction) on a share more than refine_coverage_margin above the
+  // completed-cloud fit's is not kept: it grew where the camera saw past the object.
+  bool refine_coverage{true};
+  double refine_coverage_margin{0.1};
   // Weight of the mirrored points during the refinement (0 = the visible points alone): a
   // little of the completed cloud holds the fit back from growing behind the visible side.
   double refine_mirrored_weight{0.0};
@@ -396,6 +405,13 @@ class SuperquadricFitter {
   Status Fit(const Point3f* points_F, int n, const RigidTransform& X_FO_initial, FitResult* result,
              const Plane* support_F = nullptr, int visible = -1);
 
+  // Where the camera was, in the points' frame F of Fit() (the origin for points in the
+  // camera frame); kept for every later Fit(). Enables FitOptions::refine_coverage.
+  void SetViewpoint(const Eigen::Vector3d& viewpoint_F) {
+    viewpoint_F_ = viewpoint_F;
+    has_viewpoint_ = viewpoint_F.allFinite();
+  }
+
   const FitOptions& options() const { return options_; }
   int max_points() const { return max_points_; }
 
@@ -460,6 +476,13 @@ class SuperquadricFitter {
   // within the semi-axis bounds.
   Eigen::Vector3d HalfExtents(const Eigen::Matrix3d& R_OS, const Eigen::Vector3d& t_OS) const;
   void RefineOnVisible(Candidate* best, FitResult* result) const;
+  // The share of `state`'s camera-facing surface above the support that no seen point
+  // covers as the camera sees it (refine_coverage); 0 when nothing faces the camera.
+  double UncoveredShare(const State& state) const;
+  // A point's viewing direction on the coverage grid's tangent plane (false behind the
+  // camera), and its cell (false outside the grid but for a one-cell border).
+  bool Tangent(const Eigen::Vector3d& p_O, Eigen::Vector2d* t) const;
+  bool Cell(const Eigen::Vector2d& t, int* cu, int* cw) const;
   void WriteResult(const Candidate& best, const RigidTransform& X_FO, FitResult* result) const;
   // sqrt(mean d_i^2) over points[0, num_points), d_i the radial distance to `state`'s surface.
   double RmsRadial(const State& state, const Eigen::Vector3d* points, int num_points) const;
@@ -535,6 +558,19 @@ class SuperquadricFitter {
   double support_d_O_{0.0};
   // Point residuals evaluated by this Fit() so far (against options_.work_budget).
   mutable long work_used_{0};
+  // The camera (SetViewpoint) in F and, during a Fit(), in O; the coverage grid of the seen
+  // points' viewing directions (UncoveredShare), built on its first call in a fit.
+  static constexpr int kCoverGrid = 64;
+  Eigen::Vector3d viewpoint_F_{Eigen::Vector3d::Zero()};
+  bool has_viewpoint_{false};
+  Eigen::Vector3d viewpoint_O_{Eigen::Vector3d::Zero()};
+  mutable bool cover_ready_{false}, cover_empty_{true};
+  mutable double completed_uncovered_{-1.0};
+  mutable Eigen::Vector3d cover_axis_{Eigen::Vector3d::UnitZ()}, cover_u_{Eigen::Vector3d::UnitX()},
+      cover_w_{Eigen::Vector3d::UnitY()};
+  mutable Eigen::Vector2d cover_origin_{Eigen::Vector2d::Zero()};
+  mutable double cover_cell_{1.0};
+  mutable std::array<std::uint8_t, kCoverGrid * kCoverGrid> cover_grid_{};
 };
 
 }  // namespace sqgrasp
