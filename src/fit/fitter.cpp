@@ -53,6 +53,8 @@ constexpr double kDiamondE2 = 1.3;
 // (switching and the diamond check).
 constexpr double kSimilarAxes = 0.7;
 constexpr double kDiamondTurn = kPi / 4.0;  // radians, about S's z
+// TryHypotheses: a seen-points winner continues only within this factor of its target.
+constexpr double kHypothesisContinueFactor = 1.5;
 // The visible refinement runs in chunks of this many iterations, checked in between.
 constexpr int kRefineChunk = 5;
 
@@ -1069,6 +1071,13 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
     }
   }
   if (winner < 0) return;
+  // On the seen points the winner must end explaining them to hypothesis_completed_misfit;
+  // one that is still above kHypothesisContinueFactor times that on the coarse subsample
+  // after its iterations does not get there (measured over bench_frames and the lying
+  // family: 2 of 432 such winners stood), so it does not continue.
+  if (on_visible && winner_rms > kHypothesisContinueFactor * options_.hypothesis_completed_misfit *
+                                     hypotheses[static_cast<std::size_t>(winner)].shape.a.mean())
+    return;
   // The winner continues on all the seen points, or on the whole completed cloud.
   State s = hypotheses[static_cast<std::size_t>(winner)];
   const FitSolveSummary more = Solve(fine, options_.max_iterations, &s);

@@ -18,10 +18,11 @@
 //
 // --no-regions turns the region pass (perception/regions.hpp) off; it runs inside the
 // "segment" stage, so the two runs' segment columns give its cost. --no-coverage turns the
-// fit's free-space check off (fit.refine_coverage: false): the fit column without it.
+// fit's free-space check off (fit.refine_coverage: false): the fit column without it;
+// --hypotheses turns fit.orientation_hypotheses on.
 //
 //   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions]
-//   [--no-coverage] [DATA_DIR]
+//   [--no-coverage] [--hypotheses] [DATA_DIR]
 #include <time.h>
 
 #include <algorithm>
@@ -137,15 +138,16 @@ struct Column {
 int Usage() {
   std::fprintf(stderr,
                "usage: bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions] "
-               "[--no-coverage] [DATA_DIR]\n");
+               "[--no-coverage] [--hypotheses] [DATA_DIR]\n");
   return 2;
 }
 
 int Run(int argc, char** argv) {
   long reps = 5, scenes = 30, seed = 1;
   bool verbose = false;
-  bool regions = true;   // --no-regions: the region pass off (its cost is in "segment")
-  bool coverage = true;  // --no-coverage: fit.refine_coverage off
+  bool regions = true;      // --no-regions: the region pass off (its cost is in "segment")
+  bool coverage = true;     // --no-coverage: fit.refine_coverage off
+  bool hypotheses = false;  // --hypotheses: fit.orientation_hypotheses on
   std::string dir = SQGRASP_DATA_DIR;
   for (int i = 1; i < argc; ++i) {
     long* flag = !std::strcmp(argv[i], "--reps")     ? &reps
@@ -161,6 +163,8 @@ int Run(int argc, char** argv) {
       regions = false;
     } else if (!std::strcmp(argv[i], "--no-coverage")) {
       coverage = false;
+    } else if (!std::strcmp(argv[i], "--hypotheses")) {
+      hypotheses = true;
     } else if (argv[i][0] == '-') {
       return Usage();
     } else {
@@ -183,6 +187,7 @@ int Run(int argc, char** argv) {
     PipelineOptions options;
     options.regions.enabled = regions;
     options.fit.refine_coverage = coverage;
+    options.fit.orientation_hypotheses = hypotheses;
     Pipeline pipeline{options};
     FrameResult result = pipeline.MakeResult();
     for (const std::string& path : files) {
@@ -214,6 +219,7 @@ int Run(int argc, char** argv) {
     PipelineOptions options;  // the defaults, with bench_grasp's calibrated camera
     options.regions.enabled = regions;
     options.fit.refine_coverage = coverage;
+    options.fit.orientation_hypotheses = hypotheses;
     options.camera.has_extrinsics = true;
     options.camera.X_WC = CameraLookingAt(table.TopCenter(), camera);
     Pipeline pipeline{options};

@@ -30,6 +30,7 @@
 //                    [--verbose] [--fit-mode shape_yaw|full] [--sensor calibrated|uncalibrated]
 //                    [--no-regions] (the region pass off: regions.enabled false)
 //                    [--no-coverage] (the fit's free-space check off: fit.refine_coverage false)
+//                    [--hypotheses] (fit.orientation_hypotheses true)
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -216,6 +217,7 @@ int main(int argc, char** argv) {
   int family_scenes = -1;    // default: --scenes
   bool no_regions = false;   // the region pass off (regions.enabled: false)
   bool no_coverage = false;  // the fit's free-space check off (fit.refine_coverage: false)
+  bool hypotheses = false;   // fit.orientation_hypotheses on
   bool fit_full = false;     // fit.mode full (roll and pitch free) instead of the default
   std::vector<Placement> families = {Placement::kLying, Placement::kStacked, Placement::kTouching,
                                      Placement::kOccluded};
@@ -254,6 +256,8 @@ int main(int argc, char** argv) {
       no_regions = true;
     } else if (!std::strcmp(argv[i], "--no-coverage")) {
       no_coverage = true;
+    } else if (!std::strcmp(argv[i], "--hypotheses")) {
+      hypotheses = true;
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--fit-residual") && i + 1 < argc &&
@@ -268,11 +272,12 @@ int main(int argc, char** argv) {
                 !std::strcmp(argv[i + 1], "uncalibrated"))) {
       uncalibrated = !std::strcmp(argv[++i], "uncalibrated");
     } else {
-      std::fprintf(stderr,
-                   "usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] "
-                   "[--seed S] [--verbose] [--fit-mode shape_yaw|full] "
-                   "[--fit-residual radial|authors|solina] [--mirror point|half_turn] "
-                   "[--sensor calibrated|uncalibrated] [--no-regions] [--no-coverage]\n");
+      std::fprintf(
+          stderr,
+          "usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] "
+          "[--seed S] [--verbose] [--fit-mode shape_yaw|full] "
+          "[--fit-residual radial|authors|solina] [--mirror point|half_turn] "
+          "[--sensor calibrated|uncalibrated] [--no-regions] [--no-coverage] [--hypotheses]\n");
       return 2;
     }
   }
@@ -293,6 +298,7 @@ int main(int argc, char** argv) {
   if (fit_full) config.pipeline.fit.mode = FitMode::kFull;
   config.pipeline.regions.enabled = !no_regions;
   if (no_coverage) config.pipeline.fit.refine_coverage = false;
+  if (hypotheses) config.pipeline.fit.orientation_hypotheses = true;
   if (mirror != nullptr) {
     config.pipeline.mirror.method =
         !std::strcmp(mirror, "point") ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;
