@@ -383,6 +383,8 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   part_rim_pixels_.assign(pixels, 0);
   part_hulls_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, Eigen::Vector2d::Zero());
   group_hulls_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, Eigen::Vector2d::Zero());
+  container_memo_.assign(static_cast<std::size_t>(kMaxParts) * kMaxParts, RuleMemo{});
+  thin_memo_.assign(static_cast<std::size_t>(kMaxParts) * kMaxParts, RuleMemo{});
   part_projected_.assign(kPartSamples, Eigen::Vector2d::Zero());
   part_sampled_.assign(kPartSamples, Eigen::Vector2d::Zero());
   part_edge_norms_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, 0.0);

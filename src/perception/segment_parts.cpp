@@ -207,6 +207,7 @@ void ContainedPartMerge::BuildFootprints() {
     ws_.part_group_[k] = ws_.part_root_[k];
     ws_.group_first_[k] = k;
     ws_.part_next_[k] = -1;
+    ws_.group_version_[k] = ++ws_.versions_;
     SetBounds(k);
   }
 }
@@ -252,7 +253,8 @@ int ContainedPartMerge::BestContainer(int k) {
       break;
     }
     if (!MayJoin(k, t)) continue;
-    const double score = high ? HighPartScore(k, t) : LowPartScore(k, t);
+    const double score = Remembered(
+        ws_.container_memo_, k, t, [&] { return high ? HighPartScore(k, t) : LowPartScore(k, t); });
     if (score >= options_.contained_share && score > best_score) {
       best_score = score;
       best = t;
@@ -272,14 +274,35 @@ int ContainedPartMerge::BestThinTarget(int k) {
   int best_border = 0;
   for (int t = 0; t < slots_; ++t) {
     if (!MayJoin(k, t)) continue;
-    if (!thin && !ThinOutside(k, t)) continue;
-    const int border = TouchingPixels(k, ws_.part_root_[t]);
+    const double border = Remembered(ws_.thin_memo_, k, t, [&] {
+      return !thin && !ThinOutside(k, t) ? -1.0 : TouchingPixels(k, ws_.part_root_[t]);
+    });
     if (border >= options_.thin_min_border_px && border > best_border) {
-      best_border = border;
+      best_border = static_cast<int>(border);
       best = t;
     }
   }
   return best;
+}
+
+// rule()'s answer for part k and target t, or the answer it gave them when neither group
+// has changed since (the rules read nothing else that a merge changes), with the work it
+// added then: a round after a merge repeats only what the merge changed.
+template <typename Rule>
+double ContainedPartMerge::Remembered(std::vector<SegmentWorkspace::RuleMemo>& memo, int k, int t,
+                                      Rule rule) {
+  SegmentWorkspace::RuleMemo& m =
+      memo[static_cast<std::size_t>(k) * SegmentWorkspace::kMaxParts + t];
+  if (m.part_version == ws_.group_version_[k] && m.target_version == ws_.group_version_[t]) {
+    work_ += m.work;
+    return m.answer;
+  }
+  const long before = work_;
+  m.answer = rule();
+  m.work = work_ - before;
+  m.part_version = ws_.group_version_[k];
+  m.target_version = ws_.group_version_[t];
+  return m.answer;
 }
 
 // Whether slot t is a target for part k: another live region grown from above, near it in
@@ -463,6 +486,7 @@ void ContainedPartMerge::Merge(int k, int t) {
   }
   ws_.remap_[s] = l;  // after the trimming: s is not yet part of l's footprint there
   ++merges_;          // the groups changed: CountTouching's and CountFramed's counts are stale
+  ws_.group_version_[t] = ++ws_.versions_;  // and what the rules said of group t
   for (int j = 0; j < slots_; ++j) {
     if (ws_.part_group_[j] == s) ws_.part_group_[j] = l;
   }

@@ -51,6 +51,8 @@ class ContainedPartMerge {
   bool MergeRound();  // one round, smallest part first; false: nothing merged
   int BestContainer(int k);
   int BestThinTarget(int k);
+  template <typename Rule>
+  double Remembered(std::vector<SegmentWorkspace::RuleMemo>& memo, int k, int t, Rule rule);
   bool MayJoin(int k, int t) const;
   double LowPartScore(int k, int t);
   double HighPartScore(int k, int t);

@@ -392,6 +392,19 @@ class SegmentWorkspace {
   std::vector<double> part_edge_norms_;       // length of each own hull edge (vertex i to i + 1), m
   std::vector<Eigen::Vector2d> group_hulls_;  // convex hull of the group a slot heads, m
   std::array<int, kMaxParts> group_hull_size_{};
+  // 2c2: the rules' last answer per pair of slots (part, target) and the versions of both
+  // groups it saw; a slot's group version changes whenever the group does, so a pair whose
+  // versions match would get the same answer, with the same work (see kMergeWork).
+  struct RuleMemo {
+    std::uint64_t part_version{0};
+    std::uint64_t target_version{0};
+    double answer{0.0};
+    long work{0};
+  };
+  std::vector<RuleMemo> container_memo_;  // BestContainer's scores, kMaxParts x kMaxParts
+  std::vector<RuleMemo> thin_memo_;       // BestThinTarget's borders (-1: not thin there)
+  std::array<std::uint64_t, kMaxParts> group_version_{};
+  std::uint64_t versions_{0};  // versions handed out so far, over every run: never reused
   // Scratch of the footprint geometry, on the plane (m).
   std::vector<Eigen::Vector2d> part_projected_;   // points of one part (kPartSamples)
   std::vector<Eigen::Vector2d> part_sampled_;     // the same points of the part last sampled
