@@ -377,6 +377,7 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   pair_counts_.assign(kPairSlots, 0);
   pair_support_.assign(kPairSlots, 0);
   bridge_columns_.assign(static_cast<std::size_t>(std::max(max_width, 1)), BridgeLine{});
+  bridge_root_.assign(regions, 0);
   part_candidates_.assign(regions, 0);
   slot_of_root_.assign(regions, 0);
   part_pixels_.assign(pixels, 0);
@@ -884,6 +885,13 @@ void SegmentRun::JoinAcrossOccluders() {
     u0 = std::min(u0, u);
     u1 = std::max(u1, u);
   }
+  // Per region, the root a pixel of it bridges from: its root if that grew from above and
+  // was not dropped, else -1 (nothing in the pass below changes these).
+  std::int32_t* bridge_root = ws_.bridge_root_.data();
+  for (int r = 0; r < regions_; ++r) {
+    const int root = ws_.remap_[r];
+    bridge_root[r] = ws_.region_high_[root] && ws_.region_size_[root] > 0 ? root : -1;
+  }
   // Rows and columns of the candidates' bounds in one raster pass, a state per column.
   const std::int32_t* labels = ws_.labels_.data();
   BridgeLine* columns = ws_.bridge_columns_.data();
@@ -893,11 +901,7 @@ void SegmentRun::JoinAcrossOccluders() {
     for (int u = u0; u <= u1; ++u) {
       const int i = v * width + u;
       const std::int32_t l = labels[i];
-      int root = -1;
-      if (l >= 0) {
-        root = ws_.remap_[l];
-        if (!ws_.region_high_[root] || ws_.region_size_[root] <= 0) root = -1;
-      }
+      const int root = l >= 0 ? bridge_root[l] : -1;
       // Nothing to do far from every region: no line is open and this pixel opens none.
       if (root < 0 && row.last < 0 && columns[u].last < 0) continue;
       BridgeStep(row, i, root, 1);

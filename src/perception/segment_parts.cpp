@@ -744,7 +744,15 @@ void ContainedPartMerge::ListRim(int k) {
     const std::int32_t own = labels[i];
     bool inner = true;
     if (u >= reach && u + reach < width && v >= reach && v + reach < height) {
-      // Away from the image's edges: the neighbours by their offsets.
+      // Away from the image's edges: the neighbours by their offsets, first whether all are
+      // of its own region (most pixels), then, if not, whether those that are not are of
+      // its group.
+      bool own_region = true;
+      for (int g = 1; g <= reach; ++g) {
+        own_region = own_region && labels[i + g] == own && labels[i - g] == own &&
+                     labels[i + g * width] == own && labels[i - g * width] == own;
+      }
+      if (own_region) continue;
       for (int g = 1; g <= reach && inner; ++g) {
         for (const int q : {i + g, i - g, i + g * width, i - g * width}) {
           if (labels[q] != own && GroupOf(q) != s) {

@@ -364,6 +364,7 @@ class SegmentWorkspace {
   std::vector<std::int32_t> border_pixels_;
   int border_pairs_{0};
   std::vector<BridgeLine> bridge_columns_;  // 2c5: the state of each column
+  std::vector<std::int32_t> bridge_root_;   // 2c5: per region, the root it bridges from or -1
 
   // 2c: the part table, one slot per region considered (at most kMaxParts). A group is
   // the slots whose regions merged, named by its root region.
