@@ -436,15 +436,21 @@ bool ContainedPartMerge::ThinOutside(int k, int t) {
   }
   work_ += static_cast<long>(slots_) * m;  // InGroup's, per point
   if (n_near == 0) return false;           // every point outside
+  // Their bounds grown by merge_gap (x0, x1, y0, y1: the same sums as InGroup's), in a local
+  // the loop's stores cannot alias.
+  std::array<std::array<double, 4>, SegmentWorkspace::kMaxParts> grown;
+  for (int e = 0; e < n_near; ++e) {
+    const std::array<double, 4>& b = ws_.part_bounds_[near[e]];
+    grown[e] = {b[0] - g, b[2] + g, b[1] - g, b[3] + g};
+  }
   int outside = 0;
   for (int i = 0; i < m; ++i) {
-    const Vec2& q = points[i];
+    const Vec2 q = points[i];
     bool in = false;
     for (int e = 0; e < n_near && !in; ++e) {
-      const int j = near[e];
-      const std::array<double, 4>& b = ws_.part_bounds_[j];
-      if (q.x() < b[0] - g || q.x() > b[2] + g || q.y() < b[1] - g || q.y() > b[3] + g) continue;
-      in = InHull(j, q, g);
+      const std::array<double, 4>& b = grown[e];
+      if (q.x() < b[0] || q.x() > b[1] || q.y() < b[2] || q.y() > b[3]) continue;
+      in = InHull(near[e], q, g);
     }
     if (!in) ws_.part_projected_[outside++] = q;
   }
@@ -646,12 +652,16 @@ bool ContainedPartMerge::InHull(int k, const Vec2& q, double m) {
   const Vec2* hull = OwnHull(k);
   const double* norms =
       ws_.part_edge_norms_.data() + static_cast<long>(k) * SegmentWorkspace::kHullCap;
-  for (int e = 0; e < h; ++e) {
+  // The edges to vertex e + 1, then the closing edge back to vertex 0.
+  const auto outside_edge = [&](int e, const Vec2& b) {
     const Vec2& a = hull[e];
-    const Vec2 ab = hull[e + 1 < h ? e + 1 : 0] - a;
-    if ((ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / norms[e] < -m) return false;
+    const Vec2 ab = b - a;
+    return (ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / norms[e] < -m;
+  };
+  for (int e = 0; e + 1 < h; ++e) {
+    if (outside_edge(e, hull[e + 1])) return false;
   }
-  return true;
+  return !outside_edge(h - 1, hull[0]);
 }
 
 // Whether q lies within margin m of the footprint of group `root`: of one of its parts'

@@ -345,6 +345,38 @@ TEST(SegmentTest, ContainedPartMergeIsDeterministicAndAllocationFree) {
   EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
 }
 
+TEST(SegmentTest, WorkspaceReusedAcrossFramesSegmentsEachAsAFreshOne) {
+  // The contained-part merge remembers its rules' answers per pair of slots for as long as
+  // neither group changes: frames that reuse the slots of another frame before them must
+  // get nothing of it.
+  ScrewdriverShape sd;
+  KinectScene above, side;
+  above.Add(ObjectKind::kMug, Shape::Mug(TestMug()), 0.0, 0.0, 0.4);
+  above.Add(ObjectKind::kScrewdriver, Shape::Screwdriver(sd), 0.02, 0.1, 0.3);
+  ASSERT_TRUE(above.Render(0.95, 80.0, 30.0, TunedSensor(), 3).ok());
+  side.Add(ObjectKind::kMug, Shape::Mug(TestMug()), 0.0, 0.0, 0.4);
+  ASSERT_TRUE(side.Render(0.9, 55.0, 300.0, TunedSensor(), 5).ok());
+  const OrganizedCloud* clouds[2] = {&above.frame.cloud, &side.frame.cloud};
+  std::vector<std::int32_t> fresh_labels[2];
+  int fresh_merged[2] = {0, 0};
+  for (int f = 0; f < 2; ++f) {
+    Stages fresh;
+    ASSERT_TRUE(fresh.Run(*clouds[f]).ok());
+    EXPECT_GT(fresh.segment.merged_small, 0);
+    fresh_labels[f].assign(fresh.segment.labels, fresh.segment.labels + 640 * 480);
+    fresh_merged[f] = fresh.segment.merged_small;
+  }
+  Stages shared;
+  for (int f : {0, 1, 0, 1}) {
+    ASSERT_TRUE(shared.Run(*clouds[f]).ok());
+    EXPECT_EQ(shared.segment.merged_small, fresh_merged[f]) << f;
+    EXPECT_EQ(std::memcmp(fresh_labels[f].data(), shared.segment.labels,
+                          fresh_labels[f].size() * sizeof(std::int32_t)),
+              0)
+        << f;
+  }
+}
+
 TEST(SegmentTest, BlockTouchingACylinderStaysApart) {
   // The cylinder's footprint is round and the block touches it: the round-footprint rule
   // must not join them (the block lies outside the cylinder's circle).
