@@ -207,6 +207,7 @@ void ContainedPartMerge::BuildFootprints() {
     ws_.part_group_[k] = ws_.part_root_[k];
     ws_.group_first_[k] = k;
     ws_.part_next_[k] = -1;
+    ws_.group_version_[k] = ++ws_.versions_;
     SetBounds(k);
   }
 }
@@ -252,7 +253,8 @@ int ContainedPartMerge::BestContainer(int k) {
       break;
     }
     if (!MayJoin(k, t)) continue;
-    const double score = high ? HighPartScore(k, t) : LowPartScore(k, t);
+    const double score = Remembered(
+        ws_.container_memo_, k, t, [&] { return high ? HighPartScore(k, t) : LowPartScore(k, t); });
     if (score >= options_.contained_share && score > best_score) {
       best_score = score;
       best = t;
@@ -272,14 +274,35 @@ int ContainedPartMerge::BestThinTarget(int k) {
   int best_border = 0;
   for (int t = 0; t < slots_; ++t) {
     if (!MayJoin(k, t)) continue;
-    if (!thin && !ThinOutside(k, t)) continue;
-    const int border = TouchingPixels(k, ws_.part_root_[t]);
+    const double border = Remembered(ws_.thin_memo_, k, t, [&] {
+      return !thin && !ThinOutside(k, t) ? -1.0 : TouchingPixels(k, ws_.part_root_[t]);
+    });
     if (border >= options_.thin_min_border_px && border > best_border) {
-      best_border = border;
+      best_border = static_cast<int>(border);
       best = t;
     }
   }
   return best;
+}
+
+// rule()'s answer for part k and target t, or the answer it gave them when neither group
+// has changed since (the rules read nothing else that a merge changes), with the work it
+// added then: a round after a merge repeats only what the merge changed.
+template <typename Rule>
+double ContainedPartMerge::Remembered(std::vector<SegmentWorkspace::RuleMemo>& memo, int k, int t,
+                                      Rule rule) {
+  SegmentWorkspace::RuleMemo& m =
+      memo[static_cast<std::size_t>(k) * SegmentWorkspace::kMaxParts + t];
+  if (m.part_version == ws_.group_version_[k] && m.target_version == ws_.group_version_[t]) {
+    work_ += m.work;
+    return m.answer;
+  }
+  const long before = work_;
+  m.answer = rule();
+  m.work = work_ - before;
+  m.part_version = ws_.group_version_[k];
+  m.target_version = ws_.group_version_[t];
+  return m.answer;
 }
 
 // Whether slot t is a target for part k: another live region grown from above, near it in
@@ -413,15 +436,21 @@ bool ContainedPartMerge::ThinOutside(int k, int t) {
   }
   work_ += static_cast<long>(slots_) * m;  // InGroup's, per point
   if (n_near == 0) return false;           // every point outside
+  // Their bounds grown by merge_gap (x0, x1, y0, y1: the same sums as InGroup's), in a local
+  // the loop's stores cannot alias.
+  std::array<std::array<double, 4>, SegmentWorkspace::kMaxParts> grown;
+  for (int e = 0; e < n_near; ++e) {
+    const std::array<double, 4>& b = ws_.part_bounds_[near[e]];
+    grown[e] = {b[0] - g, b[2] + g, b[1] - g, b[3] + g};
+  }
   int outside = 0;
   for (int i = 0; i < m; ++i) {
-    const Vec2& q = points[i];
+    const Vec2 q = points[i];
     bool in = false;
     for (int e = 0; e < n_near && !in; ++e) {
-      const int j = near[e];
-      const std::array<double, 4>& b = ws_.part_bounds_[j];
-      if (q.x() < b[0] - g || q.x() > b[2] + g || q.y() < b[1] - g || q.y() > b[3] + g) continue;
-      in = InHull(j, q, g);
+      const std::array<double, 4>& b = grown[e];
+      if (q.x() < b[0] || q.x() > b[1] || q.y() < b[2] || q.y() > b[3]) continue;
+      in = InHull(near[e], q, g);
     }
     if (!in) ws_.part_projected_[outside++] = q;
   }
@@ -463,6 +492,7 @@ void ContainedPartMerge::Merge(int k, int t) {
   }
   ws_.remap_[s] = l;  // after the trimming: s is not yet part of l's footprint there
   ++merges_;          // the groups changed: CountTouching's and CountFramed's counts are stale
+  ws_.group_version_[t] = ++ws_.versions_;  // and what the rules said of group t
   for (int j = 0; j < slots_; ++j) {
     if (ws_.part_group_[j] == s) ws_.part_group_[j] = l;
   }
@@ -622,12 +652,16 @@ bool ContainedPartMerge::InHull(int k, const Vec2& q, double m) {
   const Vec2* hull = OwnHull(k);
   const double* norms =
       ws_.part_edge_norms_.data() + static_cast<long>(k) * SegmentWorkspace::kHullCap;
-  for (int e = 0; e < h; ++e) {
+  // The edges to vertex e + 1, then the closing edge back to vertex 0.
+  const auto outside_edge = [&](int e, const Vec2& b) {
     const Vec2& a = hull[e];
-    const Vec2 ab = hull[e + 1 < h ? e + 1 : 0] - a;
-    if ((ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / norms[e] < -m) return false;
+    const Vec2 ab = b - a;
+    return (ab.x() * (q.y() - a.y()) - ab.y() * (q.x() - a.x())) / norms[e] < -m;
+  };
+  for (int e = 0; e + 1 < h; ++e) {
+    if (outside_edge(e, hull[e + 1])) return false;
   }
-  return true;
+  return !outside_edge(h - 1, hull[0]);
 }
 
 // Whether q lies within margin m of the footprint of group `root`: of one of its parts'
@@ -720,7 +754,15 @@ void ContainedPartMerge::ListRim(int k) {
     const std::int32_t own = labels[i];
     bool inner = true;
     if (u >= reach && u + reach < width && v >= reach && v + reach < height) {
-      // Away from the image's edges: the neighbours by their offsets.
+      // Away from the image's edges: the neighbours by their offsets, first whether all are
+      // of its own region (most pixels), then, if not, whether those that are not are of
+      // its group.
+      bool own_region = true;
+      for (int g = 1; g <= reach; ++g) {
+        own_region = own_region && labels[i + g] == own && labels[i - g] == own &&
+                     labels[i + g * width] == own && labels[i - g * width] == own;
+      }
+      if (own_region) continue;
       for (int g = 1; g <= reach && inner; ++g) {
         for (const int q : {i + g, i - g, i + g * width, i - g * width}) {
           if (labels[q] != own && GroupOf(q) != s) {
