@@ -134,10 +134,16 @@ GraspPlanner::GraspPlanner(const GripperOptions& gripper, const GraspOptions& op
   cloud_.resize(static_cast<std::size_t>(max_objects_) * options_.max_cloud_points);
   cloud_count_.assign(max_objects_, 0);
   cloud_visible_.assign(max_objects_, 0);
-  const int sample_blocks = (options_.max_samples_per_object + kBlock - 1) / kBlock;
   const int cloud_blocks = (options_.max_cloud_points + kBlock - 1) / kBlock;
-  sample_blocks_.resize(static_cast<std::size_t>(max_objects_) * sample_blocks);
   cloud_blocks_.resize(static_cast<std::size_t>(max_objects_) * std::max(1, cloud_blocks));
+  // Every tile holds at least one sample: at most as many tiles as samples.
+  tiled_samples_.resize(samples_.size());
+  sample_tiles_.resize(samples_.size());
+  sample_tile_end_.resize(samples_.size());
+  sample_tile_count_.assign(max_objects_, 0);
+  sorted_cloud_.resize(cloud_.size());
+  sorted_blocks_.resize(cloud_blocks_.size());
+  morton_.resize(std::max(1, options_.max_cloud_points));
   candidates_.resize(max_candidates_);
 }
 
@@ -196,6 +202,11 @@ void GraspPlanner::EnsureSamples(int k) const {
   double* const v_terms = line_terms_.data();
   Eigen::Vector3d* const out = &samples_[static_cast<std::size_t>(k) * cap];
   int n = 0;
+  // Each face's grid: sample (u, v) is out[start + u nj + v], those below the face's end.
+  struct Face {
+    int start, end, ni, nj;
+  } faces[6];
+  int face_count = 0;
   for (int axis = 0; axis < 3 && n < cap; ++axis) {
     const int i = (axis + 1) % 3, j = (axis + 2) % 3;
     const int ni = std::max(2, static_cast<int>(std::ceil(2.0 * a[i] / spacing)) + 1);
@@ -203,6 +214,10 @@ void GraspPlanner::EnsureSamples(int k) const {
     // Grid lines beyond the capacity are never reached (the first row stops there).
     const int nv = std::min(nj, cap);
     for (int side = -1; side <= 1 && n < cap; side += 2) {
+      Face& face = faces[face_count++];
+      face.start = n;
+      face.ni = ni;
+      face.nj = nj;
       const double fixed = term(axis, side * a[axis]);
       // axis 2: X(u) + Y(v) under the outer power, Z fixed; axis 0: X fixed, Y(u), Z(v);
       // axis 1: Y fixed, Z(u), X(v).
@@ -230,11 +245,35 @@ void GraspPlanner::EnsureSamples(int k) const {
           out[n++] = objects_[k].X_FS * (q * std::pow(F, -s.e1 / 2.0));
         }
       }
+      face.end = n;
     }
   }
   sample_count_[k] = n;
-  MakeBlocks(out, n, kBlock,
-             &sample_blocks_[static_cast<std::size_t>(k) * ((cap + kBlock - 1) / kBlock)]);
+  // The collision checks' copy: kTile x kTile tiles of each face's grid, each with its
+  // bounding sphere (a run of the stored order is a strip along one grid line, whose
+  // sphere is as wide as the strip is long).
+  Eigen::Vector3d* const tiled = &tiled_samples_[static_cast<std::size_t>(k) * cap];
+  Eigen::Vector4d* const spheres = &sample_tiles_[static_cast<std::size_t>(k) * cap];
+  int* const ends = &sample_tile_end_[static_cast<std::size_t>(k) * cap];
+  int m = 0, tiles = 0;
+  for (int f = 0; f < face_count; ++f) {
+    const Face& face = faces[f];
+    for (int u0 = 0; u0 < face.ni; u0 += kTile) {
+      for (int v0 = 0; v0 < face.nj; v0 += kTile) {
+        const int begin = m;
+        for (int u = u0; u < std::min(face.ni, u0 + kTile); ++u) {
+          for (int v = v0; v < std::min(face.nj, v0 + kTile); ++v) {
+            const int i = face.start + u * face.nj + v;
+            if (i < face.end) tiled[m++] = out[i];
+          }
+        }
+        if (m == begin) continue;
+        MakeBlocks(tiled + begin, m - begin, m - begin, spheres + tiles);
+        ends[tiles++] = m;
+      }
+    }
+  }
+  sample_tile_count_[k] = tiles;
 }
 
 Status GraspPlanner::SetObjectPoints(int object, const Point3f* points, int n,
@@ -258,19 +297,52 @@ Status GraspPlanner::SetObjectPoints(int object, const Point3f* points, int n,
         std::max(bound_radius_[object], (p - objects_[object].X_FS.translation()).norm());
   }
   cloud_count_[object] = m;
-  MakeBlocks(
-      &cloud_[static_cast<std::size_t>(object) * cap], m, kBlock,
-      &cloud_blocks_[static_cast<std::size_t>(object) * std::max(1, (cap + kBlock - 1) / kBlock)]);
+  const Eigen::Vector3d* const stored = &cloud_[static_cast<std::size_t>(object) * cap];
+  const std::size_t block_offset =
+      static_cast<std::size_t>(object) * std::max(1, (cap + kBlock - 1) / kBlock);
+  MakeBlocks(stored, m, kBlock, &cloud_blocks_[block_offset]);
+  // The checks' copy, along a Morton curve over the points' bounding box (10 bits per
+  // axis), so that a run of kBlock points is a small cluster; ties keep the stored order.
+  if (m > 0) {
+    Eigen::Vector3d lo = stored[0], hi = lo;
+    for (int i = 1; i < m; ++i) lo = lo.cwiseMin(stored[i]), hi = hi.cwiseMax(stored[i]);
+    const Eigen::Vector3d scale =
+        (1023.0 / (hi - lo).array().max(std::numeric_limits<double>::min())).matrix();
+    for (int i = 0; i < m; ++i) {
+      const Eigen::Vector3d c = (stored[i] - lo).cwiseProduct(scale);
+      std::uint64_t key = 0;
+      for (int bit = 9; bit >= 0; --bit) {
+        for (int axis = 0; axis < 3; ++axis) {
+          const auto cell = static_cast<std::uint32_t>(std::clamp(c[axis], 0.0, 1023.0));
+          key = (key << 1) | ((cell >> bit) & 1u);
+        }
+      }
+      morton_[i] = key << 32 | static_cast<std::uint32_t>(i);
+    }
+    std::sort(morton_.begin(), morton_.begin() + m);
+  }
+  Eigen::Vector3d* const sorted = &sorted_cloud_[static_cast<std::size_t>(object) * cap];
+  for (int i = 0; i < m; ++i) sorted[i] = stored[morton_[i] & 0xffffffffu];
+  MakeBlocks(sorted, m, kBlock, &sorted_blocks_[block_offset]);
   return Status::Ok();
 }
 
 bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_count, double margin,
                               double* clearance) const {
   const Eigen::Vector3d centre = objects_[object].X_FS.translation();
+  // The distance from the boxes beyond which a sample or point matters no more: the margin
+  // without clearance; with it, also the clearance measured so far (this object's or the
+  // others', *clearance), never more than the reference (the bound of the first check).
+  const double extra = clearance != nullptr ? options_.clearance_reference : margin;
+  double relevant = clearance != nullptr ? std::min(extra, std::max(margin, *clearance)) : margin;
   const double reach =
       bound_radius_[object] + margin + (clearance != nullptr ? options_.clearance_reference : 0.0);
+  const double relevant_reach = bound_radius_[object] + relevant + kCullSlack;
   bool any_near = false;
-  for (int b = 0; b < box_count; ++b) any_near |= boxes[b].Distance(centre) <= reach;
+  for (int b = 0; b < box_count; ++b) {
+    const double d = boxes[b].Distance(centre);
+    any_near |= d <= reach && d <= relevant_reach;
+  }
   if (!any_near) return false;
   // Surface samples inside a (grown) box find every overlap but one: a box thinner than
   // the sample spacing passing between samples. The margin covers most of that; a box
@@ -285,7 +357,6 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
   const Eigen::Matrix3d Rt = boxes[0].R.transpose();
   const Eigen::Vector3d origin = boxes[0].center;
   Eigen::Vector3d lo[kGripperPartCount], hi[kGripperPartCount];
-  const double extra = clearance != nullptr ? options_.clearance_reference : margin;
   for (int b = 0; b < box_count; ++b) {
     const Eigen::Vector3d c = Rt * (boxes[b].center - origin);
     lo[b] = c - boxes[b].half;
@@ -296,22 +367,26 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
   // closest distance is the root of the smallest square (the root is monotonic).
   const double margin_sq = margin * margin * (1.0 + kSquareSlack);
   double best_sq = kInf;
-  // Per run of kBlock points: the boxes its bounding sphere comes within the measured
-  // distance of (a run farther away can neither hit nor be the closest within it); each
-  // point of a run near any box is rotated once and tested against those.
-  auto test = [&](const Eigen::Vector3d* p, int n, const Eigen::Vector4d* blocks) {
+  // Per run of points: the boxes its bounding sphere comes within `relevant` of (a run
+  // farther away can neither hit nor bring the clearance below what is measured); each
+  // point of a run near any box is rotated once and tested against those. The hit and the
+  // smallest distance do not depend on the order the runs are visited in.
+  auto test = [&](const Eigen::Vector3d* p, int n, const Eigen::Vector4d* blocks, const int* ends) {
     int near[kGripperPartCount];
-    for (int k = 0; k * kBlock < n; ++k) {
+    for (int k = 0, begin = 0; begin < n; ++k) {
+      const int end = ends != nullptr ? ends[k] : std::min(n, begin + kBlock);
+      const int first = begin;
+      begin = end;
       const Eigen::Vector3d c = Rt * (blocks[k].head<3>() - origin);
-      const double r = blocks[k].w() + extra + kCullSlack;
+      const double r = blocks[k].w() + relevant + kCullSlack;
       int near_count = 0;
       for (int b = 0; b < box_count; ++b) {
         if ((lo[b] - c).cwiseMax(c - hi[b]).cwiseMax(0.0).squaredNorm() > r * r) continue;
         near[near_count++] = b;
       }
       if (near_count == 0) continue;
-      const int end = std::min(n, (k + 1) * kBlock);
-      for (int i = k * kBlock; i < end; ++i) {
+      const double best_before = best_sq;
+      for (int i = first; i < end; ++i) {
         const Eigen::Vector3d q = Rt * (p[i] - origin);
         for (int nb = 0; nb < near_count; ++nb) {
           const int b = near[nb];
@@ -320,16 +395,22 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
           best_sq = std::min(best_sq, d_sq);
         }
       }
+      if (clearance != nullptr && best_sq < best_before) {
+        relevant = std::min(relevant, std::max(margin, std::sqrt(best_sq)));
+      }
     }
     return false;
   };
   EnsureSamples(object);
   const int scap = options_.max_samples_per_object, ccap = options_.max_cloud_points;
-  if (test(&samples_[static_cast<std::size_t>(object) * scap], sample_count_[object],
-           &sample_blocks_[static_cast<std::size_t>(object) * ((scap + kBlock - 1) / kBlock)]) ||
-      test(&cloud_[static_cast<std::size_t>(object) * ccap], cloud_count_[object],
-           &cloud_blocks_[static_cast<std::size_t>(object) *
-                          std::max(1, (ccap + kBlock - 1) / kBlock)])) {
+  const std::size_t samples = static_cast<std::size_t>(object) * scap;
+  const std::size_t cloud = static_cast<std::size_t>(object) * ccap;
+  if (test(&tiled_samples_[samples], sample_count_[object], &sample_tiles_[samples],
+           &sample_tile_end_[samples]) ||
+      test(&sorted_cloud_[cloud], cloud_count_[object],
+           &sorted_blocks_[static_cast<std::size_t>(object) *
+                           std::max(1, (ccap + kBlock - 1) / kBlock)],
+           nullptr)) {
     return true;
   }
   if (clearance != nullptr) *clearance = std::min(*clearance, std::sqrt(best_sq));
@@ -341,12 +422,31 @@ double GraspPlanner::PointSupport(int target, const Eigen::Vector3d& u_F,
   const Eigen::Vector3d centre = objects_[target].X_FS.translation();
   const Eigen::Vector3d across = u_F.cross(closing_F);
   const double half_along = 0.5 * gripper_.palm_length, half_across = 0.5 * gripper_.palm_width;
-  const Eigen::Vector3d* q = &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+  const int ccap = options_.max_cloud_points;
+  const Eigen::Vector3d* q = &sorted_cloud_[static_cast<std::size_t>(target) * ccap];
+  const Eigen::Vector4d* blocks =
+      &sorted_blocks_[static_cast<std::size_t>(target) * std::max(1, (ccap + kBlock - 1) / kBlock)];
+  // A run is skipped when its bounding sphere lies outside the palm's footprint or cannot
+  // reach beyond the support found so far: the maximum is the same in any order.
+  const double n_closing = closing_F.norm(), n_across = across.norm(), n_u = u_F.norm();
+  const int n = cloud_count_[target];
   double support = -kInf;
-  for (int i = 0; i < cloud_count_[target]; ++i) {
-    const Eigen::Vector3d d = q[i] - centre;
-    if (std::abs(d.dot(closing_F)) > half_along || std::abs(d.dot(across)) > half_across) continue;
-    support = std::max(support, d.dot(u_F));
+  for (int k = 0; k * kBlock < n; ++k) {
+    const Eigen::Vector3d dc = blocks[k].head<3>() - centre;
+    const double r = blocks[k].w() * (1.0 + kSquareSlack) + kCullSlack;
+    if (std::abs(dc.dot(closing_F)) - r * n_closing > half_along + kCullSlack ||
+        std::abs(dc.dot(across)) - r * n_across > half_across + kCullSlack ||
+        dc.dot(u_F) + r * n_u + kCullSlack < support) {
+      continue;
+    }
+    const int end = std::min(n, (k + 1) * kBlock);
+    for (int i = k * kBlock; i < end; ++i) {
+      const Eigen::Vector3d d = q[i] - centre;
+      if (std::abs(d.dot(closing_F)) > half_along || std::abs(d.dot(across)) > half_across) {
+        continue;
+      }
+      support = std::max(support, d.dot(u_F));
+    }
   }
   return support;
 }
@@ -453,13 +553,23 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
     OrientedBox half = at_grasp[kFinger0];
     half.half.x() = kHalfBetweenPads * g.opening;
     const int need = (options_.min_points_between + 1) / 2;
-    const Eigen::Vector3d* q =
-        &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+    const int ccap = options_.max_cloud_points, n = cloud_count_[target];
+    const Eigen::Vector3d* q = &sorted_cloud_[static_cast<std::size_t>(target) * ccap];
+    const Eigen::Vector4d* blocks = &sorted_blocks_[static_cast<std::size_t>(target) *
+                                                    std::max(1, (ccap + kBlock - 1) / kBlock)];
+    const Eigen::Matrix3d Rt = half.R.transpose();
     for (int side = -1; side <= 1; side += 2) {
       half.center = X_FG * Eigen::Vector3d(kHalfBetweenPads * side * g.opening, 0.0,
                                            g.tip_offset - 0.5 * gripper_.finger_depth);
+      // A count, the same in any order; runs whose sphere misses the box hold none.
       int inside = 0;
-      for (int i = 0; i < cloud_count_[target] && inside < need; ++i) inside += half.Contains(q[i]);
+      for (int k = 0; k * kBlock < n && inside < need; ++k) {
+        const Eigen::Vector3d c = (Rt * (blocks[k].head<3>() - half.center)).cwiseAbs() - half.half;
+        const double r = blocks[k].w() + kCullSlack;
+        if (c.cwiseMax(0.0).squaredNorm() > r * r) continue;
+        const int end = std::min(n, (k + 1) * kBlock);
+        for (int i = k * kBlock; i < end && inside < need; ++i) inside += half.Contains(q[i]);
+      }
       if (inside < need) return reject(RejectReason::kEmpty);
     }
   }

@@ -537,6 +537,55 @@ TEST(GraspTest, ARoundHandleSeenOnlyAboveItsEquatorKeepsItsGraspAcross) {
   EXPECT_TRUE(HasTopGraspAcross(Lying(0.015, 0.05, 0.0, 0.003, 0.003)));
 }
 
+// The collision checks skip runs of samples and points by bounding spheres and stop
+// measuring beyond the clearance found so far; each kept grasp's clearance must still be
+// the least distance from its boxes at the grasp to every neighbour sample and point
+// (capped at the reference), found here by brute force, and no box may touch one.
+TEST(GraspTest, ClearanceIsTheLeastDistanceToEveryNeighbourSampleAndPoint) {
+  GripperOptions g;
+  GraspOptions o;
+  GraspPlanner planner(g, o, Caps());
+  Superquadric objects[4] = {OnTable(kBox, 0.0, 0.0), OnTable(kBall, 0.0, 0.085),
+                             OnTable(kCan, 0.0, -0.075),
+                             OnTable({{0.03, 0.02, 0.04}, 0.5, 1.6}, 0.1, -0.06, 0.4)};
+  ASSERT_TRUE(planner.SetScene(objects, 4, kTable, kUp).ok());
+  std::vector<Eigen::Vector3d> points[4];
+  for (int k = 1; k < 4; ++k) {
+    const std::vector<Point3f> p = SurfacePoints(objects[k], Eigen::Vector3d(0.0, 0.0, 0.003));
+    ASSERT_TRUE(
+        planner.SetObjectPoints(k, p.data(), static_cast<int>(p.size()), RigidTransform::Identity())
+            .ok());
+    // The planner keeps every stride-th point (evenly strided down to max_cloud_points).
+    const int n = static_cast<int>(p.size());
+    const int stride = (n + o.max_cloud_points - 1) / o.max_cloud_points;
+    for (int i = 0; i < n; i += stride) points[k].push_back(p[i].cast<double>());
+  }
+  GraspSet set;
+  planner.Plan(0, &set).IgnoreError();
+  ASSERT_GT(set.count, 1) << set.status.reason();
+  int measured = 0;
+  for (int i = 0; i < set.count; ++i) {
+    const Grasp& gr = set.grasps[i];
+    OrientedBox boxes[kGripperPartCount];
+    GripperBoxes(g, GraspFrame(gr.position_F, gr.approach_F, gr.closing_F), gr.opening,
+                 gr.tip_offset, 0.0, boxes);
+    double least = o.clearance_reference;
+    for (int k = 1; k < 4; ++k) {
+      for (int s = 0; s < planner.sample_count(k); ++s) {
+        for (const OrientedBox& b : boxes)
+          least = std::min(least, b.Distance(planner.sample(k, s)));
+      }
+      for (const Eigen::Vector3d& p : points[k]) {
+        for (const OrientedBox& b : boxes) least = std::min(least, b.Distance(p));
+      }
+    }
+    EXPECT_GT(least, o.collision_margin);
+    EXPECT_NEAR(gr.clearance, least, 1e-12) << "grasp " << i;
+    measured += least < o.clearance_reference;
+  }
+  EXPECT_GT(measured, 0);  // some grasp passes a neighbour closer than the reference
+}
+
 TEST(GraspTest, SetSceneAndPlanDoNotAllocate) {
   GraspPlanner planner(GripperOptions{}, GraspOptions{}, Caps());
   Superquadric objects[4] = {OnTable(kBox, 0.0, 0.0), OnTable(kBall, 0.09, 0.0),

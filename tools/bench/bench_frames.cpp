@@ -19,8 +19,11 @@
 // --no-regions turns the region pass (perception/regions.hpp) off; it runs inside the
 // "segment" stage, so the two runs' segment columns give its cost.
 //
+// --grasp-dump FILE writes every frame's grasps as hex floats (grasp_dump.hpp), to compare
+// two builds' output to the bit.
+//
 //   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions]
-//   [DATA_DIR]
+//   [--grasp-dump FILE] [DATA_DIR]
 #include <time.h>
 
 #include <algorithm>
@@ -33,6 +36,7 @@
 #include <vector>
 
 #include "bench_common.hpp"
+#include "grasp_dump.hpp"
 #include "sqgrasp/io/format_error.hpp"
 #include "sqgrasp/io/pcd.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
@@ -136,7 +140,7 @@ struct Column {
 int Usage() {
   std::fprintf(stderr,
                "usage: bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions] "
-               "[DATA_DIR]\n");
+               "[--grasp-dump FILE] [DATA_DIR]\n");
   return 2;
 }
 
@@ -145,6 +149,7 @@ int Run(int argc, char** argv) {
   bool verbose = false;
   bool regions = true;  // --no-regions: the region pass off (its cost is in "segment")
   std::string dir = SQGRASP_DATA_DIR;
+  std::FILE* dump = nullptr;  // --grasp-dump FILE
   for (int i = 1; i < argc; ++i) {
     long* flag = !std::strcmp(argv[i], "--reps")     ? &reps
                  : !std::strcmp(argv[i], "--scenes") ? &scenes
@@ -157,6 +162,12 @@ int Run(int argc, char** argv) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--no-regions")) {
       regions = false;
+    } else if (!std::strcmp(argv[i], "--grasp-dump") && i + 1 < argc) {
+      dump = std::fopen(argv[++i], "w");
+      if (dump == nullptr) {
+        std::fprintf(stderr, "bench_frames: cannot write %s\n", argv[i]);
+        return 2;
+      }
     } else if (argv[i][0] == '-') {
       return Usage();
     } else {
@@ -189,6 +200,9 @@ int Run(int argc, char** argv) {
         return 2;
       }
       real.frames.push_back(Measure(pipeline, result, pcd.cloud, reps));
+      if (dump != nullptr) {
+        bench::DumpGrasps(dump, std::filesystem::path(path).filename().string().c_str(), result);
+      }
       if (verbose) {
         const FrameFigures& f = real.frames.back();
         std::printf(
@@ -225,9 +239,14 @@ int Run(int argc, char** argv) {
       scene.X_WC = options.camera.X_WC;
       if (!renderer.Render(scene, SensorOptions{}, rng.Next(), &frame).ok()) continue;
       synthetic.frames.push_back(Measure(pipeline, result, frame.cloud, reps));
+      if (dump != nullptr) {
+        const std::string name = "synthetic " + std::to_string(synthetic.frames.size());
+        bench::DumpGrasps(dump, name.c_str(), result);
+      }
     }
   }
 
+  if (dump != nullptr) std::fclose(dump);
   Column all{"all", real.frames};
   all.frames.insert(all.frames.end(), synthetic.frames.begin(), synthetic.frames.end());
   std::printf(

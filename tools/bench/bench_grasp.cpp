@@ -29,6 +29,7 @@
 // Usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] [--seed S]
 //                    [--verbose] [--fit-mode shape_yaw|full] [--sensor calibrated|uncalibrated]
 //                    [--no-regions] (the region pass off: regions.enabled false)
+//                    [--grasp-dump FILE] (every frame's grasps as hex floats, grasp_dump.hpp)
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -40,6 +41,7 @@
 #include <vector>
 
 #include "bench_common.hpp"
+#include "grasp_dump.hpp"
 #include "sqgrasp/grasp/planner.hpp"
 #include "sqgrasp/io/config.hpp"
 #include "sqgrasp/pipeline/pipeline.hpp"
@@ -99,16 +101,20 @@ class Bench {
     if (!renderer_.Render(scene, sensor_, noise_seed, &frame_).ok()) return kNoObject;
     const Clock::time_point t0 = Clock::now();
     pipeline_.ProcessFrame(frame_.cloud, &result_).IgnoreError();
+    const Clock::time_point t1 = Clock::now();
+    if (dump_ != nullptr) {
+      bench::DumpGrasps(dump_, std::to_string(++dumped_).c_str(), result_);
+    }
     const int n = result_.object_count;
     if (n == 0) {
       if (verbose) std::printf("  no object: %s\n", result_.status.reason());
-      frame_ms_.push_back(Ms(Clock::now() - t0));
+      frame_ms_.push_back(Ms(t1 - t0));
       return kNoObject;
     }
     // The Pipeline's grasps (output frame = world: extrinsics are configured), and its
     // choice of the frame's best grasp.
     grasp_ms_.push_back(result_.timing.grasp_ms / n);
-    frame_ms_.push_back(Ms(Clock::now() - t0));
+    frame_ms_.push_back(Ms(t1 - t0));
     for (int k = 0; k < n; ++k) {
       for (int r = 0; r < kRejectReasonCount; ++r)
         rejected_[r] += result_.objects[k].grasps.rejected[r];
@@ -173,6 +179,8 @@ class Bench {
   int target_{-1};      // the true object of the last scene's chosen grasp, -1 none
   int hit_object_{-1};  // the object an approach hit or a finger touched instead, -1 none
   int target_differs_{0};
+  std::FILE* dump_{nullptr};  // --grasp-dump
+  int dumped_{0};
 
  private:
   Config config_;
@@ -221,6 +229,7 @@ int main(int argc, char** argv) {
   const char* residual = nullptr;
   const char* mirror = nullptr;
   bool uncalibrated = false;
+  std::FILE* dump = nullptr;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--scenes") && i + 1 < argc && ParseWhole(argv[i + 1], 0) >= 0) {
       scenes = static_cast<int>(ParseWhole(argv[++i], 0));
@@ -248,6 +257,12 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--fit-mode") && i + 1 < argc &&
                (!std::strcmp(argv[i + 1], "shape_yaw") || !std::strcmp(argv[i + 1], "full"))) {
       fit_full = !std::strcmp(argv[++i], "full");
+    } else if (!std::strcmp(argv[i], "--grasp-dump") && i + 1 < argc) {
+      dump = std::fopen(argv[++i], "w");
+      if (dump == nullptr) {
+        std::fprintf(stderr, "bench_grasp: cannot write %s\n", argv[i]);
+        return 2;
+      }
     } else if (!std::strcmp(argv[i], "--no-regions")) {
       no_regions = true;
     } else if (!std::strcmp(argv[i], "--verbose")) {
@@ -268,7 +283,7 @@ int main(int argc, char** argv) {
                    "usage: bench_grasp [--scenes N] [--families LIST|none] [--family-scenes N] "
                    "[--seed S] [--verbose] [--fit-mode shape_yaw|full] "
                    "[--fit-residual radial|authors|solina] [--mirror point|half_turn] "
-                   "[--sensor calibrated|uncalibrated] [--no-regions]\n");
+                   "[--sensor calibrated|uncalibrated] [--no-regions] [--grasp-dump FILE]\n");
       return 2;
     }
   }
@@ -293,6 +308,7 @@ int main(int argc, char** argv) {
         !std::strcmp(mirror, "point") ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;
   }
   Bench bench(config, uncalibrated ? SensorOptions::KinectV1Uncalibrated() : SensorOptions{});
+  bench.dump_ = dump;
   std::printf("sensor: %s\n", uncalibrated ? "uncalibrated (before bench_sensor)"
                                            : "calibrated against real frames (default)");
   SplitMix64 rng(seed);
@@ -539,5 +555,6 @@ int main(int argc, char** argv) {
       "per object (median): %s\n",
       iso_ok ? "met" : "NOT met", clutter_rate >= 85.0 ? "met" : "NOT met",
       time_ok ? "met" : "NOT met");
+  if (dump != nullptr) std::fclose(dump);
   return 0;
 }

@@ -60,6 +60,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <optional>
 #include <vector>
 
@@ -256,11 +257,23 @@ class GraspPlanner {
   std::vector<Eigen::Vector3d> cloud_;  // max_objects x max_cloud_points
   std::vector<int> cloud_count_;
   std::vector<int> cloud_visible_;  // the first cloud_visible_[k] stored points were seen
-  // Bounding spheres (centre, radius) of consecutive runs of kBlock samples / points, so a
-  // collision check skips whole runs far from the gripper.
+  // Bounding spheres (centre, radius) of consecutive runs of kBlock points, so a check
+  // skips whole runs far from the gripper: cloud_blocks_ over cloud_ in its stored order
+  // (the pad-normal fit, whose sums follow that order).
   static constexpr int kBlock = 16;
-  mutable std::vector<Eigen::Vector4d> sample_blocks_;
   std::vector<Eigen::Vector4d> cloud_blocks_;
+  // The same samples and points again, spatially grouped for the checks whose outcome does
+  // not depend on the order (collisions, the palm's support, the points between the pads):
+  // the samples by tiles of kTile x kTile grid points of one face (tile k ends at
+  // sample_tile_end_[k]), the points sorted along a Morton curve in runs of kBlock.
+  static constexpr int kTile = 4;
+  mutable std::vector<Eigen::Vector3d> tiled_samples_;  // max_objects x max_samples_per_object
+  mutable std::vector<Eigen::Vector4d> sample_tiles_;   // bounding spheres, same layout
+  mutable std::vector<int> sample_tile_end_;            // same layout
+  mutable std::vector<int> sample_tile_count_;          // max_objects
+  std::vector<Eigen::Vector3d> sorted_cloud_;           // max_objects x max_cloud_points
+  std::vector<Eigen::Vector4d> sorted_blocks_;          // spheres of its runs of kBlock
+  std::vector<std::uint64_t> morton_;                   // max_cloud_points: key << 32 | index
   std::vector<GraspCandidate> candidates_;
   int candidate_count_{0};
 };
