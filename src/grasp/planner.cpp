@@ -34,6 +34,9 @@ constexpr double kSquareSlack = 1e-9;
 // Slack on the bounding-sphere cull (m), far above the rounding of the spheres and the
 // rotation: a run is skipped only when all its points are surely beyond the distance.
 constexpr double kCullSlack = 1e-9;
+// Relative slack on the bounds of a tile's sample scales F^(-e1/2), far above pow's
+// rounding.
+constexpr double kScaleSlack = 1e-9;
 
 // Bounding spheres of consecutive runs of `block` points.
 void MakeBlocks(const Eigen::Vector3d* p, int n, int block, Eigen::Vector4d* out) {
@@ -129,7 +132,6 @@ GraspPlanner::GraspPlanner(const GripperOptions& gripper, const GraspOptions& op
   samples_.resize(static_cast<std::size_t>(max_objects_) * options_.max_samples_per_object);
   sample_count_.assign(max_objects_, 0);
   sampled_.assign(max_objects_, 0);
-  line_terms_.resize(options_.max_samples_per_object);
   options_.max_cloud_points = std::max(0, options_.max_cloud_points);
   cloud_.resize(static_cast<std::size_t>(max_objects_) * options_.max_cloud_points);
   cloud_count_.assign(max_objects_, 0);
@@ -139,12 +141,18 @@ GraspPlanner::GraspPlanner(const GripperOptions& gripper, const GraspOptions& op
   // Every tile holds at least one sample: at most as many tiles as samples.
   tiled_samples_.resize(samples_.size());
   sample_tiles_.resize(samples_.size());
-  sample_tile_end_.resize(samples_.size());
+  tiles_.resize(samples_.size());
+  line_u_.resize(samples_.size());
+  line_v_.resize(samples_.size());
+  faces_.resize(static_cast<std::size_t>(max_objects_) * 6);
+  face_count_.assign(max_objects_, 0);
+  tiled_.assign(max_objects_, 0);
   sample_tile_count_.assign(max_objects_, 0);
   sorted_cloud_.resize(cloud_.size());
   sorted_blocks_.resize(cloud_blocks_.size());
   morton_.resize(std::max(1, options_.max_cloud_points));
   candidates_.resize(max_candidates_);
+  pad_points_.resize(std::max(1, options_.max_cloud_points));
 }
 
 Status GraspPlanner::Check() const {
@@ -172,6 +180,7 @@ Status GraspPlanner::SetScene(const Superquadric* objects, int count, const Plan
     cloud_count_[k] = 0;
     cloud_visible_[k] = 0;
     sampled_[k] = 0;
+    tiled_[k] = 0;
     if (!enabled_[k]) continue;
     bound_radius_[k] = objects[k].shape.a.norm();
   }
@@ -179,9 +188,9 @@ Status GraspPlanner::SetScene(const Superquadric* objects, int count, const Plan
   return Status::Ok();
 }
 
-void GraspPlanner::EnsureSamples(int k) const {
-  if (k < 0 || k >= object_count_ || !enabled_[k] || sampled_[k]) return;
-  sampled_[k] = 1;
+void GraspPlanner::EnsureTiles(int k) const {
+  if (k < 0 || k >= object_count_ || !enabled_[k] || tiled_[k]) return;
+  tiled_[k] = 1;
   const SuperquadricShape& s = objects_[k].shape;
   const int cap = options_.max_samples_per_object;
   // Surface samples: a grid on each face of the bounding box [-a, a], projected radially
@@ -199,81 +208,152 @@ void GraspPlanner::EnsureSamples(int k) const {
     return std::pow(std::abs(value) / s.a[c], 2.0 / (c == 2 ? s.e1 : s.e2));
   };
   const double outer = s.e2 / s.e1;
-  double* const v_terms = line_terms_.data();
-  Eigen::Vector3d* const out = &samples_[static_cast<std::size_t>(k) * cap];
-  int n = 0;
-  // Each face's grid: sample (u, v) is out[start + u nj + v], those below the face's end.
-  struct Face {
-    int start, end, ni, nj;
-  } faces[6];
-  int face_count = 0;
+  const std::size_t base = static_cast<std::size_t>(k) * cap;
+  double* const line_u = &line_u_[base];
+  double* const line_v = &line_v_[base];
+  FaceGrid* const faces = &faces_[static_cast<std::size_t>(k) * 6];
+  SampleTile* const tiles = &tiles_[base];
+  Eigen::Vector4d* const spheres = &sample_tiles_[base];
+  int n = 0, face_count = 0, lines_u = 0, lines_v = 0, tile_count = 0;
   for (int axis = 0; axis < 3 && n < cap; ++axis) {
     const int i = (axis + 1) % 3, j = (axis + 2) % 3;
     const int ni = std::max(2, static_cast<int>(std::ceil(2.0 * a[i] / spacing)) + 1);
     const int nj = std::max(2, static_cast<int>(std::ceil(2.0 * a[j] / spacing)) + 1);
-    // Grid lines beyond the capacity are never reached (the first row stops there).
-    const int nv = std::min(nj, cap);
     for (int side = -1; side <= 1 && n < cap; side += 2) {
-      Face& face = faces[face_count++];
-      face.start = n;
+      FaceGrid& face = faces[face_count++];
+      face.axis = axis;
+      face.side = side;
       face.ni = ni;
       face.nj = nj;
-      const double fixed = term(axis, side * a[axis]);
-      // axis 2: X(u) + Y(v) under the outer power, Z fixed; axis 0: X fixed, Y(u), Z(v);
-      // axis 1: Y fixed, Z(u), X(v).
-      for (int v = 0; v < nv; ++v) {
+      face.start = n;
+      // Row by row, up to the capacity.
+      face.end = n + static_cast<int>(std::min<long>(static_cast<long>(ni) * nj, cap - n));
+      n = face.end;
+      const int rows = (face.end - face.start + nj - 1) / nj;
+      const int cols = std::min(nj, face.end - face.start);
+      face.fixed = term(axis, side * a[axis]);
+      face.u = lines_u;
+      face.v = lines_v;
+      // axis 2: X(u) + Y(v) under the outer power, Z fixed; axis 0: X fixed, Y(u), Z(v)
+      // (the power of X + Y(u) per row); axis 1: Y fixed, Z(u), X(v) (the power of
+      // X(v) + Y per column).
+      for (int v = 0; v < cols; ++v) {
         const double t = term(j, a[j] * (-1.0 + 2.0 * v / (nj - 1)));
-        v_terms[v] = axis == 1 ? std::pow(t + fixed, outer) : t;
+        line_v[lines_v++] = axis == 1 ? std::pow(t + face.fixed, outer) : t;
       }
-      for (int u = 0; u < ni && n < cap; ++u) {
-        const double qi = a[i] * (-1.0 + 2.0 * u / (ni - 1));
-        const double tu = term(i, qi);
-        const double inner = axis == 0 ? std::pow(fixed + tu, outer) : 0.0;
-        for (int v = 0; v < nj && n < cap; ++v) {
-          Eigen::Vector3d q;
-          q[axis] = side * a[axis];
-          q[i] = qi;
-          q[j] = a[j] * (-1.0 + 2.0 * v / (nj - 1));
-          double F;
-          if (axis == 2) {
-            F = std::pow(tu + v_terms[v], outer) + fixed;
-          } else if (axis == 0) {
-            F = inner + v_terms[v];
-          } else {
-            F = v_terms[v] + tu;
+      for (int u = 0; u < rows; ++u) {
+        const double tu = term(i, a[i] * (-1.0 + 2.0 * u / (ni - 1)));
+        line_u[lines_u++] = axis == 0 ? std::pow(face.fixed + tu, outer) : tu;
+      }
+      // kTile x kTile tiles of the grid, each with a bounding sphere found without its
+      // samples: F grows with every line term, so over a tile the samples' scales
+      // F^(-e1/2) lie between those of its smallest and largest terms, and each sample
+      // (scale times grid point) lies in the hull of the tile's corners at both scales.
+      for (int u0 = 0; u0 < rows; u0 += kTile) {
+        for (int v0 = 0; v0 < cols; v0 += kTile) {
+          const int u1 = std::min(rows, u0 + kTile), v1 = std::min(cols, v0 + kTile);
+          int count = 0;
+          for (int u = u0; u < u1; ++u) {
+            count += std::max(0, std::min(v1, face.end - face.start - u * nj) - v0);
           }
-          out[n++] = objects_[k].X_FS * (q * std::pow(F, -s.e1 / 2.0));
+          if (count == 0) continue;
+          SampleTile& tile = tiles[tile_count];
+          tile.face = face_count - 1;
+          tile.u0 = u0;
+          tile.v0 = v0;
+          tile.begin = tile_count > 0 ? tiles[tile_count - 1].end : 0;
+          tile.end = tile.begin + count;
+          tile.ready = 0;
+          double lo_u = kInf, hi_u = -kInf, lo_v = kInf, hi_v = -kInf;
+          for (int u = u0; u < u1; ++u) {
+            lo_u = std::min(lo_u, line_u[face.u + u]);
+            hi_u = std::max(hi_u, line_u[face.u + u]);
+          }
+          for (int v = v0; v < v1; ++v) {
+            lo_v = std::min(lo_v, line_v[face.v + v]);
+            hi_v = std::max(hi_v, line_v[face.v + v]);
+          }
+          auto F = [&](double tu, double tv) {
+            return axis == 2 ? std::pow(tu + tv, outer) + face.fixed : tu + tv;
+          };
+          const double scale_hi = std::pow(F(lo_u, lo_v), -s.e1 / 2.0) * (1.0 + kScaleSlack);
+          const double scale_lo = std::pow(F(hi_u, hi_v), -s.e1 / 2.0) * (1.0 - kScaleSlack);
+          Eigen::Vector3d lo = Eigen::Vector3d::Constant(kInf), hi = -lo;
+          for (int corner = 0; corner < 8; ++corner) {
+            const int u = corner & 1 ? u1 - 1 : u0, v = corner & 2 ? v1 - 1 : v0;
+            Eigen::Vector3d q;
+            q[axis] = side * a[axis];
+            q[i] = a[i] * (-1.0 + 2.0 * u / (ni - 1));
+            q[j] = a[j] * (-1.0 + 2.0 * v / (nj - 1));
+            const Eigen::Vector3d p = objects_[k].X_FS * (q * (corner & 4 ? scale_hi : scale_lo));
+            lo = lo.cwiseMin(p);
+            hi = hi.cwiseMax(p);
+          }
+          spheres[tile_count] << 0.5 * (lo + hi), 0.5 * (hi - lo).norm() + kCullSlack;
+          ++tile_count;
         }
       }
-      face.end = n;
     }
   }
+  face_count_[k] = face_count;
   sample_count_[k] = n;
-  // The collision checks' copy: kTile x kTile tiles of each face's grid, each with its
-  // bounding sphere (a run of the stored order is a strip along one grid line, whose
-  // sphere is as wide as the strip is long).
-  Eigen::Vector3d* const tiled = &tiled_samples_[static_cast<std::size_t>(k) * cap];
-  Eigen::Vector4d* const spheres = &sample_tiles_[static_cast<std::size_t>(k) * cap];
-  int* const ends = &sample_tile_end_[static_cast<std::size_t>(k) * cap];
-  int m = 0, tiles = 0;
-  for (int f = 0; f < face_count; ++f) {
-    const Face& face = faces[f];
-    for (int u0 = 0; u0 < face.ni; u0 += kTile) {
-      for (int v0 = 0; v0 < face.nj; v0 += kTile) {
-        const int begin = m;
-        for (int u = u0; u < std::min(face.ni, u0 + kTile); ++u) {
-          for (int v = v0; v < std::min(face.nj, v0 + kTile); ++v) {
-            const int i = face.start + u * face.nj + v;
-            if (i < face.end) tiled[m++] = out[i];
-          }
-        }
-        if (m == begin) continue;
-        MakeBlocks(tiled + begin, m - begin, m - begin, spheres + tiles);
-        ends[tiles++] = m;
+  sample_tile_count_[k] = tile_count;
+}
+
+void GraspPlanner::EnsureTile(int k, int t) const {
+  const int cap = options_.max_samples_per_object;
+  const std::size_t base = static_cast<std::size_t>(k) * cap;
+  SampleTile& tile = tiles_[base + t];
+  if (tile.ready) return;
+  tile.ready = 1;
+  const SuperquadricShape& s = objects_[k].shape;
+  const Eigen::Vector3d& a = s.a;
+  const FaceGrid& face = faces_[static_cast<std::size_t>(k) * 6 + tile.face];
+  const int axis = face.axis, i = (axis + 1) % 3, j = (axis + 2) % 3;
+  const double outer = s.e2 / s.e1;
+  const double* const line_u = &line_u_[base + face.u];
+  const double* const line_v = &line_v_[base + face.v];
+  Eigen::Vector3d* out = &tiled_samples_[base + tile.begin];
+  for (int u = tile.u0; u < std::min(face.ni, tile.u0 + kTile); ++u) {
+    const double qi = a[i] * (-1.0 + 2.0 * u / (face.ni - 1));
+    for (int v = tile.v0; v < std::min(face.nj, tile.v0 + kTile); ++v) {
+      if (face.start + u * face.nj + v >= face.end) break;
+      Eigen::Vector3d q;
+      q[axis] = face.side * a[axis];
+      q[i] = qi;
+      q[j] = a[j] * (-1.0 + 2.0 * v / (face.nj - 1));
+      double F;
+      if (axis == 2) {
+        F = std::pow(line_u[u] + line_v[v], outer) + face.fixed;
+      } else if (axis == 0) {
+        F = line_u[u] + line_v[v];
+      } else {
+        F = line_v[v] + line_u[u];
+      }
+      *out++ = objects_[k].X_FS * (q * std::pow(F, -s.e1 / 2.0));
+    }
+  }
+}
+
+void GraspPlanner::EnsureSamples(int k) const {
+  if (k < 0 || k >= object_count_ || !enabled_[k] || sampled_[k]) return;
+  sampled_[k] = 1;
+  EnsureTiles(k);
+  // The public order: face by face, row by row.
+  const std::size_t base = static_cast<std::size_t>(k) * options_.max_samples_per_object;
+  for (int t = 0; t < sample_tile_count_[k]; ++t) {
+    EnsureTile(k, t);
+    const SampleTile& tile = tiles_[base + t];
+    const FaceGrid& face = faces_[static_cast<std::size_t>(k) * 6 + tile.face];
+    int m = tile.begin;
+    for (int u = tile.u0; u < std::min(face.ni, tile.u0 + kTile); ++u) {
+      for (int v = tile.v0; v < std::min(face.nj, tile.v0 + kTile); ++v) {
+        const int index = face.start + u * face.nj + v;
+        if (index >= face.end) break;
+        samples_[base + index] = tiled_samples_[base + m++];
       }
     }
   }
-  sample_tile_count_[k] = tiles;
 }
 
 Status GraspPlanner::SetObjectPoints(int object, const Point3f* points, int n,
@@ -308,15 +388,18 @@ Status GraspPlanner::SetObjectPoints(int object, const Point3f* points, int n,
     for (int i = 1; i < m; ++i) lo = lo.cwiseMin(stored[i]), hi = hi.cwiseMax(stored[i]);
     const Eigen::Vector3d scale =
         (1023.0 / (hi - lo).array().max(std::numeric_limits<double>::min())).matrix();
+    // The 10 bits of a cell index spread to every third bit.
+    auto spread = [](std::uint64_t x) {
+      x = (x | x << 16) & 0x30000ffu;
+      x = (x | x << 8) & 0x300f00fu;
+      x = (x | x << 4) & 0x30c30c3u;
+      return (x | x << 2) & 0x9249249u;
+    };
     for (int i = 0; i < m; ++i) {
-      const Eigen::Vector3d c = (stored[i] - lo).cwiseProduct(scale);
-      std::uint64_t key = 0;
-      for (int bit = 9; bit >= 0; --bit) {
-        for (int axis = 0; axis < 3; ++axis) {
-          const auto cell = static_cast<std::uint32_t>(std::clamp(c[axis], 0.0, 1023.0));
-          key = (key << 1) | ((cell >> bit) & 1u);
-        }
-      }
+      const Eigen::Vector3d c = (stored[i] - lo).cwiseProduct(scale).cwiseMax(0.0).cwiseMin(1023.0);
+      const std::uint64_t key = spread(static_cast<std::uint64_t>(c.x())) << 2 |
+                                spread(static_cast<std::uint64_t>(c.y())) << 1 |
+                                spread(static_cast<std::uint64_t>(c.z()));
       morton_[i] = key << 32 | static_cast<std::uint32_t>(i);
     }
     std::sort(morton_.begin(), morton_.begin() + m);
@@ -371,12 +454,14 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
   // farther away can neither hit nor bring the clearance below what is measured); each
   // point of a run near any box is rotated once and tested against those. The hit and the
   // smallest distance do not depend on the order the runs are visited in.
-  auto test = [&](const Eigen::Vector3d* p, int n, const Eigen::Vector4d* blocks, const int* ends) {
+  // `tiles`: the runs are the object's sample tiles, computed here on first use; else runs
+  // of kBlock points.
+  auto test = [&](const Eigen::Vector3d* p, int runs, int n, const Eigen::Vector4d* blocks,
+                  const SampleTile* tiles) {
     int near[kGripperPartCount];
-    for (int k = 0, begin = 0; begin < n; ++k) {
-      const int end = ends != nullptr ? ends[k] : std::min(n, begin + kBlock);
-      const int first = begin;
-      begin = end;
+    for (int k = 0; k < runs; ++k) {
+      const int first = tiles != nullptr ? tiles[k].begin : k * kBlock;
+      const int end = tiles != nullptr ? tiles[k].end : std::min(n, first + kBlock);
       const Eigen::Vector3d c = Rt * (blocks[k].head<3>() - origin);
       const double r = blocks[k].w() + relevant + kCullSlack;
       int near_count = 0;
@@ -385,6 +470,7 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
         near[near_count++] = b;
       }
       if (near_count == 0) continue;
+      if (tiles != nullptr) EnsureTile(object, k);
       const double best_before = best_sq;
       for (int i = first; i < end; ++i) {
         const Eigen::Vector3d q = Rt * (p[i] - origin);
@@ -401,13 +487,14 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
     }
     return false;
   };
-  EnsureSamples(object);
+  EnsureTiles(object);
   const int scap = options_.max_samples_per_object, ccap = options_.max_cloud_points;
   const std::size_t samples = static_cast<std::size_t>(object) * scap;
   const std::size_t cloud = static_cast<std::size_t>(object) * ccap;
-  if (test(&tiled_samples_[samples], sample_count_[object], &sample_tiles_[samples],
-           &sample_tile_end_[samples]) ||
-      test(&sorted_cloud_[cloud], cloud_count_[object],
+  const int n_cloud = cloud_count_[object];
+  if (test(&tiled_samples_[samples], sample_tile_count_[object], sample_count_[object],
+           &sample_tiles_[samples], &tiles_[samples]) ||
+      test(&sorted_cloud_[cloud], (n_cloud + kBlock - 1) / kBlock, n_cloud,
            &sorted_blocks_[static_cast<std::size_t>(object) *
                            std::max(1, (ccap + kBlock - 1) / kBlock)],
            nullptr)) {
@@ -577,17 +664,32 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
   // of G) on that contact's side, the outermost along the closing line (within 4 mm of the
   // outermost) fitted with a plane.
   if (options_.min_normal_points > 0 && cloud_visible_[target] >= options_.min_normal_points) {
-    const Eigen::Vector3d* q =
-        &cloud_[static_cast<std::size_t>(target) * options_.max_cloud_points];
+    const int ccap = options_.max_cloud_points;
+    const Eigen::Vector3d* q = &cloud_[static_cast<std::size_t>(target) * ccap];
+    const Eigen::Vector4d* blocks = &cloud_blocks_[static_cast<std::size_t>(target) *
+                                                   std::max(1, (ccap + kBlock - 1) / kBlock)];
     const RigidTransform X_GF = X_FG.inverse();
     const double z_lo = g.tip_offset - gripper_.finger_depth, z_hi = g.tip_offset;
+    const double half_width = 0.5 * gripper_.finger_width;
+    // The seen points in the pads' footprint (both sides share it), in G and in their
+    // stored order (the sums below follow it); runs whose sphere lies outside it are skipped.
+    Eigen::Vector3d* const pad = pad_points_.data();
+    int pad_count = 0;
+    const int visible = cloud_visible_[target];
+    for (int k = 0; k * kBlock < visible; ++k) {
+      const Eigen::Vector3d c = X_GF * Eigen::Vector3d(blocks[k].head<3>());
+      const double r = blocks[k].w() * (1.0 + kSquareSlack) + kCullSlack;
+      if (std::abs(c.y()) - r > half_width || c.z() + r < z_lo || c.z() - r > z_hi) continue;
+      const int end = std::min(visible, (k + 1) * kBlock);
+      for (int i = k * kBlock; i < end; ++i) {
+        const Eigen::Vector3d p = X_GF * q[i];
+        if (std::abs(p.y()) > half_width || p.z() < z_lo || p.z() > z_hi) continue;
+        pad[pad_count++] = p;
+      }
+    }
     for (int side = -1; side <= 1; side += 2) {
       double outer = 0.0;
-      for (int i = 0; i < cloud_visible_[target]; ++i) {
-        const Eigen::Vector3d p = X_GF * q[i];
-        if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi) continue;
-        outer = std::max(outer, side * p.x());
-      }
+      for (int i = 0; i < pad_count; ++i) outer = std::max(outer, side * pad[i].x());
       if (!(outer > 0.0)) continue;
       // The shallow band: the points within kPadPatchDepth of the outermost, fitted with a
       // plane.
@@ -595,9 +697,8 @@ void GraspPlanner::Evaluate(int target, const Eigen::Vector3d& s_S, const Contac
       Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
       int count = 0;
       double patch_z_lo = kInf, patch_z_hi = -kInf;  // the shallow band's extent along z
-      for (int i = 0; i < cloud_visible_[target]; ++i) {
-        const Eigen::Vector3d p = X_GF * q[i];
-        if (std::abs(p.y()) > 0.5 * gripper_.finger_width || p.z() < z_lo || p.z() > z_hi) continue;
+      for (int i = 0; i < pad_count; ++i) {
+        const Eigen::Vector3d& p = pad[i];
         const double below = outer - side * p.x();
         if (below > kPadPatchDepth) continue;
         patch_z_lo = std::min(patch_z_lo, p.z());

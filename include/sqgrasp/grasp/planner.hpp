@@ -233,6 +233,11 @@ class GraspPlanner {
   // Samples object k's surface if this frame has not yet: an object no gripper box comes
   // near is never sampled. The samples are a function of the scene only, whenever taken.
   void EnsureSamples(int object) const;
+  // The collision checks' view of the same samples, taken lazily: EnsureTiles lays out
+  // object k's face grids and tiles with their bounding spheres (no sample yet),
+  // EnsureTile computes tile t's samples, the same to the bit as EnsureSamples'.
+  void EnsureTiles(int object) const;
+  void EnsureTile(int object, int tile) const;
 
   GripperOptions gripper_;
   GraspOptions options_;
@@ -252,8 +257,6 @@ class GraspPlanner {
   mutable std::vector<Eigen::Vector3d> samples_;
   mutable std::vector<int> sample_count_;
   mutable std::vector<char> sampled_;
-  // One face's per-grid-line terms of the inside-outside function, max_samples_per_object.
-  mutable std::vector<double> line_terms_;
   std::vector<Eigen::Vector3d> cloud_;  // max_objects x max_cloud_points
   std::vector<int> cloud_count_;
   std::vector<int> cloud_visible_;  // the first cloud_visible_[k] stored points were seen
@@ -264,16 +267,34 @@ class GraspPlanner {
   std::vector<Eigen::Vector4d> cloud_blocks_;
   // The same samples and points again, spatially grouped for the checks whose outcome does
   // not depend on the order (collisions, the palm's support, the points between the pads):
-  // the samples by tiles of kTile x kTile grid points of one face (tile k ends at
-  // sample_tile_end_[k]), the points sorted along a Morton curve in runs of kBlock.
+  // the samples by tiles of kTile x kTile grid points of one face (computed when a check
+  // first comes near the tile), the points sorted along a Morton curve in runs of kBlock.
   static constexpr int kTile = 4;
-  mutable std::vector<Eigen::Vector3d> tiled_samples_;  // max_objects x max_samples_per_object
-  mutable std::vector<Eigen::Vector4d> sample_tiles_;   // bounding spheres, same layout
-  mutable std::vector<int> sample_tile_end_;            // same layout
+  struct FaceGrid {
+    int axis{0}, side{1};
+    int start{0}, end{0};  // its samples' indices in the public order
+    int ni{0}, nj{0};      // grid lines
+    int u{0}, v{0};        // where its line terms start in line_u_, line_v_
+    double fixed{0.0};     // the fixed coordinate's term
+  };
+  struct SampleTile {
+    int face{0}, u0{0}, v0{0};
+    int begin{0}, end{0};  // its samples in tiled_samples_
+    char ready{0};
+  };
+  mutable std::vector<FaceGrid> faces_;                 // max_objects x 6
+  mutable std::vector<int> face_count_;                 // max_objects
+  mutable std::vector<double> line_u_, line_v_;         // max_objects x max_samples_per_object
+  mutable std::vector<SampleTile> tiles_;               // same layout
+  mutable std::vector<Eigen::Vector4d> sample_tiles_;   // the tiles' bounding spheres
+  mutable std::vector<Eigen::Vector3d> tiled_samples_;  // same layout
   mutable std::vector<int> sample_tile_count_;          // max_objects
+  mutable std::vector<char> tiled_;                     // max_objects: EnsureTiles done
   std::vector<Eigen::Vector3d> sorted_cloud_;           // max_objects x max_cloud_points
   std::vector<Eigen::Vector4d> sorted_blocks_;          // spheres of its runs of kBlock
   std::vector<std::uint64_t> morton_;                   // max_cloud_points: key << 32 | index
+  // The seen points under the pads of the candidate being evaluated, max_cloud_points.
+  mutable std::vector<Eigen::Vector3d> pad_points_;
   std::vector<GraspCandidate> candidates_;
   int candidate_count_{0};
 };
