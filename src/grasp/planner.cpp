@@ -433,7 +433,11 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
   const SuperquadricShape& s = objects_[object].shape;
   const RigidTransform X_SF = objects_[object].X_FS.inverse();
   for (int b = 0; b < box_count; ++b) {
-    if (InsideOutside(s, X_SF * boxes[b].center) < 1.0) return true;
+    // Beyond the bounding box [-a, a] on any axis F >= 1 (that axis' term is >= 1 and the
+    // others >= 0), so only a centre inside it needs F.
+    const Eigen::Vector3d c_S = X_SF * boxes[b].center;
+    if ((c_S.cwiseAbs().array() > s.a.array()).any()) continue;
+    if (InsideOutside(s, c_S) < 1.0) return true;
   }
   // The gripper's boxes share one orientation (GripperBoxes), so each point is rotated into
   // the gripper frame once and compared with every box there.
@@ -518,14 +522,17 @@ double GraspPlanner::PointSupport(int target, const Eigen::Vector3d& u_F,
   const double n_closing = closing_F.norm(), n_across = across.norm(), n_u = u_F.norm();
   const int n = cloud_count_[target];
   double support = -kInf;
-  for (int k = 0; k * kBlock < n; ++k) {
+  // The run reaching farthest along u first, so that the bound skips most of the others.
+  auto reach = [&](int k) {
     const Eigen::Vector3d dc = blocks[k].head<3>() - centre;
     const double r = blocks[k].w() * (1.0 + kSquareSlack) + kCullSlack;
     if (std::abs(dc.dot(closing_F)) - r * n_closing > half_along + kCullSlack ||
-        std::abs(dc.dot(across)) - r * n_across > half_across + kCullSlack ||
-        dc.dot(u_F) + r * n_u + kCullSlack < support) {
-      continue;
+        std::abs(dc.dot(across)) - r * n_across > half_across + kCullSlack) {
+      return -kInf;
     }
+    return dc.dot(u_F) + r * n_u + kCullSlack;
+  };
+  auto run = [&](int k) {
     const int end = std::min(n, (k + 1) * kBlock);
     for (int i = k * kBlock; i < end; ++i) {
       const Eigen::Vector3d d = q[i] - centre;
@@ -534,6 +541,21 @@ double GraspPlanner::PointSupport(int target, const Eigen::Vector3d& u_F,
       }
       support = std::max(support, d.dot(u_F));
     }
+  };
+  const int runs = (n + kBlock - 1) / kBlock;
+  int first = -1;
+  double first_reach = -kInf;
+  for (int k = 0; k < runs; ++k) {
+    const double r = reach(k);
+    if (r > first_reach) first_reach = r, first = k;
+  }
+  if (first < 0) return support;
+  run(first);
+  for (int k = 0; k < runs; ++k) {
+    if (k == first) continue;
+    const double r = reach(k);
+    if (r == -kInf || r < support) continue;
+    run(k);
   }
   return support;
 }
