@@ -150,7 +150,8 @@ GraspPlanner::GraspPlanner(const GripperOptions& gripper, const GraspOptions& op
   sample_tile_count_.assign(max_objects_, 0);
   sorted_cloud_.resize(cloud_.size());
   sorted_blocks_.resize(cloud_blocks_.size());
-  morton_.resize(std::max(1, options_.max_cloud_points));
+  morton_key_.resize(std::max(1, options_.max_cloud_points));
+  morton_count_.resize(kMortonKeys + 1);
   candidates_.resize(max_candidates_);
   pad_points_.resize(std::max(1, options_.max_cloud_points));
 }
@@ -278,6 +279,7 @@ void GraspPlanner::EnsureTiles(int k) const {
           };
           const double scale_hi = std::pow(F(lo_u, lo_v), -s.e1 / 2.0) * (1.0 + kScaleSlack);
           const double scale_lo = std::pow(F(hi_u, hi_v), -s.e1 / 2.0) * (1.0 - kScaleSlack);
+          // The sphere about the corners' box in S, moved to F (a rigid motion).
           Eigen::Vector3d lo = Eigen::Vector3d::Constant(kInf), hi = -lo;
           for (int corner = 0; corner < 8; ++corner) {
             const int u = corner & 1 ? u1 - 1 : u0, v = corner & 2 ? v1 - 1 : v0;
@@ -285,11 +287,12 @@ void GraspPlanner::EnsureTiles(int k) const {
             q[axis] = side * a[axis];
             q[i] = a[i] * (-1.0 + 2.0 * u / (ni - 1));
             q[j] = a[j] * (-1.0 + 2.0 * v / (nj - 1));
-            const Eigen::Vector3d p = objects_[k].X_FS * (q * (corner & 4 ? scale_hi : scale_lo));
+            const Eigen::Vector3d p = q * (corner & 4 ? scale_hi : scale_lo);
             lo = lo.cwiseMin(p);
             hi = hi.cwiseMax(p);
           }
-          spheres[tile_count] << 0.5 * (lo + hi), 0.5 * (hi - lo).norm() + kCullSlack;
+          spheres[tile_count] << objects_[k].X_FS * Eigen::Vector3d(0.5 * (lo + hi)),
+              0.5 * (hi - lo).norm() * (1.0 + kScaleSlack) + kCullSlack;
           ++tile_count;
         }
       }
@@ -333,6 +336,9 @@ void GraspPlanner::EnsureTile(int k, int t) const {
       *out++ = objects_[k].X_FS * (q * std::pow(F, -s.e1 / 2.0));
     }
   }
+  // The samples' own bounding sphere replaces the bound taken without them.
+  MakeBlocks(&tiled_samples_[base + tile.begin], tile.end - tile.begin, tile.end - tile.begin,
+             &sample_tiles_[base + t]);
 }
 
 void GraspPlanner::EnsureSamples(int k) const {
@@ -381,31 +387,34 @@ Status GraspPlanner::SetObjectPoints(int object, const Point3f* points, int n,
   const std::size_t block_offset =
       static_cast<std::size_t>(object) * std::max(1, (cap + kBlock - 1) / kBlock);
   MakeBlocks(stored, m, kBlock, &cloud_blocks_[block_offset]);
-  // The checks' copy, along a Morton curve over the points' bounding box (10 bits per
-  // axis), so that a run of kBlock points is a small cluster; ties keep the stored order.
+  // The checks' copy, along a Morton curve over the points' bounding box (16 cells per
+  // axis), by a counting sort: a run of kBlock points is a small cluster; points of one
+  // cell keep the stored order.
+  Eigen::Vector3d* const sorted = &sorted_cloud_[static_cast<std::size_t>(object) * cap];
   if (m > 0) {
     Eigen::Vector3d lo = stored[0], hi = lo;
     for (int i = 1; i < m; ++i) lo = lo.cwiseMin(stored[i]), hi = hi.cwiseMax(stored[i]);
     const Eigen::Vector3d scale =
-        (1023.0 / (hi - lo).array().max(std::numeric_limits<double>::min())).matrix();
-    // The 10 bits of a cell index spread to every third bit.
-    auto spread = [](std::uint64_t x) {
-      x = (x | x << 16) & 0x30000ffu;
-      x = (x | x << 8) & 0x300f00fu;
-      x = (x | x << 4) & 0x30c30c3u;
-      return (x | x << 2) & 0x9249249u;
+        (kMortonCells / (hi - lo).array().max(std::numeric_limits<double>::min())).matrix();
+    // The 4 bits of a cell index spread to every third bit.
+    auto spread = [](std::uint32_t x) {
+      x = (x | x << 4) & 0x0c3u;
+      return (x | x << 2) & 0x249u;
     };
+    int* const count = morton_count_.data();
+    std::fill(count, count + kMortonKeys + 1, 0);
     for (int i = 0; i < m; ++i) {
-      const Eigen::Vector3d c = (stored[i] - lo).cwiseProduct(scale).cwiseMax(0.0).cwiseMin(1023.0);
-      const std::uint64_t key = spread(static_cast<std::uint64_t>(c.x())) << 2 |
-                                spread(static_cast<std::uint64_t>(c.y())) << 1 |
-                                spread(static_cast<std::uint64_t>(c.z()));
-      morton_[i] = key << 32 | static_cast<std::uint32_t>(i);
+      const Eigen::Vector3d c =
+          (stored[i] - lo).cwiseProduct(scale).cwiseMax(0.0).cwiseMin(kMortonCells - 1.0);
+      const std::uint32_t key = spread(static_cast<std::uint32_t>(c.x())) << 2 |
+                                spread(static_cast<std::uint32_t>(c.y())) << 1 |
+                                spread(static_cast<std::uint32_t>(c.z()));
+      morton_key_[i] = static_cast<std::uint16_t>(key);
+      ++count[key + 1];
     }
-    std::sort(morton_.begin(), morton_.begin() + m);
+    for (int key = 0; key < kMortonKeys; ++key) count[key + 1] += count[key];
+    for (int i = 0; i < m; ++i) sorted[count[morton_key_[i]]++] = stored[i];
   }
-  Eigen::Vector3d* const sorted = &sorted_cloud_[static_cast<std::size_t>(object) * cap];
-  for (int i = 0; i < m; ++i) sorted[i] = stored[morton_[i] & 0xffffffffu];
   MakeBlocks(sorted, m, kBlock, &sorted_blocks_[block_offset]);
   return Status::Ok();
 }
@@ -474,7 +483,11 @@ bool GraspPlanner::HitsObject(int object, const OrientedBox* boxes, int box_coun
         near[near_count++] = b;
       }
       if (near_count == 0) continue;
-      if (tiles != nullptr) EnsureTile(object, k);
+      if (tiles != nullptr && !tiles[k].ready) {
+        // Its samples now, and this tile again with their own (tighter) sphere.
+        EnsureTile(object, k--);
+        continue;
+      }
       const double best_before = best_sq;
       for (int i = first; i < end; ++i) {
         const Eigen::Vector3d q = Rt * (p[i] - origin);

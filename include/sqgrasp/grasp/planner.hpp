@@ -292,7 +292,10 @@ class GraspPlanner {
   mutable std::vector<char> tiled_;                     // max_objects: EnsureTiles done
   std::vector<Eigen::Vector3d> sorted_cloud_;           // max_objects x max_cloud_points
   std::vector<Eigen::Vector4d> sorted_blocks_;          // spheres of its runs of kBlock
-  std::vector<std::uint64_t> morton_;                   // max_cloud_points: key << 32 | index
+  static constexpr int kMortonKeys = 4096;              // 16 cells per axis
+  static constexpr double kMortonCells = 16.0;
+  std::vector<std::uint16_t> morton_key_;  // max_cloud_points
+  std::vector<int> morton_count_;          // kMortonKeys + 1
   // The seen points under the pads of the candidate being evaluated, max_cloud_points.
   mutable std::vector<Eigen::Vector3d> pad_points_;
   std::vector<GraspCandidate> candidates_;
