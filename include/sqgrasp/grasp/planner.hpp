@@ -60,6 +60,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <optional>
 #include <vector>
 
@@ -232,6 +233,11 @@ class GraspPlanner {
   // Samples object k's surface if this frame has not yet: an object no gripper box comes
   // near is never sampled. The samples are a function of the scene only, whenever taken.
   void EnsureSamples(int object) const;
+  // The collision checks' view of the same samples, taken lazily: EnsureTiles lays out
+  // object k's face grids and tiles with their bounding spheres (no sample yet),
+  // EnsureTile computes tile t's samples, the same to the bit as EnsureSamples'.
+  void EnsureTiles(int object) const;
+  void EnsureTile(int object, int tile) const;
 
   GripperOptions gripper_;
   GraspOptions options_;
@@ -251,16 +257,47 @@ class GraspPlanner {
   mutable std::vector<Eigen::Vector3d> samples_;
   mutable std::vector<int> sample_count_;
   mutable std::vector<char> sampled_;
-  // One face's per-grid-line terms of the inside-outside function, max_samples_per_object.
-  mutable std::vector<double> line_terms_;
   std::vector<Eigen::Vector3d> cloud_;  // max_objects x max_cloud_points
   std::vector<int> cloud_count_;
   std::vector<int> cloud_visible_;  // the first cloud_visible_[k] stored points were seen
-  // Bounding spheres (centre, radius) of consecutive runs of kBlock samples / points, so a
-  // collision check skips whole runs far from the gripper.
+  // Bounding spheres (centre, radius) of consecutive runs of kBlock points, so a check
+  // skips whole runs far from the gripper: cloud_blocks_ over cloud_ in its stored order
+  // (the pad-normal fit, whose sums follow that order).
   static constexpr int kBlock = 16;
-  mutable std::vector<Eigen::Vector4d> sample_blocks_;
   std::vector<Eigen::Vector4d> cloud_blocks_;
+  // The same samples and points again, spatially grouped for the checks whose outcome does
+  // not depend on the order (collisions, the palm's support, the points between the pads):
+  // the samples by tiles of kTile x kTile grid points of one face (computed when a check
+  // first comes near the tile), the points sorted along a Morton curve in runs of kBlock.
+  static constexpr int kTile = 4;
+  struct FaceGrid {
+    int axis{0}, side{1};
+    int start{0}, end{0};  // its samples' indices in the public order
+    int ni{0}, nj{0};      // grid lines
+    int u{0}, v{0};        // where its line terms start in line_u_, line_v_
+    double fixed{0.0};     // the fixed coordinate's term
+  };
+  struct SampleTile {
+    int face{0}, u0{0}, v0{0};
+    int begin{0}, end{0};  // its samples in tiled_samples_
+    char ready{0};
+  };
+  mutable std::vector<FaceGrid> faces_;                 // max_objects x 6
+  mutable std::vector<int> face_count_;                 // max_objects
+  mutable std::vector<double> line_u_, line_v_;         // max_objects x max_samples_per_object
+  mutable std::vector<SampleTile> tiles_;               // same layout
+  mutable std::vector<Eigen::Vector4d> sample_tiles_;   // the tiles' bounding spheres
+  mutable std::vector<Eigen::Vector3d> tiled_samples_;  // same layout
+  mutable std::vector<int> sample_tile_count_;          // max_objects
+  mutable std::vector<char> tiled_;                     // max_objects: EnsureTiles done
+  std::vector<Eigen::Vector3d> sorted_cloud_;           // max_objects x max_cloud_points
+  std::vector<Eigen::Vector4d> sorted_blocks_;          // spheres of its runs of kBlock
+  static constexpr int kMortonKeys = 4096;              // 16 cells per axis
+  static constexpr double kMortonCells = 16.0;
+  std::vector<std::uint16_t> morton_key_;  // max_cloud_points
+  std::vector<int> morton_count_;          // kMortonKeys + 1
+  // The seen points under the pads of the candidate being evaluated, max_cloud_points.
+  mutable std::vector<Eigen::Vector3d> pad_points_;
   std::vector<GraspCandidate> candidates_;
   int candidate_count_{0};
 };
