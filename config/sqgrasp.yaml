@@ -88,6 +88,12 @@ regions:
   margin: 0.006               # band around the upper object's footprint edge, metres
   min_object_pixels: 200      # each side of a split at least this many pixels
   max_splits: 2               # splits per segmented object
+  # An object resting on another cuts the lower one's visible part into pieces around it:
+  # the pieces touching it whose tops lie at its bottom's height become one object.
+  join: true
+  join_tolerance: 0.015       # the pieces' tops and the resting object's bottom agree, metres
+  join_cover: 0.5             # share of the resting object's footprint over the pieces' hull
+  join_colour: 0.03           # the pieces' mean chromaticities at most this apart (0: depth alone)
 
 workspace:
   # Where objects may be; points elsewhere are never segmented.

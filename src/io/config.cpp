@@ -129,6 +129,10 @@ void ReadRegions(ConfigSection s, RegionOptions& o) {
   s.Read("margin", o.margin, 0.0, 0.1);
   s.Read("min_object_pixels", o.min_object_pixels, 1, 1 << 24);
   s.Read("max_splits", o.max_splits, 0, 8);
+  s.Read("join", o.join);
+  s.Read("join_tolerance", o.join_tolerance, 0.001, 0.1);
+  s.Read("join_cover", o.join_cover, 0.0, 1.0);
+  s.Read("join_colour", o.join_colour, 0.0, 1.0);
   s.Finish();
 }
 

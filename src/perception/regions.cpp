@@ -1,5 +1,6 @@
 // The region pass after segmentation (regions.hpp): splits objects that hold one object
-// standing on or beside another.
+// standing on or beside another, and joins the pieces of an object that another lying or
+// standing on it cuts apart.
 #include "sqgrasp/perception/regions.hpp"
 
 #include <algorithm>
@@ -17,6 +18,11 @@ constexpr double kSideTiltDeg = 20.0;  // a side pixel's normal within this of h
 constexpr double kSideTurnDeg = 25.0;  // and of the footprint edge's normal beside it
 constexpr int kMaxSplitsLimit = 8;     // max_splits' upper bound (sizes the piece table)
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr double kJoinMinBase = 0.015;  // step 4: an upper object's bottom above the plane, m
+constexpr int kJoinBorderPx = 10;       // its outline pixels next to a piece
+constexpr int kJoinReachPx = 6;         // how far from its outline a piece is looked for
+constexpr float kJoinGap = 0.05f;       // the two points at most this far apart across, m
+constexpr int kMinBrightness = 60;      // r + g + b below this: too dark for a chromaticity
 
 double DegToRad(double deg) { return deg * 3.14159265358979323846 / 180.0; }
 
@@ -41,6 +47,12 @@ Status RegionOptions::Validate() const {
   if (!(outside_share >= 0.0 && outside_share <= 1.0)) {
     return Status::Error(StatusCode::kInvalidArgument, "regions.outside_share must be in [0, 1]");
   }
+  if (!(join_tolerance > 0.0 && join_tolerance <= 0.1) ||
+      !(join_cover >= 0.0 && join_cover <= 1.0) || !(join_colour >= 0.0 && join_colour <= 1.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "regions: need join_tolerance in (0, 0.1] m, join_cover and join_colour "
+                         "in [0, 1]");
+  }
   if (max_splits < 0 || max_splits > kMaxSplitsLimit) {
     return Status::Error(StatusCode::kInvalidArgument, "regions.max_splits must be in [0, %d]",
                          kMaxSplitsLimit);
@@ -62,7 +74,18 @@ RegionWorkspace::RegionWorkspace(int max_width, int max_height, int max_objects)
       written_(static_cast<std::size_t>(max_width) * max_height),
       samples_(kHullSamples),
       extremes_(2 * kHullBins + 2),
-      hull_(2 * (2 * kHullBins + 3)) {}
+      hull_(2 * (2 * kHullBins + 3)),
+      low_(pieces_.size()),
+      high_(pieces_.size()),
+      parent_(pieces_.size()),
+      border_(pieces_.size()),
+      order_(pieces_.size()),
+      group_size_(pieces_.size()),
+      same_(pieces_.size()),
+      tried_(pieces_.size()),
+      has_chroma_(pieces_.size()),
+      chroma_(pieces_.size()),
+      piece_of_(static_cast<std::size_t>(max_width) * max_height, -1) {}
 
 // One run over a frame's objects (regions.hpp, steps 1-3).
 class RegionPass {
@@ -152,7 +175,202 @@ class RegionPass {
     return true;
   }
 
+  // Step 4 over pieces[0, count) (spans into `work`): joins the pieces of an object under
+  // another in the union-find ws_.parent_ (initialised here). Returns the joins made.
+  int JoinUnder(const std::int32_t* work, const ObjectSpan* pieces, int count, int W, int H) {
+    std::int32_t* parent = ws_.parent_.data();
+    std::int32_t* piece_of = ws_.piece_of_.data();
+    for (int k = 0; k < count; ++k) {
+      parent[k] = k;
+      LowHigh(work + pieces[k].offset, pieces[k].count, &ws_.low_[k], &ws_.high_[k]);
+      ws_.has_chroma_[k] = o_.join_colour > 0.0 &&
+                           MeanChroma(work + pieces[k].offset, pieces[k].count, &ws_.chroma_[k]);
+      for (int j = 0; j < pieces[k].count; ++j) piece_of[work[pieces[k].offset + j]] = k;
+    }
+    const float tol = static_cast<float>(o_.join_tolerance);
+    int joins = 0;
+    for (int c = 0; c < count; ++c) {
+      if (ws_.low_[c] < kJoinMinBase || pieces[c].count < o_.min_object_pixels) continue;
+      int candidates = 0;
+      for (int k = 0; k < count; ++k) {
+        ws_.border_[k] = 0;
+        candidates += IsBelow(k, c, tol);
+      }
+      if (candidates < 2) continue;
+      // The pieces that C's outline touches in the image at their top (within kJoinReachPx,
+      // the points within kJoinGap).
+      const std::int32_t* cp = work + pieces[c].offset;
+      for (int j = 0; j < pieces[c].count; ++j) {
+        const int i = cp[j];
+        const int u = i % W, v = i / W;
+        const bool inner = u > 0 && u + 1 < W && v > 0 && v + 1 < H && piece_of[i - 1] == c &&
+                           piece_of[i + 1] == c && piece_of[i - W] == c && piece_of[i + W] == c;
+        if (inner) continue;
+        const Point3f& p = cloud_[static_cast<std::size_t>(i)];
+        if (!IsFinite(p)) continue;
+        static constexpr int kDu[4] = {1, -1, 0, 0}, kDv[4] = {0, 0, 1, -1};
+        for (int dir = 0; dir < 4; ++dir) {
+          for (int r = 1; r <= kJoinReachPx; ++r) {
+            const int uu = u + r * kDu[dir], vv = v + r * kDv[dir];
+            if (uu < 0 || uu >= W || vv < 0 || vv >= H) break;
+            const int q = vv * W + uu;
+            const int l = piece_of[q];
+            if (l == c) break;
+            if (l < 0) continue;
+            const Point3f& pq = cloud_[static_cast<std::size_t>(q)];
+            if (IsBelow(l, c, tol) && IsFinite(pq)) {
+              const float hq = n_.dot(pq) + d_;
+              const Eigen::Vector3f d = pq - p;
+              if (hq >= ws_.high_[l] - tol && (d - n_.dot(d) * n_).norm() <= kJoinGap) {
+                ++ws_.border_[l];
+              }
+            }
+            break;
+          }
+        }
+      }
+      // The members: a piece C touches (the largest first) and the pieces touching C whose
+      // tops agree with its top; the first such group of two or more that covers C.
+      for (int k = 0; k < count; ++k) ws_.tried_[k] = 0;
+      for (;;) {
+        int ref = -1;
+        for (int k = 0; k < count; ++k) {
+          if (ws_.tried_[k] || ws_.border_[k] < kJoinBorderPx || !IsBelow(k, c, tol)) continue;
+          if (ref < 0 || pieces[k].count > pieces[ref].count) ref = k;
+        }
+        if (ref < 0) break;
+        ws_.tried_[ref] = 1;
+        if (JoinGroup(work, pieces, count, c, ref, tol, &joins)) break;
+      }
+    }
+    for (int k = 0; k < count; ++k) {
+      for (int j = 0; j < pieces[k].count; ++j) piece_of[work[pieces[k].offset + j]] = -1;
+    }
+    return joins;
+  }
+
+  // Step 4 for the upper object c and the reference piece ref: joins the group when it has
+  // two or more members and their footprints' hull covers join_cover of c's.
+  bool JoinGroup(const std::int32_t* work, const ObjectSpan* pieces, int count, int c, int ref,
+                 float tol, int* joins) {
+    std::int32_t* parent = ws_.parent_.data();
+    const std::int32_t* cp = work + pieces[c].offset;
+    for (int k = 0; k < count; ++k) {
+      // Colours agree, or either piece has none (depth alone decides).
+      ws_.same_[k] = k == ref || !ws_.has_chroma_[k] || !ws_.has_chroma_[ref] ||
+                     (ws_.chroma_[k] - ws_.chroma_[ref]).norm() <= o_.join_colour;
+    }
+    int members = 0, total = 0;
+    for (int k = 0; k < count; ++k) {
+      const bool m = IsMember(k, c, ref, tol);
+      members += m;
+      total += m ? pieces[k].count : 0;
+    }
+    if (members < 2) return false;
+    // Their footprints' hull covers C's footprint.
+    int m = 0;
+    const int stride = std::max(1, total / RegionWorkspace::kHullSamples + 1);
+    int seen = 0;
+    for (int k = 0; k < count; ++k) {
+      if (!IsMember(k, c, ref, tol)) continue;
+      for (int j = 0; j < pieces[k].count; ++j) {
+        const int i = work[pieces[k].offset + j];
+        if (!IsFinite(cloud_[static_cast<std::size_t>(i)])) continue;
+        if (seen++ % stride == 0 && m < RegionWorkspace::kHullSamples) {
+          ws_.samples_[m++] = Project(i);
+        }
+      }
+    }
+    const int h = Hull(m, ws_.hull_.data());
+    if (h < 3) return false;
+    int in = 0, sampled = 0;
+    const int cstride = std::max(1, pieces[c].count / RegionWorkspace::kHullSamples + 1);
+    for (int j = 0; j < pieces[c].count; j += cstride) {
+      const int i = cp[j];
+      if (!IsFinite(cloud_[static_cast<std::size_t>(i)])) continue;
+      ++sampled;
+      in += InsideConvexPolygon(ws_.hull_.data(), h, Project(i), o_.margin);
+    }
+    if (sampled == 0 || in < o_.join_cover * sampled) return false;
+    for (int k = 0; k < count; ++k) {
+      if (k == ref || !IsMember(k, c, ref, tol)) continue;
+      const int a = Find(k), b = Find(ref);
+      if (a == b) continue;
+      parent[std::max(a, b)] = std::min(a, b);
+      ++*joins;
+    }
+    return true;
+  }
+
+  int Find(int k) const {
+    std::int32_t* parent = ws_.parent_.data();
+    while (parent[k] != k) {
+      parent[k] = parent[parent[k]];
+      k = parent[k];
+    }
+    return k;
+  }
+
  private:
+  // Step 4: piece k's top is above the table and C does not reach below it.
+  bool IsBelow(int k, int c, float tol) const {
+    return k != c && ws_.high_[k] >= kJoinMinBase && ws_.high_[k] <= ws_.low_[c] + tol;
+  }
+  bool IsMember(int k, int c, int ref, float tol) const {
+    return ws_.border_[k] >= kJoinBorderPx && IsBelow(k, c, tol) &&
+           std::abs(ws_.high_[k] - ws_.high_[ref]) <= tol && ws_.same_[k];
+  }
+  // The mean chromaticity (r, g over r + g + b) of the pixels of pixels[0, n) bright enough
+  // to have one; false when none is or the cloud has no colour.
+  bool MeanChroma(const std::int32_t* pixels, int n, Eigen::Vector2f* chroma) const {
+    if (!cloud_.has_rgb()) return false;
+    double sr = 0.0, sg = 0.0;
+    int count = 0;
+    for (int j = 0; j < n; ++j) {
+      const Rgb& c = cloud_.rgb(static_cast<std::size_t>(pixels[j]));
+      const int total = c.r + c.g + c.b;
+      if (total < kMinBrightness) continue;
+      sr += static_cast<double>(c.r) / total;
+      sg += static_cast<double>(c.g) / total;
+      ++count;
+    }
+    if (count == 0) return false;
+    *chroma = Eigen::Vector2f(static_cast<float>(sr / count), static_cast<float>(sg / count));
+    return true;
+  }
+
+  // The 5th and 95th percentiles of the heights above the plane of pixels[0, n), binned.
+  void LowHigh(const std::int32_t* pixels, int n, float* low, float* high) {
+    std::array<int, RegionWorkspace::kBins>& hist = ws_.histogram_;
+    hist.fill(0);
+    int finite = 0;
+    for (int j = 0; j < n; ++j) {
+      const Point3f& p = cloud_[static_cast<std::size_t>(pixels[j])];
+      if (!IsFinite(p)) continue;
+      const int b = static_cast<int>((n_.dot(p) + d_) / kBin);
+      ++hist[std::clamp(b, 0, RegionWorkspace::kBins - 1)];
+      ++finite;
+    }
+    *low = 0.0f;
+    *high = 0.0f;
+    if (finite == 0) return;
+    const int lo_rank = finite / 20, hi_rank = finite - 1 - finite / 20;
+    int sum = 0;
+    bool have_low = false;
+    for (int b = 0; b < RegionWorkspace::kBins; ++b) {
+      sum += hist[b];
+      const float centre = static_cast<float>((b + 0.5) * kBin);
+      if (!have_low && sum > lo_rank) {
+        *low = centre;
+        have_low = true;
+      }
+      if (sum > hi_rank) {
+        *high = centre;
+        return;
+      }
+    }
+  }
+
   // Step 1: heights and up-facing pixels, the two tops (upper_h_, lower_h_).
   bool Tops(const std::int32_t* pixels, int n) {
     std::array<int, RegionWorkspace::kBins>& hist = ws_.histogram_;
@@ -338,44 +556,72 @@ Status RunRegions(const RegionOptions& options, const RegionInput& input,
       ++result->splits;
     }
   }
-  if (result->splits == 0) return fail(Status::Ok());
+  if (options.join && piece_count >= 3) {
+    result->joins = pass.JoinUnder(work, pieces, piece_count, W, H);
+  }
+  if (result->splits == 0 && result->joins == 0) return fail(Status::Ok());
 
-  // Output: by decreasing size (insertion sort, stable), at most max_objects.
-  std::vector<ObjectSpan>& out = workspace.objects_;
-  for (int a = 1; a < piece_count; ++a) {
-    const ObjectSpan p = pieces[a];
+  // Groups (step 4's union-find; without joins each piece is its own), by decreasing size
+  // (insertion sort, stable), at most max_objects.
+  std::int32_t* group = workspace.group_size_.data();
+  std::int32_t* order = workspace.order_.data();
+  int groups = 0;
+  for (int k = 0; k < piece_count; ++k) group[k] = 0;
+  for (int k = 0; k < piece_count; ++k) {
+    const int r = result->joins > 0 ? pass.Find(k) : k;
+    if (r == k) order[groups++] = k;
+    group[r] += pieces[k].count;
+  }
+  for (int a = 1; a < groups; ++a) {
+    const int g = order[a];
     int b = a;
-    while (b > 0 && pieces[b - 1].count < p.count) {
-      pieces[b] = pieces[b - 1];
+    while (b > 0 && group[order[b - 1]] < group[g]) {
+      order[b] = order[b - 1];
       --b;
     }
-    pieces[b] = p;
+    order[b] = g;
   }
-  const int kept = std::min(piece_count, workspace.max_objects_);
-  result->dropped_cap = piece_count - kept;
+  std::vector<ObjectSpan>& out = workspace.objects_;
+  const int kept = std::min(groups, workspace.max_objects_);
+  result->dropped_cap = groups - kept;
   std::int32_t* labels = workspace.labels_.data();
   for (int j = 0; j < workspace.written_count_; ++j) labels[workspace.written_[j]] = -1;
   std::int32_t* written = workspace.written_.data();
   std::int32_t* scratch = workspace.scratch_.data();
   int total = 0;
   for (int k = 0; k < kept; ++k) {
-    const ObjectSpan& p = pieces[k];
+    const int g = order[k];
     ObjectSpan& o = out[static_cast<std::size_t>(k)];
     o.offset = total;
-    o.count = p.count;
-    int u0 = W, v0 = H, u1 = -1, v1 = -1;
-    for (int j = 0; j < p.count; ++j) {
-      const int i = work[p.offset + j];
-      scratch[total + j] = i;
-      labels[i] = k;
-      const int u = i % W, v = i / W;
-      u0 = std::min(u0, u);
-      u1 = std::max(u1, u);
-      v0 = std::min(v0, v);
-      v1 = std::max(v1, v);
+    o.count = group[g];
+    int u0 = W, v0 = H, u1 = -1, v1 = -1, members = 0;
+    for (int q = g; q < piece_count; ++q)
+      members += q == g || (result->joins > 0 && pass.Find(q) == g);
+    int j = total;
+    for (int q = g; q < piece_count; ++q) {
+      if (q != g && (result->joins == 0 || pass.Find(q) != g)) continue;
+      const ObjectSpan& p = pieces[q];
+      for (int e = 0; e < p.count; ++e) {
+        const int i = work[p.offset + e];
+        if (members == 1) scratch[j++] = i;
+        labels[i] = k;
+        const int u = i % W, v = i / W;
+        u0 = std::min(u0, u);
+        u1 = std::max(u1, u);
+        v0 = std::min(v0, v);
+        v1 = std::max(v1, v);
+      }
     }
+    if (members > 1) {
+      // Several pieces: their pixels in raster order, from the label image.
+      for (int v = v0; v <= v1; ++v) {
+        for (int u = u0; u <= u1; ++u) {
+          if (labels[v * W + u] == k) scratch[j++] = v * W + u;
+        }
+      }
+    }
+    total = j;
     o.bbox_px = {u0, v0, u1, v1};
-    total += p.count;
   }
   // The output pixels live in scratch_; written_ remembers them for the next reset.
   std::copy(scratch, scratch + total, written);

@@ -3,8 +3,10 @@
 // lower box whole; a tall box touching a lower one splits, also behind it; one box (in
 // two colours), a mug seen from above, a cylinder and a lying cylinder beside a low box
 // stay whole; pieces of a cylinder split by a box in front are one object after the pass, two
-// objects behind one occluder stay two; disabled, nothing changes; no allocation, the
-// same output every run; bad options are refused.
+// objects behind one occluder stay two; the pieces of a book that a box standing across it
+// cuts apart are one object (no allocation, the same output again), two boxes beside a tall
+// box on the table stay apart; disabled, nothing changes; no allocation, the same output
+// every run; bad options are refused.
 #include "sqgrasp/perception/regions.hpp"
 
 #include <gtest/gtest.h>
@@ -233,6 +235,91 @@ TEST(RegionsTest, TwoObjectsBehindOneOccluderStayTwo) {
   EXPECT_GT(ks.BestIoU(st.segment, 1), 0.85);
 }
 
+// A flat box (a book, 24 x 16 x 3 cm) with a box standing across its middle and beyond
+// its front and back: the concave line where the upper box meets it cuts the book's top
+// on both sides, so segmentation sees the book in two pieces, one either side.
+KinectScene BoxAcrossABook() {
+  KinectScene ks;
+  ks.AddBox(Eigen::Vector3d(0.12, 0.08, 0.015), 0.0, 0.0, 0.0);
+  ks.AddBox(Eigen::Vector3d(0.04, 0.11, 0.04), 0.0, 0.0, 0.0, 0.03);
+  return ks;
+}
+
+TEST(RegionsTest, PiecesOfABookUnderABoxJoin) {
+  int pieces = 0, joined = 0;  // views with the book in pieces without the join; joined
+  for (const double elevation : {35.0, 50.0, 65.0}) {
+    for (const double yaw : {0.0, 25.0, 90.0}) {
+      KinectScene ks = BoxAcrossABook();
+      ASSERT_TRUE(ks.Render(0.8, elevation, yaw).ok());
+      Stages st;
+      ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+      Stages off;
+      off.region_options.join = false;
+      ASSERT_TRUE(off.Run(ks.frame.cloud).ok());
+      const double book_off = ks.BestIoU(off.segment, 0), book = ks.BestIoU(st.segment, 0);
+      if (book_off < 0.8) {
+        ++pieces;
+        joined += book > 0.9 && st.regions.joins > 0;
+      } else {
+        EXPECT_EQ(st.regions.joins, 0) << elevation << " " << yaw;
+        EXPECT_EQ(st.segment.object_count, off.segment.object_count) << elevation << " " << yaw;
+      }
+      EXPECT_GE(book, book_off) << elevation << " " << yaw;
+      EXPECT_GT(ks.BestIoU(st.segment, 1), 0.9) << elevation << " " << yaw;  // the upper box
+    }
+  }
+  EXPECT_GE(pieces, 6);
+  EXPECT_GE(joined, pieces - 1);
+}
+
+TEST(RegionsTest, JoinIsAllocationFreeAndRepeatable) {
+  KinectScene ks = BoxAcrossABook();
+  ASSERT_TRUE(ks.Render(0.8, 50.0, 0.0).ok());
+  Stages st;
+  ASSERT_TRUE(st.Run(ks.frame.cloud).ok());
+  ASSERT_EQ(st.regions.joins, 1);
+  ASSERT_EQ(st.segment.object_count, 2);
+  std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
+  ASSERT_TRUE(
+      RunSegment(st.segment_options, st.Input(ks.frame.cloud), st.segment_ws, &st.segment).ok());
+  EXPECT_EQ(st.segment.object_count, 3);
+  Status s;
+  {
+    testing::AllocationScope scope;
+    s = RunRegions(st.region_options, RegionInput{&ks.frame.cloud, &st.normals, &st.plane.plane},
+                   st.region_ws, &st.segment, &st.regions);
+    EXPECT_EQ(scope.count(), 0u);
+  }
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(st.regions.joins, 1);
+  EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
+  // The joined object's pixels in raster order, labelled with it.
+  const ObjectSpan& book = st.segment.objects[0];
+  for (int j = 0; j < book.count; ++j) {
+    EXPECT_EQ(st.segment.labels[st.segment.pixel_indices[book.offset + j]], 0);
+    if (j > 0) {
+      EXPECT_LT(st.segment.pixel_indices[book.offset + j - 1],
+                st.segment.pixel_indices[book.offset + j]);
+    }
+  }
+}
+
+TEST(RegionsTest, BoxesBesideATallBoxOnTheTableStayApart) {
+  // Two boxes of one height either side of a tall box that stands on the table, touching
+  // it: their tops are not at the tall box's bottom, nothing rests on them.
+  for (const double elevation : {40.0, 60.0}) {
+    KinectScene ks;
+    ks.AddBox(Eigen::Vector3d(0.04, 0.04, 0.1), 0.0, 0.0, 0.0);
+    ks.AddBox(Eigen::Vector3d(0.04, 0.05, 0.03), -0.08, 0.0, 0.0);
+    ks.AddBox(Eigen::Vector3d(0.04, 0.05, 0.03), 0.08, 0.0, 0.0);
+    ASSERT_TRUE(ks.Render(0.8, elevation, 0.0).ok());
+    Stages st;
+    ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+    EXPECT_EQ(st.regions.joins, 0) << elevation;
+    for (int k = 0; k < 3; ++k) EXPECT_GT(ks.BestIoU(st.segment, k), 0.8) << elevation << " " << k;
+  }
+}
+
 TEST(RegionsTest, DeterministicAndAllocationFree) {
   KinectScene ks = StackedBoxes();
   ks.Add(ObjectKind::kCylinder,
@@ -288,6 +375,15 @@ TEST(RegionsTest, BadOptionsAreRefused) {
   EXPECT_FALSE(o.Validate().ok());
   o = RegionOptions{};
   o.outside_share = 1.5;
+  EXPECT_FALSE(o.Validate().ok());
+  o = RegionOptions{};
+  o.join_tolerance = 0.0;
+  EXPECT_FALSE(o.Validate().ok());
+  o = RegionOptions{};
+  o.join_cover = -0.1;
+  EXPECT_FALSE(o.Validate().ok());
+  o = RegionOptions{};
+  o.join_colour = 2.0;
   EXPECT_FALSE(o.Validate().ok());
   RegionWorkspace ws(640, 480, 32);
   SegmentResult seg;

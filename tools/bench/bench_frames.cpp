@@ -16,11 +16,12 @@
 // frames of each set and of all frames. "fit/object" is a frame's fit time over its fitted
 // objects. --verbose prints each frame's figures.
 //
-// --no-regions turns the region pass (perception/regions.hpp) off; it runs inside the
-// "segment" stage, so the two runs' segment columns give its cost.
+// --no-regions turns the region pass (perception/regions.hpp) off, --no-join only its join
+// under (step 4); it runs inside the "segment" stage, so the runs' segment columns give its
+// cost.
 //
 //   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions]
-//   [DATA_DIR]
+//   [--no-join] [DATA_DIR]
 #include <time.h>
 
 #include <algorithm>
@@ -136,7 +137,7 @@ struct Column {
 int Usage() {
   std::fprintf(stderr,
                "usage: bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions] "
-               "[DATA_DIR]\n");
+               "[--no-join] [DATA_DIR]\n");
   return 2;
 }
 
@@ -144,6 +145,7 @@ int Run(int argc, char** argv) {
   long reps = 5, scenes = 30, seed = 1;
   bool verbose = false;
   bool regions = true;  // --no-regions: the region pass off (its cost is in "segment")
+  bool join = true;     // --no-join: the region pass's join under (step 4) off
   std::string dir = SQGRASP_DATA_DIR;
   for (int i = 1; i < argc; ++i) {
     long* flag = !std::strcmp(argv[i], "--reps")     ? &reps
@@ -157,6 +159,8 @@ int Run(int argc, char** argv) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--no-regions")) {
       regions = false;
+    } else if (!std::strcmp(argv[i], "--no-join")) {
+      join = false;
     } else if (argv[i][0] == '-') {
       return Usage();
     } else {
@@ -178,6 +182,7 @@ int Run(int argc, char** argv) {
   {
     PipelineOptions options;
     options.regions.enabled = regions;
+    options.regions.join = join;
     Pipeline pipeline{options};
     FrameResult result = pipeline.MakeResult();
     for (const std::string& path : files) {
@@ -208,6 +213,7 @@ int Run(int argc, char** argv) {
     const CameraPose camera{0.9, 50.0, 0.0};
     PipelineOptions options;  // the defaults, with bench_grasp's calibrated camera
     options.regions.enabled = regions;
+    options.regions.join = join;
     options.camera.has_extrinsics = true;
     options.camera.X_WC = CameraLookingAt(table.TopCenter(), camera);
     Pipeline pipeline{options};

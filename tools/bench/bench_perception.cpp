@@ -568,6 +568,14 @@ int Run(int argc, char** argv) {
       config.pipeline.regions.outside_share = value;
     } else if (key == "regions.margin") {
       config.pipeline.regions.margin = value;
+    } else if (key == "regions.join") {
+      config.pipeline.regions.join = value != 0.0;
+    } else if (key == "regions.join_tolerance") {
+      config.pipeline.regions.join_tolerance = value;
+    } else if (key == "regions.join_cover") {
+      config.pipeline.regions.join_cover = value;
+    } else if (key == "regions.join_colour") {
+      config.pipeline.regions.join_colour = value;
     } else if (key == "segment.colour_edge") {
       config.pipeline.segment.colour_edge = value;
     } else if (key == "normals.smoothing_radius") {

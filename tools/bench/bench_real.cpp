@@ -16,9 +16,9 @@
 //    per category (mOSD README: boxes, stacked, occluded, cylinders, mixed, complex) and
 //    overall, for objects of at least 400 pixels and smaller ones apart. Labelled pixels
 //    without depth are not scored (no segmentation of the cloud can place them);
-//  - the occluder join (segment.occluder_join), the colour edges (segment.colour_edge) and
-//    the region pass (regions.enabled) each on and off: per labelled object whether the feature
-//    moved it across IoU 0.8 (helped) or back (hurt).
+//  - the occluder join (segment.occluder_join), the colour edges (segment.colour_edge),
+//    the region pass (regions.enabled) and its join under (regions.join) each on and off:
+//    per labelled object whether the feature moved it across IoU 0.8 (helped) or back (hurt).
 // The segm column is wall-clock, as the pipeline times it; segmCPU is the segmentation's
 // thread CPU time (a FrameMonitor reads CLOCK_THREAD_CPUTIME_ID as the stages end).
 //
@@ -31,7 +31,7 @@
 //
 // --set KEY VALUE sets a colour-edge option (segment.colour_edge, colour_weak_step,
 // colour_weak_bend_deg) or a region-pass option (regions.enabled, min_step, min_top_pixels,
-// outside_share) for experiments.
+// outside_share, join, join_tolerance, join_cover, join_colour) for experiments.
 //
 //   build/tools/bench_real [--reps N] [--detail] [--pictures DIR] [--set KEY VALUE]... [DATA_DIR]
 #include <time.h>
@@ -519,6 +519,14 @@ int Run(int argc, char** argv) {
         options.regions.min_top_pixels = static_cast<int>(value);
       } else if (key == "regions.outside_share") {
         options.regions.outside_share = value;
+      } else if (key == "regions.join") {
+        options.regions.join = value != 0.0;
+      } else if (key == "regions.join_tolerance") {
+        options.regions.join_tolerance = value;
+      } else if (key == "regions.join_cover") {
+        options.regions.join_cover = value;
+      } else if (key == "regions.join_colour") {
+        options.regions.join_colour = value;
       } else {
         std::fprintf(stderr, "bench_real: --set does not know %s\n", key.c_str());
         return 2;
@@ -626,6 +634,9 @@ int Run(int argc, char** argv) {
   PipelineOptions no_regions = options;
   no_regions.regions.enabled = false;
   CompareWithout("region pass (regions.enabled)", mosd, pipeline, result, no_regions);
+  PipelineOptions no_under = options;
+  no_under.regions.join = false;
+  CompareWithout("join under (regions.join)", mosd, pipeline, result, no_under);
   return 0;
 }
 

@@ -1,6 +1,7 @@
 // Region pass after segmentation (segment.hpp): splits a segmented object that holds two
 // objects, one standing on or beside the other, where region growing crossed a convex
-// crease without a depth step (a box on a box; a tall box touching a lower one).
+// crease without a depth step (a box on a box; a tall box touching a lower one), and joins
+// the pieces of an object that another object resting on it cuts apart (step 4).
 //
 // Per object of the segmentation, allocation-free after construction:
 //  1. Tops: the object's pixels whose normal is within top_angle_deg of the support
@@ -27,10 +28,27 @@
 //     object, with the rest. Both need min_object_pixels, else nothing changes. The lower
 //     object is examined again (a third object beside it), at most max_splits times per
 //     object.
-//  4. Output: the objects (at most the segmentation's max_objects, the largest kept),
+//  4. Join under (join): an object lying or standing on another splits the lower one's
+//     visible part into pieces around it (its concave contact line cuts the lower
+//     object's top all round: a book under a box, a box under a book). An object C (after
+//     the splits) whose lowest points (5th percentile of its heights above the plane) are
+//     at least kJoinMinBase (1.5 cm) above the plane rests on something. A piece P is
+//     under C when its highest points (95th percentile) are above kJoinMinBase and at
+//     most join_tolerance above C's lowest; it touches C when at least kJoinBorderPx of
+//     C's outline pixels meet it within kJoinReachPx (6) pixels in the image at a pixel of
+//     P's top (within join_tolerance of its highest), the two points at most kJoinGap
+//     (5 cm) apart across the plane (not in height: a tall C's top edge meets the book
+//     beside it in the image). A group is a touching piece (the largest first) and the
+//     touching pieces whose highest points agree with its own within join_tolerance and
+//     whose mean chromaticities (r, g over r + g + b, over their pixels bright enough)
+//     are within join_colour of its own (a cloud without colour: depth alone); the first
+//     group of two or more pieces whose footprints' hull on the plane covers join_cover of
+//     C's footprint (C lies on what they are pieces of) becomes one object. Two objects
+//     of one height that C bridges are joined only when their colours agree too.
+//  5. Output: the objects (at most the segmentation's max_objects, the largest kept),
 //     ordered by decreasing size, their pixels in raster order, and the label image, in
-//     the SegmentResult form. A frame without a split leaves the segmentation's result as
-//     it was.
+//     the SegmentResult form. A frame without a split or a join leaves the
+//     segmentation's result as it was.
 #pragma once
 
 #include <array>
@@ -48,14 +66,18 @@ namespace sqgrasp {
 // Config section "regions".
 struct RegionOptions {
   bool enabled{true};
-  double min_step{0.02};        // two tops at least this far apart in height, m
-  double top_angle_deg{15.0};   // normals within this of the support normal face up
-  int min_top_pixels{60};       // each top at least this many up-facing pixels
-  double min_top_width{0.008};  // the lower top's footprint at least this wide, m
-  double outside_share{0.5};    // share of the lower top outside the upper's footprint
-  double margin{0.006};         // around the upper object's footprint edge, m
-  int min_object_pixels{200};   // each side of a split at least this many pixels
-  int max_splits{2};            // splits per segmented object
+  double min_step{0.02};         // two tops at least this far apart in height, m
+  double top_angle_deg{15.0};    // normals within this of the support normal face up
+  int min_top_pixels{60};        // each top at least this many up-facing pixels
+  double min_top_width{0.008};   // the lower top's footprint at least this wide, m
+  double outside_share{0.5};     // share of the lower top outside the upper's footprint
+  double margin{0.006};          // around the upper object's footprint edge, m
+  int min_object_pixels{200};    // each side of a split at least this many pixels
+  int max_splits{2};             // splits per segmented object
+  bool join{true};               // step 4: pieces of an object under another become one
+  double join_tolerance{0.015};  // the pieces' tops and the upper object's bottom agree, m
+  double join_cover{0.5};        // share of the upper object's footprint over the pieces
+  double join_colour{0.03};      // the pieces' mean chromaticities this close; 0 = depth alone
 
   Status Validate() const;
 };
@@ -69,8 +91,9 @@ struct RegionInput {
 struct RegionResult {
   Status status;
   int splits{0};        // objects split in two
+  int joins{0};         // pieces joined to another piece of an object under another (step 4)
   int dropped_cap{0};   // objects beyond max_objects after the splits (the smallest)
-  bool changed{false};  // the segmentation was rewritten (splits > 0)
+  bool changed{false};  // the segmentation was rewritten (splits or joins > 0)
 };
 
 // Every buffer RunRegions uses, sized once for frames of up to max_width x max_height
@@ -106,6 +129,15 @@ class RegionWorkspace {
   std::vector<Eigen::Vector2d> samples_;  // footprint points (kHullSamples)
   std::vector<Eigen::Vector2d> extremes_;
   std::vector<Eigen::Vector2d> hull_;
+  // Step 4, per piece: its low and high height, union-find parent, border with the upper
+  // object, and the output order; per pixel the piece it is in (-1 outside, reset after).
+  std::vector<float> low_, high_;
+  std::vector<std::int32_t> parent_, border_, order_, group_size_;
+  std::vector<std::uint8_t> same_;   // per piece: its colour agrees with the reference's
+  std::vector<std::uint8_t> tried_;  // per piece: tried as the reference
+  std::vector<std::uint8_t> has_chroma_;
+  std::vector<Eigen::Vector2f> chroma_;  // per piece: mean chromaticity (r, g over the sum)
+  std::vector<std::int32_t> piece_of_;
 };
 
 // Splits the objects of `segment` (RunSegment's result for input.cloud) in place: when an
