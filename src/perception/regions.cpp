@@ -12,7 +12,8 @@
 namespace sqgrasp {
 namespace {
 
-constexpr double kBin = 0.004;         // height bin, m
+constexpr double kBin = 0.004;  // height bin, m
+constexpr float kInvBin = static_cast<float>(1.0 / kBin);
 constexpr double kValleyShare = 0.2;   // the valley between two tops, of the smaller peak
 constexpr double kSideTiltDeg = 20.0;  // a side pixel's normal within this of horizontal
 constexpr double kSideTurnDeg = 25.0;  // and of the footprint edge's normal beside it
@@ -23,6 +24,7 @@ constexpr int kJoinBorderPx = 10;       // its outline pixels next to a piece
 constexpr int kJoinReachPx = 6;         // how far from its outline a piece is looked for
 constexpr float kJoinGap = 0.05f;       // the two points at most this far apart across, m
 constexpr int kMinBrightness = 60;      // r + g + b below this: too dark for a chromaticity
+constexpr std::uint8_t kChromaUnknown = 0, kChromaNo = 1, kChromaYes = 2;  // has_chroma_
 
 double DegToRad(double deg) { return deg * 3.14159265358979323846 / 180.0; }
 
@@ -177,15 +179,18 @@ class RegionPass {
 
   // Step 4 over pieces[0, count) (spans into `work`): joins the pieces of an object under
   // another in the union-find ws_.parent_ (initialised here). Returns the joins made.
-  int JoinUnder(const std::int32_t* work, const ObjectSpan* pieces, int count, int W, int H) {
+  // `labels`: the piece of every pixel (-1 none) when the pieces are the segmentation's
+  // objects (no split), else null: ws_.piece_of_ is filled for the run and reset after.
+  int JoinUnder(const std::int32_t* work, const ObjectSpan* pieces, int count, int W, int H,
+                const std::int32_t* labels) {
     std::int32_t* parent = ws_.parent_.data();
-    std::int32_t* piece_of = ws_.piece_of_.data();
+    const std::int32_t* piece_of = labels != nullptr ? labels : ws_.piece_of_.data();
     for (int k = 0; k < count; ++k) {
       parent[k] = k;
       LowHigh(work + pieces[k].offset, pieces[k].count, &ws_.low_[k], &ws_.high_[k]);
-      ws_.has_chroma_[k] = o_.join_colour > 0.0 &&
-                           MeanChroma(work + pieces[k].offset, pieces[k].count, &ws_.chroma_[k]);
-      for (int j = 0; j < pieces[k].count; ++j) piece_of[work[pieces[k].offset + j]] = k;
+      ws_.has_chroma_[k] = kChromaUnknown;  // computed when first needed (JoinGroup)
+      if (labels != nullptr) continue;
+      for (int j = 0; j < pieces[k].count; ++j) ws_.piece_of_[work[pieces[k].offset + j]] = k;
     }
     const float tol = static_cast<float>(o_.join_tolerance);
     int joins = 0;
@@ -243,8 +248,8 @@ class RegionPass {
         if (JoinGroup(work, pieces, count, c, ref, tol, &joins)) break;
       }
     }
-    for (int k = 0; k < count; ++k) {
-      for (int j = 0; j < pieces[k].count; ++j) piece_of[work[pieces[k].offset + j]] = -1;
+    for (int k = 0; k < count && labels == nullptr; ++k) {
+      for (int j = 0; j < pieces[k].count; ++j) ws_.piece_of_[work[pieces[k].offset + j]] = -1;
     }
     return joins;
   }
@@ -257,8 +262,14 @@ class RegionPass {
     const std::int32_t* cp = work + pieces[c].offset;
     for (int k = 0; k < count; ++k) {
       // Colours agree, or either piece has none (depth alone decides).
-      ws_.same_[k] = k == ref || !ws_.has_chroma_[k] || !ws_.has_chroma_[ref] ||
-                     (ws_.chroma_[k] - ws_.chroma_[ref]).norm() <= o_.join_colour;
+      ws_.same_[k] = 1;
+      if (k == ref || o_.join_colour <= 0.0 || ws_.border_[k] < kJoinBorderPx ||
+          !IsBelow(k, c, tol)) {
+        continue;
+      }
+      if (HasChroma(work, pieces, k) && HasChroma(work, pieces, ref)) {
+        ws_.same_[k] = (ws_.chroma_[k] - ws_.chroma_[ref]).norm() <= o_.join_colour;
+      }
     }
     int members = 0, total = 0;
     for (int k = 0; k < count; ++k) {
@@ -320,6 +331,15 @@ class RegionPass {
     return ws_.border_[k] >= kJoinBorderPx && IsBelow(k, c, tol) &&
            std::abs(ws_.high_[k] - ws_.high_[ref]) <= tol && ws_.same_[k];
   }
+  // Piece k's mean chromaticity into ws_.chroma_[k], once per run; false when it has none.
+  bool HasChroma(const std::int32_t* work, const ObjectSpan* pieces, int k) {
+    if (ws_.has_chroma_[k] == kChromaUnknown) {
+      ws_.has_chroma_[k] = MeanChroma(work + pieces[k].offset, pieces[k].count, &ws_.chroma_[k])
+                               ? kChromaYes
+                               : kChromaNo;
+    }
+    return ws_.has_chroma_[k] == kChromaYes;
+  }
   // The mean chromaticity (r, g over r + g + b) of the pixels of pixels[0, n) bright enough
   // to have one; false when none is or the cloud has no colour.
   bool MeanChroma(const std::int32_t* pixels, int n, Eigen::Vector2f* chroma) const {
@@ -347,7 +367,7 @@ class RegionPass {
     for (int j = 0; j < n; ++j) {
       const Point3f& p = cloud_[static_cast<std::size_t>(pixels[j])];
       if (!IsFinite(p)) continue;
-      const int b = static_cast<int>((n_.dot(p) + d_) / kBin);
+      const int b = static_cast<int>((n_.dot(p) + d_) * kInvBin);
       ++hist[std::clamp(b, 0, RegionWorkspace::kBins - 1)];
       ++finite;
     }
@@ -557,7 +577,10 @@ Status RunRegions(const RegionOptions& options, const RegionInput& input,
     }
   }
   if (options.join && piece_count >= 3) {
-    result->joins = pass.JoinUnder(work, pieces, piece_count, W, H);
+    // Without a split the pieces are the segmentation's objects, in its order: its label
+    // image says which pixel is in which.
+    result->joins = pass.JoinUnder(work, pieces, piece_count, W, H,
+                                   result->splits == 0 ? segment->labels : nullptr);
   }
   if (result->splits == 0 && result->joins == 0) return fail(Status::Ok());
 

@@ -133,10 +133,10 @@ class RegionWorkspace {
   // object, and the output order; per pixel the piece it is in (-1 outside, reset after).
   std::vector<float> low_, high_;
   std::vector<std::int32_t> parent_, border_, order_, group_size_;
-  std::vector<std::uint8_t> same_;   // per piece: its colour agrees with the reference's
-  std::vector<std::uint8_t> tried_;  // per piece: tried as the reference
-  std::vector<std::uint8_t> has_chroma_;
-  std::vector<Eigen::Vector2f> chroma_;  // per piece: mean chromaticity (r, g over the sum)
+  std::vector<std::uint8_t> same_;        // per piece: its colour agrees with the reference's
+  std::vector<std::uint8_t> tried_;       // per piece: tried as the reference
+  std::vector<std::uint8_t> has_chroma_;  // per piece: not yet known, none, chroma_ holds it
+  std::vector<Eigen::Vector2f> chroma_;   // per piece: mean chromaticity (r, g over the sum)
   std::vector<std::int32_t> piece_of_;
 };
 
