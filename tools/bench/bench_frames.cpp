@@ -16,16 +16,16 @@
 // frames of each set and of all frames. "fit/object" is a frame's fit time over its fitted
 // objects. --verbose prints each frame's figures.
 //
-// --no-regions turns the region pass (perception/regions.hpp) off; it runs inside the
-// "segment" stage, so the two runs' segment columns give its cost. --no-coverage turns the
-// fit's free-space check off (fit.refine_coverage: false): the fit column without it;
-// --hypotheses turns fit.orientation_hypotheses on.
+// --no-regions turns the region pass (perception/regions.hpp) off, --no-join only its join
+// under (step 4); it runs inside the "segment" stage, so the runs' segment columns give its
+// cost. --no-coverage turns the fit's free-space check off (fit.refine_coverage: false):
+// the fit column without it; --hypotheses turns fit.orientation_hypotheses on.
 //
 // --grasp-dump FILE writes every frame's grasps as hex floats (grasp_dump.hpp), to compare
 // two builds' output to the bit.
 //
 //   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions]
-//   [--no-coverage] [--hypotheses] [--grasp-dump FILE] [DATA_DIR]
+//   [--no-join] [--no-coverage] [--hypotheses] [--grasp-dump FILE] [DATA_DIR]
 #include <time.h>
 
 #include <algorithm>
@@ -142,7 +142,7 @@ struct Column {
 int Usage() {
   std::fprintf(stderr,
                "usage: bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions] "
-               "[--no-coverage] [--hypotheses] [--grasp-dump FILE] [DATA_DIR]\n");
+               "[--no-join] [--no-coverage] [--hypotheses] [--grasp-dump FILE] [DATA_DIR]\n");
   return 2;
 }
 
@@ -150,6 +150,7 @@ int Run(int argc, char** argv) {
   long reps = 5, scenes = 30, seed = 1;
   bool verbose = false;
   bool regions = true;      // --no-regions: the region pass off (its cost is in "segment")
+  bool join = true;         // --no-join: the region pass's join under (step 4) off
   bool coverage = true;     // --no-coverage: fit.refine_coverage off
   bool hypotheses = false;  // --hypotheses: fit.orientation_hypotheses on
   std::string dir = SQGRASP_DATA_DIR;
@@ -176,6 +177,8 @@ int Run(int argc, char** argv) {
         std::fprintf(stderr, "bench_frames: cannot write %s\n", argv[i]);
         return 2;
       }
+    } else if (!std::strcmp(argv[i], "--no-join")) {
+      join = false;
     } else if (argv[i][0] == '-') {
       return Usage();
     } else {
@@ -199,6 +202,7 @@ int Run(int argc, char** argv) {
     options.regions.enabled = regions;
     options.fit.refine_coverage = coverage;
     options.fit.orientation_hypotheses = hypotheses;
+    options.regions.join = join;
     Pipeline pipeline{options};
     FrameResult result = pipeline.MakeResult();
     for (const std::string& path : files) {
@@ -234,6 +238,7 @@ int Run(int argc, char** argv) {
     options.regions.enabled = regions;
     options.fit.refine_coverage = coverage;
     options.fit.orientation_hypotheses = hypotheses;
+    options.regions.join = join;
     options.camera.has_extrinsics = true;
     options.camera.X_WC = CameraLookingAt(table.TopCenter(), camera);
     Pipeline pipeline{options};
