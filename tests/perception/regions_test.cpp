@@ -35,6 +35,19 @@ struct Stages : testing::SegmentStages {
     return RunRegions(region_options, RegionInput{&cloud, &normals, &plane.plane}, region_ws,
                       &segment, &regions);
   }
+  // After Run(): segments `cloud` again (then `segments` objects, when given) and runs the
+  // region pass on it once more, expecting no allocation in the pass.
+  Status RegionsAgainCountingAllocations(const OrganizedCloud& cloud, int segments = -1) {
+    EXPECT_TRUE(RunSegment(segment_options, Input(cloud), segment_ws, &segment).ok());
+    if (segments >= 0) {
+      EXPECT_EQ(segment.object_count, segments);
+    }
+    testing::AllocationScope scope;
+    const Status s = RunRegions(region_options, RegionInput{&cloud, &normals, &plane.plane},
+                                region_ws, &segment, &regions);
+    EXPECT_EQ(scope.count(), 0u);
+    return s;
+  }
 };
 
 // A table with objects seen by the synthetic Kinect (calibrated defaults), ground truth.
@@ -58,13 +71,19 @@ struct KinectScene : testing::KinectScene {
   }
 };
 
+// A box of half extents `lower` on the table at the centre, turned by `yaw`, with a box of
+// half extents `upper` standing on its top, turned the same.
+KinectScene BoxOnABox(const Eigen::Vector3d& lower, const Eigen::Vector3d& upper, double yaw) {
+  KinectScene ks;
+  ks.AddBox(lower, 0.0, 0.0, yaw);
+  ks.AddBox(upper, 0.0, 0.0, yaw, 2.0 * lower.z());
+  return ks;
+}
+
 // A 10 x 10 x 8 cm box with an 11.6 x 6 x 5 cm box on it: the upper overhangs the lower's
 // left and right faces by 8 mm (no depth step, parallel normals: region growing crosses).
 KinectScene StackedBoxes() {
-  KinectScene ks;
-  ks.AddBox(Eigen::Vector3d(0.05, 0.05, 0.04), 0.0, 0.0, 0.3);
-  ks.AddBox(Eigen::Vector3d(0.058, 0.03, 0.025), 0.0, 0.0, 0.3, 0.08);
-  return ks;
+  return BoxOnABox(Eigen::Vector3d(0.05, 0.05, 0.04), Eigen::Vector3d(0.058, 0.03, 0.025), 0.3);
 }
 
 TEST(RegionsTest, BoxOnABoxSplits) {
@@ -239,10 +258,7 @@ TEST(RegionsTest, TwoObjectsBehindOneOccluderStayTwo) {
 // its front and back: the concave line where the upper box meets it cuts the book's top
 // on both sides, so segmentation sees the book in two pieces, one either side.
 KinectScene BoxAcrossABook() {
-  KinectScene ks;
-  ks.AddBox(Eigen::Vector3d(0.12, 0.08, 0.015), 0.0, 0.0, 0.0);
-  ks.AddBox(Eigen::Vector3d(0.04, 0.11, 0.04), 0.0, 0.0, 0.0, 0.03);
-  return ks;
+  return BoxOnABox(Eigen::Vector3d(0.12, 0.08, 0.015), Eigen::Vector3d(0.04, 0.11, 0.04), 0.0);
 }
 
 TEST(RegionsTest, PiecesOfABookUnderABoxJoin) {
@@ -280,17 +296,7 @@ TEST(RegionsTest, JoinIsAllocationFreeAndRepeatable) {
   ASSERT_EQ(st.regions.joins, 1);
   ASSERT_EQ(st.segment.object_count, 2);
   std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
-  ASSERT_TRUE(
-      RunSegment(st.segment_options, st.Input(ks.frame.cloud), st.segment_ws, &st.segment).ok());
-  EXPECT_EQ(st.segment.object_count, 3);
-  Status s;
-  {
-    testing::AllocationScope scope;
-    s = RunRegions(st.region_options, RegionInput{&ks.frame.cloud, &st.normals, &st.plane.plane},
-                   st.region_ws, &st.segment, &st.regions);
-    EXPECT_EQ(scope.count(), 0u);
-  }
-  ASSERT_TRUE(s.ok());
+  ASSERT_TRUE(st.RegionsAgainCountingAllocations(ks.frame.cloud, 3).ok());
   EXPECT_EQ(st.regions.joins, 1);
   EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
   // The joined object's pixels in raster order, labelled with it.
@@ -331,17 +337,7 @@ TEST(RegionsTest, DeterministicAndAllocationFree) {
   ASSERT_TRUE(st.regions.changed);
   const int objects = st.segment.object_count;
   std::vector<std::int32_t> first(st.segment.labels, st.segment.labels + 640 * 480);
-  // Again from the segmentation, counting allocations around the pass alone.
-  ASSERT_TRUE(
-      RunSegment(st.segment_options, st.Input(ks.frame.cloud), st.segment_ws, &st.segment).ok());
-  Status s;
-  {
-    testing::AllocationScope scope;
-    s = RunRegions(st.region_options, RegionInput{&ks.frame.cloud, &st.normals, &st.plane.plane},
-                   st.region_ws, &st.segment, &st.regions);
-    EXPECT_EQ(scope.count(), 0u);
-  }
-  ASSERT_TRUE(s.ok());
+  ASSERT_TRUE(st.RegionsAgainCountingAllocations(ks.frame.cloud).ok());
   EXPECT_EQ(st.segment.object_count, objects);
   EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
   // Spans: decreasing size, pixels labelled with their object, bounds around them.
