@@ -172,11 +172,8 @@ int Run(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--hypotheses")) {
       hypotheses = true;
     } else if (!std::strcmp(argv[i], "--grasp-dump") && i + 1 < argc) {
-      dump = std::fopen(argv[++i], "w");
-      if (dump == nullptr) {
-        std::fprintf(stderr, "bench_frames: cannot write %s\n", argv[i]);
-        return 2;
-      }
+      dump = bench::OpenGraspDump("bench_frames", argv[++i]);
+      if (dump == nullptr) return 2;
     } else if (!std::strcmp(argv[i], "--no-join")) {
       join = false;
     } else if (argv[i][0] == '-') {

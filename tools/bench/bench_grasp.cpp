@@ -262,11 +262,8 @@ int main(int argc, char** argv) {
                (!std::strcmp(argv[i + 1], "shape_yaw") || !std::strcmp(argv[i + 1], "full"))) {
       fit_full = !std::strcmp(argv[++i], "full");
     } else if (!std::strcmp(argv[i], "--grasp-dump") && i + 1 < argc) {
-      dump = std::fopen(argv[++i], "w");
-      if (dump == nullptr) {
-        std::fprintf(stderr, "bench_grasp: cannot write %s\n", argv[i]);
-        return 2;
-      }
+      dump = bench::OpenGraspDump("bench_grasp", argv[++i]);
+      if (dump == nullptr) return 2;
     } else if (!std::strcmp(argv[i], "--no-regions")) {
       no_regions = true;
     } else if (!std::strcmp(argv[i], "--no-coverage")) {

@@ -11,6 +11,13 @@
 
 namespace sqgrasp::bench {
 
+// The file of `--grasp-dump PATH`, or null after a one-line error naming `program`.
+inline std::FILE* OpenGraspDump(const char* program, const char* path) {
+  std::FILE* f = std::fopen(path, "w");
+  if (f == nullptr) std::fprintf(stderr, "%s: cannot write %s\n", program, path);
+  return f;
+}
+
 inline void DumpVector(std::FILE* f, const Eigen::Vector3d& v) {
   std::fprintf(f, " %a %a %a", v.x(), v.y(), v.z());
 }
