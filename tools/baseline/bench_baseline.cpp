@@ -133,15 +133,7 @@ Config SyntheticConfig() {
 // The frames, the same in every process.
 std::vector<FrameSpec> MakeFrames(const Options& o) {
   std::vector<FrameSpec> frames;
-  std::vector<std::string> files = {o.data_dir + "/milk_cartoon_all_small_clorox.pcd",
-                                    o.data_dir + "/table_scene_mug_stereo_textured.pcd"};
-  std::vector<std::string> mosd;
-  std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(o.data_dir + "/mosd", ec)) {
-    if (e.path().extension() == ".pcd") mosd.push_back(e.path().string());
-  }
-  std::sort(mosd.begin(), mosd.end());
-  files.insert(files.end(), mosd.begin(), mosd.end());
+  std::vector<std::string> files = bench::SharedRealClouds(o.data_dir);
   for (std::size_t i = 0; i < files.size(); ++i) {
     FrameSpec f;
     f.name = std::filesystem::path(files[i]).stem().string();

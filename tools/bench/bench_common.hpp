@@ -1,11 +1,14 @@
-// Small pieces every benchmark under tools/ uses: the median they report and the parsing
-// of their whole-number and list flags. Header-only (target sqgrasp_bench_common).
+// Small pieces every benchmark under tools/ uses: the median they report, the parsing of
+// their whole-number and list flags, the shared real clouds they run on. Header-only
+// (target sqgrasp_bench_common).
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
+#include <system_error>
 #include <vector>
 
 namespace sqgrasp::bench {
@@ -37,6 +40,24 @@ std::string ForEachListItem(const std::string& list, Take take) {
     from = comma + 1;
   }
   return "";
+}
+
+// The shared real clouds of the data folder `dir` (../shared/data; its README): the milk and
+// mug scenes, then every mOSD scene of dir/mosd in name order. *mosd_count: how many mOSD
+// scenes were found (0 when the folder is missing or holds no .pcd file).
+inline std::vector<std::string> SharedRealClouds(const std::string& dir,
+                                                 int* mosd_count = nullptr) {
+  std::vector<std::string> files = {dir + "/milk_cartoon_all_small_clorox.pcd",
+                                    dir + "/table_scene_mug_stereo_textured.pcd"};
+  std::vector<std::string> mosd;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/mosd", ec)) {
+    if (e.path().extension() == ".pcd") mosd.push_back(e.path().string());
+  }
+  std::sort(mosd.begin(), mosd.end());
+  files.insert(files.end(), mosd.begin(), mosd.end());
+  if (mosd_count != nullptr) *mosd_count = static_cast<int>(mosd.size());
+  return files;
 }
 
 }  // namespace sqgrasp::bench

@@ -184,15 +184,7 @@ int Run(int argc, char** argv) {
   }
 
   // The real clouds.
-  std::vector<std::string> files = {dir + "/milk_cartoon_all_small_clorox.pcd",
-                                    dir + "/table_scene_mug_stereo_textured.pcd"};
-  std::vector<std::string> mosd;
-  std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(dir + "/mosd", ec)) {
-    if (e.path().extension() == ".pcd") mosd.push_back(e.path().string());
-  }
-  std::sort(mosd.begin(), mosd.end());
-  files.insert(files.end(), mosd.begin(), mosd.end());
+  std::vector<std::string> files = bench::SharedRealClouds(dir);
   Column real{"real", {}};
   {
     PipelineOptions options;

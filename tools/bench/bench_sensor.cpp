@@ -498,21 +498,12 @@ int Run(int argc, char** argv) {
       dir = argv[i];
     }
   }
-  std::vector<std::string> files;
-  for (const char* name :
-       {"milk_cartoon_all_small_clorox.pcd", "table_scene_mug_stereo_textured.pcd"})
-    files.push_back(dir + "/" + name);
-  std::vector<std::string> mosd;
-  std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(dir + "/mosd", ec)) {
-    if (e.path().extension() == ".pcd") mosd.push_back(e.path().string());
-  }
-  if (ec || mosd.empty()) {
+  int mosd_count = 0;
+  const std::vector<std::string> files = bench::SharedRealClouds(dir, &mosd_count);
+  if (mosd_count == 0) {
     std::fprintf(stderr, "bench_sensor: %s/mosd: no .pcd files\n", dir.c_str());
     return 2;
   }
-  std::sort(mosd.begin(), mosd.end());
-  files.insert(files.end(), mosd.begin(), mosd.end());
 
   Pipeline pipeline{PipelineOptions{}};
   FrameResult result = pipeline.MakeResult();
