@@ -38,6 +38,7 @@ plane:
   sample_size: 4000           # points in the deterministic subsample
   max_planes: 4               # candidate planes extracted one after another
   min_inliers: 2000           # inliers over the whole cloud for a support plane
+  refine_stride: 2            # the full-cloud refine takes every 2nd block of 256 points (1: all)
   max_tilt_deg: 40.0          # largest angle between the plane normal and "up"
   # "Up" in the camera frame when camera.extrinsics is absent (then world z is used):
   # the table normal seen from 60 degrees of elevation; any elevation 20-100 passes.
@@ -119,6 +120,7 @@ outliers:
   min_neighbors: 6            # points in the 27 cells around a point below this: a stray
   keep_fraction: 0.2          # detached clumps smaller than this share of the largest go
   max_voxels: 16384           # voxel hash capacity per object
+  max_points: 4096            # points per object looked at and kept (an even subset of a larger one; 0: all up to capacity / 2)
 
 pose:
   centre: footprint           # footprint (at half height: circle fitted to the hull's near half

@@ -68,6 +68,7 @@ void ReadPlane(ConfigSection s, PlaneOptions& o) {
   s.Read("sample_size", o.sample_size, 10, 1 << 20);
   s.Read("max_planes", o.max_planes, 1, 32);
   s.Read("min_inliers", o.min_inliers, 3, 1 << 24);
+  s.Read("refine_stride", o.refine_stride, 1, 16);
   s.Read("max_tilt_deg", o.max_tilt_deg, 0.1, 90.0);
   double prior[3] = {o.prior_normal_C.x(), o.prior_normal_C.y(), o.prior_normal_C.z()};
   s.ReadVector("prior_normal", prior, 3, -1.0, 1.0);
@@ -172,6 +173,7 @@ void ReadOutliers(ConfigSection s, OutlierOptions& o) {
   s.Read("min_neighbors", o.min_neighbors, 1, 100000);
   s.Read("keep_fraction", o.keep_fraction, 0.0, 1.0);
   s.Read("max_voxels", o.max_voxels, 64, 1 << 22);
+  s.Read("max_points", o.max_points, 0, 1 << 22);
   s.Finish();
 }
 

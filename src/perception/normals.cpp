@@ -207,7 +207,9 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   auto sum_row = [&](int j) { return sums + static_cast<std::size_t>(j % ring) * stride; };
   for (int u = 0; u <= BW; ++u) sums[u] = NormalsWorkspace::SumCell{0.0, 0.0, 0.0, 0};
   int built = 0;  // rows [0, built] are (or were) in the ring
-  // Builds row j + 1 from row j.
+  // Builds row j + 1 from row j. Only the row's mask span adds points: left of it the
+  // running sums are zero (the row above is copied: +0.0 added changes no sum, and no sum
+  // is -0.0), right of it they are the span's totals, added to the row above cell by cell.
   auto build_row = [&](int j) {
     double rx = 0.0, ry = 0.0, rz = 0.0;
     std::int32_t rn = 0;
@@ -215,7 +217,11 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
     NormalsWorkspace::SumCell* const row = sum_row(j + 1);
     row[0] = NormalsWorkspace::SumCell{0.0, 0.0, 0.0, 0};
     const int i0 = (bv0 + j) * W + bu0;
-    for (int u = 0; u < BW; ++u) {
+    const int s0 = span_u0[bv0 + j] - bu0, s1 = span_u1[bv0 + j] - bu0;
+    const int left = s1 < s0 ? BW : s0;  // cells [1, left] take the row above as it is
+    std::memcpy(static_cast<void*>(row + 1), up + 1,
+                sizeof(NormalsWorkspace::SumCell) * static_cast<std::size_t>(left));
+    for (int u = left; u <= s1; ++u) {
       const int i = i0 + u;
       if (used(i)) {
         const Point3f& p = cloud[i];
@@ -227,14 +233,17 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
       row[u + 1] = NormalsWorkspace::SumCell{up[u + 1].x + rx, up[u + 1].y + ry, up[u + 1].z + rz,
                                              up[u + 1].n + rn};
     }
+    for (int u = std::max(left, s1 + 1); u < BW; ++u) {
+      row[u + 1] = NormalsWorkspace::SumCell{up[u + 1].x + rx, up[u + 1].y + ry, up[u + 1].z + rz,
+                                             up[u + 1].n + rn};
+    }
   };
   // Mean of the used points in the box of half-size r around (u, v) (box coordinates),
-  // clamped to the work box: no pixel outside it is used.
-  auto box_mean = [&](int u, int v, int r, Point3f* out) {
+  // clamped to the work box: no pixel outside it is used. `top` and `bottom` are the table
+  // rows of the box's first row and of the row after its last (sum_row(v0), sum_row(v1 + 1)).
+  auto box_mean = [&](int u, int r, const NormalsWorkspace::SumCell* top,
+                      const NormalsWorkspace::SumCell* bottom, Point3f* out) {
     const int u0 = std::max(0, u - r), u1 = std::min(BW - 1, u + r);
-    const int v0 = std::max(0, v - r), v1 = std::min(BH - 1, v + r);
-    const NormalsWorkspace::SumCell* const top = sum_row(v0);
-    const NormalsWorkspace::SumCell* const bottom = sum_row(v1 + 1);
     const NormalsWorkspace::SumCell& a = top[u0];
     const NormalsWorkspace::SumCell& b = top[u1 + 1];
     const NormalsWorkspace::SumCell& c = bottom[u0];
@@ -253,6 +262,11 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
   const int reach = std::max(R, 1);  // the largest box the smoothing takes
   for (int v = 0; v < BH; ++v) {
     for (const int last = std::min(BH, v + reach + 1); built < last; ++built) build_row(built);
+    // The table rows of this row's boxes, half-size R and 1.
+    const NormalsWorkspace::SumCell* const top_r = sum_row(std::max(0, v - R));
+    const NormalsWorkspace::SumCell* const bottom_r = sum_row(std::min(BH - 1, v + R) + 1);
+    const NormalsWorkspace::SumCell* const top_1 = sum_row(std::max(0, v - 1));
+    const NormalsWorkspace::SumCell* const bottom_1 = sum_row(std::min(BH - 1, v + 1) + 1);
     for (int u = span_u0[bv0 + v] - bu0; u <= span_u1[bv0 + v] - bu0; ++u) {
       const int i = (bv0 + v) * W + bu0 + u;
       ws.smoothed_[i] = NanPoint();
@@ -262,9 +276,10 @@ Status RunNormals(const NormalsOptions& options, const NormalsInput& input, Norm
       // A box that straddles a depth edge drags the mean off the surface: shrink it.
       const float tolerance = 0.5f * step * p.z();
       Point3f s;
-      if (R > 1 && box_mean(u, v, R, &s) && std::abs(s.z() - p.z()) <= tolerance) {
+      if (R > 1 && box_mean(u, R, top_r, bottom_r, &s) && std::abs(s.z() - p.z()) <= tolerance) {
         ws.smoothed_[i] = s;
-      } else if (R >= 1 && box_mean(u, v, 1, &s) && std::abs(s.z() - p.z()) <= tolerance) {
+      } else if (R >= 1 && box_mean(u, 1, top_1, bottom_1, &s) &&
+                 std::abs(s.z() - p.z()) <= tolerance) {
         ws.smoothed_[i] = s;
       } else {
         ws.smoothed_[i] = p;

@@ -52,11 +52,15 @@ Status OutlierOptions::Validate() const {
                          "outliers: need min_neighbors >= 1, keep_fraction in [0, 1], "
                          "max_voxels >= 64");
   }
+  if (max_points != 0 && max_points < 64) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "outliers.max_points must be 0 (no bound) or >= 64, got %d", max_points);
+  }
   return Status::Ok();
 }
 
 OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points)
-    : max_points_(max_points) {
+    : max_points_(options.max_points > 0 ? std::min(max_points, options.max_points) : max_points) {
   int slots = 64;
   while (slots < 2 * options.max_voxels) slots *= 2;
   mask_ = slots - 1;
@@ -66,7 +70,7 @@ OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points
   parent_.assign(static_cast<std::size_t>(slots), 0);
   component_points_.assign(static_cast<std::size_t>(slots), 0);
   used_slots_.assign(static_cast<std::size_t>(options.max_voxels), 0);
-  point_slot_.assign(static_cast<std::size_t>(std::max(max_points, 1)), 0);
+  point_slot_.assign(static_cast<std::size_t>(std::max(max_points_, 1)), 0);
   neighbour_slots_.assign(static_cast<std::size_t>(options.max_voxels) * kNeighbourhood, 0);
   neighbour_count_.assign(static_cast<std::size_t>(options.max_voxels), 0);
 }
@@ -91,6 +95,7 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
     return fail(Status::Error(StatusCode::kInvalidArgument, "outliers: no input"));
   }
   const int budget = std::min({input.max_visible > 0 ? input.max_visible : object->capacity() / 2,
+                               options.max_points > 0 ? options.max_points : object->capacity(),
                                object->capacity(), ws.max_points_});
   const int n = input.count;
   const int m = std::min(n, budget);
@@ -198,14 +203,20 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       ws.neighbours_[s] = sum;
       ws.neighbour_count_[u] = static_cast<std::int8_t>(listed);
     }
+    // Dense: at least min_neighbors x m / n points of the subset in the neighbourhood (the
+    // whole object's density on its even subset; min_neighbors itself when m == n).
+    const std::int64_t need = static_cast<std::int64_t>(options.min_neighbors) * m;
+    const auto sparse = [&](int s) {
+      return static_cast<std::int64_t>(ws.neighbours_[s]) * n < need;
+    };
     for (int u = 0; u < used; ++u) {
       const int s = ws.used_slots_[u];
-      if (ws.neighbours_[s] < options.min_neighbors) continue;
+      if (sparse(s)) continue;
       const std::int32_t* const list =
           &ws.neighbour_slots_[static_cast<std::size_t>(u) * kNeighbourhood];
       for (int l = 0; l < ws.neighbour_count_[u]; ++l) {
         const int t = list[l];
-        if (ws.neighbours_[t] < options.min_neighbors) continue;
+        if (sparse(t)) continue;
         const int a = ws.Find(s), b = ws.Find(t);
         if (a != b) ws.parent_[std::max(a, b)] = std::min(a, b);
       }
@@ -213,7 +224,7 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
     // Points per component, summed per dense voxel (each point of the subset has its voxel).
     for (int u = 0; u < used; ++u) {
       const int s = ws.used_slots_[u];
-      if (ws.neighbours_[s] < options.min_neighbors) continue;
+      if (sparse(s)) continue;
       ws.component_points_[ws.Find(s)] += ws.counts_[s];
     }
     int largest = 0;
@@ -225,7 +236,7 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
     for (int k = 0; k < m; ++k) {
       const int s = ws.point_slot_[k];
       if (s < 0) continue;
-      if (ws.neighbours_[s] < options.min_neighbors) {
+      if (sparse(s)) {
         ++result->removed_sparse;
       } else if (ws.component_points_[ws.Find(s)] < min_component) {
         ++result->removed_detached;

@@ -124,6 +124,10 @@ Status PlaneOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument,
                          "plane.max_tilt_deg must be in (0, 90], got %g", max_tilt_deg);
   }
+  if (refine_stride < 1 || refine_stride > 16) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "plane.refine_stride must be in [1, 16], got %d", refine_stride);
+  }
   if (!(prior_normal_C.allFinite() && prior_normal_C.norm() > 1e-6)) {
     return Status::Error(StatusCode::kInvalidArgument, "plane.prior_normal must be non-zero");
   }
@@ -365,10 +369,13 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
   }
 
   // 4. Refine on the full cloud: one least-squares pass over all points within the band
-  // of the subsample's plane (which is already within noise of the final one).
+  // of the subsample's plane (which is already within noise of the final one), of every
+  // refine_stride-th block of kScanBlock points (a block is 256 pixels of one or two rows:
+  // the blocks taken lie all over the frame).
   Plane plane = ws.candidates_[chosen].plane;
   long inliers = 0;
   std::int64_t finite_points = 0;
+  std::size_t scanned = 0;
   {
     // Per block: the finite test and the band test of every point in one loop (a point is
     // finite exactly when the double sum of its coordinates is), then the band's points
@@ -376,8 +383,10 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
     Moments mom;
     std::int64_t in_band[kScanBlock];
     const Point3f* points = cloud.data();
-    for (std::size_t b0 = 0; b0 < total; b0 += kScanBlock) {
+    const std::size_t stride = static_cast<std::size_t>(options.refine_stride) * kScanBlock;
+    for (std::size_t b0 = 0; b0 < total; b0 += stride) {
       const int len = static_cast<int>(std::min<std::size_t>(kScanBlock, total - b0));
+      scanned += static_cast<std::size_t>(len);
       const Point3f* block = points + b0;
       if (ScanBand(plane, block, len, thr, in_band, &finite_points) == 0) continue;
       for (int k = 0; k < len; ++k) {
@@ -387,6 +396,12 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
     inliers = mom.count;
     Plane refined;
     if (mom.Fit(plane.n, &refined)) plane = refined;
+  }
+  // The counts of the whole cloud, estimated from the blocks scanned.
+  if (scanned > 0 && scanned < total) {
+    const double scale = static_cast<double>(total) / static_cast<double>(scanned);
+    inliers = std::lround(static_cast<double>(inliers) * scale);
+    finite_points = std::llround(static_cast<double>(finite_points) * scale);
   }
   result->finite_points = static_cast<int>(finite_points);
   plane.OrientTowardsOrigin();

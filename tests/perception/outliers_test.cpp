@@ -97,6 +97,54 @@ TEST(OutliersTest, BudgetTakesAnEvenSubset) {
   EXPECT_EQ(object.points[0], cloud[0]);
 }
 
+TEST(OutliersTest, BoundedSubsetRemovesWhatTheWholeObjectWould) {
+  // The patch's 2,625 points on a subset of 1,000: the strays and the detached clump still
+  // go (the density test scales with the subset), at most 1,000 points are kept, evenly
+  // over the patch (its centroid and extent within 2 mm of the whole run's), every run the
+  // same.
+  std::vector<std::int32_t> idx;
+  const OrganizedCloud cloud = Patch(&idx);
+  const int n = static_cast<int>(idx.size());
+  OutlierOptions whole;
+  whole.max_points = 0;
+  OutlierOptions bounded;
+  bounded.max_points = 1000;
+  ASSERT_TRUE(bounded.Validate().ok());
+  OutlierWorkspace ws_whole(whole, 4000), ws(bounded, 4000);
+  ObjectCloud a(8000), b(8000), c(8000);
+  OutlierResult ra, rb, rc;
+  ASSERT_TRUE(RunOutliers(whole, OutlierInput{&cloud, idx.data(), n, 0}, ws_whole, &a, &ra).ok());
+  ASSERT_TRUE(RunOutliers(bounded, OutlierInput{&cloud, idx.data(), n, 0}, ws, &b, &rb).ok());
+  ASSERT_TRUE(RunOutliers(bounded, OutlierInput{&cloud, idx.data(), n, 0}, ws, &c, &rc).ok());
+  EXPECT_EQ(ra.kept, 51 * 51);
+  EXPECT_EQ(rb.considered, 1000);
+  EXPECT_LE(rb.kept, 1000);
+  EXPECT_GE(rb.kept, 1000 - 8 - 16);
+  for (int i = 0; i < b.visible; ++i) {
+    ASSERT_LE(b.points[i].x(), 0.1f + 1e-6f);  // no clump point (x >= 0.15)
+    ASSERT_GE(b.points[i].x(), -1e-6f);        // no stray (x <= -0.05)
+  }
+  auto centroid = [](const ObjectCloud& o) {
+    Eigen::Vector3d s = Eigen::Vector3d::Zero();
+    for (int i = 0; i < o.visible; ++i) s += o.points[i].cast<double>();
+    return Eigen::Vector3d(s / o.visible);
+  };
+  auto extent = [](const ObjectCloud& o) {
+    Eigen::Vector3f lo = o.points[0], hi = o.points[0];
+    for (int i = 1; i < o.visible; ++i) {
+      lo = lo.cwiseMin(o.points[i]);
+      hi = hi.cwiseMax(o.points[i]);
+    }
+    return Eigen::Vector3f(hi - lo);
+  };
+  EXPECT_LT((centroid(a) - centroid(b)).norm(), 0.002);
+  EXPECT_LT((extent(a) - extent(b)).norm(), 0.002f);
+  ASSERT_EQ(b.visible, c.visible);
+  for (int i = 0; i < b.visible; ++i) ASSERT_EQ(b.points[i], c.points[i]);
+  bounded.max_points = 10;
+  EXPECT_FALSE(bounded.Validate().ok());
+}
+
 TEST(OutliersTest, VoxelOverflowKeepsPointsAndSaysSo) {
   std::vector<std::int32_t> idx;
   const OrganizedCloud cloud = Patch(&idx);

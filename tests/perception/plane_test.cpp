@@ -63,6 +63,34 @@ TEST(PlaneTest, DeterministicBitForBit) {
   EXPECT_EQ(a.hypotheses, b.hypotheses);
 }
 
+TEST(PlaneTest, RefineOnEveryOtherBlockMatchesTheFullRefine) {
+  // The default refine (every 2nd block of 256 points) against the one over every point:
+  // the same plane within noise, the inlier and finite counts estimated within 2 %.
+  for (double elevation : {35.0, 70.0}) {
+    const Rendered r = TableScene(elevation, 1.4e-3);
+    PlaneOptions full;
+    full.refine_stride = 1;
+    const PlaneOptions strided;
+    ASSERT_EQ(strided.refine_stride, 2);
+    PlaneWorkspace ws(full);
+    PlaneResult a, b, c;
+    ASSERT_TRUE(RunPlane(full, PlaneInput{&r.cloud, nullptr}, ws, &a).ok());
+    ASSERT_TRUE(RunPlane(strided, PlaneInput{&r.cloud, nullptr}, ws, &b).ok());
+    ASSERT_TRUE(RunPlane(strided, PlaneInput{&r.cloud, nullptr}, ws, &c).ok());
+    EXPECT_LT(AngleBetween(a.plane.n, b.plane.n), 0.05 * kPi / 180) << elevation;
+    EXPECT_NEAR(a.plane.d, b.plane.d, 5e-4);
+    EXPECT_NEAR(b.inliers, a.inliers, 0.02 * a.inliers);
+    EXPECT_NEAR(b.finite_points, a.finite_points, 0.02 * a.finite_points);
+    // Deterministic.
+    EXPECT_EQ(std::memcmp(b.plane.n.data(), c.plane.n.data(), sizeof(double) * 3), 0);
+    EXPECT_EQ(b.plane.d, c.plane.d);
+    EXPECT_EQ(b.inliers, c.inliers);
+  }
+  PlaneOptions bad;
+  bad.refine_stride = 0;
+  EXPECT_FALSE(bad.Validate().ok());
+}
+
 TEST(PlaneTest, AllNanFrameIsDegenerate) {
   OrganizedCloud cloud(640, 480, false);
   const PlaneOptions options;

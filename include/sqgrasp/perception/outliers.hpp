@@ -8,8 +8,12 @@
 //  2. detached clumps: voxels are joined 26-connected and only the component holding most
 //     points is kept when others are smaller than keep_fraction of it (a stray blob of
 //     another surface that the region growing let through a thin bridge).
-// The budget: at most `max_visible` points are looked at (an evenly spaced subset of the
-// object's pixels when it has more), so the cost per object is bounded whatever its size.
+// The budget: at most `max_points` points are looked at (and `max_visible` of the input, when
+// it sets one): an evenly spaced subset of the object's pixels when it has more, so the cost
+// per object (here and in pose, mirroring and the grasp planner's obstacle points, which see
+// only the kept points) is bounded whatever its size. On a subset the density test scales
+// with it: a point is dense when its neighbourhood holds min_neighbors x (subset / object)
+// points of the subset, the same density the whole object would need.
 // The kept points are written, in the object's pixel order, into an ObjectCloud whose
 // second half is left for mirroring.
 #pragma once
@@ -28,6 +32,10 @@ struct OutlierOptions {
   int min_neighbors{6};       // points in the 27 voxels around a point, itself included
   double keep_fraction{0.2};  // components smaller than this share of the largest go
   int max_voxels{16384};      // hash capacity (power of two used internally)
+  // The most points of one object looked at and kept (an even subset of a larger object;
+  // 0: no bound but the cloud's capacity / 2). The median real object is about 6,000
+  // pixels, a laptop-sized one 20,000.
+  int max_points{4096};
 
   Status Validate() const;
 };
@@ -50,7 +58,8 @@ struct OutlierResult {
 class OutlierWorkspace {
  public:
   OutlierWorkspace() = default;
-  // `max_points`: the most points one call will look at.
+  // `max_points`: the most points one call will look at (further bounded by
+  // options.max_points when that is set).
   OutlierWorkspace(const OutlierOptions& options, int max_points);
 
  private:

@@ -41,7 +41,10 @@ struct PlaneOptions {
   // degrees is accepted while a wall seen from 20 degrees or more is not. Normalised on use.
   Eigen::Vector3d prior_normal_C{0.0, -0.5, -0.8660254037844386};
   double above_band{0.3};  // points this far above a candidate (m) count as objects on it
-  std::uint64_t seed{1};   // RANSAC PRNG seed
+  // The full-cloud refine looks at every refine_stride-th block of 256 points (1: all of
+  // them); inliers and finite_points are then its counts times the share it skipped.
+  int refine_stride{2};
+  std::uint64_t seed{1};  // RANSAC PRNG seed
 
   // OK, or kInvalidArgument naming the first bad value.
   Status Validate() const;
@@ -61,7 +64,9 @@ struct PlaneResult {
   Plane plane;           // n.p_C + d = 0, n towards the camera
   int inliers{0};        // points of the full cloud within distance_threshold of the
                          // subsample's plane, on which `plane` is the least-squares fit
-  int finite_points{0};  // finite points in the input (when a candidate plane was found)
+                         // (an estimate from the refine's blocks, see refine_stride)
+  int finite_points{0};  // finite points in the input (when a candidate plane was found;
+                         // the same estimate)
   int candidates{0};     // planes the sequential RANSAC extracted
   double tilt_rad{0.0};  // angle between n and "up" (world z or the prior)
   int hypotheses{0};     // RANSAC hypotheses evaluated, all candidates together
