@@ -60,7 +60,11 @@ Status OutlierOptions::Validate() const {
 }
 
 OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points)
-    : max_points_(options.max_points > 0 ? std::min(max_points, options.max_points) : max_points) {
+    : max_points_(max_points) {
+  // The most points one call looks at: the even subset of options.max_points and the
+  // silhouette beside it, at most as many again.
+  const int picks = options.max_points > 0 ? std::min(max_points, options.max_points) : max_points;
+  const int considered = std::max(std::min(max_points, 2 * picks), 1);
   int slots = 64;
   while (slots < 2 * options.max_voxels) slots *= 2;
   mask_ = slots - 1;
@@ -70,7 +74,8 @@ OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points
   parent_.assign(static_cast<std::size_t>(slots), 0);
   component_points_.assign(static_cast<std::size_t>(slots), 0);
   used_slots_.assign(static_cast<std::size_t>(options.max_voxels), 0);
-  point_slot_.assign(static_cast<std::size_t>(std::max(max_points_, 1)), 0);
+  point_slot_.assign(static_cast<std::size_t>(considered), 0);
+  subset_.assign(static_cast<std::size_t>(considered), 0);
   neighbour_slots_.assign(static_cast<std::size_t>(options.max_voxels) * kNeighbourhood, 0);
   neighbour_count_.assign(static_cast<std::size_t>(options.max_voxels), 0);
 }
@@ -94,19 +99,40 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
   if (input.cloud == nullptr || (input.count > 0 && input.indices == nullptr)) {
     return fail(Status::Error(StatusCode::kInvalidArgument, "outliers: no input"));
   }
-  const int budget = std::min({input.max_visible > 0 ? input.max_visible : object->capacity() / 2,
-                               options.max_points > 0 ? options.max_points : object->capacity(),
-                               object->capacity(), ws.max_points_});
+  // At most `limit` points are looked at: the input's budget (half the cloud's capacity, or
+  // max_visible), the workspace's. Of them at most options.max_points evenly spaced ones.
+  const int limit =
+      std::min({input.max_visible > 0 ? input.max_visible : object->capacity() / 2,
+                object->capacity(), ws.max_points_, static_cast<int>(ws.subset_.size())});
+  const int picks = options.max_points > 0 ? std::min(limit, options.max_points) : limit;
   const int n = input.count;
-  const int m = std::min(n, budget);
-  result->considered = m;
+  int m = std::min(n, picks);
   const OrganizedCloud& cloud = *input.cloud;
-  // The k-th point of the evenly spaced subset (every point when within the budget: no
-  // division per access).
+  // Every point when within the budget; else the subset: point k n / m for k < m and, while
+  // there is room beside those, the first and the last pixel of the object in every image
+  // row (its silhouette, which the pose's hull is made of), in pixel order (the object's
+  // pixels are in raster order).
   const bool whole = m == n;
+  if (!whole) {
+    const int W = std::max(cloud.width(), 1);
+    std::int32_t* const subset = ws.subset_.data();
+    int taken = 0, k = 0;
+    long next = 0;  // the index of pick k
+    std::int32_t row_end = -1;
+    for (int i = 0; i < n; ++i) {
+      const std::int32_t px = input.indices[i];
+      const bool pick = i == next && k < m;
+      if (pick) next = static_cast<long>(++k) * n / m;
+      const bool first = px >= row_end;
+      if (first) row_end = (px / W + 1) * W;
+      const bool last = i + 1 == n || input.indices[i + 1] >= row_end;
+      if (pick || ((first || last) && taken + (m - k) < limit)) subset[taken++] = px;
+    }
+    m = taken;
+  }
+  result->considered = m;
   auto point = [&](int k) -> const Point3f& {
-    const long idx = whole ? k : static_cast<long>(k) * n / std::max(m, 1);
-    return cloud[static_cast<std::size_t>(input.indices[idx])];
+    return cloud[static_cast<std::size_t>(whole ? input.indices[k] : ws.subset_[k])];
   };
   auto copy_all = [&]() {
     int kept = 0;

@@ -98,8 +98,8 @@ TEST(OutliersTest, BudgetTakesAnEvenSubset) {
 }
 
 TEST(OutliersTest, BoundedSubsetRemovesWhatTheWholeObjectWould) {
-  // The patch's 2,625 points on a subset of 1,000: the strays and the detached clump still
-  // go (the density test scales with the subset), at most 1,000 points are kept, evenly
+  // The patch's 2,625 points on a subset of 1,000 (and the silhouette): the strays and the detached
+  // clump still go (the density test scales with the subset), at most 1,000 points are kept, evenly
   // over the patch (its centroid and extent within 2 mm of the whole run's), every run the
   // same.
   std::vector<std::int32_t> idx;
@@ -117,8 +117,10 @@ TEST(OutliersTest, BoundedSubsetRemovesWhatTheWholeObjectWould) {
   ASSERT_TRUE(RunOutliers(bounded, OutlierInput{&cloud, idx.data(), n, 0}, ws, &b, &rb).ok());
   ASSERT_TRUE(RunOutliers(bounded, OutlierInput{&cloud, idx.data(), n, 0}, ws, &c, &rc).ok());
   EXPECT_EQ(ra.kept, 51 * 51);
-  EXPECT_EQ(rb.considered, 1000);
-  EXPECT_LE(rb.kept, 1000);
+  // 1,000 evenly spaced and the silhouette (one row: its first and last point).
+  EXPECT_GE(rb.considered, 1000);
+  EXPECT_LE(rb.considered, 1002);
+  EXPECT_LE(rb.kept, rb.considered);
   EXPECT_GE(rb.kept, 1000 - 8 - 16);
   for (int i = 0; i < b.visible; ++i) {
     ASSERT_LE(b.points[i].x(), 0.1f + 1e-6f);  // no clump point (x >= 0.15)

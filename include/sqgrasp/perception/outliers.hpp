@@ -8,12 +8,13 @@
 //  2. detached clumps: voxels are joined 26-connected and only the component holding most
 //     points is kept when others are smaller than keep_fraction of it (a stray blob of
 //     another surface that the region growing let through a thin bridge).
-// The budget: at most `max_points` points are looked at (and `max_visible` of the input, when
-// it sets one): an evenly spaced subset of the object's pixels when it has more, so the cost
-// per object (here and in pose, mirroring and the grasp planner's obstacle points, which see
-// only the kept points) is bounded whatever its size. On a subset the density test scales
-// with it: a point is dense when its neighbourhood holds min_neighbors x (subset / object)
-// points of the subset, the same density the whole object would need.
+// The budget: of an object with more pixels, `max_points` evenly spaced ones are looked at,
+// and beside them the first and last pixel of each of its image rows (its silhouette, which
+// the pose's hull is made of; at most as many again, and within the input's `max_visible`
+// when it sets one). So the cost per object, here and in pose, mirroring and the grasp
+// planner's obstacle points (which see only the kept points), is bounded whatever its size.
+// On a subset the density test scales with it: a point is dense when its neighbourhood
+// holds min_neighbors x (subset / object) points of the subset, the whole object's density.
 // The kept points are written, in the object's pixel order, into an ObjectCloud whose
 // second half is left for mirroring.
 #pragma once
@@ -72,6 +73,7 @@ class OutlierWorkspace {
   std::vector<std::int32_t> parent_;      // union-find over slots
   std::vector<std::int32_t> used_slots_;
   std::vector<std::int32_t> point_slot_;
+  std::vector<std::int32_t> subset_;  // the pixels of the subset looked at (a large object)
   std::vector<std::int32_t> component_points_;
   // Per used voxel (used_slots_ order): the slots of its occupied 27-neighbourhood.
   std::vector<std::int32_t> neighbour_slots_;  // max_voxels x 27
