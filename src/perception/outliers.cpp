@@ -76,6 +76,8 @@ OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points
   used_slots_.assign(static_cast<std::size_t>(options.max_voxels), 0);
   point_slot_.assign(static_cast<std::size_t>(considered), 0);
   subset_.assign(static_cast<std::size_t>(considered), 0);
+  subset_pick_.assign(static_cast<std::size_t>(considered), 0);
+  silhouette_.assign(static_cast<std::size_t>(considered), Point3f::Zero());
   neighbour_slots_.assign(static_cast<std::size_t>(options.max_voxels) * kNeighbourhood, 0);
   neighbour_count_.assign(static_cast<std::size_t>(options.max_voxels), 0);
 }
@@ -111,7 +113,9 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
   // Every point when within the budget; else the subset: point k n / m for k < m and, while
   // there is room beside those, the first and the last pixel of the object in every image
   // row (its silhouette, which the pose's hull is made of), in pixel order (the object's
-  // pixels are in raster order).
+  // pixels are in raster order). Kept picks go to the object's cloud, kept silhouette
+  // pixels that are no pick to result->silhouette only (for the hull: in the cloud they
+  // would weigh the depth edges' mixed pixels several times their share).
   const bool whole = m == n;
   if (!whole) {
     const int W = std::max(cloud.width(), 1);
@@ -126,7 +130,10 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       const bool first = px >= row_end;
       if (first) row_end = (px / W + 1) * W;
       const bool last = i + 1 == n || input.indices[i + 1] >= row_end;
-      if (pick || ((first || last) && taken + (m - k) < limit)) subset[taken++] = px;
+      if (pick || ((first || last) && taken + (m - k) < limit)) {
+        ws.subset_pick_[static_cast<std::size_t>(taken)] = pick ? 1 : 0;
+        subset[taken++] = px;
+      }
     }
     m = taken;
   }
@@ -134,12 +141,26 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
   auto point = [&](int k) -> const Point3f& {
     return cloud[static_cast<std::size_t>(whole ? input.indices[k] : ws.subset_[k])];
   };
-  auto copy_all = [&]() {
-    int kept = 0;
-    for (int k = 0; k < m; ++k) {
-      if (IsFinite(point(k))) object->points[kept++] = point(k);
+  // Point k of the subset kept: into the cloud, or (a silhouette pixel only) aside.
+  int kept = 0, aside = 0;
+  auto keep = [&](int k) {
+    if (whole || ws.subset_pick_[static_cast<std::size_t>(k)]) {
+      object->points[kept++] = point(k);
+    } else {
+      ws.silhouette_[static_cast<std::size_t>(aside++)] = point(k);
     }
+  };
+  auto finish = [&]() {
     object->visible = object->total = result->kept = kept;
+    result->silhouette = ws.silhouette_.data();
+    result->silhouette_count = aside;
+  };
+  auto copy_all = [&]() {
+    kept = aside = 0;
+    for (int k = 0; k < m; ++k) {
+      if (IsFinite(point(k))) keep(k);
+    }
+    finish();
   };
   if (!options.enabled || m == 0) {
     copy_all();
@@ -258,7 +279,6 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       largest = std::max(largest, ws.component_points_[ws.used_slots_[u]]);
     }
     const double min_component = options.keep_fraction * largest;
-    int kept = 0;
     for (int k = 0; k < m; ++k) {
       const int s = ws.point_slot_[k];
       if (s < 0) continue;
@@ -267,10 +287,10 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       } else if (ws.component_points_[ws.Find(s)] < min_component) {
         ++result->removed_detached;
       } else {
-        object->points[kept++] = point(k);
+        keep(k);
       }
     }
-    object->visible = object->total = result->kept = kept;
+    finish();
   }
   for (int u = 0; u < used; ++u) ws.keys_[ws.used_slots_[u]] = kEmpty;
   result->status = status;

@@ -60,8 +60,16 @@ Status RunPose(const PoseOptions& options, const PoseInput& input, PoseWorkspace
     h_max = std::max(h_max, n.dot(p) + d);
     ws.projected_[i] = Eigen::Vector2d(e1.dot(p), e2.dot(p));
   }
-  const int ne =
-      ColumnExtremes2d(ws.projected_.data(), input.count, options.hull_bins, ws.extremes_.data());
+  const int extra = input.hull_points_C == nullptr
+                        ? 0
+                        : std::clamp(input.hull_count, 0, ws.max_points_ - input.count);
+  for (int i = 0; i < extra; ++i) {
+    const Eigen::Vector3d p = input.hull_points_C[i].cast<double>();
+    h_max = std::max(h_max, n.dot(p) + d);
+    ws.projected_[input.count + i] = Eigen::Vector2d(e1.dot(p), e2.dot(p));
+  }
+  const int ne = ColumnExtremes2d(ws.projected_.data(), input.count + extra, options.hull_bins,
+                                  ws.extremes_.data());
   const int h = ConvexHull2d(ws.extremes_.data(), ne, ws.hull_.data());
   const Rectangle2d rect = MinAreaRectangle(ws.hull_.data(), h);
   // The circle is fitted to the camera-facing half of the hull only: there the hull is the

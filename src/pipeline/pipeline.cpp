@@ -368,7 +368,8 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result,
     Report(budget, PipelineStage::kOutliers, k, t);
 
     t = Clock::now();
-    const PoseInput pose_in{o.cloud.points.data(), o.cloud.visible, plane};
+    const PoseInput pose_in{o.cloud.points.data(), o.cloud.visible, plane, o.outliers.silhouette,
+                            o.outliers.silhouette_count};
     const Status ps = RunPose(options_.pose, pose_in, pose_ws_, &o.pose);
     result->timing.pose_ms += MsSince(t);
     Report(budget, PipelineStage::kPose, k, t);

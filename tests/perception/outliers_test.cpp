@@ -120,8 +120,11 @@ TEST(OutliersTest, BoundedSubsetRemovesWhatTheWholeObjectWould) {
   // 1,000 evenly spaced and the silhouette (one row: its first and last point).
   EXPECT_GE(rb.considered, 1000);
   EXPECT_LE(rb.considered, 1002);
-  EXPECT_LE(rb.kept, rb.considered);
+  EXPECT_LE(rb.kept, 1000);  // the even picks; the silhouette aside
+  EXPECT_LE(rb.silhouette_count, 2);
+  EXPECT_LE(rb.kept + rb.silhouette_count, rb.considered);
   EXPECT_GE(rb.kept, 1000 - 8 - 16);
+  EXPECT_EQ(ra.silhouette_count, 0);
   for (int i = 0; i < b.visible; ++i) {
     ASSERT_LE(b.points[i].x(), 0.1f + 1e-6f);  // no clump point (x >= 0.15)
     ASSERT_GE(b.points[i].x(), -1e-6f);        // no stray (x <= -0.05)

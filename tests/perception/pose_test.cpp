@@ -216,6 +216,41 @@ TEST(PoseTest, CrescentIsNotRound) {
   EXPECT_LT((r.centre_footprint_C - r.centre_rectangle_C).norm(), 1e-12);
 }
 
+TEST(PoseTest, HullPointsShapeTheHullButNotTheMean) {
+  // A box's points split: every 4th in the cloud, the rest as hull points only (what the
+  // outlier stage keeps aside of a large object): the extent, yaw, height and footprint
+  // centre are those of all the points; the paper centre is the mean of the cloud's alone.
+  const BoxCloud b = MakeBox(0.4, Eigen::Vector3d(0.1, 0.05, 0.2));
+  std::vector<Point3f> cloud, hull;
+  for (std::size_t i = 0; i < b.points.size(); ++i)
+    (i % 4 == 0 ? cloud : hull).push_back(b.points[i]);
+  const PoseOptions options;
+  PoseResult all, split;
+  ASSERT_TRUE(RunPoseOn(options, b.points, b.plane, &all));
+  PoseWorkspace ws(options, static_cast<int>(b.points.size()));
+  ASSERT_TRUE(RunPose(options,
+                      PoseInput{cloud.data(), static_cast<int>(cloud.size()), b.plane, hull.data(),
+                                static_cast<int>(hull.size())},
+                      ws, &split)
+                  .ok());
+  EXPECT_LT((split.extent - all.extent).norm(), 1e-9);
+  EXPECT_LT((split.X_CO.linear() - all.X_CO.linear()).norm(), 1e-9);
+  EXPECT_NEAR(split.height, all.height, 1e-9);
+  EXPECT_LT((split.centre_footprint_C - all.centre_footprint_C).norm(), 1e-9);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Point3f& p : cloud) mean += p.cast<double>();
+  mean /= static_cast<double>(cloud.size());
+  EXPECT_LT((split.centre_paper_C - mean).norm(), 1e-12);
+  // Hull points beyond the workspace's room are left out, not written past it.
+  PoseWorkspace small(options, static_cast<int>(cloud.size()) + 10);
+  PoseResult clipped;
+  EXPECT_TRUE(RunPose(options,
+                      PoseInput{cloud.data(), static_cast<int>(cloud.size()), b.plane, hull.data(),
+                                static_cast<int>(hull.size())},
+                      small, &clipped)
+                  .ok());
+}
+
 TEST(PoseTest, RunDoesNotAllocate) {
   const BoxCloud b = MakeBox(0.4, Eigen::Vector3d(0.1, 0.05, 0.2));
   const CylinderCloud c = MakeHalfCylinder(0.03, 0.1, 0.001);  // the circle path too

@@ -11,8 +11,9 @@
 // The budget: of an object with more pixels, `max_points` evenly spaced ones are looked at,
 // and beside them the first and last pixel of each of its image rows (its silhouette, which
 // the pose's hull is made of; at most as many again, and within the input's `max_visible`
-// when it sets one). So the cost per object, here and in pose, mirroring and the grasp
-// planner's obstacle points (which see only the kept points), is bounded whatever its size.
+// when it sets one; kept aside for the pose's hull, not in the cloud). So the cost per
+// object, here and in pose, mirroring and the grasp planner's obstacle points (which see
+// only the kept points), is bounded whatever its size.
 // On a subset the density test scales with it: a point is dense when its neighbourhood
 // holds min_neighbors x (subset / object) points of the subset, the whole object's density.
 // The kept points are written, in the object's pixel order, into an ObjectCloud whose
@@ -53,7 +54,12 @@ struct OutlierResult {
   int considered{0};        // points looked at (after the budget's subsampling)
   int removed_sparse{0};    // filter 1
   int removed_detached{0};  // filter 2
-  int kept{0};
+  int kept{0};              // into the object's cloud
+  // Of a large object's subset, the kept silhouette pixels that are no even pick (see the
+  // budget above), in the workspace (valid until its next call): the pose's hull takes them
+  // beside the cloud; nothing else sees them.
+  const Point3f* silhouette{nullptr};
+  int silhouette_count{0};
 };
 
 class OutlierWorkspace {
@@ -73,7 +79,9 @@ class OutlierWorkspace {
   std::vector<std::int32_t> parent_;      // union-find over slots
   std::vector<std::int32_t> used_slots_;
   std::vector<std::int32_t> point_slot_;
-  std::vector<std::int32_t> subset_;  // the pixels of the subset looked at (a large object)
+  std::vector<std::int32_t> subset_;       // the pixels of the subset looked at (a large object)
+  std::vector<std::uint8_t> subset_pick_;  // per subset pixel: an even pick (else silhouette)
+  std::vector<Point3f> silhouette_;        // OutlierResult::silhouette
   std::vector<std::int32_t> component_points_;
   // Per used voxel (used_slots_ order): the slots of its occupied 27-neighbourhood.
   std::vector<std::int32_t> neighbour_slots_;  // max_voxels x 27

@@ -65,6 +65,11 @@ struct PoseInput {
   const Point3f* points_C{nullptr};  // visible points, camera frame
   int count{0};
   Plane plane;  // support plane, n towards the camera ("up")
+  // More points for the hull and the height only, not the mean (the silhouette that the
+  // outlier stage keeps beside a large object's subset, OutlierResult::silhouette); those
+  // beyond the workspace's room after `count` are left out.
+  const Point3f* hull_points_C{nullptr};
+  int hull_count{0};
 };
 
 struct PoseResult {
