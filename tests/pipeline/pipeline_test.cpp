@@ -172,6 +172,8 @@ TEST(PipelineTest, ShippedConfigHasThePerceptionDefaults) {
   EXPECT_EQ(file.pipeline.workspace.footprint_margin, def.pipeline.workspace.footprint_margin);
   EXPECT_EQ(file.pipeline.outliers.voxel_size, def.pipeline.outliers.voxel_size);
   EXPECT_EQ(file.pipeline.outliers.min_neighbors, def.pipeline.outliers.min_neighbors);
+  EXPECT_EQ(file.pipeline.outliers.max_points, def.pipeline.outliers.max_points);
+  EXPECT_EQ(file.pipeline.plane.refine_stride, def.pipeline.plane.refine_stride);
   EXPECT_EQ(file.pipeline.pose.centre, def.pipeline.pose.centre);
   EXPECT_EQ(file.pipeline.mirror.method, def.pipeline.mirror.method);
   // And a bad value names its key.
@@ -291,6 +293,31 @@ TEST(PipelineRealData, MugSceneTableNotWallAndOneMug) {
   EXPECT_LT(mug.pixel_count, 17000);
   EXPECT_NEAR(mug.pose.extent.z(), 0.11, 0.015);
   EXPECT_NEAR(mug.pose.extent.x(), 0.12, 0.02);
+}
+
+TEST(PipelineRealData, MugSceneBoundedSubsetKeepsThePoseOfTheWholeCloud) {
+  // The mug's 16,000 pixels: the default looks at an even 4,096 of them (and its silhouette
+  // for the hull); the pose is that of the whole cloud within a few millimetres and, the
+  // footprint being nearly round (the yaw of its rectangle is poorly conditioned: 2.4
+  // degrees apart here), within 3 degrees of yaw.
+  const io::PcdData pcd = ReadData("table_scene_mug_stereo_textured.pcd");
+  PipelineOptions whole_options;
+  whole_options.outliers.max_points = 0;
+  Pipeline bounded{PipelineOptions{}}, whole{whole_options};
+  FrameResult a = bounded.MakeResult(), b = whole.MakeResult();
+  ASSERT_TRUE(bounded.ProcessFrame(pcd.cloud, &a).ok()) << a.status.reason();
+  ASSERT_TRUE(whole.ProcessFrame(pcd.cloud, &b).ok()) << b.status.reason();
+  ASSERT_EQ(a.object_count, 1);
+  ASSERT_EQ(b.object_count, 1);
+  const DetectedObject& mug = a.objects[0];
+  const DetectedObject& ref = b.objects[0];
+  EXPECT_LE(mug.cloud.visible, PipelineOptions{}.outliers.max_points);
+  EXPECT_GT(ref.cloud.visible, 12000);
+  EXPECT_GT(mug.outliers.silhouette_count, 0);
+  EXPECT_LT((mug.pose.extent - ref.pose.extent).cwiseAbs().maxCoeff(), 0.004);
+  EXPECT_LT((mug.pose.X_CO.translation() - ref.pose.X_CO.translation()).norm(), 0.004);
+  EXPECT_LT(AngleBetween(mug.pose.X_CO.linear().col(0), ref.pose.X_CO.linear().col(0)),
+            3.0 * kPi / 180);
 }
 
 TEST(PipelineRealData, ShippedReachCountsEveryLabelledMosdObjectInReach) {
