@@ -120,7 +120,7 @@ outliers:
   min_neighbors: 6            # points in the 27 cells around a point below this: a stray
   keep_fraction: 0.2          # detached clumps smaller than this share of the largest go
   max_voxels: 16384           # voxel hash capacity per object
-  max_points: 4096            # points per object looked at and kept (an even subset of a larger one; 0: all up to capacity / 2)
+  max_points: 8192            # points per object looked at and kept (an even subset of a larger one; 0: all up to capacity / 2)
 
 pose:
   centre: footprint           # footprint (at half height: circle fitted to the hull's near half

@@ -296,7 +296,7 @@ TEST(PipelineRealData, MugSceneTableNotWallAndOneMug) {
 }
 
 TEST(PipelineRealData, MugSceneBoundedSubsetKeepsThePoseOfTheWholeCloud) {
-  // The mug's 16,000 pixels: the default looks at an even 4,096 of them (and its silhouette
+  // The mug's 16,000 pixels: the default looks at an even 8,192 of them (and its silhouette
   // for the hull); the pose is that of the whole cloud within a few millimetres and, the
   // footprint being nearly round (the yaw of its rectangle is poorly conditioned: 2.4
   // degrees apart here), within 3 degrees of yaw.

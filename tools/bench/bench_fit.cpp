@@ -87,6 +87,7 @@ struct View {
   int e2_class{-1};
   bool lying{false};
   std::vector<Point3f> visible_C;
+  std::vector<Point3f> silhouette_C;  // the outlier stage's silhouette, for the pose's hull
   Plane plane_C;
   Superquadric truth_C;
 };
@@ -193,6 +194,7 @@ class ViewRenderer {
     }
     View v;
     v.visible_C.assign(object_.points.begin(), object_.points.begin() + object_.visible);
+    v.silhouette_C.assign(out.silhouette, out.silhouette + out.silhouette_count);
     v.plane_C = scene.TablePlaneInCamera();
     v.truth_C.shape = shape;
     v.truth_C.X_FS = scene.X_CO(0);
@@ -307,6 +309,8 @@ std::vector<Sample> RunConfig(const Variant& c, const std::vector<View>& views, 
     pin.points_C = object.points.data();
     pin.count = n;
     pin.plane = v.plane_C;
+    pin.hull_points_C = v.silhouette_C.data();  // as the pipeline passes them
+    pin.hull_count = static_cast<int>(v.silhouette_C.size());
     PoseResult pose;
     MirrorResult mirror;
     FitResult fit;

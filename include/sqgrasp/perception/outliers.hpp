@@ -37,7 +37,7 @@ struct OutlierOptions {
   // The most points of one object looked at and kept (an even subset of a larger object;
   // 0: no bound but the cloud's capacity / 2). The median real object is about 6,000
   // pixels, a laptop-sized one 20,000.
-  int max_points{4096};
+  int max_points{8192};
 
   Status Validate() const;
 };
