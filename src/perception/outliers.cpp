@@ -52,11 +52,19 @@ Status OutlierOptions::Validate() const {
                          "outliers: need min_neighbors >= 1, keep_fraction in [0, 1], "
                          "max_voxels >= 64");
   }
+  if (max_points != 0 && max_points < 64) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "outliers.max_points must be 0 (no bound) or >= 64, got %d", max_points);
+  }
   return Status::Ok();
 }
 
 OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points)
     : max_points_(max_points) {
+  // The most points one call looks at: the even subset of options.max_points and the
+  // silhouette beside it, at most as many again.
+  const int picks = options.max_points > 0 ? std::min(max_points, options.max_points) : max_points;
+  const int considered = std::max(std::min(max_points, 2 * picks), 1);
   int slots = 64;
   while (slots < 2 * options.max_voxels) slots *= 2;
   mask_ = slots - 1;
@@ -66,7 +74,10 @@ OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points
   parent_.assign(static_cast<std::size_t>(slots), 0);
   component_points_.assign(static_cast<std::size_t>(slots), 0);
   used_slots_.assign(static_cast<std::size_t>(options.max_voxels), 0);
-  point_slot_.assign(static_cast<std::size_t>(std::max(max_points, 1)), 0);
+  point_slot_.assign(static_cast<std::size_t>(considered), 0);
+  subset_.assign(static_cast<std::size_t>(considered), 0);
+  subset_pick_.assign(static_cast<std::size_t>(considered), 0);
+  silhouette_.assign(static_cast<std::size_t>(considered), Point3f::Zero());
   neighbour_slots_.assign(static_cast<std::size_t>(options.max_voxels) * kNeighbourhood, 0);
   neighbour_count_.assign(static_cast<std::size_t>(options.max_voxels), 0);
 }
@@ -90,25 +101,66 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
   if (input.cloud == nullptr || (input.count > 0 && input.indices == nullptr)) {
     return fail(Status::Error(StatusCode::kInvalidArgument, "outliers: no input"));
   }
-  const int budget = std::min({input.max_visible > 0 ? input.max_visible : object->capacity() / 2,
-                               object->capacity(), ws.max_points_});
+  // At most `limit` points are looked at: the input's budget (half the cloud's capacity, or
+  // max_visible), the workspace's. Of them at most options.max_points evenly spaced ones.
+  const int limit =
+      std::min({input.max_visible > 0 ? input.max_visible : object->capacity() / 2,
+                object->capacity(), ws.max_points_, static_cast<int>(ws.subset_.size())});
+  const int picks = options.max_points > 0 ? std::min(limit, options.max_points) : limit;
   const int n = input.count;
-  const int m = std::min(n, budget);
-  result->considered = m;
+  int m = std::min(n, picks);
   const OrganizedCloud& cloud = *input.cloud;
-  // The k-th point of the evenly spaced subset (every point when within the budget: no
-  // division per access).
+  // Every point when within the budget; else the subset: point k n / m for k < m and, while
+  // there is room beside those, the first and the last pixel of the object in every image
+  // row (its silhouette, which the pose's hull is made of), in pixel order (the object's
+  // pixels are in raster order). Kept picks go to the object's cloud, kept silhouette
+  // pixels that are no pick to result->silhouette only (for the hull: in the cloud they
+  // would weigh the depth edges' mixed pixels several times their share).
   const bool whole = m == n;
+  if (!whole) {
+    const int W = std::max(cloud.width(), 1);
+    std::int32_t* const subset = ws.subset_.data();
+    int taken = 0, k = 0;
+    long next = 0;  // the index of pick k
+    std::int32_t row_end = -1;
+    for (int i = 0; i < n; ++i) {
+      const std::int32_t px = input.indices[i];
+      const bool pick = i == next && k < m;
+      if (pick) next = static_cast<long>(++k) * n / m;
+      const bool first = px >= row_end;
+      if (first) row_end = (px / W + 1) * W;
+      const bool last = i + 1 == n || input.indices[i + 1] >= row_end;
+      if (pick || ((first || last) && taken + (m - k) < limit)) {
+        ws.subset_pick_[static_cast<std::size_t>(taken)] = pick ? 1 : 0;
+        subset[taken++] = px;
+      }
+    }
+    m = taken;
+  }
+  result->considered = m;
   auto point = [&](int k) -> const Point3f& {
-    const long idx = whole ? k : static_cast<long>(k) * n / std::max(m, 1);
-    return cloud[static_cast<std::size_t>(input.indices[idx])];
+    return cloud[static_cast<std::size_t>(whole ? input.indices[k] : ws.subset_[k])];
+  };
+  // Point k of the subset kept: into the cloud, or (a silhouette pixel only) aside.
+  int kept = 0, aside = 0;
+  auto keep = [&](int k) {
+    if (whole || ws.subset_pick_[static_cast<std::size_t>(k)]) {
+      object->points[kept++] = point(k);
+    } else {
+      ws.silhouette_[static_cast<std::size_t>(aside++)] = point(k);
+    }
+  };
+  auto finish = [&]() {
+    object->visible = object->total = result->kept = kept;
+    result->silhouette = ws.silhouette_.data();
+    result->silhouette_count = aside;
   };
   auto copy_all = [&]() {
-    int kept = 0;
+    kept = aside = 0;
     for (int k = 0; k < m; ++k) {
-      if (IsFinite(point(k))) object->points[kept++] = point(k);
+      if (IsFinite(point(k))) keep(k);
     }
-    object->visible = object->total = result->kept = kept;
+    finish();
   };
   if (!options.enabled || m == 0) {
     copy_all();
@@ -198,14 +250,20 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       ws.neighbours_[s] = sum;
       ws.neighbour_count_[u] = static_cast<std::int8_t>(listed);
     }
+    // Dense: at least min_neighbors x m / n points of the subset in the neighbourhood (the
+    // whole object's density on its even subset; min_neighbors itself when m == n).
+    const std::int64_t need = static_cast<std::int64_t>(options.min_neighbors) * m;
+    const auto sparse = [&](int s) {
+      return static_cast<std::int64_t>(ws.neighbours_[s]) * n < need;
+    };
     for (int u = 0; u < used; ++u) {
       const int s = ws.used_slots_[u];
-      if (ws.neighbours_[s] < options.min_neighbors) continue;
+      if (sparse(s)) continue;
       const std::int32_t* const list =
           &ws.neighbour_slots_[static_cast<std::size_t>(u) * kNeighbourhood];
       for (int l = 0; l < ws.neighbour_count_[u]; ++l) {
         const int t = list[l];
-        if (ws.neighbours_[t] < options.min_neighbors) continue;
+        if (sparse(t)) continue;
         const int a = ws.Find(s), b = ws.Find(t);
         if (a != b) ws.parent_[std::max(a, b)] = std::min(a, b);
       }
@@ -213,7 +271,7 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
     // Points per component, summed per dense voxel (each point of the subset has its voxel).
     for (int u = 0; u < used; ++u) {
       const int s = ws.used_slots_[u];
-      if (ws.neighbours_[s] < options.min_neighbors) continue;
+      if (sparse(s)) continue;
       ws.component_points_[ws.Find(s)] += ws.counts_[s];
     }
     int largest = 0;
@@ -221,19 +279,18 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       largest = std::max(largest, ws.component_points_[ws.used_slots_[u]]);
     }
     const double min_component = options.keep_fraction * largest;
-    int kept = 0;
     for (int k = 0; k < m; ++k) {
       const int s = ws.point_slot_[k];
       if (s < 0) continue;
-      if (ws.neighbours_[s] < options.min_neighbors) {
+      if (sparse(s)) {
         ++result->removed_sparse;
       } else if (ws.component_points_[ws.Find(s)] < min_component) {
         ++result->removed_detached;
       } else {
-        object->points[kept++] = point(k);
+        keep(k);
       }
     }
-    object->visible = object->total = result->kept = kept;
+    finish();
   }
   for (int u = 0; u < used; ++u) ws.keys_[ws.used_slots_[u]] = kEmpty;
   result->status = status;

@@ -582,6 +582,10 @@ int Run(int argc, char** argv) {
       config.pipeline.normals.smoothing_radius = static_cast<int>(value);
     } else if (key == "normals.tangent_offset") {
       config.pipeline.normals.tangent_offset = static_cast<int>(value);
+    } else if (key == "plane.refine_stride") {
+      config.pipeline.plane.refine_stride = static_cast<int>(value);
+    } else if (key == "outliers.max_points") {
+      config.pipeline.outliers.max_points = static_cast<int>(value);
     } else {
       std::fprintf(stderr, "bench_perception: --set does not know %s\n", key.c_str());
       return 2;
