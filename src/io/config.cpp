@@ -108,6 +108,9 @@ void ReadSegment(ConfigSection s, SegmentOptions& o) {
   s.Read("round_min_arc_deg", o.round_min_arc_deg, 0.0, 360.0);
   s.Read("round_min_on_fraction", o.round_min_on_fraction, 0.0, 1.0);
   s.Read("low_part_margin", o.low_part_margin, 0.0, 1.0);
+  s.Read("stacked_apart", o.stacked_apart);
+  s.Read("stacked_min_height", o.stacked_min_height, 0.0, 1.0);
+  s.Read("stacked_colour", o.stacked_colour, 0.0, 1.0);
   s.Read("occluder_join", o.occluder_join);
   s.Read("colour_edge", o.colour_edge, 0.0, 1.0);
   s.Read("colour_weak_step", o.colour_weak_step, 0.0, 0.5);

@@ -250,6 +250,10 @@ Status SegmentOptions::Validate() const {
                          "thin_part_width, fragment_base_height >= 0, min_low_part_pixels and "
                          "thin_min_border_px >= 1");
   }
+  if (!(stacked_min_height >= 0.0) || !(stacked_colour >= 0.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "segment: need stacked_min_height and stacked_colour >= 0");
+  }
   if (!(colour_edge >= 0.0) || !(colour_weak_step >= 0.0) ||
       !(colour_weak_bend_deg >= 0.0 && colour_weak_bend_deg <= 180.0)) {
     return Status::Error(StatusCode::kInvalidArgument,

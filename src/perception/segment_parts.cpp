@@ -273,7 +273,7 @@ int ContainedPartMerge::BestThinTarget(int k) {
   int best = -1;
   int best_border = 0;
   for (int t = 0; t < slots_; ++t) {
-    if (!MayJoin(k, t)) continue;
+    if (!MayJoin(k, t) || (options_.stacked_apart && (Stacked(k, t) || Stacked(t, k)))) continue;
     const double border = Remembered(ws_.thin_memo_, k, t, [&] {
       return !thin && !ThinOutside(k, t) ? -1.0 : TouchingPixels(k, ws_.part_root_[t]);
     });
@@ -328,6 +328,7 @@ double ContainedPartMerge::LowPartScore(int k, int t) {
 // inside (back wall and floor). Short of that, the other rules, ranked by how specific
 // they are.
 double ContainedPartMerge::HighPartScore(int k, int t) {
+  if (options_.stacked_apart && (Stacked(k, t) || Stacked(t, k))) return 0.0;
   double share = Overlap(k, t, options_.merge_gap);
   share = std::max(share, Overlap(t, k, options_.merge_gap));
   if (share >= options_.contained_share) return share;
@@ -339,6 +340,59 @@ double ContainedPartMerge::HighPartScore(int k, int t) {
   if (TouchingHalfInside(k, t, share)) by_rule(kTouchingRank);
   if (RoundJointFootprint(k, t)) by_rule(kRoundRank);
   return score;
+}
+
+// Whether slot `upper` rests on slot `lower` (segment.hpp, stacked_apart): all of lower at
+// most merge_gap above upper's lowest point, which is off the plane (a mug's wall reaching
+// the table does not rest on its floor), upper's top at least stacked_min_height above
+// lower's, and their colours apart. A tin on a can, a bowl in its holder, a box on a box:
+// the lower one lies inside the upper one's footprint and no higher than its top, as the
+// inside of a mug lies in its outer wall or rim, but the inside reaches up to the rim (and
+// a cylinder's top face cut from its side, or a rim arc, is no higher than the rest of
+// it). One object that region growing cut across (a post in front of a cylinder,
+// tests/perception/regions_test.cpp) has one colour.
+bool ContainedPartMerge::Stacked(int lower, int upper) {
+  const float gap = static_cast<float>(options_.merge_gap);
+  const float top = ws_.part_top_[lower], base = ws_.part_base_[upper];
+  if (!(base >= gap && top <= base + gap &&
+        ws_.part_top_[upper] >= top + static_cast<float>(options_.stacked_min_height))) {
+    return false;
+  }
+  Eigen::Vector2f a, b;
+  if (!MeanChroma(lower, &a) || !MeanChroma(upper, &b)) return true;
+  return (a - b).norm() > static_cast<float>(options_.stacked_colour);
+}
+
+// Slot k's mean chromaticity (r, g over r + g + b) over kShareSamples of its pixels bright
+// enough (as the colour edges of step 2a take it); false when the cloud has no colour or
+// none of them is.
+bool ContainedPartMerge::MeanChroma(int k, Eigen::Vector2f* chroma) {
+  constexpr std::uint8_t kUnknown = 0, kNone = 1, kKnown = 2;
+  constexpr int kMinBrightness = 60;
+  if (chroma_state_[k] == kUnknown) {
+    chroma_state_[k] = kNone;
+    if (cloud_.has_rgb()) {
+      const int n = ws_.part_count_[k], m = std::min(n, kShareSamples);
+      double sr = 0.0, sg = 0.0;
+      int count = 0;
+      for (int j = 0; j < m; ++j) {
+        const Rgb& c =
+            cloud_.rgb(ws_.part_pixels_[ws_.part_offset_[k] + static_cast<long>(j) * n / m]);
+        const int total = c.r + c.g + c.b;
+        if (total < kMinBrightness) continue;
+        sr += static_cast<double>(c.r) / total;
+        sg += static_cast<double>(c.g) / total;
+        ++count;
+      }
+      if (count > 0) {
+        chroma_[k] =
+            Eigen::Vector2f(static_cast<float>(sr / count), static_cast<float>(sg / count));
+        chroma_state_[k] = kKnown;
+      }
+    }
+  }
+  *chroma = chroma_[k];
+  return chroma_state_[k] == kKnown;
 }
 
 // Framed in front: the inside of a mug seen from low, its floor hidden, is framed by the

@@ -56,6 +56,8 @@ class ContainedPartMerge {
   bool MayJoin(int k, int t) const;
   double LowPartScore(int k, int t);
   double HighPartScore(int k, int t);
+  bool Stacked(int lower, int upper);
+  bool MeanChroma(int k, Eigen::Vector2f* chroma);
   bool FramedInFront(int k, int t);
   bool TouchingHalfInside(int k, int t, double share);
   bool RoundJointFootprint(int k, int t);
@@ -133,6 +135,10 @@ class ContainedPartMerge {
   int framed_at_{-1};
   int outline_px_{0};
   std::array<int, SegmentWorkspace::kMaxParts> framed_px_{};
+  // Stacked's colours: per slot, not yet known (0), none (1: too dark, or no colour), or
+  // chroma_ holds its mean chromaticity (2).
+  std::array<std::uint8_t, SegmentWorkspace::kMaxParts> chroma_state_{};
+  std::array<Eigen::Vector2f, SegmentWorkspace::kMaxParts> chroma_{};
 };
 
 }  // namespace sqgrasp

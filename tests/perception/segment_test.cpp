@@ -4,7 +4,9 @@
 // unorganized input, no allocation; the contained-part rules on the synthetic Kinect's mug
 // (its inside, floor, rim arcs and handle are one object from above and from the side) and
 // screwdriver (the thin shaft joins the handle it touches, a block beside it stays apart);
-// the occluder join (an object split by a pole in front is one, two behind it stay two).
+// the occluder join (an object split by a pole in front is one, two behind it stay two); a
+// bowl standing on its holder stays two objects (the contained-part merge keeps stacked
+// objects apart).
 #include "sqgrasp/perception/segment.hpp"
 
 #include <gtest/gtest.h>
@@ -429,6 +431,36 @@ TEST(SegmentTest, ThinShaftJoinsItsHandleNotTheBlockBesideIt) {
   off.segment_options.thin_part_width = 0.0;
   ASSERT_TRUE(off.Run(ks.frame.cloud).ok());
   EXPECT_EQ(off.segment.object_count, 3);
+}
+
+TEST(SegmentTest, ObjectStandingOnAnotherStaysApart) {
+  // A wide cylinder (a bowl, 12 cm across) standing on a narrow one (its holder, 7 cm):
+  // the holder lies inside the bowl's footprint and no higher than its top, as the inside of
+  // a mug lies in its outer wall, but all of it lies below the bowl. The concave seam under
+  // the bowl's rim cuts the two apart in region growing; the contained-part merge must not
+  // join them again.
+  for (const double elevation : {30.0, 45.0, 60.0}) {
+    KinectScene ks;
+    ks.Add(ObjectKind::kCylinder,
+           Shape::Superellipsoid({Eigen::Vector3d(0.035, 0.035, 0.04), 0.1, 1.0}), 0.0, 0.0, 0.0);
+    ks.Add(ObjectKind::kCylinder,
+           Shape::Superellipsoid({Eigen::Vector3d(0.06, 0.06, 0.03), 0.1, 1.0}), 0.0, 0.0, 0.0,
+           0.08);
+    ASSERT_TRUE(ks.Render(0.8, elevation, 0.0, SensorOptions{}, 3).ok());
+    Stages st;
+    ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+    EXPECT_EQ(st.segment.object_count, 2) << elevation;
+    EXPECT_GT(ks.BestIoU(st.segment, 0), 0.9) << elevation;
+    EXPECT_GT(ks.BestIoU(st.segment, 1), 0.9) << elevation;
+    // Without the rule the holder is taken for a part inside the bowl.
+    Stages off;
+    off.segment_options.stacked_apart = false;
+    ASSERT_TRUE(off.Run(ks.frame.cloud).ok());
+    EXPECT_EQ(off.segment.object_count, 1) << elevation;
+  }
+  SegmentOptions bad;
+  bad.stacked_min_height = -0.01;
+  EXPECT_FALSE(bad.Validate().ok());
 }
 
 // A flat table 1 m below a camera looking straight down, with `height(u, v)` above it.

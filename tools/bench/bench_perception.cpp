@@ -578,6 +578,12 @@ int Run(int argc, char** argv) {
       config.pipeline.regions.join_colour = value;
     } else if (key == "segment.colour_edge") {
       config.pipeline.segment.colour_edge = value;
+    } else if (key == "segment.stacked_apart") {
+      config.pipeline.segment.stacked_apart = value != 0.0;
+    } else if (key == "segment.stacked_min_height") {
+      config.pipeline.segment.stacked_min_height = value;
+    } else if (key == "segment.stacked_colour") {
+      config.pipeline.segment.stacked_colour = value;
     } else if (key == "normals.smoothing_radius") {
       config.pipeline.normals.smoothing_radius = static_cast<int>(value);
     } else if (key == "normals.tangent_offset") {

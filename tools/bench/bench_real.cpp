@@ -17,7 +17,8 @@
 //    overall, for objects of at least 400 pixels and smaller ones apart. Labelled pixels
 //    without depth are not scored (no segmentation of the cloud can place them);
 //  - the occluder join (segment.occluder_join), the colour edges (segment.colour_edge),
-//    the region pass (regions.enabled) and its join under (regions.join) each on and off:
+//    stacked objects kept apart (segment.stacked_apart), the region pass (regions.enabled)
+//    and its join under (regions.join) each on and off:
 //    per labelled object whether the feature moved it across IoU 0.8 (helped) or back (hurt).
 // The segm column is wall-clock, as the pipeline times it; segmCPU is the segmentation's
 // thread CPU time (a FrameMonitor reads CLOCK_THREAD_CPUTIME_ID as the stages end).
@@ -30,8 +31,9 @@
 // with no depth or in no segment: what to look at first.
 //
 // --set KEY VALUE sets a colour-edge option (segment.colour_edge, colour_weak_step,
-// colour_weak_bend_deg) or a region-pass option (regions.enabled, min_step, min_top_pixels,
-// outside_share, join, join_tolerance, join_cover, join_colour) for experiments.
+// colour_weak_bend_deg), a stacked-objects option (segment.stacked_apart,
+// stacked_min_height, stacked_colour) or a region-pass option (regions.enabled, min_step,
+// min_top_pixels, outside_share, join, join_tolerance, join_cover, join_colour) for experiments.
 //
 //   build/tools/bench_real [--reps N] [--detail] [--pictures DIR] [--set KEY VALUE]... [DATA_DIR]
 #include <time.h>
@@ -511,6 +513,12 @@ int Run(int argc, char** argv) {
         options.segment.colour_weak_step = value;
       } else if (key == "segment.colour_weak_bend_deg") {
         options.segment.colour_weak_bend_deg = value;
+      } else if (key == "segment.stacked_apart") {
+        options.segment.stacked_apart = value != 0.0;
+      } else if (key == "segment.stacked_min_height") {
+        options.segment.stacked_min_height = value;
+      } else if (key == "segment.stacked_colour") {
+        options.segment.stacked_colour = value;
       } else if (key == "fit.refine_coverage") {
         options.fit.refine_coverage = value != 0.0;
       } else if (key == "regions.enabled") {
@@ -633,6 +641,9 @@ int Run(int argc, char** argv) {
   PipelineOptions no_colour = options;
   no_colour.segment.colour_edge = 0.0;
   CompareWithout("colour edges (segment.colour_edge)", mosd, pipeline, result, no_colour);
+  PipelineOptions no_stacked = options;
+  no_stacked.segment.stacked_apart = false;
+  CompareWithout("stacked apart (segment.stacked_apart)", mosd, pipeline, result, no_stacked);
   PipelineOptions no_regions = options;
   no_regions.regions.enabled = false;
   CompareWithout("region pass (regions.enabled)", mosd, pipeline, result, no_regions);

@@ -75,6 +75,14 @@
 //            touches the other along thin_min_border_px pixels: nothing that thin stands
 //            alone next to an object (a screwdriver's shaft, cut off at the handle's end
 //            face; a mug's handle, alone or grown together with a piece of the rim).
+//          None of these rules joins two regions grown from above when one rests on the
+//          other (stacked_apart): the lower one's highest point at most merge_gap above the
+//          upper one's lowest, which is at least merge_gap above the plane, the upper one's
+//          top at least stacked_min_height above the lower one's, and their mean
+//          chromaticities more than stacked_colour apart (a cloud without colour: the
+//          heights alone). A tin on a can or a bowl in its holder lies as the inside of a
+//          mug does in its wall, inside the footprint and no higher, but the inside reaches
+//          up to the rim; one object that region growing cut across has one colour.
 //          Only regions within 10 pixels of each other in the image are compared. Among
 //          several targets, containment ranks by its share, then the rules above by how
 //          specific they are (round, touching half inside, framed); thin parts go to the
@@ -200,6 +208,16 @@ struct SegmentOptions {
   double thin_part_width{0.015};
   int thin_min_border_px{2};
   int max_region_pixels{150000};  // larger regions are dropped (walls, clutter)
+  // Step 2c's rules for parts grown from above do not join two regions one of which rests
+  // on the other (a tin on a can, a bowl in its holder, a box on a box): all of the lower
+  // one at most merge_gap above the upper one's lowest point (itself at least merge_gap
+  // above the plane), the upper one's top at least stacked_min_height (m) above the lower
+  // one's (not the inside of a mug, which reaches up to its rim, nor a cylinder's top face
+  // cut from its side), and their mean chromaticities more than stacked_colour apart (one
+  // object cut across by region growing has one colour; no colour: the heights alone).
+  bool stacked_apart{true};
+  double stacked_min_height{0.03};
+  double stacked_colour{0.03};
   // Pieces of one object split by an occluder in front join (step 2c5).
   bool occluder_join{true};
   // Colour edges (step 2a, clouds with colour): neighbours whose colours differ by more
