@@ -55,6 +55,20 @@ constexpr double kSimilarAxes = 0.7;
 constexpr double kDiamondTurn = kPi / 4.0;  // radians, about S's z
 // TryHypotheses: a seen-points winner continues only within this factor of its target.
 constexpr double kHypothesisContinueFactor = 1.5;
+// TryHypotheses' solves stop at this relative cost decrease (the options' cost_tolerance,
+// 1e-5, if looser): near a hypothesis' minimum the solve otherwise crawls for up to its
+// whole budget (40 iterations on every point for the winner) while its rms radial residual
+// stays the same to the printed digit, and the visible refinement follows anyway.
+constexpr double kHypothesisCostTolerance = 1e-3;
+// On the seen points, a hypothesis whose rms radial residual on the coarse subsample is
+// still above kHypothesisAbandonGateFactor times the misfit its winner must reach to
+// continue (kHypothesisContinueFactor times hypothesis_completed_misfit of its mean
+// semi-axis) after kHypothesisCheckIteration iterations is abandoned there: most such
+// shapes are not superquadrics (bench_frames' synthetic clutter: 100 of 214 objects try
+// the seen-points tier, 4 winners stand). Pruning against the best so far as well (2 x its
+// rms) was measured and not kept: it lost 2 of 100 touching scenes in bench_grasp.
+constexpr int kHypothesisCheckIteration = 2;
+constexpr double kHypothesisAbandonGateFactor = 3.0;
 // The visible refinement runs in chunks of this many iterations, checked in between.
 constexpr int kRefineChunk = 5;
 
@@ -1059,10 +1073,20 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   FitSolveSummary winner_summary;
   for (std::size_t h = 0; h < count; ++h) {
     State& s = hypotheses[h];
-    const FitSolveSummary summary = Solve(coarse, options_.hypothesis_iterations, &s);
+    // On the seen points, a start still far above the misfit that the winner must reach to
+    // continue after its first iterations is abandoned there.
+    SolveControl control;
+    control.cost_tolerance = std::max(options_.cost_tolerance, kHypothesisCostTolerance);
+    if (on_visible) {
+      control.check_iteration = kHypothesisCheckIteration;
+      control.abandon_fraction = kHypothesisAbandonGateFactor * kHypothesisContinueFactor *
+                                 options_.hypothesis_completed_misfit;
+    }
+    const FitSolveSummary summary =
+        Solve(coarse, options_.hypothesis_iterations, &s, nullptr, &control);
     result->iterations += summary.iterations;
     result->starts += 1;
-    if (!Sane(s, summary.final_cost)) continue;
+    if (control.abandoned || !Sane(s, summary.final_cost)) continue;
     const double rms = RmsRadial(s, coarse.points, coarse.num_points);
     if (rms < winner_rms) {
       winner_rms = rms;
@@ -1080,7 +1104,9 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
     return;
   // The winner continues on all the seen points, or on the whole completed cloud.
   State s = hypotheses[static_cast<std::size_t>(winner)];
-  const FitSolveSummary more = Solve(fine, options_.max_iterations, &s);
+  SolveControl fine_control;
+  fine_control.cost_tolerance = std::max(options_.cost_tolerance, kHypothesisCostTolerance);
+  const FitSolveSummary more = Solve(fine, options_.max_iterations, &s, nullptr, &fine_control);
   result->iterations += more.iterations;
   if (!Sane(s, more.final_cost)) return;
   // On the completed cloud the winner stands if it explains it better than the best fit; on
@@ -1467,7 +1493,7 @@ bool SuperquadricFitter::EvaluateJacobian(const Problem& problem, const State& s
 }
 
 FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterations, State* s,
-                                          int* accepted_steps) const {
+                                          int* accepted_steps, SolveControl* control) const {
   using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kFitParameterCount,
                             kFitParameterCount>;
   using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kFitParameterCount, 1>;
@@ -1512,6 +1538,8 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
   Eigen::LDLT<Mat> ldlt(P);
   std::array<int, kFitParameterCount> free{};  // indices into moving of the unheld parameters
   // Nielsen's damping: a rejected step multiplies lambda by nu, which doubles each time.
+  const double cost_tolerance =
+      control != nullptr ? control->cost_tolerance : options_.cost_tolerance;
   double lambda = options_.initial_damping;
   double nu = kDampingGrowth;
   auto reject = [&] {
@@ -1520,6 +1548,13 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
   };
   int it = 0;
   while (it < max_iterations && work_used_ < options_.work_budget) {
+    if (control != nullptr && it == control->check_iteration && it > 0) {
+      const double rms = RmsRadial(*s, problem.points, problem.num_points);
+      if (rms > control->abandon_rms || rms > control->abandon_fraction * s->shape.a.mean()) {
+        control->abandoned = true;
+        break;
+      }
+    }
     ++it;
     for (int r = 0; r < P; ++r) {
       Jtr(r) = current->Jtr(moving[r]);
@@ -1624,7 +1659,7 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
       const double t = 2.0 * rho - 1.0;
       lambda *= std::max(kMinDampingFactor, 1.0 - t * t * t);
       nu = kDampingGrowth;
-      if (actual <= options_.cost_tolerance * old_cost) {
+      if (actual <= cost_tolerance * old_cost) {
         summary.termination = FitTermination::kCostChangeTooSmall;
         break;
       }

@@ -366,6 +366,31 @@ TEST(FitTest, AModeratelyExplainedLyingCylinderIsTurnedOnTheCompletedCloud) {
   EXPECT_GT(cos_axis, std::cos(0.05));
 }
 
+TEST(FitTest, ALyingCylinderIsRecoveredWithTheDefaultOptions) {
+  // The orientation hypotheses are on by default (issue 17): the lying cylinder of the test
+  // above, its noisy seen half mirrored, is recovered by FitOptions{} as it comes.
+  ASSERT_TRUE(FitOptions{}.orientation_hypotheses);
+  const SuperquadricShape cylinder{{0.03, 0.03, 0.08}, 0.1, 1.0};
+  for (std::uint64_t seed : {11u, 12u, 13u}) {
+    const Superquadric truth = Resting(cylinder, 0.5, 1);
+    const std::vector<Point3f> cloud =
+        MirroredCloud(truth, 0.002, 0.001, truth.X_FS.translation(), seed);
+    const RigidTransform X_FO =
+        X_FW() * Pose(0.5 + 5.0 * kPi / 180.0 + kPi / 2, Eigen::Vector3d(0.0, 0.0, cylinder.a.x()));
+    SuperquadricFitter fitter(FitOptions{}, 20000);
+    FitResult result;
+    ASSERT_TRUE(fitter
+                    .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, nullptr,
+                         static_cast<int>(cloud.size()) / 2)
+                    .ok());
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
+    EXPECT_LT(MeanRadialErrorRatio(truth, result.sq, 0.002), 0.02);
+    const double cos_axis =
+        std::abs(result.sq.X_FS.linear().col(2).dot(truth.X_FS.linear().col(2)));
+    EXPECT_GT(cos_axis, std::cos(0.05));
+  }
+}
+
 TEST(FitTest, ASeenShapeNoHypothesisExplainsKeepsTheCompletedFit) {
   // A screwdriver-like object lying on the table (a thick handle and a thin shaft on one
   // axis: no superquadric describes it), seen from the camera side, mirrored: the

@@ -19,13 +19,15 @@
 // --no-regions turns the region pass (perception/regions.hpp) off, --no-join only its join
 // under (step 4); it runs inside the "segment" stage, so the runs' segment columns give its
 // cost. --no-coverage turns the fit's free-space check off (fit.refine_coverage: false):
-// the fit column without it; --hypotheses turns fit.orientation_hypotheses on.
+// the fit column without it; --no-hypotheses turns fit.orientation_hypotheses off (the
+// fitter's default before they were made cheap enough to be on), --hypotheses on.
 //
 // --grasp-dump FILE writes every frame's grasps as hex floats (grasp_dump.hpp), to compare
 // two builds' output to the bit.
 //
 //   build/tools/bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions]
-//   [--no-join] [--no-coverage] [--hypotheses] [--grasp-dump FILE] [DATA_DIR]
+//   [--no-join] [--no-coverage] [--hypotheses | --no-hypotheses] [--grasp-dump FILE]
+//   [DATA_DIR]
 #include <time.h>
 
 #include <algorithm>
@@ -142,17 +144,19 @@ struct Column {
 int Usage() {
   std::fprintf(stderr,
                "usage: bench_frames [--reps N] [--scenes N] [--seed S] [--verbose] [--no-regions] "
-               "[--no-join] [--no-coverage] [--hypotheses] [--grasp-dump FILE] [DATA_DIR]\n");
+               "[--no-join] [--no-coverage] [--hypotheses | --no-hypotheses] [--grasp-dump FILE] "
+               "[DATA_DIR]\n");
   return 2;
 }
 
 int Run(int argc, char** argv) {
   long reps = 5, scenes = 30, seed = 1;
   bool verbose = false;
-  bool regions = true;      // --no-regions: the region pass off (its cost is in "segment")
-  bool join = true;         // --no-join: the region pass's join under (step 4) off
-  bool coverage = true;     // --no-coverage: fit.refine_coverage off
-  bool hypotheses = false;  // --hypotheses: fit.orientation_hypotheses on
+  bool regions = true;   // --no-regions: the region pass off (its cost is in "segment")
+  bool join = true;      // --no-join: the region pass's join under (step 4) off
+  bool coverage = true;  // --no-coverage: fit.refine_coverage off
+  // --hypotheses / --no-hypotheses: fit.orientation_hypotheses on / off (else the default).
+  bool hypotheses = FitOptions{}.orientation_hypotheses;
   std::string dir = SQGRASP_DATA_DIR;
   std::FILE* dump = nullptr;  // --grasp-dump FILE
   for (int i = 1; i < argc; ++i) {
@@ -171,6 +175,8 @@ int Run(int argc, char** argv) {
       coverage = false;
     } else if (!std::strcmp(argv[i], "--hypotheses")) {
       hypotheses = true;
+    } else if (!std::strcmp(argv[i], "--no-hypotheses")) {
+      hypotheses = false;
     } else if (!std::strcmp(argv[i], "--grasp-dump") && i + 1 < argc) {
       dump = bench::OpenGraspDump("bench_frames", argv[++i]);
       if (dump == nullptr) return 2;

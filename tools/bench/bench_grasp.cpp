@@ -30,7 +30,8 @@
 //                    [--verbose] [--fit-mode shape_yaw|full] [--sensor calibrated|uncalibrated]
 //                    [--no-regions] (the region pass off: regions.enabled false)
 //                    [--no-coverage] (the fit's free-space check off: fit.refine_coverage false)
-//                    [--hypotheses] (fit.orientation_hypotheses true)
+//                    [--hypotheses | --no-hypotheses] (fit.orientation_hypotheses true /
+//                    false; the default: true)
 //                    [--grasp-dump FILE] (every frame's grasps as hex floats, grasp_dump.hpp)
 #include <algorithm>
 #include <array>
@@ -225,7 +226,7 @@ int main(int argc, char** argv) {
   int family_scenes = -1;    // default: --scenes
   bool no_regions = false;   // the region pass off (regions.enabled: false)
   bool no_coverage = false;  // the fit's free-space check off (fit.refine_coverage: false)
-  bool hypotheses = false;   // fit.orientation_hypotheses on
+  int hypotheses = -1;       // fit.orientation_hypotheses on (1), off (0), the default (-1)
   bool fit_full = false;     // fit.mode full (roll and pitch free) instead of the default
   std::vector<Placement> families = {Placement::kLying, Placement::kStacked, Placement::kTouching,
                                      Placement::kOccluded};
@@ -269,7 +270,9 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--no-coverage")) {
       no_coverage = true;
     } else if (!std::strcmp(argv[i], "--hypotheses")) {
-      hypotheses = true;
+      hypotheses = 1;
+    } else if (!std::strcmp(argv[i], "--no-hypotheses")) {
+      hypotheses = 0;
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--fit-residual") && i + 1 < argc &&
@@ -289,7 +292,7 @@ int main(int argc, char** argv) {
                    "[--seed S] [--verbose] [--fit-mode shape_yaw|full] "
                    "[--fit-residual radial|authors|solina] [--mirror point|half_turn] "
                    "[--sensor calibrated|uncalibrated] [--no-regions] [--no-coverage] "
-                   "[--hypotheses] [--grasp-dump FILE]\n");
+                   "[--hypotheses | --no-hypotheses] [--grasp-dump FILE]\n");
       return 2;
     }
   }
@@ -310,7 +313,7 @@ int main(int argc, char** argv) {
   if (fit_full) config.pipeline.fit.mode = FitMode::kFull;
   config.pipeline.regions.enabled = !no_regions;
   if (no_coverage) config.pipeline.fit.refine_coverage = false;
-  if (hypotheses) config.pipeline.fit.orientation_hypotheses = true;
+  if (hypotheses >= 0) config.pipeline.fit.orientation_hypotheses = hypotheses == 1;
   if (mirror != nullptr) {
     config.pipeline.mirror.method =
         !std::strcmp(mirror, "point") ? MirrorMethod::kPointReflection : MirrorMethod::kHalfTurn;

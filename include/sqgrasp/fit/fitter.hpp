@@ -166,12 +166,13 @@ struct FitOptions {
   // stands only if it explains them well (rms radial residual there <=
   // hypothesis_completed_misfit times its mean semi-axis): a shape that no superquadric
   // describes (a screwdriver) keeps the completed-cloud fit.
-  // Off by default: the hypotheses cost fit time (up to five more coarse solves and one on
-  // the whole budget for each fit that explains its cloud poorly), against the per-object
-  // fit time target. Turn them on (fit.orientation_hypotheses in the configuration) for
-  // objects that may rest lying on their side or turned in their footprint, where the upright
-  // start settles in a wrong orientation.
-  bool orientation_hypotheses{false};
+  // On by default (issue 17: objects that rest lying on their side or turned in their
+  // footprint, where the upright start settles in a wrong orientation). Kept cheap (issue
+  // 15): the coarse solves and the winner's continuation stop at a relative cost decrease
+  // of 1e-3 (the crawl near a minimum moves no fit figure), and on the seen points a
+  // hypothesis still explaining them worse than three times the winner's gate after its
+  // second iteration is abandoned there (SolveControl in fitter.cpp).
+  bool orientation_hypotheses{true};
   double hypothesis_misfit{0.12};
   double hypothesis_completed_misfit{0.06};
   double hypothesis_noise_floor{0.003};
@@ -527,10 +528,22 @@ class SuperquadricFitter {
   // their entries of the problem's moving parameters, the others unspecified. False if not
   // finite.
   bool EvaluateJacobian(const Problem& problem, const State& s, NormalEquations* equations) const;
+  // What a solve may do beyond the options (the orientation hypotheses' solves): its own
+  // relative cost tolerance, and a checkpoint: after `check_iteration` iterations the solve
+  // is abandoned (`abandoned` set) when its rms radial residual over the problem's points
+  // exceeds `abandon_rms` or `abandon_fraction` times the state's mean semi-axis.
+  struct SolveControl {
+    double cost_tolerance{0.0};
+    int check_iteration{0};  // 0: no checkpoint
+    double abandon_rms{std::numeric_limits<double>::infinity()};
+    double abandon_fraction{std::numeric_limits<double>::infinity()};
+    bool abandoned{false};
+  };
   // Runs LM on `problem` from `s` (in place) for at most `max_iterations`; counts the
-  // steps it took (accepted) in `accepted_steps` when given.
+  // steps it took (accepted) in `accepted_steps` when given; `control` (when given)
+  // replaces the options' cost tolerance and may abandon the solve at its checkpoint.
   FitSolveSummary Solve(const Problem& problem, int max_iterations, State* s,
-                        int* accepted_steps = nullptr) const;
+                        int* accepted_steps = nullptr, SolveControl* control = nullptr) const;
 
   FitOptions options_;
   int max_points_{0};
