@@ -21,8 +21,9 @@
 // of the box is first held for the step (the active set; the step is solved for the others).
 //
 // One Fit() runs, in order: the starts (the best continues to max_iterations), then either
-// the switched candidates or the diamond check, then the visible refinement; each is
-// described at its option in FitOptions. With a support plane, a contact residual ties the
+// the switched candidates or the diamond check, then the orientation hypotheses (when the
+// fit explains its cloud poorly), then the visible refinement; each is described at its
+// option in FitOptions. With a support plane, a contact residual ties the
 // superquadric's lowest point to it.
 //
 // Memory: everything is sized in the constructor from (options, max_points). Fit() copies
