@@ -1550,7 +1550,7 @@ FitSolveSummary SuperquadricFitter::Solve(const Problem& problem, int max_iterat
   while (it < max_iterations && work_used_ < options_.work_budget) {
     if (control != nullptr && it == control->check_iteration && it > 0) {
       const double rms = RmsRadial(*s, problem.points, problem.num_points);
-      if (rms > control->abandon_rms || rms > control->abandon_fraction * s->shape.a.mean()) {
+      if (rms > control->abandon_fraction * s->shape.a.mean()) {
         control->abandoned = true;
         break;
       }

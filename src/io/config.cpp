@@ -177,6 +177,7 @@ void ReadOutliers(ConfigSection s, OutlierOptions& o) {
   s.Read("keep_fraction", o.keep_fraction, 0.0, 1.0);
   s.Read("max_voxels", o.max_voxels, 64, 1 << 22);
   s.Read("max_points", o.max_points, 0, 1 << 22);
+  if (const Status st = o.Validate(); !st.ok()) s.Fail("max_points", st.reason());
   s.Finish();
 }
 

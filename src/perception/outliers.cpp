@@ -117,6 +117,7 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
   // pixels that are no pick to result->silhouette only (for the hull: in the cloud they
   // would weigh the depth edges' mixed pixels several times their share).
   const bool whole = m == n;
+  const int picked = m;  // the even picks (every point when whole); density counts them only
   if (!whole) {
     const int W = std::max(cloud.width(), 1);
     std::int32_t* const subset = ws.subset_.data();
@@ -214,7 +215,10 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
     last_key = key;
     last_slot = s;
     ws.point_slot_[k] = s;
-    if (s >= 0) ++ws.counts_[s];
+    // A silhouette pixel beside the picks has its voxel (it is judged by it) but adds no
+    // count: the row ends are taken at full resolution, the picks evenly, so counting both
+    // would weigh the edges (where the mixed pixels are) above their share.
+    if (s >= 0 && (whole || ws.subset_pick_[static_cast<std::size_t>(k)])) ++ws.counts_[s];
   }
   Status status = Status::Ok();
   if (overflow) {
@@ -250,9 +254,9 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       ws.neighbours_[s] = sum;
       ws.neighbour_count_[u] = static_cast<std::int8_t>(listed);
     }
-    // Dense: at least min_neighbors x m / n points of the subset in the neighbourhood (the
-    // whole object's density on its even subset; min_neighbors itself when m == n).
-    const std::int64_t need = static_cast<std::int64_t>(options.min_neighbors) * m;
+    // Dense: at least min_neighbors x picked / n of the even picks in the neighbourhood (the
+    // whole object's density on its even subset; min_neighbors itself when whole).
+    const std::int64_t need = static_cast<std::int64_t>(options.min_neighbors) * picked;
     const auto sparse = [&](int s) {
       return static_cast<std::int64_t>(ws.neighbours_[s]) * n < need;
     };

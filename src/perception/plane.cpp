@@ -369,9 +369,8 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
   }
 
   // 4. Refine on the full cloud: one least-squares pass over all points within the band
-  // of the subsample's plane (which is already within noise of the final one), of every
-  // refine_stride-th block of kScanBlock points (a block is 256 pixels of one or two rows:
-  // the blocks taken lie all over the frame).
+  // of the subsample's plane (which is already within noise of the final one), of a share
+  // 1 / refine_stride of the blocks of kScanBlock points, spread over the frame (below).
   Plane plane = ws.candidates_[chosen].plane;
   long inliers = 0;
   std::int64_t finite_points = 0;
@@ -383,8 +382,19 @@ Status RunPlane(const PlaneOptions& options, const PlaneInput& input, PlaneWorks
     Moments mom;
     std::int64_t in_band[kScanBlock];
     const Point3f* points = cloud.data();
-    const std::size_t stride = static_cast<std::size_t>(options.refine_stride) * kScanBlock;
-    for (std::size_t b0 = 0; b0 < total; b0 += stride) {
+    // Block j is taken when frac(j / golden ratio) < 1 / refine_stride (Fibonacci hashing:
+    // j times 2^64 / golden ratio, below 2^64 / refine_stride): a share 1 / refine_stride of
+    // the blocks, spread evenly along the frame and with no period a frame's width could
+    // share (a fixed stride takes the same columns in every row when the width is a
+    // multiple of it). Only the flat index decides, so an unorganized copy of a frame gives
+    // the same plane; refine_stride 1 takes every block.
+    const std::uint64_t below = options.refine_stride > 1
+                                    ? std::numeric_limits<std::uint64_t>::max() /
+                                          static_cast<std::uint64_t>(options.refine_stride)
+                                    : std::numeric_limits<std::uint64_t>::max();
+    std::uint64_t j = 0;
+    for (std::size_t b0 = 0; b0 < total; b0 += kScanBlock, ++j) {
+      if (j * 0x9E3779B97F4A7C15ull > below) continue;
       const int len = static_cast<int>(std::min<std::size_t>(kScanBlock, total - b0));
       scanned += static_cast<std::size_t>(len);
       const Point3f* block = points + b0;

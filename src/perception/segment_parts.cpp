@@ -273,7 +273,7 @@ int ContainedPartMerge::BestThinTarget(int k) {
   int best = -1;
   int best_border = 0;
   for (int t = 0; t < slots_; ++t) {
-    if (!MayJoin(k, t) || (options_.stacked_apart && (Stacked(k, t) || Stacked(t, k)))) continue;
+    if (!MayJoin(k, t) || KeptApart(k, t)) continue;
     const double border = Remembered(ws_.thin_memo_, k, t, [&] {
       return !thin && !ThinOutside(k, t) ? -1.0 : TouchingPixels(k, ws_.part_root_[t]);
     });
@@ -328,7 +328,7 @@ double ContainedPartMerge::LowPartScore(int k, int t) {
 // inside (back wall and floor). Short of that, the other rules, ranked by how specific
 // they are.
 double ContainedPartMerge::HighPartScore(int k, int t) {
-  if (options_.stacked_apart && (Stacked(k, t) || Stacked(t, k))) return 0.0;
+  if (KeptApart(k, t)) return 0.0;
   double share = Overlap(k, t, options_.merge_gap);
   share = std::max(share, Overlap(t, k, options_.merge_gap));
   if (share >= options_.contained_share) return share;
@@ -351,6 +351,10 @@ double ContainedPartMerge::HighPartScore(int k, int t) {
 // a cylinder's top face cut from its side, or a rim arc, is no higher than the rest of
 // it). One object that region growing cut across (a post in front of a cylinder,
 // tests/perception/regions_test.cpp) has one colour.
+bool ContainedPartMerge::KeptApart(int k, int t) {
+  return options_.stacked_apart && (Stacked(k, t) || Stacked(t, k));
+}
+
 bool ContainedPartMerge::Stacked(int lower, int upper) {
   const float gap = static_cast<float>(options_.merge_gap);
   const float top = ws_.part_top_[lower], base = ws_.part_base_[upper];

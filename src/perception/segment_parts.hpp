@@ -56,7 +56,12 @@ class ContainedPartMerge {
   bool MayJoin(int k, int t) const;
   double LowPartScore(int k, int t);
   double HighPartScore(int k, int t);
+  // segment.stacked_apart: one of k, t rests on the other (Stacked), so no rule joins them.
+  bool KeptApart(int k, int t);
   bool Stacked(int lower, int upper);
+  // The mean chromaticity of slot k's own pixels (cached per slot for the frame, not
+  // refreshed when the slot's group grows); false when too few are bright enough, and then
+  // Stacked judges by the heights alone, as for a cloud without colour.
   bool MeanChroma(int k, Eigen::Vector2f* chroma);
   bool FramedInFront(int k, int t);
   bool TouchingHalfInside(int k, int t, double share);

@@ -345,6 +345,7 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result,
     o.status = Status::Ok();
     o.deferred = false;
     o.in_reach = true;
+    o.outliers = OutlierResult{};
     o.pose = PoseResult{};
     o.mirror = MirrorResult{};
     o.fit = FitResult{};
@@ -371,6 +372,9 @@ Status Pipeline::ProcessFrame(const OrganizedCloud& cloud, FrameResult* result,
     const PoseInput pose_in{o.cloud.points.data(), o.cloud.visible, plane, o.outliers.silhouette,
                             o.outliers.silhouette_count};
     const Status ps = RunPose(options_.pose, pose_in, pose_ws_, &o.pose);
+    // The silhouette's points live in the outlier workspace, which the next object
+    // overwrites: the result keeps their count only.
+    o.outliers.silhouette = nullptr;
     result->timing.pose_ms += MsSince(t);
     Report(budget, PipelineStage::kPose, k, t);
     if (!ps.ok()) {

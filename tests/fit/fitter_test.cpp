@@ -366,10 +366,12 @@ TEST(FitTest, AModeratelyExplainedLyingCylinderIsTurnedOnTheCompletedCloud) {
   EXPECT_GT(cos_axis, std::cos(0.05));
 }
 
-TEST(FitTest, ALyingCylinderIsRecoveredWithTheDefaultOptions) {
-  // The orientation hypotheses are on by default (issue 17): the lying cylinder of the test
-  // above, its noisy seen half mirrored, is recovered by FitOptions{} as it comes.
-  ASSERT_TRUE(FitOptions{}.orientation_hypotheses);
+TEST(FitTest, ALyingCylinderIsRecoveredWithTheCheapHypotheses) {
+  // With the orientation hypotheses (their cheap solves: the 1e-3 tolerance and the early
+  // abandon), the lying cylinder of the test above, its noisy seen half mirrored, is
+  // recovered with the other options at their defaults.
+  FitOptions options;
+  options.orientation_hypotheses = true;
   const SuperquadricShape cylinder{{0.03, 0.03, 0.08}, 0.1, 1.0};
   for (std::uint64_t seed : {11u, 12u, 13u}) {
     const Superquadric truth = Resting(cylinder, 0.5, 1);
@@ -377,7 +379,7 @@ TEST(FitTest, ALyingCylinderIsRecoveredWithTheDefaultOptions) {
         MirroredCloud(truth, 0.002, 0.001, truth.X_FS.translation(), seed);
     const RigidTransform X_FO =
         X_FW() * Pose(0.5 + 5.0 * kPi / 180.0 + kPi / 2, Eigen::Vector3d(0.0, 0.0, cylinder.a.x()));
-    SuperquadricFitter fitter(FitOptions{}, 20000);
+    SuperquadricFitter fitter(options, 20000);
     FitResult result;
     ASSERT_TRUE(fitter
                     .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, nullptr,

@@ -107,22 +107,22 @@ TEST(ConfigTest, FitWorkBudgetAndHoldAtBoundsAreReadAndChecked) {
   EXPECT_NE(ErrorOf("fit:\n  hold_at_bounds: 2\n").find("fit.hold_at_bounds"), std::string::npos);
 }
 
-// The orientation hypotheses (on by default) and their thresholds are read from the fit
+// The orientation hypotheses (off by default) and their thresholds are read from the fit
 // section and range-checked like the other keys.
 TEST(ConfigTest, FitOrientationHypothesesAreReadAndChecked) {
   const FitOptions fit =
       LoadConfigText(
-          "fit:\n  orientation_hypotheses: false\n  hypothesis_misfit: 0.2\n"
+          "fit:\n  orientation_hypotheses: true\n  hypothesis_misfit: 0.2\n"
           "  hypothesis_completed_misfit: 0.05\n  hypothesis_noise_floor: 0.002\n"
           "  hypothesis_iterations: 20\n",
           "t.yaml")
           .pipeline.fit;
-  EXPECT_FALSE(fit.orientation_hypotheses);
+  EXPECT_TRUE(fit.orientation_hypotheses);
   EXPECT_EQ(fit.hypothesis_misfit, 0.2);
   EXPECT_EQ(fit.hypothesis_completed_misfit, 0.05);
   EXPECT_EQ(fit.hypothesis_noise_floor, 0.002);
   EXPECT_EQ(fit.hypothesis_iterations, 20);
-  EXPECT_TRUE(FitOptions{}.orientation_hypotheses);
+  EXPECT_FALSE(FitOptions{}.orientation_hypotheses);
   const FitOptions def = LoadConfigText("fit:\n  mode: full\n", "t.yaml").pipeline.fit;
   EXPECT_EQ(def.orientation_hypotheses, FitOptions{}.orientation_hypotheses);
   EXPECT_EQ(def.hypothesis_iterations, FitOptions{}.hypothesis_iterations);
@@ -490,6 +490,21 @@ TEST(ConfigTest, GripperOpeningsAndContradictoryKeysAreRefused) {
             "(hal.gripper.max_opening 0.085 m)");
   EXPECT_NE(ErrorOf("pick:\n  missed_opening: 0.09\n")
                 .find("pick.missed_opening: must be below gripper.max_opening (0.085 m)"),
+            std::string::npos);
+}
+
+// The perception keys of 2026-12-18 are read and their bounds refused at load, naming the key.
+TEST(ConfigTest, SubsetStrideAndStackedKeysAreReadAndBounded) {
+  EXPECT_EQ(ErrorOf("outliers:\n  max_points: 0\nplane:\n  refine_stride: 1\nsegment:\n"
+                    "  stacked_apart: false\n  stacked_min_height: 0.05\n  stacked_colour: 0.1\n"),
+            "");
+  EXPECT_EQ(ErrorOf("outliers:\n  max_points: 10\n"),
+            "test.yaml:2: outliers.max_points: outliers.max_points must be 0 (no bound) or >= 64, "
+            "got 10");
+  EXPECT_NE(
+      ErrorOf("plane:\n  refine_stride: 0\n").find("test.yaml:2: plane.refine_stride: must be in"),
+      std::string::npos);
+  EXPECT_NE(ErrorOf("plane:\n  refine_stride: 17\n").find("plane.refine_stride: must be in"),
             std::string::npos);
 }
 

@@ -91,6 +91,33 @@ TEST(PlaneTest, RefineOnEveryOtherBlockMatchesTheFullRefine) {
   EXPECT_FALSE(bad.Validate().ok());
 }
 
+TEST(PlaneTest, StridedRefineTakesEveryColumnWhateverTheWidth) {
+  // A frame 512 pixels wide (a multiple of the stride's 2 x 256) whose left half has no
+  // depth: a stride over the whole frame would take only the left half's columns in every
+  // row and find no point to refine on. The default stride takes each column in every other
+  // row: the counts estimated within 2 % of the full refine's, the plane the same.
+  constexpr int kWidth = 512, kHeight = 300;
+  OrganizedCloud cloud(kWidth, kHeight, false);
+  const Eigen::Vector3d n = Eigen::Vector3d(0.0, -0.5, -0.8660254037844386).normalized();
+  const double d = -n.dot(Eigen::Vector3d(0.0, 0.0, 1.0));  // through 1 m ahead
+  for (int v = 0; v < kHeight; ++v) {
+    for (int u = kWidth / 2; u < kWidth; ++u) {
+      const Eigen::Vector3d ray((u - 256.0) / 525.0, (v - 150.0) / 525.0, 1.0);
+      cloud.at(u, v) = (ray * (-d / n.dot(ray))).cast<float>();
+    }
+  }
+  PlaneOptions full;
+  full.refine_stride = 1;
+  const PlaneOptions strided;
+  PlaneWorkspace ws(full);
+  PlaneResult a, b;
+  ASSERT_TRUE(RunPlane(full, PlaneInput{&cloud, nullptr}, ws, &a).ok());
+  ASSERT_TRUE(RunPlane(strided, PlaneInput{&cloud, nullptr}, ws, &b).ok());
+  EXPECT_NEAR(b.finite_points, a.finite_points, 0.02 * a.finite_points);
+  EXPECT_NEAR(b.inliers, a.inliers, 0.02 * a.inliers);
+  EXPECT_LT(AngleBetween(a.plane.n, b.plane.n), 0.05 * kPi / 180);
+}
+
 TEST(PlaneTest, AllNanFrameIsDegenerate) {
   OrganizedCloud cloud(640, 480, false);
   const PlaneOptions options;

@@ -19,8 +19,8 @@
 // --no-regions turns the region pass (perception/regions.hpp) off, --no-join only its join
 // under (step 4); it runs inside the "segment" stage, so the runs' segment columns give its
 // cost. --no-coverage turns the fit's free-space check off (fit.refine_coverage: false):
-// the fit column without it; --no-hypotheses turns fit.orientation_hypotheses off (the
-// fitter's default before they were made cheap enough to be on), --hypotheses on.
+// the fit column without it; --hypotheses turns fit.orientation_hypotheses on (off by
+// default), --no-hypotheses off.
 //
 // --grasp-dump FILE writes every frame's grasps as hex floats (grasp_dump.hpp), to compare
 // two builds' output to the bit.

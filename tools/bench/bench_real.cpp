@@ -521,6 +521,8 @@ int Run(int argc, char** argv) {
         options.segment.stacked_colour = value;
       } else if (key == "fit.refine_coverage") {
         options.fit.refine_coverage = value != 0.0;
+      } else if (key == "fit.orientation_hypotheses") {
+        options.fit.orientation_hypotheses = value != 0.0;
       } else if (key == "regions.enabled") {
         options.regions.enabled = value != 0.0;
       } else if (key == "regions.min_step") {

@@ -167,13 +167,14 @@ struct FitOptions {
   // stands only if it explains them well (rms radial residual there <=
   // hypothesis_completed_misfit times its mean semi-axis): a shape that no superquadric
   // describes (a screwdriver) keeps the completed-cloud fit.
-  // On by default (issue 17: objects that rest lying on their side or turned in their
-  // footprint, where the upright start settles in a wrong orientation). Kept cheap (issue
-  // 15): the coarse solves and the winner's continuation stop at a relative cost decrease
-  // of 1e-3 (the crawl near a minimum moves no fit figure), and on the seen points a
-  // hypothesis still explaining them worse than three times the winner's gate after its
-  // second iteration is abandoned there (SolveControl in fitter.cpp).
-  bool orientation_hypotheses{true};
+  // For objects that rest lying on their side or turned in their footprint, where the
+  // upright start settles in a wrong orientation (issue 17). Kept cheap (issue 15): the
+  // coarse solves and the winner's continuation stop at a relative cost decrease of 1e-3,
+  // and on the seen points a hypothesis still explaining them worse than three times the
+  // winner's gate after its second iteration is abandoned there (SolveControl in
+  // fitter.cpp). Off by default: on the real mOSD clouds they cost the best grasp of 3 of
+  // the 23 frames with a holdable object (22 -> 19; README "The hypotheses on by default").
+  bool orientation_hypotheses{false};
   double hypothesis_misfit{0.12};
   double hypothesis_completed_misfit{0.06};
   double hypothesis_noise_floor{0.003};
@@ -532,11 +533,10 @@ class SuperquadricFitter {
   // What a solve may do beyond the options (the orientation hypotheses' solves): its own
   // relative cost tolerance, and a checkpoint: after `check_iteration` iterations the solve
   // is abandoned (`abandoned` set) when its rms radial residual over the problem's points
-  // exceeds `abandon_rms` or `abandon_fraction` times the state's mean semi-axis.
+  // exceeds `abandon_fraction` times the state's mean semi-axis.
   struct SolveControl {
     double cost_tolerance{0.0};
     int check_iteration{0};  // 0: no checkpoint
-    double abandon_rms{std::numeric_limits<double>::infinity()};
     double abandon_fraction{std::numeric_limits<double>::infinity()};
     bool abandoned{false};
   };

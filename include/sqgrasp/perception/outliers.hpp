@@ -57,7 +57,7 @@ struct OutlierResult {
   int kept{0};              // into the object's cloud
   // Of a large object's subset, the kept silhouette pixels that are no even pick (see the
   // budget above), in the workspace (valid until its next call): the pose's hull takes them
-  // beside the cloud; nothing else sees them.
+  // beside the cloud; nothing else sees them (the pipeline's result keeps the count only).
   const Point3f* silhouette{nullptr};
   int silhouette_count{0};
 };

@@ -41,8 +41,9 @@ struct PlaneOptions {
   // degrees is accepted while a wall seen from 20 degrees or more is not. Normalised on use.
   Eigen::Vector3d prior_normal_C{0.0, -0.5, -0.8660254037844386};
   double above_band{0.3};  // points this far above a candidate (m) count as objects on it
-  // The full-cloud refine looks at every refine_stride-th block of 256 points (1: all of
-  // them); inliers and finite_points are then its counts times the share it skipped.
+  // The full-cloud refine looks at a share 1 / refine_stride of the blocks of 256 points,
+  // spread evenly over the frame with no period (1: all of them); inliers and finite_points
+  // are then its counts scaled by the share it skipped.
   int refine_stride{2};
   std::uint64_t seed{1};  // RANSAC PRNG seed
 
