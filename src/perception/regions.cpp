@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 
+#include "chroma.hpp"
 #include "sqgrasp/core/geometry2d.hpp"
 
 namespace sqgrasp {
@@ -23,7 +24,6 @@ constexpr double kJoinMinBase = 0.015;  // step 4: an upper object's bottom abov
 constexpr int kJoinBorderPx = 10;       // its outline pixels next to a piece
 constexpr int kJoinReachPx = 6;         // how far from its outline a piece is looked for
 constexpr float kJoinGap = 0.05f;       // the two points at most this far apart across, m
-constexpr int kMinBrightness = 60;      // r + g + b below this: too dark for a chromaticity
 constexpr std::uint8_t kChromaUnknown = 0, kChromaNo = 1, kChromaYes = 2;  // has_chroma_
 
 double DegToRad(double deg) { return deg * 3.14159265358979323846 / 180.0; }
@@ -340,23 +340,10 @@ class RegionPass {
     }
     return ws_.has_chroma_[k] == kChromaYes;
   }
-  // The mean chromaticity (r, g over r + g + b) of the pixels of pixels[0, n) bright enough
-  // to have one; false when none is or the cloud has no colour.
+  // The mean chromaticity of the pixels of pixels[0, n) (chroma.hpp).
   bool MeanChroma(const std::int32_t* pixels, int n, Eigen::Vector2f* chroma) const {
-    if (!cloud_.has_rgb()) return false;
-    double sr = 0.0, sg = 0.0;
-    int count = 0;
-    for (int j = 0; j < n; ++j) {
-      const Rgb& c = cloud_.rgb(static_cast<std::size_t>(pixels[j]));
-      const int total = c.r + c.g + c.b;
-      if (total < kMinBrightness) continue;
-      sr += static_cast<double>(c.r) / total;
-      sg += static_cast<double>(c.g) / total;
-      ++count;
-    }
-    if (count == 0) return false;
-    *chroma = Eigen::Vector2f(static_cast<float>(sr / count), static_cast<float>(sg / count));
-    return true;
+    return MeanChromaOf(
+        cloud_, n, [pixels](int j) { return pixels[j]; }, chroma);
   }
 
   // The 5th and 95th percentiles of the heights above the plane of pixels[0, n), binned.

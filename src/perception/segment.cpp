@@ -10,6 +10,7 @@
 #include <limits>
 #include <type_traits>
 
+#include "chroma.hpp"
 #include "segment_parts.hpp"
 #include "sqgrasp/core/geometry2d.hpp"
 
@@ -494,7 +495,7 @@ class GrowthRule {
         if (mask_[o] == 0) continue;
         const Rgb& c = colour_[o];
         const int total = c.r + c.g + c.b;
-        if (total < kMinBrightness) continue;
+        if (total < kMinChromaBrightness) continue;
         const float inv = inverse_[total];
         sr += static_cast<float>(c.r) * inv;
         sg += static_cast<float>(c.g) * inv;
@@ -512,8 +513,6 @@ class GrowthRule {
     return (ca - cb).squaredNorm() > colour_edge2_;
   }
 
-  // r + g + b below this: too dark for a chromaticity (and black: no colour at all).
-  static constexpr int kMinBrightness = 60;
   static constexpr int kMaxSum = 3 * 255;
   std::array<float, kMaxSum + 1> inverse_{};  // 1 / (r + g + b)
 

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <limits>
 
+#include "chroma.hpp"
+
 namespace sqgrasp {
 namespace {
 
@@ -372,28 +374,13 @@ bool ContainedPartMerge::Stacked(int lower, int upper) {
 // none of them is.
 bool ContainedPartMerge::MeanChroma(int k, Eigen::Vector2f* chroma) {
   constexpr std::uint8_t kUnknown = 0, kNone = 1, kKnown = 2;
-  constexpr int kMinBrightness = 60;
   if (chroma_state_[k] == kUnknown) {
-    chroma_state_[k] = kNone;
-    if (cloud_.has_rgb()) {
-      const int n = ws_.part_count_[k], m = std::min(n, kShareSamples);
-      double sr = 0.0, sg = 0.0;
-      int count = 0;
-      for (int j = 0; j < m; ++j) {
-        const Rgb& c =
-            cloud_.rgb(ws_.part_pixels_[ws_.part_offset_[k] + static_cast<long>(j) * n / m]);
-        const int total = c.r + c.g + c.b;
-        if (total < kMinBrightness) continue;
-        sr += static_cast<double>(c.r) / total;
-        sg += static_cast<double>(c.g) / total;
-        ++count;
-      }
-      if (count > 0) {
-        chroma_[k] =
-            Eigen::Vector2f(static_cast<float>(sr / count), static_cast<float>(sg / count));
-        chroma_state_[k] = kKnown;
-      }
-    }
+    // Up to kShareSamples of the slot's pixels, evenly spaced.
+    const int n = ws_.part_count_[k], m = std::min(n, kShareSamples);
+    const auto pixel = [&](int j) {
+      return ws_.part_pixels_[ws_.part_offset_[k] + static_cast<long>(j) * n / m];
+    };
+    chroma_state_[k] = MeanChromaOf(cloud_, m, pixel, &chroma_[k]) ? kKnown : kNone;
   }
   *chroma = chroma_[k];
   return chroma_state_[k] == kKnown;
