@@ -320,24 +320,30 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
   const bool use_reach = reach.enabled();
   int count = 0;
   // Per block: the height band and the range of every pixel in one loop, then the
-  // footprint and the reach of those within both.
+  // footprint and the reach of those within both (listed without branches first: most
+  // pixels of a frame are not).
   float height[kMaskBlock];
   std::int32_t within[kMaskBlock];
+  int listed[kMaskBlock];
+  std::uint8_t* out = mask->mask_.data();
   for (std::size_t b0 = 0; b0 < n; b0 += kMaskBlock) {
     const int len = static_cast<int>(std::min<std::size_t>(kMaskBlock, n - b0));
     BandAndRange(cloud.data() + b0, len, nf, d, h_base, h_hi, r_lo2, r_hi2, height, within);
+    std::memset(out + b0, 0, static_cast<std::size_t>(len));
+    int m = 0;
     for (int k = 0; k < len; ++k) {
-      std::uint8_t keep = 0;
-      if (within[k]) {
-        const Point3f& p = cloud[b0 + k];
-        const float h = height[k];
-        if ((!footprint || rows.Inside(e1.dot(p), e2.dot(p)) || foot_out_of_view(p, h)) &&
-            (!use_reach || in_reach(p))) {
-          keep = h > h_lo ? kSeedCandidate : kBaseCandidate;
-        }
+      listed[m] = k;
+      m += within[k];
+    }
+    for (int j = 0; j < m; ++j) {
+      const int k = listed[j];
+      const Point3f& p = cloud[b0 + k];
+      const float h = height[k];
+      if ((!footprint || rows.Inside(e1.dot(p), e2.dot(p)) || foot_out_of_view(p, h)) &&
+          (!use_reach || in_reach(p))) {
+        out[b0 + k] = h > h_lo ? kSeedCandidate : kBaseCandidate;
+        ++count;
       }
-      mask->mask_[b0 + k] = keep;
-      count += keep != 0;
     }
   }
   mask->count_ = count;
@@ -445,6 +451,28 @@ class GrowthRule {
     int sa = 0, sb = 0;
     const int a = Beyond<kInner>(up, vp, -du, -dv, p, &sa);
     const int b = Beyond<kInner>(up + du, vp + dv, du, dv, q, &sb);
+    return Convex(p, q, a, sa, b, sb);
+  }
+
+  // Connected<true>(u, v, kDu, kDv) for p = v * width + u (at least convexity_offset_px + 1
+  // pixels of the frame on every side), inlined into the flood fill with the direction a
+  // constant: the same pixels, tests and arithmetic, indices stepped along the line.
+  template <int kDu, int kDv>
+  __attribute__((always_inline)) inline bool ConnectedInner(int p) const {
+    const int step = kDv * width_ + kDu;
+    const int q = p + step;
+    if (!WithinDepthStep(p, q)) return false;
+    if (!HasNormal(p) || !HasNormal(q)) return true;  // depth alone decides
+    int sa = 0, sb = 0;
+    const int a = BeyondInner(p, -step, &sa);
+    const int b = BeyondInner(q, step, &sb);
+    return Convex(p, q, a, sa, b, sb);
+  }
+
+ private:
+  // Connected's decision for neighbours p, q given a (sa steps before p) and b (sb after q).
+  __attribute__((always_inline)) inline bool Convex(int p, int q, int a, int sa, int b,
+                                                    int sb) const {
     const Eigen::Vector3f& na = normals_[a];
     const Eigen::Vector3f& nb = normals_[b];
     // Convex connections pass (LCCP), even folds as sharp as a mug's rim; concave (or
@@ -462,7 +490,6 @@ class GrowthRule {
     return !((bend || StepExcess(a, sa, p, q, b, sb)) && ColoursDiffer(a, b));
   }
 
- private:
   bool HasNormal(int i) const { return !std::isnan(normals_[i].x()); }
 
  public:
@@ -548,6 +575,19 @@ class GrowthRule {
     }
     *steps = 0;
     return i_ref;
+  }
+  // Beyond<true>(u, v, du, dv, i, steps) for i = v * width + u and step = dv * width + du.
+  __attribute__((always_inline)) inline int BeyondInner(int i, int step, int* steps) const {
+    const float z = cloud_[i].z();
+    for (int s = offset_px_; s >= 1; s /= 2) {
+      const int o = i + s * step;
+      if (mask_[o] == 0 || !HasNormal(o)) continue;
+      if (std::abs(cloud_[o].z() - z) > step_ * z * s) continue;
+      *steps = s;
+      return o;
+    }
+    *steps = 0;
+    return i;
   }
 };
 
@@ -656,7 +696,7 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
         constexpr int du = decltype(du_constant)::value, dv = decltype(dv_constant)::value;
         const int q = p + dv * width + du;
         if (mask[q] == 0 || labels[q] != kUnlabelled) return;
-        if (from_above ? !rule.Connected<true>(u, v, du, dv) : !rule.WithinDepthStep(p, q)) return;
+        if (from_above ? !rule.ConnectedInner<du, dv>(p) : !rule.WithinDepthStep(p, q)) return;
         labels[q] = id;
         queue[tail++] = q;
       };
@@ -907,8 +947,18 @@ void SegmentRun::JoinAcrossOccluders() {
       const int root = l >= 0 ? bridge_root[l] : -1;
       // Nothing to do far from every region: no line is open and this pixel opens none.
       if (root < 0 && row.last < 0 && columns[u].last < 0) continue;
-      BridgeStep(row, i, root, 1);
-      BridgeStep(columns[u], i, root, width);
+      // Within one piece (BridgeStep's first case, taken here without the call).
+      if (row.last >= 0 && root == row.last_root) {
+        row = BridgeLine{i, root};
+      } else {
+        BridgeStep(row, i, root, 1);
+      }
+      BridgeLine& column = columns[u];
+      if (column.last >= 0 && root == column.last_root) {
+        column = BridgeLine{i, root};
+      } else {
+        BridgeStep(column, i, root, width);
+      }
     }
   }
   // Pairs with the evidence join, the smaller root into the larger one's root.
