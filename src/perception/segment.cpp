@@ -451,12 +451,13 @@ class GrowthRule {
     int sa = 0, sb = 0;
     const int a = Beyond<kInner>(up, vp, -du, -dv, p, &sa);
     const int b = Beyond<kInner>(up + du, vp + dv, du, dv, q, &sb);
-    return Convex(p, q, a, sa, b, sb);
+    return Convex<kInner>(p, q, a, sa, b, sb);
   }
 
-  // Connected<true>(u, v, kDu, kDv) for p = v * width + u (at least convexity_offset_px + 1
-  // pixels of the frame on every side), inlined into the flood fill with the direction a
-  // constant: the same pixels, tests and arithmetic, indices stepped along the line.
+  // Connected<true>(u, v, kDu, kDv) for p = v * width + u (at least convexity_offset_px + 2
+  // pixels of the frame on every side: the colour windows around the pixels beyond p and its
+  // neighbour too), inlined into the flood fill with the direction a constant: the same
+  // pixels, tests and arithmetic, indices stepped along the line.
   template <int kDu, int kDv>
   __attribute__((always_inline)) inline bool ConnectedInner(int p) const {
     const int step = kDv * width_ + kDu;
@@ -466,11 +467,13 @@ class GrowthRule {
     int sa = 0, sb = 0;
     const int a = BeyondInner(p, -step, &sa);
     const int b = BeyondInner(q, step, &sb);
-    return Convex(p, q, a, sa, b, sb);
+    return Convex<true>(p, q, a, sa, b, sb);
   }
 
  private:
   // Connected's decision for neighbours p, q given a (sa steps before p) and b (sb after q).
+  // kInner: a and b have a pixel of the frame on every side.
+  template <bool kInner>
   __attribute__((always_inline)) inline bool Convex(int p, int q, int a, int sa, int b,
                                                     int sb) const {
     const Eigen::Vector3f& na = normals_[a];
@@ -487,7 +490,7 @@ class GrowthRule {
     // A colour edge cuts where a weak geometric cue agrees: a small step in depth beyond
     // what the slopes on both sides explain, or a shallow valley.
     const bool bend = !convex && cos_bend < cos_weak_bend_;
-    return !((bend || StepExcess(a, sa, p, q, b, sb)) && ColoursDiffer(a, b));
+    return !((bend || StepExcess(a, sa, p, q, b, sb)) && ColoursDiffer<kInner>(a, b));
   }
 
   bool HasNormal(int i) const { return !std::isnan(normals_[i].x()); }
@@ -510,15 +513,20 @@ class GrowthRule {
   }
   // Mean chromaticity (r, g over r + g + b: the same under any shading) of the candidate
   // pixels bright enough to have one in the 3 x 3 window around i; false when none is.
+  // kInner: i has a pixel of the frame on every side (no bounds tests; the same window in
+  // the same order).
+  template <bool kInner>
   bool Chroma(int i, Eigen::Vector2f* chroma) const {
-    const int u = i % width_, v = i / width_;
     float sr = 0.0f, sg = 0.0f;
     int sum = 0;
     for (int dv = -1; dv <= 1; ++dv) {
       for (int du = -1; du <= 1; ++du) {
-        const int uu = u + du, vv = v + dv;
-        if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
-        const int o = vv * width_ + uu;
+        if (!kInner) {
+          const int u = i % width_, v = i / width_;
+          const int uu = u + du, vv = v + dv;
+          if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
+        }
+        const int o = i + dv * width_ + du;
         if (mask_[o] == 0) continue;
         const Rgb& c = colour_[o];
         const int total = c.r + c.g + c.b;
@@ -534,9 +542,10 @@ class GrowthRule {
     *chroma = Eigen::Vector2f(sr * inv, sg * inv);
     return true;
   }
+  template <bool kInner>
   bool ColoursDiffer(int a, int b) const {
     Eigen::Vector2f ca, cb;
-    if (!Chroma(a, &ca) || !Chroma(b, &cb)) return false;
+    if (!Chroma<kInner>(a, &ca) || !Chroma<kInner>(b, &cb)) return false;
     return (ca - cb).squaredNorm() > colour_edge2_;
   }
 
@@ -683,9 +692,10 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
   int head = 0, tail = 0;
   queue[tail++] = seed;
   labels[seed] = id;
-  // Pixels with at least this many pixels of the frame on every side: their neighbours and
-  // the pixels the growth rule looks at beyond them are all in it (no bounds tests).
-  const int margin = rule.offset_px() + 1;
+  // Pixels with at least this many pixels of the frame on every side: their neighbours, the
+  // pixels the growth rule looks at beyond them and the colour windows around those are all
+  // in it (no bounds tests).
+  const int margin = rule.offset_px() + 2;
   while (head < tail) {
     const int p = queue[head++];
     const int u = p % width, v = p / width;
