@@ -73,6 +73,7 @@ OutlierWorkspace::OutlierWorkspace(const OutlierOptions& options, int max_points
   neighbours_.assign(static_cast<std::size_t>(slots), 0);
   parent_.assign(static_cast<std::size_t>(slots), 0);
   component_points_.assign(static_cast<std::size_t>(slots), 0);
+  verdict_.assign(static_cast<std::size_t>(slots), 0);
   used_slots_.assign(static_cast<std::size_t>(options.max_voxels), 0);
   point_slot_.assign(static_cast<std::size_t>(considered), 0);
   subset_.assign(static_cast<std::size_t>(considered), 0);
@@ -283,12 +284,21 @@ Status RunOutliers(const OutlierOptions& options, const OutlierInput& input, Out
       largest = std::max(largest, ws.component_points_[ws.used_slots_[u]]);
     }
     const double min_component = options.keep_fraction * largest;
+    // What becomes of a voxel's points, once per voxel; then per point.
+    constexpr std::uint8_t kSparse = 0, kDetached = 1, kKept = 2;
+    for (int u = 0; u < used; ++u) {
+      const int s = ws.used_slots_[u];
+      ws.verdict_[s] = sparse(s)                                          ? kSparse
+                       : ws.component_points_[ws.Find(s)] < min_component ? kDetached
+                                                                          : kKept;
+    }
     for (int k = 0; k < m; ++k) {
       const int s = ws.point_slot_[k];
       if (s < 0) continue;
-      if (sparse(s)) {
+      const std::uint8_t verdict = ws.verdict_[s];
+      if (verdict == kSparse) {
         ++result->removed_sparse;
-      } else if (ws.component_points_[ws.Find(s)] < min_component) {
+      } else if (verdict == kDetached) {
         ++result->removed_detached;
       } else {
         keep(k);

@@ -52,6 +52,10 @@ constexpr int kOccluderMinLines = 6;              // rows and columns bridged, a
 constexpr double kOccluderMinAgree = 0.7;         // share of them that continue the surface
 constexpr std::int32_t kNoObject = -1;            // in the label image and object_of_region_
 constexpr std::int32_t kNoTarget = -1;            // merge_target_ of a region that stays
+// The flood fill's label of a candidate no region has reached yet (kUnlabelled's role, with
+// a value no pixel outside the candidates has: one load tells a pixel to grow into).
+constexpr std::int32_t kUngrown = -3;
+static_assert(kUngrown != kNoObject && kUngrown != kNotCandidate && kUngrown != kUnlabelled);
 
 struct FootprintRows {
   double y0{0.0};
@@ -662,13 +666,13 @@ int SegmentRun::FloodFill() {
   std::int32_t* labels = ws_.labels_.data();
   const int n = ws_.candidate_count_;
   const std::int32_t* candidates = ws_.candidates_.data();
-  for (int k = 0; k < n; ++k) labels[candidates[k]] = kUnlabelled;
+  for (int k = 0; k < n; ++k) labels[candidates[k]] = kUngrown;
   result_->candidate_pixels = input_.candidates->count();
   const GrowthRule rule(options_, cloud_, input_.normals->normals, mask);
   for (const bool from_above : {true, false}) {
     for (int k = 0; k < n; ++k) {
       const int seed = candidates[k];
-      if (labels[seed] != kUnlabelled || (from_above && mask[seed] != kSeedCandidate)) continue;
+      if (labels[seed] != kUngrown || (from_above && mask[seed] != kSeedCandidate)) continue;
       const int id = regions_++;
       ws_.region_high_[id] = from_above;
       const int size = GrowRegion(seed, id, from_above, rule);
@@ -686,7 +690,6 @@ int SegmentRun::FloodFill() {
 // survives as a contained part.
 int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& rule) {
   const int width = width_, height = height_;
-  const std::uint8_t* mask = input_.candidates->data();
   std::int32_t* labels = ws_.labels_.data();
   std::int32_t* queue = ws_.queue_.data();
   int head = 0, tail = 0;
@@ -705,7 +708,7 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
       const auto visit = [&](auto du_constant, auto dv_constant) {
         constexpr int du = decltype(du_constant)::value, dv = decltype(dv_constant)::value;
         const int q = p + dv * width + du;
-        if (mask[q] == 0 || labels[q] != kUnlabelled) return;
+        if (labels[q] != kUngrown) return;  // not a candidate (kNoObject) or grown
         if (from_above ? !rule.ConnectedInner<du, dv>(p) : !rule.WithinDepthStep(p, q)) return;
         labels[q] = id;
         queue[tail++] = q;
@@ -723,7 +726,7 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
       const int uu = u + kNeighbourDu[k], vv = v + kNeighbourDv[k];
       if (uu < 0 || uu >= width || vv < 0 || vv >= height) continue;
       const int q = vv * width + uu;
-      if (mask[q] == 0 || labels[q] != kUnlabelled) continue;
+      if (labels[q] != kUngrown) continue;
       const bool joins = from_above ? rule.Connected(u, v, kNeighbourDu[k], kNeighbourDv[k])
                                     : rule.WithinDepthStep(p, q);
       if (!joins) continue;

@@ -243,6 +243,87 @@ TEST(SegmentTest, ColourEdgesAreDeterministicAndAllocationFree) {
   EXPECT_EQ(std::memcmp(first.data(), st.segment.labels, first.size() * sizeof(std::int32_t)), 0);
 }
 
+// The flood fill takes the pixels at least convexity_offset_px + 2 from the frame's edges on
+// an inlined path without bounds tests, the rest on the general one. The coloured stepped
+// boxes cut by the frame's left and top edges segment the same, pixel for pixel, as the same
+// frame shifted 8 pixels right and down (NaN where nothing was, the same normals), where
+// every pixel the first frame has at its edges lies inside.
+TEST(SegmentTest, PixelsAtTheFrameEdgesSegmentAsThoseInside) {
+  constexpr int W = 640, H = 480, kShift = 8, kCut = 6;
+  const Rendered r = Render(SteppedTouchingBoxes(), 0.9, 30.0);
+  const OrganizedCloud coloured = WithColour(r, {Rgb{}, Rgb{200, 40, 40}, Rgb{40, 80, 200}});
+  int u0 = W, u1 = -1, v0 = H, v1 = -1;
+  for (int i = 0; i < W * H; ++i) {
+    if (r.labels[i] != 1 && r.labels[i] != 2) continue;
+    u0 = std::min(u0, i % W), u1 = std::max(u1, i % W);
+    v0 = std::min(v0, i / W), v1 = std::max(v1, i / W);
+  }
+  ASSERT_LT(u0, u1);
+  // `edge`: the frame from kCut pixels into the boxes on (they reach its left and top edges,
+  // not the others); `inside`: edge moved by kShift.
+  const int cu = u0 + kCut, cv = v0 + kCut;
+  ASSERT_LT(u1 - cu + kShift, W);
+  ASSERT_LT(v1 - cv + kShift, H);
+  OrganizedCloud edge(W, H, true), inside(W, H, true);
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const bool in = u + cu < W && v + cv < H;
+      edge.at(u, v) = in ? coloured.at(u + cu, v + cv) : NanPoint();
+      edge.rgb(v * W + u) = in ? coloured.rgb((v + cv) * W + u + cu) : Rgb{};
+    }
+  }
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const bool in = u >= kShift && v >= kShift;
+      inside.at(u, v) = in ? edge.at(u - kShift, v - kShift) : NanPoint();
+      inside.rgb(v * W + u) = in ? edge.rgb((v - kShift) * W + u - kShift) : Rgb{};
+    }
+  }
+  // One plane for both, the candidates by height and range alone (no footprint: the pinhole
+  // would see the shift), the edge frame's normals moved with it.
+  Stages st;
+  st.workspace_options.require_footprint = false;
+  ASSERT_TRUE(st.Run(edge).ok()) << st.segment.status.reason();
+  CandidateMask inside_mask(W * H);
+  ASSERT_TRUE(MarkCandidates(st.workspace_options, inside, st.plane, &inside_mask).ok());
+  ASSERT_EQ(inside_mask.count(), st.mask.count());
+  std::vector<Point3f> moved(static_cast<std::size_t>(W) * H, NanPoint());
+  for (int v = kShift; v < H; ++v) {
+    for (int u = kShift; u < W; ++u) {
+      moved[v * W + u] = st.normals.normals[(v - kShift) * W + u - kShift];
+      ASSERT_EQ(inside_mask.data()[v * W + u], st.mask.data()[(v - kShift) * W + u - kShift]);
+    }
+  }
+  NormalsResult inside_normals = st.normals;
+  inside_normals.normals = moved.data();
+  SegmentWorkspace inside_ws(W, H, 32);
+  SegmentResult moved_result;
+  const SegmentInput in{&inside, &inside_mask, &inside_normals, &st.plane.plane,
+                        st.workspace_options.max_height};
+  ASSERT_TRUE(RunSegment(st.segment_options, in, inside_ws, &moved_result).ok());
+  const SegmentResult& a = st.segment;
+  const SegmentResult& b = moved_result;
+  ASSERT_GE(a.object_count, 2);  // the colour edge splits the boxes
+  EXPECT_EQ(a.object_count, b.object_count);
+  EXPECT_EQ(a.regions, b.regions);
+  EXPECT_EQ(a.merged_small, b.merged_small);
+  EXPECT_EQ(a.dropped_small, b.dropped_small);
+  EXPECT_EQ(a.dropped_fragments, b.dropped_fragments);
+  EXPECT_EQ(a.joined_occluded, b.joined_occluded);
+  int at_edge = 0;  // object pixels of `edge` the general path takes
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const int la = a.labels[v * W + u];
+      at_edge += la >= 0 && (u < st.segment_options.convexity_offset_px + 2 ||
+                             v < st.segment_options.convexity_offset_px + 2);
+      if (u + kShift < W && v + kShift < H) {
+        ASSERT_EQ(la, b.labels[(v + kShift) * W + u + kShift]) << u << " " << v;
+      }
+    }
+  }
+  EXPECT_GT(at_edge, 100);
+}
+
 // The passes visit the candidates alone and reset the last frame's labels: one workspace
 // after another scene gives the label image a fresh workspace gives (-1 off the objects).
 TEST(SegmentTest, WorkspaceReuseLeavesNoStaleLabels) {

@@ -83,6 +83,7 @@ class OutlierWorkspace {
   std::vector<std::uint8_t> subset_pick_;  // per subset pixel: an even pick (else silhouette)
   std::vector<Point3f> silhouette_;        // OutlierResult::silhouette
   std::vector<std::int32_t> component_points_;
+  std::vector<std::uint8_t> verdict_;  // per slot: its points sparse, detached or kept
   // Per used voxel (used_slots_ order): the slots of its occupied 27-neighbourhood.
   std::vector<std::int32_t> neighbour_slots_;  // max_voxels x 27
   std::vector<std::int8_t> neighbour_count_;   // max_voxels
