@@ -335,7 +335,17 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
     BandAndRange(cloud.data() + b0, len, nf, d, h_base, h_hi, r_lo2, r_hi2, height, within);
     std::memset(out + b0, 0, static_cast<std::size_t>(len));
     int m = 0;
-    for (int k = 0; k < len; ++k) {
+    int k = 0;
+    for (; k + 8 <= len; k += 8) {  // eight at a time past those outside (most of a frame)
+      std::uint64_t w[4];
+      std::memcpy(w, within + k, sizeof(w));
+      if ((w[0] | w[1] | w[2] | w[3]) == 0) continue;
+      for (int e = k; e < k + 8; ++e) {
+        listed[m] = e;
+        m += within[e];
+      }
+    }
+    for (; k < len; ++k) {
       listed[m] = k;
       m += within[k];
     }
@@ -792,20 +802,30 @@ bool SegmentRun::CountBorders() {
   bool complete = true;
   const int n = ws_.candidate_count_;
   const std::int32_t* candidates = ws_.candidates_.data();
+  // Inside a region (the usual case): every pixel within the gap to the right and below is
+  // in the frame and of the same region, so there is nothing to count. Told by the runs of
+  // one label through the pixel: the last pixel of its run along the row (right_end, an
+  // index) and, per column, the last row of its run down the column (below_end, in the
+  // queue, free after the flood fill), each found once per run.
+  int right_end = -1;
+  std::int32_t* const below_end = ws_.queue_.data();
+  for (int u = 0; u < width; ++u) below_end[u] = -1;
   for (int k = 0; k < n; ++k) {
     const int p = candidates[k];
     const std::int32_t lp = labels[p];
     if (lp < 0) continue;
     const int u = p % width, v = p / width;
-    // Inside a region (the usual case): every pixel within the gap to the right and below
-    // is in the frame and of the same region, so there is nothing to count.
-    if (u + gap_px < width && v + gap_px < height) {
-      bool inside = true;
-      for (int g = 1; g <= gap_px && inside; ++g) {
-        inside = labels[p + g] == lp && labels[p + g * width] == lp;
-      }
-      if (inside) continue;
+    if (p > right_end) {  // a new run along the row
+      const int row_last = p - u + width - 1;
+      right_end = p;
+      while (right_end < row_last && labels[right_end + 1] == lp) ++right_end;
     }
+    if (v > below_end[u]) {  // a new run down the column
+      int last = v;
+      while (last + 1 < height && labels[(last + 1) * width + u] == lp) ++last;
+      below_end[u] = last;
+    }
+    if (right_end - p >= gap_px && below_end[u] - v >= gap_px) continue;
     // Nothing has merged yet: every region is its own root.
     for (int g = 1; g <= gap_px; ++g) {
       const int right = p + g, below = p + g * width;
