@@ -115,29 +115,6 @@ struct FootprintRows {
   }
 };
 
-// Column u and row v of pixel indices visited in raster order, without a division per
-// pixel: the row is found again only for an index outside the last one's row (any order is
-// right, raster order is fast).
-class RasterCursor {
- public:
-  explicit RasterCursor(int width) : width_(width) {}
-  void At(int i) {
-    if (i < row_start_ || i >= row_start_ + width_) {
-      v_ = i / width_;
-      row_start_ = v_ * width_;
-    }
-    u_ = i - row_start_;
-  }
-  int u() const { return u_; }
-  int v() const { return v_; }
-
- private:
-  const int width_;
-  int row_start_{0};
-  int u_{0};
-  int v_{0};
-};
-
 // Pixels per block of the candidate mask's first loop.
 constexpr int kMaskBlock = 256;
 
@@ -833,13 +810,11 @@ bool SegmentRun::CountBorders() {
   int right_end = -1;
   std::int32_t* const below_end = ws_.queue_.data();
   for (int u = 0; u < width; ++u) below_end[u] = -1;
-  RasterCursor at(width);
   for (int k = 0; k < n; ++k) {
     const int p = candidates[k];
     const std::int32_t lp = labels[p];
     if (lp < 0) continue;
-    at.At(p);
-    const int u = at.u(), v = at.v();
+    const int u = p % width, v = p / width;
     if (p > right_end) {  // a new run along the row
       const int row_last = p - u + width - 1;
       right_end = p;
@@ -981,10 +956,8 @@ void SegmentRun::JoinAcrossOccluders() {
   if (n == 0) return;
   const int v0 = ws_.candidates_[0] / width, v1 = ws_.candidates_[n - 1] / width;
   int u0 = width, u1 = -1;
-  RasterCursor at(width);
   for (int k = 0; k < n; ++k) {
-    at.At(ws_.candidates_[k]);
-    const int u = at.u();
+    const int u = ws_.candidates_[k] % width;
     u0 = std::min(u0, u);
     u1 = std::max(u1, u);
   }
@@ -1246,15 +1219,13 @@ void SegmentRun::WriteObjects(int kept) {
     offset += ws_.objects_[k].count;
     ws_.objects_[k].count = 0;
   }
-  RasterCursor at(width);
   for (int c = 0; c < n; ++c) {
     const int i = candidates[c];
     const int obj = labels[i];
     if (obj < 0) continue;
     ObjectSpan& o = ws_.objects_[obj];
     ws_.pixel_indices_[o.offset + o.count++] = i;
-    at.At(i);
-    const int u = at.u(), v = at.v();
+    const int u = i % width, v = i / width;
     o.bbox_px[0] = std::min(o.bbox_px[0], u);
     o.bbox_px[1] = std::min(o.bbox_px[1], v);
     o.bbox_px[2] = std::max(o.bbox_px[2], u);
