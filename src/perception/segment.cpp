@@ -52,6 +52,10 @@ constexpr int kOccluderMinLines = 6;              // rows and columns bridged, a
 constexpr double kOccluderMinAgree = 0.7;         // share of them that continue the surface
 constexpr std::int32_t kNoObject = -1;            // in the label image and object_of_region_
 constexpr std::int32_t kNoTarget = -1;            // merge_target_ of a region that stays
+// The flood fill's label of a candidate no region has reached yet (kUnlabelled's role, with
+// a value no pixel outside the candidates has: one load tells a pixel to grow into).
+constexpr std::int32_t kUngrown = -3;
+static_assert(kUngrown != kNoObject && kUngrown != kNotCandidate && kUngrown != kUnlabelled);
 
 struct FootprintRows {
   double y0{0.0};
@@ -320,24 +324,40 @@ Status MarkCandidates(const WorkspaceOptions& options, const OrganizedCloud& clo
   const bool use_reach = reach.enabled();
   int count = 0;
   // Per block: the height band and the range of every pixel in one loop, then the
-  // footprint and the reach of those within both.
+  // footprint and the reach of those within both (listed without branches first: most
+  // pixels of a frame are not).
   float height[kMaskBlock];
   std::int32_t within[kMaskBlock];
+  int listed[kMaskBlock];
+  std::uint8_t* out = mask->mask_.data();
   for (std::size_t b0 = 0; b0 < n; b0 += kMaskBlock) {
     const int len = static_cast<int>(std::min<std::size_t>(kMaskBlock, n - b0));
     BandAndRange(cloud.data() + b0, len, nf, d, h_base, h_hi, r_lo2, r_hi2, height, within);
-    for (int k = 0; k < len; ++k) {
-      std::uint8_t keep = 0;
-      if (within[k]) {
-        const Point3f& p = cloud[b0 + k];
-        const float h = height[k];
-        if ((!footprint || rows.Inside(e1.dot(p), e2.dot(p)) || foot_out_of_view(p, h)) &&
-            (!use_reach || in_reach(p))) {
-          keep = h > h_lo ? kSeedCandidate : kBaseCandidate;
-        }
+    std::memset(out + b0, 0, static_cast<std::size_t>(len));
+    int m = 0;
+    int k = 0;
+    for (; k + 8 <= len; k += 8) {  // eight at a time past those outside (most of a frame)
+      std::uint64_t w[4];
+      std::memcpy(w, within + k, sizeof(w));
+      if ((w[0] | w[1] | w[2] | w[3]) == 0) continue;
+      for (int e = k; e < k + 8; ++e) {
+        listed[m] = e;
+        m += within[e];
       }
-      mask->mask_[b0 + k] = keep;
-      count += keep != 0;
+    }
+    for (; k < len; ++k) {
+      listed[m] = k;
+      m += within[k];
+    }
+    for (int j = 0; j < m; ++j) {
+      const int k = listed[j];
+      const Point3f& p = cloud[b0 + k];
+      const float h = height[k];
+      if ((!footprint || rows.Inside(e1.dot(p), e2.dot(p)) || foot_out_of_view(p, h)) &&
+          (!use_reach || in_reach(p))) {
+        out[b0 + k] = h > h_lo ? kSeedCandidate : kBaseCandidate;
+        ++count;
+      }
     }
   }
   mask->count_ = count;
@@ -445,6 +465,31 @@ class GrowthRule {
     int sa = 0, sb = 0;
     const int a = Beyond<kInner>(up, vp, -du, -dv, p, &sa);
     const int b = Beyond<kInner>(up + du, vp + dv, du, dv, q, &sb);
+    return Convex<kInner>(p, q, a, sa, b, sb);
+  }
+
+  // Connected<true>(u, v, kDu, kDv) for p = v * width + u (at least convexity_offset_px + 2
+  // pixels of the frame on every side: the colour windows around the pixels beyond p and its
+  // neighbour too), inlined into the flood fill with the direction a constant: the same
+  // pixels, tests and arithmetic, indices stepped along the line.
+  template <int kDu, int kDv>
+  __attribute__((always_inline)) inline bool ConnectedInner(int p) const {
+    const int step = kDv * width_ + kDu;
+    const int q = p + step;
+    if (!WithinDepthStep(p, q)) return false;
+    if (!HasNormal(p) || !HasNormal(q)) return true;  // depth alone decides
+    int sa = 0, sb = 0;
+    const int a = BeyondInner(p, -step, &sa);
+    const int b = BeyondInner(q, step, &sb);
+    return Convex<true>(p, q, a, sa, b, sb);
+  }
+
+ private:
+  // Connected's decision for neighbours p, q given a (sa steps before p) and b (sb after q).
+  // kInner: a and b have a pixel of the frame on every side.
+  template <bool kInner>
+  __attribute__((always_inline)) inline bool Convex(int p, int q, int a, int sa, int b,
+                                                    int sb) const {
     const Eigen::Vector3f& na = normals_[a];
     const Eigen::Vector3f& nb = normals_[b];
     // Convex connections pass (LCCP), even folds as sharp as a mug's rim; concave (or
@@ -459,10 +504,9 @@ class GrowthRule {
     // A colour edge cuts where a weak geometric cue agrees: a small step in depth beyond
     // what the slopes on both sides explain, or a shallow valley.
     const bool bend = !convex && cos_bend < cos_weak_bend_;
-    return !((bend || StepExcess(a, sa, p, q, b, sb)) && ColoursDiffer(a, b));
+    return !((bend || StepExcess(a, sa, p, q, b, sb)) && ColoursDiffer<kInner>(a, b));
   }
 
- private:
   bool HasNormal(int i) const { return !std::isnan(normals_[i].x()); }
 
  public:
@@ -483,15 +527,20 @@ class GrowthRule {
   }
   // Mean chromaticity (r, g over r + g + b: the same under any shading) of the candidate
   // pixels bright enough to have one in the 3 x 3 window around i; false when none is.
+  // kInner: i has a pixel of the frame on every side (no bounds tests; the same window in
+  // the same order).
+  template <bool kInner>
   bool Chroma(int i, Eigen::Vector2f* chroma) const {
-    const int u = i % width_, v = i / width_;
     float sr = 0.0f, sg = 0.0f;
     int sum = 0;
     for (int dv = -1; dv <= 1; ++dv) {
       for (int du = -1; du <= 1; ++du) {
-        const int uu = u + du, vv = v + dv;
-        if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
-        const int o = vv * width_ + uu;
+        if (!kInner) {
+          const int u = i % width_, v = i / width_;
+          const int uu = u + du, vv = v + dv;
+          if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
+        }
+        const int o = i + dv * width_ + du;
         if (mask_[o] == 0) continue;
         const Rgb& c = colour_[o];
         const int total = c.r + c.g + c.b;
@@ -507,9 +556,10 @@ class GrowthRule {
     *chroma = Eigen::Vector2f(sr * inv, sg * inv);
     return true;
   }
+  template <bool kInner>
   bool ColoursDiffer(int a, int b) const {
     Eigen::Vector2f ca, cb;
-    if (!Chroma(a, &ca) || !Chroma(b, &cb)) return false;
+    if (!Chroma<kInner>(a, &ca) || !Chroma<kInner>(b, &cb)) return false;
     return (ca - cb).squaredNorm() > colour_edge2_;
   }
 
@@ -548,6 +598,19 @@ class GrowthRule {
     }
     *steps = 0;
     return i_ref;
+  }
+  // Beyond<true>(u, v, du, dv, i, steps) for i = v * width + u and step = dv * width + du.
+  __attribute__((always_inline)) inline int BeyondInner(int i, int step, int* steps) const {
+    const float z = cloud_[i].z();
+    for (int s = offset_px_; s >= 1; s /= 2) {
+      const int o = i + s * step;
+      if (mask_[o] == 0 || !HasNormal(o)) continue;
+      if (std::abs(cloud_[o].z() - z) > step_ * z * s) continue;
+      *steps = s;
+      return o;
+    }
+    *steps = 0;
+    return i;
   }
 };
 
@@ -613,13 +676,13 @@ int SegmentRun::FloodFill() {
   std::int32_t* labels = ws_.labels_.data();
   const int n = ws_.candidate_count_;
   const std::int32_t* candidates = ws_.candidates_.data();
-  for (int k = 0; k < n; ++k) labels[candidates[k]] = kUnlabelled;
+  for (int k = 0; k < n; ++k) labels[candidates[k]] = kUngrown;
   result_->candidate_pixels = input_.candidates->count();
   const GrowthRule rule(options_, cloud_, input_.normals->normals, mask);
   for (const bool from_above : {true, false}) {
     for (int k = 0; k < n; ++k) {
       const int seed = candidates[k];
-      if (labels[seed] != kUnlabelled || (from_above && mask[seed] != kSeedCandidate)) continue;
+      if (labels[seed] != kUngrown || (from_above && mask[seed] != kSeedCandidate)) continue;
       const int id = regions_++;
       ws_.region_high_[id] = from_above;
       const int size = GrowRegion(seed, id, from_above, rule);
@@ -637,15 +700,15 @@ int SegmentRun::FloodFill() {
 // survives as a contained part.
 int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& rule) {
   const int width = width_, height = height_;
-  const std::uint8_t* mask = input_.candidates->data();
   std::int32_t* labels = ws_.labels_.data();
   std::int32_t* queue = ws_.queue_.data();
   int head = 0, tail = 0;
   queue[tail++] = seed;
   labels[seed] = id;
-  // Pixels with at least this many pixels of the frame on every side: their neighbours and
-  // the pixels the growth rule looks at beyond them are all in it (no bounds tests).
-  const int margin = rule.offset_px() + 1;
+  // Pixels with at least this many pixels of the frame on every side: their neighbours, the
+  // pixels the growth rule looks at beyond them and the colour windows around those are all
+  // in it (no bounds tests).
+  const int margin = rule.offset_px() + 2;
   while (head < tail) {
     const int p = queue[head++];
     const int u = p % width, v = p / width;
@@ -655,8 +718,8 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
       const auto visit = [&](auto du_constant, auto dv_constant) {
         constexpr int du = decltype(du_constant)::value, dv = decltype(dv_constant)::value;
         const int q = p + dv * width + du;
-        if (mask[q] == 0 || labels[q] != kUnlabelled) return;
-        if (from_above ? !rule.Connected<true>(u, v, du, dv) : !rule.WithinDepthStep(p, q)) return;
+        if (labels[q] != kUngrown) return;  // not a candidate (kNoObject) or grown
+        if (from_above ? !rule.ConnectedInner<du, dv>(p) : !rule.WithinDepthStep(p, q)) return;
         labels[q] = id;
         queue[tail++] = q;
       };
@@ -673,7 +736,7 @@ int SegmentRun::GrowRegion(int seed, int id, bool from_above, const GrowthRule& 
       const int uu = u + kNeighbourDu[k], vv = v + kNeighbourDv[k];
       if (uu < 0 || uu >= width || vv < 0 || vv >= height) continue;
       const int q = vv * width + uu;
-      if (mask[q] == 0 || labels[q] != kUnlabelled) continue;
+      if (labels[q] != kUngrown) continue;
       const bool joins = from_above ? rule.Connected(u, v, kNeighbourDu[k], kNeighbourDv[k])
                                     : rule.WithinDepthStep(p, q);
       if (!joins) continue;
@@ -739,20 +802,30 @@ bool SegmentRun::CountBorders() {
   bool complete = true;
   const int n = ws_.candidate_count_;
   const std::int32_t* candidates = ws_.candidates_.data();
+  // Inside a region (the usual case): every pixel within the gap to the right and below is
+  // in the frame and of the same region, so there is nothing to count. Told by the runs of
+  // one label through the pixel: the last pixel of its run along the row (right_end, an
+  // index) and, per column, the last row of its run down the column (below_end, in the
+  // queue, free after the flood fill), each found once per run.
+  int right_end = -1;
+  std::int32_t* const below_end = ws_.queue_.data();
+  for (int u = 0; u < width; ++u) below_end[u] = -1;
   for (int k = 0; k < n; ++k) {
     const int p = candidates[k];
     const std::int32_t lp = labels[p];
     if (lp < 0) continue;
     const int u = p % width, v = p / width;
-    // Inside a region (the usual case): every pixel within the gap to the right and below
-    // is in the frame and of the same region, so there is nothing to count.
-    if (u + gap_px < width && v + gap_px < height) {
-      bool inside = true;
-      for (int g = 1; g <= gap_px && inside; ++g) {
-        inside = labels[p + g] == lp && labels[p + g * width] == lp;
-      }
-      if (inside) continue;
+    if (p > right_end) {  // a new run along the row
+      const int row_last = p - u + width - 1;
+      right_end = p;
+      while (right_end < row_last && labels[right_end + 1] == lp) ++right_end;
     }
+    if (v > below_end[u]) {  // a new run down the column
+      int last = v;
+      while (last + 1 < height && labels[(last + 1) * width + u] == lp) ++last;
+      below_end[u] = last;
+    }
+    if (right_end - p >= gap_px && below_end[u] - v >= gap_px) continue;
     // Nothing has merged yet: every region is its own root.
     for (int g = 1; g <= gap_px; ++g) {
       const int right = p + g, below = p + g * width;
@@ -907,8 +980,18 @@ void SegmentRun::JoinAcrossOccluders() {
       const int root = l >= 0 ? bridge_root[l] : -1;
       // Nothing to do far from every region: no line is open and this pixel opens none.
       if (root < 0 && row.last < 0 && columns[u].last < 0) continue;
-      BridgeStep(row, i, root, 1);
-      BridgeStep(columns[u], i, root, width);
+      // Within one piece (BridgeStep's first case, taken here without the call).
+      if (row.last >= 0 && root == row.last_root) {
+        row = BridgeLine{i, root};
+      } else {
+        BridgeStep(row, i, root, 1);
+      }
+      BridgeLine& column = columns[u];
+      if (column.last >= 0 && root == column.last_root) {
+        column = BridgeLine{i, root};
+      } else {
+        BridgeStep(column, i, root, width);
+      }
     }
   }
   // Pairs with the evidence join, the smaller root into the larger one's root.
