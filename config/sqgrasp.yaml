@@ -152,7 +152,8 @@ fit:
   switch_iterations: 15       # iteration cap of each switched candidate
   diamond_check: true         # without switching: a diamond-like fit (e2 > 1.3, similar horizontal
                               # axes) is also tried as the square turned 45 deg; the lower cost stands
-  orientation_hypotheses: false # a poorly explained fit also tries lying/turned starts (off: real clouds)
+  orientation_hypotheses: true # a poorly explained fit also tries lying/turned starts (the winner
+                              # must not grow where the camera saw past the object)
   hypothesis_misfit: 0.12     # ... above this rms radial residual x mean axis: on the seen points
   hypothesis_completed_misfit: 0.06 # ... tried above this x mean axis (winner on seen points: below)
   hypothesis_noise_floor: 0.003 # ... and above this rms radial residual, metres (sensor noise)

@@ -69,6 +69,14 @@ constexpr double kHypothesisCostTolerance = 1e-3;
 // rms) was measured and not kept: it lost 2 of 100 touching scenes in bench_grasp.
 constexpr int kHypothesisCheckIteration = 2;
 constexpr double kHypothesisAbandonGateFactor = 3.0;
+// TryHypotheses: a winner whose camera-facing surface is uncovered by the seen points on a
+// share more than this above the best fit's does not stand (the free-space evidence of
+// FitOptions::refine_coverage, whose refine_coverage_margin 0.1 holds the refinement). A
+// winner replaces the description (its axes, exponents and orientation) where the
+// refinement adjusts it, so the bound is tighter: 0.05 and 0.1 give the same bench_grasp
+// and bench_fit figures, 0 lost one lying scene of 100; on the real clouds 0.1 still let
+// the milk scene's Clorox bottle grow round and 126 mm wide (uncovered 0.20 -> 0.27).
+constexpr double kHypothesisCoverageMargin = 0.05;
 // The visible refinement runs in chunks of this many iterations, checked in between.
 constexpr int kRefineChunk = 5;
 
@@ -1102,6 +1110,26 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   if (on_visible && winner_rms > kHypothesisContinueFactor * options_.hypothesis_completed_misfit *
                                      hypotheses[static_cast<std::size_t>(winner)].shape.a.mean())
     return;
+  // Free-space evidence, as for the refinement (refine_coverage): a winner whose
+  // camera-facing surface the seen points leave uncovered on a share more than
+  // kHypothesisCoverageMargin above the best fit's grew where the camera saw past the
+  // object, and does not stand. On the seen points nothing else holds the unseen side (a
+  // face is explained as well by any larger face containing it: mOSD's boxes became two to
+  // three times as deep, wider than the gripper opens); on the completed cloud a lying
+  // description can explain the mirrored guess a little better and still stand out of what
+  // was seen. Checked on the winner that would stand and, on the seen points, already
+  // before it continues there (its coarse solve had the same freedom; on the real clouds
+  // most winners that fail fail there, and the continuation's work is saved). On the
+  // completed cloud the coarse winner is not checked: its continuation can close the gap
+  // (checking it there changed views of bench_fit's exponent range: 15 -> 14 cells).
+  const bool covered_check = has_viewpoint_ && options_.refine_coverage;
+  const double base_uncovered = covered_check ? UncoveredShare(base) : 0.0;
+  if (covered_check && on_visible &&
+      UncoveredShare(hypotheses[static_cast<std::size_t>(winner)]) >
+          base_uncovered + kHypothesisCoverageMargin) {
+    completed_uncovered_ = base_uncovered;
+    return;
+  }
   // The winner continues on all the seen points, or on the whole completed cloud.
   State s = hypotheses[static_cast<std::size_t>(winner)];
   SolveControl fine_control;
@@ -1115,6 +1143,15 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   const double fine_rms = RmsRadial(s, fine.points, fine.num_points);
   if (!on_visible && !(fine_rms < base_rms)) return;
   if (on_visible && !(fine_rms <= options_.hypothesis_completed_misfit * s.shape.a.mean())) return;
+  // Free-space evidence, checked again on the winner that would stand.
+  if (covered_check) {
+    const double uncovered = UncoveredShare(s);
+    if (uncovered > base_uncovered + kHypothesisCoverageMargin) {
+      completed_uncovered_ = base_uncovered;  // the refinement starts from base
+      return;
+    }
+    completed_uncovered_ = uncovered;
+  }
   best->state = s;
   best->summary = Continued(winner_summary, more);
   best->num_points = fine.num_points;

@@ -369,17 +369,20 @@ TEST(FitTest, AModeratelyExplainedLyingCylinderIsTurnedOnTheCompletedCloud) {
 TEST(FitTest, ALyingCylinderIsRecoveredWithTheCheapHypotheses) {
   // With the orientation hypotheses (their cheap solves: the 1e-3 tolerance and the early
   // abandon), the lying cylinder of the test above, its noisy seen half mirrored, is
-  // recovered with the other options at their defaults.
+  // recovered with the other options at their defaults, also with the camera given (the
+  // winner's free-space check: the lying cylinder stands where the camera saw it).
   FitOptions options;
   options.orientation_hypotheses = true;
   const SuperquadricShape cylinder{{0.03, 0.03, 0.08}, 0.1, 1.0};
-  for (std::uint64_t seed : {11u, 12u, 13u}) {
+  for (std::uint64_t seed : {11u, 12u, 13u, 111u, 112u, 113u}) {
+    const bool with_camera = seed > 100;
     const Superquadric truth = Resting(cylinder, 0.5, 1);
     const std::vector<Point3f> cloud =
         MirroredCloud(truth, 0.002, 0.001, truth.X_FS.translation(), seed);
     const RigidTransform X_FO =
         X_FW() * Pose(0.5 + 5.0 * kPi / 180.0 + kPi / 2, Eigen::Vector3d(0.0, 0.0, cylinder.a.x()));
     SuperquadricFitter fitter(options, 20000);
+    if (with_camera) fitter.SetViewpoint(Eigen::Vector3d::Zero());
     FitResult result;
     ASSERT_TRUE(fitter
                     .Fit(cloud.data(), static_cast<int>(cloud.size()), X_FO, &result, nullptr,
@@ -628,6 +631,75 @@ TEST(FitTest, ARefinementTheCameraSawWhollyIsKept) {
   EXPECT_TRUE(f.with_viewpoint.refined);
   EXPECT_EQ(f.with_viewpoint.sq.shape.a, f.without_viewpoint.sq.shape.a);
   EXPECT_LT(MeanRadialErrorRatio(f.truth, f.with_viewpoint.sq, 0.003), 0.015);
+}
+
+// A tall box standing behind an occluder (mOSD's stacked boxes): the camera at F's origin
+// sees the upper part of its front face and its top; that seen part is mirrored about a
+// centre where the pose stage would put it from those points alone (the middle of the
+// seen height, 2 cm towards the camera). The completed cloud is no box: the upright fit
+// explains it badly, so the hypotheses are fitted to the seen points.
+struct HiddenBoxFits {
+  Superquadric truth;
+  FitResult with_viewpoint, without_viewpoint, no_hypotheses;
+};
+HiddenBoxFits FitBoxBehindAnOccluder() {
+  HiddenBoxFits f;
+  const SuperquadricShape box{{0.11, 0.035, 0.13}, 0.1, 0.1};
+  f.truth = Placed(box, 0.0);
+  const Plane table = TableUnder(f.truth);
+  const std::vector<Point3f> all =
+      MirroredCloud(f.truth, 0.003, 0.001, f.truth.X_FS.translation(), 5);
+  std::vector<Point3f> seen;
+  for (std::size_t i = 0; i < all.size() / 2; ++i)
+    if (table.n.dot(all[i].cast<double>()) + table.d > box.a.z()) seen.push_back(all[i]);
+  const Eigen::Vector3d up = table.n;
+  const Eigen::Vector3d c = f.truth.X_FS.translation();
+  Eigen::Vector3d towards = -(c - c.dot(up) * up).normalized();
+  const Eigen::Vector3d centre = c + 0.5 * box.a.z() * up + 0.02 * towards;
+  std::vector<Point3f> cloud = seen;
+  for (const Point3f& p : seen) cloud.push_back((2.0 * centre - p.cast<double>()).cast<float>());
+  RigidTransform X_FO = f.truth.X_FS;
+  X_FO.translation() = centre;
+  FitOptions options;
+  options.orientation_hypotheses = true;
+  FitOptions off = options;
+  off.orientation_hypotheses = false;
+  SuperquadricFitter fitter(options, 20000), plain(options, 20000), without(off, 20000);
+  fitter.SetViewpoint(Eigen::Vector3d::Zero());
+  without.SetViewpoint(Eigen::Vector3d::Zero());
+  const int n = static_cast<int>(cloud.size()), visible = static_cast<int>(seen.size());
+  EXPECT_TRUE(fitter.Fit(cloud.data(), n, X_FO, &f.with_viewpoint, &table, visible).ok());
+  EXPECT_TRUE(plain.Fit(cloud.data(), n, X_FO, &f.without_viewpoint, &table, visible).ok());
+  EXPECT_TRUE(without.Fit(cloud.data(), n, X_FO, &f.no_hypotheses, &table, visible).ok());
+  return f;
+}
+
+TEST(FitTest, AHypothesisGrownWhereTheCameraSawPastTheObjectDoesNotStand) {
+  // On the seen points alone nothing holds the box's unseen side: a seen face is
+  // explained as well by any larger face containing it. Without the camera the winning
+  // hypothesis (refined) describes the box as 260 x 220 mm and 131 mm deep (it is 70 mm
+  // deep), what the fitter did to three real mOSD boxes, which then had no grasp; with the
+  // camera given, its top and side stand where the camera saw past the box, so it does not
+  // stand and the fit is the one without the hypotheses.
+  const HiddenBoxFits f = FitBoxBehindAnOccluder();
+  EXPECT_GT(f.without_viewpoint.starts, f.no_hypotheses.starts);  // tried
+  EXPECT_GT(f.with_viewpoint.starts, f.no_hypotheses.starts);
+  const double grown = MeanRadialErrorRatio(f.truth, f.without_viewpoint.sq, 0.003);
+  const double kept = MeanRadialErrorRatio(f.truth, f.with_viewpoint.sq, 0.003);
+  EXPECT_GT(grown, 0.4);
+  EXPECT_LT(kept, 0.5 * grown);
+  EXPECT_EQ(f.with_viewpoint.sq.shape.a, f.no_hypotheses.sq.shape.a);
+  EXPECT_EQ(f.with_viewpoint.sq.X_FS.matrix(), f.no_hypotheses.sq.X_FS.matrix());
+  // The box's depth (its extent along the horizontal towards the camera), half of it.
+  auto half_depth = [&](const FitResult& r) {
+    const Eigen::Vector3d towards = f.truth.X_FS.linear().col(1);
+    double d = 0.0;
+    for (int c = 0; c < 3; ++c)
+      d += r.sq.shape.a(c) * std::abs(r.sq.X_FS.linear().col(c).dot(towards));
+    return d;
+  };
+  EXPECT_GT(half_depth(f.without_viewpoint), 1.7 * f.truth.shape.a.y());
+  EXPECT_LT(half_depth(f.with_viewpoint), 1.5 * f.truth.shape.a.y());
 }
 
 TEST(FitTest, DiamondCheckTurnsADiamondFitBackIntoTheSquare) {

@@ -107,7 +107,7 @@ TEST(ConfigTest, FitWorkBudgetAndHoldAtBoundsAreReadAndChecked) {
   EXPECT_NE(ErrorOf("fit:\n  hold_at_bounds: 2\n").find("fit.hold_at_bounds"), std::string::npos);
 }
 
-// The orientation hypotheses (off by default) and their thresholds are read from the fit
+// The orientation hypotheses (on by default) and their thresholds are read from the fit
 // section and range-checked like the other keys.
 TEST(ConfigTest, FitOrientationHypothesesAreReadAndChecked) {
   const FitOptions fit =
@@ -122,7 +122,9 @@ TEST(ConfigTest, FitOrientationHypothesesAreReadAndChecked) {
   EXPECT_EQ(fit.hypothesis_completed_misfit, 0.05);
   EXPECT_EQ(fit.hypothesis_noise_floor, 0.002);
   EXPECT_EQ(fit.hypothesis_iterations, 20);
-  EXPECT_FALSE(FitOptions{}.orientation_hypotheses);
+  EXPECT_TRUE(FitOptions{}.orientation_hypotheses);
+  EXPECT_FALSE(LoadConfigText("fit:\n  orientation_hypotheses: false\n", "t.yaml")
+                   .pipeline.fit.orientation_hypotheses);
   const FitOptions def = LoadConfigText("fit:\n  mode: full\n", "t.yaml").pipeline.fit;
   EXPECT_EQ(def.orientation_hypotheses, FitOptions{}.orientation_hypotheses);
   EXPECT_EQ(def.hypothesis_iterations, FitOptions{}.hypothesis_iterations);

@@ -172,9 +172,13 @@ struct FitOptions {
   // coarse solves and the winner's continuation stop at a relative cost decrease of 1e-3,
   // and on the seen points a hypothesis still explaining them worse than three times the
   // winner's gate after its second iteration is abandoned there (SolveControl in
-  // fitter.cpp). Off by default: on the real mOSD clouds they cost the best grasp of 3 of
-  // the 23 frames with a holdable object (22 -> 19; README "The hypotheses on by default").
-  bool orientation_hypotheses{false};
+  // fitter.cpp). With the camera given (SuperquadricFitter::SetViewpoint) and
+  // refine_coverage on, a winner whose camera-facing surface the seen points leave
+  // uncovered on a share 0.05 above the best fit's does not stand: it grew where the camera
+  // saw past the object (without that check the real mOSD boxes, seen on their front and
+  // top, were made two to three times as deep, and 3 of 23 frames lost every grasp; README
+  // "The hypotheses on by default, with free-space evidence (f-hyp2)").
+  bool orientation_hypotheses{true};
   double hypothesis_misfit{0.12};
   double hypothesis_completed_misfit{0.06};
   double hypothesis_noise_floor{0.003};
@@ -231,7 +235,9 @@ struct FitOptions {
   // covered by the seen points, since the camera would have measured it. A refinement whose
   // camera-facing surface is uncovered (no seen point within a few point spacings of its
   // viewing direction) on a share more than refine_coverage_margin above the
-  // completed-cloud fit's is not kept: it grew where the camera saw past the object.
+  // completed-cloud fit's is not kept: it grew where the camera saw past the object. The
+  // same evidence holds the orientation hypotheses' winner (margin 0.05 over the best fit's
+  // share, fitter.cpp kHypothesisCoverageMargin).
   bool refine_coverage{true};
   double refine_coverage_margin{0.1};
   // Weight of the mirrored points during the refinement (0 = the visible points alone): a
