@@ -10,14 +10,14 @@
 // iterations and starts. Ablations change one thing of the default configuration each.
 // Then the exponent range (issue 17): seeded superellipsoids for every pair of exponent
 // classes (kExponentClasses, for e1 and e2), upright and lying, through the same stages,
-// reported per class for the default, for the fitter with the orientation hypotheses on
-// (fit.orientation_hypotheses: true) and for the refinement limits before the range (same
+// reported per class for the default, for the fitter without the orientation hypotheses
+// (fit.orientation_hypotheses: false) and for the refinement limits before the range (same
 // run).
 // Then the clutter scenes: the whole Pipeline on seeded cluttered tables, every object
 // fitted, counting non-finite results.
 //
 //   bench_fit [--clutter-scenes N] [--verbose] [--quick] [--without DEFECT]...
-// --quick: the default, the refine-limits, the hypotheses and the no-coverage rows only, no
+// --quick: the default, the refine-limits, the no-hypotheses and the no-coverage rows only, no
 // clutter;
 // --verbose: every range view.
 // BENCH_FIT_ONLY / BENCH_FIT_RANGE (environment): more configurations by name, for the
@@ -576,11 +576,13 @@ int main(int argc, char** argv) {
   issue5.refine_max_shift = 0.35;
   issue5.refine_max_axis_change = 0.2;
   configs.push_back({"refine limits 0.35 / 0.2 (before)", issue5, centre, mirror});
-  // The fitter with the orientation hypotheses on (off by default: on the real clouds they
-  // cost grasps), the exponent range's comparison, same run.
+  // The fitter without the orientation hypotheses (on by default since they give way to the
+  // free-space evidence), the exponent range's comparison, same run.
   FitOptions with_hypotheses = base;
   with_hypotheses.orientation_hypotheses = true;
-  configs.push_back({"orientation hypotheses (fit.orientation_hypotheses: true)", with_hypotheses,
+  FitOptions no_hypotheses = base;
+  no_hypotheses.orientation_hypotheses = false;
+  configs.push_back({"no orientation hypotheses (fit.orientation_hypotheses: false)", no_hypotheses,
                      centre, mirror});
   // The free-space evidence off (fit.refine_coverage: false): the fitter before it.
   FitOptions no_coverage = base;
