@@ -112,6 +112,8 @@ void ReadSegment(ConfigSection s, SegmentOptions& o) {
   s.Read("stacked_apart", o.stacked_apart);
   s.Read("stacked_min_height", o.stacked_min_height, 0.0, 1.0);
   s.Read("stacked_colour", o.stacked_colour, 0.0, 1.0);
+  s.Read("stacked_quantile", o.stacked_quantile, 0.0, 0.49);
+  s.Read("side_seam_deg", o.side_seam_deg, 0.0, 180.0);
   s.Read("occluder_join", o.occluder_join);
   s.Read("colour_edge", o.colour_edge, 0.0, 1.0);
   s.Read("colour_weak_step", o.colour_weak_step, 0.0, 0.5);

@@ -255,6 +255,12 @@ Status SegmentOptions::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument,
                          "segment: need stacked_min_height and stacked_colour >= 0");
   }
+  if (!(side_seam_deg >= 0.0 && side_seam_deg <= 180.0)) {
+    return Status::Error(StatusCode::kInvalidArgument, "segment: need side_seam_deg in [0, 180]");
+  }
+  if (!(stacked_quantile >= 0.0 && stacked_quantile < 0.5)) {
+    return Status::Error(StatusCode::kInvalidArgument, "segment: need 0 <= stacked_quantile < 0.5");
+  }
   if (!(colour_edge >= 0.0) || !(colour_weak_step >= 0.0) ||
       !(colour_weak_bend_deg >= 0.0 && colour_weak_bend_deg <= 180.0)) {
     return Status::Error(StatusCode::kInvalidArgument,
@@ -392,6 +398,7 @@ SegmentWorkspace::SegmentWorkspace(int max_width, int max_height, int max_object
   container_memo_.assign(static_cast<std::size_t>(kMaxParts) * kMaxParts, RuleMemo{});
   thin_memo_.assign(static_cast<std::size_t>(kMaxParts) * kMaxParts, RuleMemo{});
   part_projected_.assign(kPartSamples, Eigen::Vector2d::Zero());
+  part_heights_.assign(kPartSamples, 0.0f);
   part_sampled_.assign(kPartSamples, Eigen::Vector2d::Zero());
   part_edge_norms_.assign(static_cast<std::size_t>(kMaxParts) * kHullCap, 0.0);
   part_extremes_.assign(2 * kPartHullBins + 2, Eigen::Vector2d::Zero());  // ColumnExtremes2d's
@@ -410,7 +417,7 @@ namespace {
 class GrowthRule {
  public:
   GrowthRule(const SegmentOptions& options, const OrganizedCloud& cloud, const Point3f* normals,
-             const std::uint8_t* mask)
+             const std::uint8_t* mask, const Plane* plane)
       : cloud_(cloud),
         normals_(normals),
         mask_(mask),
@@ -423,7 +430,10 @@ class GrowthRule {
         offset_px_(options.convexity_offset_px),
         colour_edge2_(static_cast<float>(options.colour_edge * options.colour_edge)),
         weak_step_(static_cast<float>(options.colour_weak_step)),
-        cos_weak_bend_(static_cast<float>(std::cos(DegToRad(options.colour_weak_bend_deg)))) {
+        cos_weak_bend_(static_cast<float>(std::cos(DegToRad(options.colour_weak_bend_deg)))),
+        seam_(options.side_seam_deg > 0.0 && plane != nullptr),
+        up_(plane != nullptr ? Eigen::Vector3f(plane->n.cast<float>()) : Eigen::Vector3f::UnitZ()),
+        cos_seam_(static_cast<float>(std::cos(DegToRad(options.side_seam_deg)))) {
     if (colour_ == nullptr) return;
     for (int t = 1; t <= kMaxSum; ++t) inverse_[t] = 1.0f / static_cast<float>(t);
   }
@@ -449,12 +459,17 @@ class GrowthRule {
     const Eigen::Vector3f& nb = normals_[b];
     // Convex connections pass (LCCP), even folds as sharp as a mug's rim; concave (or
     // flat) ones are cut when the faces clearly bend, or when neighbours disagree.
-    const bool convex = (na - nb).dot(cloud_[a] - cloud_[b]) > 0.0f;
+    const Eigen::Vector3f ab = cloud_[a] - cloud_[b];
+    const bool convex = (na - nb).dot(ab) > 0.0f;
     const float cos_bend = na.dot(nb);
     if (!convex) {
       if (cos_bend < cos_concave_) return false;
       if (normals_[p].dot(normals_[q]) < cos_normal_) return false;
     }
+    // A side seam cuts where the colours beyond it differ too (a cloud with colour), as one
+    // object's own surfaces turn about the vertical so as well (a mug's handle leaving its
+    // body); without colour the geometry alone decides.
+    if (seam_ && SideSeam(na, nb, ab) && (colour_ == nullptr || ColoursDiffer(a, b))) return false;
     if (colour_ == nullptr) return true;
     // A colour edge cuts where a weak geometric cue agrees: a small step in depth beyond
     // what the slopes on both sides explain, or a shallow valley.
@@ -464,6 +479,25 @@ class GrowthRule {
 
  private:
   bool HasNormal(int i) const { return !std::isnan(normals_[i].x()); }
+
+  // Side seam (side_seam_deg): faces a and b both within kSeamTiltDeg of vertical, one above
+  // the other (a to b mostly along the support normal), whose normals turn about the
+  // vertical by more than side_seam_deg. One vertical face keeps its normal along its
+  // height (a box's side, a cylinder's), and two faces of one box meet in a vertical edge;
+  // the side of a box standing on another box turned on it ends in a horizontal line over
+  // the lower box's side.
+  bool SideSeam(const Eigen::Vector3f& na, const Eigen::Vector3f& nb,
+                const Eigen::Vector3f& ab) const {
+    const float ua = na.dot(up_), ub = nb.dot(up_);
+    if (std::abs(ua) > kSinSeamTilt || std::abs(ub) > kSinSeamTilt) return false;
+    const float vertical = ab.dot(up_);
+    if (vertical * vertical < kCosSeamRise2 * ab.squaredNorm()) return false;
+    const Eigen::Vector3f ha = na - ua * up_, hb = nb - ub * up_;
+    return ha.dot(hb) < cos_seam_ * std::sqrt(ha.squaredNorm() * hb.squaredNorm());
+  }
+  // sin 20 deg: a face this near vertical; cos^2 45 deg: a displacement mostly vertical.
+  static constexpr float kSinSeamTilt = 0.342f;
+  static constexpr float kCosSeamRise2 = 0.5f;
 
  public:
   int offset_px() const { return offset_px_; }
@@ -529,6 +563,9 @@ class GrowthRule {
   const float colour_edge2_;   // colour_edge squared
   const float weak_step_;      // colour_weak_step
   const float cos_weak_bend_;  // of colour_weak_bend_deg
+  const bool seam_;            // side_seam_deg on, with a plane
+  const Eigen::Vector3f up_;   // the support normal
+  const float cos_seam_;       // of side_seam_deg
 
   // The pixel convexity_offset_px steps (or half, a quarter, ... of them) beyond (u, v) along
   // (du, dv) that is a candidate with a normal on i_ref's surface; i_ref if there is none.
@@ -615,7 +652,7 @@ int SegmentRun::FloodFill() {
   const std::int32_t* candidates = ws_.candidates_.data();
   for (int k = 0; k < n; ++k) labels[candidates[k]] = kUnlabelled;
   result_->candidate_pixels = input_.candidates->count();
-  const GrowthRule rule(options_, cloud_, input_.normals->normals, mask);
+  const GrowthRule rule(options_, cloud_, input_.normals->normals, mask, input_.plane);
   for (const bool from_above : {true, false}) {
     for (int k = 0; k < n; ++k) {
       const int seed = candidates[k];

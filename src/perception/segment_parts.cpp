@@ -196,9 +196,22 @@ void ContainedPartMerge::BuildFootprints() {
       const Point3f& p = Sample(k, j, m);
       ws_.part_projected_[j] = Project(p);
       const float h = Height(p);
+      ws_.part_heights_[j] = h;
       top = std::max(top, h);
       base = std::min(base, h);
     }
+    // The quantiles stacked_apart compares (the extremes when stacked_quantile is 0).
+    float low = base, high = top;
+    const int skip = static_cast<int>(options_.stacked_quantile * m);
+    if (skip > 0 && skip < m) {
+      float* heights = ws_.part_heights_.data();
+      std::nth_element(heights, heights + skip, heights + m);
+      low = heights[skip];
+      std::nth_element(heights + skip, heights + (m - 1 - skip), heights + m);
+      high = heights[m - 1 - skip];
+    }
+    ws_.part_low_[k] = low;
+    ws_.part_high_[k] = high;
     const int ne = ColumnExtremes2d(ws_.part_projected_.data(), m, SegmentWorkspace::kPartHullBins,
                                     ws_.part_extremes_.data());
     ws_.part_hull_size_[k] = ConvexHull2d(ws_.part_extremes_.data(), ne, OwnHull(k));
@@ -359,9 +372,9 @@ bool ContainedPartMerge::KeptApart(int k, int t) {
 
 bool ContainedPartMerge::Stacked(int lower, int upper) {
   const float gap = static_cast<float>(options_.merge_gap);
-  const float top = ws_.part_top_[lower], base = ws_.part_base_[upper];
+  const float top = ws_.part_high_[lower], base = ws_.part_low_[upper];
   if (!(base >= gap && top <= base + gap &&
-        ws_.part_top_[upper] >= top + static_cast<float>(options_.stacked_min_height))) {
+        ws_.part_high_[upper] >= top + static_cast<float>(options_.stacked_min_height))) {
     return false;
   }
   Eigen::Vector2f a, b;
@@ -530,6 +543,10 @@ void ContainedPartMerge::Merge(int k, int t) {
   ++result_->merged_small;
   ws_.part_base_[t] = std::min(ws_.part_base_[t], ws_.part_base_[k]);
   if (ws_.region_high_[s]) {
+    // A base-band piece that joins (table noise by a foot, a mug's floor) says nothing of
+    // where the group rests: its quantiles stay those of the parts grown from above.
+    ws_.part_low_[t] = std::min(ws_.part_low_[t], ws_.part_low_[k]);
+    ws_.part_high_[t] = std::max(ws_.part_high_[t], ws_.part_high_[k]);
     UniteGroupHull(t, GroupHull(k), ws_.group_hull_size_[k]);
   } else {
     KeepFootprintInside(k, l);

@@ -508,6 +508,17 @@ TEST(ConfigTest, SubsetStrideAndStackedKeysAreReadAndBounded) {
             std::string::npos);
 }
 
+// The side seams and the stacked heights' quantile (f-stack) are read and bounded at load.
+TEST(ConfigTest, SideSeamAndStackedQuantileAreReadAndBounded) {
+  EXPECT_EQ(ErrorOf("segment:\n  side_seam_deg: 0\n  stacked_quantile: 0\n"), "");
+  EXPECT_EQ(ErrorOf("segment:\n  side_seam_deg: 25\n  stacked_quantile: 0.1\n"), "");
+  EXPECT_NE(ErrorOf("segment:\n  side_seam_deg: -1\n").find("segment.side_seam_deg: must be in"),
+            std::string::npos);
+  EXPECT_NE(
+      ErrorOf("segment:\n  stacked_quantile: 0.5\n").find("segment.stacked_quantile: must be in"),
+      std::string::npos);
+}
+
 // Configuration safety (issue 18): targets outside the workspace, a SYNC period below the
 // configured minimum or not expressible to the drives, a frame deadline the capture rate
 // contradicts, offsets longer than the workspace, inverted ranges.

@@ -463,6 +463,107 @@ TEST(SegmentTest, ObjectStandingOnAnotherStaysApart) {
   EXPECT_FALSE(bad.Validate().ok());
 }
 
+TEST(SegmentTest, BoxOnABoxStaysApartByItsHeightQuantiles) {
+  // Two pairs of bench_perception's stacked family that the contained-part merge joined: a
+  // box lying turned on a box, seen from 0.7 and 1 m. Region growing gives the upper box a
+  // few pixels of the lower one at its edges and the far frame's depth noise spreads both
+  // boxes' heights, so the upper one's lowest point lies 1.5 to 2 cm below the lower one's
+  // highest; their height quantiles (segment.stacked_quantile) do not.
+  struct Pair {
+    Eigen::Vector3d lower, upper;  // half sizes, m
+    double lx, ly, lyaw, ux, uy, uyaw, base;
+    double distance, elevation, yaw;
+  };
+  const Pair pairs[] = {
+      {{0.0446, 0.0387, 0.0234},
+       {0.0463, 0.0352, 0.0262},
+       0.067,
+       -0.0009,
+       81.5,
+       0.0697,
+       -0.0158,
+       -121.2,
+       0.0467,
+       0.698,
+       33.2,
+       89.1},
+      {{0.0381, 0.024, 0.032},
+       {0.0207, 0.051, 0.0331},
+       -0.1161,
+       -0.0747,
+       166.8,
+       -0.1222,
+       -0.072,
+       143.7,
+       0.064,
+       1.035,
+       52.5,
+       163.0},
+  };
+  int apart = 0, apart_off = 0;
+  for (const Pair& p : pairs) {
+    for (const double d_elevation : {0.0, 5.0}) {
+      for (const std::uint64_t seed : {2u}) {
+        KinectScene ks;
+        ks.AddBox(p.lower, p.lx, p.ly, p.lyaw * kPi / 180.0);
+        ks.AddBox(p.upper, p.ux, p.uy, p.uyaw * kPi / 180.0, p.base);
+        ASSERT_TRUE(
+            ks.Render(p.distance, p.elevation + d_elevation, p.yaw, SensorOptions{}, seed).ok());
+        Stages st;
+        ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+        Stages off;
+        off.segment_options.stacked_quantile = 0.0;
+        ASSERT_TRUE(off.Run(ks.frame.cloud).ok());
+        const bool on_ok = ks.BestIoU(st.segment, 0) > 0.8 && ks.BestIoU(st.segment, 1) > 0.8;
+        const bool off_ok = ks.BestIoU(off.segment, 0) > 0.8 && ks.BestIoU(off.segment, 1) > 0.8;
+        EXPECT_TRUE(on_ok) << &p - pairs << " " << d_elevation;
+        apart += on_ok;
+        apart_off += off_ok;
+      }
+    }
+  }
+  // With the extremes (the rule before): one object in 3 of the 4 views.
+  EXPECT_EQ(apart, 4);
+  EXPECT_LE(apart_off, 2);
+  SegmentOptions bad;
+  bad.stacked_quantile = 0.5;
+  EXPECT_FALSE(bad.Validate().ok());
+}
+
+TEST(SegmentTest, BoxTurnedOnABoxSplitsAtTheSideSeam) {
+  // A box 11.5 x 6.1 x 4 cm lying across a box 4.1 x 5.9 x 9.4 cm standing on end, turned
+  // 10 degrees against it (a pair of bench_perception's stacked family that region growing
+  // joined): the upper box hides the lower one's top, and where the upper box's sides meet
+  // the lower box's sides there is no depth step and no concave valley, only the turn of
+  // the normals about the vertical. Region growing cuts there with the side seams.
+  int apart = 0, apart_off = 0;
+  for (const double elevation : {50.0, 55.0}) {
+    for (const double yaw : {160.0, 180.0}) {
+      KinectScene ks;
+      ks.AddBox(Eigen::Vector3d(0.0206, 0.0293, 0.0469), 0.123, -0.0156, 35.3 * kPi / 180.0);
+      ks.AddBox(Eigen::Vector3d(0.0577, 0.0307, 0.0201), 0.1288, -0.0229, 25.6 * kPi / 180.0,
+                0.0938);
+      ASSERT_TRUE(ks.Render(0.864, elevation, yaw, SensorOptions{}, 7).ok());
+      Stages st;
+      ASSERT_TRUE(st.Run(ks.frame.cloud).ok()) << st.segment.status.reason();
+      const bool split = ks.BestIoU(st.segment, 0) > 0.8 && ks.BestIoU(st.segment, 1) > 0.8;
+      Stages off;
+      off.segment_options.side_seam_deg = 0.0;
+      ASSERT_TRUE(off.Run(ks.frame.cloud).ok());
+      const bool split_off = ks.BestIoU(off.segment, 0) > 0.8 && ks.BestIoU(off.segment, 1) > 0.8;
+      EXPECT_TRUE(split) << elevation << " " << yaw;
+      apart += split;
+      apart_off += split_off;
+    }
+  }
+  // Without the side seams: one object in 2 of the 4 views.
+  EXPECT_EQ(apart, 4);
+  EXPECT_LE(apart_off, 2);
+  SegmentOptions bad;
+  bad.side_seam_deg = -1.0;
+  EXPECT_FALSE(bad.Validate().ok());
+}
+
 // A flat table 1 m below a camera looking straight down, with `height(u, v)` above it.
 template <typename Height>
 OrganizedCloud TableFrame(Height height) {

@@ -584,6 +584,10 @@ int Run(int argc, char** argv) {
       config.pipeline.segment.stacked_min_height = value;
     } else if (key == "segment.stacked_colour") {
       config.pipeline.segment.stacked_colour = value;
+    } else if (key == "segment.side_seam_deg") {
+      config.pipeline.segment.side_seam_deg = value;
+    } else if (key == "segment.stacked_quantile") {
+      config.pipeline.segment.stacked_quantile = value;
     } else if (key == "normals.smoothing_radius") {
       config.pipeline.normals.smoothing_radius = static_cast<int>(value);
     } else if (key == "normals.tangent_offset") {

@@ -16,8 +16,10 @@
 //    per category (mOSD README: boxes, stacked, occluded, cylinders, mixed, complex) and
 //    overall, for objects of at least 400 pixels and smaller ones apart. Labelled pixels
 //    without depth are not scored (no segmentation of the cloud can place them);
-//  - the occluder join (segment.occluder_join), the colour edges (segment.colour_edge),
-//    stacked objects kept apart (segment.stacked_apart), the region pass (regions.enabled)
+//  - the occluder join (segment.occluder_join), the colour edges (segment.colour_edge), the
+//    side seams (segment.side_seam_deg),
+//    stacked objects kept apart (segment.stacked_apart) and the quantiles its heights are
+//    taken at (segment.stacked_quantile; off: the extremes), the region pass (regions.enabled)
 //    and its join under (regions.join) each on and off:
 //    per labelled object whether the feature moved it across IoU 0.8 (helped) or back (hurt).
 // The segm column is wall-clock, as the pipeline times it; segmCPU is the segmentation's
@@ -31,9 +33,10 @@
 // with no depth or in no segment: what to look at first.
 //
 // --set KEY VALUE sets a colour-edge option (segment.colour_edge, colour_weak_step,
-// colour_weak_bend_deg), a stacked-objects option (segment.stacked_apart,
-// stacked_min_height, stacked_colour) or a region-pass option (regions.enabled, min_step,
-// min_top_pixels, outside_share, join, join_tolerance, join_cover, join_colour) for experiments.
+// colour_weak_bend_deg), the side seams (segment.side_seam_deg), a stacked-objects option
+// (segment.stacked_apart, stacked_min_height, stacked_colour, stacked_quantile) or a region-pass
+// option (regions.enabled, min_step, min_top_pixels, outside_share, join, join_tolerance,
+// join_cover, join_colour) for experiments.
 //
 //   build/tools/bench_real [--reps N] [--detail] [--pictures DIR] [--set KEY VALUE]... [DATA_DIR]
 #include <time.h>
@@ -519,6 +522,10 @@ int Run(int argc, char** argv) {
         options.segment.stacked_min_height = value;
       } else if (key == "segment.stacked_colour") {
         options.segment.stacked_colour = value;
+      } else if (key == "segment.side_seam_deg") {
+        options.segment.side_seam_deg = value;
+      } else if (key == "segment.stacked_quantile") {
+        options.segment.stacked_quantile = value;
       } else if (key == "fit.refine_coverage") {
         options.fit.refine_coverage = value != 0.0;
       } else if (key == "fit.orientation_hypotheses") {
@@ -640,6 +647,13 @@ int Run(int argc, char** argv) {
   PipelineOptions no_stacked = options;
   no_stacked.segment.stacked_apart = false;
   CompareWithout("stacked apart (segment.stacked_apart)", mosd, pipeline, result, no_stacked);
+  PipelineOptions no_seam = options;
+  no_seam.segment.side_seam_deg = 0.0;
+  CompareWithout("side seams (segment.side_seam_deg)", mosd, pipeline, result, no_seam);
+  PipelineOptions stacked_extremes = options;
+  stacked_extremes.segment.stacked_quantile = 0.0;
+  CompareWithout("stacked heights by quantile (segment.stacked_quantile; off: the extremes)", mosd,
+                 pipeline, result, stacked_extremes);
   PipelineOptions no_regions = options;
   no_regions.regions.enabled = false;
   CompareWithout("region pass (regions.enabled)", mosd, pipeline, result, no_regions);

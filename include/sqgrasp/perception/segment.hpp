@@ -33,6 +33,12 @@
 //        than colour_weak_step * z beyond the slope on both sides, or the connection is a
 //        valley bending more than colour_weak_bend_deg. Colour alone (print on a box, a
 //        flush coplanar pair) cuts nothing; shading changes brightness, not chromaticity.
+//        Side seams (side_seam_deg): a connection is also cut where the faces beyond both
+//        ends are near vertical and one above the other, and their normals turn about the
+//        vertical by more than side_seam_deg (with colour: and the colours there differ by
+//        colour_edge). One vertical face keeps its normal along its height and two faces
+//        of one box meet in a vertical edge; the sides of a box standing on a box turned
+//        on it end in a horizontal line over the lower box's sides.
 //     2b. Border merging, merge_passes rounds (one when the pairs of touching regions
 //        overflow the adjacency table: a frame of speckle): a region joins the larger neighbour it
 //        shares the longest border with (pixels up to merge_gap_px apart whose points
@@ -80,13 +86,16 @@
 //          upper one's lowest, which is at least merge_gap above the plane, the upper one's
 //          top at least stacked_min_height above the lower one's, and their mean
 //          chromaticities more than stacked_colour apart (a cloud without colour: the
-//          heights alone). A tin on a can or a bowl in its holder lies as the inside of a
-//          mug does in its wall, inside the footprint and no higher, but the inside reaches
-//          up to the rim; one object that region growing cut across has one colour.
-//          Only regions within 10 pixels of each other in the image are compared. Among
-//          several targets, containment ranks by its share, then the rules above by how
-//          specific they are (round, touching half inside, framed); thin parts go to the
-//          target they share most border with. Solids do not interpenetrate, so only a
+//          heights alone). Highest and lowest are quantiles (stacked_quantile) of the
+//          heights of each group's parts grown from above: a few pixels of the lower box
+//          that region growing gave the upper one, the depth noise of a far frame, or table
+//          noise that joined as a base-band part would move the extremes by centimetres. A tin on a
+//          can or a bowl in its holder lies as the inside of a mug does in its wall, inside the
+//          footprint and no higher, but the inside reaches up to the rim; one object that region
+//          growing cut across has one colour. Only regions within 10 pixels of each other in the
+//          image are compared. Among several targets, containment ranks by its share, then the
+//          rules above by how specific they are (round, touching half inside, framed); thin parts
+//          go to the target they share most border with. Solids do not interpenetrate, so only a
 //          part of the object can be inside its footprint.
 //        2c3. Fragments: a small part beside an object (at most merge_part_fraction of
 //          it) that joined nothing and floats more than fragment_base_height above the
@@ -215,9 +224,22 @@ struct SegmentOptions {
   // one's (not the inside of a mug, which reaches up to its rim, nor a cylinder's top face
   // cut from its side), and their mean chromaticities more than stacked_colour apart (one
   // object cut across by region growing has one colour; no colour: the heights alone).
+  // The heights stacked_apart compares are quantiles of each region's heights above the
+  // plane, not its extremes: the lower one's highest is the height this share of its points
+  // lie above, the upper one's lowest the height this share lie below (a few pixels of the
+  // lower box that region growing gave the upper one, or the depth noise of a far frame,
+  // move the extremes by centimetres). 0 = the extremes.
   bool stacked_apart{true};
   double stacked_min_height{0.03};
   double stacked_colour{0.03};
+  double stacked_quantile{0.05};
+  // Side seams (step 2a, given the support plane): neighbours are cut where the faces
+  // beyond them are both within 20 deg of vertical, one above the other (the step between
+  // them mostly along the support normal), their normals turn about the vertical by more
+  // than this (deg), and, in a cloud with colour (colour_edge on), their colours differ by
+  // colour_edge: a box standing on a box turned on it, whose sides meet the lower box's
+  // sides without a depth step or a valley. 0 = off.
+  double side_seam_deg{15.0};
   // Pieces of one object split by an occluder in front join (step 2c5).
   bool occluder_join{true};
   // Colour edges (step 2a, clouds with colour): neighbours whose colours differ by more
@@ -401,8 +423,12 @@ class SegmentWorkspace {
   std::array<std::array<int, 4>, kMaxParts> part_box_{};  // pixel bounds: u0, v0, u1, v1
   std::array<float, kMaxParts> part_top_{};               // highest point above the plane, m
   std::array<float, kMaxParts> part_base_{};              // lowest
-  std::array<int, kMaxParts> part_order_{};               // slots by increasing size
-  std::array<int, kMaxParts> part_group_{};               // root region of the group a slot is in
+  // The heights that segment.stacked_quantile of its points lie below (part_low_) and above
+  // (part_high_), m; a group's are its slots' lowest and highest of them.
+  std::array<float, kMaxParts> part_low_{};
+  std::array<float, kMaxParts> part_high_{};
+  std::array<int, kMaxParts> part_order_{};      // slots by increasing size
+  std::array<int, kMaxParts> part_group_{};      // root region of the group a slot is in
   std::array<int, kMaxParts> group_first_{};     // first slot of the group a slot heads (-1: none)
   std::array<int, kMaxParts> part_next_{};       // next slot of the same group, by slot (-1: last)
   std::vector<Eigen::Vector2d> part_hulls_;      // own footprints, kHullCap vertices a slot, m
@@ -426,6 +452,7 @@ class SegmentWorkspace {
   std::uint64_t versions_{0};  // versions handed out so far, over every run: never reused
   // Scratch of the footprint geometry, on the plane (m).
   std::vector<Eigen::Vector2d> part_projected_;   // points of one part (kPartSamples)
+  std::vector<float> part_heights_;               // their heights above the plane, m
   std::vector<Eigen::Vector2d> part_sampled_;     // the same points of the part last sampled
   std::vector<Eigen::Vector2d> part_extremes_;    // column extremes of points (ColumnExtremes2d)
   std::vector<Eigen::Vector2d> hull_points_;      // two hulls' vertices, to unite
