@@ -433,7 +433,9 @@ class GrowthRule {
         cos_weak_bend_(static_cast<float>(std::cos(DegToRad(options.colour_weak_bend_deg)))),
         seam_(options.side_seam_deg > 0.0 && plane != nullptr),
         up_(plane != nullptr ? Eigen::Vector3f(plane->n.cast<float>()) : Eigen::Vector3f::UnitZ()),
-        cos_seam_(static_cast<float>(std::cos(DegToRad(options.side_seam_deg)))) {
+        cos_seam_(static_cast<float>(std::cos(DegToRad(options.side_seam_deg)))),
+        cos_seam_bend_((1.0f - kSinSeamTilt * kSinSeamTilt) * cos_seam_ +
+                       kSinSeamTilt * kSinSeamTilt + kSeamBendMargin) {
     if (colour_ == nullptr) return;
     for (int t = 1; t <= kMaxSum; ++t) inverse_[t] = 1.0f / static_cast<float>(t);
   }
@@ -469,7 +471,9 @@ class GrowthRule {
     // A side seam cuts where the colours beyond it differ too (a cloud with colour), as one
     // object's own surfaces turn about the vertical so as well (a mug's handle leaving its
     // body); without colour the geometry alone decides.
-    if (seam_ && SideSeam(na, nb, ab) && (colour_ == nullptr || ColoursDiffer(a, b))) return false;
+    if (seam_ && SideSeam(na, nb, ab, cos_bend) && (colour_ == nullptr || ColoursDiffer(a, b))) {
+      return false;
+    }
     if (colour_ == nullptr) return true;
     // A colour edge cuts where a weak geometric cue agrees: a small step in depth beyond
     // what the slopes on both sides explain, or a shallow valley.
@@ -486,8 +490,12 @@ class GrowthRule {
   // height (a box's side, a cylinder's), and two faces of one box meet in a vertical edge;
   // the side of a box standing on another box turned on it ends in a horizontal line over
   // the lower box's side.
-  bool SideSeam(const Eigen::Vector3f& na, const Eigen::Vector3f& nb,
-                const Eigen::Vector3f& ab) const {
+  bool SideSeam(const Eigen::Vector3f& na, const Eigen::Vector3f& nb, const Eigen::Vector3f& ab,
+                float cos_bend) const {
+    // Normals this close cannot turn by side_seam_deg about the vertical while both lie
+    // within kSinSeamTilt of horizontal (the most they can: both tilted alike, where
+    // cos bend = cos^2 tilt cos turn + sin^2 tilt): one face, the common case, at once.
+    if (cos_bend > cos_seam_bend_) return false;
     const float ua = na.dot(up_), ub = nb.dot(up_);
     if (std::abs(ua) > kSinSeamTilt || std::abs(ub) > kSinSeamTilt) return false;
     const float vertical = ab.dot(up_);
@@ -498,6 +506,7 @@ class GrowthRule {
   // sin 20 deg: a face this near vertical; cos^2 45 deg: a displacement mostly vertical.
   static constexpr float kSinSeamTilt = 0.342f;
   static constexpr float kCosSeamRise2 = 0.5f;
+  static constexpr float kSeamBendMargin = 1e-5f;  // above float rounding of the bound
 
  public:
   int offset_px() const { return offset_px_; }
@@ -566,6 +575,7 @@ class GrowthRule {
   const bool seam_;            // side_seam_deg on, with a plane
   const Eigen::Vector3f up_;   // the support normal
   const float cos_seam_;       // of side_seam_deg
+  const float cos_seam_bend_;  // the least cos bend of a side seam (SideSeam)
 
   // The pixel convexity_offset_px steps (or half, a quarter, ... of them) beyond (u, v) along
   // (du, dv) that is a candidate with a normal on i_ref's surface; i_ref if there is none.
