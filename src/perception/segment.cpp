@@ -516,7 +516,8 @@ class GrowthRule {
     // A side seam cuts where the colours beyond it differ too (a cloud with colour), as one
     // object's own surfaces turn about the vertical so as well (a mug's handle leaving its
     // body); without colour the geometry alone decides.
-    if (seam_ && SideSeam(na, nb, ab, cos_bend) &&
+    // The bend test first, inline: most connections are within one face and stop there.
+    if (seam_ && cos_bend <= cos_seam_bend_ && SideSeam(na, nb, ab) &&
         (colour_ == nullptr || ColoursDiffer<kInner>(a, b))) {
       return false;
     }
@@ -535,12 +536,13 @@ class GrowthRule {
   // height (a box's side, a cylinder's), and two faces of one box meet in a vertical edge;
   // the side of a box standing on another box turned on it ends in a horizontal line over
   // the lower box's side.
-  bool SideSeam(const Eigen::Vector3f& na, const Eigen::Vector3f& nb, const Eigen::Vector3f& ab,
-                float cos_bend) const {
-    // Normals this close cannot turn by side_seam_deg about the vertical while both lie
-    // within kSinSeamTilt of horizontal (the most they can: both tilted alike, where
-    // cos bend = cos^2 tilt cos turn + sin^2 tilt): one face, the common case, at once.
-    if (cos_bend > cos_seam_bend_) return false;
+  // Called for normals whose cos bend is at most cos_seam_bend_: closer ones cannot turn by
+  // side_seam_deg about the vertical while both lie within kSinSeamTilt of horizontal (the
+  // most they can: both tilted alike, where cos bend = cos^2 tilt cos turn + sin^2 tilt), so
+  // Convex tests that bound inline and calls this, out of the flood fill's hot path, only
+  // past it.
+  __attribute__((noinline)) bool SideSeam(const Eigen::Vector3f& na, const Eigen::Vector3f& nb,
+                                          const Eigen::Vector3f& ab) const {
     const float ua = na.dot(up_), ub = nb.dot(up_);
     if (std::abs(ua) > kSinSeamTilt || std::abs(ub) > kSinSeamTilt) return false;
     const float vertical = ab.dot(up_);

@@ -581,6 +581,21 @@ TEST(FitTest, RoundRefinementFindsAHalfSeenCylindersCentre) {
   EXPECT_EQ(centre_error[2], centre_error[0]);
 }
 
+// One cloud fitted three ways: with `options` and the camera at F's origin, with `options`
+// and no viewpoint, with `other` and the camera.
+void FitThreeWays(const std::vector<Point3f>& cloud, const RigidTransform& X_FO, const Plane& table,
+                  int visible, const FitOptions& options, const FitOptions& other,
+                  FitResult* with_viewpoint, FitResult* without_viewpoint,
+                  FitResult* other_result) {
+  SuperquadricFitter fitter(options, 20000), plain(options, 20000), variant(other, 20000);
+  fitter.SetViewpoint(Eigen::Vector3d::Zero());
+  variant.SetViewpoint(Eigen::Vector3d::Zero());
+  const int n = static_cast<int>(cloud.size());
+  EXPECT_TRUE(fitter.Fit(cloud.data(), n, X_FO, with_viewpoint, &table, visible).ok());
+  EXPECT_TRUE(plain.Fit(cloud.data(), n, X_FO, without_viewpoint, &table, visible).ok());
+  EXPECT_TRUE(variant.Fit(cloud.data(), n, X_FO, other_result, &table, visible).ok());
+}
+
 // The free-space evidence (FitOptions::refine_coverage, SetViewpoint): the fits of a
 // half-seen cylinder (its seen half mirrored about its centre), with the camera at F's
 // origin (where MirroredCloud saw it from), without a viewpoint, and with the check off.
@@ -598,14 +613,9 @@ CoverageFits FitHalfSeenCylinder(bool refine_round) {
   options.refine_round = refine_round;
   FitOptions off = options;
   off.refine_coverage = false;
-  SuperquadricFitter fitter(options, 20000), plain(options, 20000), unchecked(off, 20000);
-  fitter.SetViewpoint(Eigen::Vector3d::Zero());
-  unchecked.SetViewpoint(Eigen::Vector3d::Zero());
   const int n = static_cast<int>(cloud.size());
-  const RigidTransform& X_FO = f.truth.X_FS;
-  EXPECT_TRUE(fitter.Fit(cloud.data(), n, X_FO, &f.with_viewpoint, &table, n / 2).ok());
-  EXPECT_TRUE(plain.Fit(cloud.data(), n, X_FO, &f.without_viewpoint, &table, n / 2).ok());
-  EXPECT_TRUE(unchecked.Fit(cloud.data(), n, X_FO, &f.check_off, &table, n / 2).ok());
+  FitThreeWays(cloud, f.truth.X_FS, table, n / 2, options, off, &f.with_viewpoint,
+               &f.without_viewpoint, &f.check_off);
   return f;
 }
 
@@ -664,13 +674,8 @@ HiddenBoxFits FitBoxBehindAnOccluder() {
   options.orientation_hypotheses = true;
   FitOptions off = options;
   off.orientation_hypotheses = false;
-  SuperquadricFitter fitter(options, 20000), plain(options, 20000), without(off, 20000);
-  fitter.SetViewpoint(Eigen::Vector3d::Zero());
-  without.SetViewpoint(Eigen::Vector3d::Zero());
-  const int n = static_cast<int>(cloud.size()), visible = static_cast<int>(seen.size());
-  EXPECT_TRUE(fitter.Fit(cloud.data(), n, X_FO, &f.with_viewpoint, &table, visible).ok());
-  EXPECT_TRUE(plain.Fit(cloud.data(), n, X_FO, &f.without_viewpoint, &table, visible).ok());
-  EXPECT_TRUE(without.Fit(cloud.data(), n, X_FO, &f.no_hypotheses, &table, visible).ok());
+  FitThreeWays(cloud, X_FO, table, static_cast<int>(seen.size()), options, off, &f.with_viewpoint,
+               &f.without_viewpoint, &f.no_hypotheses);
   return f;
 }
 
