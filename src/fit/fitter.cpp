@@ -1079,12 +1079,14 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
                                  : RmsRadial(base, coarse.points, coarse.num_points);
   int winner = -1;
   FitSolveSummary winner_summary;
+  // Every hypothesis solve (the starts and the winner's continuation) stops at this.
+  const double cost_tolerance = std::max(options_.cost_tolerance, kHypothesisCostTolerance);
   for (std::size_t h = 0; h < count; ++h) {
     State& s = hypotheses[h];
     // On the seen points, a start still far above the misfit that the winner must reach to
     // continue after its first iterations is abandoned there.
     SolveControl control;
-    control.cost_tolerance = std::max(options_.cost_tolerance, kHypothesisCostTolerance);
+    control.cost_tolerance = cost_tolerance;
     if (on_visible) {
       control.check_iteration = kHypothesisCheckIteration;
       control.abandon_fraction = kHypothesisAbandonGateFactor * kHypothesisContinueFactor *
@@ -1124,16 +1126,17 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   // (checking it there changed views of bench_fit's exponent range: 15 -> 14 cells).
   const bool covered_check = has_viewpoint_ && options_.refine_coverage;
   const double base_uncovered = covered_check ? UncoveredShare(base) : 0.0;
+  // The refinement compares with the same share unless a winner stands (set there).
+  if (covered_check) completed_uncovered_ = base_uncovered;
   if (covered_check && on_visible &&
       UncoveredShare(hypotheses[static_cast<std::size_t>(winner)]) >
           base_uncovered + kHypothesisCoverageMargin) {
-    completed_uncovered_ = base_uncovered;
     return;
   }
   // The winner continues on all the seen points, or on the whole completed cloud.
   State s = hypotheses[static_cast<std::size_t>(winner)];
   SolveControl fine_control;
-  fine_control.cost_tolerance = std::max(options_.cost_tolerance, kHypothesisCostTolerance);
+  fine_control.cost_tolerance = cost_tolerance;
   const FitSolveSummary more = Solve(fine, options_.max_iterations, &s, nullptr, &fine_control);
   result->iterations += more.iterations;
   if (!Sane(s, more.final_cost)) return;
@@ -1146,10 +1149,7 @@ void SuperquadricFitter::TryHypotheses(Candidate* best, FitResult* result) const
   // Free-space evidence, checked again on the winner that would stand.
   if (covered_check) {
     const double uncovered = UncoveredShare(s);
-    if (uncovered > base_uncovered + kHypothesisCoverageMargin) {
-      completed_uncovered_ = base_uncovered;  // the refinement starts from base
-      return;
-    }
+    if (uncovered > base_uncovered + kHypothesisCoverageMargin) return;
     completed_uncovered_ = uncovered;
   }
   best->state = s;

@@ -466,21 +466,20 @@ class GrowthRule {
     return !(std::abs(zp - zq) > step_ * std::min(zp, zq));
   }
 
-  // Pixel (up, vp) and its neighbour (up + du, vp + dv). kInner: (up, vp) has at least
-  // convexity_offset_px + 1 pixels of the frame on every side (every pixel looked at is in it).
-  template <bool kInner = false>
+  // Pixel (up, vp) and its neighbour (up + du, vp + dv), anywhere in the frame (bounds
+  // tested; ConnectedInner is the same decision away from the frame's edges).
   bool Connected(int up, int vp, int du, int dv) const {
     const int p = vp * width_ + up;
     const int q = p + dv * width_ + du;
     if (!WithinDepthStep(p, q)) return false;
     if (!HasNormal(p) || !HasNormal(q)) return true;  // depth alone decides
     int sa = 0, sb = 0;
-    const int a = Beyond<kInner>(up, vp, -du, -dv, p, &sa);
-    const int b = Beyond<kInner>(up + du, vp + dv, du, dv, q, &sb);
-    return Convex<kInner>(p, q, a, sa, b, sb);
+    const int a = Beyond(up, vp, -du, -dv, p, &sa);
+    const int b = Beyond(up + du, vp + dv, du, dv, q, &sb);
+    return Convex<false>(p, q, a, sa, b, sb);
   }
 
-  // Connected<true>(u, v, kDu, kDv) for p = v * width + u (at least convexity_offset_px + 2
+  // Connected(u, v, kDu, kDv) for p = v * width + u (at least convexity_offset_px + 2
   // pixels of the frame on every side: the colour windows around the pixels beyond p and its
   // neighbour too), inlined into the flood fill with the direction a constant: the same
   // pixels, tests and arithmetic, indices stepped along the line.
@@ -579,10 +578,10 @@ class GrowthRule {
   bool Chroma(int i, Eigen::Vector2f* chroma) const {
     float sr = 0.0f, sg = 0.0f;
     int sum = 0;
+    const int u = kInner ? 0 : i % width_, v = kInner ? 0 : i / width_;
     for (int dv = -1; dv <= 1; ++dv) {
       for (int du = -1; du <= 1; ++du) {
         if (!kInner) {
-          const int u = i % width_, v = i / width_;
           const int uu = u + du, vv = v + dv;
           if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
         }
@@ -633,13 +632,11 @@ class GrowthRule {
   // The pixel convexity_offset_px steps (or half, a quarter, ... of them) beyond (u, v) along
   // (du, dv) that is a candidate with a normal on i_ref's surface; i_ref if there is none.
   // *steps: how many steps beyond it is (0 for i_ref).
-  // kInner: every pixel looked at lies in the frame (no bounds tests).
-  template <bool kInner>
   int Beyond(int u, int v, int du, int dv, int i_ref, int* steps) const {
     const float z = cloud_[i_ref].z();
     for (int s = offset_px_; s >= 1; s /= 2) {
       const int uu = u + s * du, vv = v + s * dv;
-      if (!kInner && (uu < 0 || uu >= width_ || vv < 0 || vv >= height_)) continue;
+      if (uu < 0 || uu >= width_ || vv < 0 || vv >= height_) continue;
       const int o = vv * width_ + uu;
       if (mask_[o] == 0 || !HasNormal(o)) continue;
       if (std::abs(cloud_[o].z() - z) > step_ * z * s) continue;
@@ -649,7 +646,8 @@ class GrowthRule {
     *steps = 0;
     return i_ref;
   }
-  // Beyond<true>(u, v, du, dv, i, steps) for i = v * width + u and step = dv * width + du.
+  // Beyond(u, v, du, dv, i, steps) away from the frame's edges, for i = v * width + u and
+  // step = dv * width + du (no bounds tests).
   __attribute__((always_inline)) inline int BeyondInner(int i, int step, int* steps) const {
     const float z = cloud_[i].z();
     for (int s = offset_px_; s >= 1; s /= 2) {
@@ -699,7 +697,15 @@ class SegmentRun {
   void ChooseBorderTargets();
   bool ApplyBorderTargets();
   void SumRootSizes();
-  void BridgeStep(BridgeLine& line, int i, int root, int step);
+  // One pixel of a bridge line: within one piece (the usual case) inline, else BridgeStep.
+  void Bridge(BridgeLine& line, int i, int root, int step) {
+    if (line.last >= 0 && root == line.last_root) {
+      line = BridgeLine{i, root};
+    } else {
+      BridgeStep(line, i, root, step);
+    }
+  }
+  void BridgeStep(BridgeLine& line, int i, int root, int step);  // past the piece
   bool ContinuesSurface(int a, int b, int step) const;
   int Inward(int i, int step) const;
   bool AddBridge(int a, int b, bool agrees);
@@ -1030,18 +1036,8 @@ void SegmentRun::JoinAcrossOccluders() {
       const int root = l >= 0 ? bridge_root[l] : -1;
       // Nothing to do far from every region: no line is open and this pixel opens none.
       if (root < 0 && row.last < 0 && columns[u].last < 0) continue;
-      // Within one piece (BridgeStep's first case, taken here without the call).
-      if (row.last >= 0 && root == row.last_root) {
-        row = BridgeLine{i, root};
-      } else {
-        BridgeStep(row, i, root, 1);
-      }
-      BridgeLine& column = columns[u];
-      if (column.last >= 0 && root == column.last_root) {
-        column = BridgeLine{i, root};
-      } else {
-        BridgeStep(column, i, root, width);
-      }
+      Bridge(row, i, root, 1);
+      Bridge(columns[u], i, root, width);
     }
   }
   // Pairs with the evidence join, the smaller root into the larger one's root.
@@ -1070,14 +1066,11 @@ void SegmentRun::JoinAcrossOccluders() {
 // One more pixel i (of root `root`, -1 for none) along a row (step 1) or column (step
 // width) with its state `line`: every run of pixels between two regions' pixels that is
 // nearer than both by kOccluderInFront (or has no depth, but is at least half nearer
-// pixels) is a bridge between the two.
+// pixels) is a bridge between the two. Bridge has taken a pixel of the line's last piece
+// already.
 void SegmentRun::BridgeStep(BridgeLine& line, int i, int root, int step) {
   const Point3f& p = cloud_[i];
   if (line.last >= 0) {
-    if (root == line.last_root) {
-      line = BridgeLine{i, root};
-      return;
-    }
     // A pixel in front of the last piece is part of the gap (the occluder, even when it is
     // a region itself); anything else ends the gap.
     const bool finite = IsFinite(p);
